@@ -1,0 +1,112 @@
+"""The enforcer slot: what an enforcer sees (:class:`Observation`) and returns (:class:`Command`).
+
+Every enforcer decides one thing, the commanded body acceleration ``a`` (3,),
+from the same observation. Everything else in the closed loop (gait, stance
+and swing tracking, joint PD, plant) is shared, so a difference between runs
+is the enforcer's doing. One verb per step: ``reset`` once per run,
+``command`` once per control step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """What an enforcer is given at one control step.
+
+    Attributes
+    ----------
+    time_s : float
+        Simulation time [s].
+    x_p : ndarray (6,)
+        Plant ``[p_B, v_B]``, world frame [m, m/s].
+    x_r : ndarray (6,)
+        Target reference ``[p_ref, v_ref]`` [m, m/s].
+    x_r_rate : ndarray (6,)
+        Time derivative of the target, so that ``x_r(t + tau) = x_r + tau x_r_rate`` [m/s, m/s^2].
+    stance_pair : tuple[int, int]
+        Leg indices (0..3, FR FL HR HL) of the stance feet, front foot first.
+    stance_feet : ndarray (2, 3)
+        Their positions, world frame [m].
+    K : ndarray (3, 6)
+        Body PD gains ``[K_p, K_d]`` [1/s^2, 1/s].
+    mass : float
+        Body mass [kg].
+    mu_s : float
+        Friction coefficient the constraint uses [-].
+    u_min : float
+        Minimum normal force per stance foot [N].
+    dt : float
+        Control period [s].
+    schedule_times_s : ndarray (n,)
+        End time of the current stance phase and of the next ``n - 1`` phases [s] (increasing).
+    schedule_pairs : tuple[tuple[int, int], ...]
+        Stance pair of each of those ``n`` phases (entry 0 is the current one).
+    schedule_feet : ndarray (n, 2, 3)
+        Stance foot positions of each phase: entry 0 the actual ones, later entries the
+        gait's planned touchdown points [m].
+    """
+
+    time_s: float
+    x_p: np.ndarray
+    x_r: np.ndarray
+    x_r_rate: np.ndarray
+    stance_pair: tuple[int, int]
+    stance_feet: np.ndarray
+    K: np.ndarray
+    mass: float
+    mu_s: float
+    u_min: float
+    dt: float
+    schedule_times_s: np.ndarray
+    schedule_pairs: tuple[tuple[int, int], ...]
+    schedule_feet: np.ndarray
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """What an enforcer returns at one control step.
+
+    Attributes
+    ----------
+    a : ndarray (3,)
+        Commanded body acceleration, world frame [m/s^2].
+    x_w : ndarray (6,) or None
+        Applied reference, for enforcers that work on the reference (ERG) [m, m/s].
+    grf : ndarray (2, 3) or None
+        The enforcer's own prediction of the stance GRF [N].
+    status : str
+        ``"ok"`` or the solver's status string.
+    iterations : int
+        Solver iterations (0 where not applicable).
+    solver_time_us : float
+        Time spent inside the solver as the solver reports it [us]; NaN where not reported.
+    fallback : bool
+        True when the solver failed and this command is a fallback (last good or ``none``).
+    """
+
+    a: np.ndarray
+    x_w: np.ndarray | None = None
+    grf: np.ndarray | None = None
+    status: str = "ok"
+    iterations: int = 0
+    solver_time_us: float = float("nan")
+    fallback: bool = False
+
+
+@runtime_checkable
+class Enforcer(Protocol):
+    """A constraint enforcer: one per run, ``reset`` at the start, ``command`` every control step."""
+
+    name: str
+
+    def reset(self, obs: Observation) -> None:
+        """Forget any state of a previous run; ``obs`` is the run's first observation."""
+
+    def command(self, obs: Observation) -> Command:
+        """Return the commanded body acceleration for this control step. Never raises on solver failure."""

@@ -1,0 +1,160 @@
+"""Triangular-inverted-pendulum (TIP) GRF model and the constraint rows (paper IV; DESIGN.md 5).
+
+Reading used here (DESIGN.md section 5):
+
+* force balance ``u_1 + u_2 = m (a - g)`` with the body PD ``a = K (x_r - x_p)``;
+* distribution, with ``s`` the unit horizontal vector from foot 2 to foot 1,
+  ``e = z x s`` and ``d_i`` the signed distance along the support line from the
+  CoM's ground projection to foot i (``d_1 = s.(f_1 - p)``, ``d_2 = s.(p - f_2)``,
+  both > 0 when the CoM projects between the feet, where they equal the paper's ``|d_i|``):
+  ``s.u_1 = s.u_2``, ``d_1 u_1z = d_2 u_2z``, ``d_1 e.u_1 = d_2 e.u_2``.
+
+Because these rows are written in the (s, e, z) basis the system ``A u = b``
+has a closed-form solution: the net force ``F`` is split evenly along ``s`` and
+by the lever rule (``d_2 / L`` to foot 1, ``d_1 / L`` to foot 2, ``L = d_1 + d_2``)
+along ``e`` and ``z``. :func:`distribution_matrix` builds ``A`` itself, for tests
+and for the QP's equality rows.
+
+The GRF are affine in the reference, ``u = G x_r + g_0``; stacking the four-face
+friction pyramid and the minimum normal force of both feet gives
+``h = J_r x_r + d_r >= 0`` (10 rows: foot 1 rows 0-4, foot 2 rows 5-9, each
+``[mu u_z - u_x, mu u_z + u_x, mu u_z - u_y, mu u_z + u_y, u_z - u_min]``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from plant.exceptions import SingularSupportError
+from plant.params import GRAVITY_MPS2
+
+MIN_SUPPORT_LENGTH_M = 1e-6
+"""Horizontal foot separation below which the TIP support is singular [m]."""
+
+ROWS_PER_FOOT = 5
+N_ROWS = 2 * ROWS_PER_FOOT
+
+
+def support_geometry(p_com: np.ndarray, feet: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Support-line basis and lever arms.
+
+    Parameters
+    ----------
+    p_com : ndarray (3,)
+        CoM position, world frame [m].
+    feet : ndarray (2, 3)
+        Stance foot positions ``[f_1, f_2]``, world frame [m].
+
+    Returns
+    -------
+    s : ndarray (3,)
+        Unit horizontal vector from foot 2 to foot 1 [-].
+    e : ndarray (3,)
+        ``z x s``, the horizontal normal of the support line [-].
+    d1, d2 : float
+        Signed distances along ``s`` from the CoM projection to foot 1 and from foot 2 [m].
+
+    Raises
+    ------
+    SingularSupportError
+        If the feet are closer than :data:`MIN_SUPPORT_LENGTH_M` horizontally.
+    """
+    dx = feet[0, 0] - feet[1, 0]
+    dy = feet[0, 1] - feet[1, 1]
+    length = float(np.hypot(dx, dy))
+    if not length > MIN_SUPPORT_LENGTH_M:
+        raise SingularSupportError(
+            f"TIP support is singular: stance feet {feet[0].tolist()} and {feet[1].tolist()} are "
+            f"{length:.3g} m apart horizontally (need > {MIN_SUPPORT_LENGTH_M} m)"
+        )
+    s = np.array([dx / length, dy / length, 0.0])
+    e = np.array([-s[1], s[0], 0.0])
+    d1 = float(s[0] * (feet[0, 0] - p_com[0]) + s[1] * (feet[0, 1] - p_com[1]))
+    d2 = length - d1
+    return s, e, d1, d2
+
+
+def force_split(p_com: np.ndarray, feet: np.ndarray) -> np.ndarray:
+    """Matrix ``M`` (6, 3) with ``[u_1; u_2] = M F`` for a net contact force ``F`` [-]."""
+    s, e, d1, d2 = support_geometry(p_com, feet)
+    length = d1 + d2
+    z = np.array([0.0, 0.0, 1.0])
+    even = 0.5 * np.outer(s, s)
+    lever = np.outer(e, e) + np.outer(z, z)
+    return np.vstack((even + (d2 / length) * lever, even + (d1 / length) * lever))
+
+
+def distribution_matrix(p_com: np.ndarray, feet: np.ndarray) -> np.ndarray:
+    """The paper's ``A`` (6, 6): ``A [u_1; u_2] = [F; 0]`` (force balance + eq. 10 as read here)."""
+    s, e, d1, d2 = support_geometry(p_com, feet)
+    z = np.array([0.0, 0.0, 1.0])
+    A = np.zeros((6, 6))
+    A[0:3, 0:3] = np.eye(3)
+    A[0:3, 3:6] = np.eye(3)
+    A[3, 0:3], A[3, 3:6] = s, -s
+    A[4, 0:3], A[4, 3:6] = d1 * z, -d2 * z
+    A[5, 0:3], A[5, 3:6] = d1 * e, -d2 * e
+    return A
+
+
+def grf_from_acceleration(p_com: np.ndarray, feet: np.ndarray, a: np.ndarray, mass: float) -> np.ndarray:
+    """TIP stance forces (2, 3) [N] that produce the body acceleration ``a`` (3,) [m/s^2]."""
+    return (force_split(p_com, feet) @ (mass * (np.asarray(a, dtype=float) - GRAVITY_MPS2))).reshape(2, 3)
+
+
+def grf(x_p: np.ndarray, x_r: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float) -> np.ndarray:
+    """TIP estimate of the two stance GRF (2, 3) [N] under the body PD ``a = K (x_r - x_p)``.
+
+    Parameters
+    ----------
+    x_p : ndarray (6,)
+        Plant ``[p_B, v_B]`` [m, m/s].
+    x_r : ndarray (6,)
+        Reference ``[p_ref, v_ref]`` [m, m/s].
+    feet : ndarray (2, 3)
+        Stance foot positions [m].
+    K : ndarray (3, 6)
+        PD gains ``[K_p, K_d]`` [1/s^2, 1/s].
+    mass : float
+        Body mass [kg].
+    """
+    return grf_from_acceleration(x_p[0:3], feet, K @ (x_r - x_p), mass)
+
+
+def friction_rows(mu_s: float, u_min: float) -> tuple[np.ndarray, np.ndarray]:
+    """Constraint rows on the stacked forces: ``h = C u + c >= 0`` with ``C`` (10, 6), ``c`` (10,)."""
+    foot = np.array(
+        [[-1.0, 0.0, mu_s], [1.0, 0.0, mu_s], [0.0, -1.0, mu_s], [0.0, 1.0, mu_s], [0.0, 0.0, 1.0]]
+    )
+    C = np.zeros((N_ROWS, 6))
+    C[0:5, 0:3] = foot
+    C[5:10, 3:6] = foot
+    c = np.zeros(N_ROWS)
+    c[4] = c[9] = -u_min
+    return C, c
+
+
+def acceleration_rows(
+    p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float, u_min: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Constraint rows on the body acceleration: ``h = J_a a + d_a >= 0`` (10, 3), (10,)."""
+    C, c = friction_rows(mu_s, u_min)
+    CM = C @ force_split(p_com, feet)
+    return mass * CM, c - mass * (CM @ GRAVITY_MPS2)
+
+
+def constraint_rows(
+    x_p: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float, mu_s: float, u_min: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's ``J_r`` (10, 6) and ``d_r`` (10,): ``h_r = J_r x_r + d_r >= 0`` (eq. 11-13)."""
+    J_a, d_a = acceleration_rows(x_p[0:3], feet, mass, mu_s, u_min)
+    J_r = J_a @ K
+    return J_r, d_a - J_r @ x_p
+
+
+def constraint_values(
+    x_p: np.ndarray, x_ref: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float, mu_s: float, u_min: float
+) -> np.ndarray:
+    """``h(x_p, x_ref)`` (10,) [N]: the model constraint values for an applied reference."""
+    J_r, d_r = constraint_rows(x_p, feet, K, mass, mu_s, u_min)
+    return J_r @ x_ref + d_r

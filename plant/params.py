@@ -1,0 +1,133 @@
+"""Physical parameters of the plant, as frozen dataclasses (SI units).
+
+Defaults follow DESIGN.md section 3; each field says its unit and source.
+Constructing a parameter set with a bad value raises
+:class:`~plant.exceptions.InputError` naming the field.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from . import validation as check
+from .exceptions import InputError
+
+GRAVITY_MPS2 = np.array([0.0, 0.0, -9.81])  # world-frame gravity [m/s^2], z up
+
+_BODY_MASS_KG = 4.3  # paper, section II ("4.3 kg")
+_BODY_BOX_M = (0.4, 0.2, 0.2)  # length, width, height of the body box [m] (authors' code)
+
+
+def _box_inertia(mass_kg: float, box_m: tuple[float, float, float]) -> tuple[float, float, float]:
+    """Principal moments of a solid box [kg m^2]."""
+    a, b, c = box_m
+    return (mass_kg * (b * b + c * c) / 12.0, mass_kg * (a * a + c * c) / 12.0, mass_kg * (a * a + b * b) / 12.0)
+
+
+def _default_hips() -> np.ndarray:
+    # FR, FL, HR, HL; body frame x forward, y left [m] (authors' code: hips at (+-0.2, +-0.1, 0))
+    return np.array([[0.2, -0.1, 0.0], [0.2, 0.1, 0.0], [-0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
+
+
+@dataclass(frozen=True)
+class HuskyParams:
+    """Rigid body and leg geometry of the Husky Reduced Order Model.
+
+    Attributes
+    ----------
+    mass : float
+        Body mass [kg]. Source: paper, section II (4.3 kg); legs are massless.
+    inertia : ndarray (3,)
+        Principal moments of inertia about the body axes [kg m^2]. Source: solid
+        box 0.4 x 0.2 x 0.2 m of the paper's mass (authors' code).
+    hip_offsets : ndarray (4, 3)
+        Hip positions ``l_h`` in the body frame, legs FR, FL, HR, HL [m].
+        Source: authors' code, (+-0.2, +-0.1, 0).
+    leg_length : float
+        Nominal leg length [m], used for the standing height. Source: DESIGN.md (0.5 m).
+    """
+
+    mass: float = _BODY_MASS_KG
+    inertia: np.ndarray = field(default_factory=lambda: np.array(_box_inertia(_BODY_MASS_KG, _BODY_BOX_M)))
+    hip_offsets: np.ndarray = field(default_factory=_default_hips)
+    leg_length: float = 0.5
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "mass", check.positive("HuskyParams.mass", self.mass, "kg"))
+        inertia = check.array("HuskyParams.inertia", self.inertia, (3,), copy=True)
+        if np.any(inertia <= 0.0):
+            raise InputError("HuskyParams.inertia", inertia.tolist(), "three finite moments > 0 kg m^2")
+        a, b, c = inertia
+        if a + b < c or b + c < a or a + c < b:
+            raise InputError("HuskyParams.inertia", inertia.tolist(), "moments satisfying the triangle inequality")
+        inertia.setflags(write=False)
+        object.__setattr__(self, "inertia", inertia)
+        hips = check.array("HuskyParams.hip_offsets", self.hip_offsets, (4, 3), copy=True)
+        hips.setflags(write=False)
+        object.__setattr__(self, "hip_offsets", hips)
+        object.__setattr__(self, "leg_length", check.positive("HuskyParams.leg_length", self.leg_length, "m"))
+
+    @property
+    def weight_N(self) -> float:
+        """Body weight ``m |g|`` [N]."""
+        return self.mass * float(-GRAVITY_MPS2[2])
+
+
+@dataclass(frozen=True)
+class GroundParams:
+    """Compliant ground with Stribeck friction (paper eq. 7; DESIGN.md section 3).
+
+    Attributes
+    ----------
+    k_gz : float
+        Normal stiffness [N/m]. Source: authors' code (8000).
+    k_dz : float
+        Normal damping [N s/m]. Source: authors' code, ``3 sqrt(k_gz)``.
+    mu_s : float
+        Static friction coefficient [-]. Source: paper scenario (0.2).
+    mu_c : float
+        Coulomb (sliding) friction coefficient [-], ``0 < mu_c <= mu_s``.
+        Default (``None``): ``0.9 mu_s`` (authors' code).
+    mu_v : float
+        Viscous friction coefficient [N s/m]. Source: authors' code (0.85).
+    v_s : float
+        Stribeck velocity [m/s]. Source: authors' code (1e-3).
+    v_eps : float
+        Width of the regularised sign, ``sgn(v) ~ tanh(v / v_eps)`` [m/s].
+        Project choice (not in the paper): see docs/plant.md for the value and why.
+    """
+
+    k_gz: float = 8000.0
+    k_dz: float | None = None
+    mu_s: float = 0.2
+    mu_c: float | None = None
+    mu_v: float = 0.85
+    v_s: float = 1e-3
+    v_eps: float = 2e-3
+
+    def __post_init__(self) -> None:
+        k_gz = check.positive("GroundParams.k_gz", self.k_gz, "N/m")
+        object.__setattr__(self, "k_gz", k_gz)
+        k_dz = 3.0 * math.sqrt(k_gz) if self.k_dz is None else check.non_negative("GroundParams.k_dz", self.k_dz, "N s/m")
+        object.__setattr__(self, "k_dz", k_dz)
+        mu_s = check.positive("GroundParams.mu_s", self.mu_s)
+        object.__setattr__(self, "mu_s", mu_s)
+        mu_c = 0.9 * mu_s if self.mu_c is None else check.positive("GroundParams.mu_c", self.mu_c)
+        if mu_c > mu_s:
+            raise InputError("GroundParams.mu_c", mu_c, f"0 < mu_c <= mu_s = {mu_s}")
+        object.__setattr__(self, "mu_c", mu_c)
+        object.__setattr__(self, "mu_v", check.non_negative("GroundParams.mu_v", self.mu_v, "N s/m"))
+        object.__setattr__(self, "v_s", check.positive("GroundParams.v_s", self.v_s, "m/s"))
+        object.__setattr__(self, "v_eps", check.positive("GroundParams.v_eps", self.v_eps, "m/s"))
+
+
+def as_dict(params: object) -> dict:
+    """Return a dataclass instance as a plain dict (arrays as nested lists), for logs and metadata."""
+    out = {}
+    for f in fields(params):  # type: ignore[arg-type]
+        value = getattr(params, f.name)
+        out[f.name] = value.tolist() if isinstance(value, np.ndarray) else value
+    return out
