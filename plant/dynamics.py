@@ -1,0 +1,112 @@
+"""Equations of motion of the HROM, ``xdot = f(x, u_L, u_g)`` (NumPy reference; DESIGN.md section 3).
+
+Newton-Euler form of the paper's Euler-Lagrange equations (massless legs, all
+mass in the body):
+
+* ``m dv_B/dt = m g + sum_i u_gi`` (world frame),
+* ``I dw_B/dt + w_B x I w_B = sum_i (l_hi + l_fi) x (R_B^T u_gi)`` (body frame),
+* ``dR_B/dt = R_B [w_B]x``, ``dp_B/dt = v_B``, ``d2 q_L/dt2 = u_L``.
+
+The paper's generalized-force form (eq. 3), ``M vdot + h = sum_i B_gi^T u_gi``
+with ``v = [v_B, w_B]`` and ``B_gi = d(pdot_Fi)/dv``, is given by
+:func:`mass_matrix`, :func:`bias_vector` and :func:`contact_jacobian`; the tests
+check that both forms agree. The compiled counterpart is
+:func:`plant.fast.derivative_into`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import ground as ground_model
+from . import kinematics as kin
+from . import state as S
+from .params import GRAVITY_MPS2, GroundParams, HuskyParams
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """The cross-product matrix ``[v]x`` with ``[v]x w = v x w``."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def derivative_with_forces(x: np.ndarray, u_L: np.ndarray, u_g: np.ndarray, husky: HuskyParams) -> np.ndarray:
+    """``xdot`` for given ground forces (Newton-Euler form).
+
+    Parameters
+    ----------
+    x : ndarray (42,)
+        State (layout :mod:`plant.state`).
+    u_L : ndarray (12,)
+        Joint accelerations ``[phidd(4), gammadd(4), rdd(4)]`` [rad/s^2, m/s^2].
+    u_g : ndarray (4, 3)
+        Ground force on each foot, world frame [N].
+    husky : HuskyParams
+
+    Returns
+    -------
+    ndarray (42,)
+    """
+    R = kin.rotation(x)
+    w = x[S.OMEGA]
+    inertia = husky.inertia
+    lever_body = kin.foot_vectors_body(x, husky)  # l_h + l_f, body frame
+    forces_body = u_g @ R  # rows R^T u_gi
+    torque_body = np.cross(lever_body, forces_body).sum(axis=0)
+
+    xdot = np.empty(S.STATE_SIZE)
+    xdot[S.Q_LEGS] = x[S.QD_LEGS]
+    xdot[S.QD_LEGS] = u_L
+    xdot[S.ROTATION] = (R @ skew(w)).ravel()
+    xdot[S.POSITION] = x[S.VELOCITY]
+    xdot[S.VELOCITY] = GRAVITY_MPS2 + u_g.sum(axis=0) / husky.mass
+    xdot[S.OMEGA] = (torque_body - np.cross(w, inertia * w)) / inertia
+    return xdot
+
+
+def ground_forces(x: np.ndarray, husky: HuskyParams, ground: GroundParams) -> np.ndarray:
+    """Ground reaction force on each foot at state ``x``, world frame (4, 3) [N]."""
+    return ground_model.contact_forces(kin.foot_positions(x, husky), kin.foot_velocities(x, husky), ground)
+
+
+def derivative(x: np.ndarray, u_L: np.ndarray, husky: HuskyParams, ground: GroundParams) -> np.ndarray:
+    """The paper's ``xdot = f(x, u_L, u_g(x))`` with ``u_g`` from the ground model (42,)."""
+    return derivative_with_forces(x, u_L, ground_forces(x, husky, ground), husky)
+
+
+# --------------------------------------------------------------------------- generalized-force form (eq. 3)
+def mass_matrix(husky: HuskyParams) -> np.ndarray:
+    """``M = diag(m I_3, I_B)`` (6, 6) [kg, kg m^2]; constant because the legs are massless."""
+    return np.diag(np.concatenate([np.full(3, husky.mass), husky.inertia]))
+
+
+def bias_vector(x: np.ndarray, husky: HuskyParams) -> np.ndarray:
+    """``h = [-m g, w_B x I w_B]`` (6,) [N, N m]: gravity and the gyroscopic term."""
+    w = x[S.OMEGA]
+    return np.concatenate([-husky.mass * GRAVITY_MPS2, np.cross(w, husky.inertia * w)])
+
+
+def contact_jacobian(x: np.ndarray, husky: HuskyParams, leg: int) -> np.ndarray:
+    """``B_gi = d(pdot_Fi)/dv`` (3, 6) for ``v = [v_B, w_B]``: ``[I_3, -R_B [l_hi + l_fi]x]``."""
+    R = kin.rotation(x)
+    lever = kin.foot_vectors_body(x, husky)[leg]
+    return np.hstack([np.eye(3), -R @ skew(lever)])
+
+
+def generalized_acceleration(x: np.ndarray, u_g: np.ndarray, husky: HuskyParams) -> np.ndarray:
+    """Solve eq. 3, ``M vdot = sum_i B_gi^T u_gi - h``, for ``vdot = [dv_B/dt, dw_B/dt]`` (6,)."""
+    rhs = -bias_vector(x, husky)
+    for leg in range(S.N_LEGS):
+        rhs += contact_jacobian(x, husky, leg).T @ u_g[leg]
+    return np.linalg.solve(mass_matrix(husky), rhs)
+
+
+# --------------------------------------------------------------------------- conserved quantities
+def angular_momentum_world(x: np.ndarray, husky: HuskyParams) -> np.ndarray:
+    """Angular momentum about the CoM, world frame, ``R_B I w_B`` (3,) [kg m^2/s]."""
+    return kin.rotation(x) @ (husky.inertia * x[S.OMEGA])
+
+
+def rotational_kinetic_energy(x: np.ndarray, husky: HuskyParams) -> float:
+    """``w^T I w / 2`` [J]."""
+    w = x[S.OMEGA]
+    return 0.5 * float(w @ (husky.inertia * w))

@@ -1,0 +1,273 @@
+"""The Husky Reduced Order Model as one object: :class:`HROM`.
+
+``HROM(husky, ground, backend)`` bundles the parameters with the equations of
+motion, the RK4 step, the foot kinematics, the ground model and inverse
+kinematics. Two backends compute the same thing:
+
+* ``"fast"`` (default): numba kernels of :mod:`plant.fast`;
+* ``"reference"``: the readable NumPy modules (:mod:`plant.kinematics`,
+  :mod:`plant.ground`, :mod:`plant.dynamics`, :mod:`plant.integrate`).
+
+The tests hold them equal to 1e-12. Every public method validates its input
+and raises :class:`~plant.exceptions.InputError` (or :class:`ShapeError`)
+naming the argument; :meth:`HROM.step_into` is the documented unchecked
+in-place variant for inner loops.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import dynamics
+from . import integrate
+from . import kinematics as kin
+from . import state as S
+from . import validation as check
+from .exceptions import InputError, ShapeError, UnknownNameError
+from .params import GroundParams, HuskyParams
+
+BACKENDS = ("fast", "reference")
+
+_F64 = np.dtype(np.float64)
+
+
+class HROM:
+    """Husky Reduced Order Model plant.
+
+    Parameters
+    ----------
+    husky : HuskyParams, optional
+        Body and leg geometry (default ``HuskyParams()``).
+    ground : GroundParams, optional
+        Ground model (default ``GroundParams()``).
+    backend : {"fast", "reference"}
+        ``"fast"``: numba kernels (first use compiles or loads them from the cache);
+        ``"reference"``: plain NumPy.
+
+    Notes
+    -----
+    State layout: :mod:`plant.state` (42 entries, ``R_B`` row-major, ``w_B`` in the body frame).
+    Input ``u_L`` (12,): joint accelerations ``[phidd(4), gammadd(4), rdd(4)]``.
+    """
+
+    def __init__(self, husky: HuskyParams | None = None, ground: GroundParams | None = None,
+                 backend: str = "fast") -> None:
+        if husky is None:
+            husky = HuskyParams()
+        if ground is None:
+            ground = GroundParams()
+        if not isinstance(husky, HuskyParams):
+            raise InputError("husky", husky, "a HuskyParams instance")
+        if not isinstance(ground, GroundParams):
+            raise InputError("ground", ground, "a GroundParams instance")
+        if backend not in BACKENDS:
+            raise UnknownNameError("backend", backend, BACKENDS)
+        self.husky = husky
+        self.ground = ground
+        self.backend = backend
+        self._fast = None
+        if backend == "fast":
+            from . import fast
+
+            self._fast = fast
+            self.body_array, self.ground_array = fast.pack_params(husky, ground)
+            self._work = np.empty((5, S.STATE_SIZE))
+
+    def __repr__(self) -> str:
+        return f"HROM(husky={self.husky!r}, ground={self.ground!r}, backend={self.backend!r})"
+
+    # ------------------------------------------------------------------ input checks
+    @staticmethod
+    def _vector(field: str, value, size: int) -> np.ndarray:
+        # Cheap path for the common case (a float64 ndarray of the right shape); finiteness is
+        # checked by the caller (inside the kernel for the fast backend).
+        if type(value) is np.ndarray and value.dtype == _F64 and value.shape == (size,):
+            return value
+        return check.array(field, value, (size,))
+
+    @staticmethod
+    def _raise_non_finite(field: str, arr: np.ndarray) -> None:
+        bad = int(np.argwhere(~np.isfinite(arr))[0][0])
+        raise InputError(f"{field}[{bad}]", float(arr[bad]), "a finite real number")
+
+    @staticmethod
+    def _dt(dt) -> float:
+        if type(dt) is float and dt > 0.0 and dt < math.inf:
+            return dt
+        return check.positive("dt", dt, "s")
+
+    def _state(self, x) -> np.ndarray:
+        x = self._vector("x", x, S.STATE_SIZE)
+        if not np.isfinite(x).all():
+            self._raise_non_finite("x", x)
+        return x
+
+    def _input(self, u_L) -> np.ndarray:
+        if u_L is None:
+            return np.zeros(S.INPUT_SIZE)
+        u_L = self._vector("u_L", u_L, S.INPUT_SIZE)
+        if not np.isfinite(u_L).all():
+            self._raise_non_finite("u_L", u_L)
+        return u_L
+
+    # ------------------------------------------------------------------ dynamics
+    def derivative(self, x, u_L=None) -> np.ndarray:
+        """``xdot = f(x, u_L, u_g(x))`` (42,), with the ground forces of the ground model.
+
+        Parameters
+        ----------
+        x : array_like (42,)
+            State.
+        u_L : array_like (12,), optional
+            Joint accelerations [rad/s^2, m/s^2]; zero if omitted.
+        """
+        x = self._state(x)
+        u_L = self._input(u_L)
+        if self._fast is None:
+            return dynamics.derivative(x, u_L, self.husky, self.ground)
+        out = np.empty(S.STATE_SIZE)
+        self._fast.derivative_into(x, u_L, self.body_array, self.ground_array, out)
+        return out
+
+    def step(self, x, u_L, dt: float) -> np.ndarray:
+        """One RK4 step (``u_L`` held) plus re-orthonormalisation of ``R_B``; returns a new state (42,).
+
+        Parameters
+        ----------
+        x : array_like (42,)
+            State at the start of the step; must be finite.
+        u_L : array_like (12,) or None
+            Joint accelerations over the step [rad/s^2, m/s^2]; None means zero.
+        dt : float
+            Step [s], finite and > 0.
+
+        Raises
+        ------
+        InputError, ShapeError
+            On a wrong shape, a non-finite entry (the message names it) or ``dt <= 0``.
+        """
+        dt = self._dt(dt)
+        if self._fast is None:
+            return integrate.rk4_step(self._state(x), self._input(u_L), dt, self.husky, self.ground)
+        x = self._vector("x", x, S.STATE_SIZE)
+        u_L = self._zeros_input if u_L is None else self._vector("u_L", u_L, S.INPUT_SIZE)
+        out = np.empty(S.STATE_SIZE)
+        status = self._fast.checked_rk4_step_into(x, u_L, dt, self.body_array, self.ground_array, self._work, out)
+        if status != 0:
+            self._raise_non_finite("x" if status == 1 else "u_L", x if status == 1 else u_L)
+        return out
+
+    _zeros_input = np.zeros(S.INPUT_SIZE)
+    _zeros_input.setflags(write=False)
+
+    def step_into(self, x: np.ndarray, u_L: np.ndarray, dt: float, out: np.ndarray) -> None:
+        """Unchecked in-place RK4 step: writes the next state into ``out`` (may be ``x`` itself).
+
+        For inner loops that have validated their data once. ``x``, ``out`` must be C-contiguous
+        float64 arrays of shape (42,), ``u_L`` of shape (12,), ``dt`` > 0. Nothing is checked;
+        bad input gives garbage (or a numba error), not a project exception.
+        """
+        if self._fast is None:
+            out[:] = integrate.rk4_step(x, u_L, dt, self.husky, self.ground)
+        else:
+            self._fast.rk4_step_into(x, u_L, dt, self.body_array, self.ground_array, self._work, out)
+
+    def simulate(self, x0, u_L, dt: float, n_steps: int) -> np.ndarray:
+        """Integrate ``n_steps`` steps from ``x0`` with constant ``u_L``; returns (n_steps + 1, 42)."""
+        x = np.array(self._state(x0), dtype=float)
+        u_L = np.ascontiguousarray(self._input(u_L))
+        dt = self._dt(dt)
+        if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
+            raise InputError("n_steps", n_steps, "an integer >= 0")
+        traj = np.empty((int(n_steps) + 1, S.STATE_SIZE))
+        traj[0] = x
+        for k in range(int(n_steps)):
+            self.step_into(traj[k], u_L, dt, traj[k + 1])
+        return traj
+
+    # ------------------------------------------------------------------ kinematics and ground
+    def foot_positions(self, x) -> np.ndarray:
+        """Foot positions, world frame (4, 3) [m]."""
+        x = self._state(x)
+        if self._fast is None:
+            return kin.foot_positions(x, self.husky)
+        out = np.empty((4, 3))
+        self._fast.foot_positions(x, self.body_array, out)
+        return out
+
+    def foot_velocities(self, x) -> np.ndarray:
+        """Foot velocities, world frame (4, 3) [m/s]."""
+        x = self._state(x)
+        if self._fast is None:
+            return kin.foot_velocities(x, self.husky)
+        out = np.empty((4, 3))
+        self._fast.foot_velocities(x, self.body_array, out)
+        return out
+
+    def ground_forces(self, x) -> np.ndarray:
+        """Ground reaction force on each foot, world frame (4, 3) [N]."""
+        x = self._state(x)
+        if self._fast is None:
+            return dynamics.ground_forces(x, self.husky, self.ground)
+        out = np.empty((4, 3))
+        self._fast.ground_forces(x, self.body_array, self.ground_array, out)
+        return out
+
+    def standing_state(self, height: float | None = None, *, preload: bool = False) -> np.ndarray:
+        """A state at rest, level (``R_B = I``), with the feet straight under the hips.
+
+        Parameters
+        ----------
+        height : float, optional
+            Body CoM height above the ground [m]; default ``husky.leg_length``.
+        preload : bool
+            False: feet exactly on the surface (zero ground force; the body then sinks to the
+            static penetration). True: the legs are longer by ``weight / (4 k_gz)`` so each foot
+            already carries a quarter of the weight (an equilibrium when the hips are symmetric
+            about the CoM, as in the defaults).
+
+        Returns
+        -------
+        ndarray (42,)
+        """
+        height = self.husky.leg_length if height is None else check.positive("height", height, "m")
+        hips = self.husky.hip_offsets
+        depth = self.husky.weight_N / (4.0 * self.ground.k_gz) if preload else 0.0
+        leg = height + hips[:, 2] + depth
+        if np.any(leg <= kin.MIN_LEG_LENGTH_M):
+            raise InputError("height", height, f"a height above every hip (hip z offsets {hips[:, 2].tolist()} m)")
+        x = np.zeros(S.STATE_SIZE)
+        x[S.LENGTH] = leg
+        x[S.ROTATION] = np.eye(3).ravel()
+        x[S.POSITION] = [0.0, 0.0, height]
+        return x
+
+    # ------------------------------------------------------------------ inverse kinematics
+    def leg_ik(self, feet_body, feet_body_rate=None) -> tuple[np.ndarray, np.ndarray]:
+        """Joint values and rates placing the feet at body-frame positions.
+
+        Parameters
+        ----------
+        feet_body : array_like (4, 3)
+            Foot positions relative to the CoM in the body frame (``l_h + l_f``) [m].
+        feet_body_rate : array_like (4, 3), optional
+            Their rates relative to the body, in the body frame [m/s]; zero if omitted.
+
+        Returns
+        -------
+        q_L : ndarray (12,)
+            ``[phi(4), gamma(4), r(4)]`` [rad, rad, m] (the state's first 12 entries).
+        qd_L : ndarray (12,)
+            ``[phid(4), gammad(4), rd(4)]`` [rad/s, rad/s, m/s] (the next 12).
+        """
+        return kin.joints_from_feet_body(feet_body, self.husky, feet_body_rate)
+
+    def feet_body(self, x) -> np.ndarray:
+        """Feet relative to the CoM in the body frame, ``l_h + l_f`` (4, 3) [m]."""
+        return kin.foot_vectors_body(self._state(x), self.husky)
+
+    def rotation(self, x) -> np.ndarray:
+        """``R_B`` (3, 3), body to world."""
+        return kin.rotation(self._state(x)).copy()
