@@ -1,0 +1,466 @@
+"""Results storage: the summary table (schema declared up front), atomic writes, logs and metadata.
+
+In the manner of qpbenchmark's ``results.py``: the table's columns are declared
+here once (:data:`SUMMARY_COLUMNS`), a row is identified by its key columns
+(the enforcer label, plus the swept parameters in a sweep), and
+:meth:`ResultsTable.update` replaces the row with the same key, so running a
+case twice leaves one row (idempotent updates).
+
+Every file is written atomically: to a temporary file in the same directory,
+then :func:`os.replace` into place, so a crash leaves the previous file intact.
+A whole comparison directory is staged beside its target and swapped in by
+:func:`atomic_directory`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import json
+import math
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from importlib import metadata as _importlib_metadata
+from pathlib import Path
+from typing import Any, Iterable, Iterator, Mapping
+
+import numpy as np
+import pandas as pd
+
+from plant.exceptions import GrfbenchError, InputError
+
+from .schema import check_log
+
+#: Marker file that identifies a directory written by grfbench (safe to replace wholesale).
+METADATA_FILE = "metadata.json"
+
+
+@dataclass(frozen=True)
+class SummaryColumn:
+    """One column of the summary table: name, pandas dtype, unit and meaning."""
+
+    name: str
+    dtype: str
+    unit: str
+    description: str
+
+
+#: The per-run metrics, in the order of the issue text (the harness's ``Result.summary`` keys).
+METRIC_COLUMNS: tuple[SummaryColumn, ...] = (
+    SummaryColumn("fell", "boolean", "-", "body height or tilt left its bounds"),
+    SummaryColumn("distance_m", "float64", "m", "forward distance travelled"),
+    SummaryColumn("mean_speed_mps", "float64", "m/s", "mean forward speed"),
+    SummaryColumn("speed_rmse_mps", "float64", "m/s", "RMS forward speed error vs the target"),
+    SummaryColumn("model_violation_steps", "Int64", "-", "control steps with h_w < 0 (TIP model constraint at the command)"),
+    SummaryColumn("model_violation_max_N", "float64", "N", "largest model constraint violation, max(0, -h_w)"),
+    SummaryColumn("actual_violation_steps", "Int64", "-", "control steps where an actual stance GRF leaves the friction pyramid"),
+    SummaryColumn("actual_violation_max_N", "float64", "N", "largest actual violation"),
+    SummaryColumn("slip_distance_m", "float64", "m", "stance-foot slip distance"),
+    SummaryColumn("compute_median_us", "float64", "us", "in-loop enforcer call time, median"),
+    SummaryColumn("compute_p95_us", "float64", "us", "in-loop enforcer call time, 95th percentile"),
+    SummaryColumn("compute_p99_us", "float64", "us", "in-loop enforcer call time, 99th percentile"),
+    SummaryColumn("compute_max_us", "float64", "us", "in-loop enforcer call time, maximum"),
+    SummaryColumn("solver_internal_median_us", "float64", "us", "solver-reported time, median (NaN where not reported)"),
+    SummaryColumn("fallbacks", "Int64", "-", "control steps that used a fallback command"),
+    SummaryColumn("loop_steps_per_s", "float64", "1/s", "whole closed-loop steps per wall-clock second"),
+    SummaryColumn("realtime_factor", "float64", "-", "simulated time / wall-clock time"),
+)
+
+#: Columns every row has before the metrics.
+STATUS_COLUMNS: tuple[SummaryColumn, ...] = (
+    SummaryColumn("enforcer", "string", "-", "enforcer label (registry name, ':solver' if one was chosen)"),
+    SummaryColumn("status", "string", "-", "'ok', or 'failed' when the run raised (see error)"),
+    SummaryColumn("error", "string", "-", "the error of a failed run ('' when ok)"),
+    SummaryColumn("wall_time_s", "float64", "s", "wall-clock time of the whole run"),
+)
+
+SUMMARY_COLUMNS: tuple[SummaryColumn, ...] = STATUS_COLUMNS + METRIC_COLUMNS
+METRIC_NAMES: tuple[str, ...] = tuple(c.name for c in METRIC_COLUMNS)
+SUMMARY_NAMES: tuple[str, ...] = tuple(c.name for c in SUMMARY_COLUMNS)
+
+
+class ResultsTable:
+    """The summary table: one row per key (enforcer, plus any parameter columns), declared schema.
+
+    Parameters
+    ----------
+    parameter_columns : sequence of str
+        Extra key columns placed after ``enforcer`` (the swept parameters of a sweep), float64.
+    """
+
+    def __init__(self, parameter_columns: Iterable[str] = ()) -> None:
+        self.parameter_columns: tuple[str, ...] = tuple(parameter_columns)
+        for name in self.parameter_columns:
+            if name in SUMMARY_NAMES:
+                raise InputError("parameter_columns", name, f"a name not already a summary column ({', '.join(SUMMARY_NAMES)})")
+        self.key_columns: tuple[str, ...] = ("enforcer",) + self.parameter_columns
+        self._rows: dict[tuple, dict[str, Any]] = {}
+
+    # ----------------------------------------------------------------- schema
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """All column names, in order: enforcer, parameters, status columns, metrics."""
+        return ("enforcer",) + self.parameter_columns + SUMMARY_NAMES[1:]
+
+    @property
+    def dtypes(self) -> dict[str, str]:
+        """Column name -> pandas dtype."""
+        out = {c.name: c.dtype for c in SUMMARY_COLUMNS}
+        out.update({name: "float64" for name in self.parameter_columns})
+        return {name: out[name] for name in self.columns}
+
+    # ---------------------------------------------------------------- updates
+    def update(
+        self,
+        enforcer: str,
+        summary: Mapping[str, Any] | None = None,
+        *,
+        parameters: Mapping[str, float] | None = None,
+        status: str = "ok",
+        error: str = "",
+        wall_time_s: float = float("nan"),
+    ) -> None:
+        """Insert or replace the row of ``(enforcer, parameters)``.
+
+        Metrics missing from ``summary`` (e.g. a failed run) are left empty (NA);
+        keys of ``summary`` that are not declared metrics are ignored.
+        """
+        if not isinstance(enforcer, str) or not enforcer:
+            raise InputError("enforcer", enforcer, "a non-empty string")
+        parameters = dict(parameters or {})
+        if set(parameters) != set(self.parameter_columns):
+            raise InputError("parameters", sorted(parameters), f"exactly the keys {list(self.parameter_columns)}")
+        row: dict[str, Any] = {"enforcer": enforcer}
+        for name in self.parameter_columns:
+            row[name] = float(parameters[name])
+        row["status"] = str(status)
+        row["error"] = _one_line(str(error))
+        row["wall_time_s"] = float(wall_time_s)
+        summary = summary or {}
+        for name in METRIC_NAMES:
+            row[name] = _plain(summary.get(name))
+        self._rows[self._key(row)] = row
+
+    def _key(self, row: Mapping[str, Any]) -> tuple:
+        return tuple(row[name] for name in self.key_columns)
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    # ------------------------------------------------------------ conversions
+    def to_frame(self) -> pd.DataFrame:
+        """The table as a DataFrame with the declared columns and dtypes, sorted by key."""
+        rows = [self._rows[k] for k in sorted(self._rows, key=_sort_key)]
+        frame = pd.DataFrame(rows, columns=list(self.columns))
+        return _coerce(frame, self.dtypes)
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the table as CSV, atomically."""
+        atomic_write_text(path, self.to_frame().to_csv(index=False))
+
+    @classmethod
+    def from_frame(cls, frame: pd.DataFrame) -> "ResultsTable":
+        """Rebuild a table from a DataFrame (e.g. read from CSV); raises :class:`ResultsSchemaError` on a bad header."""
+        names = list(frame.columns)
+        missing = [n for n in SUMMARY_NAMES if n not in names]
+        if missing:
+            raise ResultsSchemaError(f"summary table misses the declared columns {missing}")
+        parameters = [n for n in names if n not in SUMMARY_NAMES]
+        table = cls(parameters)
+        frame = _coerce(frame[list(table.columns)], table.dtypes)
+        for record in frame.to_dict("records"):
+            row = {name: _plain(record[name]) for name in table.columns}
+            row["error"] = "" if row["error"] is None else row["error"]
+            table._rows[table._key(row)] = row
+        return table
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "ResultsTable":
+        """Read a table written by :meth:`save`."""
+        try:
+            frame = pd.read_csv(path, keep_default_na=True, dtype={"error": "string", "enforcer": "string", "status": "string"})
+        except FileNotFoundError:
+            raise InputError("summary", str(path), "an existing summary.csv") from None
+        return cls.from_frame(frame)
+
+
+class ResultsSchemaError(GrfbenchError, ValueError):
+    """A stored summary table does not have the declared columns."""
+
+
+def _one_line(text: str, limit: int = 300) -> str:
+    line = " ".join(text.split())
+    return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
+def _plain(value: Any) -> Any:
+    """NumPy scalars -> Python scalars; NaN/NA/None -> None."""
+    if value is None or value is pd.NA:
+        return None
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    return value
+
+
+def _sort_key(key: tuple) -> tuple:
+    return tuple((0, v) if isinstance(v, (int, float)) else (1, str(v)) for v in key)
+
+
+def _coerce(frame: pd.DataFrame, dtypes: Mapping[str, str]) -> pd.DataFrame:
+    out = frame.copy()
+    for name, dtype in dtypes.items():
+        col = out[name]
+        if dtype == "boolean":
+            col = col.map(lambda v: pd.NA if _plain(v) is None else (str(v).strip().lower() in ("true", "1")))
+        elif dtype == "Int64":
+            col = pd.to_numeric(col, errors="coerce").round()
+        elif dtype == "float64":
+            col = pd.to_numeric(col, errors="coerce")
+        elif dtype == "string":
+            col = col.map(lambda v: pd.NA if _plain(v) is None else str(v))
+        out[name] = col.astype(dtype)
+    out["error"] = out["error"].fillna("")
+    return out
+
+
+# ---------------------------------------------------------------- atomic writes
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` via a temporary file in the same directory and :func:`os.replace`."""
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
+    """Write ``obj`` as indented JSON atomically (NaN written as null)."""
+    atomic_write_text(path, json.dumps(_json_safe(obj), indent=2, sort_keys=True) + "\n")
+
+
+def _json_safe(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {str(k): _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _json_safe(obj.tolist())
+    value = _plain(obj)
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    return str(value)
+
+
+def check_writable_dir(path: str | os.PathLike, field: str = "--out") -> Path:
+    """Return ``path`` as a Path after checking a directory can be created there and written.
+
+    Raises
+    ------
+    InputError
+        Naming ``field`` when the directory (or its parent) cannot be created or written,
+        or when it is an existing file.
+    """
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise InputError(field, str(path), "a directory path (this is an existing file)")
+    probe_dir = target if target.exists() else target.parent
+    try:
+        probe_dir.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".grfbench-write-test.", dir=probe_dir)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(field, str(path), f"a writable directory ({exc.strerror or exc})") from None
+    return target
+
+
+def is_grfbench_output(path: Path) -> bool:
+    """True if ``path`` is a directory grfbench wrote (it holds ``metadata.json``) or an empty one."""
+    return path.is_dir() and ((path / METADATA_FILE).is_file() or not any(path.iterdir()))
+
+
+@contextlib.contextmanager
+def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
+    """Stage a whole output directory beside ``path`` and swap it into place on success.
+
+    Yields the staging directory. If the body raises, the staging directory is
+    removed and ``path`` is untouched. On success, an existing ``path`` is moved
+    aside, the staging directory renamed to ``path`` and the old one deleted. An
+    existing ``path`` must be a previous grfbench output (it holds
+    ``metadata.json``) or empty, so that a directory of other files is never replaced.
+    """
+    target = Path(path)
+    if target.exists() and not is_grfbench_output(target):
+        raise InputError(
+            "--out", str(path), "a new directory, an empty one or a previous grfbench output (metadata.json); this one holds other files"
+        )
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.staging-", dir=target.parent))
+    try:
+        yield staging
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    old = None
+    if target.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
+        os.rmdir(old)
+        os.replace(target, old)
+    os.replace(staging, target)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def replace_subdirectory(staging: Path, target: Path) -> None:
+    """Swap the finished directory ``staging`` in for ``target`` (both in the same parent)."""
+    old = None
+    if target.exists():
+        old = target.with_name(f".{target.name}.old-{os.getpid()}")
+        shutil.rmtree(old, ignore_errors=True)
+        os.replace(target, old)
+    os.replace(staging, target)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+# ------------------------------------------------------------------------- logs
+def write_log(log: pd.DataFrame, path: str | os.PathLike) -> None:
+    """Check ``log`` against :mod:`bench.schema` and write it as parquet, atomically."""
+    check_log(log)
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    try:
+        log.to_parquet(tmp, index=False)
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def read_log(path: str | os.PathLike) -> pd.DataFrame:
+    """Read a parquet log and check it against the schema (raises :class:`bench.schema.LogSchemaError`)."""
+    log = pd.read_parquet(path)
+    check_log(log)
+    return log
+
+
+# --------------------------------------------------------------------- metadata
+#: Packages whose versions go into every result's metadata.
+METADATA_PACKAGES: tuple[str, ...] = (
+    "grfbench",
+    "numpy",
+    "scipy",
+    "numba",
+    "osqp",
+    "qpsolvers",
+    "daqp",
+    "quadprog",
+    "clarabel",
+    "casadi",
+    "pandas",
+    "pyarrow",
+    "matplotlib",
+)
+
+
+def package_versions(names: Iterable[str] = METADATA_PACKAGES) -> dict[str, str]:
+    """Installed version of each package ('not installed' when missing)."""
+    out = {}
+    for name in names:
+        try:
+            out[name] = _importlib_metadata.version(name)
+        except _importlib_metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def cpu_name() -> str:
+    """The CPU model name (from /proc/cpuinfo on Linux, else :func:`platform.processor`)."""
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine() or "unknown"
+
+
+def git_revision(repo_dir: str | os.PathLike | None = None) -> str:
+    """``git describe``-like revision of the source tree: commit hash, '+dirty' if modified; 'unknown' outside git."""
+    where = Path(repo_dir) if repo_dir is not None else Path(__file__).resolve().parent.parent
+    try:
+        rev = subprocess.run(
+            ["git", "rev-parse", "--short=12", "HEAD"], cwd=where, capture_output=True, text=True, timeout=5, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=where, capture_output=True, text=True, timeout=5
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return rev + ("+dirty" if dirty else "")
+
+
+def collect_metadata(*, scenario_name: str = "", scenario_text: str = "", extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Everything needed to say what produced a result.
+
+    Returns
+    -------
+    dict
+        ``date_utc`` (ISO 8601), ``grfbench_version``, ``git_revision``, ``python``, ``platform``,
+        ``cpu``, ``cpu_count``, ``packages`` (name -> version), ``scenario`` (name),
+        ``scenario_toml`` (the scenario file's text) and any ``extra`` items.
+    """
+    versions = package_versions()
+    if versions["grfbench"] == "not installed":
+        versions["grfbench"] = _source_version()
+    meta: dict[str, Any] = {
+        "date_utc": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
+        "grfbench_version": versions.pop("grfbench"),
+        "git_revision": git_revision(),
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "cpu": cpu_name(),
+        "cpu_count": os.cpu_count(),
+        "packages": versions,
+        "scenario": scenario_name,
+        "scenario_toml": scenario_text,
+    }
+    meta.update(dict(extra or {}))
+    return meta
+
+
+def _source_version() -> str:
+    """The version in the source tree's pyproject.toml (when grfbench is run without being installed)."""
+    import tomllib
+
+    with contextlib.suppress(OSError, tomllib.TOMLDecodeError, KeyError):
+        pyproject = Path(__file__).resolve().parent.parent / "pyproject.toml"
+        return str(tomllib.loads(pyproject.read_text())["project"]["version"]) + " (source tree)"
+    return "unknown"
+
+
+def read_metadata(directory: str | os.PathLike) -> dict[str, Any]:
+    """Read ``metadata.json`` of a result directory (empty dict if absent)."""
+    path = Path(directory) / METADATA_FILE
+    if not path.is_file():
+        return {}
+    return json.loads(path.read_text())
