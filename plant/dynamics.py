@@ -110,3 +110,37 @@ def rotational_kinetic_energy(x: np.ndarray, husky: HuskyParams) -> float:
     """``w^T I w / 2`` [J]."""
     w = x[S.OMEGA]
     return 0.5 * float(w @ (husky.inertia * w))
+
+
+# --------------------------------------------------------------------------- friction stiffness (docs/plant.md)
+RK4_REAL_STABILITY_LIMIT = 2.785293563405282
+"""``|z|`` where classical RK4's stability interval on the negative real axis ends: ``|R(-z)| = 1``."""
+
+
+def foot_mobility(x: np.ndarray, husky: HuskyParams, leg: int) -> np.ndarray:
+    """Mobility of the free body at one foot, world frame (3, 3) [1/kg].
+
+    The foot acceleration caused by a force ``F`` at the foot (legs held, no other force) is
+    ``G F`` with ``G = I_3 / m + R_B [l]x^T I_B^{-1} [l]x R_B^T``, ``l = l_hi + l_fi``.
+    ``1 / lambda_max`` of its horizontal block is the smallest effective mass a horizontal
+    friction force at that foot acts on.
+    """
+    R = kin.rotation(x)
+    lever = skew(kin.foot_vectors_body(x, husky)[leg])
+    return np.eye(3) / husky.mass + R @ lever.T @ np.diag(1.0 / husky.inertia) @ lever @ R.T
+
+
+def min_stable_v_eps(x: np.ndarray, husky: HuskyParams, mu_s: float, load_N: float, dt_s: float,
+                     leg: int | None = None) -> float:
+    """Smallest ``v_eps`` [m/s] for which RK4 at ``dt_s`` is stable on the stick-phase friction mode.
+
+    Near zero slip, ``-s u_z tanh(v / v_eps)`` is a damper of coefficient ``mu_s u_z / v_eps``
+    acting on the horizontal mobility ``G_xy`` of the foot (:func:`foot_mobility`); the mode's
+    eigenvalue is ``-mu_s u_z lambda_max(G_xy) / v_eps`` and RK4 needs
+    ``dt |lambda| <= RK4_REAL_STABILITY_LIMIT``. So
+    ``v_eps >= dt mu_s u_z lambda_max(G_xy) / 2.785``. One loaded foot at a time (``leg=None``: the
+    worst leg at ``x``); the tests check the bound against the eigenvalues of the full linearised plant.
+    """
+    legs = range(S.N_LEGS) if leg is None else (leg,)
+    lam = max(np.linalg.eigvalsh(foot_mobility(x, husky, i)[:2, :2])[-1] for i in legs)
+    return float(dt_s * mu_s * load_N * lam / RK4_REAL_STABILITY_LIMIT)

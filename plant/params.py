@@ -97,7 +97,12 @@ class GroundParams:
         Stribeck velocity [m/s]. Source: authors' code (1e-3).
     v_eps : float
         Width of the regularised sign, ``sgn(v) ~ tanh(v / v_eps)`` [m/s].
-        Project choice (not in the paper): see docs/plant.md for the value and why.
+        Project choice (not in the paper), 0.012 m/s: near zero slip the friction is a damper
+        ``mu_s u_z / v_eps`` on an effective foot mass of ~0.10 kg, and RK4 at dt = 1e-4 s needs
+        ``v_eps >= dt mu_s u_z lambda_max(G_xy) / 2.785`` = 8.7e-3 m/s for mu_s = 0.6 and the full
+        weight on one foot (``plant.dynamics.min_stable_v_eps``); 0.012 leaves a margin of 1.39 on
+        that load (dt |lambda| = 2.0). Cost: a foot held below the friction limit creeps at about
+        ``v_eps atanh(F / (mu_s u_z))``. See docs/plant.md.
     """
 
     k_gz: float = 8000.0
@@ -106,7 +111,7 @@ class GroundParams:
     mu_c: float | None = None
     mu_v: float = 0.85
     v_s: float = 1e-3
-    v_eps: float = 2e-3
+    v_eps: float = 0.012
 
     def __post_init__(self) -> None:
         k_gz = check.positive("GroundParams.k_gz", self.k_gz, "N/m")
