@@ -1,0 +1,561 @@
+"""Force-distribution QP enforcer (DESIGN.md section 6, ``qp``).
+
+Decision variables: the two stance GRF ``u = [u_1; u_2]`` (6,) [N]. The problem
+solved at every control step is
+
+.. code-block:: text
+
+    minimise    1/2 |u_1 + u_2 - F_des|^2 + 1/2 eps |u|^2        (+ 1/2 w |D u|^2 if soft)
+    subject to  D u = 0                                             (TIP distribution rows, if hard)
+                mu_s u_iz -+ u_ix >= 0,  mu_s u_iz -+ u_iy >= 0      (friction pyramid, i = 1, 2)
+                u_min <= u_iz <= u_max
+
+with ``F_des = m (K (x_r - x_p) - g)`` the net contact force the body PD asks
+for, ``eps`` a small regulariser and ``D`` (3, 6) the rows 3-5 of the TIP
+distribution matrix of :mod:`governors.tip` (divided by the support length so
+that every row has unit scale). The commanded acceleration is
+``a = (u_1 + u_2) / m + g``. With hard distribution rows the QP's forces are
+exactly the TIP split of ``a``, so the model constraint at the applied command
+``h_w`` equals the QP's own constraint values (up to the solver tolerance).
+
+Backends (``solver=``):
+
+* ``"osqp"`` (default): the ``osqp`` API directly, set up once per run with a
+  fixed (dense) sparsity pattern, warm-started, only ``q`` and the values of
+  the distribution rows (or of ``P`` when soft) updated per call.
+* ``"daqp_direct"``, ``"quadprog_direct"``: direct calls of those dual
+  active-set solvers (dense; no per-call wrapper work).
+* any solver of :mod:`qpsolvers` by its qpsolvers name (``"daqp"``,
+  ``"quadprog"``, ``"clarabel"``, ...) or as ``"qpsolvers:<name>"`` (the only
+  way to reach qpsolvers' OSQP: ``"qpsolvers:osqp"``).
+
+A solver failure (infeasible problem, iteration limit, singular support)
+never raises: the command falls back to the last good acceleration of the run,
+else to the unconstrained PD ``a = K (x_r - x_p)``, with ``fallback=True`` and
+a status that says why.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from plant import validation as check
+from plant.exceptions import InputError, UnknownNameError
+from plant.params import GRAVITY_MPS2
+
+from .base import Command, Observation
+from .tip import MIN_SUPPORT_LENGTH_M
+
+N_VAR = 6
+N_FACES = 8  # four pyramid faces per foot
+N_DIST = 3  # TIP distribution rows
+BIG_BOUND = 1e30  # "infinity" for daqp bounds (its DAQP_INF)
+INACCURATE_TOL_N = 1e-5
+"""Largest constraint violation [N] with which an OSQP "solved inaccurate" answer is still used."""
+
+_DIRECT = ("osqp", "daqp_direct", "quadprog_direct")
+_QPSOLVERS_PREFIX = "qpsolvers:"
+
+
+def _qpsolvers_names() -> list[str]:
+    try:
+        import qpsolvers
+    except ImportError:  # pragma: no cover - qpsolvers is a dependency
+        return []
+    return sorted(qpsolvers.available_solvers)
+
+
+def _direct_names() -> list[str]:
+    names = []
+    for name, module in (("osqp", "osqp"), ("daqp_direct", "daqp"), ("quadprog_direct", "quadprog")):
+        try:
+            __import__(module)
+        except ImportError:  # pragma: no cover
+            continue
+        names.append(name)
+    return names
+
+
+def available_solvers() -> list[str]:
+    """Solver names :class:`QpEnforcer` accepts on this machine.
+
+    Returns
+    -------
+    list of str
+        The direct backends (``osqp``, ``daqp_direct``, ``quadprog_direct``),
+        then every qpsolvers backend by its plain name (except ``osqp``, which
+        means the direct API) and as ``qpsolvers:<name>``.
+    """
+    qps = _qpsolvers_names()
+    return _direct_names() + [n for n in qps if n != "osqp"] + [_QPSOLVERS_PREFIX + n for n in qps]
+
+
+# --------------------------------------------------------------------------- problem pieces
+
+
+def face_rows(mu_s: float) -> np.ndarray:
+    """Friction-pyramid face rows ``G`` (8, 6): ``G u >= 0`` [-].
+
+    Rows 0-3 foot 1, rows 4-7 foot 2, each
+    ``[mu u_z - u_x, mu u_z + u_x, mu u_z - u_y, mu u_z + u_y]`` (the order of
+    :func:`governors.tip.friction_rows` without its normal-force row).
+    """
+    foot = np.array([[-1.0, 0.0, mu_s], [1.0, 0.0, mu_s], [0.0, -1.0, mu_s], [0.0, 1.0, mu_s]])
+    G = np.zeros((N_FACES, N_VAR))
+    G[0:4, 0:3] = foot
+    G[4:8, 3:6] = foot
+    return G
+
+
+def distribution_rows(p_com: np.ndarray, feet: np.ndarray, out: np.ndarray) -> bool:
+    """Write the TIP distribution rows ``D`` (3, 6) into ``out``; ``D u = 0`` [-].
+
+    Rows: ``s.(u_1 - u_2)``, ``(d_1 u_1z - d_2 u_2z) / L``, ``(d_1 e.u_1 - d_2 e.u_2) / L``
+    (rows 3-5 of :func:`governors.tip.distribution_matrix`, the last two divided by
+    the support length ``L``). Only the entries that can be non-zero are written.
+
+    Returns
+    -------
+    bool
+        False (and ``out`` untouched) if the support is singular (feet closer than
+        :data:`governors.tip.MIN_SUPPORT_LENGTH_M` horizontally).
+    """
+    dx = float(feet[0, 0] - feet[1, 0])
+    dy = float(feet[0, 1] - feet[1, 1])
+    length = math.hypot(dx, dy)
+    if not length > MIN_SUPPORT_LENGTH_M:
+        return False
+    sx, sy = dx / length, dy / length
+    ex, ey = -sy, sx
+    w1 = (sx * (float(feet[0, 0]) - float(p_com[0])) + sy * (float(feet[0, 1]) - float(p_com[1]))) / length
+    w2 = 1.0 - w1
+    out[0, 0], out[0, 1], out[0, 3], out[0, 4] = sx, sy, -sx, -sy
+    out[1, 2], out[1, 5] = w1, -w2
+    out[2, 0], out[2, 1], out[2, 3], out[2, 4] = w1 * ex, w1 * ey, -w2 * ex, -w2 * ey
+    return True
+
+
+def _status_name(text: str) -> str:
+    return str(text).strip().lower().replace(" ", "_")
+
+
+# --------------------------------------------------------------------------- backends
+#
+# Each backend solves the problem above for given distribution rows D (3, 6) and
+# desired net force F (3,) and returns (ok, u (6,), status, iterations, solver_time_us).
+
+
+class _Backend:
+    def __init__(self, soft: bool, regularization: float, weight: float) -> None:
+        self.soft = soft
+        self.regularization = regularization
+        self.weight = weight
+        self.mu_s = math.nan
+        self.u_min = math.nan
+        self.u_max = math.nan
+
+    def base_hessian(self) -> np.ndarray:
+        S = np.hstack((np.eye(3), np.eye(3)))
+        return S.T @ S + self.regularization * np.eye(N_VAR)
+
+    def setup(self, mu_s: float, u_min: float, u_max: float, D: np.ndarray) -> None:
+        self.mu_s, self.u_min, self.u_max = mu_s, u_min, u_max
+
+    def reset_warm_start(self) -> None:
+        """Forget the previous solution (new run)."""
+
+    def solve(self, D: np.ndarray, F: np.ndarray) -> tuple[bool, np.ndarray, str, int, float]:
+        raise NotImplementedError
+
+
+class _OsqpBackend(_Backend):
+    """The osqp API directly, fixed dense pattern, values updated per call."""
+
+    def __init__(self, soft, regularization, weight, eps_abs, eps_rel, max_iter, polish) -> None:
+        super().__init__(soft, regularization, weight)
+        self.settings = dict(
+            eps_abs=eps_abs, eps_rel=eps_rel, max_iter=max_iter, polishing=polish, warm_starting=True,
+            verbose=False, check_termination=5, adaptive_rho_interval=25,  # fixed interval: reproducible
+        )
+        self.solver = None
+        self.n_rows = N_FACES + 2 + (0 if soft else N_DIST)
+        self.q = np.zeros(N_VAR)
+        self.A = np.zeros((self.n_rows, N_VAR), order="F")  # column-major: ravel('F') is the CSC data
+        self.P = self.base_hessian()
+        self.iu = np.triu_indices(N_VAR)
+        # CSC order of an upper triangle stored column by column: (row <= col), col-major
+        cols, rows = np.meshgrid(np.arange(N_VAR), np.arange(N_VAR))
+        mask = rows <= cols
+        self.p_rows = rows.T[mask.T]
+        self.p_cols = cols.T[mask.T]
+
+    def _p_data(self, P: np.ndarray) -> np.ndarray:
+        return P[self.p_rows, self.p_cols]
+
+    def setup(self, mu_s, u_min, u_max, D) -> None:
+        import osqp
+        import scipy.sparse as sp
+
+        super().setup(mu_s, u_min, u_max, D)
+        self.A[:] = 0.0
+        self.A[0:N_FACES] = face_rows(mu_s)
+        self.A[N_FACES, 2] = 1.0
+        self.A[N_FACES + 1, 5] = 1.0
+        l = np.zeros(self.n_rows)
+        u = np.full(self.n_rows, np.inf)
+        l[N_FACES : N_FACES + 2] = u_min
+        u[N_FACES : N_FACES + 2] = u_max
+        if self.soft:
+            P = self.base_hessian() + self.weight * D.T @ D
+        else:
+            self.A[N_FACES + 2 :] = D
+            u[N_FACES + 2 :] = 0.0
+            P = self.P
+        n_a = self.n_rows * N_VAR
+        A_csc = sp.csc_matrix(
+            (self.A.ravel(order="F").copy(), np.tile(np.arange(self.n_rows), N_VAR), np.arange(0, n_a + 1, self.n_rows)),
+            shape=(self.n_rows, N_VAR),
+        )
+        n_p = len(self.p_rows)
+        indptr = np.concatenate(([0], np.cumsum(np.arange(1, N_VAR + 1))))
+        P_csc = sp.csc_matrix((self._p_data(P), self.p_rows.copy(), indptr), shape=(N_VAR, N_VAR))
+        assert_len = P_csc.nnz == n_p and A_csc.nnz == n_a  # explicit zeros kept
+        if not assert_len:  # pragma: no cover - scipy never drops explicit zeros given as data
+            raise RuntimeError("sparsity pattern lost explicit zeros")
+        self.solver = osqp.OSQP()
+        self.solver.setup(P_csc, self.q, A_csc, l, u, **self.settings)
+        # the compiled solver object the public wrapper drives; calling it directly skips the
+        # wrapper's per-call bookkeeping (a namespace of ~20 info fields, a derivative cache)
+        self.core = getattr(self.solver, "_solver", None)
+
+    def reset_warm_start(self) -> None:
+        if self.solver is not None:
+            self.solver.warm_start(x=np.zeros(N_VAR), y=np.zeros(self.n_rows))
+
+    def solve(self, D, F):
+        q = self.q
+        q[0:3] = F
+        q[3:6] = F
+        np.negative(q, out=q)
+        core = self.core
+        if self.soft:
+            Px = self._p_data(self.P + self.weight * (D.T @ D))
+            if core is not None:
+                core.update_data_vec(q=q, l=None, u=None)
+                core.update_data_mat(P_x=Px, P_i=None, A_x=None, A_i=None)
+            else:
+                self.solver.update(q=q, Px=Px)
+        else:
+            self.A[N_FACES + 2 :] = D
+            Ax = self.A.ravel(order="F")
+            if core is not None:
+                core.update_data_vec(q=q, l=None, u=None)
+                core.update_data_mat(P_x=None, P_i=None, A_x=Ax, A_i=None)
+            else:
+                self.solver.update(q=q, Ax=Ax)
+        if core is not None:
+            core.solve()
+            info = core.info
+            x = core.solution.x
+        else:
+            res = self.solver.solve(raise_error=False)
+            info, x = res.info, res.x
+        status_val = info.status_val
+        ok = status_val == 1  # OSQP_SOLVED
+        if status_val == 2:  # OSQP_SOLVED_INACCURATE (ill-conditioned, e.g. CoM next to a foot): keep if feasible
+            ok = self._feasible(x)
+        return ok, x, _status_name(info.status), int(info.iter), 1e6 * (info.solve_time + info.polish_time)
+
+    def _feasible(self, x: np.ndarray, tol_N: float = INACCURATE_TOL_N) -> bool:
+        """True if ``x`` satisfies every constraint row to ``tol_N``."""
+        Ax = self.A @ x
+        lo = np.zeros(self.n_rows)
+        hi = np.full(self.n_rows, np.inf)
+        lo[N_FACES : N_FACES + 2] = self.u_min
+        hi[N_FACES : N_FACES + 2] = self.u_max
+        hi[N_FACES + 2 :] = 0.0
+        return bool(np.all(Ax >= lo - tol_N) and np.all(Ax <= hi + tol_N))
+
+
+class _DaqpBackend(_Backend):
+    """Direct ``daqp.solve`` (dense dual active set), bounds on u_z as simple bounds."""
+
+    def __init__(self, soft, regularization, weight) -> None:
+        super().__init__(soft, regularization, weight)
+        import daqp
+
+        self.daqp = daqp
+        n_rows = N_FACES + (0 if soft else N_DIST)
+        self.A = np.zeros((n_rows, N_VAR))
+        self.bu = np.full(N_VAR + n_rows, BIG_BOUND)
+        self.bl = np.full(N_VAR + n_rows, -BIG_BOUND)
+        self.sense = np.zeros(N_VAR + n_rows, dtype=np.int32)
+        self.H = self.base_hessian()
+        self.f = np.zeros(N_VAR)
+        self.x_prev = None
+
+    def setup(self, mu_s, u_min, u_max, D) -> None:
+        super().setup(mu_s, u_min, u_max, D)
+        self.A[0:N_FACES] = face_rows(mu_s)
+        self.bl[[2, 5]] = u_min
+        self.bu[[2, 5]] = u_max
+        self.bl[N_VAR : N_VAR + N_FACES] = 0.0
+        if not self.soft:
+            self.bu[N_VAR + N_FACES :] = 0.0
+            self.bl[N_VAR + N_FACES :] = 0.0
+            self.sense[N_VAR + N_FACES :] = 5  # equality
+
+    def reset_warm_start(self) -> None:
+        self.x_prev = None
+
+    def solve(self, D, F):
+        f = self.f
+        f[0:3] = F
+        f[3:6] = F
+        np.negative(f, out=f)
+        if self.soft:
+            H = self.H + self.weight * (D.T @ D)
+        else:
+            H = self.H
+            self.A[N_FACES:] = D
+        sense = self.sense.copy()  # daqp writes the final active set into sense
+        x, _, exitflag, info = self.daqp.solve(H, f, self.A, self.bu, self.bl, sense)
+        ok = exitflag >= 1
+        status = "solved" if ok else {-1: "primal_infeasible", -2: "cycling", -3: "unbounded", -4: "iteration_limit",
+                                      -5: "nonconvex", -6: "initial_active_set_overdetermined"}.get(int(exitflag),
+                                                                                                f"exitflag_{exitflag}")
+        return ok, np.asarray(x), status, int(info.get("iterations", 0)), 1e6 * float(info.get("solve_time", math.nan))
+
+
+class _QuadprogBackend(_Backend):
+    """Direct ``quadprog.solve_qp`` (Goldfarb-Idnani dual active set)."""
+
+    def __init__(self, soft, regularization, weight) -> None:
+        super().__init__(soft, regularization, weight)
+        import quadprog
+
+        self.quadprog = quadprog
+        self.meq = 0 if soft else N_DIST
+        n_rows = self.meq + N_FACES + 4
+        self.Ct = np.zeros((n_rows, N_VAR))  # rows of C^T: C^T u >= b
+        self.b = np.zeros(n_rows)
+        self.G = self.base_hessian()
+        self.a = np.zeros(N_VAR)
+
+    def setup(self, mu_s, u_min, u_max, D) -> None:
+        super().setup(mu_s, u_min, u_max, D)
+        m = self.meq
+        self.Ct[m : m + N_FACES] = face_rows(mu_s)
+        k = m + N_FACES
+        self.Ct[k, 2] = 1.0
+        self.Ct[k + 1, 5] = 1.0
+        self.Ct[k + 2, 2] = -1.0
+        self.Ct[k + 3, 5] = -1.0
+        self.b[k : k + 2] = u_min
+        self.b[k + 2 : k + 4] = -u_max
+
+    def solve(self, D, F):
+        a = self.a
+        a[0:3] = F
+        a[3:6] = F
+        if self.soft:
+            G = self.G + self.weight * (D.T @ D)
+        else:
+            G = self.G
+            self.Ct[0:N_DIST] = D
+        try:
+            x, _, _, iters, _, _ = self.quadprog.solve_qp(G, a, self.Ct.T, self.b, self.meq)
+        except ValueError as err:
+            text = str(err)
+            status = "primal_infeasible" if "inconsistent" in text else _status_name(text)
+            return False, np.zeros(N_VAR), status, 0, math.nan
+        return True, x, "solved", int(iters[0]), math.nan
+
+
+class _QpsolversBackend(_Backend):
+    """Any qpsolvers backend, by name; dense matrices built per call, previous solution as initvals."""
+
+    def __init__(self, soft, regularization, weight, name: str) -> None:
+        super().__init__(soft, regularization, weight)
+        import qpsolvers
+
+        self.qpsolvers = qpsolvers
+        self.name = name
+        self.G = None
+        self.h = np.zeros(N_FACES)
+        self.lb = np.full(N_VAR, -np.inf)
+        self.ub = np.full(N_VAR, np.inf)
+        self.P0 = self.base_hessian()
+        self.x_prev = None
+        self.sparse = name in qpsolvers.sparse_solvers and name not in qpsolvers.dense_solvers
+        import scipy.sparse as sp
+
+        self.csc = sp.csc_matrix
+        # qpsolvers passes the solver's defaults; OSQP's (1e-3) are too loose for a 1e-4 N comparison
+        self.kwargs = dict(eps_abs=1e-7, eps_rel=1e-7, polish=True) if name == "osqp" else {}
+
+    def setup(self, mu_s, u_min, u_max, D) -> None:
+        super().setup(mu_s, u_min, u_max, D)
+        self.G = -face_rows(mu_s)
+        self.lb[[2, 5]] = u_min
+        self.ub[[2, 5]] = u_max
+
+    def reset_warm_start(self) -> None:
+        self.x_prev = None
+
+    def solve(self, D, F):
+        q = -np.concatenate((F, F))
+        P = self.P0 + self.weight * (D.T @ D) if self.soft else self.P0
+        G, A = self.G, (None if self.soft else D.copy())
+        if self.sparse:  # hand sparse backends CSC matrices (else qpsolvers converts and warns)
+            P, G = self.csc(P), self.csc(G)
+            A = None if A is None else self.csc(A)
+        b = None if A is None else np.zeros(N_DIST)
+        problem = self.qpsolvers.Problem(P, q, G, self.h, A, b, self.lb, self.ub)
+        try:
+            sol = self.qpsolvers.solve_problem(problem, solver=self.name, initvals=self.x_prev, **self.kwargs)
+        except Exception as err:  # a backend's own error type: reported, never raised in the loop
+            return False, np.zeros(N_VAR), _status_name(type(err).__name__), 0, math.nan
+        if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
+            return False, np.zeros(N_VAR), "not_found", 0, math.nan
+        self.x_prev = sol.x
+        return True, sol.x, "solved", 0, math.nan
+
+
+# --------------------------------------------------------------------------- the enforcer
+
+
+class QpEnforcer:
+    """Force-distribution QP on the two stance GRF (DESIGN.md section 6).
+
+    Parameters (keyword-only, all with defaults)
+    ----------
+    solver : str
+        Backend name, one of :func:`available_solvers` (default ``"osqp"``: the osqp API directly).
+    regularization : float
+        Weight ``eps`` of ``1/2 eps |u|^2`` relative to the force-tracking term [-] (> 0;
+        keeps the Hessian positive definite for the dual active-set solvers). Default 1e-6.
+    soft_distribution : bool
+        If True the TIP distribution rows are a penalty ``1/2 w |D u|^2`` instead of equalities.
+    distribution_weight : float
+        The penalty weight ``w`` [-] (> 0), used only when ``soft_distribution``. Default 1e3.
+    u_max : float
+        Largest normal force per stance foot [N] (> 0). Default 200 N, about 4.7 times the
+        body weight: it never binds in a trot, so the QP enforces the same rows as the ERG and
+        MPC unless lowered on purpose.
+    eps_abs, eps_rel : float
+        OSQP absolute and relative tolerances (> 0). Default 1e-6 each.
+    max_iter : int
+        OSQP iteration limit (>= 1). Default 4000.
+    polish : bool
+        OSQP solution polishing (an active-set refinement: accurate to ~1e-9 N). Default True.
+
+    Raises
+    ------
+    UnknownNameError
+        If ``solver`` is not one of :func:`available_solvers`.
+    InputError
+        If a numeric option is out of range.
+    """
+
+    name = "qp"
+
+    def __init__(
+        self,
+        *,
+        solver: str = "osqp",
+        regularization: float = 1e-6,
+        soft_distribution: bool = False,
+        distribution_weight: float = 1e3,
+        u_max: float = 200.0,
+        eps_abs: float = 1e-6,
+        eps_rel: float = 1e-6,
+        max_iter: int = 4000,
+        polish: bool = True,
+    ) -> None:
+        names = available_solvers()
+        if not isinstance(solver, str) or solver not in names:
+            raise UnknownNameError("QpEnforcer.solver", solver, names)
+        self.solver = solver
+        self.regularization = check.positive("QpEnforcer.regularization", regularization)
+        if not isinstance(soft_distribution, bool):
+            raise InputError("QpEnforcer.soft_distribution", soft_distribution, "True or False")
+        self.soft_distribution = soft_distribution
+        self.distribution_weight = check.positive("QpEnforcer.distribution_weight", distribution_weight)
+        self.u_max = check.positive("QpEnforcer.u_max", u_max, "N")
+        eps_abs = check.positive("QpEnforcer.eps_abs", eps_abs)
+        eps_rel = check.positive("QpEnforcer.eps_rel", eps_rel)
+        if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+            raise InputError("QpEnforcer.max_iter", max_iter, "an integer >= 1")
+        if not isinstance(polish, bool):
+            raise InputError("QpEnforcer.polish", polish, "True or False")
+        soft, reg, w = soft_distribution, self.regularization, self.distribution_weight
+        if solver == "osqp":
+            self._backend: _Backend = _OsqpBackend(soft, reg, w, eps_abs, eps_rel, int(max_iter), polish)
+        elif solver == "daqp_direct":
+            self._backend = _DaqpBackend(soft, reg, w)
+        elif solver == "quadprog_direct":
+            self._backend = _QuadprogBackend(soft, reg, w)
+        else:
+            name = solver[len(_QPSOLVERS_PREFIX) :] if solver.startswith(_QPSOLVERS_PREFIX) else solver
+            self._backend = _QpsolversBackend(soft, reg, w, name)
+        self._D = np.zeros((N_DIST, N_VAR))
+        self._F = np.zeros(3)
+        self._last_a: np.ndarray | None = None
+        self._bounds_status = ""
+        self._ready = False
+
+    # ------------------------------------------------------------------ protocol
+
+    def reset(self, obs: Observation) -> None:
+        """Set the solver up for a run (friction, u_min from ``obs``) and forget the last good command."""
+        mu_s = check.positive("Observation.mu_s", obs.mu_s)
+        u_min = check.non_negative("Observation.u_min", obs.u_min, "N")
+        check.positive("Observation.mass", obs.mass, "kg")
+        D = np.zeros((N_DIST, N_VAR))
+        if not distribution_rows(obs.x_p[0:3], obs.stance_feet, D):
+            D[0, 0], D[0, 3] = 1.0, -1.0  # placeholder values; the pattern is what setup needs
+            D[1, 2], D[1, 5] = 0.5, -0.5
+            D[2, 1], D[2, 4] = 0.5, -0.5
+        # OSQP refuses l > u at setup: an empty u_z range is reported as infeasible by the enforcer
+        self._bounds_status = (
+            f"primal_infeasible: u_min = {u_min} N > u_max = {self.u_max} N" if u_min > self.u_max else ""
+        )
+        self._backend.setup(mu_s, u_min, max(self.u_max, u_min), D)
+        self._backend.reset_warm_start()
+        self._last_a = None
+        self._ready = True
+
+    def command(self, obs: Observation) -> Command:
+        """Solve the QP for this step; on failure fall back (see the module docstring)."""
+        if not self._ready or obs.mu_s != self._backend.mu_s or obs.u_min != self._backend.u_min:
+            self.reset(obs)  # first call without reset, or the friction model changed
+        if self._bounds_status:
+            return self._fallback(obs, self._bounds_status, 0, math.nan)
+        x_p = obs.x_p
+        e = obs.x_r - x_p
+        mass = obs.mass
+        F = self._F
+        np.dot(obs.K, e, out=F)
+        F -= GRAVITY_MPS2
+        F *= mass
+        if not distribution_rows(x_p, obs.stance_feet, self._D):
+            return self._fallback(obs, "singular_support", 0, math.nan)
+        ok, u, status, iters, t_us = self._backend.solve(self._D, F)
+        if not ok:
+            return self._fallback(obs, status, iters, t_us)
+        a = (u[0:3] + u[3:6]) / mass + GRAVITY_MPS2
+        self._last_a = a
+        return Command(a=a, grf=u.reshape(2, 3).copy(), status=status, iterations=iters, solver_time_us=t_us)
+
+    # ------------------------------------------------------------------ helpers
+
+    def _fallback(self, obs: Observation, status: str, iters: int, t_us: float) -> Command:
+        if self._last_a is not None:
+            return Command(a=self._last_a.copy(), status=f"{status}; fallback: last good command",
+                           iterations=iters, solver_time_us=t_us, fallback=True)
+        a = obs.K @ (obs.x_r - obs.x_p)
+        return Command(a=a, status=f"{status}; fallback: unconstrained PD", iterations=iters,
+                       solver_time_us=t_us, fallback=True)
