@@ -1,0 +1,453 @@
+"""Explicit Reference Governor on the TIP friction constraints (paper Algorithm 1; DESIGN.md section 6).
+
+Two layers:
+
+* the **update law** as pure NumPy functions, the readable reference:
+  :func:`erg_rates` (the three terms ``v_r``, ``v_t``, ``v_n`` of Algorithm 1),
+  :func:`erg_update` (one forward-Euler step ``x_w + dt (v_r + v_t + v_n)``) and
+  :func:`recover_feasibility` (the closed-form correction of the ``erg_recover`` variant);
+* the **enforcers** :class:`ErgEnforcer` (``"erg"``, the literal algorithm) and
+  :class:`ErgRecoverEnforcer` (``"erg_recover"``, the literal update followed by the
+  feasibility-restoring correction). By default they run the compiled kernel of
+  :mod:`governors.erg_fast` (one numba call per control step, TIP rows included);
+  ``fast=False`` runs the NumPy reference path, which the tests compare against.
+
+Reading of Algorithm 1 (DESIGN.md section 6; see docs/erg.md for the eq. 17 disagreement):
+
+* ``h_r = J_r x_r + d_r``, ``h_w = J_r x_w + d_r``, ``e = x_r - x_w``;
+* ``v_r = alpha_r e``                       if ``min h_w >= 0`` or ``min h_r >= 0``;
+* ``v_t = alpha_t N N^T e``                 if ``min h_w >= 0`` and ``min h_r < 0``, with ``N`` an
+  orthonormal basis of ``null(C_r)``, ``C_r`` the rows of ``J_r`` where ``h_r < 0``;
+* ``v_n = +-alpha_n r r^T e``               if ``min h_w < 0`` and ``min h_r < 0``, with ``r`` the unit
+  row of ``J_r`` at ``k = argmin h_w``, sign ``+`` if ``h_r[k] >= h_w[k]`` else ``-``
+  (either sign makes ``h_w[k]`` increase).
+
+The enforcer applies ``a = K (x_w - x_p)`` with the *updated* ``x_w`` and keeps ``x_w`` across steps.
+The first ``x_w`` is the first target if that is feasible, else the plant state ``x_p`` (zero commanded
+acceleration: the static load, feasible whenever the CoM projects strictly between the stance feet).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from plant import validation as check
+from plant.exceptions import InputError, SingularSupportError
+from plant.params import GRAVITY_MPS2
+
+from . import tip
+from .base import Command, Observation
+
+RANK_RTOL = 1e-9
+"""Relative rank tolerance of the violated-row matrix ``C_r`` (singular values / residual norms) [-]."""
+
+RECOVER_MARGIN_N = 1e-9
+"""Constraint value the recovery lands on (a hair inside ``h >= 0``, above rounding of ~100 N values) [N]."""
+
+RECOVER_PROJECTIONS = 4
+"""Row projections the recovery tries before its guaranteed ray step [-]."""
+
+DEFAULT_ALPHA_R = 100.0
+"""Default ``alpha_r`` [1/s]: time constant 10 ms, 1 % of a gap left after 46 ms (0.18 of a 0.25 s phase)."""
+
+DEFAULT_ALPHA_T = 100.0
+"""Default ``alpha_t`` [1/s]: sliding along the boundary at ``alpha_r + alpha_t`` in the null space."""
+
+DEFAULT_ALPHA_N = 200.0
+"""Default ``alpha_n`` [1/s]: twice ``alpha_r`` so one step back undoes more than one step out."""
+
+STATUS_OK = 0
+STATUS_RECOVERED = 1
+STATUS_MODEL_INFEASIBLE = 2
+STATUS_SINGULAR_SUPPORT = 3
+STATUS_NAMES = ("ok", "recovered", "model_infeasible", "singular_support")
+"""Status strings of the ``Command``, indexed by the status codes above."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Reference update law (NumPy)
+# ---------------------------------------------------------------------------------------------
+
+
+def null_space_projector(C: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
+    """Orthogonal projector ``sum_k n_k n_k^T`` onto ``null(C)``, from an SVD (reference).
+
+    Parameters
+    ----------
+    C : ndarray (m, n)
+        Rows spanning the space to project out (``m`` may be 0).
+    rtol : float
+        Singular values ``<= rtol * s_max`` count as zero [-].
+
+    Returns
+    -------
+    ndarray (n, n)
+        ``N N^T`` with ``N`` an orthonormal basis of ``null(C)`` (the identity if ``C`` is empty or zero).
+    """
+    n = C.shape[1]
+    if C.shape[0] == 0:
+        return np.eye(n)
+    _, sing, vt = np.linalg.svd(C)
+    if sing.size == 0 or sing[0] == 0.0:
+        return np.eye(n)
+    rank = int(np.count_nonzero(sing > rtol * sing[0]))
+    basis = vt[rank:].T  # (n, n - rank), orthonormal columns n_k
+    return basis @ basis.T
+
+
+def erg_rates(
+    x_r: np.ndarray,
+    x_w: np.ndarray,
+    J_r: np.ndarray,
+    d_r: np.ndarray,
+    alpha_r: float,
+    alpha_t: float,
+    alpha_n: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The three terms of Algorithm 1, ``(v_r, v_t, v_n)``, each (6,) [m/s, m/s^2].
+
+    Parameters
+    ----------
+    x_r, x_w : ndarray (6,)
+        Target and applied reference ``[p, v]`` [m, m/s].
+    J_r : ndarray (10, 6)
+        Constraint rows ``h = J_r x + d_r`` [N/m, N s/m].
+    d_r : ndarray (10,)
+        Constraint offsets [N].
+    alpha_r, alpha_t, alpha_n : float
+        Gains of the three terms [1/s].
+    """
+    h_r = J_r @ x_r + d_r
+    h_w = J_r @ x_w + d_r
+    e = x_r - x_w
+    zero = np.zeros_like(e)
+    v_r, v_t, v_n = zero, zero, zero
+    feasible_w = h_w.min() >= 0.0
+    feasible_r = h_r.min() >= 0.0
+    if feasible_w or feasible_r:
+        v_r = alpha_r * e
+    if feasible_w and not feasible_r:
+        v_t = alpha_t * (null_space_projector(J_r[h_r < 0.0]) @ e)
+    if not feasible_w and not feasible_r:
+        k = int(np.argmin(h_w))
+        norm = float(np.linalg.norm(J_r[k]))
+        if norm > 0.0:
+            r = J_r[k] / norm
+            sign = 1.0 if h_r[k] >= h_w[k] else -1.0
+            v_n = sign * alpha_n * r * float(r @ e)
+    return v_r, v_t, v_n
+
+
+def erg_update(
+    x_r: np.ndarray,
+    x_w: np.ndarray,
+    J_r: np.ndarray,
+    d_r: np.ndarray,
+    dt: float,
+    alpha_r: float,
+    alpha_t: float,
+    alpha_n: float,
+) -> np.ndarray:
+    """One step of Algorithm 1: ``x_w + dt (v_r + v_t + v_n)`` (6,) [m, m/s] (pure; inputs untouched).
+
+    Parameters
+    ----------
+    x_r, x_w : ndarray (6,)
+        Target and current applied reference [m, m/s].
+    J_r : ndarray (10, 6)
+        Constraint rows at the current plant state.
+    d_r : ndarray (10,)
+        Constraint offsets [N].
+    dt : float
+        Control period [s].
+    alpha_r, alpha_t, alpha_n : float
+        Gains [1/s].
+    """
+    v_r, v_t, v_n = erg_rates(x_r, x_w, J_r, d_r, alpha_r, alpha_t, alpha_n)
+    return x_w + dt * (v_r + v_t + v_n)
+
+
+def interior_acceleration(p_com: np.ndarray, feet: np.ndarray, mass: float, u_min: float) -> np.ndarray | None:
+    """A body acceleration strictly inside the TIP constraints, or ``None`` if none exists [m/s^2].
+
+    ``a_c = [0, 0, a_z]`` loads both feet vertically only (the even/lever split of a vertical net
+    force has no horizontal part), so every friction face is ``mu u_iz > 0`` and only the
+    minimum-normal rows bind. ``a_z = 0`` (the static load) unless that leaves a foot below
+    ``2 u_min``; then the net vertical force is raised until the lighter foot carries ``2 u_min``.
+    No such point exists when the CoM does not project strictly between the feet.
+    """
+    s, _, d1, d2 = tip.support_geometry(p_com, feet)
+    length = d1 + d2
+    d_min = min(d1, d2)
+    if not d_min > 1e-9 * length:
+        return None
+    weight = mass * float(-GRAVITY_MPS2[2])
+    force_z = max(weight, 2.0 * u_min * length / d_min)
+    return np.array([0.0, 0.0, force_z / mass + float(GRAVITY_MPS2[2])])
+
+
+def recover_feasibility(
+    x_w: np.ndarray,
+    J_r: np.ndarray,
+    d_r: np.ndarray,
+    x_c: np.ndarray | None,
+    margin: float = RECOVER_MARGIN_N,
+    projections: int = RECOVER_PROJECTIONS,
+) -> tuple[np.ndarray, int]:
+    """Closed-form move of an infeasible ``x_w`` into ``{J_r x + d_r >= 0}`` (the ``erg_recover`` step).
+
+    1. up to ``projections`` times: project ``x_w`` onto the plane ``h_k = margin`` of the most violated
+       row ``k`` (``x_w += (margin - h_k) J_k / |J_k|^2``): a normal move that keeps the tangential part,
+       so the sliding fixed point stays the P = I projection of Algorithm 1;
+    2. if still infeasible (a vertex where the row projections zig-zag), the scalar-reference-governor
+       step toward the interior point ``x_c``: ``x_c + lam (x_w - x_c)`` with the largest ``lam`` in
+       [0, 1] that keeps every row ``>= margin`` (exact, one pass over the rows).
+
+    Parameters
+    ----------
+    x_w : ndarray (6,)
+        Applied reference after the Algorithm 1 update [m, m/s].
+    J_r, d_r : ndarray (10, 6), (10,)
+        Constraint rows and offsets.
+    x_c : ndarray (6,) or None
+        A point with every ``h > margin`` (``None``: the model has no feasible point; step 2 is skipped).
+    margin : float
+        Target constraint value of the corrected rows [N].
+    projections : int
+        Row projections of step 1.
+
+    Returns
+    -------
+    x_w : ndarray (6,)
+        The corrected applied reference (a copy; unchanged if it was feasible).
+    status : int
+        :data:`STATUS_OK` (nothing to do), :data:`STATUS_RECOVERED`, or :data:`STATUS_MODEL_INFEASIBLE`
+        (still infeasible: no interior point given).
+    """
+    x = np.array(x_w, dtype=float)
+    h = J_r @ x + d_r
+    if h.min() >= 0.0:
+        return x, STATUS_OK
+    for _ in range(projections):
+        k = int(np.argmin(h))
+        if h[k] >= 0.0:
+            return x, STATUS_RECOVERED
+        norm2 = float(J_r[k] @ J_r[k])
+        if norm2 == 0.0:
+            break
+        x = x + ((margin - h[k]) / norm2) * J_r[k]
+        h = J_r @ x + d_r
+    if h.min() >= 0.0:
+        return x, STATUS_RECOVERED
+    if x_c is None:
+        return x, STATUS_MODEL_INFEASIBLE
+    h_c = J_r @ x_c + d_r
+    if h_c.min() <= margin:
+        return x, STATUS_MODEL_INFEASIBLE
+    low = h < margin
+    lam = float(np.min((h_c[low] - margin) / (h_c[low] - h[low])))
+    return x_c + lam * (x - x_c), STATUS_RECOVERED
+
+
+# ---------------------------------------------------------------------------------------------
+# Enforcers
+# ---------------------------------------------------------------------------------------------
+
+
+class ErgEnforcer:
+    """The paper's ERG (Algorithm 1, literal): ``a = K (x_w - x_p)`` with ``x_w`` updated every step.
+
+    Parameters
+    ----------
+    alpha_r : float
+        Gain of the term toward the target [1/s] (default :data:`DEFAULT_ALPHA_R`).
+    alpha_t : float
+        Gain of the term along the violated rows' null space [1/s] (default :data:`DEFAULT_ALPHA_T`).
+    alpha_n : float
+        Gain of the term normal to the most violated row [1/s] (default :data:`DEFAULT_ALPHA_N`).
+    fast : bool
+        Run the compiled kernel (default) or the NumPy reference path.
+
+    Attributes
+    ----------
+    last_h_r, last_h_w : ndarray (10,)
+        Model constraint values at the target and at the applied reference of the last call [N].
+    """
+
+    name = "erg"
+    _recover = False
+
+    def __init__(
+        self,
+        *,
+        alpha_r: float = DEFAULT_ALPHA_R,
+        alpha_t: float = DEFAULT_ALPHA_T,
+        alpha_n: float = DEFAULT_ALPHA_N,
+        fast: bool = True,
+    ) -> None:
+        self.alpha_r = check.positive(f"{self.name}.alpha_r", alpha_r, "1/s")
+        self.alpha_t = check.non_negative(f"{self.name}.alpha_t", alpha_t, "1/s")
+        self.alpha_n = check.positive(f"{self.name}.alpha_n", alpha_n, "1/s")
+        if not isinstance(fast, bool):
+            raise InputError(f"{self.name}.fast", fast, "True or False")
+        self.fast = fast
+        # work[0:4] gains and mode, work[4:10] x_w (kept across steps), then the kernel's scratch
+        # (layout in governors.erg_fast); the reference path uses only the first 10 entries.
+        gains = (self.alpha_r, self.alpha_t, self.alpha_n, 1.0 if self._recover else 0.0)
+        self._kernel = None
+        if fast:
+            from . import erg_fast
+
+            self._work = erg_fast.new_work(*gains)
+            self._kernel = erg_fast.erg_command
+            self._status_names = STATUS_NAMES
+            self._new_command = _command_factory()
+        else:
+            self._work = np.zeros(10)
+            self._work[0:4] = gains
+        self._x_w = self._work[4:10]
+        self._last = np.full(35, np.nan)
+
+    # -- state ------------------------------------------------------------------------------
+
+    @property
+    def x_w(self) -> np.ndarray:
+        """Current applied reference (a copy) [m, m/s]."""
+        return self._x_w.copy()
+
+    @property
+    def last_h_r(self) -> np.ndarray:
+        """Constraint values at the target, last call [N]."""
+        return self._last[15:25].copy()
+
+    @property
+    def last_h_w(self) -> np.ndarray:
+        """Constraint values at the applied reference, last call [N]."""
+        return self._last[25:35].copy()
+
+    def reset(self, obs: Observation) -> None:
+        """Start a run: ``x_w`` = the first target if it is feasible, else the plant state ``x_p``.
+
+        Raises
+        ------
+        InputError
+            If the observation has bad shapes or non-finite values, or ``dt`` makes the forward-Euler
+            update overshoot (``dt (alpha_r + alpha_t) >= 1`` or ``dt alpha_n >= 1``).
+        """
+        x_p = check.array("Observation.x_p", obs.x_p, (6,))
+        x_r = check.array("Observation.x_r", obs.x_r, (6,))
+        feet = check.array("Observation.stance_feet", obs.stance_feet, (2, 3))
+        K = check.array("Observation.K", obs.K, (3, 6))
+        mass = check.positive("Observation.mass", obs.mass, "kg")
+        mu_s = check.positive("Observation.mu_s", obs.mu_s)
+        u_min = check.non_negative("Observation.u_min", obs.u_min, "N")
+        dt = check.positive("Observation.dt", obs.dt, "s")
+        if dt * (self.alpha_r + self.alpha_t) >= 1.0 or dt * self.alpha_n >= 1.0:
+            raise InputError(
+                "Observation.dt",
+                dt,
+                f"dt (alpha_r + alpha_t) < 1 and dt alpha_n < 1 for the forward-Euler ERG update "
+                f"(alpha_r={self.alpha_r}, alpha_t={self.alpha_t}, alpha_n={self.alpha_n} 1/s)",
+            )
+        start = x_p
+        try:
+            J_r, d_r = tip.constraint_rows(x_p, feet, K, mass, mu_s, u_min)
+            if float(np.min(J_r @ x_r + d_r)) >= 0.0:
+                start = x_r
+        except SingularSupportError:
+            pass
+        self._x_w[:] = start
+        self._last[:] = np.nan
+
+    # -- one control step -------------------------------------------------------------------
+
+    def command(self, obs: Observation) -> Command:
+        """Update ``x_w`` (Algorithm 1) and return ``a = K (x_w - x_p)`` with the TIP GRF at ``x_w``.
+
+        Never raises on a degenerate step: a singular support holds ``x_w`` and returns a fallback.
+        """
+        if self._kernel is not None:
+            out = np.empty(35)
+            code = self._kernel(obs.x_p, obs.x_r, obs.stance_feet, obs.K, self._work, out,
+                                obs.mass, obs.mu_s, obs.u_min, obs.dt)
+            self._last = out
+            return self._new_command(out[0:3], out[3:9], out[9:15].reshape(2, 3),
+                                     self._status_names[code], code == STATUS_SINGULAR_SUPPORT)
+        return self._command_reference(obs)
+
+    def _command_reference(self, obs: Observation) -> Command:
+        """The NumPy reference path of :meth:`command` (same outputs as the kernel)."""
+        x_p = np.asarray(obs.x_p, dtype=float)
+        x_r = np.asarray(obs.x_r, dtype=float)
+        K = np.asarray(obs.K, dtype=float)
+        out = np.full(35, np.nan)
+        try:
+            J_r, d_r = tip.constraint_rows(x_p, obs.stance_feet, K, obs.mass, obs.mu_s, obs.u_min)
+        except SingularSupportError:
+            out[0:3] = K @ (self._x_w - x_p)
+            out[3:9] = self._x_w
+            self._last = out
+            return Command(out[0:3], out[3:9], out[9:15].reshape(2, 3), STATUS_NAMES[STATUS_SINGULAR_SUPPORT],
+                           fallback=True)
+        x_w = erg_update(x_r, self._x_w, J_r, d_r, obs.dt, self.alpha_r, self.alpha_t, self.alpha_n)
+        status = STATUS_OK
+        if self._recover:
+            a_c = interior_acceleration(x_p[0:3], obs.stance_feet, obs.mass, obs.u_min)
+            x_c = None if a_c is None else x_p + np.linalg.pinv(K) @ a_c
+            x_w, status = recover_feasibility(x_w, J_r, d_r, x_c)
+        self._x_w[:] = x_w
+        a = K @ (x_w - x_p)
+        out[0:3] = a
+        out[3:9] = x_w
+        out[9:15] = tip.grf_from_acceleration(x_p[0:3], obs.stance_feet, a, obs.mass).ravel()
+        out[15:25] = J_r @ x_r + d_r
+        out[25:35] = J_r @ x_w + d_r
+        self._last = out
+        return Command(out[0:3], out[3:9], out[9:15].reshape(2, 3), STATUS_NAMES[status])
+
+
+class ErgRecoverEnforcer(ErgEnforcer):
+    """Algorithm 1 followed by a closed-form feasibility restoration (``"erg_recover"``).
+
+    Identical to :class:`ErgEnforcer` on every step whose Algorithm 1 update is feasible. When it is
+    not (a stance switch made the rows jump, the plant moved, or the update stepped over the
+    boundary), :func:`recover_feasibility` moves ``x_w`` back inside within the same call, so the
+    applied reference satisfies the model constraint on every step where the model has a feasible
+    point. Same options as :class:`ErgEnforcer`.
+    """
+
+    name = "erg_recover"
+    _recover = True
+
+
+def _command_factory():
+    """A fast ``Command`` constructor (positional ``a, x_w, grf, status, fallback``).
+
+    Builds the same frozen instance as ``Command(a, x_w, grf, status, fallback=fallback)`` but sets
+    the slots directly: the dataclass ``__init__`` costs about 0.8 us per call, a third of the ERG's
+    whole budget (tests check the two give equal objects).
+    """
+    new = object.__new__
+    set_a = Command.a.__set__
+    set_x_w = Command.x_w.__set__
+    set_grf = Command.grf.__set__
+    set_status = Command.status.__set__
+    set_iterations = Command.iterations.__set__
+    set_solver_time = Command.solver_time_us.__set__
+    set_fallback = Command.fallback.__set__
+    nan = math.nan
+
+    def make(a, x_w, grf, status, fallback):
+        cmd = new(Command)
+        set_a(cmd, a)
+        set_x_w(cmd, x_w)
+        set_grf(cmd, grf)
+        set_status(cmd, status)
+        set_iterations(cmd, 0)
+        set_solver_time(cmd, nan)
+        set_fallback(cmd, fallback)
+        return cmd
+
+    return make

@@ -1,0 +1,386 @@
+"""Compiled (numba) ERG: the TIP rows, Algorithm 1 and the ``erg_recover`` correction in one call.
+
+The readable reference is :mod:`governors.erg` (update law) and :mod:`governors.tip` (rows); the
+tests compare every function here with it. The design is driven by the per-call budget (3 us for a
+whole ``command``, including the rows): Python-side overhead of a numba call grows with the number
+of array arguments (about 80 ns each here) and with arrays it allocates and returns, so the enforcer
+makes **one** call per step, passes one ``work`` array (gains, mode, ``x_w``, scratch) and one fresh
+output array, and the kernel allocates nothing.
+
+Layouts
+-------
+``work`` (float64, :data:`WORK_SIZE`)
+    ``[0] alpha_r, [1] alpha_t, [2] alpha_n [1/s], [3] recover flag (0/1), [4:10] x_w`` (in/out),
+    ``[10:]`` scratch (J_r, d_r, J_a, d_a, force split, Gram-Schmidt basis, rates).
+``out`` (float64, :data:`OUT_SIZE`)
+    ``[0:3] a [m/s^2], [3:9] x_w [m, m/s], [9:15] TIP GRF (2, 3) [N], [15:25] h_r [N], [25:35] h_w [N]``.
+
+The null-space projector ``sum_k n_k n_k^T`` over an orthonormal basis of ``null(C_r)`` equals
+``I - Q^T Q`` for an orthonormal basis ``Q`` of the row space of ``C_r``; the kernel builds ``Q`` by
+modified Gram-Schmidt with one re-orthogonalisation pass and the rank tolerance
+:data:`governors.erg.RANK_RTOL` (a residual ``<= RANK_RTOL * max row norm`` is dependent), instead of
+the reference's SVD.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from plant.params import GRAVITY_MPS2
+
+from .erg import RANK_RTOL, RECOVER_MARGIN_N, RECOVER_PROJECTIONS
+from .tip import MIN_SUPPORT_LENGTH_M
+
+OUT_SIZE = 35
+_J_R = 10  # scratch offsets in ``work``
+_D_R = _J_R + 60
+_J_A = _D_R + 10
+_D_A = _J_A + 30
+_M = _D_A + 10
+_Q = _M + 18
+_V = _Q + 36
+_XC = _V + 6
+_XN = _XC + 6
+_H = _XN + 6
+WORK_SIZE = _H + 10
+
+_G_Z = float(GRAVITY_MPS2[2])
+_RANK_RTOL = RANK_RTOL
+_MARGIN = RECOVER_MARGIN_N
+_PROJECTIONS = RECOVER_PROJECTIONS
+_MIN_L = MIN_SUPPORT_LENGTH_M
+
+_jit = nb.njit(cache=True, nogil=True, boundscheck=False)
+
+
+def new_work(alpha_r: float, alpha_t: float, alpha_n: float, recover: bool) -> np.ndarray:
+    """A zeroed ``work`` array with the gains and mode set (``x_w`` = 0)."""
+    work = np.zeros(WORK_SIZE)
+    work[0:4] = (alpha_r, alpha_t, alpha_n, 1.0 if recover else 0.0)
+    return work
+
+
+@_jit
+def tip_rows_into(p_com, feet, mass, mu_s, u_min, M, J_a, d_a):
+    """Force split ``M`` (6, 3), rows ``J_a`` (10, 3), ``d_a`` (10,) into the given arrays.
+
+    Same as :func:`governors.tip.force_split` and :func:`governors.tip.acceleration_rows`.
+    Returns ``False`` (arrays untouched) if the support is singular.
+    """
+    dx = feet[0, 0] - feet[1, 0]
+    dy = feet[0, 1] - feet[1, 1]
+    length = math.sqrt(dx * dx + dy * dy)
+    if not length > _MIN_L:
+        return False
+    sx = dx / length
+    sy = dy / length
+    ex = -sy
+    ey = sx
+    d1 = sx * (feet[0, 0] - p_com[0]) + sy * (feet[0, 1] - p_com[1])
+    d2 = length - d1
+    for i in range(2):
+        w = (d2 if i == 0 else d1) / length
+        b = 3 * i
+        # 0.5 s s^T + w (e e^T + z z^T)
+        M[b + 0, 0] = 0.5 * sx * sx + w * ex * ex
+        M[b + 0, 1] = 0.5 * sx * sy + w * ex * ey
+        M[b + 0, 2] = 0.0
+        M[b + 1, 0] = M[b + 0, 1]
+        M[b + 1, 1] = 0.5 * sy * sy + w * ey * ey
+        M[b + 1, 2] = 0.0
+        M[b + 2, 0] = 0.0
+        M[b + 2, 1] = 0.0
+        M[b + 2, 2] = w
+        r = 5 * i
+        for c in range(3):
+            mx = mass * M[b + 0, c]
+            my = mass * M[b + 1, c]
+            mz = mass * M[b + 2, c]
+            J_a[r + 0, c] = mu_s * mz - mx
+            J_a[r + 1, c] = mu_s * mz + mx
+            J_a[r + 2, c] = mu_s * mz - my
+            J_a[r + 3, c] = mu_s * mz + my
+            J_a[r + 4, c] = mz
+        for k in range(5):
+            d_a[r + k] = -J_a[r + k, 2] * _G_Z
+        d_a[r + 4] -= u_min
+    return True
+
+
+@_jit
+def constraint_rows_into(x_p, feet, K, mass, mu_s, u_min, M, J_a, d_a, J_r, d_r):
+    """``J_r`` (10, 6) and ``d_r`` (10,) of :func:`governors.tip.constraint_rows`, into the given arrays.
+
+    Returns ``False`` if the support is singular.
+    """
+    if not tip_rows_into(x_p[0:3], feet, mass, mu_s, u_min, M, J_a, d_a):
+        return False
+    for k in range(10):
+        acc = d_a[k]
+        for j in range(6):
+            v = J_a[k, 0] * K[0, j] + J_a[k, 1] * K[1, j] + J_a[k, 2] * K[2, j]
+            J_r[k, j] = v
+            acc -= v * x_p[j]
+        d_r[k] = acc
+    return True
+
+
+@_jit
+def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_next, h_r):
+    """Algorithm 1 (same as :func:`governors.erg.erg_update`) writing ``x_next``.
+
+    ``Q`` (6, 6), ``v`` (6,) are scratch; ``h_r`` (10,) receives ``J_r x_r + d_r``.
+    """
+    min_hr = np.inf
+    min_hw = np.inf
+    k_min = 0
+    for k in range(10):
+        hr = d_r[k]
+        hw = d_r[k]
+        for j in range(6):
+            hr += J_r[k, j] * x_r[j]
+            hw += J_r[k, j] * x_w[j]
+        h_r[k] = hr
+        if hr < min_hr:
+            min_hr = hr
+        if hw < min_hw:
+            min_hw = hw
+            k_min = k
+    e0 = x_r[0] - x_w[0]
+    e1 = x_r[1] - x_w[1]
+    e2 = x_r[2] - x_w[2]
+    e3 = x_r[3] - x_w[3]
+    e4 = x_r[4] - x_w[4]
+    e5 = x_r[5] - x_w[5]
+    for j in range(6):
+        v[j] = 0.0
+    feasible_w = min_hw >= 0.0
+    feasible_r = min_hr >= 0.0
+    if feasible_w or feasible_r:
+        v[0] = alpha_r * e0
+        v[1] = alpha_r * e1
+        v[2] = alpha_r * e2
+        v[3] = alpha_r * e3
+        v[4] = alpha_r * e4
+        v[5] = alpha_r * e5
+    if feasible_w and not feasible_r:
+        # orthonormal basis Q of the violated rows (modified Gram-Schmidt, re-orthogonalised)
+        max_norm2 = 0.0
+        for k in range(10):
+            if h_r[k] < 0.0:
+                nrm2 = 0.0
+                for j in range(6):
+                    nrm2 += J_r[k, j] * J_r[k, j]
+                if nrm2 > max_norm2:
+                    max_norm2 = nrm2
+        tol = _RANK_RTOL * math.sqrt(max_norm2)
+        nq = 0
+        for k in range(10):
+            if nq == 6:
+                break
+            if not h_r[k] < 0.0:
+                continue
+            for j in range(6):
+                Q[nq, j] = J_r[k, j]
+            for _ in range(2):
+                for q in range(nq):
+                    dot = 0.0
+                    for j in range(6):
+                        dot += Q[q, j] * Q[nq, j]
+                    for j in range(6):
+                        Q[nq, j] -= dot * Q[q, j]
+            nrm2 = 0.0
+            for j in range(6):
+                nrm2 += Q[nq, j] * Q[nq, j]
+            nrm = math.sqrt(nrm2)
+            if nrm > tol and nrm > 0.0:
+                for j in range(6):
+                    Q[nq, j] /= nrm
+                nq += 1
+        # v_t = alpha_t (I - Q^T Q) e
+        p0, p1, p2, p3, p4, p5 = e0, e1, e2, e3, e4, e5
+        for q in range(nq):
+            dot = Q[q, 0] * e0 + Q[q, 1] * e1 + Q[q, 2] * e2 + Q[q, 3] * e3 + Q[q, 4] * e4 + Q[q, 5] * e5
+            p0 -= dot * Q[q, 0]
+            p1 -= dot * Q[q, 1]
+            p2 -= dot * Q[q, 2]
+            p3 -= dot * Q[q, 3]
+            p4 -= dot * Q[q, 4]
+            p5 -= dot * Q[q, 5]
+        v[0] += alpha_t * p0
+        v[1] += alpha_t * p1
+        v[2] += alpha_t * p2
+        v[3] += alpha_t * p3
+        v[4] += alpha_t * p4
+        v[5] += alpha_t * p5
+    if not feasible_w and not feasible_r:
+        nrm2 = 0.0
+        for j in range(6):
+            nrm2 += J_r[k_min, j] * J_r[k_min, j]
+        if nrm2 > 0.0:
+            dot = (J_r[k_min, 0] * e0 + J_r[k_min, 1] * e1 + J_r[k_min, 2] * e2
+                   + J_r[k_min, 3] * e3 + J_r[k_min, 4] * e4 + J_r[k_min, 5] * e5)
+            gain = alpha_n if h_r[k_min] >= min_hw else -alpha_n
+            for j in range(6):
+                v[j] += gain * J_r[k_min, j] * dot / nrm2
+    for j in range(6):
+        x_next[j] = x_w[j] + dt * v[j]
+
+
+@_jit
+def erg_update_fast(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n):
+    """Compiled :func:`governors.erg.erg_update`: returns a new ``x_w`` (6,) (allocates; for tests/timing)."""
+    Q = np.empty((6, 6))
+    v = np.empty(6)
+    x_next = np.empty(6)
+    h_r = np.empty(10)
+    erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_next, h_r)
+    return x_next
+
+
+@_jit
+def _eval_rows(J_r, d_r, x, h):
+    """``h = J_r x + d_r``; returns ``(min h, argmin h)``."""
+    best = np.inf
+    arg = 0
+    for k in range(10):
+        acc = d_r[k]
+        for j in range(6):
+            acc += J_r[k, j] * x[j]
+        h[k] = acc
+        if acc < best:
+            best = acc
+            arg = k
+    return best, arg
+
+
+@_jit
+def recover_into(x, J_r, d_r, J_a, d_a, x_p, K, feet, mass, u_min, h, x_c):
+    """Compiled :func:`governors.erg.recover_feasibility` (in place on ``x``); returns the status code.
+
+    The interior point is :func:`governors.erg.interior_acceleration` mapped through
+    ``x_c = x_p + K^T (K K^T)^{-1} a_c`` (the pseudo-inverse of a full-row-rank ``K``).
+    """
+    min_h, k = _eval_rows(J_r, d_r, x, h)
+    if min_h >= 0.0:
+        return 0
+    for _ in range(_PROJECTIONS):
+        if h[k] >= 0.0:
+            return 1
+        norm2 = 0.0
+        for j in range(6):
+            norm2 += J_r[k, j] * J_r[k, j]
+        if norm2 == 0.0:
+            break
+        step = (_MARGIN - h[k]) / norm2
+        for j in range(6):
+            x[j] += step * J_r[k, j]
+        min_h, k = _eval_rows(J_r, d_r, x, h)
+    if min_h >= 0.0:
+        return 1
+    # interior acceleration a_c = [0, 0, a_z]
+    dx = feet[0, 0] - feet[1, 0]
+    dy = feet[0, 1] - feet[1, 1]
+    length = math.sqrt(dx * dx + dy * dy)
+    d1 = (dx * (feet[0, 0] - x_p[0]) + dy * (feet[0, 1] - x_p[1])) / length
+    d2 = length - d1
+    d_min = min(d1, d2)
+    if not d_min > 1e-9 * length:
+        return 2
+    force_z = max(-mass * _G_Z, 2.0 * u_min * length / d_min)
+    a_z = force_z / mass + _G_Z
+    # y = (K K^T)^{-1} [0, 0, a_z]: third column of the inverse times a_z (cofactors)
+    g00 = g01 = g02 = g11 = g12 = g22 = 0.0
+    for j in range(6):
+        g00 += K[0, j] * K[0, j]
+        g01 += K[0, j] * K[1, j]
+        g02 += K[0, j] * K[2, j]
+        g11 += K[1, j] * K[1, j]
+        g12 += K[1, j] * K[2, j]
+        g22 += K[2, j] * K[2, j]
+    c02 = g01 * g12 - g02 * g11
+    c12 = -(g00 * g12 - g02 * g01)
+    c22 = g00 * g11 - g01 * g01
+    det = g00 * (g11 * g22 - g12 * g12) - g01 * (g01 * g22 - g12 * g02) + g02 * c02
+    scale = max(g00, g11, g22)
+    if not abs(det) > 1e-12 * scale * scale * scale:
+        return 2
+    y0 = c02 * a_z / det
+    y1 = c12 * a_z / det
+    y2 = c22 * a_z / det
+    for j in range(6):
+        x_c[j] = x_p[j] + K[0, j] * y0 + K[1, j] * y1 + K[2, j] * y2
+    # h at x_c and the largest lam keeping every row >= margin
+    lam = 1.0
+    for r in range(10):
+        hc = d_r[r]
+        for j in range(6):
+            hc += J_r[r, j] * x_c[j]
+        if not hc > _MARGIN:
+            return 2
+        if h[r] < _MARGIN:
+            cand = (hc - _MARGIN) / (hc - h[r])
+            if cand < lam:
+                lam = cand
+    for j in range(6):
+        x[j] = x_c[j] + lam * (x[j] - x_c[j])
+    return 1
+
+
+@_jit
+def erg_command(x_p, x_r, feet, K, work, out, mass, mu_s, u_min, dt):
+    """One enforcer step: rows, Algorithm 1, optional recovery, ``a``, TIP GRF, ``h_r``, ``h_w``.
+
+    Updates ``work[4:10]`` (``x_w``), fills ``out`` (layout in the module docstring) and returns the
+    status code of :data:`governors.erg.STATUS_NAMES`. Allocates nothing.
+    """
+    x_w = work[4:10]
+    J_r = work[_J_R:_D_R].reshape((10, 6))
+    d_r = work[_D_R:_J_A]
+    J_a = work[_J_A:_D_A].reshape((10, 3))
+    d_a = work[_D_A:_M]
+    M = work[_M:_Q].reshape((6, 3))
+    Q = work[_Q:_V].reshape((6, 6))
+    v = work[_V:_XC]
+    x_c = work[_XC:_XN]
+    x_n = work[_XN:_H]
+    h = work[_H:WORK_SIZE]
+    if not constraint_rows_into(x_p, feet, K, mass, mu_s, u_min, M, J_a, d_a, J_r, d_r):
+        for i in range(3):
+            acc = 0.0
+            for j in range(6):
+                acc += K[i, j] * (x_w[j] - x_p[j])
+            out[i] = acc
+        for j in range(6):
+            out[3 + j] = x_w[j]
+        for i in range(9, 35):
+            out[i] = np.nan
+        return 3
+    h_r = out[15:25]
+    erg_step_into(x_r, x_w, J_r, d_r, dt, work[0], work[1], work[2], Q, v, x_n, h_r)
+    status = 0
+    if work[3] != 0.0:
+        status = recover_into(x_n, J_r, d_r, J_a, d_a, x_p, K, feet, mass, u_min, h, x_c)
+    for j in range(6):
+        x_w[j] = x_n[j]
+        out[3 + j] = x_n[j]
+    for i in range(3):
+        acc = 0.0
+        for j in range(6):
+            acc += K[i, j] * (x_n[j] - x_p[j])
+        out[i] = acc
+    # TIP GRF at the applied reference: u_i = M_i m (a - g)
+    f0 = mass * out[0]
+    f1 = mass * out[1]
+    f2 = mass * (out[2] - _G_Z)
+    for r in range(6):
+        out[9 + r] = M[r, 0] * f0 + M[r, 1] * f1 + M[r, 2] * f2
+    for k in range(10):
+        hw = d_r[k]
+        for j in range(6):
+            hw += J_r[k, j] * x_n[j]
+        out[25 + k] = hw
+    return status
