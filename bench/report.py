@@ -330,10 +330,10 @@ def figure_compute_times(replay_samples: pd.DataFrame | None, logs: Mapping[str,
             us = np.asarray(ns, float) / 1e3
             us = us[us > 0]
             if us.size:
-                ax.hist(us, bins=bins, histtype="step", density=True, lw=1.2, label=f"{label} (median {np.median(us):.3g} us)")
+                ax.hist(us, bins=bins, histtype="step", weights=np.full(us.size, 1.0 / us.size), lw=1.2, label=f"{label} (median {np.median(us):.3g} us)")
         ax.set_xscale("log")
         ax.set_xlabel("time per enforcer call [us]")
-        ax.set_ylabel("density")
+        ax.set_ylabel("fraction of calls per bin")
         ax.set_title(name)
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3, which="both")

@@ -154,8 +154,8 @@ class ResultsTable:
 
     # ------------------------------------------------------------ conversions
     def to_frame(self) -> pd.DataFrame:
-        """The table as a DataFrame with the declared columns and dtypes, sorted by key."""
-        rows = [self._rows[k] for k in sorted(self._rows, key=_sort_key)]
+        """The table as a DataFrame with the declared columns and dtypes, rows in first-insertion order."""
+        rows = list(self._rows.values())
         frame = pd.DataFrame(rows, columns=list(self.columns))
         return _coerce(frame, self.dtypes)
 
