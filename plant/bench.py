@@ -1,0 +1,92 @@
+"""Per-step timing of the HROM backends: ``python -m plant.bench``.
+
+Times ``HROM.step`` (checked, returns a new array) of both backends and the
+unchecked in-place ``HROM.step_into`` of the fast one, each call timed on its
+own with ``perf_counter_ns`` (the timer's own cost, printed, is included), on a
+standing state with all four feet in contact and slipping slightly (every
+branch of the ground model active). Also runs the paper-length run (5 s at
+dt = 1e-4 s, 50,000 steps) through ``HROM.simulate`` and prints its wall time.
+
+Take the figures as upper bounds on a loaded machine: run it twice, and keep
+the lower.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import numpy as np
+
+from . import state as S
+from .hrom import HROM
+
+
+def bench_state(model: HROM) -> np.ndarray:
+    """Standing, preloaded, all four feet in contact, body sliding and turning slightly."""
+    x = model.standing_state(preload=True)
+    x[S.VELOCITY] = [0.01, -0.004, 0.0]
+    x[S.OMEGA] = [0.02, -0.01, 0.03]
+    x[S.QD_LEGS] = 0.01
+    return x
+
+
+def time_calls(fn, n: int) -> np.ndarray:
+    """Wall time of ``n`` separate calls of ``fn()`` [ns]."""
+    out = np.empty(n)
+    clock = time.perf_counter_ns
+    for k in range(n):
+        t0 = clock()
+        fn()
+        out[k] = clock() - t0
+    return out
+
+
+def _row(name: str, ns: np.ndarray) -> str:
+    us = ns / 1e3
+    return f"{name:<34} {np.median(us):>10.2f} {np.percentile(us, 99):>10.2f} {us.min():>10.2f} {len(us):>8d}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m plant.bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--n-fast", type=int, default=50_000, help="timed calls of the fast backend (default 50000)")
+    parser.add_argument("--n-reference", type=int, default=2_000, help="timed calls of the reference (default 2000)")
+    parser.add_argument("--dt", type=float, default=1e-4, help="physics step [s] (default 1e-4)")
+    args = parser.parse_args(argv)
+    if args.n_fast < 1 or args.n_reference < 1:
+        parser.error("--n-fast and --n-reference must be >= 1")
+
+    fast = HROM(backend="fast")
+    ref = HROM(backend="reference")
+    x = bench_state(fast)
+    u = np.zeros(S.INPUT_SIZE)
+    dt = args.dt
+    out = np.empty(S.STATE_SIZE)
+
+    t0 = time.perf_counter()
+    fast.step(x, u, dt)  # compile or load the numba cache
+    warm_s = time.perf_counter() - t0
+    for _ in range(2000):
+        fast.step(x, u, dt)
+        fast.step_into(x, u, dt, out)
+
+    print(f"plant.bench: HROM per-step wall time, dt = {dt:g} s, python {platform.python_version()}, "
+          f"{platform.machine()}; first fast call (compile/cache load) {warm_s:.2f} s")
+    print(f"{'call':<34} {'median us':>10} {'p99 us':>10} {'min us':>10} {'calls':>8}")
+    print(_row("timer overhead (empty call)", time_calls(lambda: None, 20_000)))
+    print(_row("fast      HROM.step", time_calls(lambda: fast.step(x, u, dt), args.n_fast)))
+    print(_row("fast      HROM.step_into (unchecked)", time_calls(lambda: fast.step_into(x, u, dt, out), args.n_fast)))
+    print(_row("reference HROM.step", time_calls(lambda: ref.step(x, u, dt), args.n_reference)))
+
+    n_run = int(round(5.0 / dt))
+    t0 = time.perf_counter()
+    fast.simulate(x, u, dt, n_run)
+    run_s = time.perf_counter() - t0
+    print(f"fast HROM.simulate, 5 s simulated ({n_run} steps): {run_s:.3f} s wall, "
+          f"{run_s / n_run * 1e6:.2f} us/step, real-time factor {5.0 / run_s:.1f}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
