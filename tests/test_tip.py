@@ -1,0 +1,214 @@
+"""Tests of the shared TIP model (governors/tip.py) and its compiled twin (governors/erg_fast.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from governors import erg_fast, tip
+from plant.exceptions import SingularSupportError
+from plant.params import GRAVITY_MPS2
+
+MASS_KG = 4.3
+MU_S = 0.2
+U_MIN_N = 1.0
+K_GAINS = np.array(  # authors' gains: K_p = diag(0, 15, 20), K_d = diag(5, 5, 0)
+    [[0, 0, 0, 5, 0, 0], [0, 15, 0, 0, 5, 0], [0, 0, 20, 0, 0, 0]], dtype=float
+)
+
+
+def random_geometry(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A CoM and two stance feet at random (feet at least 0.1 m apart, CoM anywhere near)."""
+    while True:
+        feet = np.column_stack((rng.uniform(-0.3, 0.3, 2), rng.uniform(-0.2, 0.2, 2), rng.uniform(-0.02, 0.02, 2)))
+        if np.hypot(*(feet[0, :2] - feet[1, :2])) > 0.1:
+            break
+    p_com = np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.2, 0.2), rng.uniform(0.3, 0.6)])
+    return p_com, feet
+
+
+def random_problem(rng: np.random.Generator):
+    p_com, feet = random_geometry(rng)
+    x_p = np.concatenate((p_com, rng.normal(0.0, 0.3, 3)))
+    x_r = x_p + rng.normal(0.0, 0.1, 6)
+    return x_p, x_r, feet
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_force_balance_is_exact(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    x_p, x_r, feet = random_problem(rng)
+    u = tip.grf(x_p, x_r, feet, K_GAINS, MASS_KG)
+    a = K_GAINS @ (x_r - x_p)
+    np.testing.assert_allclose(u.sum(axis=0), MASS_KG * (a - GRAVITY_MPS2), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_three_distribution_rows_hold(seed: int) -> None:
+    rng = np.random.default_rng(100 + seed)
+    x_p, x_r, feet = random_problem(rng)
+    u1, u2 = tip.grf(x_p, x_r, feet, K_GAINS, MASS_KG)
+    # geometry derived here independently of support_geometry
+    s = np.append(feet[0, :2] - feet[1, :2], 0.0)
+    s /= np.linalg.norm(s)
+    e = np.cross([0.0, 0.0, 1.0], s)
+    d1 = s @ (feet[0] - x_p[0:3])
+    d2 = s @ (x_p[0:3] - feet[1])
+    assert s @ u1 == pytest.approx(s @ u2, abs=1e-10)
+    assert d1 * u1[2] == pytest.approx(d2 * u2[2], abs=1e-10)
+    assert d1 * (e @ u1) == pytest.approx(d2 * (e @ u2), abs=1e-10)
+
+
+def test_lever_rule_on_a_simple_case() -> None:
+    # feet on the x axis at +0.3 and -0.1, CoM at 0: foot 1 carries d2/L = 0.1/0.4 of the weight
+    feet = np.array([[0.3, 0.0, 0.0], [-0.1, 0.0, 0.0]])
+    u = tip.grf_from_acceleration(np.array([0.0, 0.0, 0.5]), feet, np.zeros(3), 2.0)
+    weight = 2.0 * 9.81
+    np.testing.assert_allclose(u, [[0, 0, 0.25 * weight], [0, 0, 0.75 * weight]], atol=1e-12)
+    # a sideways push (along e = y) is split by the same lever rule, a push along s evenly
+    u = tip.grf_from_acceleration(np.array([0.0, 0.0, 0.5]), feet, np.array([1.0, 2.0, 0.0]), 2.0)
+    np.testing.assert_allclose(u[:, 0], [1.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(u[:, 1], [0.25 * 4.0, 0.75 * 4.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_distribution_matrix_solves_to_the_force_split(seed: int) -> None:
+    rng = np.random.default_rng(200 + seed)
+    p_com, feet = random_geometry(rng)
+    A = tip.distribution_matrix(p_com, feet)
+    F = rng.normal(0.0, 20.0, 3)
+    u = np.linalg.solve(A, np.concatenate((F, np.zeros(3))))
+    np.testing.assert_allclose(u, tip.force_split(p_com, feet) @ F, rtol=1e-9, atol=1e-9)
+
+
+def test_distribution_matrix_invertible_exactly_when_the_feet_are_apart() -> None:
+    feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
+    for p_com in ([0, 0, 0.5], [0.5, 0.3, 0.5], [-1.0, 2.0, 0.4]):  # also with the CoM outside the support
+        A = tip.distribution_matrix(np.array(p_com, dtype=float), feet)
+        assert np.linalg.cond(A) < 1e3
+    # det A = -L * (d1 + d2)^2-type scaling: shrinking the support makes A worse-conditioned
+    conds = []
+    for length in (0.4, 0.04, 0.004):
+        f = np.array([[length / 2, 0.0, 0.0], [-length / 2, 0.0, 0.0]])
+        conds.append(np.linalg.cond(tip.distribution_matrix(np.array([0.0, 0.0, 0.5]), f)))
+    assert conds[0] < conds[1] < conds[2]
+
+
+def h_from_grf(x_p, x_ref, feet, mu_s=MU_S, u_min=U_MIN_N) -> np.ndarray:
+    """The 10 constraint values written out from the GRF, independently of friction_rows."""
+    rows = []
+    for u in tip.grf(x_p, x_ref, feet, K_GAINS, MASS_KG):
+        rows += [mu_s * u[2] - u[0], mu_s * u[2] + u[0], mu_s * u[2] - u[1], mu_s * u[2] + u[1], u[2] - u_min]
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_constraint_rows_agree_with_finite_differences_of_grf(seed: int) -> None:
+    rng = np.random.default_rng(300 + seed)
+    x_p, x_r, feet = random_problem(rng)
+    J_r, d_r = tip.constraint_rows(x_p, feet, K_GAINS, MASS_KG, MU_S, U_MIN_N)
+    step = 1e-6
+    J_fd = np.column_stack(
+        [(h_from_grf(x_p, x_r + step * ei, feet) - h_from_grf(x_p, x_r - step * ei, feet)) / (2 * step) for ei in np.eye(6)]
+    )
+    np.testing.assert_allclose(J_r, J_fd, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(J_r @ x_r + d_r, h_from_grf(x_p, x_r, feet), rtol=1e-12, atol=1e-10)
+    np.testing.assert_allclose(d_r, h_from_grf(x_p, np.zeros(6), feet), rtol=1e-12, atol=1e-10)
+    np.testing.assert_allclose(
+        tip.constraint_values(x_p, x_r, feet, K_GAINS, MASS_KG, MU_S, U_MIN_N), h_from_grf(x_p, x_r, feet), atol=1e-10
+    )
+
+
+def test_static_load_is_feasible_when_the_com_is_between_the_feet() -> None:
+    feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
+    x_p = np.array([0.05, 0.0, 0.5, 0.2, -0.1, 0.0])
+    h = tip.constraint_values(x_p, x_p, feet, K_GAINS, MASS_KG, MU_S, U_MIN_N)
+    assert h.min() > 0.0
+    # a = 0: no horizontal force, so every friction face equals mu u_z
+    u = tip.grf(x_p, x_p, feet, K_GAINS, MASS_KG)
+    np.testing.assert_allclose(h[[0, 1, 2, 3]], MU_S * u[0, 2], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "feet",
+    [
+        [[0.1, 0.1, 0.0], [0.1, 0.1, 0.0]],
+        [[0.1, 0.1, 0.0], [0.1, 0.1, -0.05]],  # same ground point, different height: still singular
+        [[0.1, 0.1, 0.0], [0.1 + 1e-8, 0.1, 0.0]],
+    ],
+)
+def test_singular_support_raises_a_clear_error(feet) -> None:
+    feet = np.array(feet)
+    x_p = np.array([0.0, 0.0, 0.5, 0.0, 0.0, 0.0])
+    for call in (
+        lambda: tip.grf(x_p, x_p, feet, K_GAINS, MASS_KG),
+        lambda: tip.constraint_rows(x_p, feet, K_GAINS, MASS_KG, MU_S, U_MIN_N),
+        lambda: tip.distribution_matrix(x_p[0:3], feet),
+    ):
+        with pytest.raises(SingularSupportError, match="singular") as info:
+            call()
+        assert isinstance(info.value, ValueError)
+        assert "apart" in str(info.value)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_compiled_rows_match_the_reference(seed: int) -> None:
+    rng = np.random.default_rng(400 + seed)
+    x_p, _, feet = random_problem(rng)
+    M = np.empty((6, 3))
+    J_a = np.empty((10, 3))
+    d_a = np.empty(10)
+    J_r = np.empty((10, 6))
+    d_r = np.empty(10)
+    assert erg_fast.constraint_rows_into(x_p, feet, K_GAINS, MASS_KG, MU_S, U_MIN_N, M, J_a, d_a, J_r, d_r)
+    np.testing.assert_allclose(M, tip.force_split(x_p[0:3], feet), rtol=1e-13, atol=1e-13)
+    J_a_ref, d_a_ref = tip.acceleration_rows(x_p[0:3], feet, MASS_KG, MU_S, U_MIN_N)
+    np.testing.assert_allclose(J_a, J_a_ref, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(d_a, d_a_ref, rtol=1e-12, atol=1e-12)
+    J_r_ref, d_r_ref = tip.constraint_rows(x_p, feet, K_GAINS, MASS_KG, MU_S, U_MIN_N)
+    np.testing.assert_allclose(J_r, J_r_ref, rtol=1e-12, atol=1e-11)
+    np.testing.assert_allclose(d_r, d_r_ref, rtol=1e-12, atol=1e-11)
+
+
+def test_compiled_rows_report_singular_support() -> None:
+    feet = np.array([[0.1, 0.1, 0.0], [0.1, 0.1, 0.0]])
+    buffers = [np.empty((6, 3)), np.empty((10, 3)), np.empty(10), np.empty((10, 6)), np.empty(10)]
+    assert not erg_fast.constraint_rows_into(np.zeros(6), feet, K_GAINS, MASS_KG, MU_S, U_MIN_N, *buffers)
+
+
+def test_distribution_matrix_invertible_along_a_walking_run() -> None:
+    """A stays invertible (well-conditioned) at every control step of a short walk (needs bench.harness)."""
+    harness = pytest.importorskip("bench.harness", reason="bench.harness (the closed loop) is not there yet")
+    import governors
+
+    seen: list[float] = []
+
+    class RecordingNone:
+        name = "none"
+
+        def reset(self, obs) -> None:
+            pass
+
+        def command(self, obs):
+            seen.append(float(np.linalg.cond(tip.distribution_matrix(obs.x_p[0:3], obs.stance_feet))))
+            from governors.base import Command
+
+            return Command(a=obs.K @ (obs.x_r - obs.x_p), x_w=obs.x_r)
+
+    original = governors._REGISTRY["none"]
+    module = type("M", (), {"RecordingNone": RecordingNone})
+    import sys
+
+    sys.modules["_grfbench_test_recording"] = module  # type: ignore[assignment]
+    governors._REGISTRY["none"] = ("_grfbench_test_recording", "RecordingNone")
+    try:
+        run = getattr(harness, "run", None) or getattr(__import__("bench"), "run", None)
+        if run is None:
+            pytest.skip("bench.harness has no run()")
+        run("short", "none")
+    finally:
+        governors._REGISTRY["none"] = original
+        sys.modules.pop("_grfbench_test_recording", None)
+    if not seen:
+        pytest.skip("the harness did not build the enforcer through governors.make")
+    assert max(seen) < 1e4
