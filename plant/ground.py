@@ -17,6 +17,8 @@ The compiled counterpart is :func:`plant.fast.ground_forces`.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .params import GroundParams
@@ -82,12 +84,51 @@ def static_penetration_m(load_N: float, ground: GroundParams) -> float:
     return float(load_N) / ground.k_gz
 
 
-def creep_speed_mps(tangential_force_N: float, normal_force_N: float, ground: GroundParams) -> float:
-    """Steady slip speed of a foot holding a tangential load below the friction limit [m/s].
+def steady_slip_speed_mps(tangential_force_N: float, normal_force_N: float, ground: GroundParams) -> float:
+    """Slip speed at which the ground model's friction balances a steady tangential load [m/s].
 
-    Leading-order estimate used in docs/plant.md: ``v_eps atanh(F / (mu_s u_z))``. It
-    neglects the viscous term (which lowers the true creep) and the Stribeck drop of
-    ``s`` below ``mu_s`` (which raises it). Returns ``inf`` at or above ``mu_s u_z``.
+    Solves ``F = s(v) u_z tanh(v / v_eps) + mu_v v`` for the smallest ``v >= 0`` (bisection on
+    the first bracketing interval of a fine grid). Below the friction limit this is the creep a
+    stance foot shows under the regularised sign; above it, the sliding speed.
+
+    Parameters
+    ----------
+    tangential_force_N : float
+        Magnitude of the tangential load the foot holds [N].
+    normal_force_N : float
+        Normal force ``u_z`` >= 0 [N].
     """
-    ratio = abs(float(tangential_force_N)) / (ground.mu_s * float(normal_force_N))
+    F = abs(float(tangential_force_N))
+    u_z = float(normal_force_N)
+    resist = lambda v: float(stribeck_coefficient(v, ground)) * u_z * math.tanh(v / ground.v_eps) + ground.mu_v * v  # noqa: E731
+    if F == 0.0:
+        return 0.0
+    grid = np.concatenate([[0.0], np.geomspace(1e-9, 1e4, 2000)])
+    lo = 0.0
+    for hi in grid[1:]:
+        if resist(hi) >= F:
+            break
+        lo = hi
+    else:  # pragma: no cover - F beyond mu_c u_z + mu_v 1e4
+        return math.inf
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if resist(mid) < F:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def creep_speed_mps(tangential_force_N: float, normal_force_N: float, ground: GroundParams,
+                    coefficient: float | None = None) -> float:
+    """Closed-form creep estimate ``v_eps atanh(F / (s u_z))`` [m/s] (viscous term neglected).
+
+    ``coefficient`` is the ``s`` to use; default ``mu_c``, the value ``s(v)`` takes at creep speeds
+    well above ``v_s`` (with the defaults ``v_s = 1e-3 << v_eps``, i.e. for every load ratio above
+    ~0.15 of the limit). Returns ``inf`` at or above ``s u_z``. :func:`steady_slip_speed_mps`
+    solves the full equation.
+    """
+    s = ground.mu_c if coefficient is None else float(coefficient)
+    ratio = abs(float(tangential_force_N)) / (s * float(normal_force_N))
     return float(ground.v_eps * np.arctanh(ratio)) if ratio < 1.0 else float("inf")

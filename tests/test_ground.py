@@ -138,7 +138,48 @@ def test_default_v_eps_is_above_the_one_foot_bound_with_margin():
     assert ground.v_eps > 1.3 * min_stable_v_eps(x, husky, 0.6, husky.weight_N, 1e-4)
 
 
-def test_creep_speed_estimate():
+def test_creep_speed_estimate_and_exact_steady_slip():
     g = GroundParams(mu_s=0.4)
-    assert gm.creep_speed_mps(0.5 * 0.4 * 10.0, 10.0, g) == pytest.approx(g.v_eps * math.atanh(0.5))
-    assert gm.creep_speed_mps(5.0, 10.0, g) == math.inf
+    u_z = 10.0
+    F = 0.5 * g.mu_c * u_z
+    assert gm.creep_speed_mps(F, u_z, g) == pytest.approx(g.v_eps * math.atanh(0.5))
+    assert gm.creep_speed_mps(5.0, u_z, g) == math.inf
+    v = gm.steady_slip_speed_mps(F, u_z, g)
+    resist = gm.stribeck_coefficient(v, g) * u_z * math.tanh(v / g.v_eps) + g.mu_v * v
+    assert resist == pytest.approx(F, rel=1e-12)
+    assert 0.8 < v / gm.creep_speed_mps(F, u_z, g) < 1.0  # viscous term lowers it a little
+    # above the Coulomb limit the foot slides at (F - mu_c u_z) / mu_v
+    F_big = g.mu_c * u_z + 2.0
+    assert gm.steady_slip_speed_mps(F_big, u_z, g) == pytest.approx(2.0 / g.mu_v, rel=1e-3)
+
+
+def test_foot_under_steady_tangential_load_creeps_at_the_steady_slip_speed():
+    # one foot straight under the CoM carries the weight; a constant push on the body
+    model = HROM(ground=GroundParams(mu_s=0.6))
+    husky, W = model.husky, model.husky.weight_N
+    depth = W / model.ground.k_gz
+    feet = np.vstack([[0.0, 0.0, -0.5 - depth], husky.hip_offsets[1:] + [0.0, 0.0, -0.45]])
+    q, _ = model.leg_ik(feet)
+    x = model.standing_state()
+    x[S.Q_LEGS] = q
+    from plant import dynamics as dyn
+
+    push = 0.3 * model.ground.mu_c * W
+    # a constant horizontal push on the body, plus the torque that cancels the friction's moment
+    # about the CoM, so the body translates and the foot holds the push by creeping
+    lever = feet[0]
+
+    def f(z):
+        u_g = dyn.ground_forces(z, husky, model.ground)
+        xd = dyn.derivative_with_forces(z, np.zeros(12), u_g, husky)
+        xd[S.VELOCITY.start] += push / husky.mass
+        xd[S.OMEGA] += np.cross(lever, [push, 0.0, 0.0]) / husky.inertia
+        return xd
+
+    from plant.integrate import rk4
+
+    for _ in range(400):  # 40 ms: the stick mode (~1e4 1/s) has settled, the body has not tipped
+        x = rk4(f, x, 1e-4)
+    slip = model.foot_velocities(x)[0, 0]
+    expected = gm.steady_slip_speed_mps(push, model.ground_forces(x)[0, 2], model.ground)
+    assert slip == pytest.approx(expected, rel=0.02)
