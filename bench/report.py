@@ -641,7 +641,7 @@ def regenerate(directory: str | os.PathLike) -> Path:
     if not metadata:
         raise InputError("DIR", str(directory), f"a grfbench result directory (holding {METADATA_FILE})")
     if metadata.get("kind") == "sweep":
-        sweep = pd.read_csv(where / SWEEP_CSV)
+        sweep = ResultsTable.load(where / SWEEP_CSV).to_frame()
         summary = sweep
         param = metadata.get("sweep_parameter")
         return write_report(where, summary=summary, logs={}, metadata=metadata, sweep=sweep, sweep_parameter=param)

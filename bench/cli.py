@@ -1,0 +1,487 @@
+"""The ``grfbench`` command line: ``list | run | compare | time | sweep | report``.
+
+``main(argv)`` returns the exit status (0 success, 1 a timing budget failed, 2 bad input) and never
+prints a traceback for bad input: an unknown scenario, enforcer, solver, option or ``--set`` key,
+a malformed ``--grid`` or an unwritable ``--out`` give one line on stderr, ``grfbench: error: ...``,
+and status 2.
+
+Enforcers are named by their registry name (``governors.available()``), optionally with a solver:
+``qp:daqp`` is ``governors.make("qp", solver="daqp")`` and is labelled ``qp:daqp`` in the outputs.
+Other enforcer options: ``--option qp.eps_abs=1e-6`` (repeatable).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from plant.exceptions import GrfbenchError, InputError, UnknownNameError
+
+from . import replay as _replay
+from .results import (
+    ResultsTable,
+    atomic_directory,
+    check_writable_dir,
+    collect_metadata,
+    write_log,
+)
+
+#: Enforcer whose run is replayed for the fair timing and that ratios refer to.
+REFERENCE = "erg"
+
+
+class UsageError(GrfbenchError):
+    """Bad command-line syntax (argparse's complaints, as one line)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, no usage dump; main() turns it into status 2
+        raise UsageError(f"{self.prog}: {message}")
+
+
+# ------------------------------------------------------------------ parsing
+def parse_assignment(text: str, field_name: str) -> tuple[str, Any]:
+    """``"key=value"`` -> ``(key, value)``; the value is read as a TOML literal (number, bool, string, array), else kept as text."""
+    key, sep, raw = text.partition("=")
+    key, raw = key.strip(), raw.strip()
+    if not sep or not key or not raw:
+        raise InputError(field_name, text, "KEY=VALUE")
+    return key, parse_value(raw)
+
+
+def parse_value(raw: str) -> Any:
+    """A TOML literal (``0.3``, ``true``, ``"a"``, ``[1, 2]``) or, failing that, the text itself."""
+    try:
+        return tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        return raw
+
+
+@dataclass(frozen=True)
+class EnforcerSpec:
+    """One enforcer to run: its output label, registry name and options."""
+
+    label: str
+    name: str
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def make(self):
+        """A fresh instance (``governors.make``)."""
+        import governors
+
+        return governors.make(self.name, **self.options)
+
+
+def parse_enforcers(text: str | None, option_args: Sequence[str] = ()) -> list[EnforcerSpec]:
+    """Parse ``"none,erg,qp:daqp"`` (None: every available enforcer) and ``--option name.key=value``.
+
+    Every spec is built once here, so an unknown name, solver or option fails before anything runs.
+    """
+    import governors
+
+    if text is None:
+        items = governors.available()
+    else:
+        items = [item.strip() for item in text.split(",") if item.strip()]
+        if not items:
+            raise InputError("--enforcers", text, "a comma-separated list of enforcer names, e.g. none,erg,qp,mpc")
+    extra: dict[str, dict[str, Any]] = {}
+    for arg in option_args:
+        key, value = parse_assignment(arg, "--option")
+        name, dot, opt = key.partition(".")
+        if not dot or not opt:
+            raise InputError("--option", arg, "ENFORCER.OPTION=VALUE, e.g. qp.eps_abs=1e-6")
+        extra.setdefault(name, {})[opt] = value
+    specs = []
+    seen = set()
+    for item in items:
+        name, colon, solver = item.partition(":")
+        if name not in governors.registered() or name not in governors.available():
+            raise UnknownNameError("enforcer", item, governors.available())
+        options = dict(extra.get(name, {}))
+        if colon:
+            if not solver:
+                raise InputError("enforcer", item, "NAME or NAME:SOLVER")
+            available_solvers = governors.solvers(name)
+            if solver not in available_solvers:
+                raise UnknownNameError(f"solver of {name}", solver, available_solvers)
+            options["solver"] = solver
+        if item in seen:
+            raise InputError("--enforcers", text, f"each enforcer once ({item!r} repeats)")
+        seen.add(item)
+        spec = EnforcerSpec(item, name, options)
+        spec.make()  # validates options now (UnknownNameError / InputError)
+        specs.append(spec)
+    for name in extra:
+        if name not in {s.name for s in specs}:
+            raise InputError("--option", name, f"an enforcer being run ({', '.join(s.label for s in specs)})")
+    return specs
+
+
+def _progress_enabled(args) -> bool:
+    return not args.quiet and sys.stderr.isatty()
+
+
+# --------------------------------------------------------------- scenarios
+def _load_scenario(name: str, sets: Sequence[str]):
+    """Load scenario ``name`` and apply ``--set`` overrides; returns (scenario, overrides dict)."""
+    from .scenario import load_scenario
+
+    scenario = load_scenario(name)
+    overrides = dict(parse_assignment(s, "--set") for s in sets)
+    if overrides:
+        scenario = scenario.with_overrides(overrides)
+    return scenario, overrides
+
+
+def scenario_text(scenario: Any) -> str:
+    """The scenario file's text for the metadata (whatever the Scenario object offers)."""
+    for attr in ("toml_text", "raw_toml", "source_text", "text", "toml"):
+        value = getattr(scenario, attr, None)
+        if isinstance(value, str):
+            return value
+    return ""
+
+
+def scenario_mu_s(scenario: Any) -> float | None:
+    """The scenario's friction coefficient mu_s (drawn as the friction bound in the figures)."""
+    ground = getattr(scenario, "ground", None)
+    value = getattr(ground, "mu_s", None)
+    return float(value) if value is not None else None
+
+
+def scenario_name(scenario: Any, fallback: str) -> str:
+    value = getattr(scenario, "name", None)
+    return str(value) if value else fallback
+
+
+# ------------------------------------------------------------------ commands
+def cmd_list(args) -> int:
+    import governors
+
+    from .scenario import list_scenarios
+
+    print("scenarios:")
+    for name in list_scenarios():
+        print(f"  {name}")
+    print("enforcers (available here):")
+    for name in governors.available():
+        print(f"  {name}")
+    for name, reason in governors.unavailable().items():
+        print(f"  ({name}: unavailable: {reason})")
+    for name in ("qp", "mpc"):
+        if name in governors.available():
+            print(f"solvers for {name}: {', '.join(governors.solvers(name)) or '(none)'}")
+    return 0
+
+
+def run_comparison(
+    *,
+    scenario_arg: str,
+    sets: Sequence[str],
+    enforcers_arg: str | None,
+    option_args: Sequence[str],
+    out: str,
+    timing: bool,
+    repetitions: int,
+    max_observations: int,
+    block_size: int,
+    progress: bool,
+    command: str,
+    runner: Callable[..., Any] | None = None,
+) -> int:
+    """Shared body of ``run`` and ``compare``: closed-loop runs, optional replay timing, report, atomically."""
+    from . import report
+
+    out_dir = check_writable_dir(out)
+    scenario, overrides = _load_scenario(scenario_arg, sets)
+    specs = parse_enforcers(enforcers_arg, option_args)
+    if runner is None:
+        from . import run as runner  # the harness
+    reference = REFERENCE if any(s.label == REFERENCE for s in specs) else specs[0].label
+    table = ResultsTable()
+    logs = {}
+    observations = None
+    with atomic_directory(out_dir) as stage:
+        (stage / "logs").mkdir()
+        for spec in _bar(specs, progress, "closed-loop runs"):
+            try:
+                result = runner(scenario, spec.make(), record_observations=timing and spec.label == reference)
+                table.update(spec.label, result.summary, wall_time_s=getattr(result, "wall_time_s", float("nan")))
+                write_log(result.log, stage / "logs" / f"{spec.label}.parquet")
+                logs[spec.label] = result.log
+                if timing and spec.label == reference:
+                    observations = result.observations
+            except Exception as exc:  # recorded in the summary; the others go on
+                table.update(spec.label, None, status="failed", error=f"{type(exc).__name__}: {exc}")
+                print(f"grfbench: warning: {spec.label} failed: {type(exc).__name__}: {' '.join(str(exc).split())}", file=sys.stderr)
+        timing_frame = samples = protocol = None
+        if timing:
+            if not observations:
+                print(f"grfbench: warning: no observations recorded ({reference} run failed): fair timing skipped", file=sys.stderr)
+            else:
+                obs = _replay.subsample(observations, max_observations)
+                factories = {s.label: s.make for s in specs}
+                replayed = _replay.replay_timing(
+                    obs, factories, repetitions=repetitions, block_size=block_size, reference=reference, progress=progress
+                )
+                timing_frame, samples = replayed.table(), replayed.samples_frame()
+                samples.to_parquet(stage / report.TIMING_SAMPLES, index=False)
+                protocol = {
+                    "recorded_with": reference,
+                    "recorded_observations": len(observations),
+                    "observations": len(obs),
+                    "repetitions": repetitions,
+                    "block_size": block_size,
+                    "gc_disabled_in_blocks": True,
+                }
+        metadata = collect_metadata(
+            scenario_name=scenario_name(scenario, scenario_arg),
+            scenario_text=scenario_text(scenario),
+            extra={
+                "kind": "comparison",
+                "command": command,
+                "overrides": overrides,
+                "enforcers": {s.label: {"name": s.name, "options": s.options} for s in specs},
+                "mu_s": scenario_mu_s(scenario),
+                "timing_protocol": protocol,
+            },
+        )
+        report.write_metadata(stage, metadata)
+        table.save(stage / report.SUMMARY_CSV)
+        report.write_report(
+            stage,
+            summary=table.to_frame(),
+            logs=logs,
+            metadata=metadata,
+            timing=timing_frame,
+            timing_samples=samples,
+            timing_protocol=protocol,
+        )
+    frame = table.to_frame()
+    print(f"wrote {out_dir}/report.md ({len(frame)} enforcers, {int((frame['status'] != 'ok').sum())} failed)")
+    if timing_frame is not None:
+        print(_timing_text(timing_frame))
+    return 0
+
+
+def _timing_text(frame) -> str:
+    cols = ["enforcer", "calls", "median_us", "p95_us", "p99_us", "max_us", "median_ratio_to_ref"]
+    return frame[cols].to_string(index=False, float_format=lambda v: f"{v:.3g}")
+
+
+def _bar(items, enabled: bool, desc: str):
+    if not enabled:
+        return items
+    from tqdm import tqdm
+
+    return tqdm(items, desc=desc, unit="run", leave=False)
+
+
+def cmd_run(args) -> int:
+    return run_comparison(
+        scenario_arg=args.scenario,
+        sets=args.set,
+        enforcers_arg=args.enforcer,
+        option_args=args.option,
+        out=args.out,
+        timing=args.timing,
+        repetitions=args.repetitions,
+        max_observations=args.observations,
+        block_size=args.block_size,
+        progress=_progress_enabled(args),
+        command=args.command_line,
+    )
+
+
+def cmd_compare(args) -> int:
+    return run_comparison(
+        scenario_arg=args.scenario,
+        sets=args.set,
+        enforcers_arg=args.enforcers,
+        option_args=args.option,
+        out=args.out,
+        timing=not args.no_timing,
+        repetitions=args.repetitions,
+        max_observations=args.observations,
+        block_size=args.block_size,
+        progress=_progress_enabled(args),
+        command=args.command_line,
+    )
+
+
+def cmd_time(args) -> int:
+    from . import budgets as _budgets
+    from . import report
+
+    out_dir = check_writable_dir(args.out) if args.out else None
+    tier = _budgets.load_budgets(args.budgets_file).tier(args.budgets) if args.budgets else None
+    scenario, overrides = _load_scenario(args.scenario, args.set)
+    specs = parse_enforcers(args.enforcers, args.option)
+    reference = REFERENCE if any(s.label == REFERENCE for s in specs) else specs[0].label
+    record_with = args.record_with or reference
+    record_spec = next((s for s in specs if s.label == record_with), None)
+    if record_spec is None:
+        record_spec = parse_enforcers(record_with)[0]
+    from . import run
+
+    result = run(scenario, record_spec.make(), record_observations=True)
+    obs = _replay.subsample(result.observations or [], args.observations)
+    if not obs:
+        raise InputError("--scenario", args.scenario, "a scenario whose run records observations")
+    replayed = _replay.replay_timing(
+        obs,
+        {s.label: s.make for s in specs},
+        repetitions=args.repetitions,
+        block_size=args.block_size,
+        reference=reference,
+        progress=_progress_enabled(args),
+    )
+    frame = replayed.table()
+    print(
+        f"replayed {len(obs)} observations of the {record_spec.label} run, {args.repetitions} repetitions, "
+        f"blocks of {args.block_size}, interleaved; ratios to {reference}"
+    )
+    print(_timing_text(frame))
+    if out_dir is not None:
+        from .results import atomic_write_text
+
+        with atomic_directory(out_dir) as stage:
+            protocol = {"recorded_with": record_spec.label, "observations": len(obs), "repetitions": args.repetitions, "block_size": args.block_size}
+            meta = collect_metadata(
+                scenario_name=scenario_name(scenario, args.scenario),
+                scenario_text=scenario_text(scenario),
+                extra={"kind": "timing", "command": args.command_line, "overrides": overrides, "timing_protocol": protocol},
+            )
+            report.write_metadata(stage, meta)
+            atomic_write_text(stage / report.TIMING_CSV, frame.to_csv(index=False))
+            replayed.samples_frame().to_parquet(stage / report.TIMING_SAMPLES, index=False)
+        print(f"wrote {out_dir}/{report.TIMING_CSV}")
+    if tier is not None:
+        checks = _budgets.check_budgets(frame, tier)
+        print(_budgets.format_checks(checks, f"timing budgets, tier {tier.name}"))
+        return 1 if _budgets.failures(checks) else 0
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from . import sweep
+
+    out_dir = check_writable_dir(args.out)
+    scenario, overrides = _load_scenario(args.scenario, args.set)
+    grid = [sweep.parse_grid(g) for g in args.grid]
+    if len(grid) != 1:
+        raise InputError("--grid", " ".join(args.grid), "exactly one --grid KEY=START:STOP:STEP (one swept parameter)")
+    key, values = sweep.resolve_grid(scenario, grid[0])
+    specs = parse_enforcers(args.enforcers, args.option)
+    summary = sweep.run_sweep(
+        scenario_arg=args.scenario,
+        overrides=overrides,
+        key=key,
+        values=values,
+        enforcers=specs,
+        out_dir=out_dir,
+        jobs=args.jobs,
+        progress=_progress_enabled(args),
+        command=args.command_line,
+        scenario=scenario,
+    )
+    print(f"wrote {out_dir}/report.md: {summary.ran} cases run, {summary.skipped} already done, {summary.failed} failed")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from . import report
+
+    path = report.regenerate(args.dir)
+    print(f"wrote {path}")
+    return 0
+
+
+# -------------------------------------------------------------------- parser
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="grfbench", description="Friction-constraint enforcers on a trotting quadruped: run, compare, time, sweep, report.")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sub.add_parser("list", help="scenarios, enforcers available here, solvers for qp and mpc")
+
+    def common(p, *, enforcers: bool = True):
+        p.add_argument("--scenario", required=True, help="scenario name (see `grfbench list`) or path to a .toml file")
+        p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scenario override, dotted key (repeatable)")
+        p.add_argument("--option", action="append", default=[], metavar="ENFORCER.KEY=VALUE", help="enforcer option (repeatable)")
+        if enforcers:
+            p.add_argument("--enforcers", default=None, help="comma-separated enforcers, NAME or NAME:SOLVER (default: every available one)")
+
+    def replay_opts(p):
+        p.add_argument("--repetitions", type=int, default=_replay.DEFAULT_REPETITIONS, help="replay passes over the sequence (default %(default)s)")
+        p.add_argument("--observations", type=int, default=_replay.DEFAULT_MAX_OBSERVATIONS, help="cap on the replayed sequence, evenly subsampled (default %(default)s)")
+        p.add_argument("--block-size", type=int, default=_replay.DEFAULT_BLOCK_SIZE, help="observations per interleaving block (default %(default)s)")
+
+    p = sub.add_parser("run", help="one closed-loop run of one enforcer")
+    common(p, enforcers=False)
+    p.add_argument("--enforcer", required=True, help="NAME or NAME:SOLVER")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--timing", action="store_true", help="also replay-time the enforcer")
+    replay_opts(p)
+
+    p = sub.add_parser("compare", help="every enforcer on one scenario, fair replay timing, report")
+    common(p)
+    p.add_argument("--out", required=True, help="output directory (replaced atomically)")
+    p.add_argument("--no-timing", action="store_true", help="skip the replay timing")
+    replay_opts(p)
+
+    p = sub.add_parser("time", help="fair replay timing only")
+    common(p)
+    p.add_argument("--record-with", default=None, help="enforcer whose run is recorded (default: erg if timed, else the first)")
+    p.add_argument("--out", default=None, help="optional output directory for timing.csv")
+    p.add_argument("--budgets", default=None, metavar="TIER", help="check a tier of the budgets file (exit 1 on failure)")
+    p.add_argument("--budgets-file", default=None, help="budgets TOML (default: the packaged bench/budgets.toml)")
+    replay_opts(p)
+
+    p = sub.add_parser("sweep", help="closed-loop runs over a parameter grid (process pool, resumable)")
+    common(p)
+    p.add_argument("--grid", action="append", required=True, metavar="KEY=START:STOP:STEP", help="swept parameter, or KEY=V1,V2,...")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (default %(default)s)")
+    p.add_argument("--out", required=True, help="output directory (finished cases are kept and skipped on rerun)")
+
+    p = sub.add_parser("report", help="regenerate report.md, figures and summary.tex of a result directory")
+    p.add_argument("dir", help="a directory written by compare, run or sweep")
+    return parser
+
+
+_COMMANDS = {"list": cmd_list, "run": cmd_run, "compare": cmd_compare, "time": cmd_time, "sweep": cmd_sweep, "report": cmd_report}
+
+
+def _check_counts(args) -> None:
+    for name in ("repetitions", "observations", "block_size", "jobs"):
+        value = getattr(args, name, None)
+        if value is not None and value < 1:
+            raise InputError(f"--{name.replace('_', '-')}", value, "an integer >= 1")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit status (0 ok, 1 budget failure, 2 bad input)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        args = build_parser().parse_args(argv)
+        args.command_line = "grfbench " + shlex.join(argv)
+        _check_counts(args)
+        return _COMMANDS[args.command](args)
+    except GrfbenchError as exc:
+        print(f"grfbench: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    except SystemExit as exc:  # --help
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
+    except KeyboardInterrupt:
+        print("grfbench: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,318 @@
+"""Parameter sweeps: every enforcer at every value of one scenario parameter, in a process pool, resumable.
+
+Each case (enforcer, value) is one closed-loop run; its summary is written atomically to its own
+file ``DIR/cases/<case>.json`` as soon as it finishes, with a fingerprint of everything that
+defines it (scenario text, overrides, enforcer options, parameter and value). A rerun skips every
+case whose file exists with the same fingerprint, so an interrupted sweep resumes where it stopped
+and a finished one costs nothing. A case that raised is recorded (status ``failed``) and is a
+finished case too; delete its file to rerun it. When all cases are done the sweep table
+``DIR/sweep.csv`` and the report (``report.md``, ``figures/sweep.png``) are (re)written.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field, is_dataclass, fields
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from plant.exceptions import InputError, ScenarioError, UnknownNameError
+
+from .results import METADATA_FILE, ResultsTable, atomic_write_json, atomic_write_text, collect_metadata, is_grfbench_output
+
+CASES_DIR = "cases"
+_GRID_HELP = "KEY=START:STOP:STEP (e.g. mu_s=0.1:0.6:0.05) or KEY=V1,V2,... with numbers"
+_MAX_CASES_PER_PARAMETER = 1000
+
+
+def parse_grid(text: str) -> tuple[str, list[float]]:
+    """Parse ``"mu_s=0.1:0.6:0.05"`` (inclusive of STOP within a 1e-9 step tolerance) or ``"mu_s=0.1,0.2"``.
+
+    Raises
+    ------
+    InputError
+        Naming ``--grid`` for a malformed text, a non-positive step, STOP < START or a non-finite number.
+    """
+    key, sep, spec = str(text).partition("=")
+    key, spec = key.strip(), spec.strip()
+    if not sep or not key or not spec or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.]*", key):
+        raise InputError("--grid", text, _GRID_HELP)
+    try:
+        if ":" in spec:
+            parts = spec.split(":")
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, step = (float(p) for p in parts)
+            if not all(math.isfinite(v) for v in (start, stop, step)):
+                raise ValueError
+            if step <= 0 or stop < start:
+                raise InputError("--grid", text, "START <= STOP and STEP > 0 in " + _GRID_HELP)
+            count = int(math.floor((stop - start) / step + 1e-9)) + 1
+            if count > _MAX_CASES_PER_PARAMETER:
+                raise InputError("--grid", text, f"at most {_MAX_CASES_PER_PARAMETER} values")
+            values = [round(start + k * step, 12) for k in range(count)]
+        else:
+            values = [float(v) for v in spec.split(",")]
+            if not values or not all(math.isfinite(v) for v in values):
+                raise ValueError
+    except InputError:
+        raise
+    except ValueError:
+        raise InputError("--grid", text, _GRID_HELP) from None
+    if len(set(values)) != len(values):
+        raise InputError("--grid", text, "distinct values")
+    return key, values
+
+
+def _flat_keys(obj: Any, prefix: str = "") -> list[str]:
+    """Dotted keys of a nested dataclass / mapping (leaves only)."""
+    if is_dataclass(obj) and not isinstance(obj, type):
+        items = [(f.name, getattr(obj, f.name)) for f in fields(obj)]
+    elif isinstance(obj, Mapping):
+        items = list(obj.items())
+    else:
+        return [prefix[:-1]] if prefix else []
+    out = []
+    for name, value in items:
+        out += _flat_keys(value, f"{prefix}{name}.")
+    return out
+
+
+def resolve_grid(scenario: Any, grid: tuple[str, list[float]]) -> tuple[str, list[float]]:
+    """Return the full dotted scenario key of a grid (``mu_s`` -> ``ground.mu_s``) after checking it applies.
+
+    A key with a dot is used as given; a bare key must match the last part of exactly one scenario key.
+    """
+    key, values = grid
+    candidates = [key]
+    if "." not in key:
+        for attr in ("keys", "flat_keys", "override_keys"):
+            method = getattr(scenario, attr, None)
+            if callable(method):
+                try:
+                    names = list(method())
+                    break
+                except Exception:
+                    pass
+        else:
+            names = _flat_keys(scenario)
+        matches = [n for n in names if n == key or n.endswith("." + key)]
+        if len(matches) > 1:
+            raise InputError("--grid", key, f"an unambiguous key: one of {', '.join(matches)}")
+        if matches:
+            candidates = matches
+    full = candidates[0]
+    try:
+        scenario.with_overrides({full: values[0]})
+    except ScenarioError as exc:
+        raise InputError("--grid", key, f"a scenario key ({' '.join(str(exc).split())})") from None
+    return full, values
+
+
+@dataclass(frozen=True)
+class SweepCase:
+    """One case: an enforcer at one value of the swept parameter."""
+
+    case_id: str
+    label: str
+    name: str
+    options: dict[str, Any]
+    key: str
+    value: float
+    scenario: Any
+    fingerprint: str
+    path: str
+    runner: Callable[..., Any] | None = None
+
+
+@dataclass
+class SweepSummary:
+    """What a sweep did: cases run now, skipped (already done) and failed (in total)."""
+
+    ran: int = 0
+    skipped: int = 0
+    failed: int = 0
+    table: Any = field(default=None)
+
+
+def case_id(label: str, key: str, value: float) -> str:
+    """File-safe id of a case, e.g. ``erg__ground.mu_s=0.25``."""
+    safe = re.sub(r"[^A-Za-z0-9_.=+-]", "_", f"{label}__{key}={value:.10g}")
+    return safe
+
+
+def _fingerprint(scenario_text: str, overrides: Mapping[str, Any], label: str, options: Mapping[str, Any], key: str, value: float) -> str:
+    blob = json.dumps(
+        {"scenario": scenario_text, "overrides": dict(overrides), "label": label, "options": dict(options), "key": key, "value": value},
+        sort_keys=True,
+        default=str,
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _done(path: Path, fingerprint: str) -> bool:
+    try:
+        return json.loads(path.read_text()).get("fingerprint") == fingerprint
+    except (OSError, ValueError):
+        return False
+
+
+def run_case(case: SweepCase) -> dict[str, Any]:
+    """Run one case and write its file atomically (also in a worker process). Never raises for a failed run."""
+    import time
+
+    import governors
+
+    record: dict[str, Any] = {
+        "case": case.case_id,
+        "enforcer": case.label,
+        "key": case.key,
+        "value": case.value,
+        "fingerprint": case.fingerprint,
+    }
+    start = time.perf_counter()
+    try:
+        runner = case.runner
+        if runner is None:
+            from . import run as runner
+        result = runner(case.scenario, governors.make(case.name, **case.options))
+        record.update(status="ok", error="", summary=dict(result.summary), wall_time_s=float(getattr(result, "wall_time_s", time.perf_counter() - start)))
+    except Exception as exc:  # recorded; the other cases go on
+        record.update(status="failed", error=f"{type(exc).__name__}: {exc}", summary={}, wall_time_s=time.perf_counter() - start)
+    atomic_write_json(case.path, record)
+    return record
+
+
+def run_sweep(
+    *,
+    scenario_arg: str,
+    overrides: Mapping[str, Any],
+    key: str,
+    values: Sequence[float],
+    enforcers: Sequence[Any],
+    out_dir: str | Path,
+    jobs: int = 1,
+    progress: bool = False,
+    command: str = "",
+    scenario: Any = None,
+    runner: Callable[..., Any] | None = None,
+    parameter_label: str | None = None,
+) -> SweepSummary:
+    """Run every (enforcer, value) case not already done, then write ``sweep.csv`` and the report.
+
+    Parameters
+    ----------
+    scenario_arg : str
+        The scenario as given (name or path), for the metadata.
+    overrides : mapping
+        ``--set`` overrides already applied to ``scenario``.
+    key, values
+        Full dotted scenario key and its values.
+    enforcers : sequence of :class:`bench.cli.EnforcerSpec`
+        What to run at every value.
+    out_dir : path
+        Sweep directory (created; must be new, empty or a previous grfbench output).
+    jobs : int
+        Worker processes; 1 runs the cases in this process.
+    scenario : Scenario
+        The loaded scenario (with ``overrides``); each case applies ``{key: value}`` to it.
+    runner : callable, optional
+        ``runner(scenario, enforcer) -> Result``; default :func:`bench.run` (must be picklable for jobs > 1).
+    parameter_label : str, optional
+        Column name of the parameter in the table (default: the last part of ``key``).
+    """
+    from . import report
+
+    if int(jobs) < 1:
+        raise InputError("--jobs", jobs, "an integer >= 1")
+    out = Path(out_dir)
+    if out.exists() and not is_grfbench_output(out):
+        raise InputError("--out", str(out), "a new directory, an empty one or a previous grfbench output (metadata.json)")
+    cases_dir = out / CASES_DIR
+    cases_dir.mkdir(parents=True, exist_ok=True)
+    from .cli import scenario_mu_s, scenario_name, scenario_text
+
+    text = scenario_text(scenario)
+    label_col = parameter_label or key.rsplit(".", 1)[-1]
+    cases = []
+    for value in values:
+        case_scenario = scenario.with_overrides({key: value})
+        for spec in enforcers:
+            cid = case_id(spec.label, key, value)
+            cases.append(
+                SweepCase(
+                    cid,
+                    spec.label,
+                    spec.name,
+                    dict(spec.options),
+                    key,
+                    float(value),
+                    case_scenario,
+                    _fingerprint(text, overrides, spec.label, spec.options, key, float(value)),
+                    str(cases_dir / f"{cid}.json"),
+                    runner,
+                )
+            )
+    todo = [c for c in cases if not _done(Path(c.path), c.fingerprint)]
+    summary = SweepSummary(ran=len(todo), skipped=len(cases) - len(todo))
+    metadata = collect_metadata(
+        scenario_name=scenario_name(scenario, scenario_arg),
+        scenario_text=text,
+        extra={
+            "kind": "sweep",
+            "command": command,
+            "overrides": dict(overrides),
+            "sweep_key": key,
+            "sweep_parameter": label_col,
+            "sweep_values": list(values),
+            "enforcers": {s.label: {"name": s.name, "options": s.options} for s in enforcers},
+            "mu_s": scenario_mu_s(scenario),
+            "jobs": int(jobs),
+        },
+    )
+    report.write_metadata(out, metadata)  # marks the directory as grfbench output from the start
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), desc="sweep cases", unit="case")
+    try:
+        if int(jobs) == 1 or len(todo) <= 1:
+            for case in todo:
+                run_case(case)
+                if bar:
+                    bar.update(1)
+        else:
+            with ProcessPoolExecutor(max_workers=int(jobs)) as pool:
+                futures = [pool.submit(run_case, case) for case in todo]
+                for future in as_completed(futures):
+                    future.result()
+                    if bar:
+                        bar.update(1)
+    finally:
+        if bar:
+            bar.close()
+
+    table = ResultsTable([label_col])
+    for case in cases:
+        record = json.loads(Path(case.path).read_text())
+        table.update(
+            case.label,
+            record.get("summary") or {},
+            parameters={label_col: case.value},
+            status=record.get("status", "failed"),
+            error=record.get("error", ""),
+            wall_time_s=record.get("wall_time_s", float("nan")),
+        )
+    frame = table.to_frame().sort_values([label_col, "enforcer"], kind="stable").reset_index(drop=True)
+    summary.failed = int((frame["status"] != "ok").sum())
+    summary.table = frame
+    atomic_write_text(out / report.SWEEP_CSV, frame.to_csv(index=False))
+    report.write_report(out, summary=frame, logs={}, metadata=metadata, sweep=frame, sweep_parameter=label_col)
+    return summary
