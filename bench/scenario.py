@@ -1,0 +1,327 @@
+"""Scenarios: every parameter of a run in one TOML file (``bench/scenarios/*.toml``).
+
+:func:`load_scenario` reads a named scenario (``"paper"``) or a path, validates every key and value
+and returns a frozen :class:`Scenario`. An unknown section or key, or a bad value, raises
+:class:`~plant.exceptions.ScenarioError` naming the file and the key.
+
+File layout (every key optional; a missing key takes the default of the dataclass it feeds):
+
+``[scenario]``   ``name``, ``description``
+``[robot]``      :class:`plant.params.HuskyParams` fields (``mass``, ``inertia``, ``hip_offsets``, ``leg_length``)
+``[ground]``     :class:`plant.params.GroundParams` fields (``k_gz``, ``k_dz``, ``mu_s``, ``mu_c``, ``mu_v``, ``v_s``, ``v_eps``)
+``[gait]``       :class:`plant.gait.GaitParams` fields
+``[controller]`` ``kp`` (3) [1/s^2], ``kd`` (3) [1/s] (the body PD ``K = [diag(kp), diag(kd)]``), ``u_min_N``
+``[target]``     ``speed_mps`` (forward), ``height_m`` (default: the initial height)
+``[run]``        ``n_steps``, ``physics_dt_s``, ``control_period_steps``, ``min_height_m``, ``max_height_m``, ``max_tilt_deg``
+``[initial]``    ``height_m`` (default: ``robot.leg_length``), ``preload`` (feet already carry the weight)
+
+Overrides use dotted keys: ``scenario.with_overrides({"ground.mu_s": 0.3, "run.n_steps": 4})``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from plant.exceptions import InputError, ScenarioError, UnknownNameError
+from plant.gait import GaitParams
+from plant.params import GroundParams, HuskyParams
+
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+
+_CONTROLLER_DEFAULTS = {"kp": [0.0, 15.0, 20.0], "kd": [5.0, 5.0, 0.0], "u_min_N": 1.0}
+_TARGET_DEFAULTS: dict[str, Any] = {"speed_mps": 0.2}
+_RUN_DEFAULTS = {"n_steps": 20, "physics_dt_s": 1e-4, "control_period_steps": 1, "min_height_m": 0.3,
+                 "max_height_m": 0.8, "max_tilt_deg": 30.0}
+_INITIAL_DEFAULTS: dict[str, Any] = {"preload": True}
+
+_SECTIONS: dict[str, tuple[str, ...]] = {
+    "scenario": ("name", "description"),
+    "robot": ("mass", "inertia", "hip_offsets", "leg_length"),
+    "ground": ("k_gz", "k_dz", "mu_s", "mu_c", "mu_v", "v_s", "v_eps"),
+    "gait": GaitParams.field_names(),
+    "controller": ("kp", "kd", "u_min_N"),
+    "target": ("speed_mps", "height_m"),
+    "run": tuple(_RUN_DEFAULTS),
+    "initial": ("height_m", "preload"),
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.
+
+    Attributes
+    ----------
+    name : str
+    description : str
+    source : str
+        File path it was read from, or ``"<dict>"``.
+    data : dict
+        The (nested) table as read, after overrides; :meth:`to_toml_text` writes it back.
+    husky : HuskyParams
+    ground : GroundParams
+    gait : GaitParams
+    K : ndarray (3, 6)
+        Body PD gains ``[diag(kp), diag(kd)]`` [1/s^2, 1/s].
+    u_min_N : float
+        Minimum normal force per stance foot the constraints use [N].
+    speed_mps : float
+        Target forward speed [m/s].
+    target_height_m : float
+        Target body height [m].
+    initial_height_m : float
+        Initial body height [m].
+    preload : bool
+        Initial legs preloaded by the static penetration (feet carry the weight at t = 0).
+    n_steps : int
+        Walking steps.
+    physics_dt_s : float
+        Physics (RK4) step [s].
+    control_period_steps : int
+        Physics steps per control step (enforcer call).
+    min_height_m, max_height_m, max_tilt_deg : float
+        Fall bounds: the run stops and is marked fell outside them.
+    """
+
+    name: str
+    description: str
+    source: str
+    data: dict = field(repr=False)
+    husky: HuskyParams = field(repr=False)
+    ground: GroundParams = field(repr=False)
+    gait: GaitParams = field(repr=False)
+    K: np.ndarray = field(repr=False)
+    u_min_N: float = 1.0
+    speed_mps: float = 0.2
+    target_height_m: float = 0.5
+    initial_height_m: float = 0.5
+    preload: bool = True
+    n_steps: int = 20
+    physics_dt_s: float = 1e-4
+    control_period_steps: int = 1
+    min_height_m: float = 0.3
+    max_height_m: float = 0.8
+    max_tilt_deg: float = 30.0
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def control_dt_s(self) -> float:
+        """Control period [s]."""
+        return self.physics_dt_s * self.control_period_steps
+
+    @property
+    def duration_s(self) -> float:
+        """Standing phase plus walking [s]."""
+        return self.gait.stand_time_s + self.n_steps * self.gait.step_time_s
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "<dict>") -> "Scenario":
+        """Validate a nested table and build the scenario (raises :class:`ScenarioError`)."""
+        if not isinstance(data, Mapping):
+            raise ScenarioError(source, "<top level>", data, "a table of sections")
+        data = copy.deepcopy(dict(data))
+        for section, table in data.items():
+            if section not in _SECTIONS:
+                raise ScenarioError(source, section, table, f"a section, one of: {', '.join(_SECTIONS)}")
+            if not isinstance(table, Mapping):
+                raise ScenarioError(source, section, table, "a table")
+            for key in table:
+                if key not in _SECTIONS[section]:
+                    raise ScenarioError(source, f"{section}.{key}", table[key],
+                                        f"a key of [{section}], one of: {', '.join(_SECTIONS[section])}")
+
+        def sec(name: str) -> dict:
+            return dict(data.get(name, {}))
+
+        meta = sec("scenario")
+        name = meta.get("name", Path(source).stem if source != "<dict>" else "unnamed")
+        if not isinstance(name, str) or not name:
+            raise ScenarioError(source, "scenario.name", name, "a non-empty string")
+        description = meta.get("description", "")
+        if not isinstance(description, str):
+            raise ScenarioError(source, "scenario.description", description, "a string")
+
+        husky = _build(source, "robot", HuskyParams, sec("robot"))
+        ground = _build(source, "ground", GroundParams, sec("ground"))
+        gait = _build(source, "gait", GaitParams, sec("gait"))
+
+        ctrl = {**_CONTROLLER_DEFAULTS, **sec("controller")}
+        kp = _vector(source, "controller.kp", ctrl["kp"], 3, non_negative=True)
+        kd = _vector(source, "controller.kd", ctrl["kd"], 3, non_negative=True)
+        K = np.hstack([np.diag(kp), np.diag(kd)])
+        K.setflags(write=False)
+        u_min = _number(source, "controller.u_min_N", ctrl["u_min_N"], minimum=0.0)
+
+        init = {**_INITIAL_DEFAULTS, **sec("initial")}
+        initial_height = _number(source, "initial.height_m", init.get("height_m", husky.leg_length), minimum=0.0,
+                                 strict=True)
+        preload = init["preload"]
+        if not isinstance(preload, bool):
+            raise ScenarioError(source, "initial.preload", preload, "true or false")
+
+        tgt = {**_TARGET_DEFAULTS, **sec("target")}
+        speed = _number(source, "target.speed_mps", tgt["speed_mps"])
+        target_height = _number(source, "target.height_m", tgt.get("height_m", initial_height), minimum=0.0,
+                                strict=True)
+
+        run = {**_RUN_DEFAULTS, **sec("run")}
+        n_steps = _integer(source, "run.n_steps", run["n_steps"], 1)
+        dt = _number(source, "run.physics_dt_s", run["physics_dt_s"], minimum=0.0, strict=True)
+        if dt > 1e-2:
+            raise ScenarioError(source, "run.physics_dt_s", dt, "a step in (0, 0.01] s")
+        every = _integer(source, "run.control_period_steps", run["control_period_steps"], 1)
+        min_h = _number(source, "run.min_height_m", run["min_height_m"], minimum=0.0)
+        max_h = _number(source, "run.max_height_m", run["max_height_m"], minimum=0.0, strict=True)
+        if max_h <= min_h:
+            raise ScenarioError(source, "run.max_height_m", max_h, f"a height above run.min_height_m = {min_h}")
+        tilt = _number(source, "run.max_tilt_deg", run["max_tilt_deg"], minimum=0.0, strict=True)
+        if tilt >= 90.0:
+            raise ScenarioError(source, "run.max_tilt_deg", tilt, "an angle in (0, 90) deg")
+        control_dt = dt * every
+        for key, value in (("gait.step_time_s", gait.step_time_s), ("gait.stand_time_s", gait.stand_time_s)):
+            ratio = value / control_dt
+            if abs(ratio - round(ratio)) > 1e-6:
+                raise ScenarioError(source, key, value,
+                                    f"a multiple of the control period {control_dt:g} s (physics_dt_s x control_period_steps)")
+        if gait.stand_time_s <= 0.0:
+            raise ScenarioError(source, "gait.stand_time_s", gait.stand_time_s,
+                                "a standing phase > 0 s (the run starts on four feet)")
+        return cls(name=name, description=description, source=source, data=data, husky=husky, ground=ground,
+                   gait=gait, K=K, u_min_N=u_min, speed_mps=speed, target_height_m=target_height,
+                   initial_height_m=initial_height, preload=preload, n_steps=n_steps, physics_dt_s=dt,
+                   control_period_steps=every, min_height_m=min_h, max_height_m=max_h, max_tilt_deg=tilt)
+
+    def with_overrides(self, overrides: Mapping[str, Any] | None) -> "Scenario":
+        """A copy with dotted keys replaced (``{"ground.mu_s": 0.3}``); unknown keys raise ScenarioError."""
+        if not overrides:
+            return self
+        data = copy.deepcopy(self.data)
+        for dotted, value in overrides.items():
+            parts = str(dotted).split(".")
+            if len(parts) != 2 or parts[0] not in _SECTIONS or parts[1] not in _SECTIONS[parts[0]]:
+                allowed = ", ".join(f"{s}.{k}" for s, keys in _SECTIONS.items() for k in keys)
+                raise ScenarioError(f"{self.source} (override)", str(dotted), value, f"a dotted key, one of: {allowed}")
+            if isinstance(value, np.ndarray):
+                value = value.tolist()
+            data.setdefault(parts[0], {})[parts[1]] = value
+        return Scenario.from_dict(data, source=f"{self.source} (overridden)")
+
+    def to_toml_text(self) -> str:
+        """The scenario's table as TOML text (after overrides), for run metadata."""
+        return dumps_toml(self.data)
+
+
+# ---------------------------------------------------------------- loading
+def list_scenarios() -> list[str]:
+    """Names of the scenarios shipped in ``bench/scenarios``."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+
+
+def load_scenario(name_or_path: "str | Path | Scenario") -> Scenario:
+    """Load a scenario by name (``"paper"``), by path, or pass a :class:`Scenario` through.
+
+    Raises
+    ------
+    UnknownNameError
+        If a bare name is not a shipped scenario (lists the available ones).
+    ScenarioError
+        If the file does not parse or has an unknown key or a bad value (names the file and key).
+    """
+    if isinstance(name_or_path, Scenario):
+        return name_or_path
+    if not isinstance(name_or_path, (str, Path)):
+        raise InputError("scenario", name_or_path, "a scenario name, a path to a .toml file, or a Scenario")
+    text = str(name_or_path)
+    path = Path(text)
+    if path.suffix != ".toml" and not path.exists():
+        if text not in list_scenarios():
+            raise UnknownNameError("scenario", text, list_scenarios())
+        path = SCENARIO_DIR / f"{text}.toml"
+    if not path.is_file():
+        raise ScenarioError(str(path), "<file>", text, "an existing TOML file")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(str(path), "<syntax>", str(exc), "valid TOML") from None
+    return Scenario.from_dict(data, source=str(path))
+
+
+# ---------------------------------------------------------------- helpers
+def _build(source: str, section: str, cls, table: dict):
+    kwargs = {}
+    for key, value in table.items():
+        if isinstance(value, list):
+            value = np.asarray(value, dtype=float) if _numeric_list(value) else value
+        kwargs[key] = value
+    try:
+        return cls(**kwargs)
+    except InputError as exc:
+        key = exc.field.split(".", 1)[-1].split("[", 1)[0]
+        raise ScenarioError(source, f"{section}.{key}", table.get(key, exc.value), exc.allowed) from None
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(source, section, table, f"valid {cls.__name__} fields ({exc})") from None
+
+
+def _numeric_list(value: list) -> bool:
+    try:
+        np.asarray(value, dtype=float)
+        return True
+    except (TypeError, ValueError):
+        return False
+
+
+def _number(source: str, key: str, value: Any, minimum: float | None = None, strict: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ScenarioError(source, key, value, "a finite number")
+    value = float(value)
+    if minimum is not None and (value < minimum or (strict and value == minimum)):
+        raise ScenarioError(source, key, value, f"a number {'>' if strict else '>='} {minimum}")
+    return value
+
+
+def _integer(source: str, key: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ScenarioError(source, key, value, f"an integer >= {minimum}")
+    return int(value)
+
+
+def _vector(source: str, key: str, value: Any, size: int, non_negative: bool = False) -> np.ndarray:
+    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != size:
+        raise ScenarioError(source, key, value, f"a list of {size} numbers")
+    out = np.array([_number(source, f"{key}[{i}]", v, 0.0 if non_negative else None) for i, v in enumerate(value)])
+    return out
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise InputError("scenario value", value, "a bool, number, string or list")
+
+
+def dumps_toml(data: Mapping[str, Mapping[str, Any]]) -> str:
+    """Write a two-level table (sections of scalars/lists) as TOML text."""
+    lines: list[str] = []
+    for section, table in data.items():
+        lines.append(f"[{section}]")
+        for key, value in table.items():
+            lines.append(f"{key} = {_toml_value(value)}")
+        lines.append("")
+    return "\n".join(lines)

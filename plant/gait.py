@@ -1,0 +1,373 @@
+"""The supervisory trot controller (paper section VI; DESIGN.md section 4): readable NumPy reference.
+
+Identical for every enforcer: the enforcer decides only the commanded body acceleration ``a``.
+
+* :class:`GaitParams` -- the controller's parameters, each stabiliser with its gain (docs/gait.md).
+* :class:`TrotSchedule` -- the timing-based state machine: a standing phase (all four feet), then
+  ``n_steps`` phases of ``step_time_s`` alternating the trot pairs (FR, HL) and (FL, HR).
+* :func:`swing_curve` -- the swing Bezier (zero velocity at both ends, apex above the ends).
+* :func:`touchdown_target` -- where a swing foot is sent: the hip's predicted position at
+  touchdown plus the Raibert neutral point ``v T / 2`` (stabiliser), plus the paper's offset.
+* :func:`controller_step` -- one evaluation: stance feet track ``-a`` (integrated to a desired
+  position and velocity relative to the CoM, mapped into the body frame with the attitude
+  reference), swing feet track the Bezier; IK and a stiff joint PD give ``u_L``.
+* :func:`switch_phase` -- what happens at a phase switch (references restart from the actual feet).
+
+The compiled twin is :mod:`plant.gait_fast` (same arguments: plain arrays ``x``, ``cs``, ``prm``,
+``body``); ``tests/test_gait.py`` holds the two equal. The memory ``cs`` layout is ``gait_fast.C_*``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from . import kinematics as kin
+from . import validation as check
+from .exceptions import InputError
+from .state import TROT_PAIRS
+from . import gait_fast as gf
+
+
+@dataclass(frozen=True)
+class GaitParams:
+    """Parameters of the shared walking controller (SI units). See docs/gait.md for every choice.
+
+    Attributes
+    ----------
+    step_time_s : float
+        Duration of one trot step (one stance phase) [s]. Paper: 0.25.
+    stand_time_s : float
+        Standing phase on all four feet before the first step [s] (enforcers are not called).
+    swing_apex_m : float
+        Swing height above the mean of lift-off and touchdown heights at mid-swing [m]. Paper: 0.2.
+    swing_offset_x_m : float
+        Extra forward offset of the touchdown point from the hip [m]. Paper: 0.08 (fixed offset);
+        default 0 because the neutral-point term below replaces it.
+    touchdown_depth_m : float
+        Depth below the surface the swing curve ends at [m]. Default 0: the foot arrives on the
+        surface with zero velocity (soft touchdown); a depth makes the foot strike the ground.
+    neutral_point : bool
+        Stabiliser: add the Raibert neutral point ``v T / 2`` to the touchdown target.
+    placement_velocity_feedback : bool
+        Stabiliser: the touchdown target (hip prediction and neutral point) uses the measured body
+        velocity; False uses the reference velocity (open-loop placement).
+    capture_gain_s : float
+        Raibert velocity-error gain ``k_v`` [s]: target += ``k_v (v - v_ref)``. Default 0 (not needed).
+    attitude_control : bool
+        Stabiliser: stance feet realise an attitude reference ``R_d`` (a critically damped PD
+        towards level, zero yaw) instead of following the actual attitude (the paper's ``R_B^T``).
+    attitude_kp_1ps2, attitude_kd_1ps : float
+        Gains of the attitude reference ``theta_dd = -K_p theta - K_d theta_d`` [1/s^2, 1/s].
+    height_damping_1ps : float
+        Extra vertical damping ``-c v_z`` added to the stance acceleration [1/s]. Default 0 (not needed).
+    touchdown_velocity_fix : bool
+        Stance reference starts with the relative velocity ``v_F - v_B`` (True) instead of zero (the
+        authors' code, which drags the body back).
+    joint_kp_1ps2, joint_kd_1ps : float
+        Stiff joint PD [1/s^2, 1/s]. Authors: K_d = 2500, K_p = (K_d / 2)^2.
+    """
+
+    step_time_s: float = 0.25
+    stand_time_s: float = 0.5
+    swing_apex_m: float = 0.2
+    swing_offset_x_m: float = 0.0
+    touchdown_depth_m: float = 0.0
+    neutral_point: bool = True
+    placement_velocity_feedback: bool = True
+    capture_gain_s: float = 0.0
+    attitude_control: bool = True
+    attitude_kp_1ps2: float = 100.0
+    attitude_kd_1ps: float = 20.0
+    height_damping_1ps: float = 0.0
+    touchdown_velocity_fix: bool = True
+    joint_kp_1ps2: float = 1250.0**2
+    joint_kd_1ps: float = 2500.0
+
+    def __post_init__(self) -> None:
+        for name in ("step_time_s", "joint_kp_1ps2", "joint_kd_1ps"):
+            object.__setattr__(self, name, check.positive(f"GaitParams.{name}", getattr(self, name)))
+        for name in ("stand_time_s", "swing_apex_m", "touchdown_depth_m", "capture_gain_s",
+                     "attitude_kp_1ps2", "attitude_kd_1ps", "height_damping_1ps"):
+            object.__setattr__(self, name, check.non_negative(f"GaitParams.{name}", getattr(self, name)))
+        object.__setattr__(self, "swing_offset_x_m", check.finite("GaitParams.swing_offset_x_m", self.swing_offset_x_m, "m"))
+        for name in ("neutral_point", "placement_velocity_feedback", "attitude_control", "touchdown_velocity_fix"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise InputError(f"GaitParams.{name}", getattr(self, name), "true or false")
+            object.__setattr__(self, name, bool(getattr(self, name)))
+
+    def pack(self) -> np.ndarray:
+        """The packed array ``prm`` (gait_fast.N_PRM,) the kernels take."""
+        p = np.zeros(gf.N_PRM)
+        p[gf.P_JOINT_KP] = self.joint_kp_1ps2
+        p[gf.P_JOINT_KD] = self.joint_kd_1ps
+        p[gf.P_STEP_TIME] = self.step_time_s
+        p[gf.P_SWING_APEX] = self.swing_apex_m
+        p[gf.P_SWING_OFFSET_X] = self.swing_offset_x_m
+        p[gf.P_TD_DEPTH] = self.touchdown_depth_m
+        p[gf.P_CAPTURE_GAIN] = self.capture_gain_s
+        p[gf.P_NEUTRAL_POINT] = float(self.neutral_point)
+        p[gf.P_PLACE_VEL_FB] = float(self.placement_velocity_feedback)
+        p[gf.P_ATT_ON] = float(self.attitude_control)
+        p[gf.P_ATT_KP] = self.attitude_kp_1ps2
+        p[gf.P_ATT_KD] = self.attitude_kd_1ps
+        p[gf.P_HEIGHT_DAMP] = self.height_damping_1ps
+        p[gf.P_TD_VEL_FIX] = float(self.touchdown_velocity_fix)
+        return p
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """Names of the fields (the keys a scenario's ``[gait]`` table may hold)."""
+        return tuple(f.name for f in fields(cls))
+
+
+def new_controller_memory() -> np.ndarray:
+    """A zeroed controller memory ``cs`` (gait_fast.N_CS,)."""
+    return np.zeros(gf.N_CS)
+
+
+# ---------------------------------------------------------------- the state machine
+@dataclass(frozen=True)
+class TrotSchedule:
+    """Timing-based trot state machine.
+
+    Phase ``-1`` is the standing phase ``[0, stand_time_s)`` on all four feet; phase ``k >= 0``
+    is ``[stand_time_s + k T, stand_time_s + (k + 1) T)`` with stance pair ``TROT_PAIRS[k % 2]``
+    ((FR, HL) first). The run ends at :attr:`end_time_s`.
+
+    Attributes
+    ----------
+    step_time_s : float
+        Step duration ``T`` [s].
+    stand_time_s : float
+        Standing phase duration [s].
+    n_steps : int
+        Number of walking steps.
+    """
+
+    step_time_s: float
+    stand_time_s: float
+    n_steps: int
+
+    def __post_init__(self) -> None:
+        check.positive("TrotSchedule.step_time_s", self.step_time_s, "s")
+        check.non_negative("TrotSchedule.stand_time_s", self.stand_time_s, "s")
+        if isinstance(self.n_steps, bool) or not isinstance(self.n_steps, (int, np.integer)) or self.n_steps < 1:
+            raise InputError("TrotSchedule.n_steps", self.n_steps, "an integer >= 1")
+
+    @property
+    def end_time_s(self) -> float:
+        """End of the last step [s]."""
+        return self.stand_time_s + self.n_steps * self.step_time_s
+
+    def phase_at(self, t_s: float) -> int:
+        """Phase index at time ``t_s`` (-1 standing, then 0 .. n_steps - 1; clipped at the last)."""
+        if t_s < self.stand_time_s:
+            return -1
+        return min(self.n_steps - 1, int(math.floor((t_s - self.stand_time_s) / self.step_time_s + 1e-9)))
+
+    def phase_start_s(self, phase: int) -> float:
+        """Start time of ``phase`` [s]."""
+        return 0.0 if phase < 0 else self.stand_time_s + phase * self.step_time_s
+
+    def phase_end_s(self, phase: int) -> float:
+        """End time of ``phase`` [s]."""
+        return self.stand_time_s if phase < 0 else self.stand_time_s + (phase + 1) * self.step_time_s
+
+    @staticmethod
+    def pair(phase: int) -> tuple[int, int]:
+        """Stance pair of a walking phase (front foot first); ``(-1, -1)`` for standing."""
+        return (-1, -1) if phase < 0 else TROT_PAIRS[phase % 2]
+
+    @staticmethod
+    def stance_mask(phase: int) -> np.ndarray:
+        """(4,) 1.0 for the legs in stance during ``phase``."""
+        mask = np.zeros(4)
+        if phase < 0:
+            mask[:] = 1.0
+        else:
+            mask[list(TROT_PAIRS[phase % 2])] = 1.0
+        return mask
+
+
+# ---------------------------------------------------------------- swing curve and placement
+def swing_curve(p0: np.ndarray, p1: np.ndarray, apex_m: float, s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Swing curve from ``p0`` to ``p1`` (world) at phase ``s`` (clipped to [0, 1]).
+
+    Horizontal: cubic Bezier with control points ``[p0, p0, p1, p1]`` (``h(s) = 3 s^2 - 2 s^3``).
+    Vertical: quartic Bezier ``[z0, z0, c, z1, z1]`` with ``c = (z0 + z1)/2 + 8 apex / 3``, so that
+    ``z(1/2) = (z0 + z1)/2 + apex``. Both have zero derivative at ``s = 0`` and ``s = 1``.
+
+    Returns
+    -------
+    position : ndarray (3,)
+        [m]
+    derivative : ndarray (3,)
+        ``d position / d s`` [m] (divide by the swing duration for a velocity).
+    """
+    p0 = np.asarray(p0, dtype=float)
+    p1 = np.asarray(p1, dtype=float)
+    s = min(1.0, max(0.0, float(s)))
+    t = 1.0 - s
+    pos = np.empty(3)
+    der = np.empty(3)
+    pos[:2] = p0[:2] + (p1[:2] - p0[:2]) * (3 * s**2 - 2 * s**3)
+    der[:2] = (p1[:2] - p0[:2]) * (6 * s - 6 * s**2)
+    z0, z1 = p0[2], p1[2]
+    c = 0.5 * (z0 + z1) + apex_m * 8.0 / 3.0
+    bern = np.array([t**4, 4 * s * t**3, 6 * s**2 * t**2, 4 * s**3 * t, s**4])
+    pos[2] = bern @ np.array([z0, z0, c, z1, z1])
+    dbern = np.array([t**3, 3 * s * t**2, 3 * s**2 * t, s**3])
+    der[2] = 4.0 * dbern @ np.array([0.0, c - z0, z1 - c, 0.0])
+    return pos, der
+
+
+def yaw_of(x: np.ndarray) -> float:
+    """Heading of ``R_B`` [rad] (ZYX yaw)."""
+    return math.atan2(x[27], x[24])
+
+
+def touchdown_target(x: np.ndarray, v_ref: np.ndarray, hip_body: np.ndarray, params: GaitParams,
+                     t_s: float, t_end_s: float) -> np.ndarray:
+    """Touchdown point of a swing foot (3,), world [m].
+
+    ``target_xy = p_B + R_yaw hip_xy + v_p (t_end - t) + [v_p T / 2] + k_v (v - v_ref) + R_yaw [offset, 0]``
+
+    with ``v_p`` the measured horizontal velocity (``placement_velocity_feedback``) or the
+    reference one, the bracket present when ``neutral_point``; ``target_z = -touchdown_depth_m``.
+    The hip is rotated by the heading only, so body roll/pitch does not move the target.
+    """
+    yaw = yaw_of(x)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    rot = np.array([[cy, -sy], [sy, cy]])
+    v = x[36:38]
+    vr = np.asarray(v_ref, dtype=float)[:2]
+    vp = v if params.placement_velocity_feedback else vr
+    T = params.step_time_s
+    xy = x[33:35] + vp * max(0.0, t_end_s - t_s) + params.capture_gain_s * (v - vr)
+    if params.neutral_point:
+        xy = xy + 0.5 * T * vp
+    xy = xy + rot @ (hip_body[:2] + np.array([params.swing_offset_x_m, 0.0]))
+    return np.array([xy[0], xy[1], -params.touchdown_depth_m])
+
+
+# ---------------------------------------------------------------- attitude reference
+def rotvec_to_matrix(th: np.ndarray) -> np.ndarray:
+    """Rodrigues formula: rotation matrix of the rotation vector ``th`` [rad]."""
+    angle = float(np.linalg.norm(th))
+    K = np.array([[0.0, -th[2], th[1]], [th[2], 0.0, -th[0]], [-th[1], th[0], 0.0]])
+    if angle < 1e-12:
+        return np.eye(3) + K
+    return np.eye(3) + math.sin(angle) / angle * K + (1 - math.cos(angle)) / angle**2 * (K @ K)
+
+
+def matrix_to_rotvec(R: np.ndarray) -> np.ndarray:
+    """Rotation vector of ``R`` (angle below pi) [rad]."""
+    angle = math.acos(max(-1.0, min(1.0, 0.5 * (np.trace(R) - 1.0))))
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return 0.5 * v if angle < 1e-9 else v * angle / (2.0 * math.sin(angle))
+
+
+# ---------------------------------------------------------------- the controller
+def _joint_pd(x: np.ndarray, hip_body: np.ndarray, leg: int, rel_b: np.ndarray, rel_bd: np.ndarray,
+              params: GaitParams, u_leg: np.ndarray) -> None:
+    """IK of the body-frame foot target (relative to the CoM) and the stiff joint PD -> u_L of ``leg``."""
+    phi, gamma, r, phid, gammad, rd = kin.leg_ik_rates(rel_b - hip_body, rel_bd)
+    q_des = np.array([phi, gamma, r], dtype=float)
+    qd_des = np.array([phid, gammad, rd], dtype=float)
+    idx = np.array([leg, 4 + leg, 8 + leg])
+    u_leg[idx] = params.joint_kp_1ps2 * (q_des - x[idx]) + params.joint_kd_1ps * (qd_des - x[12 + idx])
+
+
+def controller_step(x: np.ndarray, cs: np.ndarray, a: np.ndarray, t_s: float, dt_s: float,
+                    hips_body: np.ndarray, params: GaitParams) -> np.ndarray:
+    """One controller evaluation (NumPy reference of :func:`plant.gait_fast.controller`).
+
+    Parameters
+    ----------
+    x : ndarray (42,)
+        Plant state.
+    cs : ndarray (N_CS,)
+        Controller memory, updated in place (stance references integrated by ``dt_s``).
+    a : ndarray (3,)
+        Commanded body acceleration, world [m/s^2].
+    t_s, dt_s : float
+        Time and the step over which the references are integrated [s].
+    hips_body : ndarray (4, 3)
+        Hip offsets ``l_h`` [m].
+    params : GaitParams
+
+    Returns
+    -------
+    u_leg : ndarray (12,)
+        Joint accelerations ``[phidd(4), gammadd(4), rdd(4)]``.
+    """
+    R = x[24:33].reshape(3, 3)
+    w, v = x[39:42], x[36:39]
+    a_s = np.asarray(a, dtype=float) - np.array([0.0, 0.0, params.height_damping_1ps * v[2]])
+    if params.attitude_control:
+        th, thd = cs[gf.C_TH:gf.C_TH + 3], cs[gf.C_THD:gf.C_THD + 3]
+        thd += dt_s * (-params.attitude_kp_1ps2 * th - params.attitude_kd_1ps * thd)
+        th += dt_s * thd
+        Rd = rotvec_to_matrix(th)
+        wd_b = Rd.T @ thd
+    else:  # the paper: rotate the world-frame reference by the actual R_B^T
+        Rd, wd_b = R, w
+    u_leg = np.empty(12)
+    t0, t1 = cs[gf.C_T0], cs[gf.C_T1]
+    for leg in range(4):
+        sl = slice(3 * leg, 3 * leg + 3)
+        if cs[gf.C_STANCE + leg] > 0.0:
+            dd = cs[gf.C_DD:gf.C_DD + 12][sl]
+            d = cs[gf.C_D:gf.C_D + 12][sl]
+            dd -= dt_s * a_s
+            d += dt_s * dd
+            rel_b = Rd.T @ d
+            rel_bd = Rd.T @ dd - np.cross(wd_b, rel_b)
+        else:
+            s = (t_s - t0) / (t1 - t0)
+            target = touchdown_target(x, cs[gf.C_VREF:gf.C_VREF + 3], hips_body[leg], params, t_s, t1)
+            cs[gf.C_SWT + 3 * leg:gf.C_SWT + 3 * leg + 3] = target
+            pos, der = swing_curve(cs[gf.C_SW0 + 3 * leg:gf.C_SW0 + 3 * leg + 3], target, params.swing_apex_m, s)
+            if s >= 1.0:
+                der[:] = 0.0
+            rel_b = R.T @ (pos - x[33:36])
+            rel_bd = R.T @ (der / (t1 - t0) - v) - np.cross(w, rel_b)
+        _joint_pd(x, hips_body[leg], leg, rel_b, rel_bd, params, u_leg)
+    return u_leg
+
+
+def switch_phase(x: np.ndarray, cs: np.ndarray, stance_mask: np.ndarray, t0_s: float, t1_s: float,
+                 hips_body: np.ndarray, params: GaitParams, husky) -> None:
+    """Start a phase (NumPy reference of :func:`plant.gait_fast.switch_phase`); ``cs`` in place.
+
+    Stance legs restart their reference at the actual foot relative to the CoM (world) with the
+    relative velocity ``v_F - v_B`` (``touchdown_velocity_fix``; else zero, as the authors' code);
+    swing legs start their curve at the actual foot; the attitude reference restarts at the
+    actual attitude and world angular velocity.
+    """
+    pos = kin.foot_positions(x, husky)
+    vel = kin.foot_velocities(x, husky)
+    for leg in range(4):
+        sl = slice(3 * leg, 3 * leg + 3)
+        if stance_mask[leg] > 0.0:
+            cs[gf.C_D + 3 * leg:gf.C_D + 3 * leg + 3] = pos[leg] - x[33:36]
+            fix = 1.0 if params.touchdown_velocity_fix else 0.0
+            cs[gf.C_DD + 3 * leg:gf.C_DD + 3 * leg + 3] = fix * (vel[leg] - x[36:39])
+            cs[gf.C_STANCE + leg] = 1.0
+        else:
+            cs[gf.C_SW0:gf.C_SW0 + 12][sl] = pos[leg]
+            cs[gf.C_SWT:gf.C_SWT + 12][sl] = pos[leg]
+            cs[gf.C_STANCE + leg] = 0.0
+    R = x[24:33].reshape(3, 3)
+    cs[gf.C_TH:gf.C_TH + 3] = matrix_to_rotvec(R)
+    cs[gf.C_THD:gf.C_THD + 3] = R @ x[39:42]
+    cs[gf.C_T0] = t0_s
+    cs[gf.C_T1] = t1_s
+
+
+def euler_zyx(R: np.ndarray) -> tuple[float, float, float]:
+    """(roll, pitch, yaw) of a rotation matrix, ZYX convention [rad]."""
+    return (math.atan2(R[2, 1], R[2, 2]), -math.asin(max(-1.0, min(1.0, R[2, 0]))), math.atan2(R[1, 0], R[0, 0]))
