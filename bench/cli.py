@@ -128,10 +128,23 @@ def _progress_enabled(args) -> bool:
 
 
 # --------------------------------------------------------------- scenarios
+class HarnessMissingError(GrfbenchError):
+    """The closed-loop harness (bench.harness / bench.scenario) is not importable."""
+
+
+def _harness():
+    """``(load_scenario, list_scenarios, run)`` of the harness (one place, so tests can substitute fakes)."""
+    try:
+        from . import run
+        from .scenario import list_scenarios, load_scenario
+    except ImportError as exc:
+        raise HarnessMissingError(f"the closed-loop harness is not available: {exc}") from None
+    return load_scenario, list_scenarios, run
+
+
 def _load_scenario(name: str, sets: Sequence[str]):
     """Load scenario ``name`` and apply ``--set`` overrides; returns (scenario, overrides dict)."""
-    from .scenario import load_scenario
-
+    load_scenario = _harness()[0]
     scenario = load_scenario(name)
     overrides = dict(parse_assignment(s, "--set") for s in sets)
     if overrides:
@@ -164,8 +177,7 @@ def scenario_name(scenario: Any, fallback: str) -> str:
 def cmd_list(args) -> int:
     import governors
 
-    from .scenario import list_scenarios
-
+    list_scenarios = _harness()[1]
     print("scenarios:")
     for name in list_scenarios():
         print(f"  {name}")
@@ -202,7 +214,7 @@ def run_comparison(
     scenario, overrides = _load_scenario(scenario_arg, sets)
     specs = parse_enforcers(enforcers_arg, option_args)
     if runner is None:
-        from . import run as runner  # the harness
+        runner = _harness()[2]
     reference = REFERENCE if any(s.label == REFERENCE for s in specs) else specs[0].label
     table = ResultsTable()
     logs = {}
@@ -328,9 +340,7 @@ def cmd_time(args) -> int:
     record_spec = next((s for s in specs if s.label == record_with), None)
     if record_spec is None:
         record_spec = parse_enforcers(record_with)[0]
-    from . import run
-
-    result = run(scenario, record_spec.make(), record_observations=True)
+    result = _harness()[2](scenario, record_spec.make(), record_observations=True)
     obs = _replay.subsample(result.observations or [], args.observations)
     if not obs:
         raise InputError("--scenario", args.scenario, "a scenario whose run records observations")
@@ -390,6 +400,7 @@ def cmd_sweep(args) -> int:
         progress=_progress_enabled(args),
         command=args.command_line,
         scenario=scenario,
+        runner=_harness()[2],
     )
     print(f"wrote {out_dir}/report.md: {summary.ran} cases run, {summary.skipped} already done, {summary.failed} failed")
     return 0

@@ -12,7 +12,8 @@ Protocol (:func:`replay_timing`)
 --------------------------------
 For each repetition every enforcer is reset with the first observation
 (a fresh instance, built once before timing starts, never the one used in
-the recorded run). The sequence is cut into blocks of ``block_size``
+the recorded run, and warmed up with one untimed block so that numba
+compilation or solver set-up is not billed as a call). The sequence is cut into blocks of ``block_size``
 observations; for each block every enforcer in turn (the order rotated from
 block to block) is fed that block, one ``command`` call per observation, each
 call timed alone with :func:`time.perf_counter_ns`. So every enforcer sees
@@ -156,6 +157,7 @@ def replay_timing(
     block_size: int = DEFAULT_BLOCK_SIZE,
     reference: str = "erg",
     disable_gc: bool = True,
+    warmup: int | None = None,
     progress: bool = False,
 ) -> ReplayTiming:
     """Time every enforcer on the same observation sequence, interleaved (see the module docstring).
@@ -174,6 +176,10 @@ def replay_timing(
         Label the ratios are taken against.
     disable_gc : bool
         Disable the garbage collector inside timing blocks (collect between blocks).
+    warmup : int, optional
+        Untimed calls per enforcer (reset, then the first ``warmup`` observations) before the
+        first repetition, so that one-time costs (numba compilation, solver set-up, caches) are
+        not billed as a call. Default: one block.
     progress : bool
         Show a tqdm progress bar on stderr.
 
@@ -203,6 +209,15 @@ def replay_timing(
         try:
             enforcers[label] = factories[label]()
         except Exception as exc:  # recorded, the others go on
+            errors[label] = f"{type(exc).__name__}: {exc}"
+
+    n_warm = min(n, block_size if warmup is None else int(warmup))
+    for label, enforcer in enforcers.items():
+        try:
+            enforcer.reset(obs[0])
+            for i in range(n_warm):
+                enforcer.command(obs[i])
+        except Exception as exc:
             errors[label] = f"{type(exc).__name__}: {exc}"
 
     blocks = [(start, min(start + block_size, n)) for start in range(0, n, block_size)]
