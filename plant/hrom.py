@@ -73,7 +73,8 @@ class HROM:
 
             self._fast = fast
             self.body_array, self.ground_array = fast.pack_params(husky, ground)
-            self._work = np.empty((5, S.STATE_SIZE))
+            self._work = np.empty((5, S.STATE_SIZE))  # RK4 scratch: one HROM per thread
+            self._u_zero = np.zeros(S.INPUT_SIZE)
 
     def __repr__(self) -> str:
         return f"HROM(husky={self.husky!r}, ground={self.ground!r}, backend={self.backend!r})"
@@ -152,15 +153,12 @@ class HROM:
         if self._fast is None:
             return integrate.rk4_step(self._state(x), self._input(u_L), dt, self.husky, self.ground)
         x = self._vector("x", x, S.STATE_SIZE)
-        u_L = self._zeros_input if u_L is None else self._vector("u_L", u_L, S.INPUT_SIZE)
+        u_L = self._u_zero if u_L is None else self._vector("u_L", u_L, S.INPUT_SIZE)
         out = np.empty(S.STATE_SIZE)
         status = self._fast.checked_rk4_step_into(x, u_L, dt, self.body_array, self.ground_array, self._work, out)
         if status != 0:
             self._raise_non_finite("x" if status == 1 else "u_L", x if status == 1 else u_L)
         return out
-
-    _zeros_input = np.zeros(S.INPUT_SIZE)
-    _zeros_input.setflags(write=False)
 
     def step_into(self, x: np.ndarray, u_L: np.ndarray, dt: float, out: np.ndarray) -> None:
         """Unchecked in-place RK4 step: writes the next state into ``out`` (may be ``x`` itself).

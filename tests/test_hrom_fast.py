@@ -162,3 +162,35 @@ def test_fast_step_meets_the_5_us_median_budget():
     FAST.step(x, u, 1e-4)
     best = min(_median_step_ns(FAST, x, u, 20000) for _ in range(5))
     assert best < 5000.0
+
+
+def test_kernels_are_callable_from_other_compiled_code():
+    from numba import njit
+
+    @njit
+    def run(x, u, dt, body, ground, n):
+        work = np.empty((5, 42))
+        forces = np.empty((4, 3))
+        for _ in range(n):
+            fast.rk4_step_into(x, u, dt, body, ground, work, x)
+        fast.ground_forces(x, body, ground, forces)
+        return forces
+
+    body, ground = fast.pack_params(HUSKY, GROUND)
+    x0 = contact_state(np.random.default_rng(1))
+    x = x0.copy()
+    forces = run(x, np.zeros(12), 1e-4, body, ground, 20)
+    expected = REF.simulate(x0, None, 1e-4, 20)[-1]
+    close(x, expected, 1e-10)
+    close(forces, REF.ground_forces(expected), 1e-9)
+
+
+def test_read_only_and_strided_inputs_work():
+    x = contact_state(RNG)
+    expected = FAST.step(x, None, 1e-4)
+    ro = x.copy()
+    ro.setflags(write=False)
+    np.testing.assert_array_equal(FAST.step(ro, None, 1e-4), expected)
+    strided = np.empty((42, 2))
+    strided[:, 0] = x
+    np.testing.assert_array_equal(FAST.step(strided[:, 0], None, 1e-4), expected)
