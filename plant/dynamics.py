@@ -51,7 +51,7 @@ def derivative_with_forces(x: np.ndarray, u_L: np.ndarray, u_g: np.ndarray, husk
     inertia = husky.inertia
     lever_body = kin.foot_vectors_body(x, husky)  # l_h + l_f, body frame
     forces_body = u_g @ R  # rows R^T u_gi
-    torque_body = np.cross(lever_body, forces_body).sum(axis=0)
+    torque_body = kin.cross(lever_body, forces_body).sum(axis=0)
 
     xdot = np.empty(S.STATE_SIZE)
     xdot[S.Q_LEGS] = x[S.QD_LEGS]
@@ -59,7 +59,7 @@ def derivative_with_forces(x: np.ndarray, u_L: np.ndarray, u_g: np.ndarray, husk
     xdot[S.ROTATION] = (R @ skew(w)).ravel()
     xdot[S.POSITION] = x[S.VELOCITY]
     xdot[S.VELOCITY] = GRAVITY_MPS2 + u_g.sum(axis=0) / husky.mass
-    xdot[S.OMEGA] = (torque_body - np.cross(w, inertia * w)) / inertia
+    xdot[S.OMEGA] = (torque_body - kin.cross(w, inertia * w)) / inertia
     return xdot
 
 

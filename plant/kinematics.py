@@ -72,9 +72,20 @@ def leg_jacobian(phi: np.ndarray | float, gamma: np.ndarray | float, r: np.ndarr
 
 def leg_velocity(phi, gamma, r, phi_rate, gamma_rate, r_rate) -> np.ndarray:
     """Foot velocity relative to the hip, body frame, ``dl_f/dt = J qd`` [m/s], shape (..., 3)."""
-    qd = np.stack(np.broadcast_arrays(np.asarray(phi_rate, float), np.asarray(gamma_rate, float),
-                                      np.asarray(r_rate, float)), axis=-1)
-    return np.einsum("...ij,...j->...i", leg_jacobian(phi, gamma, r), qd)
+    phi, gamma, r, pd, gd, rd = np.broadcast_arrays(*(np.asarray(v, float) for v in
+                                                      (phi, gamma, r, phi_rate, gamma_rate, r_rate)))
+    sp, cp, sg, cg = np.sin(phi), np.cos(phi), np.sin(gamma), np.cos(gamma)
+    # J qd with the columns of leg_jacobian written out
+    return np.stack([-r * cg * gd - sg * rd,
+                     r * cp * cg * pd - r * sp * sg * gd + sp * cg * rd,
+                     r * sp * cg * pd + r * cp * sg * gd - cp * cg * rd], axis=-1)
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` along the last axis (broadcasting), written out: ``np.cross`` is slow on tiny arrays."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def leg_jacobian_rate_term(phi, gamma, r, phi_rate, gamma_rate, r_rate) -> np.ndarray:
@@ -214,7 +225,7 @@ def foot_positions(x: np.ndarray, husky: HuskyParams) -> np.ndarray:
 def foot_velocities(x: np.ndarray, husky: HuskyParams) -> np.ndarray:
     """Foot velocities, world frame, ``v_B + R_B (w_B x (l_h + l_f) + dl_f/dt)`` (4, 3) [m/s]."""
     rel = foot_vectors_body(x, husky)
-    rel_rate = np.cross(x[S.OMEGA], rel) + foot_velocities_body(x)
+    rel_rate = cross(x[S.OMEGA], rel) + foot_velocities_body(x)
     return x[S.VELOCITY] + rel_rate @ rotation(x).T
 
 

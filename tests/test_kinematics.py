@@ -163,3 +163,25 @@ def test_ik_rejects_bad_shapes_and_nan():
         kin.leg_ik([np.nan, 0.0, -0.5])
     with pytest.raises(ShapeError):
         kin.leg_ik([1.0, 2.0])
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_angle = st.floats(-3.0, 3.0)
+_sagittal = st.floats(-1.5, 1.5)
+_length = st.floats(1e-3, 2.0)
+_rate = st.floats(-50.0, 50.0)
+
+
+@settings(max_examples=300, deadline=None)
+@given(_angle, _sagittal, _length, _rate, _rate, _rate)
+def test_ik_round_trip_property(phi, gamma, r, pd, gd, rd):
+    l_f = kin.leg_vector(phi, gamma, r)
+    l_rate = kin.leg_velocity(phi, gamma, r, pd, gd, rd)
+    p2, g2, r2, pd2, gd2, rd2 = kin.leg_ik_rates(l_f, l_rate)
+    # forward kinematics of the IK solution reproduces the foot (the angles may differ by 2 pi)
+    np.testing.assert_allclose(kin.leg_vector(p2, g2, r2), l_f, atol=1e-12)
+    np.testing.assert_allclose(kin.leg_velocity(p2, g2, r2, pd2, gd2, rd2), l_rate, atol=1e-9)
+    assert abs(np.angle(np.exp(1j * (p2 - phi)))) < 1e-9
+    assert abs(g2 - gamma) < 1e-9 and abs(r2 - r) < 1e-12
