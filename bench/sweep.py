@@ -84,6 +84,17 @@ def _flat_keys(obj: Any, prefix: str = "") -> list[str]:
     return out
 
 
+def _scenario_keys(scenario: Any) -> list[str]:
+    """Every dotted key a scenario override accepts (from bench.scenario's section table when present)."""
+    try:
+        from . import scenario as _scenario_module
+
+        sections = getattr(_scenario_module, "_SECTIONS")
+        return [f"{s}.{k}" for s, keys in sections.items() for k in keys]
+    except (ImportError, AttributeError):
+        return _flat_keys(scenario)
+
+
 def resolve_grid(scenario: Any, grid: tuple[str, list[float]]) -> tuple[str, list[float]]:
     """Return the full dotted scenario key of a grid (``mu_s`` -> ``ground.mu_s``) after checking it applies.
 
@@ -92,16 +103,7 @@ def resolve_grid(scenario: Any, grid: tuple[str, list[float]]) -> tuple[str, lis
     key, values = grid
     candidates = [key]
     if "." not in key:
-        for attr in ("keys", "flat_keys", "override_keys"):
-            method = getattr(scenario, attr, None)
-            if callable(method):
-                try:
-                    names = list(method())
-                    break
-                except Exception:
-                    pass
-        else:
-            names = _flat_keys(scenario)
+        names = _scenario_keys(scenario)
         matches = [n for n in names if n == key or n.endswith("." + key)]
         if len(matches) > 1:
             raise InputError("--grid", key, f"an unambiguous key: one of {', '.join(matches)}")

@@ -1,0 +1,160 @@
+"""Timing budgets (bench/budgets.toml) on replayed observations, and the budget file loader.
+
+The default run checks the ``fast`` tier (a small replay, generous limits: a few seconds);
+``pytest -m slow`` checks the ``strict`` tier (thousands of interleaved calls per enforcer).
+A failing budget fails the test with a table of measured vs budget.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import pytest
+
+import governors
+from bench import budgets
+from bench.replay import replay_timing, subsample, synthetic_observations, timing_table
+from plant.exceptions import InputError
+
+
+# --------------------------------------------------------------- the loader
+def test_default_budgets_file_loads_with_both_tiers():
+    b = budgets.load_budgets()
+    assert {"fast", "strict"} <= set(b.tiers)
+    strict = b.tier("strict")
+    assert strict.observations * strict.repetitions >= 1000  # thousands of calls per enforcer
+    ratio = [r for r in strict.ratios if (r.numerator, r.denominator) == ("erg", "qp")]
+    assert ratio and ratio[0].max_ratio <= 0.2 + 1e-12 and ratio[0].quantity == "median"
+    for tier in b.tiers.values():
+        for limits in tier.limits.values():
+            assert set(limits) <= {"median_us", "p99_us"}
+    with pytest.raises(InputError, match="tier"):
+        b.tier("nonexistent")
+
+
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        ('[fast]\nobservations = 0\n', "fast.observations"),
+        ('[fast]\nspeed = 1\n', "fast.speed"),
+        ('[fast.limits.erg]\nmedian_us = -1\n', "fast.limits.erg.median_us"),
+        ('[fast.limits.erg]\nmean_us = 1\n', "fast.limits.erg.mean_us"),
+        ('[[fast.ratios]]\nnumerator = "erg"\ndenominator = "qp"\nquantity = "mean"\nmax = 0.2\n', "quantity"),
+        ('[[fast.ratios]]\nnumerator = "erg"\ndenominator = "qp"\n', "max"),
+        ("[fast\n", "valid TOML"),
+    ],
+)
+def test_bad_budget_files_name_the_file_and_key(tmp_path, text, key):
+    path = tmp_path / "budgets.toml"
+    path.write_text(text)
+    with pytest.raises(InputError) as info:
+        budgets.load_budgets(path)
+    assert str(path) in str(info.value) and key in str(info.value)
+
+
+def test_missing_budget_file_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="budgets file"):
+        budgets.load_budgets(tmp_path / "nope.toml")
+
+
+# ----------------------------------------------------------------- checks
+def _tier(tmp_path, text):
+    path = tmp_path / "b.toml"
+    path.write_text(text)
+    return budgets.load_budgets(path).tier("t")
+
+
+def test_checks_pass_fail_and_skip_from_a_known_table(tmp_path):
+    tier = _tier(
+        tmp_path,
+        """
+[t.limits.erg]
+median_us = 5.0
+p99_us = 8.0
+[t.limits.qp]
+median_us = 10.0
+[t.limits.mpc]
+median_us = 1.0
+[[t.ratios]]
+numerator = "erg"
+denominator = "qp"
+quantity = "median"
+max = 0.2
+[[t.ratios]]
+numerator = "erg"
+denominator = "mpc"
+max = 0.5
+""",
+    )
+    table = timing_table({"erg": [4000] * 98 + [9000] * 2, "qp": [30000] * 100}, reference="erg")
+    checks = {c.what: c for c in budgets.check_budgets(table, tier)}
+    assert checks["erg median"].status == "ok" and checks["erg median"].measured == pytest.approx(4.0)
+    assert checks["erg p99"].status == "FAIL"  # p99 of 98 x 4 us and 2 x 9 us is 9 us > 8
+    assert checks["qp median"].status == "FAIL" and checks["qp median"].measured == pytest.approx(30.0)
+    assert checks["mpc median"].status == "skipped"
+    assert checks["erg/qp median"].measured == pytest.approx(4.0 / 30.0) and checks["erg/qp median"].status == "ok"
+    assert checks["erg/mpc median"].status == "skipped"
+    text = budgets.format_checks(list(checks.values()))
+    assert "qp median" in text and "30 us" in text and "<= 10 us" in text and "FAIL" in text
+    assert [c.what for c in budgets.failures(list(checks.values()))] == ["erg p99", "qp median"]
+
+
+def test_an_enforcer_that_failed_in_the_replay_fails_its_budget(tmp_path):
+    tier = _tier(tmp_path, "[t.limits.qp]\nmedian_us = 10.0\n")
+    table = timing_table({"qp": [1000]}, errors={"qp": "SolverError: x"})
+    (check,) = budgets.check_budgets(table, tier)
+    assert check.status == "FAIL" and "SolverError" in check.note and math.isnan(check.measured)
+
+
+# ----------------------------------------------------- the budgets themselves
+def _observations(n: int):
+    """Replayed observations: a recorded run of the budgets' scenario when the harness is there."""
+    try:
+        from bench.replay import record_observations
+
+        import bench
+
+        if not hasattr(bench, "run"):
+            raise ImportError
+        return subsample(record_observations(budgets.load_budgets().scenario, "erg"), n), "recorded"
+    except ImportError:
+        return synthetic_observations(n), "synthetic"
+
+
+_RECORDED: dict = {}
+
+
+def _measure(tier_name: str):
+    b = budgets.load_budgets()
+    tier = b.tier(tier_name)
+    if "obs" not in _RECORDED:
+        _RECORDED["obs"] = _observations(max(t.observations for t in b.tiers.values()))
+    obs_all, source = _RECORDED["obs"]
+    obs = subsample(obs_all, tier.observations)
+    names = [n for n in tier.enforcers if n in governors.available()]
+    result = replay_timing(
+        obs,
+        {n: (lambda n=n: governors.make(n)) for n in names},
+        repetitions=tier.repetitions,
+        block_size=tier.block_size,
+        reference="erg",
+    )
+    checks = budgets.check_budgets(result.table(), tier)
+    title = f"timing budgets, tier {tier.name}: {len(obs)} {source} observations x {tier.repetitions} repetitions, interleaved"
+    return checks, budgets.format_checks(checks, title)
+
+
+def test_fast_budgets_hold():
+    checks, text = _measure("fast")
+    print(text)
+    if budgets.failures(checks):
+        pytest.fail("\n" + text, pytrace=False)
+
+
+@pytest.mark.slow
+def test_strict_budgets_hold():
+    checks, text = _measure("strict")
+    print(text)
+    if budgets.failures(checks):
+        pytest.fail("\n" + text, pytrace=False)
