@@ -64,7 +64,7 @@ class GaitParams:
     height_damping_1ps : float
         Extra vertical damping ``-c v_z`` added to the stance acceleration [1/s]. Default 0 (not needed).
     touchdown_velocity_fix : bool
-        Stance reference starts with the relative velocity ``v_F - v_B`` (True) instead of zero (the
+        Stance reference starts with the relative velocity ``-v_B`` (True, the foot at rest) instead of zero (the
         authors' code, which drags the body back).
     joint_kp_1ps2, joint_kd_1ps : float
         Stiff joint PD [1/s^2, 1/s]. Authors: K_d = 2500, K_p = (K_d / 2)^2.
@@ -344,7 +344,7 @@ def switch_phase(x: np.ndarray, cs: np.ndarray, stance_mask: np.ndarray, t0_s: f
     """Start a phase (NumPy reference of :func:`plant.gait_fast.switch_phase`); ``cs`` in place.
 
     Stance legs restart their reference at the actual foot relative to the CoM (world) with the
-    relative velocity ``v_F - v_B`` (``touchdown_velocity_fix``; else zero, as the authors' code);
+    relative velocity ``-v_B`` (the foot at rest; ``touchdown_velocity_fix``; else zero, as the authors' code);
     swing legs start their curve at the actual foot; the attitude reference restarts at the
     actual attitude and world angular velocity.
     """
@@ -355,7 +355,7 @@ def switch_phase(x: np.ndarray, cs: np.ndarray, stance_mask: np.ndarray, t0_s: f
         if stance_mask[leg] > 0.0:
             cs[gf.C_D + 3 * leg:gf.C_D + 3 * leg + 3] = pos[leg] - x[33:36]
             fix = 1.0 if params.touchdown_velocity_fix else 0.0
-            cs[gf.C_DD + 3 * leg:gf.C_DD + 3 * leg + 3] = fix * (vel[leg] - x[36:39])
+            cs[gf.C_DD + 3 * leg:gf.C_DD + 3 * leg + 3] = -fix * x[36:39]
             cs[gf.C_STANCE + leg] = 1.0
         else:
             cs[gf.C_SW0:gf.C_SW0 + 12][sl] = pos[leg]

@@ -200,7 +200,7 @@ def switch_phase(x, cs, stance_mask, t0, t1, body, prm):
     """Start a phase from ``t0`` to ``t1``: legs with ``stance_mask[i] > 0`` stand, the others swing.
 
     Stance legs restart their reference at the actual foot position relative to the CoM, with the
-    relative velocity ``v_F - v_B`` (world; ``P_TD_VEL_FIX = 0``: zero, the authors' code). Swing
+    relative velocity ``-v_B`` (world: the foot is at rest; ``P_TD_VEL_FIX = 0``: zero, the authors' code). Swing
     legs start their curve at the actual foot position. The attitude reference restarts at the
     actual attitude and world angular velocity.
     """
@@ -214,7 +214,7 @@ def switch_phase(x, cs, stance_mask, t0, t1, body, prm):
         if stance_mask[leg] > 0.0:
             for k in range(3):
                 cs[C_D + b + k] = pos[leg, k] - x[33 + k]
-                cs[C_DD + b + k] = fix * (vel[leg, k] - x[36 + k])
+                cs[C_DD + b + k] = -fix * x[36 + k]
             cs[C_STANCE + leg] = 1.0
         else:
             for k in range(3):

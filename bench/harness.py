@@ -1,0 +1,443 @@
+"""The closed loop: plant + shared trot controller + one enforcer; one log row per control step.
+
+:func:`run` is the entry point (also ``bench.run``)::
+
+    result = bench.run("grippy", "none")
+    result = bench.run("paper", "erg", enforcer_options={...}, **{"ground.mu_s": 0.3})
+
+Per control step (DESIGN.md section 1):
+
+1. at a phase boundary, the gait switches phase (:func:`plant.gait_fast.switch_phase`);
+2. one compiled call (:func:`_observe_into`) writes the log row's plant part (state, attitude,
+   x_r, actual GRF of all feet, stance feet, slip) and the observation arrays;
+3. walking: ``enforcer.command(obs)``, timed with ``perf_counter_ns`` around that call only
+   (``enforcer.reset(obs)`` at the first walking step); standing: ``a = K (x_stand - x_p)``,
+   no enforcer call, ``compute_ns = 0``, ``stance_pair = -1``;
+4. ``control_period_steps`` physics steps (controller + RK4, compiled) with ``a`` held;
+5. fall check (non-finite state, body height or tilt out of the scenario's bounds): the run stops
+   and is marked fell.
+
+After the loop the model constraint values are computed for every enforcer alike from the TIP
+(:mod:`governors.tip`): ``h_w = J_a(p, feet) a + d_a`` at the commanded acceleration and
+``h_r`` at ``a_r = K (x_r - x_p)`` (vectorised here, checked against ``governors.tip`` in the tests).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+import pandas as pd
+from numba import njit
+
+from governors.base import Command, Enforcer, Observation
+from plant import fast as pf
+from plant import gait_fast as gf
+from plant.exceptions import InputError
+from plant.gait import TrotSchedule
+from plant.hrom import HROM
+from plant.params import GRAVITY_MPS2
+from plant.state import TROT_PAIRS
+
+from . import metrics
+from .scenario import Scenario, load_scenario
+from .schema import COLUMN_NAMES, DTYPES, check_log
+
+N_SCHEDULE = 4
+"""Phases in the observation's schedule: the current one and the next three."""
+
+# float log row layout written by _observe_into
+L_T, L_P, L_V, L_RPY, L_W, L_XR, L_GRF, L_FEET, L_SLIP = 0, 1, 4, 7, 10, 13, 19, 31, 37
+N_LOGF = 39
+# observation buffer layout
+O_XP, O_XR, O_FEET, O_TIMES, O_SFEET = 0, 6, 12, 18, 22
+N_OBS = 22 + N_SCHEDULE * 6
+
+_PAIRS = np.array(TROT_PAIRS, dtype=np.int64)
+_PAIR_TUPLES = (tuple(TROT_PAIRS[0]), tuple(TROT_PAIRS[1]))
+
+
+@dataclass(frozen=True)
+class Result:
+    """Outcome of one closed-loop run.
+
+    Attributes
+    ----------
+    log : pandas.DataFrame
+        One row per control step, columns and dtypes of :mod:`bench.schema`.
+    summary : dict
+        :func:`bench.metrics.summarize` of the log (walking phase).
+    scenario : Scenario
+        The scenario as run (after overrides).
+    enforcer_name : str
+    observations : list of Observation or None
+        Every observation given to the enforcer (``record_observations=True``).
+    wall_time_s : float
+        Wall-clock time of the loop [s].
+    """
+
+    log: pd.DataFrame
+    summary: dict
+    scenario: Scenario
+    enforcer_name: str
+    observations: list | None
+    wall_time_s: float
+
+
+# ---------------------------------------------------------------- compiled per-step helpers
+@njit(cache=True)
+def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, body, ground, prm,
+                  logf, row, obs):
+    """Fill log row ``row`` of ``logf`` and the observation buffer ``obs`` for the state ``x`` at time ``t``."""
+    pos = np.empty((4, 3))
+    vel = np.empty((4, 3))
+    grf = np.empty((4, 3))
+    pf.foot_positions(x, body, pos)
+    pf.foot_velocities(x, body, vel)
+    pf.ground_forces(x, body, ground, grf)
+    logf[row, L_T] = t
+    for k in range(3):
+        logf[row, L_P + k] = x[33 + k]
+        logf[row, L_V + k] = x[36 + k]
+        logf[row, L_W + k] = x[39 + k]
+        obs[O_XP + k] = x[33 + k]
+        obs[O_XP + 3 + k] = x[36 + k]
+    roll, pitch, yaw = gf.euler_zyx(x)
+    logf[row, L_RPY] = roll
+    logf[row, L_RPY + 1] = pitch
+    logf[row, L_RPY + 2] = yaw
+    walking = phase >= 0
+    tw = max(0.0, t - sched_t0)
+    xr = np.empty(6)
+    xr[0] = p_ref0[0] + (speed * tw if walking else 0.0)
+    xr[1] = p_ref0[1]
+    xr[2] = z_ref
+    xr[3] = speed if walking else 0.0
+    xr[4] = 0.0
+    xr[5] = 0.0
+    for k in range(6):
+        logf[row, L_XR + k] = xr[k]
+        obs[O_XR + k] = xr[k]
+    for i in range(4):
+        for k in range(3):
+            logf[row, L_GRF + 3 * i + k] = grf[i, k]
+    if walking:
+        pair = phase % 2
+        f1 = 0 if pair == 0 else 1
+        f2 = 3 if pair == 0 else 2
+        for k in range(3):
+            logf[row, L_FEET + k] = pos[f1, k]
+            logf[row, L_FEET + 3 + k] = pos[f2, k]
+            obs[O_FEET + k] = pos[f1, k]
+            obs[O_FEET + 3 + k] = pos[f2, k]
+        logf[row, L_SLIP] = math.sqrt(vel[f1, 0] ** 2 + vel[f1, 1] ** 2)
+        logf[row, L_SLIP + 1] = math.sqrt(vel[f2, 0] ** 2 + vel[f2, 1] ** 2)
+        # schedule: end times of this phase and the next ones, their stance feet
+        t_end = sched_t0 + (phase + 1) * step_time
+        for j in range(4):
+            obs[O_TIMES + j] = t_end + j * step_time
+        for k in range(3):
+            obs[O_SFEET + k] = pos[f1, k]
+            obs[O_SFEET + 3 + k] = pos[f2, k]
+        for j in range(1, 4):
+            pj = (phase + j) % 2
+            g1 = 0 if pj == 0 else 1
+            g2 = 3 if pj == 0 else 2
+            if j == 1:  # the swing feet's current touchdown targets
+                for k in range(3):
+                    obs[O_SFEET + 6 * j + k] = cs[gf.C_SWT + 3 * g1 + k]
+                    obs[O_SFEET + 6 * j + 3 + k] = cs[gf.C_SWT + 3 * g2 + k]
+            else:  # planned: the same placement rule at that phase's touchdown time
+                t_td = t_end + (j - 1) * step_time
+                a1 = gf.touchdown_target(x, cs, body, prm, g1, t, t_td)
+                a2 = gf.touchdown_target(x, cs, body, prm, g2, t, t_td)
+                for k in range(3):
+                    obs[O_SFEET + 6 * j + k] = a1[k]
+                    obs[O_SFEET + 6 * j + 3 + k] = a2[k]
+    else:
+        for k in range(6):
+            logf[row, L_FEET + k] = np.nan
+        logf[row, L_SLIP] = np.nan
+        logf[row, L_SLIP + 1] = np.nan
+
+
+def _fall_reason(x: np.ndarray, sc: Scenario) -> str:
+    """'' if the state is within the scenario's bounds, else why not."""
+    if not np.all(np.isfinite(x)):
+        return "non-finite state"
+    z = x[35]
+    if z < sc.min_height_m:
+        return f"body height {z:.3f} m below {sc.min_height_m} m"
+    if z > sc.max_height_m:
+        return f"body height {z:.3f} m above {sc.max_height_m} m"
+    roll = math.atan2(x[31], x[32])
+    pitch = -math.asin(max(-1.0, min(1.0, x[30])))
+    limit = math.radians(sc.max_tilt_deg)
+    if abs(roll) > limit or abs(pitch) > limit:
+        return f"tilt (roll {math.degrees(roll):.1f}, pitch {math.degrees(pitch):.1f} deg) beyond {sc.max_tilt_deg} deg"
+    return ""
+
+
+def _make_enforcer(enforcer: Any, options: Mapping[str, Any] | None) -> Enforcer:
+    if isinstance(enforcer, str):
+        try:
+            import governors
+
+            make = getattr(governors, "make", None)
+        except ImportError:  # pragma: no cover - governors is part of the project
+            make = None
+        if make is not None:
+            return make(enforcer, **dict(options or {}))
+        if enforcer == "none":
+            from governors.none import NoEnforcer
+
+            return NoEnforcer()
+        raise InputError("enforcer", enforcer, "'none' (the registry governors.make is not available)")
+    if options:
+        raise InputError("enforcer_options", dict(options), "no options when an Enforcer instance is given")
+    if not (callable(getattr(enforcer, "command", None)) and callable(getattr(enforcer, "reset", None))):
+        raise InputError("enforcer", enforcer, "an enforcer name or an object with reset(obs) and command(obs)")
+    return enforcer
+
+
+# ---------------------------------------------------------------- the loop
+def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
+        enforcer_options: Mapping[str, Any] | None = None, record_observations: bool = False,
+        **overrides: Any) -> Result:
+    """Run one closed loop.
+
+    Parameters
+    ----------
+    scenario : str, path or Scenario
+        A shipped scenario's name (``"paper"``), a TOML path, or a :class:`Scenario`.
+    enforcer : str or Enforcer
+        A registered name (``governors.make``) or an instance.
+    enforcer_options : mapping, optional
+        Keyword options for ``governors.make`` (only with a name).
+    record_observations : bool
+        Keep every observation given to the enforcer in :attr:`Result.observations`.
+    **overrides
+        Dotted scenario keys, e.g. ``**{"ground.mu_s": 0.3}``.
+
+    Returns
+    -------
+    Result
+    """
+    sc = load_scenario(scenario).with_overrides(overrides)
+    enf = _make_enforcer(enforcer, enforcer_options)
+    name = str(getattr(enf, "name", type(enf).__name__))
+
+    body, ground = pf.pack_params(sc.husky, sc.ground)
+    prm = sc.gait.pack()
+    plant = HROM(sc.husky, sc.ground, backend="fast")
+    x = plant.standing_state(sc.initial_height_m, preload=sc.preload)
+    cs = np.zeros(gf.N_CS)
+    schedule = TrotSchedule(sc.gait.step_time_s, sc.gait.stand_time_s, sc.n_steps)
+    dt = sc.physics_dt_s
+    n_sub = sc.control_period_steps
+    dt_c = sc.control_dt_s
+    n_rows = int(round(schedule.end_time_s / dt_c))
+    steps_per_phase = int(round(sc.gait.step_time_s / dt_c))
+    stand_rows = int(round(sc.gait.stand_time_s / dt_c))
+    K = np.array(sc.K, dtype=float)
+    mass, mu_s, u_min = sc.husky.mass, sc.ground.mu_s, sc.u_min_N
+    p_ref0 = x[33:36].copy()
+    z_ref = sc.target_height_m
+    x_stand = np.array([p_ref0[0], p_ref0[1], z_ref, 0.0, 0.0, 0.0])
+    x_r_rate = np.array([sc.speed_mps, 0.0, 0.0, 0.0, 0.0, 0.0])
+    x_r_rate.setflags(write=False)
+    K_ro = K.copy()
+    K_ro.setflags(write=False)
+
+    logf = np.full((n_rows, N_LOGF), np.nan)
+    a_log = np.full((n_rows, 3), np.nan)
+    xw_log = np.full((n_rows, 6), np.nan)
+    pred_log = np.full((n_rows, 6), np.nan)
+    pair_log = np.full(n_rows, -1, dtype=np.int8)
+    ns_log = np.zeros(n_rows, dtype=np.int64)
+    status_log = ["ok"] * n_rows
+    iter_log = np.zeros(n_rows, dtype=np.int32)
+    stime_log = np.full(n_rows, np.nan)
+    fb_log = np.zeros(n_rows, dtype=bool)
+    observations: list | None = [] if record_observations else None
+    work = np.empty((5, 42))
+    u_leg = np.empty(12)
+    obs_scratch = np.empty(N_OBS)
+    t_walk = schedule.stand_time_s
+    perf = time.perf_counter_ns
+    command = enf.command
+
+    # compile (or load) the kernels before the clock starts
+    _observe_into(x, cs, 0.0, -1, t_walk, sc.gait.step_time_s, p_ref0, sc.speed_mps, z_ref, body, ground, prm,
+                  logf, 0, obs_scratch)
+    gf.advance(x.copy(), cs.copy(), np.zeros(3), 0.0, dt, 0, body, ground, prm, work, u_leg)
+
+    gf.switch_phase(x, cs, np.ones(4), 0.0, t_walk, body, prm)
+    cs[gf.C_VREF:gf.C_VREF + 3] = 0.0
+    fell, fell_reason, fell_time = False, "", float("nan")
+    n_done = 0
+    physics_steps = 0
+    wall_start = time.perf_counter()
+    phase = -1
+    for row in range(n_rows):
+        t = row * dt_c
+        if row >= stand_rows and (row - stand_rows) % steps_per_phase == 0:
+            phase = (row - stand_rows) // steps_per_phase
+            cs[gf.C_VREF] = sc.speed_mps
+            gf.switch_phase(x, cs, schedule.stance_mask(phase), t, t + sc.gait.step_time_s, body, prm)
+        buf = np.empty(N_OBS)
+        _observe_into(x, cs, t, phase, t_walk, sc.gait.step_time_s, p_ref0, sc.speed_mps, z_ref, body, ground,
+                      prm, logf, row, buf)
+        if phase < 0:
+            a = K @ (x_stand - x[33:39])
+        else:
+            pair_idx = phase % 2
+            pair_log[row] = pair_idx
+            pairs = (_PAIR_TUPLES[pair_idx], _PAIR_TUPLES[1 - pair_idx], _PAIR_TUPLES[pair_idx], _PAIR_TUPLES[1 - pair_idx])
+            obs = Observation(
+                time_s=t, x_p=buf[O_XP:O_XP + 6], x_r=buf[O_XR:O_XR + 6], x_r_rate=x_r_rate,
+                stance_pair=pairs[0], stance_feet=buf[O_FEET:O_FEET + 6].reshape(2, 3), K=K_ro, mass=mass,
+                mu_s=mu_s, u_min=u_min, dt=dt_c, schedule_times_s=buf[O_TIMES:O_TIMES + N_SCHEDULE],
+                schedule_pairs=pairs, schedule_feet=buf[O_SFEET:O_SFEET + 6 * N_SCHEDULE].reshape(N_SCHEDULE, 2, 3),
+            )
+            if row == stand_rows:
+                enf.reset(obs)
+            start = perf()
+            cmd = command(obs)
+            ns_log[row] = perf() - start
+            if observations is not None:
+                observations.append(obs)
+            a = cmd.a
+            if cmd.x_w is not None:
+                xw_log[row] = cmd.x_w
+            if cmd.grf is not None:
+                pred_log[row] = np.ravel(cmd.grf)
+            status_log[row] = cmd.status
+            iter_log[row] = cmd.iterations
+            stime_log[row] = cmd.solver_time_us
+            fb_log[row] = cmd.fallback
+        a = np.asarray(a, dtype=np.float64)
+        a_log[row] = a
+        physics_steps += gf.advance(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg)
+        n_done = row + 1
+        reason = _fall_reason(x, sc)
+        if reason:
+            fell, fell_reason, fell_time = True, reason, t + dt_c
+            break
+    wall = time.perf_counter() - wall_start
+
+    log = _build_log(n_done, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, iter_log, stime_log,
+                     fb_log, K, mass, mu_s, u_min)
+    summary = metrics.summarize(log, sc, fell, wall_time_s=wall, physics_steps=physics_steps,
+                                fell_time_s=fell_time, fell_reason=fell_reason)
+    return Result(log=log, summary=summary, scenario=sc, enforcer_name=name, observations=observations,
+                  wall_time_s=wall)
+
+
+# ---------------------------------------------------------------- post-processing (vectorised)
+def tip_acceleration_rows(p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float,
+                          u_min: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorised :func:`governors.tip.acceleration_rows`: ``J_a`` (n, 10, 3), ``d_a`` (n, 10).
+
+    ``p_com`` (n, 3) and ``feet`` (n, 2, 3); rows with coincident feet come out NaN.
+    """
+    dx = feet[:, 0, 0] - feet[:, 1, 0]
+    dy = feet[:, 0, 1] - feet[:, 1, 1]
+    length = np.hypot(dx, dy)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.stack([dx / length, dy / length, np.zeros_like(dx)], axis=1)
+        e = np.stack([-s[:, 1], s[:, 0], np.zeros_like(dx)], axis=1)
+        d1 = s[:, 0] * (feet[:, 0, 0] - p_com[:, 0]) + s[:, 1] * (feet[:, 0, 1] - p_com[:, 1])
+        d2 = length - d1
+        z = np.array([0.0, 0.0, 1.0])
+        even = 0.5 * np.einsum("ni,nj->nij", s, s)
+        lever = np.einsum("ni,nj->nij", e, e) + np.outer(z, z)[None]
+        M = np.concatenate([even + (d2 / length)[:, None, None] * lever,
+                            even + (d1 / length)[:, None, None] * lever], axis=1)  # (n, 6, 3)
+    foot = np.array([[-1.0, 0.0, mu_s], [1.0, 0.0, mu_s], [0.0, -1.0, mu_s], [0.0, 1.0, mu_s], [0.0, 0.0, 1.0]])
+    C = np.zeros((10, 6))
+    C[0:5, 0:3] = foot
+    C[5:10, 3:6] = foot
+    c = np.zeros(10)
+    c[4] = c[9] = -u_min
+    CM = np.einsum("ij,njk->nik", C, M)
+    J_a = mass * CM
+    d_a = c[None, :] - mass * np.einsum("nik,k->ni", CM, GRAVITY_MPS2)
+    return J_a, d_a
+
+
+def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, iter_log, stime_log, fb_log,
+               K, mass, mu_s, u_min) -> pd.DataFrame:
+    f = logf[:n]
+    a = a_log[:n]
+    walking = pair_log[:n] >= 0
+    h_r = np.full((n, 10), np.nan)
+    h_w = np.full((n, 10), np.nan)
+    ratio = np.full((n, 2), np.nan)
+    viol = np.full((n, 2), np.nan)
+    if walking.any():
+        idx = np.flatnonzero(walking)
+        p = f[idx, L_P:L_P + 3]
+        feet = f[idx, L_FEET:L_FEET + 6].reshape(-1, 2, 3)
+        J_a, d_a = tip_acceleration_rows(p, feet, mass, mu_s, u_min)
+        x_p = f[idx, L_P:L_P + 6]
+        a_r = (f[idx, L_XR:L_XR + 6] - x_p) @ K.T
+        h_r[idx] = np.einsum("nij,nj->ni", J_a, a_r) + d_a
+        h_w[idx] = np.einsum("nij,nj->ni", J_a, a[idx]) + d_a
+        # actual GRF of the stance feet, front foot first
+        grf = f[idx, L_GRF:L_GRF + 12].reshape(-1, 4, 3)
+        pairs = pair_log[:n][idx]
+        first = np.where(pairs == 0, 0, 1)
+        second = np.where(pairs == 0, 3, 2)
+        rows = np.arange(len(idx))
+        for j, leg in enumerate((first, second)):
+            u = grf[rows, leg]
+            tangential = np.maximum(np.abs(u[:, 0]), np.abs(u[:, 1]))
+            with np.errstate(invalid="ignore", divide="ignore"):
+                ratio[idx, j] = np.where(u[:, 2] > 0.0, tangential / u[:, 2], np.nan)
+            viol[idx, j] = np.maximum(0.0, np.maximum(tangential - mu_s * u[:, 2], u_min - u[:, 2]))
+    cols: dict[str, Any] = {
+        "time_s": f[:, L_T],
+        "stance_pair": pair_log[:n],
+        "p_x": f[:, L_P], "p_y": f[:, L_P + 1], "p_z": f[:, L_P + 2],
+        "v_x": f[:, L_V], "v_y": f[:, L_V + 1], "v_z": f[:, L_V + 2],
+        "roll_rad": f[:, L_RPY], "pitch_rad": f[:, L_RPY + 1], "yaw_rad": f[:, L_RPY + 2],
+        "w_x": f[:, L_W], "w_y": f[:, L_W + 1], "w_z": f[:, L_W + 2],
+    }
+    for k, c in enumerate(("px", "py", "pz", "vx", "vy", "vz")):
+        cols[f"xr_{c}"] = f[:, L_XR + k]
+    for k, c in enumerate(("px", "py", "pz", "vx", "vy", "vz")):
+        cols[f"xw_{c}"] = xw_log[:n, k]
+    for k, c in enumerate("xyz"):
+        cols[f"a_{c}"] = a[:, k]
+    for i, leg in enumerate(("FR", "FL", "HR", "HL")):
+        for k, c in enumerate("xyz"):
+            cols[f"grf_{leg}_{c}"] = f[:, L_GRF + 3 * i + k]
+    for i in (1, 2):
+        for k, c in enumerate("xyz"):
+            cols[f"grf_pred_{i}_{c}"] = pred_log[:n, 3 * (i - 1) + k]
+    for k in range(10):
+        cols[f"h_r_{k}"] = h_r[:, k]
+    for k in range(10):
+        cols[f"h_w_{k}"] = h_w[:, k]
+    with np.errstate(all="ignore"):
+        cols["h_r_min"] = np.where(walking, np.min(h_r, axis=1), np.nan)
+        cols["h_w_min"] = np.where(walking, np.min(h_w, axis=1), np.nan)
+    for i in (1, 2):
+        cols[f"friction_ratio_{i}"] = ratio[:, i - 1]
+    for i in (1, 2):
+        cols[f"violation_{i}_N"] = viol[:, i - 1]
+    for i in (1, 2):
+        cols[f"slip_{i}_mps"] = f[:, L_SLIP + i - 1]
+    cols["compute_ns"] = ns_log[:n]
+    cols["solver_status"] = pd.array(status_log[:n], dtype="string")
+    cols["solver_iterations"] = iter_log[:n]
+    cols["solver_time_us"] = stime_log[:n]
+    cols["fallback"] = fb_log[:n]
+    df = pd.DataFrame(cols, columns=list(COLUMN_NAMES))
+    df = df.astype(DTYPES, copy=False)
+    check_log(df)
+    return df

@@ -1,0 +1,109 @@
+"""Per-run summary of a closed-loop log (DESIGN.md section 7).
+
+:func:`summarize` computes every metric over the **walking phase only** (rows with
+``stance_pair >= 0``; the standing phase before the first step is left out, the enforcer is not
+called there).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+MODEL_VIOLATION_TOL_N = 1e-4
+"""A model constraint counts as violated when ``h_w_min < -MODEL_VIOLATION_TOL_N`` [N]."""
+
+ACTUAL_VIOLATION_TOL_N = 1e-4
+"""An actual stance GRF counts as violating when ``violation_i_N > ACTUAL_VIOLATION_TOL_N`` [N]."""
+
+SUMMARY_KEYS = (
+    "fell", "fell_time_s", "fell_reason", "distance_m", "mean_speed_mps", "speed_rmse_mps",
+    "model_violation_steps", "model_violation_max_N", "actual_violation_steps", "actual_violation_max_N",
+    "slip_distance_m", "compute_median_us", "compute_p95_us", "compute_p99_us", "compute_max_us",
+    "solver_internal_median_us", "fallbacks", "loop_steps_per_s", "realtime_factor",
+)
+
+
+def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: float = float("nan"),
+              physics_steps: int | None = None, fell_time_s: float = float("nan"),
+              fell_reason: str = "") -> dict:
+    """Summary metrics of one run, over the walking phase (``stance_pair >= 0``).
+
+    Parameters
+    ----------
+    log : DataFrame
+        The run's log (:mod:`bench.schema` columns).
+    scenario : Scenario
+        Supplies the control period ``control_dt_s`` [s] and the physics step.
+    fell : bool
+        The run stopped because the body left its bounds.
+    wall_time_s : float
+        Wall-clock time of the loop [s] (for ``loop_steps_per_s`` and ``realtime_factor``).
+    physics_steps : int, optional
+        Physics steps taken (default: log rows x ``control_period_steps``).
+
+    Returns
+    -------
+    dict
+        ``fell``, ``fell_time_s`` (NaN if not fallen), ``fell_reason``;
+        ``distance_m``: forward (x) distance of the CoM from the first walking row to the last row [m];
+        ``mean_speed_mps``: that distance over that time [m/s];
+        ``speed_rmse_mps``: RMS of ``v_x - xr_vx`` [m/s];
+        ``model_violation_steps`` / ``_max_N``: rows with ``h_w_min < -1e-4 N`` and the largest ``-h_w_min`` (0 if none);
+        ``actual_violation_steps`` / ``_max_N``: rows where a stance foot's ``violation_i_N > 1e-4 N``, largest value;
+        ``slip_distance_m``: sum of both stance feet's horizontal speed x control period [m];
+        ``compute_*_us``: median/p95/p99/max of ``compute_ns`` [us];
+        ``solver_internal_median_us``: median of the solver-reported time (NaN if none reported);
+        ``fallbacks``: rows with a fallback command;
+        ``loop_steps_per_s``: physics steps per wall-clock second of the whole loop (plant, controller,
+        enforcer, logging); ``realtime_factor``: simulated time / wall-clock time.
+    """
+    dt_c = float(scenario.control_dt_s)
+    walk = log[log["stance_pair"] >= 0]
+    n_rows = len(log)
+    if physics_steps is None:
+        physics_steps = n_rows * int(scenario.control_period_steps)
+    out: dict[str, Any] = {"fell": bool(fell), "fell_time_s": float(fell_time_s) if fell else float("nan"),
+                           "fell_reason": str(fell_reason) if fell else ""}
+    if len(walk) >= 2:
+        t = walk["time_s"].to_numpy()
+        px = walk["p_x"].to_numpy()
+        duration = t[-1] - t[0]
+        out["distance_m"] = float(px[-1] - px[0])
+        out["mean_speed_mps"] = float((px[-1] - px[0]) / duration) if duration > 0 else float("nan")
+    else:
+        out["distance_m"] = 0.0
+        out["mean_speed_mps"] = float("nan")
+    if len(walk):
+        err = walk["v_x"].to_numpy() - walk["xr_vx"].to_numpy()
+        out["speed_rmse_mps"] = float(np.sqrt(np.mean(err * err)))
+        h_w = walk["h_w_min"].to_numpy()
+        bad = h_w < -MODEL_VIOLATION_TOL_N
+        out["model_violation_steps"] = int(np.count_nonzero(bad))
+        out["model_violation_max_N"] = float(max(0.0, -np.nanmin(h_w))) if np.isfinite(h_w).any() else float("nan")
+        viol = np.fmax(walk["violation_1_N"].to_numpy(), walk["violation_2_N"].to_numpy())
+        out["actual_violation_steps"] = int(np.count_nonzero(viol > ACTUAL_VIOLATION_TOL_N))
+        out["actual_violation_max_N"] = float(np.nanmax(viol)) if np.isfinite(viol).any() else float("nan")
+        slip = np.nan_to_num(walk["slip_1_mps"].to_numpy()) + np.nan_to_num(walk["slip_2_mps"].to_numpy())
+        out["slip_distance_m"] = float(np.sum(slip) * dt_c)
+        us = walk["compute_ns"].to_numpy() / 1e3
+        out["compute_median_us"] = float(np.median(us))
+        out["compute_p95_us"] = float(np.percentile(us, 95))
+        out["compute_p99_us"] = float(np.percentile(us, 99))
+        out["compute_max_us"] = float(np.max(us))
+        st = walk["solver_time_us"].to_numpy()
+        out["solver_internal_median_us"] = float(np.nanmedian(st)) if np.isfinite(st).any() else float("nan")
+        out["fallbacks"] = int(walk["fallback"].sum())
+    else:
+        for key in ("speed_rmse_mps", "model_violation_max_N", "actual_violation_max_N", "compute_median_us",
+                    "compute_p95_us", "compute_p99_us", "compute_max_us", "solver_internal_median_us"):
+            out[key] = float("nan")
+        out.update(model_violation_steps=0, actual_violation_steps=0, slip_distance_m=0.0, fallbacks=0)
+    wall = float(wall_time_s)
+    ok = math.isfinite(wall) and wall > 0
+    out["loop_steps_per_s"] = float(physics_steps / wall) if ok else float("nan")
+    out["realtime_factor"] = float(physics_steps * float(scenario.physics_dt_s) / wall) if ok else float("nan")
+    return {key: out[key] for key in SUMMARY_KEYS}
