@@ -242,6 +242,18 @@ class HROM:
         x[S.POSITION] = [0.0, 0.0, height]
         return x
 
+    def max_stable_dt(self, load_N: float | None = None, height: float | None = None) -> float:
+        """Largest RK4 step [s] for which the stick-phase friction mode is stable (docs/plant.md 2).
+
+        ``dt_max = 2.785 v_eps / (mu_s u_z lambda_max(G_xy))`` for one foot carrying ``load_N``
+        (default: the full weight) at the standing pose of body height ``height`` (default
+        ``husky.leg_length``), worst leg. ``step`` does not enforce it: check a scenario's dt once.
+        """
+        load = self.husky.weight_N if load_N is None else check.positive("load_N", load_N, "N")
+        x = self.standing_state(height)
+        v_eps_at_unit_dt = dynamics.min_stable_v_eps(x, self.husky, self.ground.mu_s, load, 1.0)
+        return self.ground.v_eps / v_eps_at_unit_dt
+
     # ------------------------------------------------------------------ inverse kinematics
     def leg_ik(self, feet_body, feet_body_rate=None) -> tuple[np.ndarray, np.ndarray]:
         """Joint values and rates placing the feet at body-frame positions.

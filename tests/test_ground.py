@@ -183,3 +183,25 @@ def test_foot_under_steady_tangential_load_creeps_at_the_steady_slip_speed():
     slip = model.foot_velocities(x)[0, 0]
     expected = gm.steady_slip_speed_mps(push, model.ground_forces(x)[0, 2], model.ground)
     assert slip == pytest.approx(expected, rel=0.02)
+
+
+def test_ground_is_passive_energy_never_increases():
+    # legs locked (u_L = 0, qd = 0): E = kinetic + gravity + ground springs can only be dissipated
+    from plant import dynamics as dyn
+
+    model = HROM(ground=GroundParams(mu_s=0.4))
+    husky, k = model.husky, model.ground.k_gz
+    x = model.standing_state()
+    x[S.POSITION.start + 2] += 0.05
+    x[S.VELOCITY] = [0.3, -0.2, 0.0]
+    x[S.OMEGA] = [0.5, -0.4, 1.0]
+    traj = model.simulate(x, None, 1e-4, 6000)
+
+    def energy(z):
+        kinetic = 0.5 * husky.mass * z[S.VELOCITY] @ z[S.VELOCITY] + dyn.rotational_kinetic_energy(z, husky)
+        depth = np.minimum(model.foot_positions(z)[:, 2], 0.0)
+        return kinetic + husky.weight_N * z[S.POSITION.start + 2] + 0.5 * k * depth @ depth
+
+    E = np.array([energy(z) for z in traj])
+    assert np.max(np.diff(E)) < 1e-9 * E[0]
+    assert E[-1] < E[0] - 0.5 * husky.mass * 0.13  # lost at least the initial horizontal kinetic energy

@@ -194,3 +194,16 @@ def test_read_only_and_strided_inputs_work():
     strided = np.empty((42, 2))
     strided[:, 0] = x
     np.testing.assert_array_equal(FAST.step(strided[:, 0], None, 1e-4), expected)
+
+
+def test_max_stable_dt_is_consistent_with_the_v_eps_bound():
+    from plant.dynamics import min_stable_v_eps
+
+    model = HROM(ground=GroundParams(mu_s=0.6))
+    dt = model.max_stable_dt()
+    x = model.standing_state()
+    assert min_stable_v_eps(x, model.husky, 0.6, model.husky.weight_N, dt) == pytest.approx(model.ground.v_eps)
+    assert 1.2e-4 < dt < 1.6e-4  # the default v_eps leaves a margin at dt = 1e-4 s for mu_s = 0.6
+    assert model.max_stable_dt(load_N=model.husky.weight_N / 2) == pytest.approx(2 * dt)
+    with pytest.raises(InputError, match="load_N"):
+        model.max_stable_dt(load_N=0.0)
