@@ -293,8 +293,8 @@ class ErgEnforcer:
         if not isinstance(fast, bool):
             raise InputError(f"{self.name}.fast", fast, "True or False")
         self.fast = fast
-        # work[0:4] gains and mode, work[4:10] x_w (kept across steps), then the kernel's scratch
-        # (layout in governors.erg_fast); the reference path uses only the first 10 entries.
+        # work row 0: gains and mode, row 1: x_w (kept across steps), then the kernel's scratch
+        # (layout in governors.erg_fast); the reference path uses only the first two rows.
         gains = (self.alpha_r, self.alpha_t, self.alpha_n, 1.0 if self._recover else 0.0)
         self._kernel = None
         if fast:
@@ -305,9 +305,9 @@ class ErgEnforcer:
             self._status_names = STATUS_NAMES
             self._new_command = _command_factory()
         else:
-            self._work = np.zeros(10)
-            self._work[0:4] = gains
-        self._x_w = self._work[4:10]
+            self._work = np.zeros((2, 6))
+            self._work[0, 0:4] = gains
+        self._x_w = self._work[1]
         self._last = np.full(35, np.nan)
 
     # -- state ------------------------------------------------------------------------------
@@ -369,7 +369,7 @@ class ErgEnforcer:
         Never raises on a degenerate step: a singular support holds ``x_w`` and returns a fallback.
         """
         if self._kernel is not None:
-            out = np.empty(35)
+            out = np.empty(65)
             code = self._kernel(obs.x_p, obs.x_r, obs.stance_feet, obs.K, self._work, out,
                                 obs.mass, obs.mu_s, obs.u_min, obs.dt)
             self._last = out

@@ -9,11 +9,15 @@ output array, and the kernel allocates nothing.
 
 Layouts
 -------
-``work`` (float64, :data:`WORK_SIZE`)
-    ``[0] alpha_r, [1] alpha_t, [2] alpha_n [1/s], [3] recover flag (0/1), [4:10] x_w`` (in/out),
-    ``[10:]`` scratch (J_r, d_r, J_a, d_a, force split, Gram-Schmidt basis, rates).
-``out`` (float64, :data:`OUT_SIZE`)
-    ``[0:3] a [m/s^2], [3:9] x_w [m, m/s], [9:15] TIP GRF (2, 3) [N], [15:25] h_r [N], [25:35] h_w [N]``.
+``work`` (float64, shape :data:`WORK_SHAPE` = (38, 6), kept by the enforcer)
+    row ``0``: ``alpha_r, alpha_t, alpha_n`` [1/s], recover flag (0/1); row ``1``: ``x_w`` (in/out);
+    rows ``2:12`` ``J_r``, ``12:22`` ``J_a`` (columns 0-2), ``22:28`` force split ``M`` (columns 0-2),
+    ``28:34`` Gram-Schmidt basis ``Q``, ``34`` ``v``, ``35`` ``x_c``, ``36`` ``x_next`` (scratch).
+    Two-dimensional so that every block is a plain slice: a ``reshape`` inside the kernel costs
+    about 30 ns each.
+``out`` (float64, :data:`OUT_SIZE`, fresh every call)
+    ``[0:3] a [m/s^2], [3:9] x_w [m, m/s], [9:15] TIP GRF (2, 3) [N], [15:25] h_r [N], [25:35] h_w [N]``,
+    then scratch ``[35:45] d_r, [45:55] d_a, [55:65] h``.
 
 The null-space projector ``sum_k n_k n_k^T`` over an orthonormal basis of ``null(C_r)`` equals
 ``I - Q^T Q`` for an orthonormal basis ``Q`` of the row space of ``C_r``; the kernel builds ``Q`` by
@@ -34,18 +38,9 @@ from plant.params import GRAVITY_MPS2
 from .erg import RANK_RTOL, RECOVER_MARGIN_N, RECOVER_PROJECTIONS
 from .tip import MIN_SUPPORT_LENGTH_M
 
-OUT_SIZE = 35
-_J_R = 10  # scratch offsets in ``work``
-_D_R = _J_R + 60
-_J_A = _D_R + 10
-_D_A = _J_A + 30
-_M = _D_A + 10
-_Q = _M + 18
-_V = _Q + 36
-_XC = _V + 6
-_XN = _XC + 6
-_H = _XN + 6
-WORK_SIZE = _H + 10
+OUT_SIZE = 65
+WORK_SHAPE = (38, 6)
+_J_R, _J_A, _M, _Q, _V, _XC, _XN = 2, 12, 22, 28, 34, 35, 36  # row offsets in ``work``
 
 _G_Z = float(GRAVITY_MPS2[2])
 _RANK_RTOL = RANK_RTOL
@@ -58,8 +53,8 @@ _jit = nb.njit(cache=True, nogil=True, boundscheck=False)
 
 def new_work(alpha_r: float, alpha_t: float, alpha_n: float, recover: bool) -> np.ndarray:
     """A zeroed ``work`` array with the gains and mode set (``x_w`` = 0)."""
-    work = np.zeros(WORK_SIZE)
-    work[0:4] = (alpha_r, alpha_t, alpha_n, 1.0 if recover else 0.0)
+    work = np.zeros(WORK_SHAPE)
+    work[0, 0:4] = (alpha_r, alpha_t, alpha_n, 1.0 if recover else 0.0)
     return work
 
 
@@ -334,20 +329,20 @@ def recover_into(x, J_r, d_r, J_a, d_a, x_p, K, feet, mass, u_min, h, x_c):
 def erg_command(x_p, x_r, feet, K, work, out, mass, mu_s, u_min, dt):
     """One enforcer step: rows, Algorithm 1, optional recovery, ``a``, TIP GRF, ``h_r``, ``h_w``.
 
-    Updates ``work[4:10]`` (``x_w``), fills ``out`` (layout in the module docstring) and returns the
+    Updates ``work[1]`` (``x_w``), fills ``out`` (layout in the module docstring) and returns the
     status code of :data:`governors.erg.STATUS_NAMES`. Allocates nothing.
     """
-    x_w = work[4:10]
-    J_r = work[_J_R:_D_R].reshape((10, 6))
-    d_r = work[_D_R:_J_A]
-    J_a = work[_J_A:_D_A].reshape((10, 3))
-    d_a = work[_D_A:_M]
-    M = work[_M:_Q].reshape((6, 3))
-    Q = work[_Q:_V].reshape((6, 6))
-    v = work[_V:_XC]
-    x_c = work[_XC:_XN]
-    x_n = work[_XN:_H]
-    h = work[_H:WORK_SIZE]
+    x_w = work[1]
+    J_r = work[_J_R:_J_A]
+    J_a = work[_J_A:_M, 0:3]
+    M = work[_M:_Q, 0:3]
+    Q = work[_Q:_V]
+    v = work[_V]
+    x_c = work[_XC]
+    x_n = work[_XN]
+    d_r = out[35:45]
+    d_a = out[45:55]
+    h = out[55:65]
     if not constraint_rows_into(x_p, feet, K, mass, mu_s, u_min, M, J_a, d_a, J_r, d_r):
         for i in range(3):
             acc = 0.0
@@ -360,9 +355,9 @@ def erg_command(x_p, x_r, feet, K, work, out, mass, mu_s, u_min, dt):
             out[i] = np.nan
         return 3
     h_r = out[15:25]
-    erg_step_into(x_r, x_w, J_r, d_r, dt, work[0], work[1], work[2], Q, v, x_n, h_r)
+    erg_step_into(x_r, x_w, J_r, d_r, dt, work[0, 0], work[0, 1], work[0, 2], Q, v, x_n, h_r)
     status = 0
-    if work[3] != 0.0:
+    if work[0, 3] != 0.0:
         status = recover_into(x_n, J_r, d_r, J_a, d_a, x_p, K, feet, mass, u_min, h, x_c)
     for j in range(6):
         x_w[j] = x_n[j]

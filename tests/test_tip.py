@@ -178,37 +178,12 @@ def test_compiled_rows_report_singular_support() -> None:
 
 def test_distribution_matrix_invertible_along_a_walking_run() -> None:
     """A stays invertible (well-conditioned) at every control step of a short walk (needs bench.harness)."""
-    harness = pytest.importorskip("bench.harness", reason="bench.harness (the closed loop) is not there yet")
-    import governors
+    pytest.importorskip("bench.harness", reason="bench.harness (the closed loop) is not there yet")
+    import bench
 
-    seen: list[float] = []
-
-    class RecordingNone:
-        name = "none"
-
-        def reset(self, obs) -> None:
-            pass
-
-        def command(self, obs):
-            seen.append(float(np.linalg.cond(tip.distribution_matrix(obs.x_p[0:3], obs.stance_feet))))
-            from governors.base import Command
-
-            return Command(a=obs.K @ (obs.x_r - obs.x_p), x_w=obs.x_r)
-
-    original = governors._REGISTRY["none"]
-    module = type("M", (), {"RecordingNone": RecordingNone})
-    import sys
-
-    sys.modules["_grfbench_test_recording"] = module  # type: ignore[assignment]
-    governors._REGISTRY["none"] = ("_grfbench_test_recording", "RecordingNone")
-    try:
-        run = getattr(harness, "run", None) or getattr(__import__("bench"), "run", None)
-        if run is None:
-            pytest.skip("bench.harness has no run()")
-        run("short", "none")
-    finally:
-        governors._REGISTRY["none"] = original
-        sys.modules.pop("_grfbench_test_recording", None)
-    if not seen:
-        pytest.skip("the harness did not build the enforcer through governors.make")
-    assert max(seen) < 1e4
+    result = bench.run("short", "none", record_observations=True)
+    assert result.observations, "the run gave the enforcer no observation"
+    conds = [np.linalg.cond(tip.distribution_matrix(o.x_p[0:3], o.stance_feet)) for o in result.observations]
+    lengths = [np.hypot(*(o.stance_feet[0, :2] - o.stance_feet[1, :2])) for o in result.observations]
+    assert max(conds) < 1e3, max(conds)
+    assert min(lengths) > 0.1  # the diagonal support never degenerates
