@@ -438,6 +438,6 @@ def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, i
     cols["solver_time_us"] = stime_log[:n]
     cols["fallback"] = fb_log[:n]
     df = pd.DataFrame(cols, columns=list(COLUMN_NAMES))
-    df = df.astype(DTYPES, copy=False)
+    df = df.astype(DTYPES)
     check_log(df)
     return df

@@ -218,6 +218,11 @@ class Scenario:
         """The scenario's table as TOML text (after overrides), for run metadata."""
         return dumps_toml(self.data)
 
+    @property
+    def toml_text(self) -> str:
+        """Same as :meth:`to_toml_text` (the attribute the CLI's metadata looks for)."""
+        return self.to_toml_text()
+
 
 # ---------------------------------------------------------------- loading
 def list_scenarios() -> list[str]:
