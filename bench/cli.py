@@ -208,6 +208,7 @@ def run_comparison(
     block_size: int,
     progress: bool,
     command: str,
+    figures: bool = True,
     runner: Callable[..., Any] | None = None,
 ) -> int:
     """Shared body of ``run`` and ``compare``: closed-loop runs, optional replay timing, report, atomically."""
@@ -277,6 +278,7 @@ def run_comparison(
             timing=timing_frame,
             timing_samples=samples,
             timing_protocol=protocol,
+            figures=figures,
         )
     frame = table.to_frame()
     print(f"wrote {out_dir}/report.md ({len(frame)} enforcers, {int((frame['status'] != 'ok').sum())} failed)")
@@ -311,6 +313,7 @@ def cmd_run(args) -> int:
         block_size=args.block_size,
         progress=_progress_enabled(args),
         command=args.command_line,
+        figures=not args.no_figures,
     )
 
 
@@ -327,6 +330,7 @@ def cmd_compare(args) -> int:
         block_size=args.block_size,
         progress=_progress_enabled(args),
         command=args.command_line,
+        figures=not args.no_figures,
     )
 
 
@@ -404,6 +408,7 @@ def cmd_sweep(args) -> int:
         command=args.command_line,
         scenario=scenario,
         runner=_harness()[2],
+        figures=not args.no_figures,
     )
     print(f"wrote {out_dir}/report.md: {summary.ran} cases run, {summary.skipped} already done, {summary.failed} failed")
     return 0
@@ -442,12 +447,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--enforcer", required=True, help="NAME or NAME:SOLVER")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--timing", action="store_true", help="also replay-time the enforcer")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures (draw them later with `grfbench report DIR`)")
     replay_opts(p)
 
     p = sub.add_parser("compare", help="every enforcer on one scenario, fair replay timing, report")
     common(p)
     p.add_argument("--out", required=True, help="output directory (replaced atomically)")
     p.add_argument("--no-timing", action="store_true", help="skip the replay timing")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures (draw them later with `grfbench report DIR`)")
     replay_opts(p)
 
     p = sub.add_parser("time", help="fair replay timing only")
@@ -463,6 +470,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grid", action="append", required=True, metavar="KEY=START:STOP:STEP", help="swept parameter, or KEY=V1,V2,...")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default %(default)s)")
     p.add_argument("--out", required=True, help="output directory (finished cases are kept and skipped on rerun)")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures (draw them later with `grfbench report DIR`)")
 
     p = sub.add_parser("report", help="regenerate report.md, figures and summary.tex of a result directory")
     p.add_argument("dir", help="a directory written by compare, run or sweep")

@@ -414,13 +414,13 @@ def build_markdown(
     metadata: Mapping[str, Any],
     summary: pd.DataFrame,
     timing: pd.DataFrame | None,
-    figures: Sequence[tuple[str, str, str]],
+    figures: Sequence[tuple[str, str, str]] | None,
     mu_s: float | None,
     sweep: pd.DataFrame | None = None,
     sweep_parameter: str | None = None,
     timing_protocol: Mapping[str, Any] | None = None,
 ) -> str:
-    """The text of ``report.md``. ``figures`` lists ``(section title, file name, caption)``."""
+    """The text of ``report.md``. ``figures`` lists ``(section title, file name, caption)``; None: skipped."""
     scenario = metadata.get("scenario", "?")
     kind = "sweep" if sweep is not None else "comparison"
     out = [f"# grfbench {kind}: scenario `{scenario}`", ""]
@@ -480,7 +480,9 @@ def build_markdown(
             out += [f"* `{r.enforcer}` failed during the replay: {r.error}" for r in bad.itertuples()] + [""]
 
     out += ["## Figures", ""]
-    for section, name, caption in figures:
+    if figures is None:
+        out += ["(figures skipped: run `grfbench report DIR` to draw them)", ""]
+    for section, name, caption in figures or ():
         out += [f"### {section}", "", f"![{caption}](figures/{name})", "", caption, ""]
 
     out += ["## Known limitations", ""]
@@ -515,6 +517,7 @@ def write_report(
     timing_protocol: Mapping[str, Any] | None = None,
     sweep: pd.DataFrame | None = None,
     sweep_parameter: str | None = None,
+    figures: bool = True,
 ) -> Path:
     """Write ``report.md``, ``summary.tex``, ``timing.csv`` and ``figures/`` into ``out_dir`` (which must exist).
 
@@ -531,6 +534,8 @@ def write_report(
         recorded_with), or None when no replay was run.
     sweep, sweep_parameter
         A sweep's table (one row per case, the parameter as a column) and the parameter's name.
+    figures : bool
+        Draw the figures (False: the report says they were skipped; ``figures/`` is left as it is).
 
     Returns
     -------
@@ -599,13 +604,15 @@ def write_report(
             )
         )
 
-    staging = Path(tempfile.mkdtemp(prefix=".figures.staging-", dir=out))
-    try:
-        written = _write_figures(staging, specs)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    replace_subdirectory(staging, out / "figures")
+    written: list[tuple[str, str, str]] | None = None
+    if figures:
+        staging = Path(tempfile.mkdtemp(prefix=".figures.staging-", dir=out))
+        try:
+            written = _write_figures(staging, specs)
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+        replace_subdirectory(staging, out / "figures")
 
     if timing is not None:
         atomic_write_text(out / TIMING_CSV, timing.to_csv(index=False))
@@ -651,9 +658,10 @@ def regenerate(directory: str | os.PathLike) -> Path:
         path = where / "logs" / f"{label}.parquet"
         if path.is_file():
             logs[str(label)] = read_log(path)
-    timing = pd.read_csv(where / TIMING_CSV, keep_default_na=False, na_values=[""]) if (where / TIMING_CSV).is_file() else None
-    if timing is not None:
-        timing["error"] = timing["error"].fillna("").astype(str)
+    timing = None
+    if (where / TIMING_CSV).is_file():
+        timing = pd.read_csv(where / TIMING_CSV, dtype={"enforcer": "string", "status": "string", "error": "string"})
+        timing["error"] = timing["error"].fillna("")
     samples = pd.read_parquet(where / TIMING_SAMPLES) if (where / TIMING_SAMPLES).is_file() else None
     return write_report(
         where,

@@ -254,7 +254,7 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
 
 def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
     """Write ``obj`` as indented JSON atomically (NaN written as null)."""
-    atomic_write_text(path, json.dumps(_json_safe(obj), indent=2, sort_keys=True) + "\n")
+    atomic_write_text(path, json.dumps(_json_safe(obj), indent=2) + "\n")
 
 
 def _json_safe(obj: Any) -> Any:

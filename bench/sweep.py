@@ -205,6 +205,7 @@ def run_sweep(
     scenario: Any = None,
     runner: Callable[..., Any] | None = None,
     parameter_label: str | None = None,
+    figures: bool = True,
 ) -> SweepSummary:
     """Run every (enforcer, value) case not already done, then write ``sweep.csv`` and the report.
 
@@ -228,6 +229,8 @@ def run_sweep(
         ``runner(scenario, enforcer) -> Result``; default :func:`bench.run` (must be picklable for jobs > 1).
     parameter_label : str, optional
         Column name of the parameter in the table (default: the last part of ``key``).
+    figures : bool
+        Draw ``figures/sweep.png``.
     """
     from . import report
 
@@ -316,5 +319,5 @@ def run_sweep(
     summary.failed = int((frame["status"] != "ok").sum())
     summary.table = frame
     atomic_write_text(out / report.SWEEP_CSV, frame.to_csv(index=False))
-    report.write_report(out, summary=frame, logs={}, metadata=metadata, sweep=frame, sweep_parameter=label_col)
+    report.write_report(out, summary=frame, logs={}, metadata=metadata, sweep=frame, sweep_parameter=label_col, figures=figures)
     return summary
