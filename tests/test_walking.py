@@ -1,0 +1,111 @@
+"""Closed-loop acceptance (issue 3): grippy walks, the paper run is recorded, each stabiliser matters,
+the physics step is converged. The ablation and convergence runs are marked slow (``-m slow``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import bench
+
+SPEED_TOL = 0.15  # mean forward speed within 15 % of the target
+TILT_DEG = 10.0  # |roll|, |pitch| below 10 deg throughout
+DRIFT_M = 0.1  # lateral drift below 0.1 m
+
+
+def acceptance(result) -> dict:
+    """The acceptance figures of a run (walking phase for the speed, whole log for tilt and drift)."""
+    log = result.log
+    return {
+        "fell": result.summary["fell"],
+        "speed_error": abs(result.summary["mean_speed_mps"] / result.scenario.speed_mps - 1.0),
+        "max_roll_deg": math.degrees(log["roll_rad"].abs().max()),
+        "max_pitch_deg": math.degrees(log["pitch_rad"].abs().max()),
+        "max_drift_m": float(log["p_y"].abs().max()),
+    }
+
+
+def meets(fig: dict) -> bool:
+    return (not fig["fell"] and fig["speed_error"] < SPEED_TOL and fig["max_roll_deg"] < TILT_DEG
+            and fig["max_pitch_deg"] < TILT_DEG and fig["max_drift_m"] < DRIFT_M)
+
+
+@pytest.fixture(scope="module")
+def grippy():
+    return bench.run("grippy", "none")
+
+
+def test_grippy_with_none_meets_the_acceptance_bounds(grippy):
+    fig = acceptance(grippy)
+    assert not fig["fell"], grippy.summary["fell_reason"]
+    assert fig["speed_error"] < SPEED_TOL, fig
+    assert fig["max_roll_deg"] < TILT_DEG and fig["max_pitch_deg"] < TILT_DEG, fig
+    assert fig["max_drift_m"] < DRIFT_M, fig
+    # it walked all 20 steps
+    assert grippy.log["time_s"].iloc[-1] == pytest.approx(grippy.scenario.duration_s - grippy.scenario.control_dt_s)
+    assert (grippy.log["p_z"] > 0.45).all()
+
+
+def test_paper_with_none_is_recorded_to_the_end_or_the_fall():
+    result = bench.run("paper", "none")
+    log = result.log
+    s = result.summary
+    expected_rows = round(result.scenario.duration_s / result.scenario.control_dt_s)
+    if s["fell"]:
+        assert len(log) < expected_rows and s["fell_reason"]
+    else:
+        assert len(log) == expected_rows
+    walk = log[log["stance_pair"] >= 0]
+    # start of walking: the friction demand of the target (model, h_r) and of the actual GRF
+    first = walk[walk["time_s"] < result.scenario.gait.stand_time_s + result.scenario.gait.step_time_s]
+    assert np.isfinite(first["h_r_min"]).all()
+    assert np.isfinite(first[["friction_ratio_1", "friction_ratio_2"]].to_numpy()[5:]).all()
+    # documented outcome (docs/gait.md): the shared controller walks the paper run with none
+    assert not s["fell"], s["fell_reason"]
+
+
+# ---------------------------------------------------------------- each stabiliser matters
+STABILISERS = {
+    "attitude reference through the stance feet": {"gait.attitude_control": False},
+    "neutral-point placement": {"gait.neutral_point": False},
+    "placement velocity feedback": {"gait.placement_velocity_feedback": False},
+    "touchdown velocity fix": {"gait.touchdown_velocity_fix": False},
+    "paper's fixed 0.08 m offset instead of the neutral point": {"gait.neutral_point": False, "gait.swing_offset_x_m": 0.08},
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("label", list(STABILISERS))
+def test_each_stabiliser_matters(label):
+    result = bench.run("grippy", "none", **STABILISERS[label])
+    fig = acceptance(result)
+    assert not meets(fig), f"grippy still meets the bounds without the {label}: {fig}"
+
+
+@pytest.mark.slow
+def test_soft_touchdown_matters():
+    """A swing curve ending 2.5 mm below the surface makes the feet strike: the body bounces up."""
+    result = bench.run("grippy", "none", **{"gait.touchdown_depth_m": 0.0025})
+    assert result.log["p_z"].max() > 0.55
+
+
+# ---------------------------------------------------------------- convergence in the physics step
+CONVERGED_METRICS = ("distance_m", "mean_speed_mps", "speed_rmse_mps", "actual_violation_max_N", "slip_distance_m")
+
+
+@pytest.mark.slow
+def test_halving_the_physics_step_changes_grippy_by_less_than_5_percent(grippy):
+    half = bench.run("grippy", "none", **{"run.physics_dt_s": 5e-5})
+    a, b = grippy.summary, half.summary
+    assert a["fell"] == b["fell"] is False
+    for key in CONVERGED_METRICS:
+        assert abs(b[key] - a[key]) <= 0.05 * abs(a[key]), (key, a[key], b[key])
+    # violation counts are per control step: compare the violated time
+    ta = a["actual_violation_steps"] * grippy.scenario.control_dt_s
+    tb = b["actual_violation_steps"] * half.scenario.control_dt_s
+    assert abs(tb - ta) <= 0.05 * ta
+    fa, fb = acceptance(grippy), acceptance(half)
+    for key in ("max_roll_deg", "max_pitch_deg", "max_drift_m"):
+        assert abs(fb[key] - fa[key]) <= 0.05 * fa[key], (key, fa[key], fb[key])
