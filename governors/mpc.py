@@ -228,8 +228,8 @@ def _split_kernel(p_com, feet, a, mass, out):  # pragma: no cover - compiled
 
 
 if njit is not None:
-    stage_rows_fast = njit(cache=False)(_stage_rows_kernel)
-    grf_fast = njit(cache=False)(_split_kernel)
+    stage_rows_fast = njit(cache=True)(_stage_rows_kernel)
+    grf_fast = njit(cache=True)(_split_kernel)
 else:  # pragma: no cover
     stage_rows_fast, grf_fast = _stage_rows_kernel, _split_kernel
 
@@ -380,6 +380,11 @@ class MpcEnforcer:
             self._stats = self._fn.stats
         with _quiet_stdout(self.solver == "qpoases"):  # ... and again on its first solve
             self._call()
+        # compile the numba kernels now, not inside the first timed call (~0.7 s)
+        feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
+        stage_rows_fast(np.zeros((N, 3)), np.broadcast_to(feet, (N, 2, 3)).copy(), 1.0, 0.5, 0.0,
+                        np.empty((N, N_ROWS, 3)), np.empty((N, N_ROWS)))
+        grf_fast(np.zeros(6), feet, np.zeros(3), 1.0, np.empty((2, 3)))
 
     # ------------------------------------------------------------------ protocol
 
