@@ -46,8 +46,8 @@ RANK_RTOL = 1e-9
 RECOVER_MARGIN_N = 1e-9
 """Constraint value the recovery lands on (a hair inside ``h >= 0``, above rounding of ~100 N values) [N]."""
 
-RECOVER_PROJECTIONS = 4
-"""Row projections the recovery tries before its guaranteed ray step [-]."""
+RECOVER_PASSES = 4
+"""Min-norm passes the recovery tries before its guaranteed ray step [-]."""
 
 DEFAULT_ALPHA_R = 100.0
 """Default ``alpha_r`` [1/s]: time constant 10 ms, 1 % of a gap left after 46 ms (0.18 of a 0.25 s phase)."""
@@ -188,22 +188,52 @@ def interior_acceleration(p_com: np.ndarray, feet: np.ndarray, mass: float, u_mi
     return np.array([0.0, 0.0, force_z / mass + float(GRAVITY_MPS2[2])])
 
 
+def min_norm_step(C: np.ndarray, t: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
+    """Smallest ``delta`` with ``C_i delta = t_i`` for the rows ``C_i`` that Gram-Schmidt keeps [m, m/s].
+
+    Rows are taken in order; a row whose residual after removing the earlier kept rows is
+    ``<= rtol |C_i|`` is dependent and dropped (its equation is then not imposed). With
+    ``C_kept = R Q`` (``Q`` orthonormal rows, ``R`` lower triangular), ``delta = Q^T R^{-1} t``.
+    """
+    basis: list[np.ndarray] = []
+    coeffs: list[np.ndarray] = []
+    targets: list[float] = []
+    for row, target in zip(C, t):
+        w = row.astype(float)
+        c = np.zeros(len(basis))
+        for _ in range(2):  # modified Gram-Schmidt, re-orthogonalised once
+            for q, b in enumerate(basis):
+                dot = float(b @ w)
+                w = w - dot * b
+                c[q] += dot
+        norm = float(np.linalg.norm(w))
+        if norm > rtol * float(np.linalg.norm(row)) and norm > 0.0 and len(basis) < C.shape[1]:
+            basis.append(w / norm)
+            coeffs.append(np.append(c, norm))
+            targets.append(float(target))
+    y = np.zeros(len(basis))
+    for m, (c, target) in enumerate(zip(coeffs, targets)):
+        y[m] = (target - float(c[:m] @ y[:m])) / c[m]
+    return np.zeros(C.shape[1]) if not basis else np.array(basis).T @ y
+
+
 def recover_feasibility(
     x_w: np.ndarray,
     J_r: np.ndarray,
     d_r: np.ndarray,
     x_c: np.ndarray | None,
     margin: float = RECOVER_MARGIN_N,
-    projections: int = RECOVER_PROJECTIONS,
+    passes: int = RECOVER_PASSES,
 ) -> tuple[np.ndarray, int]:
     """Closed-form move of an infeasible ``x_w`` into ``{J_r x + d_r >= 0}`` (the ``erg_recover`` step).
 
-    1. up to ``projections`` times: project ``x_w`` onto the plane ``h_k = margin`` of the most violated
-       row ``k`` (``x_w += (margin - h_k) J_k / |J_k|^2``): a normal move that keeps the tangential part,
-       so the sliding fixed point stays the P = I projection of Algorithm 1;
-    2. if still infeasible (a vertex where the row projections zig-zag), the scalar-reference-governor
-       step toward the interior point ``x_c``: ``x_c + lam (x_w - x_c)`` with the largest ``lam`` in
-       [0, 1] that keeps every row ``>= margin`` (exact, one pass over the rows).
+    1. up to ``passes`` times: the smallest move that puts every violated row (and every row put
+       there by an earlier pass) at ``h_k = margin`` (:func:`min_norm_step`): a move normal to those
+       rows that keeps the tangential part of ``x_w``, so the fixed point of Algorithm 1 + this step
+       is the P = I projection the paper promises (Algorithm 1 alone chatters around it);
+    2. if still infeasible (dependent rows dropped, or more passes needed), the scalar-reference-
+       governor step toward the interior point ``x_c``: ``x_c + lam (x_w - x_c)`` with the largest
+       ``lam`` in [0, 1] that keeps every row ``>= margin`` (exact, one pass over the rows).
 
     Parameters
     ----------
@@ -215,8 +245,8 @@ def recover_feasibility(
         A point with every ``h > margin`` (``None``: the model has no feasible point; step 2 is skipped).
     margin : float
         Target constraint value of the corrected rows [N].
-    projections : int
-        Row projections of step 1.
+    passes : int
+        Min-norm passes of step 1.
 
     Returns
     -------
@@ -224,23 +254,19 @@ def recover_feasibility(
         The corrected applied reference (a copy; unchanged if it was feasible).
     status : int
         :data:`STATUS_OK` (nothing to do), :data:`STATUS_RECOVERED`, or :data:`STATUS_MODEL_INFEASIBLE`
-        (still infeasible: no interior point given).
+        (still infeasible and no usable interior point).
     """
     x = np.array(x_w, dtype=float)
     h = J_r @ x + d_r
     if h.min() >= 0.0:
         return x, STATUS_OK
-    for _ in range(projections):
-        k = int(np.argmin(h))
-        if h[k] >= 0.0:
-            return x, STATUS_RECOVERED
-        norm2 = float(J_r[k] @ J_r[k])
-        if norm2 == 0.0:
-            break
-        x = x + ((margin - h[k]) / norm2) * J_r[k]
+    active = np.zeros(len(h), dtype=bool)
+    for _ in range(passes):
+        active |= h < 0.0
+        x = x + min_norm_step(J_r[active], margin - h[active])
         h = J_r @ x + d_r
-    if h.min() >= 0.0:
-        return x, STATUS_RECOVERED
+        if h.min() >= 0.0:
+            return x, STATUS_RECOVERED
     if x_c is None:
         return x, STATUS_MODEL_INFEASIBLE
     h_c = J_r @ x_c + d_r
@@ -369,7 +395,7 @@ class ErgEnforcer:
         Never raises on a degenerate step: a singular support holds ``x_w`` and returns a fallback.
         """
         if self._kernel is not None:
-            out = np.empty(65)
+            out = np.empty(75)
             code = self._kernel(obs.x_p, obs.x_r, obs.stance_feet, obs.K, self._work, out,
                                 obs.mass, obs.mu_s, obs.u_min, obs.dt)
             self._last = out

@@ -12,12 +12,13 @@ Layouts
 ``work`` (float64, shape :data:`WORK_SHAPE` = (38, 6), kept by the enforcer)
     row ``0``: ``alpha_r, alpha_t, alpha_n`` [1/s], recover flag (0/1); row ``1``: ``x_w`` (in/out);
     rows ``2:12`` ``J_r``, ``12:22`` ``J_a`` (columns 0-2), ``22:28`` force split ``M`` (columns 0-2),
-    ``28:34`` Gram-Schmidt basis ``Q``, ``34`` ``v``, ``35`` ``x_c``, ``36`` ``x_next`` (scratch).
+    ``28:34`` Gram-Schmidt basis ``Q``, ``34`` ``v``, ``35`` ``x_c``, ``36`` ``x_next``, ``37:43`` the
+    triangular factor ``R`` of the recovery's min-norm step, ``43`` its targets, ``44`` its solution.
     Two-dimensional so that every block is a plain slice: a ``reshape`` inside the kernel costs
     about 30 ns each.
 ``out`` (float64, :data:`OUT_SIZE`, fresh every call)
     ``[0:3] a [m/s^2], [3:9] x_w [m, m/s], [9:15] TIP GRF (2, 3) [N], [15:25] h_r [N], [25:35] h_w [N]``,
-    then scratch ``[35:45] d_r, [45:55] d_a, [55:65] h``.
+    then scratch ``[35:45] d_r, [45:55] d_a, [55:65] h, [65:75]`` active-row flags of the recovery.
 
 The null-space projector ``sum_k n_k n_k^T`` over an orthonormal basis of ``null(C_r)`` equals
 ``I - Q^T Q`` for an orthonormal basis ``Q`` of the row space of ``C_r``; the kernel builds ``Q`` by
@@ -35,17 +36,17 @@ import numpy as np
 
 from plant.params import GRAVITY_MPS2
 
-from .erg import RANK_RTOL, RECOVER_MARGIN_N, RECOVER_PROJECTIONS
+from .erg import RANK_RTOL, RECOVER_MARGIN_N, RECOVER_PASSES
 from .tip import MIN_SUPPORT_LENGTH_M
 
-OUT_SIZE = 65
-WORK_SHAPE = (38, 6)
-_J_R, _J_A, _M, _Q, _V, _XC, _XN = 2, 12, 22, 28, 34, 35, 36  # row offsets in ``work``
+OUT_SIZE = 75
+WORK_SHAPE = (45, 6)
+_J_R, _J_A, _M, _Q, _V, _XC, _XN, _R, _T, _Y = 2, 12, 22, 28, 34, 35, 36, 37, 43, 44  # row offsets in ``work``
 
 _G_Z = float(GRAVITY_MPS2[2])
 _RANK_RTOL = RANK_RTOL
 _MARGIN = RECOVER_MARGIN_N
-_PROJECTIONS = RECOVER_PROJECTIONS
+_PASSES = RECOVER_PASSES
 _MIN_L = MIN_SUPPORT_LENGTH_M
 
 _jit = nb.njit(cache=True, nogil=True, boundscheck=False)
@@ -253,29 +254,76 @@ def _eval_rows(J_r, d_r, x, h):
 
 
 @_jit
-def recover_into(x, J_r, d_r, J_a, d_a, x_p, K, feet, mass, u_min, h, x_c):
+def min_norm_step_into(J_r, select, target, Q, R, t, y, delta):
+    """Compiled :func:`governors.erg.min_norm_step` on the rows ``k`` with ``select[k] != 0``.
+
+    ``target`` (10,) holds the wanted change of every row; ``Q``, ``R`` (6, 6), ``t``, ``y`` (6,) are
+    scratch; the step is written to ``delta`` (6,).
+    """
+    nq = 0
+    for k in range(10):
+        if select[k] == 0.0 or nq == 6:
+            continue
+        row_norm2 = 0.0
+        for j in range(6):
+            Q[nq, j] = J_r[k, j]
+            row_norm2 += J_r[k, j] * J_r[k, j]
+        for q in range(nq):
+            R[nq, q] = 0.0
+        for _ in range(2):
+            for q in range(nq):
+                dot = 0.0
+                for j in range(6):
+                    dot += Q[q, j] * Q[nq, j]
+                for j in range(6):
+                    Q[nq, j] -= dot * Q[q, j]
+                R[nq, q] += dot
+        nrm2 = 0.0
+        for j in range(6):
+            nrm2 += Q[nq, j] * Q[nq, j]
+        nrm = math.sqrt(nrm2)
+        if nrm > _RANK_RTOL * math.sqrt(row_norm2) and nrm > 0.0:
+            for j in range(6):
+                Q[nq, j] /= nrm
+            R[nq, nq] = nrm
+            t[nq] = target[k]
+            nq += 1
+    for m in range(nq):
+        acc = t[m]
+        for q in range(m):
+            acc -= R[m, q] * y[q]
+        y[m] = acc / R[m, m]
+    for j in range(6):
+        acc = 0.0
+        for q in range(nq):
+            acc += Q[q, j] * y[q]
+        delta[j] = acc
+
+
+@_jit
+def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t, y, delta):
     """Compiled :func:`governors.erg.recover_feasibility` (in place on ``x``); returns the status code.
 
-    The interior point is :func:`governors.erg.interior_acceleration` mapped through
-    ``x_c = x_p + K^T (K K^T)^{-1} a_c`` (the pseudo-inverse of a full-row-rank ``K``).
+    ``h``, ``active`` (10,) and ``Q``, ``R``, ``t``, ``y``, ``delta``, ``x_c`` are scratch. The interior
+    point is :func:`governors.erg.interior_acceleration` mapped through ``x_c = x_p + K^T (K K^T)^{-1} a_c``
+    (the pseudo-inverse of a full-row-rank ``K``).
     """
-    min_h, k = _eval_rows(J_r, d_r, x, h)
+    min_h, _ = _eval_rows(J_r, d_r, x, h)
     if min_h >= 0.0:
         return 0
-    for _ in range(_PROJECTIONS):
-        if h[k] >= 0.0:
+    for k in range(10):
+        active[k] = 0.0
+    for _ in range(_PASSES):
+        for k in range(10):
+            if h[k] < 0.0:
+                active[k] = 1.0
+            h[k] = _MARGIN - h[k]  # wanted change of each row
+        min_norm_step_into(J_r, active, h, Q, R, t, y, delta)
+        for j in range(6):
+            x[j] += delta[j]
+        min_h, _ = _eval_rows(J_r, d_r, x, h)
+        if min_h >= 0.0:
             return 1
-        norm2 = 0.0
-        for j in range(6):
-            norm2 += J_r[k, j] * J_r[k, j]
-        if norm2 == 0.0:
-            break
-        step = (_MARGIN - h[k]) / norm2
-        for j in range(6):
-            x[j] += step * J_r[k, j]
-        min_h, k = _eval_rows(J_r, d_r, x, h)
-    if min_h >= 0.0:
-        return 1
     # interior acceleration a_c = [0, 0, a_z]
     dx = feet[0, 0] - feet[1, 0]
     dy = feet[0, 1] - feet[1, 1]
@@ -358,7 +406,8 @@ def erg_command(x_p, x_r, feet, K, work, out, mass, mu_s, u_min, dt):
     erg_step_into(x_r, x_w, J_r, d_r, dt, work[0, 0], work[0, 1], work[0, 2], Q, v, x_n, h_r)
     status = 0
     if work[0, 3] != 0.0:
-        status = recover_into(x_n, J_r, d_r, J_a, d_a, x_p, K, feet, mass, u_min, h, x_c)
+        status = recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, out[65:75], Q,
+                              work[_R:_T], work[_T], work[_Y], v)
     for j in range(6):
         x_w[j] = x_n[j]
         out[3 + j] = x_n[j]

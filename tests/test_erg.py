@@ -270,6 +270,54 @@ def test_recovery_restores_feasibility_in_one_call(seed: int) -> None:
     assert recovered > 20
 
 
+@pytest.mark.parametrize("seed", range(10))
+def test_min_norm_step_is_the_pseudo_inverse_solution(seed: int) -> None:
+    rng = np.random.default_rng(70 + seed)
+    C = rng.normal(size=(3, 6))
+    t = rng.normal(size=3)
+    delta = erg.min_norm_step(C, t)
+    np.testing.assert_allclose(C @ delta, t, atol=1e-12)
+    np.testing.assert_allclose(delta, np.linalg.pinv(C) @ t, atol=1e-12)  # smallest such step
+    # a duplicated (consistent) row changes nothing; the compiled version agrees
+    C2, t2 = np.vstack((C, C[1])), np.append(t, t[1])
+    np.testing.assert_allclose(erg.min_norm_step(C2, t2), delta, atol=1e-12)
+    J = np.zeros((10, 6))
+    J[[1, 4, 6, 8]] = C2
+    select = np.zeros(10)
+    select[[1, 4, 6, 8]] = 1.0
+    target = np.zeros(10)
+    target[[1, 4, 6, 8]] = t2
+    out = np.empty(6)
+    erg_fast.min_norm_step_into(J, select, target, np.empty((6, 6)), np.empty((6, 6)), np.empty(6), np.empty(6), out)
+    np.testing.assert_allclose(out, delta, atol=1e-12)
+
+
+@pytest.mark.parametrize("case", list(STATIC_CASES))
+def test_variant_stays_feasible_and_converges_onto_the_projection(case: str) -> None:
+    """Algorithm 1 + the normal min-norm correction: no chatter, fixed point = the QP projection."""
+    x_p, x_r, J_r, d_r = static_case(case)
+    a_c = erg.interior_acceleration(x_p[0:3], FEET_A, MASS_KG, U_MIN_N)
+    x_c = x_p + np.linalg.pinv(K_GAINS) @ a_c
+    x_w = x_p.copy()
+    for _ in range(5000):  # 0.5 s
+        x_w = erg.erg_update(x_r, x_w, J_r, d_r, DT_S, *GAINS)
+        x_w, _ = erg.recover_feasibility(x_w, J_r, d_r, x_c)
+        assert (J_r @ x_w + d_r).min() >= 0.0
+    x_proj = projection(x_r, J_r, d_r)
+    assert np.linalg.norm(x_w - x_proj) <= 1e-6 * np.linalg.norm(x_r - x_proj)
+
+
+def test_compiled_recovery_matches_the_reference() -> None:
+    for x_p, x_w, J_r, d_r, x_c, feet in _recovery_problems(11, 60):
+        ref, status = erg.recover_feasibility(x_w, J_r, d_r, x_c)
+        x = x_w.copy()
+        scratch = dict(h=np.empty(10), x_c=np.empty(6), active=np.empty(10), Q=np.empty((6, 6)), R=np.empty((6, 6)),
+                       t=np.empty(6), y=np.empty(6), delta=np.empty(6))
+        code = erg_fast.recover_into(x, J_r, d_r, x_p, K_GAINS, feet, MASS_KG, U_MIN_N, *scratch.values())
+        assert code == status
+        np.testing.assert_allclose(x, ref, rtol=1e-9, atol=1e-11)
+
+
 def test_recovery_of_a_small_overshoot_is_a_normal_projection() -> None:
     """One row slightly violated: the correction is along that row only, so the tangential part is kept."""
     x_p, x_r, J_r, d_r = static_case("lateral")
