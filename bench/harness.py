@@ -164,6 +164,25 @@ def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, bo
         logf[row, L_SLIP + 1] = np.nan
 
 
+@njit(cache=True)
+def _advance_checked(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg, bounds):
+    """:func:`plant.gait_fast.advance` then the fall check; returns (physics steps taken, out-of-bounds flag).
+
+    ``bounds`` = ``[min_height_m, max_height_m, max_tilt_rad]``.
+    """
+    n = gf.advance(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg)
+    for j in range(42):
+        if not math.isfinite(x[j]):
+            return n, True
+    z = x[35]
+    if z < bounds[0] or z > bounds[1]:
+        return n, True
+    roll, pitch, yaw = gf.euler_zyx(x)
+    if abs(roll) > bounds[2] or abs(pitch) > bounds[2]:
+        return n, True
+    return n, False
+
+
 def _fall_reason(x: np.ndarray, sc: Scenario) -> str:
     """'' if the state is within the scenario's bounds, else why not."""
     if not np.all(np.isfinite(x)):
@@ -269,11 +288,14 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     t_walk = schedule.stand_time_s
     perf = time.perf_counter_ns
     command = enf.command
+    advance = _advance_checked
 
     # compile (or load) the kernels before the clock starts
     _observe_into(x, cs, 0.0, -1, t_walk, sc.gait.step_time_s, p_ref0, sc.speed_mps, z_ref, body, ground, prm,
                   logf, 0, obs_scratch)
-    gf.advance(x.copy(), cs.copy(), np.zeros(3), 0.0, dt, 0, body, ground, prm, work, u_leg)
+    bounds = np.array([sc.min_height_m, sc.max_height_m, math.radians(sc.max_tilt_deg)])
+    _advance_checked(x.copy(), cs.copy(), np.zeros(3), 0.0, dt, 0, body, ground, prm, work, u_leg, bounds)
+    schedule_pairs = tuple(tuple(_PAIR_TUPLES[(j + p) % 2] for j in range(N_SCHEDULE)) for p in range(2))
 
     gf.switch_phase(x, cs, np.ones(4), 0.0, t_walk, body, prm)
     cs[gf.C_VREF:gf.C_VREF + 3] = 0.0
@@ -296,7 +318,7 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
         else:
             pair_idx = phase % 2
             pair_log[row] = pair_idx
-            pairs = (_PAIR_TUPLES[pair_idx], _PAIR_TUPLES[1 - pair_idx], _PAIR_TUPLES[pair_idx], _PAIR_TUPLES[1 - pair_idx])
+            pairs = schedule_pairs[pair_idx]
             obs = Observation(
                 time_s=t, x_p=buf[O_XP:O_XP + 6], x_r=buf[O_XR:O_XR + 6], x_r_rate=x_r_rate,
                 stance_pair=pairs[0], stance_feet=buf[O_FEET:O_FEET + 6].reshape(2, 3), K=K_ro, mass=mass,
@@ -319,13 +341,14 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
             iter_log[row] = cmd.iterations
             stime_log[row] = cmd.solver_time_us
             fb_log[row] = cmd.fallback
-        a = np.asarray(a, dtype=np.float64)
+        if type(a) is not np.ndarray or a.dtype != np.float64:
+            a = np.asarray(a, dtype=np.float64)
         a_log[row] = a
-        physics_steps += gf.advance(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg)
+        taken, out = advance(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg, bounds)
+        physics_steps += taken
         n_done = row + 1
-        reason = _fall_reason(x, sc)
-        if reason:
-            fell, fell_reason, fell_time = True, reason, t + dt_c
+        if out:
+            fell, fell_reason, fell_time = True, _fall_reason(x, sc), t + dt_c
             break
     wall = time.perf_counter() - wall_start
 

@@ -123,61 +123,108 @@ def touchdown_target(x, cs, body, prm, leg, t, t_end):
 
 
 @njit(cache=True)
-def leg_tracking(x, body, prm, leg, rel_b, rel_b_dot, u_leg):
-    """Stiff joint PD towards the IK of a body-frame foot target; writes ``leg``'s entries of ``u_leg``."""
-    l_f = np.empty(3)
-    for k in range(3):
-        l_f[k] = rel_b[k] - body[pf.B_HIPS + 3 * leg + k]
-    q = np.empty(6)
-    pf.leg_ik_rates(l_f, rel_b_dot, q)
+def _leg_pd(x, body, prm, leg, bx, by, bz, vx, vy, vz, u_leg):
+    """Stiff joint PD towards the IK of the body-frame foot target ``b`` (rate ``v``); writes ``leg``'s ``u_leg``.
+
+    IK: :func:`plant.fast.leg_ik`; joint rates ``J^{-1} v`` with the closed-form inverse (the leg
+    Jacobian has orthogonal columns of squared lengths ``(r cos gamma)^2, r^2, 1``).
+    """
+    lx = bx - body[pf.B_HIPS + 3 * leg]
+    ly = by - body[pf.B_HIPS + 3 * leg + 1]
+    lz = bz - body[pf.B_HIPS + 3 * leg + 2]
+    phi, gamma, r = pf.leg_ik(lx, ly, lz)
+    sp, cp, sg, cg = math.sin(phi), math.cos(phi), math.sin(gamma), math.cos(gamma)
+    phid = (cp * vy + sp * vz) / (r * cg)
+    gammad = (-cg * vx - sp * sg * vy + cp * sg * vz) / r
+    rd = -sg * vx + sp * cg * vy - cp * cg * vz
     kp, kd = prm[P_JOINT_KP], prm[P_JOINT_KD]
-    for j in range(3):
-        u_leg[4 * j + leg] = kp * (q[j] - x[4 * j + leg]) + kd * (q[3 + j] - x[12 + 4 * j + leg])
+    u_leg[leg] = kp * (phi - x[leg]) + kd * (phid - x[12 + leg])
+    u_leg[4 + leg] = kp * (gamma - x[4 + leg]) + kd * (gammad - x[16 + leg])
+    u_leg[8 + leg] = kp * (r - x[8 + leg]) + kd * (rd - x[20 + leg])
+
+
+@njit(cache=True)
+def _rotvec_into(t0, t1, t2, out):
+    """Rodrigues formula into ``out`` (3, 3) (same as :func:`rotvec_to_matrix`, no allocation)."""
+    angle = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+    if angle < 1e-12:
+        a, b = 1.0, 0.0
+    else:
+        a = math.sin(angle) / angle
+        b = (1.0 - math.cos(angle)) / (angle * angle)
+    # I + a K + b K^2, K = [t]x, K^2 = t t^T - |t|^2 I
+    out[0, 0] = 1.0 + b * (t0 * t0 - angle * angle)
+    out[1, 1] = 1.0 + b * (t1 * t1 - angle * angle)
+    out[2, 2] = 1.0 + b * (t2 * t2 - angle * angle)
+    out[0, 1] = -a * t2 + b * t0 * t1
+    out[1, 0] = a * t2 + b * t0 * t1
+    out[0, 2] = a * t1 + b * t0 * t2
+    out[2, 0] = -a * t1 + b * t0 * t2
+    out[1, 2] = -a * t0 + b * t1 * t2
+    out[2, 1] = a * t0 + b * t1 * t2
 
 
 @njit(cache=True)
 def controller(x, cs, a, t, dt, body, prm, u_leg):
-    """Update ``cs`` by ``dt`` and write the joint accelerations ``u_leg`` (12,) (ref. :func:`plant.gait.controller_step`)."""
+    """Update ``cs`` by ``dt`` and write the joint accelerations ``u_leg`` (12,) (ref. :func:`plant.gait.controller_step`).
+
+    Allocation-free except one (3, 3) scratch matrix.
+    """
     R = x[24:33].reshape(3, 3)
-    w = x[39:42]
-    v = x[36:39]
-    a_s = np.empty(3)
-    a_s[0] = a[0]
-    a_s[1] = a[1]
-    a_s[2] = a[2] - prm[P_HEIGHT_DAMP] * v[2]
+    w0, w1, w2 = x[39], x[40], x[41]
+    as0 = a[0]
+    as1 = a[1]
+    as2 = a[2] - prm[P_HEIGHT_DAMP] * x[38]
+    Rd = np.empty((3, 3))
     if prm[P_ATT_ON] > 0.0:
+        kp, kd = prm[P_ATT_KP], prm[P_ATT_KD]
         for k in range(3):
-            acc = -prm[P_ATT_KP] * cs[C_TH + k] - prm[P_ATT_KD] * cs[C_THD + k]
-            cs[C_THD + k] += dt * acc
+            cs[C_THD + k] += dt * (-kp * cs[C_TH + k] - kd * cs[C_THD + k])
             cs[C_TH + k] += dt * cs[C_THD + k]
-        Rd = rotvec_to_matrix(cs[C_TH : C_TH + 3])
-        wd_b = Rd.T @ cs[C_THD : C_THD + 3]
+        _rotvec_into(cs[C_TH], cs[C_TH + 1], cs[C_TH + 2], Rd)
+        # body-frame rate of the reference: Rd^T thd
+        t0, t1, t2 = cs[C_THD], cs[C_THD + 1], cs[C_THD + 2]
+        wd0 = Rd[0, 0] * t0 + Rd[1, 0] * t1 + Rd[2, 0] * t2
+        wd1 = Rd[0, 1] * t0 + Rd[1, 1] * t1 + Rd[2, 1] * t2
+        wd2 = Rd[0, 2] * t0 + Rd[1, 2] * t1 + Rd[2, 2] * t2
     else:
-        Rd = R.copy()
-        wd_b = w.copy()
+        for i in range(3):
+            for j in range(3):
+                Rd[i, j] = R[i, j]
+        wd0, wd1, wd2 = w0, w1, w2
+    T0, T1 = cs[C_T0], cs[C_T1]
+    dur = T1 - T0
     for leg in range(4):
         b = 3 * leg
         if cs[C_STANCE + leg] > 0.0:
+            cs[C_DD + b] -= dt * as0
+            cs[C_DD + b + 1] -= dt * as1
+            cs[C_DD + b + 2] -= dt * as2
             for k in range(3):
-                cs[C_DD + b + k] -= dt * a_s[k]
                 cs[C_D + b + k] += dt * cs[C_DD + b + k]
-            d = cs[C_D + b : C_D + b + 3]
-            dd = cs[C_DD + b : C_DD + b + 3]
-            rel_b = Rd.T @ d
-            rel_bd = Rd.T @ dd - np.cross(wd_b, rel_b)
+            d0, d1, d2 = cs[C_D + b], cs[C_D + b + 1], cs[C_D + b + 2]
+            e0, e1, e2 = cs[C_DD + b], cs[C_DD + b + 1], cs[C_DD + b + 2]
+            M = Rd
+            o0, o1, o2 = wd0, wd1, wd2
         else:
-            t0, t1 = cs[C_T0], cs[C_T1]
-            sph = (t - t0) / (t1 - t0)
-            target = touchdown_target(x, cs, body, prm, leg, t, t1)
+            s = (t - T0) / dur
+            target = touchdown_target(x, cs, body, prm, leg, t, T1)
             for k in range(3):
                 cs[C_SWT + b + k] = target[k]
-            pos, der = swing_curve(cs[C_SW0 + b : C_SW0 + b + 3], target, prm[P_SWING_APEX], sph)
-            if sph >= 1.0:
-                der[:] = 0.0
-            d = pos - x[33:36]
-            rel_b = R.T @ d
-            rel_bd = R.T @ (der / (t1 - t0) - v) - np.cross(w, rel_b)
-        leg_tracking(x, body, prm, leg, rel_b, rel_bd, u_leg)
+            pos, der = swing_curve(cs[C_SW0 + b:C_SW0 + b + 3], target, prm[P_SWING_APEX], s)
+            rate = 0.0 if s >= 1.0 else 1.0 / dur
+            d0, d1, d2 = pos[0] - x[33], pos[1] - x[34], pos[2] - x[35]
+            e0, e1, e2 = der[0] * rate - x[36], der[1] * rate - x[37], der[2] * rate - x[38]
+            M = R
+            o0, o1, o2 = w0, w1, w2
+        # body-frame target M^T d and its rate M^T e - o x (M^T d)
+        b0 = M[0, 0] * d0 + M[1, 0] * d1 + M[2, 0] * d2
+        b1 = M[0, 1] * d0 + M[1, 1] * d1 + M[2, 1] * d2
+        b2 = M[0, 2] * d0 + M[1, 2] * d1 + M[2, 2] * d2
+        v0 = M[0, 0] * e0 + M[1, 0] * e1 + M[2, 0] * e2 - (o1 * b2 - o2 * b1)
+        v1 = M[0, 1] * e0 + M[1, 1] * e1 + M[2, 1] * e2 - (o2 * b0 - o0 * b2)
+        v2 = M[0, 2] * e0 + M[1, 2] * e1 + M[2, 2] * e2 - (o0 * b1 - o1 * b0)
+        _leg_pd(x, body, prm, leg, b0, b1, b2, v0, v1, v2, u_leg)
 
 
 @njit(cache=True)
