@@ -379,7 +379,12 @@ def erg_command(x_p, x_r, feet, K, work, out, mass, mu_s, u_min, dt):
 
     Updates ``work[1]`` (``x_w``), fills ``out`` (layout in the module docstring) and returns the
     status code of :data:`governors.erg.STATUS_NAMES`. Allocates nothing.
+
+    Raises ``ValueError`` if ``work`` or ``out`` is smaller than its layout (the kernel runs without
+    bounds checks, so this is checked once here).
     """
+    if out.shape[0] < OUT_SIZE or work.shape[0] < WORK_SHAPE[0] or work.shape[1] != WORK_SHAPE[1]:
+        raise ValueError("erg_command: work must have shape WORK_SHAPE and out at least OUT_SIZE entries")
     x_w = work[1]
     J_r = work[_J_R:_J_A]
     J_a = work[_J_A:_M, 0:3]

@@ -545,3 +545,10 @@ def test_enforcer_call_meets_the_3_microsecond_budget(cls) -> None:
     observations = list(walking_observations(5000, switch_every=1250))
     median_ns = min(_median_call_ns(cls(), observations, 4) for _ in range(3))
     assert median_ns <= 3000.0, median_ns
+
+
+def test_kernel_refuses_undersized_buffers() -> None:
+    obs = observation()
+    with pytest.raises(ValueError, match="OUT_SIZE"):
+        erg_fast.erg_command(obs.x_p, obs.x_r, obs.stance_feet, obs.K, erg_fast.new_work(1.0, 1.0, 1.0, False),
+                             np.empty(35), MASS_KG, MU_S, U_MIN_N, DT_S)
