@@ -344,6 +344,7 @@ def figure_compute_times(replay_samples: pd.DataFrame | None, logs: Mapping[str,
 
 #: Sweep metrics plotted against the swept parameter (column -> axis label).
 SWEEP_METRICS: dict[str, str] = {
+    "model_violation_steps": "model violation steps (min h_w < 0)",
     "actual_violation_max_N": "actual violation max [N]",
     "actual_violation_steps": "actual violation steps",
     "fell": "fell (1 = yes)",
@@ -354,12 +355,15 @@ SWEEP_METRICS: dict[str, str] = {
 def figure_sweep(sweep: pd.DataFrame, parameter: str, title: str):
     """Violation / fall / speed error against the swept ``parameter``, one line per enforcer."""
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(SWEEP_METRICS), figsize=(4 * len(SWEEP_METRICS), 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(SWEEP_METRICS), figsize=(3.6 * len(SWEEP_METRICS), 3.4), squeeze=False)
     for ax, (metric, label) in zip(axes[0], SWEEP_METRICS.items()):
         for name, group in sweep.groupby("enforcer", sort=False):
             g = group.sort_values(parameter)
             y = pd.to_numeric(g[metric].astype("object").where(g[metric].notna(), np.nan), errors="coerce").astype(float)
             ax.plot(g[parameter].to_numpy(float), y.to_numpy(), "o-", ms=3, label=str(name))
+        if metric == "fell":
+            ax.set_ylim(-0.05, 1.05)
+            ax.set_yticks([0, 1], ["no", "yes"])
         ax.set_xlabel(parameter)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
@@ -453,9 +457,14 @@ def build_markdown(
         out += [f"{len(sweep)} cases: every enforcer at every value of `{sweep_parameter}`. All columns are in `{SWEEP_CSV}`.", ""]
     if sweep is not None:
         out += ["## Sweep", ""]
-        for metric, label in (("actual_violation_max_N", "Actual violation max [N]"), ("fell", "Fell"), ("speed_rmse_mps", "Speed RMSE [m/s]")):
+        for metric, label in (
+            ("model_violation_steps", "Model violation steps"),
+            ("actual_violation_max_N", "Actual violation max [N]"),
+            ("fell", "Fell"),
+            ("speed_rmse_mps", "Speed RMSE [m/s]"),
+        ):
             pivot = sweep.pivot_table(index=sweep_parameter, columns="enforcer", values=metric, aggfunc="first", dropna=False)
-            pivot = pivot.reset_index()
+            pivot = pivot[[e for e in dict.fromkeys(sweep["enforcer"]) if e in pivot.columns]].reset_index()
             out += [f"### {label}", "", markdown_table(pivot), ""]
         failed = sweep[sweep["status"] != "ok"]
         if len(failed):
@@ -599,7 +608,7 @@ def write_report(
             (
                 f"Sweep over {sweep_parameter}",
                 "sweep.png",
-                f"Actual violation, fall and speed error against {sweep_parameter}, one line per enforcer.",
+                f"Model violation steps, actual violation, fall and speed error against {sweep_parameter}, one line per enforcer.",
                 lambda: figure_sweep(sweep, sweep_parameter, f"Sweep over {sweep_parameter}"),
             )
         )

@@ -315,7 +315,7 @@ def run_sweep(
             error=record.get("error", ""),
             wall_time_s=record.get("wall_time_s", float("nan")),
         )
-    frame = table.to_frame().sort_values([label_col, "enforcer"], kind="stable").reset_index(drop=True)
+    frame = table.to_frame().sort_values([label_col], kind="stable").reset_index(drop=True)  # enforcers in the given order
     summary.failed = int((frame["status"] != "ok").sum())
     summary.table = frame
     atomic_write_text(out / report.SWEEP_CSV, frame.to_csv(index=False))
