@@ -227,10 +227,12 @@ def recover_feasibility(
 ) -> tuple[np.ndarray, int]:
     """Closed-form move of an infeasible ``x_w`` into ``{J_r x + d_r >= 0}`` (the ``erg_recover`` step).
 
-    1. up to ``passes`` times: the smallest move that puts every violated row (and every row put
-       there by an earlier pass) at ``h_k = margin`` (:func:`min_norm_step`): a move normal to those
-       rows that keeps the tangential part of ``x_w``, so the fixed point of Algorithm 1 + this step
-       is the P = I projection the paper promises (Algorithm 1 alone chatters around it);
+    1. up to ``passes`` times: the smallest move that puts every currently violated row at
+       ``h_k = margin`` (:func:`min_norm_step`): a move normal to those rows that keeps the tangential
+       part of ``x_w``, so the fixed point of Algorithm 1 + this step is the P = I projection the
+       paper promises (Algorithm 1 alone chatters around it). Rows corrected by an earlier pass are
+       *not* held at equality (that is what an active-set QP would do, and holding two faces of one
+       pyramid at equality drives the foot to the apex, ``u_z -> 0``: a free fall, seen in closed loop);
     2. if still infeasible (dependent rows dropped, or more passes needed), the scalar-reference-
        governor step toward the interior point ``x_c``: ``x_c + lam (x_w - x_c)`` with the largest
        ``lam`` in [0, 1] that keeps every row ``>= margin`` (exact, one pass over the rows).
@@ -260,10 +262,9 @@ def recover_feasibility(
     h = J_r @ x + d_r
     if h.min() >= 0.0:
         return x, STATUS_OK
-    active = np.zeros(len(h), dtype=bool)
     for _ in range(passes):
-        active |= h < 0.0
-        x = x + min_norm_step(J_r[active], margin - h[active])
+        violated = h < 0.0
+        x = x + min_norm_step(J_r[violated], margin - h[violated])
         h = J_r @ x + d_r
         if h.min() >= 0.0:
             return x, STATUS_RECOVERED

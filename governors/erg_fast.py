@@ -311,12 +311,9 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
     min_h, _ = _eval_rows(J_r, d_r, x, h)
     if min_h >= 0.0:
         return 0
-    for k in range(10):
-        active[k] = 0.0
     for _ in range(_PASSES):
         for k in range(10):
-            if h[k] < 0.0:
-                active[k] = 1.0
+            active[k] = 1.0 if h[k] < 0.0 else 0.0  # the rows violated now
             h[k] = _MARGIN - h[k]  # wanted change of each row
         min_norm_step_into(J_r, active, h, Q, R, t, y, delta)
         for j in range(6):

@@ -552,3 +552,23 @@ def test_kernel_refuses_undersized_buffers() -> None:
     with pytest.raises(ValueError, match="OUT_SIZE"):
         erg_fast.erg_command(obs.x_p, obs.x_r, obs.stance_feet, obs.K, erg_fast.new_work(1.0, 1.0, 1.0, False),
                              np.empty(35), MASS_KG, MU_S, U_MIN_N, DT_S)
+
+
+def test_closed_loop_on_a_slippery_short_walk() -> None:
+    """Short scenario on mu_s = 0.05: both ERGs keep the plant's friction violations rare (needs bench.harness)."""
+    pytest.importorskip("bench.harness", reason="bench.harness (the closed loop) is not there yet")
+    import bench
+
+    results = {name: bench.run("short", name, **{"ground.mu_s": 0.05}) for name in ("none", "erg", "erg_recover")}
+    walking = {name: r.log[r.log["stance_pair"] >= 0] for name, r in results.items()}
+    actual = {
+        name: int(np.count_nonzero(np.maximum(log["violation_1_N"], log["violation_2_N"]) > 0))
+        for name, log in walking.items()
+    }
+    for name, r in results.items():
+        assert not r.summary["fell"], name
+    assert actual["none"] > 1000  # measured 4014 of 10000 steps
+    assert actual["erg"] < 100 and actual["erg_recover"] < 100  # measured 17 and 13
+    assert walking["erg_recover"]["h_w_min"].min() >= 0.0  # measured 1e-9 N (the recovery margin)
+    assert walking["erg"]["h_w_min"].min() >= -0.1  # measured -0.046 N: Algorithm 1 chatters
+    assert (walking["erg_recover"]["solver_status"] == "recovered").any()
