@@ -337,3 +337,15 @@ def test_median_call_is_below_a_few_milliseconds(built):
         mpc.command(obs)
         times.append(time.perf_counter_ns() - t0)
     assert np.median(times) < 3e6
+
+
+def test_closed_loop_smoke_keeps_the_model_constraint():
+    """Short trot on mu_s = 0.1: the target violates the model rows by > 3 N, the applied command does not."""
+    harness = pytest.importorskip("bench.harness")
+    result = harness.run("short", "mpc", **{"ground.mu_s": 0.1})
+    log = result.log
+    walking = log["stance_pair"] >= 0
+    assert not result.summary["fell"]
+    assert log["h_r_min"][walking].min() < -1.0
+    assert log["h_w_min"][walking].min() >= -1e-4
+    assert int(log["fallback"].sum()) == 0

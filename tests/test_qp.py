@@ -321,9 +321,13 @@ def test_direct_calls_are_cheap_median():
         assert np.median(times) < 500_000, solver
 
 
-def test_closed_loop_smoke():
+def test_closed_loop_smoke_keeps_the_model_constraint():
+    """Short trot on mu_s = 0.1: the target violates the model rows by > 3 N, the applied command does not."""
     harness = pytest.importorskip("bench.harness")
-    run = getattr(harness, "run", None)
-    if run is None:
-        pytest.skip("bench.harness has no run() yet")
-    pytest.skip("closed-loop smoke test is run by the harness engineer's tests")
+    result = harness.run("short", "qp", **{"ground.mu_s": 0.1})
+    log = result.log
+    walking = log["stance_pair"] >= 0
+    assert not result.summary["fell"]
+    assert log["h_r_min"][walking].min() < -1.0  # the constraints really bind
+    assert log["h_w_min"][walking].min() >= -1e-4  # solver tolerance
+    assert int(log["fallback"].sum()) == 0
