@@ -145,7 +145,13 @@ def test_bad_input_is_one_line_on_stderr_and_exit_2(fake, capsys, tmp_path, argv
     assert CALLS == []  # validated before anything ran
 
 
-def test_unwritable_out_dir_is_exit_2(fake, capsys, tmp_path):
+def test_out_dir_that_cannot_be_created_is_exit_2(fake, capsys):
+    assert cli.main(["compare", "--scenario", "fake", "--out", "/proc/grfbench-no-such-dir/out"]) == 2
+    _one_error_line(capsys, "--out", "/proc/grfbench-no-such-dir/out", "writable")
+    assert CALLS == []
+
+
+def test_read_only_out_dir_is_exit_2(fake, capsys, tmp_path):
     locked = tmp_path / "locked"
     locked.mkdir()
     locked.chmod(0o500)
