@@ -77,12 +77,18 @@ _PLUGIN_OPTIONS: dict[str, dict] = {
     },
     "qpoases": {"printLevel": "none", "sparse": False},
     "daqp": {},
-    "proxqp": {"proxqp": {"eps_abs": 1e-7, "eps_rel": 0.0}, "warm_start_primal": True, "warm_start_dual": True},
+    # max_iter 1000 (default 10000): an infeasible stage otherwise costs ~0.7 s before it is reported
+    "proxqp": {"proxqp": {"eps_abs": 1e-7, "eps_rel": 0.0, "max_iter": 1000}, "warm_start_primal": True,
+               "warm_start_dual": True},
     "highs": {"highs": {"output_flag": False}},
     "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
     "ipopt": {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-9,
                                              "warm_start_init_point": "yes"}},
 }
+
+
+_DAQP_EXITFLAGS = {1: "solved", 2: "soft_optimal", -1: "primal_infeasible", -2: "cycling", -3: "unbounded",
+                   -4: "iteration_limit", -5: "nonconvex", -6: "initial_active_set_overdetermined"}
 
 
 def available_solvers() -> list[str]:
@@ -462,7 +468,10 @@ class MpcEnforcer:
         iters = int(stats.get("iter_count", 0) or 0)
         t_s = float(stats.get("t_wall_solver", stats.get("t_wall_total", math.nan)))
         t_us = 1e6 * t_s if t_s > 0.0 else math.nan  # some plugins (osqp) leave it at 0
-        status = str(stats.get("return_status", "unknown"))
+        status = stats.get("return_status", "unknown")
+        if isinstance(status, (int, np.integer)) and not isinstance(status, bool):  # daqp reports its exit flag
+            status = _DAQP_EXITFLAGS.get(int(status), f"exitflag_{int(status)}")
+        status = str(status)
         if not stats.get("success", False) or not np.all(np.isfinite(w)):
             return self._fallback(obs, _status_name(status), iters, t_us)
         self._plan = w.reshape(N, 3).copy()
