@@ -449,8 +449,11 @@ class QpEnforcer:
         OSQP absolute and relative tolerances (> 0). Default 1e-6 each.
     max_iter : int
         OSQP iteration limit (>= 1). Default 4000.
-    polish : bool
-        OSQP solution polishing (an active-set refinement: accurate to ~1e-9 N). Default True.
+    polish : bool or None
+        OSQP solution polishing (an active-set refinement: accurate to ~1e-9 N). Default None:
+        on with hard distribution rows (the equalities are always active, so polishing always runs),
+        off with soft ones (OSQP 1.x prints "Polishing not needed" on stdout, whatever ``verbose``
+        says, at every call whose solution has no active row).
 
     Raises
     ------
@@ -473,7 +476,7 @@ class QpEnforcer:
         eps_abs: float = 1e-6,
         eps_rel: float = 1e-6,
         max_iter: int = 4000,
-        polish: bool = True,
+        polish: bool | None = None,
     ) -> None:
         names = available_solvers()
         if not isinstance(solver, str) or solver not in names:
@@ -489,8 +492,10 @@ class QpEnforcer:
         eps_rel = check.positive("QpEnforcer.eps_rel", eps_rel)
         if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
             raise InputError("QpEnforcer.max_iter", max_iter, "an integer >= 1")
+        if polish is None:
+            polish = not soft_distribution
         if not isinstance(polish, bool):
-            raise InputError("QpEnforcer.polish", polish, "True or False")
+            raise InputError("QpEnforcer.polish", polish, "True, False or None")
         soft, reg, w = soft_distribution, self.regularization, self.distribution_weight
         if solver == "osqp":
             self._backend: _Backend = _OsqpBackend(soft, reg, w, eps_abs, eps_rel, int(max_iter), polish)
