@@ -164,22 +164,62 @@ def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, bo
         logf[row, L_SLIP + 1] = np.nan
 
 
-@njit(cache=True)
-def _advance_checked(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg, bounds):
-    """:func:`plant.gait_fast.advance` then the fall check; returns (physics steps taken, out-of-bounds flag).
+# ctx_f: float context of the run; ctx_i: integer context
+X_DT, X_DTC, X_TWALK, X_STEP, X_SPEED, X_ZREF, X_P0, X_MINH, X_MAXH, X_TILT = 0, 1, 2, 3, 4, 5, 6, 9, 10, 11
+N_CTXF = 12
+I_NSUB, I_STAND, I_SPP, I_NROWS = 0, 1, 2, 3
 
-    ``bounds`` = ``[min_height_m, max_height_m, max_tilt_rad]``.
+
+@njit(cache=True)
+def _phase_of(row, ctx_i):
+    """Phase index of control row ``row`` (-1 standing)."""
+    if row < ctx_i[I_STAND]:
+        return -1
+    return (row - ctx_i[I_STAND]) // ctx_i[I_SPP]
+
+
+@njit(cache=True)
+def _observe_row(x, cs, row, ctx_f, ctx_i, body, ground, prm, logf, obs):
+    """:func:`_observe_into` for control row ``row`` (time and phase from the run context)."""
+    _observe_into(x, cs, row * ctx_f[X_DTC], _phase_of(row, ctx_i), ctx_f[X_TWALK], ctx_f[X_STEP],
+                  ctx_f[X_P0:X_P0 + 3], ctx_f[X_SPEED], ctx_f[X_ZREF], body, ground, prm, logf, row, obs)
+
+
+@njit(cache=True)
+def _step(x, cs, a, row, ctx_f, ctx_i, body, ground, prm, work, u_leg, logf, obs_next):
+    """One control step after the command: advance, fall check, phase switch and observation of row + 1.
+
+    Returns ``(physics steps taken, fell)``; when the run goes on, log row ``row + 1`` and the
+    observation buffer ``obs_next`` are filled for the next control step.
     """
-    n = gf.advance(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg)
+    dt_c = ctx_f[X_DTC]
+    n = gf.advance(x, cs, a, row * dt_c, ctx_f[X_DT], ctx_i[I_NSUB], body, ground, prm, work, u_leg)
     for j in range(42):
         if not math.isfinite(x[j]):
             return n, True
     z = x[35]
-    if z < bounds[0] or z > bounds[1]:
+    if z < ctx_f[X_MINH] or z > ctx_f[X_MAXH]:
         return n, True
     roll, pitch, yaw = gf.euler_zyx(x)
-    if abs(roll) > bounds[2] or abs(pitch) > bounds[2]:
+    if abs(roll) > ctx_f[X_TILT] or abs(pitch) > ctx_f[X_TILT]:
         return n, True
+    nxt = row + 1
+    if nxt < ctx_i[I_NROWS]:
+        if nxt >= ctx_i[I_STAND] and (nxt - ctx_i[I_STAND]) % ctx_i[I_SPP] == 0:
+            phase = _phase_of(nxt, ctx_i)
+            mask = np.zeros(4)
+            if phase % 2 == 0:
+                mask[0] = 1.0
+                mask[3] = 1.0
+            else:
+                mask[1] = 1.0
+                mask[2] = 1.0
+            cs[gf.C_VREF] = ctx_f[X_SPEED]
+            cs[gf.C_VREF + 1] = 0.0
+            cs[gf.C_VREF + 2] = 0.0
+            t = nxt * dt_c
+            gf.switch_phase(x, cs, mask, t, t + ctx_f[X_STEP], body, prm)
+        _observe_row(x, cs, nxt, ctx_f, ctx_i, body, ground, prm, logf, obs_next)
     return n, False
 
 
@@ -288,39 +328,41 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     t_walk = schedule.stand_time_s
     perf = time.perf_counter_ns
     command = enf.command
-    advance = _advance_checked
 
-    # compile (or load) the kernels before the clock starts
-    _observe_into(x, cs, 0.0, -1, t_walk, sc.gait.step_time_s, p_ref0, sc.speed_mps, z_ref, body, ground, prm,
-                  logf, 0, obs_scratch)
-    bounds = np.array([sc.min_height_m, sc.max_height_m, math.radians(sc.max_tilt_deg)])
-    _advance_checked(x.copy(), cs.copy(), np.zeros(3), 0.0, dt, 0, body, ground, prm, work, u_leg, bounds)
+    ctx_f = np.zeros(N_CTXF)
+    ctx_f[X_DT], ctx_f[X_DTC], ctx_f[X_TWALK], ctx_f[X_STEP] = dt, dt_c, t_walk, sc.gait.step_time_s
+    ctx_f[X_SPEED], ctx_f[X_ZREF] = sc.speed_mps, z_ref
+    ctx_f[X_P0:X_P0 + 3] = p_ref0
+    ctx_f[X_MINH], ctx_f[X_MAXH], ctx_f[X_TILT] = sc.min_height_m, sc.max_height_m, math.radians(sc.max_tilt_deg)
+    ctx_i = np.array([n_sub, stand_rows, steps_per_phase, n_rows], dtype=np.int64)
     schedule_pairs = tuple(tuple(_PAIR_TUPLES[(j + p) % 2] for j in range(N_SCHEDULE)) for p in range(2))
+    # phase of every row, as plain ints for the Python loop
+    row_phase = [-1] * min(stand_rows, n_rows) + [(r - stand_rows) // steps_per_phase for r in range(stand_rows, n_rows)]
+
+    # compile (or load) the kernels before the clock starts, on scratch copies
+    _step(x.copy(), cs.copy(), np.zeros(3), 0, ctx_f, np.array([0, stand_rows, steps_per_phase, 0]), body, ground,
+          prm, work, u_leg, logf, obs_scratch)
+    _observe_row(x, cs, 0, ctx_f, ctx_i, body, ground, prm, logf, obs_scratch)
 
     gf.switch_phase(x, cs, np.ones(4), 0.0, t_walk, body, prm)
     cs[gf.C_VREF:gf.C_VREF + 3] = 0.0
     fell, fell_reason, fell_time = False, "", float("nan")
     n_done = 0
     physics_steps = 0
+    step = _step
     wall_start = time.perf_counter()
-    phase = -1
+    buf = np.empty(N_OBS)
+    _observe_row(x, cs, 0, ctx_f, ctx_i, body, ground, prm, logf, buf)
     for row in range(n_rows):
-        t = row * dt_c
-        if row >= stand_rows and (row - stand_rows) % steps_per_phase == 0:
-            phase = (row - stand_rows) // steps_per_phase
-            cs[gf.C_VREF] = sc.speed_mps
-            gf.switch_phase(x, cs, schedule.stance_mask(phase), t, t + sc.gait.step_time_s, body, prm)
-        buf = np.empty(N_OBS)
-        _observe_into(x, cs, t, phase, t_walk, sc.gait.step_time_s, p_ref0, sc.speed_mps, z_ref, body, ground,
-                      prm, logf, row, buf)
+        phase = row_phase[row]
         if phase < 0:
-            a = K @ (x_stand - x[33:39])
+            a = K @ (x_stand - buf[O_XP:O_XP + 6])
         else:
             pair_idx = phase % 2
             pair_log[row] = pair_idx
             pairs = schedule_pairs[pair_idx]
             obs = Observation(
-                time_s=t, x_p=buf[O_XP:O_XP + 6], x_r=buf[O_XR:O_XR + 6], x_r_rate=x_r_rate,
+                time_s=row * dt_c, x_p=buf[O_XP:O_XP + 6], x_r=buf[O_XR:O_XR + 6], x_r_rate=x_r_rate,
                 stance_pair=pairs[0], stance_feet=buf[O_FEET:O_FEET + 6].reshape(2, 3), K=K_ro, mass=mass,
                 mu_s=mu_s, u_min=u_min, dt=dt_c, schedule_times_s=buf[O_TIMES:O_TIMES + N_SCHEDULE],
                 schedule_pairs=pairs, schedule_feet=buf[O_SFEET:O_SFEET + 6 * N_SCHEDULE].reshape(N_SCHEDULE, 2, 3),
@@ -341,14 +383,15 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
             iter_log[row] = cmd.iterations
             stime_log[row] = cmd.solver_time_us
             fb_log[row] = cmd.fallback
-        if type(a) is not np.ndarray or a.dtype != np.float64:
-            a = np.asarray(a, dtype=np.float64)
+        if type(a) is not np.ndarray or a.dtype != np.float64 or a.shape != (3,):
+            a = np.asarray(a, dtype=np.float64).reshape(3)
         a_log[row] = a
-        taken, out = advance(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg, bounds)
+        buf = np.empty(N_OBS)
+        taken, out = step(x, cs, a, row, ctx_f, ctx_i, body, ground, prm, work, u_leg, logf, buf)
         physics_steps += taken
         n_done = row + 1
         if out:
-            fell, fell_reason, fell_time = True, _fall_reason(x, sc), t + dt_c
+            fell, fell_reason, fell_time = True, _fall_reason(x, sc), (row + 1) * dt_c
             break
     wall = time.perf_counter() - wall_start
 
@@ -392,6 +435,44 @@ def tip_acceleration_rows(p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s
     return J_a, d_a
 
 
+@njit(cache=True)
+def _h_rows_into(p, feet, acc, mass, mu_s, u_min, out):
+    """Compiled twin of ``tip_acceleration_rows``: ``out[n] = J_a(p[n], feet[n]) acc[n] + d_a`` (10 rows) [N].
+
+    Closed form (governors.tip): the net contact force ``F = m (a - g)`` is split evenly along the
+    support line ``s`` and by the lever rule along ``e = z x s`` and ``z``.
+    """
+    g_z = -9.81
+    for n in range(p.shape[0]):
+        dx = feet[n, 0, 0] - feet[n, 1, 0]
+        dy = feet[n, 0, 1] - feet[n, 1, 1]
+        length = math.sqrt(dx * dx + dy * dy)
+        if not length > 1e-6:
+            for k in range(10):
+                out[n, k] = np.nan
+            continue
+        sx, sy = dx / length, dy / length
+        ex, ey = -sy, sx
+        d1 = sx * (feet[n, 0, 0] - p[n, 0]) + sy * (feet[n, 0, 1] - p[n, 1])
+        d2 = length - d1
+        fx = mass * acc[n, 0]
+        fy = mass * acc[n, 1]
+        fz = mass * (acc[n, 2] - g_z)
+        fs = sx * fx + sy * fy
+        fe = ex * fx + ey * fy
+        for j in range(2):
+            share = (d2 if j == 0 else d1) / length
+            ux = 0.5 * fs * sx + share * fe * ex
+            uy = 0.5 * fs * sy + share * fe * ey
+            uz = share * fz
+            b = 5 * j
+            out[n, b] = mu_s * uz - ux
+            out[n, b + 1] = mu_s * uz + ux
+            out[n, b + 2] = mu_s * uz - uy
+            out[n, b + 3] = mu_s * uz + uy
+            out[n, b + 4] = uz - u_min
+
+
 def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, iter_log, stime_log, fb_log,
                K, mass, mu_s, u_min) -> pd.DataFrame:
     f = logf[:n]
@@ -405,11 +486,13 @@ def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, i
         idx = np.flatnonzero(walking)
         p = f[idx, L_P:L_P + 3]
         feet = f[idx, L_FEET:L_FEET + 6].reshape(-1, 2, 3)
-        J_a, d_a = tip_acceleration_rows(p, feet, mass, mu_s, u_min)
-        x_p = f[idx, L_P:L_P + 6]
+        x_p = np.concatenate([f[idx, L_P:L_P + 3], f[idx, L_V:L_V + 3]], axis=1)
         a_r = (f[idx, L_XR:L_XR + 6] - x_p) @ K.T
-        h_r[idx] = np.einsum("nij,nj->ni", J_a, a_r) + d_a
-        h_w[idx] = np.einsum("nij,nj->ni", J_a, a[idx]) + d_a
+        out = np.empty((len(idx), 10))
+        _h_rows_into(p, feet, np.ascontiguousarray(a_r), mass, mu_s, u_min, out)
+        h_r[idx] = out
+        _h_rows_into(p, feet, np.ascontiguousarray(a[idx]), mass, mu_s, u_min, out)
+        h_w[idx] = out
         # actual GRF of the stance feet, front foot first
         grf = f[idx, L_GRF:L_GRF + 12].reshape(-1, 4, 3)
         pairs = pair_log[:n][idx]

@@ -151,10 +151,17 @@ def test_vectorised_tip_rows_equal_the_reference():
     p = rng.normal(scale=0.05, size=(n, 3)) + [0, 0, 0.5]
     feet = np.stack([rng.normal(scale=0.02, size=(n, 3)) + [0.2, -0.1, 0], rng.normal(scale=0.02, size=(n, 3)) + [-0.2, 0.1, 0]], axis=1)
     J, d = harness.tip_acceleration_rows(p, feet, 4.3, 0.3, 1.0)
+    acc = rng.normal(size=(n, 3))
+    h = np.empty((n, 10))
+    harness._h_rows_into(p, feet, acc, 4.3, 0.3, 1.0, h)
     for i in range(n):
         J_ref, d_ref = tip.acceleration_rows(p[i], feet[i], 4.3, 0.3, 1.0)
         np.testing.assert_allclose(J[i], J_ref, atol=1e-12)
         np.testing.assert_allclose(d[i], d_ref, atol=1e-12)
+        np.testing.assert_allclose(h[i], J_ref @ acc[i] + d_ref, atol=1e-11)
+    feet[0, 1] = feet[0, 0]  # coincident feet: NaN rows, no exception
+    harness._h_rows_into(p, feet, acc, 4.3, 0.3, 1.0, h)
+    assert np.isnan(h[0]).all() and np.isfinite(h[1:]).all()
 
 
 def test_actual_grf_columns_and_friction_metrics(short_run):

@@ -109,3 +109,46 @@ def test_halving_the_physics_step_changes_grippy_by_less_than_5_percent(grippy):
     fa, fb = acceptance(grippy), acceptance(half)
     for key in ("max_roll_deg", "max_pitch_deg", "max_drift_m"):
         assert abs(fb[key] - fa[key]) <= 0.05 * fa[key], (key, fa[key], fb[key])
+
+
+# ---------------------------------------------------------------- figures for docs/gait.md
+def _figure_line(label: str, result) -> str:
+    fig, s = acceptance(result), result.summary
+    return (f"{label}: fell={s['fell']} {s['fell_reason'] or ''} mean_speed={s['mean_speed_mps']:.4f} m/s "
+            f"({100 * fig['speed_error']:.1f} % off) roll={fig['max_roll_deg']:.2f} pitch={fig['max_pitch_deg']:.2f} deg "
+            f"drift={fig['max_drift_m']:.4f} m slip={s['slip_distance_m']:.4f} m model_viol={s['model_violation_steps']} "
+            f"actual_viol={s['actual_violation_steps']} (max {s['actual_violation_max_N']:.3f} N)")
+
+
+def main() -> None:  # pragma: no cover - prints the figures quoted in docs/gait.md
+    """``python tests/test_walking.py``: acceptance, paper run, ablations, convergence, loop speed."""
+    import statistics
+
+    grippy_run = bench.run("grippy", "none")
+    print(_figure_line("grippy none", grippy_run))
+    paper_run = bench.run("paper", "none")
+    print(_figure_line("paper none", paper_run))
+    for name, r in (("grippy", grippy_run), ("paper", paper_run)):
+        w = r.log[r.log["stance_pair"] >= 0]
+        T, t0, mu = r.scenario.gait.step_time_s, r.scenario.gait.stand_time_s, r.scenario.ground.mu_s
+        ratio = np.fmax(w["friction_ratio_1"], w["friction_ratio_2"])
+        settled = ((w["time_s"] - t0) % T) > 0.02
+        first = w["time_s"] < t0 + T
+        viol = np.fmax(w["violation_1_N"], w["violation_2_N"]) > 1e-4
+        print(f"{name}: min h_r_min {w['h_r_min'].min():.3f} N (first step {w.loc[first, 'h_r_min'].min():.3f} N); "
+              f"actual friction ratio max {ratio.max():.4f} (first step {ratio[first].max():.4f}, "
+              f"> 20 ms after a switch {ratio[settled].max():.4f}), rows above mu_s={mu}: {int((ratio > mu).sum())}; "
+              f"violation rows {int(viol.sum())}, of which > 20 ms after a switch {int((viol & settled).sum())}")
+    for label, ov in STABILISERS.items():
+        print(_figure_line(f"grippy without the {label}", bench.run("grippy", "none", **ov)))
+    print(_figure_line("grippy, touchdown 2.5 mm deep", bench.run("grippy", "none", **{"gait.touchdown_depth_m": 0.0025})))
+    half = bench.run("grippy", "none", **{"run.physics_dt_s": 5e-5})
+    for key in CONVERGED_METRICS:
+        a, b = grippy_run.summary[key], half.summary[key]
+        print(f"dt 1e-4 -> 5e-5: {key} {a:.6g} -> {b:.6g} ({100 * (b - a) / a:+.2f} %)")
+    sps = [bench.run("paper", "none").summary["loop_steps_per_s"] for _ in range(7)]
+    print(f"paper none loop: median {statistics.median(sps):.0f} physics steps/s (min {min(sps):.0f}, max {max(sps):.0f})")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()
