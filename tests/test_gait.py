@@ -258,3 +258,41 @@ def test_stance_feet_track_their_reference_in_the_loop():
                 worst = max(worst, float(np.linalg.norm(feet[leg] - want)))
     assert np.all(np.isfinite(x))
     assert worst < 1e-3, f"stance feet left their IK targets by {worst:.2e} m"
+
+
+def test_fast_closed_loop_equals_the_reference_loop():
+    """60 ms of the loop (standing, a switch, 40 ms of trot): NumPy controller + reference HROM vs the kernels."""
+    from plant.hrom import HROM
+
+    husky, ground = HuskyParams(), GroundParams(mu_s=0.6)
+    body, gnd = pf.pack_params(husky, ground)
+    params = gait.GaitParams()
+    prm = params.pack()
+    ref_plant = HROM(husky, ground, backend="reference")
+    x_ref = ref_plant.standing_state(0.5, preload=True)
+    x_fast = x_ref.copy()
+    cs_ref, cs_fast = gait.new_controller_memory(), gait.new_controller_memory()
+    sched = gait.TrotSchedule(0.25, 0.02, 2)
+    K = np.hstack([np.diag([0.0, 15.0, 20.0]), np.diag([5.0, 5.0, 0.0])])
+    work, u = np.empty((5, 42)), np.empty(12)
+    dt = 1e-4
+    phase = None
+    for i in range(600):
+        t = i * dt
+        p = sched.phase_at(t + 1e-9)
+        if p != phase:
+            phase = p
+            cs_ref[gf.C_VREF] = cs_fast[gf.C_VREF] = 0.0 if p < 0 else 0.5
+            t1 = sched.phase_end_s(p)
+            gait.switch_phase(x_ref, cs_ref, sched.stance_mask(p), t, t1, husky.hip_offsets, params, husky)
+            gf.switch_phase(x_fast, cs_fast, sched.stance_mask(p), t, t1, body, prm)
+        target = np.r_[0.0, 0.0, 0.5, (0.5 if p >= 0 else 0.0), 0.0, 0.0]
+        a_ref = K @ (target - x_ref[33:39])
+        a_fast = K @ (target - x_fast[33:39])
+        u_ref = gait.controller_step(x_ref, cs_ref, a_ref, t, dt, husky.hip_offsets, params)
+        x_ref = ref_plant.step(x_ref, u_ref, dt)
+        gf.advance(x_fast, cs_fast, a_fast, t, dt, 1, body, gnd, prm, work, u)
+    assert phase == 0
+    np.testing.assert_allclose(x_fast, x_ref, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(cs_fast, cs_ref, rtol=1e-7, atol=1e-9)
+    assert x_fast[36] > 0.005  # it did start walking forward
