@@ -214,9 +214,9 @@ def run_comparison(
     """Shared body of ``run`` and ``compare``: closed-loop runs, optional replay timing, report, atomically."""
     from . import report
 
-    out_dir = check_writable_dir(out)
     scenario, overrides = _load_scenario(scenario_arg, sets)
     specs = parse_enforcers(enforcers_arg, option_args)
+    out_dir = check_writable_dir(out)
     if runner is None:
         runner = _harness()[2]
     reference = REFERENCE if any(s.label == REFERENCE for s in specs) else specs[0].label
@@ -338,10 +338,10 @@ def cmd_time(args) -> int:
     from . import budgets as _budgets
     from . import report
 
-    out_dir = check_writable_dir(args.out) if args.out else None
     tier = _budgets.load_budgets(args.budgets_file).tier(args.budgets) if args.budgets else None
     scenario, overrides = _load_scenario(args.scenario, args.set)
     specs = parse_enforcers(args.enforcers, args.option)
+    out_dir = check_writable_dir(args.out) if args.out else None
     reference = REFERENCE if any(s.label == REFERENCE for s in specs) else specs[0].label
     record_with = args.record_with or reference
     record_spec = next((s for s in specs if s.label == record_with), None)
@@ -389,13 +389,13 @@ def cmd_time(args) -> int:
 def cmd_sweep(args) -> int:
     from . import sweep
 
-    out_dir = check_writable_dir(args.out)
     scenario, overrides = _load_scenario(args.scenario, args.set)
     grid = [sweep.parse_grid(g) for g in args.grid]
     if len(grid) != 1:
         raise InputError("--grid", " ".join(args.grid), "exactly one --grid KEY=START:STOP:STEP (one swept parameter)")
     key, values = sweep.resolve_grid(scenario, grid[0])
     specs = parse_enforcers(args.enforcers, args.option)
+    out_dir = check_writable_dir(args.out)
     summary = sweep.run_sweep(
         scenario_arg=args.scenario,
         overrides=overrides,
