@@ -458,6 +458,8 @@ class MpcEnforcer:
         prm[12:18] = obs.x_r_rate
         prm[18:] = self._J.reshape(-1)
         np.negative(self._d.reshape(-1), out=self._lbg)
+        if not math.isfinite(prm.sum() + self._lbg.sum()):  # CasADi would refuse it (and print every input)
+            return self._fallback(obs, "non_finite_input", 0, math.nan)
         self._warm_start(t)
         try:
             self._call()

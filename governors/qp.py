@@ -548,9 +548,12 @@ class QpEnforcer:
         F *= mass
         if not distribution_rows(x_p, obs.stance_feet, self._D):
             return self._fallback(obs, "singular_support", 0, math.nan)
+        if not math.isfinite(F[0] + F[1] + F[2] + self._D[1, 2] + self._D[0, 0] + self._D[0, 1]):
+            # never hand NaN/inf to a solver (OSQP's factorisation would be left broken)
+            return self._fallback(obs, "non_finite_input", 0, math.nan)
         ok, u, status, iters, t_us = self._backend.solve(self._D, F)
-        if not ok:
-            return self._fallback(obs, status, iters, t_us)
+        if not ok or not math.isfinite(u[0] + u[1] + u[2] + u[3] + u[4] + u[5]):
+            return self._fallback(obs, status if not ok else "non_finite_solution", iters, t_us)
         a = (u[0:3] + u[3:6]) / mass + GRAVITY_MPS2
         self._last_a = a
         return Command(a=a, grf=u.reshape(2, 3).copy(), status=status, iterations=iters, solver_time_us=t_us)

@@ -349,3 +349,18 @@ def test_closed_loop_smoke_keeps_the_model_constraint():
     assert log["h_r_min"][walking].min() < -1.0
     assert log["h_w_min"][walking].min() >= -1e-4
     assert int(log["fallback"].sum()) == 0
+
+
+@pytest.mark.parametrize("solver", QP_SOLVERS)
+def test_non_finite_input_falls_back_and_leaves_the_solver_usable(built, solver, capfd):
+    mpc = built[solver]
+    good = make_obs([0.0, 0.12, 0.5, -0.2, 0.3, 0.3], time_s=0.22)
+    mpc.reset(good)
+    before = mpc.command(good)
+    mpc.reset(good)
+    bad = mpc.command(make_obs([np.nan, 0.0, 0.5, 0.0, 0.0, 0.0], time_s=0.22))
+    after = mpc.command(good)
+    assert bad.fallback and bad.status.startswith("non_finite_input")
+    assert not after.fallback
+    np.testing.assert_allclose(after.a, before.a, atol=1e-5)
+    assert "Ill-posed" not in capfd.readouterr().out

@@ -331,3 +331,18 @@ def test_closed_loop_smoke_keeps_the_model_constraint():
     assert log["h_r_min"][walking].min() < -1.0  # the constraints really bind
     assert log["h_w_min"][walking].min() >= -1e-4  # solver tolerance
     assert int(log["fallback"].sum()) == 0
+
+
+@pytest.mark.parametrize("solver", FAST_BACKENDS)
+def test_non_finite_input_falls_back_and_leaves_the_solver_usable(solver):
+    good = make_obs([0.0, 0.15, 0.5, -0.3, 0.2, 0.3])
+    enforcer = QpEnforcer(solver=solver)
+    enforcer.reset(good)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        before = enforcer.command(good)
+        bad = enforcer.command(make_obs([np.nan, 0.0, 0.5, 0.0, 0.0, 0.0]))
+        after = enforcer.command(good)
+    assert bad.fallback and bad.status.startswith("non_finite_input")
+    assert not after.fallback
+    np.testing.assert_allclose(after.a, before.a, atol=1e-6)
