@@ -209,6 +209,7 @@ def run_comparison(
     progress: bool,
     command: str,
     figures: bool = True,
+    keep_logs: bool = True,
     runner: Callable[..., Any] | None = None,
 ) -> int:
     """Shared body of ``run`` and ``compare``: closed-loop runs, optional replay timing, report, atomically."""
@@ -224,12 +225,14 @@ def run_comparison(
     logs = {}
     observations = None
     with atomic_directory(out_dir) as stage:
-        (stage / "logs").mkdir()
+        if keep_logs:
+            (stage / "logs").mkdir()
         for spec in _bar(specs, progress, "closed-loop runs"):
             try:
                 result = runner(scenario, spec.make(), record_observations=timing and spec.label == reference)
                 table.update(spec.label, result.summary, wall_time_s=getattr(result, "wall_time_s", float("nan")))
-                write_log(result.log, stage / "logs" / f"{spec.label}.parquet")
+                if keep_logs:
+                    write_log(result.log, stage / "logs" / f"{spec.label}.parquet")
                 logs[spec.label] = result.log
                 if timing and spec.label == reference:
                     observations = result.observations
@@ -314,6 +317,7 @@ def cmd_run(args) -> int:
         progress=_progress_enabled(args),
         command=args.command_line,
         figures=not args.no_figures,
+        keep_logs=not args.no_logs,
     )
 
 
@@ -331,6 +335,7 @@ def cmd_compare(args) -> int:
         progress=_progress_enabled(args),
         command=args.command_line,
         figures=not args.no_figures,
+        keep_logs=not args.no_logs,
     )
 
 
@@ -447,6 +452,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--enforcer", required=True, help="NAME or NAME:SOLVER")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--timing", action="store_true", help="also replay-time the enforcer")
+    p.add_argument("--no-logs", action="store_true", help="do not keep logs/*.parquet (~25 MB per enforcer on the paper scenario); `grfbench report` then cannot redraw the log figures")
     p.add_argument("--no-figures", action="store_true", help="skip the figures (draw them later with `grfbench report DIR`)")
     replay_opts(p)
 
@@ -454,6 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
     common(p)
     p.add_argument("--out", required=True, help="output directory (replaced atomically)")
     p.add_argument("--no-timing", action="store_true", help="skip the replay timing")
+    p.add_argument("--no-logs", action="store_true", help="do not keep logs/*.parquet (~25 MB per enforcer on the paper scenario); `grfbench report` then cannot redraw the log figures")
     p.add_argument("--no-figures", action="store_true", help="skip the figures (draw them later with `grfbench report DIR`)")
     replay_opts(p)
 

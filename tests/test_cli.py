@@ -281,6 +281,13 @@ def test_report_regenerates_the_same_markdown_and_figures(compared, tmp_path):
     assert (out / "figures" / "grf_erg.png").is_file()
 
 
+def test_no_logs_keeps_the_summary_and_drops_the_parquet_files(fake, tmp_path):
+    out = tmp_path / "nologs"
+    assert cli.main(["compare", "--scenario", "fake", "--enforcers", "none,erg", "--out", str(out), "--no-timing", "--no-figures", "--no-logs"]) == 0
+    assert not (out / "logs").exists()
+    assert results.ResultsTable.load(out / "summary.csv").to_frame()["status"].tolist() == ["ok", "ok"]
+
+
 def test_no_figures_says_so_in_the_report(fake, tmp_path):
     out = tmp_path / "nofig"
     assert cli.main(["compare", "--scenario", "fake", "--enforcers", "erg", "--out", str(out), "--no-timing", "--no-figures"]) == 0
