@@ -41,7 +41,7 @@ class UsageError(GrfbenchError):
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, no usage dump; main() turns it into status 2
-        raise UsageError(f"{self.prog}: {message}")
+        raise UsageError(f"{message} (see `{self.prog} --help`)")
 
 
 # ------------------------------------------------------------------ parsing
