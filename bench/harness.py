@@ -143,20 +143,17 @@ def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, bo
             obs[O_SFEET + k] = pos[f1, k]
             obs[O_SFEET + 3 + k] = pos[f2, k]
         for j in range(1, 4):
+            # planned touchdown points: the controller's placement rule, evaluated now, for the
+            # touchdown time of phase + j (for j = 1 exactly the swing feet's current targets)
             pj = (phase + j) % 2
             g1 = 0 if pj == 0 else 1
             g2 = 3 if pj == 0 else 2
-            if j == 1:  # the swing feet's current touchdown targets
-                for k in range(3):
-                    obs[O_SFEET + 6 * j + k] = cs[gf.C_SWT + 3 * g1 + k]
-                    obs[O_SFEET + 6 * j + 3 + k] = cs[gf.C_SWT + 3 * g2 + k]
-            else:  # planned: the same placement rule at that phase's touchdown time
-                t_td = t_end + (j - 1) * step_time
-                a1 = gf.touchdown_target(x, cs, body, prm, g1, t, t_td)
-                a2 = gf.touchdown_target(x, cs, body, prm, g2, t, t_td)
-                for k in range(3):
-                    obs[O_SFEET + 6 * j + k] = a1[k]
-                    obs[O_SFEET + 6 * j + 3 + k] = a2[k]
+            t_td = t_end + (j - 1) * step_time
+            a1 = gf.touchdown_target(x, cs, body, prm, g1, t, t_td)
+            a2 = gf.touchdown_target(x, cs, body, prm, g2, t, t_td)
+            for k in range(3):
+                obs[O_SFEET + 6 * j + k] = a1[k]
+                obs[O_SFEET + 6 * j + 3 + k] = a2[k]
     else:
         for k in range(6):
             logf[row, L_FEET + k] = np.nan

@@ -124,6 +124,10 @@ def test_planned_touchdown_points_are_where_the_feet_land(short_run):
         late = obs_list[phase * per_phase + per_phase - 2]  # just before touchdown
         landed = obs_list[(phase + 1) * per_phase]  # first step of the next phase
         np.testing.assert_allclose(late.schedule_feet[1], landed.stance_feet, atol=5e-3)
+        # already at the first step of a phase the plan is close, once the speed has settled
+        if phase >= 2:
+            first = obs_list[phase * per_phase]
+            np.testing.assert_allclose(first.schedule_feet[1], landed.stance_feet, atol=0.02)
 
 
 def test_model_constraint_columns_match_governors_tip(short_run):

@@ -72,7 +72,7 @@ STABILISERS = {
     "neutral-point placement": {"gait.neutral_point": False},
     "placement velocity feedback": {"gait.placement_velocity_feedback": False},
     "touchdown velocity fix": {"gait.touchdown_velocity_fix": False},
-    "paper's fixed 0.08 m offset instead of the neutral point": {"gait.neutral_point": False, "gait.swing_offset_x_m": 0.08},
+    "neutral point (the paper's fixed 0.08 m offset instead)": {"gait.neutral_point": False, "gait.swing_offset_x_m": 0.08},
 }
 
 
