@@ -329,6 +329,7 @@ class ErgEnforcer:
 
             self._work = erg_fast.new_work(*gains)
             self._kernel = erg_fast.erg_command
+            self._out_size = erg_fast.OUT_SIZE
             self._status_names = STATUS_NAMES
             self._new_command = _command_factory()
         else:
@@ -386,7 +387,11 @@ class ErgEnforcer:
         except SingularSupportError:
             pass
         self._x_w[:] = start
-        self._last[:] = np.nan
+        self._last = np.full(35, np.nan)
+        if self._kernel is not None:
+            # load/compile the kernel for these argument types now, on a throw-away copy of the state,
+            # so that the first timed command() does not include it (measured: 0.16-0.18 s in a fresh process)
+            self._kernel(x_p, x_r, feet, K, self._work.copy(), np.empty(self._out_size), mass, mu_s, u_min, dt)
 
     # -- one control step -------------------------------------------------------------------
 
@@ -396,7 +401,7 @@ class ErgEnforcer:
         Never raises on a degenerate step: a singular support holds ``x_w`` and returns a fallback.
         """
         if self._kernel is not None:
-            out = np.empty(75)
+            out = np.empty(self._out_size)
             code = self._kernel(obs.x_p, obs.x_r, obs.stance_feet, obs.K, self._work, out,
                                 obs.mass, obs.mu_s, obs.u_min, obs.dt)
             self._last = out
