@@ -479,8 +479,8 @@ def build_markdown(
             + (f"(the `{p.get('recorded_with')}` run, " if p.get("recorded_with") else "(")
             + f"{p.get('observations', '?')} observations) was fed to every enforcer in this one process, "
             f"interleaved in blocks of {p.get('block_size', '?')} observations, {p.get('repetitions', '?')} repetitions, "
-            "each call timed alone (`perf_counter_ns`), garbage collector off inside blocks. "
-            "Ratios are to the ERG's median / p99.",
+            "each call timed alone (`perf_counter_ns`), garbage collector off inside blocks, after one untimed "
+            f"warm-up block per enforcer. Ratios are to the `{p.get('recorded_with', REFERENCE_ENFORCER)}` median / p99.",
             "",
         ]
         out += [markdown_table(timing[[c for c in TIMING_HEADERS if c in timing.columns]], TIMING_HEADERS), ""]
