@@ -55,7 +55,7 @@ BIG_BOUND = 1e30  # "infinity" for daqp bounds (its DAQP_INF)
 INACCURATE_TOL_N = 1e-5
 """Largest constraint violation [N] with which an OSQP "solved inaccurate" answer is still used."""
 
-_DIRECT = ("osqp", "daqp_direct", "quadprog_direct")
+_DIRECT = ("osqp", "daqp_direct", "quadprog_direct", "gi_numba")
 _QPSOLVERS_PREFIX = "qpsolvers:"
 
 
@@ -69,6 +69,12 @@ def _qpsolvers_names() -> list[str]:
 
 def _direct_names() -> list[str]:
     names = []
+    try:
+        import numba  # noqa: F401
+    except ImportError:  # pragma: no cover
+        pass
+    else:
+        names.append("gi_numba")
     for name, module in (("osqp", "osqp"), ("daqp_direct", "daqp"), ("quadprog_direct", "quadprog")):
         try:
             __import__(module)
@@ -84,7 +90,7 @@ def available_solvers() -> list[str]:
     Returns
     -------
     list of str
-        The direct backends (``osqp``, ``daqp_direct``, ``quadprog_direct``),
+        The direct backends (``gi_numba``, ``osqp``, ``daqp_direct``, ``quadprog_direct``),
         then every qpsolvers backend by its plain name (except ``osqp``, which
         means the direct API) and as ``qpsolvers:<name>``.
     """
@@ -424,6 +430,226 @@ class _QpsolversBackend(_Backend):
         return True, sol.x, "solved", 0, math.nan
 
 
+# --------------------------------------------------------------------------- compiled dual active set
+#
+# The hard-distribution QP has only 3 degrees of freedom: D u = 0 <=> u = M F with M the TIP force
+# split (6, 3) and F = u_1 + u_2 the net force. In F the problem is
+#     minimise 1/2 F' H F - F_des' F,  H = I + eps M'M      subject to  n_i' F >= b_i,  i = 0..11
+# (8 pyramid faces, 2 rows u_iz >= u_min, 2 rows -u_iz >= -u_max), the same minimiser as the 6-variable
+# problem. ``_gi_kernel`` solves it by the Goldfarb-Idnani dual active-set method (the method quadprog
+# implements), written out for n = 3 in one numba call that also builds the rows.
+
+GI_MAX_ITER = 50
+GI_TOL_N = 1e-10  # constraint violation below which a row counts as satisfied [N]
+GI_OK, GI_MAX_ITER_REACHED, GI_INFEASIBLE, GI_SINGULAR = 0, 1, 2, 3
+_GI_STATUS = {GI_OK: "solved", GI_MAX_ITER_REACHED: "maximum_iterations_reached", GI_INFEASIBLE: "primal_infeasible",
+              GI_SINGULAR: "singular_support"}
+
+
+def _gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, out):  # pragma: no cover - compiled
+    """Solve the hard-distribution QP; ``out[0:6]`` = u, ``out[6:9]`` = F, ``out[9]`` = iterations,
+    ``out[10:13]`` = a.
+
+    Returns a status code (``GI_OK``, ``GI_MAX_ITER_REACHED``, ``GI_INFEASIBLE``, ``GI_SINGULAR``).
+    """
+    dx = feet[0, 0] - feet[1, 0]
+    dy = feet[0, 1] - feet[1, 1]
+    L = math.sqrt(dx * dx + dy * dy)
+    if not L > MIN_SUPPORT_LENGTH_M:
+        return GI_SINGULAR
+    sx = dx / L
+    sy = dy / L
+    ex = -sy
+    ey = sx
+    d1 = sx * (feet[0, 0] - x_p[0]) + sy * (feet[0, 1] - x_p[1])
+    M = np.empty((6, 3))
+    for i in range(2):
+        w = (L - d1) / L if i == 0 else d1 / L
+        r = 3 * i
+        M[r, 0] = 0.5 * sx * sx + w * ex * ex
+        M[r, 1] = 0.5 * sx * sy + w * ex * ey
+        M[r, 2] = 0.0
+        M[r + 1, 0] = M[r, 1]
+        M[r + 1, 1] = 0.5 * sy * sy + w * ey * ey
+        M[r + 1, 2] = 0.0
+        M[r + 2, 0] = 0.0
+        M[r + 2, 1] = 0.0
+        M[r + 2, 2] = w
+    # desired net force F_des = m (K (x_r - x_p) - g)
+    Fd = np.empty(3)
+    for i in range(3):
+        acc = 0.0
+        for j in range(6):
+            acc += K[i, j] * (x_r[j] - x_p[j])
+        Fd[i] = mass * acc
+    Fd[2] += mass * 9.81
+    # H = I + eps M'M and its inverse (3 x 3, by cofactors)
+    H = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            acc = 0.0
+            for k in range(6):
+                acc += M[k, i] * M[k, j]
+            H[i, j] = eps * acc + (1.0 if i == j else 0.0)
+    Hi = np.empty((3, 3))
+    c00 = H[1, 1] * H[2, 2] - H[1, 2] * H[2, 1]
+    c01 = H[1, 2] * H[2, 0] - H[1, 0] * H[2, 2]
+    c02 = H[1, 0] * H[2, 1] - H[1, 1] * H[2, 0]
+    det = H[0, 0] * c00 + H[0, 1] * c01 + H[0, 2] * c02
+    Hi[0, 0] = c00 / det
+    Hi[1, 0] = c01 / det
+    Hi[2, 0] = c02 / det
+    Hi[0, 1] = (H[0, 2] * H[2, 1] - H[0, 1] * H[2, 2]) / det
+    Hi[1, 1] = (H[0, 0] * H[2, 2] - H[0, 2] * H[2, 0]) / det
+    Hi[2, 1] = (H[0, 1] * H[2, 0] - H[0, 0] * H[2, 1]) / det
+    Hi[0, 2] = (H[0, 1] * H[1, 2] - H[0, 2] * H[1, 1]) / det
+    Hi[1, 2] = (H[0, 2] * H[1, 0] - H[0, 0] * H[1, 2]) / det
+    Hi[2, 2] = (H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]) / det
+    # rows n_i' F >= b_i: the pyramid faces and normal-force bounds of u_i = M_i F
+    Nr = np.empty((12, 3))
+    b = np.zeros(12)
+    for i in range(2):
+        r = 3 * i
+        for j in range(3):
+            mz = mu_s * M[r + 2, j]
+            Nr[4 * i + 0, j] = mz - M[r, j]
+            Nr[4 * i + 1, j] = mz + M[r, j]
+            Nr[4 * i + 2, j] = mz - M[r + 1, j]
+            Nr[4 * i + 3, j] = mz + M[r + 1, j]
+            Nr[8 + i, j] = M[r + 2, j]
+            Nr[10 + i, j] = -M[r + 2, j]
+        b[8 + i] = u_min
+        b[10 + i] = -u_max
+    HiN = np.empty((12, 3))  # H^-1 n_i
+    for i in range(12):
+        for j in range(3):
+            HiN[i, j] = Hi[j, 0] * Nr[i, 0] + Hi[j, 1] * Nr[i, 1] + Hi[j, 2] * Nr[i, 2]
+    # unconstrained minimiser
+    x = np.empty(3)
+    for j in range(3):
+        x[j] = Hi[j, 0] * Fd[0] + Hi[j, 1] * Fd[1] + Hi[j, 2] * Fd[2]
+    act = np.empty(3, dtype=np.int64)
+    lam = np.empty(3)
+    q = 0
+    S = np.empty((3, 3))
+    rhs = np.empty(3)
+    r_dir = np.empty(3)
+    z = np.empty(3)
+    active = np.zeros(12, dtype=np.bool_)
+    iters = 0
+    status = GI_OK
+    while True:
+        # step 1: most violated row not in the active set
+        p = -1
+        s_p = -GI_TOL_N
+        for i in range(12):
+            if active[i]:
+                continue
+            v = Nr[i, 0] * x[0] + Nr[i, 1] * x[1] + Nr[i, 2] * x[2] - b[i]
+            if v < s_p:
+                s_p = v
+                p = i
+        if p < 0:
+            break
+        lam_p = 0.0
+        while True:  # step 2: move until row p is satisfied (full step) or a row is dropped
+            iters += 1
+            if iters > GI_MAX_ITER:
+                status = GI_MAX_ITER_REACHED
+                break
+            # r = (N H^-1 N')^-1 N H^-1 n_p, z = H^-1 n_p - H^-1 N' r over the active rows
+            for a in range(q):
+                ia = act[a]
+                rhs[a] = Nr[ia, 0] * HiN[p, 0] + Nr[ia, 1] * HiN[p, 1] + Nr[ia, 2] * HiN[p, 2]
+                for c in range(q):
+                    ic = act[c]
+                    S[a, c] = Nr[ia, 0] * HiN[ic, 0] + Nr[ia, 1] * HiN[ic, 1] + Nr[ia, 2] * HiN[ic, 2]
+            # Gaussian elimination with partial pivoting on the q x q system
+            for col in range(q):
+                piv = col
+                for row in range(col + 1, q):
+                    if abs(S[row, col]) > abs(S[piv, col]):
+                        piv = row
+                if piv != col:
+                    for c in range(q):
+                        tmp = S[col, c]
+                        S[col, c] = S[piv, c]
+                        S[piv, c] = tmp
+                    tmp = rhs[col]
+                    rhs[col] = rhs[piv]
+                    rhs[piv] = tmp
+                for row in range(col + 1, q):
+                    f = S[row, col] / S[col, col]
+                    for c in range(col, q):
+                        S[row, c] -= f * S[col, c]
+                    rhs[row] -= f * rhs[col]
+            for row in range(q - 1, -1, -1):
+                acc = rhs[row]
+                for c in range(row + 1, q):
+                    acc -= S[row, c] * r_dir[c]
+                r_dir[row] = acc / S[row, row]
+            for j in range(3):
+                acc = HiN[p, j]
+                for a in range(q):
+                    acc -= r_dir[a] * HiN[act[a], j]
+                z[j] = acc
+            # partial (dual) step: the first active multiplier to reach zero
+            t1 = np.inf
+            k = -1
+            for a in range(q):
+                if r_dir[a] > 1e-12:
+                    ratio = lam[a] / r_dir[a]
+                    if ratio < t1:
+                        t1 = ratio
+                        k = a
+            zn = z[0] * Nr[p, 0] + z[1] * Nr[p, 1] + z[2] * Nr[p, 2]
+            scale = HiN[p, 0] * Nr[p, 0] + HiN[p, 1] * Nr[p, 1] + HiN[p, 2] * Nr[p, 2]
+            t2 = -s_p / zn if zn > 1e-12 * scale else np.inf
+            t = t1 if t1 < t2 else t2
+            if t == np.inf:
+                status = GI_INFEASIBLE
+                break
+            for a in range(q):
+                lam[a] -= t * r_dir[a]
+            lam_p += t
+            if t2 < np.inf:
+                for j in range(3):
+                    x[j] += t * z[j]
+            if t2 <= t1:  # full step: row p becomes active
+                act[q] = p
+                lam[q] = lam_p
+                active[p] = True
+                q += 1
+                break
+            # drop active row k and try again with the same p
+            active[act[k]] = False
+            for a in range(k, q - 1):
+                act[a] = act[a + 1]
+                lam[a] = lam[a + 1]
+            q -= 1
+            s_p = Nr[p, 0] * x[0] + Nr[p, 1] * x[1] + Nr[p, 2] * x[2] - b[p]
+        if status != GI_OK:
+            break
+    for i in range(6):
+        out[i] = M[i, 0] * x[0] + M[i, 1] * x[1] + M[i, 2] * x[2]
+    out[6] = x[0]
+    out[7] = x[1]
+    out[8] = x[2]
+    out[9] = iters
+    out[10] = x[0] / mass
+    out[11] = x[1] / mass
+    out[12] = x[2] / mass - 9.81  # a = F/m + g
+    return status
+
+
+try:
+    import numba as _nb
+
+    gi_solve = _nb.njit(cache=True, nogil=True)(_gi_kernel)
+except ImportError:  # pragma: no cover
+    gi_solve = None
+
+
 # --------------------------------------------------------------------------- the enforcer
 
 
@@ -497,7 +723,15 @@ class QpEnforcer:
         if not isinstance(polish, bool):
             raise InputError("QpEnforcer.polish", polish, "True, False or None")
         soft, reg, w = soft_distribution, self.regularization, self.distribution_weight
-        if solver == "osqp":
+        self._out = np.zeros(13)
+        self._kernel = None
+        if solver == "gi_numba":
+            if soft_distribution:
+                raise InputError("QpEnforcer.soft_distribution", soft_distribution,
+                                 "False with solver 'gi_numba' (it solves the 3-variable hard-row problem)")
+            self._kernel = gi_solve
+            self._backend = _Backend(soft, reg, w)  # holds mu_s, u_min for the reset check
+        elif solver == "osqp":
             self._backend: _Backend = _OsqpBackend(soft, reg, w, eps_abs, eps_rel, int(max_iter), polish)
         elif solver == "daqp_direct":
             self._backend = _DaqpBackend(soft, reg, w)
@@ -530,6 +764,9 @@ class QpEnforcer:
         )
         self._backend.setup(mu_s, u_min, max(self.u_max, u_min), D)
         self._backend.reset_warm_start()
+        if self._kernel is not None:  # compile now, not in the first timed call
+            self._kernel(np.zeros(6), np.zeros(6), np.zeros((3, 6)), np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]]),
+                         1.0, 0.5, 0.0, 100.0, self.regularization, self._out)
         self._last_a = None
         self._ready = True
 
@@ -539,6 +776,8 @@ class QpEnforcer:
             self.reset(obs)  # first call without reset, or the friction model changed
         if self._bounds_status:
             return self._fallback(obs, self._bounds_status, 0, math.nan)
+        if self._kernel is not None:
+            return self._command_compiled(obs)
         x_p = obs.x_p
         e = obs.x_r - x_p
         mass = obs.mass
@@ -559,6 +798,20 @@ class QpEnforcer:
         return Command(a=a, grf=u.reshape(2, 3).copy(), status=status, iterations=iters, solver_time_us=t_us)
 
     # ------------------------------------------------------------------ helpers
+
+    def _command_compiled(self, obs: Observation) -> Command:
+        """``gi_numba``: rows, QP and force split in one compiled call."""
+        out = self._out
+        code = self._kernel(obs.x_p, obs.x_r, obs.K, obs.stance_feet, obs.mass, obs.mu_s, obs.u_min, self.u_max,
+                            self.regularization, out)
+        iters = int(out[9])
+        if code != GI_OK:
+            return self._fallback(obs, _GI_STATUS.get(code, f"code_{code}"), iters, math.nan)
+        if not math.isfinite(out[10] + out[11] + out[12] + out[0] + out[3]):  # NaN input runs through as NaN
+            return self._fallback(obs, "non_finite_input", iters, math.nan)
+        a = out[10:13].copy()
+        self._last_a = a
+        return Command(a=a, grf=out[0:6].reshape(2, 3).copy(), status="solved", iterations=iters)
 
     def _fallback(self, obs: Observation, status: str, iters: int, t_us: float) -> Command:
         if self._last_a is not None:

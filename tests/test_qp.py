@@ -24,7 +24,7 @@ MU_S = 0.2
 U_MIN_N = 2.0
 K = np.hstack((np.diag([0.0, 15.0, 20.0]), np.diag([5.0, 5.0, 0.0])))
 FEET_FR_HL = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
-DIRECT = ["osqp", "daqp_direct", "quadprog_direct"]
+DIRECT = ["osqp", "daqp_direct", "quadprog_direct", "gi_numba"]
 FAST_BACKENDS = DIRECT + ["daqp", "quadprog", "clarabel", "qpsolvers:osqp"]
 
 
@@ -196,6 +196,29 @@ def test_osqp_matches_other_backends_and_an_independent_solution_to_1e4_newton()
             worst["slsqp"] = max(worst["slsqp"], np.abs(u_ref - ref).max())
     for name, err in worst.items():
         assert err <= 1e-4, (name, err)
+
+
+def test_compiled_dual_active_set_matches_quadprog_to_1e9_newton():
+    """gi_numba (3-variable Goldfarb-Idnani in numba) against quadprog's implementation of the same method."""
+    obs_list = random_observations(400, seed=21, spread=1.5)
+    gi, ref = QpEnforcer(solver="gi_numba"), QpEnforcer(solver="quadprog_direct")
+    gi.reset(obs_list[0])
+    ref.reset(obs_list[0])
+    n_active = 0
+    for obs in obs_list:
+        a, b = gi.command(obs), ref.command(obs)
+        assert a.fallback == b.fallback
+        if not a.fallback:
+            np.testing.assert_allclose(a.grf, b.grf, atol=1e-9)
+            np.testing.assert_allclose(a.a, b.a, atol=1e-10)
+            n_active += a.iterations > 0
+    assert n_active > 100
+
+
+def test_compiled_dual_active_set_has_no_soft_mode():
+    with pytest.raises(InputError) as err:
+        QpEnforcer(solver="gi_numba", soft_distribution=True)
+    assert "soft_distribution" in str(err.value)
 
 
 @pytest.mark.parametrize("solver", ["osqp", "daqp_direct", "quadprog_direct", "daqp"])
