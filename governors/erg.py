@@ -332,6 +332,7 @@ class ErgEnforcer:
             self._out_size = erg_fast.OUT_SIZE
             self._status_names = STATUS_NAMES
             self._new_command = _command_factory()
+            self.command = self._compiled_command()
         else:
             self._work = np.zeros((2, 6))
             self._work[0, 0:4] = gains
@@ -391,7 +392,8 @@ class ErgEnforcer:
         if self._kernel is not None:
             # load/compile the kernel for these argument types now, on a throw-away copy of the state,
             # so that the first timed command() does not include it (measured: 0.16-0.18 s in a fresh process)
-            self._kernel(x_p, x_r, feet, K, self._work.copy(), np.empty(self._out_size), mass, mu_s, u_min, dt)
+            self._kernel(x_p, x_r, feet, K, self._work.copy(), np.empty(self._out_size), np.empty((2, 3)),
+                         mass, mu_s, u_min, dt)
 
     # -- one control step -------------------------------------------------------------------
 
@@ -399,15 +401,35 @@ class ErgEnforcer:
         """Update ``x_w`` (Algorithm 1) and return ``a = K (x_w - x_p)`` with the TIP GRF at ``x_w``.
 
         Never raises on a degenerate step: a singular support holds ``x_w`` and returns a fallback.
+        (With ``fast=True`` the instance's ``command`` is the closure of :meth:`_compiled_command`.)
         """
-        if self._kernel is not None:
-            out = np.empty(self._out_size)
-            code = self._kernel(obs.x_p, obs.x_r, obs.stance_feet, obs.K, self._work, out,
-                                obs.mass, obs.mu_s, obs.u_min, obs.dt)
-            self._last = out
-            return self._new_command(out[0:3], out[3:9], out[9:15].reshape(2, 3),
-                                     self._status_names[code], code == STATUS_SINGULAR_SUPPORT)
         return self._command_reference(obs)
+
+    def _compiled_command(self):
+        """``command`` for the compiled path: a closure over the kernel and buffers.
+
+        Bound as an instance attribute in ``__init__``: skipping the method and ``self`` attribute
+        look-ups saves about 0.1 us of a 2.5 us call.
+        """
+        kernel = self._kernel
+        work = self._work
+        names = self._status_names
+        new_command = self._new_command
+        empty = np.empty
+        out_size = self._out_size
+        singular = STATUS_SINGULAR_SUPPORT
+        enforcer = self
+
+        def command(obs: Observation) -> Command:
+            out = empty(out_size)
+            grf = empty((2, 3))
+            code = kernel(obs.x_p, obs.x_r, obs.stance_feet, obs.K, work, out, grf,
+                          obs.mass, obs.mu_s, obs.u_min, obs.dt)
+            enforcer._last = out
+            return new_command(out[0:3], out[3:9], grf, names[code], code == singular)
+
+        command.__doc__ = ErgEnforcer.command.__doc__
+        return command
 
     def _command_reference(self, obs: Observation) -> Command:
         """The NumPy reference path of :meth:`command` (same outputs as the kernel)."""

@@ -371,10 +371,11 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
 
 
 @_jit
-def erg_command(x_p, x_r, feet, K, work, out, mass, mu_s, u_min, dt):
+def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
     """One enforcer step: rows, Algorithm 1, optional recovery, ``a``, TIP GRF, ``h_r``, ``h_w``.
 
-    Updates ``work[1]`` (``x_w``), fills ``out`` (layout in the module docstring) and returns the
+    Updates ``work[1]`` (``x_w``), fills ``out`` and ``grf`` (2, 3) (the same forces as ``out[9:15]``; a
+    separate array because a ``reshape`` view costs 0.1-0.2 us in Python) (layout in the module docstring) and returns the
     status code of :data:`governors.erg.STATUS_NAMES`. Allocates nothing.
 
     Raises ``ValueError`` if ``work`` or ``out`` is smaller than its layout (the kernel runs without
@@ -403,6 +404,9 @@ def erg_command(x_p, x_r, feet, K, work, out, mass, mu_s, u_min, dt):
             out[3 + j] = x_w[j]
         for i in range(9, 35):
             out[i] = np.nan
+        for i in range(2):
+            for j in range(3):
+                grf[i, j] = np.nan
         return 3
     h_r = out[15:25]
     erg_step_into(x_r, x_w, J_r, d_r, dt, work[0, 0], work[0, 1], work[0, 2], Q, v, x_n, h_r)
@@ -423,7 +427,9 @@ def erg_command(x_p, x_r, feet, K, work, out, mass, mu_s, u_min, dt):
     f1 = mass * out[1]
     f2 = mass * (out[2] - _G_Z)
     for r in range(6):
-        out[9 + r] = M[r, 0] * f0 + M[r, 1] * f1 + M[r, 2] * f2
+        u = M[r, 0] * f0 + M[r, 1] * f1 + M[r, 2] * f2
+        out[9 + r] = u
+        grf[r // 3, r % 3] = u
     for k in range(10):
         hw = d_r[k]
         for j in range(6):

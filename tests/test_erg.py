@@ -551,7 +551,7 @@ def test_kernel_refuses_undersized_buffers() -> None:
     obs = observation()
     with pytest.raises(ValueError, match="OUT_SIZE"):
         erg_fast.erg_command(obs.x_p, obs.x_r, obs.stance_feet, obs.K, erg_fast.new_work(1.0, 1.0, 1.0, False),
-                             np.empty(35), MASS_KG, MU_S, U_MIN_N, DT_S)
+                             np.empty(35), np.empty((2, 3)), MASS_KG, MU_S, U_MIN_N, DT_S)
 
 
 def test_closed_loop_on_a_slippery_short_walk() -> None:
