@@ -161,49 +161,77 @@ def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, bo
         logf[row, L_SLIP + 1] = np.nan
 
 
-# ctx_f: float context of the run; ctx_i: integer context
+# The run context: one float64 array holding every constant of the run and the kernels' scratch, so
+# that the per-control-step compiled call takes few arguments (numba's dispatch cost grows with them).
 X_DT, X_DTC, X_TWALK, X_STEP, X_SPEED, X_ZREF, X_P0, X_MINH, X_MAXH, X_TILT = 0, 1, 2, 3, 4, 5, 6, 9, 10, 11
-N_CTXF = 12
-I_NSUB, I_STAND, I_SPP, I_NROWS = 0, 1, 2, 3
+X_NSUB, X_STAND, X_SPP, X_NROWS = 12, 13, 14, 15  # integers stored as floats
+X_BODY = 16
+X_GROUND = X_BODY + pf.BODY_SIZE
+X_PRM = X_GROUND + pf.GROUND_SIZE
+X_WORK = X_PRM + gf.N_PRM  # (5, 42) RK4 scratch
+X_ULEG = X_WORK + 5 * 42  # (12,) joint accelerations
+N_CTX = X_ULEG + 12
+
+
+def _make_context(sc: Scenario, body: np.ndarray, ground: np.ndarray, prm: np.ndarray, p_ref0: np.ndarray,
+                  stand_rows: int, steps_per_phase: int, n_rows: int) -> np.ndarray:
+    ctx = np.zeros(N_CTX)
+    ctx[X_DT], ctx[X_DTC] = sc.physics_dt_s, sc.control_dt_s
+    ctx[X_TWALK], ctx[X_STEP] = sc.gait.stand_time_s, sc.gait.step_time_s
+    ctx[X_SPEED], ctx[X_ZREF] = sc.speed_mps, sc.target_height_m
+    ctx[X_P0:X_P0 + 3] = p_ref0
+    ctx[X_MINH], ctx[X_MAXH], ctx[X_TILT] = sc.min_height_m, sc.max_height_m, math.radians(sc.max_tilt_deg)
+    ctx[X_NSUB], ctx[X_STAND], ctx[X_SPP], ctx[X_NROWS] = sc.control_period_steps, stand_rows, steps_per_phase, n_rows
+    ctx[X_BODY:X_GROUND] = body
+    ctx[X_GROUND:X_PRM] = ground
+    ctx[X_PRM:X_WORK] = prm
+    return ctx
 
 
 @njit(cache=True)
-def _phase_of(row, ctx_i):
+def _phase_of(row, ctx):
     """Phase index of control row ``row`` (-1 standing)."""
-    if row < ctx_i[I_STAND]:
+    stand = int(ctx[X_STAND])
+    if row < stand:
         return -1
-    return (row - ctx_i[I_STAND]) // ctx_i[I_SPP]
+    return (row - stand) // int(ctx[X_SPP])
 
 
 @njit(cache=True)
-def _observe_row(x, cs, row, ctx_f, ctx_i, body, ground, prm, logf, obs):
+def _observe_row(x, cs, row, ctx, logf, obs):
     """:func:`_observe_into` for control row ``row`` (time and phase from the run context)."""
-    _observe_into(x, cs, row * ctx_f[X_DTC], _phase_of(row, ctx_i), ctx_f[X_TWALK], ctx_f[X_STEP],
-                  ctx_f[X_P0:X_P0 + 3], ctx_f[X_SPEED], ctx_f[X_ZREF], body, ground, prm, logf, row, obs)
+    _observe_into(x, cs, row * ctx[X_DTC], _phase_of(row, ctx), ctx[X_TWALK], ctx[X_STEP], ctx[X_P0:X_P0 + 3],
+                  ctx[X_SPEED], ctx[X_ZREF], ctx[X_BODY:X_GROUND], ctx[X_GROUND:X_PRM], ctx[X_PRM:X_WORK],
+                  logf, row, obs)
 
 
 @njit(cache=True)
-def _step(x, cs, a, row, ctx_f, ctx_i, body, ground, prm, work, u_leg, logf, obs_next):
+def _step(x, cs, a, row, ctx, logf, obs_next):
     """One control step after the command: advance, fall check, phase switch and observation of row + 1.
 
     Returns ``(physics steps taken, fell)``; when the run goes on, log row ``row + 1`` and the
     observation buffer ``obs_next`` are filled for the next control step.
     """
-    dt_c = ctx_f[X_DTC]
-    n = gf.advance(x, cs, a, row * dt_c, ctx_f[X_DT], ctx_i[I_NSUB], body, ground, prm, work, u_leg)
+    dt_c = ctx[X_DTC]
+    body = ctx[X_BODY:X_GROUND]
+    prm = ctx[X_PRM:X_WORK]
+    work = ctx[X_WORK:X_ULEG].reshape(5, 42)
+    n = gf.advance(x, cs, a, row * dt_c, ctx[X_DT], int(ctx[X_NSUB]), body, ctx[X_GROUND:X_PRM], prm, work,
+                   ctx[X_ULEG:N_CTX])
     for j in range(42):
         if not math.isfinite(x[j]):
             return n, True
     z = x[35]
-    if z < ctx_f[X_MINH] or z > ctx_f[X_MAXH]:
+    if z < ctx[X_MINH] or z > ctx[X_MAXH]:
         return n, True
     roll, pitch, yaw = gf.euler_zyx(x)
-    if abs(roll) > ctx_f[X_TILT] or abs(pitch) > ctx_f[X_TILT]:
+    if abs(roll) > ctx[X_TILT] or abs(pitch) > ctx[X_TILT]:
         return n, True
     nxt = row + 1
-    if nxt < ctx_i[I_NROWS]:
-        if nxt >= ctx_i[I_STAND] and (nxt - ctx_i[I_STAND]) % ctx_i[I_SPP] == 0:
-            phase = _phase_of(nxt, ctx_i)
+    if nxt < int(ctx[X_NROWS]):
+        stand = int(ctx[X_STAND])
+        if nxt >= stand and (nxt - stand) % int(ctx[X_SPP]) == 0:
+            phase = _phase_of(nxt, ctx)
             mask = np.zeros(4)
             if phase % 2 == 0:
                 mask[0] = 1.0
@@ -211,12 +239,12 @@ def _step(x, cs, a, row, ctx_f, ctx_i, body, ground, prm, work, u_leg, logf, obs
             else:
                 mask[1] = 1.0
                 mask[2] = 1.0
-            cs[gf.C_VREF] = ctx_f[X_SPEED]
+            cs[gf.C_VREF] = ctx[X_SPEED]
             cs[gf.C_VREF + 1] = 0.0
             cs[gf.C_VREF + 2] = 0.0
             t = nxt * dt_c
-            gf.switch_phase(x, cs, mask, t, t + ctx_f[X_STEP], body, prm)
-        _observe_row(x, cs, nxt, ctx_f, ctx_i, body, ground, prm, logf, obs_next)
+            gf.switch_phase(x, cs, mask, t, t + ctx[X_STEP], body, prm)
+        _observe_row(x, cs, nxt, ctx, logf, obs_next)
     return n, False
 
 
@@ -319,27 +347,23 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     stime_log = np.full(n_rows, np.nan)
     fb_log = np.zeros(n_rows, dtype=bool)
     observations: list | None = [] if record_observations else None
-    work = np.empty((5, 42))
-    u_leg = np.empty(12)
     obs_scratch = np.empty(N_OBS)
     t_walk = schedule.stand_time_s
     perf = time.perf_counter_ns
     command = enf.command
 
-    ctx_f = np.zeros(N_CTXF)
-    ctx_f[X_DT], ctx_f[X_DTC], ctx_f[X_TWALK], ctx_f[X_STEP] = dt, dt_c, t_walk, sc.gait.step_time_s
-    ctx_f[X_SPEED], ctx_f[X_ZREF] = sc.speed_mps, z_ref
-    ctx_f[X_P0:X_P0 + 3] = p_ref0
-    ctx_f[X_MINH], ctx_f[X_MAXH], ctx_f[X_TILT] = sc.min_height_m, sc.max_height_m, math.radians(sc.max_tilt_deg)
-    ctx_i = np.array([n_sub, stand_rows, steps_per_phase, n_rows], dtype=np.int64)
+    ctx = _make_context(sc, body, ground, prm, p_ref0, stand_rows, steps_per_phase, n_rows)
     schedule_pairs = tuple(tuple(_PAIR_TUPLES[(j + p) % 2] for j in range(N_SCHEDULE)) for p in range(2))
     # phase of every row, as plain ints for the Python loop
     row_phase = [-1] * min(stand_rows, n_rows) + [(r - stand_rows) // steps_per_phase for r in range(stand_rows, n_rows)]
+    pair_log[:] = [p if p < 0 else p % 2 for p in row_phase]
 
     # compile (or load) the kernels before the clock starts, on scratch copies
-    _step(x.copy(), cs.copy(), np.zeros(3), 0, ctx_f, np.array([0, stand_rows, steps_per_phase, 0]), body, ground,
-          prm, work, u_leg, logf, obs_scratch)
-    _observe_row(x, cs, 0, ctx_f, ctx_i, body, ground, prm, logf, obs_scratch)
+    warm = ctx.copy()
+    warm[X_NROWS] = 0
+    warm[X_NSUB] = 0
+    _step(x.copy(), cs.copy(), np.zeros(3), 0, warm, logf, obs_scratch)
+    _observe_row(x, cs, 0, ctx, logf, obs_scratch)
 
     gf.switch_phase(x, cs, np.ones(4), 0.0, t_walk, body, prm)
     cs[gf.C_VREF:gf.C_VREF + 3] = 0.0
@@ -349,15 +373,13 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     step = _step
     wall_start = time.perf_counter()
     buf = np.empty(N_OBS)
-    _observe_row(x, cs, 0, ctx_f, ctx_i, body, ground, prm, logf, buf)
+    _observe_row(x, cs, 0, ctx, logf, buf)
     for row in range(n_rows):
         phase = row_phase[row]
         if phase < 0:
             a = K @ (x_stand - buf[O_XP:O_XP + 6])
         else:
-            pair_idx = phase % 2
-            pair_log[row] = pair_idx
-            pairs = schedule_pairs[pair_idx]
+            pairs = schedule_pairs[phase % 2]
             obs = Observation(
                 time_s=row * dt_c, x_p=buf[O_XP:O_XP + 6], x_r=buf[O_XR:O_XR + 6], x_r_rate=x_r_rate,
                 stance_pair=pairs[0], stance_feet=buf[O_FEET:O_FEET + 6].reshape(2, 3), K=K_ro, mass=mass,
@@ -384,7 +406,7 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
             a = np.asarray(a, dtype=np.float64).reshape(3)
         a_log[row] = a
         buf = np.empty(N_OBS)
-        taken, out = step(x, cs, a, row, ctx_f, ctx_i, body, ground, prm, work, u_leg, logf, buf)
+        taken, out = step(x, cs, a, row, ctx, logf, buf)
         physics_steps += taken
         n_done = row + 1
         if out:
