@@ -13,8 +13,9 @@ Identical for every enforcer: the enforcer decides only the commanded body accel
   reference), swing feet track the Bezier; IK and a stiff joint PD give ``u_L``.
 * :func:`switch_phase` -- what happens at a phase switch (references restart from the actual feet).
 
-The compiled twin is :mod:`plant.gait_fast` (same arguments: plain arrays ``x``, ``cs``, ``prm``,
-``body``); ``tests/test_gait.py`` holds the two equal. The memory ``cs`` layout is ``gait_fast.C_*``.
+The compiled twin is :mod:`plant.gait_fast` (plain arrays: ``x``, ``cs``, packed ``prm`` =
+:meth:`GaitParams.pack`, ``body`` = :func:`plant.fast.pack_params`); ``tests/test_gait.py`` holds the two
+equal. Both share the controller memory ``cs`` (layout ``gait_fast.C_*``).
 """
 
 from __future__ import annotations
