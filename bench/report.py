@@ -319,7 +319,8 @@ def figure_compute_times(replay_samples: pd.DataFrame | None, logs: Mapping[str,
     panels = []
     if replay_samples is not None and len(replay_samples):
         panels.append(("replayed observations (fair timing)", {n: g["call_ns"].to_numpy() for n, g in replay_samples.groupby("enforcer", sort=False)}))
-    panels.append(("in the closed loop", {n: log["compute_ns"].to_numpy() for n, log in logs.items()}))
+    if logs or not panels:
+        panels.append(("in the closed loop", {n: log["compute_ns"].to_numpy() for n, log in logs.items()}))
     fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4), squeeze=False, sharex=True)
     all_us = np.concatenate([np.asarray(v, float) / 1e3 for _, d in panels for v in d.values() if len(v)] or [np.array([1.0])])
     all_us = all_us[all_us > 0]
@@ -335,7 +336,8 @@ def figure_compute_times(replay_samples: pd.DataFrame | None, logs: Mapping[str,
         ax.set_xlabel("time per enforcer call [us]")
         ax.set_ylabel("fraction of calls per bin")
         ax.set_title(name)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
         ax.grid(alpha=0.3, which="both")
     fig.suptitle(title)
     fig.tight_layout()
