@@ -50,6 +50,9 @@ _PASSES = RECOVER_PASSES
 _MIN_L = MIN_SUPPORT_LENGTH_M
 
 _jit = nb.njit(cache=True, nogil=True, boundscheck=False)
+_jit_inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")
+"""For the helpers ``erg_command`` calls: a numba-level call passes every array as a struct with a
+reference-count increment/decrement, about 0.2 us for a dozen arrays; inlining removes it."""
 
 
 def new_work(alpha_r: float, alpha_t: float, alpha_n: float, recover: bool) -> np.ndarray:
@@ -59,7 +62,7 @@ def new_work(alpha_r: float, alpha_t: float, alpha_n: float, recover: bool) -> n
     return work
 
 
-@_jit
+@_jit_inline
 def tip_rows_into(p_com, feet, mass, mu_s, u_min, M, J_a, d_a):
     """Force split ``M`` (6, 3), rows ``J_a`` (10, 3), ``d_a`` (10,) into the given arrays.
 
@@ -106,7 +109,7 @@ def tip_rows_into(p_com, feet, mass, mu_s, u_min, M, J_a, d_a):
     return True
 
 
-@_jit
+@_jit_inline
 def constraint_rows_into(x_p, feet, K, mass, mu_s, u_min, M, J_a, d_a, J_r, d_r):
     """``J_r`` (10, 6) and ``d_r`` (10,) of :func:`governors.tip.constraint_rows`, into the given arrays.
 
@@ -124,7 +127,7 @@ def constraint_rows_into(x_p, feet, K, mass, mu_s, u_min, M, J_a, d_a, J_r, d_r)
     return True
 
 
-@_jit
+@_jit_inline
 def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_next, h_r):
     """Algorithm 1 (same as :func:`governors.erg.erg_update`) writing ``x_next``.
 
@@ -237,7 +240,7 @@ def erg_update_fast(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n):
     return x_next
 
 
-@_jit
+@_jit_inline
 def _eval_rows(J_r, d_r, x, h):
     """``h = J_r x + d_r``; returns ``(min h, argmin h)``."""
     best = np.inf
@@ -253,7 +256,7 @@ def _eval_rows(J_r, d_r, x, h):
     return best, arg
 
 
-@_jit
+@_jit_inline
 def min_norm_step_into(J_r, select, target, Q, R, t, y, delta):
     """Compiled :func:`governors.erg.min_norm_step` on the rows ``k`` with ``select[k] != 0``.
 
@@ -300,7 +303,7 @@ def min_norm_step_into(J_r, select, target, Q, R, t, y, delta):
         delta[j] = acc
 
 
-@_jit
+@_jit_inline
 def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t, y, delta):
     """Compiled :func:`governors.erg.recover_feasibility` (in place on ``x``); returns the status code.
 
@@ -412,8 +415,10 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
     erg_step_into(x_r, x_w, J_r, d_r, dt, work[0, 0], work[0, 1], work[0, 2], Q, v, x_n, h_r)
     status = 0
     if work[0, 3] != 0.0:
-        status = recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, out[65:75], Q,
-                              work[_R:_T], work[_T], work[_Y], v)
+        min_h, _ = _eval_rows(J_r, d_r, x_n, h)
+        if min_h < 0.0:  # only then pay for the call (16 array arguments cost ~0.2 us even when it returns at once)
+            status = recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, out[65:75], Q,
+                                  work[_R:_T], work[_T], work[_Y], v)
     for j in range(6):
         x_w[j] = x_n[j]
         out[3 + j] = x_n[j]
