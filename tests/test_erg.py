@@ -539,6 +539,19 @@ def test_compiled_enforcer_is_much_faster_than_the_reference() -> None:
     assert fast * 5 < ref, (fast, ref)
 
 
+def test_compiled_enforcer_costs_about_a_pass_through_call() -> None:
+    """Medians of 5 alternating measurements: erg_recover within 1.5x of `none` (measured 1.14-1.17x here)."""
+    from governors.none import NoEnforcer
+
+    observations = list(walking_observations(1000, switch_every=250))
+    ratios = []
+    for _ in range(5):
+        ratios.append(
+            _median_call_ns(erg.ErgRecoverEnforcer(), observations, 2) / _median_call_ns(NoEnforcer(), observations, 2)
+        )
+    assert float(np.median(ratios)) < 1.5, ratios
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("cls", [erg.ErgEnforcer, erg.ErgRecoverEnforcer])
 def test_enforcer_call_meets_the_3_microsecond_budget(cls) -> None:
