@@ -339,6 +339,11 @@ class ErgEnforcer:
         self._x_w = self._work[1]
         self._last = np.full(35, np.nan)
 
+    def __reduce__(self):
+        """Pickle / copy by options and ``x_w`` (the compiled closures themselves cannot be pickled)."""
+        options = {"alpha_r": self.alpha_r, "alpha_t": self.alpha_t, "alpha_n": self.alpha_n, "fast": self.fast}
+        return (_rebuild, (type(self), options, self._x_w.copy()))
+
     # -- state ------------------------------------------------------------------------------
 
     @property
@@ -474,6 +479,13 @@ class ErgRecoverEnforcer(ErgEnforcer):
 
     name = "erg_recover"
     _recover = True
+
+
+def _rebuild(cls: type, options: dict, x_w: np.ndarray) -> ErgEnforcer:
+    """Inverse of :meth:`ErgEnforcer.__reduce__`."""
+    enforcer = cls(**options)
+    enforcer._x_w[:] = x_w
+    return enforcer
 
 
 def _command_factory():

@@ -585,3 +585,21 @@ def test_closed_loop_on_a_slippery_short_walk() -> None:
     assert walking["erg_recover"]["h_w_min"].min() >= 0.0  # measured 1e-9 N (the recovery margin)
     assert walking["erg"]["h_w_min"].min() >= -0.1  # measured -0.046 N: Algorithm 1 chatters
     assert (walking["erg_recover"]["solver_status"] == "recovered").any()
+
+
+@pytest.mark.parametrize("cls", [erg.ErgEnforcer, erg.ErgRecoverEnforcer])
+def test_enforcer_pickles_and_copies_with_its_state(cls) -> None:
+    import copy
+    import pickle
+
+    observations = list(walking_observations(300, switch_every=100))
+    enforcer = cls(alpha_r=80.0)
+    enforcer.reset(observations[0])
+    for obs in observations[:150]:
+        enforcer.command(obs)
+    for twin in (pickle.loads(pickle.dumps(enforcer)), copy.deepcopy(enforcer)):
+        assert type(twin) is cls and twin.alpha_r == 80.0
+        np.testing.assert_array_equal(twin.x_w, enforcer.x_w)
+    twin = copy.deepcopy(enforcer)
+    for obs in observations[150:]:
+        np.testing.assert_array_equal(twin.command(obs).a, enforcer.command(obs).a)
