@@ -66,6 +66,8 @@ Left out after trying them here: ``hpipm`` (needs the staged OCP structure, refu
 condensed QP at construction) and ``qrqp`` (hits its 1000-iteration limit on most calls).
 """
 NLP_PLUGINS = ("ipopt",)
+COMPILED = "gi_numba"
+"""Not CasADi: the condensed QP solved by a compiled dual active-set method (see ``_gi_stage_kernel``)."""
 
 _PLUGIN_OPTIONS: dict[str, dict] = {
     "osqp": {
@@ -96,9 +98,12 @@ def available_solvers() -> list[str]:
     try:
         import casadi as ca
     except ImportError:  # pragma: no cover
-        return []
-    names = [n for n in QP_PLUGINS if ca.has_conic(n)]
-    names += [n for n in NLP_PLUGINS if ca.has_nlpsol(n)]
+        names = []
+    else:
+        names = [n for n in QP_PLUGINS if ca.has_conic(n)]
+        names += [n for n in NLP_PLUGINS if ca.has_nlpsol(n)]
+    if gi_stage_solve is not None:
+        names.append(COMPILED)
     return names
 
 
@@ -207,6 +212,51 @@ def _stage_rows_kernel(p_com, feet, mass, mu_s, u_min, J, d):  # pragma: no cove
     return True
 
 
+def stage_geometry_reference(x_p: np.ndarray, time_s: float, stage_dt_s: float, horizon: int,
+                             schedule_times_s: np.ndarray, schedule_feet: np.ndarray, stance_feet: np.ndarray
+                             ) -> tuple[np.ndarray, np.ndarray]:
+    """Readable reference of the stage geometry: ``(p_com (N, 3), feet (N, 2, 3))`` [m].
+
+    Stage ``k`` starts at ``t + k dt``: CoM at ``p + k dt v``; feet of the schedule phase whose end
+    time is the first one after ``t + k dt`` (the last phase if the schedule ends earlier); stage 0
+    uses ``stance_feet``.
+    """
+    tau = stage_dt_s * np.arange(horizon)
+    p_com = x_p[0:3] + np.multiply.outer(tau, x_p[3:6])
+    idx = np.minimum(np.searchsorted(schedule_times_s, time_s + tau, side="right"), len(schedule_times_s) - 1)
+    feet = np.array(schedule_feet[idx], dtype=float)
+    feet[0] = stance_feet
+    return p_com, feet
+
+
+def _stage_geometry_kernel(x_p, time_s, stage_dt_s, schedule_times_s, schedule_feet, stance_feet, p_com, feet
+                           ):  # pragma: no cover - compiled
+    """Fast version of :func:`stage_geometry_reference`, writing into ``p_com``, ``feet``."""
+    n_phase = schedule_times_s.shape[0]
+    j = 0
+    for k in range(p_com.shape[0]):
+        tau = k * stage_dt_s
+        for i in range(3):
+            p_com[k, i] = x_p[i] + tau * x_p[3 + i]
+        t_k = time_s + tau
+        while j < n_phase - 1 and schedule_times_s[j] <= t_k:  # first end time after t_k (times increase)
+            j += 1
+        for f in range(2):
+            for i in range(3):
+                feet[k, f, i] = stance_feet[f, i] if k == 0 else schedule_feet[j, f, i]
+
+
+def _all_finite_kernel(a, b):  # pragma: no cover - compiled
+    """True if every entry of the 1-D arrays ``a`` and ``b`` is finite."""
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    for i in range(b.shape[0]):
+        if not math.isfinite(b[i]):
+            return False
+    return True
+
+
 def _split_kernel(p_com, feet, a, mass, out):  # pragma: no cover - compiled
     """TIP stance forces ``out`` (2, 3) [N] for the body acceleration ``a``; False if singular.
 
@@ -233,11 +283,191 @@ def _split_kernel(p_com, feet, a, mass, out):  # pragma: no cover - compiled
     return True
 
 
+GI_MAX_ITER = 200
+GI_TOL_N = 1e-9  # row violation below which a row counts as satisfied [N]
+GI_OK, GI_MAX_ITER_REACHED, GI_INFEASIBLE = 0, 1, 2
+_GI_STATUS = {GI_MAX_ITER_REACHED: "maximum_iterations_reached", GI_INFEASIBLE: "primal_infeasible"}
+
+
+def _gi_stage_kernel(Hi, f, J, d, x, out_iters):  # pragma: no cover - compiled
+    """Dual active-set (Goldfarb-Idnani) solve of the condensed MPC QP with stage-block rows.
+
+    ``min 1/2 w'Hw + f'w`` s.t. ``J[k] w_k + d[k] >= 0`` for every stage ``k`` (``w_k = w[3k:3k+3]``),
+    given ``Hi = H^-1`` (3N, 3N). Each row touches only the 3 inputs of its stage, so ``H^-1 n`` is a
+    combination of 3 columns of ``Hi``. Writes the minimiser into ``x``; returns a status code.
+    """
+    n = Hi.shape[0]
+    n_stage = J.shape[0]
+    n_rows = J.shape[1]
+    m = n_stage * n_rows
+    for j in range(n):
+        acc = 0.0
+        for c in range(n):
+            acc -= Hi[j, c] * f[c]
+        x[j] = acc
+    act = np.empty(n + 1, dtype=np.int64)
+    lam = np.empty(n + 1)
+    HiN = np.empty((n + 1, n))  # H^-1 n_a of the active rows
+    S = np.empty((n + 1, n + 1))
+    rhs = np.empty(n + 1)
+    r_dir = np.empty(n + 1)
+    z = np.empty(n)
+    hp = np.empty(n)
+    active = np.zeros(m, dtype=np.bool_)
+    q = 0
+    iters = 0
+    status = GI_OK
+    while True:
+        p = -1
+        s_p = -GI_TOL_N
+        for i in range(m):
+            if active[i]:
+                continue
+            k = i // n_rows
+            r = i - k * n_rows
+            v = J[k, r, 0] * x[3 * k] + J[k, r, 1] * x[3 * k + 1] + J[k, r, 2] * x[3 * k + 2] + d[k, r]
+            if v < s_p:
+                s_p = v
+                p = i
+        if p < 0:
+            break
+        kp = p // n_rows
+        rp = p - kp * n_rows
+        c0 = 3 * kp
+        for j in range(n):
+            hp[j] = Hi[j, c0] * J[kp, rp, 0] + Hi[j, c0 + 1] * J[kp, rp, 1] + Hi[j, c0 + 2] * J[kp, rp, 2]
+        scale = J[kp, rp, 0] * hp[c0] + J[kp, rp, 1] * hp[c0 + 1] + J[kp, rp, 2] * hp[c0 + 2]
+        lam_p = 0.0
+        while True:
+            iters += 1
+            if iters > GI_MAX_ITER:
+                status = GI_MAX_ITER_REACHED
+                break
+            for a in range(q):
+                ia = act[a]
+                ka = ia // n_rows
+                ra = ia - ka * n_rows
+                ca = 3 * ka
+                rhs[a] = J[ka, ra, 0] * hp[ca] + J[ka, ra, 1] * hp[ca + 1] + J[ka, ra, 2] * hp[ca + 2]
+                for b in range(q):
+                    S[a, b] = J[ka, ra, 0] * HiN[b, ca] + J[ka, ra, 1] * HiN[b, ca + 1] + J[ka, ra, 2] * HiN[b, ca + 2]
+            for col in range(q):
+                piv = col
+                for row in range(col + 1, q):
+                    if abs(S[row, col]) > abs(S[piv, col]):
+                        piv = row
+                if piv != col:
+                    for b in range(q):
+                        tmp = S[col, b]
+                        S[col, b] = S[piv, b]
+                        S[piv, b] = tmp
+                    tmp = rhs[col]
+                    rhs[col] = rhs[piv]
+                    rhs[piv] = tmp
+                for row in range(col + 1, q):
+                    fct = S[row, col] / S[col, col]
+                    for b in range(col, q):
+                        S[row, b] -= fct * S[col, b]
+                    rhs[row] -= fct * rhs[col]
+            for row in range(q - 1, -1, -1):
+                acc = rhs[row]
+                for b in range(row + 1, q):
+                    acc -= S[row, b] * r_dir[b]
+                r_dir[row] = acc / S[row, row]
+            for j in range(n):
+                acc = hp[j]
+                for a in range(q):
+                    acc -= r_dir[a] * HiN[a, j]
+                z[j] = acc
+            t1 = np.inf
+            kd = -1
+            for a in range(q):
+                if r_dir[a] > 1e-12:
+                    ratio = lam[a] / r_dir[a]
+                    if ratio < t1:
+                        t1 = ratio
+                        kd = a
+            zn = J[kp, rp, 0] * z[c0] + J[kp, rp, 1] * z[c0 + 1] + J[kp, rp, 2] * z[c0 + 2]
+            t2 = -s_p / zn if zn > 1e-12 * scale else np.inf
+            t = t1 if t1 < t2 else t2
+            if t == np.inf:
+                status = GI_INFEASIBLE
+                break
+            for a in range(q):
+                lam[a] -= t * r_dir[a]
+            lam_p += t
+            if t2 < np.inf:
+                for j in range(n):
+                    x[j] += t * z[j]
+            if t2 <= t1:
+                act[q] = p
+                lam[q] = lam_p
+                for j in range(n):
+                    HiN[q, j] = hp[j]
+                active[p] = True
+                q += 1
+                break
+            active[act[kd]] = False
+            for a in range(kd, q - 1):
+                act[a] = act[a + 1]
+                lam[a] = lam[a + 1]
+                for j in range(n):
+                    HiN[a, j] = HiN[a + 1, j]
+            q -= 1
+            s_p = J[kp, rp, 0] * x[c0] + J[kp, rp, 1] * x[c0 + 1] + J[kp, rp, 2] * x[c0 + 2] + d[kp, rp]
+        if status != GI_OK:
+            break
+    out_iters[0] = iters
+    return status
+
+
+def _gi_gradient_kernel(F0, F1, F2, x_p, x_r, x_r_rate, f):  # pragma: no cover - compiled
+    """Linear term ``f = F0 x_p - F1 x_r - F2 x_r_rate`` of the condensed cost."""
+    for i in range(f.shape[0]):
+        acc = 0.0
+        for j in range(6):
+            acc += F0[i, j] * x_p[j] - F1[i, j] * x_r[j] - F2[i, j] * x_r_rate[j]
+        f[i] = acc
+
+
 if njit is not None:
     stage_rows_fast = njit(cache=True)(_stage_rows_kernel)
     grf_fast = njit(cache=True)(_split_kernel)
+    gi_stage_solve = njit(cache=True, nogil=True)(_gi_stage_kernel)
+    gi_gradient = njit(cache=True, nogil=True)(_gi_gradient_kernel)
+    stage_geometry_fast = njit(cache=True, nogil=True)(_stage_geometry_kernel)
+    all_finite = njit(cache=True, nogil=True)(_all_finite_kernel)
 else:  # pragma: no cover
     stage_rows_fast, grf_fast = _stage_rows_kernel, _split_kernel
+    gi_stage_solve, gi_gradient = None, None
+    stage_geometry_fast, all_finite = _stage_geometry_kernel, _all_finite_kernel
+
+
+def condensed_cost(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, P: np.ndarray, N: int, dt_s: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Condensed MPC cost ``1/2 w'Hw + f'w`` with ``f = F0 x_p - F1 x_r - F2 x_r_rate``.
+
+    ``x_{k+1} = Phi_k x_p + Gam_k w``, stage weights ``Q`` (k < N), ``P`` (k = N), input weight ``R``,
+    reference ``r_{k+1} = x_r + (k+1) dt x_r_rate``. Returns ``(H, F0, F1, F2)`` (3N x 3N, 3N x 6 each).
+    """
+    nx, nu = B.shape
+    Phi = np.zeros((nx * N, nx))
+    Gam = np.zeros((nx * N, nu * N))
+    W = np.zeros((nx * N, nx * N))
+    E1 = np.zeros((nx * N, nx))
+    E2 = np.zeros((nx * N, nx))
+    Ak = np.eye(nx)
+    for k in range(N):
+        Ak = A @ Ak
+        Phi[nx * k : nx * (k + 1)] = Ak
+        for j in range(k + 1):
+            Gam[nx * k : nx * (k + 1), nu * j : nu * (j + 1)] = np.linalg.matrix_power(A, k - j) @ B
+        W[nx * k : nx * (k + 1), nx * k : nx * (k + 1)] = P if k == N - 1 else Q
+        E1[nx * k : nx * (k + 1)] = np.eye(nx)
+        E2[nx * k : nx * (k + 1)] = (k + 1) * dt_s * np.eye(nx)
+    GtW = Gam.T @ W
+    H = GtW @ Gam + np.kron(np.eye(N), R)
+    return 0.5 * (H + H.T), GtW @ Phi, GtW @ E1, GtW @ E2
 
 
 # --------------------------------------------------------------------------- the enforcer
@@ -338,15 +568,19 @@ class MpcEnforcer:
     # ------------------------------------------------------------------ build
 
     def _build(self, K: np.ndarray) -> None:
-        """Build the CasADi solver for the gains ``K`` (once per distinct ``K``)."""
-        import casadi as ca
-
+        """Build the solver for the gains ``K`` (once per distinct ``K``)."""
         N, dt = self.horizon, self.stage_dt_s
         Q, R = weights_from_gains(K, self.input_weight, dt)
         if self.state_weight is not None:
             Q = np.diag(self.state_weight) * dt
         P = riccati_cost_to_go(self.A_d, self.B_d, Q, R)
         self.Q, self.R, self.P = Q, R, P
+        if self.solver == COMPILED:
+            self._build_compiled()
+            self._built_for = np.array(K, dtype=float, copy=True)
+            return
+        import casadi as ca
+
         w = ca.SX.sym("a", 3 * N)
         prm = ca.SX.sym("p", self._param.size)
         x = prm[0:6]
@@ -391,6 +625,32 @@ class MpcEnforcer:
         stage_rows_fast(np.zeros((N, 3)), np.broadcast_to(feet, (N, 2, 3)).copy(), 1.0, 0.5, 0.0,
                         np.empty((N, N_ROWS, 3)), np.empty((N, N_ROWS)))
         grf_fast(np.zeros(6), feet, np.zeros(3), 1.0, np.empty((2, 3)))
+        self._compile_geometry()
+
+    def _compile_geometry(self) -> None:
+        feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
+        stage_geometry_fast(np.zeros(6), 0.0, self.stage_dt_s, np.array([0.25, 0.5]), np.stack([feet, feet]), feet,
+                            np.empty((self.horizon, 3)), np.empty((self.horizon, 2, 3)))
+        all_finite(np.zeros(2), np.zeros(2))
+
+    def _build_compiled(self) -> None:
+        """``gi_numba``: condensed matrices once, kernels compiled now."""
+        N = self.horizon
+        H, F0, F1, F2 = condensed_cost(self.A_d, self.B_d, self.Q, self.R, self.P, N, self.stage_dt_s)
+        self._Hi = np.ascontiguousarray(np.linalg.inv(H))
+        self._F = (np.ascontiguousarray(F0), np.ascontiguousarray(F1), np.ascontiguousarray(F2))
+        self._f = np.zeros(3 * N)
+        self._iters = np.zeros(1, dtype=np.int64)
+        self._fn = COMPILED  # marks "built"
+        self._eval = None
+        feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
+        J = np.empty((N, N_ROWS, 3))
+        d = np.empty((N, N_ROWS))
+        stage_rows_fast(np.zeros((N, 3)), np.broadcast_to(feet, (N, 2, 3)).copy(), 1.0, 0.5, 0.0, J, d)
+        grf_fast(np.zeros(6), feet, np.zeros(3), 1.0, np.empty((2, 3)))
+        gi_gradient(*self._F, np.zeros(6), np.zeros(6), np.zeros(6), self._f)
+        gi_stage_solve(self._Hi, self._f, J, d, self._w, self._iters)
+        self._compile_geometry()
 
     # ------------------------------------------------------------------ protocol
 
@@ -436,13 +696,8 @@ class MpcEnforcer:
         return self._p_pred.copy(), self._feet.copy()
 
     def _fill_stage_geometry(self, obs: Observation) -> None:
-        x_p = obs.x_p
-        np.multiply.outer(self._stage_times, x_p[3:6], out=self._p_pred)
-        self._p_pred += x_p[0:3]
-        idx = np.searchsorted(obs.schedule_times_s, self._stage_times + obs.time_s, side="right")
-        np.minimum(idx, len(obs.schedule_times_s) - 1, out=idx)
-        self._feet[:] = obs.schedule_feet[idx]
-        self._feet[0] = obs.stance_feet
+        stage_geometry_fast(obs.x_p, float(obs.time_s), self.stage_dt_s, obs.schedule_times_s, obs.schedule_feet,
+                            obs.stance_feet, self._p_pred, self._feet)
 
     def _solve(self, obs: Observation) -> Command:
         N = self.horizon
@@ -452,13 +707,15 @@ class MpcEnforcer:
         if not stage_rows_fast(self._p_pred, self._feet, float(obs.mass), float(obs.mu_s), float(obs.u_min),
                                self._J, self._d):
             return self._fallback(obs, "singular_support", 0, math.nan)
+        if self._fn is COMPILED:
+            return self._solve_compiled(obs)
         prm = self._param
         prm[0:6] = x_p
         prm[6:12] = obs.x_r
         prm[12:18] = obs.x_r_rate
         prm[18:] = self._J.reshape(-1)
         np.negative(self._d.reshape(-1), out=self._lbg)
-        if not math.isfinite(prm.sum() + self._lbg.sum()):  # CasADi would refuse it (and print every input)
+        if not all_finite(prm, self._lbg):  # CasADi would refuse it (and print every input)
             return self._fallback(obs, "non_finite_input", 0, math.nan)
         self._warm_start(t)
         try:
@@ -482,6 +739,22 @@ class MpcEnforcer:
         a = self._plan[0].copy()
         self._last_a = a
         return Command(a=a, grf=self._grf(obs, a), status="ok", iterations=max(iters, 0), solver_time_us=t_us)
+
+    def _solve_compiled(self, obs: Observation) -> Command:
+        """``gi_numba``: gradient and dual active-set solve in two compiled calls (rows already built)."""
+        f = self._f
+        gi_gradient(self._F[0], self._F[1], self._F[2], obs.x_p, obs.x_r, obs.x_r_rate, f)
+        if not all_finite(f, self._d.reshape(-1)):
+            return self._fallback(obs, "non_finite_input", 0, math.nan)
+        code = gi_stage_solve(self._Hi, f, self._J, self._d, self._w, self._iters)
+        iters = int(self._iters[0])
+        if code != GI_OK:
+            return self._fallback(obs, _GI_STATUS.get(code, f"code_{code}"), iters, math.nan)
+        self._plan = self._w.reshape(self.horizon, 3).copy()
+        self._plan_time_s = obs.time_s
+        a = self._plan[0].copy()
+        self._last_a = a
+        return Command(a=a, grf=self._grf(obs, a), status="ok", iterations=iters)
 
     def _call(self) -> None:
         """Evaluate the solver on the input arrays, results into the output arrays."""

@@ -22,6 +22,9 @@ from governors.mpc import (
     double_integrator,
     grf_fast,
     riccati_cost_to_go,
+    condensed_cost,
+    stage_geometry_fast,
+    stage_geometry_reference,
     stage_rows_fast,
     stage_rows_reference,
     weights_from_gains,
@@ -34,7 +37,7 @@ U_MIN_N = 2.0
 K = np.hstack((np.diag([0.0, 15.0, 20.0]), np.diag([5.0, 5.0, 0.0])))
 FEET_A = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])  # (FR, HL), front first
 FEET_B = np.array([[0.25, 0.1, 0.0], [-0.15, -0.1, 0.0]])  # (FL, HR) planned touchdown
-QP_SOLVERS = [s for s in ("osqp", "qpoases", "daqp", "proxqp") if s in available_solvers()]
+QP_SOLVERS = [s for s in ("osqp", "qpoases", "daqp", "proxqp", "gi_numba") if s in available_solvers()]
 
 
 def make_obs(x_p, x_r=None, x_r_rate=None, time_s=0.1, switch_s=0.25, feet=FEET_A, u_min=U_MIN_N) -> Observation:
@@ -98,7 +101,7 @@ def built():
 def test_available_solvers_include_qp_plugins_and_ipopt():
     names = available_solvers()
     assert "osqp" in names
-    assert set(names) <= {"osqp", "qpoases", "daqp", "proxqp", "highs", "ipopt"}
+    assert set(names) <= {"osqp", "qpoases", "daqp", "proxqp", "highs", "ipopt", "gi_numba"}
 
 
 def test_unknown_solver_lists_available():
@@ -178,6 +181,47 @@ def test_fast_stage_rows_and_split_match_the_numpy_reference():
     np.testing.assert_allclose(out, tip.grf_from_acceleration(p[0], feet[0], a, MASS_KG), atol=1e-12)
     feet[3, 1] = feet[3, 0]
     assert not stage_rows_fast(p, feet, MASS_KG, 0.3, 1.5, J, d)
+
+
+def test_fast_stage_geometry_matches_the_reference():
+    rng = np.random.default_rng(9)
+    for _ in range(30):
+        x_p = rng.normal(0, 0.3, 6)
+        t = rng.uniform(0.0, 0.6)
+        times = np.sort(rng.uniform(0.0, 0.8, 3))
+        sched_feet = rng.normal(0, 0.2, (3, 2, 3))
+        stance = rng.normal(0, 0.2, (2, 3))
+        p_ref, f_ref = stage_geometry_reference(x_p, t, 0.013, 12, times, sched_feet, stance)
+        p_com, feet = np.empty((12, 3)), np.empty((12, 2, 3))
+        stage_geometry_fast(x_p, t, 0.013, times, sched_feet, stance, p_com, feet)
+        np.testing.assert_allclose(p_com, p_ref, atol=1e-15)
+        np.testing.assert_array_equal(feet, f_ref)
+
+
+def test_condensed_cost_is_the_batch_least_squares_cost():
+    mpc = MpcEnforcer(horizon=6, stage_dt_s=0.02)
+    obs = make_obs([0.01, 0.02, 0.49, 0.15, -0.1, 0.05])
+    mpc.reset(obs)
+    H, F0, F1, F2 = condensed_cost(mpc.A_d, mpc.B_d, mpc.Q, mpc.R, mpc.P, 6, 0.02)
+    f = F0 @ obs.x_p - F1 @ obs.x_r - F2 @ obs.x_r_rate
+    np.testing.assert_allclose(np.linalg.solve(H, -f).reshape(6, 3), batch_lq(mpc, obs), atol=1e-10)
+
+
+def test_compiled_mpc_matches_daqp_on_constrained_states(built):
+    gi, ref = built["gi_numba"], built["daqp"] if "daqp" in built else built["osqp"]
+    rng = np.random.default_rng(12)
+    n_active = 0
+    for i in range(60):
+        x_p = np.array([0.0, 0.0, 0.5, 0.2, 0.0, 0.0]) + rng.normal(0, [0.02, 0.06, 0.02, 0.3, 0.4, 0.3])
+        obs = make_obs(x_p, time_s=0.2 + 0.002 * i)
+        gi.reset(obs)
+        ref.reset(obs)
+        a, b = gi.command(obs), ref.command(obs)
+        assert a.fallback == b.fallback
+        if not a.fallback:
+            np.testing.assert_allclose(gi._plan, ref._plan, atol=1e-7)
+            n_active += a.iterations > 0
+    assert n_active > 20
 
 
 def test_stage_geometry_follows_the_schedule_and_constant_velocity():
