@@ -25,6 +25,9 @@ Backends (``solver=``):
   the distribution rows (or of ``P`` when soft) updated per call.
 * ``"daqp_direct"``, ``"quadprog_direct"``: direct calls of those dual
   active-set solvers (dense; no per-call wrapper work).
+* ``"gi_numba"``: the same hard-row problem in its 3 net-force variables, solved
+  by a compiled Goldfarb-Idnani dual active set (rows, solve and force split in
+  one numba call; see ``_gi_kernel``).
 * any solver of :mod:`qpsolvers` by its qpsolvers name (``"daqp"``,
   ``"quadprog"``, ``"clarabel"``, ...) or as ``"qpsolvers:<name>"`` (the only
   way to reach qpsolvers' OSQP: ``"qpsolvers:osqp"``).
@@ -42,7 +45,7 @@ import math
 import numpy as np
 
 from plant import validation as check
-from plant.exceptions import InputError, UnknownNameError
+from plant.exceptions import InputError, SolverError, UnknownNameError
 from plant.params import GRAVITY_MPS2
 
 from .base import Command, Observation
@@ -55,7 +58,6 @@ BIG_BOUND = 1e30  # "infinity" for daqp bounds (its DAQP_INF)
 INACCURATE_TOL_N = 1e-5
 """Largest constraint violation [N] with which an OSQP "solved inaccurate" answer is still used."""
 
-_DIRECT = ("osqp", "daqp_direct", "quadprog_direct", "gi_numba")
 _QPSOLVERS_PREFIX = "qpsolvers:"
 
 
@@ -190,12 +192,9 @@ class _OsqpBackend(_Backend):
         self.q = np.zeros(N_VAR)
         self.A = np.zeros((self.n_rows, N_VAR), order="F")  # column-major: ravel('F') is the CSC data
         self.P = self.base_hessian()
-        self.iu = np.triu_indices(N_VAR)
-        # CSC order of an upper triangle stored column by column: (row <= col), col-major
-        cols, rows = np.meshgrid(np.arange(N_VAR), np.arange(N_VAR))
-        mask = rows <= cols
-        self.p_rows = rows.T[mask.T]
-        self.p_cols = cols.T[mask.T]
+        # upper triangle of P in CSC order (column by column, rows 0..col): the order of OSQP's Px
+        self.p_rows = np.array([i for j in range(N_VAR) for i in range(j + 1)])
+        self.p_cols = np.array([j for j in range(N_VAR) for i in range(j + 1)])
 
     def _p_data(self, P: np.ndarray) -> np.ndarray:
         return P[self.p_rows, self.p_cols]
@@ -227,9 +226,9 @@ class _OsqpBackend(_Backend):
         n_p = len(self.p_rows)
         indptr = np.concatenate(([0], np.cumsum(np.arange(1, N_VAR + 1))))
         P_csc = sp.csc_matrix((self._p_data(P), self.p_rows.copy(), indptr), shape=(N_VAR, N_VAR))
-        assert_len = P_csc.nnz == n_p and A_csc.nnz == n_a  # explicit zeros kept
-        if not assert_len:  # pragma: no cover - scipy never drops explicit zeros given as data
-            raise RuntimeError("sparsity pattern lost explicit zeros")
+        if P_csc.nnz != n_p or A_csc.nnz != n_a:  # pragma: no cover - scipy keeps explicit zeros given as data
+            raise SolverError(f"OSQP set-up: the fixed sparsity pattern lost explicit zeros "
+                              f"(P {P_csc.nnz}/{n_p}, A {A_csc.nnz}/{n_a} entries)")
         self.solver = osqp.OSQP()
         self.solver.setup(P_csc, self.q, A_csc, l, u, **self.settings)
         # the compiled solver object the public wrapper drives; calling it directly skips the
