@@ -15,9 +15,9 @@ Problem (condensed: the decision variables are the inputs ``a_0..a_{N-1}``, 3N):
 * ``r_k = x_r + k dt x_r_rate``: the target reference over the horizon.
 * Weights derived from ``K`` (per axis, ``R = rho``): ``Q_p = rho K_p^2``, ``Q_v = rho max(K_d^2 - 2 K_p, 0)``,
   multiplied by ``dt`` (stage sums approximate the continuous cost). For a continuous double
-  integrator this ``(Q, R)`` is the LQ cost whose optimal gain is ``K_p`` and
-  ``sqrt(K_d^2)`` where ``K_d^2 >= 2 K_p`` (x axis of the authors' gains: exactly their PD) and
-  ``sqrt(2 K_p)`` otherwise (y: 5.48 for their 5; z: 6.32 for their 0, i.e. the MPC adds
+  integrator this ``(Q, R)`` is the LQ cost whose optimal gains are ``K_p`` and
+  ``sqrt(Q_v / rho + 2 K_p)``: the authors' ``K_d`` where ``K_d^2 >= 2 K_p`` (x axis: exactly their
+  PD), ``sqrt(2 K_p)`` otherwise (y: 5.48 for their 5; z: 6.32 for their 0, i.e. the MPC adds
   vertical damping the PD does not have; no quadratic cost reproduces an undamped PD).
 * ``P``: the fixed point of the Riccati recursion for ``(A_d, B_d, Q, R)`` (the infinite-horizon
   cost-to-go), so that without active constraints the MPC is the infinite-horizon discrete LQR
@@ -26,12 +26,14 @@ Problem (condensed: the decision variables are the inputs ``a_0..a_{N-1}``, 3N):
   (``obs.schedule_times_s``, ``schedule_feet``) gives at ``t + k dt``, and its rows are linearised
   at the constant-velocity prediction ``p + k dt v`` of the CoM (stage 0 at the plant: exact).
 
-The solver (``solver=`` a CasADi ``qpsol`` plugin, or ``"ipopt"`` through ``nlpsol``) is
-built once (at the first ``reset``, and again only if ``K`` changes); per call only the
-parameter vector (``x_p``, the reference, the stage rows) and the bounds are updated, the previous
-plan (shifted to the current time) is the primal/dual warm start, and the solver is called with
-positional arguments. With ``resolve_every = k`` the plan is re-solved every ``k`` calls and, in
-between, the input of the stage the current time falls in is applied (status ``"held"``).
+The solver (``solver=`` a CasADi ``qpsol`` plugin, ``"ipopt"`` through ``nlpsol``, or
+``"gi_numba"``: the condensed QP by a compiled dual active-set method, no CasADi) is built once
+(at the first ``reset``, and again only if ``K`` changes); per call only the parameter vector
+(``x_p``, the reference, the stage rows) and the bounds are written into preallocated arrays, the
+previous plan (shifted to the current time) is the primal/dual warm start, and CasADi evaluates
+through ``Function.buffer()`` on those arrays (``call_mode="positional"``: the positional call).
+With ``resolve_every = k`` the plan is re-solved every ``k`` calls and, in between, the input of the
+stage the current time falls in is applied (status ``"held"``).
 
 A solver failure never raises: the command falls back to the previous plan's input for the
 current time while it lasts, else the last good acceleration, else the PD ``K (x_r - x_p)``,
@@ -483,7 +485,8 @@ class MpcEnforcer:
     stage_dt_s : float
         Stage period [s] (> 0). Default 0.01 s (horizon 0.1 s).
     solver : str
-        One of :func:`available_solvers` (CasADi plugin name). Default ``"osqp"``.
+        One of :func:`available_solvers`: a CasADi plugin name, or ``"gi_numba"`` (compiled dual
+        active set, no CasADi; ``solver_options`` and ``call_mode`` then do not apply). Default ``"osqp"``.
     resolve_every : int
         Re-solve every this many calls and hold the plan in between (>= 1). Default 1.
     input_weight : float
