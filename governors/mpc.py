@@ -225,6 +225,8 @@ def stage_geometry_reference(x_p: np.ndarray, time_s: float, stage_dt_s: float, 
     """
     tau = stage_dt_s * np.arange(horizon)
     p_com = x_p[0:3] + np.multiply.outer(tau, x_p[3:6])
+    if len(schedule_times_s) == 0:  # no schedule: the current stance feet throughout
+        return p_com, np.repeat(np.asarray(stance_feet, dtype=float)[None], horizon, axis=0)
     idx = np.minimum(np.searchsorted(schedule_times_s, time_s + tau, side="right"), len(schedule_times_s) - 1)
     feet = np.array(schedule_feet[idx], dtype=float)
     feet[0] = stance_feet
@@ -245,7 +247,7 @@ def _stage_geometry_kernel(x_p, time_s, stage_dt_s, schedule_times_s, schedule_f
             j += 1
         for f in range(2):
             for i in range(3):
-                feet[k, f, i] = stance_feet[f, i] if k == 0 else schedule_feet[j, f, i]
+                feet[k, f, i] = stance_feet[f, i] if k == 0 or n_phase == 0 else schedule_feet[j, f, i]
 
 
 def _all_finite_kernel(a, b):  # pragma: no cover - compiled
@@ -663,6 +665,12 @@ class MpcEnforcer:
         check.positive("Observation.mu_s", obs.mu_s)
         check.non_negative("Observation.u_min", obs.u_min, "N")
         K = check.array("Observation.K", obs.K, (3, 6))
+        check.array("Observation.x_p", obs.x_p, (6,))
+        check.array("Observation.stance_feet", obs.stance_feet, (2, 3))
+        n_phase = np.shape(obs.schedule_times_s)[0] if np.ndim(obs.schedule_times_s) == 1 else -1
+        if n_phase < 0:
+            raise InputError("Observation.schedule_times_s", obs.schedule_times_s, "a 1-D array of phase end times [s]")
+        check.array("Observation.schedule_feet", obs.schedule_feet, (n_phase, 2, 3))  # the kernel reads it unchecked
         if self._built_for is None or not np.array_equal(K, self._built_for):
             self._build(K)
         self._reset_run()

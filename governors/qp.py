@@ -752,6 +752,10 @@ class QpEnforcer:
         mu_s = check.positive("Observation.mu_s", obs.mu_s)
         u_min = check.non_negative("Observation.u_min", obs.u_min, "N")
         check.positive("Observation.mass", obs.mass, "kg")
+        check.array("Observation.x_p", obs.x_p, (6,))  # shapes once per run: the compiled path reads unchecked
+        check.array("Observation.x_r", obs.x_r, (6,))
+        check.array("Observation.K", obs.K, (3, 6))
+        check.array("Observation.stance_feet", obs.stance_feet, (2, 3))
         D = np.zeros((N_DIST, N_VAR))
         if not distribution_rows(obs.x_p[0:3], obs.stance_feet, D):
             D[0, 0], D[0, 3] = 1.0, -1.0  # placeholder values; the pattern is what setup needs

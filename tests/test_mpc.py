@@ -408,3 +408,25 @@ def test_non_finite_input_falls_back_and_leaves_the_solver_usable(built, solver,
     assert not after.fallback
     np.testing.assert_allclose(after.a, before.a, atol=1e-5)
     assert "Ill-posed" not in capfd.readouterr().out
+
+
+def test_reset_rejects_a_schedule_that_does_not_match_its_feet():
+    obs = make_obs([0.0, 0.0, 0.5, 0.2, 0.0, 0.0])
+    bad = Observation(**{**{f: getattr(obs, f) for f in obs.__slots__}, "schedule_feet": obs.schedule_feet[:1]})
+    with pytest.raises(InputError) as err:
+        MpcEnforcer().reset(bad)
+    assert "schedule_feet" in str(err.value)
+
+
+def test_empty_schedule_uses_the_current_stance_feet():
+    obs = make_obs([0.0, 0.0, 0.5, 0.2, 0.0, 0.0])
+    empty = Observation(**{**{f: getattr(obs, f) for f in obs.__slots__},
+                           "schedule_times_s": np.zeros(0), "schedule_feet": np.zeros((0, 2, 3))})
+    mpc = MpcEnforcer()
+    mpc.reset(empty)
+    _, feet = mpc.stage_geometry(empty)
+    assert (feet == FEET_A).all()
+    _, feet_ref = stage_geometry_reference(empty.x_p, empty.time_s, 0.01, 10, empty.schedule_times_s,
+                                           empty.schedule_feet, empty.stance_feet)
+    np.testing.assert_array_equal(feet, feet_ref)
+    assert not mpc.command(empty).fallback

@@ -369,3 +369,11 @@ def test_non_finite_input_falls_back_and_leaves_the_solver_usable(solver):
     assert bad.fallback and bad.status.startswith("non_finite_input")
     assert not after.fallback
     np.testing.assert_allclose(after.a, before.a, atol=1e-6)
+
+
+def test_reset_checks_observation_shapes():
+    obs = make_obs([0.0, 0.0, 0.5, 0.0, 0.0, 0.0])
+    bad = Observation(**{**{f: getattr(obs, f) for f in obs.__slots__}, "stance_feet": np.zeros((3, 3))})
+    with pytest.raises(InputError) as err:
+        QpEnforcer(solver="gi_numba").reset(bad)
+    assert "stance_feet" in str(err.value)
