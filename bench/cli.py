@@ -77,15 +77,43 @@ class EnforcerSpec:
         return governors.make(self.name, **self.options)
 
 
+DEFAULT_COMPARISON = (
+    "none",
+    "erg",
+    "erg_recover",
+    "qp",
+    "qp:daqp_direct",
+    "qp:gi_numba",
+    "mpc",
+    "mpc:qpoases",
+    "mpc:gi_numba",
+)
+"""What ``compare`` and ``time`` run without ``--enforcers``: every enforcer with its default backend, plus
+the fastest backends of the QP and the MPC, so that optimization is compared at its best too."""
+
+
+def default_enforcers() -> list[str]:
+    """:data:`DEFAULT_COMPARISON` filtered to what this machine can build, then any other available enforcer."""
+    import governors
+
+    available = governors.available()
+    items = []
+    for item in DEFAULT_COMPARISON:
+        name, _, solver = item.partition(":")
+        if name in available and (not solver or solver in governors.solvers(name)):
+            items.append(item)
+    return items + [name for name in available if name not in items]
+
+
 def parse_enforcers(text: str | None, option_args: Sequence[str] = ()) -> list[EnforcerSpec]:
-    """Parse ``"none,erg,qp:daqp"`` (None: every available enforcer) and ``--option name.key=value``.
+    """Parse ``"none,erg,qp:daqp"`` (None: :func:`default_enforcers`) and ``--option name.key=value``.
 
     Every spec is built once here, so an unknown name, solver or option fails before anything runs.
     """
     import governors
 
     if text is None:
-        items = governors.available()
+        items = default_enforcers()
     else:
         items = [item.strip() for item in text.split(",") if item.strip()]
         if not items:
@@ -440,7 +468,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scenario override, dotted key (repeatable)")
         p.add_argument("--option", action="append", default=[], metavar="ENFORCER.KEY=VALUE", help="enforcer option (repeatable)")
         if enforcers:
-            p.add_argument("--enforcers", default=None, help="comma-separated enforcers, NAME or NAME:SOLVER (default: every available one)")
+            p.add_argument("--enforcers", default=None, help="comma-separated enforcers, NAME or NAME:SOLVER (default: every available enforcer plus the fastest qp and mpc backends, see DEFAULT_COMPARISON)")
 
     def replay_opts(p):
         p.add_argument("--repetitions", type=int, default=_replay.DEFAULT_REPETITIONS, help="replay passes over the sequence (default %(default)s)")

@@ -412,7 +412,36 @@ KNOWN_LIMITATIONS = (
     "ground, four-foot phases).",
     "The plant is the paper's HROM (massless legs, compliant ground, Stribeck friction); "
     "results say nothing about a real robot.",
+    "The plant's friction sign is regularised (`tanh(v / v_eps)`, `v_eps` = 0.012 m/s, the smallest width "
+    "explicit RK4 keeps stable at the 1e-4 s step, docs/plant.md). Two consequences: a stance foot under any "
+    "tangential load creeps at a few mm/s, so `slip` is never zero; and the plant's tangential force saturates "
+    "near `mu_c u_z` (10 % below `mu_s u_z`), so an excess friction demand shows up as slip, not as a "
+    "friction ratio above `mu_s`.",
+    "Almost all actual-violation steps are the `u_z >= u_min` row in the first milliseconds after a "
+    "touchdown, while the new stance foot's normal force builds up; they occur alike for every enforcer and "
+    "are not friction-pyramid violations. Compare `slip` for the friction side.",
 )
+
+
+def _binding_note(summary: pd.DataFrame) -> list[str]:
+    """One paragraph saying whether the model constraint bound at all (read off the ``none`` run)."""
+    rows = summary[(summary["enforcer"] == "none") & (summary["status"] == "ok")]
+    if rows.empty or "model_violation_steps" not in rows.columns:
+        return []
+    steps = int(rows["model_violation_steps"].iloc[0])
+    if steps == 0:
+        return [
+            "**The constraint never binds here.** Without enforcement (`none`) the target reference never "
+            "violates the TIP model constraint, so no enforcer has anything to enforce: their runs coincide up "
+            "to solver tolerance, and only their cost differs. A lower friction coefficient (the `slippery` "
+            "scenario, or `grfbench sweep --grid mu_s=...`) makes it bind.",
+            "",
+        ]
+    return [
+        f"Without enforcement (`none`) the target violates the TIP model constraint on {steps} control steps "
+        f"(largest violation {_fmt(float(rows['model_violation_max_N'].iloc[0]))} N): the enforcers have work to do.",
+        "",
+    ]
 
 
 def build_markdown(
@@ -444,13 +473,14 @@ def build_markdown(
         out += [
             "One closed-loop run per enforcer on the same scenario. Model violation: control steps where the "
             "TIP model constraint at the applied command is negative (`min h_w < 0`); actual violation: steps "
-            "where a stance foot's plant GRF leaves the friction pyramid. In-loop times are per enforcer call "
+            "where a stance foot's plant GRF leaves the friction pyramid or carries less than `u_min`. In-loop times are per enforcer call "
             "inside each enforcer's own closed loop (see the fair timing below for the like-for-like figures). "
             "All columns are in `summary.csv`.",
             "",
         ]
         shown = summary[[c for c in SUMMARY_HEADERS if c in summary.columns]]
         out += [markdown_table(shown, SUMMARY_HEADERS), ""]
+        out += _binding_note(summary)
         failed = summary[summary["status"] != "ok"]
         if len(failed):
             out += ["Failed runs (recorded, the others went on):", ""]

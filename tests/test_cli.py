@@ -208,13 +208,16 @@ def test_compare_writes_every_output(compared):
     assert [c[0] for c in calls] == ["none", "erg", "qp"]
 
 
-def test_compare_defaults_to_every_available_enforcer(fake, tmp_path):
+def test_compare_defaults_to_every_available_enforcer_and_the_fastest_backends(fake, tmp_path):
     import governors
 
     out = tmp_path / "all"
     assert cli.main(["compare", "--scenario", "fake", "--out", str(out), "--no-timing", "--no-figures"]) == 0
     summary = results.ResultsTable.load(out / "summary.csv").to_frame()
-    assert summary["enforcer"].tolist() == governors.available()
+    labels = summary["enforcer"].tolist()
+    assert labels == cli.default_enforcers()
+    assert set(governors.available()) <= set(labels)
+    assert "qp:gi_numba" in labels and "mpc:gi_numba" in labels
     assert not (out / "timing.csv").exists()
 
 

@@ -1,0 +1,68 @@
+"""The comparison itself: on the slippery scenario the constraint binds and the enforcers enforce it.
+
+These are the closed-loop claims the reports rest on, checked on the first 8 trot steps of `slippery`
+(the paper's run at mu_s = 0.05) so that the default test run stays short. The full-length figures are in
+`reports/slippery/`.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+import bench
+from bench.report import _binding_note
+
+SOLVER_TOLERANCE_N = 1e-4
+SHORT = {"run.n_steps": 8}
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    return bench.run("slippery", "none", **SHORT)
+
+
+def test_slippery_target_violates_the_model_constraint(baseline):
+    s = baseline.summary
+    assert not s["fell"]
+    assert s["model_violation_steps"] > 100
+    assert s["model_violation_max_N"] > 0.5
+
+
+def test_paper_target_never_violates_the_model_constraint():
+    # The finding the paper report states: with the paper's mu_s = 0.2 the constraint never binds.
+    s = bench.run("paper", "none", **SHORT).summary
+    assert s["model_violation_steps"] == 0
+
+
+@pytest.mark.parametrize(
+    "enforcer, options",
+    [("erg_recover", {}), ("qp", {}), ("qp", {"solver": "gi_numba"}), ("mpc", {}), ("mpc", {"solver": "gi_numba"})],
+    ids=["erg_recover", "qp-osqp", "qp-gi_numba", "mpc-osqp", "mpc-gi_numba"],
+)
+def test_enforcers_keep_the_applied_model_constraint(enforcer, options, baseline):
+    s = bench.run("slippery", enforcer, enforcer_options=options, **SHORT).summary
+    assert not s["fell"]
+    assert s["fallbacks"] == 0
+    assert s["model_violation_steps"] == 0, s
+    assert s["model_violation_max_N"] <= SOLVER_TOLERANCE_N
+    # The friction side of the plant: enforcing the model constraint does not increase slip.
+    assert s["slip_distance_m"] <= baseline.summary["slip_distance_m"] * 1.05
+
+
+def test_literal_erg_chatters_at_the_boundary_but_cuts_the_violation(baseline):
+    s = bench.run("slippery", "erg", **SHORT).summary
+    assert not s["fell"]
+    # Algorithm 1 cannot restore feasibility after a stance switch (docs/erg.md): some steps stay infeasible,
+    # but its violation is two orders of magnitude below the unenforced one.
+    assert 0 < s["model_violation_steps"] < baseline.summary["model_violation_steps"]
+    assert s["model_violation_max_N"] < 0.05 * baseline.summary["model_violation_max_N"]
+
+
+def test_report_states_whether_the_constraint_binds(baseline):
+    import pandas as pd
+
+    row = {"enforcer": "none", "status": "ok", "model_violation_steps": 0, "model_violation_max_N": 0.0}
+    assert "never binds" in "".join(_binding_note(pd.DataFrame([row])))
+    row.update(model_violation_steps=12, model_violation_max_N=0.5)
+    assert "12 control steps" in "".join(_binding_note(pd.DataFrame([row])))
+    assert _binding_note(pd.DataFrame([{**row, "enforcer": "erg"}])) == []
