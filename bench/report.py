@@ -347,18 +347,25 @@ def figure_compute_times(replay_samples: pd.DataFrame | None, logs: Mapping[str,
 #: Sweep metrics plotted against the swept parameter (column -> axis label).
 SWEEP_METRICS: dict[str, str] = {
     "model_violation_steps": "model violation steps (min h_w < 0)",
+    "model_violation_max_N": "model violation max [N]",
     "actual_violation_max_N": "actual violation max [N]",
     "actual_violation_steps": "actual violation steps",
+    "slip_distance_m": "stance-foot slip distance [m]",
     "fell": "fell (1 = yes)",
     "speed_rmse_mps": "speed RMSE [m/s]",
 }
+"""Per-case metrics of a sweep, in the order of the report's tables and the sweep figure's panels."""
 
 
 def figure_sweep(sweep: pd.DataFrame, parameter: str, title: str):
     """Violation / fall / speed error against the swept ``parameter``, one line per enforcer."""
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(SWEEP_METRICS), figsize=(3.6 * len(SWEEP_METRICS), 3.4), squeeze=False)
-    for ax, (metric, label) in zip(axes[0], SWEEP_METRICS.items()):
+    ncols = 4
+    nrows = -(-len(SWEEP_METRICS) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols, 3.2 * nrows), squeeze=False)
+    for ax in axes.ravel()[len(SWEEP_METRICS):]:
+        ax.set_visible(False)
+    for ax, (metric, label) in zip(axes.ravel(), SWEEP_METRICS.items()):
         for name, group in sweep.groupby("enforcer", sort=False):
             g = group.sort_values(parameter)
             y = pd.to_numeric(g[metric].astype("object").where(g[metric].notna(), np.nan), errors="coerce").astype(float)
@@ -489,12 +496,8 @@ def build_markdown(
         out += [f"{len(sweep)} cases: every enforcer at every value of `{sweep_parameter}`. All columns are in `{SWEEP_CSV}`.", ""]
     if sweep is not None:
         out += ["## Sweep", ""]
-        for metric, label in (
-            ("model_violation_steps", "Model violation steps"),
-            ("actual_violation_max_N", "Actual violation max [N]"),
-            ("fell", "Fell"),
-            ("speed_rmse_mps", "Speed RMSE [m/s]"),
-        ):
+        for metric, label in SWEEP_METRICS.items():
+            label = label[0].upper() + label[1:]
             pivot = sweep.pivot_table(index=sweep_parameter, columns="enforcer", values=metric, aggfunc="first", dropna=False)
             pivot = pivot[[e for e in dict.fromkeys(sweep["enforcer"]) if e in pivot.columns]].reset_index()
             out += [f"### {label}", "", markdown_table(pivot), ""]
