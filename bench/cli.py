@@ -151,6 +151,11 @@ def parse_enforcers(text: str | None, option_args: Sequence[str] = ()) -> list[E
     return specs
 
 
+def _reference(specs: Sequence[EnforcerSpec]) -> str:
+    """The label timing ratios refer to: :data:`REFERENCE` when it is run, else the first enforcer."""
+    return REFERENCE if any(s.label == REFERENCE for s in specs) else specs[0].label
+
+
 def _progress_enabled(args) -> bool:
     return not args.quiet and sys.stderr.isatty()
 
@@ -248,7 +253,7 @@ def run_comparison(
     out_dir = check_writable_dir(out)
     if runner is None:
         runner = _harness()[2]
-    reference = REFERENCE if any(s.label == REFERENCE for s in specs) else specs[0].label
+    reference = _reference(specs)
     table = ResultsTable()
     logs = {}
     observations = None
@@ -256,13 +261,14 @@ def run_comparison(
         if keep_logs:
             (stage / "logs").mkdir()
         for spec in _bar(specs, progress, "closed-loop runs"):
+            replayed_run = timing and spec.label == reference  # its observations are replayed
             try:
-                result = runner(scenario, spec.make(), record_observations=timing and spec.label == reference)
+                result = runner(scenario, spec.make(), record_observations=replayed_run)
                 table.update(spec.label, result.summary, wall_time_s=getattr(result, "wall_time_s", float("nan")))
                 if keep_logs:
                     write_log(result.log, stage / "logs" / f"{spec.label}.parquet")
                 logs[spec.label] = result.log
-                if timing and spec.label == reference:
+                if replayed_run:
                     observations = result.observations
             except Exception as exc:  # recorded in the summary; the others go on
                 table.update(spec.label, None, status="failed", error=f"{type(exc).__name__}: {exc}")
@@ -331,14 +337,15 @@ def _bar(items, enabled: bool, desc: str):
     return tqdm(items, desc=desc, unit="run", leave=False)
 
 
-def cmd_run(args) -> int:
+def _comparison_from_args(args, *, enforcers_arg: str | None, timing: bool) -> int:
+    """:func:`run_comparison` with the arguments ``run`` and ``compare`` share; they differ in the enforcers and timing flags."""
     return run_comparison(
         scenario_arg=args.scenario,
         sets=args.set,
-        enforcers_arg=args.enforcer,
+        enforcers_arg=enforcers_arg,
         option_args=args.option,
         out=args.out,
-        timing=args.timing,
+        timing=timing,
         repetitions=args.repetitions,
         max_observations=args.observations,
         block_size=args.block_size,
@@ -347,24 +354,14 @@ def cmd_run(args) -> int:
         figures=not args.no_figures,
         keep_logs=not args.no_logs,
     )
+
+
+def cmd_run(args) -> int:
+    return _comparison_from_args(args, enforcers_arg=args.enforcer, timing=args.timing)
 
 
 def cmd_compare(args) -> int:
-    return run_comparison(
-        scenario_arg=args.scenario,
-        sets=args.set,
-        enforcers_arg=args.enforcers,
-        option_args=args.option,
-        out=args.out,
-        timing=not args.no_timing,
-        repetitions=args.repetitions,
-        max_observations=args.observations,
-        block_size=args.block_size,
-        progress=_progress_enabled(args),
-        command=args.command_line,
-        figures=not args.no_figures,
-        keep_logs=not args.no_logs,
-    )
+    return _comparison_from_args(args, enforcers_arg=args.enforcers, timing=not args.no_timing)
 
 
 def cmd_time(args) -> int:
@@ -375,7 +372,7 @@ def cmd_time(args) -> int:
     scenario, overrides = _load_scenario(args.scenario, args.set)
     specs = parse_enforcers(args.enforcers, args.option)
     out_dir = check_writable_dir(args.out) if args.out else None
-    reference = REFERENCE if any(s.label == REFERENCE for s in specs) else specs[0].label
+    reference = _reference(specs)
     record_with = args.record_with or reference
     record_spec = next((s for s in specs if s.label == record_with), None)
     if record_spec is None:
