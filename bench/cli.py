@@ -472,21 +472,24 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--observations", type=int, default=_replay.DEFAULT_MAX_OBSERVATIONS, help="cap on the replayed sequence, evenly subsampled (default %(default)s)")
         p.add_argument("--block-size", type=int, default=_replay.DEFAULT_BLOCK_SIZE, help="observations per interleaving block (default %(default)s)")
 
+    def output_opts(p, *, logs: bool = True):
+        if logs:
+            p.add_argument("--no-logs", action="store_true", help="do not keep logs/*.parquet (~25 MB per enforcer on the paper scenario); `grfbench report` then cannot redraw the log figures")
+        p.add_argument("--no-figures", action="store_true", help="skip the figures (draw them later with `grfbench report DIR`)")
+
     p = sub.add_parser("run", help="one closed-loop run of one enforcer")
     common(p, enforcers=False)
     p.add_argument("--enforcer", required=True, help="NAME or NAME:SOLVER")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--timing", action="store_true", help="also replay-time the enforcer")
-    p.add_argument("--no-logs", action="store_true", help="do not keep logs/*.parquet (~25 MB per enforcer on the paper scenario); `grfbench report` then cannot redraw the log figures")
-    p.add_argument("--no-figures", action="store_true", help="skip the figures (draw them later with `grfbench report DIR`)")
+    output_opts(p)
     replay_opts(p)
 
     p = sub.add_parser("compare", help="every enforcer on one scenario, fair replay timing, report")
     common(p)
     p.add_argument("--out", required=True, help="output directory (replaced atomically)")
     p.add_argument("--no-timing", action="store_true", help="skip the replay timing")
-    p.add_argument("--no-logs", action="store_true", help="do not keep logs/*.parquet (~25 MB per enforcer on the paper scenario); `grfbench report` then cannot redraw the log figures")
-    p.add_argument("--no-figures", action="store_true", help="skip the figures (draw them later with `grfbench report DIR`)")
+    output_opts(p)
     replay_opts(p)
 
     p = sub.add_parser("time", help="fair replay timing only")
@@ -502,7 +505,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grid", action="append", required=True, metavar="KEY=START:STOP:STEP", help="swept parameter, or KEY=V1,V2,...")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default %(default)s)")
     p.add_argument("--out", required=True, help="output directory (finished cases are kept and skipped on rerun)")
-    p.add_argument("--no-figures", action="store_true", help="skip the figures (draw them later with `grfbench report DIR`)")
+    output_opts(p, logs=False)
 
     p = sub.add_parser("report", help="regenerate report.md, figures and summary.tex of a result directory")
     p.add_argument("dir", help="a directory written by compare, run or sweep")
