@@ -95,9 +95,7 @@ def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, bo
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
     grf = np.empty((4, 3))
-    pf.foot_positions(x, body, pos)
-    pf.foot_velocities(x, body, vel)
-    pf.ground_forces(x, body, ground, grf)
+    pf.foot_states(x, body, ground, pos, vel, grf)
     logf[row, L_T] = t
     for k in range(3):
         logf[row, L_P + k] = x[33 + k]

@@ -172,35 +172,39 @@ def _contact(pos: np.ndarray, vel: np.ndarray, ground: np.ndarray, forces: np.nd
 
 
 @njit(cache=True)
-def foot_positions(x: np.ndarray, body: np.ndarray, out: np.ndarray) -> None:
-    """Foot positions, world frame, into ``out`` (4, 3) (ref. :func:`plant.kinematics.foot_positions`)."""
+def _foot_kinematics(x: np.ndarray, body: np.ndarray, pos: np.ndarray, vel: np.ndarray) -> None:
+    """Foot positions and velocities, world frame, into ``pos`` and ``vel`` (4, 3), in one pass."""
     lever = np.empty((4, 3))
     lever_rate = np.empty((4, 3))
-    vel = np.empty((4, 3))
     _feet_body(x, body, lever, lever_rate)
-    _feet_world(x, lever, lever_rate, out, vel)
+    _feet_world(x, lever, lever_rate, pos, vel)
+
+
+@njit(cache=True)
+def foot_positions(x: np.ndarray, body: np.ndarray, out: np.ndarray) -> None:
+    """Foot positions, world frame, into ``out`` (4, 3) (ref. :func:`plant.kinematics.foot_positions`)."""
+    _foot_kinematics(x, body, out, np.empty((4, 3)))
 
 
 @njit(cache=True)
 def foot_velocities(x: np.ndarray, body: np.ndarray, out: np.ndarray) -> None:
     """Foot velocities, world frame, into ``out`` (4, 3) (ref. :func:`plant.kinematics.foot_velocities`)."""
-    lever = np.empty((4, 3))
-    lever_rate = np.empty((4, 3))
-    pos = np.empty((4, 3))
-    _feet_body(x, body, lever, lever_rate)
-    _feet_world(x, lever, lever_rate, pos, out)
+    _foot_kinematics(x, body, np.empty((4, 3)), out)
+
+
+@njit(cache=True)
+def foot_states(x: np.ndarray, body: np.ndarray, ground: np.ndarray, pos: np.ndarray, vel: np.ndarray,
+                forces: np.ndarray) -> None:
+    """:func:`foot_positions`, :func:`foot_velocities` and :func:`ground_forces` at once, into ``pos``,
+    ``vel`` and ``forces`` (4, 3): the leg kinematics are evaluated once instead of three times."""
+    _foot_kinematics(x, body, pos, vel)
+    _contact(pos, vel, ground, forces)
 
 
 @njit(cache=True)
 def ground_forces(x: np.ndarray, body: np.ndarray, ground: np.ndarray, out: np.ndarray) -> None:
     """Ground force per foot, world frame, into ``out`` (4, 3) (ref. :func:`plant.dynamics.ground_forces`)."""
-    lever = np.empty((4, 3))
-    lever_rate = np.empty((4, 3))
-    pos = np.empty((4, 3))
-    vel = np.empty((4, 3))
-    _feet_body(x, body, lever, lever_rate)
-    _feet_world(x, lever, lever_rate, pos, vel)
-    _contact(pos, vel, ground, out)
+    foot_states(x, body, ground, np.empty((4, 3)), np.empty((4, 3)), out)
 
 
 @njit(cache=True)
