@@ -318,8 +318,6 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     x = plant.standing_state(sc.initial_height_m, preload=sc.preload)
     cs = np.zeros(gf.N_CS)
     schedule = TrotSchedule(sc.gait.step_time_s, sc.gait.stand_time_s, sc.n_steps)
-    dt = sc.physics_dt_s
-    n_sub = sc.control_period_steps
     dt_c = sc.control_dt_s
     n_rows = int(round(schedule.end_time_s / dt_c))
     steps_per_phase = int(round(sc.gait.step_time_s / dt_c))
