@@ -175,7 +175,6 @@ class ResultsTable:
         frame = _coerce(frame[list(table.columns)], table.dtypes)
         for record in frame.to_dict("records"):
             row = {name: _plain(record[name]) for name in table.columns}
-            row["error"] = "" if row["error"] is None else row["error"]
             table._rows[table._key(row)] = row
         return table
 
@@ -207,10 +206,6 @@ def _plain(value: Any) -> Any:
     if isinstance(value, float) and math.isnan(value):
         return None
     return value
-
-
-def _sort_key(key: tuple) -> tuple:
-    return tuple((0, v) if isinstance(v, (int, float)) else (1, str(v)) for v in key)
 
 
 def _coerce(frame: pd.DataFrame, dtypes: Mapping[str, str]) -> pd.DataFrame:
