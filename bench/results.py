@@ -226,20 +226,28 @@ def _coerce(frame: pd.DataFrame, dtypes: Mapping[str, str]) -> pd.DataFrame:
 
 
 # ---------------------------------------------------------------- atomic writes
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same directory and :func:`os.replace`."""
+@contextlib.contextmanager
+def _temporary_beside(path: str | os.PathLike) -> Iterator[str]:
+    """Yield a fresh temporary file name in ``path``'s directory; :func:`os.replace` it onto ``path`` when the
+    body returns, remove it when anything raises (so ``path`` keeps its previous content)."""
     target = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
+        yield tmp
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` via a temporary file in the same directory and :func:`os.replace`."""
+    with _temporary_beside(path) as tmp, open(tmp, "wb") as handle:
+        handle.write(data)
+        handle.flush()
+        os.fsync(handle.fileno())
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
@@ -315,6 +323,15 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
+    replace_subdirectory(staging, target)
+
+
+def replace_subdirectory(staging: Path, target: Path) -> None:
+    """Swap the finished directory ``staging`` in for ``target`` (both in the same parent).
+
+    An existing ``target`` is first renamed aside (to a fresh hidden name), then ``staging`` renamed to
+    ``target``, then the old one deleted.
+    """
     old = None
     if target.exists():
         old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
@@ -325,32 +342,12 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
         shutil.rmtree(old, ignore_errors=True)
 
 
-def replace_subdirectory(staging: Path, target: Path) -> None:
-    """Swap the finished directory ``staging`` in for ``target`` (both in the same parent)."""
-    old = None
-    if target.exists():
-        old = target.with_name(f".{target.name}.old-{os.getpid()}")
-        shutil.rmtree(old, ignore_errors=True)
-        os.replace(target, old)
-    os.replace(staging, target)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
 # ------------------------------------------------------------------------- logs
 def write_log(log: pd.DataFrame, path: str | os.PathLike) -> None:
     """Check ``log`` against :mod:`bench.schema` and write it as parquet, atomically."""
     check_log(log)
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    try:
+    with _temporary_beside(path) as tmp:
         log.to_parquet(tmp, index=False)
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
 
 
 def read_log(path: str | os.PathLike) -> pd.DataFrame:
