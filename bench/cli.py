@@ -186,15 +186,9 @@ def _load_scenario(name: str, sets: Sequence[str]):
 
 
 def scenario_text(scenario: Any) -> str:
-    """The scenario file's text for the metadata (whatever the Scenario object offers)."""
+    """The scenario file's text for the metadata (:meth:`bench.scenario.Scenario.to_toml_text`; '' without it)."""
     writer = getattr(scenario, "to_toml_text", None)
-    if callable(writer):
-        return str(writer())
-    for attr in ("toml_text", "raw_toml", "source_text", "text", "toml"):
-        value = getattr(scenario, attr, None)
-        if isinstance(value, str):
-            return value
-    return ""
+    return str(writer()) if callable(writer) else ""
 
 
 def scenario_mu_s(scenario: Any) -> float | None:

@@ -220,7 +220,7 @@ class Scenario:
 
     @property
     def toml_text(self) -> str:
-        """Same as :meth:`to_toml_text` (the attribute the CLI's metadata looks for)."""
+        """Same as :meth:`to_toml_text`."""
         return self.to_toml_text()
 
 
