@@ -494,7 +494,6 @@ def build_markdown(
             out += [f"* `{r.enforcer}`: {r.error}" for r in failed.itertuples()] + [""]
     else:
         out += [f"{len(sweep)} cases: every enforcer at every value of `{sweep_parameter}`. All columns are in `{SWEEP_CSV}`.", ""]
-    if sweep is not None:
         out += ["## Sweep", ""]
         for metric, label in SWEEP_METRICS.items():
             label = label[0].upper() + label[1:]
