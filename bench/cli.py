@@ -23,6 +23,7 @@ from typing import Any, Callable, Sequence
 from plant.exceptions import GrfbenchError, InputError, UnknownNameError
 
 from . import replay as _replay
+from .report import REFERENCE_ENFORCER
 from .results import (
     ResultsTable,
     atomic_directory,
@@ -31,8 +32,9 @@ from .results import (
     write_log,
 )
 
-#: Enforcer whose run is replayed for the fair timing and that ratios refer to.
-REFERENCE = "erg"
+#: Enforcer whose run is replayed for the fair timing and that ratios refer to: the report's reference
+#: enforcer (the one whose run gets the paper's figures), defined there once.
+REFERENCE = REFERENCE_ENFORCER
 
 
 class UsageError(GrfbenchError):
