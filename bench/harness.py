@@ -33,6 +33,7 @@ import numpy as np
 import pandas as pd
 from numba import njit
 
+import governors
 from governors.base import Command, Enforcer, Observation
 from plant import fast as pf
 from plant import gait_fast as gf
@@ -265,19 +266,7 @@ def _fall_reason(x: np.ndarray, sc: Scenario) -> str:
 
 def _make_enforcer(enforcer: Any, options: Mapping[str, Any] | None) -> Enforcer:
     if isinstance(enforcer, str):
-        try:
-            import governors
-
-            make = getattr(governors, "make", None)
-        except ImportError:  # pragma: no cover - governors is part of the project
-            make = None
-        if make is not None:
-            return make(enforcer, **dict(options or {}))
-        if enforcer == "none":
-            from governors.none import NoEnforcer
-
-            return NoEnforcer()
-        raise InputError("enforcer", enforcer, "'none' (the registry governors.make is not available)")
+        return governors.make(enforcer, **dict(options or {}))
     if options:
         raise InputError("enforcer_options", dict(options), "no options when an Enforcer instance is given")
     if not (callable(getattr(enforcer, "command", None)) and callable(getattr(enforcer, "reset", None))):
