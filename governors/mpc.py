@@ -53,6 +53,7 @@ from plant import validation as check
 from plant.exceptions import InputError, UnknownNameError
 
 from . import tip
+from .active_set import GI_INFEASIBLE, GI_MAX_ITER_REACHED, GI_OK, dual_active_set
 from .base import Command, Observation
 from .tip import MIN_SUPPORT_LENGTH_M, N_ROWS
 
@@ -69,7 +70,7 @@ condensed QP at construction) and ``qrqp`` (hits its 1000-iteration limit on mos
 """
 NLP_PLUGINS = ("ipopt",)
 COMPILED = "gi_numba"
-"""Not CasADi: the condensed QP solved by a compiled dual active-set method (see ``_gi_stage_kernel``)."""
+"""Not CasADi: the condensed QP solved by the compiled dual active-set method of :mod:`governors.active_set`."""
 
 _PLUGIN_OPTIONS: dict[str, dict] = {
     "osqp": {
@@ -104,7 +105,7 @@ def available_solvers() -> list[str]:
     else:
         names = [n for n in QP_PLUGINS if ca.has_conic(n)]
         names += [n for n in NLP_PLUGINS if ca.has_nlpsol(n)]
-    if gi_stage_solve is not None:
+    if dual_active_set is not None and gi_gradient is not None:
         names.append(COMPILED)
     return names
 
@@ -287,142 +288,11 @@ def _split_kernel(p_com, feet, a, mass, out):  # pragma: no cover - compiled
     return True
 
 
+# ``gi_numba``: the condensed QP (one block of 10 rows per stage) is solved by
+# governors.active_set.dual_active_set with these limits.
 GI_MAX_ITER = 200
 GI_TOL_N = 1e-9  # row violation below which a row counts as satisfied [N]
-GI_OK, GI_MAX_ITER_REACHED, GI_INFEASIBLE = 0, 1, 2
 _GI_STATUS = {GI_MAX_ITER_REACHED: "maximum_iterations_reached", GI_INFEASIBLE: "primal_infeasible"}
-
-
-def _gi_stage_kernel(Hi, f, J, d, x, out_iters):  # pragma: no cover - compiled
-    """Dual active-set (Goldfarb-Idnani) solve of the condensed MPC QP with stage-block rows.
-
-    ``min 1/2 w'Hw + f'w`` s.t. ``J[k] w_k + d[k] >= 0`` for every stage ``k`` (``w_k = w[3k:3k+3]``),
-    given ``Hi = H^-1`` (3N, 3N). Each row touches only the 3 inputs of its stage, so ``H^-1 n`` is a
-    combination of 3 columns of ``Hi``. Writes the minimiser into ``x``; returns a status code.
-    """
-    n = Hi.shape[0]
-    n_stage = J.shape[0]
-    n_rows = J.shape[1]
-    m = n_stage * n_rows
-    for j in range(n):
-        acc = 0.0
-        for c in range(n):
-            acc -= Hi[j, c] * f[c]
-        x[j] = acc
-    act = np.empty(n + 1, dtype=np.int64)
-    lam = np.empty(n + 1)
-    HiN = np.empty((n + 1, n))  # H^-1 n_a of the active rows
-    S = np.empty((n + 1, n + 1))
-    rhs = np.empty(n + 1)
-    r_dir = np.empty(n + 1)
-    z = np.empty(n)
-    hp = np.empty(n)
-    active = np.zeros(m, dtype=np.bool_)
-    q = 0
-    iters = 0
-    status = GI_OK
-    while True:
-        p = -1
-        s_p = -GI_TOL_N
-        for i in range(m):
-            if active[i]:
-                continue
-            k = i // n_rows
-            r = i - k * n_rows
-            v = J[k, r, 0] * x[3 * k] + J[k, r, 1] * x[3 * k + 1] + J[k, r, 2] * x[3 * k + 2] + d[k, r]
-            if v < s_p:
-                s_p = v
-                p = i
-        if p < 0:
-            break
-        kp = p // n_rows
-        rp = p - kp * n_rows
-        c0 = 3 * kp
-        for j in range(n):
-            hp[j] = Hi[j, c0] * J[kp, rp, 0] + Hi[j, c0 + 1] * J[kp, rp, 1] + Hi[j, c0 + 2] * J[kp, rp, 2]
-        scale = J[kp, rp, 0] * hp[c0] + J[kp, rp, 1] * hp[c0 + 1] + J[kp, rp, 2] * hp[c0 + 2]
-        lam_p = 0.0
-        while True:
-            iters += 1
-            if iters > GI_MAX_ITER:
-                status = GI_MAX_ITER_REACHED
-                break
-            for a in range(q):
-                ia = act[a]
-                ka = ia // n_rows
-                ra = ia - ka * n_rows
-                ca = 3 * ka
-                rhs[a] = J[ka, ra, 0] * hp[ca] + J[ka, ra, 1] * hp[ca + 1] + J[ka, ra, 2] * hp[ca + 2]
-                for b in range(q):
-                    S[a, b] = J[ka, ra, 0] * HiN[b, ca] + J[ka, ra, 1] * HiN[b, ca + 1] + J[ka, ra, 2] * HiN[b, ca + 2]
-            for col in range(q):
-                piv = col
-                for row in range(col + 1, q):
-                    if abs(S[row, col]) > abs(S[piv, col]):
-                        piv = row
-                if piv != col:
-                    for b in range(q):
-                        tmp = S[col, b]
-                        S[col, b] = S[piv, b]
-                        S[piv, b] = tmp
-                    tmp = rhs[col]
-                    rhs[col] = rhs[piv]
-                    rhs[piv] = tmp
-                for row in range(col + 1, q):
-                    fct = S[row, col] / S[col, col]
-                    for b in range(col, q):
-                        S[row, b] -= fct * S[col, b]
-                    rhs[row] -= fct * rhs[col]
-            for row in range(q - 1, -1, -1):
-                acc = rhs[row]
-                for b in range(row + 1, q):
-                    acc -= S[row, b] * r_dir[b]
-                r_dir[row] = acc / S[row, row]
-            for j in range(n):
-                acc = hp[j]
-                for a in range(q):
-                    acc -= r_dir[a] * HiN[a, j]
-                z[j] = acc
-            t1 = np.inf
-            kd = -1
-            for a in range(q):
-                if r_dir[a] > 1e-12:
-                    ratio = lam[a] / r_dir[a]
-                    if ratio < t1:
-                        t1 = ratio
-                        kd = a
-            zn = J[kp, rp, 0] * z[c0] + J[kp, rp, 1] * z[c0 + 1] + J[kp, rp, 2] * z[c0 + 2]
-            t2 = -s_p / zn if zn > 1e-12 * scale else np.inf
-            t = t1 if t1 < t2 else t2
-            if t == np.inf:
-                status = GI_INFEASIBLE
-                break
-            for a in range(q):
-                lam[a] -= t * r_dir[a]
-            lam_p += t
-            if t2 < np.inf:
-                for j in range(n):
-                    x[j] += t * z[j]
-            if t2 <= t1:
-                act[q] = p
-                lam[q] = lam_p
-                for j in range(n):
-                    HiN[q, j] = hp[j]
-                active[p] = True
-                q += 1
-                break
-            active[act[kd]] = False
-            for a in range(kd, q - 1):
-                act[a] = act[a + 1]
-                lam[a] = lam[a + 1]
-                for j in range(n):
-                    HiN[a, j] = HiN[a + 1, j]
-            q -= 1
-            s_p = J[kp, rp, 0] * x[c0] + J[kp, rp, 1] * x[c0 + 1] + J[kp, rp, 2] * x[c0 + 2] + d[kp, rp]
-        if status != GI_OK:
-            break
-    out_iters[0] = iters
-    return status
 
 
 def _gi_gradient_kernel(F0, F1, F2, x_p, x_r, x_r_rate, f):  # pragma: no cover - compiled
@@ -437,13 +307,12 @@ def _gi_gradient_kernel(F0, F1, F2, x_p, x_r, x_r_rate, f):  # pragma: no cover 
 if njit is not None:
     stage_rows_fast = njit(cache=True)(_stage_rows_kernel)
     grf_fast = njit(cache=True)(_split_kernel)
-    gi_stage_solve = njit(cache=True, nogil=True)(_gi_stage_kernel)
     gi_gradient = njit(cache=True, nogil=True)(_gi_gradient_kernel)
     stage_geometry_fast = njit(cache=True, nogil=True)(_stage_geometry_kernel)
     all_finite = njit(cache=True, nogil=True)(_all_finite_kernel)
 else:  # pragma: no cover
     stage_rows_fast, grf_fast = _stage_rows_kernel, _split_kernel
-    gi_stage_solve, gi_gradient = None, None
+    gi_gradient = None
     stage_geometry_fast, all_finite = _stage_geometry_kernel, _all_finite_kernel
 
 
@@ -654,7 +523,7 @@ class MpcEnforcer:
         stage_rows_fast(np.zeros((N, 3)), np.broadcast_to(feet, (N, 2, 3)).copy(), 1.0, 0.5, 0.0, J, d)
         grf_fast(np.zeros(6), feet, np.zeros(3), 1.0, np.empty((2, 3)))
         gi_gradient(*self._F, np.zeros(6), np.zeros(6), np.zeros(6), self._f)
-        gi_stage_solve(self._Hi, self._f, J, d, self._w, self._iters)
+        dual_active_set(self._Hi, self._f, J, d, self._w, GI_TOL_N, GI_MAX_ITER, self._iters)
         self._compile_geometry()
 
     # ------------------------------------------------------------------ protocol
@@ -757,7 +626,7 @@ class MpcEnforcer:
         gi_gradient(self._F[0], self._F[1], self._F[2], obs.x_p, obs.x_r, obs.x_r_rate, f)
         if not all_finite(f, self._d.reshape(-1)):
             return self._fallback(obs, "non_finite_input", 0, math.nan)
-        code = gi_stage_solve(self._Hi, f, self._J, self._d, self._w, self._iters)
+        code = dual_active_set(self._Hi, f, self._J, self._d, self._w, GI_TOL_N, GI_MAX_ITER, self._iters)
         iters = int(self._iters[0])
         if code != GI_OK:
             return self._fallback(obs, _GI_STATUS.get(code, f"code_{code}"), iters, math.nan)

@@ -48,6 +48,7 @@ from plant import validation as check
 from plant.exceptions import InputError, SolverError, UnknownNameError
 from plant.params import GRAVITY_MPS2
 
+from .active_set import GI_INFEASIBLE, GI_MAX_ITER_REACHED, GI_OK, dual_active_set_core
 from .base import Command, Observation
 from .tip import MIN_SUPPORT_LENGTH_M
 
@@ -435,12 +436,13 @@ class _QpsolversBackend(_Backend):
 # split (6, 3) and F = u_1 + u_2 the net force. In F the problem is
 #     minimise 1/2 F' H F - F_des' F,  H = I + eps M'M      subject to  n_i' F >= b_i,  i = 0..11
 # (8 pyramid faces, 2 rows u_iz >= u_min, 2 rows -u_iz >= -u_max), the same minimiser as the 6-variable
-# problem. ``_gi_kernel`` solves it by the Goldfarb-Idnani dual active-set method (the method quadprog
-# implements), written out for n = 3 in one numba call that also builds the rows.
+# problem. ``_gi_kernel`` builds the rows and calls the Goldfarb-Idnani dual active-set method of
+# governors.active_set (the method quadprog implements; here a single block of 12 rows on 3 variables),
+# all in one numba call.
 
 GI_MAX_ITER = 50
 GI_TOL_N = 1e-10  # constraint violation below which a row counts as satisfied [N]
-GI_OK, GI_MAX_ITER_REACHED, GI_INFEASIBLE, GI_SINGULAR = 0, 1, 2, 3
+GI_SINGULAR = 3  # beside the codes of governors.active_set
 _GI_STATUS = {GI_OK: "solved", GI_MAX_ITER_REACHED: "maximum_iterations_reached", GI_INFEASIBLE: "primal_infeasible",
               GI_SINGULAR: "singular_support"}
 
@@ -474,14 +476,14 @@ def _gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, out):  # pragma
         M[r + 2, 0] = 0.0
         M[r + 2, 1] = 0.0
         M[r + 2, 2] = w
-    # desired net force F_des = m (K (x_r - x_p) - g)
-    Fd = np.empty(3)
+    # linear term f = -F_des, F_des = m (K (x_r - x_p) - g) the desired net force
+    f = np.empty(3)
     for i in range(3):
         acc = 0.0
         for j in range(6):
             acc += K[i, j] * (x_r[j] - x_p[j])
-        Fd[i] = mass * acc
-    Fd[2] += mass * 9.81
+        f[i] = -(mass * acc)
+    f[2] -= mass * 9.81
     # H = I + eps M'M and its inverse (3 x 3, by cofactors)
     H = np.empty((3, 3))
     for i in range(3):
@@ -504,131 +506,25 @@ def _gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, out):  # pragma
     Hi[0, 2] = (H[0, 1] * H[1, 2] - H[0, 2] * H[1, 1]) / det
     Hi[1, 2] = (H[0, 2] * H[1, 0] - H[0, 0] * H[1, 2]) / det
     Hi[2, 2] = (H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]) / det
-    # rows n_i' F >= b_i: the pyramid faces and normal-force bounds of u_i = M_i F
-    Nr = np.empty((12, 3))
-    b = np.zeros(12)
+    # rows n_i' F - b_i >= 0, as one block J[0] F + d[0] >= 0 (d = -b): the pyramid faces and
+    # normal-force bounds of u_i = M_i F
+    J = np.empty((1, 12, 3))
+    d = np.zeros((1, 12))
     for i in range(2):
         r = 3 * i
         for j in range(3):
             mz = mu_s * M[r + 2, j]
-            Nr[4 * i + 0, j] = mz - M[r, j]
-            Nr[4 * i + 1, j] = mz + M[r, j]
-            Nr[4 * i + 2, j] = mz - M[r + 1, j]
-            Nr[4 * i + 3, j] = mz + M[r + 1, j]
-            Nr[8 + i, j] = M[r + 2, j]
-            Nr[10 + i, j] = -M[r + 2, j]
-        b[8 + i] = u_min
-        b[10 + i] = -u_max
-    HiN = np.empty((12, 3))  # H^-1 n_i
-    for i in range(12):
-        for j in range(3):
-            HiN[i, j] = Hi[j, 0] * Nr[i, 0] + Hi[j, 1] * Nr[i, 1] + Hi[j, 2] * Nr[i, 2]
-    # unconstrained minimiser
+            J[0, 4 * i + 0, j] = mz - M[r, j]
+            J[0, 4 * i + 1, j] = mz + M[r, j]
+            J[0, 4 * i + 2, j] = mz - M[r + 1, j]
+            J[0, 4 * i + 3, j] = mz + M[r + 1, j]
+            J[0, 8 + i, j] = M[r + 2, j]
+            J[0, 10 + i, j] = -M[r + 2, j]
+        d[0, 8 + i] = -u_min
+        d[0, 10 + i] = u_max
+    # min 1/2 F'HF + f'F subject to the rows
     x = np.empty(3)
-    for j in range(3):
-        x[j] = Hi[j, 0] * Fd[0] + Hi[j, 1] * Fd[1] + Hi[j, 2] * Fd[2]
-    act = np.empty(3, dtype=np.int64)
-    lam = np.empty(3)
-    q = 0
-    S = np.empty((3, 3))
-    rhs = np.empty(3)
-    r_dir = np.empty(3)
-    z = np.empty(3)
-    active = np.zeros(12, dtype=np.bool_)
-    iters = 0
-    status = GI_OK
-    while True:
-        # step 1: most violated row not in the active set
-        p = -1
-        s_p = -GI_TOL_N
-        for i in range(12):
-            if active[i]:
-                continue
-            v = Nr[i, 0] * x[0] + Nr[i, 1] * x[1] + Nr[i, 2] * x[2] - b[i]
-            if v < s_p:
-                s_p = v
-                p = i
-        if p < 0:
-            break
-        lam_p = 0.0
-        while True:  # step 2: move until row p is satisfied (full step) or a row is dropped
-            iters += 1
-            if iters > GI_MAX_ITER:
-                status = GI_MAX_ITER_REACHED
-                break
-            # r = (N H^-1 N')^-1 N H^-1 n_p, z = H^-1 n_p - H^-1 N' r over the active rows
-            for a in range(q):
-                ia = act[a]
-                rhs[a] = Nr[ia, 0] * HiN[p, 0] + Nr[ia, 1] * HiN[p, 1] + Nr[ia, 2] * HiN[p, 2]
-                for c in range(q):
-                    ic = act[c]
-                    S[a, c] = Nr[ia, 0] * HiN[ic, 0] + Nr[ia, 1] * HiN[ic, 1] + Nr[ia, 2] * HiN[ic, 2]
-            # Gaussian elimination with partial pivoting on the q x q system
-            for col in range(q):
-                piv = col
-                for row in range(col + 1, q):
-                    if abs(S[row, col]) > abs(S[piv, col]):
-                        piv = row
-                if piv != col:
-                    for c in range(q):
-                        tmp = S[col, c]
-                        S[col, c] = S[piv, c]
-                        S[piv, c] = tmp
-                    tmp = rhs[col]
-                    rhs[col] = rhs[piv]
-                    rhs[piv] = tmp
-                for row in range(col + 1, q):
-                    f = S[row, col] / S[col, col]
-                    for c in range(col, q):
-                        S[row, c] -= f * S[col, c]
-                    rhs[row] -= f * rhs[col]
-            for row in range(q - 1, -1, -1):
-                acc = rhs[row]
-                for c in range(row + 1, q):
-                    acc -= S[row, c] * r_dir[c]
-                r_dir[row] = acc / S[row, row]
-            for j in range(3):
-                acc = HiN[p, j]
-                for a in range(q):
-                    acc -= r_dir[a] * HiN[act[a], j]
-                z[j] = acc
-            # partial (dual) step: the first active multiplier to reach zero
-            t1 = np.inf
-            k = -1
-            for a in range(q):
-                if r_dir[a] > 1e-12:
-                    ratio = lam[a] / r_dir[a]
-                    if ratio < t1:
-                        t1 = ratio
-                        k = a
-            zn = z[0] * Nr[p, 0] + z[1] * Nr[p, 1] + z[2] * Nr[p, 2]
-            scale = HiN[p, 0] * Nr[p, 0] + HiN[p, 1] * Nr[p, 1] + HiN[p, 2] * Nr[p, 2]
-            t2 = -s_p / zn if zn > 1e-12 * scale else np.inf
-            t = t1 if t1 < t2 else t2
-            if t == np.inf:
-                status = GI_INFEASIBLE
-                break
-            for a in range(q):
-                lam[a] -= t * r_dir[a]
-            lam_p += t
-            if t2 < np.inf:
-                for j in range(3):
-                    x[j] += t * z[j]
-            if t2 <= t1:  # full step: row p becomes active
-                act[q] = p
-                lam[q] = lam_p
-                active[p] = True
-                q += 1
-                break
-            # drop active row k and try again with the same p
-            active[act[k]] = False
-            for a in range(k, q - 1):
-                act[a] = act[a + 1]
-                lam[a] = lam[a + 1]
-            q -= 1
-            s_p = Nr[p, 0] * x[0] + Nr[p, 1] * x[1] + Nr[p, 2] * x[2] - b[p]
-        if status != GI_OK:
-            break
+    status, iters = dual_active_set_core(Hi, f, J, d, x, GI_TOL_N, GI_MAX_ITER)
     for i in range(6):
         out[i] = M[i, 0] * x[0] + M[i, 1] * x[1] + M[i, 2] * x[2]
     out[6] = x[0]
