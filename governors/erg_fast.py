@@ -128,6 +128,29 @@ def constraint_rows_into(x_p, feet, K, mass, mu_s, u_min, M, J_a, d_a, J_r, d_r)
 
 
 @_jit_inline
+def _orthogonalise_row(Q, nq, R):
+    """Modified Gram-Schmidt with one re-orthogonalisation pass: subtract from ``Q[nq]`` its
+    projections on the orthonormal rows ``Q[0:nq]`` (twice) and return the norm of what is left.
+
+    With ``R`` (not None), the projection coefficients are added to ``R[nq, 0:nq]``
+    (which the caller zeroes). ``R = None`` compiles the version without them.
+    """
+    for _ in range(2):
+        for q in range(nq):
+            dot = 0.0
+            for j in range(6):
+                dot += Q[q, j] * Q[nq, j]
+            for j in range(6):
+                Q[nq, j] -= dot * Q[q, j]
+            if R is not None:
+                R[nq, q] += dot
+    nrm2 = 0.0
+    for j in range(6):
+        nrm2 += Q[nq, j] * Q[nq, j]
+    return math.sqrt(nrm2)
+
+
+@_jit_inline
 def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_next, h_r):
     """Algorithm 1 (same as :func:`governors.erg.erg_update`) writing ``x_next``.
 
@@ -184,17 +207,7 @@ def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_nex
                 continue
             for j in range(6):
                 Q[nq, j] = J_r[k, j]
-            for _ in range(2):
-                for q in range(nq):
-                    dot = 0.0
-                    for j in range(6):
-                        dot += Q[q, j] * Q[nq, j]
-                    for j in range(6):
-                        Q[nq, j] -= dot * Q[q, j]
-            nrm2 = 0.0
-            for j in range(6):
-                nrm2 += Q[nq, j] * Q[nq, j]
-            nrm = math.sqrt(nrm2)
+            nrm = _orthogonalise_row(Q, nq, None)
             if nrm > tol and nrm > 0.0:
                 for j in range(6):
                     Q[nq, j] /= nrm
@@ -273,18 +286,7 @@ def min_norm_step_into(J_r, select, target, Q, R, t, y, delta):
             row_norm2 += J_r[k, j] * J_r[k, j]
         for q in range(nq):
             R[nq, q] = 0.0
-        for _ in range(2):
-            for q in range(nq):
-                dot = 0.0
-                for j in range(6):
-                    dot += Q[q, j] * Q[nq, j]
-                for j in range(6):
-                    Q[nq, j] -= dot * Q[q, j]
-                R[nq, q] += dot
-        nrm2 = 0.0
-        for j in range(6):
-            nrm2 += Q[nq, j] * Q[nq, j]
-        nrm = math.sqrt(nrm2)
+        nrm = _orthogonalise_row(Q, nq, R)
         if nrm > _RANK_RTOL * math.sqrt(row_norm2) and nrm > 0.0:
             for j in range(6):
                 Q[nq, j] /= nrm
