@@ -397,14 +397,22 @@ def cpu_name() -> str:
 
 
 def git_revision(repo_dir: str | os.PathLike | None = None) -> str:
-    """``git describe``-like revision of the source tree: commit hash, '+dirty' if modified; 'unknown' outside git."""
+    """``git describe``-like revision of the source tree: commit hash, '+dirty' if modified; 'unknown' outside git.
+
+    Changes under ``reports/`` do not count as modified: regenerating a committed report rewrites its own
+    files, and the revision is meant to name the code that produced it.
+    """
     where = Path(repo_dir) if repo_dir is not None else Path(__file__).resolve().parent.parent
     try:
         rev = subprocess.run(
             ["git", "rev-parse", "--short=12", "HEAD"], cwd=where, capture_output=True, text=True, timeout=5, check=True
         ).stdout.strip()
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=where, capture_output=True, text=True, timeout=5
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)reports"],
+            cwd=where,
+            capture_output=True,
+            text=True,
+            timeout=5,
         ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"
