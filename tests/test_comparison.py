@@ -7,6 +7,7 @@ These are the closed-loop claims the reports rest on, checked on the first 8 tro
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 import bench
@@ -66,3 +67,33 @@ def test_report_states_whether_the_constraint_binds(baseline):
     row.update(model_violation_steps=12, model_violation_max_N=0.5)
     assert "12 control steps" in "".join(_binding_note(pd.DataFrame([row])))
     assert _binding_note(pd.DataFrame([{**row, "enforcer": "erg"}])) == []
+
+
+@pytest.fixture(scope="module")
+def paper_placement_runs():
+    return {name: bench.run("paper_placement", name) for name in ("none", "erg", "erg_recover", "qp")}
+
+
+def test_paper_placement_violates_the_model_on_the_papers_surface(paper_placement_runs):
+    s = paper_placement_runs["none"].summary
+    assert not s["fell"]
+    assert s["model_violation_steps"] > 1000  # measured 2915 of 50,000, from t = 4.99 s on
+    assert s["model_violation_max_N"] > 0.5  # measured 0.90 N
+
+
+def test_literal_erg_does_nothing_when_the_target_crosses_the_boundary_with_the_applied_reference(paper_placement_runs):
+    # K_p,x = 0 (the authors' gains): x_w lags x_r only in p_x, which the constraint rows do not see, so h_w = h_r.
+    # When the target leaves the feasible set mid-stance both become infeasible in the same step, and every
+    # term of Algorithm 1 is then proportional to r_k r_k^T (x_r - x_w) = 0: the literal ERG applies exactly
+    # what no enforcement applies (docs/erg.md).
+    none_log, erg_log = paper_placement_runs["none"].log, paper_placement_runs["erg"].log
+    assert np.array_equal(none_log[["a_x", "a_y", "a_z"]].to_numpy(), erg_log[["a_x", "a_y", "a_z"]].to_numpy())
+    assert paper_placement_runs["erg"].summary["model_violation_steps"] == paper_placement_runs["none"].summary["model_violation_steps"]
+
+
+@pytest.mark.parametrize("name", ["erg_recover", "qp"])
+def test_restoring_enforcers_keep_the_model_constraint_on_paper_placement(name, paper_placement_runs):
+    s = paper_placement_runs[name].summary
+    assert not s["fell"]
+    assert s["model_violation_steps"] == 0
+    assert s["model_violation_max_N"] <= SOLVER_TOLERANCE_N
