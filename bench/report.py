@@ -441,7 +441,8 @@ def _binding_note(summary: pd.DataFrame) -> list[str]:
             "**The constraint never binds here.** Without enforcement (`none`) the target reference never "
             "violates the TIP model constraint, so no enforcer has anything to enforce: their runs coincide up "
             "to solver tolerance, and only their cost differs. A lower friction coefficient (the `slippery` "
-            "scenario, or `grfbench sweep --grid mu_s=...`) makes it bind.",
+            "scenario, or `grfbench sweep --grid mu_s=...`) or the paper's fixed foot placement (the "
+            "`paper_placement` scenario) makes it bind.",
             "",
         ]
     return [
