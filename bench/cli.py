@@ -99,10 +99,11 @@ def default_enforcers() -> list[str]:
     import governors
 
     available = governors.available()
+    solvers = {name: governors.solvers(name) for name in available}
     items = []
     for item in DEFAULT_COMPARISON:
         name, _, solver = item.partition(":")
-        if name in available and (not solver or solver in governors.solvers(name)):
+        if name in solvers and (not solver or solver in solvers[name]):
             items.append(item)
     return items + [name for name in available if name not in items]
 
