@@ -41,7 +41,7 @@ from plant.exceptions import InputError
 from plant.gait import TrotSchedule
 from plant.hrom import HROM
 from plant.params import GRAVITY_MPS2
-from plant.state import TROT_PAIRS
+from plant.state import I_SLID, RIGID_STATE_SIZE, STATE_SIZE, TROT_PAIRS
 
 from . import metrics
 from .scenario import Scenario, load_scenario
@@ -52,7 +52,8 @@ N_SCHEDULE = 4
 
 # float log row layout written by _observe_into
 L_T, L_P, L_V, L_RPY, L_W, L_XR, L_GRF, L_FEET, L_SLIP = 0, 1, 4, 7, 10, 13, 19, 31, 37
-N_LOGF = 39
+L_SLIDING, L_SLSPEED, L_SLID = 39, 41, 43  # stance feet's sliding flags (2) and speeds (2); odometers (4)
+N_LOGF = 47
 # observation buffer layout
 O_XP, O_XR, O_FEET, O_TIMES, O_SFEET = 0, 6, 12, 18, 22
 N_OBS = 22 + N_SCHEDULE * 6
@@ -96,8 +97,11 @@ def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, bo
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
     grf = np.empty((4, 3))
-    pf.foot_states(x, body, ground, pos, vel, grf)
+    sliding = np.empty(4)
+    pf.foot_states(x, body, ground, pos, vel, grf, sliding)
     logf[row, L_T] = t
+    for i in range(4):
+        logf[row, L_SLID + i] = x[I_SLID + i]
     for k in range(3):
         logf[row, L_P + k] = x[33 + k]
         logf[row, L_V + k] = x[36 + k]
@@ -134,6 +138,10 @@ def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, bo
             obs[O_FEET + 3 + k] = pos[f2, k]
         logf[row, L_SLIP] = math.sqrt(vel[f1, 0] ** 2 + vel[f1, 1] ** 2)
         logf[row, L_SLIP + 1] = math.sqrt(vel[f2, 0] ** 2 + vel[f2, 1] ** 2)
+        logf[row, L_SLIDING] = sliding[f1]
+        logf[row, L_SLIDING + 1] = sliding[f2]
+        logf[row, L_SLSPEED] = logf[row, L_SLIP] * sliding[f1]
+        logf[row, L_SLSPEED + 1] = logf[row, L_SLIP + 1] * sliding[f2]
         # schedule: end times of this phase and the next ones, their stance feet
         t_end = sched_t0 + (phase + 1) * step_time
         for j in range(4):
@@ -156,8 +164,10 @@ def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, bo
     else:
         for k in range(6):
             logf[row, L_FEET + k] = np.nan
-        logf[row, L_SLIP] = np.nan
-        logf[row, L_SLIP + 1] = np.nan
+        for k in range(2):
+            logf[row, L_SLIP + k] = np.nan
+            logf[row, L_SLIDING + k] = 0.0
+            logf[row, L_SLSPEED + k] = np.nan
 
 
 # The run context: one float64 array holding every constant of the run and the kernels' scratch, so
@@ -167,8 +177,8 @@ X_NSUB, X_STAND, X_SPP, X_NROWS = 12, 13, 14, 15  # integers stored as floats
 X_BODY = 16
 X_GROUND = X_BODY + pf.BODY_SIZE
 X_PRM = X_GROUND + pf.GROUND_SIZE
-X_WORK = X_PRM + gf.N_PRM  # (5, 42) RK4 scratch
-X_ULEG = X_WORK + 5 * 42  # (12,) joint accelerations
+X_WORK = X_PRM + gf.N_PRM  # (pf.WORK_ROWS, STATE_SIZE) RK4 scratch
+X_ULEG = X_WORK + pf.WORK_ROWS * STATE_SIZE  # (12,) joint accelerations
 N_CTX = X_ULEG + 12
 
 
@@ -214,10 +224,10 @@ def _step(x, cs, a, row, ctx, logf, obs_next):
     dt_c = ctx[X_DTC]
     body = ctx[X_BODY:X_GROUND]
     prm = ctx[X_PRM:X_WORK]
-    work = ctx[X_WORK:X_ULEG].reshape(5, 42)
+    work = ctx[X_WORK:X_ULEG].reshape(pf.WORK_ROWS, STATE_SIZE)
     n = gf.advance(x, cs, a, row * dt_c, ctx[X_DT], int(ctx[X_NSUB]), body, ctx[X_GROUND:X_PRM], prm, work,
                    ctx[X_ULEG:N_CTX])
-    for j in range(42):
+    for j in range(STATE_SIZE):
         if not math.isfinite(x[j]):
             return n, True
     z = x[35]
@@ -542,6 +552,12 @@ def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, i
         cols[f"violation_{i}_N"] = viol[:, i - 1]
     for i in (1, 2):
         cols[f"slip_{i}_mps"] = f[:, L_SLIP + i - 1]
+    for i in (1, 2):
+        cols[f"sliding_{i}"] = f[:, L_SLIDING + i - 1] > 0.0
+    for i in (1, 2):
+        cols[f"sliding_speed_{i}_mps"] = f[:, L_SLSPEED + i - 1]
+    for i, leg in enumerate(("FR", "FL", "HR", "HL")):
+        cols[f"slid_{leg}_m"] = f[:, L_SLID + i]
     cols["compute_ns"] = ns_log[:n]
     cols["solver_status"] = pd.array(status_log[:n], dtype="string")
     cols["solver_iterations"] = iter_log[:n]

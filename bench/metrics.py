@@ -22,7 +22,8 @@ ACTUAL_VIOLATION_TOL_N = 1e-4
 SUMMARY_KEYS = (
     "fell", "fell_time_s", "fell_reason", "distance_m", "mean_speed_mps", "speed_rmse_mps",
     "model_violation_steps", "model_violation_max_N", "actual_violation_steps", "actual_violation_max_N",
-    "slip_distance_m", "compute_median_us", "compute_p95_us", "compute_p99_us", "compute_max_us",
+    "slip_distance_m", "sliding_distance_m", "scuff_distance_m", "friction_limit_steps", "friction_ratio_max",
+    "compute_median_us", "compute_p95_us", "compute_p99_us", "compute_max_us",
     "solver_internal_median_us", "fallbacks", "loop_steps_per_s", "realtime_factor",
 )
 
@@ -54,7 +55,16 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
         ``speed_rmse_mps``: RMS of ``v_x - xr_vx`` [m/s];
         ``model_violation_steps`` / ``_max_N``: rows with ``h_w_min < -1e-4 N`` and the largest ``-h_w_min`` (0 if none);
         ``actual_violation_steps`` / ``_max_N``: rows where a stance foot's ``violation_i_N > 1e-4 N``, largest value;
-        ``slip_distance_m``: sum of both stance feet's horizontal speed x control period [m];
+        ``slip_distance_m``: sum of both stance feet's horizontal speed x control period [m] (any foot
+        motion: sliding, the stick spring's elastic motion, touchdown scuffs; under the regularised
+        law also creep);
+        ``sliding_distance_m``: distance the anchors of loaded stance feet (``u_z >= u_min``) were
+        dragged: real sliding [m] (:func:`anchor_drag_m`);
+        ``scuff_distance_m``: the same for every other foot on the ground (stance feet below ``u_min``,
+        i.e. touchdown, and swing feet still touching at lift-off) [m];
+        ``friction_limit_steps``: rows where a loaded stance foot is at its friction limit (slides):
+        the plant-level friction violation;
+        ``friction_ratio_max``: largest actual ``max(|u_x|, |u_y|) / u_z`` of a loaded stance foot [-];
         ``compute_*_us``: median/p95/p99/max of ``compute_ns`` [us];
         ``solver_internal_median_us``: median of the solver-reported time (NaN if none reported);
         ``fallbacks``: rows with a fallback command;
@@ -89,6 +99,15 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
         out["actual_violation_max_N"] = float(np.nanmax(viol)) if np.isfinite(viol).any() else float("nan")
         slip = np.nan_to_num(walk["slip_1_mps"].to_numpy()) + np.nan_to_num(walk["slip_2_mps"].to_numpy())
         out["slip_distance_m"] = float(np.sum(slip) * dt_c)
+        loaded = loaded_stance_feet(walk, float(scenario.u_min_N))
+        drag = anchor_drag_m(walk)
+        out["sliding_distance_m"] = float(np.sum(drag[loaded]))
+        out["scuff_distance_m"] = float(np.sum(drag[~loaded]))
+        sliding = walk[["sliding_1", "sliding_2"]].to_numpy()
+        out["friction_limit_steps"] = int(np.count_nonzero((sliding & _stance_columns(loaded, walk)).any(axis=1)))
+        ratio = walk[["friction_ratio_1", "friction_ratio_2"]].to_numpy()
+        stance_loaded = _stance_columns(loaded, walk)
+        out["friction_ratio_max"] = float(np.max(ratio[stance_loaded])) if stance_loaded.any() else float("nan")
         us = walk["compute_ns"].to_numpy() / 1e3
         out["compute_median_us"] = float(np.median(us))
         out["compute_p95_us"] = float(np.percentile(us, 95))
@@ -101,9 +120,59 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
         for key in ("speed_rmse_mps", "model_violation_max_N", "actual_violation_max_N", "compute_median_us",
                     "compute_p95_us", "compute_p99_us", "compute_max_us", "solver_internal_median_us"):
             out[key] = float("nan")
-        out.update(model_violation_steps=0, actual_violation_steps=0, slip_distance_m=0.0, fallbacks=0)
+        out.update(model_violation_steps=0, actual_violation_steps=0, slip_distance_m=0.0, sliding_distance_m=0.0,
+                   scuff_distance_m=0.0, friction_limit_steps=0, friction_ratio_max=float("nan"), fallbacks=0)
     wall = float(wall_time_s)
     ok = math.isfinite(wall) and wall > 0
     out["loop_steps_per_s"] = float(physics_steps / wall) if ok else float("nan")
     out["realtime_factor"] = float(physics_steps * float(scenario.physics_dt_s) / wall) if ok else float("nan")
     return {key: out[key] for key in SUMMARY_KEYS}
+
+
+LEGS = ("FR", "FL", "HR", "HL")
+
+
+def stance_legs(log: pd.DataFrame) -> np.ndarray:
+    """Leg indices of stance feet 1 and 2 per row (n, 2); -1 in standing rows (all four feet stand)."""
+    pair = log["stance_pair"].to_numpy()
+    first = np.where(pair == 0, 0, np.where(pair == 1, 1, -1))
+    second = np.where(pair == 0, 3, np.where(pair == 1, 2, -1))
+    return np.stack([first, second], axis=1)
+
+
+def loaded_stance_feet(log: pd.DataFrame, u_min_N: float) -> np.ndarray:
+    """(n, 4) bool: leg ``j`` is a stance foot of row ``n`` and carries ``u_z >= u_min_N``."""
+    legs = stance_legs(log)
+    u_z = log[[f"grf_{leg}_z" for leg in LEGS]].to_numpy()
+    loaded = np.zeros(u_z.shape, dtype=bool)
+    rows = np.arange(len(log))
+    for j in range(2):
+        ok = legs[:, j] >= 0
+        loaded[rows[ok], legs[ok, j]] = u_z[rows[ok], legs[ok, j]] >= u_min_N
+    return loaded
+
+
+def _stance_columns(per_leg: np.ndarray, log: pd.DataFrame) -> np.ndarray:
+    """(n, 4) per-leg values picked for stance feet 1 and 2 -> (n, 2) (False in standing rows)."""
+    legs = stance_legs(log)
+    rows = np.arange(len(log))
+    out = np.zeros((len(log), 2), dtype=per_leg.dtype)
+    for j in range(2):
+        ok = legs[:, j] >= 0
+        out[rows[ok], j] = per_leg[rows[ok], legs[ok, j]]
+    return out
+
+
+def anchor_drag_m(log: pd.DataFrame) -> np.ndarray:
+    """Distance each foot's anchor was dragged during each row's control step (n, 4) [m].
+
+    The difference of the plant's odometers (``slid_<leg>_m``) between consecutive rows; the last
+    row, whose end state is not logged, gets 0. The plant updates the odometers at the start of
+    each physics step for the step just ended, so row ``n``'s value covers the physics steps
+    from one step before row ``n`` to one step before row ``n + 1``.
+    """
+    slid = log[[f"slid_{leg}_m" for leg in LEGS]].to_numpy()
+    drag = np.zeros_like(slid)
+    if len(slid) > 1:
+        drag[:-1] = np.diff(slid, axis=0)
+    return drag

@@ -8,7 +8,9 @@ File layout (every key optional; a missing key takes the default of the dataclas
 
 ``[scenario]``   ``name``, ``description``
 ``[robot]``      :class:`plant.params.HuskyParams` fields (``mass``, ``inertia``, ``hip_offsets``, ``leg_length``)
-``[ground]``     :class:`plant.params.GroundParams` fields (``k_gz``, ``k_dz``, ``mu_s``, ``mu_c``, ``mu_v``, ``v_s``, ``v_eps``)
+``[ground]``     :class:`plant.params.GroundParams` fields (``model`` = ``"stick_slip"`` or ``"regularised"``,
+                 ``k_gz``, ``k_dz``, ``mu_s``, ``mu_c``, ``mu_v``, ``v_s``, ``v_eps`` (regularised only),
+                 ``k_t``, ``d_t`` (stick-slip only))
 ``[gait]``       :class:`plant.gait.GaitParams` fields
 ``[controller]`` ``kp`` (3) [1/s^2], ``kd`` (3) [1/s] (the body PD ``K = [diag(kp), diag(kd)]``), ``u_min_N``
 ``[target]``     ``speed_mps`` (forward), ``height_m`` (default: the initial height)
@@ -44,7 +46,7 @@ _INITIAL_DEFAULTS: dict[str, Any] = {"preload": True}
 _SECTIONS: dict[str, tuple[str, ...]] = {
     "scenario": ("name", "description"),
     "robot": ("mass", "inertia", "hip_offsets", "leg_length"),
-    "ground": ("k_gz", "k_dz", "mu_s", "mu_c", "mu_v", "v_s", "v_eps"),
+    "ground": ("model", "k_gz", "k_dz", "mu_s", "mu_c", "mu_v", "v_s", "v_eps", "k_t", "d_t"),
     "gait": GaitParams.field_names(),
     "controller": ("kp", "kd", "u_min_N"),
     "target": ("speed_mps", "height_m"),

@@ -1,11 +1,13 @@
-"""Equations of motion of the HROM, ``xdot = f(x, u_L, u_g)`` (NumPy reference; DESIGN.md section 3).
+"""Equations of motion of the HROM, ``xdot = f(x, u_L, u_g)`` (NumPy reference; docs/plant.md section 1).
 
 Newton-Euler form of the paper's Euler-Lagrange equations (massless legs, all
 mass in the body):
 
 * ``m dv_B/dt = m g + sum_i u_gi`` (world frame),
 * ``I dw_B/dt + w_B x I w_B = sum_i (l_hi + l_fi) x (R_B^T u_gi)`` (body frame),
-* ``dR_B/dt = R_B [w_B]x``, ``dp_B/dt = v_B``, ``d2 q_L/dt2 = u_L``.
+* ``dR_B/dt = R_B [w_B]x``, ``dp_B/dt = v_B``, ``d2 q_L/dt2 = u_L``;
+* the contact state (anchors, odometers) has zero derivative: it changes only in the once-per-step
+  update :func:`plant.ground.update_contact_state` (done by :func:`plant.integrate.rk4_step`).
 
 The paper's generalized-force form (eq. 3), ``M vdot + h = sum_i B_gi^T u_gi``
 with ``v = [v_B, w_B]`` and ``B_gi = d(pdot_Fi)/dv``, is given by
@@ -44,7 +46,8 @@ def derivative_with_forces(x: np.ndarray, u_L: np.ndarray, u_g: np.ndarray, husk
 
     Returns
     -------
-    ndarray (42,)
+    ndarray (STATE_SIZE,)
+        Zero over the contact state.
     """
     R = kin.rotation(x)
     w = x[S.OMEGA]
@@ -53,7 +56,7 @@ def derivative_with_forces(x: np.ndarray, u_L: np.ndarray, u_g: np.ndarray, husk
     forces_body = u_g @ R  # rows R^T u_gi
     torque_body = kin.cross(lever_body, forces_body).sum(axis=0)
 
-    xdot = np.empty(S.STATE_SIZE)
+    xdot = np.zeros(S.STATE_SIZE)
     xdot[S.Q_LEGS] = x[S.QD_LEGS]
     xdot[S.QD_LEGS] = u_L
     xdot[S.ROTATION] = (R @ skew(w)).ravel()
@@ -63,13 +66,43 @@ def derivative_with_forces(x: np.ndarray, u_L: np.ndarray, u_g: np.ndarray, husk
     return xdot
 
 
+def anchors(x: np.ndarray) -> np.ndarray:
+    """The stick-slip anchors stored in ``x``, world (x, y) per foot (4, 2) [m] (a view)."""
+    return x[S.ANCHORS].reshape(S.N_LEGS, 2)
+
+
 def ground_forces(x: np.ndarray, husky: HuskyParams, ground: GroundParams) -> np.ndarray:
     """Ground reaction force on each foot at state ``x``, world frame (4, 3) [N]."""
-    return ground_model.contact_forces(kin.foot_positions(x, husky), kin.foot_velocities(x, husky), ground)
+    return ground_model.contact_forces(kin.foot_positions(x, husky), kin.foot_velocities(x, husky), ground,
+                                       anchors(x))
+
+
+def sliding_feet(x: np.ndarray, husky: HuskyParams, ground: GroundParams) -> np.ndarray:
+    """Which feet slide at state ``x`` (4,) bool (:func:`plant.ground.contact_forces_and_sliding`)."""
+    return ground_model.contact_forces_and_sliding(kin.foot_positions(x, husky), kin.foot_velocities(x, husky),
+                                                   ground, anchors(x))[1]
+
+
+def update_contact_state(x: np.ndarray, husky: HuskyParams, ground: GroundParams, dt_s: float) -> np.ndarray:
+    """A copy of ``x`` with the contact state updated for a step of ``dt_s`` (:func:`plant.ground.update_contact_state`)."""
+    out = np.array(x, dtype=float)
+    new_anchors, slid = ground_model.update_contact_state(kin.foot_positions(x, husky), kin.foot_velocities(x, husky),
+                                                          anchors(x), x[S.SLID], ground, dt_s)
+    out[S.ANCHORS] = new_anchors.ravel()
+    out[S.SLID] = slid
+    return out
+
+
+def contact_state_at_feet(x: np.ndarray, husky: HuskyParams) -> np.ndarray:
+    """A copy of ``x`` whose anchors sit under the feet and whose odometers are zero (a fresh contact state)."""
+    out = np.array(x, dtype=float)
+    out[S.ANCHORS] = kin.foot_positions(x, husky)[:, :2].ravel()
+    out[S.SLID] = 0.0
+    return out
 
 
 def derivative(x: np.ndarray, u_L: np.ndarray, husky: HuskyParams, ground: GroundParams) -> np.ndarray:
-    """The paper's ``xdot = f(x, u_L, u_g(x))`` with ``u_g`` from the ground model (42,)."""
+    """The paper's ``xdot = f(x, u_L, u_g(x))`` with ``u_g`` from the ground model (STATE_SIZE,)."""
     return derivative_with_forces(x, u_L, ground_forces(x, husky, ground), husky)
 
 
@@ -144,3 +177,59 @@ def min_stable_v_eps(x: np.ndarray, husky: HuskyParams, mu_s: float, load_N: flo
     legs = range(S.N_LEGS) if leg is None else (leg,)
     lam = max(np.linalg.eigvalsh(foot_mobility(x, husky, i)[:2, :2])[-1] for i in legs)
     return float(dt_s * mu_s * load_N * lam / RK4_REAL_STABILITY_LIMIT)
+
+
+# --------------------------------------------------------------------------- stick-slip stiffness (docs/plant.md 2b)
+def stick_mode_eigenvalues(x: np.ndarray, husky: HuskyParams, ground: GroundParams,
+                           feet: tuple[int, ...] = (0, 1, 2, 3)) -> np.ndarray:
+    """Eigenvalues [1/s] of the body held by sticking feet (their tangential springs and dampers).
+
+    Linearisation about ``x`` with the legs held by their joints: the body's velocity ``v = [v_B, w_B]``
+    moves foot ``i`` horizontally by ``P B_gi v`` (``B_gi``: :func:`contact_jacobian`, ``P`` the
+    horizontal projection), and each sticking foot pushes back with ``-k_t`` and ``-d_t`` times that.
+    Returns the 12 eigenvalues of ``[[0, I], [-M^-1 K, -M^-1 D]]`` with
+    ``K = k_t sum_i B_gi^T P B_gi``, ``D = d_t sum_i B_gi^T P B_gi`` (6 of them are 0: the vertical
+    and roll/pitch-about-the-feet directions the horizontal springs do not hold give 0).
+    """
+    P = np.diag([1.0, 1.0, 0.0])
+    S_sum = np.zeros((6, 6))
+    for leg in feet:
+        B = contact_jacobian(x, husky, leg)
+        S_sum += B.T @ P @ B
+    M_inv = np.linalg.inv(mass_matrix(husky))
+    A = np.zeros((12, 12))
+    A[:6, 6:] = np.eye(6)
+    A[6:, :6] = -ground.k_t * M_inv @ S_sum
+    A[6:, 6:] = -ground.d_t * M_inv @ S_sum
+    return np.linalg.eigvals(A)
+
+
+def rk4_amplification(z: np.ndarray) -> np.ndarray:
+    """``|R(z)|`` of classical RK4, ``R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24``."""
+    z = np.asarray(z, dtype=complex)
+    return np.abs(1.0 + z + z * z / 2.0 + z ** 3 / 6.0 + z ** 4 / 24.0)
+
+
+def max_stable_dt_for(eigenvalues: np.ndarray) -> float:
+    """Largest step [s] with ``|R(lambda dt)| <= 1`` for every eigenvalue (bisection; inf if all are 0).
+
+    Eigenvalues below 1e-6 of the largest in magnitude are taken as the zero modes they stand for
+    (the rounding of a defective zero eigenvalue, not dynamics).
+    """
+    lam = np.asarray(eigenvalues, dtype=complex)
+    if lam.size == 0 or not np.any(np.abs(lam) > 0.0):
+        return float("inf")
+    lam = lam[np.abs(lam) > 1e-6 * np.max(np.abs(lam))]
+    if lam.size == 0:
+        return float("inf")
+    hi = 3.0 / float(np.max(np.abs(lam)))  # |z| <= 2.83 inside RK4's region; 3 is outside for real z
+    lo = 0.0
+    while np.all(rk4_amplification(lam * hi) <= 1.0 + 1e-12):
+        lo, hi = hi, 2.0 * hi
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if np.all(rk4_amplification(lam * mid) <= 1.0 + 1e-12):
+            lo = mid
+        else:
+            hi = mid
+    return lo

@@ -6,7 +6,13 @@ Parameters are packed once by :func:`pack_params`:
 
 ``body`` (16,): ``[mass, I_x, I_y, I_z, hip_offsets row-major (12)]`` [kg, kg m^2, m]
 
-``ground`` (7,): ``[k_gz, k_dz, mu_s, mu_c, mu_v, v_s, v_eps]`` (indices ``G_*``)
+``ground`` (10,): ``[k_gz, k_dz, mu_s, mu_c, mu_v, v_s, v_eps, k_t, d_t, model]`` (indices ``G_*``;
+``model`` is :data:`MODEL_STICK_SLIP` or :data:`MODEL_REGULARISED`)
+
+The state ``x`` is :data:`plant.state.STATE_SIZE` long: the paper's 42 entries and the contact state
+(anchors, odometers). Every step first updates the contact state for the state it starts from
+(:func:`_update_contact`, ref. :func:`plant.ground.update_contact_state`), then integrates the
+other 42 entries with RK4 while the anchors are held.
 
 Each kernel mirrors a NumPy reference function (named in its docstring); the
 tests hold them equal to 1e-12. Nothing here validates its input: the checks
@@ -22,12 +28,16 @@ import numpy as np
 from numba import njit
 
 from .params import GRAVITY_MPS2, GroundParams, HuskyParams
+from .state import I_ANCHOR, I_SLID, RIGID_STATE_SIZE, STATE_SIZE
 
 # indices into the packed arrays
 B_MASS, B_INERTIA, B_HIPS = 0, 1, 4
 BODY_SIZE = 16
-G_K_GZ, G_K_DZ, G_MU_S, G_MU_C, G_MU_V, G_V_S, G_V_EPS = range(7)
-GROUND_SIZE = 7
+G_K_GZ, G_K_DZ, G_MU_S, G_MU_C, G_MU_V, G_V_S, G_V_EPS, G_K_T, G_D_T, G_MODEL = range(10)
+GROUND_SIZE = 10
+MODEL_REGULARISED, MODEL_STICK_SLIP = 0.0, 1.0
+WORK_ROWS = 5
+"""Rows of the RK4 scratch ``work`` (WORK_ROWS, STATE_SIZE) that the step kernels take."""
 
 _GRAVITY_Z = float(GRAVITY_MPS2[2])
 if GRAVITY_MPS2[0] != 0.0 or GRAVITY_MPS2[1] != 0.0:  # pragma: no cover - the kernels assume g along z
@@ -42,7 +52,9 @@ def pack_params(husky: HuskyParams, ground: GroundParams) -> tuple[np.ndarray, n
     body[B_MASS] = husky.mass
     body[B_INERTIA:B_INERTIA + 3] = husky.inertia
     body[B_HIPS:] = np.asarray(husky.hip_offsets).ravel()
-    gnd = np.array([ground.k_gz, ground.k_dz, ground.mu_s, ground.mu_c, ground.mu_v, ground.v_s, ground.v_eps])
+    model = MODEL_STICK_SLIP if ground.stick_slip else MODEL_REGULARISED
+    gnd = np.array([ground.k_gz, ground.k_dz, ground.mu_s, ground.mu_c, ground.mu_v, ground.v_s, ground.v_eps,
+                    ground.k_t, ground.d_t, model])
     return body, gnd
 
 
@@ -151,24 +163,96 @@ def _feet_world(x: np.ndarray, lever: np.ndarray, lever_rate: np.ndarray, pos: n
 
 
 @njit(cache=True)
-def _contact(pos: np.ndarray, vel: np.ndarray, ground: np.ndarray, forces: np.ndarray) -> None:
-    k_gz, k_dz, mu_s, mu_c = ground[G_K_GZ], ground[G_K_DZ], ground[G_MU_S], ground[G_MU_C]
+def _normal(pos: np.ndarray, vel: np.ndarray, ground: np.ndarray, i: int) -> float:
+    """``u_z = max(0, -k_gz z - k_dz zdot)`` of foot ``i`` in contact (ref. :func:`plant.ground.normal_force`)."""
+    u_z = -ground[G_K_GZ] * pos[i, 2] - ground[G_K_DZ] * vel[i, 2]
+    return u_z if u_z > 0.0 else 0.0
+
+
+@njit(cache=True)
+def _contact(pos: np.ndarray, vel: np.ndarray, anchors: np.ndarray, ground: np.ndarray, forces: np.ndarray,
+             sliding: np.ndarray) -> None:
+    """Ground force per foot into ``forces`` (4, 3) and 1.0/0.0 per sliding foot into ``sliding`` (4,).
+
+    ``anchors`` (8,): the stick-slip anchors, (x, y) per foot (ignored by the regularised law).
+    Ref. :func:`plant.ground.contact_forces_and_sliding`.
+    """
+    mu_s, mu_c = ground[G_MU_S], ground[G_MU_C]
     mu_v, v_s, v_eps = ground[G_MU_V], ground[G_V_S], ground[G_V_EPS]
+    k_t, d_t = ground[G_K_T], ground[G_D_T]
+    stick_slip = ground[G_MODEL] == MODEL_STICK_SLIP
     for i in range(4):
+        sliding[i] = 0.0
         if pos[i, 2] > 0.0:
             forces[i, 0] = 0.0
             forces[i, 1] = 0.0
             forces[i, 2] = 0.0
             continue
-        u_z = -k_gz * pos[i, 2] - k_dz * vel[i, 2]
-        if u_z < 0.0:
-            u_z = 0.0
+        u_z = _normal(pos, vel, ground, i)
         forces[i, 2] = u_z
+        cap = mu_s * u_z
         for k in range(2):
             v = vel[i, k]
-            q = v / v_s
-            s = mu_c - (mu_c - mu_s) * math.exp(-(q * q))
-            forces[i, k] = -s * u_z * math.tanh(v / v_eps) - mu_v * v
+            if stick_slip:
+                # deflection held within the elastic limit cap / k_t (effective anchor), then the stick force
+                d = pos[i, k] - anchors[2 * i + k]
+                limit = cap / k_t
+                if d > limit:
+                    d = limit
+                elif d < -limit:
+                    d = -limit
+                f = -k_t * d - d_t * v
+                if abs(f) <= cap:
+                    forces[i, k] = f
+                    continue
+                q = v / v_s
+                s = mu_c - (mu_c - mu_s) * math.exp(-(q * q))
+                forces[i, k] = (s * u_z if f > 0.0 else -s * u_z) - mu_v * v
+                sliding[i] = 1.0
+            else:
+                q = v / v_s
+                s = mu_c - (mu_c - mu_s) * math.exp(-(q * q))
+                forces[i, k] = -s * u_z * math.tanh(v / v_eps) - mu_v * v
+                if abs(v) > v_eps:
+                    sliding[i] = 1.0
+
+
+@njit(cache=True)
+def _update_contact(x: np.ndarray, pos: np.ndarray, vel: np.ndarray, ground: np.ndarray, dt: float,
+                    out: np.ndarray) -> None:
+    """The once-per-step contact update of the state ``x`` (feet at ``pos``, ``vel``) into ``out`` (12,).
+
+    ``out[0:8]``: the new anchors, ``out[8:12]``: the new odometers (ref.
+    :func:`plant.ground.update_contact_state`).
+    """
+    stick_slip = ground[G_MODEL] == MODEL_STICK_SLIP
+    mu_s, k_t = ground[G_MU_S], ground[G_K_T]
+    for i in range(4):
+        ax, ay = x[I_ANCHOR + 2 * i], x[I_ANCHOR + 2 * i + 1]
+        slid = x[I_SLID + i]
+        px, py = pos[i, 0], pos[i, 1]
+        if pos[i, 2] > 0.0:
+            zdot = vel[i, 2]
+            tau = 0.0
+            if zdot < 0.0:
+                tau = pos[i, 2] / -zdot
+                if tau > dt:
+                    tau = dt
+            nx = px + vel[i, 0] * tau
+            ny = py + vel[i, 1] * tau
+        elif stick_slip:
+            limit = mu_s * _normal(pos, vel, ground, i) / k_t
+            dx = px - ax
+            dy = py - ay
+            nx = ax if abs(dx) <= limit else (px - limit if dx > 0.0 else px + limit)
+            ny = ay if abs(dy) <= limit else (py - limit if dy > 0.0 else py + limit)
+            slid += math.sqrt((nx - ax) ** 2 + (ny - ay) ** 2)
+        else:
+            nx, ny = px, py
+            slid += math.sqrt((nx - ax) ** 2 + (ny - ay) ** 2)
+        out[2 * i] = nx
+        out[2 * i + 1] = ny
+        out[8 + i] = slid
 
 
 @njit(cache=True)
@@ -194,26 +278,57 @@ def foot_velocities(x: np.ndarray, body: np.ndarray, out: np.ndarray) -> None:
 
 @njit(cache=True)
 def foot_states(x: np.ndarray, body: np.ndarray, ground: np.ndarray, pos: np.ndarray, vel: np.ndarray,
-                forces: np.ndarray) -> None:
-    """:func:`foot_positions`, :func:`foot_velocities` and :func:`ground_forces` at once, into ``pos``,
-    ``vel`` and ``forces`` (4, 3): the leg kinematics are evaluated once instead of three times."""
+                forces: np.ndarray, sliding: np.ndarray) -> None:
+    """:func:`foot_positions`, :func:`foot_velocities`, :func:`ground_forces` and the sliding flags at
+    once, into ``pos``, ``vel``, ``forces`` (4, 3) and ``sliding`` (4,) (1.0 where the foot slides):
+    the leg kinematics are evaluated once instead of three times."""
     _foot_kinematics(x, body, pos, vel)
-    _contact(pos, vel, ground, forces)
+    _contact(pos, vel, x[I_ANCHOR:I_SLID], ground, forces, sliding)
 
 
 @njit(cache=True)
 def ground_forces(x: np.ndarray, body: np.ndarray, ground: np.ndarray, out: np.ndarray) -> None:
     """Ground force per foot, world frame, into ``out`` (4, 3) (ref. :func:`plant.dynamics.ground_forces`)."""
-    foot_states(x, body, ground, np.empty((4, 3)), np.empty((4, 3)), out)
+    foot_states(x, body, ground, np.empty((4, 3)), np.empty((4, 3)), out, np.empty(4))
 
 
 @njit(cache=True)
-def _derivative(x: np.ndarray, u: np.ndarray, body: np.ndarray, ground: np.ndarray, out: np.ndarray,
-                lever: np.ndarray, lever_rate: np.ndarray, pos: np.ndarray, vel: np.ndarray,
-                forces: np.ndarray) -> None:
+def sliding_feet(x: np.ndarray, body: np.ndarray, ground: np.ndarray, out: np.ndarray) -> None:
+    """1.0 per sliding foot, else 0.0, into ``out`` (4,) (ref. :func:`plant.dynamics.sliding_feet`)."""
+    foot_states(x, body, ground, np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3)), out)
+
+
+@njit(cache=True)
+def update_contact_state_into(x: np.ndarray, body: np.ndarray, ground: np.ndarray, dt: float, out: np.ndarray) -> None:
+    """``out`` (STATE_SIZE,) = ``x`` with the contact state updated for a step ``dt`` (ref.
+    :func:`plant.dynamics.update_contact_state`); ``out`` may be ``x``."""
+    pos = np.empty((4, 3))
+    vel = np.empty((4, 3))
+    _foot_kinematics(x, body, pos, vel)
+    contact = np.empty(12)
+    _update_contact(x, pos, vel, ground, dt, contact)
+    for j in range(RIGID_STATE_SIZE):
+        out[j] = x[j]
+    for j in range(12):
+        out[I_ANCHOR + j] = contact[j]
+
+
+@njit(cache=True)
+def _derivative(x: np.ndarray, u: np.ndarray, body: np.ndarray, ground: np.ndarray, anchors: np.ndarray,
+                out: np.ndarray, lever: np.ndarray, lever_rate: np.ndarray, pos: np.ndarray, vel: np.ndarray,
+                forces: np.ndarray, sliding: np.ndarray) -> None:
+    """``out[0:42]`` = the rigid-body and leg rates at ``x`` with the contact ``anchors`` (8,)."""
     _feet_body(x, body, lever, lever_rate)
     _feet_world(x, lever, lever_rate, pos, vel)
-    _contact(pos, vel, ground, forces)
+    _rates(x, u, body, ground, anchors, out, lever, pos, vel, forces, sliding)
+
+
+@njit(cache=True)
+def _rates(x: np.ndarray, u: np.ndarray, body: np.ndarray, ground: np.ndarray, anchors: np.ndarray,
+           out: np.ndarray, lever: np.ndarray, pos: np.ndarray, vel: np.ndarray, forces: np.ndarray,
+           sliding: np.ndarray) -> None:
+    """:func:`_derivative` after the foot kinematics (``lever``, ``pos``, ``vel``) are known."""
+    _contact(pos, vel, anchors, ground, forces, sliding)
     mass = body[B_MASS]
     ix, iy, iz = body[B_INERTIA], body[B_INERTIA + 1], body[B_INERTIA + 2]
     wx, wy, wz = x[39], x[40], x[41]
@@ -256,13 +371,16 @@ def _derivative(x: np.ndarray, u: np.ndarray, body: np.ndarray, ground: np.ndarr
 
 @njit(cache=True)
 def derivative_into(x: np.ndarray, u_L: np.ndarray, body: np.ndarray, ground: np.ndarray, out: np.ndarray) -> None:
-    """``xdot = f(x, u_L, u_g(x))`` into ``out`` (42,) (ref. :func:`plant.dynamics.derivative`)."""
+    """``xdot = f(x, u_L, u_g(x))`` into ``out`` (STATE_SIZE,), zero over the contact state (ref.
+    :func:`plant.dynamics.derivative`)."""
     lever = np.empty((4, 3))
     lever_rate = np.empty((4, 3))
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
     forces = np.empty((4, 3))
-    _derivative(x, u_L, body, ground, out, lever, lever_rate, pos, vel, forces)
+    _derivative(x, u_L, body, ground, x[I_ANCHOR:I_SLID], out, lever, lever_rate, pos, vel, forces, np.empty(4))
+    for j in range(RIGID_STATE_SIZE, STATE_SIZE):
+        out[j] = 0.0
 
 
 @njit(cache=True)
@@ -287,31 +405,41 @@ def orthonormalise_rows(out: np.ndarray) -> None:
 @njit(cache=True)
 def rk4_step_into(x: np.ndarray, u_L: np.ndarray, dt: float, body: np.ndarray, ground: np.ndarray,
                   work: np.ndarray, out: np.ndarray) -> None:
-    """One RK4 step plus re-orthonormalisation into ``out`` (42,), which may be ``x`` itself.
+    """Contact update, one RK4 step and re-orthonormalisation into ``out`` (STATE_SIZE,), which may be ``x``.
 
-    ``work`` is caller-provided scratch of shape (5, 42) (ref. :func:`plant.integrate.rk4_step`).
+    The contact state is updated once for ``x`` (:func:`_update_contact`, sharing the first stage's
+    foot kinematics) and held over the step. ``work`` is caller-provided scratch of shape
+    (WORK_ROWS, STATE_SIZE) (ref. :func:`plant.integrate.rk4_step`).
     """
     lever = np.empty((4, 3))
     lever_rate = np.empty((4, 3))
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
     forces = np.empty((4, 3))
+    sliding = np.empty(4)
+    contact = np.empty(12)
     k1, k2, k3, k4, xt = work[0], work[1], work[2], work[3], work[4]
-    n = x.shape[0]
+    n = RIGID_STATE_SIZE
     half = 0.5 * dt
-    _derivative(x, u_L, body, ground, k1, lever, lever_rate, pos, vel, forces)
+    _feet_body(x, body, lever, lever_rate)
+    _feet_world(x, lever, lever_rate, pos, vel)
+    _update_contact(x, pos, vel, ground, dt, contact)
+    anchors = contact[0:8]
+    _rates(x, u_L, body, ground, anchors, k1, lever, pos, vel, forces, sliding)
     for j in range(n):
         xt[j] = x[j] + half * k1[j]
-    _derivative(xt, u_L, body, ground, k2, lever, lever_rate, pos, vel, forces)
+    _derivative(xt, u_L, body, ground, anchors, k2, lever, lever_rate, pos, vel, forces, sliding)
     for j in range(n):
         xt[j] = x[j] + half * k2[j]
-    _derivative(xt, u_L, body, ground, k3, lever, lever_rate, pos, vel, forces)
+    _derivative(xt, u_L, body, ground, anchors, k3, lever, lever_rate, pos, vel, forces, sliding)
     for j in range(n):
         xt[j] = x[j] + dt * k3[j]
-    _derivative(xt, u_L, body, ground, k4, lever, lever_rate, pos, vel, forces)
+    _derivative(xt, u_L, body, ground, anchors, k4, lever, lever_rate, pos, vel, forces, sliding)
     sixth = dt / 6.0
     for j in range(n):
         out[j] = x[j] + sixth * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    for j in range(12):
+        out[I_ANCHOR + j] = contact[j]
     orthonormalise_rows(out)
 
 

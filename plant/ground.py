@@ -1,18 +1,27 @@
-"""Compliant ground with Stribeck friction (paper eq. 7; DESIGN.md section 3). NumPy reference.
+"""Compliant ground with Stribeck friction (paper eq. 7). NumPy reference.
 
-For a foot at height ``z <= 0`` (world frame, ground at z = 0):
+For a foot at height ``z <= 0`` (world frame, ground at z = 0) the normal law is
+``u_z = max(0, -k_gz z - k_dz zdot)`` (no adhesion); a foot with ``z > 0`` gets no force.
+Friction acts per horizontal world axis ``a`` in {x, y} (eq. 7 is per axis, so the friction set is
+the four-face pyramid the TIP constraint rows use), with the Stribeck coefficient
+``s(v) = mu_c - (mu_c - mu_s) exp(-(v / v_s)^2)``. Two laws (``GroundParams.model``):
 
-* normal: ``u_z = max(0, -k_gz z - k_dz zdot)`` (no adhesion);
-* friction, per horizontal axis ``a`` in {x, y} of the world frame:
-  ``u_a = -s(adot) u_z tanh(adot / v_eps) - mu_v adot``,
-  ``s(v) = mu_c - (mu_c - mu_s) exp(-(v / v_s)^2)``.
+``"stick_slip"`` (default; docs/plant.md section 2b). Each foot has an anchor point ``A`` on the
+ground (plant state, :mod:`plant.state`). With the deflection ``d = p_a - A_a`` held within the
+elastic limit ``|d| <= mu_s u_z / k_t`` (:func:`effective_anchors`), the stick force is
+``f = -k_t d - d_t adot``. If ``|f| <= mu_s u_z`` the foot sticks and that is the friction force;
+otherwise it slides with the paper's kinetic friction,
+``u_a = sign(f) s(|adot|) u_z - mu_v adot`` (``sign(f) = -sgn(adot)`` in a slide). Once per
+integration step :func:`update_contact_state` drags the anchors to the elastic limit, forgets the
+anchor of a foot in the air and puts it at the predicted contact point.
 
-A foot with ``z > 0`` gets no force. The sign function is regularised by
-``tanh(v / v_eps)`` (DESIGN.md allows it); see docs/plant.md for the choice of
-``v_eps`` and the creep it implies. The viscous term follows the paper
-literally: it acts whenever the foot is at or below the surface, also while
-the normal force is clipped at zero (a foot leaving the ground fast).
-The compiled counterpart is :func:`plant.fast.ground_forces`.
+``"regularised"`` (the first milestone's law, kept bit-identical):
+``u_a = -s(adot) u_z tanh(adot / v_eps) - mu_v adot``; feet creep under any tangential load
+(docs/plant.md section 2).
+
+The viscous term follows the paper literally: it acts whenever the foot is at or below the surface,
+also while the normal force is clipped at zero (a foot leaving the ground fast). The compiled
+counterparts are in :mod:`plant.fast` (``_contact``, ``_update_contact``).
 """
 
 from __future__ import annotations
@@ -21,6 +30,7 @@ import math
 
 import numpy as np
 
+from .exceptions import InputError
 from .params import GroundParams
 
 
@@ -55,7 +65,61 @@ def friction_force(slip_velocity_mps: np.ndarray, normal_force_N: np.ndarray, gr
     return -stribeck_coefficient(v, ground) * normal_force_N * regularised_sign(v, ground) - ground.mu_v * v
 
 
-def contact_forces(foot_pos_m: np.ndarray, foot_vel_mps: np.ndarray, ground: GroundParams) -> np.ndarray:
+def elastic_deflection(foot_pos_m: np.ndarray, anchors_m: np.ndarray, normal_force_N: np.ndarray,
+                       ground: GroundParams) -> np.ndarray:
+    """Deflection ``clip(p - A, -mu_s u_z / k_t, mu_s u_z / k_t)`` per foot and axis (n, 2) [m].
+
+    The spring of a sticking foot never stores more than the static friction limit.
+    """
+    limit = (ground.mu_s * np.asarray(normal_force_N, dtype=float) / ground.k_t)[:, None]
+    return np.clip(foot_pos_m[:, :2] - anchors_m, -limit, limit)
+
+
+def effective_anchors(foot_pos_m: np.ndarray, anchors_m: np.ndarray, normal_force_N: np.ndarray,
+                      ground: GroundParams) -> np.ndarray:
+    """Anchors dragged to the elastic limit ``|p - A| <= mu_s u_z / k_t`` per axis (n, 2) [m].
+
+    An anchor within the limit stays where it is; one beyond it moves to ``p -+ mu_s u_z / k_t``.
+    Idempotent; the anchors of feet in the air come back unchanged (they carry no force).
+    """
+    limit = (ground.mu_s * np.asarray(normal_force_N, dtype=float) / ground.k_t)[:, None]
+    deflection = foot_pos_m[:, :2] - anchors_m
+    dragged = np.where(deflection > 0.0, foot_pos_m[:, :2] - limit, foot_pos_m[:, :2] + limit)
+    moved = np.where(np.abs(deflection) <= limit, anchors_m, dragged)
+    return np.where((foot_pos_m[:, 2] <= 0.0)[:, None], moved, anchors_m)
+
+
+def stick_slip_friction(foot_pos_m: np.ndarray, foot_vel_mps: np.ndarray, anchors_m: np.ndarray,
+                        normal_force_N: np.ndarray, ground: GroundParams) -> tuple[np.ndarray, np.ndarray]:
+    """Stick-slip friction per foot and horizontal axis, and which axes slide.
+
+    Parameters
+    ----------
+    foot_pos_m, foot_vel_mps : ndarray (n, 3)
+        Foot positions [m] and velocities [m/s], world frame.
+    anchors_m : ndarray (n, 2)
+        Anchor points, world (x, y) [m].
+    normal_force_N : ndarray (n,)
+        ``u_z`` of each foot [N].
+    ground : GroundParams
+
+    Returns
+    -------
+    u_xy : ndarray (n, 2)
+        Friction force [N] (apply only to feet in contact).
+    sliding : ndarray (n, 2) of bool
+        True where the stick force would exceed ``mu_s u_z``: the foot slides along that axis.
+    """
+    u_z = np.asarray(normal_force_N, dtype=float)[:, None]
+    v = foot_vel_mps[:, :2]
+    stick = -ground.k_t * elastic_deflection(foot_pos_m, anchors_m, normal_force_N, ground) - ground.d_t * v
+    sliding = np.abs(stick) > ground.mu_s * u_z
+    kinetic = np.where(stick > 0.0, 1.0, -1.0) * stribeck_coefficient(v, ground) * u_z - ground.mu_v * v
+    return np.where(sliding, kinetic, stick), sliding
+
+
+def contact_forces(foot_pos_m: np.ndarray, foot_vel_mps: np.ndarray, ground: GroundParams,
+                   anchors_m: np.ndarray | None = None) -> np.ndarray:
     """Ground reaction force on each foot, world frame.
 
     Parameters
@@ -65,18 +129,84 @@ def contact_forces(foot_pos_m: np.ndarray, foot_vel_mps: np.ndarray, ground: Gro
     foot_vel_mps : ndarray (n, 3)
         Foot velocities, world frame [m/s].
     ground : GroundParams
+    anchors_m : ndarray (n, 2), optional
+        Stick-slip anchors, world (x, y) [m]; required by the ``"stick_slip"`` law, ignored by
+        ``"regularised"``.
 
     Returns
     -------
     ndarray (n, 3)
         ``u_g`` per foot [N]; zero rows for feet above ground (z > 0).
     """
+    return contact_forces_and_sliding(foot_pos_m, foot_vel_mps, ground, anchors_m)[0]
+
+
+def contact_forces_and_sliding(foot_pos_m: np.ndarray, foot_vel_mps: np.ndarray, ground: GroundParams,
+                               anchors_m: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`contact_forces` and, per foot, whether it slides (n,) bool.
+
+    A foot slides when either horizontal axis is at its friction limit: under ``"stick_slip"``, the
+    stick force would exceed ``mu_s u_z``; under ``"regularised"`` (which has no stick), its speed
+    along the axis exceeds ``v_eps`` (the foot is past the tanh ramp, on the kinetic branch).
+    Feet in the air do not slide.
+    """
     z = foot_pos_m[:, 2]
     in_contact = z <= 0.0
     u_z = normal_force(z, foot_vel_mps[:, 2], ground)
-    u_xy = friction_force(foot_vel_mps[:, :2], u_z[:, None], ground)
+    if ground.stick_slip:
+        if anchors_m is None:
+            raise InputError("anchors_m", None, "the (n, 2) anchor points the stick_slip friction law needs")
+        u_xy, sliding_axes = stick_slip_friction(foot_pos_m, foot_vel_mps, anchors_m, u_z, ground)
+    else:
+        u_xy = friction_force(foot_vel_mps[:, :2], u_z[:, None], ground)
+        sliding_axes = np.abs(foot_vel_mps[:, :2]) > ground.v_eps
     forces = np.concatenate([u_xy, u_z[:, None]], axis=1)
-    return np.where(in_contact[:, None], forces, 0.0)
+    return np.where(in_contact[:, None], forces, 0.0), in_contact & sliding_axes.any(axis=1)
+
+
+def update_contact_state(foot_pos_m: np.ndarray, foot_vel_mps: np.ndarray, anchors_m: np.ndarray,
+                         slid_m: np.ndarray, ground: GroundParams, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The once-per-step contact update, at the state that starts a step (docs/plant.md 2b).
+
+    * A foot in the air forgets its anchor: the new one is the point where it would touch the ground
+      within this step at its current velocity (``p_xy + v_xy min(dt, z / -zdot)`` if ``zdot < 0``,
+      else ``p_xy``), so that at touchdown the anchor is the contact point.
+    * A foot in contact: ``"stick_slip"`` drags its anchor to the elastic limit
+      (:func:`effective_anchors`); ``"regularised"`` puts it at the foot (no stick). The distance
+      the anchor moved is added to the foot's odometer ``slid``.
+
+    Parameters
+    ----------
+    foot_pos_m, foot_vel_mps : ndarray (n, 3)
+        At the start of the step, world frame [m, m/s].
+    anchors_m : ndarray (n, 2)
+        Anchors before the update [m].
+    slid_m : ndarray (n,)
+        Odometers before the update [m].
+    ground : GroundParams
+    dt_s : float
+        The step about to be taken [s].
+
+    Returns
+    -------
+    anchors : ndarray (n, 2)
+    slid : ndarray (n,)
+    """
+    z = foot_pos_m[:, 2]
+    zdot = foot_vel_mps[:, 2]
+    in_contact = z <= 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = np.where(zdot < 0.0, np.minimum(dt_s, z / -zdot), 0.0)
+    predicted = foot_pos_m[:, :2] + foot_vel_mps[:, :2] * tau[:, None]
+    if ground.stick_slip:
+        u_z = normal_force(z, zdot, ground)
+        touching = effective_anchors(foot_pos_m, anchors_m, u_z, ground)
+    else:
+        touching = foot_pos_m[:, :2].copy()
+    moved = np.sqrt(((touching - anchors_m) ** 2).sum(axis=1))
+    anchors = np.where(in_contact[:, None], touching, predicted)
+    slid = slid_m + np.where(in_contact, moved, 0.0)
+    return anchors, slid
 
 
 def static_penetration_m(load_N: float, ground: GroundParams) -> float:

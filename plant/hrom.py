@@ -48,8 +48,11 @@ class HROM:
 
     Notes
     -----
-    State layout: :mod:`plant.state` (42 entries, ``R_B`` row-major, ``w_B`` in the body frame).
+    State layout: :mod:`plant.state` (``STATE_SIZE`` = 54 entries: the paper's 42, ``R_B`` row-major,
+    ``w_B`` in the body frame, then the contact state: stick-slip anchors and sliding odometers).
     Input ``u_L`` (12,): joint accelerations ``[phidd(4), gammadd(4), rdd(4)]``.
+    A state built by hand gets a fresh contact state (anchors under the feet) from
+    :meth:`with_contact_at_feet`.
     """
 
     def __init__(self, husky: HuskyParams | None = None, ground: GroundParams | None = None,
@@ -73,7 +76,7 @@ class HROM:
 
             self._fast = fast
             self.body_array, self.ground_array = fast.pack_params(husky, ground)
-            self._work = np.empty((5, S.STATE_SIZE))  # RK4 scratch: one HROM per thread
+            self._work = np.empty((fast.WORK_ROWS, S.STATE_SIZE))  # RK4 scratch: one HROM per thread
             self._u_zero = np.zeros(S.INPUT_SIZE)
 
     def __repr__(self) -> str:
@@ -133,11 +136,14 @@ class HROM:
         return out
 
     def step(self, x, u_L, dt: float) -> np.ndarray:
-        """One RK4 step (``u_L`` held) plus re-orthonormalisation of ``R_B``; returns a new state (42,).
+        """Contact update, one RK4 step (``u_L`` held) and re-orthonormalisation of ``R_B``; returns a new state.
+
+        The contact state (anchors, odometers) is updated once for ``x`` and held over the step
+        (:func:`plant.ground.update_contact_state`).
 
         Parameters
         ----------
-        x : array_like (42,)
+        x : array_like (STATE_SIZE,)
             State at the start of the step; must be finite.
         u_L : array_like (12,) or None
             Joint accelerations over the step [rad/s^2, m/s^2]; None means zero.
@@ -161,10 +167,10 @@ class HROM:
         return out
 
     def step_into(self, x: np.ndarray, u_L: np.ndarray, dt: float, out: np.ndarray) -> None:
-        """Unchecked in-place RK4 step: writes the next state into ``out`` (may be ``x`` itself).
+        """Unchecked in-place step: writes the next state into ``out`` (may be ``x`` itself).
 
         For inner loops that have validated their data once. ``x``, ``out`` must be C-contiguous
-        float64 arrays of shape (42,), ``u_L`` of shape (12,), ``dt`` > 0. Nothing is checked;
+        float64 arrays of shape (STATE_SIZE,), ``u_L`` of shape (12,), ``dt`` > 0. Nothing is checked;
         bad input gives garbage (or a numba error), not a project exception.
         """
         if self._fast is None:
@@ -173,7 +179,7 @@ class HROM:
             self._fast.rk4_step_into(x, u_L, dt, self.body_array, self.ground_array, self._work, out)
 
     def simulate(self, x0, u_L, dt: float, n_steps: int) -> np.ndarray:
-        """Integrate ``n_steps`` steps from ``x0`` with constant ``u_L``; returns (n_steps + 1, 42)."""
+        """Integrate ``n_steps`` steps from ``x0`` with constant ``u_L``; returns (n_steps + 1, STATE_SIZE)."""
         x = np.array(self._state(x0), dtype=float)
         u_L = np.ascontiguousarray(self._input(u_L))
         dt = self._dt(dt)
@@ -213,6 +219,31 @@ class HROM:
         self._fast.ground_forces(x, self.body_array, self.ground_array, out)
         return out
 
+    def sliding_feet(self, x) -> np.ndarray:
+        """Which feet slide at ``x`` (4,) bool: at the friction limit on either horizontal axis.
+
+        Under ``"stick_slip"``: the stick force would exceed ``mu_s u_z``. Under ``"regularised"``
+        (no stick): the foot's speed along an axis exceeds ``v_eps``. Feet in the air do not slide.
+        """
+        x = self._state(x)
+        if self._fast is None:
+            return dynamics.sliding_feet(x, self.husky, self.ground)
+        out = np.empty(4)
+        self._fast.sliding_feet(x, self.body_array, self.ground_array, out)
+        return out > 0.0
+
+    def anchors(self, x) -> np.ndarray:
+        """Stick-slip anchors stored in ``x``, world (x, y) per foot (4, 2) [m] (a copy)."""
+        return self._state(x)[S.ANCHORS].reshape(S.N_LEGS, 2).copy()
+
+    def slid_m(self, x) -> np.ndarray:
+        """Sliding odometers stored in ``x``: distance each anchor was dragged in contact (4,) [m] (a copy)."""
+        return self._state(x)[S.SLID].copy()
+
+    def with_contact_at_feet(self, x) -> np.ndarray:
+        """A copy of ``x`` with a fresh contact state: anchors under the feet, odometers at zero."""
+        return dynamics.contact_state_at_feet(self._state(x), self.husky)
+
     def standing_state(self, height: float | None = None, *, preload: bool = False) -> np.ndarray:
         """A state at rest, level (``R_B = I``), with the feet straight under the hips.
 
@@ -228,7 +259,8 @@ class HROM:
 
         Returns
         -------
-        ndarray (42,)
+        ndarray (STATE_SIZE,)
+            With a fresh contact state (anchors under the feet, odometers at zero).
         """
         height = self.husky.leg_length if height is None else check.positive("height", height, "m")
         hips = self.husky.hip_offsets
@@ -240,17 +272,22 @@ class HROM:
         x[S.LENGTH] = leg
         x[S.ROTATION] = np.eye(3).ravel()
         x[S.POSITION] = [0.0, 0.0, height]
-        return x
+        return dynamics.contact_state_at_feet(x, self.husky)
 
     def max_stable_dt(self, load_N: float | None = None, height: float | None = None) -> float:
-        """Largest RK4 step [s] for which the stick-phase friction mode is stable (docs/plant.md 2).
+        """Largest RK4 step [s] for which the stick-phase friction mode is stable (docs/plant.md 2, 2b).
 
-        ``dt_max = 2.785 v_eps / (mu_s u_z lambda_max(G_xy))`` for one foot carrying ``load_N``
-        (default: the full weight) at the standing pose of body height ``height`` (default
-        ``husky.leg_length``), worst leg. ``step`` does not enforce it: check a scenario's dt once.
+        ``"regularised"``: ``dt_max = 2.785 v_eps / (mu_s u_z lambda_max(G_xy))`` for one foot
+        carrying ``load_N`` (default: the full weight), worst leg. ``"stick_slip"``: the largest dt
+        with every eigenvalue of the body held by four sticking feet
+        (:func:`plant.dynamics.stick_mode_eigenvalues`) inside RK4's stability region (independent
+        of the load). Both at the standing pose of body height ``height`` (default
+        ``husky.leg_length``). ``step`` does not enforce it: check a scenario's dt once.
         """
         load = self.husky.weight_N if load_N is None else check.positive("load_N", load_N, "N")
         x = self.standing_state(height)
+        if self.ground.stick_slip:
+            return dynamics.max_stable_dt_for(dynamics.stick_mode_eigenvalues(x, self.husky, self.ground))
         v_eps_at_unit_dt = dynamics.min_stable_v_eps(x, self.husky, self.ground.mu_s, load, 1.0)
         return self.ground.v_eps / v_eps_at_unit_dt
 

@@ -1,6 +1,8 @@
 """Classical RK4 step on the full state, then re-orthonormalisation of ``R_B`` (NumPy reference).
 
-``u_L`` is held constant over the step (zero-order hold). After the RK4 update
+At the start of the step the contact state (stick-slip anchors, odometers) is updated once for the
+state the step starts from (:func:`plant.dynamics.update_contact_state`) and then held over the
+step (its derivative is zero). ``u_L`` is held constant over the step (zero-order hold). After the RK4 update
 ``R_B`` is pulled back onto SO(3) by one Newton step of the polar decomposition,
 ``R <- R (3 I - R^T R) / 2``. RK4 leaves ``R^T R - I`` at about 1e-15 per step
 and the Newton step squares that error, so ``R_B`` stays orthonormal to
@@ -48,17 +50,18 @@ def rk4(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, dt: float) -> np.n
 
 
 def rk4_step(x: np.ndarray, u_L: np.ndarray, dt: float, husky: HuskyParams, ground: GroundParams) -> np.ndarray:
-    """One RK4 step of the HROM plus re-orthonormalisation of ``R_B`` (42,).
+    """Contact update, one RK4 step of the HROM and re-orthonormalisation of ``R_B`` (STATE_SIZE,).
 
     Parameters
     ----------
-    x : ndarray (42,)
-        State at the start of the step.
+    x : ndarray (STATE_SIZE,)
+        State at the start of the step (not modified).
     u_L : ndarray (12,)
         Joint accelerations, held over the step [rad/s^2, m/s^2].
     dt : float
         Step [s].
     """
+    x = dynamics.update_contact_state(x, husky, ground, dt)
     x_next = rk4(lambda z: dynamics.derivative(z, u_L, husky, ground), x, dt)
     x_next[S.ROTATION] = orthonormalise(x_next[S.ROTATION].reshape(3, 3)).ravel()
     return x_next

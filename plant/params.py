@@ -1,6 +1,6 @@
 """Physical parameters of the plant, as frozen dataclasses (SI units).
 
-Defaults follow DESIGN.md section 3; each field says its unit and source.
+Each field says its unit and source (the paper, the authors' code, or a project choice documented in docs/).
 Constructing a parameter set with a bad value raises
 :class:`~plant.exceptions.InputError` naming the field.
 """
@@ -16,6 +16,16 @@ from . import validation as check
 from .exceptions import InputError
 
 GRAVITY_MPS2 = np.array([0.0, 0.0, -9.81])  # world-frame gravity [m/s^2], z up
+
+GROUND_MODELS = ("stick_slip", "regularised")
+"""Friction laws of :class:`GroundParams` (``model``); docs/plant.md sections 2 and 2b."""
+
+FOOT_EFFECTIVE_MASS_KG = 0.1
+"""Smallest effective mass a horizontal force at a foot acts on, default robot standing [kg].
+
+``1 / lambda_max`` of the horizontal block of the foot mobility (``plant.dynamics.foot_mobility``) is
+0.105 kg (lateral) for a foot under a hip at 0.5 m body height; rounded. It sets the default stick
+damping ``d_t = 2 sqrt(k_t m_eff)`` (critical for that mass)."""
 
 _BODY_MASS_KG = 4.3  # paper, section II ("4.3 kg")
 _BODY_BOX_M = (0.4, 0.2, 0.2)  # length, width, height of the body box [m] (authors' code)
@@ -47,7 +57,7 @@ class HuskyParams:
         Hip positions ``l_h`` in the body frame, legs FR, FL, HR, HL [m].
         Source: authors' code, (+-0.2, +-0.1, 0).
     leg_length : float
-        Nominal leg length [m], used for the standing height. Source: DESIGN.md (0.5 m).
+        Nominal leg length [m], used for the standing height. Source: project default (0.5 m), the leg length of the authors' model.
     """
 
     mass: float = _BODY_MASS_KG
@@ -78,7 +88,18 @@ class HuskyParams:
 
 @dataclass(frozen=True)
 class GroundParams:
-    """Compliant ground with Stribeck friction (paper eq. 7; DESIGN.md section 3).
+    """Compliant ground with Stribeck friction (paper eq. 7).
+
+    Two friction laws (``model``), the same normal law (docs/plant.md sections 1, 2 and 2b):
+
+    * ``"stick_slip"`` (default): set-valued Coulomb-Stribeck friction realised with one anchor point
+      per foot and horizontal axis (plant state). A sticking foot is pulled toward its anchor by
+      ``-k_t (p - anchor) - d_t v``, capped at the static limit ``mu_s u_z``; beyond it the foot
+      slides with the paper's kinetic friction ``s(v) u_z`` plus ``mu_v v`` and drags its anchor.
+      A foot below the limit does not move (after the elastic transient).
+    * ``"regularised"``: ``sgn(v)`` replaced by ``tanh(v / v_eps)`` (the model of the first
+      milestone, kept bit-identical so that earlier figures can be reproduced). Feet creep under any
+      tangential load, and the friction limit is ``mu_c``, not ``mu_s``.
 
     Attributes
     ----------
@@ -96,13 +117,20 @@ class GroundParams:
     v_s : float
         Stribeck velocity [m/s]. Source: authors' code (1e-3).
     v_eps : float
-        Width of the regularised sign, ``sgn(v) ~ tanh(v / v_eps)`` [m/s].
-        Project choice (not in the paper), 0.012 m/s: near zero slip the friction is a damper
-        ``mu_s u_z / v_eps`` on an effective foot mass of ~0.10 kg, and RK4 at dt = 1e-4 s needs
-        ``v_eps >= dt mu_s u_z lambda_max(G_xy) / 2.785`` = 8.7e-3 m/s for mu_s = 0.6 and the full
-        weight on one foot (``plant.dynamics.min_stable_v_eps``); 0.012 leaves a margin of 1.39 on
-        that load (dt |lambda| = 2.0). Cost: a foot held below the friction limit creeps at about
-        ``v_eps atanh(F / (mu_s u_z))``. See docs/plant.md.
+        ``"regularised"`` only: width of the regularised sign, ``sgn(v) ~ tanh(v / v_eps)`` [m/s].
+        Project choice (not in the paper), 0.012 m/s: the smallest width RK4 at dt = 1e-4 s keeps
+        stable for mu_s up to 0.6 (``plant.dynamics.min_stable_v_eps``). Cost: creep of about
+        ``v_eps atanh(F / (mu_c u_z))``. See docs/plant.md section 2.
+    model : {"stick_slip", "regularised"}
+        Friction law (default ``"stick_slip"``).
+    k_t : float
+        ``"stick_slip"`` only: tangential stiffness of a sticking foot [N/m]. Project choice (the
+        paper's sgn is rigid), default ``k_gz`` = 8000 N/m, an isotropic foot pad. Sensitivity in
+        docs/plant.md section 2b.
+    d_t : float
+        ``"stick_slip"`` only: tangential damping of a sticking foot [N s/m]. Default (``None``):
+        ``2 sqrt(k_t m_eff)`` with ``m_eff`` = :data:`FOOT_EFFECTIVE_MASS_KG`, critical for the
+        lateral effective mass of a foot (56.6 N s/m at the default ``k_t``).
     """
 
     k_gz: float = 8000.0
@@ -112,6 +140,9 @@ class GroundParams:
     mu_v: float = 0.85
     v_s: float = 1e-3
     v_eps: float = 0.012
+    model: str = "stick_slip"
+    k_t: float = 8000.0
+    d_t: float | None = None
 
     def __post_init__(self) -> None:
         k_gz = check.positive("GroundParams.k_gz", self.k_gz, "N/m")
@@ -127,6 +158,18 @@ class GroundParams:
         object.__setattr__(self, "mu_v", check.non_negative("GroundParams.mu_v", self.mu_v, "N s/m"))
         object.__setattr__(self, "v_s", check.positive("GroundParams.v_s", self.v_s, "m/s"))
         object.__setattr__(self, "v_eps", check.positive("GroundParams.v_eps", self.v_eps, "m/s"))
+        if not isinstance(self.model, str) or self.model not in GROUND_MODELS:
+            raise InputError("GroundParams.model", self.model, f"one of: {', '.join(GROUND_MODELS)}")
+        k_t = check.positive("GroundParams.k_t", self.k_t, "N/m")
+        object.__setattr__(self, "k_t", k_t)
+        d_t = (2.0 * math.sqrt(k_t * FOOT_EFFECTIVE_MASS_KG) if self.d_t is None
+               else check.non_negative("GroundParams.d_t", self.d_t, "N s/m"))
+        object.__setattr__(self, "d_t", d_t)
+
+    @property
+    def stick_slip(self) -> bool:
+        """True for the stick-slip friction law."""
+        return self.model == "stick_slip"
 
 
 def as_dict(params: object) -> dict:

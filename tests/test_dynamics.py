@@ -108,7 +108,7 @@ def test_torque_uses_body_frame_levers_and_rotated_forces():
 def test_min_stable_v_eps_matches_the_linearised_plant():
     # the stiffest eigenvalue of the full linearisation at a stand on one foot vs the one-foot bound
     husky = HuskyParams()
-    ground = GroundParams(mu_s=0.6)
+    ground = GroundParams(mu_s=0.6, model="regularised")
     model = HROM(husky, ground)
     W = husky.weight_N
     x = model.standing_state()
@@ -116,9 +116,9 @@ def test_min_stable_v_eps_matches_the_linearised_plant():
     h = 1e-8
     J = np.empty((42, 42))
     for j in range(42):
-        e = np.zeros(42)
+        e = np.zeros(S.STATE_SIZE)
         e[j] = h
-        J[:, j] = (model.derivative(x + e) - model.derivative(x - e)) / (2 * h)
+        J[:, j] = (model.derivative(x + e) - model.derivative(x - e))[S.RIGID] / (2 * h)
     lam = np.abs(np.linalg.eigvals(J)).max()
     predicted = ground.mu_s * W / ground.v_eps * np.linalg.eigvalsh(dyn.foot_mobility(x, husky, 0)[:2, :2])[-1]
     assert lam == pytest.approx(predicted, rel=0.05)

@@ -12,7 +12,8 @@ from plant import ground as gm
 from plant import state as S
 from plant.dynamics import min_stable_v_eps
 
-GROUND = GroundParams(mu_s=0.5)
+GROUND = GroundParams(mu_s=0.5, model="regularised")
+"""The regularised law's formula is checked point by point here; the stick-slip law in test_stick_slip.py."""
 
 
 def one_foot(z, zd, vx=0.0, vy=0.0, ground=GROUND):
@@ -95,7 +96,7 @@ def test_preloaded_standing_state_is_an_equilibrium():
 def test_sideways_push_decelerates_as_coulomb_plus_viscous_predicts(axis):
     # all four feet slide with the body at v >> v_s, v_eps: m dv/dt = -mu_c W - 4 mu_v v.
     # mu_c h < half the foot spacing (0.135 x 0.5 m < 0.1 m), so the body does not tip over.
-    ground = GroundParams(mu_s=0.15)
+    ground = GroundParams(model="regularised", mu_s=0.15)
     model = HROM(ground=ground)
     m, W = model.husky.mass, model.husky.weight_N
     v0 = 0.4
@@ -123,7 +124,7 @@ def test_stick_phase_is_stable_above_the_bound_and_creeps_spuriously_below_it():
     bound = min_stable_v_eps(x0, husky, mu_s, husky.weight_N, 1e-4)
     slips = []
     for v_eps in (0.7 * bound, 1.1 * bound):
-        model = HROM(husky, GroundParams(mu_s=mu_s, v_eps=v_eps))
+        model = HROM(husky, GroundParams(model="regularised", mu_s=mu_s, v_eps=v_eps))
         x = x0.copy()
         x[S.VELOCITY.start + 1] = 1e-6
         traj = model.simulate(x, None, 1e-4, 300)
@@ -133,13 +134,13 @@ def test_stick_phase_is_stable_above_the_bound_and_creeps_spuriously_below_it():
 
 
 def test_default_v_eps_is_above_the_one_foot_bound_with_margin():
-    husky, ground = HuskyParams(), GroundParams()
+    husky, ground = HuskyParams(), GroundParams(model="regularised")
     x = HROM(husky, ground).standing_state()
     assert ground.v_eps > 1.3 * min_stable_v_eps(x, husky, 0.6, husky.weight_N, 1e-4)
 
 
 def test_creep_speed_estimate_and_exact_steady_slip():
-    g = GroundParams(mu_s=0.4)
+    g = GroundParams(model="regularised", mu_s=0.4)
     u_z = 10.0
     F = 0.5 * g.mu_c * u_z
     assert gm.creep_speed_mps(F, u_z, g) == pytest.approx(g.v_eps * math.atanh(0.5))
@@ -155,7 +156,7 @@ def test_creep_speed_estimate_and_exact_steady_slip():
 
 def test_foot_under_steady_tangential_load_creeps_at_the_steady_slip_speed():
     # one foot straight under the CoM carries the weight; a constant push on the body
-    model = HROM(ground=GroundParams(mu_s=0.6))
+    model = HROM(ground=GroundParams(model="regularised", mu_s=0.6))
     husky, W = model.husky, model.husky.weight_N
     depth = W / model.ground.k_gz
     feet = np.vstack([[0.0, 0.0, -0.5 - depth], husky.hip_offsets[1:] + [0.0, 0.0, -0.45]])
@@ -189,7 +190,7 @@ def test_ground_is_passive_energy_never_increases():
     # legs locked (u_L = 0, qd = 0): E = kinetic + gravity + ground springs can only be dissipated
     from plant import dynamics as dyn
 
-    model = HROM(ground=GroundParams(mu_s=0.4))
+    model = HROM(ground=GroundParams(model="regularised", mu_s=0.4))
     husky, k = model.husky, model.ground.k_gz
     x = model.standing_state()
     x[S.POSITION.start + 2] += 0.05

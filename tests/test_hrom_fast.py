@@ -18,6 +18,11 @@ HUSKY = HuskyParams(inertia=[0.03, 0.06, 0.07])
 GROUND = GroundParams(mu_s=0.5)
 REF = HROM(HUSKY, GROUND, backend="reference")
 FAST = HROM(HUSKY, GROUND, backend="fast")
+GROUND_REG = GroundParams(mu_s=0.5, model="regularised")
+PAIRS = {  # both friction laws, fast and reference
+    "stick_slip": (FAST, REF),
+    "regularised": (HROM(HUSKY, GROUND_REG, backend="fast"), HROM(HUSKY, GROUND_REG, backend="reference")),
+}
 
 
 def contact_state(rng) -> np.ndarray:
@@ -34,7 +39,17 @@ def contact_state(rng) -> np.ndarray:
     x[S.VELOCITY] = rng.normal(0, [0.3, 0.3, 0.1])
     x[S.OMEGA] = rng.normal(0, 0.5, 3)
     x[S.POSITION.start + 2] = 0.48 * rng.uniform(0.95, 1.0)
+    # anchors near the feet: within the elastic limit (~6e-4 m here) for some feet/axes, beyond it for others
+    x = REF.with_contact_at_feet(x)
+    x[S.ANCHORS] += rng.normal(0, 6e-4, 8)
+    x[S.SLID] = rng.uniform(0, 0.01, 4)
     return x
+
+
+def test_random_states_cover_sticking_and_sliding_feet():
+    sliding = np.array([REF.sliding_feet(contact_state(np.random.default_rng(s))) for s in range(40)])
+    in_contact = np.array([REF.ground_forces(contact_state(np.random.default_rng(s)))[:, 2] > 0 for s in range(40)])
+    assert sliding.sum() > 10 and (in_contact & ~sliding).sum() > 10
 
 
 def close(a, b, tol=1e-12):
@@ -47,11 +62,14 @@ def test_random_states_cover_contact_and_flight():
     assert min(n_contact) < 4 and max(n_contact) >= 3 and sum(n_contact) > 50
 
 
+@pytest.mark.parametrize("law", sorted(PAIRS))
 @pytest.mark.parametrize("seed", range(40))
-def test_fast_matches_reference(seed):
+def test_fast_matches_reference(seed, law):
+    FAST, REF = PAIRS[law]
     rng = np.random.default_rng(seed)
     x = contact_state(rng)
     u = rng.normal(0, 5, 12)
+    np.testing.assert_array_equal(FAST.sliding_feet(x), REF.sliding_feet(x))
     close(FAST.foot_positions(x), REF.foot_positions(x))
     close(FAST.foot_velocities(x), REF.foot_velocities(x))
     close(FAST.ground_forces(x), REF.ground_forces(x))
@@ -60,7 +78,9 @@ def test_fast_matches_reference(seed):
     close(FAST.step(x, u, 2e-3), REF.step(x, u, 2e-3))
 
 
-def test_fast_matches_reference_over_a_trajectory():
+@pytest.mark.parametrize("law", sorted(PAIRS))
+def test_fast_matches_reference_over_a_trajectory(law):
+    FAST, REF = PAIRS[law]
     x = contact_state(np.random.default_rng(5))
     u = np.zeros(12)
     xr, xf = x.copy(), x.copy()
@@ -85,10 +105,11 @@ def test_step_into_may_write_in_place_and_matches_step():
 def test_kernels_callable_with_packed_params():
     body, ground = fast.pack_params(HUSKY, GROUND)
     x = contact_state(RNG)
-    out = np.empty(42)
+    out = np.empty(S.STATE_SIZE)
     fast.derivative_into(x, np.zeros(12), body, ground, out)
     close(out, REF.derivative(x))
-    work = np.empty((5, 42))
+    assert np.all(out[S.CONTACT] == 0.0)
+    work = np.empty((fast.WORK_ROWS, S.STATE_SIZE))
     fast.rk4_step_into(x, np.zeros(12), 1e-4, body, ground, work, out)
     close(out, REF.step(x, None, 1e-4))
 
@@ -99,10 +120,12 @@ class TestValidation:
         x = model.standing_state()
         with pytest.raises(ShapeError, match="x"):
             model.step(x[:41], None, 1e-4)
+        with pytest.raises(ShapeError, match="x"):
+            model.step(x[:S.RIGID_STATE_SIZE], None, 1e-4)  # the paper's 42 entries without the contact state
         with pytest.raises(ShapeError, match="u_L"):
             model.step(x, np.zeros(11), 1e-4)
         with pytest.raises(ShapeError, match="x"):
-            model.derivative(x.reshape(6, 7))
+            model.derivative(x.reshape(6, 9))
 
     def test_non_finite_entries_are_named(self, model):
         x = model.standing_state()
@@ -169,7 +192,7 @@ def test_kernels_are_callable_from_other_compiled_code():
 
     @njit
     def run(x, u, dt, body, ground, n):
-        work = np.empty((5, 42))
+        work = np.empty((fast.WORK_ROWS, S.STATE_SIZE))
         forces = np.empty((4, 3))
         for _ in range(n):
             fast.rk4_step_into(x, u, dt, body, ground, work, x)
@@ -191,7 +214,7 @@ def test_read_only_and_strided_inputs_work():
     ro = x.copy()
     ro.setflags(write=False)
     np.testing.assert_array_equal(FAST.step(ro, None, 1e-4), expected)
-    strided = np.empty((42, 2))
+    strided = np.empty((S.STATE_SIZE, 2))
     strided[:, 0] = x
     np.testing.assert_array_equal(FAST.step(strided[:, 0], None, 1e-4), expected)
 
@@ -199,7 +222,7 @@ def test_read_only_and_strided_inputs_work():
 def test_max_stable_dt_is_consistent_with_the_v_eps_bound():
     from plant.dynamics import min_stable_v_eps
 
-    model = HROM(ground=GroundParams(mu_s=0.6))
+    model = HROM(ground=GroundParams(mu_s=0.6, model="regularised"))
     dt = model.max_stable_dt()
     x = model.standing_state()
     assert min_stable_v_eps(x, model.husky, 0.6, model.husky.weight_N, dt) == pytest.approx(model.ground.v_eps)
@@ -207,3 +230,23 @@ def test_max_stable_dt_is_consistent_with_the_v_eps_bound():
     assert model.max_stable_dt(load_N=model.husky.weight_N / 2) == pytest.approx(2 * dt)
     with pytest.raises(InputError, match="load_N"):
         model.max_stable_dt(load_N=0.0)
+
+
+def test_stick_slip_max_stable_dt_matches_simulated_stability():
+    """The stick-mode bound: RK4 just below it damps a perturbation of a standing body; just above it grows."""
+    ground = GroundParams(mu_s=0.6, k_t=8e5)
+    model = HROM(ground=ground)
+    dt_max = model.max_stable_dt()
+    assert 1.3e-4 < dt_max < 1.7e-4  # 8e5 N/m, critical damping: about 1.5e-4 s
+    assert model.max_stable_dt(load_N=1.0) == dt_max  # a spring's stiffness does not depend on the load
+    x0 = model.standing_state(preload=True)
+    x0[S.VELOCITY] = [1e-4, 1e-4, 0.0]
+    x0[S.OMEGA] = [1e-3, 1e-3, 1e-3]
+    for factor, grows in ((0.9, False), (1.05, True), (1.2, True)):
+        x = x0.copy()
+        for _ in range(400):
+            x = model.step(x, None, factor * dt_max)
+        # below the bound the perturbation decays; above it grows until the friction cap bounds it
+        rate = np.abs(x[S.VELOCITY.start:S.OMEGA.stop]).max()
+        assert (rate > 3e-3) == grows and (rate < 1e-3) != grows, (factor, rate)
+    assert HROM().max_stable_dt() > 1e-3  # the default k_t = 8000 N/m leaves a factor > 10 at dt = 1e-4 s

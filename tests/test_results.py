@@ -54,6 +54,12 @@ def synthetic_log(n: int = 400, *, seed: int = 0, mu_s: float = 0.2, dt_s: float
         data[f"friction_ratio_{i}"] = np.abs(rng.normal(0.1, 0.06, n))
         data[f"violation_{i}_N"] = np.maximum(0.0, rng.normal(-1, 1, n))
         data[f"slip_{i}_mps"] = np.abs(rng.normal(0, 1e-3, n))
+    for i in (1, 2):
+        data[f"sliding_{i}"] = rng.random(n) < 0.05
+    for i in (1, 2):
+        data[f"sliding_speed_{i}_mps"] = np.where(data[f"sliding_{i}"], data[f"slip_{i}_mps"], 0.0)
+    for leg in LEG_NAMES:
+        data[f"slid_{leg}_m"] = np.cumsum(np.abs(rng.normal(0, 1e-6, n)))
     data["compute_ns"] = rng.integers(2_000, 40_000, n)
     data["solver_status"] = ["ok"] * n
     data["solver_iterations"] = rng.integers(0, 20, n)
