@@ -197,6 +197,7 @@ def _contact(pos: np.ndarray, vel: np.ndarray, anchors: np.ndarray, ground: np.n
                 # deflection held within the elastic limit cap / k_t (effective anchor), then the stick force
                 d = pos[i, k] - anchors[2 * i + k]
                 limit = cap / k_t
+                at_limit = abs(d) >= limit
                 if d > limit:
                     d = limit
                 elif d < -limit:
@@ -208,7 +209,8 @@ def _contact(pos: np.ndarray, vel: np.ndarray, anchors: np.ndarray, ground: np.n
                 q = v / v_s
                 s = mu_c - (mu_c - mu_s) * math.exp(-(q * q))
                 forces[i, k] = (s * u_z if f > 0.0 else -s * u_z) - mu_v * v
-                sliding[i] = 1.0
+                if at_limit:  # the anchor is being dragged: the contact point slides over the ground
+                    sliding[i] = 1.0
             else:
                 q = v / v_s
                 s = mu_c - (mu_c - mu_s) * math.exp(-(q * q))

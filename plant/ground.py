@@ -108,14 +108,20 @@ def stick_slip_friction(foot_pos_m: np.ndarray, foot_vel_mps: np.ndarray, anchor
     u_xy : ndarray (n, 2)
         Friction force [N] (apply only to feet in contact).
     sliding : ndarray (n, 2) of bool
-        True where the stick force would exceed ``mu_s u_z``: the foot slides along that axis.
+        True where the foot slides along that axis: the force is on the kinetic branch (the stick
+        force would exceed ``mu_s u_z``) and the deflection is at the elastic limit, so the anchor
+        is dragged and the contact point moves over the ground. (On the kinetic branch with the
+        deflection still inside the limit, the damper alone exceeds the cap, typically for a few
+        0.1 ms after a touchdown: the force is at the limit while the pad takes up the motion.)
     """
     u_z = np.asarray(normal_force_N, dtype=float)[:, None]
     v = foot_vel_mps[:, :2]
+    cap = ground.mu_s * u_z
+    at_limit = np.abs(foot_pos_m[:, :2] - anchors_m) >= cap / ground.k_t
     stick = -ground.k_t * elastic_deflection(foot_pos_m, anchors_m, normal_force_N, ground) - ground.d_t * v
-    sliding = np.abs(stick) > ground.mu_s * u_z
+    kinetic_branch = np.abs(stick) > cap
     kinetic = np.where(stick > 0.0, 1.0, -1.0) * stribeck_coefficient(v, ground) * u_z - ground.mu_v * v
-    return np.where(sliding, kinetic, stick), sliding
+    return np.where(kinetic_branch, kinetic, stick), kinetic_branch & at_limit
 
 
 def contact_forces(foot_pos_m: np.ndarray, foot_vel_mps: np.ndarray, ground: GroundParams,
