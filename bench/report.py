@@ -121,7 +121,11 @@ SUMMARY_HEADERS: dict[str, str] = {
     "model_violation_max_N": "model viol. max [N]",
     "actual_violation_steps": "actual viol. steps",
     "actual_violation_max_N": "actual viol. max [N]",
-    "slip_distance_m": "slip [m]",
+    "sliding_distance_m": "sliding [m]",
+    "friction_limit_steps": "friction-limit steps",
+    "friction_ratio_max": "max friction ratio",
+    "scuff_distance_m": "scuff [m]",
+    "slip_distance_m": "foot motion [m]",
     "compute_median_us": "in-loop median [us]",
     "compute_p99_us": "in-loop p99 [us]",
     "fallbacks": "fallbacks",
@@ -148,7 +152,8 @@ LATEX_SUMMARY_HEADERS: dict[str, str] = {
     "model_violation_steps": "Model viol. [steps]",
     "actual_violation_steps": "Actual viol. [steps]",
     "actual_violation_max_N": "Max actual viol. [N]",
-    "slip_distance_m": "Slip [m]",
+    "sliding_distance_m": "Sliding [m]",
+    "friction_limit_steps": "Friction-limit [steps]",
 }
 
 LATEX_TIMING_HEADERS: dict[str, str] = {
@@ -350,7 +355,9 @@ SWEEP_METRICS: dict[str, str] = {
     "model_violation_max_N": "model violation max [N]",
     "actual_violation_max_N": "actual violation max [N]",
     "actual_violation_steps": "actual violation steps",
-    "slip_distance_m": "stance-foot slip distance [m]",
+    "sliding_distance_m": "sliding distance of loaded stance feet [m]",
+    "friction_limit_steps": "steps with a loaded stance foot at its friction limit",
+    "slip_distance_m": "stance-foot motion (slip) [m]",
     "fell": "fell (1 = yes)",
     "speed_rmse_mps": "speed RMSE [m/s]",
 }
@@ -419,15 +426,48 @@ KNOWN_LIMITATIONS = (
     "ground, four-foot phases).",
     "The plant is the paper's HROM (massless legs, compliant ground, Stribeck friction); "
     "results say nothing about a real robot.",
-    "The plant's friction sign is regularised (`tanh(v / v_eps)`, `v_eps` = 0.012 m/s, the smallest width "
-    "explicit RK4 keeps stable at the 1e-4 s step, docs/plant.md). Two consequences: a stance foot under any "
-    "tangential load creeps at a few mm/s, so `slip` is never zero; and the plant's tangential force saturates "
-    "near `mu_c u_z` (10 % below `mu_s u_z`), so an excess friction demand shows up as slip, not as a "
-    "friction ratio above `mu_s`.",
     "Almost all actual-violation steps are the `u_z >= u_min` row in the first milliseconds after a "
     "touchdown, while the new stance foot's normal force builds up; they occur alike for every enforcer and "
-    "are not friction-pyramid violations. Compare `slip` for the friction side.",
+    "are not friction-pyramid violations. Compare `sliding` and `friction-limit steps` for the friction side.",
 )
+
+#: What the friction columns measure, per friction law of the plant (``[ground] model``).
+CONTACT_MODEL_NOTES: dict[str, str] = {
+    "stick_slip": (
+        "The plant's friction is stick-slip (docs/plant.md 2b): a foot below the static limit `mu_s u_z` "
+        "sticks to an anchor point through a stiff pad (`k_t`, `d_t`, not in the paper; the report's metrics "
+        "change little with `k_t`, docs/plant.md 2b), so it does not creep. `sliding` is the distance the "
+        "anchors of loaded stance feet (`u_z >= u_min`) were dragged over the ground: real sliding. "
+        "`friction-limit steps` counts control steps where a loaded stance foot slides (the plant-level "
+        "friction violation); `max friction ratio` is the largest actual `max(|u_x|, |u_y|)/u_z` of a loaded "
+        "stance foot (at most `mu_s` while sticking; a sliding foot adds the viscous term). `scuff` is the "
+        "anchor drag of every other foot on the ground (touchdown below `u_min`, swing feet still touching at "
+        "lift-off), the same for every enforcer up to the gait. `foot motion` is the earlier `slip` metric, the "
+        "stance feet's horizontal speed integrated over time: it also counts the pads' elastic motion and "
+        "touchdown scuffs, so it is never zero."
+    ),
+    "regularised": (
+        "The plant's friction sign is regularised (`tanh(v / v_eps)`, the first milestone's model, kept for "
+        "reproducing earlier figures; docs/plant.md 2). Two consequences: a stance foot under any tangential "
+        "load creeps at a few mm/s, so `foot motion` and `sliding` are never zero (under this law `sliding` is "
+        "the loaded stance feet's horizontal path: creep included); and the plant's tangential force saturates "
+        "near `mu_c u_z` (10 % below `mu_s u_z`), so an excess friction demand shows up as sliding, not as a "
+        "friction ratio above `mu_s`. `friction-limit steps` counts steps with a loaded stance foot faster than "
+        "`v_eps` along an axis."
+    ),
+}
+
+
+def contact_model_of(metadata: Mapping[str, Any]) -> str:
+    """The plant's friction law recorded in the metadata's scenario text (``"stick_slip"`` if absent or unreadable)."""
+    import tomllib
+
+    try:
+        ground = tomllib.loads(str(metadata.get("scenario_toml", ""))).get("ground", {})
+    except tomllib.TOMLDecodeError:
+        return "stick_slip"
+    model = ground.get("model", "stick_slip")
+    return model if model in CONTACT_MODEL_NOTES else "stick_slip"
 
 
 def _binding_note(summary: pd.DataFrame) -> list[str]:
@@ -481,7 +521,9 @@ def build_markdown(
         out += [
             "One closed-loop run per enforcer on the same scenario. Model violation: control steps where the "
             "TIP model constraint at the applied command is negative (`min h_w < 0`); actual violation: steps "
-            "where a stance foot's plant GRF leaves the friction pyramid or carries less than `u_min`. In-loop times are per enforcer call "
+            "where a stance foot's plant GRF leaves the friction pyramid or carries less than `u_min`; sliding: "
+            "distance loaded stance feet slid over the ground; friction-limit steps: steps where a loaded stance "
+            "foot slides (what each friction column measures: Known limitations). In-loop times are per enforcer call "
             "inside each enforcer's own closed loop (see the fair timing below for the like-for-like figures). "
             "All columns are in `summary.csv`.",
             "",
@@ -530,7 +572,7 @@ def build_markdown(
         out += [f"### {section}", "", f"![{caption}](figures/{name})", "", caption, ""]
 
     out += ["## Known limitations", ""]
-    out += [f"* {text}" for text in KNOWN_LIMITATIONS] + [""]
+    out += [f"* {text}" for text in KNOWN_LIMITATIONS + (CONTACT_MODEL_NOTES[contact_model_of(metadata)],)] + [""]
 
     toml_text = metadata.get("scenario_toml", "")
     out += ["## Scenario file", ""]

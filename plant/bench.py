@@ -1,10 +1,12 @@
-"""Per-step timing of the HROM backends: ``python -m plant.bench``.
+"""Per-step timing of the HROM backends and friction laws: ``python -m plant.bench``.
 
 Times ``HROM.step`` (checked, returns a new array) of both backends and the
 unchecked in-place ``HROM.step_into`` of the fast one, each call timed on its
 own with ``perf_counter_ns`` (the timer's own cost, printed, is included), on a
 standing state with all four feet in contact and slipping slightly (every
-branch of the ground model active). Also runs the paper-length run (5 s at
+branch of the ground model active), for both friction laws (``stick_slip``, the
+default, and ``regularised``); the fast calls of the two laws are interleaved in
+blocks so that both see the same machine load, and their median ratio is printed. Also runs the paper-length run (5 s at
 dt = 1e-4 s, 50,000 steps) through ``HROM.simulate`` and prints its wall time.
 
 Take the figures as upper bounds on a loaded machine: run it twice, and keep
@@ -21,6 +23,7 @@ import numpy as np
 
 from . import state as S
 from .hrom import HROM
+from .params import GroundParams
 
 
 def bench_state(model: HROM) -> np.ndarray:
@@ -43,9 +46,21 @@ def time_calls(fn, n: int) -> np.ndarray:
     return out
 
 
+def interleaved(calls: dict, n: int, block: int = 1000) -> dict:
+    """Time ``n`` calls of each function of ``calls`` in alternating blocks of ``block`` calls [ns]."""
+    out = {name: [] for name in calls}
+    done = 0
+    while done < n:
+        size = min(block, n - done)
+        for name, fn in calls.items():
+            out[name].append(time_calls(fn, size))
+        done += size
+    return {name: np.concatenate(parts) for name, parts in out.items()}
+
+
 def _row(name: str, ns: np.ndarray) -> str:
     us = ns / 1e3
-    return f"{name:<34} {np.median(us):>10.2f} {np.percentile(us, 99):>10.2f} {us.min():>10.2f} {len(us):>8d}"
+    return f"{name:<44} {np.median(us):>10.2f} {np.percentile(us, 99):>10.2f} {us.min():>10.2f} {len(us):>8d}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -58,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--n-fast and --n-reference must be >= 1")
 
     fast = HROM(backend="fast")
+    regularised = HROM(ground=GroundParams(model="regularised"), backend="fast")
     ref = HROM(backend="reference")
     x = bench_state(fast)
     u = np.zeros(S.INPUT_SIZE)
@@ -68,16 +84,23 @@ def main(argv: list[str] | None = None) -> int:
     fast.step(x, u, dt)  # compile or load the numba cache
     warm_s = time.perf_counter() - t0
     for _ in range(2000):
-        fast.step(x, u, dt)
-        fast.step_into(x, u, dt, out)
+        for model in (fast, regularised):
+            model.step(x, u, dt)
+            model.step_into(x.copy(), u, dt, out)
 
     print(f"plant.bench: HROM per-step wall time, dt = {dt:g} s, python {platform.python_version()}, "
           f"{platform.machine()}; first fast call (compile/cache load) {warm_s:.2f} s")
-    print(f"{'call':<34} {'median us':>10} {'p99 us':>10} {'min us':>10} {'calls':>8}")
+    print(f"{'call':<44} {'median us':>10} {'p99 us':>10} {'min us':>10} {'calls':>8}")
     print(_row("timer overhead (empty call)", time_calls(lambda: None, 20_000)))
-    print(_row("fast      HROM.step", time_calls(lambda: fast.step(x, u, dt), args.n_fast)))
-    print(_row("fast      HROM.step_into (unchecked)", time_calls(lambda: fast.step_into(x, u, dt, out), args.n_fast)))
-    print(_row("reference HROM.step", time_calls(lambda: ref.step(x, u, dt), args.n_reference)))
+    laws = {"stick_slip": fast, "regularised": regularised}
+    step = interleaved({name: (lambda m=m: m.step(x, u, dt)) for name, m in laws.items()}, args.n_fast)
+    into = interleaved({name: (lambda m=m: m.step_into(x, u, dt, out)) for name, m in laws.items()}, args.n_fast)
+    for name in laws:
+        print(_row(f"fast {name:<11} HROM.step", step[name]))
+        print(_row(f"fast {name:<11} HROM.step_into (unchecked)", into[name]))
+    print(f"stick_slip / regularised median: HROM.step {np.median(step['stick_slip']) / np.median(step['regularised']):.3f}, "
+          f"step_into {np.median(into['stick_slip']) / np.median(into['regularised']):.3f}")
+    print(_row("reference stick_slip  HROM.step", time_calls(lambda: ref.step(x, u, dt), args.n_reference)))
 
     n_run = int(round(5.0 / dt))
     t0 = time.perf_counter()

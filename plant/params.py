@@ -125,12 +125,14 @@ class GroundParams:
         Friction law (default ``"stick_slip"``).
     k_t : float
         ``"stick_slip"`` only: tangential stiffness of a sticking foot [N/m]. Project choice (the
-        paper's sgn is rigid), default ``k_gz`` = 8000 N/m, an isotropic foot pad. Sensitivity in
-        docs/plant.md section 2b.
+        paper's sgn is rigid: a sticking foot does not move at all), default ``10 k_gz`` = 8e4 N/m:
+        the sensitivity study (docs/plant.md section 2b) shows the sliding distances converged there
+        (within 4 % of k_t = 8e5) while ``k_gz`` itself leaves 10-25 %; RK4 at dt = 1e-4 s keeps a
+        stability margin of 4.7 (``HROM.max_stable_dt``).
     d_t : float
         ``"stick_slip"`` only: tangential damping of a sticking foot [N s/m]. Default (``None``):
         ``2 sqrt(k_t m_eff)`` with ``m_eff`` = :data:`FOOT_EFFECTIVE_MASS_KG`, critical for the
-        lateral effective mass of a foot (56.6 N s/m at the default ``k_t``).
+        lateral effective mass of a foot (178.9 N s/m at the default ``k_t``).
     """
 
     k_gz: float = 8000.0
@@ -141,7 +143,7 @@ class GroundParams:
     v_s: float = 1e-3
     v_eps: float = 0.012
     model: str = "stick_slip"
-    k_t: float = 8000.0
+    k_t: float = 80000.0
     d_t: float | None = None
 
     def __post_init__(self) -> None:

@@ -46,8 +46,10 @@ def test_enforcers_keep_the_applied_model_constraint(enforcer, options, baseline
     assert s["fallbacks"] == 0
     assert s["model_violation_steps"] == 0, s
     assert s["model_violation_max_N"] <= SOLVER_TOLERANCE_N
-    # The friction side of the plant: enforcing the model constraint does not increase slip.
+    # The friction side of the plant: enforcing the model constraint does not increase sliding.
     assert s["slip_distance_m"] <= baseline.summary["slip_distance_m"] * 1.05
+    assert s["sliding_distance_m"] <= baseline.summary["sliding_distance_m"] * 1.05
+    assert s["friction_limit_steps"] <= baseline.summary["friction_limit_steps"]
 
 
 def test_literal_erg_chatters_at_the_boundary_but_cuts_the_violation(baseline):

@@ -229,3 +229,21 @@ def test_regularised_law_is_unchanged_by_the_contact_state():
     a = model.simulate(x, None, 1e-4, 50)
     b = model.simulate(other, None, 1e-4, 50)
     np.testing.assert_array_equal(a[:, S.RIGID], b[:, S.RIGID])
+
+
+def test_regularised_closed_loop_reproduces_the_first_milestone():
+    """``model = "regularised"`` gives the first milestone's plant: figures of ``short`` at commit d1d0150.
+
+    Measured bit-identical on the project machine (same log hash); held here to 1e-12 so that another
+    libm does not fail it.
+    """
+    import bench
+
+    none = bench.run("short", "none", **{"ground.model": "regularised"}).summary
+    assert none["distance_m"] == pytest.approx(0.37858763142432267, rel=1e-12)
+    assert none["slip_distance_m"] == pytest.approx(0.0038102616567883916, rel=1e-12)
+    assert none["actual_violation_max_N"] == pytest.approx(0.8641755580294306, rel=1e-12)
+    qp = bench.run("short", "qp", **{"ground.model": "regularised"}).summary
+    assert qp["distance_m"] == pytest.approx(0.37858755871639416, rel=1e-9)  # OSQP's tolerance
+    stick = bench.run("short", "none").summary
+    assert stick["slip_distance_m"] != pytest.approx(none["slip_distance_m"], rel=1e-3)  # the default law differs

@@ -92,7 +92,8 @@ def test_soft_touchdown_matters():
 
 
 # ---------------------------------------------------------------- convergence in the physics step
-CONVERGED_METRICS = ("distance_m", "mean_speed_mps", "speed_rmse_mps", "actual_violation_max_N", "slip_distance_m")
+CONVERGED_METRICS = ("distance_m", "mean_speed_mps", "speed_rmse_mps", "slip_distance_m", "scuff_distance_m",
+                     "friction_ratio_max")
 
 
 @pytest.mark.slow
@@ -102,6 +103,10 @@ def test_halving_the_physics_step_changes_grippy_by_less_than_5_percent(grippy):
     assert a["fell"] == b["fell"] is False
     for key in CONVERGED_METRICS:
         assert abs(b[key] - a[key]) <= 0.05 * abs(a[key]), (key, a[key], b[key])
+    assert abs(b["sliding_distance_m"] - a["sliding_distance_m"]) <= max(0.1 * a["sliding_distance_m"], 2e-4)
+    for key in ("model_violation_steps", "friction_limit_steps"):  # per control step: compare the time
+        ta, tb = a[key] * grippy.scenario.control_dt_s, b[key] * half.scenario.control_dt_s
+        assert abs(tb - ta) <= max(0.05 * ta, 2e-3), (key, ta, tb)
     # violation counts are per control step: compare the violated time
     ta = a["actual_violation_steps"] * grippy.scenario.control_dt_s
     tb = b["actual_violation_steps"] * half.scenario.control_dt_s
