@@ -249,4 +249,4 @@ def test_stick_slip_max_stable_dt_matches_simulated_stability():
         # below the bound the perturbation decays; above it grows until the friction cap bounds it
         rate = np.abs(x[S.VELOCITY.start:S.OMEGA.stop]).max()
         assert (rate > 3e-3) == grows and (rate < 1e-3) != grows, (factor, rate)
-    assert HROM().max_stable_dt() > 1e-3  # the default k_t = 8000 N/m leaves a factor > 10 at dt = 1e-4 s
+    assert HROM().max_stable_dt() > 4e-4  # the default k_t = 8e4 N/m leaves a factor > 4 at dt = 1e-4 s

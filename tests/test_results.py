@@ -251,3 +251,9 @@ def test_git_revision_ignores_regenerated_reports_but_not_code(tmp_path):
     assert not git_revision(tmp_path).endswith("+dirty")
     (tmp_path / "code.py").write_text("x = 2\n")
     assert git_revision(tmp_path).endswith("+dirty")
+
+
+def test_summary_schema_declares_exactly_the_harness_metrics_in_order():
+    from bench import metrics
+
+    assert results.METRIC_NAMES == metrics.SUMMARY_KEYS
