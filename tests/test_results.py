@@ -256,4 +256,5 @@ def test_git_revision_ignores_regenerated_reports_but_not_code(tmp_path):
 def test_summary_schema_declares_exactly_the_harness_metrics_in_order():
     from bench import metrics
 
-    assert results.METRIC_NAMES == metrics.SUMMARY_KEYS
+    # fell_time_s and fell_reason are the harness's, not summary-table columns (a failed run's error is)
+    assert results.METRIC_NAMES == tuple(k for k in metrics.SUMMARY_KEYS if k not in ("fell_time_s", "fell_reason"))

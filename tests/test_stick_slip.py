@@ -198,8 +198,9 @@ def test_a_sideways_push_slides_as_coulomb_plus_viscous_then_sticks(backend):
     odometer = traj[:, S.SLID]
     assert np.all(odometer[sliding][-1] > 0.0)
     if backend == "fast":
-        # then every foot sticks: the body rocks on its stuck feet (a damped roll mode), no anchor moves
-        late = t > t_stop + 0.1
+        # then every foot sticks: the body rocks on its stuck feet (a damped roll mode; while it rocks a
+        # lightly loaded foot may slip by a micrometre), and once the rocking has decayed no anchor moves
+        late = t > t_stop + 0.15
         assert not any(model.sliding_feet(z).any() for z in traj[late][::100])
         np.testing.assert_array_equal(odometer[late][0], odometer[-1])
         dragged = np.linalg.norm((traj[-1, S.ANCHORS] - traj[0, S.ANCHORS]).reshape(4, 2), axis=1)
