@@ -1,9 +1,9 @@
-"""The ``grfbench`` command line: ``list | run | compare | time | sweep | report``.
+"""The ``grfbench`` command line: ``list | run | compare | time | sweep | report | reproduce``.
 
-``main(argv)`` returns the exit status (0 success, 1 a timing budget failed, 2 bad input) and never
-prints a traceback for bad input: an unknown scenario, enforcer, solver, option or ``--set`` key,
-a malformed ``--grid`` or an unwritable ``--out`` give one line on stderr, ``grfbench: error: ...``,
-and status 2.
+``main(argv)`` returns the exit status (0 success; 1 a timing budget failed, or ``reproduce`` found stale
+results or a command failed; 2 bad input) and never prints a traceback for bad input: an unknown
+scenario, enforcer, solver, option or ``--set`` key, a malformed ``--grid``, an unwritable ``--out`` or a
+bad manifest entry give one line on stderr, ``grfbench: error: ...``, and status 2.
 
 Enforcers are named by their registry name (``governors.available()``), optionally with a solver:
 ``qp:daqp`` is ``governors.make("qp", solver="daqp")`` and is labelled ``qp:daqp`` in the outputs.
@@ -400,7 +400,13 @@ def cmd_time(args) -> int:
             meta = collect_metadata(
                 scenario_name=scenario_name(scenario, args.scenario),
                 scenario_text=scenario_text(scenario),
-                extra={"kind": "timing", "command": args.command_line, "overrides": overrides, "timing_protocol": protocol},
+                extra={
+                    "kind": "timing",
+                    "command": args.command_line,
+                    "overrides": overrides,
+                    "enforcers": {s.label: {"name": s.name, "options": s.options} for s in specs},
+                    "timing_protocol": protocol,
+                },
             )
             report.write_metadata(stage, meta)
             atomic_write_text(stage / report.TIMING_CSV, frame.to_csv(index=False))
@@ -449,9 +455,22 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_reproduce(args) -> int:
+    from . import reproduce
+
+    return reproduce.reproduce(
+        manifest_path=args.manifest,
+        only=args.only,
+        jobs=args.jobs,
+        force=args.force,
+        check_only=args.check,
+        progress=_progress_enabled(args),
+    )
+
+
 # -------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="grfbench", description="Friction-constraint enforcers on a trotting quadruped: run, compare, time, sweep, report.")
+    parser = _Parser(prog="grfbench", description="Friction-constraint enforcers on a trotting quadruped: run, compare, time, sweep, report, reproduce.")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -506,10 +525,26 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("report", help="regenerate report.md, figures and summary.tex of a result directory")
     p.add_argument("dir", help="a directory written by compare, run or sweep")
+
+    p = sub.add_parser("reproduce", help="rerun the committed results of reports/manifest.toml whose fingerprint is stale; --check only lists them")
+    p.add_argument("--only", action="extend", nargs="+", default=[], metavar="NAME", help="only these results of the manifest (repeatable)")
+    p.add_argument("--jobs", type=int, default=1, help="commands run at once (default %(default)s; more than 1 perturbs the replay timing)")
+    p.add_argument("--manifest", default=None, help="manifest file (default: reports/manifest.toml of the source tree)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--force", action="store_true", help="rerun current results too")
+    mode.add_argument("--check", action="store_true", help="run nothing: list stale results, exit 1 if any")
     return parser
 
 
-_COMMANDS = {"list": cmd_list, "run": cmd_run, "compare": cmd_compare, "time": cmd_time, "sweep": cmd_sweep, "report": cmd_report}
+_COMMANDS = {
+    "list": cmd_list,
+    "run": cmd_run,
+    "compare": cmd_compare,
+    "time": cmd_time,
+    "sweep": cmd_sweep,
+    "report": cmd_report,
+    "reproduce": cmd_reproduce,
+}
 
 
 def _check_counts(args) -> None:
@@ -520,7 +555,7 @@ def _check_counts(args) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 ok, 1 budget failure, 2 bad input)."""
+    """Run the CLI; returns the exit status (0 ok, 1 budget failure or stale/failed reproduce, 2 bad input)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         args = build_parser().parse_args(argv)

@@ -34,6 +34,7 @@ import pandas as pd
 
 from plant.exceptions import GrfbenchError, InputError
 
+from . import fingerprint as _fingerprint
 from .schema import check_log
 
 #: Marker file that identifies a directory written by grfbench (safe to replace wholesale).
@@ -431,7 +432,8 @@ def collect_metadata(*, scenario_name: str = "", scenario_text: str = "", extra:
     dict
         ``date_utc`` (ISO 8601), ``grfbench_version``, ``git_revision``, ``python``, ``platform``,
         ``cpu``, ``cpu_count``, ``packages`` (name -> version), ``scenario`` (name),
-        ``scenario_toml`` (the scenario file's text) and any ``extra`` items.
+        ``scenario_toml`` (the scenario file's text), any ``extra`` items and ``fingerprint``
+        (:func:`bench.fingerprint.for_definition` of all that: source file hashes, scenario, enforcer options).
     """
     versions = package_versions()
     if versions["grfbench"] == "not installed":
@@ -449,6 +451,7 @@ def collect_metadata(*, scenario_name: str = "", scenario_text: str = "", extra:
         "scenario_toml": scenario_text,
     }
     meta.update(dict(extra or {}))
+    meta["fingerprint"] = _fingerprint.for_definition(meta).to_json()
     return meta
 
 

@@ -2,11 +2,14 @@
 
 Each case (enforcer, value) is one closed-loop run; its summary is written atomically to its own
 file ``DIR/cases/<case>.json`` as soon as it finishes, with a fingerprint of everything that
-defines it (scenario text, overrides, enforcer options, parameter and value). A rerun skips every
+defines it (scenario text, overrides, enforcer options, parameter and value, and the hash of the
+fingerprinted sources, :func:`bench.fingerprint.sources_digest`, so a code change reruns it). A rerun skips every
 case whose file exists with the same fingerprint, so an interrupted sweep resumes where it stopped
 and a finished one costs nothing. A case that raised is recorded (status ``failed``) and is a
 finished case too; delete its file to rerun it. When all cases are done the sweep table
-``DIR/sweep.csv`` and the report (``report.md``, ``figures/sweep.png``) are (re)written.
+``DIR/sweep.csv`` and the report (``report.md``, ``figures/sweep.png``) are (re)written. ``metadata.json``
+is written at the start without its ``fingerprint`` and again with it once ``sweep.csv`` is complete, so
+an interrupted sweep never checks as current (``grfbench reproduce --check``).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import numpy as np
 
 from plant.exceptions import InputError, ScenarioError, UnknownNameError
 
+from .fingerprint import sources_digest
 from .results import METADATA_FILE, ResultsTable, atomic_write_json, atomic_write_text, collect_metadata, is_grfbench_output
 
 CASES_DIR = "cases"
@@ -149,9 +153,11 @@ def case_id(label: str, key: str, value: float) -> str:
     return safe
 
 
-def _fingerprint(scenario_text: str, overrides: Mapping[str, Any], label: str, options: Mapping[str, Any], key: str, value: float) -> str:
+def _fingerprint(
+    scenario_text: str, overrides: Mapping[str, Any], label: str, options: Mapping[str, Any], key: str, value: float, sources: str = ""
+) -> str:
     blob = json.dumps(
-        {"scenario": scenario_text, "overrides": dict(overrides), "label": label, "options": dict(options), "key": key, "value": value},
+        {"scenario": scenario_text, "overrides": dict(overrides), "label": label, "options": dict(options), "key": key, "value": value, "sources": sources},
         sort_keys=True,
         default=str,
     )
@@ -244,6 +250,7 @@ def run_sweep(
     from .cli import scenario_mu_s, scenario_name, scenario_text
 
     text = scenario_text(scenario)
+    sources = sources_digest()
     label_col = parameter_label or key.rsplit(".", 1)[-1]
     cases = []
     for value in values:
@@ -259,7 +266,7 @@ def run_sweep(
                     key,
                     float(value),
                     case_scenario,
-                    _fingerprint(text, overrides, spec.label, spec.options, key, float(value)),
+                    _fingerprint(text, overrides, spec.label, spec.options, key, float(value), sources),
                     str(cases_dir / f"{cid}.json"),
                     runner,
                 )
@@ -281,7 +288,8 @@ def run_sweep(
             "jobs": int(jobs),
         },
     )
-    report.write_metadata(out, metadata)  # marks the directory as grfbench output from the start
+    # marks the directory as grfbench output from the start; fingerprinted only once sweep.csv is complete
+    report.write_metadata(out, {k: v for k, v in metadata.items() if k != "fingerprint"})
     bar = None
     if progress:
         from tqdm import tqdm
@@ -320,4 +328,5 @@ def run_sweep(
     summary.table = frame
     atomic_write_text(out / report.SWEEP_CSV, frame.to_csv(index=False))
     report.write_report(out, summary=frame, logs={}, metadata=metadata, sweep=frame, sweep_parameter=label_col, figures=figures)
+    report.write_metadata(out, metadata)
     return summary

@@ -1,0 +1,355 @@
+"""``grfbench reproduce``: rerun the manifest's commands, skipping current results; ``--check`` lists stale ones.
+
+A result is **current** when its ``metadata.json`` holds a fingerprint (:mod:`bench.fingerprint`) equal
+to the one its manifest command would produce now, it was made by that same command, and its result
+table is there. Otherwise it is **stale**, for one or more of these reasons: ``missing directory``,
+``missing metadata.json``, ``metadata.json unreadable``, ``no fingerprint``, ``files changed: ...``
+(``added`` / ``removed``), ``scenario changed``, ``options changed: ...``, ``command changed``,
+``incomplete``.
+
+Checking runs nothing: every manifest command is parsed by the CLI's own parser and resolved as the
+command would resolve it (scenario file + ``--set``, enforcer list + ``--option``, sweep grid), which
+takes about a second. Running starts each command as ``python -m bench ARGS`` in the manifest's root,
+with this source tree first on ``PYTHONPATH``, so the result is fingerprinted by the code that checks it.
+A comparison replaces its directory atomically when complete; a sweep keeps its old ``sweep.csv`` until
+every case is done and records its fingerprint last. Before a command runs its old result table is read,
+and afterwards every difference beyond the timing columns is listed (:mod:`bench.changes`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shlex
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+from plant.exceptions import GrfbenchError, InputError
+
+from . import changes as _changes
+from .fingerprint import SOURCE_ROOT, Fingerprint, differences, file_hashes, for_definition
+from .manifest import MANIFEST_RELATIVE, Manifest, ManifestEntry, ManifestError, load_manifest
+from .results import METADATA_FILE
+
+#: The verbs a manifest command may use (those that write a result directory) -> the result table they write.
+RESULT_VERBS: dict[str, str] = {"run": "summary.csv", "compare": "summary.csv", "sweep": "sweep.csv"}
+
+#: The manifest ``grfbench reproduce`` reads by default.
+DEFAULT_MANIFEST = SOURCE_ROOT / MANIFEST_RELATIVE
+
+
+@dataclass(frozen=True)
+class Planned:
+    """A manifest entry resolved as its command would resolve it, without running anything.
+
+    Attributes
+    ----------
+    entry : ManifestEntry
+    verb : str
+        ``run``, ``compare`` or ``sweep``.
+    out_dir : Path
+        The result directory (``--out``, relative to the manifest's root).
+    table_file : str
+        Its result table (``summary.csv`` or ``sweep.csv``).
+    keys : tuple of str
+        Columns that identify a row of that table.
+    definition : dict
+        What the fingerprint hashes (``scenario_toml``, ``enforcers``, and ``sweep_key`` / ``sweep_values``).
+    """
+
+    entry: ManifestEntry
+    verb: str
+    out_dir: Path
+    table_file: str
+    keys: tuple[str, ...]
+    definition: dict[str, Any] = field(repr=False)
+
+    @property
+    def name(self) -> str:
+        return self.entry.name
+
+
+@dataclass(frozen=True)
+class Status:
+    """Whether a result is current; ``reasons`` (empty when current) say why not."""
+
+    name: str
+    reasons: tuple[str, ...]
+
+    @property
+    def current(self) -> bool:
+        return not self.reasons
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One rerun: exit status of the command, wall time, its stderr, the changes and the status afterwards."""
+
+    name: str
+    returncode: int
+    seconds: float
+    stderr: str
+    changes: tuple[_changes.Change, ...]
+    after: Status
+
+
+# ------------------------------------------------------------------ resolving
+def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
+    """Parse ``entry``'s command with the CLI's parser and resolve its scenario, enforcers and grid.
+
+    Raises
+    ------
+    ManifestError
+        If the CLI would refuse the command (exit 2), or its verb does not write a result directory.
+    """
+    from . import cli, sweep
+
+    where, key = str(manifest.path), f"{entry.name}.command"
+    try:
+        args = cli.build_parser().parse_args(list(entry.argv))
+    except GrfbenchError as exc:
+        raise ManifestError(where, key, entry.command, f"a command the CLI accepts ({_one_line(exc)})") from None
+    except SystemExit:  # --help
+        raise ManifestError(where, key, entry.command, "a command that writes a result (not --help)") from None
+    if args.command not in RESULT_VERBS:
+        raise ManifestError(where, key, entry.command, f"a command with one of the verbs {', '.join(RESULT_VERBS)}")
+    try:
+        cli._check_counts(args)
+        with contextlib.chdir(manifest.root):  # relative scenario paths are relative to the root
+            scenario, _ = cli._load_scenario(args.scenario, args.set)
+            specs = cli.parse_enforcers(args.enforcer if args.command == "run" else args.enforcers, args.option)
+            definition: dict[str, Any] = {
+                "scenario_toml": cli.scenario_text(scenario),
+                "enforcers": {s.label: {"name": s.name, "options": s.options} for s in specs},
+            }
+            keys: tuple[str, ...] = ("enforcer",)
+            if args.command == "sweep":
+                grid = [sweep.parse_grid(g) for g in args.grid]
+                if len(grid) != 1:
+                    raise InputError("--grid", " ".join(args.grid), "exactly one --grid")
+                sweep_key, values = sweep.resolve_grid(scenario, grid[0])
+                definition.update(sweep_key=sweep_key, sweep_values=list(values))
+                keys = ("enforcer", sweep_key.rsplit(".", 1)[-1])
+    except GrfbenchError as exc:
+        raise ManifestError(where, key, entry.command, f"a command the CLI accepts ({_one_line(exc)})") from None
+    return Planned(entry, args.command, manifest.root / args.out, RESULT_VERBS[args.command], keys, definition)
+
+
+def resolve_all(manifest: Manifest) -> list[Planned]:
+    """:func:`resolve` every entry (so one bad entry stops everything) and check no two write the same directory."""
+    planned = [resolve(entry, manifest) for entry in manifest.entries]
+    owners: dict[Path, str] = {}
+    for item in planned:
+        target = item.out_dir.resolve()
+        if target in owners:
+            raise ManifestError(str(manifest.path), f"{item.name}.command", item.entry.command, f"an --out not already written by {owners[target]!r}")
+        owners[target] = item.name
+    return planned
+
+
+# ------------------------------------------------------------------- checking
+def status(planned: Planned, files: Mapping[str, str]) -> Status:
+    """Compare the stored result of ``planned`` with what its command would produce from the sources hashed in ``files``."""
+    out = planned.out_dir
+    if not out.is_dir():
+        return Status(planned.name, ("missing directory",))
+    if not (out / METADATA_FILE).is_file():
+        return Status(planned.name, ("missing metadata.json",))
+    try:
+        meta = json.loads((out / METADATA_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return Status(planned.name, ("metadata.json unreadable",))
+    if not isinstance(meta, dict):
+        return Status(planned.name, ("metadata.json unreadable",))
+    reasons: list[str] = []
+    if "fingerprint" not in meta:
+        reasons.append("no fingerprint")
+    else:
+        try:
+            stored = Fingerprint.from_json(meta["fingerprint"])
+        except InputError:
+            reasons.append("fingerprint unreadable")
+        else:
+            for reason in differences(stored, for_definition(planned.definition, files=files)):
+                if reason == "options changed":
+                    reason = f"options changed: {_options_detail(meta.get('enforcers'), planned.definition['enforcers'])}"
+                reasons.append(reason)
+    recorded = _split(str(meta.get("command", "")))
+    if recorded != ["grfbench", *planned.entry.argv]:
+        reasons.append(f"command changed (made by: {meta.get('command') or '(none recorded)'})")
+    if not (out / planned.table_file).is_file():
+        reasons.append(f"incomplete (no {planned.table_file})")
+    return Status(planned.name, tuple(reasons))
+
+
+def check(planned: Sequence[Planned], root: str | Path = SOURCE_ROOT) -> list[Status]:
+    """The status of every planned result, hashing the sources under ``root`` once."""
+    files = file_hashes(root)
+    return [status(item, files) for item in planned]
+
+
+def _options_detail(stored: Any, current: Mapping[str, Any]) -> str:
+    old = dict(stored) if isinstance(stored, Mapping) else {}
+    parts = []
+    added = [k for k in current if k not in old]
+    removed = [k for k in old if k not in current]
+    differ = [k for k in current if k in old and json.dumps(old[k], sort_keys=True, default=str) != json.dumps(current[k], sort_keys=True, default=str)]
+    if added:
+        parts.append(f"enforcers added {', '.join(added)}")
+    if removed:
+        parts.append(f"enforcers removed {', '.join(removed)}")
+    if differ:
+        parts.append(f"options of {', '.join(differ)} differ")
+    if not parts:
+        parts.append("enforcer order differs")
+    return "; ".join(parts)
+
+
+def _split(command: str) -> list[str]:
+    try:
+        return shlex.split(command)
+    except ValueError:
+        return [command]
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
+# -------------------------------------------------------------------- running
+def run_planned(planned: Planned, root: Path, *, code_root: Path = SOURCE_ROOT) -> Outcome:
+    """Run one manifest command (``python -m bench ARGS`` in ``root``), then diff its table and check it again."""
+    old = _changes.read_table(planned.out_dir / planned.table_file)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(code_root)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    start = time.perf_counter()
+    proc = subprocess.run(
+        [sys.executable, "-m", "bench", *planned.entry.argv],
+        cwd=root,
+        env=env,
+        stdin=subprocess.DEVNULL,
+        capture_output=True,
+        text=True,
+    )
+    seconds = time.perf_counter() - start
+    found: list[_changes.Change] = []
+    if proc.returncode == 0:
+        found = _changes.table_changes(planned.name, old, _changes.read_table(planned.out_dir / planned.table_file), planned.keys)
+    after = status(planned, file_hashes(code_root))
+    return Outcome(planned.name, proc.returncode, seconds, proc.stderr, tuple(found), after)
+
+
+def run_all(
+    todo: Sequence[Planned],
+    root: Path,
+    *,
+    jobs: int = 1,
+    progress: bool = False,
+    say: Callable[[str], None] = print,
+    code_root: Path = SOURCE_ROOT,
+) -> list[Outcome]:
+    """Run ``todo`` with up to ``jobs`` commands at once; returns the outcomes in ``todo``'s order."""
+    bar = None
+    if progress and todo:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), desc="reproduce", unit="result")
+        say = bar.write
+    outcomes: dict[str, Outcome] = {}
+    try:
+        with ThreadPoolExecutor(max_workers=max(1, int(jobs))) as pool:
+            futures = {pool.submit(run_planned, item, root, code_root=code_root): item for item in todo}
+            for future in as_completed(futures):
+                outcome = future.result()
+                outcomes[outcome.name] = outcome
+                say(_outcome_line(outcome))
+                if bar is not None:
+                    bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    return [outcomes[item.name] for item in todo]
+
+
+def _outcome_line(outcome: Outcome) -> str:
+    lines = []
+    if outcome.returncode != 0:
+        lines.append(f"{outcome.name}: FAILED (exit {outcome.returncode}) after {outcome.seconds:.0f} s")
+    elif not outcome.after.current:
+        lines.append(f"{outcome.name}: ran in {outcome.seconds:.0f} s but is still stale: {'; '.join(outcome.after.reasons)}")
+    else:
+        lines.append(f"{outcome.name}: done in {outcome.seconds:.0f} s, {len(outcome.changes)} change(s) beyond timing")
+    tail = [line for line in outcome.stderr.splitlines() if line.strip()]
+    if outcome.returncode != 0:
+        tail = tail[-10:]
+    else:
+        tail = [line for line in tail if "warning" in line or "error" in line]
+    lines += [f"  {outcome.name}| {line}" for line in tail]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------- the command
+def format_statuses(statuses: Sequence[Status]) -> str:
+    """One line per result: its name and ``current`` or ``stale: reasons``."""
+    width = max((len(s.name) for s in statuses), default=0)
+    return "\n".join(f"{s.name.ljust(width)}  {'current' if s.current else 'stale: ' + '; '.join(s.reasons)}" for s in statuses)
+
+
+def reproduce(
+    *,
+    manifest_path: str | Path | None = None,
+    only: Sequence[str] | None = None,
+    jobs: int = 1,
+    force: bool = False,
+    check_only: bool = False,
+    progress: bool = False,
+    code_root: Path = SOURCE_ROOT,
+) -> int:
+    """``grfbench reproduce``; returns the exit status.
+
+    Returns
+    -------
+    int
+        ``--check``: 0 when every selected result is current, 1 when any is stale. Otherwise: 0 when every
+        command that ran succeeded and left a current result, 1 when any failed. Bad manifest: raises
+        :class:`~bench.manifest.ManifestError` (the CLI turns it into one line and status 2).
+    """
+    manifest = load_manifest(manifest_path if manifest_path is not None else DEFAULT_MANIFEST)
+    planned = resolve_all(manifest)
+    selected = {e.name for e in manifest.select(list(only or []))}
+    planned = [p for p in planned if p.name in selected]
+    statuses = check(planned, code_root)
+    if check_only:
+        print(format_statuses(statuses))
+        stale = [s for s in statuses if not s.current]
+        if stale:
+            print(f"{len(stale)} of {len(statuses)} results stale: regenerate them with `grfbench reproduce`")
+            return 1
+        print(f"all {len(statuses)} results current")
+        return 0
+    todo = [p for p, s in zip(planned, statuses) if force or not s.current]
+    skipped = [p.name for p, s in zip(planned, statuses) if s.current and not force]
+    if skipped:
+        print(f"current, skipped (--force reruns them): {', '.join(skipped)}")
+    if not todo:
+        print("nothing to run")
+        return 0
+    for item, state in zip(planned, statuses):
+        if item in todo:
+            print(f"to run: {item.name} ({'forced' if state.current else '; '.join(state.reasons)}): {item.entry.command}")
+    outcomes = run_all(todo, manifest.root, jobs=jobs, progress=progress, code_root=code_root)
+    ran = [o for o in outcomes if o.returncode == 0]
+    print()
+    print("What changed beyond the timing columns:")
+    print(_changes.format_changes([c for o in ran for c in o.changes], [o.name for o in ran]) or "(nothing ran successfully)")
+    bad = [o.name for o in outcomes if o.returncode != 0 or not o.after.current]
+    if bad:
+        print(f"{len(bad)} of {len(outcomes)} results failed or are still stale: {', '.join(bad)}", file=sys.stderr)
+        return 1
+    return 0
