@@ -3,7 +3,7 @@
 :func:`table_changes` compares an old and a new table row by row (rows keyed by the enforcer and, in a
 sweep, the swept parameter) over every column they share except the timing columns
 (:func:`is_timing_column`), which differ from one run to the next on any machine. A value counts as
-changed when it is not exactly the same (both empty counts as the same). Rows present in only one
+changed when it is not exactly the same (empty, NaN and NA count as the same). Rows present in only one
 table and columns added or removed are reported too.
 """
 
@@ -116,7 +116,7 @@ def _label(key: tuple, keys: Sequence[str]) -> str:
 
 
 def _missing(value: Any) -> bool:
-    if value is None or value is pd.NA:
+    if value is None or value is pd.NA or value == "":  # an empty CSV cell reads back as NaN
         return True
     return isinstance(value, float) and math.isnan(value)
 
