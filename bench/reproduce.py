@@ -22,8 +22,10 @@ import contextlib
 import json
 import os
 import shlex
+import signal
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -223,26 +225,63 @@ def _one_line(exc: BaseException) -> str:
 
 
 # -------------------------------------------------------------------- running
-def run_planned(planned: Planned, root: Path, *, code_root: Path = SOURCE_ROOT) -> Outcome:
+class _Children:
+    """The command processes running now, so that an interrupt can stop every one of them."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._procs: set[subprocess.Popen] = set()
+
+    def add(self, proc: subprocess.Popen) -> None:
+        with self._lock:
+            self._procs.add(proc)
+
+    def discard(self, proc: subprocess.Popen) -> None:
+        with self._lock:
+            self._procs.discard(proc)
+
+    def interrupt_all(self, grace_s: float = 30.0) -> None:
+        """SIGINT every running command (each then discards its staging directory and exits), kill after ``grace_s``."""
+        with self._lock:
+            procs = list(self._procs)
+        for proc in procs:
+            with contextlib.suppress(OSError):
+                proc.send_signal(signal.SIGINT)
+        for proc in procs:
+            try:
+                proc.wait(timeout=grace_s)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+def run_planned(planned: Planned, root: Path, *, code_root: Path = SOURCE_ROOT, children: _Children | None = None) -> Outcome:
     """Run one manifest command (``python -m bench ARGS`` in ``root``), then diff its table and check it again."""
     old = _changes.read_table(planned.out_dir / planned.table_file)
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(code_root)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
     start = time.perf_counter()
-    proc = subprocess.run(
+    proc = subprocess.Popen(
         [sys.executable, "-m", "bench", *planned.entry.argv],
         cwd=root,
         env=env,
         stdin=subprocess.DEVNULL,
-        capture_output=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
         text=True,
     )
+    if children is not None:
+        children.add(proc)
+    try:
+        _, stderr = proc.communicate()
+    finally:
+        if children is not None:
+            children.discard(proc)
     seconds = time.perf_counter() - start
     found: list[_changes.Change] = []
     if proc.returncode == 0:
         found = _changes.table_changes(planned.name, old, _changes.read_table(planned.out_dir / planned.table_file), planned.keys)
     after = status(planned, file_hashes(code_root))
-    return Outcome(planned.name, proc.returncode, seconds, proc.stderr, tuple(found), after)
+    return Outcome(planned.name, proc.returncode, seconds, stderr, tuple(found), after)
 
 
 def run_all(
@@ -254,7 +293,11 @@ def run_all(
     say: Callable[[str], None] = print,
     code_root: Path = SOURCE_ROOT,
 ) -> list[Outcome]:
-    """Run ``todo`` with up to ``jobs`` commands at once; returns the outcomes in ``todo``'s order."""
+    """Run ``todo`` with up to ``jobs`` commands at once; returns the outcomes in ``todo``'s order.
+
+    An interrupt (Ctrl-C) cancels the commands not yet started, interrupts the running ones (each keeps
+    its previous result) and is raised again.
+    """
     bar = None
     if progress and todo:
         from tqdm import tqdm
@@ -262,16 +305,22 @@ def run_all(
         bar = tqdm(total=len(todo), desc="reproduce", unit="result")
         say = bar.write
     outcomes: dict[str, Outcome] = {}
+    children = _Children()
+    pool = ThreadPoolExecutor(max_workers=max(1, int(jobs)))
     try:
-        with ThreadPoolExecutor(max_workers=max(1, int(jobs))) as pool:
-            futures = {pool.submit(run_planned, item, root, code_root=code_root): item for item in todo}
-            for future in as_completed(futures):
-                outcome = future.result()
-                outcomes[outcome.name] = outcome
-                say(_outcome_line(outcome))
-                if bar is not None:
-                    bar.update(1)
+        futures = [pool.submit(run_planned, item, root, code_root=code_root, children=children) for item in todo]
+        for future in as_completed(futures):
+            outcome = future.result()
+            outcomes[outcome.name] = outcome
+            say(_outcome_line(outcome))
+            if bar is not None:
+                bar.update(1)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        children.interrupt_all()
+        raise
     finally:
+        pool.shutdown(wait=True)
         if bar is not None:
             bar.close()
     return [outcomes[item.name] for item in todo]
