@@ -74,6 +74,7 @@ class Planned:
 
     @property
     def name(self) -> str:
+        """The manifest entry's name."""
         return self.entry.name
 
 
@@ -86,6 +87,7 @@ class Status:
 
     @property
     def current(self) -> bool:
+        """True when nothing makes the result stale."""
         return not self.reasons
 
 
