@@ -10,7 +10,8 @@ table is there. Otherwise it is **stale**, for one or more of these reasons: ``m
 Checking runs nothing: every manifest command is parsed by the CLI's own parser and resolved as the
 command would resolve it (scenario file + ``--set``, enforcer list + ``--option``, sweep grid), which
 takes about a second. Running starts each command as ``python -m bench ARGS`` in the manifest's root,
-with this source tree first on ``PYTHONPATH``, so the result is fingerprinted by the code that checks it.
+with this source tree first on ``PYTHONPATH``, so the result is fingerprinted by the code that checks it,
+and with a numba cache of its own source state (:func:`numba_cache_dir`).
 A comparison replaces its directory atomically when complete; a sweep keeps its old ``sweep.csv`` until
 every case is done and records its fingerprint last. Before a command runs its old result table is read,
 and afterwards every difference beyond the timing columns is listed (:mod:`bench.changes`).
@@ -25,6 +26,7 @@ import shlex
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -35,7 +37,7 @@ from typing import Any, Callable, Mapping, Sequence
 from plant.exceptions import GrfbenchError, InputError
 
 from . import changes as _changes
-from .fingerprint import SOURCE_ROOT, Fingerprint, differences, file_hashes, for_definition
+from .fingerprint import SOURCE_ROOT, Fingerprint, differences, file_hashes, for_definition, sources_digest
 from .manifest import MANIFEST_RELATIVE, Manifest, ManifestEntry, ManifestError, load_manifest
 from .results import METADATA_FILE
 
@@ -256,11 +258,29 @@ class _Children:
                 proc.kill()
 
 
+def numba_cache_dir(code_root: Path = SOURCE_ROOT) -> Path:
+    """The numba cache directory of the commands ``reproduce`` runs: one per state of the fingerprinted sources.
+
+    numba invalidates a cached function when its own file changes, not when a function it calls from
+    another module does, so a cache kept across a code change can run stale machine code (seen here: after
+    the plant state grew, a closed-loop test aborted until the old cache was deleted). A cache keyed by
+    :func:`bench.fingerprint.sources_digest` is reused only by the exact sources it was compiled from.
+    """
+    return Path(tempfile.gettempdir()) / f"grfbench-numba-{sources_digest(root=code_root)[:16]}"
+
+
+def command_env(code_root: Path = SOURCE_ROOT) -> dict[str, str]:
+    """Environment of a command: ``code_root`` first on ``PYTHONPATH``, ``NUMBA_CACHE_DIR`` (unless set) from :func:`numba_cache_dir`."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(code_root)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    env.setdefault("NUMBA_CACHE_DIR", str(numba_cache_dir(code_root)))
+    return env
+
+
 def run_planned(planned: Planned, root: Path, *, code_root: Path = SOURCE_ROOT, children: _Children | None = None) -> Outcome:
     """Run one manifest command (``python -m bench ARGS`` in ``root``), then diff its table and check it again."""
     old = _changes.read_table(planned.out_dir / planned.table_file)
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(code_root)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    env = command_env(code_root)
     start = time.perf_counter()
     proc = subprocess.Popen(
         [sys.executable, "-m", "bench", *planned.entry.argv],

@@ -291,3 +291,17 @@ def test_a_sweep_is_fingerprinted_only_once_complete_and_a_code_change_reruns_it
     assert _sweep(out).ran == 0
     monkeypatch.setattr(sweep, "sources_digest", lambda: "another source tree")
     assert _sweep(out).ran == 2
+
+
+def test_commands_get_a_numba_cache_of_their_own_source_state(tmp_path, monkeypatch):
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    code = _copy_sources(tmp_path)
+    env = reproduce.command_env(code)
+    assert env["PYTHONPATH"].split(":")[0] == str(code)
+    before = env["NUMBA_CACHE_DIR"]
+    assert before == str(reproduce.numba_cache_dir(code))
+    fast = code / "plant" / "fast.py"
+    fast.write_text(fast.read_text() + "\n# edited\n")
+    assert reproduce.command_env(code)["NUMBA_CACHE_DIR"] != before  # a cache compiled from other sources is never reused
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "mine"))
+    assert reproduce.command_env(code)["NUMBA_CACHE_DIR"] == str(tmp_path / "mine")
