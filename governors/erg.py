@@ -37,7 +37,7 @@ from plant import validation as check
 from plant.exceptions import InputError, SingularSupportError
 from plant.params import GRAVITY_MPS2
 
-from . import tip
+from . import tip, validate
 from .base import Command, Observation
 
 RANK_RTOL = 1e-9
@@ -62,8 +62,19 @@ STATUS_OK = 0
 STATUS_RECOVERED = 1
 STATUS_MODEL_INFEASIBLE = 2
 STATUS_SINGULAR_SUPPORT = 3
-STATUS_NAMES = ("ok", "recovered", "model_infeasible", "singular_support")
-"""Status strings of the ``Command``, indexed by the status codes above."""
+STATUS_INVALID_INPUT = 4
+STATUS_NON_FINITE_INPUT = 5
+STATUS_NON_FINITE_RESULT = 6
+STATUS_NAMES = ("ok", "recovered", "model_infeasible", "singular_support",
+                "invalid_input; fallback: last command", "non_finite_input; fallback: last command",
+                "non_finite_result; fallback: last command")
+"""Status strings of the ``Command``, indexed by the status codes above. Codes
+>= :data:`STATUS_SINGULAR_SUPPORT` are fallbacks (``Command.fallback`` is True): a singular support
+holds ``x_w`` and applies ``K (x_w - x_p)``; an invalid or non-finite observation (checked on every
+call, :mod:`governors.validate`) or a non-finite result holds ``x_w`` and repeats the last good
+``a`` (zero before the first good step). The invalid/non-finite statuses name the field."""
+
+_FALLBACK_FROM = STATUS_SINGULAR_SUPPORT
 
 
 # ---------------------------------------------------------------------------------------------
@@ -338,6 +349,7 @@ class ErgEnforcer:
             self._work[0, 0:4] = gains
         self._x_w = self._work[1]
         self._last = np.full(35, np.nan)
+        self._last_a = np.zeros(3)  # reference path: the last good a (the compiled path keeps it in work[45])
 
     def __reduce__(self):
         """Pickle / copy by options and ``x_w`` (the compiled closures themselves cannot be pickled)."""
@@ -394,6 +406,9 @@ class ErgEnforcer:
             pass
         self._x_w[:] = start
         self._last = np.full(35, np.nan)
+        self._last_a = np.zeros(3)
+        if self._kernel is not None:
+            self._work[-1] = 0.0  # the compiled path's last good a
         if self._kernel is not None:
             # load/compile the kernel for these argument types now, on a throw-away copy of the state,
             # so that the first timed command() does not include it (measured: 0.16-0.18 s in a fresh process)
@@ -422,22 +437,46 @@ class ErgEnforcer:
         new_command = self._new_command
         empty = np.empty
         out_size = self._out_size
-        singular = STATUS_SINGULAR_SUPPORT
+        fallback_from = _FALLBACK_FROM
+        invalid_from = STATUS_INVALID_INPUT
         enforcer = self
 
         def command(obs: Observation) -> Command:
             out = empty(out_size)
             grf = empty((2, 3))
-            code = kernel(obs.x_p, obs.x_r, obs.stance_feet, obs.K, work, out, grf,
-                          obs.mass, obs.mu_s, obs.u_min, obs.dt)
+            try:
+                code = kernel(obs.x_p, obs.x_r, obs.stance_feet, obs.K, work, out, grf,
+                              obs.mass, obs.mu_s, obs.u_min, obs.dt)
+            except Exception:  # numba refused the argument types (wrong ndim, a list, None, ...)
+                return enforcer._invalid_command(obs)
             enforcer._last = out
-            return new_command(out[0:3], out[3:9], grf, names[code], code == singular)
+            if code >= invalid_from:
+                return new_command(out[0:3], out[3:9], grf, enforcer._describe(obs, code), True)
+            return new_command(out[0:3], out[3:9], grf, names[code], code >= fallback_from)
 
         command.__doc__ = ErgEnforcer.command.__doc__
         return command
 
+    def _describe(self, obs: Observation, code: int) -> str:
+        """Status of a fallback for bad input: the code's name with the field :mod:`governors.validate` names."""
+        detail = validate.problem(obs) if code != STATUS_NON_FINITE_RESULT else ""
+        return STATUS_NAMES[code] if not detail else f"{detail}; fallback: last command"
+
+    def _invalid_command(self, obs: Observation) -> Command:
+        """Fallback for an observation the kernel cannot even be called with: ``x_w`` held, last good ``a``."""
+        last_a = self._work[-1, 0:3] if self._kernel is not None else self._last_a
+        out = np.full(35, np.nan)
+        out[0:3] = last_a
+        out[3:9] = self._x_w
+        self._last = out
+        detail = validate.problem(obs) or "invalid_input: argument types"
+        return Command(out[0:3], out[3:9], out[9:15].reshape(2, 3), f"{detail}; fallback: last command",
+                       fallback=True)
+
     def _command_reference(self, obs: Observation) -> Command:
         """The NumPy reference path of :meth:`command` (same outputs as the kernel)."""
+        if validate.problem(obs):
+            return self._invalid_command(obs)
         x_p = np.asarray(obs.x_p, dtype=float)
         x_r = np.asarray(obs.x_r, dtype=float)
         K = np.asarray(obs.K, dtype=float)
@@ -456,8 +495,11 @@ class ErgEnforcer:
             a_c = interior_acceleration(x_p[0:3], obs.stance_feet, obs.mass, obs.u_min)
             x_c = None if a_c is None else x_p + np.linalg.pinv(K) @ a_c
             x_w, status = recover_feasibility(x_w, J_r, d_r, x_c)
-        self._x_w[:] = x_w
         a = K @ (x_w - x_p)
+        if not (np.isfinite(a).all() and np.isfinite(x_w).all()):
+            return self._invalid_command_result()
+        self._x_w[:] = x_w
+        self._last_a = a.copy()
         out[0:3] = a
         out[3:9] = x_w
         out[9:15] = tip.grf_from_acceleration(x_p[0:3], obs.stance_feet, a, obs.mass).ravel()
@@ -465,6 +507,15 @@ class ErgEnforcer:
         out[25:35] = J_r @ x_w + d_r
         self._last = out
         return Command(out[0:3], out[3:9], out[9:15].reshape(2, 3), STATUS_NAMES[status])
+
+
+    def _invalid_command_result(self) -> Command:
+        out = np.full(35, np.nan)
+        out[0:3] = self._last_a
+        out[3:9] = self._x_w
+        self._last = out
+        return Command(out[0:3], out[3:9], out[9:15].reshape(2, 3), STATUS_NAMES[STATUS_NON_FINITE_RESULT],
+                       fallback=True)
 
 
 class ErgRecoverEnforcer(ErgEnforcer):

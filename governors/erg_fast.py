@@ -19,6 +19,10 @@ Layouts
 ``out`` (float64, :data:`OUT_SIZE`, fresh every call)
     ``[0:3] a [m/s^2], [3:9] x_w [m, m/s], [9:15] TIP GRF (2, 3) [N], [15:25] h_r [N], [25:35] h_w [N]``,
     then scratch ``[35:45] d_r, [45:55] d_a, [55:65] h, [65:75]`` active-row flags of the recovery.
+``work`` row ``45``
+    the last good ``a`` (columns 0-2) [m/s^2]: the fallback of a call whose inputs are invalid
+    (:func:`governors.validate.obs_code`, inlined: checked before any element is read) or whose
+    result is not finite.
 
 The null-space projector ``sum_k n_k n_k^T`` over an orthonormal basis of ``null(C_r)`` equals
 ``I - Q^T Q`` for an orthonormal basis ``Q`` of the row space of ``C_r``; the kernel builds ``Q`` by
@@ -38,10 +42,15 @@ from plant.params import GRAVITY_MPS2
 
 from .erg import RANK_RTOL, RECOVER_MARGIN_N, RECOVER_PASSES
 from .tip import MIN_SUPPORT_LENGTH_M
+from .validate import OK as _VALID_OK, INVALID as _VALID_INVALID, obs_code
 
 OUT_SIZE = 75
-WORK_SHAPE = (45, 6)
-_J_R, _J_A, _M, _Q, _V, _XC, _XN, _R, _T, _Y = 2, 12, 22, 28, 34, 35, 36, 37, 43, 44  # row offsets in ``work``
+WORK_SHAPE = (46, 6)
+_J_R, _J_A, _M, _Q, _V, _XC, _XN, _R, _T, _Y, _LAST = 2, 12, 22, 28, 34, 35, 36, 37, 43, 44, 45  # rows of ``work``
+
+CODE_INVALID = 4
+CODE_NON_FINITE = 5
+CODE_NON_FINITE_RESULT = 6
 
 _G_Z = float(GRAVITY_MPS2[2])
 _RANK_RTOL = RANK_RTOL
@@ -375,13 +384,30 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
     return 1
 
 
+@_jit_inline
+def _hold_last(work, out, grf):
+    """Fallback outputs: ``a`` = the last good ``a``, ``x_w`` held, everything else NaN."""
+    for i in range(3):
+        out[i] = work[_LAST, i]
+    for j in range(6):
+        out[3 + j] = work[1, j]
+    for i in range(9, 35):
+        out[i] = np.nan
+    for i in range(2):
+        for j in range(3):
+            grf[i, j] = np.nan
+
+
 @_jit
 def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
     """One enforcer step: rows, Algorithm 1, optional recovery, ``a``, TIP GRF, ``h_r``, ``h_w``.
 
     Updates ``work[1]`` (``x_w``), fills ``out`` and ``grf`` (2, 3) (the same forces as ``out[9:15]``; a
     separate array because a ``reshape`` view costs 0.1-0.2 us in Python) (layout in the module docstring) and returns the
-    status code of :data:`governors.erg.STATUS_NAMES`. Allocates nothing.
+    status code of :data:`governors.erg.STATUS_NAMES`. Allocates nothing. Invalid or non-finite
+    inputs (checked first, before any element is read) and a non-finite result return
+    :data:`CODE_INVALID`, :data:`CODE_NON_FINITE` or :data:`CODE_NON_FINITE_RESULT` with ``x_w`` held
+    and ``a`` the last good one (zero before the first).
 
     Raises ``ValueError`` if ``work`` or ``out`` is smaller than its layout (the kernel runs without
     bounds checks, so this is checked once here).
@@ -389,6 +415,10 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
     if out.shape[0] < OUT_SIZE or work.shape[0] < WORK_SHAPE[0] or work.shape[1] != WORK_SHAPE[1]:
         raise ValueError("erg_command: work must have shape WORK_SHAPE and out at least OUT_SIZE entries")
     x_w = work[1]
+    valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, dt)
+    if valid != _VALID_OK:
+        _hold_last(work, out, grf)
+        return CODE_INVALID if valid == _VALID_INVALID else CODE_NON_FINITE
     J_r = work[_J_R:_J_A]
     J_a = work[_J_A:_M, 0:3]
     M = work[_M:_Q, 0:3]
@@ -421,14 +451,23 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
         if min_h < 0.0:  # only then pay for the call (16 array arguments cost ~0.2 us even when it returns at once)
             status = recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, out[65:75], Q,
                                   work[_R:_T], work[_T], work[_Y], v)
+    check = 0.0
     for j in range(6):
-        x_w[j] = x_n[j]
-        out[3 + j] = x_n[j]
+        check += x_n[j] * 0.0
     for i in range(3):
         acc = 0.0
         for j in range(6):
             acc += K[i, j] * (x_n[j] - x_p[j])
         out[i] = acc
+        check += acc * 0.0
+    if check != 0.0:  # finite inputs can still overflow (e.g. 1e300 gains): keep x_w, fall back
+        _hold_last(work, out, grf)
+        return CODE_NON_FINITE_RESULT
+    for j in range(6):
+        x_w[j] = x_n[j]
+        out[3 + j] = x_n[j]
+    for i in range(3):
+        work[_LAST, i] = out[i]
     # TIP GRF at the applied reference: u_i = M_i m (a - g)
     f0 = mass * out[0]
     f1 = mass * out[1]

@@ -52,7 +52,7 @@ import numpy as np
 from plant import validation as check
 from plant.exceptions import InputError, UnknownNameError
 
-from . import tip
+from . import tip, validate
 from .active_set import GI_INFEASIBLE, GI_MAX_ITER_REACHED, GI_OK, dual_active_set
 from .base import Command, Observation
 from .tip import MIN_SUPPORT_LENGTH_M, N_ROWS
@@ -552,7 +552,15 @@ class MpcEnforcer:
         self._last_a: np.ndarray | None = None
 
     def command(self, obs: Observation) -> Command:
-        """One control step: solve (or hold the plan), see the module docstring."""
+        """One control step: solve (or hold the plan), see the module docstring.
+
+        The observation is validated first (:mod:`governors.validate`, including ``x_r_rate``, ``time_s``
+        and the schedule): a bad one gives a flagged fallback, never a solver call.
+        """
+        if validate.fast_code(obs) != validate.OK or self._schedule_problem(obs):
+            detail = (validate.problem(obs, x_r_rate=True, schedule=True)
+                      or f"{validate.INVALID_STATUS}: argument types")
+            return self._fallback(obs, detail, 0, math.nan, valid=False)
         if self._fn is None or not np.array_equal(obs.K, self._built_for):
             self.reset(obs)
         due = self._calls % self.resolve_every == 0
@@ -630,6 +638,8 @@ class MpcEnforcer:
         iters = int(self._iters[0])
         if code != GI_OK:
             return self._fallback(obs, _GI_STATUS.get(code, f"code_{code}"), iters, math.nan)
+        if not np.isfinite(self._w).all():
+            return self._fallback(obs, "non_finite_solution", iters, math.nan)
         self._plan = self._w.reshape(self.horizon, 3).copy()
         self._plan_time_s = obs.time_s
         a = self._plan[0].copy()
@@ -674,15 +684,30 @@ class MpcEnforcer:
         out = np.empty((2, 3))
         return out if grf_fast(obs.x_p, obs.stance_feet, a, float(obs.mass), out) else None
 
-    def _fallback(self, obs: Observation, status: str, iters: int, t_us: float) -> Command:
-        a = self._plan_input(obs.time_s)
+    def _schedule_problem(self, obs: Observation) -> bool:
+        """True unless ``x_r_rate`` (6,), a finite ``time_s`` and a finite schedule of matching shapes."""
+        rate, times, feet = obs.x_r_rate, obs.schedule_times_s, obs.schedule_feet
+        try:
+            return not (type(rate) is np.ndarray and rate.shape == (6,) and type(times) is np.ndarray
+                        and times.ndim == 1 and type(feet) is np.ndarray and feet.shape == (times.shape[0], 2, 3)
+                        and math.isfinite(obs.time_s) and all_finite(rate, times)
+                        and all_finite(feet.reshape(-1), times))
+        except Exception:  # wrong types (numba refuses them, or math.isfinite does)
+            return True
+
+    def _fallback(self, obs: Observation, status: str, iters: int, t_us: float, valid: bool = True) -> Command:
+        """Previous plan, else last good command, else the unconstrained PD (valid observations only), else zero."""
+        a = self._plan_input(obs.time_s) if valid else None
         if a is not None:
             why = "previous plan"
         elif self._last_a is not None:
             a, why = self._last_a.copy(), "last good command"
         else:
-            a, why = obs.K @ (obs.x_r - obs.x_p), "unconstrained PD"
-        return Command(a=a, grf=self._grf(obs, a), status=f"{status}; fallback: {why}", iterations=max(iters, 0),
+            a, why = (obs.K @ (obs.x_r - obs.x_p) if valid else None), "unconstrained PD"
+            if a is None or not np.isfinite(a).all():
+                a, why = np.zeros(3), "zero acceleration"
+        grf = self._grf(obs, a) if valid else None
+        return Command(a=a, grf=grf, status=f"{status}; fallback: {why}", iterations=max(iters, 0),
                        solver_time_us=t_us, fallback=True)
 
 

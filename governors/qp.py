@@ -49,6 +49,7 @@ from plant.exceptions import InputError, SolverError, UnknownNameError
 from plant.params import GRAVITY_MPS2
 
 from .active_set import GI_INFEASIBLE, GI_MAX_ITER_REACHED, GI_OK, dual_active_set_core
+from . import validate
 from .base import Command, Observation
 from .tip import MIN_SUPPORT_LENGTH_M
 
@@ -670,7 +671,14 @@ class QpEnforcer:
         self._ready = True
 
     def command(self, obs: Observation) -> Command:
-        """Solve the QP for this step; on failure fall back (see the module docstring)."""
+        """Solve the QP for this step; on failure fall back (see the module docstring).
+
+        The observation is validated first (:mod:`governors.validate`): wrong shapes or types, NaN/inf,
+        ``mass``/``mu_s`` <= 0 or ``u_min`` < 0 give a flagged fallback, never a solver call.
+        """
+        if validate.fast_code(obs, 1.0) != validate.OK:
+            detail = validate.problem(obs, dt=False) or f"{validate.INVALID_STATUS}: argument types"
+            return self._fallback(obs, detail, 0, math.nan, valid=False)
         if not self._ready or obs.mu_s != self._backend.mu_s or obs.u_min != self._backend.u_min:
             self.reset(obs)  # first call without reset, or the friction model changed
         if self._bounds_status:
@@ -693,6 +701,8 @@ class QpEnforcer:
         if not ok or not math.isfinite(u[0] + u[1] + u[2] + u[3] + u[4] + u[5]):
             return self._fallback(obs, status if not ok else "non_finite_solution", iters, t_us)
         a = (u[0:3] + u[3:6]) / mass + GRAVITY_MPS2
+        if not math.isfinite(a[0] + a[1] + a[2]):
+            return self._fallback(obs, "non_finite_solution", iters, t_us)
         self._last_a = a
         return Command(a=a, grf=u.reshape(2, 3).copy(), status=status, iterations=iters, solver_time_us=t_us)
 
@@ -712,10 +722,15 @@ class QpEnforcer:
         self._last_a = a
         return Command(a=a, grf=out[0:6].reshape(2, 3).copy(), status="solved", iterations=iters)
 
-    def _fallback(self, obs: Observation, status: str, iters: int, t_us: float) -> Command:
+    def _fallback(self, obs: Observation, status: str, iters: int, t_us: float, valid: bool = True) -> Command:
+        """Last good command, else the unconstrained PD (only from a valid observation), else zero."""
         if self._last_a is not None:
             return Command(a=self._last_a.copy(), status=f"{status}; fallback: last good command",
                            iterations=iters, solver_time_us=t_us, fallback=True)
-        a = obs.K @ (obs.x_r - obs.x_p)
-        return Command(a=a, status=f"{status}; fallback: unconstrained PD", iterations=iters,
+        if valid:
+            a = obs.K @ (obs.x_r - obs.x_p)
+            if np.isfinite(a).all():
+                return Command(a=a, status=f"{status}; fallback: unconstrained PD", iterations=iters,
+                               solver_time_us=t_us, fallback=True)
+        return Command(a=np.zeros(3), status=f"{status}; fallback: zero acceleration", iterations=iters,
                        solver_time_us=t_us, fallback=True)

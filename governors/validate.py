@@ -1,0 +1,190 @@
+"""Per-call validation of an :class:`~governors.base.Observation` (shapes, types, finiteness, ranges).
+
+``reset`` checks the first observation of a run and raises :class:`~plant.exceptions.InputError`;
+``command`` is documented never to raise, and the compiled enforcers read their arrays without
+bounds checks. So every ``command`` validates its observation here before anything reads it, and a
+bad observation gives a *finite, flagged fallback* (``fallback=True``, a status that starts with
+``invalid_input`` or ``non_finite_input`` and names the field), never a crash, an out-of-bounds read
+or a NaN reported as ``ok``.
+
+Two layers:
+
+* :func:`obs_code` (numba, ``inline="always"``): the cheap check the compiled kernels run first
+  (the ERG kernel inlines it, so it costs no extra call; measured cost in docs/benchmark.md).
+  A wrongly typed argument (wrong ``ndim``, a list, ``None``, a complex array) either fails numba's
+  typing (the caller catches that and asks :func:`problem`) or makes the compiled type guard
+  return :data:`INVALID` before any element is read;
+* :func:`problem` (Python): the full diagnosis, naming the field, the value and what is allowed;
+  called only on the failure path, and by the enforcers whose solve dwarfs its cost.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numba as nb
+import numpy as np
+from numba import types
+from numba.extending import overload
+
+OK = 0
+INVALID = 1
+NON_FINITE = 2
+
+INVALID_STATUS = "invalid_input"
+NON_FINITE_STATUS = "non_finite_input"
+
+_ARRAYS = (("x_p", (6,)), ("x_r", (6,)), ("stance_feet", (2, 3)), ("K", (3, 6)))
+_SCALARS = (("mass", "> 0 kg"), ("mu_s", "> 0"), ("u_min", ">= 0 N"), ("dt", "> 0 s"))
+
+
+def _types_ok(x_p, x_r, feet, K):  # pragma: no cover - replaced by the overload in compiled code
+    """Compile-time guard: True if the four arrays have the dimensions and a real dtype."""
+    return True
+
+
+def _is_real_array(t, ndim: int) -> bool:
+    return isinstance(t, types.Array) and t.ndim == ndim and isinstance(t.dtype, (types.Float, types.Integer))
+
+
+@overload(_types_ok, inline="always")
+def _types_ok_overload(x_p, x_r, feet, K):
+    ok = _is_real_array(x_p, 1) and _is_real_array(x_r, 1) and _is_real_array(feet, 2) and _is_real_array(K, 2)
+    if ok:
+        return lambda x_p, x_r, feet, K: True
+    return lambda x_p, x_r, feet, K: False
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, dt):  # pragma: no cover - compiled
+    """:data:`OK`, :data:`INVALID` (type, shape or range) or :data:`NON_FINITE` for the inputs the
+    compiled enforcers read: ``x_p`` (6,), ``x_r`` (6,), ``feet`` (2, 3), ``K`` (3, 6), ``mass > 0``,
+    ``mu_s > 0``, ``u_min >= 0``, ``dt > 0``. Reads no element before the shapes are checked."""
+    if not _types_ok(x_p, x_r, feet, K):
+        return INVALID
+    if x_p.shape[0] != 6 or x_r.shape[0] != 6 or feet.shape[0] != 2 or feet.shape[1] != 3:
+        return INVALID
+    if K.shape[0] != 3 or K.shape[1] != 6:
+        return INVALID
+    m = float(mass)
+    mu = float(mu_s)
+    um = float(u_min)
+    h = float(dt)
+    if not (math.isfinite(m) and math.isfinite(mu) and math.isfinite(um) and math.isfinite(h)):
+        return NON_FINITE
+    if not (m > 0.0 and mu > 0.0 and um >= 0.0 and h > 0.0):
+        return INVALID
+    acc = 0.0
+    for j in range(6):
+        acc += x_p[j] * 0.0 + x_r[j] * 0.0
+        for i in range(3):
+            acc += K[i, j] * 0.0
+    for i in range(2):
+        for j in range(3):
+            acc += feet[i, j] * 0.0
+    if acc != 0.0:  # 0 * x is NaN exactly when x is NaN or inf: one branch for 42 values
+        return NON_FINITE
+    return OK
+
+
+@nb.njit(cache=True, nogil=True)
+def check_arrays(x_p, x_r, feet, K, mass, mu_s, u_min, dt):  # pragma: no cover - compiled
+    """Callable (not inlined) :func:`obs_code`, for the enforcers written in Python."""
+    return obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, dt)
+
+
+def fast_code(obs: Any, dt: Any = None) -> int:
+    """:func:`obs_code` of ``obs`` from Python (one compiled call; never raises).
+
+    ``dt`` overrides ``obs.dt`` (the QP does not read the control period: it passes 1.0).
+    """
+    try:
+        return int(check_arrays(obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.mass, obs.mu_s, obs.u_min,
+                                obs.dt if dt is None else dt))
+    except Exception:  # numba typing/dispatch refused the types, or a missing attribute
+        return INVALID
+
+
+def problem(obs: Any, *, dt: bool = True, x_r_rate: bool = False, schedule: bool = False) -> str:
+    """The first problem of ``obs`` as a status string, ``""`` if none (the slow, descriptive check).
+
+    The string is ``"invalid_input: <field> = <value> (expected <allowed>)"`` or
+    ``"non_finite_input: <field>"``.
+    """
+    arrays = list(_ARRAYS)
+    if x_r_rate:
+        arrays.append(("x_r_rate", (6,)))
+    for name, shape in arrays:
+        msg = _array_problem(obs, name, shape)
+        if msg:
+            return msg
+    for name, allowed in _SCALARS:
+        if name == "dt" and not dt:
+            continue
+        msg = _scalar_problem(obs, name, allowed)
+        if msg:
+            return msg
+    if schedule:
+        msg = _schedule_problem(obs)
+        if msg:
+            return msg
+    return ""
+
+
+def _array_problem(obs: Any, name: str, shape: tuple[int, ...]) -> str:
+    field = f"Observation.{name}"
+    value = getattr(obs, name, None)
+    if not isinstance(value, np.ndarray):
+        return f"{INVALID_STATUS}: {field} = {_short(value)} (expected a float ndarray of shape {shape})"
+    if value.dtype.kind not in "fiu":
+        return f"{INVALID_STATUS}: {field} has dtype {value.dtype} (expected a real float ndarray of shape {shape})"
+    if value.shape != shape:
+        return f"{INVALID_STATUS}: {field} has shape {value.shape} (expected {shape})"
+    if value.dtype.kind == "f" and not np.isfinite(value).all():
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(value))[0])
+        return f"{NON_FINITE_STATUS}: {field}[{', '.join(map(str, bad))}] = {value[bad]}"
+    return ""
+
+
+def _scalar_problem(obs: Any, name: str, allowed: str) -> str:
+    field = f"Observation.{name}"
+    value = getattr(obs, name, None)
+    try:
+        if isinstance(value, (bool, np.bool_)):
+            raise TypeError
+        number = float(value)
+    except (TypeError, ValueError):
+        return f"{INVALID_STATUS}: {field} = {_short(value)} (expected a finite number {allowed})"
+    if not math.isfinite(number):
+        return f"{NON_FINITE_STATUS}: {field} = {number}"
+    ok = number >= 0.0 if allowed.startswith(">=") else number > 0.0
+    if not ok:
+        return f"{INVALID_STATUS}: {field} = {number} (expected a finite number {allowed})"
+    return ""
+
+
+def _schedule_problem(obs: Any) -> str:
+    times = getattr(obs, "schedule_times_s", None)
+    feet = getattr(obs, "schedule_feet", None)
+    t = getattr(obs, "time_s", None)
+    try:
+        t_ok = not isinstance(t, (bool, np.bool_)) and math.isfinite(float(t))
+    except (TypeError, ValueError):
+        t_ok = False
+    if not t_ok:
+        return f"{NON_FINITE_STATUS if isinstance(t, float) else INVALID_STATUS}: Observation.time_s = {_short(t)}"
+    if not isinstance(times, np.ndarray) or times.ndim != 1 or times.dtype.kind not in "fiu":
+        return f"{INVALID_STATUS}: Observation.schedule_times_s = {_short(times)} (expected a 1-D real array)"
+    n = times.shape[0]
+    if not isinstance(feet, np.ndarray) or feet.shape != (n, 2, 3) or feet.dtype.kind not in "fiu":
+        shape = getattr(feet, "shape", None)
+        return f"{INVALID_STATUS}: Observation.schedule_feet has shape {shape} (expected ({n}, 2, 3))"
+    if not (np.isfinite(times).all() and np.isfinite(feet).all()):
+        return f"{NON_FINITE_STATUS}: Observation.schedule_times_s / schedule_feet"
+    return ""
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
