@@ -21,7 +21,8 @@ ACTUAL_VIOLATION_TOL_N = 1e-4
 
 SUMMARY_KEYS = (
     "fell", "fell_time_s", "fell_reason", "distance_m", "mean_speed_mps", "speed_rmse_mps",
-    "model_violation_steps", "model_violation_max_N", "actual_violation_steps", "actual_violation_max_N",
+    "model_violation_steps", "model_violation_max_N", "model_unknown_steps",
+    "actual_violation_steps", "actual_violation_max_N",
     "slip_distance_m", "sliding_distance_m", "scuff_distance_m", "friction_limit_steps", "friction_ratio_max",
     "compute_median_us", "compute_p95_us", "compute_p99_us", "compute_max_us",
     "solver_internal_median_us", "fallbacks", "loop_steps_per_s", "realtime_factor",
@@ -54,6 +55,8 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
         ``mean_speed_mps``: that distance over that time [m/s];
         ``speed_rmse_mps``: RMS of ``v_x - xr_vx`` [m/s];
         ``model_violation_steps`` / ``_max_N``: rows with ``h_w_min < -1e-4 N`` and the largest ``-h_w_min`` (0 if none);
+        ``model_unknown_steps``: rows whose model constraint value is unknown (a NaN ``h_w``, e.g. a singular
+        support or a non-finite command): counted neither as satisfied nor as violated;
         ``actual_violation_steps`` / ``_max_N``: rows where a stance foot's ``violation_i_N > 1e-4 N``, largest value;
         ``slip_distance_m``: sum of both stance feet's horizontal speed x control period [m] (any foot
         motion: sliding, the stick spring's elastic motion, touchdown scuffs; under the regularised
@@ -93,6 +96,8 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
         h_w = walk["h_w_min"].to_numpy()
         bad = h_w < -MODEL_VIOLATION_TOL_N
         out["model_violation_steps"] = int(np.count_nonzero(bad))
+        h_w_all = walk[[f"h_w_{k}" for k in range(10)]].to_numpy() if "h_w_0" in walk else h_w[:, None]
+        out["model_unknown_steps"] = int(np.count_nonzero(np.isnan(h_w_all).any(axis=1)))
         out["model_violation_max_N"] = float(max(0.0, -np.nanmin(h_w))) if np.isfinite(h_w).any() else float("nan")
         viol = np.fmax(walk["violation_1_N"].to_numpy(), walk["violation_2_N"].to_numpy())
         out["actual_violation_steps"] = int(np.count_nonzero(viol > ACTUAL_VIOLATION_TOL_N))
@@ -120,8 +125,8 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
         for key in ("speed_rmse_mps", "model_violation_max_N", "actual_violation_max_N", "compute_median_us",
                     "compute_p95_us", "compute_p99_us", "compute_max_us", "solver_internal_median_us"):
             out[key] = float("nan")
-        out.update(model_violation_steps=0, actual_violation_steps=0, slip_distance_m=0.0, sliding_distance_m=0.0,
-                   scuff_distance_m=0.0, friction_limit_steps=0, friction_ratio_max=float("nan"), fallbacks=0)
+        out.update(model_violation_steps=0, model_unknown_steps=0, actual_violation_steps=0, slip_distance_m=0.0,
+                   sliding_distance_m=0.0, scuff_distance_m=0.0, friction_limit_steps=0, friction_ratio_max=float("nan"), fallbacks=0)
     wall = float(wall_time_s)
     ok = math.isfinite(wall) and wall > 0
     out["loop_steps_per_s"] = float(physics_steps / wall) if ok else float("nan")

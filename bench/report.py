@@ -119,6 +119,7 @@ SUMMARY_HEADERS: dict[str, str] = {
     "speed_rmse_mps": "speed RMSE [m/s]",
     "model_violation_steps": "model viol. steps",
     "model_violation_max_N": "model viol. max [N]",
+    "model_unknown_steps": "model unknown steps",
     "actual_violation_steps": "actual viol. steps",
     "actual_violation_max_N": "actual viol. max [N]",
     "sliding_distance_m": "sliding [m]",

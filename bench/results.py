@@ -59,6 +59,7 @@ METRIC_COLUMNS: tuple[SummaryColumn, ...] = (
     SummaryColumn("speed_rmse_mps", "float64", "m/s", "RMS forward speed error vs the target"),
     SummaryColumn("model_violation_steps", "Int64", "-", "control steps with h_w < 0 (TIP model constraint at the command)"),
     SummaryColumn("model_violation_max_N", "float64", "N", "largest model constraint violation, max(0, -h_w)"),
+    SummaryColumn("model_unknown_steps", "Int64", "-", "control steps whose h_w is NaN (unknown: neither satisfied nor violated)"),
     SummaryColumn("actual_violation_steps", "Int64", "-", "control steps where an actual stance GRF leaves the friction pyramid"),
     SummaryColumn("actual_violation_max_N", "float64", "N", "largest actual violation"),
     SummaryColumn("slip_distance_m", "float64", "m", "stance-foot motion: horizontal speed integrated (pads' elastic motion and scuffs included)"),
@@ -83,6 +84,9 @@ STATUS_COLUMNS: tuple[SummaryColumn, ...] = (
     SummaryColumn("error", "string", "-", "the error of a failed run ('' when ok)"),
     SummaryColumn("wall_time_s", "float64", "s", "wall-clock time of the whole run"),
 )
+
+#: Metric columns added after tables were first published: a stored table without them still loads (NA).
+ADDED_COLUMNS: tuple[str, ...] = ("model_unknown_steps",)
 
 SUMMARY_COLUMNS: tuple[SummaryColumn, ...] = STATUS_COLUMNS + METRIC_COLUMNS
 METRIC_NAMES: tuple[str, ...] = tuple(c.name for c in METRIC_COLUMNS)
@@ -171,6 +175,10 @@ class ResultsTable:
     @classmethod
     def from_frame(cls, frame: pd.DataFrame) -> "ResultsTable":
         """Rebuild a table from a DataFrame (e.g. read from CSV); raises :class:`ResultsSchemaError` on a bad header."""
+        frame = frame.copy()
+        for name in ADDED_COLUMNS:  # tables written before the column existed: unknown, not zero
+            if name not in frame.columns:
+                frame[name] = pd.NA
         names = list(frame.columns)
         missing = [n for n in SUMMARY_NAMES if n not in names]
         if missing:

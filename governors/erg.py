@@ -29,6 +29,7 @@ acceleration: the static load, feasible whenever the CoM projects strictly betwe
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -447,8 +448,8 @@ class ErgEnforcer:
             try:
                 code = kernel(obs.x_p, obs.x_r, obs.stance_feet, obs.K, work, out, grf,
                               obs.mass, obs.mu_s, obs.u_min, obs.dt)
-            except Exception:  # numba refused the argument types (wrong ndim, a list, None, ...)
-                return enforcer._invalid_command(obs)
+            except Exception:  # numba refused the argument types (wrong ndim or dtype, a list, None, ...)
+                return enforcer._retry_converted(obs)
             enforcer._last = out
             if code >= invalid_from:
                 return new_command(out[0:3], out[3:9], grf, enforcer._describe(obs, code), True)
@@ -461,6 +462,16 @@ class ErgEnforcer:
         """Status of a fallback for bad input: the code's name with the field :mod:`governors.validate` names."""
         detail = validate.problem(obs) if code != STATUS_NON_FINITE_RESULT else ""
         return STATUS_NAMES[code] if not detail else f"{detail}; fallback: last command"
+
+    def _retry_converted(self, obs: Observation) -> Command:
+        """The kernel refused the argument types: a fallback if the observation is bad, else the same
+        call on float64 copies (e.g. integer arrays or scalars: valid, just not the compiled types)."""
+        if validate.problem(obs):
+            return self._invalid_command(obs)
+        x_p, x_r, feet, K = (np.ascontiguousarray(v, dtype=np.float64) for v in (obs.x_p, obs.x_r, obs.stance_feet, obs.K))
+        converted = dataclasses.replace(obs, x_p=x_p, x_r=x_r, stance_feet=feet, K=K, mass=float(obs.mass),
+                                        mu_s=float(obs.mu_s), u_min=float(obs.u_min), dt=float(obs.dt))
+        return self.command(converted)
 
     def _invalid_command(self, obs: Observation) -> Command:
         """Fallback for an observation the kernel cannot even be called with: ``x_w`` held, last good ``a``."""

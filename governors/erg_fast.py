@@ -398,7 +398,21 @@ def _hold_last(work, out, grf):
             grf[i, j] = np.nan
 
 
-@_jit
+def _signatures() -> list:
+    """Explicit signatures of :func:`erg_command`: numba then never compiles a new version for other
+    argument types (a wrong ``ndim``, a list, ``None``): it raises ``TypeError`` at once, which the
+    enforcer turns into a flagged fallback. Two exact matches (the harness's read-only ``K``, and a
+    writable one: no conversion cost) and a read-only any-layout catch-all for the four inputs."""
+    f8 = nb.types.float64
+    c1, c2 = nb.types.Array(f8, 1, "C"), nb.types.Array(f8, 2, "C")
+    c2_ro = nb.types.Array(f8, 2, "C", readonly=True)
+    a1_ro, a2_ro = nb.types.Array(f8, 1, "A", readonly=True), nb.types.Array(f8, 2, "A", readonly=True)
+    outputs = (c2, c1, c2, f8, f8, f8, f8)
+    return [nb.types.int64(*inputs, *outputs) for inputs in ((c1, c1, c2, c2_ro), (c1, c1, c2, c2),
+                                                              (a1_ro, a1_ro, a2_ro, a2_ro))]
+
+
+@nb.njit(_signatures(), cache=True, nogil=True, boundscheck=False)
 def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
     """One enforcer step: rows, Algorithm 1, optional recovery, ``a``, TIP GRF, ``h_r``, ``h_w``.
 

@@ -32,6 +32,8 @@ OK = 0
 INVALID = 1
 NON_FINITE = 2
 
+_ND = np.ndarray
+
 INVALID_STATUS = "invalid_input"
 NON_FINITE_STATUS = "non_finite_input"
 
@@ -100,8 +102,11 @@ def fast_code(obs: Any, dt: Any = None) -> int:
     ``dt`` overrides ``obs.dt`` (the QP does not read the control period: it passes 1.0).
     """
     try:
-        return int(check_arrays(obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.mass, obs.mu_s, obs.u_min,
-                                obs.dt if dt is None else dt))
+        x_p, x_r, feet, K = obs.x_p, obs.x_r, obs.stance_feet, obs.K
+        if not (type(x_p) is _ND and type(x_r) is _ND and type(feet) is _ND and type(K) is _ND
+                and x_p.ndim == 1 and x_r.ndim == 1 and feet.ndim == 2 and K.ndim == 2):
+            return INVALID  # before numba sees them: a wrong ndim would make it compile a new version
+        return int(check_arrays(x_p, x_r, feet, K, obs.mass, obs.mu_s, obs.u_min, obs.dt if dt is None else dt))
     except Exception:  # numba typing/dispatch refused the types, or a missing attribute
         return INVALID
 

@@ -80,7 +80,8 @@ def synthetic_summary(seed: int = 0) -> dict:
 def test_summary_schema_is_declared_once_and_covers_the_issue_metrics():
     issue_keys = (
         "fell distance_m mean_speed_mps speed_rmse_mps model_violation_steps model_violation_max_N "
-        "actual_violation_steps actual_violation_max_N slip_distance_m sliding_distance_m scuff_distance_m "
+        "model_unknown_steps actual_violation_steps actual_violation_max_N slip_distance_m sliding_distance_m "
+        "scuff_distance_m "
         "friction_limit_steps friction_ratio_max compute_median_us compute_p95_us "
         "compute_p99_us compute_max_us solver_internal_median_us fallbacks loop_steps_per_s realtime_factor"
     ).split()
