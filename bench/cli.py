@@ -1,9 +1,11 @@
 """The ``grfbench`` command line: ``list | run | compare | time | sweep | report | reproduce``.
 
-``main(argv)`` returns the exit status (0 success; 1 a timing budget failed, or ``reproduce`` found stale
-results or a command failed; 2 bad input) and never prints a traceback for bad input: an unknown
-scenario, enforcer, solver, option or ``--set`` key, a malformed ``--grid``, an unwritable ``--out`` or a
-bad manifest entry give one line on stderr, ``grfbench: error: ...``, and status 2.
+``main(argv)`` returns the exit status (0 success; 1 a timing budget failed, every run of the command
+failed, or ``reproduce`` found stale results or a command failed; 2 bad input; 130 interrupted) and
+never prints a traceback for bad input: an unknown scenario, enforcer, solver, option or ``--set`` key,
+a malformed ``--grid``, an unwritable ``--out``, a bad manifest entry or a corrupt result file given to
+``report`` give one line on stderr, ``grfbench: error: ...``, and status 2. See "What happens when
+things go wrong" in docs/benchmark.md.
 
 Enforcers are named by their registry name (``governors.available()``), optionally with a solver:
 ``qp:daqp`` is ``governors.make("qp", solver="daqp")`` and is labelled ``qp:daqp`` in the outputs.
@@ -39,6 +41,10 @@ REFERENCE = REFERENCE_ENFORCER
 
 class UsageError(GrfbenchError):
     """Bad command-line syntax (argparse's complaints, as one line)."""
+
+
+class RunsFailedError(GrfbenchError):
+    """Every run of a command failed: exit status 1, and a previous output is left as it was."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -270,6 +276,9 @@ def run_comparison(
             except Exception as exc:  # recorded in the summary; the others go on
                 table.update(spec.label, None, status="failed", error=f"{type(exc).__name__}: {exc}")
                 print(f"grfbench: warning: {spec.label} failed: {type(exc).__name__}: {' '.join(str(exc).split())}", file=sys.stderr)
+        if not logs:  # every run failed: nothing to report, keep the previous output
+            errors = "; ".join(f"{r['enforcer']}: {r['error']}" for r in table.to_frame().to_dict("records"))
+            raise RunsFailedError(f"every run failed ({' '.join(errors.split())[:400]}); {out_dir} left as it was")
         timing_frame = samples = protocol = None
         if timing:
             if not observations:
@@ -444,6 +453,9 @@ def cmd_sweep(args) -> int:
         figures=not args.no_figures,
     )
     print(f"wrote {out_dir}/report.md: {summary.ran} cases run, {summary.skipped} already done, {summary.failed} failed")
+    if summary.table is not None and len(summary.table) and summary.failed == len(summary.table):
+        print("grfbench: error: every case of the sweep failed (see the error column of sweep.csv)", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -562,6 +574,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.command_line = "grfbench " + shlex.join(argv)
         _check_counts(args)
         return _COMMANDS[args.command](args)
+    except RunsFailedError as exc:
+        print(f"grfbench: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 1
     except GrfbenchError as exc:
         print(f"grfbench: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2

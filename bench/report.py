@@ -37,8 +37,12 @@ from .results import (
     ResultsTable,
     atomic_write_json,
     atomic_write_text,
+    ResultsSchemaError,
+    check_sweep_complete,
     read_log,
     read_metadata,
+    read_parquet_checked,
+    read_timing_csv,
     replace_subdirectory,
 )
 
@@ -736,6 +740,7 @@ def regenerate(directory: str | os.PathLike) -> Path:
         raise InputError("DIR", str(directory), f"a grfbench result directory (holding {METADATA_FILE})")
     if metadata.get("kind") == "sweep":
         sweep = ResultsTable.load(where / SWEEP_CSV).to_frame()
+        check_sweep_complete(sweep, metadata, where / SWEEP_CSV)
         summary = sweep
         param = metadata.get("sweep_parameter")
         return write_report(where, summary=summary, logs={}, metadata=metadata, sweep=sweep, sweep_parameter=param)
@@ -747,9 +752,12 @@ def regenerate(directory: str | os.PathLike) -> Path:
             logs[str(label)] = read_log(path)
     timing = None
     if (where / TIMING_CSV).is_file():
-        timing = pd.read_csv(where / TIMING_CSV, dtype={"enforcer": "string", "status": "string", "error": "string"})
-        timing["error"] = timing["error"].fillna("")
-    samples = pd.read_parquet(where / TIMING_SAMPLES) if (where / TIMING_SAMPLES).is_file() else None
+        timing = read_timing_csv(where / TIMING_CSV)
+    samples = None
+    if (where / TIMING_SAMPLES).is_file():
+        samples = read_parquet_checked(where / TIMING_SAMPLES)
+        if not {"enforcer", "call_ns"} <= set(samples.columns):
+            raise ResultsSchemaError(f"{where / TIMING_SAMPLES}: expected the columns enforcer, call_ns")
     return write_report(
         where,
         summary=summary,

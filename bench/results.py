@@ -173,8 +173,13 @@ class ResultsTable:
         atomic_write_text(path, self.to_frame().to_csv(index=False))
 
     @classmethod
-    def from_frame(cls, frame: pd.DataFrame) -> "ResultsTable":
-        """Rebuild a table from a DataFrame (e.g. read from CSV); raises :class:`ResultsSchemaError` on a bad header."""
+    def from_frame(cls, frame: pd.DataFrame, source: str = "summary table") -> "ResultsTable":
+        """Rebuild a table from a DataFrame (e.g. read from CSV).
+
+        Raises :class:`ResultsSchemaError` on a bad header, a value that is not of its column's type
+        (naming ``source``, the CSV line and the column: nothing is coerced silently), a row without
+        an enforcer or with a status other than ``ok``/``failed`` (a truncated file), or no row at all.
+        """
         frame = frame.copy()
         for name in ADDED_COLUMNS:  # tables written before the column existed: unknown, not zero
             if name not in frame.columns:
@@ -185,7 +190,13 @@ class ResultsTable:
             raise ResultsSchemaError(f"summary table misses the declared columns {missing}")
         parameters = [n for n in names if n not in SUMMARY_NAMES]
         table = cls(parameters)
-        frame = _coerce(frame[list(table.columns)], table.dtypes)
+        if frame.empty:
+            raise ResultsSchemaError(f"{source}: no rows (an empty or truncated table)")
+        frame = _coerce(frame[list(table.columns)], table.dtypes, source)
+        for i, (enforcer, status) in enumerate(zip(frame["enforcer"], frame["status"])):
+            if enforcer is pd.NA or not str(enforcer).strip() or status not in ("ok", "failed"):
+                raise ResultsSchemaError(f"{source}: line {i + 2}: enforcer = {enforcer!s}, status = {status!s}: "
+                                         "expected an enforcer label and status 'ok' or 'failed' (truncated or edited file?)")
         for record in frame.to_dict("records"):
             row = {name: _plain(record[name]) for name in table.columns}
             table._rows[table._key(row)] = row
@@ -194,11 +205,8 @@ class ResultsTable:
     @classmethod
     def load(cls, path: str | os.PathLike) -> "ResultsTable":
         """Read a table written by :meth:`save`."""
-        try:
-            frame = pd.read_csv(path, keep_default_na=True, dtype={"error": "string", "enforcer": "string", "status": "string"})
-        except FileNotFoundError:
-            raise InputError("summary", str(path), "an existing summary.csv") from None
-        return cls.from_frame(frame)
+        frame = read_csv_checked(path, {"error": "string", "enforcer": "string", "status": "string"}, "summary")
+        return cls.from_frame(frame, str(path))
 
 
 class ResultsSchemaError(GrfbenchError, ValueError):
@@ -221,16 +229,43 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _coerce(frame: pd.DataFrame, dtypes: Mapping[str, str]) -> pd.DataFrame:
+_TRUE = ("true", "1", "1.0")
+_FALSE = ("false", "0", "0.0")
+
+
+def _coerce(frame: pd.DataFrame, dtypes: Mapping[str, str], source: str | None = None) -> pd.DataFrame:
+    """Cast every column to its declared dtype. With ``source`` (a stored file) a value that is not of its
+    column's type (``maybe`` in a boolean, ``abc`` or ``1.5`` in an integer column) raises
+    :class:`ResultsSchemaError` naming the file, the CSV line and the column; without it (tables built in
+    memory) such values become NA."""
     out = frame.copy()
+
+    def refuse(name: str, index: int, value: Any, what: str) -> None:
+        if source is not None:
+            raise ResultsSchemaError(f"{source}: line {index + 2}, column {name}: {value!r} is not {what}")
+
     for name, dtype in dtypes.items():
         col = out[name]
         if dtype == "boolean":
-            col = col.map(lambda v: pd.NA if _plain(v) is None else (str(v).strip().lower() in ("true", "1")))
-        elif dtype == "Int64":
-            col = pd.to_numeric(col, errors="coerce").round()
-        elif dtype == "float64":
-            col = pd.to_numeric(col, errors="coerce")
+            values = []
+            for i, v in enumerate(col):
+                if _plain(v) is None:
+                    values.append(pd.NA)
+                    continue
+                text = str(v).strip().lower()
+                if text not in _TRUE + _FALSE:
+                    refuse(name, i, v, "a boolean (True or False)")
+                values.append(text in _TRUE)
+            col = pd.Series(values, index=col.index, dtype="object")
+        elif dtype in ("Int64", "float64"):
+            numbers = pd.to_numeric(col, errors="coerce")
+            if source is not None:
+                for i, (raw, num) in enumerate(zip(col, numbers)):
+                    if _plain(raw) is not None and pd.isna(num) and str(raw).strip().lower() not in ("nan", ""):
+                        refuse(name, i, raw, "a number")
+                    if dtype == "Int64" and not pd.isna(num) and math.isfinite(num) and num != round(num):
+                        refuse(name, i, raw, "an integer")
+            col = numbers.round() if dtype == "Int64" else numbers
         elif dtype == "string":
             col = col.map(lambda v: pd.NA if _plain(v) is None else str(v))
         out[name] = col.astype(dtype)
@@ -329,8 +364,12 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
         raise InputError(
             "--out", str(path), "a new directory, an empty one or a previous grfbench output (metadata.json); this one holds other files"
         )
-    target.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.staging-", dir=target.parent))
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.staging-", dir=target.parent))
+    except OSError as exc:
+        raise InputError("--out", str(path), f"a directory whose parent is writable: the output is staged beside it "
+                         f"and swapped in ({exc.strerror or exc})") from None
     try:
         yield staging
     except BaseException:
@@ -364,10 +403,45 @@ def write_log(log: pd.DataFrame, path: str | os.PathLike) -> None:
 
 
 def read_log(path: str | os.PathLike) -> pd.DataFrame:
-    """Read a parquet log and check it against the schema (raises :class:`bench.schema.LogSchemaError`)."""
-    log = pd.read_parquet(path)
-    check_log(log)
+    """Read a parquet log and check it against the schema.
+
+    Raises :class:`ResultsSchemaError` naming the file if it is not a readable parquet file (truncated,
+    garbage), :class:`bench.schema.LogSchemaError` (with the file name) if its columns do not match.
+    """
+    log = read_parquet_checked(path)
+    try:
+        check_log(log)
+    except GrfbenchError as exc:
+        raise type(exc)(f"{path}: {exc}") from None
     return log
+
+
+def read_parquet_checked(path: str | os.PathLike) -> pd.DataFrame:
+    """``pd.read_parquet`` with one clear error naming the file for anything that is not a parquet table."""
+    try:
+        return pd.read_parquet(path)
+    except FileNotFoundError:
+        raise InputError("file", str(path), "an existing parquet file") from None
+    except Exception as exc:  # pyarrow's ArrowInvalid / OSError on truncated or garbage files
+        raise ResultsSchemaError(f"{path}: not a readable parquet file ({type(exc).__name__}: {_one_line(str(exc), 160)})") from None
+
+
+def read_csv_checked(path: str | os.PathLike, dtype: Mapping[str, str] | None = None, what: str = "table",
+                     required: Iterable[str] = ()) -> pd.DataFrame:
+    """``pd.read_csv`` with one clear error naming the file: missing, empty, not UTF-8, not CSV, or
+    without the ``required`` columns."""
+    try:
+        frame = pd.read_csv(path, keep_default_na=True, dtype=dict(dtype or {}), encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(what, str(path), f"an existing {Path(path).name}") from None
+    except pd.errors.EmptyDataError:
+        raise ResultsSchemaError(f"{path}: empty file (expected a CSV table with a header)") from None
+    except (pd.errors.ParserError, UnicodeDecodeError, ValueError, TypeError) as exc:
+        raise ResultsSchemaError(f"{path}: not a readable CSV table ({type(exc).__name__}: {_one_line(str(exc), 160)})") from None
+    missing = [c for c in required if c not in frame.columns]
+    if missing:
+        raise ResultsSchemaError(f"{path}: misses the columns {missing} (has {list(frame.columns)[:12]})")
+    return frame
 
 
 # --------------------------------------------------------------------- metadata
@@ -478,4 +552,52 @@ def read_metadata(directory: str | os.PathLike) -> dict[str, Any]:
     path = Path(directory) / METADATA_FILE
     if not path.is_file():
         return {}
-    return json.loads(path.read_text())
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise ResultsSchemaError(f"{path}: not valid JSON ({type(exc).__name__}: {_one_line(str(exc), 160)})") from None
+    except OSError as exc:
+        raise InputError("metadata", str(path), f"a readable file ({exc.strerror or exc})") from None
+    if not isinstance(data, dict):
+        raise ResultsSchemaError(f"{path}: expected a JSON object, found {type(data).__name__}")
+    return data
+
+
+#: Columns of ``timing.csv`` (:meth:`bench.replay.ReplayTiming.table`) and their types.
+TIMING_DTYPES: dict[str, str] = {
+    "enforcer": "string", "calls": "Int64", "median_us": "float64", "p95_us": "float64", "p99_us": "float64",
+    "max_us": "float64", "median_ratio_to_ref": "float64", "p99_ratio_to_ref": "float64", "status": "string",
+    "error": "string",
+}
+
+
+def read_timing_csv(path: str | os.PathLike) -> pd.DataFrame:
+    """Read ``timing.csv`` strictly: every column present and of its type, else one error naming file and line."""
+    frame = read_csv_checked(path, {"enforcer": "string", "status": "string", "error": "string"}, "timing",
+                             required=TIMING_DTYPES)
+    if frame.empty:
+        raise ResultsSchemaError(f"{path}: no rows (an empty or truncated table)")
+    frame = _coerce(frame, TIMING_DTYPES, str(path))
+    for i, (enforcer, status) in enumerate(zip(frame["enforcer"], frame["status"])):
+        if enforcer is pd.NA or status is pd.NA:
+            raise ResultsSchemaError(f"{path}: line {i + 2}: a row without enforcer or status (truncated file?)")
+    return frame
+
+
+def check_sweep_complete(sweep: pd.DataFrame, metadata: Mapping[str, Any], path: str | os.PathLike) -> None:
+    """Refuse a ``sweep.csv`` that does not hold exactly the cases ``metadata.json`` describes (a truncated
+    file, or a table of another sweep definition)."""
+    values = metadata.get("sweep_values")
+    enforcers = metadata.get("enforcers")
+    param = metadata.get("sweep_parameter")
+    if not isinstance(values, list) or not isinstance(enforcers, Mapping) or param not in sweep.columns:
+        raise ResultsSchemaError(f"{path}: metadata.json does not describe this sweep (sweep_values, enforcers, "
+                                 f"sweep_parameter {param!r})")
+    expected = {(str(e), float(v)) for e in enforcers for v in values}
+    found = [(str(e), float(v)) for e, v in zip(sweep["enforcer"], sweep[param])]
+    if len(found) != len(expected) or set(found) != expected:
+        missing = sorted(expected - set(found))[:3]
+        extra = sorted(set(found) - expected)[:3]
+        raise ResultsSchemaError(
+            f"{path}: holds {len(found)} cases, metadata.json describes {len(expected)} "
+            f"(missing e.g. {missing}, not described e.g. {extra}): truncated, or from another sweep definition")

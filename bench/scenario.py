@@ -196,6 +196,16 @@ class Scenario:
         if gait.stand_time_s <= 0.0:
             raise ScenarioError(source, "gait.stand_time_s", gait.stand_time_s,
                                 "a standing phase > 0 s (the run starts on four feet)")
+        rows_per_step = gait.step_time_s / control_dt
+        n_rows = (gait.stand_time_s + n_steps * gait.step_time_s) / control_dt
+        memory = available_memory_bytes()
+        if n_rows * LOG_BYTES_PER_ROW > memory:
+            most = max(0, int((memory / LOG_BYTES_PER_ROW - gait.stand_time_s / control_dt) / rows_per_step))
+            raise ScenarioError(
+                source, "run.n_steps", n_steps,
+                f"an integer from 1 to {most} on this machine: the run's log is preallocated, "
+                f"{LOG_BYTES_PER_ROW} bytes per control step x {rows_per_step:.0f} control steps per trot step "
+                f"must fit in the {memory / 1e9:.1f} GB of memory available")
         return cls(name=name, description=description, source=source, data=data, husky=husky, ground=ground,
                    gait=gait, K=K, u_min_N=u_min, speed_mps=speed, target_height_m=target_height,
                    initial_height_m=initial_height, preload=preload, n_steps=n_steps, physics_dt_s=dt,
@@ -224,6 +234,30 @@ class Scenario:
     def toml_text(self) -> str:
         """Same as :meth:`to_toml_text`."""
         return self.to_toml_text()
+
+
+# ---------------------------------------------------------------- memory bound
+LOG_BYTES_PER_ROW = 3200
+"""Peak memory of one control step of a run [bytes]: the preallocated log arrays, the log table built
+from them and the recorded observations of a timed run (measured with tracemalloc on the short
+scenario: 1.8 kB without observations, 3.0 kB with them)."""
+
+
+def available_memory_bytes() -> int:
+    """Memory a run may use [bytes]: ``MemAvailable`` of /proc/meminfo on Linux, else the physical memory."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as handle:
+            for line in handle:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        import os
+
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, OSError, ValueError):
+        return 1 << 34  # 16 GiB when the platform says nothing
 
 
 # ---------------------------------------------------------------- loading
@@ -255,9 +289,14 @@ def load_scenario(name_or_path: "str | Path | Scenario") -> Scenario:
     if not path.is_file():
         raise ScenarioError(str(path), "<file>", text, "an existing TOML file")
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(str(path), "<syntax>", str(exc), "valid TOML") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(str(path), "<encoding>", f"byte {exc.object[exc.start:exc.start + 1]!r} at offset {exc.start}",
+                            "a UTF-8 text file (TOML)") from None
+    except OSError as exc:
+        raise ScenarioError(str(path), "<file>", text, f"a readable TOML file ({exc.strerror or exc})") from None
     return Scenario.from_dict(data, source=str(path))
 
 

@@ -52,6 +52,7 @@ def parse_grid(text: str) -> tuple[str, list[float]]:
             parts = spec.split(":")
             if len(parts) != 3:
                 raise ValueError
+            integers = all(re.fullmatch(r"[+-]?\d+", p.strip()) for p in parts)
             start, stop, step = (float(p) for p in parts)
             if not all(math.isfinite(v) for v in (start, stop, step)):
                 raise ValueError
@@ -60,10 +61,13 @@ def parse_grid(text: str) -> tuple[str, list[float]]:
             count = int(math.floor((stop - start) / step + 1e-9)) + 1
             if count > _MAX_CASES_PER_PARAMETER:
                 raise InputError("--grid", text, f"at most {_MAX_CASES_PER_PARAMETER} values")
-            values = [round(start + k * step, 12) for k in range(count)]
+            if integers:  # integer keys (run.n_steps, ...) stay integers
+                values = [int(start) + k * int(step) for k in range(count)]
+            else:
+                values = [round(start + k * step, 12) for k in range(count)]
         else:
-            values = [float(v) for v in spec.split(",")]
-            if not values or not all(math.isfinite(v) for v in values):
+            values = [_grid_value(v) for v in spec.split(",")]
+            if not values:
                 raise ValueError
     except InputError:
         raise
@@ -72,6 +76,19 @@ def parse_grid(text: str) -> tuple[str, list[float]]:
     if len(set(values)) != len(values):
         raise InputError("--grid", text, "distinct values")
     return key, values
+
+
+def _grid_value(text: str) -> int | float | bool:
+    """One value of ``KEY=V1,V2``: an integer (``3``), a boolean (``true``/``false``) or a finite float."""
+    raw = text.strip()
+    if raw.lower() in ("true", "false"):
+        return raw.lower() == "true"
+    if re.fullmatch(r"[+-]?\d+", raw):
+        return int(raw)
+    value = float(raw)
+    if not math.isfinite(value):
+        raise ValueError
+    return value
 
 
 def _flat_keys(obj: Any, prefix: str = "") -> list[str]:
@@ -114,10 +131,13 @@ def resolve_grid(scenario: Any, grid: tuple[str, list[float]]) -> tuple[str, lis
         if matches:
             candidates = matches
     full = candidates[0]
-    try:
-        scenario.with_overrides({full: values[0]})
-    except ScenarioError as exc:
-        raise InputError("--grid", key, f"a scenario key ({' '.join(str(exc).split())})") from None
+    for value in values:  # every value now, before anything is written
+        try:
+            scenario.with_overrides({full: value})
+        except ScenarioError as exc:
+            if exc.allowed.startswith("a dotted key"):
+                raise InputError("--grid", key, f"a scenario key ({' '.join(str(exc).split())})") from None
+            raise InputError("--grid", f"{key}={value}", f"values the scenario accepts ({' '.join(str(exc).split())})") from None
     return full, values
 
 

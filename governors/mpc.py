@@ -45,6 +45,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import re
 import sys
 
 import numpy as np
@@ -411,6 +412,8 @@ class MpcEnforcer:
         if solver_options is not None and not isinstance(solver_options, dict):
             raise InputError("MpcEnforcer.solver_options", solver_options, "a dict of CasADi plugin options or None")
         self.solver_options = dict(solver_options or {})
+        if self.solver_options:
+            self._check_solver_options()
         if call_mode not in ("buffer", "positional"):
             raise UnknownNameError("MpcEnforcer.call_mode", call_mode, ["buffer", "positional"])
         self.call_mode = call_mode
@@ -440,6 +443,33 @@ class MpcEnforcer:
         self._reset_run()
 
     # ------------------------------------------------------------------ build
+
+    def _check_solver_options(self) -> None:
+        """Refuse ``solver_options`` the plugin does not accept now, not inside the first solve of a run:
+        CasADi checks them when a solver is built, so build one on a one-variable problem (a few ms)."""
+        if self.solver == COMPILED:
+            raise InputError("MpcEnforcer.solver_options", self.solver_options,
+                             "None or {} with solver 'gi_numba' (no CasADi plugin to pass them to)")
+        import casadi as ca
+
+        x = ca.SX.sym("x", 1)
+        options = _merge(_PLUGIN_OPTIONS.get(self.solver, {}), self.solver_options)
+        options.setdefault("error_on_fail", False)
+        build = ca.nlpsol if self.solver in NLP_PLUGINS else ca.qpsol
+        try:
+            with _quiet_stdout(True):
+                build("options_check", self.solver, {"x": x, "f": x * x, "g": x}, options)
+        except Exception as err:  # CasADi's RuntimeError: unknown option, type mismatch, ...
+            lines = []
+            for ln in str(err).splitlines():
+                if ln.startswith(("Did you mean", ">", "Use print_options")):
+                    break
+                lines.append(ln.strip())
+            first = " ".join(ln for ln in lines if ln) or type(err).__name__
+            parts = [p.strip() for p in re.split(r"\.\.\./\S+?:\d+: ", first) if p.strip()]
+            why = (parts[-1] if parts else first)[:200]  # the innermost message, without source paths
+            raise InputError("MpcEnforcer.solver_options", self.solver_options,
+                             f"options the CasADi plugin {self.solver!r} accepts (it said: {why})") from None
 
     def _build(self, K: np.ndarray) -> None:
         """Build the solver for the gains ``K`` (once per distinct ``K``)."""
