@@ -441,7 +441,25 @@ def read_csv_checked(path: str | os.PathLike, dtype: Mapping[str, str] | None = 
     missing = [c for c in required if c not in frame.columns]
     if missing:
         raise ResultsSchemaError(f"{path}: misses the columns {missing} (has {list(frame.columns)[:12]})")
+    _check_complete_records(path)
     return frame
+
+
+def _check_complete_records(path: str | os.PathLike) -> None:
+    """Every record has the header's number of fields and the file ends with a newline (what grfbench
+    writes): pandas would fill the fields of a row cut short with NaN without a word."""
+    import csv
+    import io
+
+    text = Path(path).read_text(encoding="utf-8")
+    if not text.endswith("\n"):
+        raise ResultsSchemaError(f"{path}: the last line is not terminated (a truncated file)")
+    rows = csv.reader(io.StringIO(text, newline=""))  # quoted fields may hold newlines
+    header = next(rows, [])
+    for line, row in enumerate(rows, start=2):
+        if row and len(row) != len(header):
+            raise ResultsSchemaError(f"{path}: line {line} has {len(row)} fields, the header {len(header)} "
+                                     "(a truncated or edited file)")
 
 
 # --------------------------------------------------------------------- metadata
