@@ -110,3 +110,15 @@ class Enforcer(Protocol):
 
     def command(self, obs: Observation) -> Command:
         """Return the commanded body acceleration for this control step. Never raises on solver failure."""
+
+
+def raise_if_interrupted(status: object) -> None:
+    """Raise :class:`KeyboardInterrupt` if a solver reports that it was interrupted.
+
+    Some solvers (OSQP, also through qpsolvers and CasADi) install their own SIGINT handler while they
+    run: a Ctrl-C then does not raise in Python but ends the solve with an "interrupted" status. That
+    is the user stopping the run, not a solver failure: it must stop the run (never become a logged
+    fallback, and never let the run be recorded as finished).
+    """
+    if "interrupt" in str(status).lower():
+        raise KeyboardInterrupt(f"solver interrupted ({status})")

@@ -55,7 +55,7 @@ from plant.exceptions import InputError, UnknownNameError
 
 from . import tip, validate
 from .active_set import GI_INFEASIBLE, GI_MAX_ITER_REACHED, GI_OK, dual_active_set
-from .base import Command, Observation
+from .base import Command, Observation, raise_if_interrupted
 from .tip import MIN_SUPPORT_LENGTH_M, N_ROWS
 
 try:  # numba is a dependency; keep the module importable without it
@@ -639,6 +639,7 @@ class MpcEnforcer:
         try:
             self._call()
         except RuntimeError as err:  # CasADi refuses ill-posed data (e.g. NaN rows): report, never raise
+            raise_if_interrupted(err)  # ... but a Ctrl-C it caught stops the run
             return self._fallback(obs, "casadi_error: " + str(err).strip().splitlines()[-1][:120], 0, math.nan)
         stats = self._stats()
         w = self._w
@@ -649,6 +650,7 @@ class MpcEnforcer:
         if isinstance(status, (int, np.integer)) and not isinstance(status, bool):  # daqp reports its exit flag
             status = _DAQP_EXITFLAGS.get(int(status), f"exitflag_{int(status)}")
         status = str(status)
+        raise_if_interrupted(status)  # the plugin's own Ctrl-C handler (OSQP) ended the solve
         if not stats.get("success", False) or not np.all(np.isfinite(w)):
             return self._fallback(obs, _status_name(status), iters, t_us)
         self._plan = w.reshape(N, 3).copy()
@@ -679,7 +681,12 @@ class MpcEnforcer:
     def _call(self) -> None:
         """Evaluate the solver on the input arrays, results into the output arrays."""
         if self._eval is not None:
-            self._eval()
+            try:
+                self._eval()
+            except SystemError as err:  # CasADi's buffer call saw Python's KeyboardInterrupt pending
+                if isinstance(err.__cause__ or err.__context__, KeyboardInterrupt):
+                    raise KeyboardInterrupt("interrupted during a CasADi solve") from None
+                raise
             return
         res = self._fn(*self._inputs)
         self._w[:] = np.asarray(res[0]).reshape(-1)

@@ -50,7 +50,7 @@ from plant.params import GRAVITY_MPS2
 
 from .active_set import GI_INFEASIBLE, GI_MAX_ITER_REACHED, GI_OK, dual_active_set_core
 from . import validate
-from .base import Command, Observation
+from .base import Command, Observation, raise_if_interrupted
 from .tip import MIN_SUPPORT_LENGTH_M
 
 N_VAR = 6
@@ -270,6 +270,7 @@ class _OsqpBackend(_Backend):
             res = self.solver.solve(raise_error=False)
             info, x = res.info, res.x
         status_val = info.status_val
+        raise_if_interrupted(info.status)  # OSQP's own handler caught a Ctrl-C during the solve ("interrupted")
         ok = status_val == 1  # OSQP_SOLVED
         if status_val == 2:  # OSQP_SOLVED_INACCURATE (ill-conditioned, e.g. CoM next to a foot): keep if feasible
             ok = self._feasible(x)
@@ -425,6 +426,9 @@ class _QpsolversBackend(_Backend):
             sol = self.qpsolvers.solve_problem(problem, solver=self.name, initvals=self.x_prev, **self.kwargs)
         except Exception as err:  # a backend's own error type: reported, never raised in the loop
             return False, np.zeros(N_VAR), _status_name(type(err).__name__), 0, math.nan
+        info = (getattr(sol, "extras", None) or {}).get("info")
+        if info is not None:  # qpsolvers' OSQP: its Ctrl-C handler turns an interrupt into a status
+            raise_if_interrupted(getattr(info, "status", ""))
         if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
             return False, np.zeros(N_VAR), "not_found", 0, math.nan
         self.x_prev = sol.x
