@@ -462,7 +462,12 @@ def cmd_sweep(args) -> int:
 def cmd_report(args) -> int:
     from . import report
 
-    path = report.regenerate(args.dir)
+    from .results import output_lock
+
+    if not Path(args.dir).is_dir():
+        raise InputError("DIR", args.dir, "an existing result directory")
+    with output_lock(args.dir, field="DIR"):  # not while another grfbench writes it
+        path = report.regenerate(args.dir)
     print(f"wrote {path}")
     return 0
 

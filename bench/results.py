@@ -283,6 +283,7 @@ def _temporary_beside(path: str | os.PathLike) -> Iterator[str]:
     os.close(fd)
     try:
         yield tmp
+        _respect_umask(tmp)  # mkstemp made it 0600
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -290,8 +291,23 @@ def _temporary_beside(path: str | os.PathLike) -> Iterator[str]:
         raise
 
 
+def current_umask() -> int:
+    """The process umask (read by setting and restoring it)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _respect_umask(path: str | os.PathLike, directory: bool = False) -> None:
+    """``mkstemp``/``mkdtemp`` create 0600/0700 whatever the umask: give ``path`` the mode an ordinary
+    ``open``/``mkdir`` would (0666/0777 minus the umask)."""
+    with contextlib.suppress(OSError):
+        os.chmod(path, (0o777 if directory else 0o666) & ~current_umask())
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same directory and :func:`os.replace`."""
+    """Write ``data`` to ``path`` via a temporary file in the same directory and :func:`os.replace`
+    (mode 0666 minus the umask, like an ordinary file)."""
     with _temporary_beside(path) as tmp, open(tmp, "wb") as handle:
         handle.write(data)
         handle.flush()
@@ -349,33 +365,115 @@ def is_grfbench_output(path: Path) -> bool:
     return path.is_dir() and ((path / METADATA_FILE).is_file() or not any(path.iterdir()))
 
 
+class OutputBusyError(InputError):
+    """Another grfbench process is writing the same output directory (its lock is held)."""
+
+
+LOCK_SUFFIX = ".lock"
+
+
+def lock_path(target: Path) -> Path:
+    """The lock file of output directory ``target``: ``.<name>.lock`` beside it."""
+    return target.parent / f".{target.name}{LOCK_SUFFIX}"
+
+
+@contextlib.contextmanager
+def output_lock(path: str | os.PathLike, field: str = "--out") -> Iterator[Path]:
+    """Hold the exclusive lock of output directory ``path`` for the body (an ``flock`` on ``.<name>.lock``
+    beside it, released by the kernel whatever way the process ends; the file is removed on release).
+
+    A second writer fails at once with :class:`OutputBusyError` naming the directory and the pid that
+    holds it. While the lock is held, leftovers of an earlier writer that was killed (``.<name>.staging-*``,
+    ``.<name>.old-*`` directories, ``*.tmp`` files of interrupted atomic writes) are stale and removed.
+    """
+    import fcntl
+
+    target = Path(path)
+    lock = lock_path(target)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666 & ~current_umask())
+    except OSError as exc:
+        raise InputError(field, str(path), f"a directory whose parent is writable (for the lock file {lock.name}: "
+                         f"{exc.strerror or exc})") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 64, 0).decode("ascii", "replace").strip() or "unknown"
+            raise OutputBusyError(field, str(path), f"a directory no other grfbench process is writing (pid {holder} "
+                                  f"holds {lock}; wait for it to finish or choose another --out)") from None
+        try:
+            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if not same:  # the previous holder removed the file between our open and our flock
+            raise OutputBusyError(field, str(path), "a directory no other grfbench process is writing (its lock "
+                                  "changed hands while this one started: retry)")
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        remove_stale_leftovers(target)
+        try:
+            yield lock
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(lock)  # still holding the flock: nobody else can be using this file
+    finally:
+        os.close(fd)  # releases the flock
+
+
+def remove_stale_leftovers(target: Path) -> list[Path]:
+    """Remove what a killed writer of ``target`` left behind (call only while holding its lock)."""
+    removed = []
+    for pattern in (f".{target.name}.staging-*", f".{target.name}.old-*"):
+        for leftover in target.parent.glob(pattern):
+            if leftover.is_dir():
+                shutil.rmtree(leftover, ignore_errors=True)
+                removed.append(leftover)
+    if target.is_dir():
+        for sub in (target, target / "cases", target / "logs"):
+            for tmp in sub.glob(".*.tmp") if sub.is_dir() else ():
+                with contextlib.suppress(OSError):
+                    tmp.unlink()
+                    removed.append(tmp)
+    return removed
+
+
 @contextlib.contextmanager
 def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
     """Stage a whole output directory beside ``path`` and swap it into place on success.
 
-    Yields the staging directory. If the body raises, the staging directory is
-    removed and ``path`` is untouched. On success, an existing ``path`` is moved
+    Yields the staging directory. If the body raises (an error, a Ctrl-C), the staging
+    directory is removed and ``path`` is untouched. On success, an existing ``path`` is moved
     aside, the staging directory renamed to ``path`` and the old one deleted. An
     existing ``path`` must be a previous grfbench output (it holds
     ``metadata.json``) or empty, so that a directory of other files is never replaced.
+    The whole time :func:`output_lock` is held: a concurrent writer of the same ``path``
+    fails at once, and leftovers of a killed earlier writer are removed. The directories
+    get the umask's mode.
     """
     target = Path(path)
-    if target.exists() and not is_grfbench_output(target):
-        raise InputError(
-            "--out", str(path), "a new directory, an empty one or a previous grfbench output (metadata.json); this one holds other files"
-        )
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.staging-", dir=target.parent))
-    except OSError as exc:
-        raise InputError("--out", str(path), f"a directory whose parent is writable: the output is staged beside it "
-                         f"and swapped in ({exc.strerror or exc})") from None
-    try:
-        yield staging
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    replace_subdirectory(staging, target)
+    with output_lock(target):
+        if target.exists() and not is_grfbench_output(target):
+            raise InputError(
+                "--out", str(path), "a new directory, an empty one or a previous grfbench output (metadata.json); this one holds other files"
+            )
+        try:
+            staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.staging-", dir=target.parent))
+            _respect_umask(staging, directory=True)
+        except OSError as exc:
+            raise InputError("--out", str(path), f"a directory whose parent is writable: the output is staged beside it "
+                             f"and swapped in ({exc.strerror or exc})") from None
+        try:
+            yield staging
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+        try:
+            replace_subdirectory(staging, target)
+        except OSError as exc:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise InputError("--out", str(path), f"a directory that can be replaced ({exc.strerror or exc})") from None
 
 
 def replace_subdirectory(staging: Path, target: Path) -> None:
@@ -384,6 +482,7 @@ def replace_subdirectory(staging: Path, target: Path) -> None:
     An existing ``target`` is first renamed aside (to a fresh hidden name), then ``staging`` renamed to
     ``target``, then the old one deleted.
     """
+    _respect_umask(staging, directory=True)  # mkdtemp made it 0700
     old = None
     if target.exists():
         old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))

@@ -14,10 +14,14 @@ an interrupted sweep never checks as current (``grfbench reproduce --check``).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
+import os
 import re
+import signal
+import threading
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, is_dataclass, fields
 from pathlib import Path
@@ -28,7 +32,15 @@ import numpy as np
 from plant.exceptions import InputError, ScenarioError, UnknownNameError
 
 from .fingerprint import sources_digest
-from .results import METADATA_FILE, ResultsTable, atomic_write_json, atomic_write_text, collect_metadata, is_grfbench_output
+from .results import (
+    METADATA_FILE,
+    ResultsTable,
+    atomic_write_json,
+    atomic_write_text,
+    collect_metadata,
+    is_grfbench_output,
+    output_lock,
+)
 
 CASES_DIR = "cases"
 _GRID_HELP = "KEY=START:STOP:STEP (e.g. mu_s=0.1:0.6:0.05) or KEY=V1,V2,... with numbers"
@@ -263,10 +275,19 @@ def run_sweep(
     if int(jobs) < 1:
         raise InputError("--jobs", jobs, "an integer >= 1")
     out = Path(out_dir)
+    with output_lock(out):  # one writer at a time; leftovers of a killed run removed
+        return _run_sweep_locked(out, scenario_arg=scenario_arg, overrides=overrides, key=key, values=values,
+                                 enforcers=enforcers, jobs=jobs, progress=progress, command=command,
+                                 scenario=scenario, runner=runner, parameter_label=parameter_label, figures=figures)
+
+
+def _run_sweep_locked(out: Path, *, scenario_arg, overrides, key, values, enforcers, jobs, progress, command,
+                      scenario, runner, parameter_label, figures) -> SweepSummary:
+    from . import report
+
     if out.exists() and not is_grfbench_output(out):
         raise InputError("--out", str(out), "a new directory, an empty one or a previous grfbench output (metadata.json)")
     cases_dir = out / CASES_DIR
-    cases_dir.mkdir(parents=True, exist_ok=True)
     from .cli import scenario_mu_s, scenario_name, scenario_text
 
     text = scenario_text(scenario)
@@ -291,6 +312,12 @@ def run_sweep(
                     runner,
                 )
             )
+    cases_dir.mkdir(parents=True, exist_ok=True)  # only now: every case's scenario was built without error
+    for derived in (report.SWEEP_CSV, "report.md", "summary.tex"):
+        # the table and report describe the previous definition until every case of this one is done:
+        # remove them first, so an interrupted rerun never leaves old results under the new metadata
+        with contextlib.suppress(FileNotFoundError):
+            (out / derived).unlink()
     todo = [c for c in cases if not _done(Path(c.path), c.fingerprint)]
     summary = SweepSummary(ran=len(todo), skipped=len(cases) - len(todo))
     metadata = collect_metadata(
@@ -322,12 +349,7 @@ def run_sweep(
                 if bar:
                     bar.update(1)
         else:
-            with ProcessPoolExecutor(max_workers=int(jobs)) as pool:
-                futures = [pool.submit(run_case, case) for case in todo]
-                for future in as_completed(futures):
-                    future.result()
-                    if bar:
-                        bar.update(1)
+            _run_pool(todo, int(jobs), bar)
     finally:
         if bar:
             bar.close()
@@ -350,3 +372,50 @@ def run_sweep(
     report.write_report(out, summary=frame, logs={}, metadata=metadata, sweep=frame, sweep_parameter=label_col, figures=figures)
     report.write_metadata(out, metadata)
     return summary
+
+
+# ------------------------------------------------------------------ the worker pool
+def _worker_init(parent_pid: int) -> None:
+    """Every sweep worker: ignore SIGINT (the parent decides: a terminal Ctrl-C reaches the whole process
+    group) and die with the parent, even on ``kill -9`` of it: ``PR_SET_PDEATHSIG`` on Linux, and
+    everywhere a watchdog thread that exits when the parent pid changes."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    if os.getppid() != parent_pid:  # the parent died before prctl took effect
+        os._exit(1)
+
+    def watchdog() -> None:
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(1)
+            threading.Event().wait(0.5)
+
+    threading.Thread(target=watchdog, name="grfbench-parent-watchdog", daemon=True).start()
+
+
+def _run_pool(todo: Sequence[SweepCase], jobs: int, bar) -> None:
+    """Run ``todo`` in ``jobs`` worker processes. On Ctrl-C (or any error) the queued cases are cancelled
+    and the running workers terminated at once; a case whose worker is killed writes no file, so a
+    rerun runs it again."""
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(),))
+    try:
+        futures = [pool.submit(run_case, case) for case in todo]
+        for future in as_completed(futures):
+            future.result()
+            if bar:
+                bar.update(1)
+    except BaseException:
+        processes = list(getattr(pool, "_processes", {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in processes:
+            with contextlib.suppress(Exception):
+                proc.terminate()
+        for proc in processes:
+            with contextlib.suppress(Exception):
+                proc.join(timeout=5)
+        raise
+    pool.shutdown(wait=True)
