@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import validate
@@ -22,11 +24,14 @@ class NoEnforcer:
         An invalid or non-finite observation (:mod:`governors.validate`) or a non-finite result gives
         ``a = 0`` with ``fallback=True`` and a status naming the problem, never NaN reported as ``ok``.
         """
-        if validate.fast_code(obs, 1.0) == validate.OK:
+        try:
+            # cheap checks only (this is the timing baseline): a wrong shape either raises in the product or
+            # gives a of another shape; a NaN/inf anywhere in x_p, x_r or K reaches a (0 * inf is NaN too)
             a = obs.K @ (obs.x_r - obs.x_p)
-            if np.isfinite(a).all():
+            if (a.shape == (3,) and math.isfinite(a[0] + a[1] + a[2]) and obs.x_r.shape == (6,)
+                    and obs.stance_feet.shape == (2, 3) and obs.mass > 0.0 and obs.mu_s > 0.0 and obs.u_min >= 0.0):
                 return Command(a=a, x_w=obs.x_r)
-            status = "non_finite_result"
-        else:
-            status = validate.problem(obs, dt=False) or f"{validate.INVALID_STATUS}: argument types"
+        except Exception:  # noqa: BLE001 - wrong types or shapes: diagnosed below
+            pass
+        status = validate.problem(obs, dt=False) or "non_finite_result"
         return Command(a=np.zeros(3), status=f"{status}; fallback: zero acceleration", fallback=True)
