@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import shlex
+import signal
 import sys
 import tomllib
 from dataclasses import dataclass, field
@@ -572,8 +573,10 @@ def _check_counts(args) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 ok, 1 budget failure or stale/failed reproduce, 2 bad input)."""
+    """Run the CLI; returns the exit status (0 ok, 1 budget failure, every run failed or stale/failed reproduce,
+    2 bad input, 130 interrupted, 143 terminated by SIGTERM)."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    previous = _terminate_like_interrupt()
     try:
         args = build_parser().parse_args(argv)
         args.command_line = "grfbench " + shlex.join(argv)
@@ -587,9 +590,36 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except SystemExit as exc:  # --help
         return int(exc.code or 0) if not isinstance(exc.code, str) else 2
+    except Terminated:
+        print("grfbench: terminated (SIGTERM); nothing half-written was kept", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("grfbench: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill PID``, a logout, a batch system's time limit): unwinds like Ctrl-C, so staging
+    directories are removed and no case is recorded half-done."""
+
+
+def _terminate_like_interrupt():
+    """Turn SIGTERM into :class:`Terminated` while ``main`` runs (main thread only); returns the previous handler."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum, frame):
+        raise Terminated()
+
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except (ValueError, OSError):
+        return None
 
 
 if __name__ == "__main__":  # pragma: no cover

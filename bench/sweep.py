@@ -380,6 +380,7 @@ def _worker_init(parent_pid: int) -> None:
     group) and die with the parent, even on ``kill -9`` of it: ``PR_SET_PDEATHSIG`` on Linux, and
     everywhere a watchdog thread that exits when the parent pid changes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's handler (it would unwind, not end, a worker)
     with contextlib.suppress(Exception):
         import ctypes
 

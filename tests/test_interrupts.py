@@ -157,23 +157,30 @@ def _bench(*args: str, **kwargs) -> subprocess.Popen:
 
 
 @pytest.mark.slow
-def test_ctrl_c_during_a_qp_compare_exits_130_and_keeps_the_previous_output(tmp_path):
+@pytest.mark.parametrize(
+    "signum,status,enforcer",
+    # SIGINT inside endless OSQP solves (OSQP traps it); SIGTERM is handled by Python between C calls, so
+    # it is sent to an ERG run (an endless OSQP solve would defer it until the solve returns)
+    [(signal.SIGINT, 130, "qp"), (signal.SIGTERM, 143, "erg")],
+    ids=["SIGINT-qp", "SIGTERM-erg"],
+)
+def test_ctrl_c_during_a_qp_compare_exits_130_and_keeps_the_previous_output(signum, status, enforcer, tmp_path):
     out = tmp_path / "D"
     out.mkdir()
     (out / "metadata.json").write_text('{"kind": "comparison", "marker": "previous"}\n')
     before = (out / "metadata.json").read_bytes()
-    proc = _bench("compare", "--scenario", "short", "--enforcers", "qp", "--no-timing", "--no-figures",
-                  "--option", "qp.eps_abs=1e-300", "--option", "qp.eps_rel=1e-300", "--option", "qp.max_iter=200000000",
-                  "--set", "run.n_steps=40", "--out", str(out))
+    endless = ["--option", "qp.eps_abs=1e-300", "--option", "qp.eps_rel=1e-300", "--option", "qp.max_iter=200000000"]
+    proc = _bench("compare", "--scenario", "short", "--enforcers", enforcer, "--no-timing", "--no-figures",
+                  *(endless if enforcer == "qp" else []), "--set", "run.n_steps=400", "--out", str(out))
     try:
         assert _wait_for(lambda: any(p.name.startswith(".D.staging-") for p in tmp_path.iterdir()), 120)
         time.sleep(2.0)  # inside the (endless) OSQP solves by now
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signum)
         code = proc.wait(timeout=60)
     finally:
         proc.kill()
         proc.communicate()
-    assert code == 130
+    assert code == status
     assert (out / "metadata.json").read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["D"]
 
