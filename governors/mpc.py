@@ -524,6 +524,7 @@ class MpcEnforcer:
             self._stats = self._fn.stats
         with _quiet_stdout(self.solver == "qpoases"):  # ... and again on its first solve
             self._call()
+        raise_if_interrupted(self._stats().get("return_status", ""))  # a Ctrl-C OSQP caught in this warm-up call
         # compile the numba kernels now, not inside the first timed call (~0.7 s)
         feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
         stage_rows_fast(np.zeros((N, 3)), np.broadcast_to(feet, (N, 2, 3)).copy(), 1.0, 0.5, 0.0,
@@ -639,7 +640,10 @@ class MpcEnforcer:
         try:
             self._call()
         except RuntimeError as err:  # CasADi refuses ill-posed data (e.g. NaN rows): report, never raise
-            raise_if_interrupted(err)  # ... but a Ctrl-C it caught stops the run
+            raise_if_interrupted(err)  # ... but a Ctrl-C it caught stops the run (CasADi's own check says so,
+            with contextlib.suppress(Exception):  # OSQP's handler only leaves "interrupted" in the stats)
+                status = self._stats().get("return_status", "")
+                raise_if_interrupted(status)
             return self._fallback(obs, "casadi_error: " + str(err).strip().splitlines()[-1][:120], 0, math.nan)
         stats = self._stats()
         w = self._w

@@ -28,12 +28,24 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 # ------------------------------------------------------------ solvers that trap SIGINT
-def test_ctrl_c_caught_by_osqp_stops_the_run_instead_of_falling_back():
-    """OSQP installs its own SIGINT handler during a solve and returns "interrupted": that must raise."""
+ENDLESS_OSQP = {
+    "qp:osqp": ("qp", {"solver": "osqp", "eps_abs": 1e-300, "eps_rel": 1e-300, "max_iter": 200_000_000}),
+    "mpc:osqp": ("mpc", {"solver": "osqp", "solver_options": {"osqp": {"eps_abs": 1e-300, "eps_rel": 1e-300,
+                                                                        "max_iter": 50_000_000}}}),
+}
+
+
+@pytest.mark.parametrize("label", list(ENDLESS_OSQP))
+def test_ctrl_c_caught_by_osqp_stops_the_run_instead_of_falling_back(label):
+    """OSQP installs its own SIGINT handler during a solve and returns "interrupted" (directly, or through
+    CasADi, which then raises "Problem in osqp_solve"): that must raise KeyboardInterrupt."""
+    name, options = ENDLESS_OSQP[label]
+    if name not in governors.available() or "osqp" not in governors.solvers(name):
+        pytest.skip(f"{label} not available")
     seq = synthetic_observations(3, dt_s=1e-3, mu_s=0.5, seed=3)
-    enforcer = governors.make("qp", solver="osqp", eps_abs=1e-300, eps_rel=1e-300, max_iter=200_000_000)
+    enforcer = governors.make(name, **options)
     enforcer.reset(seq[0])
-    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
     start = time.monotonic()
     try:
