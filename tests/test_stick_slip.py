@@ -248,3 +248,29 @@ def test_regularised_closed_loop_reproduces_the_first_milestone():
     assert qp["distance_m"] == pytest.approx(0.37858755871639416, rel=1e-9)  # OSQP's tolerance
     stick = bench.run("short", "none").summary
     assert stick["slip_distance_m"] != pytest.approx(none["slip_distance_m"], rel=1e-3)  # the default law differs
+
+
+@pytest.mark.parametrize("key, value, allowed", [
+    ("model", "coulomb", "stick_slip, regularised"),
+    ("k_t", 0.0, "> 0"),
+    ("k_t", -5.0, "> 0"),
+    ("k_t", float("nan"), "finite"),
+    ("d_t", -1.0, ">= 0"),
+    ("d_t", float("nan"), "finite"),
+])
+def test_bad_contact_parameters_are_scenario_errors_naming_the_key(key, value, allowed):
+    from bench.scenario import load_scenario
+    from plant.exceptions import ScenarioError
+
+    with pytest.raises(ScenarioError, match=rf"ground\.{key}") as err:
+        load_scenario("paper").with_overrides({f"ground.{key}": value})
+    assert allowed in str(err.value)
+
+
+def test_every_shipped_scenario_uses_the_stick_slip_law():
+    from bench.scenario import list_scenarios, load_scenario
+
+    for name in list_scenarios():
+        ground = load_scenario(name).ground
+        assert ground.model == "stick_slip" and ground.k_t == GroundParams().k_t, name
+    assert GroundParams().model == "stick_slip"
