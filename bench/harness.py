@@ -5,7 +5,7 @@
     result = bench.run("grippy", "none")
     result = bench.run("paper", "erg", enforcer_options={...}, **{"ground.mu_s": 0.3})
 
-Per control step (DESIGN.md section 1):
+Per control step (docs/design.md section 3):
 
 1. at a phase boundary, the gait switches phase (:func:`plant.gait_fast.switch_phase`);
 2. one compiled call (:func:`_observe_into`) writes the log row's plant part (state, attitude,

@@ -1,4 +1,4 @@
-"""Per-run summary of a closed-loop log (DESIGN.md section 7).
+"""Per-run summary of a closed-loop log (docs/harness.md, docs/design.md section 6).
 
 :func:`summarize` computes every metric over the **walking phase only** (rows with
 ``stance_pair >= 0``; the standing phase before the first step is left out, the enforcer is not
@@ -108,10 +108,10 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
         drag = anchor_drag_m(walk)
         out["sliding_distance_m"] = float(np.sum(drag[loaded]))
         out["scuff_distance_m"] = float(np.sum(drag[~loaded]))
+        stance_loaded = _stance_columns(loaded, walk)  # (n, 2): stance feet 1 and 2 carry u_z >= u_min
         sliding = walk[["sliding_1", "sliding_2"]].to_numpy()
-        out["friction_limit_steps"] = int(np.count_nonzero((sliding & _stance_columns(loaded, walk)).any(axis=1)))
+        out["friction_limit_steps"] = int(np.count_nonzero((sliding & stance_loaded).any(axis=1)))
         ratio = walk[["friction_ratio_1", "friction_ratio_2"]].to_numpy()
-        stance_loaded = _stance_columns(loaded, walk)
         out["friction_ratio_max"] = float(np.max(ratio[stance_loaded])) if stance_loaded.any() else float("nan")
         us = walk["compute_ns"].to_numpy() / 1e3
         out["compute_median_us"] = float(np.median(us))

@@ -1,4 +1,4 @@
-"""The per-control-step log schema (DESIGN.md section 7), declared in one place.
+"""The per-control-step log schema (docs/harness.md), declared in one place.
 
 Every column of :attr:`bench.harness.Result.log` is listed here with its dtype,
 unit and meaning. :func:`check_log` verifies a DataFrame (e.g. one read back

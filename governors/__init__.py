@@ -1,6 +1,6 @@
 """Registry of the constraint enforcers: :func:`available`, :func:`make`, :func:`solvers`.
 
-Registered names (DESIGN.md section 6):
+Registered names (docs/design.md section 5):
 
 * ``none``        -- :class:`governors.none.NoEnforcer`, no enforcement (baseline);
 * ``erg``         -- :class:`governors.erg.ErgEnforcer`, the paper's Algorithm 1, literal;

@@ -1,4 +1,4 @@
-"""Explicit Reference Governor on the TIP friction constraints (paper Algorithm 1; DESIGN.md section 6).
+"""Explicit Reference Governor on the TIP friction constraints (paper Algorithm 1; docs/erg.md).
 
 Two layers:
 
@@ -12,7 +12,7 @@ Two layers:
   :mod:`governors.erg_fast` (one numba call per control step, TIP rows included);
   ``fast=False`` runs the NumPy reference path, which the tests compare against.
 
-Reading of Algorithm 1 (DESIGN.md section 6; see docs/erg.md for the eq. 17 disagreement):
+Reading of Algorithm 1 (docs/design.md section 5; see docs/erg.md for the eq. 17 disagreement):
 
 * ``h_r = J_r x_r + d_r``, ``h_w = J_r x_w + d_r``, ``e = x_r - x_w``;
 * ``v_r = alpha_r e``                       if ``min h_w >= 0`` or ``min h_r >= 0``;

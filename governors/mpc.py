@@ -1,4 +1,4 @@
-"""CasADi MPC enforcer on the TIP point-mass model (DESIGN.md section 6, ``mpc``).
+"""CasADi MPC enforcer on the TIP point-mass model (``mpc``; docs/qp_mpc.md).
 
 Model: the CoM as a double integrator, ``x = [p, v]`` (6,), input the body
 acceleration ``a`` (3,), discretised exactly at the stage period ``dt``:

@@ -1,4 +1,4 @@
-"""Force-distribution QP enforcer (DESIGN.md section 6, ``qp``).
+"""Force-distribution QP enforcer (``qp``; docs/qp_mpc.md).
 
 Decision variables: the two stance GRF ``u = [u_1; u_2]`` (6,) [N]. The problem
 solved at every control step is
@@ -554,7 +554,7 @@ except ImportError:  # pragma: no cover
 
 
 class QpEnforcer:
-    """Force-distribution QP on the two stance GRF (DESIGN.md section 6).
+    """Force-distribution QP on the two stance GRF (docs/qp_mpc.md).
 
     Parameters (keyword-only, all with defaults)
     ----------

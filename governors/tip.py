@@ -1,6 +1,6 @@
-"""Triangular-inverted-pendulum (TIP) GRF model and the constraint rows (paper IV; DESIGN.md 5).
+"""Triangular-inverted-pendulum (TIP) GRF model and the constraint rows (paper IV; docs/tip.md).
 
-Reading used here (DESIGN.md section 5):
+Reading used here (docs/design.md section 5, docs/tip.md):
 
 * force balance ``u_1 + u_2 = m (a - g)`` with the body PD ``a = K (x_r - x_p)``;
 * distribution, with ``s`` the unit horizontal vector from foot 2 to foot 1,

@@ -1,4 +1,4 @@
-"""The supervisory trot controller (paper section VI; DESIGN.md section 4): readable NumPy reference.
+"""The supervisory trot controller (paper section VI; docs/gait.md): readable NumPy reference.
 
 Identical for every enforcer: the enforcer decides only the commanded body acceleration ``a``.
 

@@ -1,4 +1,4 @@
-"""Leg and foot kinematics of the HROM (readable NumPy reference; DESIGN.md section 2).
+"""Leg and foot kinematics of the HROM (readable NumPy reference; docs/plant.md section 1).
 
 One leg ``i`` has a hip frontal angle ``phi`` (about body x), a hip sagittal
 angle ``gamma`` (about body y) and a length ``r``. The foot vector from the hip,

@@ -1,6 +1,6 @@
 """The enforcer contract, checked for every enforcer and backend the default comparison runs.
 
-Properties that must hold for all of them (DESIGN.md section 6): a finite body acceleration of shape (3,)
+Properties that must hold for all of them (docs/design.md section 5): a finite body acceleration of shape (3,)
 every step; where the target violates the TIP model constraint, a constraint enforcer applies a command that
 satisfies it (to the solver tolerance); and a
 degenerate observation (coincident stance feet) falls back and is flagged, never raises.

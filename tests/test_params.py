@@ -1,4 +1,4 @@
-"""Parameter dataclasses: DESIGN.md section 3 defaults and clear errors on bad values."""
+"""Parameter dataclasses: the documented defaults (docs/design.md section 5) and clear errors on bad values."""
 
 from __future__ import annotations
 
