@@ -34,14 +34,14 @@ import pandas as pd
 from numba import njit
 
 import governors
-from governors.base import Command, Enforcer, Observation
+from governors.base import Enforcer, Observation
 from plant import fast as pf
 from plant import gait_fast as gf
 from plant.exceptions import InputError
 from plant.gait import TrotSchedule
 from plant.hrom import HROM
 from plant.params import GRAVITY_MPS2
-from plant.state import I_SLID, RIGID_STATE_SIZE, STATE_SIZE, TROT_PAIRS
+from plant.state import I_SLID, STATE_SIZE, TROT_PAIRS
 
 from . import metrics
 from .scenario import Scenario, load_scenario

@@ -27,13 +27,11 @@ from dataclasses import dataclass, field, is_dataclass, fields
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-import numpy as np
 
-from plant.exceptions import InputError, ScenarioError, UnknownNameError
+from plant.exceptions import InputError, ScenarioError
 
 from .fingerprint import sources_digest
 from .results import (
-    METADATA_FILE,
     ResultsTable,
     atomic_write_json,
     atomic_write_text,
@@ -270,7 +268,6 @@ def run_sweep(
     figures : bool
         Draw ``figures/sweep.png``.
     """
-    from . import report
 
     if int(jobs) < 1:
         raise InputError("--jobs", jobs, "an integer >= 1")

@@ -142,12 +142,12 @@ def riccati_cost_to_go(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarra
     along that mode. Where the DARE has a stabilising solution the two agree.
     """
     n = A.shape[0]
-    I = np.eye(n)
+    identity = np.eye(n)
     A_k = A.copy()
     G_k = B @ np.linalg.solve(R, B.T)
     H_k = Q.copy()
     for _ in range(max_doublings):
-        W = np.linalg.inv(I + G_k @ H_k)
+        W = np.linalg.inv(identity + G_k @ H_k)
         A_next = A_k @ W @ A_k
         G_next = G_k + A_k @ W @ G_k @ A_k.T
         H_next = H_k + A_k.T @ H_k @ W @ A_k

@@ -210,9 +210,9 @@ class _OsqpBackend(_Backend):
         self.A[0:N_FACES] = face_rows(mu_s)
         self.A[N_FACES, 2] = 1.0
         self.A[N_FACES + 1, 5] = 1.0
-        l = np.zeros(self.n_rows)
+        lower = np.zeros(self.n_rows)
         u = np.full(self.n_rows, np.inf)
-        l[N_FACES : N_FACES + 2] = u_min
+        lower[N_FACES : N_FACES + 2] = u_min
         u[N_FACES : N_FACES + 2] = u_max
         if self.soft:
             P = self.base_hessian() + self.weight * D.T @ D
@@ -232,7 +232,7 @@ class _OsqpBackend(_Backend):
             raise SolverError(f"OSQP set-up: the fixed sparsity pattern lost explicit zeros "
                               f"(P {P_csc.nnz}/{n_p}, A {A_csc.nnz}/{n_a} entries)")
         self.solver = osqp.OSQP()
-        self.solver.setup(P_csc, self.q, A_csc, l, u, **self.settings)
+        self.solver.setup(P_csc, self.q, A_csc, lower, u, **self.settings)
         # the compiled solver object the public wrapper drives; calling it directly skips the
         # wrapper's per-call bookkeeping (a namespace of ~20 info fields, a derivative cache)
         self.core = getattr(self.solver, "_solver", None)

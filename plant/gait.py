@@ -350,7 +350,6 @@ def switch_phase(x: np.ndarray, cs: np.ndarray, stance_mask: np.ndarray, t0_s: f
     actual attitude and world angular velocity.
     """
     pos = kin.foot_positions(x, husky)
-    vel = kin.foot_velocities(x, husky)
     for leg in range(4):
         sl = slice(3 * leg, 3 * leg + 3)
         if stance_mask[leg] > 0.0:

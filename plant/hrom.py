@@ -25,7 +25,7 @@ from . import integrate
 from . import kinematics as kin
 from . import state as S
 from . import validation as check
-from .exceptions import InputError, ShapeError, UnknownNameError
+from .exceptions import InputError, UnknownNameError
 from .params import GroundParams, HuskyParams
 
 BACKENDS = ("fast", "reference")

@@ -4,7 +4,6 @@ the file (and row), integer and boolean scenario keys can be swept."""
 
 from __future__ import annotations
 
-import json
 import shutil
 import subprocess
 import sys

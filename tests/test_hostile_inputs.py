@@ -9,7 +9,6 @@ exception, or NaN reported as ``ok``/``solved``. And the enforcer carries on nor
 from __future__ import annotations
 
 import dataclasses
-import mmap
 import subprocess
 import sys
 import textwrap

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench import report, results
+from bench import report
 from bench.replay import replay_timing, synthetic_observations
 from bench.results import ResultsTable, collect_metadata
 from governors.none import NoEnforcer
@@ -127,7 +127,7 @@ def test_report_on_the_short_scenario(tmp_path):
 
     if not hasattr(bench, "run"):
         pytest.skip("bench.run (the harness) is not available yet")
-    from bench.replay import record_observations, subsample
+    from bench.replay import subsample
 
     import governors
 
