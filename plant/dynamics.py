@@ -36,7 +36,7 @@ def derivative_with_forces(x: np.ndarray, u_L: np.ndarray, u_g: np.ndarray, husk
 
     Parameters
     ----------
-    x : ndarray (42,)
+    x : ndarray (STATE_SIZE,)
         State (layout :mod:`plant.state`).
     u_L : ndarray (12,)
         Joint accelerations ``[phidd(4), gammadd(4), rdd(4)]`` [rad/s^2, m/s^2].

@@ -47,7 +47,7 @@ STATUS_OK, STATUS_BAD_STATE, STATUS_BAD_INPUT = 0, 1, 2
 
 
 def pack_params(husky: HuskyParams, ground: GroundParams) -> tuple[np.ndarray, np.ndarray]:
-    """Pack the parameter dataclasses into the kernels' ``(body (16,), ground (7,))`` arrays."""
+    """Pack the parameter dataclasses into the kernels' ``(body (16,), ground (10,))`` arrays."""
     body = np.empty(BODY_SIZE)
     body[B_MASS] = husky.mass
     body[B_INERTIA:B_INERTIA + 3] = husky.inertia

@@ -288,7 +288,7 @@ def controller_step(x: np.ndarray, cs: np.ndarray, a: np.ndarray, t_s: float, dt
 
     Parameters
     ----------
-    x : ndarray (42,)
+    x : ndarray (STATE_SIZE,)
         Plant state.
     cs : ndarray (N_CS,)
         Controller memory, updated in place (stance references integrated by ``dt_s``).

@@ -6,8 +6,8 @@ The plant itself is :mod:`plant.fast` (the plant engineer's kernels: ``rk4_step_
 
 Everything works on plain float64 arrays:
 
-* ``x`` (42,): the HROM state (layout in :mod:`plant.state`);
-* ``body`` (16,), ``ground`` (7,): :func:`plant.fast.pack_params`;
+* ``x`` (STATE_SIZE,): the HROM state with its contact state (layout in :mod:`plant.state`);
+* ``body`` (16,), ``ground`` (10,): :func:`plant.fast.pack_params`;
 * ``prm`` (N_PRM,): the gait parameters, :meth:`plant.gait.GaitParams.pack` (indices ``P_*``);
 * ``cs`` (N_CS,): the controller's memory (indices ``C_*``), :func:`plant.gait.new_controller_memory`.
 
@@ -231,7 +231,7 @@ def controller(x, cs, a, t, dt, body, prm, u_leg):
 def advance(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg):
     """``n_sub`` physics steps (controller + RK4) with ``a`` held, ``x`` and ``cs`` in place.
 
-    ``work`` (5, 42) and ``u_leg`` (12,) are scratch. Returns the number of steps taken
+    ``work`` (WORK_ROWS, STATE_SIZE) and ``u_leg`` (12,) are scratch. Returns the number of steps taken
     (fewer than ``n_sub`` if the state became non-finite).
     """
     for k in range(n_sub):

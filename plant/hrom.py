@@ -118,11 +118,11 @@ class HROM:
 
     # ------------------------------------------------------------------ dynamics
     def derivative(self, x, u_L=None) -> np.ndarray:
-        """``xdot = f(x, u_L, u_g(x))`` (42,), with the ground forces of the ground model.
+        """``xdot = f(x, u_L, u_g(x))`` (STATE_SIZE,), with the ground forces of the ground model.
 
         Parameters
         ----------
-        x : array_like (42,)
+        x : array_like (STATE_SIZE,)
             State.
         u_L : array_like (12,), optional
             Joint accelerations [rad/s^2, m/s^2]; zero if omitted.
