@@ -41,7 +41,7 @@ from plant.exceptions import InputError
 from plant.gait import TrotSchedule
 from plant.hrom import HROM
 from plant.params import GRAVITY_MPS2
-from plant.state import I_SLID, STATE_SIZE, TROT_PAIRS
+from plant.state import I_SLID, LEG_NAMES, STATE_SIZE, TROT_PAIRS
 
 from . import metrics
 from .scenario import Scenario, load_scenario
@@ -533,7 +533,7 @@ def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, i
         cols[f"xw_{c}"] = xw_log[:n, k]
     for k, c in enumerate("xyz"):
         cols[f"a_{c}"] = a[:, k]
-    for i, leg in enumerate(("FR", "FL", "HR", "HL")):
+    for i, leg in enumerate(LEG_NAMES):
         for k, c in enumerate("xyz"):
             cols[f"grf_{leg}_{c}"] = f[:, L_GRF + 3 * i + k]
     for i in (1, 2):
@@ -556,7 +556,7 @@ def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, i
         cols[f"sliding_{i}"] = f[:, L_SLIDING + i - 1] > 0.0
     for i in (1, 2):
         cols[f"sliding_speed_{i}_mps"] = f[:, L_SLSPEED + i - 1]
-    for i, leg in enumerate(("FR", "FL", "HR", "HL")):
+    for i, leg in enumerate(LEG_NAMES):
         cols[f"slid_{leg}_m"] = f[:, L_SLID + i]
     cols["compute_ns"] = ns_log[:n]
     cols["solver_status"] = pd.array(status_log[:n], dtype="string")

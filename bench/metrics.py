@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from plant.state import LEG_NAMES
+
 MODEL_VIOLATION_TOL_N = 1e-4
 """A model constraint counts as violated when ``h_w_min < -MODEL_VIOLATION_TOL_N`` [N]."""
 
@@ -134,7 +136,7 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
     return {key: out[key] for key in SUMMARY_KEYS}
 
 
-LEGS = ("FR", "FL", "HR", "HL")
+LEGS = LEG_NAMES
 
 
 def stance_legs(log: pd.DataFrame) -> np.ndarray:

@@ -219,9 +219,7 @@ def max_stable_dt_for(eigenvalues: np.ndarray) -> float:
     lam = np.asarray(eigenvalues, dtype=complex)
     if lam.size == 0 or not np.any(np.abs(lam) > 0.0):
         return float("inf")
-    lam = lam[np.abs(lam) > 1e-6 * np.max(np.abs(lam))]
-    if lam.size == 0:
-        return float("inf")
+    lam = lam[np.abs(lam) > 1e-6 * np.max(np.abs(lam))]  # keeps at least the largest
     hi = 3.0 / float(np.max(np.abs(lam)))  # |z| <= 2.83 inside RK4's region; 3 is outside for real z
     lo = 0.0
     while np.all(rk4_amplification(lam * hi) <= 1.0 + 1e-12):

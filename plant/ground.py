@@ -8,7 +8,7 @@ the four-face pyramid the TIP constraint rows use), with the Stribeck coefficien
 
 ``"stick_slip"`` (default; docs/plant.md section 2b). Each foot has an anchor point ``A`` on the
 ground (plant state, :mod:`plant.state`). With the deflection ``d = p_a - A_a`` held within the
-elastic limit ``|d| <= mu_s u_z / k_t`` (:func:`effective_anchors`), the stick force is
+elastic limit ``|d| <= mu_s u_z / k_t`` (:func:`elastic_deflection`), the stick force is
 ``f = -k_t d - d_t adot``. If ``|f| <= mu_s u_z`` the foot sticks and that is the friction force;
 otherwise it slides with the paper's kinetic friction,
 ``u_a = sign(f) s(|adot|) u_z - mu_v adot`` (``sign(f) = -sgn(adot)`` in a slide). Once per
@@ -151,9 +151,10 @@ def contact_forces_and_sliding(foot_pos_m: np.ndarray, foot_vel_mps: np.ndarray,
                                anchors_m: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """:func:`contact_forces` and, per foot, whether it slides (n,) bool.
 
-    A foot slides when either horizontal axis is at its friction limit: under ``"stick_slip"``, the
-    stick force would exceed ``mu_s u_z``; under ``"regularised"`` (which has no stick), its speed
-    along the axis exceeds ``v_eps`` (the foot is past the tanh ramp, on the kinetic branch).
+    A foot slides when either horizontal axis slides: under ``"stick_slip"``, the force is on the
+    kinetic branch and the anchor is being dragged (:func:`stick_slip_friction`); under
+    ``"regularised"`` (which has no stick), its speed along the axis exceeds ``v_eps`` (the foot is
+    past the tanh ramp, on the kinetic branch).
     Feet in the air do not slide.
     """
     z = foot_pos_m[:, 2]

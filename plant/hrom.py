@@ -222,8 +222,9 @@ class HROM:
     def sliding_feet(self, x) -> np.ndarray:
         """Which feet slide at ``x`` (4,) bool: at the friction limit on either horizontal axis.
 
-        Under ``"stick_slip"``: the stick force would exceed ``mu_s u_z``. Under ``"regularised"``
-        (no stick): the foot's speed along an axis exceeds ``v_eps``. Feet in the air do not slide.
+        Under ``"stick_slip"``: the stick force would exceed ``mu_s u_z`` and the anchor is being
+        dragged (the deflection is at the elastic limit). Under ``"regularised"`` (no stick): the
+        foot's speed along an axis exceeds ``v_eps``. Feet in the air do not slide.
         """
         x = self._state(x)
         if self._fast is None:
