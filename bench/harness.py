@@ -33,7 +33,6 @@ import numpy as np
 import pandas as pd
 from numba import njit
 
-import governors
 from governors.base import Enforcer, Observation
 from plant import fast as pf
 from plant import gait_fast as gf
@@ -44,6 +43,7 @@ from plant.params import GRAVITY_MPS2
 from plant.state import I_SLID, LEG_NAMES, STATE_SIZE, TROT_PAIRS
 
 from . import metrics
+from .enforcers import spec_for
 from .scenario import Scenario, load_scenario
 from .schema import COLUMN_NAMES, DTYPES, check_log
 
@@ -274,14 +274,17 @@ def _fall_reason(x: np.ndarray, sc: Scenario) -> str:
     return ""
 
 
-def _make_enforcer(enforcer: Any, options: Mapping[str, Any] | None) -> Enforcer:
+def _make_enforcer(enforcer: Any, options: Mapping[str, Any] | None) -> tuple[Enforcer, str]:
+    """The enforcer to run and its label: a ``NAME`` / ``NAME:SOLVER`` label (:func:`bench.enforcers.spec_for`)
+    with ``options`` is built (labelled as given); an instance is passed through (labelled by its ``name``)."""
     if isinstance(enforcer, str):
-        return governors.make(enforcer, **dict(options or {}))
+        spec = spec_for(enforcer, options)
+        return spec.make(), spec.label
     if options:
         raise InputError("enforcer_options", dict(options), "no options when an Enforcer instance is given")
     if not (callable(getattr(enforcer, "command", None)) and callable(getattr(enforcer, "reset", None))):
         raise InputError("enforcer", enforcer, "an enforcer name or an object with reset(obs) and command(obs)")
-    return enforcer
+    return enforcer, str(getattr(enforcer, "name", type(enforcer).__name__))
 
 
 # ---------------------------------------------------------------- the loop
@@ -295,7 +298,8 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     scenario : str, path or Scenario
         A shipped scenario's name (``"paper"``), a TOML path, or a :class:`Scenario`.
     enforcer : str or Enforcer
-        A registered name (``governors.make``) or an instance.
+        A registered name, optionally with a solver (``"qp:gi_numba"`` is ``governors.make("qp",
+        solver="gi_numba")``, as on the command line; :mod:`bench.enforcers`), or an instance.
     enforcer_options : mapping, optional
         Keyword options for ``governors.make`` (only with a name).
     record_observations : bool
@@ -308,8 +312,7 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     Result
     """
     sc = load_scenario(scenario).with_overrides(overrides)
-    enf = _make_enforcer(enforcer, enforcer_options)
-    name = str(getattr(enf, "name", type(enf).__name__))
+    enf, name = _make_enforcer(enforcer, enforcer_options)
 
     body, ground = pf.pack_params(sc.husky, sc.ground)
     prm = sc.gait.pack()

@@ -32,6 +32,7 @@ import pandas as pd
 from plant.exceptions import InputError
 from plant.state import LEG_NAMES
 
+from .enforcers import REFERENCE_ENFORCER
 from .results import (
     METADATA_FILE,
     ResultsTable,
@@ -46,8 +47,6 @@ from .results import (
     replace_subdirectory,
 )
 
-#: The enforcer whose run gets the paper's Figs. 4-7 and that timing ratios refer to.
-REFERENCE_ENFORCER = "erg"
 
 #: Files of a result directory.
 SUMMARY_CSV = "summary.csv"

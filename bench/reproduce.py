@@ -114,11 +114,14 @@ def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
     ManifestError
         If the CLI would refuse the command (exit 2), or its verb does not write a result directory.
     """
-    from . import cli, sweep
+    from . import sweep
+    from .arguments import build_parser, check_counts
+    from .compare import enforcers_metadata, load_scenario_with_sets, scenario_text
+    from .enforcers import parse_enforcers
 
     where, key = str(manifest.path), f"{entry.name}.command"
     try:
-        args = cli.build_parser().parse_args(list(entry.argv))
+        args = build_parser().parse_args(list(entry.argv))
     except GrfbenchError as exc:
         raise ManifestError(where, key, entry.command, f"a command the CLI accepts ({_one_line(exc)})") from None
     except SystemExit:  # --help
@@ -126,13 +129,13 @@ def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
     if args.command not in RESULT_VERBS:
         raise ManifestError(where, key, entry.command, f"a command with one of the verbs {', '.join(RESULT_VERBS)}")
     try:
-        cli._check_counts(args)
+        check_counts(args)
         with contextlib.chdir(manifest.root):  # relative scenario paths are relative to the root
-            scenario, _ = cli._load_scenario(args.scenario, args.set)
-            specs = cli.parse_enforcers(args.enforcer if args.command == "run" else args.enforcers, args.option)
+            scenario, _ = load_scenario_with_sets(args.scenario, args.set)
+            specs = parse_enforcers(args.enforcer if args.command == "run" else args.enforcers, args.option)
             definition: dict[str, Any] = {
-                "scenario_toml": cli.scenario_text(scenario),
-                "enforcers": {s.label: {"name": s.name, "options": s.options} for s in specs},
+                "scenario_toml": scenario_text(scenario),
+                "enforcers": enforcers_metadata(specs),
             }
             keys: tuple[str, ...] = ("enforcer",)
             if args.command == "sweep":

@@ -253,7 +253,7 @@ def run_sweep(
         ``--set`` overrides already applied to ``scenario``.
     key, values
         Full dotted scenario key and its values.
-    enforcers : sequence of :class:`bench.cli.EnforcerSpec`
+    enforcers : sequence of :class:`bench.enforcers.EnforcerSpec`
         What to run at every value.
     out_dir : path
         Sweep directory (created; must be new, empty or a previous grfbench output).
@@ -285,7 +285,7 @@ def _run_sweep_locked(out: Path, *, scenario_arg, overrides, key, values, enforc
     if out.exists() and not is_grfbench_output(out):
         raise InputError("--out", str(out), "a new directory, an empty one or a previous grfbench output (metadata.json)")
     cases_dir = out / CASES_DIR
-    from .cli import scenario_mu_s, scenario_name, scenario_text
+    from .compare import enforcers_metadata, scenario_mu_s, scenario_name, scenario_text
 
     text = scenario_text(scenario)
     sources = sources_digest()
@@ -327,7 +327,7 @@ def _run_sweep_locked(out: Path, *, scenario_arg, overrides, key, values, enforc
             "sweep_key": key,
             "sweep_parameter": label_col,
             "sweep_values": list(values),
-            "enforcers": {s.label: {"name": s.name, "options": s.options} for s in enforcers},
+            "enforcers": enforcers_metadata(enforcers),
             "mu_s": scenario_mu_s(scenario),
             "jobs": int(jobs),
         },

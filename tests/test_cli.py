@@ -1,6 +1,6 @@
 """The grfbench CLI: every command through ``main(argv)``, errors as one line and exit status 2.
 
-Most tests substitute a small fake harness (``bench.cli._harness``) so that they test the CLI's own
+Most tests substitute a small fake harness (``bench.compare.harness``) so that they test the CLI's own
 logic in milliseconds; the real harness is exercised by the tests marked ``real`` at the end
 (short scenario).
 """
@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench import cli, report, results
+from bench import cli, compare, enforcers, report, results
 from bench.replay import synthetic_observations
 from plant.exceptions import ScenarioError, UnknownNameError
 from test_results import synthetic_log
@@ -91,7 +91,7 @@ def fake_run(scenario, enforcer, *, record_observations=False, **_):
 def fake(monkeypatch):
     FAILING.clear()
     CALLS.clear()
-    monkeypatch.setattr(cli, "_harness", lambda: (fake_load, lambda: ["fake", "short"], fake_run))
+    monkeypatch.setattr(compare, "harness", lambda: (fake_load, lambda: ["fake", "short"], fake_run))
     yield
     FAILING.clear()
 
@@ -174,7 +174,7 @@ def compared(tmp_path_factory):
     FAILING.clear()
     CALLS.clear()
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(cli, "_harness", lambda: (fake_load, lambda: ["fake", "short"], fake_run))
+        mp.setattr(compare, "harness", lambda: (fake_load, lambda: ["fake", "short"], fake_run))
         argv = ["compare", "--scenario", "fake", "--enforcers", ENFORCERS, "--out", str(out), "--repetitions", "2", "--observations", "100"]
         status = cli.main(argv)
     calls = list(CALLS)
@@ -215,7 +215,7 @@ def test_compare_defaults_to_every_available_enforcer_and_the_fastest_backends(f
     assert cli.main(["compare", "--scenario", "fake", "--out", str(out), "--no-timing", "--no-figures"]) == 0
     summary = results.ResultsTable.load(out / "summary.csv").to_frame()
     labels = summary["enforcer"].tolist()
-    assert labels == cli.default_enforcers()
+    assert labels == enforcers.default_enforcers()
     assert set(governors.available()) <= set(labels)
     assert "qp:gi_numba" in labels and "mpc:gi_numba" in labels
     assert not (out / "timing.csv").exists()

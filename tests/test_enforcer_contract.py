@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import governors
-from bench.cli import default_enforcers
+from bench.enforcers import default_enforcers
 from bench.replay import synthetic_observations
 from governors import tip
 

@@ -211,6 +211,19 @@ def test_overrides_and_names():
         bench.run("short", object())
 
 
+def test_run_takes_the_command_lines_solver_labels():
+    """``bench.run("short", "qp:gi_numba")`` is the CLI's ``--enforcer qp:gi_numba``: ``qp`` with that solver."""
+    by_label = bench.run("short", "qp:gi_numba", **{"run.n_steps": 1})
+    by_option = bench.run("short", "qp", enforcer_options={"solver": "gi_numba"}, **{"run.n_steps": 1})
+    assert by_label.enforcer_name == "qp:gi_numba" and by_option.enforcer_name == "qp"
+    timing = ["compute_ns", "solver_time_us"]
+    assert by_label.log.drop(columns=timing).equals(by_option.log.drop(columns=timing))
+    with pytest.raises(InputError, match="solver"):
+        bench.run("short", "qp:no_such_solver")
+    with pytest.raises(InputError, match="qp.solver"):
+        bench.run("short", "qp:gi_numba", enforcer_options={"solver": "osqp"})
+
+
 def test_control_period_multiple_of_the_physics_step():
     result = bench.run("short", "none", **{"run.control_period_steps": 5, "run.n_steps": 2})
     sc = result.scenario

@@ -85,7 +85,7 @@ def test_concurrent_compares_never_lose_a_result_silently(tmp_path):
     out = tmp_path / "X"
     code = (
         "import sys; sys.path.insert(0, 'tests'); from test_cli import *; import test_cli; "
-        "from bench import cli; cli._harness = lambda: (fake_load, lambda: ['fake'], fake_run); "
+        "from bench import compare; compare.harness = lambda: (fake_load, lambda: ['fake'], fake_run); "
         f"sys.exit(cli.main(['compare', '--scenario', 'fake', '--enforcers', 'none', '--no-timing', '--no-figures', '--out', {str(out)!r}]))"
     )
     procs = [subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -17,7 +17,7 @@ import pytest
 
 import test_cli
 from bench import changes, cli, fingerprint, reproduce, results, sweep
-from bench.cli import EnforcerSpec
+from bench.enforcers import EnforcerSpec
 from bench.manifest import ManifestError, load_manifest
 from test_cli import FakeScenario, fake_run
 

@@ -7,8 +7,8 @@ import json
 import pytest
 
 import test_cli
-from bench import cli, results, sweep
-from bench.cli import EnforcerSpec
+from bench import cli, compare, results, sweep
+from bench.enforcers import EnforcerSpec
 from plant.exceptions import InputError
 from test_cli import FakeScenario, fake_load, fake_run
 
@@ -146,7 +146,7 @@ def test_sweep_refuses_a_foreign_directory(tmp_path):
 
 
 def test_cli_sweep_with_figures_and_report_regeneration(monkeypatch, tmp_path, capsys):
-    monkeypatch.setattr(cli, "_harness", lambda: (fake_load, lambda: ["fake"], fake_run))
+    monkeypatch.setattr(compare, "harness", lambda: (fake_load, lambda: ["fake"], fake_run))
     out = tmp_path / "cli"
     argv = ["sweep", "--scenario", "fake", "--grid", "mu_s=0.1:0.3:0.1", "--enforcers", "none,erg", "--jobs", "2", "--out", str(out)]
     assert cli.main(argv) == 0

@@ -1,0 +1,98 @@
+"""The grfbench command grammar (argparse): every verb, its options and their defaults.
+
+Shared by the command line (:mod:`bench.cli`) and by ``grfbench reproduce`` (:mod:`bench.reproduce`),
+which parses the commands of ``reports/manifest.toml`` exactly as the command line would.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from plant.exceptions import GrfbenchError, InputError
+
+from . import replay as _replay
+
+
+class UsageError(GrfbenchError):
+    """Bad command-line syntax (argparse's complaints, as one line)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, no usage dump; the CLI's main() turns it into status 2
+        raise UsageError(f"{message} (see `{self.prog} --help`)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of every grfbench verb; its errors raise :class:`UsageError` (one line)."""
+    parser = _Parser(prog="grfbench", description="Friction-constraint enforcers on a trotting quadruped: run, compare, time, sweep, report, reproduce.")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sub.add_parser("list", help="scenarios, enforcers available here, solvers for qp and mpc")
+
+    def common(p, *, enforcers: bool = True):
+        p.add_argument("--scenario", required=True, help="scenario name (see `grfbench list`) or path to a .toml file")
+        p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scenario override, dotted key (repeatable)")
+        p.add_argument("--option", action="append", default=[], metavar="ENFORCER.KEY=VALUE", help="enforcer option (repeatable)")
+        if enforcers:
+            p.add_argument("--enforcers", default=None, help="comma-separated enforcers, NAME or NAME:SOLVER (default: every available enforcer plus the fastest qp and mpc backends, see DEFAULT_COMPARISON)")
+
+    def replay_opts(p):
+        p.add_argument("--repetitions", type=int, default=_replay.DEFAULT_REPETITIONS, help="replay passes over the sequence (default %(default)s)")
+        p.add_argument("--observations", type=int, default=_replay.DEFAULT_MAX_OBSERVATIONS, help="cap on the replayed sequence, evenly subsampled (default %(default)s)")
+        p.add_argument("--block-size", type=int, default=_replay.DEFAULT_BLOCK_SIZE, help="observations per interleaving block (default %(default)s)")
+
+    def output_opts(p, *, logs: bool = True):
+        if logs:
+            p.add_argument("--no-logs", action="store_true", help="do not keep logs/*.parquet (~25 MB per enforcer on the paper scenario); `grfbench report` then cannot redraw the log figures")
+        p.add_argument("--no-figures", action="store_true", help="skip the figures (draw them later with `grfbench report DIR`)")
+
+    p = sub.add_parser("run", help="one closed-loop run of one enforcer")
+    common(p, enforcers=False)
+    p.add_argument("--enforcer", required=True, help="NAME or NAME:SOLVER")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--timing", action="store_true", help="also replay-time the enforcer")
+    output_opts(p)
+    replay_opts(p)
+
+    p = sub.add_parser("compare", help="every enforcer on one scenario, fair replay timing, report")
+    common(p)
+    p.add_argument("--out", required=True, help="output directory (replaced atomically)")
+    p.add_argument("--no-timing", action="store_true", help="skip the replay timing")
+    output_opts(p)
+    replay_opts(p)
+
+    p = sub.add_parser("time", help="fair replay timing only")
+    common(p)
+    p.add_argument("--record-with", default=None, help="enforcer whose run is recorded (default: erg if timed, else the first)")
+    p.add_argument("--out", default=None, help="optional output directory for timing.csv")
+    p.add_argument("--budgets", default=None, metavar="TIER", help="check a tier of the budgets file (exit 1 on failure)")
+    p.add_argument("--budgets-file", default=None, help="budgets TOML (default: the packaged bench/budgets.toml)")
+    replay_opts(p)
+
+    p = sub.add_parser("sweep", help="closed-loop runs over a parameter grid (process pool, resumable)")
+    common(p)
+    p.add_argument("--grid", action="append", required=True, metavar="KEY=START:STOP:STEP", help="swept parameter, or KEY=V1,V2,...")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (default %(default)s)")
+    p.add_argument("--out", required=True, help="output directory (finished cases are kept and skipped on rerun)")
+    output_opts(p, logs=False)
+
+    p = sub.add_parser("report", help="regenerate report.md, figures and summary.tex of a result directory")
+    p.add_argument("dir", help="a directory written by compare, run or sweep")
+
+    p = sub.add_parser("reproduce", help="rerun the committed results of reports/manifest.toml whose fingerprint is stale; --check only lists them")
+    p.add_argument("--only", action="extend", nargs="+", default=[], metavar="NAME", help="only these results of the manifest (repeatable)")
+    p.add_argument("--jobs", type=int, default=1, help="commands run at once (default %(default)s; more than 1 perturbs the replay timing)")
+    p.add_argument("--manifest", default=None, help="manifest file (default: reports/manifest.toml of the source tree)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--force", action="store_true", help="rerun current results too")
+    mode.add_argument("--check", action="store_true", help="run nothing: list stale results, exit 1 if any")
+    return parser
+
+
+def check_counts(args) -> None:
+    """Refuse a count option (``--repetitions``, ``--observations``, ``--block-size``, ``--jobs``) below 1."""
+    for name in ("repetitions", "observations", "block_size", "jobs"):
+        value = getattr(args, name, None)
+        if value is not None and value < 1:
+            raise InputError(f"--{name.replace('_', '-')}", value, "an integer >= 1")
