@@ -38,6 +38,7 @@ FINGERPRINTED_SOURCES: tuple[str, ...] = (
     "plant/**/*.py",
     "governors/**/*.py",
     "bench/harness.py",
+    "bench/layout.py",
     "bench/metrics.py",
     "bench/scenario.py",
     "bench/schema.py",

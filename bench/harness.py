@@ -40,23 +40,81 @@ from plant.exceptions import InputError
 from plant.gait import TrotSchedule
 from plant.hrom import HROM
 from plant.params import GRAVITY_MPS2
-from plant.state import I_SLID, LEG_NAMES, STATE_SIZE, TROT_PAIRS
+from plant.state import I_OMEGA, I_POS, I_SLID, I_VEL, INPUT_SIZE, POSITION, STATE_SIZE, TROT_PAIRS
 
 from . import metrics
 from .enforcers import spec_for
+from .layout import Layout
 from .scenario import Scenario, load_scenario
-from .schema import COLUMN_NAMES, DTYPES, check_log
+from .schema import COLUMN_NAMES, DTYPES, GROUPS, LogSchemaError, check_log, group_columns, group_size
 
 N_SCHEDULE = 4
 """Phases in the observation's schedule: the current one and the next three."""
 
-# float log row layout written by _observe_into
-L_T, L_P, L_V, L_RPY, L_W, L_XR, L_GRF, L_FEET, L_SLIP = 0, 1, 4, 7, 10, 13, 19, 31, 37
-L_SLIDING, L_SLSPEED, L_SLID = 39, 41, 43  # stance feet's sliding flags (2) and speeds (2); odometers (4)
-N_LOGF = 47
-# observation buffer layout
-O_XP, O_XR, O_FEET, O_TIMES, O_SFEET = 0, 6, 12, 18, 22
-N_OBS = 22 + N_SCHEDULE * 6
+# ---------------------------------------------------------------- buffer layouts (declared once)
+# The float part of a log row, written by _observe_into: schema groups (bench/schema.py, sized from it)
+# and the stance feet's positions (not logged; the TIP rows are computed from them after the loop).
+_ROW_GROUPS_BEFORE_FEET = ("time", "p", "v", "attitude", "w", "xr", "grf")
+_ROW_GROUPS_AFTER_FEET = ("slip", "sliding", "sliding_speed", "slid")
+LOG_ROW = Layout([*((g, group_size(g)) for g in _ROW_GROUPS_BEFORE_FEET), ("stance_feet", 6),
+                  *((g, group_size(g)) for g in _ROW_GROUPS_AFTER_FEET)])
+"""One float log row (``logf[row]``); every field but ``stance_feet`` is the schema group of that name."""
+L_T = LOG_ROW.offset("time")
+L_P = LOG_ROW.offset("p")
+L_V = LOG_ROW.offset("v")
+L_RPY = LOG_ROW.offset("attitude")
+L_W = LOG_ROW.offset("w")
+L_XR = LOG_ROW.offset("xr")
+L_GRF = LOG_ROW.offset("grf")
+L_FEET = LOG_ROW.offset("stance_feet")
+L_SLIP = LOG_ROW.offset("slip")
+L_SLIDING = LOG_ROW.offset("sliding")  # stance feet's sliding flags (2) and speeds (2); odometers (4)
+L_SLSPEED = LOG_ROW.offset("sliding_speed")
+L_SLID = LOG_ROW.offset("slid")
+N_LOGF = LOG_ROW.size
+
+OBSERVATION = Layout([("x_p", 6), ("x_r", 6), ("stance_feet", 6), ("schedule_times_s", N_SCHEDULE),
+                      ("schedule_feet", 6 * N_SCHEDULE)])
+"""The observation buffer ``obs`` _observe_into fills; the :class:`Observation` fields are views of it."""
+O_XP = OBSERVATION.offset("x_p")
+O_XR = OBSERVATION.offset("x_r")
+O_FEET = OBSERVATION.offset("stance_feet")
+O_TIMES = OBSERVATION.offset("schedule_times_s")
+O_SFEET = OBSERVATION.offset("schedule_feet")
+N_OBS = OBSERVATION.size
+
+# The run context: one float64 array holding every constant of the run and the kernels' scratch, so
+# that the per-control-step compiled call takes few arguments (numba's dispatch cost grows with them).
+# Integers (counts of steps and rows) are stored as floats, exactly (they are far below 2**53); a
+# structured dtype would name them as integers but costs about 0.1 us per control step more.
+CONTEXT = Layout([
+    ("physics_dt_s", 1), ("control_dt_s", 1), ("stand_time_s", 1), ("step_time_s", 1), ("speed_mps", 1),
+    ("target_height_m", 1), ("p_ref0_m", 3), ("min_height_m", 1), ("max_height_m", 1), ("max_tilt_rad", 1),
+    ("control_period_steps", 1), ("stand_rows", 1), ("rows_per_phase", 1), ("n_rows", 1),  # integers
+    ("body", pf.BODY_SIZE), ("ground", pf.GROUND_SIZE), ("gait", gf.N_PRM),
+    ("rk4_work", pf.WORK_ROWS * STATE_SIZE),  # (pf.WORK_ROWS, STATE_SIZE) RK4 scratch
+    ("u_leg", INPUT_SIZE),  # joint accelerations, scratch
+])
+"""The run context ``ctx`` (:func:`_make_context`)."""
+X_DT = CONTEXT.offset("physics_dt_s")
+X_DTC = CONTEXT.offset("control_dt_s")
+X_TWALK = CONTEXT.offset("stand_time_s")
+X_STEP = CONTEXT.offset("step_time_s")
+X_SPEED = CONTEXT.offset("speed_mps")
+X_ZREF = CONTEXT.offset("target_height_m")
+X_P0 = CONTEXT.offset("p_ref0_m")
+X_MINH = CONTEXT.offset("min_height_m")
+X_MAXH = CONTEXT.offset("max_height_m")
+X_TILT = CONTEXT.offset("max_tilt_rad")
+X_NSUB = CONTEXT.offset("control_period_steps")
+X_STAND = CONTEXT.offset("stand_rows")
+X_SPP = CONTEXT.offset("rows_per_phase")
+X_NROWS = CONTEXT.offset("n_rows")
+X_BODY, X_BODY_END = CONTEXT.offset("body"), CONTEXT.end("body")
+X_GROUND, X_GROUND_END = CONTEXT.offset("ground"), CONTEXT.end("ground")
+X_PRM, X_PRM_END = CONTEXT.offset("gait"), CONTEXT.end("gait")
+X_WORK, X_WORK_END = CONTEXT.offset("rk4_work"), CONTEXT.end("rk4_work")
+X_ULEG, X_ULEG_END = CONTEXT.offset("u_leg"), CONTEXT.end("u_leg")
 
 _PAIRS = np.array(TROT_PAIRS, dtype=np.int64)
 _PAIR_TUPLES = (tuple(TROT_PAIRS[0]), tuple(TROT_PAIRS[1]))
@@ -103,11 +161,11 @@ def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, bo
     for i in range(4):
         logf[row, L_SLID + i] = x[I_SLID + i]
     for k in range(3):
-        logf[row, L_P + k] = x[33 + k]
-        logf[row, L_V + k] = x[36 + k]
-        logf[row, L_W + k] = x[39 + k]
-        obs[O_XP + k] = x[33 + k]
-        obs[O_XP + 3 + k] = x[36 + k]
+        logf[row, L_P + k] = x[I_POS + k]
+        logf[row, L_V + k] = x[I_VEL + k]
+        logf[row, L_W + k] = x[I_OMEGA + k]
+        obs[O_XP + k] = x[I_POS + k]
+        obs[O_XP + 3 + k] = x[I_VEL + k]
     roll, pitch, yaw = gf.euler_zyx(x)
     logf[row, L_RPY] = roll
     logf[row, L_RPY + 1] = pitch
@@ -170,31 +228,17 @@ def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, bo
             logf[row, L_SLSPEED + k] = np.nan
 
 
-# The run context: one float64 array holding every constant of the run and the kernels' scratch, so
-# that the per-control-step compiled call takes few arguments (numba's dispatch cost grows with them).
-X_DT, X_DTC, X_TWALK, X_STEP, X_SPEED, X_ZREF, X_P0, X_MINH, X_MAXH, X_TILT = 0, 1, 2, 3, 4, 5, 6, 9, 10, 11
-X_NSUB, X_STAND, X_SPP, X_NROWS = 12, 13, 14, 15  # integers stored as floats
-X_BODY = 16
-X_GROUND = X_BODY + pf.BODY_SIZE
-X_PRM = X_GROUND + pf.GROUND_SIZE
-X_WORK = X_PRM + gf.N_PRM  # (pf.WORK_ROWS, STATE_SIZE) RK4 scratch
-X_ULEG = X_WORK + pf.WORK_ROWS * STATE_SIZE  # (12,) joint accelerations
-N_CTX = X_ULEG + 12
-
-
 def _make_context(sc: Scenario, body: np.ndarray, ground: np.ndarray, prm: np.ndarray, p_ref0: np.ndarray,
                   stand_rows: int, steps_per_phase: int, n_rows: int) -> np.ndarray:
-    ctx = np.zeros(N_CTX)
-    ctx[X_DT], ctx[X_DTC] = sc.physics_dt_s, sc.control_dt_s
-    ctx[X_TWALK], ctx[X_STEP] = sc.gait.stand_time_s, sc.gait.step_time_s
-    ctx[X_SPEED], ctx[X_ZREF] = sc.speed_mps, sc.target_height_m
-    ctx[X_P0:X_P0 + 3] = p_ref0
-    ctx[X_MINH], ctx[X_MAXH], ctx[X_TILT] = sc.min_height_m, sc.max_height_m, math.radians(sc.max_tilt_deg)
-    ctx[X_NSUB], ctx[X_STAND], ctx[X_SPP], ctx[X_NROWS] = sc.control_period_steps, stand_rows, steps_per_phase, n_rows
-    ctx[X_BODY:X_GROUND] = body
-    ctx[X_GROUND:X_PRM] = ground
-    ctx[X_PRM:X_WORK] = prm
-    return ctx
+    """The run context :data:`CONTEXT` of scenario ``sc`` (scratch fields zero)."""
+    return CONTEXT.pack({
+        "physics_dt_s": sc.physics_dt_s, "control_dt_s": sc.control_dt_s,
+        "stand_time_s": sc.gait.stand_time_s, "step_time_s": sc.gait.step_time_s,
+        "speed_mps": sc.speed_mps, "target_height_m": sc.target_height_m, "p_ref0_m": p_ref0,
+        "min_height_m": sc.min_height_m, "max_height_m": sc.max_height_m, "max_tilt_rad": math.radians(sc.max_tilt_deg),
+        "control_period_steps": sc.control_period_steps, "stand_rows": stand_rows, "rows_per_phase": steps_per_phase,
+        "n_rows": n_rows, "body": body, "ground": ground, "gait": prm,
+    })
 
 
 @njit(cache=True)
@@ -210,7 +254,7 @@ def _phase_of(row, ctx):
 def _observe_row(x, cs, row, ctx, logf, obs):
     """:func:`_observe_into` for control row ``row`` (time and phase from the run context)."""
     _observe_into(x, cs, row * ctx[X_DTC], _phase_of(row, ctx), ctx[X_TWALK], ctx[X_STEP], ctx[X_P0:X_P0 + 3],
-                  ctx[X_SPEED], ctx[X_ZREF], ctx[X_BODY:X_GROUND], ctx[X_GROUND:X_PRM], ctx[X_PRM:X_WORK],
+                  ctx[X_SPEED], ctx[X_ZREF], ctx[X_BODY:X_BODY_END], ctx[X_GROUND:X_GROUND_END], ctx[X_PRM:X_PRM_END],
                   logf, row, obs)
 
 
@@ -222,15 +266,15 @@ def _step(x, cs, a, row, ctx, logf, obs_next):
     observation buffer ``obs_next`` are filled for the next control step.
     """
     dt_c = ctx[X_DTC]
-    body = ctx[X_BODY:X_GROUND]
-    prm = ctx[X_PRM:X_WORK]
-    work = ctx[X_WORK:X_ULEG].reshape(pf.WORK_ROWS, STATE_SIZE)
-    n = gf.advance(x, cs, a, row * dt_c, ctx[X_DT], int(ctx[X_NSUB]), body, ctx[X_GROUND:X_PRM], prm, work,
-                   ctx[X_ULEG:N_CTX])
+    body = ctx[X_BODY:X_BODY_END]
+    prm = ctx[X_PRM:X_PRM_END]
+    work = ctx[X_WORK:X_WORK_END].reshape(pf.WORK_ROWS, STATE_SIZE)
+    n = gf.advance(x, cs, a, row * dt_c, ctx[X_DT], int(ctx[X_NSUB]), body, ctx[X_GROUND:X_GROUND_END], prm, work,
+                   ctx[X_ULEG:X_ULEG_END])
     for j in range(STATE_SIZE):
         if not math.isfinite(x[j]):
             return n, True
-    z = x[35]
+    z = x[I_POS + 2]
     if z < ctx[X_MINH] or z > ctx[X_MAXH]:
         return n, True
     roll, pitch, yaw = gf.euler_zyx(x)
@@ -261,13 +305,12 @@ def _fall_reason(x: np.ndarray, sc: Scenario) -> str:
     """'' if the state is within the scenario's bounds, else why not."""
     if not np.all(np.isfinite(x)):
         return "non-finite state"
-    z = x[35]
+    z = x[I_POS + 2]
     if z < sc.min_height_m:
         return f"body height {z:.3f} m below {sc.min_height_m} m"
     if z > sc.max_height_m:
         return f"body height {z:.3f} m above {sc.max_height_m} m"
-    roll = math.atan2(x[31], x[32])
-    pitch = -math.asin(max(-1.0, min(1.0, x[30])))
+    roll, pitch, _ = gf.euler_zyx(x)
     limit = math.radians(sc.max_tilt_deg)
     if abs(roll) > limit or abs(pitch) > limit:
         return f"tilt (roll {math.degrees(roll):.1f}, pitch {math.degrees(pitch):.1f} deg) beyond {sc.max_tilt_deg} deg"
@@ -326,7 +369,7 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     stand_rows = int(round(sc.gait.stand_time_s / dt_c))
     K = np.array(sc.K, dtype=float)
     mass, mu_s, u_min = sc.husky.mass, sc.ground.mu_s, sc.u_min_N
-    p_ref0 = x[33:36].copy()
+    p_ref0 = x[POSITION].copy()
     z_ref = sc.target_height_m
     x_stand = np.array([p_ref0[0], p_ref0[1], z_ref, 0.0, 0.0, 0.0])
     x_r_rate = np.array([sc.speed_mps, 0.0, 0.0, 0.0, 0.0, 0.0])
@@ -501,20 +544,19 @@ def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, i
     viol = np.full((n, 2), np.nan)
     if walking.any():
         idx = np.flatnonzero(walking)
-        p = f[idx, L_P:L_P + 3]
-        feet = f[idx, L_FEET:L_FEET + 6].reshape(-1, 2, 3)
-        x_p = np.concatenate([f[idx, L_P:L_P + 3], f[idx, L_V:L_V + 3]], axis=1)
-        a_r = (f[idx, L_XR:L_XR + 6] - x_p) @ K.T
+        p = f[idx, LOG_ROW.slice("p")]
+        feet = f[idx, LOG_ROW.slice("stance_feet")].reshape(-1, 2, 3)
+        x_p = np.concatenate([p, f[idx, LOG_ROW.slice("v")]], axis=1)
+        a_r = (f[idx, LOG_ROW.slice("xr")] - x_p) @ K.T
         out = np.empty((len(idx), 10))
         _h_rows_into(p, feet, np.ascontiguousarray(a_r), mass, mu_s, u_min, out)
         h_r[idx] = out
         _h_rows_into(p, feet, np.ascontiguousarray(a[idx]), mass, mu_s, u_min, out)
         h_w[idx] = out
         # actual GRF of the stance feet, front foot first
-        grf = f[idx, L_GRF:L_GRF + 12].reshape(-1, 4, 3)
+        grf = f[idx, LOG_ROW.slice("grf")].reshape(-1, 4, 3)
         pairs = pair_log[:n][idx]
-        first = np.where(pairs == 0, 0, 1)
-        second = np.where(pairs == 0, 3, 2)
+        first, second = _PAIRS[pairs, 0], _PAIRS[pairs, 1]
         rows = np.arange(len(idx))
         for j, leg in enumerate((first, second)):
             u = grf[rows, leg]
@@ -522,50 +564,27 @@ def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, i
             with np.errstate(invalid="ignore", divide="ignore"):
                 ratio[idx, j] = np.where(u[:, 2] > 0.0, tangential / u[:, 2], np.nan)
             viol[idx, j] = np.maximum(0.0, np.maximum(tangential - mu_s * u[:, 2], u_min - u[:, 2]))
-    cols: dict[str, Any] = {
-        "time_s": f[:, L_T],
-        "stance_pair": pair_log[:n],
-        "p_x": f[:, L_P], "p_y": f[:, L_P + 1], "p_z": f[:, L_P + 2],
-        "v_x": f[:, L_V], "v_y": f[:, L_V + 1], "v_z": f[:, L_V + 2],
-        "roll_rad": f[:, L_RPY], "pitch_rad": f[:, L_RPY + 1], "yaw_rad": f[:, L_RPY + 2],
-        "w_x": f[:, L_W], "w_y": f[:, L_W + 1], "w_z": f[:, L_W + 2],
-    }
-    for k, c in enumerate(("px", "py", "pz", "vx", "vy", "vz")):
-        cols[f"xr_{c}"] = f[:, L_XR + k]
-    for k, c in enumerate(("px", "py", "pz", "vx", "vy", "vz")):
-        cols[f"xw_{c}"] = xw_log[:n, k]
-    for k, c in enumerate("xyz"):
-        cols[f"a_{c}"] = a[:, k]
-    for i, leg in enumerate(LEG_NAMES):
-        for k, c in enumerate("xyz"):
-            cols[f"grf_{leg}_{c}"] = f[:, L_GRF + 3 * i + k]
-    for i in (1, 2):
-        for k, c in enumerate("xyz"):
-            cols[f"grf_pred_{i}_{c}"] = pred_log[:n, 3 * (i - 1) + k]
-    for k in range(10):
-        cols[f"h_r_{k}"] = h_r[:, k]
-    for k in range(10):
-        cols[f"h_w_{k}"] = h_w[:, k]
     with np.errstate(all="ignore"):
-        cols["h_r_min"] = np.where(walking, np.min(h_r, axis=1), np.nan)
-        cols["h_w_min"] = np.where(walking, np.min(h_w, axis=1), np.nan)
-    for i in (1, 2):
-        cols[f"friction_ratio_{i}"] = ratio[:, i - 1]
-    for i in (1, 2):
-        cols[f"violation_{i}_N"] = viol[:, i - 1]
-    for i in (1, 2):
-        cols[f"slip_{i}_mps"] = f[:, L_SLIP + i - 1]
-    for i in (1, 2):
-        cols[f"sliding_{i}"] = f[:, L_SLIDING + i - 1] > 0.0
-    for i in (1, 2):
-        cols[f"sliding_speed_{i}_mps"] = f[:, L_SLSPEED + i - 1]
-    for i, leg in enumerate(LEG_NAMES):
-        cols[f"slid_{leg}_m"] = f[:, L_SLID + i]
-    cols["compute_ns"] = ns_log[:n]
-    cols["solver_status"] = pd.array(status_log[:n], dtype="string")
-    cols["solver_iterations"] = iter_log[:n]
-    cols["solver_time_us"] = stime_log[:n]
-    cols["fallback"] = fb_log[:n]
+        h_r_min = np.where(walking, np.min(h_r, axis=1), np.nan)
+        h_w_min = np.where(walking, np.min(h_w, axis=1), np.nan)
+    # every schema group (bench/schema.py) once: those of the float row, then the others
+    groups: dict[str, Any] = {g: f[:, LOG_ROW.slice(g)] for g in LOG_ROW.names if g in GROUPS}
+    groups.update({
+        "stance_pair": pair_log[:n], "xw": xw_log[:n], "a": a, "grf_pred": pred_log[:n], "h_r": h_r, "h_w": h_w,
+        "h_r_min": h_r_min, "h_w_min": h_w_min, "friction_ratio": ratio, "violation": viol,
+        "compute_ns": ns_log[:n], "solver_status": pd.array(status_log[:n], dtype="string"),
+        "solver_iterations": iter_log[:n], "solver_time_us": stime_log[:n], "fallback": fb_log[:n],
+    })
+    if set(groups) != set(GROUPS):
+        raise LogSchemaError(f"log groups filled {sorted(groups)} differ from the schema's {sorted(GROUPS)}")
+    cols: dict[str, Any] = {}
+    for group, values in groups.items():
+        names = group_columns(group)
+        for k, name in enumerate(names):
+            column = values if len(names) == 1 and np.ndim(values) == 1 else values[:, k]
+            if DTYPES[name] == "bool" and column.dtype.kind == "f":  # flags of the float row: 1.0 / 0.0
+                column = column > 0.0
+            cols[name] = column
     df = pd.DataFrame(cols, columns=list(COLUMN_NAMES))
     df = df.astype(DTYPES)
     check_log(df)

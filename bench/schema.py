@@ -1,7 +1,7 @@
 """The per-control-step log schema (docs/harness.md), declared in one place.
 
 Every column of :attr:`bench.harness.Result.log` is listed here with its dtype,
-unit and meaning. :func:`check_log` verifies a DataFrame (e.g. one read back
+unit, meaning and group; the harness builds its log, and sizes the buffers it fills, from this list. :func:`check_log` verifies a DataFrame (e.g. one read back
 from a parquet file) against it and raises :class:`LogSchemaError` naming the
 first offending column.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from plant.exceptions import GrfbenchError
+from plant.exceptions import GrfbenchError, InputError
 from plant.state import LEG_NAMES
 
 
@@ -20,59 +20,101 @@ class LogSchemaError(GrfbenchError, ValueError):
 
 @dataclass(frozen=True)
 class Column:
-    """One log column: name, pandas dtype, unit and meaning."""
+    """One log column: name, pandas dtype, unit, meaning and the group of columns it belongs to.
+
+    ``group`` names the quantity a set of columns holds together (``"p"``: ``p_x, p_y, p_z``; ``"grf"``:
+    the 12 actual GRF components), so that code filling the log can address a whole group by one name
+    (:func:`group_columns`) and size its buffers from the schema (:func:`group_size`).
+    """
 
     name: str
     dtype: str
     unit: str
     description: str
+    group: str
+
+
+def _group(group: str, names, dtype: str, unit: str, describe) -> list[Column]:
+    """Columns ``names`` of one group; ``describe(name_part)`` gives each one's meaning."""
+    return [Column(name, dtype, unit, describe(part), group) for name, part in names]
 
 
 def _vec(prefix: str, axes: str, dtype: str, unit: str, what: str) -> list[Column]:
-    return [Column(f"{prefix}{ax}", dtype, unit, f"{what}, {ax} component") for ax in axes]
+    return _group(prefix.rstrip("_"), [(f"{prefix}{ax}", ax) for ax in axes], dtype, unit, lambda ax: f"{what}, {ax} component")
+
+
+def _per(group: str, name: str, parts, dtype: str, unit: str, what: str) -> list[Column]:
+    """One column per ``part`` (stance foot 1/2, a leg, a row; a tuple fills several ``{}``), named ``name.format(*part)``."""
+    def args(part):
+        return part if isinstance(part, tuple) else (part,)
+
+    return _group(group, [(name.format(*args(part)), part) for part in parts], dtype, unit,
+                  lambda part: what.format(*args(part)))
 
 
 _REF = ("px", "py", "pz", "vx", "vy", "vz")
+_STANCE = (1, 2)
 
 LOG_COLUMNS: tuple[Column, ...] = tuple(
     [
-        Column("time_s", "float64", "s", "simulation time at the start of the control step"),
-        Column("stance_pair", "int8", "-", "0: (FR, HL) in stance, 1: (FL, HR), -1: all four feet (standing phase)"),
+        Column("time_s", "float64", "s", "simulation time at the start of the control step", "time"),
+        Column("stance_pair", "int8", "-", "0: (FR, HL) in stance, 1: (FL, HR), -1: all four feet (standing phase)", "stance_pair"),
         *_vec("p_", "xyz", "float64", "m", "body CoM position, world"),
         *_vec("v_", "xyz", "float64", "m/s", "body CoM velocity, world"),
-        Column("roll_rad", "float64", "rad", "body roll (ZYX Euler angles of R_B)"),
-        Column("pitch_rad", "float64", "rad", "body pitch"),
-        Column("yaw_rad", "float64", "rad", "body yaw"),
+        Column("roll_rad", "float64", "rad", "body roll (ZYX Euler angles of R_B)", "attitude"),
+        Column("pitch_rad", "float64", "rad", "body pitch", "attitude"),
+        Column("yaw_rad", "float64", "rad", "body yaw", "attitude"),
         *_vec("w_", "xyz", "float64", "rad/s", "body angular velocity, body frame"),
-        *[Column(f"xr_{c}", "float64", "m or m/s", f"target reference x_r, {c}") for c in _REF],
-        *[Column(f"xw_{c}", "float64", "m or m/s", f"applied reference x_w, {c} (NaN if the enforcer has none)") for c in _REF],
+        *_per("xr", "xr_{}", _REF, "float64", "m or m/s", "target reference x_r, {}"),
+        *_per("xw", "xw_{}", _REF, "float64", "m or m/s", "applied reference x_w, {} (NaN if the enforcer has none)"),
         *_vec("a_", "xyz", "float64", "m/s^2", "commanded body acceleration"),
-        *[
-            Column(f"grf_{leg}_{ax}", "float64", "N", f"actual plant GRF of foot {leg}, {ax}")
-            for leg in LEG_NAMES
-            for ax in "xyz"
-        ],
-        *[Column(f"grf_pred_{i}_{ax}", "float64", "N", f"enforcer's predicted GRF of stance foot {i}, {ax} (NaN if none)") for i in (1, 2) for ax in "xyz"],
-        *[Column(f"h_r_{k}", "float64", "N", f"TIP model constraint row {k} at the target reference") for k in range(10)],
-        *[Column(f"h_w_{k}", "float64", "N", f"TIP model constraint row {k} at the applied command") for k in range(10)],
-        Column("h_r_min", "float64", "N", "min over rows of h_r (< 0: the target would violate the model constraint)"),
-        Column("h_w_min", "float64", "N", "min over rows of h_w (< 0: the applied command violates the model constraint)"),
-        *[Column(f"friction_ratio_{i}", "float64", "-", f"actual max(|u_x|,|u_y|)/u_z of stance foot {i} (NaN if u_z <= 0)") for i in (1, 2)],
-        *[Column(f"violation_{i}_N", "float64", "N", f"actual max(0, max(|u_x|,|u_y|) - mu_s u_z, u_min - u_z) of stance foot {i}") for i in (1, 2)],
-        *[Column(f"slip_{i}_mps", "float64", "m/s", f"horizontal speed of stance foot {i}") for i in (1, 2)],
-        *[Column(f"sliding_{i}", "bool", "-", f"stance foot {i} is at its friction limit on an axis (slides; plant.ground)") for i in (1, 2)],
-        *[Column(f"sliding_speed_{i}_mps", "float64", "m/s", f"horizontal speed of stance foot {i} while it slides, else 0") for i in (1, 2)],
-        *[Column(f"slid_{leg}_m", "float64", "m", f"plant odometer of foot {leg}: distance its anchor was dragged in contact since t = 0") for leg in LEG_NAMES],
-        Column("compute_ns", "int64", "ns", "perf_counter_ns around the enforcer call only"),
-        Column("solver_status", "string", "-", "enforcer/solver status ('ok' when nothing to report)"),
-        Column("solver_iterations", "int32", "-", "solver iterations (0 where not applicable)"),
-        Column("solver_time_us", "float64", "us", "time inside the solver as the solver reports it (NaN if not reported)"),
-        Column("fallback", "bool", "-", "the command is a fallback after a solver failure"),
+        *_per("grf", "grf_{}_{}", [(leg, ax) for leg in LEG_NAMES for ax in "xyz"], "float64", "N",
+              "actual plant GRF of foot {}, {}"),
+        *_per("grf_pred", "grf_pred_{}_{}", [(i, ax) for i in _STANCE for ax in "xyz"], "float64", "N",
+              "enforcer's predicted GRF of stance foot {}, {} (NaN if none)"),
+        *_per("h_r", "h_r_{}", range(10), "float64", "N", "TIP model constraint row {} at the target reference"),
+        *_per("h_w", "h_w_{}", range(10), "float64", "N", "TIP model constraint row {} at the applied command"),
+        Column("h_r_min", "float64", "N", "min over rows of h_r (< 0: the target would violate the model constraint)", "h_r_min"),
+        Column("h_w_min", "float64", "N", "min over rows of h_w (< 0: the applied command violates the model constraint)", "h_w_min"),
+        *_per("friction_ratio", "friction_ratio_{}", _STANCE, "float64", "-",
+              "actual max(|u_x|,|u_y|)/u_z of stance foot {} (NaN if u_z <= 0)"),
+        *_per("violation", "violation_{}_N", _STANCE, "float64", "N",
+              "actual max(0, max(|u_x|,|u_y|) - mu_s u_z, u_min - u_z) of stance foot {}"),
+        *_per("slip", "slip_{}_mps", _STANCE, "float64", "m/s", "horizontal speed of stance foot {}"),
+        *_per("sliding", "sliding_{}", _STANCE, "bool", "-",
+              "stance foot {} is at its friction limit on an axis (slides; plant.ground)"),
+        *_per("sliding_speed", "sliding_speed_{}_mps", _STANCE, "float64", "m/s",
+              "horizontal speed of stance foot {} while it slides, else 0"),
+        *_per("slid", "slid_{}_m", LEG_NAMES, "float64", "m",
+              "plant odometer of foot {}: distance its anchor was dragged in contact since t = 0"),
+        Column("compute_ns", "int64", "ns", "perf_counter_ns around the enforcer call only", "compute_ns"),
+        Column("solver_status", "string", "-", "enforcer/solver status ('ok' when nothing to report)", "solver_status"),
+        Column("solver_iterations", "int32", "-", "solver iterations (0 where not applicable)", "solver_iterations"),
+        Column("solver_time_us", "float64", "us", "time inside the solver as the solver reports it (NaN if not reported)", "solver_time_us"),
+        Column("fallback", "bool", "-", "the command is a fallback after a solver failure", "fallback"),
     ]
 )
 
 COLUMN_NAMES: tuple[str, ...] = tuple(c.name for c in LOG_COLUMNS)
 DTYPES: dict[str, str] = {c.name: c.dtype for c in LOG_COLUMNS}
+GROUPS: dict[str, tuple[str, ...]] = {}
+"""group -> its column names, in schema order."""
+for _column in LOG_COLUMNS:
+    GROUPS.setdefault(_column.group, ())
+    GROUPS[_column.group] += (_column.name,)
+del _column
+
+
+def group_columns(group: str) -> tuple[str, ...]:
+    """The column names of ``group`` (e.g. ``"p"`` -> ``("p_x", "p_y", "p_z")``), in schema order."""
+    if group not in GROUPS:
+        raise InputError("log column group", group, f"one of: {', '.join(GROUPS)}")
+    return GROUPS[group]
+
+
+def group_size(group: str) -> int:
+    """Number of columns of ``group``."""
+    return len(group_columns(group))
 
 
 def check_log(df) -> None:
