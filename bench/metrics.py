@@ -8,6 +8,7 @@ called there).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -21,14 +22,50 @@ MODEL_VIOLATION_TOL_N = 1e-4
 ACTUAL_VIOLATION_TOL_N = 1e-4
 """An actual stance GRF counts as violating when ``violation_i_N > ACTUAL_VIOLATION_TOL_N`` [N]."""
 
-SUMMARY_KEYS = (
-    "fell", "fell_time_s", "fell_reason", "distance_m", "mean_speed_mps", "speed_rmse_mps",
-    "model_violation_steps", "model_violation_max_N", "model_unknown_steps",
-    "actual_violation_steps", "actual_violation_max_N",
-    "slip_distance_m", "sliding_distance_m", "scuff_distance_m", "friction_limit_steps", "friction_ratio_max",
-    "compute_median_us", "compute_p95_us", "compute_p99_us", "compute_max_us",
-    "solver_internal_median_us", "fallbacks", "loop_steps_per_s", "realtime_factor",
+@dataclass(frozen=True)
+class Metric:
+    """One per-run summary metric: name, pandas dtype, unit and meaning.
+
+    ``tabulated``: a column of the results table (``summary.csv``, :data:`bench.results.METRIC_COLUMNS`
+    is built from these); the others are in :attr:`bench.harness.Result.summary` only.
+    """
+
+    name: str
+    dtype: str
+    unit: str
+    description: str
+    tabulated: bool = True
+
+
+METRICS: tuple[Metric, ...] = (
+    Metric("fell", "boolean", "-", "body height or tilt left its bounds"),
+    Metric("fell_time_s", "float64", "s", "time the body left its bounds (NaN if it did not)", tabulated=False),
+    Metric("fell_reason", "string", "-", "which bound it left ('' if it did not)", tabulated=False),
+    Metric("distance_m", "float64", "m", "forward distance travelled"),
+    Metric("mean_speed_mps", "float64", "m/s", "mean forward speed"),
+    Metric("speed_rmse_mps", "float64", "m/s", "RMS forward speed error vs the target"),
+    Metric("model_violation_steps", "Int64", "-", "control steps with h_w < 0 (TIP model constraint at the command)"),
+    Metric("model_violation_max_N", "float64", "N", "largest model constraint violation, max(0, -h_w)"),
+    Metric("model_unknown_steps", "Int64", "-", "control steps whose h_w is NaN (unknown: neither satisfied nor violated)"),
+    Metric("actual_violation_steps", "Int64", "-", "control steps where an actual stance GRF leaves the friction pyramid"),
+    Metric("actual_violation_max_N", "float64", "N", "largest actual violation"),
+    Metric("slip_distance_m", "float64", "m", "stance-foot motion: horizontal speed integrated (pads' elastic motion and scuffs included)"),
+    Metric("sliding_distance_m", "float64", "m", "distance the anchors of loaded stance feet (u_z >= u_min) were dragged: real sliding"),
+    Metric("scuff_distance_m", "float64", "m", "anchor drag of every other foot on the ground (touchdown below u_min, lift-off)"),
+    Metric("friction_limit_steps", "Int64", "-", "control steps with a loaded stance foot at its friction limit (sliding)"),
+    Metric("friction_ratio_max", "float64", "-", "largest actual max(|u_x|, |u_y|)/u_z of a loaded stance foot"),
+    Metric("compute_median_us", "float64", "us", "in-loop enforcer call time, median"),
+    Metric("compute_p95_us", "float64", "us", "in-loop enforcer call time, 95th percentile"),
+    Metric("compute_p99_us", "float64", "us", "in-loop enforcer call time, 99th percentile"),
+    Metric("compute_max_us", "float64", "us", "in-loop enforcer call time, maximum"),
+    Metric("solver_internal_median_us", "float64", "us", "solver-reported time, median (NaN where not reported)"),
+    Metric("fallbacks", "Int64", "-", "control steps that used a fallback command"),
+    Metric("loop_steps_per_s", "float64", "1/s", "whole closed-loop steps per wall-clock second"),
+    Metric("realtime_factor", "float64", "-", "simulated time / wall-clock time"),
 )
+"""Every key of :func:`summarize`'s result, in order: the one declaration of the summary metrics."""
+
+SUMMARY_KEYS: tuple[str, ...] = tuple(m.name for m in METRICS)
 
 
 def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: float = float("nan"),

@@ -35,10 +35,17 @@ import pandas as pd
 from plant.exceptions import GrfbenchError, InputError
 
 from . import fingerprint as _fingerprint
+from .metrics import METRICS
 from .schema import check_log
 
 #: Marker file that identifies a directory written by grfbench (safe to replace wholesale).
 METADATA_FILE = "metadata.json"
+
+#: The other files of a result directory: the summary table, the replay table and its samples, a sweep's table.
+SUMMARY_CSV = "summary.csv"
+TIMING_CSV = "timing.csv"
+TIMING_SAMPLES = "timing_samples.parquet"
+SWEEP_CSV = "sweep.csv"
 
 
 @dataclass(frozen=True)
@@ -51,30 +58,9 @@ class SummaryColumn:
     description: str
 
 
-#: The per-run metrics, in the order of the issue text (the harness's ``Result.summary`` keys).
-METRIC_COLUMNS: tuple[SummaryColumn, ...] = (
-    SummaryColumn("fell", "boolean", "-", "body height or tilt left its bounds"),
-    SummaryColumn("distance_m", "float64", "m", "forward distance travelled"),
-    SummaryColumn("mean_speed_mps", "float64", "m/s", "mean forward speed"),
-    SummaryColumn("speed_rmse_mps", "float64", "m/s", "RMS forward speed error vs the target"),
-    SummaryColumn("model_violation_steps", "Int64", "-", "control steps with h_w < 0 (TIP model constraint at the command)"),
-    SummaryColumn("model_violation_max_N", "float64", "N", "largest model constraint violation, max(0, -h_w)"),
-    SummaryColumn("model_unknown_steps", "Int64", "-", "control steps whose h_w is NaN (unknown: neither satisfied nor violated)"),
-    SummaryColumn("actual_violation_steps", "Int64", "-", "control steps where an actual stance GRF leaves the friction pyramid"),
-    SummaryColumn("actual_violation_max_N", "float64", "N", "largest actual violation"),
-    SummaryColumn("slip_distance_m", "float64", "m", "stance-foot motion: horizontal speed integrated (pads' elastic motion and scuffs included)"),
-    SummaryColumn("sliding_distance_m", "float64", "m", "distance the anchors of loaded stance feet (u_z >= u_min) were dragged: real sliding"),
-    SummaryColumn("scuff_distance_m", "float64", "m", "anchor drag of every other foot on the ground (touchdown below u_min, lift-off)"),
-    SummaryColumn("friction_limit_steps", "Int64", "-", "control steps with a loaded stance foot at its friction limit (sliding)"),
-    SummaryColumn("friction_ratio_max", "float64", "-", "largest actual max(|u_x|, |u_y|)/u_z of a loaded stance foot"),
-    SummaryColumn("compute_median_us", "float64", "us", "in-loop enforcer call time, median"),
-    SummaryColumn("compute_p95_us", "float64", "us", "in-loop enforcer call time, 95th percentile"),
-    SummaryColumn("compute_p99_us", "float64", "us", "in-loop enforcer call time, 99th percentile"),
-    SummaryColumn("compute_max_us", "float64", "us", "in-loop enforcer call time, maximum"),
-    SummaryColumn("solver_internal_median_us", "float64", "us", "solver-reported time, median (NaN where not reported)"),
-    SummaryColumn("fallbacks", "Int64", "-", "control steps that used a fallback command"),
-    SummaryColumn("loop_steps_per_s", "float64", "1/s", "whole closed-loop steps per wall-clock second"),
-    SummaryColumn("realtime_factor", "float64", "-", "simulated time / wall-clock time"),
+#: The per-run metrics stored in the table, in the order of :data:`bench.metrics.METRICS` (where they are declared).
+METRIC_COLUMNS: tuple[SummaryColumn, ...] = tuple(
+    SummaryColumn(m.name, m.dtype, m.unit, m.description) for m in METRICS if m.tabulated
 )
 
 #: Columns every row has before the metrics.

@@ -1,12 +1,13 @@
-"""Scenarios: every parameter of a run in one TOML file (``bench/scenarios/*.toml``).
+"""Scenarios: every parameter of a run in one TOML file (``bench/scenarios/*.toml``), or a base and what differs.
 
 :func:`load_scenario` reads a named scenario (``"paper"``) or a path, validates every key and value
 and returns a frozen :class:`Scenario`. An unknown section or key, or a bad value, raises
 :class:`~plant.exceptions.ScenarioError` naming the file and the key.
 
-File layout (every key optional; a missing key takes the default of the dataclass it feeds):
+File layout (every key optional; a missing key takes its default: the default of the plant dataclass it
+feeds, or :data:`DEFAULTS` for the keys the scenario reads itself):
 
-``[scenario]``   ``name``, ``description``
+``[scenario]``   ``name`` (default: the file name), ``description``, ``base`` (inherit, below)
 ``[robot]``      :class:`plant.params.HuskyParams` fields (``mass``, ``inertia``, ``hip_offsets``, ``leg_length``)
 ``[ground]``     :class:`plant.params.GroundParams` fields (``model`` = ``"stick_slip"`` or ``"regularised"``,
                  ``k_gz``, ``k_dz``, ``mu_s``, ``mu_c``, ``mu_v``, ``v_s``, ``v_eps`` (regularised only),
@@ -16,6 +17,16 @@ File layout (every key optional; a missing key takes the default of the dataclas
 ``[target]``     ``speed_mps`` (forward), ``height_m`` (default: the initial height)
 ``[run]``        ``n_steps``, ``physics_dt_s``, ``control_period_steps``, ``min_height_m``, ``max_height_m``, ``max_tilt_deg``
 ``[initial]``    ``height_m`` (default: ``robot.leg_length``), ``preload`` (feet already carry the weight)
+``[report]``     ``notes`` (paragraphs the report adds under its summary table), ``unbound_note`` (added to the
+                 report's "the constraint never binds here" paragraph, when it applies: how to make it bind)
+
+Inheritance: ``[scenario] base = "paper"`` (a shipped scenario's name, or a path ending in ``.toml``,
+relative to the file's directory) loads the base first (itself possibly inheriting), then merges this
+file's tables into it key by key; the ``[scenario]`` table (name, description, base) is the file's own and
+is not inherited. The result is the fully resolved scenario: :attr:`Scenario.data` and
+:meth:`Scenario.to_toml_text` hold every key of the chain, without ``base`` (what the result metadata
+stores and the fingerprint hashes), :attr:`Scenario.bases` the files it came from. A missing base or a
+chain that leads back to a file already in it raises :class:`~plant.exceptions.ScenarioError` naming it.
 
 Overrides use dotted keys: ``scenario.with_overrides({"ground.mu_s": 0.3, "run.n_steps": 4})``.
 """
@@ -25,7 +36,7 @@ from __future__ import annotations
 import copy
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -37,22 +48,30 @@ from plant.params import GroundParams, HuskyParams
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
-_CONTROLLER_DEFAULTS = {"kp": [0.0, 15.0, 20.0], "kd": [5.0, 5.0, 0.0], "u_min_N": 1.0}
-_TARGET_DEFAULTS: dict[str, Any] = {"speed_mps": 0.2}
-_RUN_DEFAULTS = {"n_steps": 20, "physics_dt_s": 1e-4, "control_period_steps": 1, "min_height_m": 0.3,
-                 "max_height_m": 0.8, "max_tilt_deg": 30.0}
-_INITIAL_DEFAULTS: dict[str, Any] = {"preload": True}
+DEFAULTS: dict[str, dict[str, Any]] = {
+    "controller": {"kp": [0.0, 15.0, 20.0], "kd": [5.0, 5.0, 0.0], "u_min_N": 1.0},
+    "target": {"speed_mps": 0.2, "height_m": None},
+    "run": {"n_steps": 20, "physics_dt_s": 1e-4, "control_period_steps": 1, "min_height_m": 0.3,
+            "max_height_m": 0.8, "max_tilt_deg": 30.0},
+    "initial": {"height_m": None, "preload": True},
+    "report": {"notes": [], "unbound_note": ""},
+}
+"""Defaults of the keys the scenario reads itself (the only place they are declared); ``None``: derived
+(``initial.height_m`` = ``robot.leg_length``, ``target.height_m`` = the initial height). The other sections'
+defaults are those of the plant dataclasses they feed (:class:`~plant.params.HuskyParams`,
+:class:`~plant.params.GroundParams`, :class:`~plant.gait.GaitParams`). Sources: docs/harness.md."""
 
 _SECTIONS: dict[str, tuple[str, ...]] = {
-    "scenario": ("name", "description"),
-    "robot": ("mass", "inertia", "hip_offsets", "leg_length"),
-    "ground": ("model", "k_gz", "k_dz", "mu_s", "mu_c", "mu_v", "v_s", "v_eps", "k_t", "d_t"),
+    "scenario": ("name", "description", "base"),
+    "robot": tuple(f.name for f in fields(HuskyParams)),
+    "ground": tuple(f.name for f in fields(GroundParams)),
     "gait": GaitParams.field_names(),
-    "controller": ("kp", "kd", "u_min_N"),
-    "target": ("speed_mps", "height_m"),
-    "run": tuple(_RUN_DEFAULTS),
-    "initial": ("height_m", "preload"),
+    **{section: tuple(keys) for section, keys in DEFAULTS.items()},
 }
+"""Every section and its keys: what a scenario file may hold."""
+
+_OWN_TABLE = "scenario"
+"""The section a file does not inherit from its base: its name, description and base."""
 
 
 @dataclass(frozen=True)
@@ -66,7 +85,8 @@ class Scenario:
     source : str
         File path it was read from, or ``"<dict>"``.
     data : dict
-        The (nested) table as read, after overrides; :meth:`to_toml_text` writes it back.
+        The (nested) table, resolved (every key of the base chain merged in, no ``base``) and after
+        overrides; :meth:`to_toml_text` writes it back.
     husky : HuskyParams
     ground : GroundParams
     gait : GaitParams
@@ -90,6 +110,15 @@ class Scenario:
         Physics steps per control step (enforcer call).
     min_height_m, max_height_m, max_tilt_deg : float
         Fall bounds: the run stops and is marked fell outside them.
+    report_notes : tuple of str
+        ``[report] notes``: paragraphs the report adds under its summary table.
+    unbound_note : str
+        ``[report] unbound_note``: added to the report's "the constraint never binds here" paragraph.
+    bases : tuple of str
+        The files this scenario inherits from, nearest first (empty: a scenario of its own).
+
+    Every attribute is read from the table (:meth:`from_dict`); the defaults are :data:`DEFAULTS` and
+    those of the plant dataclasses, declared there only.
     """
 
     name: str
@@ -100,17 +129,20 @@ class Scenario:
     ground: GroundParams = field(repr=False)
     gait: GaitParams = field(repr=False)
     K: np.ndarray = field(repr=False)
-    u_min_N: float = 1.0
-    speed_mps: float = 0.2
-    target_height_m: float = 0.5
-    initial_height_m: float = 0.5
-    preload: bool = True
-    n_steps: int = 20
-    physics_dt_s: float = 1e-4
-    control_period_steps: int = 1
-    min_height_m: float = 0.3
-    max_height_m: float = 0.8
-    max_tilt_deg: float = 30.0
+    u_min_N: float
+    speed_mps: float
+    target_height_m: float
+    initial_height_m: float
+    preload: bool
+    n_steps: int
+    physics_dt_s: float
+    control_period_steps: int
+    min_height_m: float
+    max_height_m: float
+    max_tilt_deg: float
+    report_notes: tuple[str, ...] = field(repr=False)
+    unbound_note: str = field(repr=False)
+    bases: tuple[str, ...] = ()
 
     # ------------------------------------------------------------------ derived
     @property
@@ -125,25 +157,24 @@ class Scenario:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], source: str = "<dict>") -> "Scenario":
-        """Validate a nested table and build the scenario (raises :class:`ScenarioError`)."""
-        if not isinstance(data, Mapping):
-            raise ScenarioError(source, "<top level>", data, "a table of sections")
-        data = copy.deepcopy(dict(data))
-        for section, table in data.items():
-            if section not in _SECTIONS:
-                raise ScenarioError(source, section, table, f"a section, one of: {', '.join(_SECTIONS)}")
-            if not isinstance(table, Mapping):
-                raise ScenarioError(source, section, table, "a table")
-            for key in table:
-                if key not in _SECTIONS[section]:
-                    raise ScenarioError(source, f"{section}.{key}", table[key],
-                                        f"a key of [{section}], one of: {', '.join(_SECTIONS[section])}")
+    def from_dict(cls, data: Mapping[str, Any], source: str = "<dict>", *, _chain: tuple[str, ...] = ()) -> "Scenario":
+        """Validate a nested table (resolving ``[scenario] base``) and build the scenario (raises :class:`ScenarioError`).
+
+        ``source`` is the file the table was read from (a relative base path is taken from its directory);
+        ``_chain`` the files already being loaded below this one (to refuse a cyclic base).
+        """
+        data = _checked_tables(data, source)
+        meta = dict(data.get(_OWN_TABLE, {}))
+        bases: tuple[str, ...] = ()
+        if "base" in meta:
+            base = _load_base(meta.pop("base"), source, _chain)
+            bases = (base.source, *base.bases)
+            data = _merged(base.data, data)
+            data[_OWN_TABLE] = meta
 
         def sec(name: str) -> dict:
-            return dict(data.get(name, {}))
+            return {**DEFAULTS.get(name, {}), **data.get(name, {})}
 
-        meta = sec("scenario")
         name = meta.get("name", Path(source).stem if source != "<dict>" else "unnamed")
         if not isinstance(name, str) or not name:
             raise ScenarioError(source, "scenario.name", name, "a non-empty string")
@@ -155,26 +186,26 @@ class Scenario:
         ground = _build(source, "ground", GroundParams, sec("ground"))
         gait = _build(source, "gait", GaitParams, sec("gait"))
 
-        ctrl = {**_CONTROLLER_DEFAULTS, **sec("controller")}
+        ctrl = sec("controller")
         kp = _vector(source, "controller.kp", ctrl["kp"], 3, non_negative=True)
         kd = _vector(source, "controller.kd", ctrl["kd"], 3, non_negative=True)
         K = np.hstack([np.diag(kp), np.diag(kd)])
         K.setflags(write=False)
         u_min = _number(source, "controller.u_min_N", ctrl["u_min_N"], minimum=0.0)
 
-        init = {**_INITIAL_DEFAULTS, **sec("initial")}
-        initial_height = _number(source, "initial.height_m", init.get("height_m", husky.leg_length), minimum=0.0,
+        init = sec("initial")
+        initial_height = _number(source, "initial.height_m", _or(init["height_m"], husky.leg_length), minimum=0.0,
                                  strict=True)
         preload = init["preload"]
         if not isinstance(preload, bool):
             raise ScenarioError(source, "initial.preload", preload, "true or false")
 
-        tgt = {**_TARGET_DEFAULTS, **sec("target")}
+        tgt = sec("target")
         speed = _number(source, "target.speed_mps", tgt["speed_mps"])
-        target_height = _number(source, "target.height_m", tgt.get("height_m", initial_height), minimum=0.0,
+        target_height = _number(source, "target.height_m", _or(tgt["height_m"], initial_height), minimum=0.0,
                                 strict=True)
 
-        run = {**_RUN_DEFAULTS, **sec("run")}
+        run = sec("run")
         n_steps = _integer(source, "run.n_steps", run["n_steps"], 1)
         dt = _number(source, "run.physics_dt_s", run["physics_dt_s"], minimum=0.0, strict=True)
         if dt > 1e-2:
@@ -196,6 +227,14 @@ class Scenario:
         if gait.stand_time_s <= 0.0:
             raise ScenarioError(source, "gait.stand_time_s", gait.stand_time_s,
                                 "a standing phase > 0 s (the run starts on four feet)")
+        rep = sec("report")
+        notes = rep["notes"]
+        if not isinstance(notes, list) or not all(isinstance(n, str) for n in notes):
+            raise ScenarioError(source, "report.notes", notes, "a list of strings (paragraphs)")
+        notes = tuple(notes)
+        unbound = rep["unbound_note"]
+        if not isinstance(unbound, str):
+            raise ScenarioError(source, "report.unbound_note", unbound, "a string")
         rows_per_step = gait.step_time_s / control_dt
         n_rows = (gait.stand_time_s + n_steps * gait.step_time_s) / control_dt
         memory = available_memory_bytes()
@@ -209,7 +248,8 @@ class Scenario:
         return cls(name=name, description=description, source=source, data=data, husky=husky, ground=ground,
                    gait=gait, K=K, u_min_N=u_min, speed_mps=speed, target_height_m=target_height,
                    initial_height_m=initial_height, preload=preload, n_steps=n_steps, physics_dt_s=dt,
-                   control_period_steps=every, min_height_m=min_h, max_height_m=max_h, max_tilt_deg=tilt)
+                   control_period_steps=every, min_height_m=min_h, max_height_m=max_h, max_tilt_deg=tilt,
+                   report_notes=notes, unbound_note=unbound, bases=bases)
 
     def with_overrides(self, overrides: Mapping[str, Any] | None) -> "Scenario":
         """A copy with dotted keys replaced (``{"ground.mu_s": 0.3}``); unknown keys raise ScenarioError."""
@@ -218,13 +258,13 @@ class Scenario:
         data = copy.deepcopy(self.data)
         for dotted, value in overrides.items():
             parts = str(dotted).split(".")
-            if len(parts) != 2 or parts[0] not in _SECTIONS or parts[1] not in _SECTIONS[parts[0]]:
-                allowed = ", ".join(f"{s}.{k}" for s, keys in _SECTIONS.items() for k in keys)
+            if len(parts) != 2 or parts[0] not in _SECTIONS or parts[1] not in _SECTIONS[parts[0]] or dotted == "scenario.base":
+                allowed = ", ".join(f"{s}.{k}" for s, keys in _SECTIONS.items() for k in keys if f"{s}.{k}" != "scenario.base")
                 raise ScenarioError(f"{self.source} (override)", str(dotted), value, f"a dotted key, one of: {allowed}")
             if isinstance(value, np.ndarray):
                 value = value.tolist()
             data.setdefault(parts[0], {})[parts[1]] = value
-        return Scenario.from_dict(data, source=f"{self.source} (overridden)")
+        return replace(Scenario.from_dict(data, source=f"{self.source} (overridden)"), bases=self.bases)
 
     def to_toml_text(self) -> str:
         """The scenario's table as TOML text (after overrides), for run metadata."""
@@ -288,6 +328,11 @@ def load_scenario(name_or_path: "str | Path | Scenario") -> Scenario:
         path = SCENARIO_DIR / f"{text}.toml"
     if not path.is_file():
         raise ScenarioError(str(path), "<file>", text, "an existing TOML file")
+    return _load_file(path, text)
+
+
+def _load_file(path: Path, given: str, chain: tuple[str, ...] = ()) -> Scenario:
+    """Read and build the scenario file ``path`` (``given``: how it was named, for the messages)."""
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
@@ -296,8 +341,69 @@ def load_scenario(name_or_path: "str | Path | Scenario") -> Scenario:
         raise ScenarioError(str(path), "<encoding>", f"byte {exc.object[exc.start:exc.start + 1]!r} at offset {exc.start}",
                             "a UTF-8 text file (TOML)") from None
     except OSError as exc:
-        raise ScenarioError(str(path), "<file>", text, f"a readable TOML file ({exc.strerror or exc})") from None
-    return Scenario.from_dict(data, source=str(path))
+        raise ScenarioError(str(path), "<file>", given, f"a readable TOML file ({exc.strerror or exc})") from None
+    return Scenario.from_dict(data, source=str(path), _chain=chain)
+
+
+# ---------------------------------------------------------------- inheritance
+def _checked_tables(data: Any, source: str) -> dict:
+    """A deep copy of ``data`` after checking it is a table of known sections of known keys."""
+    if not isinstance(data, Mapping):
+        raise ScenarioError(source, "<top level>", data, "a table of sections")
+    data = copy.deepcopy(dict(data))
+    for section, table in data.items():
+        if section not in _SECTIONS:
+            raise ScenarioError(source, section, table, f"a section, one of: {', '.join(_SECTIONS)}")
+        if not isinstance(table, Mapping):
+            raise ScenarioError(source, section, table, "a table")
+        for key in table:
+            if key not in _SECTIONS[section]:
+                raise ScenarioError(source, f"{section}.{key}", table[key],
+                                    f"a key of [{section}], one of: {', '.join(_SECTIONS[section])}")
+    return data
+
+
+def _base_path(base: Any, source: str) -> Path:
+    """The file ``[scenario] base`` names: a path ending in ``.toml`` (relative to ``source``'s directory), or a
+    shipped scenario's name."""
+    if not isinstance(base, str) or not base:
+        raise ScenarioError(source, "scenario.base", base, "a shipped scenario's name or a path to a .toml file")
+    if base.endswith(".toml"):
+        path = Path(base)
+        if not path.is_absolute() and source != "<dict>":
+            path = Path(source).parent / path
+    else:
+        if base not in list_scenarios():
+            raise ScenarioError(source, "scenario.base", base,
+                                f"a shipped scenario (one of: {', '.join(list_scenarios())}) or a path to a .toml file")
+        path = SCENARIO_DIR / f"{base}.toml"
+    if not path.is_file():
+        raise ScenarioError(source, "scenario.base", base, f"an existing scenario file ({path} is not one)")
+    return path
+
+
+def _load_base(base: Any, source: str, chain: tuple[str, ...]) -> Scenario:
+    """The resolved base scenario of the file ``source``, refusing a base chain that comes back to a file in it."""
+    path = _base_path(base, source)
+    below = (*chain, source)
+    seen = [Path(p).resolve() for p in below if p != "<dict>"]
+    if path.resolve() in seen:
+        loop = " -> ".join([*(str(p) for p in below), str(path)])
+        raise ScenarioError(source, "scenario.base", base, f"a base that does not lead back to a file of the chain ({loop})")
+    return _load_file(path, base, below)
+
+
+def _merged(base: Mapping[str, Mapping[str, Any]], child: Mapping[str, Mapping[str, Any]]) -> dict:
+    """``base`` with ``child``'s tables merged in key by key (a new dict; base order, new keys after)."""
+    out = {section: dict(table) for section, table in copy.deepcopy(dict(base)).items()}
+    for section, table in child.items():
+        out.setdefault(section, {}).update(copy.deepcopy(dict(table)))
+    return out
+
+
+def _or(value: Any, default: Any) -> Any:
+    """``value``, or ``default`` where :data:`DEFAULTS` says ``None`` (derived)."""
+    return default if value is None else value
 
 
 # ---------------------------------------------------------------- helpers

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import bench
-from bench.report import _binding_note
+from bench.report import binding_note
 
 SOLVER_TOLERANCE_N = 1e-4
 SHORT = {"run.n_steps": 8}
@@ -65,10 +65,10 @@ def test_report_states_whether_the_constraint_binds(baseline):
     import pandas as pd
 
     row = {"enforcer": "none", "status": "ok", "model_violation_steps": 0, "model_violation_max_N": 0.0}
-    assert "never binds" in "".join(_binding_note(pd.DataFrame([row])))
+    assert "never binds" in "".join(binding_note(pd.DataFrame([row])))
     row.update(model_violation_steps=12, model_violation_max_N=0.5)
-    assert "12 control steps" in "".join(_binding_note(pd.DataFrame([row])))
-    assert _binding_note(pd.DataFrame([{**row, "enforcer": "erg"}])) == []
+    assert "12 control steps" in "".join(binding_note(pd.DataFrame([row])))
+    assert binding_note(pd.DataFrame([{**row, "enforcer": "erg"}])) == []
 
 
 @pytest.fixture(scope="module")

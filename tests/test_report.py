@@ -1,4 +1,4 @@
-"""bench/report.py: Markdown structure, tables, LaTeX, figures; report generation on the short scenario."""
+"""bench/report/ (tables, figures, text, writer): Markdown structure, tables, LaTeX, figures, scenario notes; report generation on the short scenario."""
 
 from __future__ import annotations
 
@@ -81,7 +81,7 @@ def test_figure_grf_draws_the_friction_bounds_at_mu_times_normal_force():
     assert np.all(np.isnan(bound[~contact]))
     assert np.allclose(lines[2].get_ydata()[contact], -0.3 * uz[contact])
     assert lines[1].get_linestyle() == "--"
-    report._pyplot().close(fig)
+    report.figures._pyplot().close(fig)
 
 
 def test_figure_compare_has_one_column_per_enforcer():
@@ -89,13 +89,13 @@ def test_figure_compare_has_one_column_per_enforcer():
     fig = report.figure_compare(logs, 0.2, "t")
     titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
     assert titles == ["none", "erg", "qp", "mpc"] and len(fig.axes) == 12
-    report._pyplot().close(fig)
+    report.figures._pyplot().close(fig)
 
 
 def test_compute_time_axis_is_logarithmic():
     fig = report.figure_compute_times(None, {"erg": synthetic_log(100)}, "t")
     assert fig.axes[0].get_xscale() == "log"
-    report._pyplot().close(fig)
+    report.figures._pyplot().close(fig)
 
 
 def test_write_report_needs_an_existing_directory(tmp_path):
@@ -114,7 +114,7 @@ def test_a_failure_while_drawing_keeps_the_previous_figures(tmp_path, monkeypatc
     def broken(*args, **kwargs):
         raise RuntimeError("matplotlib fell over (injected)")
 
-    monkeypatch.setattr(report, "figure_compute_times", broken)
+    monkeypatch.setattr(report.figures, "figure_compute_times", broken)
     with pytest.raises(RuntimeError, match="injected"):
         report.write_report(tmp_path, summary=summary, logs={}, metadata=meta, timing_samples=samples)
     assert {p.name: p.read_bytes() for p in (tmp_path / "figures").iterdir()} == before
@@ -148,3 +148,56 @@ def test_report_on_the_short_scenario(tmp_path):
     assert "| none | ok |" in text and "| erg | ok |" in text
     assert "mu_s = 0.6" in text
     assert len(list((tmp_path / "figures").glob("*.png"))) == 6
+
+
+# ------------------------------------------------------------- what the report says about its scenario
+def _meta_with(scenario_toml: str):
+    return collect_metadata(scenario_name="mine", scenario_text=scenario_toml, extra={"mu_s": 0.2})
+
+
+def test_scenario_notes_come_from_the_scenario_and_the_results():
+    logs, summary, timing, _ = _inputs()
+    toml = '[report]\nnotes = ["First note.", "Second note."]\nunbound_note = "Try the icy one."\n'
+    binding = summary.copy()
+    binding.loc[binding["enforcer"] == "none", "model_violation_steps"] = 7
+    unbound = summary.copy()
+    unbound.loc[unbound["enforcer"] == "none", "model_violation_steps"] = 0
+    text = report.build_markdown(metadata=_meta_with(toml), summary=unbound, timing=None, figures=None, mu_s=0.2)
+    assert "never binds here" in text and "only their cost differs. Try the icy one." in text
+    assert text.index("Try the icy one.") < text.index("First note.") < text.index("Second note.") < text.index("## Figures")
+    text = report.build_markdown(metadata=_meta_with(toml), summary=binding, timing=None, figures=None, mu_s=0.2)
+    summary_part = text[:text.index("## Figures")]
+    assert "on 7 control steps" in summary_part and "Try the icy one." not in summary_part and "Second note." in summary_part
+    plain = report.build_markdown(metadata=_meta_with(""), summary=unbound, timing=None, figures=None, mu_s=0.2)
+    assert "only their cost differs.\n" in plain and "Try" not in plain
+
+
+def test_the_contact_note_states_the_scenarios_own_values():
+    stick = report.build_markdown(metadata=_meta_with("[ground]\nk_t = 40000.0\n"), summary=_inputs()[1], timing=None,
+                                  figures=None, mu_s=0.2)
+    assert "`k_t` = 40000 N/m, `d_t` = 126.5 N s/m" in stick  # d_t = 2 sqrt(k_t 0.1 kg)
+    reg = report.build_markdown(metadata=_meta_with('[ground]\nmodel = "regularised"\nv_eps = 0.02\nmu_s = 0.5\nmu_c = 0.4\n'),
+                                summary=_inputs()[1], timing=None, figures=None, mu_s=0.5)
+    assert "`v_eps` = 0.02 m/s" in reg and "(20 % below `mu_s u_z`)" in reg and "stick-slip" not in reg
+
+
+def test_the_report_code_names_no_scenario_and_no_parameter_value():
+    from pathlib import Path
+
+    from bench.scenario import list_scenarios
+
+    source = "\n".join(p.read_text() for p in sorted(Path(report.__file__).parent.glob("*.py")))
+    for name in list_scenarios():
+        assert f"`{name}`" not in source and f'"{name}"' not in source and f"'{name}'" not in source, name
+    assert "0.012" not in source and "slippery" not in source
+
+
+def test_the_report_tables_show_declared_columns():
+    from bench import changes, metrics, results
+
+    declared = set(results.SUMMARY_NAMES)
+    for headers in (report.SUMMARY_HEADERS, report.LATEX_SUMMARY_HEADERS, report.SWEEP_METRICS):
+        assert set(headers) <= declared
+    assert results.METRIC_NAMES == tuple(m.name for m in metrics.METRICS if m.tabulated)
+    assert set(metrics.SUMMARY_KEYS) - set(results.METRIC_NAMES) == {"fell_time_s", "fell_reason"}
+    assert set(changes.TIMING_COLUMNS) <= declared

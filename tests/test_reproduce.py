@@ -72,7 +72,7 @@ def test_fingerprint_covers_every_module_of_plant_and_governors_and_not_the_cli(
         assert on_disk and set(on_disk) <= set(files)
     for name in ("bench/harness.py", "bench/layout.py", "bench/metrics.py", "bench/scenario.py", "bench/schema.py"):
         assert name in files
-    for name in ("bench/cli.py", "bench/report.py", "bench/results.py", "bench/reproduce.py", "bench/fingerprint.py"):
+    for name in ("bench/cli.py", "bench/compare.py", "bench/report/writer.py", "bench/results.py", "bench/reproduce.py", "bench/fingerprint.py"):
         assert name not in files
 
 

@@ -5,8 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench.scenario import Scenario, dumps_toml, list_scenarios, load_scenario
+import dataclasses
+import json
+from pathlib import Path
+
+from bench import fingerprint
+from bench.scenario import DEFAULTS, Scenario, dumps_toml, list_scenarios, load_scenario
 from plant.exceptions import InputError, ScenarioError, UnknownNameError
+from plant.gait import GaitParams
+from plant.params import GroundParams, HuskyParams, as_dict
 
 
 def test_shipped_scenarios_load():
@@ -79,6 +86,13 @@ def _write(tmp_path, text):
         ("[run]\nmax_tilt_deg = 95.0\n", "run.max_tilt_deg"),
         ("[initial]\npreload = \"yes\"\n", "initial.preload"),
         ("[scenario]\nname = \"\"\n", "scenario.name"),
+        ("[report]\nnotes = \"one\"\n", "report.notes"),
+        ("[report]\nnotes = [1]\n", "report.notes"),
+        ("[report]\nunbound_note = 3\n", "report.unbound_note"),
+        ("[scenario]\nbase = \"nosuch\"\n", "scenario.base"),
+        ("[scenario]\nbase = \"missing.toml\"\n", "scenario.base"),
+        ("[scenario]\nbase = \"bad.toml\"\n", "scenario.base"),
+        ("[scenario]\nbase = 3\n", "scenario.base"),
         ("[ground\nmu_s = 0.2\n", "<syntax>"),
     ],
 )
@@ -137,3 +151,104 @@ def test_toml_text_round_trip():
 def test_dumps_toml_rejects_unsupported_values():
     with pytest.raises(InputError):
         dumps_toml({"a": {"b": {1, 2}}})
+
+
+# ------------------------------------------------------------------ inheritance
+BEFORE = Path(__file__).resolve().parent / "data" / "scenarios_before_inheritance.json"
+"""Every shipped scenario as the full files loaded before they inherited (values and table, saved as JSON)."""
+
+
+def _resolved_values(sc: Scenario) -> dict:
+    def plain(value):
+        if dataclasses.is_dataclass(value):
+            return as_dict(value)
+        return value.tolist() if isinstance(value, np.ndarray) else value
+
+    skip = {"data", "source", "bases", "report_notes", "unbound_note"}
+    return {f.name: plain(getattr(sc, f.name)) for f in dataclasses.fields(sc) if f.name not in skip}
+
+
+@pytest.mark.parametrize("name", ["paper", "slippery", "grippy", "short", "paper_placement"])
+def test_the_shipped_scenarios_resolve_to_the_full_files_they_replaced(name):
+    before = json.loads(BEFORE.read_text())[name]
+    sc = load_scenario(name)
+    assert _resolved_values(sc) == before["resolved"]
+    table = {section: keys for section, keys in sc.data.items() if section != "report"}
+    if name == "short":  # it listed only what differed from the defaults; the defaults are the paper's values
+        assert all(before["table"][section].items() <= table[section].items() for section in before["table"])
+    else:  # the resolved table is the old file's, to the key order: the metadata's scenario text is unchanged
+        assert table == before["table"] and list(table) == list(before["table"])
+        assert all(list(table[s]) == list(before["table"][s]) for s in table)
+    assert ("base" not in sc.data["scenario"]) and (sc.bases == ()) == (name == "paper")
+
+
+def test_a_child_takes_its_base_and_overrides_key_by_key(tmp_path):
+    (tmp_path / "parent.toml").write_text('[scenario]\nname = "parent"\ndescription = "the parent"\nbase = "paper"\n'
+                                          '[ground]\nmu_s = 0.3\nk_gz = 9000.0\n[report]\nnotes = ["from the parent"]\n')
+    (tmp_path / "child.toml").write_text('[scenario]\nbase = "parent.toml"\n[ground]\nmu_s = 0.4\n[run]\nn_steps = 3\n')
+    sc = load_scenario(tmp_path / "child.toml")
+    paper = load_scenario("paper")
+    assert sc.name == "child" and sc.description == ""  # the [scenario] table is not inherited
+    assert sc.ground.mu_s == 0.4 and sc.ground.k_gz == 9000.0 and sc.n_steps == 3  # child, parent, child
+    assert sc.gait == paper.gait and sc.speed_mps == paper.speed_mps  # the rest: the paper's
+    assert sc.report_notes == ("from the parent",) and sc.unbound_note == paper.unbound_note
+    assert sc.bases == (str(tmp_path / "parent.toml"), paper.source)
+    assert sc.data["scenario"] == {} and list(sc.data)[:2] == ["scenario", "robot"]
+    over = sc.with_overrides({"ground.mu_s": 0.5})
+    assert over.bases == sc.bases and over.ground.k_gz == 9000.0
+    with pytest.raises(ScenarioError, match="scenario.base"):
+        sc.with_overrides({"scenario.base": "grippy"})
+    again = Scenario.from_dict({"scenario": {"base": "paper"}, "ground": {"mu_s": 0.1}})
+    assert again.ground.mu_s == 0.1 and as_dict(again.husky) == as_dict(paper.husky) and again.name == "unnamed"
+
+
+def test_a_bad_value_in_a_base_names_the_base(tmp_path):
+    (tmp_path / "base.toml").write_text("[ground]\nmu_s = -1.0\n")
+    (tmp_path / "child.toml").write_text('[scenario]\nbase = "base.toml"\n')
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(tmp_path / "child.toml")
+    assert info.value.key == "ground.mu_s" and str(tmp_path / "base.toml") in str(info.value)
+
+
+@pytest.mark.parametrize("files", [
+    {"a.toml": 'base = "a.toml"'},
+    {"a.toml": 'base = "b.toml"', "b.toml": 'base = "a.toml"'},
+    {"a.toml": 'base = "b.toml"', "b.toml": 'base = "c.toml"', "c.toml": 'base = "b.toml"'},
+])
+def test_a_cyclic_base_is_refused_naming_it(tmp_path, files):
+    for name, line in files.items():
+        (tmp_path / name).write_text(f"[scenario]\n{line}\n")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(tmp_path / "a.toml")
+    assert info.value.key == "scenario.base" and "lead back" in str(info.value)
+    assert str(info.value.value).endswith(".toml")
+
+
+def test_the_fingerprint_covers_the_base_file(tmp_path):
+    """A result's fingerprint hashes the resolved scenario text, so editing the base alone makes it stale."""
+    base = tmp_path / "base.toml"
+    base.write_text("[ground]\nmu_s = 0.3\n")
+    (tmp_path / "child.toml").write_text('[scenario]\nbase = "base.toml"\n[run]\nn_steps = 2\n')
+
+    def digest():
+        text = load_scenario(tmp_path / "child.toml").to_toml_text()
+        return fingerprint.for_definition({"scenario_toml": text, "enforcers": {}}, files={}).scenario
+
+    before = digest()
+    assert digest() == before
+    base.write_text("[ground]\nmu_s = 0.35\n")
+    assert digest() != before
+
+
+def test_defaults_are_declared_once():
+    """A key the file leaves out takes the plant dataclass default or :data:`bench.scenario.DEFAULTS`."""
+    sc = Scenario.from_dict({})
+    assert as_dict(sc.husky) == as_dict(HuskyParams()) and sc.ground == GroundParams() and sc.gait == GaitParams()
+    run, ctrl = DEFAULTS["run"], DEFAULTS["controller"]
+    assert (sc.n_steps, sc.physics_dt_s, sc.control_period_steps) == (run["n_steps"], run["physics_dt_s"], run["control_period_steps"])
+    np.testing.assert_array_equal(sc.K, np.hstack([np.diag(ctrl["kp"]), np.diag(ctrl["kd"])]))
+    assert sc.initial_height_m == sc.target_height_m == HuskyParams().leg_length
+    assert sc.speed_mps == DEFAULTS["target"]["speed_mps"] and sc.report_notes == () and sc.unbound_note == ""
+    fields_without_default = [f.name for f in dataclasses.fields(Scenario) if f.default is dataclasses.MISSING
+                              and f.default_factory is dataclasses.MISSING]
+    assert "n_steps" in fields_without_default and "speed_mps" in fields_without_default
