@@ -47,20 +47,23 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--no-logs", action="store_true", help="do not keep logs/*.parquet (~25 MB per enforcer on the paper scenario); `grfbench report` then cannot redraw the log figures")
         p.add_argument("--no-figures", action="store_true", help="skip the figures (draw them later with `grfbench report DIR`)")
 
-    p = sub.add_parser("run", help="one closed-loop run of one enforcer")
-    common(p, enforcers=False)
-    p.add_argument("--enforcer", required=True, help="NAME or NAME:SOLVER")
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--timing", action="store_true", help="also replay-time the enforcer")
-    output_opts(p)
-    replay_opts(p)
+    def comparison(name: str, help_text: str, *, one_enforcer: bool):
+        """``run`` (one enforcer, replay timing on request) and ``compare`` (many, replay timing by default):
+        both are :func:`bench.compare.run_comparison`."""
+        p = sub.add_parser(name, help=help_text)
+        common(p, enforcers=not one_enforcer)
+        if one_enforcer:
+            p.add_argument("--enforcer", required=True, help="NAME or NAME:SOLVER")
+            p.add_argument("--out", required=True, help="output directory")
+            p.add_argument("--timing", action="store_true", help="also replay-time the enforcer")
+        else:
+            p.add_argument("--out", required=True, help="output directory (replaced atomically)")
+            p.add_argument("--no-timing", action="store_true", help="skip the replay timing")
+        output_opts(p)
+        replay_opts(p)
 
-    p = sub.add_parser("compare", help="every enforcer on one scenario, fair replay timing, report")
-    common(p)
-    p.add_argument("--out", required=True, help="output directory (replaced atomically)")
-    p.add_argument("--no-timing", action="store_true", help="skip the replay timing")
-    output_opts(p)
-    replay_opts(p)
+    comparison("run", "one closed-loop run of one enforcer", one_enforcer=True)
+    comparison("compare", "every enforcer on one scenario, fair replay timing, report", one_enforcer=False)
 
     p = sub.add_parser("time", help="fair replay timing only")
     common(p)

@@ -33,6 +33,19 @@ def _contact_mask(log: pd.DataFrame, leg: str) -> np.ndarray:
     return log[f"grf_{leg}_z"].to_numpy() > 1e-9
 
 
+def _time_figure(log: pd.DataFrame, nrows: int, ncols: int, size_in: tuple[float, float]):
+    """``(t, fig, axes)``: the log's time column [s] and a grid of panels sharing the time axis (size in inches)."""
+    fig, axes = _pyplot().subplots(nrows, ncols, figsize=size_in, sharex=True)
+    return log["time_s"].to_numpy(), fig, axes
+
+
+def _finish(fig, title: str):
+    """Title the figure, lay it out and return it."""
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
 def save(fig, path: Path) -> None:
     """Write ``fig`` to ``path`` (PNG) and close it."""
     fig.savefig(path, dpi=FIG_DPI, bbox_inches="tight")
@@ -41,9 +54,7 @@ def save(fig, path: Path) -> None:
 
 def figure_states(log: pd.DataFrame, title: str):
     """Paper Fig. 4: body position, velocity (target dashed) and attitude against time."""
-    plt = _pyplot()
-    t = log["time_s"].to_numpy()
-    fig, axes = plt.subplots(3, 3, figsize=(11, 7), sharex=True)
+    t, fig, axes = _time_figure(log, 3, 3, (11, 7))
     for j, ax_name in enumerate("xyz"):
         ax = axes[0, j]
         ax.plot(t, log[f"p_{ax_name}"], label="plant")
@@ -61,16 +72,12 @@ def figure_states(log: pd.DataFrame, title: str):
     axes[0, 0].legend(loc="best", fontsize=8)
     for ax in axes.flat:
         ax.grid(alpha=0.3)
-    fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, title)
 
 
 def figure_grf(log: pd.DataFrame, mu_s: float, title: str):
     """Paper Fig. 5: tangential stance GRF of every foot with the friction-pyramid bounds ``+-mu_s u_z`` dashed."""
-    plt = _pyplot()
-    t = log["time_s"].to_numpy()
-    fig, axes = plt.subplots(len(LEG_NAMES), 2, figsize=(11, 8), sharex=True)
+    t, fig, axes = _time_figure(log, len(LEG_NAMES), 2, (11, 8))
     for i, leg in enumerate(LEG_NAMES):
         contact = _contact_mask(log, leg)
         bound = np.where(contact, mu_s * log[f"grf_{leg}_z"].to_numpy(), np.nan)
@@ -85,16 +92,12 @@ def figure_grf(log: pd.DataFrame, mu_s: float, title: str):
     axes[0, 0].legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")
     axes[-1, 1].set_xlabel("time [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, title)
 
 
 def figure_constraints(log: pd.DataFrame, title: str):
     """Paper Fig. 6: TIP model constraint values at the target (``h_r``) and at the command (``h_w``)."""
-    plt = _pyplot()
-    t = log["time_s"].to_numpy()
-    fig, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
+    t, fig, axes = _time_figure(log, 2, 1, (11, 6))
     ax = axes[0]
     ax.plot(t, log["h_r_min"], lw=1.0, label=r"$\min_k h_{r,k}$ (target)")
     ax.plot(t, log["h_w_min"], lw=1.0, label=r"$\min_k h_{w,k}$ (applied)")
@@ -110,16 +113,12 @@ def figure_constraints(log: pd.DataFrame, title: str):
     ax.legend(loc="upper right", fontsize=6, ncol=5)
     for a in axes:
         a.grid(alpha=0.3)
-    fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, title)
 
 
 def figure_reference(log: pd.DataFrame, title: str):
     """Paper Fig. 7: target reference ``x_r`` against the applied reference ``x_w``."""
-    plt = _pyplot()
-    t = log["time_s"].to_numpy()
-    fig, axes = plt.subplots(2, 3, figsize=(11, 5.5), sharex=True)
+    t, fig, axes = _time_figure(log, 2, 3, (11, 5.5))
     labels = {"px": "$p_x$ [m]", "py": "$p_y$ [m]", "pz": "$p_z$ [m]", "vx": "$v_x$ [m/s]", "vy": "$v_y$ [m/s]", "vz": "$v_z$ [m/s]"}
     for k, comp in enumerate(("px", "py", "pz", "vx", "vy", "vz")):
         ax = axes[k // 3, k % 3]
@@ -130,9 +129,7 @@ def figure_reference(log: pd.DataFrame, title: str):
     for ax in axes[1]:
         ax.set_xlabel("time [s]")
     axes[0, 0].legend(loc="best", fontsize=8)
-    fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, title)
 
 
 def figure_compare(logs: Mapping[str, pd.DataFrame], mu_s: float, title: str):
@@ -167,9 +164,7 @@ def figure_compare(logs: Mapping[str, pd.DataFrame], mu_s: float, title: str):
     axes[2, 0].set_ylabel("actual violation [N]")
     for ax in axes.flat:
         ax.grid(alpha=0.3)
-    fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, title)
 
 
 def figure_compute_times(replay_samples: pd.DataFrame | None, logs: Mapping[str, pd.DataFrame], title: str):
@@ -198,9 +193,7 @@ def figure_compute_times(replay_samples: pd.DataFrame | None, logs: Mapping[str,
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=8)
         ax.grid(alpha=0.3, which="both")
-    fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, title)
 
 
 def figure_sweep(sweep: pd.DataFrame, parameter: str, title: str):
@@ -223,7 +216,5 @@ def figure_sweep(sweep: pd.DataFrame, parameter: str, title: str):
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, title)
 
