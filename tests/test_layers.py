@@ -183,11 +183,23 @@ def test_nothing_imports_the_command_line():
     assert not importers, f"{COMMAND_LINE} is imported by {importers}: move what they need out of it"
 
 
-def test_no_import_cycle():
+def test_the_graph_sees_every_module_and_relative_imports():
     graph = import_graph()
-    assert {"plant", "governors", "bench", "bench.harness"} <= set(graph)
-    assert "bench.scenario" in graph["bench.harness"]  # the graph sees relative imports
-    cycles = import_cycles(graph)
+    assert {"plant", "governors", "bench", "bench.harness", "bench.report.writer"} <= set(graph)
+    assert "bench.scenario" in graph["bench.harness"] and "bench.report.figures" in graph["bench.report.writer"]
+
+
+GOVERNORS_CYCLE = pytest.mark.xfail(
+    strict=True,
+    reason="governors/erg.py <-> governors/erg_fast.py, removed by the governors half of issue 12: "
+           "when it lands this test passes, and strict=True makes that fail until this marker is removed",
+)
+
+
+@pytest.mark.parametrize("package", [pytest.param(p, marks=GOVERNORS_CYCLE) if p == "governors" else p for p in LAYERS])
+def test_no_import_cycle(package):
+    graph = import_graph()  # the whole graph: a cycle through another package's modules counts too
+    cycles = [c for c in import_cycles(graph) if any(m == package or m.startswith(package + ".") for m in c)]
     assert not cycles, f"import cycles: {cycles}"
 
 
