@@ -10,6 +10,7 @@ import argparse
 
 from plant.exceptions import GrfbenchError, InputError
 
+from . import animate as _animate
 from . import replay as _replay
 
 
@@ -24,7 +25,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The parser of every grfbench verb; its errors raise :class:`UsageError` (one line)."""
-    parser = _Parser(prog="grfbench", description="Friction-constraint enforcers on a trotting quadruped: run, compare, time, sweep, report, reproduce.")
+    parser = _Parser(prog="grfbench", description="Friction-constraint enforcers on a trotting quadruped: run, compare, time, sweep, report, animate, reproduce.")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -82,6 +83,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("report", help="regenerate report.md, figures and summary.tex of a result directory")
     p.add_argument("dir", help="a directory written by compare, run or sweep")
+
+    p = sub.add_parser("animate", help="side-by-side animation (GIF, or MP4 with ffmpeg) of a result's logged runs")
+    p.add_argument("dir", help="a result directory written by compare or run (with logs/)")
+    p.add_argument("--enforcers", default=None, help="comma-separated enforcer labels, one panel each (default: every logged run)")
+    p.add_argument("--t0", type=float, default=None, help="start of the window [s of simulation time] (default: the log's start)")
+    p.add_argument("--t1", type=float, default=None, help="end of the window [s] (default: the log's end)")
+    p.add_argument("--speed", type=float, default=1.0, help="playback speed: 1 real time, 0.5 half speed (default %(default)s)")
+    p.add_argument("--fps", type=int, default=_animate.DEFAULT_FPS, help="frames per second (default %(default)s)")
+    p.add_argument("--dpi", type=int, default=_animate.DEFAULT_DPI, help="pixels per inch: a panel is 2.9 in wide (default %(default)s)")
+    p.add_argument("--format", choices=_animate.FORMATS, default=None, help="gif (default) or mp4 (needs ffmpeg, else GIF with a note)")
+    p.add_argument("--out", default=None, help="output file (default: DIR/animation.gif)")
 
     p = sub.add_parser("reproduce", help="rerun the committed results of reports/manifest.toml whose fingerprint is stale; --check only lists them")
     p.add_argument("--only", action="extend", nargs="+", default=[], metavar="NAME", help="only these results of the manifest (repeatable)")

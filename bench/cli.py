@@ -1,4 +1,4 @@
-"""The ``grfbench`` command line: ``list | run | compare | time | sweep | report | reproduce``.
+"""The ``grfbench`` command line: ``list | run | compare | time | sweep | report | animate | reproduce``.
 
 ``main(argv)`` returns the exit status (0 success; 1 a timing budget failed, every run of the command
 failed, or ``reproduce`` found stale results or a command failed; 2 bad input; 130 interrupted) and
@@ -9,7 +9,7 @@ things go wrong" in docs/benchmark.md.
 
 This module only parses arguments (:mod:`bench.arguments`) and calls the code that does the work:
 :func:`bench.compare.run_comparison` (``run``, ``compare``), :mod:`bench.replay` (``time``),
-:mod:`bench.sweep`, :mod:`bench.report` and :mod:`bench.reproduce`. Enforcers are named as in
+:mod:`bench.sweep`, :mod:`bench.report`, :mod:`bench.animate` and :mod:`bench.reproduce`. Enforcers are named as in
 :mod:`bench.enforcers`: ``NAME`` or ``NAME:SOLVER``, options by ``--option qp.eps_abs=1e-6``
 (repeatable). Nothing imports this module (tests/test_layers.py); ``python -m bench`` runs it.
 """
@@ -184,6 +184,27 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_animate(args) -> int:
+    from . import animate
+
+    info = animate.animate_result(
+        args.dir,
+        enforcers=args.enforcers,
+        t0_s=args.t0,
+        t1_s=args.t1,
+        speed=args.speed,
+        fps=args.fps,
+        dpi=args.dpi,
+        fmt=args.format,
+        out=args.out,
+        command=args.command_line,
+        progress=_progress_enabled(args),
+    )
+    print(f"wrote {info.path} ({info.frames} frames, {info.width_px} x {info.height_px} px, "
+          f"{info.bytes / 1e6:.2f} MB, rendered in {info.render_s:.1f} s)")
+    return 0
+
+
 def cmd_reproduce(args) -> int:
     from . import reproduce
 
@@ -204,6 +225,7 @@ _COMMANDS = {
     "time": cmd_time,
     "sweep": cmd_sweep,
     "report": cmd_report,
+    "animate": cmd_animate,
     "reproduce": cmd_reproduce,
 }
 

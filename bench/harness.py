@@ -9,7 +9,7 @@ Per control step (docs/design.md section 3):
 
 1. at a phase boundary, the gait switches phase (:func:`plant.gait_fast.switch_phase`);
 2. one compiled call (:func:`_observe_into`) writes the log row's plant part (state, attitude,
-   x_r, actual GRF of all feet, stance feet, slip) and the observation arrays;
+   x_r, actual GRF and position of all feet, stance feet, slip) and the observation arrays;
 3. walking: ``enforcer.command(obs)``, timed with ``perf_counter_ns`` around that call only
    (``enforcer.reset(obs)`` at the first walking step); standing: ``a = K (x_stand - x_p)``,
    no enforcer call, ``compute_ns = 0``, ``stance_pair = -1``;
@@ -52,9 +52,10 @@ N_SCHEDULE = 4
 """Phases in the observation's schedule: the current one and the next three."""
 
 # ---------------------------------------------------------------- buffer layouts (declared once)
-# The float part of a log row, written by _observe_into: schema groups (bench/schema.py, sized from it)
-# and the stance feet's positions (not logged; the TIP rows are computed from them after the loop).
-_ROW_GROUPS_BEFORE_FEET = ("time", "p", "v", "attitude", "w", "xr", "grf")
+# The float part of a log row, written by _observe_into: schema groups (bench/schema.py, sized from it;
+# "foot" holds all four feet) and the stance pair's foot positions (the TIP rows are computed from them
+# after the loop; not a log group of their own, the log has them in "foot").
+_ROW_GROUPS_BEFORE_FEET = ("time", "p", "v", "attitude", "w", "xr", "grf", "foot")
 _ROW_GROUPS_AFTER_FEET = ("slip", "sliding", "sliding_speed", "slid")
 LOG_ROW = Layout([*((g, group_size(g)) for g in _ROW_GROUPS_BEFORE_FEET), ("stance_feet", 6),
                   *((g, group_size(g)) for g in _ROW_GROUPS_AFTER_FEET)])
@@ -66,6 +67,7 @@ L_RPY = LOG_ROW.offset("attitude")
 L_W = LOG_ROW.offset("w")
 L_XR = LOG_ROW.offset("xr")
 L_GRF = LOG_ROW.offset("grf")
+L_FOOT = LOG_ROW.offset("foot")  # positions of all four feet, world (4 x 3)
 L_FEET = LOG_ROW.offset("stance_feet")
 L_SLIP = LOG_ROW.offset("slip")
 L_SLIDING = LOG_ROW.offset("sliding")  # stance feet's sliding flags (2) and speeds (2); odometers (4)
@@ -185,6 +187,7 @@ def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, bo
     for i in range(4):
         for k in range(3):
             logf[row, L_GRF + 3 * i + k] = grf[i, k]
+            logf[row, L_FOOT + 3 * i + k] = pos[i, k]
     if walking:
         pair = phase % 2
         f1 = 0 if pair == 0 else 1

@@ -70,6 +70,8 @@ LOG_COLUMNS: tuple[Column, ...] = tuple(
         *_vec("a_", "xyz", "float64", "m/s^2", "commanded body acceleration"),
         *_per("grf", "grf_{}_{}", [(leg, ax) for leg in LEG_NAMES for ax in "xyz"], "float64", "N",
               "actual plant GRF of foot {}, {}"),
+        *_per("foot", "foot_{}_{}", [(leg, ax) for leg in LEG_NAMES for ax in "xyz"], "float64", "m",
+              "position of foot {}, world frame, {}"),
         *_per("grf_pred", "grf_pred_{}_{}", [(i, ax) for i in _STANCE for ax in "xyz"], "float64", "N",
               "enforcer's predicted GRF of stance foot {}, {} (NaN if none)"),
         *_per("h_r", "h_r_{}", range(10), "float64", "N", "TIP model constraint row {} at the target reference"),

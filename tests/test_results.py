@@ -41,6 +41,12 @@ def synthetic_log(n: int = 400, *, seed: int = 0, mu_s: float = 0.2, dt_s: float
         data[f"grf_{leg}_x"] = np.where(on, rng.normal(0, 3, n), 0.0)
         data[f"grf_{leg}_y"] = np.where(on, rng.normal(0, 2, n), 0.0)
         data[f"grf_{leg}_z"] = uz
+    hips = {"FR": (0.2, -0.1), "FL": (0.2, 0.1), "HR": (-0.2, -0.1), "HL": (-0.2, 0.1)}
+    for i, leg in enumerate(LEG_NAMES):
+        on = np.array([i in stance_legs[int(p)] for p in pair])
+        data[f"foot_{leg}_x"] = data["p_x"] + hips[leg][0]
+        data[f"foot_{leg}_y"] = data["p_y"] + hips[leg][1]
+        data[f"foot_{leg}_z"] = np.where(on, -data[f"grf_{leg}_z"] / 8000.0, 0.05)
     for i in (1, 2):
         for ax in "xyz":
             data[f"grf_pred_{i}_{ax}"] = rng.normal(0, 1, n)

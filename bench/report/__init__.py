@@ -4,6 +4,8 @@ One module per job (qpbenchmark keeps its report apart from its plots):
 
 * :mod:`bench.report.tables`: Markdown and LaTeX tables, number formatting, the columns each table shows;
 * :mod:`bench.report.figures`: the figures (the paper's Figs. 4-7, every enforcer, compute times, sweeps);
+* :mod:`bench.report.pyramid`: the friction-pyramid figure (every stance GRF in its pyramid's cross-section,
+  per enforcer) and the counts of its caption;
 * :mod:`bench.report.text`: the text of ``report.md``; what it says about a scenario comes from the
   scenario (its ``[report]`` table and values) or the results, never from code naming a scenario;
 * :mod:`bench.report.writer`: :func:`write_report` (every file, atomically) and :func:`regenerate`

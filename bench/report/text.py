@@ -143,8 +143,10 @@ def build_markdown(
     sweep: pd.DataFrame | None = None,
     sweep_parameter: str | None = None,
     timing_protocol: Mapping[str, Any] | None = None,
+    animation: Sequence[str] = (),
 ) -> str:
-    """The text of ``report.md``. ``figures`` lists ``(section title, file name, caption)``; None: skipped."""
+    """The text of ``report.md``. ``figures`` lists ``(section title, file name, caption)``; None: skipped;
+    ``animation``: the lines linking the result's animations (:func:`bench.animate.report_block`)."""
     scenario = scenario_of(metadata)
     kind = "sweep" if sweep is not None else "comparison"
     out = [f"# grfbench {kind}: scenario `{metadata.get('scenario', '?')}`", ""]
@@ -213,6 +215,7 @@ def build_markdown(
         out += ["(figures skipped: run `grfbench report DIR` to draw them)", ""]
     for section, name, caption in figures or ():
         out += [f"### {section}", "", f"![{caption}](figures/{name})", "", caption, ""]
+    out += list(animation)
 
     out += ["## Known limitations", ""]
     contact = contact_model_note(scenario.ground if scenario is not None else None)

@@ -8,8 +8,11 @@
 * ``timing.csv`` (the replay table) and ``summary.tex`` (both tables as LaTeX ``tabular``,
   :mod:`bench.report.tables`); ``summary.csv`` is written by the caller (:class:`bench.results.ResultsTable`);
 * ``figures/*.png`` (:mod:`bench.report.figures`): the paper's Figs. 4-7 for the reference enforcer, the
-  GRF/constraint view of every enforcer side by side, compute-time distributions on a log axis and, for a
-  sweep, its metrics against the swept parameter.
+  GRF/constraint view of every enforcer side by side, every stance GRF in its friction pyramid's
+  cross-section per enforcer (:mod:`bench.report.pyramid`), compute-time distributions on a log axis and,
+  for a sweep, its metrics against the swept parameter;
+* in ``report.md``, a link to each animation ``grfbench animate`` recorded in the metadata
+  (:func:`bench.animate.report_block`).
 
 Every file is written atomically and the figures directory is staged and swapped in whole.
 :func:`regenerate` rebuilds the report of an existing directory from its stored files
@@ -28,6 +31,7 @@ import pandas as pd
 
 from plant.exceptions import InputError
 
+from .. import animate as _animate
 from ..enforcers import REFERENCE_ENFORCER
 from ..results import (
     METADATA_FILE,
@@ -46,7 +50,9 @@ from ..results import (
     read_timing_csv,
     replace_subdirectory,
 )
+from ..scene import scene_from_metadata
 from . import figures as _figures
+from . import pyramid as _pyramid
 from .tables import LATEX_SUMMARY_HEADERS, LATEX_TIMING_HEADERS, latex_table
 from .text import build_markdown
 
@@ -139,6 +145,17 @@ def write_report(
                 lambda: _figures.figure_compare(ok_logs, bound, "GRF and constraints, every enforcer"),
             )
         )
+    if ok_logs and figures:  # the points are counted for the caption: only when the figure is drawn
+        scene = scene_from_metadata(metadata)
+        pyramid = {name: _pyramid.run_points(log, scene) for name, log in ok_logs.items()}
+        specs.append(
+            (
+                "Every enforcer: stance GRF in the friction pyramid",
+                _pyramid.FIGURE_NAME,
+                _pyramid.caption(pyramid),
+                lambda: _pyramid.figure_pyramid(ok_logs, scene, f"Stance GRF in the friction pyramid (mu_s = {scene.mu_s:g})", pyramid),
+            )
+        )
     if ok_logs or (timing_samples is not None and len(timing_samples)):
         specs.append(
             (
@@ -184,6 +201,7 @@ def write_report(
         sweep=sweep,
         sweep_parameter=sweep_parameter,
         timing_protocol=timing_protocol,
+        animation=_animate.report_block(metadata, out),
     )
     atomic_write_text(out / "report.md", text)
     return out / "report.md"
