@@ -9,8 +9,10 @@ Format: one ``[[result]]`` table per result directory, in the order ``grfbench r
 
 ``command`` is the exact ``grfbench`` command line (``run``, ``compare`` or ``sweep``: the verbs that write
 a result directory); its paths are relative to the manifest's root, the directory above the one holding
-the manifest (the repository root for ``reports/manifest.toml``). Any other key, a missing or repeated
-name, a command that is not ``grfbench ...`` or does not split as a shell line raises
+the manifest (the repository root for ``reports/manifest.toml``). An optional ``then`` lists commands run
+after it on its result, in order: ``grfbench animate`` lines that write an animation into the result
+directory (``then = ["grfbench animate reports/slippery --t0 0.4 --t1 2.4"]``). Any other key, a missing
+or repeated name, a command that is not ``grfbench ...`` or does not split as a shell line raises
 :class:`ManifestError`; :mod:`bench.reproduce` also runs every command through the CLI's parser.
 """
 
@@ -29,7 +31,7 @@ from plant.exceptions import InputError
 MANIFEST_RELATIVE = Path("reports") / "manifest.toml"
 
 #: Keys a ``[[result]]`` table may have, and whether each is required.
-ENTRY_KEYS: dict[str, bool] = {"name": True, "command": True, "description": False}
+ENTRY_KEYS: dict[str, bool] = {"name": True, "command": True, "description": False, "then": False}
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
@@ -57,12 +59,18 @@ class ManifestEntry:
         Free text ('' when absent).
     argv : tuple of str
         ``command`` split as a shell line, without the leading ``grfbench``.
+    then : tuple of str
+        The commands run after ``command`` on its result, as written (``()`` when absent).
+    then_argv : tuple of tuple of str
+        Each of ``then`` split as a shell line, without the leading ``grfbench``.
     """
 
     name: str
     command: str
     description: str
     argv: tuple[str, ...]
+    then: tuple[str, ...] = ()
+    then_argv: tuple[tuple[str, ...], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -141,16 +149,28 @@ def _entry(where: str, index: int, table: Any) -> ManifestEntry:
     for name, required in ENTRY_KEYS.items():
         if required and name not in table:
             raise ManifestError(where, f"{key}.{name}", None, f"a {name} (required)")
+        if name == "then":
+            continue
         if name in table and not isinstance(table[name], str):
             raise ManifestError(where, f"{key}.{name}", table[name], "a string")
     name = table["name"]
     if not _NAME.fullmatch(name):
         raise ManifestError(where, f"{key}.name", name, "a name of letters, digits, '_', '.', '-'")
     command = table["command"]
+    then = table.get("then", [])
+    if not isinstance(then, list) or not all(isinstance(c, str) for c in then):
+        raise ManifestError(where, f"{name}.then", then, "a list of command lines 'grfbench animate ...'")
+    return ManifestEntry(name=name, command=command, description=table.get("description", ""),
+                         argv=_argv(where, f"{name}.command", command), then=tuple(then),
+                         then_argv=tuple(_argv(where, f"{name}.then[{i}]", c) for i, c in enumerate(then)))
+
+
+def _argv(where: str, key: str, command: str) -> tuple[str, ...]:
+    """``command`` split as a shell line, without the leading ``grfbench``."""
     try:
         words = shlex.split(command)
     except ValueError as exc:
-        raise ManifestError(where, f"{name}.command", command, f"a shell command line ({exc})") from None
+        raise ManifestError(where, key, command, f"a shell command line ({exc})") from None
     if len(words) < 2 or words[0] != "grfbench":
-        raise ManifestError(where, f"{name}.command", command, "a command line 'grfbench VERB ...'")
-    return ManifestEntry(name=name, command=command, description=table.get("description", ""), argv=tuple(words[1:]))
+        raise ManifestError(where, key, command, "a command line 'grfbench VERB ...'")
+    return tuple(words[1:])

@@ -11,7 +11,10 @@ Checking runs nothing: every manifest command is parsed by the CLI's own parser 
 command would resolve it (scenario file + ``--set``, enforcer list + ``--option``, sweep grid), which
 takes about a second. Running starts each command as ``python -m bench ARGS`` in the manifest's root,
 with this source tree first on ``PYTHONPATH``, so the result is fingerprinted by the code that checks it,
-and with a numba cache of its own source state (:func:`numba_cache_dir`).
+and with a numba cache of its own source state (:func:`numba_cache_dir`). A manifest entry's ``then``
+commands (``grfbench animate`` of the result, :data:`FOLLOW_UP_VERBS`) run after its command; an
+animation that is missing or was made by another command makes the result stale too, and when that is
+all that is stale and the result's logs are there, only the ``then`` commands run.
 A comparison replaces its directory atomically when complete; a sweep keeps its old ``sweep.csv`` until
 every case is done and records its fingerprint last. Before a command runs its old result table is read,
 and afterwards every difference beyond the timing columns is listed (:mod:`bench.changes`).
@@ -36,6 +39,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 from plant.exceptions import GrfbenchError, InputError
 
+from . import animate as _animate
 from . import changes as _changes
 from .fingerprint import SOURCE_ROOT, Fingerprint, differences, file_hashes, for_definition, sources_digest
 from .manifest import MANIFEST_RELATIVE, Manifest, ManifestEntry, ManifestError, load_manifest
@@ -43,6 +47,9 @@ from .results import METADATA_FILE
 
 #: The verbs a manifest command may use (those that write a result directory) -> the result table they write.
 RESULT_VERBS: dict[str, str] = {"run": "summary.csv", "compare": "summary.csv", "sweep": "sweep.csv"}
+
+#: The verbs a manifest entry's ``then`` commands may use: they write into the entry's result directory.
+FOLLOW_UP_VERBS: tuple[str, ...] = ("animate",)
 
 #: The manifest ``grfbench reproduce`` reads by default.
 DEFAULT_MANIFEST = SOURCE_ROOT / MANIFEST_RELATIVE
@@ -65,6 +72,8 @@ class Planned:
         Columns that identify a row of that table.
     definition : dict
         What the fingerprint hashes (``scenario_toml``, ``enforcers``, and ``sweep_key`` / ``sweep_values``).
+    follow_ups : tuple of FollowUp
+        The entry's ``then`` commands, resolved.
     """
 
     entry: ManifestEntry
@@ -73,6 +82,7 @@ class Planned:
     table_file: str
     keys: tuple[str, ...]
     definition: dict[str, Any] = field(repr=False)
+    follow_ups: tuple["FollowUp", ...] = ()
 
     @property
     def name(self) -> str:
@@ -81,11 +91,25 @@ class Planned:
 
 
 @dataclass(frozen=True)
+class FollowUp:
+    """A ``then`` command of a manifest entry: as written, split (without ``grfbench``), the file it writes."""
+
+    command: str
+    argv: tuple[str, ...]
+    output: Path
+
+
+@dataclass(frozen=True)
 class Status:
-    """Whether a result is current; ``reasons`` (empty when current) say why not."""
+    """Whether a result is current; ``reasons`` (empty when current) say why not.
+
+    ``follow_ups_only``: every reason concerns a ``then`` command's output and the result's logs are there,
+    so rerunning the ``then`` commands suffices.
+    """
 
     name: str
     reasons: tuple[str, ...]
+    follow_ups_only: bool = False
 
     @property
     def current(self) -> bool:
@@ -115,19 +139,12 @@ def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
         If the CLI would refuse the command (exit 2), or its verb does not write a result directory.
     """
     from . import sweep
-    from .arguments import build_parser, check_counts
+    from .arguments import check_counts
     from .compare import enforcers_metadata, load_scenario_with_sets, scenario_text
     from .enforcers import parse_enforcers
 
     where, key = str(manifest.path), f"{entry.name}.command"
-    try:
-        args = build_parser().parse_args(list(entry.argv))
-    except GrfbenchError as exc:
-        raise ManifestError(where, key, entry.command, f"a command the CLI accepts ({_one_line(exc)})") from None
-    except SystemExit:  # --help
-        raise ManifestError(where, key, entry.command, "a command that writes a result (not --help)") from None
-    if args.command not in RESULT_VERBS:
-        raise ManifestError(where, key, entry.command, f"a command with one of the verbs {', '.join(RESULT_VERBS)}")
+    args = _parsed(where, key, entry.command, entry.argv, tuple(RESULT_VERBS), "writes a result")
     try:
         check_counts(args)
         with contextlib.chdir(manifest.root):  # relative scenario paths are relative to the root
@@ -147,7 +164,42 @@ def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
                 keys = ("enforcer", sweep_key.rsplit(".", 1)[-1])
     except GrfbenchError as exc:
         raise ManifestError(where, key, entry.command, f"a command the CLI accepts ({_one_line(exc)})") from None
-    return Planned(entry, args.command, manifest.root / args.out, RESULT_VERBS[args.command], keys, definition)
+    out_dir = manifest.root / args.out
+    follow_ups = tuple(_follow_up(entry, manifest, i, out_dir) for i in range(len(entry.then_argv)))
+    return Planned(entry, args.command, out_dir, RESULT_VERBS[args.command], keys, definition, follow_ups)
+
+
+def _parsed(where: str, key: str, command: str, argv: Sequence[str], verbs: Sequence[str], writes: str):
+    """``argv`` parsed by the CLI's parser (:mod:`bench.arguments`); a :class:`ManifestError` naming ``key``
+    when the CLI would refuse it, for ``--help``, or when its verb is not one of ``verbs``."""
+    from .arguments import build_parser
+
+    try:
+        args = build_parser().parse_args(list(argv))
+    except GrfbenchError as exc:
+        raise ManifestError(where, key, command, f"a command the CLI accepts ({_one_line(exc)})") from None
+    except SystemExit:  # --help
+        raise ManifestError(where, key, command, f"a command that {writes} (not --help)") from None
+    if args.command not in verbs:
+        raise ManifestError(where, key, command, f"a command with one of the verbs {', '.join(verbs)}")
+    return args
+
+
+def _follow_up(entry: ManifestEntry, manifest: Manifest, index: int, out_dir: Path) -> FollowUp:
+    """Resolve ``entry.then[index]``: a ``grfbench animate`` of ``out_dir`` writing a GIF into it."""
+    command, argv = entry.then[index], entry.then_argv[index]
+    where, key = str(manifest.path), f"{entry.name}.then[{index}]"
+    args = _parsed(where, key, command, argv, FOLLOW_UP_VERBS, "writes into the result")
+    if (manifest.root / args.dir).resolve() != out_dir.resolve():
+        raise ManifestError(where, key, command, f"an animation of this result's directory (DIR = "
+                            f"{os.path.relpath(out_dir, manifest.root)}, the command's --out)")
+    fmt = args.format or (Path(args.out).suffix.lstrip(".").lower() if args.out else _animate.FORMATS[0])
+    output = manifest.root / (args.out if args.out else Path(args.dir) / f"{_animate.DEFAULT_NAME}.{fmt}")
+    if fmt != "gif":
+        raise ManifestError(where, key, command, "a GIF (an MP4 depends on ffmpeg being installed where it runs)")
+    if output.resolve().parent != out_dir.resolve():
+        raise ManifestError(where, key, command, "an --out directly inside the result directory (it is recorded and linked there)")
+    return FollowUp(command, tuple(argv), output)
 
 
 def resolve_all(manifest: Manifest) -> list[Planned]:
@@ -194,7 +246,25 @@ def status(planned: Planned, files: Mapping[str, str]) -> Status:
         reasons.append(f"command changed (made by: {meta.get('command') or '(none recorded)'})")
     if not (out / planned.table_file).is_file():
         reasons.append(f"incomplete (no {planned.table_file})")
-    return Status(planned.name, tuple(reasons))
+    follow = _follow_up_reasons(planned, meta)
+    logs = out / "logs"
+    have_logs = all((logs / f"{label}.parquet").is_file() for label in planned.definition.get("enforcers", {}))
+    return Status(planned.name, tuple(reasons + follow), follow_ups_only=bool(follow) and not reasons and have_logs)
+
+
+def _follow_up_reasons(planned: Planned, meta: Mapping[str, Any]) -> list[str]:
+    """Why the ``then`` outputs of ``planned`` are stale: missing, or recorded with another command."""
+    recorded = meta.get(_animate.ANIMATIONS_KEY)
+    recorded = recorded if isinstance(recorded, Mapping) else {}
+    reasons = []
+    for item in planned.follow_ups:
+        name = item.output.name
+        entry = recorded.get(name)
+        if not item.output.is_file():
+            reasons.append(f"missing {name}")
+        elif not isinstance(entry, Mapping) or _split(str(entry.get("command", ""))) != ["grfbench", *item.argv]:
+            reasons.append(f"{name} made by another command")
+    return reasons
 
 
 def check(planned: Sequence[Planned], root: str | Path = SOURCE_ROOT) -> list[Status]:
@@ -280,15 +350,35 @@ def command_env(code_root: Path = SOURCE_ROOT) -> dict[str, str]:
     return env
 
 
-def run_planned(planned: Planned, root: Path, *, code_root: Path = SOURCE_ROOT, children: _Children | None = None) -> Outcome:
-    """Run one manifest command (``python -m bench ARGS`` in ``root``), then diff its table and check it again."""
+def run_planned(planned: Planned, root: Path, *, code_root: Path = SOURCE_ROOT, children: _Children | None = None,
+                follow_ups_only: bool = False) -> Outcome:
+    """Run one manifest command (``python -m bench ARGS`` in ``root``) and then its ``then`` commands (only
+    those with ``follow_ups_only``), then diff its table and check it again."""
     old = _changes.read_table(planned.out_dir / planned.table_file)
     env = command_env(code_root)
     start = time.perf_counter()
+    returncode, stderr = 0, ""
+    if not follow_ups_only:
+        returncode, stderr = _run_command(planned.entry.argv, root, env, children)
+    for item in planned.follow_ups:
+        if returncode != 0:
+            break
+        returncode, more = _run_command(item.argv, root, env, children)
+        stderr += more
+    seconds = time.perf_counter() - start
+    found: list[_changes.Change] = []
+    if returncode == 0 and not follow_ups_only:
+        found = _changes.table_changes(planned.name, old, _changes.read_table(planned.out_dir / planned.table_file), planned.keys)
+    after = status(planned, file_hashes(code_root))
+    return Outcome(planned.name, returncode, seconds, stderr, tuple(found), after)
+
+
+def _run_command(argv: Sequence[str], root: Path, env: Mapping[str, str], children: _Children | None) -> tuple[int, str]:
+    """``python -m bench ARGV`` in ``root``: (exit status, stderr)."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "bench", *planned.entry.argv],
+        [sys.executable, "-m", "bench", *argv],
         cwd=root,
-        env=env,
+        env=dict(env),
         stdin=subprocess.DEVNULL,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -301,12 +391,7 @@ def run_planned(planned: Planned, root: Path, *, code_root: Path = SOURCE_ROOT, 
     finally:
         if children is not None:
             children.discard(proc)
-    seconds = time.perf_counter() - start
-    found: list[_changes.Change] = []
-    if proc.returncode == 0:
-        found = _changes.table_changes(planned.name, old, _changes.read_table(planned.out_dir / planned.table_file), planned.keys)
-    after = status(planned, file_hashes(code_root))
-    return Outcome(planned.name, proc.returncode, seconds, stderr, tuple(found), after)
+    return proc.returncode, stderr
 
 
 def run_all(
@@ -317,8 +402,11 @@ def run_all(
     progress: bool = False,
     say: Callable[[str], None] = print,
     code_root: Path = SOURCE_ROOT,
+    follow_ups_only: Sequence[str] = (),
 ) -> list[Outcome]:
     """Run ``todo`` with up to ``jobs`` commands at once; returns the outcomes in ``todo``'s order.
+
+    The results named in ``follow_ups_only`` run only their ``then`` commands.
 
     An interrupt (Ctrl-C) cancels the commands not yet started, interrupts the running ones (each keeps
     its previous result) and is raised again.
@@ -333,7 +421,8 @@ def run_all(
     children = _Children()
     pool = ThreadPoolExecutor(max_workers=max(1, int(jobs)))
     try:
-        futures = [pool.submit(run_planned, item, root, code_root=code_root, children=children) for item in todo]
+        futures = [pool.submit(run_planned, item, root, code_root=code_root, children=children,
+                               follow_ups_only=item.name in follow_ups_only) for item in todo]
         for future in as_completed(futures):
             outcome = future.result()
             outcomes[outcome.name] = outcome
@@ -414,10 +503,12 @@ def reproduce(
     if not todo:
         print("nothing to run")
         return 0
+    only_then = [p.name for p, s in zip(planned, statuses) if s.follow_ups_only and not force]
     for item, state in zip(planned, statuses):
         if item in todo:
-            print(f"to run: {item.name} ({'forced' if state.current else '; '.join(state.reasons)}): {item.entry.command}")
-    outcomes = run_all(todo, manifest.root, jobs=jobs, progress=progress, code_root=code_root)
+            commands = [f.command for f in item.follow_ups] if item.name in only_then else [item.entry.command, *item.entry.then]
+            print(f"to run: {item.name} ({'forced' if state.current else '; '.join(state.reasons)}): {' && '.join(commands)}")
+    outcomes = run_all(todo, manifest.root, jobs=jobs, progress=progress, code_root=code_root, follow_ups_only=only_then)
     ran = [o for o in outcomes if o.returncode == 0]
     print()
     print("What changed beyond the timing columns:")

@@ -190,7 +190,7 @@ def test_compare_writes_every_output(compared):
     for label in ENFORCERS.split(","):
         results.read_log(out / "logs" / f"{label}.parquet")  # schema-checked
     figures = {p.name for p in (out / "figures").iterdir()}
-    assert {"states_erg.png", "grf_erg.png", "constraints_erg.png", "reference_erg.png", "compare_grf.png", "compute_times.png"} <= figures
+    assert {"states_erg.png", "grf_erg.png", "constraints_erg.png", "reference_erg.png", "compare_grf.png", "pyramid.png", "compute_times.png"} <= figures
     summary = results.ResultsTable.load(out / "summary.csv").to_frame()
     assert summary["enforcer"].tolist() == ENFORCERS.split(",")
     assert (summary["status"] == "ok").all()

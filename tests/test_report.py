@@ -58,7 +58,7 @@ def test_write_report_writes_every_file_and_every_figure(tmp_path):
     path = report.write_report(tmp_path, summary=summary, logs=logs, metadata=meta, timing=timing.table(), timing_samples=timing.samples_frame(), timing_protocol={"observations": 60, "repetitions": 1, "block_size": 20, "recorded_with": "erg"})
     text = path.read_text()
     figures = sorted(p.name for p in (tmp_path / "figures").iterdir())
-    assert figures == sorted(["states_erg.png", "grf_erg.png", "constraints_erg.png", "reference_erg.png", "compare_grf.png", "compute_times.png"])
+    assert figures == sorted(["states_erg.png", "grf_erg.png", "constraints_erg.png", "reference_erg.png", "compare_grf.png", "pyramid.png", "compute_times.png"])
     for name in figures:
         assert f"figures/{name}" in text
         assert (tmp_path / "figures" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -147,7 +147,7 @@ def test_report_on_the_short_scenario(tmp_path):
     text = path.read_text()
     assert "| none | ok |" in text and "| erg | ok |" in text
     assert "mu_s = 0.6" in text
-    assert len(list((tmp_path / "figures").glob("*.png"))) == 6
+    assert len(list((tmp_path / "figures").glob("*.png"))) == 7  # the six time-series figures and the friction pyramid
 
 
 # ------------------------------------------------------------- what the report says about its scenario
