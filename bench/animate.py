@@ -371,7 +371,8 @@ def link_in_report(directory: Path, metadata: Mapping[str, Any]) -> None:
     if not path.is_file():
         return
     text = path.read_text(encoding="utf-8")
-    block = "\n".join(report_block(metadata, directory))
+    lines = report_block(metadata, directory)
+    block = "\n".join(lines) + "\n" if lines else ""
     if BLOCK_START in text and BLOCK_END in text:
         head, rest = text.split(BLOCK_START, 1)
         tail = rest.split(BLOCK_END, 1)[1].lstrip("\n")

@@ -45,7 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def output_opts(p, *, logs: bool = True):
         if logs:
-            p.add_argument("--no-logs", action="store_true", help="do not keep logs/*.parquet (~25 MB per enforcer on the paper scenario); `grfbench report` then cannot redraw the log figures")
+            p.add_argument("--no-logs", action="store_true", help="do not keep logs/*.parquet (~35 MB per enforcer on the paper scenario); `grfbench report` then cannot redraw the log figures, nor `grfbench animate` draw the runs")
         p.add_argument("--no-figures", action="store_true", help="skip the figures (draw them later with `grfbench report DIR`)")
 
     def comparison(name: str, help_text: str, *, one_enforcer: bool):

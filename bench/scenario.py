@@ -277,10 +277,11 @@ class Scenario:
 
 
 # ---------------------------------------------------------------- memory bound
-LOG_BYTES_PER_ROW = 3200
+LOG_BYTES_PER_ROW = 3400
 """Peak memory of one control step of a run [bytes]: the preallocated log arrays, the log table built
 from them and the recorded observations of a timed run (measured with tracemalloc on the short
-scenario: 1.8 kB without observations, 3.0 kB with them)."""
+scenario with the ERG: 2.2 kB without observations, 3.2 kB with them, since the log holds the foot
+positions)."""
 
 
 def available_memory_bytes() -> int:
