@@ -180,9 +180,15 @@ def test_animate_writes_a_gif_of_the_window_and_links_it_from_the_report(result_
     with Image.open(path) as gif:
         assert gif.n_frames == 7
     # the report, when written again, keeps the link (it reads the animations from metadata.json)
+    linked = (result_dir / "report.md").read_text()
     summary = results.ResultsTable.load(result_dir / "summary.csv").to_frame()
     report.write_report(result_dir, summary=summary, logs={}, metadata=results.read_metadata(result_dir), figures=False)
-    assert (result_dir / "report.md").read_text().count("](animation.gif)") == 1
+    written = (result_dir / "report.md").read_text()
+
+    def block(text):
+        return text[text.index(animate.BLOCK_START):text.index("## Known limitations")]
+
+    assert written.count("](animation.gif)") == 1 and block(written) == block(linked)
 
 
 def test_one_enforcer_at_half_speed_to_another_file(result_dir, tmp_path, capsys):
