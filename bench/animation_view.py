@@ -8,9 +8,9 @@ simulation time (nothing is redrawn from scratch, so a frame costs one canvas dr
   body box at its attitude, the legs (far side pale), the feet (filled in contact), each foot's actual
   GRF as an arrow from the foot (length :data:`GRF_ARROW_M_PER_WEIGHT` per body weight) coloured by its
   friction margin ``1 - max(|u_x|, |u_y|) / (mu u_z)`` (green: far from the limit, red: at or beyond it),
-  the pyramid's edges ``+-mu`` beside it, a red ring around every foot that slid since the previous frame
-  (its anchor was dragged, plant odometer ``slid_<leg>_m``), a push as a red arrow on the body while it
-  acts, the active events named;
+  the pyramid's edges ``+-mu`` beside it, a red ring around every loaded foot that slid since the previous
+  frame (:data:`SLIDE_MARK_M`) with the distance its anchor was dragged meanwhile (plant odometer
+  ``slid_<leg>_m``) named, a push as a red arrow on the body while it acts, the active events named;
 * **top view** (x right, y up): body, legs, feet and, per foot in contact, the pyramid's cross-section as a
   square of half-side ``mu u_z`` (scaled) with the tangential GRF as an arrow inside it: an arrow reaching
   the square's edge is a foot at its friction limit;
@@ -50,7 +50,9 @@ SQUARE_HALF_M = 0.07
 FOLLOW_TRAVEL_M = 0.4
 """Body travel in the window above which the camera follows the body [m]."""
 SLIDE_MARK_M = 1e-4
-"""A foot is marked sliding when its anchor was dragged more than this since the previous frame [m]."""
+"""A loaded foot is marked sliding when the plant flagged it at its friction limit since the previous frame
+(a stance foot's ``sliding_i``) or its anchor was dragged more than this since then (any foot, e.g. while
+standing) [m]."""
 CELL_WIDTH_IN = 2.9
 """Width of one enforcer's panel [in]."""
 MARGIN_CMAP = "RdYlGn"
@@ -81,6 +83,9 @@ class Track:
         Actual GRF, world [N].
     slid_m : ndarray (n, 4)
         Plant sliding odometers [m].
+    leg_sliding_count : ndarray (n + 1, 4) of int
+        Rows before row ``k`` in which leg ``j`` was a stance foot at its friction limit (the plant's
+        ``sliding_i`` flag): ``count[b + 1] - count[a + 1]`` counts the rows ``a < r <= b``.
     binds : ndarray (n,) of bool
         The target violates the model constraint (``h_r_min < 0``).
     sliding : ndarray (n,) of bool
@@ -94,6 +99,7 @@ class Track:
     feet_m: np.ndarray
     grf_N: np.ndarray
     slid_m: np.ndarray
+    leg_sliding_count: np.ndarray
     binds: np.ndarray
     sliding: np.ndarray
 
@@ -107,10 +113,12 @@ class Track:
         loaded = loaded_stance_feet(log, u_min_N)
         rows = np.arange(len(log))
         sliding = np.zeros(len(log), dtype=bool)
+        leg_sliding = np.zeros((len(log), 4), dtype=np.int64)
         for j in range(2):
             ok = legs[:, j] >= 0
             flag = log[f"sliding_{j + 1}"].to_numpy(bool)
             sliding[rows[ok]] |= flag[ok] & loaded[rows[ok], legs[ok, j]]
+            leg_sliding[rows[ok], legs[ok, j]] |= flag[ok]
         h_r = log["h_r_min"].to_numpy(float)
         return cls(
             name=name,
@@ -120,6 +128,7 @@ class Track:
             feet_m=cols(f"foot_{leg}_{a}" for leg in LEG_NAMES for a in "xyz").reshape(-1, 4, 3),
             grf_N=cols(f"grf_{leg}_{a}" for leg in LEG_NAMES for a in "xyz").reshape(-1, 4, 3),
             slid_m=cols(f"slid_{leg}_m" for leg in LEG_NAMES),
+            leg_sliding_count=np.vstack([np.zeros((1, 4), dtype=np.int64), np.cumsum(leg_sliding, axis=0)]),
             binds=np.nan_to_num(h_r, nan=1.0) < 0.0,
             sliding=sliding,
         )
@@ -278,7 +287,8 @@ class _Panel:
             view.set_offsets(feet[:, cols])
             view.set_facecolors(colours)
         drag = track.slid_m[row] - track.slid_m[prev]
-        slid = (drag > SLIDE_MARK_M) & (grf[:, 2] >= scene.u_min_N)
+        flagged = track.leg_sliding_count[row + 1] - track.leg_sliding_count[prev + 1] > 0
+        slid = (flagged | (drag > SLIDE_MARK_M)) & (grf[:, 2] >= scene.u_min_N)
         for view, cols in zip(self.rings, ((0, 2), (0, 1))):
             view.set_offsets(feet[slid][:, cols] if slid.any() else np.empty((0, 2)))
 
@@ -330,7 +340,7 @@ class _Panel:
         if track.ended_at(t_s):
             self.status.set_text(f"run ended at {track.time_s[-1]:.2f} s (fell)")
         elif slid.any():
-            self.status.set_text("sliding: " + " ".join(leg for leg, s in zip(LEG_NAMES, slid) if s))
+            self.status.set_text("sliding: " + ", ".join(f"{leg} {1e3 * d:.2f} mm" for leg, s, d in zip(LEG_NAMES, slid, drag) if s))
         else:
             self.status.set_text("")
 

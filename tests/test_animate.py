@@ -132,6 +132,7 @@ def test_a_loaded_foot_that_slid_since_the_previous_frame_is_ringed():
     log = synthetic_log(400)
     for leg in LEG_NAMES:
         log[f"slid_{leg}_m"] = 0.0
+    log["sliding_1"] = log["sliding_2"] = False
     rows = log.index[(log["time_s"] > 0.10) & (log["time_s"] <= 0.12)]
     log.loc[rows, "slid_FR_m"] = np.linspace(0.0, 0.002, len(rows))  # FR (in stance, loaded) slides 2 mm
     log.loc[log.index[log["time_s"] > 0.12], "slid_FR_m"] = 0.002
@@ -144,9 +145,30 @@ def test_a_loaded_foot_that_slid_since_the_previous_frame_is_ringed():
         figure.update(0.13, 0.08)
         row = panel.track.row_at(0.13)
         assert np.allclose(panel.rings[0].get_offsets(), [[log["foot_FR_x"].iat[row], log["foot_FR_z"].iat[row]]])
-        assert panel.status.get_text() == "sliding: FR"
+        assert panel.status.get_text() == "sliding: FR 2.00 mm"
         figure.update(0.2, 0.15)
         assert len(panel.rings[0].get_offsets()) == 0
+    finally:
+        figure.close()
+
+
+def test_a_stance_foot_flagged_at_its_friction_limit_is_ringed_however_little_it_slid():
+    log = synthetic_log(400)
+    for leg in LEG_NAMES:
+        log[f"slid_{leg}_m"] = 0.0
+    log["sliding_1"] = log["sliding_2"] = False
+    flagged = log.index[(log["time_s"] > 0.30) & (log["time_s"] <= 0.31)]  # pair 1: stance foot 2 is HR
+    assert set(log.loc[flagged, "stance_pair"]) == {1}
+    log.loc[flagged, "sliding_2"] = True
+    figure = _figure(log, scene_from_table({"ground": {"mu_s": 0.2}}))
+    try:
+        panel = figure.panels[0]
+        figure.update(0.33, 0.28)
+        row = panel.track.row_at(0.33)
+        assert np.allclose(panel.rings[1].get_offsets(), [[log["foot_HR_x"].iat[row], log["foot_HR_y"].iat[row]]])
+        assert panel.status.get_text() == "sliding: HR 0.00 mm"
+        figure.update(0.38, 0.33)
+        assert len(panel.rings[1].get_offsets()) == 0
     finally:
         figure.close()
 
