@@ -46,6 +46,7 @@ from .results import (
     output_lock,
     read_log,
     read_metadata,
+    read_result_metadata,
 )
 from .scene import Scene, scene_from_metadata
 
@@ -145,11 +146,7 @@ def make_request(directory: str | os.PathLike, *, enforcers: str | None = None, 
         ``--dpi`` (out of range), ``--format`` / ``--out`` (not gif/mp4, disagreeing, an unwritable place).
     """
     where = Path(directory)
-    if not where.is_dir():
-        raise InputError("DIR", str(directory), "an existing result directory")
-    metadata = read_metadata(where)
-    if not metadata:
-        raise InputError("DIR", str(directory), f"a grfbench result directory (holding {METADATA_FILE})")
+    metadata = read_result_metadata(directory)
     available = log_labels(where, metadata)
     if not available:
         raise InputError("DIR", str(directory), "a result directory with logs/*.parquet (written by `grfbench compare` "

@@ -187,19 +187,9 @@ def cmd_report(args) -> int:
 def cmd_animate(args) -> int:
     from . import animate
 
-    info = animate.animate_result(
-        args.dir,
-        enforcers=args.enforcers,
-        t0_s=args.t0,
-        t1_s=args.t1,
-        speed=args.speed,
-        fps=args.fps,
-        dpi=args.dpi,
-        fmt=args.format,
-        out=args.out,
-        command=args.command_line,
-        progress=_progress_enabled(args),
-    )
+    info = animate.animate_result(args.dir, enforcers=args.enforcers, t0_s=args.t0, t1_s=args.t1, speed=args.speed,
+                                  fps=args.fps, dpi=args.dpi, fmt=args.format, out=args.out,
+                                  command=args.command_line, progress=_progress_enabled(args))
     print(f"wrote {info.path} ({info.frames} frames, {info.width_px} x {info.height_px} px, "
           f"{info.bytes / 1e6:.2f} MB, rendered in {info.render_s:.1f} s)")
     return 0

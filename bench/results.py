@@ -666,6 +666,23 @@ def read_metadata(directory: str | os.PathLike) -> dict[str, Any]:
     return data
 
 
+def read_result_metadata(directory: str | os.PathLike) -> dict[str, Any]:
+    """``metadata.json`` of an existing result directory given as ``DIR`` (``grfbench report``, ``animate``).
+
+    Raises
+    ------
+    InputError
+        Naming ``DIR``: not an existing directory, or one without ``metadata.json`` (not a grfbench result).
+    """
+    where = Path(directory)
+    if not where.is_dir():
+        raise InputError("DIR", str(directory), "an existing result directory")
+    metadata = read_metadata(where)
+    if not metadata:
+        raise InputError("DIR", str(directory), f"a grfbench result directory (holding {METADATA_FILE})")
+    return metadata
+
+
 #: Columns of ``timing.csv`` (:meth:`bench.replay.ReplayTiming.table`) and their types.
 TIMING_DTYPES: dict[str, str] = {
     "enforcer": "string", "calls": "Int64", "median_us": "float64", "p95_us": "float64", "p99_us": "float64",

@@ -45,8 +45,8 @@ from ..results import (
     atomic_write_text,
     check_sweep_complete,
     read_log,
-    read_metadata,
     read_parquet_checked,
+    read_result_metadata,
     read_timing_csv,
     replace_subdirectory,
 )
@@ -214,11 +214,7 @@ def regenerate(directory: str | os.PathLike) -> Path:
     schema), ``timing.csv`` and ``timing_samples.parquet`` when present.
     """
     where = Path(directory)
-    if not where.is_dir():
-        raise InputError("DIR", str(directory), "an existing result directory")
-    metadata = read_metadata(where)
-    if not metadata:
-        raise InputError("DIR", str(directory), f"a grfbench result directory (holding {METADATA_FILE})")
+    metadata = read_result_metadata(directory)
     if metadata.get("kind") == "sweep":
         sweep = ResultsTable.load(where / SWEEP_CSV).to_frame()
         check_sweep_complete(sweep, metadata, where / SWEEP_CSV)
