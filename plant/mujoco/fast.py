@@ -1,0 +1,177 @@
+"""Compiled (numba) twins of :mod:`plant.mujoco.convert` and the MuJoCo physics step of the closed loop.
+
+The physics step calls MuJoCo's C function ``mj_step`` from compiled code (:func:`mj_step`, through
+its address in ``libmujoco``), so a control period of many physics steps is one compiled call, as on
+the HROM (:func:`plant.gait_fast.advance`). Arrays are MuJoCo's own buffers (``mjData.qpos``,
+``qvel``, ``ctrl``, ``sensordata``, which are NumPy views of its memory), so nothing is copied.
+
+``mj`` (3,) int64: ``[address of mj_step, address of the mjModel, address of the mjData]``
+(:meth:`plant.mujoco.plant.MujocoPlant.handles`). Kernels do not validate input.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+from .. import gait_fast as gf
+from ..state import I_ANCHOR, I_OMEGA, I_POS, I_QD, I_ROT, I_SLID, I_VEL
+from . import model as M
+
+NQ, NV, NU = 19, 18, 12
+Q_LEGS0, V_LEGS0 = 7, 6
+
+# contact summary per foot written by contact_into (rows of a (4, N_CONTACT) array)
+C_FORCE, C_SLIP, C_POINT, C_DEPTH, C_FOUND = 0, 3, 6, 9, 10
+N_CONTACT = 11
+"""Columns per foot: force of the floor on the foot (3, world) [N], contact-point slip velocity (3,
+world) [m/s], contact point (3, world) [m], penetration [m], found (1.0 / 0.0)."""
+
+
+@intrinsic
+def _call_step(typingctx, fn, model, data):
+    """Call the C function at address ``fn`` as ``void fn(const mjModel*, mjData*)``."""
+    sig = types.void(types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        ptr = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [ptr, ptr])
+        callee = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(callee, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def mj_step(mj):
+    """One ``mj_step(model, data)``; ``mj`` = [address of mj_step, model, data]."""
+    _call_step(mj[0], mj[1], mj[2])
+
+
+@njit(cache=True)
+def hrom_state_into(qpos, qvel, x):
+    """Rigid part (first 42 entries) of the HROM state ``x`` from ``qpos``, ``qvel`` (ref. ``convert.hrom_state``).
+
+    The contact part of ``x`` (anchors, odometers) is left as it is.
+    """
+    for leg in range(4):
+        for j in range(3):
+            x[4 * j + leg] = qpos[Q_LEGS0 + 3 * leg + j]
+            x[I_QD + 4 * j + leg] = qvel[V_LEGS0 + 3 * leg + j]
+    w, a, b, c = qpos[3], qpos[4], qpos[5], qpos[6]
+    norm = math.sqrt(w * w + a * a + b * b + c * c)
+    w, a, b, c = w / norm, a / norm, b / norm, c / norm
+    x[I_ROT] = 1.0 - 2.0 * (b * b + c * c)
+    x[I_ROT + 1] = 2.0 * (a * b - w * c)
+    x[I_ROT + 2] = 2.0 * (a * c + w * b)
+    x[I_ROT + 3] = 2.0 * (a * b + w * c)
+    x[I_ROT + 4] = 1.0 - 2.0 * (a * a + c * c)
+    x[I_ROT + 5] = 2.0 * (b * c - w * a)
+    x[I_ROT + 6] = 2.0 * (a * c - w * b)
+    x[I_ROT + 7] = 2.0 * (b * c + w * a)
+    x[I_ROT + 8] = 1.0 - 2.0 * (a * a + b * b)
+    for k in range(3):
+        x[I_POS + k] = qpos[k]
+        x[I_VEL + k] = qvel[k]
+        x[I_OMEGA + k] = qvel[3 + k]
+
+
+@njit(cache=True)
+def servo_setpoints_into(x, u_leg, kp, kd, ctrl):
+    """Servo set-points ``c = q + (kd qd + u) / kp`` into ``ctrl`` (12,) (ref. ``convert.servo_setpoints``)."""
+    for leg in range(4):
+        for j in range(3):
+            k = 4 * j + leg
+            ctrl[3 * leg + j] = x[k] + (kd * x[I_QD + k] + u_leg[k]) / kp
+
+
+@njit(cache=True)
+def contact_into(sens, out):
+    """Each foot's contact, world frame, into ``out`` (4, N_CONTACT) (ref. ``convert.contact_data``)."""
+    for i in range(4):
+        b = M.SENSOR_SIZE * i
+        for k in range(N_CONTACT):
+            out[i, k] = 0.0
+        if not sens[b + M.S_FOUND] > 0.0:
+            continue
+        n0, n1, n2 = sens[b + M.S_NORMAL], sens[b + M.S_NORMAL + 1], sens[b + M.S_NORMAL + 2]
+        t0, t1, t2 = sens[b + M.S_TANGENT], sens[b + M.S_TANGENT + 1], sens[b + M.S_TANGENT + 2]
+        s0, s1, s2 = n1 * t2 - n2 * t1, n2 * t0 - n0 * t2, n0 * t1 - n1 * t0
+        fn, ft, fs = sens[b + M.S_FORCE], sens[b + M.S_FORCE + 1], sens[b + M.S_FORCE + 2]
+        vn, vt, vs = sens[b + M.S_LINVEL], sens[b + M.S_LINVEL + 1], sens[b + M.S_LINVEL + 2]
+        out[i, C_FORCE] = fn * n0 + ft * t0 + fs * s0
+        out[i, C_FORCE + 1] = fn * n1 + ft * t1 + fs * s1
+        out[i, C_FORCE + 2] = fn * n2 + ft * t2 + fs * s2
+        out[i, C_SLIP] = vn * n0 + vt * t0 + vs * s0
+        out[i, C_SLIP + 1] = vn * n1 + vt * t1 + vs * s1
+        out[i, C_SLIP + 2] = vn * n2 + vt * t2 + vs * s2
+        for k in range(3):
+            out[i, C_POINT + k] = sens[b + M.S_POS + k]
+        depth = -sens[b + M.S_DIST]
+        out[i, C_DEPTH] = depth if depth > 0.0 else 0.0
+        out[i, C_FOUND] = 1.0
+
+
+@njit(cache=True)
+def update_contact_state(x, contact, dt):
+    """The contact part of ``x`` after a step whose contacts are ``contact`` (4, N_CONTACT).
+
+    Odometer of each foot: plus the contact point's tangential speed x ``dt`` while the floor
+    pushes on the foot (normal force > 0). Anchor: the contact point's (x, y) while in contact
+    (informational; the MuJoCo plant has no anchors).
+    """
+    for i in range(4):
+        if contact[i, C_FOUND] > 0.0:
+            x[I_ANCHOR + 2 * i] = contact[i, C_POINT]
+            x[I_ANCHOR + 2 * i + 1] = contact[i, C_POINT + 1]
+            if contact[i, C_FORCE + 2] > 0.0:
+                v0, v1 = contact[i, C_SLIP], contact[i, C_SLIP + 1]
+                x[I_SLID + i] += math.sqrt(v0 * v0 + v1 * v1) * dt
+
+
+@njit(cache=True)
+def physics_step(mj, qpos, qvel, ctrl, sens, x, u_leg, kp, kd, dt, contact):
+    """One MuJoCo step with the joint servos driven by the joint accelerations ``u_leg`` (12,).
+
+    Servo set-points from ``u_leg`` at the state ``x`` (HROM layout, mapped from ``qpos``,
+    ``qvel``), ``mj_step``, the step's contacts into ``contact`` (4, N_CONTACT) (evaluated by
+    MuJoCo at the state the step started from), the contact part of ``x`` updated, and the rigid
+    part of ``x`` mapped from the new ``qpos``, ``qvel``.
+    """
+    servo_setpoints_into(x, u_leg, kp, kd, ctrl)
+    mj_step(mj)
+    contact_into(sens, contact)
+    update_contact_state(x, contact, dt)
+    hrom_state_into(qpos, qvel, x)
+
+
+@njit(cache=True)
+def advance(mj, qpos, qvel, ctrl, sens, x, cs, a, t, dt, n_sub, body, prm, u_leg, contact, first_contact):
+    """``n_sub`` physics steps (controller, servos, ``mj_step``) with ``a`` held (ref. :func:`plant.gait_fast.advance`).
+
+    ``x`` (HROM layout) follows MuJoCo's state; ``contact`` (4, N_CONTACT) is scratch,
+    ``first_contact`` (4, N_CONTACT) receives the contacts of the first step (those at the state
+    the period started from, as the HROM's logged forces are). Returns the number of steps taken
+    (fewer than ``n_sub`` if the state became non-finite).
+    """
+    kp, kd = prm[gf.P_JOINT_KP], prm[gf.P_JOINT_KD]
+    for k in range(n_sub):
+        gf.controller(x, cs, a, t + k * dt, dt, body, prm, u_leg)
+        physics_step(mj, qpos, qvel, ctrl, sens, x, u_leg, kp, kd, dt, contact)
+        if k == 0:
+            for i in range(4):
+                for j in range(N_CONTACT):
+                    first_contact[i, j] = contact[i, j]
+        if not (math.isfinite(x[I_POS + 2]) and math.isfinite(x[I_VEL]) and math.isfinite(x[I_ROT])):
+            return k + 1
+    return n_sub
+
+
+def handles_array(step_address: int, model_address: int, data_address: int) -> np.ndarray:
+    """The ``mj`` array the kernels take."""
+    return np.array([step_address, model_address, data_address], dtype=np.int64)

@@ -1,0 +1,212 @@
+"""The robot on MuJoCo as one object: :class:`MujocoPlant`, in the closed loop the HROM's counterpart.
+
+It takes the controller's leg input (the joint accelerations ``u_L`` of the massless-leg HROM; the
+joint servos turn them into forces, ``plant.mujoco.model``), steps MuJoCo, and reports the state in
+the HROM's layout (:mod:`plant.state`), the feet and each foot's contact force from MuJoCo's own
+contact solution. Nothing here opens a viewer or needs a display.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+
+import numpy as np
+
+from .. import fast as pf
+from .. import state as S
+from .. import validation as check
+from ..exceptions import InputError
+from ..gait import GaitParams
+from ..params import GroundParams, HuskyParams
+from . import convert
+from . import fast as mf
+from . import model as M
+from .params import MujocoParams
+
+
+def _mujoco():
+    try:
+        import mujoco
+    except ImportError as exc:  # pragma: no cover - mujoco is a dependency
+        raise InputError("plant.backend", "mujoco", f"the mujoco package installed ({exc})") from None
+    return mujoco
+
+
+_STEP_ADDRESS: int | None = None
+
+
+def mj_step_address() -> int:
+    """Address of ``mj_step`` in the ``libmujoco`` the ``mujoco`` package loaded (for compiled callers)."""
+    global _STEP_ADDRESS
+    if _STEP_ADDRESS is None:
+        mujoco = _mujoco()
+        folder = os.path.dirname(mujoco.__file__)
+        names = sorted(n for n in os.listdir(folder) if n.startswith("libmujoco"))
+        if not names:  # pragma: no cover - every mujoco wheel ships the library beside the package
+            raise InputError("plant.backend", "mujoco", f"a libmujoco shared library in {folder}")
+        lib = ctypes.CDLL(os.path.join(folder, names[0]))
+        _STEP_ADDRESS = int(ctypes.cast(lib.mj_step, ctypes.c_void_p).value)
+    return _STEP_ADDRESS
+
+
+class MujocoPlant:
+    """The robot of :class:`plant.params.HuskyParams` simulated by MuJoCo.
+
+    Parameters
+    ----------
+    husky : HuskyParams, optional
+    ground : GroundParams, optional
+        Only ``mu_s`` is used (MuJoCo's Coulomb coefficient).
+    gait : GaitParams, optional
+        The controller's joint gains set the servos (``joint_kp_1ps2``, ``joint_kd_1ps``).
+    dt_s : float
+        Physics step [s] (default 1e-4, the HROM's).
+    params : MujocoParams, optional
+
+    Notes
+    -----
+    The state lives in MuJoCo's ``mjData``; :meth:`state` returns it in the HROM layout
+    (STATE_SIZE,): joints, ``R_B`` row-major, ``p_B``, ``v_B`` (world), ``w_B`` (body frame), then
+    the contact part: the contact points (x, y) as "anchors" and per foot the distance its contact
+    point moved over the floor while loaded (the sliding odometer).
+    """
+
+    def __init__(self, husky: HuskyParams | None = None, ground: GroundParams | None = None,
+                 gait: GaitParams | None = None, dt_s: float = 1e-4, params: MujocoParams | None = None) -> None:
+        husky = HuskyParams() if husky is None else husky
+        ground = GroundParams() if ground is None else ground
+        gait = GaitParams() if gait is None else gait
+        params = MujocoParams() if params is None else params
+        for name, value, cls in (("husky", husky, HuskyParams), ("ground", ground, GroundParams),
+                                 ("gait", gait, GaitParams), ("params", params, MujocoParams)):
+            if not isinstance(value, cls):
+                raise InputError(name, value, f"a {cls.__name__} instance")
+        self.husky, self.ground, self.gait, self.params = husky, ground, gait, params
+        self.dt_s = check.positive("dt_s", dt_s, "s")
+        mujoco = _mujoco()
+        self.mjcf = M.build_mjcf(husky, ground, gait, self.dt_s, params)
+        self.model = mujoco.MjModel.from_xml_string(self.mjcf)
+        self.data = mujoco.MjData(self.model)
+        self._mujoco = mujoco
+        # NumPy views of mjData's buffers (fixed for the life of the data)
+        self.qpos, self.qvel, self.ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
+        self.sensordata = self.data.sensordata
+        if (self.qpos.shape, self.qvel.shape, self.ctrl.shape, self.sensordata.shape) != (
+                (convert.NQ,), (convert.NV,), (convert.NU,), (4 * M.SENSOR_SIZE,)):  # pragma: no cover
+            raise InputError("MujocoPlant.model", self.model, "the model of plant.mujoco.model")
+        self.servo_inertias = M.servo_inertias(husky, params)
+        self.body_array, _ = pf.pack_params(husky, ground)
+        self._kp, self._kd = gait.joint_kp_1ps2, gait.joint_kd_1ps
+        self._x = np.zeros(S.STATE_SIZE)
+        self._contact = np.zeros((4, mf.N_CONTACT))
+        self._trunk = self._mujoco.mj_name2id(self.model, self._mujoco.mjtObj.mjOBJ_BODY, "trunk")
+        self.reset(self.standing_state())
+
+    def __repr__(self) -> str:
+        return f"MujocoPlant(husky={self.husky!r}, ground={self.ground!r}, dt_s={self.dt_s!r}, params={self.params!r})"
+
+    # ------------------------------------------------------------------ state
+    def standing_state(self, height: float | None = None, *, preload: bool = True) -> np.ndarray:
+        """The HROM's standing state (:meth:`plant.hrom.HROM.standing_state`): level, at rest, feet under the hips."""
+        from ..hrom import HROM
+
+        return HROM(self.husky, self.ground, backend="reference").standing_state(height, preload=preload)
+
+    def reset(self, x) -> None:
+        """Put MuJoCo in the HROM-layout state ``x`` (STATE_SIZE,): joints, attitude, position, velocities.
+
+        The contact part of ``x`` is kept as the odometers' start (the anchors are recomputed).
+        Runs ``mj_forward`` so that :meth:`contacts` describes this state.
+        """
+        x = check.array("x", x, (S.STATE_SIZE,))
+        qpos, qvel = convert.mujoco_coordinates(x)
+        self._mujoco.mj_resetData(self.model, self.data)
+        self.qpos[:] = qpos
+        self.qvel[:] = qvel
+        self._mujoco.mj_forward(self.model, self.data)
+        self._x[:] = x
+        mf.hrom_state_into(self.qpos, self.qvel, self._x)
+        mf.contact_into(self.sensordata, self._contact)
+
+    def state(self) -> np.ndarray:
+        """The current state in the HROM layout (STATE_SIZE,) (a copy)."""
+        return self._x.copy()
+
+    @property
+    def time_s(self) -> float:
+        """MuJoCo's simulation time since the last :meth:`reset` [s]."""
+        return float(self.data.time)
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, u_L=None) -> None:
+        """One physics step of ``dt_s`` with the joint servos driven by the joint accelerations ``u_L``.
+
+        Parameters
+        ----------
+        u_L : array_like (12,), optional
+            ``[phidd(4), gammadd(4), rdd(4)]`` [rad/s^2, m/s^2] as the controller computes them for
+            the HROM's massless legs; zero if omitted (the servos then only damp the joints).
+        """
+        u = np.zeros(S.INPUT_SIZE) if u_L is None else check.array("u_L", u_L, (S.INPUT_SIZE,))
+        mf.physics_step(self.handles(), self.qpos, self.qvel, self.ctrl, self.sensordata, self._x, u,
+                        self._kp, self._kd, self.dt_s, self._contact)
+        if not np.all(np.isfinite(self._x)):
+            raise InputError("MujocoPlant state", "non-finite", "a finite state (the simulation diverged)")
+
+    def hold_joints(self, q_target=None) -> np.ndarray:
+        """Joint accelerations ``u_L`` (12,) that servo the legs to ``q_target`` (12,) at rest (default: the current joints)."""
+        q_target = self._x[S.Q_LEGS] if q_target is None else check.array("q_target", q_target, (12,))
+        return self._kp * (q_target - self._x[S.Q_LEGS]) - self._kd * self._x[S.QD_LEGS]
+
+    def handles(self) -> np.ndarray:
+        """``[address of mj_step, of the mjModel, of the mjData]`` for the compiled kernels (:mod:`plant.mujoco.fast`)."""
+        return mf.handles_array(mj_step_address(), self.model._address, self.data._address)
+
+    def push(self, force_N=None, torque_Nm=None) -> None:
+        """Apply a constant external force (world frame, at the trunk's frame origin = the CoM) and torque from now on."""
+        force = np.zeros(3) if force_N is None else check.array("force_N", force_N, (3,))
+        torque = np.zeros(3) if torque_Nm is None else check.array("torque_Nm", torque_Nm, (3,))
+        # mjData.xfrc_applied acts at the body's centre of mass; move the force to the frame origin
+        com = self.data.xipos[self._trunk] - self.data.xpos[self._trunk]
+        self.data.xfrc_applied[self._trunk, :3] = force
+        self.data.xfrc_applied[self._trunk, 3:] = torque + np.cross(-com, force)
+
+    # ------------------------------------------------------------------ feet and contacts
+    def foot_positions(self) -> np.ndarray:
+        """Foot (sphere centre) positions, world (4, 3) [m]: the HROM's kinematics of the current joints."""
+        out = np.empty((4, 3))
+        pf.foot_positions(self._x, self.body_array, out)
+        return out
+
+    def foot_velocities(self) -> np.ndarray:
+        """Foot (sphere centre) velocities, world (4, 3) [m/s]."""
+        out = np.empty((4, 3))
+        pf.foot_velocities(self._x, self.body_array, out)
+        return out
+
+    def contacts(self) -> dict[str, np.ndarray]:
+        """Each foot's contact as MuJoCo solved it for the last step (evaluated at the state that step started from).
+
+        After :meth:`reset`: at the reset state. Returns ``found`` (4,) bool, ``force_N`` (4, 3) (force
+        of the floor on the foot, world), ``slip_mps`` (4, 3) (the contact point's velocity over the
+        floor), ``point_m`` (4, 3), ``depth_m`` (4,) (penetration).
+        """
+        c = self._contact
+        return {"found": c[:, mf.C_FOUND] > 0.0, "force_N": c[:, mf.C_FORCE:mf.C_FORCE + 3].copy(),
+                "slip_mps": c[:, mf.C_SLIP:mf.C_SLIP + 3].copy(), "point_m": c[:, mf.C_POINT:mf.C_POINT + 3].copy(),
+                "depth_m": c[:, mf.C_DEPTH].copy()}
+
+    def contact_forces(self) -> np.ndarray:
+        """Force of the floor on each foot, world (4, 3) [N] (:meth:`contacts`)."""
+        return self._contact[:, mf.C_FORCE:mf.C_FORCE + 3].copy()
+
+    def sliding_feet(self) -> np.ndarray:
+        """(4,) bool: the foot is loaded and its contact point moves over the floor faster than ``sliding_speed_mps``."""
+        c = self._contact
+        speed = np.hypot(c[:, mf.C_SLIP], c[:, mf.C_SLIP + 1])
+        return (c[:, mf.C_FORCE + 2] > 0.0) & (speed > self.params.sliding_speed_mps)
+
+    def total_mass_kg(self) -> float:
+        """Mass of the whole MuJoCo robot [kg] (the HROM's mass by construction)."""
+        return float(self.model.body_subtreemass[self._trunk])
