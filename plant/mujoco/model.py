@@ -146,7 +146,7 @@ def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s:
     trunk = trunk_inertial(husky, params)
     S = servo_inertias(husky, params)
     kp, kd = gait.joint_kp_1ps2, gait.joint_kd_1ps
-    I = trunk.inertia_kgm2
+    inertia = trunk.inertia_kgm2
     mu = ground.mu_s
     rf = params.foot_radius_m
     contact = f'condim="3" friction="{mu!r} 0 0" solref="{params.solref_timeconst_s!r} {params.solref_dampratio!r}"'
@@ -163,7 +163,7 @@ def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s:
         f'    <body name="trunk" pos="0 0 {husky.leg_length!r}">',
         '      <freejoint name="root"/>',
         f'      <inertial pos="{_fmt(trunk.com_m)}" mass="{trunk.mass_kg!r}" '
-        f'fullinertia="{_fmt([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>',
+        f'fullinertia="{_fmt([inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]])}"/>',
     ]
     for leg, hip in zip(LEG_NAMES, np.asarray(husky.hip_offsets)):
         lines += [
