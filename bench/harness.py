@@ -38,7 +38,6 @@ from plant import fast as pf
 from plant import gait_fast as gf
 from plant.exceptions import InputError
 from plant.gait import TrotSchedule
-from plant.hrom import HROM
 from plant.params import GRAVITY_MPS2
 from plant.state import I_OMEGA, I_POS, I_SLID, I_VEL, INPUT_SIZE, POSITION, STATE_SIZE, TROT_PAIRS
 
@@ -153,12 +152,39 @@ class Result:
 @njit(cache=True)
 def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, body, ground, prm,
                   logf, row, obs):
-    """Fill log row ``row`` of ``logf`` and the observation buffer ``obs`` for the state ``x`` at time ``t``."""
+    """Fill log row ``row`` of ``logf`` and the observation buffer ``obs`` for the state ``x`` at time ``t``
+    (the HROM: feet and contact forces from :func:`plant.fast.foot_states`)."""
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
     grf = np.empty((4, 3))
     sliding = np.empty(4)
     pf.foot_states(x, body, ground, pos, vel, grf, sliding)
+    _observe_feet_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, body, prm, pos, vel, logf, row, obs)
+    _log_contacts(phase, grf, sliding, logf, row)
+
+
+@njit(cache=True)
+def _log_contacts(phase, grf, sliding, logf, row):
+    """Log row ``row``'s actual GRF of all feet (4, 3) [N] and, walking, the stance feet's sliding flags
+    (``sliding`` (4,), 1.0 / 0.0) and sliding speeds (their horizontal speed ``L_SLIP`` while they slide)."""
+    for i in range(4):
+        for k in range(3):
+            logf[row, L_GRF + 3 * i + k] = grf[i, k]
+    if phase >= 0:
+        pair = phase % 2
+        f1 = 0 if pair == 0 else 1
+        f2 = 3 if pair == 0 else 2
+        logf[row, L_SLIDING] = sliding[f1]
+        logf[row, L_SLIDING + 1] = sliding[f2]
+        logf[row, L_SLSPEED] = logf[row, L_SLIP] * sliding[f1]
+        logf[row, L_SLSPEED + 1] = logf[row, L_SLIP + 1] * sliding[f2]
+
+
+@njit(cache=True)
+def _observe_feet_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, body, prm, pos, vel,
+                       logf, row, obs):
+    """:func:`_observe_into` for given foot positions and velocities ``pos``, ``vel`` (4, 3), except the
+    contact columns (GRF, sliding flags and speeds: :func:`_log_contacts`), whichever plant computed them."""
     logf[row, L_T] = t
     for i in range(4):
         logf[row, L_SLID + i] = x[I_SLID + i]
@@ -186,7 +212,6 @@ def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, bo
         obs[O_XR + k] = xr[k]
     for i in range(4):
         for k in range(3):
-            logf[row, L_GRF + 3 * i + k] = grf[i, k]
             logf[row, L_FOOT + 3 * i + k] = pos[i, k]
     if walking:
         pair = phase % 2
@@ -199,10 +224,6 @@ def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, bo
             obs[O_FEET + 3 + k] = pos[f2, k]
         logf[row, L_SLIP] = math.sqrt(vel[f1, 0] ** 2 + vel[f1, 1] ** 2)
         logf[row, L_SLIP + 1] = math.sqrt(vel[f2, 0] ** 2 + vel[f2, 1] ** 2)
-        logf[row, L_SLIDING] = sliding[f1]
-        logf[row, L_SLIDING + 1] = sliding[f2]
-        logf[row, L_SLSPEED] = logf[row, L_SLIP] * sliding[f1]
-        logf[row, L_SLSPEED + 1] = logf[row, L_SLIP + 1] * sliding[f2]
         # schedule: end times of this phase and the next ones, their stance feet
         t_end = sched_t0 + (phase + 1) * step_time
         for j in range(4):
@@ -266,7 +287,8 @@ def _step(x, cs, a, row, ctx, logf, obs_next):
     """One control step after the command: advance, fall check, phase switch and observation of row + 1.
 
     Returns ``(physics steps taken, fell)``; when the run goes on, log row ``row + 1`` and the
-    observation buffer ``obs_next`` are filled for the next control step.
+    observation buffer ``obs_next`` are filled for the next control step. (The plant-stepping seam:
+    ``bench.plant_backends`` gives the MuJoCo plant's step with the same signature.)
     """
     dt_c = ctx[X_DTC]
     body = ctx[X_BODY:X_BODY_END]
@@ -274,15 +296,26 @@ def _step(x, cs, a, row, ctx, logf, obs_next):
     work = ctx[X_WORK:X_WORK_END].reshape(pf.WORK_ROWS, STATE_SIZE)
     n = gf.advance(x, cs, a, row * dt_c, ctx[X_DT], int(ctx[X_NSUB]), body, ctx[X_GROUND:X_GROUND_END], prm, work,
                    ctx[X_ULEG:X_ULEG_END])
+    if _fell_or_switch(x, cs, row, ctx):
+        return n, True
+    if row + 1 < int(ctx[X_NROWS]):
+        _observe_row(x, cs, row + 1, ctx, logf, obs_next)
+    return n, False
+
+
+@njit(cache=True)
+def _fell_or_switch(x, cs, row, ctx):
+    """After control step ``row``: True if the state left the bounds (non-finite, height, tilt); else, if row + 1
+    starts a phase, the gait switches phase (:func:`plant.gait_fast.switch_phase`) and False."""
     for j in range(STATE_SIZE):
         if not math.isfinite(x[j]):
-            return n, True
+            return True
     z = x[I_POS + 2]
     if z < ctx[X_MINH] or z > ctx[X_MAXH]:
-        return n, True
+        return True
     roll, pitch, yaw = gf.euler_zyx(x)
     if abs(roll) > ctx[X_TILT] or abs(pitch) > ctx[X_TILT]:
-        return n, True
+        return True
     nxt = row + 1
     if nxt < int(ctx[X_NROWS]):
         stand = int(ctx[X_STAND])
@@ -298,10 +331,9 @@ def _step(x, cs, a, row, ctx, logf, obs_next):
             cs[gf.C_VREF] = ctx[X_SPEED]
             cs[gf.C_VREF + 1] = 0.0
             cs[gf.C_VREF + 2] = 0.0
-            t = nxt * dt_c
-            gf.switch_phase(x, cs, mask, t, t + ctx[X_STEP], body, prm)
-        _observe_row(x, cs, nxt, ctx, logf, obs_next)
-    return n, False
+            t = nxt * ctx[X_DTC]
+            gf.switch_phase(x, cs, mask, t, t + ctx[X_STEP], ctx[X_BODY:X_BODY_END], ctx[X_PRM:X_PRM_END])
+    return False
 
 
 def _fall_reason(x: np.ndarray, sc: Scenario) -> str:
@@ -362,8 +394,10 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
 
     body, ground = pf.pack_params(sc.husky, sc.ground)
     prm = sc.gait.pack()
-    plant = HROM(sc.husky, sc.ground, backend="fast")
-    x = plant.standing_state(sc.initial_height_m, preload=sc.preload)
+    from .plant_backends import make_plant_loop  # (it builds on this module's kernels)
+
+    loop = make_plant_loop(sc)  # the plant-stepping seam: the HROM (default) or MuJoCo
+    x = loop.x
     cs = np.zeros(gf.N_CS)
     schedule = TrotSchedule(sc.gait.step_time_s, sc.gait.stand_time_s, sc.n_steps)
     dt_c = sc.control_dt_s
@@ -406,18 +440,18 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     warm = ctx.copy()
     warm[X_NROWS] = 0
     warm[X_NSUB] = 0
-    _step(x.copy(), cs.copy(), np.zeros(3), 0, warm, logf, obs_scratch)
-    _observe_row(x, cs, 0, ctx, logf, obs_scratch)
+    loop.step(x.copy(), cs.copy(), np.zeros(3), 0, warm, logf, obs_scratch)
+    loop.observe(x, cs, 0, ctx, logf, obs_scratch)
 
     gf.switch_phase(x, cs, np.ones(4), 0.0, t_walk, body, prm)
     cs[gf.C_VREF:gf.C_VREF + 3] = 0.0
     fell, fell_reason, fell_time = False, "", float("nan")
     n_done = 0
     physics_steps = 0
-    step = _step
+    step = loop.step
     wall_start = time.perf_counter()
     buf = np.empty(N_OBS)
-    _observe_row(x, cs, 0, ctx, logf, buf)
+    loop.observe(x, cs, 0, ctx, logf, buf)
     for row in range(n_rows):
         phase = row_phase[row]
         if phase < 0:

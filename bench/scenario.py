@@ -17,6 +17,9 @@ feeds, or :data:`DEFAULTS` for the keys the scenario reads itself):
 ``[target]``     ``speed_mps`` (forward), ``height_m`` (default: the initial height)
 ``[run]``        ``n_steps``, ``physics_dt_s``, ``control_period_steps``, ``min_height_m``, ``max_height_m``, ``max_tilt_deg``
 ``[initial]``    ``height_m`` (default: ``robot.leg_length``), ``preload`` (feet already carry the weight)
+``[plant]``      ``backend`` = ``"hrom"`` (default: the stick-slip HROM) or ``"mujoco"`` (the same robot on MuJoCo)
+``[mujoco]``     :class:`plant.mujoco.MujocoParams` fields (used with ``backend = "mujoco"``; of ``[ground]`` MuJoCo
+                 uses ``mu_s`` only, and ``model`` must be ``"stick_slip"``)
 ``[report]``     ``notes`` (paragraphs the report adds under its summary table), ``unbound_note`` (added to the
                  report's "the constraint never binds here" paragraph, when it applies: how to make it bind)
 
@@ -44,6 +47,7 @@ import numpy as np
 
 from plant.exceptions import InputError, ScenarioError, UnknownNameError
 from plant.gait import GaitParams
+from plant.mujoco.params import MujocoParams
 from plant.params import GroundParams, HuskyParams
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -54,18 +58,24 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "run": {"n_steps": 20, "physics_dt_s": 1e-4, "control_period_steps": 1, "min_height_m": 0.3,
             "max_height_m": 0.8, "max_tilt_deg": 30.0},
     "initial": {"height_m": None, "preload": True},
+    "plant": {"backend": "hrom"},
     "report": {"notes": [], "unbound_note": ""},
 }
 """Defaults of the keys the scenario reads itself (the only place they are declared); ``None``: derived
 (``initial.height_m`` = ``robot.leg_length``, ``target.height_m`` = the initial height). The other sections'
 defaults are those of the plant dataclasses they feed (:class:`~plant.params.HuskyParams`,
-:class:`~plant.params.GroundParams`, :class:`~plant.gait.GaitParams`). Sources: docs/harness.md."""
+:class:`~plant.params.GroundParams`, :class:`~plant.gait.GaitParams`, :class:`~plant.mujoco.MujocoParams`).
+Sources: docs/harness.md."""
+
+PLANT_BACKENDS = ("hrom", "mujoco")
+"""Values of ``[plant] backend``: the stick-slip HROM (default) or MuJoCo (``plant.mujoco``, docs/mujoco.md)."""
 
 _SECTIONS: dict[str, tuple[str, ...]] = {
     "scenario": ("name", "description", "base"),
     "robot": tuple(f.name for f in fields(HuskyParams)),
     "ground": tuple(f.name for f in fields(GroundParams)),
     "gait": GaitParams.field_names(),
+    "mujoco": tuple(f.name for f in fields(MujocoParams)),
     **{section: tuple(keys) for section, keys in DEFAULTS.items()},
 }
 """Every section and its keys: what a scenario file may hold."""
@@ -110,6 +120,10 @@ class Scenario:
         Physics steps per control step (enforcer call).
     min_height_m, max_height_m, max_tilt_deg : float
         Fall bounds: the run stops and is marked fell outside them.
+    plant_backend : str
+        The plant: ``"hrom"`` (the stick-slip HROM) or ``"mujoco"`` (:class:`plant.mujoco.MujocoPlant`).
+    mujoco : MujocoParams
+        The MuJoCo plant's options (used with ``plant_backend = "mujoco"``).
     report_notes : tuple of str
         ``[report] notes``: paragraphs the report adds under its summary table.
     unbound_note : str
@@ -140,6 +154,8 @@ class Scenario:
     min_height_m: float
     max_height_m: float
     max_tilt_deg: float
+    plant_backend: str
+    mujoco: MujocoParams = field(repr=False)
     report_notes: tuple[str, ...] = field(repr=False)
     unbound_note: str = field(repr=False)
     bases: tuple[str, ...] = ()
@@ -227,6 +243,14 @@ class Scenario:
         if gait.stand_time_s <= 0.0:
             raise ScenarioError(source, "gait.stand_time_s", gait.stand_time_s,
                                 "a standing phase > 0 s (the run starts on four feet)")
+        backend = sec("plant")["backend"]
+        if not isinstance(backend, str) or backend not in PLANT_BACKENDS:
+            raise ScenarioError(source, "plant.backend", backend, f"one of: {', '.join(PLANT_BACKENDS)}")
+        if backend == "mujoco" and not ground.stick_slip:
+            raise ScenarioError(source, "ground.model", ground.model,
+                                "\"stick_slip\" with plant.backend = \"mujoco\" (the friction laws are the HROM's; "
+                                "MuJoCo has its own contact model, set in [mujoco])")
+        mujoco = _build(source, "mujoco", MujocoParams, sec("mujoco"))
         rep = sec("report")
         notes = rep["notes"]
         if not isinstance(notes, list) or not all(isinstance(n, str) for n in notes):
@@ -249,7 +273,7 @@ class Scenario:
                    gait=gait, K=K, u_min_N=u_min, speed_mps=speed, target_height_m=target_height,
                    initial_height_m=initial_height, preload=preload, n_steps=n_steps, physics_dt_s=dt,
                    control_period_steps=every, min_height_m=min_h, max_height_m=max_h, max_tilt_deg=tilt,
-                   report_notes=notes, unbound_note=unbound, bases=bases)
+                   plant_backend=backend, mujoco=mujoco, report_notes=notes, unbound_note=unbound, bases=bases)
 
     def with_overrides(self, overrides: Mapping[str, Any] | None) -> "Scenario":
         """A copy with dotted keys replaced (``{"ground.mu_s": 0.3}``); unknown keys raise ScenarioError."""

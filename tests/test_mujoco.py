@@ -98,13 +98,14 @@ def test_mjcf_carries_the_measured_contact_and_solver_options():
     text = build_mjcf(HuskyParams(), GroundParams(mu_s=0.3), GaitParams(), 1e-4, MujocoParams())
     model = mujoco.MjModel.from_xml_string(text)
     assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
-    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
     assert model.opt.noslip_iterations == 10
     assert model.opt.impratio == 10.0
     assert model.opt.timestep == 1e-4
-    foot = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "FR_foot")
-    assert model.geom_friction[foot, 0] == 0.3
-    assert tuple(model.geom_solref[foot]) == (0.019, 1.0)
+    pair = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_PAIR, "FR_floor")
+    assert model.pair_friction[pair, 0] == 0.3 and model.pair_friction[pair, 1] == 0.3
+    assert tuple(model.pair_solref[pair]) == (0.019, 1.0)
+    assert tuple(model.pair_solreffriction[pair]) == (0.002, 1.0)
     assert model.nsensordata == 4 * M.SENSOR_SIZE
 
 
@@ -283,14 +284,15 @@ def test_pushed_below_the_friction_limit_the_feet_stick():
 
 
 def test_pushed_above_the_friction_limit_the_feet_slide():
-    watch = 0.1
+    """At 1.1 of the limit the net force 0.1 mu_s m g accelerates the robot sideways over the floor: it covers
+    about 0.1 mu_s g T^2 / 2 in T (the feet chatter as they slide, so the check is on the distance), and the
+    feet's contact points slide for most of the time."""
+    watch = 0.2
     slip, body, plant = _pushed(1.1, settle_s=0.0, watch_s=watch)
-    # the net force 0.1 mu_s m g accelerates the robot: after 0.1 s at about 0.1 mu_s g t
-    expected = 0.1 * plant.ground.mu_s * 9.81 * watch
-    speed = np.linalg.norm(body[-1] - body[-2]) / plant.dt_s
-    assert speed > 0.7 * expected
-    assert slip[-1] > 0.7 * expected
-    assert plant.sliding_feet().all()
+    expected = 0.5 * 0.1 * plant.ground.mu_s * 9.81 * watch**2
+    covered = body[-1, 1] - body[0, 1]
+    assert 0.6 * expected < covered < 1.4 * expected
+    assert np.mean(slip > plant.params.sliding_speed_mps) > 0.6
 
 
 def test_no_viewer_or_display_is_needed(tmp_path):

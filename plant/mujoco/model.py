@@ -149,17 +149,20 @@ def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s:
     inertia = trunk.inertia_kgm2
     mu = ground.mu_s
     rf = params.foot_radius_m
-    contact = f'condim="3" friction="{mu!r} 0 0" solref="{params.solref_timeconst_s!r} {params.solref_dampratio!r}"'
+    # the floor-foot contacts are explicit pairs (the geoms themselves collide with nothing), so that the
+    # friction rows get their own solref (solreffriction) besides the normal row's
+    pair = (f'condim="3" friction="{mu!r} {mu!r} 0 0 0" solref="{params.solref_timeconst_s!r} {params.solref_dampratio!r}" '
+            f'solreffriction="{params.friction_timeconst_s!r} 1.0"')
     link_inertial = (f'<inertial pos="0 0 0" mass="{params.link_mass_kg!r}" '
                      f'diaginertia="{_fmt([params.link_inertia_kgm2] * 3)}"/>')
     lines = [
         '<mujoco model="husky_hrom">',
         '  <compiler angle="radian" autolimits="true"/>',
-        f'  <option timestep="{float(dt_s)!r}" gravity="{_fmt(GRAVITY_MPS2)}" integrator="implicitfast" '
-        f'cone="{params.cone}" impratio="{params.impratio!r}" noslip_iterations="{params.noslip_iterations}" '
+        f'  <option timestep="{float(dt_s)!r}" gravity="{_fmt(GRAVITY_MPS2)}" integrator="{params.integrator}" '
+        f'cone="{params.cone}" impratio="{params.impratio!r}" noslip_iterations="{params.noslip_iterations}" noslip_tolerance="{params.noslip_tolerance!r}" '
         f'iterations="{params.solver_iterations}" tolerance="{params.solver_tolerance!r}"/>',
         '  <worldbody>',
-        f'    <geom name="floor" type="plane" size="0 0 1" pos="0 0 {-rf!r}" {contact} contype="0" conaffinity="1"/>',
+        f'    <geom name="floor" type="plane" size="0 0 1" pos="0 0 {-rf!r}" contype="0" conaffinity="0"/>',
         f'    <body name="trunk" pos="0 0 {husky.leg_length!r}">',
         '      <freejoint name="root"/>',
         f'      <inertial pos="{_fmt(trunk.com_m)}" mass="{trunk.mass_kg!r}" '
@@ -176,12 +179,14 @@ def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s:
             f'          <body name="{leg}_foot">',
             f'            <joint name="{leg}_r" type="slide" axis="0 0 -1" armature="{params.slide_armature_kg!r}"/>',
             f'            {link_inertial}',
-            f'            <geom name="{leg}_foot" type="sphere" size="{rf!r}" {contact} contype="1" conaffinity="0"/>',
+            f'            <geom name="{leg}_foot" type="sphere" size="{rf!r}" contype="0" conaffinity="0"/>',
             '          </body>',
             '        </body>',
             '      </body>',
         ]
-    lines += ['    </body>', '  </worldbody>', '  <actuator>']
+    lines += ['    </body>', '  </worldbody>', '  <contact>']
+    lines += [f'    <pair name="{leg}_floor" geom1="floor" geom2="{leg}_foot" {pair}/>' for leg in LEG_NAMES]
+    lines += ['  </contact>', '  <actuator>']
     for leg in LEG_NAMES:
         for j, joint in enumerate(JOINTS):
             gain = S[j] * kp

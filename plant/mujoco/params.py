@@ -15,6 +15,8 @@ from ..exceptions import InputError
 
 CONES = ("elliptic", "pyramidal")
 """MuJoCo friction cones (``MujocoParams.cone``)."""
+INTEGRATORS = ("implicitfast", "Euler", "implicit", "RK4")
+"""MuJoCo integrators (``MujocoParams.integrator``)."""
 
 
 @dataclass(frozen=True)
@@ -26,7 +28,8 @@ class MujocoParams:
     foot_radius_m : float
         Radius of the sphere foot [m]. Its centre is the HROM's point foot; the floor plane is placed
         one radius below z = 0, so the sphere touches it exactly when the HROM foot reaches z = 0.
-        Small (1 cm) so that rolling moves the centre little (radius x leg rotation).
+        Small (1 mm): a sticking sphere rolls as its leg turns, moving its centre by radius x leg
+        rotation (with 1 cm, 8 mm/s in a trot, ten times the HROM's foot speed).
     link_mass_kg : float
         Mass of each of the three leg links (hip frontal, hip sagittal, foot) [kg]. MuJoCo needs a
         mass on every moving body; the HROM's legs are massless. The trunk's mass, centre of mass
@@ -52,6 +55,14 @@ class MujocoParams:
         ``weight / (4 k_gz)`` being 1.32 mm (docs/mujoco.md).
     solref_dampratio : float
         Contact ``solref`` damping ratio [-] (1: critical).
+    friction_timeconst_s : float
+        ``solreffriction`` time constant of the friction rows [s] (damping ratio 1). MuJoCo's
+        contact acceleration leaves out the term of the moving contact Jacobian (``dJ/dt qd``); the
+        friction rows' reference ``-b v`` with ``b = 2 / (d tc)`` then leaves a sticking foot of a
+        moving leg creeping at ``(dJ/dt qd) / b``: with the normal row's 0.019 s, about 1.3 mm/s in
+        a trot. A short time constant makes ``b`` large; too short (0.5 ms) and sliding feet chatter.
+        0.002 s: in the ``short`` trot 84 friction-limit rows (0.019 s: 3474), a foot pushed at 1.1
+        of the limit slides at the Coulomb rate (docs/mujoco.md).
     impratio : float
         Ratio of the frictional to the normal constraint impedance [-]. Larger values make the
         friction constraint harder (less creep of a sticking foot); measured with noslip in
@@ -59,6 +70,12 @@ class MujocoParams:
     noslip_iterations : int
         Iterations of MuJoCo's noslip post-processor, which removes the soft-constraint creep of
         sticking contacts (without it, the elliptic cone creeps 1.2 mm/s at impratio 10).
+    integrator : {"Euler", "implicitfast", "implicit", "RK4"}
+        MuJoCo's integrator. Euler (semi-implicit; the servo damping explicit, stable here with
+        ``joint_kd dt = 0.25``): the constraint solver then predicts the next velocity exactly, so
+        noslip holds a sticking foot. With ``implicitfast`` the servo damping is integrated
+        implicitly after the constraint solve, which the noslip step does not see: sticking feet
+        of moving legs creep (docs/mujoco.md).
     cone : {"elliptic", "pyramidal"}
         MuJoCo's friction cone. Elliptic (default): the isotropic cone ``|u_t| <= mu u_z``; the
         pyramidal cone creeps and gives erratic force splits with impratio > 1 (docs/mujoco.md).
@@ -71,16 +88,19 @@ class MujocoParams:
         this [m/s] (the HROM's Stribeck velocity, 1 mm/s; a sticking foot creeps about 1e-6 m/s).
     """
 
-    foot_radius_m: float = 0.01
+    foot_radius_m: float = 0.001
     link_mass_kg: float = 0.005
     link_inertia_kgm2: float = 1e-7
     hinge_armature_kgm2: float = 0.01
     slide_armature_kg: float = 0.05
     solref_timeconst_s: float = 0.019
     solref_dampratio: float = 1.0
+    friction_timeconst_s: float = 0.002
     impratio: float = 10.0
     noslip_iterations: int = 10
+    noslip_tolerance: float = 1e-6
     cone: str = "elliptic"
+    integrator: str = "Euler"
     solver_iterations: int = 100
     solver_tolerance: float = 1e-8
     sliding_speed_mps: float = 1e-3
@@ -88,12 +108,14 @@ class MujocoParams:
     def __post_init__(self) -> None:
         for name, unit in (("foot_radius_m", "m"), ("link_mass_kg", "kg"), ("link_inertia_kgm2", "kg m^2"),
                            ("hinge_armature_kgm2", "kg m^2"), ("slide_armature_kg", "kg"),
-                           ("solref_timeconst_s", "s"), ("solref_dampratio", ""), ("impratio", ""),
-                           ("solver_tolerance", ""), ("sliding_speed_mps", "m/s")):
+                           ("solref_timeconst_s", "s"), ("solref_dampratio", ""), ("friction_timeconst_s", "s"), ("impratio", ""),
+                           ("solver_tolerance", ""), ("noslip_tolerance", ""), ("sliding_speed_mps", "m/s")):
             object.__setattr__(self, name, check.positive(f"MujocoParams.{name}", getattr(self, name), unit))
         for name, low in (("noslip_iterations", 0), ("solver_iterations", 1)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise InputError(f"MujocoParams.{name}", value, f"an integer >= {low}")
+        if not isinstance(self.integrator, str) or self.integrator not in INTEGRATORS:
+            raise InputError("MujocoParams.integrator", self.integrator, f"one of: {', '.join(INTEGRATORS)}")
         if not isinstance(self.cone, str) or self.cone not in CONES:
             raise InputError("MujocoParams.cone", self.cone, f"one of: {', '.join(CONES)}")
