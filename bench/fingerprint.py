@@ -39,6 +39,7 @@ FINGERPRINTED_SOURCES: tuple[str, ...] = (
     "governors/**/*.py",
     "bench/harness.py",
     "bench/layout.py",
+    "bench/plant_backends.py",
     "bench/metrics.py",
     "bench/scenario.py",
     "bench/schema.py",

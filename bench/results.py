@@ -563,6 +563,7 @@ METADATA_PACKAGES: tuple[str, ...] = (
     "pandas",
     "pyarrow",
     "matplotlib",
+    "mujoco",
 )
 
 

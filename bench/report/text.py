@@ -22,8 +22,10 @@ from .tables import SUMMARY_HEADERS, SWEEP_METRICS, TIMING_HEADERS, format_value
 
 
 def header_table(metadata: Mapping[str, Any], mu_s: float | None) -> str:
-    """The report's header: version, date, machine, revision, scenario, overrides, package versions."""
+    """The report's header: version, date, machine, revision, scenario, plant, overrides, package versions."""
     packages = metadata.get("packages", {})
+    scenario = scenario_of(metadata)
+    mujoco = scenario is not None and scenario.plant_backend == "mujoco"
     rows = [
         ("grfbench version", metadata.get("grfbench_version", "unknown")),
         ("Date (UTC)", metadata.get("date_utc", "unknown")),
@@ -32,6 +34,7 @@ def header_table(metadata: Mapping[str, Any], mu_s: float | None) -> str:
         ("Python", metadata.get("python", "unknown")),
         ("Platform", metadata.get("platform", "unknown")),
         ("Scenario", f"`{metadata.get('scenario', '?')}`" + (f" (mu_s = {mu_s:g})" if mu_s is not None else "")),
+        ("Plant", "MuJoCo (docs/mujoco.md)" if mujoco else "HROM (docs/plant.md)"),
     ]
     overrides = metadata.get("overrides") or {}
     if overrides:
@@ -56,8 +59,9 @@ KNOWN_LIMITATIONS = (
     "harness for every enforcer alike; the actual violation is measured on the plant's "
     "contact forces, which the TIP model does not describe exactly (leg dynamics, compliant "
     "ground, four-foot phases).",
-    "The plant is the paper's HROM (massless legs, compliant ground, Stribeck friction); "
-    "results say nothing about a real robot.",
+    "The plant is the paper's HROM (massless legs, compliant ground, Stribeck friction), or with "
+    "`[plant] backend = \"mujoco\"` the same robot on MuJoCo (docs/mujoco.md); results say nothing about "
+    "a real robot.",
     "Almost all actual-violation steps are the `u_z >= u_min` row in the first milliseconds after a "
     "touchdown, while the new stance foot's normal force builds up; they occur alike for every enforcer and "
     "are not friction-pyramid violations. Compare `sliding` and `friction-limit steps` for the friction side.",
@@ -79,11 +83,21 @@ def _value(number: float | None, unit: str, digits: int = 6) -> str:
     return "" if number is None else f" = {number:.{digits}g} {unit}"
 
 
-def contact_model_note(ground: GroundParams | None) -> str:
+def contact_model_note(ground: GroundParams | None, plant_backend: str = "hrom") -> str:
     """What the friction columns measure under the plant's friction law, with the ground's own values.
 
-    ``ground``: the scenario's ground parameters (None, unknown: the default law, stick-slip, without values).
+    ``ground``: the scenario's ground parameters (None, unknown: the default law, stick-slip, without values);
+    ``plant_backend``: ``"mujoco"`` for the MuJoCo plant (its own contact model).
     """
+    if plant_backend == "mujoco":
+        return (
+            "The plant is MuJoCo (docs/mujoco.md): the same robot, controller and enforcers, MuJoCo's own contact "
+            f"(soft normal, elliptic Coulomb cone of radius `mu_s`{'' if ground is None else f' = {ground.mu_s:g}'}, "
+            "noslip). `sliding` is the distance the contact points of loaded stance feet (`u_z >= u_min`) moved over "
+            "the floor; a stance foot slides when its contact point moves faster than 1 mm/s while loaded. The cone "
+            "is isotropic, so the per-axis `max friction ratio` stays at or below `mu_s` even when a foot slides; "
+            "`actual violation` steps are then the `u_min` row only."
+        )
     if ground is not None and ground.model == "regularised":
         below = "" if ground is None else f" ({100.0 * (1.0 - ground.mu_c / ground.mu_s):.3g} % below `mu_s u_z`)"
         return (
@@ -218,7 +232,8 @@ def build_markdown(
     out += list(animation)
 
     out += ["## Known limitations", ""]
-    contact = contact_model_note(scenario.ground if scenario is not None else None)
+    contact = contact_model_note(scenario.ground if scenario is not None else None,
+                                 scenario.plant_backend if scenario is not None else "hrom")
     out += [f"* {text}" for text in KNOWN_LIMITATIONS + (contact,)] + [""]
 
     toml_text = metadata.get("scenario_toml", "")
