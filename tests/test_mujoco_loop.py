@@ -36,6 +36,8 @@ def test_backend_key_is_validated():
         load_scenario("paper").with_overrides({"mujoco.impratio": -1.0})
     with pytest.raises(ScenarioError, match="mujoco"):
         load_scenario("paper").with_overrides({"mujoco.viewer": True})
+    with pytest.raises(ScenarioError, match="ground.model"):
+        load_scenario("paper").with_overrides({**MUJOCO, "ground.model": "regularised"})
 
 
 def test_grippy_with_none_walks_on_mujoco_within_the_hrom_acceptance_bounds(grippy_mujoco):
