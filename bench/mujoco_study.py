@@ -140,8 +140,8 @@ def speed(repetitions: int = 5) -> dict:
         start = time.perf_counter()
         for _ in range(2000):
             u[:] = plant.hold_joints(q0)
-            mf.physics_step(mj, plant.qpos, plant.qvel, plant.ctrl, plant.sensordata, plant._x, u, plant._kp,
-                            plant._kd, plant.dt_s, plant._contact)
+            mf.physics_step(mj, plant.qpos, plant.qvel, plant.ctrl, plant.sensordata, plant.live_state, u,
+                            plant.gait.joint_kp_1ps2, plant.gait.joint_kd_1ps, plant.dt_s, plant.contact_array)
         per_step.append((time.perf_counter() - start) / 2000 * 1e6)
         plant.ctrl[:] = q0[[4 * j + leg for leg in range(4) for j in range(3)]]  # servo set-points: hold q0
         start = time.perf_counter()

@@ -67,18 +67,18 @@ class PlantLoop:
 
 def make_plant_loop(sc) -> PlantLoop:
     """The plant of scenario ``sc`` (``sc.plant_backend``), at the scenario's initial state."""
-    x0 = HROM(sc.husky, sc.ground, backend="fast").standing_state(sc.initial_height_m, preload=sc.preload)
+    hrom = HROM(sc.husky, sc.ground, backend="fast")
+    x0 = hrom.standing_state(sc.initial_height_m, preload=sc.preload)
     if sc.plant_backend == "hrom":
-        return PlantLoop("hrom", x0, H._step, H._observe_row, HROM(sc.husky, sc.ground, backend="fast"))
+        return PlantLoop("hrom", x0, H._step, H._observe_row, hrom)
     if sc.plant_backend != "mujoco":
         raise UnknownNameError("plant.backend", sc.plant_backend, PLANT_BACKENDS)
     plant = MujocoPlant(sc.husky, sc.ground, sc.gait, sc.physics_dt_s, params=sc.mujoco)
     plant.reset(x0)
-    scratch = np.zeros((4, mf.N_CONTACT))
     first = np.zeros((4, mf.N_CONTACT))
-    step = partial(_mujoco_step, plant.handles(), plant.qpos, plant.qvel, plant.ctrl, plant.sensordata, scratch,
-                   first, sc.mujoco.sliding_speed_mps)
-    return PlantLoop("mujoco", plant._x, step, _mujoco_observe_row, plant)
+    step = partial(_mujoco_step, plant.handles(), plant.qpos, plant.qvel, plant.ctrl, plant.sensordata,
+                   plant.contact_array, first, sc.mujoco.sliding_speed_mps)
+    return PlantLoop("mujoco", plant.live_state, step, _mujoco_observe_row, plant)
 
 
 # ---------------------------------------------------------------- the MuJoCo step (compiled)

@@ -149,7 +149,8 @@ def test_check_lists_results_without_fingerprint_and_missing_ones(setup, capsys)
 def test_the_committed_manifest_names_every_committed_result_with_its_recorded_command():
     manifest = load_manifest(reproduce.DEFAULT_MANIFEST)
     planned = {p.out_dir.resolve(): p for p in reproduce.resolve_all(manifest)}
-    committed = [d for d in (fingerprint.SOURCE_ROOT / "reports").iterdir() if (d / results.METADATA_FILE).is_file()]
+    # every result directory at any depth (reports/mujoco/<scenario> too)
+    committed = [p.parent for p in (fingerprint.SOURCE_ROOT / "reports").rglob(results.METADATA_FILE)]
     assert committed and sorted(planned) == sorted(d.resolve() for d in committed)
     for directory in committed:
         recorded = json.loads((directory / results.METADATA_FILE).read_text())["command"]

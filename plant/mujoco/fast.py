@@ -21,9 +21,7 @@ from numba.extending import intrinsic
 from .. import gait_fast as gf
 from ..state import I_ANCHOR, I_OMEGA, I_POS, I_QD, I_ROT, I_SLID, I_VEL
 from . import model as M
-
-NQ, NV, NU = 19, 18, 12
-Q_LEGS0, V_LEGS0 = 7, 6
+from .convert import Q_LEGS0, V_LEGS0
 
 # contact summary per foot written by contact_into (rows of a (4, N_CONTACT) array)
 C_FORCE, C_SLIP, C_POINT, C_DEPTH, C_FOUND = 0, 3, 6, 9, 10

@@ -16,8 +16,9 @@ import numpy as np
 from .. import fast as pf
 from .. import state as S
 from .. import validation as check
-from ..exceptions import InputError
+from ..exceptions import InputError, SolverError
 from ..gait import GaitParams
+from ..hrom import HROM
 from ..params import GroundParams, HuskyParams
 from . import convert
 from . import fast as mf
@@ -109,8 +110,6 @@ class MujocoPlant:
     # ------------------------------------------------------------------ state
     def standing_state(self, height: float | None = None, *, preload: bool = True) -> np.ndarray:
         """The HROM's standing state (:meth:`plant.hrom.HROM.standing_state`): level, at rest, feet under the hips."""
-        from ..hrom import HROM
-
         return HROM(self.husky, self.ground, backend="reference").standing_state(height, preload=preload)
 
     def reset(self, x) -> None:
@@ -134,6 +133,17 @@ class MujocoPlant:
         return self._x.copy()
 
     @property
+    def live_state(self) -> np.ndarray:
+        """The state array itself (STATE_SIZE,), which :meth:`step` and the compiled kernels update in place
+        (for the closed loop; do not write to it except through :meth:`reset`)."""
+        return self._x
+
+    @property
+    def contact_array(self) -> np.ndarray:
+        """The contact summary of the last step (4, ``fast.N_CONTACT``), updated in place (see :meth:`contacts`)."""
+        return self._contact
+
+    @property
     def time_s(self) -> float:
         """MuJoCo's simulation time since the last :meth:`reset` [s]."""
         return float(self.data.time)
@@ -152,7 +162,7 @@ class MujocoPlant:
         mf.physics_step(self.handles(), self.qpos, self.qvel, self.ctrl, self.sensordata, self._x, u,
                         self._kp, self._kd, self.dt_s, self._contact)
         if not np.all(np.isfinite(self._x)):
-            raise InputError("MujocoPlant state", "non-finite", "a finite state (the simulation diverged)")
+            raise SolverError(f"MuJoCo's state became non-finite at t = {self.time_s:.6g} s (the simulation diverged)")
 
     def hold_joints(self, q_target=None) -> np.ndarray:
         """Joint accelerations ``u_L`` (12,) that servo the legs to ``q_target`` (12,) at rest (default: the current joints)."""
