@@ -6,6 +6,7 @@
 """
 
 from .harness import Result, run
+from . import plant_backends  # noqa: F401 - registers the MuJoCo plant behind the harness's seam
 from .metrics import summarize
 from .scenario import Scenario, list_scenarios, load_scenario
 

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 import pandas as pd
@@ -36,8 +36,9 @@ from numba import njit
 from governors.base import Enforcer, Observation
 from plant import fast as pf
 from plant import gait_fast as gf
-from plant.exceptions import InputError
+from plant.exceptions import InputError, UnknownNameError
 from plant.gait import TrotSchedule
+from plant.hrom import HROM
 from plant.params import GRAVITY_MPS2
 from plant.state import I_OMEGA, I_POS, I_SLID, I_VEL, INPUT_SIZE, POSITION, STATE_SIZE, TROT_PAIRS
 
@@ -336,6 +337,51 @@ def _fell_or_switch(x, cs, row, ctx):
     return False
 
 
+# ---------------------------------------------------------------- the plant-stepping seam
+@dataclass
+class PlantLoop:
+    """One run's plant as the closed loop sees it.
+
+    Attributes
+    ----------
+    backend : str
+        ``"hrom"`` or ``"mujoco"``.
+    x : ndarray (STATE_SIZE,)
+        The state in the HROM layout, updated in place by ``step``.
+    step : callable
+        ``step(x, cs, a, row, ctx, logf, obs_next) -> (physics steps taken, fell)`` (:func:`_step`).
+    observe : callable
+        ``observe(x, cs, row, ctx, logf, obs)``: log row ``row``'s plant part and the observation (:func:`_observe_row`).
+    plant : object
+        The plant object (:class:`plant.hrom.HROM` or :class:`plant.mujoco.MujocoPlant`).
+    """
+
+    backend: str
+    x: np.ndarray
+    step: Callable
+    observe: Callable
+    plant: object
+
+
+def _hrom_loop(sc: Scenario) -> PlantLoop:
+    """The stick-slip HROM at the scenario's initial state, stepped by :func:`_step`."""
+    hrom = HROM(sc.husky, sc.ground, backend="fast")
+    return PlantLoop("hrom", hrom.standing_state(sc.initial_height_m, preload=sc.preload), _step, _observe_row, hrom)
+
+
+PLANT_LOOPS: dict[str, Callable[[Scenario], PlantLoop]] = {"hrom": _hrom_loop}
+"""The plant-stepping seam: ``[plant] backend`` -> a factory of the run's :class:`PlantLoop`. The MuJoCo plant
+(``"mujoco"``) is registered by :mod:`bench.plant_backends`, which builds on this module's kernels."""
+
+
+def make_plant_loop(sc: Scenario) -> PlantLoop:
+    """The plant of scenario ``sc`` (``sc.plant_backend``), at the scenario's initial state."""
+    factory = PLANT_LOOPS.get(sc.plant_backend)
+    if factory is None:
+        raise UnknownNameError("plant.backend", sc.plant_backend, sorted(PLANT_LOOPS))
+    return factory(sc)
+
+
 def _fall_reason(x: np.ndarray, sc: Scenario) -> str:
     """'' if the state is within the scenario's bounds, else why not."""
     if not np.all(np.isfinite(x)):
@@ -394,8 +440,6 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
 
     body, ground = pf.pack_params(sc.husky, sc.ground)
     prm = sc.gait.pack()
-    from .plant_backends import make_plant_loop  # (it builds on this module's kernels)
-
     loop = make_plant_loop(sc)  # the plant-stepping seam: the HROM (default) or MuJoCo
     x = loop.x
     cs = np.zeros(gf.N_CS)

@@ -1,9 +1,10 @@
-"""The plant-stepping seam of the closed loop: the HROM or MuJoCo behind one step (docs/mujoco.md).
+"""The MuJoCo plant behind the closed loop's plant-stepping seam (docs/mujoco.md).
 
-:func:`make_plant_loop` gives :func:`bench.harness.run` the plant of the scenario's ``[plant] backend``:
-
-* ``"hrom"`` (default): the stick-slip HROM, :func:`bench.harness._step` / ``_observe_row`` as before;
-* ``"mujoco"``: :class:`plant.mujoco.MujocoPlant`, stepped by :func:`_mujoco_step` / ``_mujoco_observe_row``.
+:func:`bench.harness.make_plant_loop` gives :func:`bench.harness.run` the plant of the scenario's
+``[plant] backend`` from :data:`bench.harness.PLANT_LOOPS`: ``"hrom"`` (the harness's own ``_step`` /
+``_observe_row``), and ``"mujoco"``, which this module registers there when it is imported (``bench``'s
+``__init__`` imports it): :class:`plant.mujoco.MujocoPlant`, stepped by :func:`_mujoco_step` /
+:func:`_mujoco_observe_row`. (This module builds on the harness's kernels, so the harness does not import it.)
 
 Both steps have the signature ``step(x, cs, a, row, ctx, logf, obs_next) -> (physics steps, fell)`` and run
 the same controller (``plant.gait_fast.controller``), fall check, phase switch and observation code; only
@@ -20,59 +21,24 @@ times the step while the foot is loaded.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import partial
-from typing import Callable
-
 import math
+from functools import partial
 
 import numpy as np
 from numba import njit
 
 from plant import fast as pf
-from plant.exceptions import UnknownNameError
 from plant.hrom import HROM
 from plant.mujoco import MujocoPlant
 from plant.mujoco import fast as mf
 
 from . import harness as H
-from .scenario import PLANT_BACKENDS
+from .harness import PlantLoop
 
 
-
-@dataclass
-class PlantLoop:
-    """One run's plant as the closed loop sees it.
-
-    Attributes
-    ----------
-    backend : str
-        ``"hrom"`` or ``"mujoco"``.
-    x : ndarray (STATE_SIZE,)
-        The state in the HROM layout, updated in place by ``step``.
-    step : callable
-        ``step(x, cs, a, row, ctx, logf, obs_next) -> (physics steps taken, fell)`` (:func:`bench.harness._step`).
-    observe : callable
-        ``observe(x, cs, row, ctx, logf, obs)``: log row ``row``'s plant part and the observation.
-    plant : object
-        The plant object (:class:`plant.hrom.HROM` or :class:`plant.mujoco.MujocoPlant`).
-    """
-
-    backend: str
-    x: np.ndarray
-    step: Callable
-    observe: Callable
-    plant: object
-
-
-def make_plant_loop(sc) -> PlantLoop:
-    """The plant of scenario ``sc`` (``sc.plant_backend``), at the scenario's initial state."""
-    hrom = HROM(sc.husky, sc.ground, backend="fast")
-    x0 = hrom.standing_state(sc.initial_height_m, preload=sc.preload)
-    if sc.plant_backend == "hrom":
-        return PlantLoop("hrom", x0, H._step, H._observe_row, hrom)
-    if sc.plant_backend != "mujoco":
-        raise UnknownNameError("plant.backend", sc.plant_backend, PLANT_BACKENDS)
+def make_mujoco_loop(sc) -> PlantLoop:
+    """The MuJoCo plant of scenario ``sc`` at the scenario's initial state (the HROM's standing state)."""
+    x0 = HROM(sc.husky, sc.ground, backend="fast").standing_state(sc.initial_height_m, preload=sc.preload)
     plant = MujocoPlant(sc.husky, sc.ground, sc.gait, sc.physics_dt_s, params=sc.mujoco)
     plant.reset(x0)
     first = np.zeros((4, mf.N_CONTACT))
@@ -127,3 +93,6 @@ def _mujoco_step(mj, qpos, qvel, ctrl, sens, contact, first, sliding_speed_mps, 
     if row + 1 < int(ctx[H.X_NROWS]):
         _mujoco_observe_row(x, cs, row + 1, ctx, logf, obs_next)
     return n, False
+
+
+H.PLANT_LOOPS["mujoco"] = make_mujoco_loop
