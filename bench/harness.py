@@ -449,7 +449,8 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     steps_per_phase = int(round(sc.gait.step_time_s / dt_c))
     stand_rows = int(round(sc.gait.stand_time_s / dt_c))
     K = np.array(sc.K, dtype=float)
-    mass, mu_s, u_min = sc.husky.mass, sc.ground.mu_s, sc.u_min_N
+    # the TIP rows' face coefficient ([model] pyramid: mu_s or mu_s / sqrt(2)); the plant's own is sc.ground.mu_s
+    mass, mu_s, u_min = sc.husky.mass, sc.model_mu, sc.u_min_N
     p_ref0 = x[POSITION].copy()
     z_ref = sc.target_height_m
     x_stand = np.array([p_ref0[0], p_ref0[1], z_ref, 0.0, 0.0, 0.0])
@@ -537,7 +538,7 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     wall = time.perf_counter() - wall_start
 
     log = _build_log(n_done, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, iter_log, stime_log,
-                     fb_log, K, mass, mu_s, u_min)
+                     fb_log, K, mass, mu_s, u_min, sc.ground.mu_s)
     summary = metrics.summarize(log, sc, fell, wall_time_s=wall, physics_steps=physics_steps,
                                 fell_time_s=fell_time, fell_reason=fell_reason)
     return Result(log=log, summary=summary, scenario=sc, enforcer_name=name, observations=observations,
@@ -615,7 +616,9 @@ def _h_rows_into(p, feet, acc, mass, mu_s, u_min, out):
 
 
 def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, iter_log, stime_log, fb_log,
-               K, mass, mu_s, u_min) -> pd.DataFrame:
+               K, mass, mu_s, u_min, plant_mu_s) -> pd.DataFrame:
+    """The log DataFrame: ``h_r``, ``h_w`` from the TIP rows with face coefficient ``mu_s``; the actual violation
+    against the plant's friction coefficient ``plant_mu_s`` (they differ with ``[model] pyramid = "inner"``)."""
     f = logf[:n]
     a = a_log[:n]
     walking = pair_log[:n] >= 0
@@ -644,7 +647,7 @@ def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, i
             tangential = np.maximum(np.abs(u[:, 0]), np.abs(u[:, 1]))
             with np.errstate(invalid="ignore", divide="ignore"):
                 ratio[idx, j] = np.where(u[:, 2] > 0.0, tangential / u[:, 2], np.nan)
-            viol[idx, j] = np.maximum(0.0, np.maximum(tangential - mu_s * u[:, 2], u_min - u[:, 2]))
+            viol[idx, j] = np.maximum(0.0, np.maximum(tangential - plant_mu_s * u[:, 2], u_min - u[:, 2]))
     with np.errstate(all="ignore"):
         h_r_min = np.where(walking, np.min(h_r, axis=1), np.nan)
         h_w_min = np.where(walking, np.min(h_w, axis=1), np.nan)

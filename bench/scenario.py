@@ -17,6 +17,8 @@ feeds, or :data:`DEFAULTS` for the keys the scenario reads itself):
 ``[target]``     ``speed_mps`` (forward), ``height_m`` (default: the initial height)
 ``[run]``        ``n_steps``, ``physics_dt_s``, ``control_period_steps``, ``min_height_m``, ``max_height_m``, ``max_tilt_deg``
 ``[initial]``    ``height_m`` (default: ``robot.leg_length``), ``preload`` (feet already carry the weight)
+``[model]``      ``pyramid`` = ``"outer"`` (default: the TIP rows' four faces ``|u_x|, |u_y| <= mu_s u_z``, around the
+                 friction cone) or ``"inner"`` (faces at ``mu_s / sqrt(2)``, inside the cone)
 ``[plant]``      ``backend`` = ``"hrom"`` (default: the stick-slip HROM) or ``"mujoco"`` (the same robot on MuJoCo)
 ``[mujoco]``     :class:`plant.mujoco.MujocoParams` fields (used with ``backend = "mujoco"``; of ``[ground]`` MuJoCo
                  uses ``mu_s`` only, and ``model`` must be ``"stick_slip"``)
@@ -58,6 +60,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "run": {"n_steps": 20, "physics_dt_s": 1e-4, "control_period_steps": 1, "min_height_m": 0.3,
             "max_height_m": 0.8, "max_tilt_deg": 30.0},
     "initial": {"height_m": None, "preload": True},
+    "model": {"pyramid": "outer"},
     "plant": {"backend": "hrom"},
     "report": {"notes": [], "unbound_note": ""},
 }
@@ -66,6 +69,9 @@ DEFAULTS: dict[str, dict[str, Any]] = {
 defaults are those of the plant dataclasses they feed (:class:`~plant.params.HuskyParams`,
 :class:`~plant.params.GroundParams`, :class:`~plant.gait.GaitParams`, :class:`~plant.mujoco.MujocoParams`).
 Sources: docs/harness.md."""
+
+PYRAMIDS = ("outer", "inner")
+"""Values of ``[model] pyramid``: the TIP rows' friction pyramid around the cone of radius mu_s, or inside it."""
 
 PLANT_BACKENDS = ("hrom", "mujoco")
 """Values of ``[plant] backend``: the stick-slip HROM (default) or MuJoCo (``plant.mujoco``, docs/mujoco.md)."""
@@ -120,6 +126,8 @@ class Scenario:
         Physics steps per control step (enforcer call).
     min_height_m, max_height_m, max_tilt_deg : float
         Fall bounds: the run stops and is marked fell outside them.
+    pyramid : str
+        ``[model] pyramid``: ``"outer"`` (faces at ``mu_s``) or ``"inner"`` (faces at ``mu_s / sqrt(2)``).
     plant_backend : str
         The plant: ``"hrom"`` (the stick-slip HROM) or ``"mujoco"`` (:class:`plant.mujoco.MujocoPlant`).
     mujoco : MujocoParams
@@ -154,6 +162,7 @@ class Scenario:
     min_height_m: float
     max_height_m: float
     max_tilt_deg: float
+    pyramid: str
     plant_backend: str
     mujoco: MujocoParams = field(repr=False)
     report_notes: tuple[str, ...] = field(repr=False)
@@ -165,6 +174,14 @@ class Scenario:
     def control_dt_s(self) -> float:
         """Control period [s]."""
         return self.physics_dt_s * self.control_period_steps
+
+    @property
+    def model_mu(self) -> float:
+        """Face coefficient of the TIP rows' friction pyramid [-]: ``mu_s`` (``pyramid = "outer"``, the four faces
+        touch the cone of radius ``mu_s`` from outside and exceed it by up to sqrt(2) along the diagonals) or
+        ``mu_s / sqrt(2)`` (``"inner"``, the largest four-face pyramid inside the cone). What the enforcers get as
+        ``Observation.mu_s`` and the model constraint columns ``h_r``, ``h_w`` use; the plant keeps ``mu_s``."""
+        return self.ground.mu_s if self.pyramid == "outer" else self.ground.mu_s / math.sqrt(2.0)
 
     @property
     def duration_s(self) -> float:
@@ -243,6 +260,9 @@ class Scenario:
         if gait.stand_time_s <= 0.0:
             raise ScenarioError(source, "gait.stand_time_s", gait.stand_time_s,
                                 "a standing phase > 0 s (the run starts on four feet)")
+        pyramid = sec("model")["pyramid"]
+        if not isinstance(pyramid, str) or pyramid not in PYRAMIDS:
+            raise ScenarioError(source, "model.pyramid", pyramid, f"one of: {', '.join(PYRAMIDS)}")
         backend = sec("plant")["backend"]
         if not isinstance(backend, str) or backend not in PLANT_BACKENDS:
             raise ScenarioError(source, "plant.backend", backend, f"one of: {', '.join(PLANT_BACKENDS)}")
@@ -273,7 +293,7 @@ class Scenario:
                    gait=gait, K=K, u_min_N=u_min, speed_mps=speed, target_height_m=target_height,
                    initial_height_m=initial_height, preload=preload, n_steps=n_steps, physics_dt_s=dt,
                    control_period_steps=every, min_height_m=min_h, max_height_m=max_h, max_tilt_deg=tilt,
-                   plant_backend=backend, mujoco=mujoco, report_notes=notes, unbound_note=unbound, bases=bases)
+                   pyramid=pyramid, plant_backend=backend, mujoco=mujoco, report_notes=notes, unbound_note=unbound, bases=bases)
 
     def with_overrides(self, overrides: Mapping[str, Any] | None) -> "Scenario":
         """A copy with dotted keys replaced (``{"ground.mu_s": 0.3}``); unknown keys raise ScenarioError."""
