@@ -69,7 +69,10 @@ class MujocoParams:
         docs/mujoco.md.
     noslip_iterations : int
         Iterations of MuJoCo's noslip post-processor, which removes the soft-constraint creep of
-        sticking contacts (without it, the elliptic cone creeps 1.2 mm/s at impratio 10).
+        sticking contacts: a standing robot pushed at half the friction limit creeps 0.0012 mm/s with
+        it, 0.036 mm/s without it (0.36 mm/s at impratio 1; docs/mujoco.md).
+    noslip_tolerance : float
+        Tolerance of the noslip iterations [-] (MuJoCo's default).
     integrator : {"Euler", "implicitfast", "implicit", "RK4"}
         MuJoCo's integrator. Euler (semi-implicit; the servo damping explicit, stable here with
         ``joint_kd dt = 0.25``): the constraint solver then predicts the next velocity exactly, so
@@ -77,15 +80,17 @@ class MujocoParams:
         implicitly after the constraint solve, which the noslip step does not see: sticking feet
         of moving legs creep (docs/mujoco.md).
     cone : {"elliptic", "pyramidal"}
-        MuJoCo's friction cone. Elliptic (default): the isotropic cone ``|u_t| <= mu u_z``; the
-        pyramidal cone creeps and gives erratic force splits with impratio > 1 (docs/mujoco.md).
+        MuJoCo's friction cone. Elliptic (default): the isotropic cone ``|u_t| <= mu u_z``. The
+        pyramidal one creeps at half the limit (0.38 mm/s at impratio 10, 3.9 at 1) and slides too
+        far above it (2.2-2.6x the Coulomb distance; docs/mujoco.md).
     solver_iterations : int
         Main constraint solver (Newton) iterations per step.
     solver_tolerance : float
         Main solver tolerance [-].
     sliding_speed_mps : float
         A loaded contact counts as sliding when its contact point moves over the ground faster than
-        this [m/s] (the HROM's Stribeck velocity, 1 mm/s; a sticking foot creeps about 1e-6 m/s).
+        this [m/s] (the HROM's Stribeck velocity, 1 mm/s; a sticking foot of the standing robot
+        creeps about 1e-6 m/s).
     """
 
     foot_radius_m: float = 0.001
