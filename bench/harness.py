@@ -34,12 +34,12 @@ import pandas as pd
 from numba import njit
 
 from governors.base import Enforcer, Observation
+from governors.tip_fast import constraint_values_batch
 from plant import fast as pf
 from plant import gait_fast as gf
 from plant.exceptions import InputError, UnknownNameError
 from plant.gait import TrotSchedule
 from plant.hrom import HROM
-from plant.params import GRAVITY_MPS2
 from plant.state import I_OMEGA, I_POS, I_SLID, I_VEL, INPUT_SIZE, POSITION, STATE_SIZE, TROT_PAIRS
 
 from . import metrics
@@ -546,75 +546,6 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
 
 
 # ---------------------------------------------------------------- post-processing (vectorised)
-def tip_acceleration_rows(p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float,
-                          u_min: float) -> tuple[np.ndarray, np.ndarray]:
-    """Vectorised :func:`governors.tip.acceleration_rows`: ``J_a`` (n, 10, 3), ``d_a`` (n, 10).
-
-    ``p_com`` (n, 3) and ``feet`` (n, 2, 3); rows with coincident feet come out NaN.
-    """
-    dx = feet[:, 0, 0] - feet[:, 1, 0]
-    dy = feet[:, 0, 1] - feet[:, 1, 1]
-    length = np.hypot(dx, dy)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        s = np.stack([dx / length, dy / length, np.zeros_like(dx)], axis=1)
-        e = np.stack([-s[:, 1], s[:, 0], np.zeros_like(dx)], axis=1)
-        d1 = s[:, 0] * (feet[:, 0, 0] - p_com[:, 0]) + s[:, 1] * (feet[:, 0, 1] - p_com[:, 1])
-        d2 = length - d1
-        z = np.array([0.0, 0.0, 1.0])
-        even = 0.5 * np.einsum("ni,nj->nij", s, s)
-        lever = np.einsum("ni,nj->nij", e, e) + np.outer(z, z)[None]
-        M = np.concatenate([even + (d2 / length)[:, None, None] * lever,
-                            even + (d1 / length)[:, None, None] * lever], axis=1)  # (n, 6, 3)
-    foot = np.array([[-1.0, 0.0, mu_s], [1.0, 0.0, mu_s], [0.0, -1.0, mu_s], [0.0, 1.0, mu_s], [0.0, 0.0, 1.0]])
-    C = np.zeros((10, 6))
-    C[0:5, 0:3] = foot
-    C[5:10, 3:6] = foot
-    c = np.zeros(10)
-    c[4] = c[9] = -u_min
-    CM = np.einsum("ij,njk->nik", C, M)
-    J_a = mass * CM
-    d_a = c[None, :] - mass * np.einsum("nik,k->ni", CM, GRAVITY_MPS2)
-    return J_a, d_a
-
-
-@njit(cache=True)
-def _h_rows_into(p, feet, acc, mass, mu_s, u_min, out):
-    """Compiled twin of ``tip_acceleration_rows``: ``out[n] = J_a(p[n], feet[n]) acc[n] + d_a`` (10 rows) [N].
-
-    Closed form (governors.tip): the net contact force ``F = m (a - g)`` is split evenly along the
-    support line ``s`` and by the lever rule along ``e = z x s`` and ``z``.
-    """
-    g_z = -9.81
-    for n in range(p.shape[0]):
-        dx = feet[n, 0, 0] - feet[n, 1, 0]
-        dy = feet[n, 0, 1] - feet[n, 1, 1]
-        length = math.sqrt(dx * dx + dy * dy)
-        if not length > 1e-6:
-            for k in range(10):
-                out[n, k] = np.nan
-            continue
-        sx, sy = dx / length, dy / length
-        ex, ey = -sy, sx
-        d1 = sx * (feet[n, 0, 0] - p[n, 0]) + sy * (feet[n, 0, 1] - p[n, 1])
-        d2 = length - d1
-        fx = mass * acc[n, 0]
-        fy = mass * acc[n, 1]
-        fz = mass * (acc[n, 2] - g_z)
-        fs = sx * fx + sy * fy
-        fe = ex * fx + ey * fy
-        for j in range(2):
-            share = (d2 if j == 0 else d1) / length
-            ux = 0.5 * fs * sx + share * fe * ex
-            uy = 0.5 * fs * sy + share * fe * ey
-            uz = share * fz
-            b = 5 * j
-            out[n, b] = mu_s * uz - ux
-            out[n, b + 1] = mu_s * uz + ux
-            out[n, b + 2] = mu_s * uz - uy
-            out[n, b + 3] = mu_s * uz + uy
-            out[n, b + 4] = uz - u_min
-
-
 def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, iter_log, stime_log, fb_log,
                K, mass, mu_s, u_min, plant_mu_s) -> pd.DataFrame:
     """The log DataFrame: ``h_r``, ``h_w`` from the TIP rows with face coefficient ``mu_s``; the actual violation
@@ -633,9 +564,10 @@ def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, i
         x_p = np.concatenate([p, f[idx, LOG_ROW.slice("v")]], axis=1)
         a_r = (f[idx, LOG_ROW.slice("xr")] - x_p) @ K.T
         out = np.empty((len(idx), 10))
-        _h_rows_into(p, feet, np.ascontiguousarray(a_r), mass, mu_s, u_min, out)
+        # the TIP model's constraint values of both accelerations (governors.tip_fast, same for every enforcer)
+        constraint_values_batch(p, feet, np.ascontiguousarray(a_r), mass, mu_s, mu_s, u_min, out)
         h_r[idx] = out
-        _h_rows_into(p, feet, np.ascontiguousarray(a[idx]), mass, mu_s, u_min, out)
+        constraint_values_batch(p, feet, np.ascontiguousarray(a[idx]), mass, mu_s, mu_s, u_min, out)
         h_w[idx] = out
         # actual GRF of the stance feet, front foot first
         grf = f[idx, LOG_ROW.slice("grf")].reshape(-1, 4, 3)

@@ -40,43 +40,37 @@ from plant.params import GRAVITY_MPS2
 
 from . import tip, validate
 from .base import Command, Observation
+from .erg_constants import (  # re-exported: the ERG's public constants  # noqa: F401
+    DEFAULT_ALPHA_N,
+    DEFAULT_ALPHA_R,
+    DEFAULT_ALPHA_T,
+    FALLBACK_FROM,
+    INTERIOR_RTOL,
+    INVALID_FROM,
+    OUT_SLICES,
+    RANK_RTOL,
+    RECOVER_MARGIN_N,
+    RECOVER_PASSES,
+    RESULT_SIZE,
+    STATUS_INVALID_INPUT,
+    STATUS_MODEL_INFEASIBLE,
+    STATUS_NAMES,
+    STATUS_NON_FINITE_INPUT,
+    STATUS_NON_FINITE_RESULT,
+    STATUS_OK,
+    STATUS_RECOVERED,
+    STATUS_SINGULAR_SUPPORT,
+    WORK_ROWS,
+)
 
-RANK_RTOL = 1e-9
-"""Relative rank tolerance of the violated-row matrix ``C_r`` (singular values / residual norms) [-]."""
-
-RECOVER_MARGIN_N = 1e-9
-"""Constraint value the recovery lands on (a hair inside ``h >= 0``, above rounding of ~100 N values) [N]."""
-
-RECOVER_PASSES = 4
-"""Min-norm passes the recovery tries before its guaranteed ray step [-]."""
-
-DEFAULT_ALPHA_R = 100.0
-"""Default ``alpha_r`` [1/s]: time constant 10 ms, 1 % of a gap left after 46 ms (0.18 of a 0.25 s phase)."""
-
-DEFAULT_ALPHA_T = 100.0
-"""Default ``alpha_t`` [1/s]: sliding along the boundary at ``alpha_r + alpha_t`` in the null space."""
-
-DEFAULT_ALPHA_N = 200.0
-"""Default ``alpha_n`` [1/s]: twice ``alpha_r`` so one step back undoes more than one step out."""
-
-STATUS_OK = 0
-STATUS_RECOVERED = 1
-STATUS_MODEL_INFEASIBLE = 2
-STATUS_SINGULAR_SUPPORT = 3
-STATUS_INVALID_INPUT = 4
-STATUS_NON_FINITE_INPUT = 5
-STATUS_NON_FINITE_RESULT = 6
-STATUS_NAMES = ("ok", "recovered", "model_infeasible", "singular_support",
-                "invalid_input; fallback: last command", "non_finite_input; fallback: last command",
-                "non_finite_result; fallback: last command")
-"""Status strings of the ``Command``, indexed by the status codes above. Codes
->= :data:`STATUS_SINGULAR_SUPPORT` are fallbacks (``Command.fallback`` is True): a singular support
-holds ``x_w`` and applies ``K (x_w - x_p)``; an invalid or non-finite observation (checked on every
-call, :mod:`governors.validate`) or a non-finite result holds ``x_w`` and repeats the last good
-``a`` (zero before the first good step). The invalid/non-finite statuses name the field."""
-
-_FALLBACK_FROM = STATUS_SINGULAR_SUPPORT
-
+_A = slice(*OUT_SLICES["a"])
+_X_W = slice(*OUT_SLICES["x_w"])
+_GRF = slice(*OUT_SLICES["grf"])
+_H_R = slice(*OUT_SLICES["h_r"])
+_H_W = slice(*OUT_SLICES["h_w"])
+_WORK_GAINS = WORK_ROWS["gains"][0]
+_WORK_X_W = WORK_ROWS["x_w"][0]
+_WORK_LAST_A = WORK_ROWS["last_a"][0]
 
 # ---------------------------------------------------------------------------------------------
 # Reference update law (NumPy)
@@ -193,7 +187,7 @@ def interior_acceleration(p_com: np.ndarray, feet: np.ndarray, mass: float, u_mi
     s, _, d1, d2 = tip.support_geometry(p_com, feet)
     length = d1 + d2
     d_min = min(d1, d2)
-    if not d_min > 1e-9 * length:
+    if not d_min > INTERIOR_RTOL * length:
         return None
     weight = mass * float(-GRAVITY_MPS2[2])
     force_z = max(weight, 2.0 * u_min * length / d_min)
@@ -332,8 +326,8 @@ class ErgEnforcer:
         if not isinstance(fast, bool):
             raise InputError(f"{self.name}.fast", fast, "True or False")
         self.fast = fast
-        # work row 0: gains and mode, row 1: x_w (kept across steps), then the kernel's scratch
-        # (layout in governors.erg_fast); the reference path uses only the first two rows.
+        # work: the gains-and-mode row, the x_w row (kept across steps), then the kernel's scratch
+        # (layout in governors.erg_constants); the reference path uses only the first two rows.
         gains = (self.alpha_r, self.alpha_t, self.alpha_n, 1.0 if self._recover else 0.0)
         self._kernel = None
         if fast:
@@ -346,11 +340,11 @@ class ErgEnforcer:
             self._new_command = _command_factory()
             self.command = self._compiled_command()
         else:
-            self._work = np.zeros((2, 6))
-            self._work[0, 0:4] = gains
-        self._x_w = self._work[1]
-        self._last = np.full(35, np.nan)
-        self._last_a = np.zeros(3)  # reference path: the last good a (the compiled path keeps it in work[45])
+            self._work = np.zeros((_WORK_X_W + 1, 6))
+            self._work[_WORK_GAINS, 0:4] = gains
+        self._x_w = self._work[_WORK_X_W]
+        self._last = np.full(RESULT_SIZE, np.nan)
+        self._last_a = np.zeros(3)  # reference path: the last good a (the compiled path keeps it in work)
 
     def __reduce__(self):
         """Pickle / copy by options and ``x_w`` (the compiled closures themselves cannot be pickled)."""
@@ -367,12 +361,12 @@ class ErgEnforcer:
     @property
     def last_h_r(self) -> np.ndarray:
         """Constraint values at the target, last call [N]."""
-        return self._last[15:25].copy()
+        return self._last[_H_R].copy()
 
     @property
     def last_h_w(self) -> np.ndarray:
         """Constraint values at the applied reference, last call [N]."""
-        return self._last[25:35].copy()
+        return self._last[_H_W].copy()
 
     def reset(self, obs: Observation) -> None:
         """Start a run: ``x_w`` = the first target if it is feasible, else the plant state ``x_p``.
@@ -406,11 +400,10 @@ class ErgEnforcer:
         except SingularSupportError:
             pass
         self._x_w[:] = start
-        self._last = np.full(35, np.nan)
+        self._last = np.full(RESULT_SIZE, np.nan)
         self._last_a = np.zeros(3)
         if self._kernel is not None:
-            self._work[-1] = 0.0  # the compiled path's last good a
-        if self._kernel is not None:
+            self._work[_WORK_LAST_A] = 0.0  # the compiled path's last good a
             # load/compile the kernel for these argument types now, on a throw-away copy of the state,
             # so that the first timed command() does not include it (measured: 0.16-0.18 s in a fresh process)
             self._kernel(x_p, x_r, feet, K, self._work.copy(), np.empty(self._out_size), np.empty((2, 3)),
@@ -438,8 +431,9 @@ class ErgEnforcer:
         new_command = self._new_command
         empty = np.empty
         out_size = self._out_size
-        fallback_from = _FALLBACK_FROM
-        invalid_from = STATUS_INVALID_INPUT
+        fallback_from = FALLBACK_FROM
+        invalid_from = INVALID_FROM
+        a_part, x_w_part = _A, _X_W
         enforcer = self
 
         def command(obs: Observation) -> Command:
@@ -452,8 +446,8 @@ class ErgEnforcer:
                 return enforcer._retry_converted(obs)
             enforcer._last = out
             if code >= invalid_from:
-                return new_command(out[0:3], out[3:9], grf, enforcer._describe(obs, code), True)
-            return new_command(out[0:3], out[3:9], grf, names[code], code >= fallback_from)
+                return new_command(out[a_part], out[x_w_part], grf, enforcer._describe(obs, code), True)
+            return new_command(out[a_part], out[x_w_part], grf, names[code], code >= fallback_from)
 
         command.__doc__ = ErgEnforcer.command.__doc__
         return command
@@ -475,13 +469,13 @@ class ErgEnforcer:
 
     def _invalid_command(self, obs: Observation) -> Command:
         """Fallback for an observation the kernel cannot even be called with: ``x_w`` held, last good ``a``."""
-        last_a = self._work[-1, 0:3] if self._kernel is not None else self._last_a
-        out = np.full(35, np.nan)
-        out[0:3] = last_a
-        out[3:9] = self._x_w
+        last_a = self._work[_WORK_LAST_A, 0:3] if self._kernel is not None else self._last_a
+        out = np.full(RESULT_SIZE, np.nan)
+        out[_A] = last_a
+        out[_X_W] = self._x_w
         self._last = out
         detail = validate.problem(obs) or "invalid_input: argument types"
-        return Command(out[0:3], out[3:9], out[9:15].reshape(2, 3), f"{detail}; fallback: last command",
+        return Command(out[_A], out[_X_W], out[_GRF].reshape(2, 3), f"{detail}; fallback: last command",
                        fallback=True)
 
     def _command_reference(self, obs: Observation) -> Command:
@@ -491,14 +485,14 @@ class ErgEnforcer:
         x_p = np.asarray(obs.x_p, dtype=float)
         x_r = np.asarray(obs.x_r, dtype=float)
         K = np.asarray(obs.K, dtype=float)
-        out = np.full(35, np.nan)
+        out = np.full(RESULT_SIZE, np.nan)
         try:
             J_r, d_r = tip.constraint_rows(x_p, obs.stance_feet, K, obs.mass, obs.mu_s, obs.u_min)
         except SingularSupportError:
-            out[0:3] = K @ (self._x_w - x_p)
-            out[3:9] = self._x_w
+            out[_A] = K @ (self._x_w - x_p)
+            out[_X_W] = self._x_w
             self._last = out
-            return Command(out[0:3], out[3:9], out[9:15].reshape(2, 3), STATUS_NAMES[STATUS_SINGULAR_SUPPORT],
+            return Command(out[_A], out[_X_W], out[_GRF].reshape(2, 3), STATUS_NAMES[STATUS_SINGULAR_SUPPORT],
                            fallback=True)
         x_w = erg_update(x_r, self._x_w, J_r, d_r, obs.dt, self.alpha_r, self.alpha_t, self.alpha_n)
         status = STATUS_OK
@@ -511,21 +505,21 @@ class ErgEnforcer:
             return self._invalid_command_result()
         self._x_w[:] = x_w
         self._last_a = a.copy()
-        out[0:3] = a
-        out[3:9] = x_w
-        out[9:15] = tip.grf_from_acceleration(x_p[0:3], obs.stance_feet, a, obs.mass).ravel()
-        out[15:25] = J_r @ x_r + d_r
-        out[25:35] = J_r @ x_w + d_r
+        out[_A] = a
+        out[_X_W] = x_w
+        out[_GRF] = tip.grf_from_acceleration(x_p[0:3], obs.stance_feet, a, obs.mass).ravel()
+        out[_H_R] = J_r @ x_r + d_r
+        out[_H_W] = J_r @ x_w + d_r
         self._last = out
-        return Command(out[0:3], out[3:9], out[9:15].reshape(2, 3), STATUS_NAMES[status])
+        return Command(out[_A], out[_X_W], out[_GRF].reshape(2, 3), STATUS_NAMES[status])
 
 
     def _invalid_command_result(self) -> Command:
-        out = np.full(35, np.nan)
-        out[0:3] = self._last_a
-        out[3:9] = self._x_w
+        out = np.full(RESULT_SIZE, np.nan)
+        out[_A] = self._last_a
+        out[_X_W] = self._x_w
         self._last = out
-        return Command(out[0:3], out[3:9], out[9:15].reshape(2, 3), STATUS_NAMES[STATUS_NON_FINITE_RESULT],
+        return Command(out[_A], out[_X_W], out[_GRF].reshape(2, 3), STATUS_NAMES[STATUS_NON_FINITE_RESULT],
                        fallback=True)
 
 

@@ -1,34 +1,36 @@
 """Compiled (numba) ERG: the TIP rows, Algorithm 1 and the ``erg_recover`` correction in one call.
 
 The readable reference is :mod:`governors.erg` (update law) and :mod:`governors.tip` (rows); the
-tests compare every function here with it. The design is driven by the per-call budget (3 us for a
+TIP rows come from :mod:`governors.tip_fast` (the one compiled TIP kernel, inlined here), the
+tolerances, status codes and buffer layout from :mod:`governors.erg_constants`; the tests compare
+every function here with its reference. The design is driven by the per-call budget (3 us for a
 whole ``command``, including the rows): Python-side overhead of a numba call grows with the number
 of array arguments (about 80 ns each here) and with arrays it allocates and returns, so the enforcer
 makes **one** call per step, passes one ``work`` array (gains, mode, ``x_w``, scratch) and one fresh
 output array, and the kernel allocates nothing.
 
-Layouts
+Layouts (declared once, as ordered blocks, in :mod:`governors.erg_constants`; every offset here is
+derived from that declaration)
 -------
-``work`` (float64, shape :data:`WORK_SHAPE` = (38, 6), kept by the enforcer)
-    row ``0``: ``alpha_r, alpha_t, alpha_n`` [1/s], recover flag (0/1); row ``1``: ``x_w`` (in/out);
-    rows ``2:12`` ``J_r``, ``12:22`` ``J_a`` (columns 0-2), ``22:28`` force split ``M`` (columns 0-2),
-    ``28:34`` Gram-Schmidt basis ``Q``, ``34`` ``v``, ``35`` ``x_c``, ``36`` ``x_next``, ``37:43`` the
-    triangular factor ``R`` of the recovery's min-norm step, ``43`` its targets, ``44`` its solution.
-    Two-dimensional so that every block is a plain slice: a ``reshape`` inside the kernel costs
-    about 30 ns each.
-``out`` (float64, :data:`OUT_SIZE`, fresh every call)
-    ``[0:3] a [m/s^2], [3:9] x_w [m, m/s], [9:15] TIP GRF (2, 3) [N], [15:25] h_r [N], [25:35] h_w [N]``,
-    then scratch ``[35:45] d_r, [45:55] d_a, [55:65] h, [65:75]`` active-row flags of the recovery.
-``work`` row ``45``
-    the last good ``a`` (columns 0-2) [m/s^2]: the fallback of a call whose inputs are invalid
-    (:func:`governors.validate.obs_code`, inlined: checked before any element is read) or whose
-    result is not finite.
+``work`` (float64, shape :data:`WORK_SHAPE` = (46, 6), kept by the enforcer): the rows of
+:data:`~governors.erg_constants.WORK_BLOCKS`: ``gains`` (``alpha_r, alpha_t, alpha_n`` [1/s],
+recover flag 0/1), ``x_w`` (in/out), ``J_r`` (10 rows), ``J_a`` (10, columns 0-2), the force split
+``M`` (6, columns 0-2), the Gram-Schmidt basis ``Q`` (6), ``v``, ``x_c``, ``x_next``, the
+triangular factor ``R`` (6) of the recovery's min-norm step, its ``targets`` and solution ``y``, and
+``last_a`` (columns 0-2): the last good ``a`` [m/s^2], the fallback of a call whose inputs are
+invalid (:func:`governors.validate.obs_code`, inlined: checked before any element is read) or whose
+result is not finite. Two-dimensional so that every block is a plain slice: a ``reshape`` inside
+the kernel costs about 30 ns each.
+``out`` (float64, :data:`OUT_SIZE` = 75, fresh every call): the entries of
+:data:`~governors.erg_constants.OUT_BLOCKS`: ``a`` (3) [m/s^2], ``x_w`` (6) [m, m/s], the TIP
+``grf`` (2, 3) [N], ``h_r`` (10) [N], ``h_w`` (10) [N], then scratch: ``d_r``, ``d_a``, ``h`` and the
+recovery's active-row flags (10 each).
 
 The null-space projector ``sum_k n_k n_k^T`` over an orthonormal basis of ``null(C_r)`` equals
 ``I - Q^T Q`` for an orthonormal basis ``Q`` of the row space of ``C_r``; the kernel builds ``Q`` by
 modified Gram-Schmidt with one re-orthogonalisation pass and the rank tolerance
-:data:`governors.erg.RANK_RTOL` (a residual ``<= RANK_RTOL * max row norm`` is dependent), instead of
-the reference's SVD.
+:data:`governors.erg_constants.RANK_RTOL` (a residual ``<= RANK_RTOL * max row norm`` is dependent),
+instead of the reference's SVD.
 """
 
 from __future__ import annotations
@@ -38,25 +40,58 @@ import math
 import numba as nb
 import numpy as np
 
-from plant.params import GRAVITY_MPS2
-
-from .erg import RANK_RTOL, RECOVER_MARGIN_N, RECOVER_PASSES
-from .tip import MIN_SUPPORT_LENGTH_M
+from .erg_constants import (
+    INTERIOR_RTOL,
+    OUT_SIZE,
+    OUT_SLICES,
+    RANK_RTOL,
+    RECOVER_MARGIN_N,
+    RECOVER_PASSES,
+    STATUS_MODEL_INFEASIBLE,
+    STATUS_NON_FINITE_INPUT,
+    STATUS_NON_FINITE_RESULT,
+    STATUS_INVALID_INPUT,
+    STATUS_OK,
+    STATUS_RECOVERED,
+    STATUS_SINGULAR_SUPPORT,
+    WORK_ROWS,
+    WORK_SHAPE,
+)
+from .tip import GRAVITY_Z_MPS2, N_ROWS
+from .tip_fast import apply_split_into, constraint_rows_into, support_line
 from .validate import OK as _VALID_OK, INVALID as _VALID_INVALID, obs_code
 
-OUT_SIZE = 75
-WORK_SHAPE = (46, 6)
-_J_R, _J_A, _M, _Q, _V, _XC, _XN, _R, _T, _Y, _LAST = 2, 12, 22, 28, 34, 35, 36, 37, 43, 44, 45  # rows of ``work``
+__all__ = ["OUT_SIZE", "WORK_SHAPE", "new_work", "erg_command", "erg_update_fast", "erg_step_into",
+           "min_norm_step_into", "recover_into"]
 
-CODE_INVALID = 4
-CODE_NON_FINITE = 5
-CODE_NON_FINITE_RESULT = 6
+# (start, stop) of every block as plain int tuples: numba freezes module-level tuples as constants
+_W_GAINS = WORK_ROWS["gains"]
+_W_X_W = WORK_ROWS["x_w"]
+_W_J_R = WORK_ROWS["J_r"]
+_W_J_A = WORK_ROWS["J_a"]
+_W_M = WORK_ROWS["M"]
+_W_Q = WORK_ROWS["Q"]
+_W_V = WORK_ROWS["v"]
+_W_X_C = WORK_ROWS["x_c"]
+_W_X_NEXT = WORK_ROWS["x_next"]
+_W_R = WORK_ROWS["R"]
+_W_TARGETS = WORK_ROWS["targets"]
+_W_Y = WORK_ROWS["y"]
+_W_LAST_A = WORK_ROWS["last_a"]
+_O_A = OUT_SLICES["a"]
+_O_X_W = OUT_SLICES["x_w"]
+_O_GRF = OUT_SLICES["grf"]
+_O_H_R = OUT_SLICES["h_r"]
+_O_H_W = OUT_SLICES["h_w"]
+_O_D_R = OUT_SLICES["d_r"]
+_O_D_A = OUT_SLICES["d_a"]
+_O_H = OUT_SLICES["h"]
+_O_ACTIVE = OUT_SLICES["active"]
 
-_G_Z = float(GRAVITY_MPS2[2])
+_G_Z = GRAVITY_Z_MPS2
 _RANK_RTOL = RANK_RTOL
 _MARGIN = RECOVER_MARGIN_N
 _PASSES = RECOVER_PASSES
-_MIN_L = MIN_SUPPORT_LENGTH_M
 
 _jit = nb.njit(cache=True, nogil=True, boundscheck=False)
 _jit_inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")
@@ -67,73 +102,8 @@ reference-count increment/decrement, about 0.2 us for a dozen arrays; inlining r
 def new_work(alpha_r: float, alpha_t: float, alpha_n: float, recover: bool) -> np.ndarray:
     """A zeroed ``work`` array with the gains and mode set (``x_w`` = 0)."""
     work = np.zeros(WORK_SHAPE)
-    work[0, 0:4] = (alpha_r, alpha_t, alpha_n, 1.0 if recover else 0.0)
+    work[_W_GAINS[0], 0:4] = (alpha_r, alpha_t, alpha_n, 1.0 if recover else 0.0)
     return work
-
-
-@_jit_inline
-def tip_rows_into(p_com, feet, mass, mu_s, u_min, M, J_a, d_a):
-    """Force split ``M`` (6, 3), rows ``J_a`` (10, 3), ``d_a`` (10,) into the given arrays.
-
-    Same as :func:`governors.tip.force_split` and :func:`governors.tip.acceleration_rows`.
-    Returns ``False`` (arrays untouched) if the support is singular.
-    """
-    dx = feet[0, 0] - feet[1, 0]
-    dy = feet[0, 1] - feet[1, 1]
-    length = math.sqrt(dx * dx + dy * dy)
-    if not length > _MIN_L:
-        return False
-    sx = dx / length
-    sy = dy / length
-    ex = -sy
-    ey = sx
-    d1 = sx * (feet[0, 0] - p_com[0]) + sy * (feet[0, 1] - p_com[1])
-    d2 = length - d1
-    for i in range(2):
-        w = (d2 if i == 0 else d1) / length
-        b = 3 * i
-        # 0.5 s s^T + w (e e^T + z z^T)
-        M[b + 0, 0] = 0.5 * sx * sx + w * ex * ex
-        M[b + 0, 1] = 0.5 * sx * sy + w * ex * ey
-        M[b + 0, 2] = 0.0
-        M[b + 1, 0] = M[b + 0, 1]
-        M[b + 1, 1] = 0.5 * sy * sy + w * ey * ey
-        M[b + 1, 2] = 0.0
-        M[b + 2, 0] = 0.0
-        M[b + 2, 1] = 0.0
-        M[b + 2, 2] = w
-        r = 5 * i
-        for c in range(3):
-            mx = mass * M[b + 0, c]
-            my = mass * M[b + 1, c]
-            mz = mass * M[b + 2, c]
-            J_a[r + 0, c] = mu_s * mz - mx
-            J_a[r + 1, c] = mu_s * mz + mx
-            J_a[r + 2, c] = mu_s * mz - my
-            J_a[r + 3, c] = mu_s * mz + my
-            J_a[r + 4, c] = mz
-        for k in range(5):
-            d_a[r + k] = -J_a[r + k, 2] * _G_Z
-        d_a[r + 4] -= u_min
-    return True
-
-
-@_jit_inline
-def constraint_rows_into(x_p, feet, K, mass, mu_s, u_min, M, J_a, d_a, J_r, d_r):
-    """``J_r`` (10, 6) and ``d_r`` (10,) of :func:`governors.tip.constraint_rows`, into the given arrays.
-
-    Returns ``False`` if the support is singular.
-    """
-    if not tip_rows_into(x_p[0:3], feet, mass, mu_s, u_min, M, J_a, d_a):
-        return False
-    for k in range(10):
-        acc = d_a[k]
-        for j in range(6):
-            v = J_a[k, 0] * K[0, j] + J_a[k, 1] * K[1, j] + J_a[k, 2] * K[2, j]
-            J_r[k, j] = v
-            acc -= v * x_p[j]
-        d_r[k] = acc
-    return True
 
 
 @_jit_inline
@@ -168,7 +138,7 @@ def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_nex
     min_hr = np.inf
     min_hw = np.inf
     k_min = 0
-    for k in range(10):
+    for k in range(N_ROWS):
         hr = d_r[k]
         hw = d_r[k]
         for j in range(6):
@@ -200,7 +170,7 @@ def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_nex
     if feasible_w and not feasible_r:
         # orthonormal basis Q of the violated rows (modified Gram-Schmidt, re-orthogonalised)
         max_norm2 = 0.0
-        for k in range(10):
+        for k in range(N_ROWS):
             if h_r[k] < 0.0:
                 nrm2 = 0.0
                 for j in range(6):
@@ -209,7 +179,7 @@ def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_nex
                     max_norm2 = nrm2
         tol = _RANK_RTOL * math.sqrt(max_norm2)
         nq = 0
-        for k in range(10):
+        for k in range(N_ROWS):
             if nq == 6:
                 break
             if not h_r[k] < 0.0:
@@ -267,7 +237,7 @@ def _eval_rows(J_r, d_r, x, h):
     """``h = J_r x + d_r``; returns ``(min h, argmin h)``."""
     best = np.inf
     arg = 0
-    for k in range(10):
+    for k in range(N_ROWS):
         acc = d_r[k]
         for j in range(6):
             acc += J_r[k, j] * x[j]
@@ -286,7 +256,7 @@ def min_norm_step_into(J_r, select, target, Q, R, t, y, delta):
     scratch; the step is written to ``delta`` (6,).
     """
     nq = 0
-    for k in range(10):
+    for k in range(N_ROWS):
         if select[k] == 0.0 or nq == 6:
             continue
         row_norm2 = 0.0
@@ -324,9 +294,9 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
     """
     min_h, _ = _eval_rows(J_r, d_r, x, h)
     if min_h >= 0.0:
-        return 0
+        return STATUS_OK
     for _ in range(_PASSES):
-        for k in range(10):
+        for k in range(N_ROWS):
             active[k] = 1.0 if h[k] < 0.0 else 0.0  # the rows violated now
             h[k] = _MARGIN - h[k]  # wanted change of each row
         min_norm_step_into(J_r, active, h, Q, R, t, y, delta)
@@ -334,16 +304,12 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
             x[j] += delta[j]
         min_h, _ = _eval_rows(J_r, d_r, x, h)
         if min_h >= 0.0:
-            return 1
-    # interior acceleration a_c = [0, 0, a_z]
-    dx = feet[0, 0] - feet[1, 0]
-    dy = feet[0, 1] - feet[1, 1]
-    length = math.sqrt(dx * dx + dy * dy)
-    d1 = (dx * (feet[0, 0] - x_p[0]) + dy * (feet[0, 1] - x_p[1])) / length
-    d2 = length - d1
+            return STATUS_RECOVERED
+    # interior acceleration a_c = [0, 0, a_z] (the rows were built, so the support is not singular)
+    _, length, _, _, d1, d2 = support_line(x_p, feet)
     d_min = min(d1, d2)
-    if not d_min > 1e-9 * length:
-        return 2
+    if not d_min > INTERIOR_RTOL * length:
+        return STATUS_MODEL_INFEASIBLE
     force_z = max(-mass * _G_Z, 2.0 * u_min * length / d_min)
     a_z = force_z / mass + _G_Z
     # y = (K K^T)^{-1} [0, 0, a_z]: third column of the inverse times a_z (cofactors)
@@ -361,7 +327,7 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
     det = g00 * (g11 * g22 - g12 * g12) - g01 * (g01 * g22 - g12 * g02) + g02 * c02
     scale = max(g00, g11, g22)
     if not abs(det) > 1e-12 * scale * scale * scale:
-        return 2
+        return STATUS_MODEL_INFEASIBLE
     y0 = c02 * a_z / det
     y1 = c12 * a_z / det
     y2 = c22 * a_z / det
@@ -369,33 +335,43 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
         x_c[j] = x_p[j] + K[0, j] * y0 + K[1, j] * y1 + K[2, j] * y2
     # h at x_c and the largest lam keeping every row >= margin
     lam = 1.0
-    for r in range(10):
+    for r in range(N_ROWS):
         hc = d_r[r]
         for j in range(6):
             hc += J_r[r, j] * x_c[j]
         if not hc > _MARGIN:
-            return 2
+            return STATUS_MODEL_INFEASIBLE
         if h[r] < _MARGIN:
             cand = (hc - _MARGIN) / (hc - h[r])
             if cand < lam:
                 lam = cand
     for j in range(6):
         x[j] = x_c[j] + lam * (x[j] - x_c[j])
-    return 1
+    return STATUS_RECOVERED
 
 
 @_jit_inline
-def _hold_last(work, out, grf):
-    """Fallback outputs: ``a`` = the last good ``a``, ``x_w`` held, everything else NaN."""
-    for i in range(3):
-        out[i] = work[_LAST, i]
-    for j in range(6):
-        out[3 + j] = work[1, j]
-    for i in range(9, 35):
+def _nan_predictions(out, grf):
+    """The predicted outputs (``grf``, ``h_r``, ``h_w`` of ``out``, and ``grf``) set to NaN."""
+    for i in range(_O_GRF[0], _O_GRF[1]):
+        out[i] = np.nan
+    for i in range(_O_H_R[0], _O_H_R[1]):
+        out[i] = np.nan
+    for i in range(_O_H_W[0], _O_H_W[1]):
         out[i] = np.nan
     for i in range(2):
         for j in range(3):
             grf[i, j] = np.nan
+
+
+@_jit_inline
+def _hold_last(work, out, grf):
+    """Fallback outputs: ``a`` = the last good ``a``, ``x_w`` held, the predictions NaN."""
+    for i in range(3):
+        out[_O_A[0] + i] = work[_W_LAST_A[0], i]
+    for j in range(6):
+        out[_O_X_W[0] + j] = work[_W_X_W[0], j]
+    _nan_predictions(out, grf)
 
 
 def _signatures() -> list:
@@ -416,55 +392,57 @@ def _signatures() -> list:
 def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
     """One enforcer step: rows, Algorithm 1, optional recovery, ``a``, TIP GRF, ``h_r``, ``h_w``.
 
-    Updates ``work[1]`` (``x_w``), fills ``out`` and ``grf`` (2, 3) (the same forces as ``out[9:15]``; a
-    separate array because a ``reshape`` view costs 0.1-0.2 us in Python) (layout in the module docstring) and returns the
-    status code of :data:`governors.erg.STATUS_NAMES`. Allocates nothing. Invalid or non-finite
-    inputs (checked first, before any element is read) and a non-finite result return
-    :data:`CODE_INVALID`, :data:`CODE_NON_FINITE` or :data:`CODE_NON_FINITE_RESULT` with ``x_w`` held
-    and ``a`` the last good one (zero before the first).
+    Updates the ``x_w`` row of ``work``, fills ``out`` and ``grf`` (2, 3) (the same forces as the
+    ``grf`` block of ``out``; a separate array because a ``reshape`` view costs 0.1-0.2 us in Python)
+    (layout in the module docstring) and returns the status code of
+    :data:`governors.erg_constants.STATUS_NAMES`. Allocates nothing. Invalid or non-finite inputs
+    (checked first, before any element is read) and a non-finite result return
+    :data:`~governors.erg_constants.STATUS_INVALID_INPUT`,
+    :data:`~governors.erg_constants.STATUS_NON_FINITE_INPUT` or
+    :data:`~governors.erg_constants.STATUS_NON_FINITE_RESULT` with ``x_w`` held and ``a`` the last
+    good one (zero before the first); a singular support returns
+    :data:`~governors.erg_constants.STATUS_SINGULAR_SUPPORT` with ``x_w`` held and ``a = K (x_w - x_p)``.
 
     Raises ``ValueError`` if ``work`` or ``out`` is smaller than its layout (the kernel runs without
     bounds checks, so this is checked once here).
     """
     if out.shape[0] < OUT_SIZE or work.shape[0] < WORK_SHAPE[0] or work.shape[1] != WORK_SHAPE[1]:
         raise ValueError("erg_command: work must have shape WORK_SHAPE and out at least OUT_SIZE entries")
-    x_w = work[1]
+    x_w = work[_W_X_W[0]]
     valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, dt)
     if valid != _VALID_OK:
         _hold_last(work, out, grf)
-        return CODE_INVALID if valid == _VALID_INVALID else CODE_NON_FINITE
-    J_r = work[_J_R:_J_A]
-    J_a = work[_J_A:_M, 0:3]
-    M = work[_M:_Q, 0:3]
-    Q = work[_Q:_V]
-    v = work[_V]
-    x_c = work[_XC]
-    x_n = work[_XN]
-    d_r = out[35:45]
-    d_a = out[45:55]
-    h = out[55:65]
-    if not constraint_rows_into(x_p, feet, K, mass, mu_s, u_min, M, J_a, d_a, J_r, d_r):
+        return STATUS_INVALID_INPUT if valid == _VALID_INVALID else STATUS_NON_FINITE_INPUT
+    J_r = work[_W_J_R[0]:_W_J_R[1]]
+    J_a = work[_W_J_A[0]:_W_J_A[1], 0:3]
+    M = work[_W_M[0]:_W_M[1], 0:3]
+    Q = work[_W_Q[0]:_W_Q[1]]
+    v = work[_W_V[0]]
+    x_c = work[_W_X_C[0]]
+    x_n = work[_W_X_NEXT[0]]
+    d_r = out[_O_D_R[0]:_O_D_R[1]]
+    d_a = out[_O_D_A[0]:_O_D_A[1]]
+    h = out[_O_H[0]:_O_H[1]]
+    if not constraint_rows_into(x_p, feet, K, mass, mu_s, mu_s, u_min, M, J_a, d_a, J_r, d_r):
         for i in range(3):
             acc = 0.0
             for j in range(6):
                 acc += K[i, j] * (x_w[j] - x_p[j])
-            out[i] = acc
+            out[_O_A[0] + i] = acc
         for j in range(6):
-            out[3 + j] = x_w[j]
-        for i in range(9, 35):
-            out[i] = np.nan
-        for i in range(2):
-            for j in range(3):
-                grf[i, j] = np.nan
-        return 3
-    h_r = out[15:25]
-    erg_step_into(x_r, x_w, J_r, d_r, dt, work[0, 0], work[0, 1], work[0, 2], Q, v, x_n, h_r)
-    status = 0
-    if work[0, 3] != 0.0:
+            out[_O_X_W[0] + j] = x_w[j]
+        _nan_predictions(out, grf)
+        return STATUS_SINGULAR_SUPPORT
+    h_r = out[_O_H_R[0]:_O_H_R[1]]
+    g = _W_GAINS[0]
+    erg_step_into(x_r, x_w, J_r, d_r, dt, work[g, 0], work[g, 1], work[g, 2], Q, v, x_n, h_r)
+    status = STATUS_OK
+    if work[g, 3] != 0.0:
         min_h, _ = _eval_rows(J_r, d_r, x_n, h)
         if min_h < 0.0:  # only then pay for the call (16 array arguments cost ~0.2 us even when it returns at once)
-            status = recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, out[65:75], Q,
-                                  work[_R:_T], work[_T], work[_Y], v)
+            status = recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c,
+                                  out[_O_ACTIVE[0]:_O_ACTIVE[1]], Q, work[_W_R[0]:_W_R[1]],
+                                  work[_W_TARGETS[0]], work[_W_Y[0]], v)
     check = 0.0
     for j in range(6):
         check += x_n[j] * 0.0
@@ -472,27 +450,25 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
         acc = 0.0
         for j in range(6):
             acc += K[i, j] * (x_n[j] - x_p[j])
-        out[i] = acc
+        out[_O_A[0] + i] = acc
         check += acc * 0.0
     if check != 0.0:  # finite inputs can still overflow (e.g. 1e300 gains): keep x_w, fall back
         _hold_last(work, out, grf)
-        return CODE_NON_FINITE_RESULT
+        return STATUS_NON_FINITE_RESULT
     for j in range(6):
         x_w[j] = x_n[j]
-        out[3 + j] = x_n[j]
+        out[_O_X_W[0] + j] = x_n[j]
     for i in range(3):
-        work[_LAST, i] = out[i]
-    # TIP GRF at the applied reference: u_i = M_i m (a - g)
-    f0 = mass * out[0]
-    f1 = mass * out[1]
-    f2 = mass * (out[2] - _G_Z)
+        work[_W_LAST_A[0], i] = out[_O_A[0] + i]
+    # TIP GRF at the applied reference: u = M m (a - g)
+    u = out[_O_GRF[0]:_O_GRF[1]]
+    a0 = _O_A[0]
+    apply_split_into(M, mass * out[a0], mass * out[a0 + 1], mass * (out[a0 + 2] - _G_Z), u)
     for r in range(6):
-        u = M[r, 0] * f0 + M[r, 1] * f1 + M[r, 2] * f2
-        out[9 + r] = u
-        grf[r // 3, r % 3] = u
-    for k in range(10):
+        grf[r // 3, r % 3] = u[r]
+    for k in range(N_ROWS):
         hw = d_r[k]
         for j in range(6):
             hw += J_r[k, j] * x_n[j]
-        out[25 + k] = hw
+        out[_O_H_W[0] + k] = hw
     return status

@@ -1,5 +1,9 @@
 """Triangular-inverted-pendulum (TIP) GRF model and the constraint rows (paper IV; docs/tip.md).
 
+The readable reference; :mod:`governors.tip_fast` is its compiled twin, the one that every compiled
+path calls (the ERG kernel, the ``gi_numba`` QP and MPC, the MPC's stage rows, the harness's logged
+constraint values). The tests hold the two equal (1e-12).
+
 Reading used here (docs/design.md section 5, docs/tip.md):
 
 * force balance ``u_1 + u_2 = m (a - g)`` with the body PD ``a = K (x_r - x_p)``;
@@ -19,9 +23,15 @@ The GRF are affine in the reference, ``u = G x_r + g_0``; stacking the four-face
 friction pyramid and the minimum normal force of both feet gives
 ``h = J_r x_r + d_r >= 0`` (10 rows: foot 1 rows 0-4, foot 2 rows 5-9, each
 ``[mu u_z - u_x, mu u_z + u_x, mu u_z - u_y, mu u_z + u_y, u_z - u_min]``).
+
+Flat ground: each foot's pyramid is written in the world basis ``(x, y, z)`` (:func:`foot_pyramid`,
+the one place a contact frame ``(t_1, t_2, n)`` of a slope would enter); the friction coefficient may
+differ per foot (``mu_s`` a pair).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -32,7 +42,53 @@ MIN_SUPPORT_LENGTH_M = 1e-6
 """Horizontal foot separation below which the TIP support is singular [m]."""
 
 ROWS_PER_FOOT = 5
+"""Constraint rows per stance foot: four pyramid faces and the minimum normal force."""
+FACES_PER_FOOT = 4
+"""Friction-pyramid faces per stance foot (the first :data:`FACES_PER_FOOT` of its rows)."""
 N_ROWS = 2 * ROWS_PER_FOOT
+"""Constraint rows of one stance pair."""
+
+GRAVITY_Z_MPS2 = float(GRAVITY_MPS2[2])
+"""The vertical component of :data:`plant.params.GRAVITY_MPS2` [m/s^2] (negative: z is up)."""
+
+
+def support_line(p_com: np.ndarray, feet: np.ndarray) -> tuple[float, float, float, float, float]:
+    """The support line as plain numbers: ``(L, s_x, s_y, d_1, d_2)``.
+
+    Parameters
+    ----------
+    p_com : ndarray (3,)
+        CoM position, world frame [m] (only x, y are read).
+    feet : ndarray (2, 3)
+        Stance foot positions ``[f_1, f_2]``, world frame [m].
+
+    Returns
+    -------
+    L : float
+        Horizontal foot separation ``|f_1 - f_2|_xy`` [m].
+    s_x, s_y : float
+        The unit horizontal vector ``s`` from foot 2 to foot 1 [-].
+    d_1, d_2 : float
+        Signed distances along ``s`` from the CoM projection to foot 1 and from foot 2
+        (``d_1 + d_2 = L``) [m].
+
+    Raises
+    ------
+    SingularSupportError
+        If the feet are closer than :data:`MIN_SUPPORT_LENGTH_M` horizontally.
+    """
+    dx = float(feet[0, 0] - feet[1, 0])
+    dy = float(feet[0, 1] - feet[1, 1])
+    length = math.hypot(dx, dy)
+    if not length > MIN_SUPPORT_LENGTH_M:
+        raise SingularSupportError(
+            f"TIP support is singular: stance feet {feet[0].tolist()} and {feet[1].tolist()} are "
+            f"{length:.3g} m apart horizontally (need > {MIN_SUPPORT_LENGTH_M} m)"
+        )
+    sx = dx / length
+    sy = dy / length
+    d1 = sx * (float(feet[0, 0]) - float(p_com[0])) + sy * (float(feet[0, 1]) - float(p_com[1]))
+    return length, sx, sy, d1, length - d1
 
 
 def support_geometry(p_com: np.ndarray, feet: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
@@ -59,19 +115,8 @@ def support_geometry(p_com: np.ndarray, feet: np.ndarray) -> tuple[np.ndarray, n
     SingularSupportError
         If the feet are closer than :data:`MIN_SUPPORT_LENGTH_M` horizontally.
     """
-    dx = feet[0, 0] - feet[1, 0]
-    dy = feet[0, 1] - feet[1, 1]
-    length = float(np.hypot(dx, dy))
-    if not length > MIN_SUPPORT_LENGTH_M:
-        raise SingularSupportError(
-            f"TIP support is singular: stance feet {feet[0].tolist()} and {feet[1].tolist()} are "
-            f"{length:.3g} m apart horizontally (need > {MIN_SUPPORT_LENGTH_M} m)"
-        )
-    s = np.array([dx / length, dy / length, 0.0])
-    e = np.array([-s[1], s[0], 0.0])
-    d1 = float(s[0] * (feet[0, 0] - p_com[0]) + s[1] * (feet[0, 1] - p_com[1]))
-    d2 = length - d1
-    return s, e, d1, d2
+    _, sx, sy, d1, d2 = support_line(p_com, feet)
+    return np.array([sx, sy, 0.0]), np.array([-sy, sx, 0.0]), d1, d2
 
 
 def force_split(p_com: np.ndarray, feet: np.ndarray) -> np.ndarray:
@@ -121,16 +166,31 @@ def grf(x_p: np.ndarray, x_r: np.ndarray, feet: np.ndarray, K: np.ndarray, mass:
     return grf_from_acceleration(x_p[0:3], feet, K @ (x_r - x_p), mass)
 
 
-def friction_rows(mu_s: float, u_min: float) -> tuple[np.ndarray, np.ndarray]:
-    """Constraint rows on the stacked forces: ``h = C u + c >= 0`` with ``C`` (10, 6), ``c`` (10,)."""
-    foot = np.array(
-        [[-1.0, 0.0, mu_s], [1.0, 0.0, mu_s], [0.0, -1.0, mu_s], [0.0, 1.0, mu_s], [0.0, 0.0, 1.0]]
-    )
+def foot_pyramid(mu: float) -> np.ndarray:
+    """One foot's rows ``C_f`` (5, 3) on its force ``u`` [-]: ``C_f u + [0, 0, 0, 0, -u_min] >= 0`` is
+    ``[mu u_z - u_x, mu u_z + u_x, mu u_z - u_y, mu u_z + u_y, u_z - u_min] >= 0`` (flat ground: the
+    contact frame is the world's)."""
+    return np.array([[-1.0, 0.0, mu], [1.0, 0.0, mu], [0.0, -1.0, mu], [0.0, 1.0, mu], [0.0, 0.0, 1.0]])
+
+
+def foot_coefficients(mu_s: float | tuple[float, float]) -> tuple[float, float]:
+    """``(mu_1, mu_2)`` from one friction coefficient for both feet or a pair, one per foot [-]."""
+    if np.ndim(mu_s) == 0:
+        return float(mu_s), float(mu_s)
+    mu_1, mu_2 = mu_s
+    return float(mu_1), float(mu_2)
+
+
+def friction_rows(mu_s: float | tuple[float, float], u_min: float) -> tuple[np.ndarray, np.ndarray]:
+    """Constraint rows on the stacked forces: ``h = C u + c >= 0`` with ``C`` (10, 6), ``c`` (10,).
+
+    ``mu_s`` is one friction coefficient for both feet, or a pair ``(mu_1, mu_2)`` [-].
+    """
     C = np.zeros((N_ROWS, 6))
-    C[0:5, 0:3] = foot
-    C[5:10, 3:6] = foot
+    for foot, mu in enumerate(foot_coefficients(mu_s)):
+        C[ROWS_PER_FOOT * foot : ROWS_PER_FOOT * (foot + 1), 3 * foot : 3 * foot + 3] = foot_pyramid(mu)
     c = np.zeros(N_ROWS)
-    c[4] = c[9] = -u_min
+    c[ROWS_PER_FOOT - 1 :: ROWS_PER_FOOT] = -u_min
     return C, c
 
 

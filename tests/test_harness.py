@@ -149,22 +149,23 @@ def test_model_constraint_columns_match_governors_tip(short_run):
     assert log.loc[log["stance_pair"] < 0, "h_w_min"].isna().all()
 
 
-def test_vectorised_tip_rows_equal_the_reference():
+def test_logged_tip_values_are_the_compiled_tip_kernel_and_equal_the_reference():
+    """The harness's h rows come from governors.tip_fast.constraint_values_batch; it equals governors.tip."""
+    from governors import tip_fast
+
+    assert harness.constraint_values_batch is tip_fast.constraint_values_batch
     rng = np.random.default_rng(3)
     n = 6
     p = rng.normal(scale=0.05, size=(n, 3)) + [0, 0, 0.5]
     feet = np.stack([rng.normal(scale=0.02, size=(n, 3)) + [0.2, -0.1, 0], rng.normal(scale=0.02, size=(n, 3)) + [-0.2, 0.1, 0]], axis=1)
-    J, d = harness.tip_acceleration_rows(p, feet, 4.3, 0.3, 1.0)
     acc = rng.normal(size=(n, 3))
     h = np.empty((n, 10))
-    harness._h_rows_into(p, feet, acc, 4.3, 0.3, 1.0, h)
+    tip_fast.constraint_values_batch(p, feet, acc, 4.3, 0.3, 0.3, 1.0, h)
     for i in range(n):
         J_ref, d_ref = tip.acceleration_rows(p[i], feet[i], 4.3, 0.3, 1.0)
-        np.testing.assert_allclose(J[i], J_ref, atol=1e-12)
-        np.testing.assert_allclose(d[i], d_ref, atol=1e-12)
-        np.testing.assert_allclose(h[i], J_ref @ acc[i] + d_ref, atol=1e-11)
+        np.testing.assert_allclose(h[i], J_ref @ acc[i] + d_ref, rtol=1e-12, atol=1e-12)
     feet[0, 1] = feet[0, 0]  # coincident feet: NaN rows, no exception
-    harness._h_rows_into(p, feet, acc, 4.3, 0.3, 1.0, h)
+    tip_fast.constraint_values_batch(p, feet, acc, 4.3, 0.3, 0.3, 1.0, h)
     assert np.isnan(h[0]).all() and np.isfinite(h[1:]).all()
 
 

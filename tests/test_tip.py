@@ -1,11 +1,11 @@
-"""Tests of the shared TIP model (governors/tip.py) and its compiled twin (governors/erg_fast.py)."""
+"""Tests of the shared TIP model (governors/tip.py) and its compiled twin (governors/tip_fast.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from governors import erg_fast, tip
+from governors import tip, tip_fast
 from plant.exceptions import SingularSupportError
 from plant.params import GRAVITY_MPS2
 
@@ -160,7 +160,7 @@ def test_compiled_rows_match_the_reference(seed: int) -> None:
     d_a = np.empty(10)
     J_r = np.empty((10, 6))
     d_r = np.empty(10)
-    assert erg_fast.constraint_rows_into(x_p, feet, K_GAINS, MASS_KG, MU_S, U_MIN_N, M, J_a, d_a, J_r, d_r)
+    assert tip_fast.constraint_rows(x_p, feet, K_GAINS, MASS_KG, MU_S, MU_S, U_MIN_N, M, J_a, d_a, J_r, d_r)
     np.testing.assert_allclose(M, tip.force_split(x_p[0:3], feet), rtol=1e-13, atol=1e-13)
     J_a_ref, d_a_ref = tip.acceleration_rows(x_p[0:3], feet, MASS_KG, MU_S, U_MIN_N)
     np.testing.assert_allclose(J_a, J_a_ref, rtol=1e-12, atol=1e-12)
@@ -173,7 +173,7 @@ def test_compiled_rows_match_the_reference(seed: int) -> None:
 def test_compiled_rows_report_singular_support() -> None:
     feet = np.array([[0.1, 0.1, 0.0], [0.1, 0.1, 0.0]])
     buffers = [np.empty((6, 3)), np.empty((10, 3)), np.empty(10), np.empty((10, 6)), np.empty(10)]
-    assert not erg_fast.constraint_rows_into(np.zeros(6), feet, K_GAINS, MASS_KG, MU_S, U_MIN_N, *buffers)
+    assert not tip_fast.constraint_rows(np.zeros(6), feet, K_GAINS, MASS_KG, MU_S, MU_S, U_MIN_N, *buffers)
 
 
 def test_distribution_matrix_invertible_along_a_walking_run() -> None:

@@ -1,0 +1,115 @@
+"""The ERG's tolerances, default gains, status codes and buffer layout, shared by the reference and the
+compiled kernel.
+
+:mod:`governors.erg` (the readable update law and the enforcers) and :mod:`governors.erg_fast` (the
+compiled kernel) both import this module and nothing of each other's constants, so neither can drift
+(docs/erg.md).
+"""
+
+from __future__ import annotations
+
+RANK_RTOL = 1e-9
+"""Relative rank tolerance of the violated-row matrix ``C_r`` (singular values / residual norms) [-]."""
+
+RECOVER_MARGIN_N = 1e-9
+"""Constraint value the recovery lands on (a hair inside ``h >= 0``, above rounding of ~100 N values) [N]."""
+
+RECOVER_PASSES = 4
+"""Min-norm passes the recovery tries before its guaranteed ray step [-]."""
+
+INTERIOR_RTOL = 1e-9
+"""The interior point of the recovery needs the CoM strictly inside the support: ``min(d_1, d_2) > INTERIOR_RTOL L`` [-]."""
+
+DEFAULT_ALPHA_R = 100.0
+"""Default ``alpha_r`` [1/s]: time constant 10 ms, 1 % of a gap left after 46 ms (0.18 of a 0.25 s phase)."""
+
+DEFAULT_ALPHA_T = 100.0
+"""Default ``alpha_t`` [1/s]: sliding along the boundary at ``alpha_r + alpha_t`` in the null space."""
+
+DEFAULT_ALPHA_N = 200.0
+"""Default ``alpha_n`` [1/s]: twice ``alpha_r`` so one step back undoes more than one step out."""
+
+STATUS_OK = 0
+STATUS_RECOVERED = 1
+STATUS_MODEL_INFEASIBLE = 2
+STATUS_SINGULAR_SUPPORT = 3
+STATUS_INVALID_INPUT = 4
+STATUS_NON_FINITE_INPUT = 5
+STATUS_NON_FINITE_RESULT = 6
+STATUS_NAMES = ("ok", "recovered", "model_infeasible", "singular_support",
+                "invalid_input; fallback: last command", "non_finite_input; fallback: last command",
+                "non_finite_result; fallback: last command")
+"""Status strings of the ``Command``, indexed by the status codes above. Codes
+>= :data:`FALLBACK_FROM` are fallbacks (``Command.fallback`` is True): a singular support
+holds ``x_w`` and applies ``K (x_w - x_p)``; an invalid or non-finite observation (checked on every
+call, :mod:`governors.validate`) or a non-finite result holds ``x_w`` and repeats the last good
+``a`` (zero before the first good step). The invalid/non-finite statuses name the field."""
+
+FALLBACK_FROM = STATUS_SINGULAR_SUPPORT
+"""The first status code that is a fallback."""
+
+INVALID_FROM = STATUS_INVALID_INPUT
+"""The first status code of a bad observation or result (its status string names the field)."""
+
+
+# ---------------------------------------------------------------------------------------- buffer layout
+
+
+def block_offsets(blocks: tuple[tuple[str, int], ...]) -> dict[str, tuple[int, int]]:
+    """``{name: (start, stop)}`` of consecutive blocks of the given sizes, in declaration order."""
+    offsets = {}
+    start = 0
+    for name, size in blocks:
+        offsets[name] = (start, start + size)
+        start += size
+    return offsets
+
+
+WORK_WIDTH = 6
+"""Columns of the kernel's ``work`` array (the reference's dimension)."""
+
+WORK_BLOCKS = (
+    ("gains", 1),    # alpha_r, alpha_t, alpha_n [1/s], recover flag (0/1)
+    ("x_w", 1),      # the applied reference, kept across steps [m, m/s]
+    ("J_r", 10),     # constraint rows on the reference
+    ("J_a", 10),     # constraint rows on the acceleration (columns 0-2)
+    ("M", 6),        # TIP force split (columns 0-2)
+    ("Q", 6),        # Gram-Schmidt basis
+    ("v", 1),        # rate of x_w; the recovery's step
+    ("x_c", 1),      # the recovery's interior point
+    ("x_next", 1),   # the updated x_w before it is accepted
+    ("R", 6),        # triangular factor of the recovery's min-norm step
+    ("targets", 1),  # its targets
+    ("y", 1),        # its solution
+    ("last_a", 1),   # the last good a (columns 0-2): the fallback of an invalid call [m/s^2]
+)
+"""Rows of the kernel's ``work`` array (float64, ``WORK_WIDTH`` wide, kept by the enforcer), in order."""
+
+WORK_ROWS = block_offsets(WORK_BLOCKS)
+"""``{block: (first row, stop row)}`` of ``work``."""
+
+WORK_SHAPE = (WORK_ROWS[WORK_BLOCKS[-1][0]][1], WORK_WIDTH)
+"""Shape of ``work``."""
+
+OUT_BLOCKS = (
+    ("a", 3),        # commanded acceleration [m/s^2]
+    ("x_w", 6),      # applied reference [m, m/s]
+    ("grf", 6),      # TIP GRF at x_w, (2, 3) row-major [N]
+    ("h_r", 10),     # constraint values at the target [N]
+    ("h_w", 10),     # constraint values at the applied reference [N]
+    ("d_r", 10),     # scratch: row offsets
+    ("d_a", 10),     # scratch: acceleration-row offsets
+    ("h", 10),       # scratch: constraint values of the recovery
+    ("active", 10),  # scratch: the recovery's active-row flags
+)
+"""Entries of the kernel's ``out`` array (float64, fresh every call), in order; the first five are
+the enforcer's outputs, the rest the kernel's scratch."""
+
+OUT_SLICES = block_offsets(OUT_BLOCKS)
+"""``{block: (start, stop)}`` of ``out``."""
+
+OUT_SIZE = OUT_SLICES[OUT_BLOCKS[-1][0]][1]
+"""Length of ``out``."""
+
+RESULT_SIZE = OUT_SLICES["h_w"][1]
+"""Length of the outputs at the head of ``out`` (``a``, ``x_w``, ``grf``, ``h_r``, ``h_w``)."""

@@ -1,0 +1,266 @@
+"""Compiled (numba) twin of :mod:`governors.tip`: the TIP force split and the constraint rows, once.
+
+Every compiled path that needs the TIP model calls this module: the ERG kernel
+(:mod:`governors.erg_fast`), the ``gi_numba`` QP (:mod:`governors.qp.backends.gi_numba`), the MPC's
+stage rows and predicted forces (:mod:`governors.mpc.stages`) and the harness's logged model
+constraint values (:func:`constraint_values_batch`). The tests hold every function here equal to
+:mod:`governors.tip` (1e-12).
+
+Building blocks (``inline="always"``: numba pastes them into the compiled caller, so they cost no
+call; they allocate nothing and write into the arrays they are given):
+
+* :func:`support_line` -- ``(ok, L, s_x, s_y, d_1, d_2)`` of the stance pair;
+* :func:`lever_shares` -- ``(d_2 / L, d_1 / L)``: each foot's share of the ``e`` and ``z`` force;
+* :func:`split_matrix_into` -- the force split ``M`` (6, 3), ``[u_1; u_2] = M F``;
+* :func:`apply_split_into` -- ``u = M F`` for a given ``M``;
+* :func:`split_force_into` -- ``u`` (2, 3) for a net force ``F`` without forming ``M``;
+* :func:`pyramid_rows_into` -- the 10 constraint rows on ``a`` (or on ``F``) from ``M``;
+* :func:`pyramid_values_into` -- the 10 constraint values from the forces ``u``;
+
+and their compositions, the twins of the functions of :mod:`governors.tip`:
+:func:`acceleration_rows_into`, :func:`constraint_rows_into`, :func:`grf_from_acceleration_into`, and the
+ones callable from Python: :func:`acceleration_rows`, :func:`grf_from_acceleration`, :func:`stage_rows`,
+:func:`constraint_values_batch`.
+
+Extension points, not used yet (docs/tip.md): the friction coefficient is per foot (``mu_1``,
+``mu_2``) in every row function; a foot's rows are written in the world basis by
+:func:`foot_rows_into` alone, the one place a contact frame (a slope's surface normal) would enter.
+
+A singular support (feet closer than :data:`governors.tip.MIN_SUPPORT_LENGTH_M` horizontally) is
+reported by ``ok = False`` / a ``False`` return, never by an exception (numba code cannot raise the
+project's errors cheaply, and a control loop must not).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from .tip import GRAVITY_Z_MPS2, MIN_SUPPORT_LENGTH_M, N_ROWS, ROWS_PER_FOOT
+
+_G_Z = GRAVITY_Z_MPS2
+_MIN_L = MIN_SUPPORT_LENGTH_M
+_ROWS = ROWS_PER_FOOT
+
+_inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")
+_jit = nb.njit(cache=True, nogil=True, boundscheck=False)
+
+
+# ------------------------------------------------------------------------------------ building blocks
+
+
+@_inline
+def support_line(p_com, feet):
+    """Support line of the stance pair: ``(ok, L, s_x, s_y, d_1, d_2)``.
+
+    ``L`` = horizontal foot separation [m]; ``s`` = unit horizontal vector from foot 2 to foot 1;
+    ``d_1``, ``d_2`` = signed distances along ``s`` from the CoM projection to foot 1 and from foot 2
+    [m]. ``ok`` is False (and the other entries but ``L`` zero) when ``L`` is not above
+    :data:`governors.tip.MIN_SUPPORT_LENGTH_M`. Twin of :func:`governors.tip.support_line`.
+    """
+    dx = feet[0, 0] - feet[1, 0]
+    dy = feet[0, 1] - feet[1, 1]
+    length = math.sqrt(dx * dx + dy * dy)
+    if not length > _MIN_L:
+        return False, length, 0.0, 0.0, 0.0, 0.0
+    sx = dx / length
+    sy = dy / length
+    d1 = sx * (feet[0, 0] - p_com[0]) + sy * (feet[0, 1] - p_com[1])
+    return True, length, sx, sy, d1, length - d1
+
+
+@_inline
+def lever_shares(length, d1, d2):
+    """``(w_1, w_2) = (d_2 / L, d_1 / L)``: the lever-rule share of each foot [-]."""
+    return d2 / length, d1 / length
+
+
+@_inline
+def split_matrix_into(sx, sy, w1, w2, M):
+    """The force split ``M`` (6, 3) [-]: ``u_i = M_i F``, ``M_i = 0.5 s s^T + w_i (e e^T + z z^T)``.
+
+    Twin of :func:`governors.tip.force_split`; ``e = (-s_y, s_x, 0)``.
+    """
+    ex = -sy
+    ey = sx
+    for i in range(2):
+        w = w1 if i == 0 else w2
+        b = 3 * i
+        M[b + 0, 0] = 0.5 * sx * sx + w * ex * ex
+        M[b + 0, 1] = 0.5 * sx * sy + w * ex * ey
+        M[b + 0, 2] = 0.0
+        M[b + 1, 0] = M[b + 0, 1]
+        M[b + 1, 1] = 0.5 * sy * sy + w * ey * ey
+        M[b + 1, 2] = 0.0
+        M[b + 2, 0] = 0.0
+        M[b + 2, 1] = 0.0
+        M[b + 2, 2] = w
+
+
+@_inline
+def apply_split_into(M, f_x, f_y, f_z, u):
+    """``u = M F`` (6,) [N] for the net contact force ``F = (f_x, f_y, f_z)`` [N]."""
+    for r in range(6):
+        u[r] = M[r, 0] * f_x + M[r, 1] * f_y + M[r, 2] * f_z
+
+
+@_inline
+def split_force_into(sx, sy, w1, w2, f_x, f_y, f_z, u):
+    """The stance forces ``u`` (2, 3) [N] of the net contact force ``F`` [N], without forming ``M``:
+    the component along ``s`` split evenly, those along ``e`` and ``z`` by the lever shares."""
+    ex = -sy
+    ey = sx
+    f_s = sx * f_x + sy * f_y
+    f_e = ex * f_x + ey * f_y
+    for i in range(2):
+        w = w1 if i == 0 else w2
+        u[i, 0] = 0.5 * f_s * sx + w * f_e * ex
+        u[i, 1] = 0.5 * f_s * sy + w * f_e * ey
+        u[i, 2] = w * f_z
+
+
+@_inline
+def foot_rows_into(M, foot, mass, g_z, mu, u_min, J, d, r_face, r_min):
+    """One foot's rows ``h = J a + d`` from its split rows ``M[3 foot : 3 foot + 3]``.
+
+    With ``u = mass M (a - g)``, ``g = (0, 0, g_z)``: the four pyramid faces
+    ``[mu u_z - u_x, mu u_z + u_x, mu u_z - u_y, mu u_z + u_y]`` go to rows ``r_face .. r_face + 3``
+    of ``J`` (., 3) and ``d``, ``u_z - u_min`` to row ``r_min``. ``mass = 1``, ``g_z = 0`` give the
+    rows on the net contact force ``F`` instead of ``a``. Flat ground: the contact frame is the world
+    basis; a slope would project ``u`` on its ``(t_1, t_2, n)`` here (docs/tip.md).
+    """
+    b = 3 * foot
+    for c in range(3):
+        mx = mass * M[b + 0, c]
+        my = mass * M[b + 1, c]
+        mz = mass * M[b + 2, c]
+        J[r_face + 0, c] = mu * mz - mx
+        J[r_face + 1, c] = mu * mz + mx
+        J[r_face + 2, c] = mu * mz - my
+        J[r_face + 3, c] = mu * mz + my
+        J[r_min, c] = mz
+    for k in range(4):
+        d[r_face + k] = -J[r_face + k, 2] * g_z
+    d[r_min] = -J[r_min, 2] * g_z
+    d[r_min] -= u_min
+
+
+@_inline
+def pyramid_rows_into(M, mass, g_z, mu_1, mu_2, u_min, J, d):
+    """The 10 rows ``h = J a + d`` (``J`` (10, 3), ``d`` (10,)) from the split ``M``: foot 1 rows 0-4,
+    foot 2 rows 5-9, each four faces then ``u_z - u_min`` (:func:`foot_rows_into`)."""
+    foot_rows_into(M, 0, mass, g_z, mu_1, u_min, J, d, 0, _ROWS - 1)
+    foot_rows_into(M, 1, mass, g_z, mu_2, u_min, J, d, _ROWS, 2 * _ROWS - 1)
+
+
+@_inline
+def pyramid_values_into(u, mu_1, mu_2, u_min, h):
+    """The 10 constraint values ``h`` [N] of the stance forces ``u`` (2, 3) [N] (same rows and order
+    as :func:`pyramid_rows_into`)."""
+    for i in range(2):
+        mu = mu_1 if i == 0 else mu_2
+        r = _ROWS * i
+        h[r + 0] = mu * u[i, 2] - u[i, 0]
+        h[r + 1] = mu * u[i, 2] + u[i, 0]
+        h[r + 2] = mu * u[i, 2] - u[i, 1]
+        h[r + 3] = mu * u[i, 2] + u[i, 1]
+        h[r + 4] = u[i, 2] - u_min
+
+
+# ------------------------------------------------------------------------------------ compositions
+
+
+@_inline
+def acceleration_rows_into(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a):
+    """Force split ``M`` (6, 3) and rows ``J_a`` (10, 3), ``d_a`` (10,) on the body acceleration.
+
+    Twin of :func:`governors.tip.force_split` and :func:`governors.tip.acceleration_rows`.
+    Returns ``False`` (arrays untouched) if the support is singular.
+    """
+    ok, length, sx, sy, d1, d2 = support_line(p_com, feet)
+    if not ok:
+        return False
+    w1, w2 = lever_shares(length, d1, d2)
+    split_matrix_into(sx, sy, w1, w2, M)
+    pyramid_rows_into(M, mass, _G_Z, mu_1, mu_2, u_min, J_a, d_a)
+    return True
+
+
+@_inline
+def constraint_rows_into(x_p, feet, K, mass, mu_1, mu_2, u_min, M, J_a, d_a, J_r, d_r):
+    """``J_r`` (10, 6) and ``d_r`` (10,) of :func:`governors.tip.constraint_rows`, into the given arrays
+    (``M``, ``J_a``, ``d_a`` as :func:`acceleration_rows_into`). Returns ``False`` if the support is singular.
+    """
+    if not acceleration_rows_into(x_p[0:3], feet, mass, mu_1, mu_2, u_min, M, J_a, d_a):
+        return False
+    for k in range(N_ROWS):
+        acc = d_a[k]
+        for j in range(6):
+            v = J_a[k, 0] * K[0, j] + J_a[k, 1] * K[1, j] + J_a[k, 2] * K[2, j]
+            J_r[k, j] = v
+            acc -= v * x_p[j]
+        d_r[k] = acc
+    return True
+
+
+@_inline
+def grf_from_acceleration_into(p_com, feet, a, mass, u):
+    """TIP stance forces ``u`` (2, 3) [N] for the body acceleration ``a`` (3,) [m/s^2]; False if singular.
+
+    Twin of :func:`governors.tip.grf_from_acceleration`.
+    """
+    ok, length, sx, sy, d1, d2 = support_line(p_com, feet)
+    if not ok:
+        return False
+    w1, w2 = lever_shares(length, d1, d2)
+    split_force_into(sx, sy, w1, w2, mass * a[0], mass * a[1], mass * (a[2] - _G_Z), u)
+    return True
+
+
+# ------------------------------------------------------------------------------------ Python entry points
+
+
+@_jit
+def acceleration_rows(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a):
+    """Compiled :func:`governors.tip.acceleration_rows` (and ``force_split`` into ``M``); False if singular."""
+    return acceleration_rows_into(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a)
+
+
+@_jit
+def constraint_rows(x_p, feet, K, mass, mu_1, mu_2, u_min, M, J_a, d_a, J_r, d_r):
+    """Compiled :func:`governors.tip.constraint_rows` into ``J_r``, ``d_r``; False if singular."""
+    return constraint_rows_into(x_p, feet, K, mass, mu_1, mu_2, u_min, M, J_a, d_a, J_r, d_r)
+
+
+@_jit
+def grf_from_acceleration(p_com, feet, a, mass, u):
+    """Compiled :func:`governors.tip.grf_from_acceleration` into ``u`` (2, 3) [N]; False if singular."""
+    return grf_from_acceleration_into(p_com, feet, a, mass, u)
+
+
+@_jit
+def stage_rows(p_com, feet, mass, mu_1, mu_2, u_min, J, d):
+    """The rows of ``n`` supports at once: ``J[k]`` (10, 3), ``d[k]`` (10,) on the acceleration for the
+    CoM ``p_com[k]`` (3,) over ``feet[k]`` (2, 3); False (stopping there) at the first singular support."""
+    M = np.empty((6, 3))
+    for k in range(p_com.shape[0]):
+        if not acceleration_rows_into(p_com[k], feet[k], mass, mu_1, mu_2, u_min, M, J[k], d[k]):
+            return False
+    return True
+
+
+@_jit
+def constraint_values_batch(p_com, feet, a, mass, mu_1, mu_2, u_min, h):
+    """``h[n]`` (10,) [N]: the model constraint values of the acceleration ``a[n]`` for the CoM
+    ``p_com[n]`` over ``feet[n]`` (the TIP forces of ``a[n]`` through :func:`pyramid_values_into`);
+    a singular support gives a row of NaN. Twin of :func:`governors.tip.acceleration_rows` applied to
+    ``a``; the harness logs these as ``h_r`` / ``h_w``."""
+    u = np.empty((2, 3))
+    for n in range(p_com.shape[0]):
+        if not grf_from_acceleration_into(p_com[n], feet[n], a[n], mass, u):
+            for k in range(N_ROWS):
+                h[n, k] = np.nan
+            continue
+        pyramid_values_into(u, mu_1, mu_2, u_min, h[n])
