@@ -9,6 +9,7 @@ is the enforcer's doing. One verb per step: ``reset`` once per run,
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -97,6 +98,42 @@ class Command:
     iterations: int = 0
     solver_time_us: float = float("nan")
     fallback: bool = False
+
+
+def command_factory():
+    """A fast :class:`Command` constructor, all fields positional:
+    ``make(a, x_w, grf, status, iterations, solver_time_us, fallback)``.
+
+    Builds the same frozen instance as ``Command(a, x_w, grf, status, iterations, solver_time_us,
+    fallback)`` but sets the slots directly: the dataclass ``__init__`` costs about 0.8 us per call,
+    a third of the ERG's whole budget (tests check the two give equal objects). For the enforcers'
+    per-step commands; anything else should call ``Command`` itself.
+    """
+    new = object.__new__
+    set_a = Command.a.__set__
+    set_x_w = Command.x_w.__set__
+    set_grf = Command.grf.__set__
+    set_status = Command.status.__set__
+    set_iterations = Command.iterations.__set__
+    set_solver_time = Command.solver_time_us.__set__
+    set_fallback = Command.fallback.__set__
+
+    def make(a, x_w, grf, status, iterations, solver_time_us, fallback):
+        cmd = new(Command)
+        set_a(cmd, a)
+        set_x_w(cmd, x_w)
+        set_grf(cmd, grf)
+        set_status(cmd, status)
+        set_iterations(cmd, iterations)
+        set_solver_time(cmd, solver_time_us)
+        set_fallback(cmd, fallback)
+        return cmd
+
+    return make
+
+
+NO_SOLVER_TIME = math.nan
+"""``Command.solver_time_us`` of an enforcer without a solver clock."""
 
 
 @runtime_checkable

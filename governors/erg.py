@@ -30,7 +30,6 @@ acceleration: the static load, feasible whenever the CoM projects strictly betwe
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
@@ -39,7 +38,7 @@ from plant.exceptions import InputError, SingularSupportError
 from plant.params import GRAVITY_MPS2
 
 from . import tip, validate
-from .base import Command, Observation
+from .base import NO_SOLVER_TIME, Command, Observation, command_factory
 from .erg_constants import (  # re-exported: the ERG's public constants  # noqa: F401
     DEFAULT_ALPHA_N,
     DEFAULT_ALPHA_R,
@@ -337,7 +336,7 @@ class ErgEnforcer:
             self._kernel = erg_fast.erg_command
             self._out_size = erg_fast.OUT_SIZE
             self._status_names = STATUS_NAMES
-            self._new_command = _command_factory()
+            self._new_command = command_factory()
             self.command = self._compiled_command()
         else:
             self._work = np.zeros((_WORK_X_W + 1, 6))
@@ -434,6 +433,7 @@ class ErgEnforcer:
         fallback_from = FALLBACK_FROM
         invalid_from = INVALID_FROM
         a_part, x_w_part = _A, _X_W
+        no_time = NO_SOLVER_TIME
         enforcer = self
 
         def command(obs: Observation) -> Command:
@@ -446,8 +446,8 @@ class ErgEnforcer:
                 return enforcer._retry_converted(obs)
             enforcer._last = out
             if code >= invalid_from:
-                return new_command(out[a_part], out[x_w_part], grf, enforcer._describe(obs, code), True)
-            return new_command(out[a_part], out[x_w_part], grf, names[code], code >= fallback_from)
+                return new_command(out[a_part], out[x_w_part], grf, enforcer._describe(obs, code), 0, no_time, True)
+            return new_command(out[a_part], out[x_w_part], grf, names[code], 0, no_time, code >= fallback_from)
 
         command.__doc__ = ErgEnforcer.command.__doc__
         return command
@@ -542,34 +542,3 @@ def _rebuild(cls: type, options: dict, x_w: np.ndarray) -> ErgEnforcer:
     enforcer = cls(**options)
     enforcer._x_w[:] = x_w
     return enforcer
-
-
-def _command_factory():
-    """A fast ``Command`` constructor (positional ``a, x_w, grf, status, fallback``).
-
-    Builds the same frozen instance as ``Command(a, x_w, grf, status, fallback=fallback)`` but sets
-    the slots directly: the dataclass ``__init__`` costs about 0.8 us per call, a third of the ERG's
-    whole budget (tests check the two give equal objects).
-    """
-    new = object.__new__
-    set_a = Command.a.__set__
-    set_x_w = Command.x_w.__set__
-    set_grf = Command.grf.__set__
-    set_status = Command.status.__set__
-    set_iterations = Command.iterations.__set__
-    set_solver_time = Command.solver_time_us.__set__
-    set_fallback = Command.fallback.__set__
-    nan = math.nan
-
-    def make(a, x_w, grf, status, fallback):
-        cmd = new(Command)
-        set_a(cmd, a)
-        set_x_w(cmd, x_w)
-        set_grf(cmd, grf)
-        set_status(cmd, status)
-        set_iterations(cmd, 0)
-        set_solver_time(cmd, nan)
-        set_fallback(cmd, fallback)
-        return cmd
-
-    return make

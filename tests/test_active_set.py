@@ -95,7 +95,7 @@ def test_compiled_qp_kernel_is_its_python_function_bit_for_bit():
         args = (x_p, x_r, K, feet, 4.3, mu_s, 2.0, u_max, 1e-6)
         out_c, out_py = np.zeros(13), np.zeros(13)
         code_c = qp.gi_solve(*args, out_c)
-        code_py = qp._gi_kernel(*args, out_py)
+        code_py = qp.gi_kernel(*args, out_py)
         assert code_c == code_py
         np.testing.assert_array_equal(out_c, out_py)
         n_steps += out_c[9] > 1

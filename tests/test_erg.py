@@ -477,10 +477,14 @@ def test_model_without_a_feasible_point_is_reported_not_raised() -> None:
     assert cmd.status == "model_infeasible" and not cmd.fallback
 
 
-def test_fast_command_constructor_builds_an_equal_command() -> None:
-    make = erg._command_factory()
+@pytest.mark.parametrize("iterations, solver_time_us, fallback", [(0, float("nan"), False), (7, 1.5, True)])
+def test_fast_command_constructor_builds_an_equal_command(iterations, solver_time_us, fallback) -> None:
+    from governors.base import command_factory
+
+    make = command_factory()
     a, x_w, grf = np.ones(3), np.arange(6.0), np.zeros((2, 3))
-    fast, normal = make(a, x_w, grf, "ok", False), Command(a, x_w, grf, "ok")
+    fast = make(a, x_w, grf, "ok", iterations, solver_time_us, fallback)
+    normal = Command(a, x_w, grf, "ok", iterations, solver_time_us, fallback)
     assert type(fast) is Command
     for field in Command.__slots__:
         x, y = getattr(fast, field), getattr(normal, field)

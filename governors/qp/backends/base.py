@@ -1,0 +1,94 @@
+"""What a QP backend is: ``setup`` once per run, ``solve`` once per control step, a :class:`QpSolution` back.
+
+Two kinds:
+
+* :class:`RowsBackend`: the 6-variable problem of :mod:`governors.qp.problem` given the
+  distribution rows ``D`` and the desired net force ``F``; the base class builds them from the
+  observation and turns the forces into ``a``; a subclass writes :meth:`RowsBackend.solve_rows`
+  (OSQP, DAQP, quadprog, qpsolvers);
+* a backend that solves from the observation itself (:class:`~governors.qp.backends.gi_numba.GiNumbaBackend`:
+  rows, solve and split in one compiled call) overrides :meth:`QpBackend.solve`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from plant.params import GRAVITY_MPS2
+
+from ... import fallback
+from ...base import Observation
+from ..problem import N_DIST, N_VAR, QpSettings, QpSolution, base_hessian, desired_force, distribution_rows
+
+
+class QpBackend:
+    """Base of every backend: keeps the run's friction model (``mu_s``, ``u_min``, ``u_max``).
+
+    Parameters
+    ----------
+    settings : QpSettings
+        The enforcer's options.
+    """
+
+    name = ""
+    """The backend's name in :func:`governors.qp.available_solvers`."""
+
+    def __init__(self, settings: QpSettings) -> None:
+        self.settings = settings
+        self.mu_s = math.nan
+        self.u_min = math.nan
+        self.u_max = math.nan
+
+    def setup(self, mu_s: float, u_min: float, u_max: float, D: np.ndarray) -> None:
+        """Prepare for a run with this friction model; ``D`` (3, 6) shows the distribution rows' pattern."""
+        self.mu_s, self.u_min, self.u_max = mu_s, u_min, u_max
+
+    def reset_warm_start(self) -> None:
+        """Forget the previous solution (new run)."""
+
+    def solve(self, obs: Observation) -> QpSolution:
+        """The QP of this observation (the friction model of :meth:`setup`)."""
+        raise NotImplementedError
+
+
+class RowsBackend(QpBackend):
+    """A backend of the 6-variable problem: :meth:`solve` builds ``D`` and ``F`` and calls :meth:`solve_rows`."""
+
+    def __init__(self, settings: QpSettings) -> None:
+        super().__init__(settings)
+        self._D = np.zeros((N_DIST, N_VAR))
+        self._F = np.zeros(3)
+
+    def base_hessian(self) -> np.ndarray:
+        """``S'S + eps I`` (6, 6) [-] (:func:`governors.qp.problem.base_hessian`)."""
+        return base_hessian(self.settings.regularization)
+
+    def solve(self, obs: Observation) -> QpSolution:
+        """Rows of this observation, :meth:`solve_rows`, then ``a = (u_1 + u_2) / m + g``.
+
+        Never hands NaN or inf to a solver (OSQP's factorisation would be left broken): a
+        non-finite ``F`` or ``D`` gives ``found=False`` with ``non_finite_input``.
+        """
+        F = desired_force(obs, self._F)
+        D = self._D
+        if not distribution_rows(obs.x_p, obs.stance_feet, D):
+            return QpSolution(False, None, None, fallback.SINGULAR_SUPPORT)
+        if not math.isfinite(F[0] + F[1] + F[2] + D[1, 2] + D[0, 0] + D[0, 1]):
+            return QpSolution(False, None, None, fallback.NON_FINITE_INPUT)
+        sol = self.solve_rows(D, F)
+        u = sol.u
+        if not sol.found or not math.isfinite(u[0] + u[1] + u[2] + u[3] + u[4] + u[5]):
+            status = sol.status if not sol.found else fallback.NON_FINITE_SOLUTION
+            return QpSolution(False, None, None, status, sol.iterations, sol.solver_time_us)
+        a = (u[0:3] + u[3:6]) / obs.mass + GRAVITY_MPS2
+        if not math.isfinite(a[0] + a[1] + a[2]):
+            return QpSolution(False, None, None, fallback.NON_FINITE_SOLUTION, sol.iterations, sol.solver_time_us)
+        sol.a = a
+        return sol
+
+    def solve_rows(self, D: np.ndarray, F: np.ndarray) -> QpSolution:
+        """Solve for the rows ``D`` (3, 6) and the desired net force ``F`` (3,) [N]: ``u`` (6,) and
+        the solver's status, iterations and time (``a`` is left to :meth:`solve`)."""
+        raise NotImplementedError

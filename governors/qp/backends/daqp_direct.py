@@ -1,0 +1,59 @@
+"""``daqp_direct``: ``daqp.solve`` called directly (dense dual active set), ``u_z`` bounds as simple bounds."""
+
+from __future__ import annotations
+
+import math
+
+import daqp
+import numpy as np
+
+from ... import fallback
+from ..problem import BIG_BOUND, N_FACES, N_VAR, QpSettings, QpSolution, face_rows
+from .base import RowsBackend
+
+DAQP_EQUALITY = 5
+"""DAQP's ``sense`` flag of an equality row."""
+
+
+class DaqpBackend(RowsBackend):
+    """Direct ``daqp.solve(H, f, A, bupper, blower, sense)``; the distribution rows as equalities."""
+
+    name = "daqp_direct"
+
+    def __init__(self, settings: QpSettings) -> None:
+        super().__init__(settings)
+        n_rows = N_FACES + (0 if settings.soft else 3)
+        self.A = np.zeros((n_rows, N_VAR))
+        self.bu = np.full(N_VAR + n_rows, BIG_BOUND)
+        self.bl = np.full(N_VAR + n_rows, -BIG_BOUND)
+        self.sense = np.zeros(N_VAR + n_rows, dtype=np.int32)
+        self.H = self.base_hessian()
+        self.f = np.zeros(N_VAR)
+
+    def setup(self, mu_s, u_min, u_max, D) -> None:
+        super().setup(mu_s, u_min, u_max, D)
+        self.A[0:N_FACES] = face_rows(mu_s)
+        self.bl[[2, 5]] = u_min
+        self.bu[[2, 5]] = u_max
+        self.bl[N_VAR : N_VAR + N_FACES] = 0.0
+        if not self.settings.soft:
+            self.bu[N_VAR + N_FACES :] = 0.0
+            self.bl[N_VAR + N_FACES :] = 0.0
+            self.sense[N_VAR + N_FACES :] = DAQP_EQUALITY
+
+    def solve_rows(self, D, F) -> QpSolution:
+        f = self.f
+        f[0:3] = F
+        f[3:6] = F
+        np.negative(f, out=f)
+        if self.settings.soft:
+            H = self.H + self.settings.weight * (D.T @ D)
+        else:
+            H = self.H
+            self.A[N_FACES:] = D
+        sense = self.sense.copy()  # daqp writes the final active set into sense
+        x, _, exitflag, info = daqp.solve(H, f, self.A, self.bu, self.bl, sense)
+        ok = exitflag >= 1
+        status = fallback.SOLVED if ok else fallback.daqp_status(exitflag)
+        return QpSolution(ok, np.asarray(x), None, status, int(info.get("iterations", 0)),
+                          1e6 * float(info.get("solve_time", math.nan)))

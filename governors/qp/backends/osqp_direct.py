@@ -1,0 +1,130 @@
+"""``osqp``: the osqp API directly, set up once per run with a fixed dense pattern, warm-started."""
+
+from __future__ import annotations
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from plant.exceptions import SolverError
+
+from ... import fallback
+from ...base import raise_if_interrupted
+from ..problem import INACCURATE_TOL_N, N_DIST, N_FACES, N_VAR, QpSettings, QpSolution, face_rows
+from .base import RowsBackend
+
+OSQP_SOLVED = 1
+OSQP_SOLVED_INACCURATE = 2
+
+
+class OsqpBackend(RowsBackend):
+    """The osqp API directly, fixed dense pattern, values updated per call.
+
+    Per call only ``q`` and the values of the distribution rows (soft: of ``P``) change; the
+    update and solve go to the compiled solver object the public wrapper drives (``OSQP._solver``;
+    the public ``update``/``solve`` if that attribute is missing), skipping the wrapper's per-call
+    bookkeeping (a namespace of ~20 info fields, a derivative cache).
+    """
+
+    name = "osqp"
+
+    def __init__(self, settings: QpSettings) -> None:
+        super().__init__(settings)
+        self.osqp_settings = dict(
+            eps_abs=settings.eps_abs, eps_rel=settings.eps_rel, max_iter=settings.max_iter,
+            polishing=settings.polish, warm_starting=True, verbose=False, check_termination=5,
+            adaptive_rho_interval=25,  # fixed interval: reproducible
+        )
+        self.solver = None
+        self.core = None
+        self.n_rows = N_FACES + 2 + (0 if settings.soft else N_DIST)
+        self.q = np.zeros(N_VAR)
+        self.A = np.zeros((self.n_rows, N_VAR), order="F")  # column-major: ravel('F') is the CSC data
+        self.P = self.base_hessian()
+        # upper triangle of P in CSC order (column by column, rows 0..col): the order of OSQP's Px
+        self.p_rows = np.array([i for j in range(N_VAR) for i in range(j + 1)])
+        self.p_cols = np.array([j for j in range(N_VAR) for i in range(j + 1)])
+
+    def _p_data(self, P: np.ndarray) -> np.ndarray:
+        return P[self.p_rows, self.p_cols]
+
+    def setup(self, mu_s, u_min, u_max, D) -> None:
+        super().setup(mu_s, u_min, u_max, D)
+        self.A[:] = 0.0
+        self.A[0:N_FACES] = face_rows(mu_s)
+        self.A[N_FACES, 2] = 1.0
+        self.A[N_FACES + 1, 5] = 1.0
+        lower = np.zeros(self.n_rows)
+        upper = np.full(self.n_rows, np.inf)
+        lower[N_FACES : N_FACES + 2] = u_min
+        upper[N_FACES : N_FACES + 2] = u_max
+        if self.settings.soft:
+            P = self.base_hessian() + self.settings.weight * D.T @ D
+        else:
+            self.A[N_FACES + 2 :] = D
+            upper[N_FACES + 2 :] = 0.0
+            P = self.P
+        n_a = self.n_rows * N_VAR
+        A_csc = sp.csc_matrix(
+            (self.A.ravel(order="F").copy(), np.tile(np.arange(self.n_rows), N_VAR), np.arange(0, n_a + 1, self.n_rows)),
+            shape=(self.n_rows, N_VAR),
+        )
+        n_p = len(self.p_rows)
+        indptr = np.concatenate(([0], np.cumsum(np.arange(1, N_VAR + 1))))
+        P_csc = sp.csc_matrix((self._p_data(P), self.p_rows.copy(), indptr), shape=(N_VAR, N_VAR))
+        if P_csc.nnz != n_p or A_csc.nnz != n_a:  # pragma: no cover - scipy keeps explicit zeros given as data
+            raise SolverError(f"OSQP set-up: the fixed sparsity pattern lost explicit zeros "
+                              f"(P {P_csc.nnz}/{n_p}, A {A_csc.nnz}/{n_a} entries)")
+        self.solver = osqp.OSQP()
+        self.solver.setup(P_csc, self.q, A_csc, lower, upper, **self.osqp_settings)
+        self.core = getattr(self.solver, "_solver", None)
+
+    def reset_warm_start(self) -> None:
+        if self.solver is not None:
+            self.solver.warm_start(x=np.zeros(N_VAR), y=np.zeros(self.n_rows))
+
+    def solve_rows(self, D, F) -> QpSolution:
+        q = self.q
+        q[0:3] = F
+        q[3:6] = F
+        np.negative(q, out=q)
+        core = self.core
+        if self.settings.soft:
+            Px = self._p_data(self.P + self.settings.weight * (D.T @ D))
+            if core is not None:
+                core.update_data_vec(q=q, l=None, u=None)
+                core.update_data_mat(P_x=Px, P_i=None, A_x=None, A_i=None)
+            else:
+                self.solver.update(q=q, Px=Px)
+        else:
+            self.A[N_FACES + 2 :] = D
+            Ax = self.A.ravel(order="F")
+            if core is not None:
+                core.update_data_vec(q=q, l=None, u=None)
+                core.update_data_mat(P_x=None, P_i=None, A_x=Ax, A_i=None)
+            else:
+                self.solver.update(q=q, Ax=Ax)
+        if core is not None:
+            core.solve()
+            info = core.info
+            x = core.solution.x
+        else:
+            res = self.solver.solve(raise_error=False)
+            info, x = res.info, res.x
+        status_val = info.status_val
+        raise_if_interrupted(info.status)  # OSQP's own handler caught a Ctrl-C during the solve ("interrupted")
+        ok = status_val == OSQP_SOLVED
+        if status_val == OSQP_SOLVED_INACCURATE:  # ill-conditioned (e.g. CoM next to a foot): keep if feasible
+            ok = self._feasible(x)
+        return QpSolution(ok, x, None, fallback.status_name(info.status), int(info.iter),
+                          1e6 * (info.solve_time + info.polish_time))
+
+    def _feasible(self, x: np.ndarray, tol_N: float = INACCURATE_TOL_N) -> bool:
+        """True if ``x`` satisfies every constraint row to ``tol_N``."""
+        Ax = self.A @ x
+        lo = np.zeros(self.n_rows)
+        hi = np.full(self.n_rows, np.inf)
+        lo[N_FACES : N_FACES + 2] = self.u_min
+        hi[N_FACES : N_FACES + 2] = self.u_max
+        hi[N_FACES + 2 :] = 0.0
+        return bool(np.all(Ax >= lo - tol_N) and np.all(Ax <= hi + tol_N))

@@ -1,0 +1,79 @@
+"""Any solver of :mod:`qpsolvers`, by its qpsolvers name: dense (or CSC) matrices built per call."""
+
+from __future__ import annotations
+
+import numpy as np
+import qpsolvers
+import scipy.sparse as sp
+
+from ... import fallback
+from ...base import raise_if_interrupted
+from ..problem import N_DIST, N_FACES, N_VAR, QpSettings, QpSolution, face_rows
+from .base import RowsBackend
+
+PREFIX = "qpsolvers:"
+"""``qpsolvers:<name>`` names qpsolvers' backend ``<name>`` explicitly (the only way to its OSQP)."""
+
+OSQP_OPTIONS = dict(eps_abs=1e-7, eps_rel=1e-7, polish=True)
+"""qpsolvers passes a solver's own defaults; OSQP's (1e-3) are too loose for a 1e-4 N comparison."""
+
+
+def solver_names() -> list[str]:
+    """The qpsolvers backends installed here (sorted)."""
+    return sorted(qpsolvers.available_solvers)
+
+
+class QpsolversBackend(RowsBackend):
+    """``qpsolvers.solve_problem`` with the solver ``solver``; the previous solution as ``initvals``.
+
+    Parameters
+    ----------
+    settings : QpSettings
+        The enforcer's options.
+    solver : str
+        A qpsolvers backend name (one of :func:`solver_names`).
+    """
+
+    def __init__(self, settings: QpSettings, solver: str) -> None:
+        super().__init__(settings)
+        self.solver = solver
+        self.name = PREFIX + solver
+        self.G = None
+        self.h = np.zeros(N_FACES)
+        self.lb = np.full(N_VAR, -np.inf)
+        self.ub = np.full(N_VAR, np.inf)
+        self.P0 = self.base_hessian()
+        self.x_prev = None
+        self.sparse = solver in qpsolvers.sparse_solvers and solver not in qpsolvers.dense_solvers
+        self.kwargs = dict(OSQP_OPTIONS) if solver == "osqp" else {}
+
+    def setup(self, mu_s, u_min, u_max, D) -> None:
+        super().setup(mu_s, u_min, u_max, D)
+        self.G = -face_rows(mu_s)
+        self.lb[[2, 5]] = u_min
+        self.ub[[2, 5]] = u_max
+
+    def reset_warm_start(self) -> None:
+        self.x_prev = None
+
+    def solve_rows(self, D, F) -> QpSolution:
+        soft = self.settings.soft
+        q = -np.concatenate((F, F))
+        P = self.P0 + self.settings.weight * (D.T @ D) if soft else self.P0
+        G, A = self.G, (None if soft else D.copy())
+        if self.sparse:  # hand sparse backends CSC matrices (else qpsolvers converts and warns)
+            P, G = sp.csc_matrix(P), sp.csc_matrix(G)
+            A = None if A is None else sp.csc_matrix(A)
+        b = None if A is None else np.zeros(N_DIST)
+        problem = qpsolvers.Problem(P, q, G, self.h, A, b, self.lb, self.ub)
+        try:
+            sol = qpsolvers.solve_problem(problem, solver=self.solver, initvals=self.x_prev, **self.kwargs)
+        except Exception as err:  # noqa: BLE001 - a backend's own error type: reported, never raised in the loop
+            return QpSolution(False, None, None, fallback.status_name(type(err).__name__))
+        info = (getattr(sol, "extras", None) or {}).get("info")
+        if info is not None:  # qpsolvers' OSQP: its Ctrl-C handler turns an interrupt into a status
+            raise_if_interrupted(getattr(info, "status", ""))
+        if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
+            return QpSolution(False, None, None, fallback.NOT_FOUND)
+        self.x_prev = sol.x
+        return QpSolution(True, sol.x, None, fallback.SOLVED)

@@ -1,0 +1,55 @@
+"""``quadprog_direct``: ``quadprog.solve_qp`` called directly (Goldfarb-Idnani dual active set)."""
+
+from __future__ import annotations
+
+import numpy as np
+import quadprog
+
+from ... import fallback
+from ..problem import N_DIST, N_FACES, N_VAR, QpSettings, QpSolution, face_rows
+from .base import RowsBackend
+
+
+class QuadprogBackend(RowsBackend):
+    """Direct ``quadprog.solve_qp(G, a, C, b, meq)``: the distribution rows as the ``meq`` equalities,
+    then the pyramid faces and the ``u_z`` bounds as rows."""
+
+    name = "quadprog_direct"
+
+    def __init__(self, settings: QpSettings) -> None:
+        super().__init__(settings)
+        self.meq = 0 if settings.soft else N_DIST
+        n_rows = self.meq + N_FACES + 4
+        self.Ct = np.zeros((n_rows, N_VAR))  # rows of C^T: C^T u >= b
+        self.b = np.zeros(n_rows)
+        self.G = self.base_hessian()
+        self.a = np.zeros(N_VAR)
+
+    def setup(self, mu_s, u_min, u_max, D) -> None:
+        super().setup(mu_s, u_min, u_max, D)
+        m = self.meq
+        self.Ct[m : m + N_FACES] = face_rows(mu_s)
+        k = m + N_FACES
+        self.Ct[k, 2] = 1.0
+        self.Ct[k + 1, 5] = 1.0
+        self.Ct[k + 2, 2] = -1.0
+        self.Ct[k + 3, 5] = -1.0
+        self.b[k : k + 2] = u_min
+        self.b[k + 2 : k + 4] = -u_max
+
+    def solve_rows(self, D, F) -> QpSolution:
+        a = self.a
+        a[0:3] = F
+        a[3:6] = F
+        if self.settings.soft:
+            G = self.G + self.settings.weight * (D.T @ D)
+        else:
+            G = self.G
+            self.Ct[0:N_DIST] = D
+        try:
+            x, _, _, iters, _, _ = quadprog.solve_qp(G, a, self.Ct.T, self.b, self.meq)
+        except ValueError as err:
+            text = str(err)
+            status = fallback.PRIMAL_INFEASIBLE if "inconsistent" in text else fallback.status_name(text)
+            return QpSolution(False, None, None, status)
+        return QpSolution(True, x, None, fallback.SOLVED, int(iters[0]))

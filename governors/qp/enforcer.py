@@ -1,0 +1,159 @@
+"""The ``qp`` enforcer: validation, the run's set-up, one backend solve per step, the fallback."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from plant import validation as check
+from plant.exceptions import InputError, UnknownNameError
+
+from .. import fallback, validate
+from ..base import Command, Observation, command_factory
+from .backends import BACKENDS, make_backend
+from .problem import N_DIST, N_VAR, QpSettings, distribution_rows, placeholder_distribution_rows
+
+
+def available_solvers() -> list[str]:
+    """Solver names :class:`QpEnforcer` accepts on this machine.
+
+    Returns
+    -------
+    list of str
+        The direct backends (``gi_numba``, ``osqp``, ``daqp_direct``, ``quadprog_direct``),
+        then every qpsolvers backend by its plain name (except ``osqp``, which
+        means the direct API) and as ``qpsolvers:<name>`` (:mod:`governors.qp.backends`).
+    """
+    return list(BACKENDS)
+
+
+class QpEnforcer:
+    """Force-distribution QP on the two stance GRF (docs/qp_mpc.md).
+
+    Parameters (keyword-only, all with defaults)
+    ----------
+    solver : str
+        Backend name, one of :func:`available_solvers` (default ``"osqp"``: the osqp API directly).
+    regularization : float
+        Weight ``eps`` of ``1/2 eps |u|^2`` relative to the force-tracking term [-] (> 0;
+        keeps the Hessian positive definite for the dual active-set solvers). Default 1e-6.
+    soft_distribution : bool
+        If True the TIP distribution rows are a penalty ``1/2 w |D u|^2`` instead of equalities.
+    distribution_weight : float
+        The penalty weight ``w`` [-] (> 0), used only when ``soft_distribution``. Default 1e3.
+    u_max : float
+        Largest normal force per stance foot [N] (> 0). Default 200 N, about 4.7 times the
+        body weight: it never binds in a trot, so the QP enforces the same rows as the ERG and
+        MPC unless lowered on purpose.
+    eps_abs, eps_rel : float
+        OSQP absolute and relative tolerances (> 0). Default 1e-6 each.
+    max_iter : int
+        OSQP iteration limit (>= 1). Default 4000.
+    polish : bool or None
+        OSQP solution polishing (an active-set refinement: accurate to ~1e-9 N). Default None:
+        on with hard distribution rows (the equalities are always active, so polishing always runs),
+        off with soft ones (OSQP 1.x prints "Polishing not needed" on stdout, whatever ``verbose``
+        says, at every call whose solution has no active row).
+
+    Raises
+    ------
+    UnknownNameError
+        If ``solver`` is not one of :func:`available_solvers`.
+    InputError
+        If a numeric option is out of range.
+    """
+
+    name = "qp"
+
+    def __init__(
+        self,
+        *,
+        solver: str = "osqp",
+        regularization: float = 1e-6,
+        soft_distribution: bool = False,
+        distribution_weight: float = 1e3,
+        u_max: float = 200.0,
+        eps_abs: float = 1e-6,
+        eps_rel: float = 1e-6,
+        max_iter: int = 4000,
+        polish: bool | None = None,
+    ) -> None:
+        names = available_solvers()
+        if not isinstance(solver, str) or solver not in names:
+            raise UnknownNameError("QpEnforcer.solver", solver, names)
+        self.solver = solver
+        self.regularization = check.positive("QpEnforcer.regularization", regularization)
+        if not isinstance(soft_distribution, bool):
+            raise InputError("QpEnforcer.soft_distribution", soft_distribution, "True or False")
+        self.soft_distribution = soft_distribution
+        self.distribution_weight = check.positive("QpEnforcer.distribution_weight", distribution_weight)
+        self.u_max = check.positive("QpEnforcer.u_max", u_max, "N")
+        eps_abs = check.positive("QpEnforcer.eps_abs", eps_abs)
+        eps_rel = check.positive("QpEnforcer.eps_rel", eps_rel)
+        if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+            raise InputError("QpEnforcer.max_iter", max_iter, "an integer >= 1")
+        if polish is None:
+            polish = not soft_distribution
+        if not isinstance(polish, bool):
+            raise InputError("QpEnforcer.polish", polish, "True, False or None")
+        self.settings = QpSettings(soft=soft_distribution, regularization=self.regularization,
+                                   weight=self.distribution_weight, eps_abs=eps_abs, eps_rel=eps_rel,
+                                   max_iter=int(max_iter), polish=polish)
+        self._backend = make_backend(solver, self.settings)
+        self._new_command = command_factory()
+        self._last_a: np.ndarray | None = None
+        self._bounds_status = ""
+        self._ready = False
+
+    # ------------------------------------------------------------------ protocol
+
+    def reset(self, obs: Observation) -> None:
+        """Set the solver up for a run (friction, u_min from ``obs``) and forget the last good command."""
+        mu_s = check.positive("Observation.mu_s", obs.mu_s)
+        u_min = check.non_negative("Observation.u_min", obs.u_min, "N")
+        check.positive("Observation.mass", obs.mass, "kg")
+        check.array("Observation.x_p", obs.x_p, (6,))  # shapes once per run: the compiled path reads unchecked
+        check.array("Observation.x_r", obs.x_r, (6,))
+        check.array("Observation.K", obs.K, (3, 6))
+        check.array("Observation.stance_feet", obs.stance_feet, (2, 3))
+        D = np.zeros((N_DIST, N_VAR))
+        if not distribution_rows(obs.x_p[0:3], obs.stance_feet, D):
+            D = placeholder_distribution_rows()  # the pattern is what setup needs
+        # OSQP refuses l > u at setup: an empty u_z range is reported as infeasible by the enforcer
+        self._bounds_status = (
+            f"{fallback.PRIMAL_INFEASIBLE}: u_min = {u_min} N > u_max = {self.u_max} N" if u_min > self.u_max else ""
+        )
+        self._backend.setup(mu_s, u_min, max(self.u_max, u_min), D)
+        self._backend.reset_warm_start()
+        self._last_a = None
+        self._ready = True
+
+    def command(self, obs: Observation) -> Command:
+        """Solve the QP for this step; on failure fall back (:mod:`governors.fallback`).
+
+        The observation is validated first (:mod:`governors.validate`): wrong shapes or types, NaN/inf,
+        ``mass``/``mu_s`` <= 0 or ``u_min`` < 0 give a flagged fallback, never a solver call.
+        """
+        if validate.fast_code(obs, 1.0) != validate.OK:
+            detail = validate.problem(obs, dt=False) or f"{validate.INVALID_STATUS}: argument types"
+            return self._fallback(obs, detail, 0, math.nan, valid=False)
+        backend = self._backend
+        if not self._ready or obs.mu_s != backend.mu_s or obs.u_min != backend.u_min:
+            self.reset(obs)  # first call without reset, or the friction model changed
+        if self._bounds_status:
+            return self._fallback(obs, self._bounds_status, 0, math.nan)
+        sol = backend.solve(obs)
+        if not sol.found:
+            return self._fallback(obs, sol.status, sol.iterations, sol.solver_time_us)
+        a = self._last_a = sol.a
+        return self._new_command(a, None, sol.u.reshape(2, 3).copy(), sol.status, sol.iterations, sol.solver_time_us,
+                                 False)
+
+    # ------------------------------------------------------------------ helpers
+
+    def _fallback(self, obs: Observation, status: str, iters: int, t_us: float, valid: bool = True) -> Command:
+        """The first applicable fallback of :data:`governors.fallback.FALLBACK_CHAIN` (no plan here)."""
+        a, why = fallback.fallback_acceleration(obs, valid, self._last_a)
+        return Command(a=a, status=fallback.fallback_status(status, why), iterations=iters, solver_time_us=t_us,
+                       fallback=True)
