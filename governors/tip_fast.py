@@ -19,7 +19,7 @@ call; they allocate nothing and write into the arrays they are given):
 
 and their compositions, the twins of the functions of :mod:`governors.tip`:
 :func:`acceleration_rows_into`, :func:`constraint_rows_into`, :func:`grf_from_acceleration_into`, and the
-ones callable from Python: :func:`acceleration_rows`, :func:`grf_from_acceleration`, :func:`stage_rows`,
+ones callable from Python: :func:`acceleration_rows`, :func:`constraint_rows`, :func:`grf_from_acceleration`,
 :func:`constraint_values_batch`.
 
 Extension points, not used yet (docs/tip.md): the friction coefficient is per foot (``mu_1``,
@@ -132,15 +132,16 @@ def foot_rows_into(M, foot, mass, g_z, mu, u_min, J, d, r_face, r_min):
     basis; a slope would project ``u`` on its ``(t_1, t_2, n)`` here (docs/tip.md).
     """
     b = 3 * foot
+    mu_mass = mass * mu
     for c in range(3):
         mx = mass * M[b + 0, c]
         my = mass * M[b + 1, c]
-        mz = mass * M[b + 2, c]
-        J[r_face + 0, c] = mu * mz - mx
-        J[r_face + 1, c] = mu * mz + mx
-        J[r_face + 2, c] = mu * mz - my
-        J[r_face + 3, c] = mu * mz + my
-        J[r_min, c] = mz
+        friction = mu_mass * M[b + 2, c]
+        J[r_face + 0, c] = friction - mx
+        J[r_face + 1, c] = friction + mx
+        J[r_face + 2, c] = friction - my
+        J[r_face + 3, c] = friction + my
+        J[r_min, c] = mass * M[b + 2, c]
     for k in range(4):
         d[r_face + k] = -J[r_face + k, 2] * g_z
     d[r_min] = -J[r_min, 2] * g_z
@@ -238,17 +239,6 @@ def constraint_rows(x_p, feet, K, mass, mu_1, mu_2, u_min, M, J_a, d_a, J_r, d_r
 def grf_from_acceleration(p_com, feet, a, mass, u):
     """Compiled :func:`governors.tip.grf_from_acceleration` into ``u`` (2, 3) [N]; False if singular."""
     return grf_from_acceleration_into(p_com, feet, a, mass, u)
-
-
-@_jit
-def stage_rows(p_com, feet, mass, mu_1, mu_2, u_min, J, d):
-    """The rows of ``n`` supports at once: ``J[k]`` (10, 3), ``d[k]`` (10,) on the acceleration for the
-    CoM ``p_com[k]`` (3,) over ``feet[k]`` (2, 3); False (stopping there) at the first singular support."""
-    M = np.empty((6, 3))
-    for k in range(p_com.shape[0]):
-        if not acceleration_rows_into(p_com[k], feet[k], mass, mu_1, mu_2, u_min, M, J[k], d[k]):
-            return False
-    return True
 
 
 @_jit

@@ -1,0 +1,100 @@
+"""Where the MPC's stages stand and their TIP rows: the readable references and their compiled twins.
+
+Stage ``k`` covers ``[t + k dt, t + (k+1) dt)``; its stance feet are those the gait schedule
+(``obs.schedule_times_s``, ``schedule_feet``) gives at ``t + k dt``, and its rows are linearised at
+the constant-velocity prediction ``p + k dt v`` of the CoM (stage 0 at the plant: exact). The rows
+and the predicted forces come from :mod:`governors.tip` (reference) and :mod:`governors.tip_fast`
+(compiled), like every other enforcer's.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from .. import tip
+from ..tip import N_ROWS
+from ..tip_fast import acceleration_rows_into, grf_from_acceleration
+
+__all__ = ["stage_rows_reference", "stage_rows_fast", "stage_geometry_reference", "stage_geometry_fast",
+           "grf_fast", "all_finite"]
+
+_jit = nb.njit(cache=True, nogil=True)
+
+
+def stage_rows_reference(p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float, u_min: float
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """Readable reference: ``(J (N, 10, 3), d (N, 10))`` by :func:`governors.tip.acceleration_rows` per stage."""
+    n = p_com.shape[0]
+    J = np.empty((n, N_ROWS, 3))
+    d = np.empty((n, N_ROWS))
+    for k in range(n):
+        J[k], d[k] = tip.acceleration_rows(p_com[k], feet[k], mass, mu_s, u_min)
+    return J, d
+
+
+@_jit
+def stage_rows_fast(p_com, feet, mass, mu_s, u_min, J, d):  # pragma: no cover - compiled
+    """Compiled :func:`stage_rows_reference`, writing into ``J`` (N, 10, 3), ``d`` (N, 10); returns False
+    (stopping there) at the first singular support."""
+    M = np.empty((6, 3))
+    for k in range(p_com.shape[0]):
+        if not acceleration_rows_into(p_com[k], feet[k], mass, mu_s, mu_s, u_min, M, J[k], d[k]):
+            return False
+    return True
+
+
+grf_fast = grf_from_acceleration
+"""TIP stance forces ``out`` (2, 3) [N] for the body acceleration ``a``; False if singular
+(:func:`governors.tip_fast.grf_from_acceleration`, the compiled :func:`governors.tip.grf_from_acceleration`)."""
+
+
+def stage_geometry_reference(x_p: np.ndarray, time_s: float, stage_dt_s: float, horizon: int,
+                             schedule_times_s: np.ndarray, schedule_feet: np.ndarray, stance_feet: np.ndarray
+                             ) -> tuple[np.ndarray, np.ndarray]:
+    """Readable reference of the stage geometry: ``(p_com (N, 3), feet (N, 2, 3))`` [m].
+
+    Stage ``k`` starts at ``t + k dt``: CoM at ``p + k dt v``; feet of the schedule phase whose end
+    time is the first one after ``t + k dt`` (the last phase if the schedule ends earlier); stage 0
+    uses ``stance_feet``.
+    """
+    tau = stage_dt_s * np.arange(horizon)
+    p_com = x_p[0:3] + np.multiply.outer(tau, x_p[3:6])
+    if len(schedule_times_s) == 0:  # no schedule: the current stance feet throughout
+        return p_com, np.repeat(np.asarray(stance_feet, dtype=float)[None], horizon, axis=0)
+    idx = np.minimum(np.searchsorted(schedule_times_s, time_s + tau, side="right"), len(schedule_times_s) - 1)
+    feet = np.array(schedule_feet[idx], dtype=float)
+    feet[0] = stance_feet
+    return p_com, feet
+
+
+@_jit
+def stage_geometry_fast(x_p, time_s, stage_dt_s, schedule_times_s, schedule_feet, stance_feet, p_com, feet
+                           ):  # pragma: no cover - compiled
+    """Compiled :func:`stage_geometry_reference`, writing into ``p_com``, ``feet``."""
+    n_phase = schedule_times_s.shape[0]
+    j = 0
+    for k in range(p_com.shape[0]):
+        tau = k * stage_dt_s
+        for i in range(3):
+            p_com[k, i] = x_p[i] + tau * x_p[3 + i]
+        t_k = time_s + tau
+        while j < n_phase - 1 and schedule_times_s[j] <= t_k:  # first end time after t_k (times increase)
+            j += 1
+        for f in range(2):
+            for i in range(3):
+                feet[k, f, i] = stance_feet[f, i] if k == 0 or n_phase == 0 else schedule_feet[j, f, i]
+
+
+@_jit
+def all_finite(a, b):  # pragma: no cover - compiled
+    """True if every entry of the 1-D arrays ``a`` and ``b`` is finite."""
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    for i in range(b.shape[0]):
+        if not math.isfinite(b[i]):
+            return False
+    return True
