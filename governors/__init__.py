@@ -8,23 +8,32 @@ Registered names (docs/design.md section 5):
 * ``qp``          -- ``governors.qp.QpEnforcer``, force-distribution QP (OSQP by default);
 * ``mpc``         -- ``governors.mpc.MpcEnforcer``, CasADi MPC on the TIP point-mass model.
 
-Modules are imported lazily and guardedly: a module that is missing, fails to import (e.g. its
-solver package is not installed) or whose ``available_solvers()`` is empty is simply not
-available on this machine; :func:`unavailable` says why.
+Names: a registered name, or ``kind:solver`` for an enforcer with a solver choice (``qp:gi_numba``
+is ``make("qp", solver="gi_numba")``; ``qp:qpsolvers:osqp`` is ``make("qp", solver="qpsolvers:osqp")``),
+the names the CLI accepts; :func:`names` lists every one buildable here.
+
+Modules are imported lazily and guardedly (:func:`governors.guarded.guarded_import`): a
+module whose import raises ``ImportError`` for a package this machine lacks, or whose
+``available_solvers()`` is empty, is simply not available here (:func:`unavailable` says why).
+Anything else, an ``ImportError`` about a module of this project included, is a bug and propagates,
+so a broken enforcer fails the tests instead of silently leaving the comparison.
 
 >>> import governors
 >>> "erg" in governors.available()
 True
 >>> enforcer = governors.make("erg", alpha_r=50.0)
+>>> governors.make("qp:gi_numba").solver
+'gi_numba'
 """
 
 from __future__ import annotations
 
-import importlib
 import inspect
 from typing import Any
 
-from plant.exceptions import UnknownNameError
+from plant.exceptions import InputError, UnknownNameError
+
+from .guarded import guarded_import
 
 _REGISTRY: dict[str, tuple[str, str]] = {
     "none": ("governors.none", "NoEnforcer"),
@@ -35,7 +44,11 @@ _REGISTRY: dict[str, tuple[str, str]] = {
 }
 """name -> (module, class). Order is the order of :func:`available`."""
 
-__all__ = ["available", "unavailable", "registered", "make", "solvers", "options", "enforcer_class"]
+__all__ = ["available", "unavailable", "registered", "names", "parse_name", "make", "solvers", "options",
+           "enforcer_class"]
+
+SOLVER_SEPARATOR = ":"
+"""Between the kind and the solver in a ``kind:solver`` name."""
 
 
 def registered() -> list[str]:
@@ -44,23 +57,21 @@ def registered() -> list[str]:
 
 
 def _load(name: str) -> tuple[type | None, Any, str]:
-    """``(class, module, reason)``; ``class`` is ``None`` (with the reason) when it cannot be built."""
+    """``(class, module, reason)``; ``class`` is ``None`` (with the reason) when it cannot be built here.
+
+    Raises whatever the module raises on import other than a missing package, and whatever its
+    ``available_solvers()`` raises (a bug, not an absence).
+    """
     module_name, class_name = _REGISTRY[name]
-    try:
-        module = importlib.import_module(module_name)
-    except Exception as exc:  # missing module, missing solver package, or a broken file
-        return None, None, f"cannot import {module_name}: {type(exc).__name__}: {exc}"
+    module, reason = guarded_import(module_name)
+    if module is None:
+        return None, None, reason
     cls = getattr(module, class_name, None)
     if cls is None:
         return None, module, f"{module_name} has no class {class_name}"
     lister = getattr(module, "available_solvers", None)
-    if lister is not None:
-        try:
-            names = list(lister())
-        except Exception as exc:
-            return None, module, f"{module_name}.available_solvers() failed: {type(exc).__name__}: {exc}"
-        if not names:
-            return None, module, f"{module_name}.available_solvers() lists no solver on this machine"
+    if lister is not None and not list(lister()):
+        return None, module, f"{module_name}.available_solvers() lists no solver on this machine"
     return cls, module, ""
 
 
@@ -85,8 +96,33 @@ def _check_name(name: Any) -> str:
     return name
 
 
+def parse_name(name: Any) -> tuple[str, str | None]:
+    """``(kind, solver)`` of an enforcer name: ``"qp:gi_numba"`` -> ``("qp", "gi_numba")``, ``"erg"`` ->
+    ``("erg", None)``; the solver is everything after the first ``:`` (``"qp:qpsolvers:osqp"``).
+
+    Raises
+    ------
+    UnknownNameError
+        If ``name`` is not a string, its kind is not registered, or its solver part is empty.
+    """
+    if not isinstance(name, str):
+        raise UnknownNameError("enforcer", name, names())
+    kind, colon, solver = name.partition(SOLVER_SEPARATOR)
+    if kind not in _REGISTRY or (colon and not solver):
+        raise UnknownNameError("enforcer", name, names())
+    return kind, (solver if colon else None)
+
+
+def names() -> list[str]:
+    """Every enforcer name buildable here: each available kind, then ``kind:solver`` for each of its solvers."""
+    out = available()
+    for kind in list(out):
+        out += [f"{kind}{SOLVER_SEPARATOR}{solver}" for solver in solvers(kind)]
+    return out
+
+
 def enforcer_class(name: str) -> type:
-    """The class registered under ``name``.
+    """The class registered under ``name`` (of its kind, for a ``kind:solver`` name).
 
     Raises
     ------
@@ -94,8 +130,8 @@ def enforcer_class(name: str) -> type:
         If ``name`` is not registered, or cannot be built here (the message lists the available names
         and, for a registered one, why it is unavailable).
     """
-    _check_name(name)
-    cls, _, reason = _load(name)
+    kind, _ = parse_name(name)
+    cls, _, reason = _load(kind)
     if cls is None:
         raise UnknownNameError(f"enforcer (registered, but here {reason})", name, available())
     return cls
@@ -121,17 +157,30 @@ def _accepts_any_keyword(cls: type) -> bool:
 
 
 def make(name: str, **options: Any):
-    """Build enforcer ``name`` with keyword ``options``.
+    """Build enforcer ``name`` (a kind or ``kind:solver``, see :func:`names`) with keyword ``options``.
 
     Raises
     ------
     UnknownNameError
-        Unknown (or here unbuildable) name: the message lists :func:`available`; or an unknown option:
-        the message lists the enforcer's accepted options.
+        Unknown (or here unbuildable) name: the message lists :func:`names`; an unknown solver: the
+        message lists the ``kind:solver`` names of that kind; or an unknown option: the message lists
+        the enforcer's accepted options.
     InputError
-        A bad option value (raised by the enforcer itself, naming the option).
+        A ``kind:solver`` name together with a different ``solver`` option, or a bad option value
+        (raised by the enforcer itself, naming the option).
     """
-    cls = enforcer_class(name)
+    kind, solver = parse_name(name)
+    cls = enforcer_class(kind)
+    if solver is not None:
+        choices = solvers(kind)
+        if not choices:
+            raise UnknownNameError("enforcer", name, names())
+        if solver not in choices:
+            raise UnknownNameError(f"solver of {kind}", name, [f"{kind}{SOLVER_SEPARATOR}{s}" for s in choices])
+        if options.get("solver", solver) != solver:
+            raise InputError(f"governors.make({name!r}) option solver", options["solver"],
+                             f"{solver!r} (the name's solver) or no solver option")
+        options = {**options, "solver": solver}
     if not _accepts_any_keyword(cls):
         accepted = _keyword_options(cls)
         for key in options:
@@ -141,9 +190,10 @@ def make(name: str, **options: Any):
 
 
 def solvers(name: str) -> list[str]:
-    """Solver backends enforcer ``name`` can use here (``qp``, ``mpc``); ``[]`` for enforcers without one.
+    """Solver backends enforcer kind ``name`` can use here (``qp``, ``mpc``); ``[]`` for enforcers without one.
 
-    Delegates to the module's ``available_solvers()``.
+    Delegates to the module's ``available_solvers()`` (:mod:`governors.qp.backends`,
+    :mod:`governors.mpc.backends`).
     """
     _check_name(name)
     cls, module, reason = _load(name)

@@ -17,11 +17,11 @@ Idnani 1983, the method quadprog implements); "no step possible" means infeasibl
 system of every step (``q`` active rows, ``q <= n``) is solved by Gaussian elimination with partial
 pivoting.
 
-Callers: :mod:`governors.mpc` calls :func:`dual_active_set` from Python; :func:`governors.qp.gi_solve`
-inlines :func:`dual_active_set_core` into its own compiled kernel. numba's cache does not notice a
-change in a function of another file that a cached kernel calls (numba issue 1833): after editing
-this file, the cached ``qp.gi_solve`` may still run the old copy until ``qp.py`` changes or the cache
-is cleared. ``tests/test_active_set.py`` compares the compiled ``qp.gi_solve`` bit for bit with its
+Callers: :mod:`governors.mpc.backends.gi_numba` calls :func:`dual_active_set` from Python;
+:func:`governors.qp.gi_solve` inlines :func:`dual_active_set_core` into its own compiled kernel. numba's
+cache does not notice a change in a function of another file that a cached kernel calls (numba issue
+1833): after editing this file, the cached ``qp.gi_solve`` may still run the old copy until
+``governors/qp/backends/gi_numba.py`` changes or the cache is cleared. ``tests/test_active_set.py`` compares the compiled ``qp.gi_solve`` bit for bit with its
 Python function (which calls this module's own, correctly cached, dispatcher), so a stale copy fails
 there.
 """

@@ -62,14 +62,10 @@ from .erg_constants import (  # re-exported: the ERG's public constants  # noqa:
     WORK_ROWS,
 )
 
-_A = slice(*OUT_SLICES["a"])
-_X_W = slice(*OUT_SLICES["x_w"])
-_GRF = slice(*OUT_SLICES["grf"])
-_H_R = slice(*OUT_SLICES["h_r"])
-_H_W = slice(*OUT_SLICES["h_w"])
-_WORK_GAINS = WORK_ROWS["gains"][0]
-_WORK_X_W = WORK_ROWS["x_w"][0]
-_WORK_LAST_A = WORK_ROWS["last_a"][0]
+_A, _X_W, _GRF = slice(*OUT_SLICES.a), slice(*OUT_SLICES.x_w), slice(*OUT_SLICES.grf)
+_H_R, _H_W = slice(*OUT_SLICES.h_r), slice(*OUT_SLICES.h_w)
+_WORK_GAINS, _WORK_X_W = WORK_ROWS.gains[0], WORK_ROWS.x_w[0]
+_WORK_LAST_A = WORK_ROWS.last_a[0]
 
 # ---------------------------------------------------------------------------------------------
 # Reference update law (NumPy)

@@ -8,6 +8,8 @@ compiled kernel) both import this module and nothing of each other's constants, 
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 RANK_RTOL = 1e-9
 """Relative rank tolerance of the violated-row matrix ``C_r`` (singular values / residual norms) [-]."""
 
@@ -55,14 +57,15 @@ INVALID_FROM = STATUS_INVALID_INPUT
 # ---------------------------------------------------------------------------------------- buffer layout
 
 
-def block_offsets(blocks: tuple[tuple[str, int], ...]) -> dict[str, tuple[int, int]]:
-    """``{name: (start, stop)}`` of consecutive blocks of the given sizes, in declaration order."""
-    offsets = {}
+def block_offsets(typename: str, blocks: tuple[tuple[str, int], ...]) -> tuple:
+    """A named tuple of ``(start, stop)`` per block, consecutive blocks of the given sizes in declaration
+    order (a named tuple of int pairs, so that numba freezes it into compile-time constants)."""
+    offsets = []
     start = 0
-    for name, size in blocks:
-        offsets[name] = (start, start + size)
+    for _, size in blocks:
+        offsets.append((start, start + size))
         start += size
-    return offsets
+    return namedtuple(typename, [name for name, _ in blocks])(*offsets)
 
 
 WORK_WIDTH = 6
@@ -85,10 +88,10 @@ WORK_BLOCKS = (
 )
 """Rows of the kernel's ``work`` array (float64, ``WORK_WIDTH`` wide, kept by the enforcer), in order."""
 
-WORK_ROWS = block_offsets(WORK_BLOCKS)
-"""``{block: (first row, stop row)}`` of ``work``."""
+WORK_ROWS = block_offsets("WorkRows", WORK_BLOCKS)
+"""``(first row, stop row)`` of every block of ``work``, by name (``WORK_ROWS.J_r``)."""
 
-WORK_SHAPE = (WORK_ROWS[WORK_BLOCKS[-1][0]][1], WORK_WIDTH)
+WORK_SHAPE = (WORK_ROWS[-1][1], WORK_WIDTH)
 """Shape of ``work``."""
 
 OUT_BLOCKS = (
@@ -105,11 +108,11 @@ OUT_BLOCKS = (
 """Entries of the kernel's ``out`` array (float64, fresh every call), in order; the first five are
 the enforcer's outputs, the rest the kernel's scratch."""
 
-OUT_SLICES = block_offsets(OUT_BLOCKS)
-"""``{block: (start, stop)}`` of ``out``."""
+OUT_SLICES = block_offsets("OutSlices", OUT_BLOCKS)
+"""``(start, stop)`` of every block of ``out``, by name (``OUT_SLICES.h_r``)."""
 
-OUT_SIZE = OUT_SLICES[OUT_BLOCKS[-1][0]][1]
+OUT_SIZE = OUT_SLICES[-1][1]
 """Length of ``out``."""
 
-RESULT_SIZE = OUT_SLICES["h_w"][1]
+RESULT_SIZE = OUT_SLICES.h_w[1]
 """Length of the outputs at the head of ``out`` (``a``, ``x_w``, ``grf``, ``h_r``, ``h_w``)."""

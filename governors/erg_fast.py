@@ -64,29 +64,8 @@ from .validate import OK as _VALID_OK, INVALID as _VALID_INVALID, obs_code
 __all__ = ["OUT_SIZE", "WORK_SHAPE", "new_work", "erg_command", "erg_update_fast", "erg_step_into",
            "min_norm_step_into", "recover_into"]
 
-# (start, stop) of every block as plain int tuples: numba freezes module-level tuples as constants
-_W_GAINS = WORK_ROWS["gains"]
-_W_X_W = WORK_ROWS["x_w"]
-_W_J_R = WORK_ROWS["J_r"]
-_W_J_A = WORK_ROWS["J_a"]
-_W_M = WORK_ROWS["M"]
-_W_Q = WORK_ROWS["Q"]
-_W_V = WORK_ROWS["v"]
-_W_X_C = WORK_ROWS["x_c"]
-_W_X_NEXT = WORK_ROWS["x_next"]
-_W_R = WORK_ROWS["R"]
-_W_TARGETS = WORK_ROWS["targets"]
-_W_Y = WORK_ROWS["y"]
-_W_LAST_A = WORK_ROWS["last_a"]
-_O_A = OUT_SLICES["a"]
-_O_X_W = OUT_SLICES["x_w"]
-_O_GRF = OUT_SLICES["grf"]
-_O_H_R = OUT_SLICES["h_r"]
-_O_H_W = OUT_SLICES["h_w"]
-_O_D_R = OUT_SLICES["d_r"]
-_O_D_A = OUT_SLICES["d_a"]
-_O_H = OUT_SLICES["h"]
-_O_ACTIVE = OUT_SLICES["active"]
+_W = WORK_ROWS  # (start, stop) of every block, by name: a named tuple numba freezes into constants
+_O = OUT_SLICES
 
 _G_Z = GRAVITY_Z_MPS2
 _RANK_RTOL = RANK_RTOL
@@ -102,7 +81,7 @@ reference-count increment/decrement, about 0.2 us for a dozen arrays; inlining r
 def new_work(alpha_r: float, alpha_t: float, alpha_n: float, recover: bool) -> np.ndarray:
     """A zeroed ``work`` array with the gains and mode set (``x_w`` = 0)."""
     work = np.zeros(WORK_SHAPE)
-    work[_W_GAINS[0], 0:4] = (alpha_r, alpha_t, alpha_n, 1.0 if recover else 0.0)
+    work[_W.gains[0], 0:4] = (alpha_r, alpha_t, alpha_n, 1.0 if recover else 0.0)
     return work
 
 
@@ -353,11 +332,11 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
 @_jit_inline
 def _nan_predictions(out, grf):
     """The predicted outputs (``grf``, ``h_r``, ``h_w`` of ``out``, and ``grf``) set to NaN."""
-    for i in range(_O_GRF[0], _O_GRF[1]):
+    for i in range(_O.grf[0], _O.grf[1]):
         out[i] = np.nan
-    for i in range(_O_H_R[0], _O_H_R[1]):
+    for i in range(_O.h_r[0], _O.h_r[1]):
         out[i] = np.nan
-    for i in range(_O_H_W[0], _O_H_W[1]):
+    for i in range(_O.h_w[0], _O.h_w[1]):
         out[i] = np.nan
     for i in range(2):
         for j in range(3):
@@ -368,9 +347,9 @@ def _nan_predictions(out, grf):
 def _hold_last(work, out, grf):
     """Fallback outputs: ``a`` = the last good ``a``, ``x_w`` held, the predictions NaN."""
     for i in range(3):
-        out[_O_A[0] + i] = work[_W_LAST_A[0], i]
+        out[_O.a[0] + i] = work[_W.last_a[0], i]
     for j in range(6):
-        out[_O_X_W[0] + j] = work[_W_X_W[0], j]
+        out[_O.x_w[0] + j] = work[_W.x_w[0], j]
     _nan_predictions(out, grf)
 
 
@@ -408,41 +387,41 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
     """
     if out.shape[0] < OUT_SIZE or work.shape[0] < WORK_SHAPE[0] or work.shape[1] != WORK_SHAPE[1]:
         raise ValueError("erg_command: work must have shape WORK_SHAPE and out at least OUT_SIZE entries")
-    x_w = work[_W_X_W[0]]
+    x_w = work[_W.x_w[0]]
     valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, dt)
     if valid != _VALID_OK:
         _hold_last(work, out, grf)
         return STATUS_INVALID_INPUT if valid == _VALID_INVALID else STATUS_NON_FINITE_INPUT
-    J_r = work[_W_J_R[0]:_W_J_R[1]]
-    J_a = work[_W_J_A[0]:_W_J_A[1], 0:3]
-    M = work[_W_M[0]:_W_M[1], 0:3]
-    Q = work[_W_Q[0]:_W_Q[1]]
-    v = work[_W_V[0]]
-    x_c = work[_W_X_C[0]]
-    x_n = work[_W_X_NEXT[0]]
-    d_r = out[_O_D_R[0]:_O_D_R[1]]
-    d_a = out[_O_D_A[0]:_O_D_A[1]]
-    h = out[_O_H[0]:_O_H[1]]
+    J_r = work[_W.J_r[0]:_W.J_r[1]]
+    J_a = work[_W.J_a[0]:_W.J_a[1], 0:3]
+    M = work[_W.M[0]:_W.M[1], 0:3]
+    Q = work[_W.Q[0]:_W.Q[1]]
+    v = work[_W.v[0]]
+    x_c = work[_W.x_c[0]]
+    x_n = work[_W.x_next[0]]
+    d_r = out[_O.d_r[0]:_O.d_r[1]]
+    d_a = out[_O.d_a[0]:_O.d_a[1]]
+    h = out[_O.h[0]:_O.h[1]]
     if not constraint_rows_into(x_p, feet, K, mass, mu_s, mu_s, u_min, M, J_a, d_a, J_r, d_r):
         for i in range(3):
             acc = 0.0
             for j in range(6):
                 acc += K[i, j] * (x_w[j] - x_p[j])
-            out[_O_A[0] + i] = acc
+            out[_O.a[0] + i] = acc
         for j in range(6):
-            out[_O_X_W[0] + j] = x_w[j]
+            out[_O.x_w[0] + j] = x_w[j]
         _nan_predictions(out, grf)
         return STATUS_SINGULAR_SUPPORT
-    h_r = out[_O_H_R[0]:_O_H_R[1]]
-    g = _W_GAINS[0]
+    h_r = out[_O.h_r[0]:_O.h_r[1]]
+    g = _W.gains[0]
     erg_step_into(x_r, x_w, J_r, d_r, dt, work[g, 0], work[g, 1], work[g, 2], Q, v, x_n, h_r)
     status = STATUS_OK
     if work[g, 3] != 0.0:
         min_h, _ = _eval_rows(J_r, d_r, x_n, h)
         if min_h < 0.0:  # only then pay for the call (16 array arguments cost ~0.2 us even when it returns at once)
             status = recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c,
-                                  out[_O_ACTIVE[0]:_O_ACTIVE[1]], Q, work[_W_R[0]:_W_R[1]],
-                                  work[_W_TARGETS[0]], work[_W_Y[0]], v)
+                                  out[_O.active[0]:_O.active[1]], Q, work[_W.R[0]:_W.R[1]],
+                                  work[_W.targets[0]], work[_W.y[0]], v)
     check = 0.0
     for j in range(6):
         check += x_n[j] * 0.0
@@ -450,19 +429,19 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
         acc = 0.0
         for j in range(6):
             acc += K[i, j] * (x_n[j] - x_p[j])
-        out[_O_A[0] + i] = acc
+        out[_O.a[0] + i] = acc
         check += acc * 0.0
     if check != 0.0:  # finite inputs can still overflow (e.g. 1e300 gains): keep x_w, fall back
         _hold_last(work, out, grf)
         return STATUS_NON_FINITE_RESULT
     for j in range(6):
         x_w[j] = x_n[j]
-        out[_O_X_W[0] + j] = x_n[j]
+        out[_O.x_w[0] + j] = x_n[j]
     for i in range(3):
-        work[_W_LAST_A[0], i] = out[_O_A[0] + i]
+        work[_W.last_a[0], i] = out[_O.a[0] + i]
     # TIP GRF at the applied reference: u = M m (a - g)
-    u = out[_O_GRF[0]:_O_GRF[1]]
-    a0 = _O_A[0]
+    u = out[_O.grf[0]:_O.grf[1]]
+    a0 = _O.a[0]
     apply_split_into(M, mass * out[a0], mass * out[a0 + 1], mass * (out[a0 + 2] - _G_Z), u)
     for r in range(6):
         grf[r // 3, r % 3] = u[r]
@@ -470,5 +449,5 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
         hw = d_r[k]
         for j in range(6):
             hw += J_r[k, j] * x_n[j]
-        out[_O_H_W[0] + k] = hw
+        out[_O.h_w[0] + k] = hw
     return status

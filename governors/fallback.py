@@ -101,7 +101,8 @@ def fallback_acceleration(obs: Observation, valid: bool, last_a: np.ndarray | No
     if last_a is not None:
         return last_a.copy(), LAST_GOOD
     if valid:
-        a = obs.K @ (obs.x_r - obs.x_p)
+        with np.errstate(over="ignore", invalid="ignore"):  # finite inputs can still overflow: checked below
+            a = obs.K @ (obs.x_r - obs.x_p)
         if np.isfinite(a).all():
             return a, UNCONSTRAINED_PD
     return np.zeros(3), ZERO

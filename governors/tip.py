@@ -195,16 +195,19 @@ def friction_rows(mu_s: float | tuple[float, float], u_min: float) -> tuple[np.n
 
 
 def acceleration_rows(
-    p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float, u_min: float
+    p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float | tuple[float, float], u_min: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Constraint rows on the body acceleration: ``h = J_a a + d_a >= 0`` (10, 3), (10,)."""
+    """Constraint rows on the body acceleration: ``h = J_a a + d_a >= 0`` (10, 3), (10,).
+
+    ``mu_s``: one friction coefficient, or a pair (one per foot) [-].
+    """
     C, c = friction_rows(mu_s, u_min)
     CM = C @ force_split(p_com, feet)
     return mass * CM, c - mass * (CM @ GRAVITY_MPS2)
 
 
 def constraint_rows(
-    x_p: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float, mu_s: float, u_min: float
+    x_p: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float, mu_s: float | tuple[float, float], u_min: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """The paper's ``J_r`` (10, 6) and ``d_r`` (10,): ``h_r = J_r x_r + d_r >= 0`` (eq. 11-13)."""
     J_a, d_a = acceleration_rows(x_p[0:3], feet, mass, mu_s, u_min)
@@ -213,7 +216,8 @@ def constraint_rows(
 
 
 def constraint_values(
-    x_p: np.ndarray, x_ref: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float, mu_s: float, u_min: float
+    x_p: np.ndarray, x_ref: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float,
+    mu_s: float | tuple[float, float], u_min: float
 ) -> np.ndarray:
     """``h(x_p, x_ref)`` (10,) [N]: the model constraint values for an applied reference."""
     J_r, d_r = constraint_rows(x_p, feet, K, mass, mu_s, u_min)

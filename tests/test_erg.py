@@ -607,3 +607,37 @@ def test_enforcer_pickles_and_copies_with_its_state(cls) -> None:
     twin = copy.deepcopy(enforcer)
     for obs in observations[150:]:
         np.testing.assert_array_equal(twin.command(obs).a, enforcer.command(obs).a)
+
+
+def test_kernel_buffers_follow_their_one_declaration() -> None:
+    """work / out offsets are derived from erg_constants' block lists, and the docstring states their sizes."""
+    from governors import erg_constants as c
+
+    rows = [size for _, size in c.WORK_BLOCKS]
+    assert c.WORK_SHAPE == (sum(rows), c.WORK_WIDTH)
+    assert c.OUT_SIZE == sum(size for _, size in c.OUT_BLOCKS)
+    starts = [start for start, _ in c.WORK_ROWS]
+    assert starts == list(np.cumsum([0] + rows[:-1]))
+    assert c.OUT_SLICES.h_r == (c.OUT_SLICES.grf[1], c.OUT_SLICES.grf[1] + 10)
+    assert erg_fast.WORK_SHAPE == c.WORK_SHAPE and erg_fast.OUT_SIZE == c.OUT_SIZE
+    assert f"= {c.WORK_SHAPE}" in erg_fast.__doc__ and f"= {c.OUT_SIZE}" in erg_fast.__doc__
+    work = erg_fast.new_work(1.0, 2.0, 3.0, True)
+    assert work.shape == c.WORK_SHAPE
+    np.testing.assert_array_equal(work[c.WORK_ROWS.gains[0], 0:4], [1.0, 2.0, 3.0, 1.0])
+
+
+def test_the_kernel_returns_the_named_status_codes() -> None:
+    """Singular support and invalid input give the codes of erg_constants (names, not bare numbers)."""
+    from governors import erg_constants as c
+
+    obs = observation()
+    work = erg_fast.new_work(100.0, 100.0, 200.0, False)
+    out, grf = np.empty(erg_fast.OUT_SIZE), np.empty((2, 3))
+    args = (obs.K, work, out, grf, obs.mass, obs.mu_s, obs.u_min, obs.dt)
+    assert erg_fast.erg_command(obs.x_p, obs.x_r, obs.stance_feet, *args) == c.STATUS_OK
+    feet = np.array([obs.stance_feet[0], obs.stance_feet[0]])
+    assert erg_fast.erg_command(obs.x_p, obs.x_r, feet, *args) == c.STATUS_SINGULAR_SUPPORT
+    x_nan = obs.x_p.copy()
+    x_nan[0] = np.nan
+    assert erg_fast.erg_command(x_nan, obs.x_r, obs.stance_feet, *args) == c.STATUS_NON_FINITE_INPUT
+    assert c.STATUS_NAMES[c.STATUS_SINGULAR_SUPPORT] == "singular_support"

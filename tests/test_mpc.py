@@ -1,4 +1,4 @@
-"""Tests of the CasADi MPC enforcer (governors/mpc.py).
+"""Tests of the CasADi MPC enforcer (governors/mpc/).
 
 The references are computed independently here: the exact discretisation by a
 matrix exponential, the unconstrained optimum by batch least squares in NumPy,

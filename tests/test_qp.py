@@ -1,4 +1,4 @@
-"""Tests of the force-distribution QP enforcer (governors/qp.py).
+"""Tests of the force-distribution QP enforcer (governors/qp/).
 
 Checks are against things derived independently of the module: the TIP split of
 :mod:`governors.tip`, the unconstrained PD, an SLSQP solution of the same problem

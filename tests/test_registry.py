@@ -112,15 +112,94 @@ def test_module_without_solvers_is_unavailable(monkeypatch, fake_module) -> None
     assert governors.make("solverless", solver="a").solver == "a"
 
 
-def test_broken_module_does_not_break_the_registry(monkeypatch, fake_module) -> None:
+def test_a_bug_in_a_module_fails_loudly_instead_of_removing_the_enforcer(monkeypatch, fake_module) -> None:
+    """Only a missing package makes an enforcer unavailable: any other error propagates (and fails a test)."""
+
     def boom():
-        raise RuntimeError("solver package half-installed")
+        raise RuntimeError("a bug in available_solvers")
 
     fake_module.Broken = type("Broken", (), {"name": "broken"})
     fake_module.available_solvers = boom
     monkeypatch.setitem(governors._REGISTRY, "broken", ("_grfbench_fake", "Broken"))
-    assert "broken" not in governors.available()
-    assert "half-installed" in governors.unavailable()["broken"]
+    for call in (governors.available, governors.unavailable, lambda: governors.make("broken")):
+        with pytest.raises(RuntimeError, match="a bug in available_solvers"):
+            call()
+
+
+def _module_file(tmp_path, monkeypatch, name: str, source: str) -> str:
+    (tmp_path / f"{name}.py").write_text(source)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, name, raising=False)
+    return name
+
+
+def test_a_module_that_raises_on_import_propagates(tmp_path, monkeypatch) -> None:
+    name = _module_file(tmp_path, monkeypatch, "_grfbench_raises", "raise ZeroDivisionError('bug at import')\n")
+    monkeypatch.setitem(governors._REGISTRY, "raises", (name, "X"))
+    with pytest.raises(ZeroDivisionError, match="bug at import"):
+        governors.available()
+
+
+def test_a_module_missing_a_package_is_unavailable_with_the_reason(tmp_path, monkeypatch) -> None:
+    name = _module_file(tmp_path, monkeypatch, "_grfbench_needs_pkg", "import _grfbench_no_such_package\n")
+    monkeypatch.setitem(governors._REGISTRY, "needs_pkg", (name, "X"))
+    assert "needs_pkg" not in governors.available()
+    assert "_grfbench_no_such_package" in governors.unavailable()["needs_pkg"]
+
+
+def test_an_import_error_about_a_project_module_is_a_bug_not_a_missing_package(tmp_path, monkeypatch) -> None:
+    name = _module_file(tmp_path, monkeypatch, "_grfbench_bad_name", "from governors.tip import no_such_name\n")
+    monkeypatch.setitem(governors._REGISTRY, "bad_name", (name, "X"))
+    with pytest.raises(ImportError, match="no_such_name"):
+        governors.available()
+
+
+def test_make_accepts_every_kind_solver_name_and_builds_that_solver() -> None:
+    names = governors.names()
+    assert names[: len(governors.available())] == governors.available()
+    for kind in ("qp", "mpc"):
+        if kind not in governors.available():
+            continue
+        for solver in governors.solvers(kind):
+            assert f"{kind}:{solver}" in names
+    for name in ("qp:gi_numba", "qp:qpsolvers:osqp", "mpc:gi_numba"):
+        kind, solver = name.split(":", 1)
+        if kind in governors.available() and solver in governors.solvers(kind):
+            enforcer = governors.make(name)
+            assert enforcer.name == kind and enforcer.solver == solver
+            assert governors.make(name, solver=solver).solver == solver  # the same solver twice is fine
+    assert governors.parse_name("qp:qpsolvers:osqp") == ("qp", "qpsolvers:osqp")
+    assert governors.parse_name("erg") == ("erg", None)
+
+
+@pytest.mark.parametrize("bad", ["qp:nope", "erg:osqp", "qp:", "ergg:osqp", ":osqp"])
+def test_a_bad_kind_solver_name_lists_the_allowed_names(bad: str) -> None:
+    if "qp" not in governors.available():
+        pytest.skip(governors.unavailable().get("qp"))
+    with pytest.raises(UnknownNameError) as info:
+        governors.make(bad)
+    message = str(info.value)
+    assert repr(bad) in message
+    assert "qp:gi_numba" in message  # the allowed kind:solver names are listed
+    if not bad.startswith("qp:"):
+        assert "erg_recover" in message  # a bad kind: every name is listed
+
+
+def test_a_kind_solver_name_with_a_different_solver_option_is_refused() -> None:
+    if "qp" not in governors.available() or "gi_numba" not in governors.solvers("qp"):
+        pytest.skip("qp:gi_numba not available here")
+    with pytest.raises(InputError, match="name's solver"):
+        governors.make("qp:gi_numba", solver="osqp")
+
+
+def test_bench_run_accepts_a_kind_solver_name() -> None:
+    if "qp" not in governors.available() or "gi_numba" not in governors.solvers("qp"):
+        pytest.skip("qp:gi_numba not available here")
+    import bench
+
+    result = bench.run("short", "qp:gi_numba", **{"run.n_steps": 1})
+    assert not result.summary["fell"]
+    assert (result.log["solver_status"] == "solved").any()
 
 
 def test_solvers_of_enforcers_without_a_solver_choice_is_empty() -> None:

@@ -187,3 +187,87 @@ def test_distribution_matrix_invertible_along_a_walking_run() -> None:
     lengths = [np.hypot(*(o.stance_feet[0, :2] - o.stance_feet[1, :2])) for o in result.observations]
     assert max(conds) < 1e3, max(conds)
     assert min(lengths) > 0.1  # the diagonal support never degenerates
+
+
+# ---------------------------------------------------------------- the one compiled TIP kernel (governors/tip_fast.py)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_compiled_kernel_equals_the_reference_on_random_inputs(seed: int) -> None:
+    """Every entry point of tip_fast against governors/tip.py, 1e-12, friction per foot included."""
+    rng = np.random.default_rng(900 + seed)
+    x_p, x_r, feet = random_problem(rng)
+    p_com = x_p[0:3]
+    mu_1, mu_2 = rng.uniform(0.05, 1.0, 2)
+    a = K_GAINS @ (x_r - x_p)
+    M, J_a, d_a = np.empty((6, 3)), np.empty((10, 3)), np.empty(10)
+    assert tip_fast.acceleration_rows(p_com, feet, MASS_KG, mu_1, mu_2, U_MIN_N, M, J_a, d_a)
+    np.testing.assert_allclose(M, tip.force_split(p_com, feet), rtol=0, atol=1e-12)
+    J_ref, d_ref = tip.acceleration_rows(p_com, feet, MASS_KG, (mu_1, mu_2), U_MIN_N)
+    np.testing.assert_allclose(J_a, J_ref, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(d_a, d_ref, rtol=1e-12, atol=1e-12)
+    u = np.empty((2, 3))
+    assert tip_fast.grf_from_acceleration(p_com, feet, a, MASS_KG, u)
+    np.testing.assert_allclose(u, tip.grf_from_acceleration(p_com, feet, a, MASS_KG), rtol=1e-12, atol=1e-12)
+    h = np.empty((1, 10))
+    tip_fast.constraint_values_batch(p_com[None], feet[None], a[None], MASS_KG, mu_1, mu_2, U_MIN_N, h)
+    np.testing.assert_allclose(h[0], J_ref @ a + d_ref, rtol=1e-12, atol=1e-11)
+    C, c = tip.friction_rows((mu_1, mu_2), U_MIN_N)  # the values are the pyramid of the forces
+    np.testing.assert_allclose(h[0], C @ u.ravel() + c, rtol=1e-12, atol=1e-11)
+    length, sx, sy, d1, d2 = tip.support_line(p_com, feet)
+    ok, length_c, sx_c, sy_c, d1_c, d2_c = tip_fast.support_line(p_com, feet)
+    assert ok
+    np.testing.assert_allclose([length_c, sx_c, sy_c, d1_c, d2_c], [length, sx, sy, d1, d2], rtol=1e-12, atol=1e-12)
+
+
+def test_friction_per_foot_moves_only_that_foots_faces() -> None:
+    """A different mu on foot 2 changes rows 5-8 only, by (mu_2 - mu_1) m M_2z on the z column."""
+    rng = np.random.default_rng(7)
+    x_p, _, feet = random_problem(rng)
+    rows = {}
+    for mu_2 in (MU_S, 0.5):
+        M, J_a, d_a = np.empty((6, 3)), np.empty((10, 3)), np.empty(10)
+        assert tip_fast.acceleration_rows(x_p[0:3], feet, MASS_KG, MU_S, mu_2, U_MIN_N, M, J_a, d_a)
+        rows[mu_2] = (J_a.copy(), d_a.copy(), M.copy())
+    (J_same, d_same, M), (J_diff, d_diff, _) = rows[MU_S], rows[0.5]
+    changed = np.flatnonzero(np.any(J_same != J_diff, axis=1))
+    assert changed.tolist() == [5, 6, 7, 8]
+    np.testing.assert_allclose(J_diff[5:9, 2] - J_same[5:9, 2], (0.5 - MU_S) * MASS_KG * M[5, 2], rtol=1e-12)
+    np.testing.assert_array_equal(J_diff[5:9, 0:2], J_same[5:9, 0:2])
+    # the offsets d = -J g follow the z column: only the same four rows move
+    assert np.flatnonzero(d_same != d_diff).tolist() == [5, 6, 7, 8]
+
+
+def test_the_split_without_the_matrix_equals_the_matrix_split() -> None:
+    """split_force_into (harness, MPC) and apply_split_into(split_matrix_into) (ERG, QP) are one split."""
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        x_p, _, feet = random_problem(rng)
+        F = rng.normal(0.0, 30.0, 3)
+        ok, length, sx, sy, d1, d2 = tip_fast.support_line(x_p, feet)
+        M = tip.force_split(x_p[0:3], feet)
+        u = np.empty((2, 3))
+        assert tip_fast.grf_from_acceleration(x_p, feet, F / MASS_KG + GRAVITY_MPS2, MASS_KG, u)
+        np.testing.assert_allclose(u.ravel(), M @ F, rtol=1e-12, atol=1e-11)
+
+
+def test_no_literal_gravity_in_the_enforcers_or_the_bench() -> None:
+    """Gravity comes from plant.params.GRAVITY_MPS2 (through governors.tip.GRAVITY_Z_MPS2)."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    offenders = [f"{path.relative_to(root)}:{n}" for package in ("governors", "bench")
+                 for path in (root / package).rglob("*.py")
+                 for n, line in enumerate(path.read_text().splitlines(), 1) if "9.81" in line]
+    assert not offenders, offenders
+
+
+def test_every_compiled_consumer_takes_the_tip_split_from_tip_fast() -> None:
+    """The force split is written once: the lever-rule entries appear in tip_fast.py and nowhere else."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    pattern = "0.5 * sx * sx"
+    holders = sorted(str(p.relative_to(root)) for package in ("governors", "bench")
+                     for p in (root / package).rglob("*.py") if pattern in p.read_text())
+    assert holders == ["governors/tip_fast.py"], holders

@@ -3,7 +3,7 @@
 Layout:
 
 * :mod:`governors.mpc.problem` -- the model (double integrator), the weights derived from ``K``, the
-  terminal cost, the condensed cost, and the :class:`MpcSolution` every backend returns;
+  terminal cost, the condensed cost (every backend returns a :class:`governors.solution.Solution`);
 * :mod:`governors.mpc.stages` -- where the stages stand (CoM prediction, the schedule's feet) and
   their TIP rows, readable references and compiled twins;
 * :mod:`governors.mpc.backends` -- one module per backend (each a small class with ``build`` /
@@ -30,7 +30,7 @@ from .backends.gi_numba import GI_MAX_ITER, GI_TOL_N, gi_gradient
 from .backends.gi_numba import NAME as COMPILED
 # (the CasADi backend is imported by the registry only, guarded: without CasADi, gi_numba remains)
 from .enforcer import MpcEnforcer, available_solvers
-from .problem import MpcModel, MpcSolution, condensed_cost, double_integrator, riccati_cost_to_go, weights_from_gains
+from .problem import MpcModel, condensed_cost, double_integrator, riccati_cost_to_go, weights_from_gains
 from .stages import (
     all_finite,
     grf_fast,
@@ -41,7 +41,7 @@ from .stages import (
 )
 
 __all__ = [
-    "MpcEnforcer", "available_solvers", "MpcModel", "MpcSolution", "double_integrator", "weights_from_gains",
+    "MpcEnforcer", "available_solvers", "MpcModel", "double_integrator", "weights_from_gains",
     "riccati_cost_to_go", "condensed_cost", "stage_rows_reference", "stage_rows_fast", "stage_geometry_reference",
     "stage_geometry_fast", "grf_fast", "all_finite", "gi_gradient", "COMPILED", "GI_MAX_ITER", "GI_TOL_N",
 ]

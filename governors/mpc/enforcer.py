@@ -69,10 +69,8 @@ class MpcEnforcer:
     UnknownNameError
         If ``solver`` is not one of :func:`available_solvers`.
     InputError
-        If a numeric option is out of range.
+        If a numeric option is out of range, or the backend refuses ``solver_options``.
     """
-
-    name = "mpc"
 
     name = "mpc"
 
@@ -217,7 +215,7 @@ class MpcEnforcer:
         sol = self._backend.solve(obs, self._J, self._d, plan, self._lam_plan, shift)
         if not sol.found:
             return self._fallback(obs, sol.status, sol.iterations, sol.solver_time_us)
-        self._plan = plan = sol.inputs.reshape(self.horizon, 3).copy()
+        self._plan = plan = sol.x.reshape(self.horizon, 3).copy()
         self._plan_time_s = obs.time_s
         if sol.duals is not None:
             self._lam_plan = sol.duals.copy()

@@ -27,38 +27,9 @@ Problem (condensed: the decision variables are the inputs ``a_0..a_{N-1}``, 3N):
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
-
-
-@dataclass(slots=True)
-class MpcSolution:
-    """What an MPC backend's ``solve`` returns (one per call).
-
-    Attributes
-    ----------
-    found : bool
-        A usable plan: the solver succeeded and the plan is finite.
-    inputs : ndarray (3N,) or None
-        The planned accelerations ``a_0..a_{N-1}`` [m/s^2] (the backend's own array: copy what you keep).
-    duals : ndarray (10N,) or None
-        The row multipliers, for the next call's warm start (None where the backend has none).
-    status : str
-        ``"ok"``, or why nothing usable was found (:mod:`governors.fallback`).
-    iterations : int
-        Solver iterations as reported (may be negative or 0 where a plugin reports none).
-    solver_time_us : float
-        Time inside the solver as the solver reports it [us]; NaN where not reported.
-    """
-
-    found: bool
-    inputs: np.ndarray | None
-    duals: np.ndarray | None
-    status: str
-    iterations: int = 0
-    solver_time_us: float = math.nan
 
 
 @dataclass(frozen=True)

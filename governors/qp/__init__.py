@@ -4,8 +4,8 @@ Decision variables: the two stance GRF; the problem and its rows are in :mod:`go
 
 Layout:
 
-* :mod:`governors.qp.problem` -- the problem: variables, rows, settings, the :class:`QpSolution`
-  every backend returns;
+* :mod:`governors.qp.problem` -- the problem: variables, rows, the settings a backend needs (every
+  backend returns a :class:`governors.solution.Solution`);
 * :mod:`governors.qp.backends` -- one module per backend, each a small class with ``setup`` /
   ``solve``, and the registry (guarded imports, ``ImportError`` only):
 
@@ -38,13 +38,12 @@ from .problem import (
     N_FACES,
     N_VAR,
     QpSettings,
-    QpSolution,
     distribution_rows,
     face_rows,
 )
 
 __all__ = [
-    "QpEnforcer", "available_solvers", "QpSettings", "QpSolution", "face_rows", "distribution_rows", "gi_solve",
+    "QpEnforcer", "available_solvers", "QpSettings", "face_rows", "distribution_rows", "gi_solve",
     "gi_kernel", "N_VAR", "N_FACES", "N_DIST", "BIG_BOUND", "INACCURATE_TOL_N", "GI_MAX_ITER", "GI_TOL_N",
     "GI_SINGULAR",
 ]

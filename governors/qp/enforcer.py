@@ -61,7 +61,7 @@ class QpEnforcer:
     UnknownNameError
         If ``solver`` is not one of :func:`available_solvers`.
     InputError
-        If a numeric option is out of range.
+        If a numeric option is out of range, or ``soft_distribution`` is asked of ``gi_numba``.
     """
 
     name = "qp"
@@ -147,7 +147,7 @@ class QpEnforcer:
         if not sol.found:
             return self._fallback(obs, sol.status, sol.iterations, sol.solver_time_us)
         a = self._last_a = sol.a
-        return self._new_command(a, None, sol.u.reshape(2, 3).copy(), sol.status, sol.iterations, sol.solver_time_us,
+        return self._new_command(a, None, sol.x.reshape(2, 3).copy(), sol.status, sol.iterations, sol.solver_time_us,
                                  False)
 
     # ------------------------------------------------------------------ helpers

@@ -1,4 +1,4 @@
-"""The force-distribution QP: its variables, rows and settings, and the result every backend returns.
+"""The force-distribution QP: its variables, rows and the settings a backend needs.
 
 Decision variables: the two stance GRF ``u = [u_1; u_2]`` (6,) [N]. The problem solved at every
 control step is
@@ -20,7 +20,6 @@ applied command ``h_w`` equals the QP's own constraint values (up to the solver 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,34 +68,6 @@ class QpSettings:
     eps_rel: float = 1e-6
     max_iter: int = 4000
     polish: bool = True
-
-
-@dataclass(slots=True)
-class QpSolution:
-    """What a backend's ``solve`` returns (one per call, like qpsolvers' ``Solution``).
-
-    Attributes
-    ----------
-    found : bool
-        A usable solution: the solver succeeded and ``u`` and ``a`` are finite.
-    u : ndarray (6,) or None
-        The stance GRF ``[u_1; u_2]`` [N] (None when not found).
-    a : ndarray (3,) or None
-        The commanded body acceleration ``(u_1 + u_2) / m + g`` [m/s^2] (None when not found).
-    status : str
-        The solver's status (:func:`governors.fallback.status_name`), or why nothing was found.
-    iterations : int
-        Solver iterations (0 where not reported).
-    solver_time_us : float
-        Time inside the solver as the solver reports it [us]; NaN where not reported.
-    """
-
-    found: bool
-    u: np.ndarray | None
-    a: np.ndarray | None
-    status: str
-    iterations: int = 0
-    solver_time_us: float = math.nan
 
 
 def face_rows(mu_s: float) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 ``casadi_plugins`` offers every CasADi plugin of its list that loads here, ``gi_numba`` the compiled
 dual active set; a module whose package is missing is left out (:data:`UNAVAILABLE` says why),
-anything else it raises on import propagates (:func:`governors.guarded_import.guarded_import`).
+anything else it raises on import propagates (:func:`governors.guarded.guarded_import`).
 The order of :data:`BACKENDS` is the order of :func:`governors.mpc.available_solvers`.
 """
 
@@ -11,33 +11,45 @@ from __future__ import annotations
 from functools import partial
 from typing import Callable
 
-from ...guarded_import import guarded_import
+from ...guarded import guarded_import
 from .base import MpcBackend
 
-__all__ = ["BACKENDS", "UNAVAILABLE", "MpcBackend", "make_backend"]
+__all__ = ["BACKENDS", "UNAVAILABLE", "MpcBackend", "discover", "make_backend"]
 
-BACKENDS: dict[str, Callable[..., MpcBackend]] = {}
-"""Backend name -> factory ``f(horizon, solver_options, call_mode) -> MpcBackend``."""
+CASADI_MODULE = f"{__name__}.casadi_plugins"
+"""The module that offers every CasADi plugin that loads here."""
+GI_NUMBA_MODULE = f"{__name__}.gi_numba"
+"""The compiled dual active set."""
 
-UNAVAILABLE: dict[str, str] = {}
-"""Backend module -> why it is not available here."""
+Factory = Callable[..., MpcBackend]
 
 
-def _register() -> None:
-    module, why = guarded_import(f"{__name__}.casadi_plugins")
+def discover(casadi_module: str = CASADI_MODULE, gi_numba_module: str = GI_NUMBA_MODULE
+             ) -> tuple[dict[str, Factory], dict[str, str]]:
+    """``(backends, unavailable)``: name -> factory ``f(horizon, solver_options, call_mode)`` for every
+    backend that imports here, in the order of :func:`governors.mpc.available_solvers`, and module -> why
+    for those that do not.
+
+    Raises whatever a backend module raises on import other than a missing package.
+    """
+    backends: dict[str, Factory] = {}
+    unavailable: dict[str, str] = {}
+    module, why = guarded_import(casadi_module)
     if module is None:
-        UNAVAILABLE["casadi_plugins"] = why
+        unavailable[casadi_module] = why
     else:
         for plugin in module.plugin_names():
-            BACKENDS[plugin] = partial(module.CasadiBackend, solver=plugin)
-    module, why = guarded_import(f"{__name__}.gi_numba")
+            backends[plugin] = partial(module.CasadiBackend, solver=plugin)
+    module, why = guarded_import(gi_numba_module)
     if module is None:
-        UNAVAILABLE["gi_numba"] = why
+        unavailable[gi_numba_module] = why
     else:
-        BACKENDS[module.NAME] = module.GiNumbaBackend
+        backends[module.NAME] = module.GiNumbaBackend
+    return backends, unavailable
 
 
-_register()
+BACKENDS, UNAVAILABLE = discover()
+"""Backend name -> factory for every backend that imports here; backend module -> why it is not."""
 
 
 def make_backend(name: str, horizon: int, solver_options: dict, call_mode: str) -> MpcBackend:

@@ -1,11 +1,12 @@
-"""What an MPC backend is: ``build`` once per ``K``, ``solve`` once per re-plan, an :class:`MpcSolution` back."""
+"""What an MPC backend is: ``build`` once per ``K``, ``solve`` once per re-plan, an ``Solution`` back."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ...base import Observation
-from ..problem import MpcModel, MpcSolution
+from ...solution import Solution
+from ..problem import MpcModel
 
 
 class MpcBackend:
@@ -28,7 +29,7 @@ class MpcBackend:
         raise NotImplementedError
 
     def solve(self, obs: Observation, J: np.ndarray, d: np.ndarray, plan: np.ndarray | None,
-              plan_duals: np.ndarray, shift: int) -> MpcSolution:
+              plan_duals: np.ndarray, shift: int) -> Solution:
         """Plan from this observation under the stage rows ``J`` (N, 10, 3), ``d`` (N, 10).
 
         ``plan`` (N, 3) and ``plan_duals`` (10N,) are the last good plan and its row multipliers,

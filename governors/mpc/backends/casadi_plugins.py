@@ -21,8 +21,9 @@ from plant.exceptions import InputError
 
 from ... import fallback
 from ...base import Observation, raise_if_interrupted
+from ...solution import Solution
 from ...tip import N_ROWS
-from ..problem import MpcModel, MpcSolution
+from ..problem import MpcModel
 from ..stages import all_finite
 from .base import MpcBackend
 
@@ -175,7 +176,7 @@ class CasadiBackend(MpcBackend):
         raise_if_interrupted(self._stats().get("return_status", ""))  # a Ctrl-C OSQP caught in this warm-up call
 
     def solve(self, obs: Observation, J: np.ndarray, d: np.ndarray, plan: np.ndarray | None,
-              plan_duals: np.ndarray, shift: int) -> MpcSolution:
+              plan_duals: np.ndarray, shift: int) -> Solution:
         prm = self._param
         prm[0:6] = obs.x_p
         prm[6:12] = obs.x_r
@@ -183,7 +184,7 @@ class CasadiBackend(MpcBackend):
         prm[18:] = J.reshape(-1)
         np.negative(d.reshape(-1), out=self._lbg)
         if not all_finite(prm, self._lbg):  # CasADi would refuse it (and print every input)
-            return MpcSolution(False, None, None, fallback.NON_FINITE_INPUT)
+            return Solution(False, None, fallback.NON_FINITE_INPUT)
         self._warm_start(plan, plan_duals, shift)
         try:
             self._call()
@@ -192,7 +193,7 @@ class CasadiBackend(MpcBackend):
             with contextlib.suppress(Exception):  # OSQP's handler only leaves "interrupted" in the stats)
                 status = self._stats().get("return_status", "")
                 raise_if_interrupted(status)
-            return MpcSolution(False, None, None, "casadi_error: " + str(err).strip().splitlines()[-1][:120])
+            return Solution(False, None, "casadi_error: " + str(err).strip().splitlines()[-1][:120])
         stats = self._stats()
         w = self._w
         iters = int(stats.get("iter_count", 0) or 0)
@@ -204,8 +205,8 @@ class CasadiBackend(MpcBackend):
         status = str(status)
         raise_if_interrupted(status)  # the plugin's own Ctrl-C handler (OSQP) ended the solve
         if not stats.get("success", False) or not np.all(np.isfinite(w)):
-            return MpcSolution(False, None, None, fallback.status_name(status), iters, t_us)
-        return MpcSolution(True, w, self._lam_g, "ok", iters, t_us)
+            return Solution(False, None, fallback.status_name(status), iters, t_us)
+        return Solution(True, w, "ok", iters, t_us, duals=self._lam_g)
 
     def _call(self) -> None:
         """Evaluate the solver on the input arrays, results into the output arrays."""

@@ -17,7 +17,8 @@ from ... import fallback
 from ...active_set import GI_OK, dual_active_set
 from ...base import Observation
 from ...tip import N_ROWS
-from ..problem import MpcModel, MpcSolution, condensed_cost
+from ...solution import Solution
+from ..problem import MpcModel, condensed_cost
 from ..stages import all_finite
 from .base import MpcBackend
 
@@ -74,16 +75,16 @@ class GiNumbaBackend(MpcBackend):
         dual_active_set(self._Hi, self._f, J, d, self._w, GI_TOL_N, GI_MAX_ITER, self._iters)
 
     def solve(self, obs: Observation, J: np.ndarray, d: np.ndarray, plan: np.ndarray | None,
-              plan_duals: np.ndarray, shift: int) -> MpcSolution:
+              plan_duals: np.ndarray, shift: int) -> Solution:
         f = self._f
         F0, F1, F2 = self._F
         gi_gradient(F0, F1, F2, obs.x_p, obs.x_r, obs.x_r_rate, f)
         if not all_finite(f, d.reshape(-1)):
-            return MpcSolution(False, None, None, fallback.NON_FINITE_INPUT)
+            return Solution(False, None, fallback.NON_FINITE_INPUT)
         code = dual_active_set(self._Hi, f, J, d, self._w, GI_TOL_N, GI_MAX_ITER, self._iters)
         iters = int(self._iters[0])
         if code != GI_OK:
-            return MpcSolution(False, None, None, fallback.gi_status(code), iters)
+            return Solution(False, None, fallback.gi_status(code), iters)
         if not np.isfinite(self._w).all():
-            return MpcSolution(False, None, None, fallback.NON_FINITE_SOLUTION, iters)
-        return MpcSolution(True, self._w, None, "ok", iters)
+            return Solution(False, None, fallback.NON_FINITE_SOLUTION, iters)
+        return Solution(True, self._w, "ok", iters)

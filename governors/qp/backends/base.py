@@ -1,4 +1,4 @@
-"""What a QP backend is: ``setup`` once per run, ``solve`` once per control step, a :class:`QpSolution` back.
+"""What a QP backend is: ``setup`` once per run, ``solve`` once per control step, a :class:`~governors.solution.Solution` back.
 
 Two kinds:
 
@@ -20,7 +20,8 @@ from plant.params import GRAVITY_MPS2
 
 from ... import fallback
 from ...base import Observation
-from ..problem import N_DIST, N_VAR, QpSettings, QpSolution, base_hessian, desired_force, distribution_rows
+from ...solution import Solution
+from ..problem import N_DIST, N_VAR, QpSettings, base_hessian, desired_force, distribution_rows
 
 
 class QpBackend:
@@ -48,7 +49,7 @@ class QpBackend:
     def reset_warm_start(self) -> None:
         """Forget the previous solution (new run)."""
 
-    def solve(self, obs: Observation) -> QpSolution:
+    def solve(self, obs: Observation) -> Solution:
         """The QP of this observation (the friction model of :meth:`setup`)."""
         raise NotImplementedError
 
@@ -65,7 +66,7 @@ class RowsBackend(QpBackend):
         """``S'S + eps I`` (6, 6) [-] (:func:`governors.qp.problem.base_hessian`)."""
         return base_hessian(self.settings.regularization)
 
-    def solve(self, obs: Observation) -> QpSolution:
+    def solve(self, obs: Observation) -> Solution:
         """Rows of this observation, :meth:`solve_rows`, then ``a = (u_1 + u_2) / m + g``.
 
         Never hands NaN or inf to a solver (OSQP's factorisation would be left broken): a
@@ -74,21 +75,21 @@ class RowsBackend(QpBackend):
         F = desired_force(obs, self._F)
         D = self._D
         if not distribution_rows(obs.x_p, obs.stance_feet, D):
-            return QpSolution(False, None, None, fallback.SINGULAR_SUPPORT)
+            return Solution(False, None, fallback.SINGULAR_SUPPORT)
         if not math.isfinite(F[0] + F[1] + F[2] + D[1, 2] + D[0, 0] + D[0, 1]):
-            return QpSolution(False, None, None, fallback.NON_FINITE_INPUT)
+            return Solution(False, None, fallback.NON_FINITE_INPUT)
         sol = self.solve_rows(D, F)
-        u = sol.u
+        u = sol.x
         if not sol.found or not math.isfinite(u[0] + u[1] + u[2] + u[3] + u[4] + u[5]):
             status = sol.status if not sol.found else fallback.NON_FINITE_SOLUTION
-            return QpSolution(False, None, None, status, sol.iterations, sol.solver_time_us)
+            return Solution(False, None, status, sol.iterations, sol.solver_time_us)
         a = (u[0:3] + u[3:6]) / obs.mass + GRAVITY_MPS2
         if not math.isfinite(a[0] + a[1] + a[2]):
-            return QpSolution(False, None, None, fallback.NON_FINITE_SOLUTION, sol.iterations, sol.solver_time_us)
+            return Solution(False, None, fallback.NON_FINITE_SOLUTION, sol.iterations, sol.solver_time_us)
         sol.a = a
         return sol
 
-    def solve_rows(self, D: np.ndarray, F: np.ndarray) -> QpSolution:
+    def solve_rows(self, D: np.ndarray, F: np.ndarray) -> Solution:
         """Solve for the rows ``D`` (3, 6) and the desired net force ``F`` (3,) [N]: ``u`` (6,) and
         the solver's status, iterations and time (``a`` is left to :meth:`solve`)."""
         raise NotImplementedError

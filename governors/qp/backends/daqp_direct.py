@@ -8,7 +8,8 @@ import daqp
 import numpy as np
 
 from ... import fallback
-from ..problem import BIG_BOUND, N_FACES, N_VAR, QpSettings, QpSolution, face_rows
+from ...solution import Solution
+from ..problem import BIG_BOUND, N_FACES, N_VAR, QpSettings, face_rows
 from .base import RowsBackend
 
 DAQP_EQUALITY = 5
@@ -41,7 +42,7 @@ class DaqpBackend(RowsBackend):
             self.bl[N_VAR + N_FACES :] = 0.0
             self.sense[N_VAR + N_FACES :] = DAQP_EQUALITY
 
-    def solve_rows(self, D, F) -> QpSolution:
+    def solve_rows(self, D, F) -> Solution:
         f = self.f
         f[0:3] = F
         f[3:6] = F
@@ -55,5 +56,5 @@ class DaqpBackend(RowsBackend):
         x, _, exitflag, info = daqp.solve(H, f, self.A, self.bu, self.bl, sense)
         ok = exitflag >= 1
         status = fallback.SOLVED if ok else fallback.daqp_status(exitflag)
-        return QpSolution(ok, np.asarray(x), None, status, int(info.get("iterations", 0)),
+        return Solution(ok, np.asarray(x), status, int(info.get("iterations", 0)),
                           1e6 * float(info.get("solve_time", math.nan)))

@@ -26,8 +26,9 @@ from ... import fallback
 from ...active_set import GI_OK, dual_active_set_core
 from ...base import Observation
 from ...tip import FACES_PER_FOOT, GRAVITY_Z_MPS2
+from ...solution import Solution
 from ...tip_fast import apply_split_into, foot_rows_into, lever_shares, split_matrix_into, support_line
-from ..problem import N_FACES, QpSettings, QpSolution
+from ..problem import N_FACES, QpSettings
 from .base import QpBackend
 
 GI_MAX_ITER = 50
@@ -142,14 +143,14 @@ class GiNumbaBackend(QpBackend):
         self._kernel(np.zeros(6), np.zeros(6), np.zeros((3, 6)), np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]]),
                      1.0, 0.5, 0.0, 100.0, self.settings.regularization, self._out)
 
-    def solve(self, obs: Observation) -> QpSolution:
+    def solve(self, obs: Observation) -> Solution:
         out = self._out
         code = self._kernel(obs.x_p, obs.x_r, obs.K, obs.stance_feet, obs.mass, obs.mu_s, obs.u_min, self.u_max,
                             self.settings.regularization, out)
         iters = int(out[OUT_ITER])
         if code != GI_OK:
             status = fallback.SINGULAR_SUPPORT if code == GI_SINGULAR else fallback.gi_status(code)
-            return QpSolution(False, None, None, status, iters)
+            return Solution(False, None, status, iters)
         if not math.isfinite(out[10] + out[11] + out[12] + out[0] + out[3]):  # NaN input runs through as NaN
-            return QpSolution(False, None, None, fallback.NON_FINITE_INPUT, iters)
-        return QpSolution(True, out[_U], out[_A].copy(), _SOLVED, iters)
+            return Solution(False, None, fallback.NON_FINITE_INPUT, iters)
+        return Solution(True, out[_U], _SOLVED, iters, a=out[_A].copy())

@@ -10,7 +10,8 @@ from plant.exceptions import SolverError
 
 from ... import fallback
 from ...base import raise_if_interrupted
-from ..problem import INACCURATE_TOL_N, N_DIST, N_FACES, N_VAR, QpSettings, QpSolution, face_rows
+from ...solution import Solution
+from ..problem import INACCURATE_TOL_N, N_DIST, N_FACES, N_VAR, QpSettings, face_rows
 from .base import RowsBackend
 
 OSQP_SOLVED = 1
@@ -83,7 +84,7 @@ class OsqpBackend(RowsBackend):
         if self.solver is not None:
             self.solver.warm_start(x=np.zeros(N_VAR), y=np.zeros(self.n_rows))
 
-    def solve_rows(self, D, F) -> QpSolution:
+    def solve_rows(self, D, F) -> Solution:
         q = self.q
         q[0:3] = F
         q[3:6] = F
@@ -116,7 +117,7 @@ class OsqpBackend(RowsBackend):
         ok = status_val == OSQP_SOLVED
         if status_val == OSQP_SOLVED_INACCURATE:  # ill-conditioned (e.g. CoM next to a foot): keep if feasible
             ok = self._feasible(x)
-        return QpSolution(ok, x, None, fallback.status_name(info.status), int(info.iter),
+        return Solution(ok, x, fallback.status_name(info.status), int(info.iter),
                           1e6 * (info.solve_time + info.polish_time))
 
     def _feasible(self, x: np.ndarray, tol_N: float = INACCURATE_TOL_N) -> bool:

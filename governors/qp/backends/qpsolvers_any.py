@@ -8,7 +8,8 @@ import scipy.sparse as sp
 
 from ... import fallback
 from ...base import raise_if_interrupted
-from ..problem import N_DIST, N_FACES, N_VAR, QpSettings, QpSolution, face_rows
+from ...solution import Solution
+from ..problem import N_DIST, N_FACES, N_VAR, QpSettings, face_rows
 from .base import RowsBackend
 
 PREFIX = "qpsolvers:"
@@ -56,7 +57,7 @@ class QpsolversBackend(RowsBackend):
     def reset_warm_start(self) -> None:
         self.x_prev = None
 
-    def solve_rows(self, D, F) -> QpSolution:
+    def solve_rows(self, D, F) -> Solution:
         soft = self.settings.soft
         q = -np.concatenate((F, F))
         P = self.P0 + self.settings.weight * (D.T @ D) if soft else self.P0
@@ -69,11 +70,11 @@ class QpsolversBackend(RowsBackend):
         try:
             sol = qpsolvers.solve_problem(problem, solver=self.solver, initvals=self.x_prev, **self.kwargs)
         except Exception as err:  # noqa: BLE001 - a backend's own error type: reported, never raised in the loop
-            return QpSolution(False, None, None, fallback.status_name(type(err).__name__))
+            return Solution(False, None, fallback.status_name(type(err).__name__))
         info = (getattr(sol, "extras", None) or {}).get("info")
         if info is not None:  # qpsolvers' OSQP: its Ctrl-C handler turns an interrupt into a status
             raise_if_interrupted(getattr(info, "status", ""))
         if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
-            return QpSolution(False, None, None, fallback.NOT_FOUND)
+            return Solution(False, None, fallback.NOT_FOUND)
         self.x_prev = sol.x
-        return QpSolution(True, sol.x, None, fallback.SOLVED)
+        return Solution(True, sol.x, fallback.SOLVED)

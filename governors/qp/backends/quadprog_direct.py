@@ -6,7 +6,8 @@ import numpy as np
 import quadprog
 
 from ... import fallback
-from ..problem import N_DIST, N_FACES, N_VAR, QpSettings, QpSolution, face_rows
+from ...solution import Solution
+from ..problem import N_DIST, N_FACES, N_VAR, QpSettings, face_rows
 from .base import RowsBackend
 
 
@@ -37,7 +38,7 @@ class QuadprogBackend(RowsBackend):
         self.b[k : k + 2] = u_min
         self.b[k + 2 : k + 4] = -u_max
 
-    def solve_rows(self, D, F) -> QpSolution:
+    def solve_rows(self, D, F) -> Solution:
         a = self.a
         a[0:3] = F
         a[3:6] = F
@@ -51,5 +52,5 @@ class QuadprogBackend(RowsBackend):
         except ValueError as err:
             text = str(err)
             status = fallback.PRIMAL_INFEASIBLE if "inconsistent" in text else fallback.status_name(text)
-            return QpSolution(False, None, None, status)
-        return QpSolution(True, x, None, fallback.SOLVED, int(iters[0]))
+            return Solution(False, None, status)
+        return Solution(True, x, fallback.SOLVED, int(iters[0]))
