@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
@@ -34,6 +35,7 @@ import pandas as pd
 from numba import njit
 
 from governors.base import Enforcer, Observation
+from governors import tip_fast
 from governors.tip_fast import constraint_values_batch
 from plant import fast as pf
 from plant import gait_fast as gf
@@ -546,6 +548,19 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
 
 
 # ---------------------------------------------------------------- post-processing (vectorised)
+def tip_acceleration_rows(p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float,
+                          u_min: float) -> tuple[np.ndarray, np.ndarray]:
+    """Deprecated: :func:`governors.tip_fast.acceleration_rows` per support (the log's ``h`` rows come from
+    :func:`governors.tip_fast.constraint_values_batch`). ``J_a`` (n, 10, 3), ``d_a`` (n, 10); NaN where
+    the feet coincide."""
+    warnings.warn("bench.harness.tip_acceleration_rows is deprecated: use governors.tip_fast.acceleration_rows",
+                  DeprecationWarning, stacklevel=2)
+    J_a, d_a, M = np.full((len(p_com), 10, 3), np.nan), np.full((len(p_com), 10), np.nan), np.empty((6, 3))
+    for n in range(len(p_com)):
+        tip_fast.acceleration_rows(p_com[n], feet[n], mass, mu_s, mu_s, u_min, M, J_a[n], d_a[n])
+    return J_a, d_a
+
+
 def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, iter_log, stime_log, fb_log,
                K, mass, mu_s, u_min, plant_mu_s) -> pd.DataFrame:
     """The log DataFrame: ``h_r``, ``h_w`` from the TIP rows with face coefficient ``mu_s``; the actual violation

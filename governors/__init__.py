@@ -67,8 +67,8 @@ def _load(name: str) -> tuple[type | None, Any, str]:
     if module is None:
         return None, None, reason
     cls = getattr(module, class_name, None)
-    if cls is None:
-        return None, module, f"{module_name} has no class {class_name}"
+    if cls is None:  # the registry and the module disagree: a bug, not an absence
+        raise AttributeError(f"governors registry: {module_name} has no class {class_name} (registered as {name!r})")
     lister = getattr(module, "available_solvers", None)
     if lister is not None and not list(lister()):
         return None, module, f"{module_name}.available_solvers() lists no solver on this machine"

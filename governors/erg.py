@@ -39,7 +39,7 @@ from plant.params import GRAVITY_MPS2
 
 from . import tip, validate
 from .base import NO_SOLVER_TIME, Command, Observation, command_factory
-from .erg_constants import (  # re-exported: the ERG's public constants  # noqa: F401
+from .erg_constants import (
     DEFAULT_ALPHA_N,
     DEFAULT_ALPHA_R,
     DEFAULT_ALPHA_T,
@@ -51,10 +51,10 @@ from .erg_constants import (  # re-exported: the ERG's public constants  # noqa:
     RECOVER_MARGIN_N,
     RECOVER_PASSES,
     RESULT_SIZE,
-    STATUS_INVALID_INPUT,
+    STATUS_INVALID_INPUT,  # noqa: F401 - re-exported, as every status code: public names of governors.erg
     STATUS_MODEL_INFEASIBLE,
     STATUS_NAMES,
-    STATUS_NON_FINITE_INPUT,
+    STATUS_NON_FINITE_INPUT,  # noqa: F401 - re-exported
     STATUS_NON_FINITE_RESULT,
     STATUS_OK,
     STATUS_RECOVERED,

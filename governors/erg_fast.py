@@ -36,6 +36,7 @@ instead of the reference's SVD.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numba as nb
 import numpy as np
@@ -58,7 +59,8 @@ from .erg_constants import (
     WORK_SHAPE,
 )
 from .tip import GRAVITY_Z_MPS2, N_ROWS
-from .tip_fast import apply_split_into, constraint_rows_into, support_line
+from . import tip_fast
+from .tip_fast import apply_split_into, support_line
 from .validate import OK as _VALID_OK, INVALID as _VALID_INVALID, obs_code
 
 __all__ = ["OUT_SIZE", "WORK_SHAPE", "new_work", "erg_command", "erg_update_fast", "erg_step_into",
@@ -76,6 +78,14 @@ _jit = nb.njit(cache=True, nogil=True, boundscheck=False)
 _jit_inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")
 """For the helpers ``erg_command`` calls: a numba-level call passes every array as a struct with a
 reference-count increment/decrement, about 0.2 us for a dozen arrays; inlining removes it."""
+
+
+def constraint_rows_into(x_p, feet, K, mass, mu_s, u_min, M, J_a, d_a, J_r, d_r):
+    """Deprecated: :func:`governors.tip_fast.constraint_rows` (the one compiled TIP kernel; it takes the
+    friction coefficient per foot, so pass ``mu_s`` twice)."""
+    warnings.warn("governors.erg_fast.constraint_rows_into is deprecated: use governors.tip_fast.constraint_rows",
+                  DeprecationWarning, stacklevel=2)
+    return tip_fast.constraint_rows(x_p, feet, K, mass, mu_s, mu_s, u_min, M, J_a, d_a, J_r, d_r)
 
 
 def new_work(alpha_r: float, alpha_t: float, alpha_n: float, recover: bool) -> np.ndarray:
@@ -402,7 +412,7 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
     d_r = out[_O.d_r[0]:_O.d_r[1]]
     d_a = out[_O.d_a[0]:_O.d_a[1]]
     h = out[_O.h[0]:_O.h[1]]
-    if not constraint_rows_into(x_p, feet, K, mass, mu_s, mu_s, u_min, M, J_a, d_a, J_r, d_r):
+    if not tip_fast.constraint_rows_into(x_p, feet, K, mass, mu_s, mu_s, u_min, M, J_a, d_a, J_r, d_r):
         for i in range(3):
             acc = 0.0
             for j in range(6):

@@ -126,6 +126,12 @@ def test_a_bug_in_a_module_fails_loudly_instead_of_removing_the_enforcer(monkeyp
             call()
 
 
+def test_a_registered_class_missing_from_its_module_is_a_bug(monkeypatch, fake_module) -> None:
+    monkeypatch.setitem(governors._REGISTRY, "classless", ("_grfbench_fake", "NotThere"))
+    with pytest.raises(AttributeError, match="has no class NotThere"):
+        governors.available()
+
+
 def _module_file(tmp_path, monkeypatch, name: str, source: str) -> str:
     (tmp_path / f"{name}.py").write_text(source)
     monkeypatch.syspath_prepend(str(tmp_path))

@@ -271,3 +271,23 @@ def test_every_compiled_consumer_takes_the_tip_split_from_tip_fast() -> None:
     holders = sorted(str(p.relative_to(root)) for package in ("governors", "bench")
                      for p in (root / package).rglob("*.py") if pattern in p.read_text())
     assert holders == ["governors/tip_fast.py"], holders
+
+
+def test_the_deprecated_aliases_warn_and_give_the_kernels_rows() -> None:
+    """erg_fast.constraint_rows_into and bench.harness.tip_acceleration_rows (documented before the one
+    kernel) still work, with a DeprecationWarning, and equal governors.tip."""
+    from governors import erg_fast
+
+    rng = np.random.default_rng(5)
+    x_p, _, feet = random_problem(rng)
+    buffers = [np.empty((6, 3)), np.empty((10, 3)), np.empty(10), np.empty((10, 6)), np.empty(10)]
+    with pytest.warns(DeprecationWarning, match="tip_fast.constraint_rows"):
+        assert erg_fast.constraint_rows_into(x_p, feet, K_GAINS, MASS_KG, MU_S, U_MIN_N, *buffers)
+    J_r, d_r = tip.constraint_rows(x_p, feet, K_GAINS, MASS_KG, MU_S, U_MIN_N)
+    np.testing.assert_allclose(buffers[3], J_r, rtol=1e-12, atol=1e-11)
+    harness = pytest.importorskip("bench.harness")
+    with pytest.warns(DeprecationWarning, match="tip_fast.acceleration_rows"):
+        J, d = harness.tip_acceleration_rows(x_p[None, 0:3], feet[None], MASS_KG, MU_S, U_MIN_N)
+    J_ref, d_ref = tip.acceleration_rows(x_p[0:3], feet, MASS_KG, MU_S, U_MIN_N)
+    np.testing.assert_allclose(J[0], J_ref, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(d[0], d_ref, rtol=1e-12, atol=1e-12)
