@@ -641,3 +641,20 @@ def test_the_kernel_returns_the_named_status_codes() -> None:
     x_nan[0] = np.nan
     assert erg_fast.erg_command(x_nan, obs.x_r, obs.stance_feet, *args) == c.STATUS_NON_FINITE_INPUT
     assert c.STATUS_NAMES[c.STATUS_SINGULAR_SUPPORT] == "singular_support"
+
+
+def test_the_erg_and_its_kernel_share_constants_not_each_other() -> None:
+    """No erg <-> erg_fast import (the old cycle): both import erg_constants; erg_fast nothing of erg.
+    (tests/test_layers.py checks the whole import graph, governors included, for cycles.)"""
+    import ast
+    from pathlib import Path
+
+    def relative_imports(module) -> set[str]:
+        tree = ast.parse(Path(module.__file__).read_text())
+        return {node.module or "" for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.level}
+
+    assert "erg_constants" in relative_imports(erg) and "erg_constants" in relative_imports(erg_fast)
+    assert "erg" not in relative_imports(erg_fast)
+    import governors.erg_constants as constants
+
+    assert erg.RANK_RTOL is constants.RANK_RTOL and erg.STATUS_NAMES is constants.STATUS_NAMES
