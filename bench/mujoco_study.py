@@ -29,7 +29,7 @@ from numba import njit
 from plant import state as S
 from plant.mujoco import MujocoParams, MujocoPlant
 from plant.mujoco import fast as mf
-from plant.params import GroundParams
+from plant.params import GRAVITY_MPS2, GroundParams
 
 from .harness import run
 
@@ -107,7 +107,7 @@ def push(fraction: float, options: dict, settle_s: float = 0.5, watch_s: float =
     y0 = plant.state()[S.I_POS + 1]
     if fraction > 1.0:
         _hold(plant, watch_s, q0)
-        expected = 0.5 * (fraction - 1.0) * plant.ground.mu_s * 9.81 * watch_s**2
+        expected = 0.5 * (fraction - 1.0) * plant.ground.mu_s * abs(GRAVITY_MPS2[2]) * watch_s**2
         return {"fraction": fraction, "covered_mm": float((plant.state()[S.I_POS + 1] - y0) * 1e3),
                 "coulomb_mm": expected * 1e3}
     _hold(plant, settle_s, q0)

@@ -189,14 +189,7 @@ def test_the_graph_sees_every_module_and_relative_imports():
     assert "bench.scenario" in graph["bench.harness"] and "bench.report.figures" in graph["bench.report.writer"]
 
 
-GOVERNORS_CYCLE = pytest.mark.xfail(
-    strict=True,
-    reason="governors/erg.py <-> governors/erg_fast.py, removed by the governors half of issue 12: "
-           "when it lands this test passes, and strict=True makes that fail until this marker is removed",
-)
-
-
-@pytest.mark.parametrize("package", [pytest.param(p, marks=GOVERNORS_CYCLE) if p == "governors" else p for p in LAYERS])
+@pytest.mark.parametrize("package", LAYERS)
 def test_no_import_cycle(package):
     graph = import_graph()  # the whole graph: a cycle through another package's modules counts too
     cycles = [c for c in import_cycles(graph) if any(m == package or m.startswith(package + ".") for m in c)]
