@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import bench
-from bench.harness import tip_acceleration_rows
 from bench.scenario import load_scenario
+from governors import tip
 from plant.exceptions import ScenarioError
 
 
@@ -48,8 +48,8 @@ def test_the_inner_pyramid_reaches_the_enforcers_and_the_model_rows_not_the_plan
     p = walk[["p_x", "p_y", "p_z"]].to_numpy()
     feet = np.stack([o.stance_feet for o in result.observations])
     a = walk[["a_x", "a_y", "a_z"]].to_numpy()
-    J_a, d_a = tip_acceleration_rows(p, feet, sc.husky.mass, sc.model_mu, sc.u_min_N)
-    h_w = np.einsum("nij,nj->ni", J_a, a) + d_a
+    rows = [tip.acceleration_rows(p[n], feet[n], sc.husky.mass, sc.model_mu, sc.u_min_N) for n in range(len(p))]
+    h_w = np.stack([J @ a[n] + d for n, (J, d) in enumerate(rows)])  # the readable reference, not the harness's kernel
     assert np.abs(h_w - walk[[f"h_w_{k}" for k in range(10)]].to_numpy()).max() < 1e-9
     # the actual violation is against the plant's mu_s (the inner rows' would be larger)
     u = np.where((walk["stance_pair"] == 0).to_numpy()[:, None], walk[["grf_FR_x", "grf_FR_y", "grf_FR_z"]].to_numpy(),
