@@ -104,9 +104,11 @@ OUT_BLOCKS = (
     ("d_a", 10),     # scratch: acceleration-row offsets
     ("h", 10),       # scratch: constraint values of the recovery
     ("active", 10),  # scratch: the recovery's active-row flags
+    ("recover_passes", 1),  # min-norm passes the recovery used (0: none; RECOVER_PASSES + 1: it took the ray step)
 )
 """Entries of the kernel's ``out`` array (float64, fresh every call), in order; the first five are
-the enforcer's outputs, the rest the kernel's scratch."""
+the enforcer's outputs, then the kernel's scratch, then the count of recovery passes (for the worst-case
+report, bench/kernel_timing.py)."""
 
 OUT_SLICES = block_offsets("OutSlices", OUT_BLOCKS)
 """``(start, stop)`` of every block of ``out``, by name (``OUT_SLICES.h_r``)."""

@@ -21,10 +21,11 @@ triangular factor ``R`` (6) of the recovery's min-norm step, its ``targets`` and
 invalid (:func:`governors.validate.obs_code`, inlined: checked before any element is read) or whose
 result is not finite. Two-dimensional so that every block is a plain slice: a ``reshape`` inside
 the kernel costs about 30 ns each.
-``out`` (float64, :data:`OUT_SIZE` = 75, fresh every call): the entries of
+``out`` (float64, :data:`OUT_SIZE` = 76, fresh every call): the entries of
 :data:`~governors.erg_constants.OUT_BLOCKS`: ``a`` (3) [m/s^2], ``x_w`` (6) [m, m/s], the TIP
 ``grf`` (2, 3) [N], ``h_r`` (10) [N], ``h_w`` (10) [N], then scratch: ``d_r``, ``d_a``, ``h`` and the
-recovery's active-row flags (10 each).
+recovery's active-row flags (10 each), and last the number of min-norm passes the recovery used
+(0 when it was not needed, ``RECOVER_PASSES + 1`` when it took the ray step).
 
 The null-space projector ``sum_k n_k n_k^T`` over an orthonormal basis of ``null(C_r)`` equals
 ``I - Q^T Q`` for an orthonormal basis ``Q`` of the row space of ``C_r``; the kernel builds ``Q`` by
@@ -63,7 +64,7 @@ from . import tip_fast
 from .tip_fast import apply_split_into, support_line
 from .validate import OK as _VALID_OK, INVALID as _VALID_INVALID, obs_code
 
-__all__ = ["OUT_SIZE", "WORK_SHAPE", "new_work", "erg_command", "erg_update_fast", "erg_step_into",
+__all__ = ["OUT_SIZE", "WORK_SHAPE", "new_work", "erg_command", "erg_command_inline", "erg_update_fast", "erg_step_into",
            "min_norm_step_into", "recover_into"]
 
 _W = WORK_ROWS  # (start, stop) of every block, by name: a named tuple numba freezes into constants
@@ -275,16 +276,17 @@ def min_norm_step_into(J_r, select, target, Q, R, t, y, delta):
 
 @_jit_inline
 def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t, y, delta):
-    """Compiled :func:`governors.erg.recover_feasibility` (in place on ``x``); returns the status code.
+    """Compiled :func:`governors.erg.recover_feasibility` (in place on ``x``); returns ``(status code, passes)``.
 
-    ``h``, ``active`` (10,) and ``Q``, ``R``, ``t``, ``y``, ``delta``, ``x_c`` are scratch. The interior
-    point is :func:`governors.erg.interior_acceleration` mapped through ``x_c = x_p + K^T (K K^T)^{-1} a_c``
-    (the pseudo-inverse of a full-row-rank ``K``).
+    ``passes`` counts the min-norm passes made (0 if ``x`` was feasible); ``RECOVER_PASSES + 1`` means the
+    ray step toward the interior point was tried as well. ``h``, ``active`` (10,) and ``Q``, ``R``, ``t``,
+    ``y``, ``delta``, ``x_c`` are scratch. The interior point is :func:`governors.erg.interior_acceleration`
+    mapped through ``x_c = x_p + K^T (K K^T)^{-1} a_c`` (the pseudo-inverse of a full-row-rank ``K``).
     """
     min_h, _ = _eval_rows(J_r, d_r, x, h)
     if min_h >= 0.0:
-        return STATUS_OK
-    for _ in range(_PASSES):
+        return STATUS_OK, 0
+    for p in range(_PASSES):
         for k in range(N_ROWS):
             active[k] = 1.0 if h[k] < 0.0 else 0.0  # the rows violated now
             h[k] = _MARGIN - h[k]  # wanted change of each row
@@ -293,12 +295,13 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
             x[j] += delta[j]
         min_h, _ = _eval_rows(J_r, d_r, x, h)
         if min_h >= 0.0:
-            return STATUS_RECOVERED
+            return STATUS_RECOVERED, p + 1
+    ray = _PASSES + 1
     # interior acceleration a_c = [0, 0, a_z] (the rows were built, so the support is not singular)
     _, length, _, _, d1, d2 = support_line(x_p, feet)
     d_min = min(d1, d2)
     if not d_min > INTERIOR_RTOL * length:
-        return STATUS_MODEL_INFEASIBLE
+        return STATUS_MODEL_INFEASIBLE, ray
     force_z = max(-mass * _G_Z, 2.0 * u_min * length / d_min)
     a_z = force_z / mass + _G_Z
     # y = (K K^T)^{-1} [0, 0, a_z]: third column of the inverse times a_z (cofactors)
@@ -316,7 +319,7 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
     det = g00 * (g11 * g22 - g12 * g12) - g01 * (g01 * g22 - g12 * g02) + g02 * c02
     scale = max(g00, g11, g22)
     if not abs(det) > 1e-12 * scale * scale * scale:
-        return STATUS_MODEL_INFEASIBLE
+        return STATUS_MODEL_INFEASIBLE, ray
     y0 = c02 * a_z / det
     y1 = c12 * a_z / det
     y2 = c22 * a_z / det
@@ -329,14 +332,14 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
         for j in range(6):
             hc += J_r[r, j] * x_c[j]
         if not hc > _MARGIN:
-            return STATUS_MODEL_INFEASIBLE
+            return STATUS_MODEL_INFEASIBLE, ray
         if h[r] < _MARGIN:
             cand = (hc - _MARGIN) / (hc - h[r])
             if cand < lam:
                 lam = cand
     for j in range(6):
         x[j] = x_c[j] + lam * (x[j] - x_c[j])
-    return STATUS_RECOVERED
+    return STATUS_RECOVERED, ray
 
 
 @_jit_inline
@@ -398,6 +401,7 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
     if out.shape[0] < OUT_SIZE or work.shape[0] < WORK_SHAPE[0] or work.shape[1] != WORK_SHAPE[1]:
         raise ValueError("erg_command: work must have shape WORK_SHAPE and out at least OUT_SIZE entries")
     x_w = work[_W.x_w[0]]
+    out[_O.recover_passes[0]] = 0.0
     valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, dt)
     if valid != _VALID_OK:
         _hold_last(work, out, grf)
@@ -426,12 +430,14 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
     g = _W.gains[0]
     erg_step_into(x_r, x_w, J_r, d_r, dt, work[g, 0], work[g, 1], work[g, 2], Q, v, x_n, h_r)
     status = STATUS_OK
+    passes = 0
     if work[g, 3] != 0.0:
         min_h, _ = _eval_rows(J_r, d_r, x_n, h)
         if min_h < 0.0:  # only then pay for the call (16 array arguments cost ~0.2 us even when it returns at once)
-            status = recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c,
+            status, passes = recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c,
                                   out[_O.active[0]:_O.active[1]], Q, work[_W.R[0]:_W.R[1]],
                                   work[_W.targets[0]], work[_W.y[0]], v)
+    out[_O.recover_passes[0]] = passes
     check = 0.0
     for j in range(6):
         check += x_n[j] * 0.0
@@ -461,3 +467,10 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
             hw += J_r[k, j] * x_n[j]
         out[_O.h_w[0] + k] = hw
     return status
+
+
+erg_command_inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")(erg_command.py_func)
+"""The same function as :func:`erg_command`, inlined into a compiled caller (the kernel timing's loop,
+bench/kernels.py) instead of called: a numba-level call passes each of its seven arrays with a
+reference-count increment and decrement, a cost an embedded build of the step does not have. Without
+the explicit signatures (the compiled caller's types are fixed)."""

@@ -313,8 +313,9 @@ def test_compiled_recovery_matches_the_reference() -> None:
         x = x_w.copy()
         scratch = dict(h=np.empty(10), x_c=np.empty(6), active=np.empty(10), Q=np.empty((6, 6)), R=np.empty((6, 6)),
                        t=np.empty(6), y=np.empty(6), delta=np.empty(6))
-        code = erg_fast.recover_into(x, J_r, d_r, x_p, K_GAINS, feet, MASS_KG, U_MIN_N, *scratch.values())
+        code, passes = erg_fast.recover_into(x, J_r, d_r, x_p, K_GAINS, feet, MASS_KG, U_MIN_N, *scratch.values())
         assert code == status
+        assert 0 <= passes <= erg.RECOVER_PASSES + 1
         np.testing.assert_allclose(x, ref, rtol=1e-9, atol=1e-11)
 
 
@@ -658,3 +659,21 @@ def test_the_erg_and_its_kernel_share_constants_not_each_other() -> None:
     import governors.erg_constants as constants
 
     assert erg.RANK_RTOL is constants.RANK_RTOL and erg.STATUS_NAMES is constants.STATUS_NAMES
+
+
+def test_compiled_recovery_counts_its_passes() -> None:
+    """0 passes for a feasible point, 1 for a one-row overshoot (a single min-norm step lands it)."""
+    from governors import erg_constants as c
+
+    x_p, x_r, J_r, d_r = static_case("lateral")
+    x_proj = projection(x_r, J_r, d_r)
+    k = int(np.argmin(J_r @ x_proj + d_r))
+    scratch = [np.empty(10), np.empty(6), np.empty(10), np.empty((6, 6)), np.empty((6, 6)), np.empty(6),
+               np.empty(6), np.empty(6)]
+    inside = x_proj + 1e-3 * J_r[k] / np.linalg.norm(J_r[k])
+    x = inside.copy()
+    assert erg_fast.recover_into(x, J_r, d_r, x_p, K_GAINS, FEET_A, MASS_KG, U_MIN_N, *scratch) == (c.STATUS_OK, 0)
+    x = x_proj - 1e-4 * J_r[k] / np.linalg.norm(J_r[k])
+    status, passes = erg_fast.recover_into(x, J_r, d_r, x_p, K_GAINS, FEET_A, MASS_KG, U_MIN_N, *scratch)
+    assert (status, passes) == (c.STATUS_RECOVERED, 1)
+    assert (J_r @ x + d_r).min() >= 0.0

@@ -119,6 +119,12 @@ class MpcEnforcer:
         self.Q = self.R = self.P = None
         self._reset_run()
 
+    @property
+    def backend(self):
+        """The solver backend this enforcer drives (built at construction; the timing tools time its
+        solver call apart from the rest of :meth:`command`, bench/kernel_timing.py)."""
+        return self._backend
+
     # ------------------------------------------------------------------ build
 
     def _build(self, K: np.ndarray) -> None:

@@ -127,3 +127,12 @@ def condensed_cost(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, P
     GtW = Gam.T @ W
     H = GtW @ Gam + np.kron(np.eye(N), R)
     return 0.5 * (H + H.T), GtW @ Phi, GtW @ E1, GtW @ E2
+
+
+def condensed_problem(model: MpcModel) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(Hi, F0, F1, F2)``: the inverse condensed Hessian (3N, 3N) and the linear-term maps (3N, 6) of
+    :func:`condensed_cost`, C-contiguous (what the ``gi_numba`` backend builds once
+    per ``K`` and the compiled step of :mod:`governors.mpc.step_fast` reads)."""
+    H, F0, F1, F2 = condensed_cost(model.A_d, model.B_d, model.Q, model.R, model.P, model.horizon, model.stage_dt_s)
+    return (np.ascontiguousarray(np.linalg.inv(H)), np.ascontiguousarray(F0), np.ascontiguousarray(F1),
+            np.ascontiguousarray(F2))

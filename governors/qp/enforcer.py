@@ -106,6 +106,12 @@ class QpEnforcer:
         self._bounds_status = ""
         self._ready = False
 
+    @property
+    def backend(self):
+        """The solver backend this enforcer drives (built at construction; the timing tools time its
+        solver call apart from the rest of :meth:`command`, bench/kernel_timing.py)."""
+        return self._backend
+
     # ------------------------------------------------------------------ protocol
 
     def reset(self, obs: Observation) -> None:

@@ -18,7 +18,7 @@ from ...active_set import GI_OK, dual_active_set
 from ...base import Observation
 from ...tip import N_ROWS
 from ...solution import Solution
-from ..problem import MpcModel, condensed_cost
+from ..problem import MpcModel, condensed_problem
 from ..stages import all_finite
 from .base import MpcBackend
 
@@ -66,9 +66,9 @@ class GiNumbaBackend(MpcBackend):
     def build(self, model: MpcModel) -> None:
         """Condensed matrices once, the kernels compiled now (not in the first timed call)."""
         N = self.horizon
-        H, F0, F1, F2 = condensed_cost(model.A_d, model.B_d, model.Q, model.R, model.P, N, model.stage_dt_s)
-        self._Hi = np.ascontiguousarray(np.linalg.inv(H))
-        self._F = (np.ascontiguousarray(F0), np.ascontiguousarray(F1), np.ascontiguousarray(F2))
+        Hi, F0, F1, F2 = condensed_problem(model)
+        self._Hi = Hi
+        self._F = (F0, F1, F2)
         J = np.zeros((N, N_ROWS, 3))
         d = np.zeros((N, N_ROWS))
         gi_gradient(*self._F, np.zeros(6), np.zeros(6), np.zeros(6), self._f)

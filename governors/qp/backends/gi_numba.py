@@ -50,20 +50,24 @@ _G_Z = GRAVITY_Z_MPS2
 _SOLVED = fallback.SOLVED
 
 
-def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, out):  # pragma: no cover - compiled
-    """Solve the hard-distribution QP; ``out[0:6]`` = u, ``out[6:9]`` = F, ``out[9]`` = iterations,
-    ``out[10:13]`` = a.
+_inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")
 
-    Returns a status code (``GI_OK``, ``GI_MAX_ITER_REACHED``, ``GI_INFEASIBLE``, :data:`GI_SINGULAR`).
+
+@_inline
+def gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d):  # pragma: no cover - compiled
+    """The problem of one step, into the given arrays: the split ``M`` (6, 3), the linear term ``f`` (3,)
+    [N], ``H`` and ``Hi = H^-1`` (3, 3), the rows ``J`` (1, :data:`N_GI_ROWS`, 3) and ``d`` (1,
+    :data:`N_GI_ROWS`) [N]. Returns False (arrays untouched) if the support is singular.
+
+    The assembly half of :func:`gi_kernel` (the kernel timing of bench/kernel_timing.py times the two
+    halves apart).
     """
     ok, length, sx, sy, d1, d2 = support_line(x_p, feet)
     if not ok:
-        return GI_SINGULAR
+        return False
     w1, w2 = lever_shares(length, d1, d2)
-    M = np.empty((6, 3))
     split_matrix_into(sx, sy, w1, w2, M)
     # linear term f = -F_des, F_des = m (K (x_r - x_p) - g) the desired net force
-    f = np.empty(3)
     for i in range(3):
         acc = 0.0
         for j in range(6):
@@ -71,14 +75,12 @@ def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, out):  # pragma:
         f[i] = -(mass * acc)
     f[2] += mass * _G_Z
     # H = I + eps M'M and its inverse (3 x 3, by cofactors)
-    H = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
             acc = 0.0
             for k in range(6):
                 acc += M[k, i] * M[k, j]
             H[i, j] = eps * acc + (1.0 if i == j else 0.0)
-    Hi = np.empty((3, 3))
     c00 = H[1, 1] * H[2, 2] - H[1, 2] * H[2, 1]
     c01 = H[1, 2] * H[2, 0] - H[1, 0] * H[2, 2]
     c02 = H[1, 0] * H[2, 1] - H[1, 1] * H[2, 0]
@@ -94,16 +96,17 @@ def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, out):  # pragma:
     Hi[2, 2] = (H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]) / det
     # rows n_i' F - b_i >= 0 as one block J[0] F + d[0] >= 0: the TIP rows on the net force
     # (tip_fast with mass 1, no gravity), faces first, then the normal-force bounds of u_i = M_i F
-    J = np.empty((1, N_GI_ROWS, 3))
-    d = np.empty((1, N_GI_ROWS))
     for i in range(2):
         foot_rows_into(M, i, 1.0, 0.0, mu_s, u_min, J[0], d[0], FACES_PER_FOOT * i, N_FACES + i)
         for j in range(3):
             J[0, N_FACES + 2 + i, j] = -M[3 * i + 2, j]
         d[0, N_FACES + 2 + i] = u_max
-    # min 1/2 F'HF + f'F subject to the rows
-    x = np.empty(3)
-    status, iters = dual_active_set_core(Hi, f, J, d, x, GI_TOL_N, GI_MAX_ITER)
+    return True
+
+
+@_inline
+def gi_outputs_into(M, x, iters, mass, out):  # pragma: no cover - compiled
+    """``out`` of :func:`gi_kernel` from the solved net force ``x`` (3,) [N] and the step count."""
     apply_split_into(M, x[0], x[1], x[2], out[OUT_U : OUT_U + 6])
     for i in range(3):
         out[OUT_F + i] = x[i]
@@ -111,6 +114,27 @@ def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, out):  # pragma:
     out[OUT_A] = x[0] / mass
     out[OUT_A + 1] = x[1] / mass
     out[OUT_A + 2] = x[2] / mass + _G_Z  # a = F/m + g
+
+
+def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, out):  # pragma: no cover - compiled
+    """Solve the hard-distribution QP; ``out[0:6]`` = u, ``out[6:9]`` = F, ``out[9]`` = iterations,
+    ``out[10:13]`` = a.
+
+    Returns a status code (``GI_OK``, ``GI_MAX_ITER_REACHED``, ``GI_INFEASIBLE``, :data:`GI_SINGULAR`).
+    Assembly (:func:`gi_assemble_into`), the dual active set, the outputs (:func:`gi_outputs_into`).
+    """
+    M = np.empty((6, 3))
+    f = np.empty(3)
+    H = np.empty((3, 3))
+    Hi = np.empty((3, 3))
+    J = np.empty((1, N_GI_ROWS, 3))
+    d = np.empty((1, N_GI_ROWS))
+    if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d):
+        return GI_SINGULAR
+    # min 1/2 F'HF + f'F subject to the rows
+    x = np.empty(3)
+    status, iters = dual_active_set_core(Hi, f, J, d, x, GI_TOL_N, GI_MAX_ITER)
+    gi_outputs_into(M, x, iters, mass, out)
     return status
 
 

@@ -1,0 +1,78 @@
+"""The whole ``qp:gi_numba`` control step as compiled code, allocation-free: one call from a compiled loop.
+
+:class:`governors.qp.QpEnforcer` with ``solver="gi_numba"`` makes two compiled calls per step from Python
+(the input check :func:`governors.validate.check_arrays`, then :func:`governors.qp.gi_solve`, which
+allocates its scratch on every call). This module composes the same compiled pieces, in the same
+order, on scratch arrays the caller keeps (:func:`new_scratch`), so that a compiled loop (the kernel
+timing of bench/kernel_timing.py) runs a QP step without a Python call or a heap allocation other than
+the dual active set's own two. Twin of ``QpEnforcer.command`` on a valid observation (the tests hold
+its forces and acceleration equal to ``gi_solve``'s bit for bit).
+
+Split for the timing: :func:`gi_qp_assemble` (input check, the problem: split, linear term, Hessian
+inverse, rows) and :func:`gi_qp_solve` (the dual active set and the outputs).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from ..active_set import GI_MAX_ITER_REACHED, GI_OK, dual_active_set_core
+from ..step_codes import (
+    STEP_INFEASIBLE,
+    STEP_INVALID_INPUT,
+    STEP_MAX_ITER,
+    STEP_NON_FINITE_INPUT,
+    STEP_NON_FINITE_SOLUTION,
+    STEP_OK,
+    STEP_SINGULAR_SUPPORT,
+)
+from ..validate import OK as _VALID_OK, INVALID as _VALID_INVALID, obs_code
+from .backends.gi_numba import GI_MAX_ITER, GI_TOL_N, N_GI_ROWS, OUT_A, OUT_SIZE, gi_assemble_into, gi_outputs_into
+
+_jit = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")
+"""Every function here is inlined into its compiled caller: a numba-level call passes each array argument
+with a reference-count increment and decrement (an atomic operation each: the pass-through step costs
+about 26 ns more called than inlined, measured in docs/benchmark.md), a cost an embedded build does not have."""
+
+
+def new_scratch() -> tuple[np.ndarray, ...]:
+    """``(M, f, H, Hi, J, d, x, out)``: the arrays :func:`gi_qp_step` works in (``out`` as
+    :func:`governors.qp.gi_solve`'s: ``u`` (6) [N], ``F`` (3) [N], iterations, ``a`` (3) [m/s^2])."""
+    return (np.zeros((6, 3)), np.zeros(3), np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((1, N_GI_ROWS, 3)),
+            np.zeros((1, N_GI_ROWS)), np.zeros(3), np.zeros(OUT_SIZE))
+
+
+@_jit
+def gi_qp_assemble(x_p, x_r, feet, K, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d):  # pragma: no cover - compiled
+    """Check the inputs and build the problem into the scratch; returns :data:`STEP_OK` or why not."""
+    valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, 1.0)  # the QP does not read dt
+    if valid != _VALID_OK:
+        return STEP_INVALID_INPUT if valid == _VALID_INVALID else STEP_NON_FINITE_INPUT
+    if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d):
+        return STEP_SINGULAR_SUPPORT
+    return STEP_OK
+
+
+@_jit
+def gi_qp_solve(M, f, Hi, J, d, x, mass, out):  # pragma: no cover - compiled
+    """Solve the assembled problem (net force ``x``) and write ``out``; returns :data:`STEP_OK` or why not."""
+    status, iters = dual_active_set_core(Hi, f, J, d, x, GI_TOL_N, GI_MAX_ITER)
+    gi_outputs_into(M, x, iters, mass, out)
+    if status != GI_OK:
+        return STEP_MAX_ITER if status == GI_MAX_ITER_REACHED else STEP_INFEASIBLE
+    if not math.isfinite(out[OUT_A] + out[OUT_A + 1] + out[OUT_A + 2] + out[0] + out[3]):
+        return STEP_NON_FINITE_SOLUTION
+    return STEP_OK
+
+
+@_jit
+def gi_qp_step(x_p, x_r, feet, K, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d, x, out):  # pragma: no cover - compiled
+    """One ``qp:gi_numba`` step (:func:`gi_qp_assemble`, then :func:`gi_qp_solve`); returns a code of
+    :data:`governors.step_codes.STEP_NAMES`."""
+    code = gi_qp_assemble(x_p, x_r, feet, K, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d)
+    if code != STEP_OK:
+        return code
+    return gi_qp_solve(M, f, Hi, J, d, x, mass, out)
