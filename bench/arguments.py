@@ -66,10 +66,12 @@ def build_parser() -> argparse.ArgumentParser:
     comparison("run", "one closed-loop run of one enforcer", one_enforcer=True)
     comparison("compare", "every enforcer on one scenario, fair replay timing, report", one_enforcer=False)
 
-    p = sub.add_parser("time", help="fair replay timing only")
+    p = sub.add_parser("time", help="fair replay timing only; --kernel: the compiled steps without Python too")
     common(p)
     p.add_argument("--record-with", default=None, help="enforcer whose run is recorded (default: erg if timed, else the first)")
-    p.add_argument("--out", default=None, help="optional output directory for timing.csv")
+    p.add_argument("--out", default=None, help="optional output directory for timing.csv (with --kernel: kernel.csv, the other tables, report.md)")
+    p.add_argument("--kernel", action="store_true", help="embedded cost: each compiled enforcer step timed inside a compiled loop, beside the solver-internal and Python-call times, the build/solve split, the worst case (docs/benchmark.md)")
+    p.add_argument("--run-observations", type=int, default=None, help="with --kernel: cap on the observations of the per-run pass (counts, split, solver-internal times; default: the whole run)")
     p.add_argument("--budgets", default=None, metavar="TIER", help="check a tier of the budgets file (exit 1 on failure)")
     p.add_argument("--budgets-file", default=None, help="budgets TOML (default: the packaged bench/budgets.toml)")
     replay_opts(p)
@@ -106,8 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def check_counts(args) -> None:
-    """Refuse a count option (``--repetitions``, ``--observations``, ``--block-size``, ``--jobs``) below 1."""
-    for name in ("repetitions", "observations", "block_size", "jobs"):
+    """Refuse a count option (``--repetitions``, ``--observations``, ``--block-size``, ``--jobs``,
+    ``--run-observations``) below 1."""
+    for name in ("repetitions", "observations", "block_size", "jobs", "run_observations"):
         value = getattr(args, name, None)
         if value is not None and value < 1:
             raise InputError(f"--{name.replace('_', '-')}", value, "an integer >= 1")

@@ -1,8 +1,9 @@
 """Timing budgets: load ``bench/budgets.toml`` and compare replayed call times against it.
 
-The file has tiers (``fast`` for the default test run, ``strict`` for ``pytest -m slow``);
-each tier gives the replay protocol (observations, repetitions, block size), per-enforcer
-median / p99 call-time limits [us] and ratio limits between enforcers. :func:`check_budgets`
+The file has tiers (``fast`` for the default test run, ``strict`` for ``pytest -m slow``, and their
+``kernel_`` twins for the compiled steps); each tier gives the replay protocol (observations,
+repetitions, block size), the layer it times (``call`` or ``kernel``), per-enforcer median / p99
+time limits [us] and ratio limits between enforcers. :func:`check_budgets`
 turns a :meth:`bench.replay.ReplayTiming.table` into one :class:`BudgetCheck` per limit and
 :func:`format_checks` prints them as a measured-vs-budget table.
 """
@@ -23,6 +24,9 @@ from plant.exceptions import InputError
 DEFAULT_BUDGETS_PATH = Path(__file__).with_name("budgets.toml")
 
 _QUANTITIES = {"median": "median_us", "p99": "p99_us"}
+
+LAYERS = ("call", "kernel")
+"""What a tier times: the Python call of ``command`` or the compiled step in a compiled loop."""
 
 
 @dataclass(frozen=True)
@@ -49,6 +53,9 @@ class BudgetTier:
         Enforcer -> {"median_us": limit, "p99_us": limit} [us].
     ratios : tuple[RatioLimit, ...]
         Ratio limits.
+    layer : str
+        What is timed: ``"call"`` (default: ``enforcer.command`` from Python, :mod:`bench.replay`) or
+        ``"kernel"`` (the compiled step inside a compiled loop, :mod:`bench.kernels`; ``grfbench time --kernel``).
     """
 
     name: str
@@ -57,6 +64,7 @@ class BudgetTier:
     block_size: int
     limits: dict[str, dict[str, float]]
     ratios: tuple[RatioLimit, ...]
+    layer: str = "call"
 
     @property
     def enforcers(self) -> tuple[str, ...]:
@@ -114,7 +122,7 @@ def load_budgets(path: str | Path | None = None) -> Budgets:
 
 
 def _tier(file: str, name: str, body: Mapping[str, Any]) -> BudgetTier:
-    known = {"observations", "repetitions", "block_size", "limits", "ratios"}
+    known = {"observations", "repetitions", "block_size", "limits", "ratios", "layer"}
     for key in body:
         if key not in known:
             raise InputError(f"{file}: {name}.{key}", body[key], f"one of the keys {sorted(known)}")
@@ -148,7 +156,10 @@ def _tier(file: str, name: str, body: Mapping[str, Any]) -> BudgetTier:
         if quantity not in _QUANTITIES:
             raise InputError(f"{where}.quantity", quantity, f"one of {sorted(_QUANTITIES)}")
         ratios.append(RatioLimit(entry["numerator"], entry["denominator"], quantity, _positive(f"{where}.max", entry.get("max"))))
-    return BudgetTier(name, ints["observations"], ints["repetitions"], ints["block_size"], limits, tuple(ratios))
+    layer = body.get("layer", "call")
+    if layer not in LAYERS:
+        raise InputError(f"{file}: {name}.layer", layer, f"one of {list(LAYERS)}")
+    return BudgetTier(name, ints["observations"], ints["repetitions"], ints["block_size"], limits, tuple(ratios), layer)
 
 
 def _positive(field: str, value: Any) -> float:

@@ -31,8 +31,10 @@ TIMING_COLUMNS: tuple[str, ...] = (
 
 
 def is_timing_column(name: str) -> bool:
-    """True for :data:`TIMING_COLUMNS` and any column in microseconds (name ending ``_us``)."""
-    return name in TIMING_COLUMNS or name.endswith("_us")
+    """True for :data:`TIMING_COLUMNS`, any column in micro- or nanoseconds (name ending ``_us``, ``_ns``) and
+    any ratio of times (``*_ratio_to_*``, ``*_share_of_*``: the kernel timing's tables, bench/embedded_tables.py)."""
+    return (name in TIMING_COLUMNS or name.endswith(("_us", "_ns")) or "_ratio_to_" in name
+            or "_share_of_" in name)
 
 
 @dataclass(frozen=True)

@@ -87,6 +87,19 @@ def cmd_time(args) -> int:
     from . import report
 
     tier = _budgets.load_budgets(args.budgets_file).tier(args.budgets) if args.budgets else None
+    if args.kernel:
+        from .embedded import run_kernel_timing
+
+        return run_kernel_timing(scenario_arg=args.scenario, sets=args.set, enforcers_arg=args.enforcers,
+                                 option_args=args.option, out=args.out, repetitions=args.repetitions,
+                                 max_observations=args.observations, block_size=args.block_size,
+                                 run_observations=args.run_observations, record_with=args.record_with,
+                                 progress=_progress_enabled(args), command=args.command_line, tier=tier)
+    if tier is not None and tier.layer != "call":
+        raise InputError("--budgets", args.budgets, f"a tier of the Python-call layer without --kernel (tier {tier.name} "
+                         f"times the {tier.layer} layer: add --kernel)")
+    if args.run_observations is not None:
+        raise InputError("--run-observations", args.run_observations, "only with --kernel")
     scenario, overrides = load_scenario_with_sets(args.scenario, args.set)
     specs = parse_enforcers(args.enforcers, args.option)
     out_dir = check_writable_dir(args.out) if args.out else None

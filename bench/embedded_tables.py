@@ -129,32 +129,37 @@ def step_cost_fit(counts: np.ndarray, ns: np.ndarray, min_calls: int = 5) -> tup
 
 def worst_case_table(et: EmbeddedTiming) -> pd.DataFrame:
     """Per enforcer, over the whole recorded run: the per-step count (active-set steps or recovery passes
-    for the kernels; the solver's reported iterations in the Python call) median / p99.9 / max, its limit,
-    the fallbacks, the largest kernel and Python-call times of the timed replay, and for the active-set
-    kernels the fitted cost per step and the time at the iteration limit (``base + limit * per_step``)."""
+    for the kernels; the solver's reported iterations in the Python call; none for the fixed-work ERG and
+    the pass-through) median / p99.9 / max, its limit, the fallbacks, the kernel's median time on the steps
+    with the largest count seen (the costliest path the run took, robust to a preemption, unlike the max),
+    the largest kernel and Python-call times of the timed replay, and for the active-set kernels the fitted
+    cost per step and the time at the iteration limit (``base + limit * per_step``)."""
     rows = []
     for label in et.labels:
         kernel = et.run_kernel.get(label)
         py = et.run_python.get(label)
-        if kernel is not None and et.count_names.get(label):
-            counts, source = kernel.count, f"kernel: {et.count_names[label]}"
+        if kernel is not None:
+            counts = kernel.count
+            source = f"kernel: {et.count_names[label]}" if et.count_names.get(label) else "kernel: fixed work"
         elif py is not None:
             counts, source = py.iterations, "solver iterations (reported)"
         else:
             continue
+        counts = np.asarray(counts)
         base, per_step = (step_cost_fit(kernel.count, kernel.ns) if kernel is not None
                           and et.count_names.get(label) == "active-set steps" else (math.nan, math.nan))
-        limit = _iteration_limit(label)
-        if label in ("erg_recover",):
-            limit = float(RECOVER_PASSES + 1)
+        limit = float(RECOVER_PASSES + 1) if label == "erg_recover" else _iteration_limit(label)
+        at_max = (float(np.median(kernel.ns[counts == counts.max()])) / 1e3 if kernel is not None and counts.size
+                  else math.nan)
         timed = et.kernel.get(label)
         calls = et.python_call_ns.get(label, np.array([]))
         rows.append({
-            "enforcer": label, "run_calls": int(np.asarray(counts).size), "count": source,
-            "count_median": _pct(counts, 50), "count_p99_9": _pct(counts, 99.9), "count_max": float(np.max(counts)),
+            "enforcer": label, "run_calls": int(counts.size), "count": source,
+            "count_median": _pct(counts, 50), "count_p99_9": _pct(counts, 99.9), "count_max": float(counts.max()),
             "count_limit": limit, "fallbacks": int(py.fallback.sum()) if py is not None else 0,
-            "kernel_max_us": float(timed.ns.max()) / 1e3 if timed is not None else math.nan,
+            "kernel_at_max_count_us": at_max,
             "kernel_p99_9_us": _pct(timed.ns, 99.9) / 1e3 if timed is not None else math.nan,
+            "kernel_max_us": float(timed.ns.max()) / 1e3 if timed is not None else math.nan,
             "python_call_max_us": float(np.max(calls)) / 1e3 if np.size(calls) else math.nan,
             "per_step_ns": per_step, "time_at_limit_us": (base + limit * per_step) / 1e3 if math.isfinite(per_step)
             and math.isfinite(limit) else math.nan,
@@ -163,8 +168,8 @@ def worst_case_table(et: EmbeddedTiming) -> pd.DataFrame:
 
 
 def deadline_table(et: EmbeddedTiming, deadlines_us: tuple[float, ...] = DEADLINES_US) -> pd.DataFrame:
-    """Per enforcer and layer (kernel, Python call): the largest time seen [us], the calls over each
-    deadline, and the deadline's headroom over the median (``deadline / median``)."""
+    """Per enforcer and layer (kernel, Python call): the median, p99.9 and largest time seen [us], the calls
+    over each deadline, and the deadline's headroom over the p99.9 (``deadline / p99.9``)."""
     rows = []
     for label in et.labels:
         for layer, ns in (("kernel", et.kernel[label].ns if label in et.kernel else None),
@@ -172,11 +177,12 @@ def deadline_table(et: EmbeddedTiming, deadlines_us: tuple[float, ...] = DEADLIN
             if ns is None or not np.size(ns):
                 continue
             us = np.asarray(ns, dtype=float) / 1e3
+            p999 = float(np.percentile(us, 99.9))
             row = {"enforcer": label, "layer": layer, "calls": int(us.size), "median_us": float(np.median(us)),
-                   "max_us": float(us.max())}
+                   "p99_9_us": p999, "max_us": float(us.max())}
             for d in deadlines_us:
                 row[f"over_{d:g}us"] = int(np.count_nonzero(us > d))
-                row[f"headroom_{d:g}us"] = d / float(np.median(us))
+                row[f"headroom_{d:g}us"] = d / p999
             rows.append(row)
     return pd.DataFrame(rows)
 

@@ -45,8 +45,9 @@ from .fingerprint import SOURCE_ROOT, Fingerprint, differences, file_hashes, for
 from .manifest import MANIFEST_RELATIVE, Manifest, ManifestEntry, ManifestError, load_manifest
 from .results import METADATA_FILE
 
-#: The verbs a manifest command may use (those that write a result directory) -> the result table they write.
-RESULT_VERBS: dict[str, str] = {"run": "summary.csv", "compare": "summary.csv", "sweep": "sweep.csv"}
+#: The verbs a manifest command may use (those that write a result directory) -> the result table they write
+#: (``time`` only with ``--kernel --out``: the embedded-cost tables, bench/embedded.py).
+RESULT_VERBS: dict[str, str] = {"run": "summary.csv", "compare": "summary.csv", "sweep": "sweep.csv", "time": "kernel.csv"}
 
 #: The verbs a manifest entry's ``then`` commands may use: they write into the entry's result directory.
 FOLLOW_UP_VERBS: tuple[str, ...] = ("animate",)
@@ -145,6 +146,8 @@ def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
 
     where, key = str(manifest.path), f"{entry.name}.command"
     args = _parsed(where, key, entry.command, entry.argv, tuple(RESULT_VERBS), "writes a result")
+    if args.command == "time" and not (args.kernel and args.out):
+        raise ManifestError(where, key, entry.command, "a command that writes a result directory (time only with --kernel and --out)")
     try:
         check_counts(args)
         with contextlib.chdir(manifest.root):  # relative scenario paths are relative to the root

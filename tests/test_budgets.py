@@ -157,3 +157,56 @@ def test_strict_budgets_hold():
     print(text)
     if budgets.failures(checks):
         pytest.fail("\n" + text, pytrace=False)
+
+
+# ------------------------------------------------------ the kernel budgets
+def _available(label: str) -> bool:
+    name, _, solver = label.partition(":")
+    return name in governors.available() and (not solver or solver in governors.solvers(name))
+
+
+def _measure_kernel(tier_name: str):
+    """The kernel tier: the compiled steps in a compiled loop on the same replayed observations."""
+    from bench import embedded, kernel_timing, kernels
+
+    b = budgets.load_budgets()
+    tier = b.tier(tier_name)
+    assert tier.layer == "kernel"
+    if "obs" not in _RECORDED:
+        _RECORDED["obs"] = _observations(max(t.observations for t in b.tiers.values()))
+    obs_all, source = _RECORDED["obs"]
+    obs = subsample(obs_all, tier.observations)
+    arrays = kernels.pack_observations(obs)
+    names = [n for n in tier.enforcers if _available(n)]
+    built = kernel_timing.build_kernels({n: (lambda n=n: governors.make(n)) for n in names}, arrays, obs[0])
+    samples = kernel_timing.kernel_replay(built, arrays.n, repetitions=tier.repetitions, block_size=tier.block_size)
+    et = kernel_timing.EmbeddedTiming(labels=tuple(names), kernel=samples, split={}, python_call_ns={}, run_kernel={},
+                                      run_python={})
+    checks = budgets.check_budgets(embedded.kernel_budget_table(et), tier)
+    title = (f"kernel budgets, tier {tier.name}: {len(obs)} {source} observations x {tier.repetitions} repetitions, "
+             f"compiled steps in a compiled loop, interleaved")
+    return checks, budgets.format_checks(checks, title)
+
+
+def test_the_budget_tiers_say_which_layer_they_time(tmp_path):
+    b = budgets.load_budgets()
+    assert b.tier("fast").layer == b.tier("strict").layer == "call"
+    assert b.tier("kernel_fast").layer == b.tier("kernel_strict").layer == "kernel"
+    with pytest.raises(InputError, match="layer"):
+        _tier(tmp_path, '[t]\nlayer = "wall"\n')
+
+
+def test_fast_kernel_budgets_hold():
+    checks, text = _measure_kernel("kernel_fast")
+    print(text)
+    assert all(c.status != "skipped" for c in checks)
+    if budgets.failures(checks):
+        pytest.fail("\n" + text, pytrace=False)
+
+
+@pytest.mark.slow
+def test_strict_kernel_budgets_hold():
+    checks, text = _measure_kernel("kernel_strict")
+    print(text)
+    if budgets.failures(checks):
+        pytest.fail("\n" + text, pytrace=False)

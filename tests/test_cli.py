@@ -321,6 +321,34 @@ def test_time_with_budgets_exits_1_on_a_failing_budget(fake, tmp_path, capsys):
     assert "qp median" in out and "FAIL" in out
 
 
+def test_time_kernel_writes_every_table_and_the_report(fake, tmp_path, capsys):
+    out = tmp_path / "k"
+    argv = ["time", "--kernel", "--scenario", "fake", "--enforcers", "none,erg,qp,qp:gi_numba", "--repetitions", "2",
+            "--observations", "60", "--run-observations", "100", "--out", str(out)]
+    assert cli.main(argv) == 0
+    text = capsys.readouterr().out
+    assert "net median [ns]" in text and "solver-internal [us]" in text and "The ERG kernel's median is" in text
+    kernel = pd.read_csv(out / "kernel.csv")
+    assert kernel["enforcer"].tolist() == ["none", "erg", "qp:gi_numba"] and (kernel["calls"] == 120).all()
+    layers = pd.read_csv(out / "layers.csv")
+    assert layers["enforcer"].tolist() == ["none", "erg", "qp", "qp:gi_numba"]
+    for name in ("split.csv", "worst_case.csv", "deadlines.csv", "erg_operations.csv", "kernel_samples.parquet",
+                 "timing_samples.parquet", "report.md", "metadata.json"):
+        assert (out / name).is_file(), name
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["kind"] == "kernel_timing" and meta["timing_protocol"]["run_observations"] == 100
+    assert "## Real-time deadlines" in (out / "report.md").read_text()
+
+
+def test_kernel_options_and_tiers_need_kernel(fake, tmp_path, capsys):
+    assert cli.main(["time", "--scenario", "fake", "--enforcers", "erg", "--run-observations", "10"]) == 2
+    _one_error_line(capsys, "--run-observations", "only with --kernel")
+    assert cli.main(["time", "--scenario", "fake", "--enforcers", "erg", "--budgets", "kernel_fast"]) == 2
+    _one_error_line(capsys, "--budgets", "add --kernel")
+    assert cli.main(["time", "--kernel", "--scenario", "fake", "--enforcers", "erg", "--run-observations", "0"]) == 2
+    _one_error_line(capsys, "--run-observations")
+
+
 # ------------------------------------------------------------------- misc
 def test_python_dash_m_bench_help_works():
     proc = subprocess.run([sys.executable, "-m", "bench", "--help"], capture_output=True, text=True, cwd=Path(__file__).parent.parent, timeout=60)
