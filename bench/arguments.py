@@ -76,6 +76,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--budgets-file", default=None, help="budgets TOML (default: the packaged bench/budgets.toml)")
     replay_opts(p)
 
+    p = sub.add_parser("scale", help="embedded cost against problem size: pyramid faces (constraint rows) and MPC horizon")
+    common(p)
+    p.add_argument("--out", required=True, help="output directory (replaced atomically): scaling.csv, fits.csv, consistency.csv, figures, report.md")
+    p.add_argument("--mpc-enforcers", default="mpc:gi_numba,mpc,mpc:qpoases", help="MPC backends of the horizon axis (default %(default)s; those not available here are refused)")
+    p.add_argument("--horizons", default="5,10,20,40", help="MPC horizons N, comma-separated (default %(default)s)")
+    p.add_argument("--repetitions", type=int, default=3, help="passes over the sequence per configuration (default %(default)s)")
+    p.add_argument("--observations", type=int, default=1000, help="cap on the replayed sequence, evenly subsampled (default %(default)s)")
+    p.add_argument("--block-size", type=int, default=_replay.DEFAULT_BLOCK_SIZE, help="observations per interleaving block (default %(default)s)")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+
     p = sub.add_parser("sweep", help="closed-loop runs over a parameter grid (process pool, resumable)")
     common(p)
     p.add_argument("--grid", action="append", required=True, metavar="KEY=START:STOP:STEP", help="swept parameter, or KEY=V1,V2,...")

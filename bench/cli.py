@@ -153,6 +153,24 @@ def cmd_time(args) -> int:
     return 0
 
 
+def cmd_scale(args) -> int:
+    from .embedded import run_scale
+
+    horizons = []
+    for item in str(args.horizons).split(","):
+        try:
+            horizons.append(int(item))
+        except ValueError:
+            raise InputError("--horizons", args.horizons, "comma-separated integers >= 1, e.g. 5,10,20,40") from None
+    if not horizons or min(horizons) < 1:
+        raise InputError("--horizons", args.horizons, "comma-separated integers >= 1, e.g. 5,10,20,40")
+    return run_scale(scenario_arg=args.scenario, sets=args.set, enforcers_arg=args.enforcers,
+                     mpc_enforcers_arg=args.mpc_enforcers, option_args=args.option, out=args.out,
+                     repetitions=args.repetitions, max_observations=args.observations, block_size=args.block_size,
+                     horizons=horizons, progress=_progress_enabled(args), command=args.command_line,
+                     figures=not args.no_figures)
+
+
 def cmd_sweep(args) -> int:
     from . import sweep
 
@@ -226,6 +244,7 @@ _COMMANDS = {
     "run": cmd_run,
     "compare": cmd_compare,
     "time": cmd_time,
+    "scale": cmd_scale,
     "sweep": cmd_sweep,
     "report": cmd_report,
     "animate": cmd_animate,

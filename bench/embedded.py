@@ -126,3 +126,75 @@ def run_kernel_timing(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: 
         print(_budgets.format_checks(checks, f"timing budgets, tier {tier.name} ({tier.layer} layer)"))
         return 1 if _budgets.failures(checks) else 0
     return 0
+
+
+SCALING_CSV = "scaling.csv"
+"""The timing table of ``grfbench scale`` (what ``grfbench reproduce`` checks)."""
+SCALING_FILES = {"timing": SCALING_CSV, "fits": "fits.csv", "consistency": "consistency.csv"}
+
+
+def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | None, mpc_enforcers_arg: str,
+              option_args: Sequence[str], out: str, repetitions: int, max_observations: int, block_size: int,
+              horizons: Sequence[int], progress: bool, command: str, figures: bool = True) -> int:
+    """The ``scale`` command (:mod:`bench.scaling`): returns 0, or 1 if a consistency check failed."""
+    from . import scaling
+    from .compare import enforcers_metadata, harness, load_scenario_with_sets, scenario_mu_s, scenario_name, scenario_text
+    from .enforcers import parse_enforcers
+    from .report import markdown_table
+    from .report.figures import save
+    from .report.scaling import consistency_lines, figure_scaling, scaling_markdown
+    from .report.writer import write_metadata
+    from .results import atomic_directory, atomic_write_text, check_writable_dir, collect_metadata
+
+    scenario, overrides = load_scenario_with_sets(scenario_arg, sets)
+    if scenario.pyramid_faces != 4 or scenario.pyramid != "outer":
+        raise InputError("--set model.pyramid_faces / model.pyramid", f"{scenario.pyramid_faces} {scenario.pyramid}",
+                         "the paper's four-face outer pyramid in the recorded run (the scaling sets every pyramid itself)")
+    specs = parse_enforcers(enforcers_arg, option_args)
+    mpc_specs = parse_enforcers(mpc_enforcers_arg, [o for o in option_args if o.startswith("mpc.")])
+    if any(s.name != "mpc" for s in mpc_specs):
+        raise InputError("--mpc-enforcers", mpc_enforcers_arg, "MPC backends only (mpc or mpc:SOLVER)")
+    if any("horizon" in s.options for s in mpc_specs):
+        raise InputError("--option", "mpc.horizon", "no horizon option (the horizon axis sets it: --horizons)")
+    out_dir = check_writable_dir(out)
+    reference = next((s for s in specs if s.label == "erg"), specs[0])
+    result = harness()[2](scenario, reference.make(), record_observations=True)
+    if not result.observations:
+        raise InputError("--scenario", scenario_arg, "a scenario whose run records observations")
+    options = {s.name: {k: v for k, v in s.options.items() if k != "solver"} for s in specs}
+    measured = scaling.scale(result.observations, [s.label for s in specs], [s.label for s in mpc_specs],
+                             scenario.ground.mu_s, max_observations=max_observations, repetitions=repetitions,
+                             block_size=block_size, horizons=horizons, options=options, progress=progress)
+    for what, error in measured.errors.items():
+        print(f"grfbench: warning: {what} failed: {' '.join(error.split())}", file=sys.stderr)
+    print(markdown_table(measured.fits))
+    for line in consistency_lines(measured.consistency):
+        print(line)
+    protocol = {"recorded_with": reference.label, "recorded_observations": len(result.observations),
+                "observations": min(len(result.observations), max_observations), "repetitions": repetitions,
+                "block_size": block_size, "horizons": list(horizons),
+                "pyramids": [list(p) for p in scaling.PYRAMIDS]}
+    meta = collect_metadata(
+        scenario_name=scenario_name(scenario, scenario_arg), scenario_text=scenario_text(scenario),
+        extra={"kind": "scaling", "command": command, "overrides": overrides,
+               "enforcers": {**enforcers_metadata(specs), **{f"{k} (horizon axis)": v
+                                                              for k, v in enforcers_metadata(mpc_specs).items()}},
+               "mu_s": scenario_mu_s(scenario), "timing_protocol": protocol},
+    )
+    with atomic_directory(out_dir) as stage:
+        write_metadata(stage, meta)
+        for name, file in SCALING_FILES.items():
+            atomic_write_text(stage / file, getattr(measured, name).to_csv(index=False))
+        drawn = {}
+        if figures:
+            (stage / "figures").mkdir()
+            for axis, file, title in (("pyramid", "scale_rows.png", "time against constraint rows"),
+                                      ("horizon", "scale_horizon.png", "MPC time against horizon")):
+                if (measured.timing["axis"] == axis).any():
+                    save(figure_scaling(measured.timing, measured.fits, axis, f"{scenario.name}: {title}"),
+                         stage / "figures" / file)
+                    drawn[axis] = f"figures/{file}"
+        atomic_write_text(Path(stage) / "report.md", scaling_markdown(measured, meta, drawn))
+    print(f"wrote {out_dir}/{SCALING_CSV} and report.md")
+    checked = measured.consistency["ok"].dropna()
+    return 0 if bool(checked.astype(bool).all()) else 1

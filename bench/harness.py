@@ -35,7 +35,7 @@ import pandas as pd
 from numba import njit
 
 from governors.base import Enforcer, Observation
-from governors import tip_fast
+from governors import tip, tip_fast
 from governors.tip_fast import constraint_values_batch
 from plant import fast as pf
 from plant import gait_fast as gf
@@ -451,8 +451,10 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     steps_per_phase = int(round(sc.gait.step_time_s / dt_c))
     stand_rows = int(round(sc.gait.stand_time_s / dt_c))
     K = np.array(sc.K, dtype=float)
-    # the TIP rows' face coefficient ([model] pyramid: mu_s or mu_s / sqrt(2)); the plant's own is sc.ground.mu_s
+    # the TIP rows' pyramid ([model] pyramid, pyramid_faces): its face normals and coefficient (mu_s, or less for an
+    # inner pyramid); the plant's own friction coefficient is sc.ground.mu_s
     mass, mu_s, u_min = sc.husky.mass, sc.model_mu, sc.u_min_N
+    faces = sc.friction_faces
     p_ref0 = x[POSITION].copy()
     z_ref = sc.target_height_m
     x_stand = np.array([p_ref0[0], p_ref0[1], z_ref, 0.0, 0.0, 0.0])
@@ -510,6 +512,7 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
                 stance_pair=pairs[0], stance_feet=buf[O_FEET:O_FEET + 6].reshape(2, 3), K=K_ro, mass=mass,
                 mu_s=mu_s, u_min=u_min, dt=dt_c, schedule_times_s=buf[O_TIMES:O_TIMES + N_SCHEDULE],
                 schedule_pairs=pairs, schedule_feet=buf[O_SFEET:O_SFEET + 6 * N_SCHEDULE].reshape(N_SCHEDULE, 2, 3),
+                friction_faces=faces,
             )
             if row == stand_rows:
                 enf.reset(obs)
@@ -540,7 +543,7 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     wall = time.perf_counter() - wall_start
 
     log = _build_log(n_done, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, iter_log, stime_log,
-                     fb_log, K, mass, mu_s, u_min, sc.ground.mu_s)
+                     fb_log, K, mass, mu_s, u_min, sc.ground.mu_s, faces)
     summary = metrics.summarize(log, sc, fell, wall_time_s=wall, physics_steps=physics_steps,
                                 fell_time_s=fell_time, fell_reason=fell_reason)
     return Result(log=log, summary=summary, scenario=sc, enforcer_name=name, observations=observations,
@@ -557,19 +560,22 @@ def tip_acceleration_rows(p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s
                   DeprecationWarning, stacklevel=2)
     J_a, d_a, M = np.full((len(p_com), 10, 3), np.nan), np.full((len(p_com), 10), np.nan), np.empty((6, 3))
     for n in range(len(p_com)):
-        tip_fast.acceleration_rows(p_com[n], feet[n], mass, mu_s, mu_s, u_min, M, J_a[n], d_a[n])
+        tip_fast.acceleration_rows(p_com[n], feet[n], mass, mu_s, mu_s, u_min, tip.DEFAULT_FACES, M, J_a[n], d_a[n])
     return J_a, d_a
 
 
 def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, iter_log, stime_log, fb_log,
-               K, mass, mu_s, u_min, plant_mu_s) -> pd.DataFrame:
-    """The log DataFrame: ``h_r``, ``h_w`` from the TIP rows with face coefficient ``mu_s``; the actual violation
-    against the plant's friction coefficient ``plant_mu_s`` (they differ with ``[model] pyramid = "inner"``)."""
+               K, mass, mu_s, u_min, plant_mu_s, faces=tip.DEFAULT_FACES) -> pd.DataFrame:
+    """The log DataFrame: ``h_r``, ``h_w`` from the TIP rows of the pyramid ``faces`` with face coefficient ``mu_s``;
+    the actual violation against the plant's friction coefficient ``plant_mu_s`` (they differ with
+    ``[model] pyramid = "inner"``). The per-row ``h`` columns are the paper pyramid's 10; another pyramid's
+    rows fill only ``h_r_min``, ``h_w_min`` (the per-row columns are NaN)."""
     f = logf[:n]
     a = a_log[:n]
     walking = pair_log[:n] >= 0
-    h_r = np.full((n, 10), np.nan)
-    h_w = np.full((n, 10), np.nan)
+    rows_h = tip.n_rows(faces)  # the model's rows: 10 for the paper's pyramid (the log's per-row columns)
+    h_r = np.full((n, rows_h), np.nan)
+    h_w = np.full((n, rows_h), np.nan)
     ratio = np.full((n, 2), np.nan)
     viol = np.full((n, 2), np.nan)
     if walking.any():
@@ -578,11 +584,11 @@ def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, i
         feet = f[idx, LOG_ROW.slice("stance_feet")].reshape(-1, 2, 3)
         x_p = np.concatenate([p, f[idx, LOG_ROW.slice("v")]], axis=1)
         a_r = (f[idx, LOG_ROW.slice("xr")] - x_p) @ K.T
-        out = np.empty((len(idx), 10))
+        out = np.empty((len(idx), rows_h))
         # the TIP model's constraint values of both accelerations (governors.tip_fast, same for every enforcer)
-        constraint_values_batch(p, feet, np.ascontiguousarray(a_r), mass, mu_s, mu_s, u_min, out)
+        constraint_values_batch(p, feet, np.ascontiguousarray(a_r), mass, mu_s, mu_s, u_min, faces, out)
         h_r[idx] = out
-        constraint_values_batch(p, feet, np.ascontiguousarray(a[idx]), mass, mu_s, mu_s, u_min, out)
+        constraint_values_batch(p, feet, np.ascontiguousarray(a[idx]), mass, mu_s, mu_s, u_min, faces, out)
         h_w[idx] = out
         # actual GRF of the stance feet, front foot first
         grf = f[idx, LOG_ROW.slice("grf")].reshape(-1, 4, 3)
@@ -598,6 +604,9 @@ def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, i
     with np.errstate(all="ignore"):
         h_r_min = np.where(walking, np.min(h_r, axis=1), np.nan)
         h_w_min = np.where(walking, np.min(h_w, axis=1), np.nan)
+    if rows_h != tip.N_ROWS:  # the log keeps the paper pyramid's 10 per-row columns: another pyramid logs its minima
+        h_r = np.full((n, tip.N_ROWS), np.nan)
+        h_w = np.full((n, tip.N_ROWS), np.nan)
     # every schema group (bench/schema.py) once: those of the float row, then the others
     groups: dict[str, Any] = {g: f[:, LOG_ROW.slice(g)] for g in LOG_ROW.names if g in GROUPS}
     groups.update({

@@ -81,9 +81,13 @@ def interleave(n: int, labels: Sequence[str], block_size: int, repetitions: int,
     """The replay's protocol over ``n`` observations: per repetition ``reset(label)`` for every label, then
     blocks of ``block_size``; in block ``b`` every label in turn (order rotated by ``b``) runs
     ``run_block(label, start, stop, k0)`` with ``k0 = rep * n + start``. The garbage collector is off
-    inside a block and collected between blocks."""
+    inside a block and collected between blocks; what exists when the pass starts (the observations, the
+    enforcers) is frozen out of the collections (``gc.freeze``), so that one costs microseconds, not the
+    tens of milliseconds a heap of 50000 observations would."""
     labels = list(labels)
     gc_was_enabled = gc.isenabled()
+    gc.collect()
+    gc.freeze()  # the observations and enforcers built so far: never scanned again, so a collection is cheap
     try:
         for rep in range(repetitions):
             for label in labels:
@@ -98,6 +102,7 @@ def interleave(n: int, labels: Sequence[str], block_size: int, repetitions: int,
                 if gc_was_enabled:
                     gc.enable()
     finally:
+        gc.unfreeze()
         if gc_was_enabled:
             gc.enable()
 

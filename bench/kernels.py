@@ -46,7 +46,7 @@ from governors.none_fast import pass_through_command
 from governors.qp.backends.gi_numba import OUT_ITER as QP_OUT_ITER
 from governors.qp.step_fast import gi_qp_assemble, gi_qp_solve, gi_qp_step, new_scratch
 from governors.step_codes import STEP_OK
-from governors.tip import N_ROWS
+from governors import tip
 from plant.exceptions import InputError
 
 __all__ = ["ObservationArrays", "pack_observations", "clock_ns", "Kernel", "kernel_for", "KERNEL_LABELS"]
@@ -88,6 +88,7 @@ class ObservationArrays:
 
     The schedule is padded to the longest one (``schedule_times_s`` (n, P), ``schedule_feet`` (n, P, 2, 3));
     ``n_phases`` (n,) holds each observation's own length, and the kernels read only that many.
+    ``friction_faces`` (F, 3) is the pyramid, the same for every observation of the sequence.
     """
 
     time_s: np.ndarray
@@ -103,6 +104,7 @@ class ObservationArrays:
     schedule_times_s: np.ndarray
     schedule_feet: np.ndarray
     n_phases: np.ndarray
+    friction_faces: np.ndarray = None  # (F, 3), the run's pyramid (one for the whole sequence)
 
     @property
     def n(self) -> int:
@@ -126,6 +128,9 @@ def pack_observations(observations: Sequence[Observation]) -> ObservationArrays:
     phases = np.array([np.shape(o.schedule_times_s)[0] if np.ndim(o.schedule_times_s) == 1 else -1 for o in obs])
     if phases.min() < 0:
         raise InputError("Observation.schedule_times_s", "not 1-D", "a 1-D array of phase end times [s]")
+    faces = np.ascontiguousarray(obs[0].friction_faces, dtype=np.float64)
+    if any(o.friction_faces is not obs[0].friction_faces and not np.array_equal(o.friction_faces, faces) for o in obs):
+        raise InputError("Observation.friction_faces", "differs within the sequence", "one pyramid for the whole sequence")
     width = max(int(phases.max()), 1)
     times = np.zeros((n, width))
     feet = np.zeros((n, width, 2, 3))
@@ -149,6 +154,7 @@ def pack_observations(observations: Sequence[Observation]) -> ObservationArrays:
             schedule_times_s=times,
             schedule_feet=feet,
             n_phases=phases.astype(np.int64),
+            friction_faces=faces,
         )
     except ValueError as err:
         raise InputError("observations", str(err)[:80], "observations of the shapes of governors.base.Observation") from None
@@ -173,12 +179,13 @@ def _loop_none(x_p, x_r, K, a, start, stop, ns, code, count, k0):  # pragma: no 
 
 
 @_jit
-def _loop_erg(x_p, x_r, feet, K, mass, mu_s, u_min, dt, work, out, grf, start, stop, ns, code, count,
+def _loop_erg(x_p, x_r, feet, K, faces, mass, mu_s, u_min, dt, work, out, grf, start, stop, ns, code, count,
               k0):  # pragma: no cover - compiled
     passes = ERG_OUT.recover_passes[0]
     for i in range(start, stop):
         t0 = _clock_gettime_ns()
-        c = erg_fast.erg_command_inline(x_p[i], x_r[i], feet[i], K[i], work, out, grf, mass[i], mu_s[i], u_min[i], dt[i])
+        c = erg_fast.erg_command_inline(x_p[i], x_r[i], feet[i], K[i], faces, work, out, grf, mass[i], mu_s[i], u_min[i],
+                                        dt[i])
         t1 = _clock_gettime_ns()
         k = k0 + i - start
         ns[k] = t1 - t0
@@ -187,11 +194,12 @@ def _loop_erg(x_p, x_r, feet, K, mass, mu_s, u_min, dt, work, out, grf, start, s
 
 
 @_jit
-def _loop_qp(x_p, x_r, feet, K, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d, x, out, start, stop, ns, code,
-             count, k0):  # pragma: no cover - compiled
+def _loop_qp(x_p, x_r, feet, K, faces, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d, x, out, start, stop, ns,
+             code, count, k0):  # pragma: no cover - compiled
     for i in range(start, stop):
         t0 = _clock_gettime_ns()
-        c = gi_qp_step(x_p[i], x_r[i], feet[i], K[i], mass[i], mu_s[i], u_min[i], u_max, eps, M, f, H, Hi, J, d, x, out)
+        c = gi_qp_step(x_p[i], x_r[i], feet[i], K[i], faces, mass[i], mu_s[i], u_min[i], u_max, eps, M, f, H, Hi, J, d,
+                       x, out)
         t1 = _clock_gettime_ns()
         k = k0 + i - start
         ns[k] = t1 - t0
@@ -200,14 +208,15 @@ def _loop_qp(x_p, x_r, feet, K, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d
 
 
 @_jit
-def _split_qp(x_p, x_r, feet, K, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d, x, out, start, stop, ns_build,
-              ns_solve, k0):  # pragma: no cover - compiled
+def _split_qp(x_p, x_r, feet, K, faces, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d, x, out, start, stop,
+              ns_build, ns_solve, k0):  # pragma: no cover - compiled
     for i in range(start, stop):
         t0 = _clock_gettime_ns()
-        c = gi_qp_assemble(x_p[i], x_r[i], feet[i], K[i], mass[i], mu_s[i], u_min[i], u_max, eps, M, f, H, Hi, J, d)
+        c = gi_qp_assemble(x_p[i], x_r[i], feet[i], K[i], faces, mass[i], mu_s[i], u_min[i], u_max, eps, M, f, H, Hi,
+                           J, d)
         t1 = _clock_gettime_ns()
         if c == STEP_OK:
-            gi_qp_solve(M, f, Hi, J, d, x, mass[i], out)
+            gi_qp_solve(faces, M, f, Hi, J, d, x, mass[i], out)
         t2 = _clock_gettime_ns()
         k = k0 + i - start
         ns_build[k] = t1 - t0
@@ -215,13 +224,15 @@ def _split_qp(x_p, x_r, feet, K, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, 
 
 
 @_jit
-def _loop_mpc(time_s, x_p, x_r, x_r_rate, feet, K, mass, mu_s, u_min, dt, sched_t, sched_f, n_ph, stage_dt_s, Hi, F0,
+def _loop_mpc(time_s, x_p, x_r, x_r_rate, feet, K, faces, mass, mu_s, u_min, dt, sched_t, sched_f, n_ph, stage_dt_s,
+              Hi, F0,
               F1, F2, p_pred, feet_pred, M, J, d, f, w, iters, a, grf, start, stop, ns, code, count,
               k0):  # pragma: no cover - compiled
     for i in range(start, stop):
         m = n_ph[i]
         t0 = _clock_gettime_ns()
-        c = gi_mpc_step(x_p[i], x_r[i], x_r_rate[i], time_s[i], feet[i], sched_t[i, 0:m], sched_f[i, 0:m], K[i], mass[i],
+        c = gi_mpc_step(x_p[i], x_r[i], x_r_rate[i], time_s[i], feet[i], sched_t[i, 0:m], sched_f[i, 0:m], K[i], faces,
+                        mass[i],
                         mu_s[i], u_min[i], dt[i], stage_dt_s, Hi, F0, F1, F2, p_pred, feet_pred, M, J, d, f, w, iters, a, grf)
         t1 = _clock_gettime_ns()
         k = k0 + i - start
@@ -231,14 +242,15 @@ def _loop_mpc(time_s, x_p, x_r, x_r_rate, feet, K, mass, mu_s, u_min, dt, sched_
 
 
 @_jit
-def _split_mpc(time_s, x_p, x_r, x_r_rate, feet, K, mass, mu_s, u_min, dt, sched_t, sched_f, n_ph, stage_dt_s, Hi, F0,
+def _split_mpc(time_s, x_p, x_r, x_r_rate, feet, K, faces, mass, mu_s, u_min, dt, sched_t, sched_f, n_ph, stage_dt_s,
+               Hi, F0,
                F1, F2, p_pred, feet_pred, M, J, d, f, w, iters, a, grf, start, stop, ns_build, ns_solve,
                k0):  # pragma: no cover - compiled
     for i in range(start, stop):
         m = n_ph[i]
         t0 = _clock_gettime_ns()
         c = gi_mpc_assemble(x_p[i], x_r[i], x_r_rate[i], time_s[i], feet[i], sched_t[i, 0:m], sched_f[i, 0:m], K[i],
-                            mass[i], mu_s[i], u_min[i], dt[i], stage_dt_s, F0, F1, F2, p_pred, feet_pred, M, J, d, f)
+                            faces, mass[i], mu_s[i], u_min[i], dt[i], stage_dt_s, F0, F1, F2, p_pred, feet_pred, M, J, d, f)
         t1 = _clock_gettime_ns()
         if c == STEP_OK:
             gi_mpc_solve(Hi, f, J, d, w, iters, x_p[i], feet[i], mass[i], a, grf)
@@ -318,8 +330,8 @@ class ErgKernel(Kernel):
 
     def run(self, start, stop, ns, code, count, k0) -> None:
         o = self.arrays
-        _loop_erg(o.x_p, o.x_r, o.stance_feet, o.K, o.mass, o.mu_s, o.u_min, o.dt, self.work, self.out, self.grf,
-                  start, stop, ns, code, count, k0)
+        _loop_erg(o.x_p, o.x_r, o.stance_feet, o.K, o.friction_faces, o.mass, o.mu_s, o.u_min, o.dt, self.work,
+                  self.out, self.grf, start, stop, ns, code, count, k0)
 
     @property
     def a(self) -> np.ndarray:
@@ -341,7 +353,7 @@ class QpGiKernel(Kernel):
 
     def _args(self):
         o = self.arrays
-        return (o.x_p, o.x_r, o.stance_feet, o.K, o.mass, o.mu_s, o.u_min, float(self.enforcer.u_max),
+        return (o.x_p, o.x_r, o.stance_feet, o.K, o.friction_faces, o.mass, o.mu_s, o.u_min, float(self.enforcer.u_max),
                 float(self.enforcer.regularization), *self.scratch)
 
     def run(self, start, stop, ns, code, count, k0) -> None:
@@ -370,8 +382,10 @@ class MpcGiKernel(Kernel):
         if enforcer.resolve_every != 1:
             raise InputError("mpc.resolve_every", enforcer.resolve_every, "1 for the kernel timing (a re-plan every step)")
         N = enforcer.horizon
-        self.buffers = (np.zeros((N, 3)), np.zeros((N, 2, 3)), np.zeros((6, 3)), np.zeros((N, N_ROWS, 3)), np.zeros((N, N_ROWS)), np.zeros(3 * N),
-                        np.zeros(3 * N), np.zeros(1, dtype=np.int64), np.zeros(3), np.zeros((2, 3)))
+        rows = tip.n_rows(arrays.friction_faces)
+        self.buffers = (np.zeros((N, 3)), np.zeros((N, 2, 3)), np.zeros((6, 3)), np.zeros((N, rows, 3)),
+                        np.zeros((N, rows)), np.zeros(3 * N), np.zeros(3 * N), np.zeros(1, dtype=np.int64), np.zeros(3),
+                        np.zeros((2, 3)))
         self.problem = None
 
     def reset(self) -> None:
@@ -383,8 +397,9 @@ class MpcGiKernel(Kernel):
         o = self.arrays
         if self.problem is None:
             self.reset()
-        return (o.time_s, o.x_p, o.x_r, o.x_r_rate, o.stance_feet, o.K, o.mass, o.mu_s, o.u_min, o.dt, o.schedule_times_s,
-                o.schedule_feet, o.n_phases, float(self.enforcer.stage_dt_s), *self.problem, *self.buffers)
+        return (o.time_s, o.x_p, o.x_r, o.x_r_rate, o.stance_feet, o.K, o.friction_faces, o.mass, o.mu_s, o.u_min, o.dt,
+                o.schedule_times_s, o.schedule_feet, o.n_phases, float(self.enforcer.stage_dt_s), *self.problem,
+                *self.buffers)
 
     def run(self, start, stop, ns, code, count, k0) -> None:
         _loop_mpc(*self._args(), start, stop, ns, code, count, k0)

@@ -46,8 +46,10 @@ from .manifest import MANIFEST_RELATIVE, Manifest, ManifestEntry, ManifestError,
 from .results import METADATA_FILE
 
 #: The verbs a manifest command may use (those that write a result directory) -> the result table they write
-#: (``time`` only with ``--kernel --out``: the embedded-cost tables, bench/embedded.py).
-RESULT_VERBS: dict[str, str] = {"run": "summary.csv", "compare": "summary.csv", "sweep": "sweep.csv", "time": "kernel.csv"}
+#: (``time`` only with ``--kernel --out``: the embedded-cost tables; ``scale``: its pyramid checks, the table
+#: that does not change with the machine's load; bench/embedded.py).
+RESULT_VERBS: dict[str, str] = {"run": "summary.csv", "compare": "summary.csv", "sweep": "sweep.csv", "time": "kernel.csv",
+                                "scale": "consistency.csv"}
 
 #: The verbs a manifest entry's ``then`` commands may use: they write into the entry's result directory.
 FOLLOW_UP_VERBS: tuple[str, ...] = ("animate",)
@@ -165,6 +167,8 @@ def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
                 sweep_key, values = sweep.resolve_grid(scenario, grid[0])
                 definition.update(sweep_key=sweep_key, sweep_values=list(values))
                 keys = ("enforcer", sweep_key.rsplit(".", 1)[-1])
+            if args.command == "scale":  # its deterministic table: the pyramid checks, one row per check
+                keys = ("enforcer", "check", "pyramid", "faces")
     except GrfbenchError as exc:
         raise ManifestError(where, key, entry.command, f"a command the CLI accepts ({_one_line(exc)})") from None
     out_dir = manifest.root / args.out

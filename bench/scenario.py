@@ -17,8 +17,10 @@ feeds, or :data:`DEFAULTS` for the keys the scenario reads itself):
 ``[target]``     ``speed_mps`` (forward), ``height_m`` (default: the initial height)
 ``[run]``        ``n_steps``, ``physics_dt_s``, ``control_period_steps``, ``min_height_m``, ``max_height_m``, ``max_tilt_deg``
 ``[initial]``    ``height_m`` (default: ``robot.leg_length``), ``preload`` (feet already carry the weight)
-``[model]``      ``pyramid`` = ``"outer"`` (default: the TIP rows' four faces ``|u_x|, |u_y| <= mu_s u_z``, around the
-                 friction cone) or ``"inner"`` (faces at ``mu_s / sqrt(2)``, inside the cone)
+``[model]``      the enforcers' TIP model: ``pyramid`` = ``"outer"`` (default: the TIP rows' faces touch the friction
+                 cone ``|u_t| <= mu_s u_z`` from outside; four faces: ``|u_x|, |u_y| <= mu_s u_z``) or ``"inner"``
+                 (the polygon inscribed in the cone; four faces at ``mu_s / sqrt(2)``), ``pyramid_faces`` = 4
+                 (default, the paper's), 8 or 16 faces per foot (:func:`governors.tip.pyramid_faces`)
 ``[plant]``      ``backend`` = ``"hrom"`` (default: the stick-slip HROM) or ``"mujoco"`` (the same robot on MuJoCo)
 ``[mujoco]``     :class:`plant.mujoco.MujocoParams` fields (used with ``backend = "mujoco"``; of ``[ground]`` MuJoCo
                  uses ``mu_s`` only, and ``model`` must be ``"stick_slip"``)
@@ -60,7 +62,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "run": {"n_steps": 20, "physics_dt_s": 1e-4, "control_period_steps": 1, "min_height_m": 0.3,
             "max_height_m": 0.8, "max_tilt_deg": 30.0},
     "initial": {"height_m": None, "preload": True},
-    "model": {"pyramid": "outer"},
+    "model": {"pyramid": "outer", "pyramid_faces": 4},
     "plant": {"backend": "hrom"},
     "report": {"notes": [], "unbound_note": ""},
 }
@@ -127,7 +129,8 @@ class Scenario:
     min_height_m, max_height_m, max_tilt_deg : float
         Fall bounds: the run stops and is marked fell outside them.
     pyramid : str
-        ``[model] pyramid``: ``"outer"`` (faces at ``mu_s``) or ``"inner"`` (faces at ``mu_s / sqrt(2)``).
+        ``[model] pyramid``: ``"outer"`` (faces touching the cone of radius ``mu_s``) or ``"inner"`` (the polygon
+        inscribed in it; four faces at ``mu_s / sqrt(2)``).
     plant_backend : str
         The plant: ``"hrom"`` (the stick-slip HROM) or ``"mujoco"`` (:class:`plant.mujoco.MujocoPlant`).
     mujoco : MujocoParams
@@ -138,6 +141,8 @@ class Scenario:
         ``[report] unbound_note``: added to the report's "the constraint never binds here" paragraph.
     bases : tuple of str
         The files this scenario inherits from, nearest first (empty: a scenario of its own).
+    pyramid_faces : int
+        ``[model] pyramid_faces``: faces per foot of the TIP rows' friction pyramid (4, 8 or 16).
 
     Every attribute is read from the table (:meth:`from_dict`); the defaults are :data:`DEFAULTS` and
     those of the plant dataclasses, declared there only.
@@ -163,6 +168,7 @@ class Scenario:
     max_height_m: float
     max_tilt_deg: float
     pyramid: str
+    pyramid_faces: int
     plant_backend: str
     mujoco: MujocoParams = field(repr=False)
     report_notes: tuple[str, ...] = field(repr=False)
@@ -177,11 +183,23 @@ class Scenario:
 
     @property
     def model_mu(self) -> float:
-        """Face coefficient of the TIP rows' friction pyramid [-]: ``mu_s`` (``pyramid = "outer"``, the four faces
-        touch the cone of radius ``mu_s`` from outside and exceed it by up to sqrt(2) along the diagonals) or
-        ``mu_s / sqrt(2)`` (``"inner"``, the largest four-face pyramid inside the cone). What the enforcers get as
-        ``Observation.mu_s`` and the model constraint columns ``h_r``, ``h_w`` use; the plant keeps ``mu_s``."""
-        return self.ground.mu_s if self.pyramid == "outer" else self.ground.mu_s / math.sqrt(2.0)
+        """Face coefficient of the TIP rows' friction pyramid [-] (:func:`governors.tip.face_coefficient`):
+        ``mu_s`` (``pyramid = "outer"``: the faces touch the cone of radius ``mu_s`` from outside; four faces
+        exceed it by up to sqrt(2) along the diagonals) or ``mu_s cos(pi / F)`` (``"inner"``: the polygon
+        inscribed in the cone; four faces: ``mu_s / sqrt(2)``, the largest four-face pyramid inside it). What the
+        enforcers get as ``Observation.mu_s`` and the model constraint columns ``h_r``, ``h_w`` use; the plant
+        keeps ``mu_s``."""
+        from governors import tip
+
+        return tip.face_coefficient(self.ground.mu_s, self.pyramid_faces, self.pyramid)
+
+    @property
+    def friction_faces(self) -> np.ndarray:
+        """The normals of the TIP rows' pyramid faces (F, 2) (:func:`governors.tip.pyramid_faces`), what the
+        enforcers get as ``Observation.friction_faces``."""
+        from governors import tip
+
+        return tip.pyramid_faces(self.pyramid_faces, self.pyramid)
 
     @property
     def duration_s(self) -> float:
@@ -279,6 +297,7 @@ class Scenario:
         unbound = rep["unbound_note"]
         if not isinstance(unbound, str):
             raise ScenarioError(source, "report.unbound_note", unbound, "a string")
+        n_faces = _pyramid_faces(source, sec("model"))
         rows_per_step = gait.step_time_s / control_dt
         n_rows = (gait.stand_time_s + n_steps * gait.step_time_s) / control_dt
         memory = available_memory_bytes()
@@ -293,7 +312,8 @@ class Scenario:
                    gait=gait, K=K, u_min_N=u_min, speed_mps=speed, target_height_m=target_height,
                    initial_height_m=initial_height, preload=preload, n_steps=n_steps, physics_dt_s=dt,
                    control_period_steps=every, min_height_m=min_h, max_height_m=max_h, max_tilt_deg=tilt,
-                   pyramid=pyramid, plant_backend=backend, mujoco=mujoco, report_notes=notes, unbound_note=unbound, bases=bases)
+                   pyramid=pyramid, pyramid_faces=n_faces, plant_backend=backend, mujoco=mujoco, report_notes=notes,
+                   unbound_note=unbound, bases=bases)
 
     def with_overrides(self, overrides: Mapping[str, Any] | None) -> "Scenario":
         """A copy with dotted keys replaced (``{"ground.mu_s": 0.3}``); unknown keys raise ScenarioError."""
@@ -444,6 +464,16 @@ def _merged(base: Mapping[str, Mapping[str, Any]], child: Mapping[str, Mapping[s
     for section, table in child.items():
         out.setdefault(section, {}).update(copy.deepcopy(dict(table)))
     return out
+
+
+def _pyramid_faces(source: str, model: Mapping[str, Any]) -> int:
+    """``[model] pyramid_faces`` checked (one of :data:`governors.tip.PYRAMID_FACE_COUNTS`); ScenarioError naming it."""
+    from governors import tip
+
+    n = model["pyramid_faces"]
+    if isinstance(n, bool) or not isinstance(n, int) or n not in tip.PYRAMID_FACE_COUNTS:
+        raise ScenarioError(source, "model.pyramid_faces", n, f"one of {list(tip.PYRAMID_FACE_COUNTS)}")
+    return int(n)
 
 
 def _or(value: Any, default: Any) -> Any:

@@ -10,10 +10,12 @@ is the enforcer's doing. One verb per step: ``reset`` once per run,
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+
+from .tip import DEFAULT_FACES
 
 
 @dataclass(frozen=True, slots=True)
@@ -39,7 +41,8 @@ class Observation:
     mass : float
         Body mass [kg].
     mu_s : float
-        Friction coefficient the constraint uses [-].
+        Friction coefficient the constraint uses [-]: the coefficient of the pyramid's faces (the plant's
+        ``mu_s`` for an outer pyramid, less for an inner one; :func:`governors.tip.face_coefficient`).
     u_min : float
         Minimum normal force per stance foot [N].
     dt : float
@@ -51,6 +54,11 @@ class Observation:
     schedule_feet : ndarray (n, 2, 3)
         Stance foot positions of each phase: entry 0 the actual ones, later entries the
         gait's planned touchdown points [m].
+    friction_faces : ndarray (F, 2)
+        The outward normals ``[c_k, s_k]`` of the friction pyramid's faces, ``mu_s u_z - (c_k u_x + s_k u_y)
+        >= 0`` (:func:`governors.tip.pyramid_faces`; ``mu_s`` above is then the faces' coefficient,
+        :func:`governors.tip.face_coefficient`). Default: the paper's four faces (the scenario's
+        ``[model] pyramid_faces`` / ``pyramid`` choose another).
     """
 
     time_s: float
@@ -67,6 +75,7 @@ class Observation:
     schedule_times_s: np.ndarray
     schedule_pairs: tuple[tuple[int, int], ...]
     schedule_feet: np.ndarray
+    friction_faces: np.ndarray = field(default_factory=lambda: DEFAULT_FACES)  # the one read-only table
 
 
 @dataclass(frozen=True, slots=True)

@@ -338,6 +338,7 @@ class ErgEnforcer:
             self._work = np.zeros((_WORK_X_W + 1, 6))
             self._work[_WORK_GAINS, 0:4] = gains
         self._x_w = self._work[_WORK_X_W]
+        self._n_rows = tip.N_ROWS  # rows of the run's pyramid (set by reset)
         self._last = np.full(RESULT_SIZE, np.nan)
         self._last_a = np.zeros(3)  # reference path: the last good a (the compiled path keeps it in work)
 
@@ -355,13 +356,13 @@ class ErgEnforcer:
 
     @property
     def last_h_r(self) -> np.ndarray:
-        """Constraint values at the target, last call [N]."""
-        return self._last[_H_R].copy()
+        """Constraint values at the target, last call [N] (one per row of the run's pyramid: 10 by default)."""
+        return self._last[_H_R.start:_H_R.start + self._n_rows].copy()
 
     @property
     def last_h_w(self) -> np.ndarray:
         """Constraint values at the applied reference, last call [N]."""
-        return self._last[_H_W].copy()
+        return self._last[_H_W.start:_H_W.start + self._n_rows].copy()
 
     def reset(self, obs: Observation) -> None:
         """Start a run: ``x_w`` = the first target if it is feasible, else the plant state ``x_p``.
@@ -380,6 +381,10 @@ class ErgEnforcer:
         mu_s = check.positive("Observation.mu_s", obs.mu_s)
         u_min = check.non_negative("Observation.u_min", obs.u_min, "N")
         dt = check.positive("Observation.dt", obs.dt, "s")
+        faces = getattr(obs, "friction_faces", tip.DEFAULT_FACES)
+        problem = validate.faces_problem(faces)
+        if problem:
+            raise InputError("Observation.friction_faces", problem, "a pyramid of governors.tip.pyramid_faces")
         if dt * (self.alpha_r + self.alpha_t) >= 1.0 or dt * self.alpha_n >= 1.0:
             raise InputError(
                 "Observation.dt",
@@ -389,20 +394,21 @@ class ErgEnforcer:
             )
         start = x_p
         try:
-            J_r, d_r = tip.constraint_rows(x_p, feet, K, mass, mu_s, u_min)
+            J_r, d_r = tip.constraint_rows(x_p, feet, K, mass, mu_s, u_min, faces)
             if float(np.min(J_r @ x_r + d_r)) >= 0.0:
                 start = x_r
         except SingularSupportError:
             pass
         self._x_w[:] = start
+        self._n_rows = tip.n_rows(faces)
         self._last = np.full(RESULT_SIZE, np.nan)
         self._last_a = np.zeros(3)
         if self._kernel is not None:
             self._work[_WORK_LAST_A] = 0.0  # the compiled path's last good a
             # load/compile the kernel for these argument types now, on a throw-away copy of the state,
             # so that the first timed command() does not include it (measured: 0.16-0.18 s in a fresh process)
-            self._kernel(x_p, x_r, feet, K, self._work.copy(), np.empty(self._out_size), np.empty((2, 3)),
-                         mass, mu_s, u_min, dt)
+            self._kernel(x_p, x_r, feet, K, np.ascontiguousarray(faces, dtype=np.float64), self._work.copy(),
+                         np.empty(self._out_size), np.empty((2, 3)), mass, mu_s, u_min, dt)
 
     # -- one control step -------------------------------------------------------------------
 
@@ -436,7 +442,7 @@ class ErgEnforcer:
             out = empty(out_size)
             grf = empty((2, 3))
             try:
-                code = kernel(obs.x_p, obs.x_r, obs.stance_feet, obs.K, work, out, grf,
+                code = kernel(obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.friction_faces, work, out, grf,
                               obs.mass, obs.mu_s, obs.u_min, obs.dt)
             except Exception:  # numba refused the argument types (wrong ndim or dtype, a list, None, ...)
                 return enforcer._retry_converted(obs)
@@ -458,9 +464,11 @@ class ErgEnforcer:
         call on float64 copies (e.g. integer arrays or scalars: valid, just not the compiled types)."""
         if validate.problem(obs):
             return self._invalid_command(obs)
-        x_p, x_r, feet, K = (np.ascontiguousarray(v, dtype=np.float64) for v in (obs.x_p, obs.x_r, obs.stance_feet, obs.K))
+        x_p, x_r, feet, K, faces = (np.ascontiguousarray(v, dtype=np.float64)
+                                    for v in (obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.friction_faces))
         converted = dataclasses.replace(obs, x_p=x_p, x_r=x_r, stance_feet=feet, K=K, mass=float(obs.mass),
-                                        mu_s=float(obs.mu_s), u_min=float(obs.u_min), dt=float(obs.dt))
+                                        mu_s=float(obs.mu_s), u_min=float(obs.u_min), dt=float(obs.dt),
+                                        friction_faces=faces)
         return self.command(converted)
 
     def _invalid_command(self, obs: Observation) -> Command:
@@ -483,7 +491,7 @@ class ErgEnforcer:
         K = np.asarray(obs.K, dtype=float)
         out = np.full(RESULT_SIZE, np.nan)
         try:
-            J_r, d_r = tip.constraint_rows(x_p, obs.stance_feet, K, obs.mass, obs.mu_s, obs.u_min)
+            J_r, d_r = tip.constraint_rows(x_p, obs.stance_feet, K, obs.mass, obs.mu_s, obs.u_min, obs.friction_faces)
         except SingularSupportError:
             out[_A] = K @ (self._x_w - x_p)
             out[_X_W] = self._x_w
@@ -504,8 +512,10 @@ class ErgEnforcer:
         out[_A] = a
         out[_X_W] = x_w
         out[_GRF] = tip.grf_from_acceleration(x_p[0:3], obs.stance_feet, a, obs.mass).ravel()
-        out[_H_R] = J_r @ x_r + d_r
-        out[_H_W] = J_r @ x_w + d_r
+        rows = J_r.shape[0]
+        out[_H_R.start:_H_R.start + rows] = J_r @ x_r + d_r
+        out[_H_W.start:_H_W.start + rows] = J_r @ x_w + d_r
+        self._n_rows = rows
         self._last = out
         return Command(out[_A], out[_X_W], out[_GRF].reshape(2, 3), STATUS_NAMES[status])
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from collections import namedtuple
 
+from .tip import MAX_ROWS
+
 RANK_RTOL = 1e-9
 """Relative rank tolerance of the violated-row matrix ``C_r`` (singular values / residual norms) [-]."""
 
@@ -74,8 +76,8 @@ WORK_WIDTH = 6
 WORK_BLOCKS = (
     ("gains", 1),    # alpha_r, alpha_t, alpha_n [1/s], recover flag (0/1)
     ("x_w", 1),      # the applied reference, kept across steps [m, m/s]
-    ("J_r", 10),     # constraint rows on the reference
-    ("J_a", 10),     # constraint rows on the acceleration (columns 0-2)
+    ("J_r", MAX_ROWS),  # constraint rows on the reference (the first 2 (F + 1) used: 10 for four faces)
+    ("J_a", MAX_ROWS),  # constraint rows on the acceleration (columns 0-2)
     ("M", 6),        # TIP force split (columns 0-2)
     ("Q", 6),        # Gram-Schmidt basis
     ("v", 1),        # rate of x_w; the recovery's step
@@ -98,12 +100,12 @@ OUT_BLOCKS = (
     ("a", 3),        # commanded acceleration [m/s^2]
     ("x_w", 6),      # applied reference [m, m/s]
     ("grf", 6),      # TIP GRF at x_w, (2, 3) row-major [N]
-    ("h_r", 10),     # constraint values at the target [N]
-    ("h_w", 10),     # constraint values at the applied reference [N]
-    ("d_r", 10),     # scratch: row offsets
-    ("d_a", 10),     # scratch: acceleration-row offsets
-    ("h", 10),       # scratch: constraint values of the recovery
-    ("active", 10),  # scratch: the recovery's active-row flags
+    ("h_r", MAX_ROWS),     # constraint values at the target [N] (the first 2 (F + 1) used)
+    ("h_w", MAX_ROWS),     # constraint values at the applied reference [N]
+    ("d_r", MAX_ROWS),     # scratch: row offsets
+    ("d_a", MAX_ROWS),     # scratch: acceleration-row offsets
+    ("h", MAX_ROWS),       # scratch: constraint values of the recovery
+    ("active", MAX_ROWS),  # scratch: the recovery's active-row flags
     ("recover_passes", 1),  # min-norm passes the recovery used (0: none; RECOVER_PASSES + 1: it took the ray step)
 )
 """Entries of the kernel's ``out`` array (float64, fresh every call), in order; the first five are

@@ -12,19 +12,20 @@ output array, and the kernel allocates nothing.
 Layouts (declared once, as ordered blocks, in :mod:`governors.erg_constants`; every offset here is
 derived from that declaration)
 -------
-``work`` (float64, shape :data:`WORK_SHAPE` = (46, 6), kept by the enforcer): the rows of
+``work`` (float64, shape :data:`WORK_SHAPE` = (94, 6), kept by the enforcer): the rows of
 :data:`~governors.erg_constants.WORK_BLOCKS`: ``gains`` (``alpha_r, alpha_t, alpha_n`` [1/s],
-recover flag 0/1), ``x_w`` (in/out), ``J_r`` (10 rows), ``J_a`` (10, columns 0-2), the force split
+recover flag 0/1), ``x_w`` (in/out), ``J_r`` (34 rows: room for the 16-face pyramid; the first
+``R = 2 (F + 1)`` are used, 10 for the paper's four faces), ``J_a`` (34, columns 0-2), the force split
 ``M`` (6, columns 0-2), the Gram-Schmidt basis ``Q`` (6), ``v``, ``x_c``, ``x_next``, the
 triangular factor ``R`` (6) of the recovery's min-norm step, its ``targets`` and solution ``y``, and
 ``last_a`` (columns 0-2): the last good ``a`` [m/s^2], the fallback of a call whose inputs are
 invalid (:func:`governors.validate.obs_code`, inlined: checked before any element is read) or whose
 result is not finite. Two-dimensional so that every block is a plain slice: a ``reshape`` inside
 the kernel costs about 30 ns each.
-``out`` (float64, :data:`OUT_SIZE` = 76, fresh every call): the entries of
+``out`` (float64, :data:`OUT_SIZE` = 220, fresh every call): the entries of
 :data:`~governors.erg_constants.OUT_BLOCKS`: ``a`` (3) [m/s^2], ``x_w`` (6) [m, m/s], the TIP
-``grf`` (2, 3) [N], ``h_r`` (10) [N], ``h_w`` (10) [N], then scratch: ``d_r``, ``d_a``, ``h`` and the
-recovery's active-row flags (10 each), and last the number of min-norm passes the recovery used
+``grf`` (2, 3) [N], ``h_r`` (34) [N], ``h_w`` (34) [N] (the first ``R`` entries used), then scratch:
+``d_r``, ``d_a``, ``h`` and the recovery's active-row flags (34 each), and last the number of min-norm passes the recovery used
 (0 when it was not needed, ``RECOVER_PASSES + 1`` when it took the ray step).
 
 The null-space projector ``sum_k n_k n_k^T`` over an orthonormal basis of ``null(C_r)`` equals
@@ -59,7 +60,7 @@ from .erg_constants import (
     WORK_ROWS,
     WORK_SHAPE,
 )
-from .tip import GRAVITY_Z_MPS2, N_ROWS
+from .tip import DEFAULT_FACES, GRAVITY_Z_MPS2
 from . import tip_fast
 from .tip_fast import apply_split_into, support_line
 from .validate import OK as _VALID_OK, INVALID as _VALID_INVALID, obs_code
@@ -86,7 +87,7 @@ def constraint_rows_into(x_p, feet, K, mass, mu_s, u_min, M, J_a, d_a, J_r, d_r)
     friction coefficient per foot, so pass ``mu_s`` twice)."""
     warnings.warn("governors.erg_fast.constraint_rows_into is deprecated: use governors.tip_fast.constraint_rows",
                   DeprecationWarning, stacklevel=2)
-    return tip_fast.constraint_rows(x_p, feet, K, mass, mu_s, mu_s, u_min, M, J_a, d_a, J_r, d_r)
+    return tip_fast.constraint_rows(x_p, feet, K, mass, mu_s, mu_s, u_min, DEFAULT_FACES, M, J_a, d_a, J_r, d_r)
 
 
 def new_work(alpha_r: float, alpha_t: float, alpha_n: float, recover: bool) -> np.ndarray:
@@ -128,7 +129,7 @@ def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_nex
     min_hr = np.inf
     min_hw = np.inf
     k_min = 0
-    for k in range(N_ROWS):
+    for k in range(J_r.shape[0]):
         hr = d_r[k]
         hw = d_r[k]
         for j in range(6):
@@ -160,7 +161,7 @@ def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_nex
     if feasible_w and not feasible_r:
         # orthonormal basis Q of the violated rows (modified Gram-Schmidt, re-orthogonalised)
         max_norm2 = 0.0
-        for k in range(N_ROWS):
+        for k in range(J_r.shape[0]):
             if h_r[k] < 0.0:
                 nrm2 = 0.0
                 for j in range(6):
@@ -169,7 +170,7 @@ def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_nex
                     max_norm2 = nrm2
         tol = _RANK_RTOL * math.sqrt(max_norm2)
         nq = 0
-        for k in range(N_ROWS):
+        for k in range(J_r.shape[0]):
             if nq == 6:
                 break
             if not h_r[k] < 0.0:
@@ -217,7 +218,7 @@ def erg_update_fast(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n):
     Q = np.empty((6, 6))
     v = np.empty(6)
     x_next = np.empty(6)
-    h_r = np.empty(10)
+    h_r = np.empty(J_r.shape[0])
     erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_next, h_r)
     return x_next
 
@@ -227,7 +228,7 @@ def _eval_rows(J_r, d_r, x, h):
     """``h = J_r x + d_r``; returns ``(min h, argmin h)``."""
     best = np.inf
     arg = 0
-    for k in range(N_ROWS):
+    for k in range(J_r.shape[0]):
         acc = d_r[k]
         for j in range(6):
             acc += J_r[k, j] * x[j]
@@ -246,7 +247,7 @@ def min_norm_step_into(J_r, select, target, Q, R, t, y, delta):
     scratch; the step is written to ``delta`` (6,).
     """
     nq = 0
-    for k in range(N_ROWS):
+    for k in range(J_r.shape[0]):
         if select[k] == 0.0 or nq == 6:
             continue
         row_norm2 = 0.0
@@ -287,7 +288,7 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
     if min_h >= 0.0:
         return STATUS_OK, 0
     for p in range(_PASSES):
-        for k in range(N_ROWS):
+        for k in range(J_r.shape[0]):
             active[k] = 1.0 if h[k] < 0.0 else 0.0  # the rows violated now
             h[k] = _MARGIN - h[k]  # wanted change of each row
         min_norm_step_into(J_r, active, h, Q, R, t, y, delta)
@@ -327,7 +328,7 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
         x_c[j] = x_p[j] + K[0, j] * y0 + K[1, j] * y1 + K[2, j] * y2
     # h at x_c and the largest lam keeping every row >= margin
     lam = 1.0
-    for r in range(N_ROWS):
+    for r in range(J_r.shape[0]):
         hc = d_r[r]
         for j in range(6):
             hc += J_r[r, j] * x_c[j]
@@ -376,13 +377,17 @@ def _signatures() -> list:
     c2_ro = nb.types.Array(f8, 2, "C", readonly=True)
     a1_ro, a2_ro = nb.types.Array(f8, 1, "A", readonly=True), nb.types.Array(f8, 2, "A", readonly=True)
     outputs = (c2, c1, c2, f8, f8, f8, f8)
-    return [nb.types.int64(*inputs, *outputs) for inputs in ((c1, c1, c2, c2_ro), (c1, c1, c2, c2),
-                                                              (a1_ro, a1_ro, a2_ro, a2_ro))]
+    return [nb.types.int64(*inputs, faces, *outputs) for inputs in ((c1, c1, c2, c2_ro), (c1, c1, c2, c2),
+                                                                     (a1_ro, a1_ro, a2_ro, a2_ro))
+            for faces in (c2_ro, c2, a2_ro)]
 
 
 @nb.njit(_signatures(), cache=True, nogil=True, boundscheck=False)
-def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
+def erg_command(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt):
     """One enforcer step: rows, Algorithm 1, optional recovery, ``a``, TIP GRF, ``h_r``, ``h_w``.
+
+    ``faces`` (F, 3) is the friction pyramid (:func:`governors.tip.pyramid_faces`; the rows are
+    ``R = 2 (F + 1)``, 10 for the paper's four faces, and fill the first ``R`` entries of each row block).
 
     Updates the ``x_w`` row of ``work``, fills ``out`` and ``grf`` (2, 3) (the same forces as the
     ``grf`` block of ``out``; a separate array because a ``reshape`` view costs 0.1-0.2 us in Python)
@@ -403,20 +408,23 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
     x_w = work[_W.x_w[0]]
     out[_O.recover_passes[0]] = 0.0
     valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, dt)
+    if valid == _VALID_OK and not tip_fast.faces_ok(faces):
+        valid = _VALID_INVALID
     if valid != _VALID_OK:
         _hold_last(work, out, grf)
         return STATUS_INVALID_INPUT if valid == _VALID_INVALID else STATUS_NON_FINITE_INPUT
-    J_r = work[_W.J_r[0]:_W.J_r[1]]
-    J_a = work[_W.J_a[0]:_W.J_a[1], 0:3]
+    n_rows = 2 * (faces.shape[0] + 1)
+    J_r = work[_W.J_r[0]:_W.J_r[0] + n_rows]
+    J_a = work[_W.J_a[0]:_W.J_a[0] + n_rows, 0:3]
     M = work[_W.M[0]:_W.M[1], 0:3]
     Q = work[_W.Q[0]:_W.Q[1]]
     v = work[_W.v[0]]
     x_c = work[_W.x_c[0]]
     x_n = work[_W.x_next[0]]
-    d_r = out[_O.d_r[0]:_O.d_r[1]]
-    d_a = out[_O.d_a[0]:_O.d_a[1]]
-    h = out[_O.h[0]:_O.h[1]]
-    if not tip_fast.constraint_rows_into(x_p, feet, K, mass, mu_s, mu_s, u_min, M, J_a, d_a, J_r, d_r):
+    d_r = out[_O.d_r[0]:_O.d_r[0] + n_rows]
+    d_a = out[_O.d_a[0]:_O.d_a[0] + n_rows]
+    h = out[_O.h[0]:_O.h[0] + n_rows]
+    if not tip_fast.constraint_rows_into(x_p, feet, K, mass, mu_s, mu_s, u_min, faces, M, J_a, d_a, J_r, d_r):
         for i in range(3):
             acc = 0.0
             for j in range(6):
@@ -426,7 +434,7 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
             out[_O.x_w[0] + j] = x_w[j]
         _nan_predictions(out, grf)
         return STATUS_SINGULAR_SUPPORT
-    h_r = out[_O.h_r[0]:_O.h_r[1]]
+    h_r = out[_O.h_r[0]:_O.h_r[0] + n_rows]
     g = _W.gains[0]
     erg_step_into(x_r, x_w, J_r, d_r, dt, work[g, 0], work[g, 1], work[g, 2], Q, v, x_n, h_r)
     status = STATUS_OK
@@ -435,7 +443,7 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
         min_h, _ = _eval_rows(J_r, d_r, x_n, h)
         if min_h < 0.0:  # only then pay for the call (16 array arguments cost ~0.2 us even when it returns at once)
             status, passes = recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c,
-                                  out[_O.active[0]:_O.active[1]], Q, work[_W.R[0]:_W.R[1]],
+                                  out[_O.active[0]:_O.active[0] + n_rows], Q, work[_W.R[0]:_W.R[1]],
                                   work[_W.targets[0]], work[_W.y[0]], v)
     out[_O.recover_passes[0]] = passes
     check = 0.0
@@ -461,7 +469,7 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
     apply_split_into(M, mass * out[a0], mass * out[a0 + 1], mass * (out[a0 + 2] - _G_Z), u)
     for r in range(6):
         grf[r // 3, r % 3] = u[r]
-    for k in range(N_ROWS):
+    for k in range(n_rows):
         hw = d_r[k]
         for j in range(6):
             hw += J_r[k, j] * x_n[j]

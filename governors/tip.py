@@ -35,18 +35,28 @@ import math
 
 import numpy as np
 
-from plant.exceptions import SingularSupportError
+from plant.exceptions import InputError, SingularSupportError, UnknownNameError
 from plant.params import GRAVITY_MPS2
 
 MIN_SUPPORT_LENGTH_M = 1e-6
 """Horizontal foot separation below which the TIP support is singular [m]."""
 
 ROWS_PER_FOOT = 5
-"""Constraint rows per stance foot: four pyramid faces and the minimum normal force."""
+"""Constraint rows per stance foot of the default pyramid: four faces and the minimum normal force."""
 FACES_PER_FOOT = 4
-"""Friction-pyramid faces per stance foot (the first :data:`FACES_PER_FOOT` of its rows)."""
+"""Friction-pyramid faces per stance foot of the default pyramid (the first :data:`FACES_PER_FOOT` of its rows)."""
 N_ROWS = 2 * ROWS_PER_FOOT
-"""Constraint rows of one stance pair."""
+"""Constraint rows of one stance pair with the default pyramid."""
+
+PYRAMID_FACE_COUNTS = (4, 8, 16)
+"""Faces per foot a pyramid may have (:func:`pyramid_faces`): 4 (the paper's), 8 and 16."""
+PYRAMID_KINDS = ("outer", "inner")
+"""``outer``: the faces touch the cone ``|u_t| <= mu u_z`` (the polygon circumscribes its circle; the
+paper's four faces); ``inner``: the polygon is inscribed in it (every admitted force is inside the cone)."""
+MAX_FACES_PER_FOOT = max(PYRAMID_FACE_COUNTS)
+"""The most faces per foot (the compiled kernels size their buffers for it)."""
+MAX_ROWS = 2 * (MAX_FACES_PER_FOOT + 1)
+"""Constraint rows of one stance pair with the most faces."""
 
 GRAVITY_Z_MPS2 = float(GRAVITY_MPS2[2])
 """The vertical component of :data:`plant.params.GRAVITY_MPS2` [m/s^2] (negative: z is up)."""
@@ -166,11 +176,91 @@ def grf(x_p: np.ndarray, x_r: np.ndarray, feet: np.ndarray, K: np.ndarray, mass:
     return grf_from_acceleration(x_p[0:3], feet, K @ (x_r - x_p), mass)
 
 
-def foot_pyramid(mu: float) -> np.ndarray:
-    """One foot's rows ``C_f`` (5, 3) on its force ``u`` [-]: ``C_f u + [0, 0, 0, 0, -u_min] >= 0`` is
+def _exact(value: float) -> float:
+    """``value`` with the rounding of ``cos``/``sin`` at multiples of 90 degrees removed (0, +-1 exactly)."""
+    for exact in (0.0, 1.0, -1.0):
+        if abs(value - exact) < 1e-15:
+            return exact
+    return value
+
+
+def _check_pyramid(n_faces: int, pyramid: str) -> int:
+    if isinstance(n_faces, bool) or n_faces not in PYRAMID_FACE_COUNTS:
+        raise InputError("pyramid_faces", n_faces, f"one of {list(PYRAMID_FACE_COUNTS)}")
+    if pyramid not in PYRAMID_KINDS:
+        raise UnknownNameError("pyramid", pyramid, list(PYRAMID_KINDS))
+    return int(n_faces)
+
+
+def pyramid_faces(n_faces: int = FACES_PER_FOOT, pyramid: str = "outer") -> np.ndarray:
+    """The faces of a foot's friction pyramid: ``(n_faces, 2)`` rows ``[c_k, s_k]`` [-], face ``k`` being
+    ``mu u_z - (c_k u_x + s_k u_y) >= 0`` with ``mu`` the face coefficient (:func:`face_coefficient`), read-only.
+
+    ``(c_k, s_k) = (cos theta_k, sin theta_k)`` is the face's outward horizontal normal. ``outer``:
+    ``theta_k = 2 pi k / n`` (with ``mu = mu_s`` each face touches the cone ``|u_t| <= mu_s u_z``); ``inner``:
+    ``theta_k = pi/4 + pi/n + 2 pi k / n`` (with ``mu = mu_s cos(pi / n)`` the polygon's corners are on the
+    cone, at ``pi/4 + 2 pi j / n``). The angles make the sets nested: every outer polygon holds the normals of
+    the fewer-faced ones (more faces: a tighter set, toward the cone from outside), every inner polygon the
+    corners of the fewer-faced ones (more faces: a larger set, toward the cone from inside), and every inner
+    set lies inside every outer one. Four faces, outer or inner, are the paper's normals in the row order of
+    :func:`foot_pyramid`: ``mu u_z - u_x, mu u_z + u_x, mu u_z - u_y, mu u_z + u_y``.
+
+    Raises
+    ------
+    InputError
+        If ``n_faces`` is not one of :data:`PYRAMID_FACE_COUNTS` or ``pyramid`` not one of :data:`PYRAMID_KINDS`.
+    """
+    n = _check_pyramid(n_faces, pyramid)
+    if n == FACES_PER_FOOT:  # outer or inner: the same four normals (inner differs in its coefficient)
+        table = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+    else:
+        offset = 0.0 if pyramid == "outer" else math.pi / 4 + math.pi / n
+        angles = offset + 2.0 * math.pi * np.arange(n) / n
+        table = np.array([[_exact(math.cos(t)), _exact(math.sin(t))] for t in angles])
+    table.setflags(write=False)
+    return table
+
+
+def face_coefficient(mu_s: float, n_faces: int = FACES_PER_FOOT, pyramid: str = "outer") -> float:
+    """The coefficient ``mu`` of a pyramid's faces ``mu u_z - (c_k u_x + s_k u_y) >= 0`` for the friction
+    coefficient ``mu_s`` [-]: ``mu_s`` (outer), ``mu_s cos(pi / n)`` (inner; four faces: ``mu_s / sqrt(2)``,
+    computed so, as the scenario's ``[model] pyramid = "inner"`` always has). What the enforcers get as
+    ``Observation.mu_s`` (:func:`pyramid_faces` gives the normals, ``Observation.friction_faces``)."""
+    n = _check_pyramid(n_faces, pyramid)
+    if pyramid == "outer":
+        return float(mu_s)
+    if n == FACES_PER_FOOT:
+        return float(mu_s) / math.sqrt(2.0)
+    return float(mu_s) * math.cos(math.pi / n)
+
+
+DEFAULT_FACES = pyramid_faces()
+"""The paper's four-face pyramid's normals (``pyramid_faces(4, "outer")``)."""
+
+
+def rows_per_foot(faces: np.ndarray = DEFAULT_FACES) -> int:
+    """Constraint rows per stance foot for the pyramid ``faces``: one per face and the minimum normal force."""
+    return int(np.shape(faces)[0]) + 1
+
+
+def n_rows(faces: np.ndarray = DEFAULT_FACES) -> int:
+    """Constraint rows of one stance pair for the pyramid ``faces``."""
+    return 2 * rows_per_foot(faces)
+
+
+def foot_pyramid(mu: float, faces: np.ndarray = DEFAULT_FACES) -> np.ndarray:
+    """One foot's rows ``C_f`` (F + 1, 3) on its force ``u`` [-]: ``C_f u + [0, ..., 0, -u_min] >= 0`` is
+    ``mu u_z - (c_k u_x + s_k u_y) >= 0`` for each face normal of ``faces`` (:func:`pyramid_faces`; ``mu`` the
+    face coefficient, :func:`face_coefficient`), then ``u_z - u_min >= 0``; the default is
     ``[mu u_z - u_x, mu u_z + u_x, mu u_z - u_y, mu u_z + u_y, u_z - u_min] >= 0`` (flat ground: the
     contact frame is the world's)."""
-    return np.array([[-1.0, 0.0, mu], [1.0, 0.0, mu], [0.0, -1.0, mu], [0.0, 1.0, mu], [0.0, 0.0, 1.0]])
+    faces = np.asarray(faces, dtype=float)
+    rows = np.empty((faces.shape[0] + 1, 3))
+    rows[:-1, 0] = 0.0 - faces[:, 0]  # no -0.0 entries
+    rows[:-1, 1] = 0.0 - faces[:, 1]
+    rows[:-1, 2] = mu
+    rows[-1] = (0.0, 0.0, 1.0)
+    return rows
 
 
 def foot_coefficients(mu_s: float | tuple[float, float]) -> tuple[float, float]:
@@ -181,44 +271,51 @@ def foot_coefficients(mu_s: float | tuple[float, float]) -> tuple[float, float]:
     return float(mu_1), float(mu_2)
 
 
-def friction_rows(mu_s: float | tuple[float, float], u_min: float) -> tuple[np.ndarray, np.ndarray]:
-    """Constraint rows on the stacked forces: ``h = C u + c >= 0`` with ``C`` (10, 6), ``c`` (10,).
+def friction_rows(mu_s: float | tuple[float, float], u_min: float, faces: np.ndarray = DEFAULT_FACES
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Constraint rows on the stacked forces: ``h = C u + c >= 0`` with ``C`` (R, 6), ``c`` (R,),
+    ``R = n_rows(faces)`` (10 for the default pyramid): foot 1's rows first, each foot its faces then
+    ``u_z - u_min``.
 
     ``mu_s`` is one friction coefficient for both feet, or a pair ``(mu_1, mu_2)`` [-].
     """
-    C = np.zeros((N_ROWS, 6))
+    per_foot = rows_per_foot(faces)
+    C = np.zeros((2 * per_foot, 6))
     for foot, mu in enumerate(foot_coefficients(mu_s)):
-        C[ROWS_PER_FOOT * foot : ROWS_PER_FOOT * (foot + 1), 3 * foot : 3 * foot + 3] = foot_pyramid(mu)
-    c = np.zeros(N_ROWS)
-    c[ROWS_PER_FOOT - 1 :: ROWS_PER_FOOT] = -u_min
+        C[per_foot * foot : per_foot * (foot + 1), 3 * foot : 3 * foot + 3] = foot_pyramid(mu, faces)
+    c = np.zeros(2 * per_foot)
+    c[per_foot - 1 :: per_foot] = -u_min
     return C, c
 
 
 def acceleration_rows(
-    p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float | tuple[float, float], u_min: float
+    p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float | tuple[float, float], u_min: float,
+    faces: np.ndarray = DEFAULT_FACES,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Constraint rows on the body acceleration: ``h = J_a a + d_a >= 0`` (10, 3), (10,).
+    """Constraint rows on the body acceleration: ``h = J_a a + d_a >= 0`` (R, 3), (R,) (R = 10 by default).
 
-    ``mu_s``: one friction coefficient, or a pair (one per foot) [-].
+    ``mu_s``: one friction coefficient, or a pair (one per foot) [-]; ``faces``: the pyramid
+    (:func:`pyramid_faces`).
     """
-    C, c = friction_rows(mu_s, u_min)
+    C, c = friction_rows(mu_s, u_min, faces)
     CM = C @ force_split(p_com, feet)
     return mass * CM, c - mass * (CM @ GRAVITY_MPS2)
 
 
 def constraint_rows(
-    x_p: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float, mu_s: float | tuple[float, float], u_min: float
+    x_p: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float, mu_s: float | tuple[float, float], u_min: float,
+    faces: np.ndarray = DEFAULT_FACES,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The paper's ``J_r`` (10, 6) and ``d_r`` (10,): ``h_r = J_r x_r + d_r >= 0`` (eq. 11-13)."""
-    J_a, d_a = acceleration_rows(x_p[0:3], feet, mass, mu_s, u_min)
+    """The paper's ``J_r`` (R, 6) and ``d_r`` (R,): ``h_r = J_r x_r + d_r >= 0`` (eq. 11-13; R = 10 by default)."""
+    J_a, d_a = acceleration_rows(x_p[0:3], feet, mass, mu_s, u_min, faces)
     J_r = J_a @ K
     return J_r, d_a - J_r @ x_p
 
 
 def constraint_values(
     x_p: np.ndarray, x_ref: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float,
-    mu_s: float | tuple[float, float], u_min: float
+    mu_s: float | tuple[float, float], u_min: float, faces: np.ndarray = DEFAULT_FACES,
 ) -> np.ndarray:
-    """``h(x_p, x_ref)`` (10,) [N]: the model constraint values for an applied reference."""
-    J_r, d_r = constraint_rows(x_p, feet, K, mass, mu_s, u_min)
+    """``h(x_p, x_ref)`` (R,) [N]: the model constraint values for an applied reference."""
+    J_r, d_r = constraint_rows(x_p, feet, K, mass, mu_s, u_min, faces)
     return J_r @ x_ref + d_r

@@ -14,8 +14,10 @@ call; they allocate nothing and write into the arrays they are given):
 * :func:`split_matrix_into` -- the force split ``M`` (6, 3), ``[u_1; u_2] = M F``;
 * :func:`apply_split_into` -- ``u = M F`` for a given ``M``;
 * :func:`split_force_into` -- ``u`` (2, 3) for a net force ``F`` without forming ``M``;
-* :func:`pyramid_rows_into` -- the 10 constraint rows on ``a`` (or on ``F``) from ``M``;
-* :func:`pyramid_values_into` -- the 10 constraint values from the forces ``u``;
+* :func:`pyramid_rows_into` -- the constraint rows on ``a`` (or on ``F``) from ``M`` (10 for the paper's
+  four-face pyramid; every row function takes the pyramid as a ``faces`` table, :func:`governors.tip.pyramid_faces`);
+* :func:`pyramid_values_into` -- the constraint values from the forces ``u``;
+* :func:`faces_ok` -- whether a ``faces`` table fits the kernels' buffers;
 
 and their compositions, the twins of the functions of :mod:`governors.tip`:
 :func:`acceleration_rows_into`, :func:`constraint_rows_into`, :func:`grf_from_acceleration_into`, and the
@@ -38,11 +40,11 @@ import math
 import numba as nb
 import numpy as np
 
-from .tip import GRAVITY_Z_MPS2, MIN_SUPPORT_LENGTH_M, N_ROWS, ROWS_PER_FOOT
+from .tip import GRAVITY_Z_MPS2, MAX_FACES_PER_FOOT, MIN_SUPPORT_LENGTH_M
 
 _G_Z = GRAVITY_Z_MPS2
 _MIN_L = MIN_SUPPORT_LENGTH_M
-_ROWS = ROWS_PER_FOOT
+_MAX_FACES = MAX_FACES_PER_FOOT
 
 _inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")
 _jit = nb.njit(cache=True, nogil=True, boundscheck=False)
@@ -122,60 +124,74 @@ def split_force_into(sx, sy, w1, w2, f_x, f_y, f_z, u):
 
 
 @_inline
-def foot_rows_into(M, foot, mass, g_z, mu, u_min, J, d, r_face, r_min):
+def foot_rows_into(M, foot, mass, g_z, mu, u_min, faces, J, d, r_face, r_min):
     """One foot's rows ``h = J a + d`` from its split rows ``M[3 foot : 3 foot + 3]``.
 
-    With ``u = mass M (a - g)``, ``g = (0, 0, g_z)``: the four pyramid faces
-    ``[mu u_z - u_x, mu u_z + u_x, mu u_z - u_y, mu u_z + u_y]`` go to rows ``r_face .. r_face + 3``
-    of ``J`` (., 3) and ``d``, ``u_z - u_min`` to row ``r_min``. ``mass = 1``, ``g_z = 0`` give the
-    rows on the net contact force ``F`` instead of ``a``. Flat ground: the contact frame is the world
-    basis; a slope would project ``u`` on its ``(t_1, t_2, n)`` here (docs/tip.md).
+    With ``u = mass M (a - g)``, ``g = (0, 0, g_z)``: the pyramid faces ``mu u_z - (c_k u_x + s_k u_y)``
+    of the normals ``faces`` (F, 2) (rows ``[c_k, s_k]``, :func:`governors.tip.pyramid_faces`; ``mu`` the face
+    coefficient; the default gives ``[mu u_z - u_x, mu u_z + u_x, mu u_z - u_y, mu u_z + u_y]``) go to rows
+    ``r_face .. r_face + F - 1``
+    of ``J`` (., 3) and ``d``, ``u_z - u_min`` to row ``r_min``. ``mass = 1``, ``g_z = 0`` give the rows
+    on the net contact force ``F`` instead of ``a``. Flat ground: the contact frame is the world basis; a
+    slope would project ``u`` on its ``(t_1, t_2, n)`` here (docs/tip.md).
     """
     b = 3 * foot
+    n_faces = faces.shape[0]
     mu_mass = mass * mu
     for c in range(3):
         mx = mass * M[b + 0, c]
         my = mass * M[b + 1, c]
         friction = mu_mass * M[b + 2, c]
-        J[r_face + 0, c] = friction - mx
-        J[r_face + 1, c] = friction + mx
-        J[r_face + 2, c] = friction - my
-        J[r_face + 3, c] = friction + my
+        for k in range(n_faces):
+            J[r_face + k, c] = friction - (faces[k, 0] * mx + faces[k, 1] * my)
         J[r_min, c] = mass * M[b + 2, c]
-    for k in range(4):
+    for k in range(n_faces):
         d[r_face + k] = -J[r_face + k, 2] * g_z
     d[r_min] = -J[r_min, 2] * g_z
     d[r_min] -= u_min
 
 
 @_inline
-def pyramid_rows_into(M, mass, g_z, mu_1, mu_2, u_min, J, d):
-    """The 10 rows ``h = J a + d`` (``J`` (10, 3), ``d`` (10,)) from the split ``M``: foot 1 rows 0-4,
-    foot 2 rows 5-9, each four faces then ``u_z - u_min`` (:func:`foot_rows_into`)."""
-    foot_rows_into(M, 0, mass, g_z, mu_1, u_min, J, d, 0, _ROWS - 1)
-    foot_rows_into(M, 1, mass, g_z, mu_2, u_min, J, d, _ROWS, 2 * _ROWS - 1)
+def pyramid_rows_into(M, mass, g_z, mu_1, mu_2, u_min, faces, J, d):
+    """The ``R = 2 (F + 1)`` rows ``h = J a + d`` (``J`` (R, 3), ``d`` (R,)) from the split ``M``: foot 1's
+    faces then ``u_z - u_min``, then foot 2's (:func:`foot_rows_into`); R = 10 for the default pyramid."""
+    per_foot = faces.shape[0] + 1
+    foot_rows_into(M, 0, mass, g_z, mu_1, u_min, faces, J, d, 0, per_foot - 1)
+    foot_rows_into(M, 1, mass, g_z, mu_2, u_min, faces, J, d, per_foot, 2 * per_foot - 1)
 
 
 @_inline
-def pyramid_values_into(u, mu_1, mu_2, u_min, h):
-    """The 10 constraint values ``h`` [N] of the stance forces ``u`` (2, 3) [N] (same rows and order
+def pyramid_values_into(u, mu_1, mu_2, u_min, faces, h):
+    """The ``R`` constraint values ``h`` [N] of the stance forces ``u`` (2, 3) [N] (same rows and order
     as :func:`pyramid_rows_into`)."""
+    n_faces = faces.shape[0]
     for i in range(2):
         mu = mu_1 if i == 0 else mu_2
-        r = _ROWS * i
-        h[r + 0] = mu * u[i, 2] - u[i, 0]
-        h[r + 1] = mu * u[i, 2] + u[i, 0]
-        h[r + 2] = mu * u[i, 2] - u[i, 1]
-        h[r + 3] = mu * u[i, 2] + u[i, 1]
-        h[r + 4] = u[i, 2] - u_min
+        r = (n_faces + 1) * i
+        for k in range(n_faces):
+            h[r + k] = mu * u[i, 2] - (faces[k, 0] * u[i, 0] + faces[k, 1] * u[i, 1])
+        h[r + n_faces] = u[i, 2] - u_min
+
+
+@_inline
+def faces_ok(faces):
+    """True if ``faces`` is a usable table of face normals: 1 to :data:`governors.tip.MAX_FACES_PER_FOOT`
+    rows of 2 finite entries (the compiled kernels size their buffers for that many)."""
+    if faces.ndim != 2 or faces.shape[1] != 2 or faces.shape[0] < 1 or faces.shape[0] > _MAX_FACES:
+        return False
+    for k in range(faces.shape[0]):
+        if not (math.isfinite(faces[k, 0]) and math.isfinite(faces[k, 1])):
+            return False
+    return True
 
 
 # ------------------------------------------------------------------------------------ compositions
 
 
 @_inline
-def acceleration_rows_into(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a):
-    """Force split ``M`` (6, 3) and rows ``J_a`` (10, 3), ``d_a`` (10,) on the body acceleration.
+def acceleration_rows_into(p_com, feet, mass, mu_1, mu_2, u_min, faces, M, J_a, d_a):
+    """Force split ``M`` (6, 3) and rows ``J_a`` (R, 3), ``d_a`` (R,) on the body acceleration (R = 10 for
+    the default pyramid ``faces``).
 
     Twin of :func:`governors.tip.force_split` and :func:`governors.tip.acceleration_rows`.
     Returns ``False`` (arrays untouched) if the support is singular.
@@ -185,18 +201,19 @@ def acceleration_rows_into(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a):
         return False
     w1, w2 = lever_shares(length, d1, d2)
     split_matrix_into(sx, sy, w1, w2, M)
-    pyramid_rows_into(M, mass, _G_Z, mu_1, mu_2, u_min, J_a, d_a)
+    pyramid_rows_into(M, mass, _G_Z, mu_1, mu_2, u_min, faces, J_a, d_a)
     return True
 
 
 @_inline
-def constraint_rows_into(x_p, feet, K, mass, mu_1, mu_2, u_min, M, J_a, d_a, J_r, d_r):
-    """``J_r`` (10, 6) and ``d_r`` (10,) of :func:`governors.tip.constraint_rows`, into the given arrays
-    (``M``, ``J_a``, ``d_a`` as :func:`acceleration_rows_into`). Returns ``False`` if the support is singular.
+def constraint_rows_into(x_p, feet, K, mass, mu_1, mu_2, u_min, faces, M, J_a, d_a, J_r, d_r):
+    """``J_r`` (R, 6) and ``d_r`` (R,) of :func:`governors.tip.constraint_rows`, into the given arrays
+    (``M``, ``J_a``, ``d_a`` as :func:`acceleration_rows_into`; at least R rows each, R = 2 (F + 1)).
+    Returns ``False`` if the support is singular.
     """
-    if not acceleration_rows_into(x_p[0:3], feet, mass, mu_1, mu_2, u_min, M, J_a, d_a):
+    if not acceleration_rows_into(x_p[0:3], feet, mass, mu_1, mu_2, u_min, faces, M, J_a, d_a):
         return False
-    for k in range(N_ROWS):
+    for k in range(2 * (faces.shape[0] + 1)):
         acc = d_a[k]
         for j in range(6):
             v = J_a[k, 0] * K[0, j] + J_a[k, 1] * K[1, j] + J_a[k, 2] * K[2, j]
@@ -224,15 +241,15 @@ def grf_from_acceleration_into(p_com, feet, a, mass, u):
 
 
 @_jit
-def acceleration_rows(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a):
+def acceleration_rows(p_com, feet, mass, mu_1, mu_2, u_min, faces, M, J_a, d_a):
     """Compiled :func:`governors.tip.acceleration_rows` (and ``force_split`` into ``M``); False if singular."""
-    return acceleration_rows_into(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a)
+    return acceleration_rows_into(p_com, feet, mass, mu_1, mu_2, u_min, faces, M, J_a, d_a)
 
 
 @_jit
-def constraint_rows(x_p, feet, K, mass, mu_1, mu_2, u_min, M, J_a, d_a, J_r, d_r):
+def constraint_rows(x_p, feet, K, mass, mu_1, mu_2, u_min, faces, M, J_a, d_a, J_r, d_r):
     """Compiled :func:`governors.tip.constraint_rows` into ``J_r``, ``d_r``; False if singular."""
-    return constraint_rows_into(x_p, feet, K, mass, mu_1, mu_2, u_min, M, J_a, d_a, J_r, d_r)
+    return constraint_rows_into(x_p, feet, K, mass, mu_1, mu_2, u_min, faces, M, J_a, d_a, J_r, d_r)
 
 
 @_jit
@@ -242,15 +259,16 @@ def grf_from_acceleration(p_com, feet, a, mass, u):
 
 
 @_jit
-def constraint_values_batch(p_com, feet, a, mass, mu_1, mu_2, u_min, h):
-    """``h[n]`` (10,) [N]: the model constraint values of the acceleration ``a[n]`` for the CoM
-    ``p_com[n]`` over ``feet[n]`` (the TIP forces of ``a[n]`` through :func:`pyramid_values_into`);
-    a singular support gives a row of NaN. Twin of :func:`governors.tip.acceleration_rows` applied to
-    ``a``; the harness logs these as ``h_r`` / ``h_w``."""
+def constraint_values_batch(p_com, feet, a, mass, mu_1, mu_2, u_min, faces, h):
+    """``h[n]`` (R,) [N]: the model constraint values of the acceleration ``a[n]`` for the CoM
+    ``p_com[n]`` over ``feet[n]`` (the TIP forces of ``a[n]`` through :func:`pyramid_values_into`, for the
+    pyramid ``faces``; R = 10 for the default); a singular support gives a row of NaN. Twin of
+    :func:`governors.tip.acceleration_rows` applied to ``a``; the harness logs these as ``h_r`` / ``h_w``."""
     u = np.empty((2, 3))
+    rows = 2 * (faces.shape[0] + 1)
     for n in range(p_com.shape[0]):
         if not grf_from_acceleration_into(p_com[n], feet[n], a[n], mass, u):
-            for k in range(N_ROWS):
+            for k in range(rows):
                 h[n, k] = np.nan
             continue
-        pyramid_values_into(u, mu_1, mu_2, u_min, h[n])
+        pyramid_values_into(u, mu_1, mu_2, u_min, faces, h[n])

@@ -134,6 +134,22 @@ def problem(obs: Any, *, dt: bool = True, x_r_rate: bool = False, schedule: bool
         msg = _schedule_problem(obs)
         if msg:
             return msg
+    return faces_problem(getattr(obs, "friction_faces", None))
+
+
+def faces_problem(faces: Any) -> str:
+    """The problem of a table of friction-pyramid face normals (``Observation.friction_faces``) as a status
+    string, ``""`` if none: a real array (F, 2), 1 <= F <= :data:`governors.tip.MAX_FACES_PER_FOOT`, finite
+    (what :func:`governors.tip_fast.faces_ok` accepts)."""
+    from .tip import MAX_FACES_PER_FOOT
+
+    field = "Observation.friction_faces"
+    if not isinstance(faces, np.ndarray) or faces.dtype.kind not in "fiu":
+        return f"{INVALID_STATUS}: {field} = {_short(faces)} (expected a real ndarray (F, 2), governors.tip.pyramid_faces)"
+    if faces.ndim != 2 or faces.shape[1] != 2 or not 1 <= faces.shape[0] <= MAX_FACES_PER_FOOT:
+        return f"{INVALID_STATUS}: {field} has shape {faces.shape} (expected (F, 2), 1 <= F <= {MAX_FACES_PER_FOOT})"
+    if not np.isfinite(faces).all():
+        return f"{NON_FINITE_STATUS}: {field}"
     return ""
 
 

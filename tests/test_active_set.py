@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from governors import qp
+from governors import qp, tip
 from governors.active_set import GI_INFEASIBLE, GI_MAX_ITER_REACHED, GI_OK, dual_active_set, dual_active_set_core
 
 quadprog = pytest.importorskip("quadprog")
@@ -92,7 +92,8 @@ def test_compiled_qp_kernel_is_its_python_function_bit_for_bit():
         x_r = np.array([0.0, 0.0, 0.5, 0.2, 0.0, 0.0])
         feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]]) + rng.normal(0, 0.03, (2, 3))
         mu_s, u_max = (0.05, 0.1, 0.3, 0.6)[i % 4], (200.0, 25.0)[i % 2]
-        args = (x_p, x_r, K, feet, 4.3, mu_s, 2.0, u_max, 1e-6)
+        faces = tip.pyramid_faces(*((4, "outer"), (8, "inner"), (16, "outer"))[i % 3])
+        args = (x_p, x_r, K, feet, 4.3, mu_s, 2.0, u_max, 1e-6, faces)
         out_c, out_py = np.zeros(13), np.zeros(13)
         code_c = qp.gi_solve(*args, out_c)
         code_py = qp.gi_kernel(*args, out_py)

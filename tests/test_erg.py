@@ -568,7 +568,7 @@ def test_enforcer_call_meets_the_3_microsecond_budget(cls) -> None:
 def test_kernel_refuses_undersized_buffers() -> None:
     obs = observation()
     with pytest.raises(ValueError, match="OUT_SIZE"):
-        erg_fast.erg_command(obs.x_p, obs.x_r, obs.stance_feet, obs.K, erg_fast.new_work(1.0, 1.0, 1.0, False),
+        erg_fast.erg_command(obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.friction_faces, erg_fast.new_work(1.0, 1.0, 1.0, False),
                              np.empty(35), np.empty((2, 3)), MASS_KG, MU_S, U_MIN_N, DT_S)
 
 
@@ -619,7 +619,7 @@ def test_kernel_buffers_follow_their_one_declaration() -> None:
     assert c.OUT_SIZE == sum(size for _, size in c.OUT_BLOCKS)
     starts = [start for start, _ in c.WORK_ROWS]
     assert starts == list(np.cumsum([0] + rows[:-1]))
-    assert c.OUT_SLICES.h_r == (c.OUT_SLICES.grf[1], c.OUT_SLICES.grf[1] + 10)
+    assert c.OUT_SLICES.h_r == (c.OUT_SLICES.grf[1], c.OUT_SLICES.grf[1] + tip.MAX_ROWS)
     assert erg_fast.WORK_SHAPE == c.WORK_SHAPE and erg_fast.OUT_SIZE == c.OUT_SIZE
     assert f"= {c.WORK_SHAPE}" in erg_fast.__doc__ and f"= {c.OUT_SIZE}" in erg_fast.__doc__
     work = erg_fast.new_work(1.0, 2.0, 3.0, True)
@@ -634,7 +634,7 @@ def test_the_kernel_returns_the_named_status_codes() -> None:
     obs = observation()
     work = erg_fast.new_work(100.0, 100.0, 200.0, False)
     out, grf = np.empty(erg_fast.OUT_SIZE), np.empty((2, 3))
-    args = (obs.K, work, out, grf, obs.mass, obs.mu_s, obs.u_min, obs.dt)
+    args = (obs.K, obs.friction_faces, work, out, grf, obs.mass, obs.mu_s, obs.u_min, obs.dt)
     assert erg_fast.erg_command(obs.x_p, obs.x_r, obs.stance_feet, *args) == c.STATUS_OK
     feet = np.array([obs.stance_feet[0], obs.stance_feet[0]])
     assert erg_fast.erg_command(obs.x_p, obs.x_r, feet, *args) == c.STATUS_SINGULAR_SUPPORT

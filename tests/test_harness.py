@@ -160,12 +160,12 @@ def test_logged_tip_values_are_the_compiled_tip_kernel_and_equal_the_reference()
     feet = np.stack([rng.normal(scale=0.02, size=(n, 3)) + [0.2, -0.1, 0], rng.normal(scale=0.02, size=(n, 3)) + [-0.2, 0.1, 0]], axis=1)
     acc = rng.normal(size=(n, 3))
     h = np.empty((n, 10))
-    tip_fast.constraint_values_batch(p, feet, acc, 4.3, 0.3, 0.3, 1.0, h)
+    tip_fast.constraint_values_batch(p, feet, acc, 4.3, 0.3, 0.3, 1.0, tip.DEFAULT_FACES, h)
     for i in range(n):
         J_ref, d_ref = tip.acceleration_rows(p[i], feet[i], 4.3, 0.3, 1.0)
         np.testing.assert_allclose(h[i], J_ref @ acc[i] + d_ref, rtol=1e-12, atol=1e-12)
     feet[0, 1] = feet[0, 0]  # coincident feet: NaN rows, no exception
-    tip_fast.constraint_values_batch(p, feet, acc, 4.3, 0.3, 0.3, 1.0, h)
+    tip_fast.constraint_values_batch(p, feet, acc, 4.3, 0.3, 0.3, 1.0, tip.DEFAULT_FACES, h)
     assert np.isnan(h[0]).all() and np.isfinite(h[1:]).all()
 
 

@@ -164,7 +164,8 @@ def _resolved_values(sc: Scenario) -> dict:
             return as_dict(value)
         return value.tolist() if isinstance(value, np.ndarray) else value
 
-    skip = {"data", "source", "bases", "report_notes", "unbound_note", "pyramid", "plant_backend", "mujoco"}  # last three: newer
+    skip = {"data", "source", "bases", "report_notes", "unbound_note", "pyramid", "pyramid_faces", "plant_backend",
+            "mujoco"}  # the last four: newer
     return {f.name: plain(getattr(sc, f.name)) for f in dataclasses.fields(sc) if f.name not in skip}
 
 
@@ -173,7 +174,7 @@ def test_the_shipped_scenarios_resolve_to_the_full_files_they_replaced(name):
     before = json.loads(BEFORE.read_text())[name]
     sc = load_scenario(name)
     assert _resolved_values(sc) == before["resolved"]
-    assert sc.plant_backend == "hrom" and sc.pyramid == "outer"  # keys added since: at their defaults
+    assert sc.plant_backend == "hrom" and sc.pyramid == "outer" and sc.pyramid_faces == 4  # keys added since: defaults
     table = {section: keys for section, keys in sc.data.items() if section != "report"}
     if name == "short":  # it listed only what differed from the defaults; the defaults are the paper's values
         assert all(before["table"][section].items() <= table[section].items() for section in before["table"])

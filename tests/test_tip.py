@@ -160,7 +160,7 @@ def test_compiled_rows_match_the_reference(seed: int) -> None:
     d_a = np.empty(10)
     J_r = np.empty((10, 6))
     d_r = np.empty(10)
-    assert tip_fast.constraint_rows(x_p, feet, K_GAINS, MASS_KG, MU_S, MU_S, U_MIN_N, M, J_a, d_a, J_r, d_r)
+    assert tip_fast.constraint_rows(x_p, feet, K_GAINS, MASS_KG, MU_S, MU_S, U_MIN_N, tip.DEFAULT_FACES, M, J_a, d_a, J_r, d_r)
     np.testing.assert_allclose(M, tip.force_split(x_p[0:3], feet), rtol=1e-13, atol=1e-13)
     J_a_ref, d_a_ref = tip.acceleration_rows(x_p[0:3], feet, MASS_KG, MU_S, U_MIN_N)
     np.testing.assert_allclose(J_a, J_a_ref, rtol=1e-12, atol=1e-12)
@@ -173,7 +173,7 @@ def test_compiled_rows_match_the_reference(seed: int) -> None:
 def test_compiled_rows_report_singular_support() -> None:
     feet = np.array([[0.1, 0.1, 0.0], [0.1, 0.1, 0.0]])
     buffers = [np.empty((6, 3)), np.empty((10, 3)), np.empty(10), np.empty((10, 6)), np.empty(10)]
-    assert not tip_fast.constraint_rows(np.zeros(6), feet, K_GAINS, MASS_KG, MU_S, MU_S, U_MIN_N, *buffers)
+    assert not tip_fast.constraint_rows(np.zeros(6), feet, K_GAINS, MASS_KG, MU_S, MU_S, U_MIN_N, tip.DEFAULT_FACES, *buffers)
 
 
 def test_distribution_matrix_invertible_along_a_walking_run() -> None:
@@ -201,7 +201,7 @@ def test_compiled_kernel_equals_the_reference_on_random_inputs(seed: int) -> Non
     mu_1, mu_2 = rng.uniform(0.05, 1.0, 2)
     a = K_GAINS @ (x_r - x_p)
     M, J_a, d_a = np.empty((6, 3)), np.empty((10, 3)), np.empty(10)
-    assert tip_fast.acceleration_rows(p_com, feet, MASS_KG, mu_1, mu_2, U_MIN_N, M, J_a, d_a)
+    assert tip_fast.acceleration_rows(p_com, feet, MASS_KG, mu_1, mu_2, U_MIN_N, tip.DEFAULT_FACES, M, J_a, d_a)
     np.testing.assert_allclose(M, tip.force_split(p_com, feet), rtol=0, atol=1e-12)
     J_ref, d_ref = tip.acceleration_rows(p_com, feet, MASS_KG, (mu_1, mu_2), U_MIN_N)
     np.testing.assert_allclose(J_a, J_ref, rtol=1e-12, atol=1e-12)
@@ -210,7 +210,7 @@ def test_compiled_kernel_equals_the_reference_on_random_inputs(seed: int) -> Non
     assert tip_fast.grf_from_acceleration(p_com, feet, a, MASS_KG, u)
     np.testing.assert_allclose(u, tip.grf_from_acceleration(p_com, feet, a, MASS_KG), rtol=1e-12, atol=1e-12)
     h = np.empty((1, 10))
-    tip_fast.constraint_values_batch(p_com[None], feet[None], a[None], MASS_KG, mu_1, mu_2, U_MIN_N, h)
+    tip_fast.constraint_values_batch(p_com[None], feet[None], a[None], MASS_KG, mu_1, mu_2, U_MIN_N, tip.DEFAULT_FACES, h)
     np.testing.assert_allclose(h[0], J_ref @ a + d_ref, rtol=1e-12, atol=1e-11)
     C, c = tip.friction_rows((mu_1, mu_2), U_MIN_N)  # the values are the pyramid of the forces
     np.testing.assert_allclose(h[0], C @ u.ravel() + c, rtol=1e-12, atol=1e-11)
@@ -227,7 +227,7 @@ def test_friction_per_foot_moves_only_that_foots_faces() -> None:
     rows = {}
     for mu_2 in (MU_S, 0.5):
         M, J_a, d_a = np.empty((6, 3)), np.empty((10, 3)), np.empty(10)
-        assert tip_fast.acceleration_rows(x_p[0:3], feet, MASS_KG, MU_S, mu_2, U_MIN_N, M, J_a, d_a)
+        assert tip_fast.acceleration_rows(x_p[0:3], feet, MASS_KG, MU_S, mu_2, U_MIN_N, tip.DEFAULT_FACES, M, J_a, d_a)
         rows[mu_2] = (J_a.copy(), d_a.copy(), M.copy())
     (J_same, d_same, M), (J_diff, d_diff, _) = rows[MU_S], rows[0.5]
     changed = np.flatnonzero(np.any(J_same != J_diff, axis=1))

@@ -21,7 +21,7 @@ from plant.exceptions import InputError, UnknownNameError
 
 from .. import fallback, validate
 from ..base import Command, Observation, command_factory
-from ..tip import N_ROWS
+from ..tip import DEFAULT_FACES, N_ROWS, n_rows
 from .backends import BACKENDS, make_backend
 from .problem import MpcModel, double_integrator, riccati_cost_to_go, weights_from_gains
 from .stages import all_finite, grf_fast, stage_geometry_fast, stage_rows_fast
@@ -112,6 +112,7 @@ class MpcEnforcer:
         self.A_d, self.B_d = double_integrator(self.stage_dt_s)
         self._p_pred = np.empty((N, 3))
         self._feet = np.empty((N, 2, 3))
+        self._faces = DEFAULT_FACES
         self._J = np.empty((N, N_ROWS, 3))
         self._d = np.empty((N, N_ROWS))
         self._new_command = command_factory()
@@ -127,15 +128,20 @@ class MpcEnforcer:
 
     # ------------------------------------------------------------------ build
 
-    def _build(self, K: np.ndarray) -> None:
-        """Build the backend for the gains ``K`` (once per distinct ``K``) and compile the stage kernels."""
+    def _build(self, K: np.ndarray, faces: np.ndarray = DEFAULT_FACES) -> None:
+        """Build the backend for the gains ``K`` and the pyramid ``faces`` (once per distinct pair) and
+        compile the stage kernels."""
         dt = self.stage_dt_s
         Q, R = weights_from_gains(K, self.input_weight, dt)
         if self.state_weight is not None:
             Q = np.diag(self.state_weight) * dt
         P = riccati_cost_to_go(self.A_d, self.B_d, Q, R)
         self.Q, self.R, self.P = Q, R, P
-        self._backend.build(MpcModel(self.horizon, dt, self.A_d, self.B_d, Q, R, P))
+        rows = n_rows(faces)
+        self._faces = faces
+        self._J = np.empty((self.horizon, rows, 3))
+        self._d = np.empty((self.horizon, rows))
+        self._backend.build(MpcModel(self.horizon, dt, self.A_d, self.B_d, Q, R, P, rows))
         self._compile_kernels()
         self._built_for = np.array(K, dtype=float, copy=True)
 
@@ -143,8 +149,8 @@ class MpcEnforcer:
         """Compile (or load) the numba kernels now, not inside the first timed call (~0.7 s)."""
         N = self.horizon
         feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
-        stage_rows_fast(np.zeros((N, 3)), np.broadcast_to(feet, (N, 2, 3)).copy(), 1.0, 0.5, 0.0,
-                        np.empty((N, N_ROWS, 3)), np.empty((N, N_ROWS)))
+        stage_rows_fast(np.zeros((N, 3)), np.broadcast_to(feet, (N, 2, 3)).copy(), 1.0, 0.5, 0.0, self._faces,
+                        np.empty_like(self._J), np.empty_like(self._d))
         grf_fast(np.zeros(6), feet, np.zeros(3), 1.0, np.empty((2, 3)))
         stage_geometry_fast(np.zeros(6), 0.0, self.stage_dt_s, np.array([0.25, 0.5]), np.stack([feet, feet]), feet,
                             np.empty((N, 3)), np.empty((N, 2, 3)))
@@ -164,14 +170,22 @@ class MpcEnforcer:
         if n_phase < 0:
             raise InputError("Observation.schedule_times_s", obs.schedule_times_s, "a 1-D array of phase end times [s]")
         check.array("Observation.schedule_feet", obs.schedule_feet, (n_phase, 2, 3))  # the kernel reads it unchecked
-        if self._built_for is None or not np.array_equal(K, self._built_for):
-            self._build(K)
+        faces = getattr(obs, "friction_faces", DEFAULT_FACES)
+        problem = validate.faces_problem(faces)
+        if problem:
+            raise InputError("Observation.friction_faces", problem, "a pyramid of governors.tip.pyramid_faces")
+        if self._built_for is None or not np.array_equal(K, self._built_for) or not self._same_faces(faces):
+            self._build(K, np.ascontiguousarray(faces, dtype=np.float64))
         self._reset_run()
+
+    def _same_faces(self, faces) -> bool:
+        """True if ``faces`` is the pyramid the backend is built for (an identity check first: cheap per call)."""
+        return faces is self._faces or (isinstance(faces, np.ndarray) and np.array_equal(faces, self._faces))
 
     def _reset_run(self) -> None:
         self._plan: np.ndarray | None = None  # (N, 3) inputs of the last good solve
         self._plan_time_s = math.nan
-        self._lam_plan = np.zeros(N_ROWS * self.horizon)
+        self._lam_plan = np.zeros(self._J.shape[1] * self.horizon)
         self._calls = 0
         self._last_a: np.ndarray | None = None
 
@@ -185,7 +199,10 @@ class MpcEnforcer:
             detail = (validate.problem(obs, x_r_rate=True, schedule=True)
                       or f"{validate.INVALID_STATUS}: argument types")
             return self._fallback(obs, detail, 0, math.nan, valid=False)
-        if self._built_for is None or not np.array_equal(obs.K, self._built_for):
+        if self._built_for is None or not np.array_equal(obs.K, self._built_for) or not self._same_faces(obs.friction_faces):
+            problem = validate.faces_problem(obs.friction_faces)
+            if problem:
+                return self._fallback(obs, problem, 0, math.nan, valid=False)
             self.reset(obs)
         due = self._calls % self.resolve_every == 0
         self._calls += 1
@@ -214,7 +231,7 @@ class MpcEnforcer:
     def _solve(self, obs: Observation) -> Command:
         self._fill_stage_geometry(obs)
         if not stage_rows_fast(self._p_pred, self._feet, float(obs.mass), float(obs.mu_s), float(obs.u_min),
-                               self._J, self._d):
+                               self._faces, self._J, self._d):
             return self._fallback(obs, fallback.SINGULAR_SUPPORT, 0, math.nan)
         plan = self._plan
         shift = 0 if plan is None else min(max(self._stages_elapsed(obs.time_s), 0), self.horizon - 1)

@@ -46,6 +46,8 @@ class MpcModel:
         The discretised double integrator (:func:`double_integrator`).
     Q, R, P : ndarray (6, 6), (3, 3), (6, 6)
         Stage, input and terminal weights.
+    n_rows : int
+        TIP rows per stage (10 for the paper's four-face pyramid; ``governors.tip.n_rows`` of the run's faces).
     """
 
     horizon: int
@@ -55,6 +57,7 @@ class MpcModel:
     Q: np.ndarray
     R: np.ndarray
     P: np.ndarray
+    n_rows: int = 10
 
 
 def double_integrator(dt_s: float) -> tuple[np.ndarray, np.ndarray]:

@@ -15,7 +15,6 @@ import numba as nb
 import numpy as np
 
 from .. import tip
-from ..tip import N_ROWS
 from ..tip_fast import acceleration_rows_into, grf_from_acceleration
 
 __all__ = ["stage_rows_reference", "stage_rows_fast", "stage_geometry_reference", "stage_geometry_fast",
@@ -24,24 +23,26 @@ __all__ = ["stage_rows_reference", "stage_rows_fast", "stage_geometry_reference"
 _jit = nb.njit(cache=True, nogil=True)
 
 
-def stage_rows_reference(p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float, u_min: float
-                         ) -> tuple[np.ndarray, np.ndarray]:
-    """Readable reference: ``(J (N, 10, 3), d (N, 10))`` by :func:`governors.tip.acceleration_rows` per stage."""
+def stage_rows_reference(p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float, u_min: float,
+                         faces: np.ndarray = tip.DEFAULT_FACES) -> tuple[np.ndarray, np.ndarray]:
+    """Readable reference: ``(J (N, R, 3), d (N, R))`` by :func:`governors.tip.acceleration_rows` per stage
+    (R = ``governors.tip.n_rows(faces)``, 10 by default)."""
     n = p_com.shape[0]
-    J = np.empty((n, N_ROWS, 3))
-    d = np.empty((n, N_ROWS))
+    rows = tip.n_rows(faces)
+    J = np.empty((n, rows, 3))
+    d = np.empty((n, rows))
     for k in range(n):
-        J[k], d[k] = tip.acceleration_rows(p_com[k], feet[k], mass, mu_s, u_min)
+        J[k], d[k] = tip.acceleration_rows(p_com[k], feet[k], mass, mu_s, u_min, faces)
     return J, d
 
 
 @_jit
-def stage_rows_fast(p_com, feet, mass, mu_s, u_min, J, d):  # pragma: no cover - compiled
-    """Compiled :func:`stage_rows_reference`, writing into ``J`` (N, 10, 3), ``d`` (N, 10); returns False
+def stage_rows_fast(p_com, feet, mass, mu_s, u_min, faces, J, d):  # pragma: no cover - compiled
+    """Compiled :func:`stage_rows_reference`, writing into ``J`` (N, R, 3), ``d`` (N, R); returns False
     (stopping there) at the first singular support."""
     M = np.empty((6, 3))
     for k in range(p_com.shape[0]):
-        if not acceleration_rows_into(p_com[k], feet[k], mass, mu_s, mu_s, u_min, M, J[k], d[k]):
+        if not acceleration_rows_into(p_com[k], feet[k], mass, mu_s, mu_s, u_min, faces, M, J[k], d[k]):
             return False
     return True
 

@@ -32,7 +32,7 @@ from ..step_codes import (
     STEP_SINGULAR_SUPPORT,
 )
 from ..active_set import GI_MAX_ITER_REACHED, GI_OK, dual_active_set_core
-from ..tip_fast import acceleration_rows_into, grf_from_acceleration_into
+from ..tip_fast import acceleration_rows_into, faces_ok, grf_from_acceleration_into
 from ..validate import OK as _VALID_OK, INVALID as _VALID_INVALID, obs_code
 from .backends.gi_numba import GI_MAX_ITER, GI_TOL_N, gi_gradient
 from .stages import all_finite, stage_geometry_fast
@@ -47,28 +47,30 @@ _all_finite = _jit(all_finite.py_func)
 
 
 @_jit
-def _stage_rows(p_pred, feet_pred, mass, mu_s, u_min, M, J, d):  # pragma: no cover - compiled
+def _stage_rows(p_pred, feet_pred, mass, mu_s, u_min, faces, M, J, d):  # pragma: no cover - compiled
     """:func:`governors.mpc.stages.stage_rows_fast` on a split ``M`` (6, 3) the caller keeps (no allocation)."""
     for k in range(p_pred.shape[0]):
-        if not acceleration_rows_into(p_pred[k], feet_pred[k], mass, mu_s, mu_s, u_min, M, J[k], d[k]):
+        if not acceleration_rows_into(p_pred[k], feet_pred[k], mass, mu_s, mu_s, u_min, faces, M, J[k], d[k]):
             return False
     return True
 
 
 @_jit
-def gi_mpc_assemble(x_p, x_r, x_r_rate, time_s, stance_feet, schedule_times_s, schedule_feet, K, mass, mu_s,
+def gi_mpc_assemble(x_p, x_r, x_r_rate, time_s, stance_feet, schedule_times_s, schedule_feet, K, faces, mass, mu_s,
                     u_min, dt, stage_dt_s, F0, F1, F2, p_pred, feet_pred, M, J, d, f):  # pragma: no cover - compiled
-    """The problem of one re-plan, into ``p_pred`` (N, 3), ``feet_pred`` (N, 2, 3), ``J`` (N, 10, 3),
-    ``d`` (N, 10) and ``f`` (3N,) (``M`` (6, 3) scratch); returns :data:`STEP_OK` or the code of a bad
-    input / singular stage."""
+    """The problem of one re-plan, into ``p_pred`` (N, 3), ``feet_pred`` (N, 2, 3), ``J`` (N, R, 3),
+    ``d`` (N, R) and ``f`` (3N,) (``M`` (6, 3) scratch; R = 2 (F + 1) rows of the pyramid ``faces``, which
+    ``J`` and ``d`` must have exactly); returns :data:`STEP_OK` or the code of a bad input / singular stage."""
     valid = obs_code(x_p, x_r, stance_feet, K, mass, mu_s, u_min, dt)
+    if valid == _VALID_OK and not (faces_ok(faces) and J.shape[1] == 2 * (faces.shape[0] + 1)):
+        valid = _VALID_INVALID
     if valid != _VALID_OK:
         return STEP_INVALID_INPUT if valid == _VALID_INVALID else STEP_NON_FINITE_INPUT
     if not (math.isfinite(time_s) and _all_finite(x_r_rate, schedule_times_s)
             and _all_finite(schedule_feet.reshape(-1), schedule_times_s)):
         return STEP_NON_FINITE_INPUT
     _geometry(x_p, time_s, stage_dt_s, schedule_times_s, schedule_feet, stance_feet, p_pred, feet_pred)
-    if not _stage_rows(p_pred, feet_pred, mass, mu_s, u_min, M, J, d):
+    if not _stage_rows(p_pred, feet_pred, mass, mu_s, u_min, faces, M, J, d):
         return STEP_SINGULAR_SUPPORT
     _gradient(F0, F1, F2, x_p, x_r, x_r_rate, f)
     if not _all_finite(f, d.reshape(-1)):
@@ -96,13 +98,13 @@ def gi_mpc_solve(Hi, f, J, d, w, iters, x_p, stance_feet, mass, a, grf):  # prag
 
 
 @_jit
-def gi_mpc_step(x_p, x_r, x_r_rate, time_s, stance_feet, schedule_times_s, schedule_feet, K, mass, mu_s, u_min, dt,
-                stage_dt_s, Hi, F0, F1, F2, p_pred, feet_pred, M, J, d, f, w, iters, a,
+def gi_mpc_step(x_p, x_r, x_r_rate, time_s, stance_feet, schedule_times_s, schedule_feet, K, faces, mass, mu_s,
+                u_min, dt, stage_dt_s, Hi, F0, F1, F2, p_pred, feet_pred, M, J, d, f, w, iters, a,
                 grf):  # pragma: no cover - compiled
     """One ``mpc:gi_numba`` step (:func:`gi_mpc_assemble`, then :func:`gi_mpc_solve`); returns a code of
     :data:`governors.step_codes.STEP_NAMES`."""
-    code = gi_mpc_assemble(x_p, x_r, x_r_rate, time_s, stance_feet, schedule_times_s, schedule_feet, K, mass, mu_s,
-                           u_min, dt, stage_dt_s, F0, F1, F2, p_pred, feet_pred, M, J, d, f)
+    code = gi_mpc_assemble(x_p, x_r, x_r_rate, time_s, stance_feet, schedule_times_s, schedule_feet, K, faces, mass,
+                           mu_s, u_min, dt, stage_dt_s, F0, F1, F2, p_pred, feet_pred, M, J, d, f)
     if code != STEP_OK:
         return code
     return gi_mpc_solve(Hi, f, J, d, w, iters, x_p, stance_feet, mass, a, grf)

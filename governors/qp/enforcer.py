@@ -11,6 +11,7 @@ from plant.exceptions import InputError, UnknownNameError
 
 from .. import fallback, validate
 from ..base import Command, Observation, command_factory
+from ..tip import DEFAULT_FACES
 from .backends import BACKENDS, make_backend
 from .problem import N_DIST, N_VAR, QpSettings, distribution_rows, placeholder_distribution_rows
 
@@ -105,6 +106,7 @@ class QpEnforcer:
         self._last_a: np.ndarray | None = None
         self._bounds_status = ""
         self._ready = False
+        self._faces = DEFAULT_FACES
 
     @property
     def backend(self):
@@ -123,6 +125,10 @@ class QpEnforcer:
         check.array("Observation.x_r", obs.x_r, (6,))
         check.array("Observation.K", obs.K, (3, 6))
         check.array("Observation.stance_feet", obs.stance_feet, (2, 3))
+        faces = getattr(obs, "friction_faces", DEFAULT_FACES)
+        problem = validate.faces_problem(faces)
+        if problem:
+            raise InputError("Observation.friction_faces", problem, "a pyramid of governors.tip.pyramid_faces")
         D = np.zeros((N_DIST, N_VAR))
         if not distribution_rows(obs.x_p[0:3], obs.stance_feet, D):
             D = placeholder_distribution_rows()  # the pattern is what setup needs
@@ -130,7 +136,8 @@ class QpEnforcer:
         self._bounds_status = (
             f"{fallback.PRIMAL_INFEASIBLE}: u_min = {u_min} N > u_max = {self.u_max} N" if u_min > self.u_max else ""
         )
-        self._backend.setup(mu_s, u_min, max(self.u_max, u_min), D)
+        self._backend.setup(mu_s, u_min, max(self.u_max, u_min), D, faces)
+        self._faces = faces
         self._backend.reset_warm_start()
         self._last_a = None
         self._ready = True
@@ -145,6 +152,12 @@ class QpEnforcer:
             detail = validate.problem(obs, dt=False) or f"{validate.INVALID_STATUS}: argument types"
             return self._fallback(obs, detail, 0, math.nan, valid=False)
         backend = self._backend
+        faces = obs.friction_faces
+        if faces is not self._faces and not (isinstance(faces, np.ndarray) and np.array_equal(faces, self._faces)):
+            problem = validate.faces_problem(faces)
+            if problem:
+                return self._fallback(obs, problem, 0, math.nan, valid=False)
+            self._ready = False  # another pyramid: set the solver up again
         if not self._ready or obs.mu_s != backend.mu_s or obs.u_min != backend.u_min:
             self.reset(obs)  # first call without reset, or the friction model changed
         if self._bounds_status:

@@ -32,7 +32,7 @@ from .. import tip
 N_VAR = 6
 """Decision variables: the two stance GRF."""
 N_FACES = 2 * tip.FACES_PER_FOOT
-"""Friction-pyramid face rows (four per foot)."""
+"""Friction-pyramid face rows of the default pyramid (four per foot; :func:`face_rows` gives 2F for F faces)."""
 N_DIST = 3
 """TIP distribution rows."""
 BIG_BOUND = 1e30
@@ -70,17 +70,17 @@ class QpSettings:
     polish: bool = True
 
 
-def face_rows(mu_s: float) -> np.ndarray:
-    """Friction-pyramid face rows ``G`` (8, 6): ``G u >= 0`` [-].
+def face_rows(mu_s: float, faces: np.ndarray = tip.DEFAULT_FACES) -> np.ndarray:
+    """Friction-pyramid face rows ``G`` (2F, 6): ``G u >= 0`` [-] (F faces per foot, 8 rows by default).
 
-    Rows 0-3 foot 1, rows 4-7 foot 2, each
-    ``[mu u_z - u_x, mu u_z + u_x, mu u_z - u_y, mu u_z + u_y]`` (the faces of
-    :func:`governors.tip.foot_pyramid`, without its normal-force row).
+    Rows 0..F-1 foot 1, rows F..2F-1 foot 2, each foot's faces of :func:`governors.tip.foot_pyramid`
+    without its normal-force row (by default ``[mu u_z - u_x, mu u_z + u_x, mu u_z - u_y, mu u_z + u_y]``).
     """
-    faces = tip.foot_pyramid(mu_s)[0 : tip.FACES_PER_FOOT]
-    G = np.zeros((N_FACES, N_VAR))
-    G[0 : tip.FACES_PER_FOOT, 0:3] = faces
-    G[tip.FACES_PER_FOOT : N_FACES, 3:6] = faces
+    rows = tip.foot_pyramid(mu_s, faces)[:-1]
+    n = rows.shape[0]
+    G = np.zeros((2 * n, N_VAR))
+    G[0:n, 0:3] = rows
+    G[n : 2 * n, 3:6] = rows
     return G
 
 

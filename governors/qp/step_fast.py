@@ -29,8 +29,9 @@ from ..step_codes import (
     STEP_OK,
     STEP_SINGULAR_SUPPORT,
 )
+from ..tip_fast import faces_ok
 from ..validate import OK as _VALID_OK, INVALID as _VALID_INVALID, obs_code
-from .backends.gi_numba import GI_MAX_ITER, GI_TOL_N, N_GI_ROWS, OUT_A, OUT_SIZE, gi_assemble_into, gi_outputs_into
+from .backends.gi_numba import GI_MAX_ITER, GI_TOL_N, MAX_GI_ROWS, OUT_A, OUT_SIZE, gi_assemble_into, gi_outputs_into
 
 _jit = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")
 """Every function here is inlined into its compiled caller: a numba-level call passes each array argument
@@ -39,27 +40,34 @@ about 26 ns more called than inlined, measured in docs/benchmark.md), a cost an 
 
 
 def new_scratch() -> tuple[np.ndarray, ...]:
-    """``(M, f, H, Hi, J, d, x, out)``: the arrays :func:`gi_qp_step` works in (``out`` as
-    :func:`governors.qp.gi_solve`'s: ``u`` (6) [N], ``F`` (3) [N], iterations, ``a`` (3) [m/s^2])."""
-    return (np.zeros((6, 3)), np.zeros(3), np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((1, N_GI_ROWS, 3)),
-            np.zeros((1, N_GI_ROWS)), np.zeros(3), np.zeros(OUT_SIZE))
+    """``(M, f, H, Hi, J, d, x, out)``: the arrays :func:`gi_qp_step` works in, the rows sized for the most
+    faces (``out`` as :func:`governors.qp.gi_solve`'s: ``u`` (6) [N], ``F`` (3) [N], iterations, ``a`` (3) [m/s^2])."""
+    return (np.zeros((6, 3)), np.zeros(3), np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((1, MAX_GI_ROWS, 3)),
+            np.zeros((1, MAX_GI_ROWS)), np.zeros(3), np.zeros(OUT_SIZE))
 
 
 @_jit
-def gi_qp_assemble(x_p, x_r, feet, K, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d):  # pragma: no cover - compiled
-    """Check the inputs and build the problem into the scratch; returns :data:`STEP_OK` or why not."""
+def gi_qp_assemble(x_p, x_r, feet, K, faces, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J,
+                   d):  # pragma: no cover - compiled
+    """Check the inputs and build the problem for the pyramid ``faces`` into the scratch (its first
+    ``2 F + 4`` rows); returns :data:`STEP_OK` or why not."""
     valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, 1.0)  # the QP does not read dt
+    if valid == _VALID_OK and not faces_ok(faces):
+        valid = _VALID_INVALID
     if valid != _VALID_OK:
         return STEP_INVALID_INPUT if valid == _VALID_INVALID else STEP_NON_FINITE_INPUT
-    if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d):
+    rows = 2 * faces.shape[0] + 4
+    if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, M, f, H, Hi, J[:, 0:rows],
+                            d[:, 0:rows]):
         return STEP_SINGULAR_SUPPORT
     return STEP_OK
 
 
 @_jit
-def gi_qp_solve(M, f, Hi, J, d, x, mass, out):  # pragma: no cover - compiled
+def gi_qp_solve(faces, M, f, Hi, J, d, x, mass, out):  # pragma: no cover - compiled
     """Solve the assembled problem (net force ``x``) and write ``out``; returns :data:`STEP_OK` or why not."""
-    status, iters = dual_active_set_core(Hi, f, J, d, x, GI_TOL_N, GI_MAX_ITER)
+    rows = 2 * faces.shape[0] + 4
+    status, iters = dual_active_set_core(Hi, f, J[:, 0:rows], d[:, 0:rows], x, GI_TOL_N, GI_MAX_ITER)
     gi_outputs_into(M, x, iters, mass, out)
     if status != GI_OK:
         return STEP_MAX_ITER if status == GI_MAX_ITER_REACHED else STEP_INFEASIBLE
@@ -69,10 +77,11 @@ def gi_qp_solve(M, f, Hi, J, d, x, mass, out):  # pragma: no cover - compiled
 
 
 @_jit
-def gi_qp_step(x_p, x_r, feet, K, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d, x, out):  # pragma: no cover - compiled
+def gi_qp_step(x_p, x_r, feet, K, faces, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d, x,
+               out):  # pragma: no cover - compiled
     """One ``qp:gi_numba`` step (:func:`gi_qp_assemble`, then :func:`gi_qp_solve`); returns a code of
     :data:`governors.step_codes.STEP_NAMES`."""
-    code = gi_qp_assemble(x_p, x_r, feet, K, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d)
+    code = gi_qp_assemble(x_p, x_r, feet, K, faces, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d)
     if code != STEP_OK:
         return code
-    return gi_qp_solve(M, f, Hi, J, d, x, mass, out)
+    return gi_qp_solve(faces, M, f, Hi, J, d, x, mass, out)

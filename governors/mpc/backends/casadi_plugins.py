@@ -91,22 +91,27 @@ class CasadiBackend(MpcBackend):
         self.call_mode = call_mode
         if self.solver_options:
             self._check_solver_options()
-        N = horizon
-        # solver inputs (x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) and outputs (x, f, g, lam_x, lam_g, lam_p)
-        self._w0 = np.zeros(3 * N)
-        self._param = np.zeros(18 + 3 * N_ROWS * N)
-        self._lbg = np.zeros(N_ROWS * N)
-        self._ubg = np.full(N_ROWS * N, np.inf)
-        self._lam_g0 = np.zeros(N_ROWS * N)
-        self._inputs = (self._w0, self._param, np.full(3 * N, -np.inf), np.full(3 * N, np.inf), self._lbg,
-                        self._ubg, np.zeros(3 * N), self._lam_g0)
-        self._w = np.zeros(3 * N)
-        self._lam_g = np.zeros(N_ROWS * N)
-        self._outputs = (self._w, np.zeros(1), np.zeros(N_ROWS * N), np.zeros(3 * N), self._lam_g,
-                         np.zeros(self._param.size))
+        self._allocate(N_ROWS)
         self._fn = None
         self._eval = None
         self._stats = None
+
+    def _allocate(self, n_rows: int) -> None:
+        """The solver's input and output arrays for ``n_rows`` rows per stage."""
+        N = self.horizon
+        self.n_rows = n_rows
+        # solver inputs (x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) and outputs (x, f, g, lam_x, lam_g, lam_p)
+        self._w0 = np.zeros(3 * N)
+        self._param = np.zeros(18 + 3 * n_rows * N)
+        self._lbg = np.zeros(n_rows * N)
+        self._ubg = np.full(n_rows * N, np.inf)
+        self._lam_g0 = np.zeros(n_rows * N)
+        self._inputs = (self._w0, self._param, np.full(3 * N, -np.inf), np.full(3 * N, np.inf), self._lbg,
+                        self._ubg, np.zeros(3 * N), self._lam_g0)
+        self._w = np.zeros(3 * N)
+        self._lam_g = np.zeros(n_rows * N)
+        self._outputs = (self._w, np.zeros(1), np.zeros(n_rows * N), np.zeros(3 * N), self._lam_g,
+                         np.zeros(self._param.size))
 
     def _options(self) -> dict:
         options = _merge(PLUGIN_OPTIONS.get(self.solver, {}), self.solver_options)
@@ -136,6 +141,8 @@ class CasadiBackend(MpcBackend):
     def build(self, model: MpcModel) -> None:
         """Build the plugin's solver on the symbolic condensed problem (CasADi SX), then call it once."""
         N, dt = self.horizon, model.stage_dt_s
+        self._allocate(model.n_rows)
+        n_rows = model.n_rows
         w = ca.SX.sym("a", 3 * N)
         prm = ca.SX.sym("p", self._param.size)
         x = prm[0:6]
@@ -147,7 +154,7 @@ class CasadiBackend(MpcBackend):
         g = []
         for k in range(N):
             a_k = w[3 * k : 3 * k + 3]
-            J_k = ca.reshape(J[3 * N_ROWS * k : 3 * N_ROWS * (k + 1)], 3, N_ROWS).T  # row-major (10, 3)
+            J_k = ca.reshape(J[3 * n_rows * k : 3 * n_rows * (k + 1)], 3, n_rows).T  # row-major (R, 3)
             g.append(ca.mtimes(J_k, a_k))
             cost += ca.bilin(Rs, a_k, a_k)
             x = ca.mtimes(A, x) + ca.mtimes(B, a_k)
@@ -225,12 +232,12 @@ class CasadiBackend(MpcBackend):
     def _warm_start(self, plan: np.ndarray | None, plan_duals: np.ndarray, shift: int) -> None:
         """Write the previous plan (primal and row multipliers), shifted by ``shift`` stages, as the warm start."""
         w0 = self._w0.reshape(self.horizon, 3)
-        lam0 = self._lam_g0.reshape(self.horizon, N_ROWS)
+        lam0 = self._lam_g0.reshape(self.horizon, self.n_rows)
         if plan is None:
             w0[:] = 0.0
             lam0[:] = 0.0
             return
-        lam = plan_duals.reshape(self.horizon, N_ROWS)
+        lam = plan_duals.reshape(self.horizon, self.n_rows)
         n = self.horizon - shift
         w0[:n] = plan[shift:]
         w0[n:] = plan[-1]

@@ -16,7 +16,6 @@ from plant.exceptions import InputError
 from ... import fallback
 from ...active_set import GI_OK, dual_active_set
 from ...base import Observation
-from ...tip import N_ROWS
 from ...solution import Solution
 from ..problem import MpcModel, condensed_problem
 from ..stages import all_finite
@@ -69,8 +68,8 @@ class GiNumbaBackend(MpcBackend):
         Hi, F0, F1, F2 = condensed_problem(model)
         self._Hi = Hi
         self._F = (F0, F1, F2)
-        J = np.zeros((N, N_ROWS, 3))
-        d = np.zeros((N, N_ROWS))
+        J = np.zeros((N, model.n_rows, 3))
+        d = np.zeros((N, model.n_rows))
         gi_gradient(*self._F, np.zeros(6), np.zeros(6), np.zeros(6), self._f)
         dual_active_set(self._Hi, self._f, J, d, self._w, GI_TOL_N, GI_MAX_ITER, self._iters)
 

@@ -18,6 +18,8 @@ import numpy as np
 
 from plant.params import GRAVITY_MPS2
 
+from ...tip import DEFAULT_FACES
+
 from ... import fallback
 from ...base import Observation
 from ...solution import Solution
@@ -41,10 +43,13 @@ class QpBackend:
         self.mu_s = math.nan
         self.u_min = math.nan
         self.u_max = math.nan
+        self.faces = DEFAULT_FACES
 
-    def setup(self, mu_s: float, u_min: float, u_max: float, D: np.ndarray) -> None:
-        """Prepare for a run with this friction model; ``D`` (3, 6) shows the distribution rows' pattern."""
+    def setup(self, mu_s: float, u_min: float, u_max: float, D: np.ndarray, faces: np.ndarray = DEFAULT_FACES) -> None:
+        """Prepare for a run with this friction model (``faces``: the pyramid, :func:`governors.tip.pyramid_faces`);
+        ``D`` (3, 6) shows the distribution rows' pattern."""
         self.mu_s, self.u_min, self.u_max = mu_s, u_min, u_max
+        self.faces = np.ascontiguousarray(faces, dtype=np.float64)
 
     def reset_warm_start(self) -> None:
         """Forget the previous solution (new run)."""

@@ -9,6 +9,7 @@ import numpy as np
 
 from ... import fallback
 from ...solution import Solution
+from ...tip import DEFAULT_FACES
 from ..problem import BIG_BOUND, N_FACES, N_VAR, QpSettings, face_rows
 from .base import RowsBackend
 
@@ -23,24 +24,32 @@ class DaqpBackend(RowsBackend):
 
     def __init__(self, settings: QpSettings) -> None:
         super().__init__(settings)
-        n_rows = N_FACES + (0 if settings.soft else 3)
+        self._resize(N_FACES)
+        self.H = self.base_hessian()
+        self.f = np.zeros(N_VAR)
+
+    def _resize(self, n_faces: int) -> None:
+        """Rows and bounds for ``n_faces`` face rows (both feet), then the distribution rows."""
+        self.n_faces = n_faces
+        n_rows = n_faces + (0 if self.settings.soft else 3)
         self.A = np.zeros((n_rows, N_VAR))
         self.bu = np.full(N_VAR + n_rows, BIG_BOUND)
         self.bl = np.full(N_VAR + n_rows, -BIG_BOUND)
         self.sense = np.zeros(N_VAR + n_rows, dtype=np.int32)
-        self.H = self.base_hessian()
-        self.f = np.zeros(N_VAR)
 
-    def setup(self, mu_s, u_min, u_max, D) -> None:
-        super().setup(mu_s, u_min, u_max, D)
-        self.A[0:N_FACES] = face_rows(mu_s)
+    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES) -> None:
+        super().setup(mu_s, u_min, u_max, D, faces)
+        G = face_rows(mu_s, self.faces)
+        nf = G.shape[0]
+        self._resize(nf)
+        self.A[0:nf] = G
         self.bl[[2, 5]] = u_min
         self.bu[[2, 5]] = u_max
-        self.bl[N_VAR : N_VAR + N_FACES] = 0.0
+        self.bl[N_VAR : N_VAR + nf] = 0.0
         if not self.settings.soft:
-            self.bu[N_VAR + N_FACES :] = 0.0
-            self.bl[N_VAR + N_FACES :] = 0.0
-            self.sense[N_VAR + N_FACES :] = DAQP_EQUALITY
+            self.bu[N_VAR + nf :] = 0.0
+            self.bl[N_VAR + nf :] = 0.0
+            self.sense[N_VAR + nf :] = DAQP_EQUALITY
 
     def solve_rows(self, D, F) -> Solution:
         f = self.f
@@ -51,7 +60,7 @@ class DaqpBackend(RowsBackend):
             H = self.H + self.settings.weight * (D.T @ D)
         else:
             H = self.H
-            self.A[N_FACES:] = D
+            self.A[self.n_faces:] = D
         sense = self.sense.copy()  # daqp writes the final active set into sense
         x, _, exitflag, info = daqp.solve(H, f, self.A, self.bu, self.bl, sense)
         ok = exitflag >= 1

@@ -5,10 +5,10 @@ force split (6, 3) and ``F = u_1 + u_2`` the net force. In ``F`` the problem is
 
 .. code-block:: text
 
-    minimise 1/2 F' H F - F_des' F,  H = I + eps M'M      subject to  n_i' F >= b_i,  i = 0..11
+    minimise 1/2 F' H F - F_des' F,  H = I + eps M'M      subject to  n_i' F >= b_i,  i = 0..2F+3
 
-(8 pyramid faces, 2 rows ``u_iz >= u_min``, 2 rows ``-u_iz >= -u_max``), the same minimiser as the
-6-variable problem. :func:`gi_kernel` builds the split and the rows with :mod:`governors.tip_fast`
+(2F pyramid faces, F per foot: 8 for the paper's pyramid; 2 rows ``u_iz >= u_min``, 2 rows
+``-u_iz >= -u_max``), the same minimiser as the 6-variable problem. :func:`gi_kernel` builds the split and the rows with :mod:`governors.tip_fast`
 and calls the Goldfarb-Idnani dual active-set method of :mod:`governors.active_set` (the method
 quadprog implements; here a single block of 12 rows on 3 variables), all in one numba call.
 """
@@ -25,7 +25,7 @@ from plant.exceptions import InputError
 from ... import fallback
 from ...active_set import GI_OK, dual_active_set_core
 from ...base import Observation
-from ...tip import FACES_PER_FOOT, GRAVITY_Z_MPS2
+from ...tip import DEFAULT_FACES, GRAVITY_Z_MPS2, MAX_FACES_PER_FOOT
 from ...solution import Solution
 from ...tip_fast import apply_split_into, foot_rows_into, lever_shares, split_matrix_into, support_line
 from ..problem import N_FACES, QpSettings
@@ -38,7 +38,15 @@ GI_TOL_N = 1e-10
 GI_SINGULAR = 3
 """Status code of a singular support, beside the codes of :mod:`governors.active_set`."""
 N_GI_ROWS = N_FACES + 4
-"""Rows of the 3-variable problem: the faces, then ``u_z >= u_min`` of both feet, then ``-u_z >= -u_max``."""
+"""Rows of the 3-variable problem with the default pyramid: the faces, then ``u_z >= u_min`` of both feet,
+then ``-u_z >= -u_max``."""
+MAX_GI_ROWS = 2 * MAX_FACES_PER_FOOT + 4
+"""Rows of the 3-variable problem with the most faces."""
+
+
+def gi_rows(n_faces: int) -> int:
+    """Rows of the 3-variable problem for ``n_faces`` faces per foot."""
+    return 2 * n_faces + 4
 
 OUT_U, OUT_F, OUT_ITER, OUT_A = 0, 6, 9, 10
 """Offsets in the kernel's ``out`` (13,): ``u`` (6) [N], ``F`` (3) [N], iterations, ``a`` (3) [m/s^2]."""
@@ -54,10 +62,11 @@ _inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")
 
 
 @_inline
-def gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d):  # pragma: no cover - compiled
+def gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, M, f, H, Hi, J,
+                     d):  # pragma: no cover - compiled
     """The problem of one step, into the given arrays: the split ``M`` (6, 3), the linear term ``f`` (3,)
-    [N], ``H`` and ``Hi = H^-1`` (3, 3), the rows ``J`` (1, :data:`N_GI_ROWS`, 3) and ``d`` (1,
-    :data:`N_GI_ROWS`) [N]. Returns False (arrays untouched) if the support is singular.
+    [N], ``H`` and ``Hi = H^-1`` (3, 3), the rows ``J`` (1, :func:`gi_rows` (F), 3) and ``d`` (1, ...) [N]
+    for the pyramid ``faces`` (F, 3). Returns False (arrays untouched) if the support is singular.
 
     The assembly half of :func:`gi_kernel` (the kernel timing of bench/kernel_timing.py times the two
     halves apart).
@@ -96,11 +105,12 @@ def gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, M, f, H, 
     Hi[2, 2] = (H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]) / det
     # rows n_i' F - b_i >= 0 as one block J[0] F + d[0] >= 0: the TIP rows on the net force
     # (tip_fast with mass 1, no gravity), faces first, then the normal-force bounds of u_i = M_i F
+    n_faces = faces.shape[0]
     for i in range(2):
-        foot_rows_into(M, i, 1.0, 0.0, mu_s, u_min, J[0], d[0], FACES_PER_FOOT * i, N_FACES + i)
+        foot_rows_into(M, i, 1.0, 0.0, mu_s, u_min, faces, J[0], d[0], n_faces * i, 2 * n_faces + i)
         for j in range(3):
-            J[0, N_FACES + 2 + i, j] = -M[3 * i + 2, j]
-        d[0, N_FACES + 2 + i] = u_max
+            J[0, 2 * n_faces + 2 + i, j] = -M[3 * i + 2, j]
+        d[0, 2 * n_faces + 2 + i] = u_max
     return True
 
 
@@ -116,9 +126,9 @@ def gi_outputs_into(M, x, iters, mass, out):  # pragma: no cover - compiled
     out[OUT_A + 2] = x[2] / mass + _G_Z  # a = F/m + g
 
 
-def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, out):  # pragma: no cover - compiled
-    """Solve the hard-distribution QP; ``out[0:6]`` = u, ``out[6:9]`` = F, ``out[9]`` = iterations,
-    ``out[10:13]`` = a.
+def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, out):  # pragma: no cover - compiled
+    """Solve the hard-distribution QP for the pyramid ``faces`` (F, 3); ``out[0:6]`` = u, ``out[6:9]`` = F,
+    ``out[9]`` = iterations, ``out[10:13]`` = a.
 
     Returns a status code (``GI_OK``, ``GI_MAX_ITER_REACHED``, ``GI_INFEASIBLE``, :data:`GI_SINGULAR`).
     Assembly (:func:`gi_assemble_into`), the dual active set, the outputs (:func:`gi_outputs_into`).
@@ -127,9 +137,10 @@ def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, out):  # pragma:
     f = np.empty(3)
     H = np.empty((3, 3))
     Hi = np.empty((3, 3))
-    J = np.empty((1, N_GI_ROWS, 3))
-    d = np.empty((1, N_GI_ROWS))
-    if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d):
+    rows = 2 * faces.shape[0] + 4
+    J = np.empty((1, rows, 3))
+    d = np.empty((1, rows))
+    if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, M, f, H, Hi, J, d):
         return GI_SINGULAR
     # min 1/2 F'HF + f'F subject to the rows
     x = np.empty(3)
@@ -161,16 +172,16 @@ class GiNumbaBackend(QpBackend):
         self._out = np.zeros(OUT_SIZE)
         self._kernel = gi_solve
 
-    def setup(self, mu_s, u_min, u_max, D) -> None:
-        super().setup(mu_s, u_min, u_max, D)
+    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES) -> None:
+        super().setup(mu_s, u_min, u_max, D, faces)
         # compile (or load) now, not in the first timed call
         self._kernel(np.zeros(6), np.zeros(6), np.zeros((3, 6)), np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]]),
-                     1.0, 0.5, 0.0, 100.0, self.settings.regularization, self._out)
+                     1.0, 0.5, 0.0, 100.0, self.settings.regularization, self.faces, self._out)
 
     def solve(self, obs: Observation) -> Solution:
         out = self._out
         code = self._kernel(obs.x_p, obs.x_r, obs.K, obs.stance_feet, obs.mass, obs.mu_s, obs.u_min, self.u_max,
-                            self.settings.regularization, out)
+                            self.settings.regularization, self.faces, out)
         iters = int(out[OUT_ITER])
         if code != GI_OK:
             status = fallback.SINGULAR_SUPPORT if code == GI_SINGULAR else fallback.gi_status(code)

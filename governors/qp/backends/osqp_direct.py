@@ -11,6 +11,7 @@ from plant.exceptions import SolverError
 from ... import fallback
 from ...base import raise_if_interrupted
 from ...solution import Solution
+from ...tip import DEFAULT_FACES
 from ..problem import INACCURATE_TOL_N, N_DIST, N_FACES, N_VAR, QpSettings, face_rows
 from .base import RowsBackend
 
@@ -38,32 +39,39 @@ class OsqpBackend(RowsBackend):
         )
         self.solver = None
         self.core = None
-        self.n_rows = N_FACES + 2 + (0 if settings.soft else N_DIST)
+        self._resize(N_FACES)
         self.q = np.zeros(N_VAR)
-        self.A = np.zeros((self.n_rows, N_VAR), order="F")  # column-major: ravel('F') is the CSC data
         self.P = self.base_hessian()
         # upper triangle of P in CSC order (column by column, rows 0..col): the order of OSQP's Px
         self.p_rows = np.array([i for j in range(N_VAR) for i in range(j + 1)])
         self.p_cols = np.array([j for j in range(N_VAR) for i in range(j + 1)])
 
+    def _resize(self, n_faces: int) -> None:
+        """The constraint matrix for ``n_faces`` face rows (both feet): faces, ``u_z`` bounds, distribution rows."""
+        self.n_faces = n_faces
+        self.n_rows = n_faces + 2 + (0 if self.settings.soft else N_DIST)
+        self.A = np.zeros((self.n_rows, N_VAR), order="F")  # column-major: ravel('F') is the CSC data
+
     def _p_data(self, P: np.ndarray) -> np.ndarray:
         return P[self.p_rows, self.p_cols]
 
-    def setup(self, mu_s, u_min, u_max, D) -> None:
-        super().setup(mu_s, u_min, u_max, D)
-        self.A[:] = 0.0
-        self.A[0:N_FACES] = face_rows(mu_s)
-        self.A[N_FACES, 2] = 1.0
-        self.A[N_FACES + 1, 5] = 1.0
+    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES) -> None:
+        super().setup(mu_s, u_min, u_max, D, faces)
+        G = face_rows(mu_s, self.faces)
+        nf = G.shape[0]
+        self._resize(nf)
+        self.A[0:nf] = G
+        self.A[nf, 2] = 1.0
+        self.A[nf + 1, 5] = 1.0
         lower = np.zeros(self.n_rows)
         upper = np.full(self.n_rows, np.inf)
-        lower[N_FACES : N_FACES + 2] = u_min
-        upper[N_FACES : N_FACES + 2] = u_max
+        lower[nf : nf + 2] = u_min
+        upper[nf : nf + 2] = u_max
         if self.settings.soft:
             P = self.base_hessian() + self.settings.weight * D.T @ D
         else:
-            self.A[N_FACES + 2 :] = D
-            upper[N_FACES + 2 :] = 0.0
+            self.A[nf + 2 :] = D
+            upper[nf + 2 :] = 0.0
             P = self.P
         n_a = self.n_rows * N_VAR
         A_csc = sp.csc_matrix(
@@ -98,7 +106,7 @@ class OsqpBackend(RowsBackend):
             else:
                 self.solver.update(q=q, Px=Px)
         else:
-            self.A[N_FACES + 2 :] = D
+            self.A[self.n_faces + 2 :] = D
             Ax = self.A.ravel(order="F")
             if core is not None:
                 core.update_data_vec(q=q, l=None, u=None)
@@ -125,7 +133,8 @@ class OsqpBackend(RowsBackend):
         Ax = self.A @ x
         lo = np.zeros(self.n_rows)
         hi = np.full(self.n_rows, np.inf)
-        lo[N_FACES : N_FACES + 2] = self.u_min
-        hi[N_FACES : N_FACES + 2] = self.u_max
-        hi[N_FACES + 2 :] = 0.0
+        nf = self.n_faces
+        lo[nf : nf + 2] = self.u_min
+        hi[nf : nf + 2] = self.u_max
+        hi[nf + 2 :] = 0.0
         return bool(np.all(Ax >= lo - tol_N) and np.all(Ax <= hi + tol_N))

@@ -9,6 +9,7 @@ import scipy.sparse as sp
 from ... import fallback
 from ...base import raise_if_interrupted
 from ...solution import Solution
+from ...tip import DEFAULT_FACES
 from ..problem import N_DIST, N_FACES, N_VAR, QpSettings, face_rows
 from .base import RowsBackend
 
@@ -48,9 +49,10 @@ class QpsolversBackend(RowsBackend):
         self.sparse = solver in qpsolvers.sparse_solvers and solver not in qpsolvers.dense_solvers
         self.kwargs = dict(OSQP_OPTIONS) if solver == "osqp" else {}
 
-    def setup(self, mu_s, u_min, u_max, D) -> None:
-        super().setup(mu_s, u_min, u_max, D)
-        self.G = -face_rows(mu_s)
+    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES) -> None:
+        super().setup(mu_s, u_min, u_max, D, faces)
+        self.G = -face_rows(mu_s, self.faces)
+        self.h = np.zeros(self.G.shape[0])
         self.lb[[2, 5]] = u_min
         self.ub[[2, 5]] = u_max
 

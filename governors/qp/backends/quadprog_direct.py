@@ -7,6 +7,7 @@ import quadprog
 
 from ... import fallback
 from ...solution import Solution
+from ...tip import DEFAULT_FACES
 from ..problem import N_DIST, N_FACES, N_VAR, QpSettings, face_rows
 from .base import RowsBackend
 
@@ -20,17 +21,24 @@ class QuadprogBackend(RowsBackend):
     def __init__(self, settings: QpSettings) -> None:
         super().__init__(settings)
         self.meq = 0 if settings.soft else N_DIST
-        n_rows = self.meq + N_FACES + 4
-        self.Ct = np.zeros((n_rows, N_VAR))  # rows of C^T: C^T u >= b
-        self.b = np.zeros(n_rows)
+        self._resize(N_FACES)
         self.G = self.base_hessian()
         self.a = np.zeros(N_VAR)
 
-    def setup(self, mu_s, u_min, u_max, D) -> None:
-        super().setup(mu_s, u_min, u_max, D)
+    def _resize(self, n_faces: int) -> None:
+        """Rows of ``C^T`` for ``n_faces`` face rows (both feet): equalities, faces, ``u_z`` bounds."""
+        n_rows = self.meq + n_faces + 4
+        self.Ct = np.zeros((n_rows, N_VAR))  # rows of C^T: C^T u >= b
+        self.b = np.zeros(n_rows)
+
+    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES) -> None:
+        super().setup(mu_s, u_min, u_max, D, faces)
+        G = face_rows(mu_s, self.faces)
+        nf = G.shape[0]
+        self._resize(nf)
         m = self.meq
-        self.Ct[m : m + N_FACES] = face_rows(mu_s)
-        k = m + N_FACES
+        self.Ct[m : m + nf] = G
+        k = m + nf
         self.Ct[k, 2] = 1.0
         self.Ct[k + 1, 5] = 1.0
         self.Ct[k + 2, 2] = -1.0
