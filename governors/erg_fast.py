@@ -382,29 +382,10 @@ def _signatures() -> list:
             for faces in (c2_ro, c2, a2_ro)]
 
 
-@nb.njit(_signatures(), cache=True, nogil=True, boundscheck=False)
-def erg_command(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt):
-    """One enforcer step: rows, Algorithm 1, optional recovery, ``a``, TIP GRF, ``h_r``, ``h_w``.
-
-    ``faces`` (F, 3) is the friction pyramid (:func:`governors.tip.pyramid_faces`; the rows are
-    ``R = 2 (F + 1)``, 10 for the paper's four faces, and fill the first ``R`` entries of each row block).
-
-    Updates the ``x_w`` row of ``work``, fills ``out`` and ``grf`` (2, 3) (the same forces as the
-    ``grf`` block of ``out``; a separate array because a ``reshape`` view costs 0.1-0.2 us in Python)
-    (layout in the module docstring) and returns the status code of
-    :data:`governors.erg_constants.STATUS_NAMES`. Allocates nothing. Invalid or non-finite inputs
-    (checked first, before any element is read) and a non-finite result return
-    :data:`~governors.erg_constants.STATUS_INVALID_INPUT`,
-    :data:`~governors.erg_constants.STATUS_NON_FINITE_INPUT` or
-    :data:`~governors.erg_constants.STATUS_NON_FINITE_RESULT` with ``x_w`` held and ``a`` the last
-    good one (zero before the first); a singular support returns
-    :data:`~governors.erg_constants.STATUS_SINGULAR_SUPPORT` with ``x_w`` held and ``a = K (x_w - x_p)``.
-
-    Raises ``ValueError`` if ``work`` or ``out`` is smaller than its layout (the kernel runs without
-    bounds checks, so this is checked once here).
-    """
-    if out.shape[0] < OUT_SIZE or work.shape[0] < WORK_SHAPE[0] or work.shape[1] != WORK_SHAPE[1]:
-        raise ValueError("erg_command: work must have shape WORK_SHAPE and out at least OUT_SIZE entries")
+@_jit_inline
+def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt):
+    """The body of :func:`erg_command` (pasted twice there: once with the paper's four faces as a compiled
+    constant, so that every row loop has a fixed length, once with the caller's table)."""
     x_w = work[_W.x_w[0]]
     out[_O.recover_passes[0]] = 0.0
     valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, dt)
@@ -475,6 +456,51 @@ def erg_command(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt)
             hw += J_r[k, j] * x_n[j]
         out[_O.h_w[0] + k] = hw
     return status
+
+
+
+
+_PAPER_FACES = np.ascontiguousarray(DEFAULT_FACES)
+"""The paper's four face normals as a compiled constant (its shape, hence every row count, known at compile time)."""
+
+
+@_jit_inline
+def _is_paper_pyramid(faces):
+    """True if ``faces`` holds exactly the paper's four face normals."""
+    if faces.ndim != 2 or faces.shape[0] != 4 or faces.shape[1] != 2:
+        return False
+    for k in range(4):
+        if faces[k, 0] != _PAPER_FACES[k, 0] or faces[k, 1] != _PAPER_FACES[k, 1]:
+            return False
+    return True
+
+
+@nb.njit(_signatures(), cache=True, nogil=True, boundscheck=False)
+def erg_command(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt):
+    """One enforcer step: rows, Algorithm 1, optional recovery, ``a``, TIP GRF, ``h_r``, ``h_w``.
+
+    ``faces`` (F, 3) is the friction pyramid (:func:`governors.tip.pyramid_faces`; the rows are
+    ``R = 2 (F + 1)``, 10 for the paper's four faces, and fill the first ``R`` entries of each row block).
+
+    Updates the ``x_w`` row of ``work``, fills ``out`` and ``grf`` (2, 3) (the same forces as the
+    ``grf`` block of ``out``; a separate array because a ``reshape`` view costs 0.1-0.2 us in Python)
+    (layout in the module docstring) and returns the status code of
+    :data:`governors.erg_constants.STATUS_NAMES`. Allocates nothing. Invalid or non-finite inputs
+    (checked first, before any element is read) and a non-finite result return
+    :data:`~governors.erg_constants.STATUS_INVALID_INPUT`,
+    :data:`~governors.erg_constants.STATUS_NON_FINITE_INPUT` or
+    :data:`~governors.erg_constants.STATUS_NON_FINITE_RESULT` with ``x_w`` held and ``a`` the last
+    good one (zero before the first); a singular support returns
+    :data:`~governors.erg_constants.STATUS_SINGULAR_SUPPORT` with ``x_w`` held and ``a = K (x_w - x_p)``.
+
+    Raises ``ValueError`` if ``work`` or ``out`` is smaller than its layout (the kernel runs without
+    bounds checks, so this is checked once here).
+    """
+    if out.shape[0] < OUT_SIZE or work.shape[0] < WORK_SHAPE[0] or work.shape[1] != WORK_SHAPE[1]:
+        raise ValueError("erg_command: work must have shape WORK_SHAPE and out at least OUT_SIZE entries")
+    if _is_paper_pyramid(faces):  # the default: fixed-length row loops (0.45 instead of 0.59 us here, docs/benchmark.md)
+        return _erg_command_body(x_p, x_r, feet, K, _PAPER_FACES, work, out, grf, mass, mu_s, u_min, dt)
+    return _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt)
 
 
 erg_command_inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")(erg_command.py_func)
