@@ -3,7 +3,8 @@
 Newton-Euler form of the paper's Euler-Lagrange equations (massless legs, all
 mass in the body):
 
-* ``m dv_B/dt = m g + sum_i u_gi`` (world frame),
+* ``m dv_B/dt = m g + sum_i u_gi + F_ext`` (world frame; ``F_ext`` an external force on the CoM, a push,
+  zero unless given),
 * ``I dw_B/dt + w_B x I w_B = sum_i (l_hi + l_fi) x (R_B^T u_gi)`` (body frame),
 * ``dR_B/dt = R_B [w_B]x``, ``dp_B/dt = v_B``, ``d2 q_L/dt2 = u_L``;
 * the contact state (anchors, odometers) has zero derivative: it changes only in the once-per-step
@@ -31,7 +32,8 @@ def skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def derivative_with_forces(x: np.ndarray, u_L: np.ndarray, u_g: np.ndarray, husky: HuskyParams) -> np.ndarray:
+def derivative_with_forces(x: np.ndarray, u_L: np.ndarray, u_g: np.ndarray, husky: HuskyParams,
+                           external_force_N: np.ndarray | None = None) -> np.ndarray:
     """``xdot`` for given ground forces (Newton-Euler form).
 
     Parameters
@@ -43,6 +45,8 @@ def derivative_with_forces(x: np.ndarray, u_L: np.ndarray, u_g: np.ndarray, husk
     u_g : ndarray (4, 3)
         Ground force on each foot, world frame [N].
     husky : HuskyParams
+    external_force_N : ndarray (3,), optional
+        A force on the body CoM, world frame [N] (a push; no moment about the CoM). None: zero.
 
     Returns
     -------
@@ -61,13 +65,17 @@ def derivative_with_forces(x: np.ndarray, u_L: np.ndarray, u_g: np.ndarray, husk
     xdot[S.QD_LEGS] = u_L
     xdot[S.ROTATION] = (R @ skew(w)).ravel()
     xdot[S.POSITION] = x[S.VELOCITY]
-    xdot[S.VELOCITY] = GRAVITY_MPS2 + u_g.sum(axis=0) / husky.mass
+    net = u_g.sum(axis=0)
+    if external_force_N is not None:
+        net = net + np.asarray(external_force_N, dtype=float)
+    xdot[S.VELOCITY] = GRAVITY_MPS2 + net / husky.mass
     xdot[S.OMEGA] = (torque_body - kin.cross(w, inertia * w)) / inertia
     return xdot
 
 
 def anchors(x: np.ndarray) -> np.ndarray:
-    """The stick-slip anchors stored in ``x``, world (x, y) per foot (4, 2) [m] (a view)."""
+    """The stick-slip anchors stored in ``x``, in-plane coordinates per foot (4, 2) [m] (a view; world
+    (x, y) on level ground, ``(t_1 . p, y)`` on a slope: :func:`plant.ground.anchors_at`)."""
     return x[S.ANCHORS].reshape(S.N_LEGS, 2)
 
 
@@ -93,17 +101,24 @@ def update_contact_state(x: np.ndarray, husky: HuskyParams, ground: GroundParams
     return out
 
 
-def contact_state_at_feet(x: np.ndarray, husky: HuskyParams) -> np.ndarray:
-    """A copy of ``x`` whose anchors sit under the feet and whose odometers are zero (a fresh contact state)."""
+def contact_state_at_feet(x: np.ndarray, husky: HuskyParams, ground: GroundParams | None = None) -> np.ndarray:
+    """A copy of ``x`` whose anchors sit at the feet and whose odometers are zero (a fresh contact state).
+
+    The anchors are the feet's in-plane coordinates on ``ground`` (default: level ground, world (x, y)).
+    """
     out = np.array(x, dtype=float)
-    out[S.ANCHORS] = kin.foot_positions(x, husky)[:, :2].ravel()
+    feet = kin.foot_positions(x, husky)
+    out[S.ANCHORS] = (feet[:, :2] if ground is None else ground_model.anchors_at(feet, ground)).ravel()
     out[S.SLID] = 0.0
     return out
 
 
-def derivative(x: np.ndarray, u_L: np.ndarray, husky: HuskyParams, ground: GroundParams) -> np.ndarray:
-    """The paper's ``xdot = f(x, u_L, u_g(x))`` with ``u_g`` from the ground model (STATE_SIZE,)."""
-    return derivative_with_forces(x, u_L, ground_forces(x, husky, ground), husky)
+def derivative(x: np.ndarray, u_L: np.ndarray, husky: HuskyParams, ground: GroundParams,
+               external_force_N: np.ndarray | None = None) -> np.ndarray:
+    """The paper's ``xdot = f(x, u_L, u_g(x))`` with ``u_g`` from the ground model (STATE_SIZE,).
+
+    ``external_force_N`` (3,): a force on the CoM, world [N] (:func:`derivative_with_forces`)."""
+    return derivative_with_forces(x, u_L, ground_forces(x, husky, ground), husky, external_force_N)
 
 
 # --------------------------------------------------------------------------- generalized-force form (eq. 3)
@@ -185,13 +200,14 @@ def stick_mode_eigenvalues(x: np.ndarray, husky: HuskyParams, ground: GroundPara
     """Eigenvalues [1/s] of the body held by sticking feet (their tangential springs and dampers).
 
     Linearisation about ``x`` with the legs held by their joints: the body's velocity ``v = [v_B, w_B]``
-    moves foot ``i`` horizontally by ``P B_gi v`` (``B_gi``: :func:`contact_jacobian`, ``P`` the
-    horizontal projection), and each sticking foot pushes back with ``-k_t`` and ``-d_t`` times that.
+    moves foot ``i`` in the ground plane by ``P B_gi v`` (``B_gi``: :func:`contact_jacobian`, ``P`` the
+    projection on the plane, horizontal on level ground), and each sticking foot pushes back with ``-k_t`` and ``-d_t`` times that.
     Returns the 12 eigenvalues of ``[[0, I], [-M^-1 K, -M^-1 D]]`` with
     ``K = k_t sum_i B_gi^T P B_gi``, ``D = d_t sum_i B_gi^T P B_gi`` (6 of them are 0: the vertical
     and roll/pitch-about-the-feet directions the horizontal springs do not hold give 0).
     """
-    P = np.diag([1.0, 1.0, 0.0])
+    in_plane = ground.surface_frame[:2]
+    P = in_plane.T @ in_plane  # the projection on the ground plane (diag(1, 1, 0) on level ground)
     S_sum = np.zeros((6, 6))
     for leg in feet:
         B = contact_jacobian(x, husky, leg)

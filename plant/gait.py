@@ -26,8 +26,10 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from . import kinematics as kin
+from . import state as S
 from . import validation as check
 from .exceptions import InputError
+from .params import MAX_SLOPE_DEG
 from .state import TROT_PAIRS
 from . import gait_fast as gf
 
@@ -99,8 +101,15 @@ class GaitParams:
                 raise InputError(f"GaitParams.{name}", getattr(self, name), "true or false")
             object.__setattr__(self, name, bool(getattr(self, name)))
 
-    def pack(self) -> np.ndarray:
-        """The packed array ``prm`` (gait_fast.N_PRM,) the kernels take."""
+    def pack(self, slope_deg: float = 0.0) -> np.ndarray:
+        """The packed array ``prm`` (gait_fast.N_PRM,) the kernels take.
+
+        ``slope_deg``: the ground's slope (:attr:`plant.params.GroundParams.slope_deg`), for the touchdown
+        targets on the surface; 0 (level) packs ``tan = 0`` and the level-only branch.
+        """
+        slope = check.finite("slope_deg", slope_deg, "deg")
+        if abs(slope) > MAX_SLOPE_DEG:
+            raise InputError("slope_deg", slope, f"an angle in [-{MAX_SLOPE_DEG:g}, {MAX_SLOPE_DEG:g}] deg")
         p = np.zeros(gf.N_PRM)
         p[gf.P_JOINT_KP] = self.joint_kp_1ps2
         p[gf.P_JOINT_KD] = self.joint_kd_1ps
@@ -116,6 +125,8 @@ class GaitParams:
         p[gf.P_ATT_KD] = self.attitude_kd_1ps
         p[gf.P_HEIGHT_DAMP] = self.height_damping_1ps
         p[gf.P_TD_VEL_FIX] = float(self.touchdown_velocity_fix)
+        p[gf.P_SLOPE_TAN] = math.tan(math.radians(slope)) if slope != 0.0 else 0.0
+        p[gf.P_SLOPE_SEC] = 1.0 / math.cos(math.radians(slope)) if slope != 0.0 else 1.0
         return p
 
     @classmethod
@@ -227,31 +238,105 @@ def swing_curve(p0: np.ndarray, p1: np.ndarray, apex_m: float, s: float) -> tupl
 
 def yaw_of(x: np.ndarray) -> float:
     """Heading of ``R_B`` [rad] (ZYX yaw)."""
-    return math.atan2(x[27], x[24])
+    return math.atan2(x[S.I_ROT + 3], x[S.I_ROT])
 
 
 def touchdown_target(x: np.ndarray, v_ref: np.ndarray, hip_body: np.ndarray, params: GaitParams,
-                     t_s: float, t_end_s: float) -> np.ndarray:
+                     t_s: float, t_end_s: float, slope_deg: float = 0.0) -> np.ndarray:
     """Touchdown point of a swing foot (3,), world [m].
 
     ``target_xy = p_B + R_yaw hip_xy + v_p (t_end - t) + [v_p T / 2] + k_v (v - v_ref) + R_yaw [offset, 0]``
 
     with ``v_p`` the measured horizontal velocity (``placement_velocity_feedback``) or the
-    reference one, the bracket present when ``neutral_point``; ``target_z = -touchdown_depth_m``.
+    reference one, the bracket present when ``neutral_point``; on the surface:
+    ``target_z = x tan(slope) - touchdown_depth_m / cos(slope)`` (the depth along the surface normal;
+    ``-touchdown_depth_m`` on level ground).
     The hip is rotated by the heading only, so body roll/pitch does not move the target.
     """
     yaw = yaw_of(x)
     cy, sy = math.cos(yaw), math.sin(yaw)
     rot = np.array([[cy, -sy], [sy, cy]])
-    v = x[36:38]
+    v = x[S.VELOCITY][:2]
     vr = np.asarray(v_ref, dtype=float)[:2]
     vp = v if params.placement_velocity_feedback else vr
     T = params.step_time_s
-    xy = x[33:35] + vp * max(0.0, t_end_s - t_s) + params.capture_gain_s * (v - vr)
+    xy = x[S.POSITION][:2] + vp * max(0.0, t_end_s - t_s) + params.capture_gain_s * (v - vr)
     if params.neutral_point:
         xy = xy + 0.5 * T * vp
     xy = xy + rot @ (hip_body[:2] + np.array([params.swing_offset_x_m, 0.0]))
-    return np.array([xy[0], xy[1], -params.touchdown_depth_m])
+    if slope_deg == 0.0:
+        return np.array([xy[0], xy[1], -params.touchdown_depth_m])
+    slope = math.radians(slope_deg)
+    return np.array([xy[0], xy[1], xy[0] * math.tan(slope) - params.touchdown_depth_m / math.cos(slope)])
+
+
+# ---------------------------------------------------------------- target reference
+def speed_breakpoints(speed_mps: float, t_walk_s: float, changes=()) -> np.ndarray:
+    """The target speed over time as breakpoints ``(t_k, v_k)`` of a piecewise-linear profile (n, 2).
+
+    ``speed_mps`` from the start of walking ``t_walk_s``; each change ``(t_s, speed_mps, ramp_s)``
+    (in time order, ``t_s >= t_walk_s``, not overlapping the previous ramp) holds the speed until
+    ``t_s`` and then goes linearly to the new one over ``ramp_s`` (0: a step). After the last
+    breakpoint the speed stays.
+    """
+    points = [(float(t_walk_s), float(speed_mps))]
+    for k, change in enumerate(changes):
+        t, v, ramp = (float(c) for c in change)
+        if not (math.isfinite(t) and math.isfinite(v) and math.isfinite(ramp)) or ramp < 0.0 or t < points[-1][0]:
+            raise InputError(f"speed change {k}", change,
+                             f"(t_s >= {points[-1][0]} s, finite speed_mps, ramp_s >= 0), in time order")
+        points.append((t, points[-1][1]))
+        points.append((t + ramp, v))
+    return np.array(points)
+
+
+def distance_along(breakpoints: np.ndarray, t_s: float) -> tuple[float, float, float]:
+    """``(distance [m], speed [m/s], acceleration [m/s^2])`` of the piecewise-linear speed profile at ``t_s``.
+
+    The distance is the exact integral of the speed from the first breakpoint (0 before it).
+    """
+    t0, v0 = breakpoints[0]
+    if len(breakpoints) == 1:
+        return v0 * max(0.0, t_s - t0), v0, 0.0
+    dist = 0.0
+    for (ta, va), (tb, vb) in zip(breakpoints[:-1], breakpoints[1:]):
+        if t_s <= ta:
+            return dist, va, 0.0
+        if tb > ta:
+            tau = min(t_s, tb) - ta
+            slope = (vb - va) / (tb - ta)
+            dist += va * tau + 0.5 * slope * tau * tau
+            if t_s < tb:
+                return dist, va + slope * tau, slope
+    t_last, v_last = breakpoints[-1]
+    return dist + v_last * max(0.0, t_s - t_last), v_last, 0.0
+
+
+def target_reference(t_s: float, walking: bool, p0: np.ndarray, z_ref_m: float, breakpoints: np.ndarray,
+                     slope_deg: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The target reference ``x_r`` (6,) and its rate ``dx_r/dt`` (6,) at ``t_s`` (docs/gait.md).
+
+    Walking: ``p0 + d(t) t_1`` with ``d`` the distance of the speed profile (:func:`distance_along`)
+    along the surface's uphill axis ``t_1 = (cos, 0, sin)``, ``y = p0_y``, height ``z_ref_m`` above the
+    surface (``z = z_ref + x tan(slope)``), velocity ``v(t) t_1``; level ground:
+    ``[p0_x + v (t - t_walk), p0_y, z_ref, v, 0, 0]``. Standing: ``[p0_x, p0_y, z_ref, 0, 0, 0]`` (rate 0).
+    """
+    xr = np.array([p0[0], p0[1], z_ref_m, 0.0, 0.0, 0.0])
+    rate = np.zeros(6)
+    if not walking:
+        return xr, rate
+    dist, speed, accel = distance_along(np.asarray(breakpoints, dtype=float), t_s)
+    if slope_deg == 0.0:
+        xr[0] = p0[0] + dist
+        xr[3] = speed
+        rate[:4:3] = speed, accel
+        return xr, rate
+    c, s = math.cos(math.radians(slope_deg)), math.sin(math.radians(slope_deg))
+    xr[0] = p0[0] + dist * c
+    xr[2] = z_ref_m + xr[0] * (s / c)
+    xr[3], xr[5] = speed * c, speed * s
+    rate[0], rate[2], rate[3], rate[5] = speed * c, speed * s, accel * c, accel * s
+    return xr, rate
 
 
 # ---------------------------------------------------------------- attitude reference
@@ -278,12 +363,12 @@ def _joint_pd(x: np.ndarray, hip_body: np.ndarray, leg: int, rel_b: np.ndarray, 
     phi, gamma, r, phid, gammad, rd = kin.leg_ik_rates(rel_b - hip_body, rel_bd)
     q_des = np.array([phi, gamma, r], dtype=float)
     qd_des = np.array([phid, gammad, rd], dtype=float)
-    idx = np.array([leg, 4 + leg, 8 + leg])
-    u_leg[idx] = params.joint_kp_1ps2 * (q_des - x[idx]) + params.joint_kd_1ps * (qd_des - x[12 + idx])
+    idx = np.array([S.I_PHI + leg, S.I_GAMMA + leg, S.I_LENGTH + leg])
+    u_leg[idx] = params.joint_kp_1ps2 * (q_des - x[idx]) + params.joint_kd_1ps * (qd_des - x[S.I_QD + idx])
 
 
 def controller_step(x: np.ndarray, cs: np.ndarray, a: np.ndarray, t_s: float, dt_s: float,
-                    hips_body: np.ndarray, params: GaitParams) -> np.ndarray:
+                    hips_body: np.ndarray, params: GaitParams, slope_deg: float = 0.0) -> np.ndarray:
     """One controller evaluation (NumPy reference of :func:`plant.gait_fast.controller`).
 
     Parameters
@@ -299,14 +384,16 @@ def controller_step(x: np.ndarray, cs: np.ndarray, a: np.ndarray, t_s: float, dt
     hips_body : ndarray (4, 3)
         Hip offsets ``l_h`` [m].
     params : GaitParams
+    slope_deg : float
+        The ground's slope (touchdown targets on the surface, :func:`touchdown_target`).
 
     Returns
     -------
     u_leg : ndarray (12,)
         Joint accelerations ``[phidd(4), gammadd(4), rdd(4)]``.
     """
-    R = x[24:33].reshape(3, 3)
-    w, v = x[39:42], x[36:39]
+    R = x[S.ROTATION].reshape(3, 3)
+    w, v = x[S.OMEGA], x[S.VELOCITY]
     a_s = np.asarray(a, dtype=float) - np.array([0.0, 0.0, params.height_damping_1ps * v[2]])
     if params.attitude_control:
         th, thd = cs[gf.C_TH:gf.C_TH + 3], cs[gf.C_THD:gf.C_THD + 3]
@@ -329,12 +416,12 @@ def controller_step(x: np.ndarray, cs: np.ndarray, a: np.ndarray, t_s: float, dt
             rel_bd = Rd.T @ dd - np.cross(wd_b, rel_b)
         else:
             s = (t_s - t0) / (t1 - t0)
-            target = touchdown_target(x, cs[gf.C_VREF:gf.C_VREF + 3], hips_body[leg], params, t_s, t1)
+            target = touchdown_target(x, cs[gf.C_VREF:gf.C_VREF + 3], hips_body[leg], params, t_s, t1, slope_deg)
             cs[gf.C_SWT + 3 * leg:gf.C_SWT + 3 * leg + 3] = target
             pos, der = swing_curve(cs[gf.C_SW0 + 3 * leg:gf.C_SW0 + 3 * leg + 3], target, params.swing_apex_m, s)
             if s >= 1.0:
                 der[:] = 0.0
-            rel_b = R.T @ (pos - x[33:36])
+            rel_b = R.T @ (pos - x[S.POSITION])
             rel_bd = R.T @ (der / (t1 - t0) - v) - np.cross(w, rel_b)
         _joint_pd(x, hips_body[leg], leg, rel_b, rel_bd, params, u_leg)
     return u_leg
@@ -353,17 +440,17 @@ def switch_phase(x: np.ndarray, cs: np.ndarray, stance_mask: np.ndarray, t0_s: f
     for leg in range(4):
         sl = slice(3 * leg, 3 * leg + 3)
         if stance_mask[leg] > 0.0:
-            cs[gf.C_D + 3 * leg:gf.C_D + 3 * leg + 3] = pos[leg] - x[33:36]
+            cs[gf.C_D + 3 * leg:gf.C_D + 3 * leg + 3] = pos[leg] - x[S.POSITION]
             fix = 1.0 if params.touchdown_velocity_fix else 0.0
-            cs[gf.C_DD + 3 * leg:gf.C_DD + 3 * leg + 3] = -fix * x[36:39]
+            cs[gf.C_DD + 3 * leg:gf.C_DD + 3 * leg + 3] = -fix * x[S.VELOCITY]
             cs[gf.C_STANCE + leg] = 1.0
         else:
             cs[gf.C_SW0:gf.C_SW0 + 12][sl] = pos[leg]
             cs[gf.C_SWT:gf.C_SWT + 12][sl] = pos[leg]
             cs[gf.C_STANCE + leg] = 0.0
-    R = x[24:33].reshape(3, 3)
+    R = x[S.ROTATION].reshape(3, 3)
     cs[gf.C_TH:gf.C_TH + 3] = matrix_to_rotvec(R)
-    cs[gf.C_THD:gf.C_THD + 3] = R @ x[39:42]
+    cs[gf.C_THD:gf.C_THD + 3] = R @ x[S.OMEGA]
     cs[gf.C_T0] = t0_s
     cs[gf.C_T1] = t1_s
 

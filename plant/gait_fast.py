@@ -7,7 +7,7 @@ The plant itself is :mod:`plant.fast` (the plant engineer's kernels: ``rk4_step_
 Everything works on plain float64 arrays:
 
 * ``x`` (STATE_SIZE,): the HROM state with its contact state (layout in :mod:`plant.state`);
-* ``body`` (16,), ``ground`` (10,): :func:`plant.fast.pack_params`;
+* ``body`` (BODY_SIZE,), ``ground`` (GROUND_SIZE,): :func:`plant.fast.pack_params`;
 * ``prm`` (N_PRM,): the gait parameters, :meth:`plant.gait.GaitParams.pack` (indices ``P_*``);
 * ``cs`` (N_CS,): the controller's memory (indices ``C_*``), :func:`plant.gait.new_controller_memory`.
 
@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from . import fast as pf
+from .state import I_GAMMA, I_LENGTH, I_OMEGA, I_PHI, I_POS, I_QD, I_ROT, I_VEL
 
 # ---------------------------------------------------------------- packed gait parameters
 P_JOINT_KP = 0
@@ -40,7 +41,9 @@ P_ATT_KP = 10
 P_ATT_KD = 11
 P_HEIGHT_DAMP = 12
 P_TD_VEL_FIX = 13  # 1.0: stance reference starts at v_F - v_B; 0.0: at zero (authors' code)
-N_PRM = 14
+P_SLOPE_TAN = 14  # tan(slope) of the ground (0.0: level, the level-only branch)
+P_SLOPE_SEC = 15  # 1 / cos(slope)
+N_PRM = 16
 
 # ---------------------------------------------------------------- controller memory indices
 C_D = 0  # 12: desired foot position relative to the CoM, world frame, per leg [m]
@@ -105,20 +108,23 @@ def touchdown_target(x, cs, body, prm, leg, t, t_end):
     """Planned touchdown point (3,) of ``leg`` for a phase ending at ``t_end``, world [m] (ref. ``plant.gait``)."""
     hx = body[pf.B_HIPS + 3 * leg]
     hy = body[pf.B_HIPS + 3 * leg + 1]
-    yaw = math.atan2(x[27], x[24])  # R[1, 0], R[0, 0]
+    yaw = math.atan2(x[I_ROT + 3], x[I_ROT])  # R[1, 0], R[0, 0]
     cy, sy = math.cos(yaw), math.sin(yaw)
     remaining = max(0.0, t_end - t)
     fb = prm[P_PLACE_VEL_FB]
     T = prm[P_STEP_TIME]
     target = np.empty(3)
     for k in range(2):
-        v = x[36 + k]
+        v = x[I_VEL + k]
         vr = cs[C_VREF + k]
         vp = fb * v + (1.0 - fb) * vr
-        target[k] = x[33 + k] + vp * remaining + prm[P_NEUTRAL_POINT] * 0.5 * T * vp + prm[P_CAPTURE_GAIN] * (v - vr)
+        target[k] = x[I_POS + k] + vp * remaining + prm[P_NEUTRAL_POINT] * 0.5 * T * vp + prm[P_CAPTURE_GAIN] * (v - vr)
     target[0] += cy * (hx + prm[P_SWING_OFFSET_X]) - sy * hy
     target[1] += sy * (hx + prm[P_SWING_OFFSET_X]) + cy * hy
-    target[2] = -prm[P_TD_DEPTH]
+    if prm[P_SLOPE_TAN] == 0.0:
+        target[2] = -prm[P_TD_DEPTH]
+    else:  # on the surface, the depth along its normal
+        target[2] = target[0] * prm[P_SLOPE_TAN] - prm[P_TD_DEPTH] * prm[P_SLOPE_SEC]
     return target
 
 
@@ -138,9 +144,9 @@ def _leg_pd(x, body, prm, leg, bx, by, bz, vx, vy, vz, u_leg):
     gammad = (-cg * vx - sp * sg * vy + cp * sg * vz) / r
     rd = -sg * vx + sp * cg * vy - cp * cg * vz
     kp, kd = prm[P_JOINT_KP], prm[P_JOINT_KD]
-    u_leg[leg] = kp * (phi - x[leg]) + kd * (phid - x[12 + leg])
-    u_leg[4 + leg] = kp * (gamma - x[4 + leg]) + kd * (gammad - x[16 + leg])
-    u_leg[8 + leg] = kp * (r - x[8 + leg]) + kd * (rd - x[20 + leg])
+    u_leg[leg] = kp * (phi - x[I_PHI + leg]) + kd * (phid - x[I_QD + I_PHI + leg])
+    u_leg[4 + leg] = kp * (gamma - x[I_GAMMA + leg]) + kd * (gammad - x[I_QD + I_GAMMA + leg])
+    u_leg[8 + leg] = kp * (r - x[I_LENGTH + leg]) + kd * (rd - x[I_QD + I_LENGTH + leg])
 
 
 @njit(cache=True)
@@ -170,11 +176,11 @@ def controller(x, cs, a, t, dt, body, prm, u_leg):
 
     Allocation-free except one (3, 3) scratch matrix.
     """
-    R = x[24:33].reshape(3, 3)
-    w0, w1, w2 = x[39], x[40], x[41]
+    R = x[I_ROT:I_ROT + 9].reshape(3, 3)
+    w0, w1, w2 = x[I_OMEGA], x[I_OMEGA + 1], x[I_OMEGA + 2]
     as0 = a[0]
     as1 = a[1]
-    as2 = a[2] - prm[P_HEIGHT_DAMP] * x[38]
+    as2 = a[2] - prm[P_HEIGHT_DAMP] * x[I_VEL + 2]
     Rd = np.empty((3, 3))
     if prm[P_ATT_ON] > 0.0:
         kp, kd = prm[P_ATT_KP], prm[P_ATT_KD]
@@ -213,8 +219,8 @@ def controller(x, cs, a, t, dt, body, prm, u_leg):
                 cs[C_SWT + b + k] = target[k]
             pos, der = swing_curve(cs[C_SW0 + b:C_SW0 + b + 3], target, prm[P_SWING_APEX], s)
             rate = 0.0 if s >= 1.0 else 1.0 / dur
-            d0, d1, d2 = pos[0] - x[33], pos[1] - x[34], pos[2] - x[35]
-            e0, e1, e2 = der[0] * rate - x[36], der[1] * rate - x[37], der[2] * rate - x[38]
+            d0, d1, d2 = pos[0] - x[I_POS], pos[1] - x[I_POS + 1], pos[2] - x[I_POS + 2]
+            e0, e1, e2 = der[0] * rate - x[I_VEL], der[1] * rate - x[I_VEL + 1], der[2] * rate - x[I_VEL + 2]
             M = R
             o0, o1, o2 = w0, w1, w2
         # body-frame target M^T d and its rate M^T e - o x (M^T d)
@@ -234,10 +240,14 @@ def advance(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg):
     ``work`` (WORK_ROWS, STATE_SIZE) and ``u_leg`` (12,) are scratch. Returns the number of steps taken
     (fewer than ``n_sub`` if the state became non-finite).
     """
+    level = pf.uniform_level(ground)
     for k in range(n_sub):
         controller(x, cs, a, t + k * dt, dt, body, prm, u_leg)
-        pf.rk4_step_into(x, u_leg, dt, body, ground, work, x)
-        if not (math.isfinite(x[35]) and math.isfinite(x[36]) and math.isfinite(x[24])):
+        if level:  # the level-only kernel, else the surface-frame one (plant.fast.rk4_step_into)
+            pf.rk4_step_level_into(x, u_leg, dt, body, ground, work, x)
+        else:
+            pf.rk4_step_surface_into(x, u_leg, dt, body, ground, work, x)
+        if not (math.isfinite(x[I_POS + 2]) and math.isfinite(x[I_VEL]) and math.isfinite(x[I_ROT])):
             return k + 1
     return n_sub
 
@@ -260,17 +270,17 @@ def switch_phase(x, cs, stance_mask, t0, t1, body, prm):
         b = 3 * leg
         if stance_mask[leg] > 0.0:
             for k in range(3):
-                cs[C_D + b + k] = pos[leg, k] - x[33 + k]
-                cs[C_DD + b + k] = -fix * x[36 + k]
+                cs[C_D + b + k] = pos[leg, k] - x[I_POS + k]
+                cs[C_DD + b + k] = -fix * x[I_VEL + k]
             cs[C_STANCE + leg] = 1.0
         else:
             for k in range(3):
                 cs[C_SW0 + b + k] = pos[leg, k]
                 cs[C_SWT + b + k] = pos[leg, k]
             cs[C_STANCE + leg] = 0.0
-    R = x[24:33].reshape(3, 3)
+    R = x[I_ROT:I_ROT + 9].reshape(3, 3)
     th = matrix_to_rotvec(R)
-    w_world = R @ x[39:42]
+    w_world = R @ x[I_OMEGA:I_OMEGA + 3]
     for k in range(3):
         cs[C_TH + k] = th[k]
         cs[C_THD + k] = w_world[k]
@@ -281,7 +291,81 @@ def switch_phase(x, cs, stance_mask, t0, t1, body, prm):
 @njit(cache=True)
 def euler_zyx(x):
     """(roll, pitch, yaw) of ``R_B`` (ZYX convention) [rad]."""
-    roll = math.atan2(x[31], x[32])  # R[2, 1], R[2, 2]
-    pitch = -math.asin(max(-1.0, min(1.0, x[30])))  # R[2, 0]
-    yaw = math.atan2(x[27], x[24])  # R[1, 0], R[0, 0]
+    roll = math.atan2(x[I_ROT + 7], x[I_ROT + 8])  # R[2, 1], R[2, 2]
+    pitch = -math.asin(max(-1.0, min(1.0, x[I_ROT + 6])))  # R[2, 0]
+    yaw = math.atan2(x[I_ROT + 3], x[I_ROT])  # R[1, 0], R[0, 0]
     return roll, pitch, yaw
+
+
+# ---------------------------------------------------------------- target reference
+SPEED_PROFILE_SIZE = 1 + 2 * 33
+"""Length of a packed speed profile ``[n, t_0, v_0, ..., t_{n-1}, v_{n-1}]`` (up to 33 breakpoints: the
+initial speed and 16 changes)."""
+
+
+def pack_speed_profile(breakpoints: np.ndarray) -> np.ndarray:
+    """Pack breakpoints (n, 2) (:func:`plant.gait.speed_breakpoints`) into ``(SPEED_PROFILE_SIZE,)``."""
+    n = len(breakpoints)
+    if not 1 <= n <= (SPEED_PROFILE_SIZE - 1) // 2:
+        from .exceptions import InputError
+
+        raise InputError("speed profile", f"<{n} breakpoints>", f"1 to {(SPEED_PROFILE_SIZE - 1) // 2} breakpoints")
+    out = np.zeros(SPEED_PROFILE_SIZE)
+    out[0] = n
+    out[1:1 + 2 * n] = np.asarray(breakpoints, dtype=float).ravel()
+    return out
+
+
+@njit(cache=True)
+def distance_along(profile, t):
+    """``(distance, speed, acceleration)`` of a packed speed profile at ``t`` (ref. :func:`plant.gait.distance_along`)."""
+    n = int(profile[0])
+    t0, v0 = profile[1], profile[2]
+    if n == 1:
+        return v0 * max(0.0, t - t0), v0, 0.0
+    dist = 0.0
+    for k in range(n - 1):
+        ta, va = profile[1 + 2 * k], profile[2 + 2 * k]
+        tb, vb = profile[3 + 2 * k], profile[4 + 2 * k]
+        if t <= ta:
+            return dist, va, 0.0
+        if tb > ta:
+            tau = min(t, tb) - ta
+            slope = (vb - va) / (tb - ta)
+            dist += va * tau + 0.5 * slope * tau * tau
+            if t < tb:
+                return dist, va + slope * tau, slope
+    t_last, v_last = profile[2 * n - 1], profile[2 * n]
+    return dist + v_last * max(0.0, t - t_last), v_last, 0.0
+
+
+@njit(cache=True)
+def target_reference(t, walking, p0, z_ref, profile, sin_slope, cos_slope, xr, rate):
+    """The target reference ``x_r`` and its rate into ``xr``, ``rate`` (6,) (ref. :func:`plant.gait.target_reference`).
+
+    ``sin_slope == 0.0``: level ground, ``[p0_x + d(t), p0_y, z_ref, v, 0, 0]``.
+    """
+    xr[0] = p0[0]
+    xr[1] = p0[1]
+    xr[2] = z_ref
+    for k in range(3, 6):
+        xr[k] = 0.0
+    for k in range(6):
+        rate[k] = 0.0
+    if not walking:
+        return
+    dist, speed, accel = distance_along(profile, t)
+    if sin_slope == 0.0:
+        xr[0] = p0[0] + dist
+        xr[3] = speed
+        rate[0] = speed
+        rate[3] = accel
+        return
+    xr[0] = p0[0] + dist * cos_slope
+    xr[2] = z_ref + xr[0] * (sin_slope / cos_slope)
+    xr[3] = speed * cos_slope
+    xr[5] = speed * sin_slope
+    rate[0] = speed * cos_slope
+    rate[2] = speed * sin_slope
+    rate[3] = accel * cos_slope
+    rate[5] = accel * sin_slope

@@ -68,19 +68,50 @@ class HROM:
         if backend not in BACKENDS:
             raise UnknownNameError("backend", backend, BACKENDS)
         self.husky = husky
+        self.nominal_husky = husky
         self.ground = ground
         self.backend = backend
+        self._external_force: np.ndarray | None = None
         self._fast = None
         if backend == "fast":
             from . import fast
 
             self._fast = fast
             self.body_array, self.ground_array = fast.pack_params(husky, ground)
+            # the step kernel for this ground, chosen once (plant.fast.rk4_step_into's two branches)
+            self._step_kernel = fast.rk4_step_level_into if ground.level and ground.uniform else fast.rk4_step_surface_into
             self._work = np.empty((fast.WORK_ROWS, S.STATE_SIZE))  # RK4 scratch: one HROM per thread
             self._u_zero = np.zeros(S.INPUT_SIZE)
 
     def __repr__(self) -> str:
         return f"HROM(husky={self.husky!r}, ground={self.ground!r}, backend={self.backend!r})"
+
+    # ------------------------------------------------------------------ disturbances (the plant's truth only)
+    @property
+    def external_force_N(self) -> np.ndarray:
+        """The external force on the body CoM, world frame (3,) [N] (a copy; zero unless set)."""
+        return np.zeros(3) if self._external_force is None else self._external_force.copy()
+
+    def set_external_force(self, force_N) -> None:
+        """Apply a force on the body CoM, world frame [N], from the next step on until set again (a push).
+
+        The force has no moment about the CoM. ``set_external_force([0, 0, 0])`` (or ``None``) removes it.
+        """
+        force = np.zeros(3) if force_N is None else np.array(check.array("force_N", force_N, (3,)), dtype=float)
+        self._external_force = None if not np.any(force) else force
+        if self._fast is not None:
+            self._fast.set_external_force(self.body_array, force)
+
+    def set_body_mass(self, mass_kg: float) -> None:
+        """Change the body mass to ``mass_kg`` [kg] from the next step on, the inertia scaled with it.
+
+        ``husky`` becomes ``nominal_husky.with_mass(mass_kg)`` (:meth:`plant.params.HuskyParams.with_mass`:
+        a payload spread like the body's mass, the CoM and hips unchanged); ``nominal_husky`` keeps the
+        constructor's parameters.
+        """
+        self.husky = self.nominal_husky.with_mass(mass_kg)
+        if self._fast is not None:
+            self._fast.set_body_mass(self.body_array, self.nominal_husky, mass_kg)
 
     # ------------------------------------------------------------------ input checks
     @staticmethod
@@ -130,7 +161,7 @@ class HROM:
         x = self._state(x)
         u_L = self._input(u_L)
         if self._fast is None:
-            return dynamics.derivative(x, u_L, self.husky, self.ground)
+            return dynamics.derivative(x, u_L, self.husky, self.ground, self._external_force)
         out = np.empty(S.STATE_SIZE)
         self._fast.derivative_into(x, u_L, self.body_array, self.ground_array, out)
         return out
@@ -157,7 +188,8 @@ class HROM:
         """
         dt = self._dt(dt)
         if self._fast is None:
-            return integrate.rk4_step(self._state(x), self._input(u_L), dt, self.husky, self.ground)
+            return integrate.rk4_step(self._state(x), self._input(u_L), dt, self.husky, self.ground,
+                                      self._external_force)
         x = self._vector("x", x, S.STATE_SIZE)
         u_L = self._u_zero if u_L is None else self._vector("u_L", u_L, S.INPUT_SIZE)
         out = np.empty(S.STATE_SIZE)
@@ -174,9 +206,9 @@ class HROM:
         bad input gives garbage (or a numba error), not a project exception.
         """
         if self._fast is None:
-            out[:] = integrate.rk4_step(x, u_L, dt, self.husky, self.ground)
+            out[:] = integrate.rk4_step(x, u_L, dt, self.husky, self.ground, self._external_force)
         else:
-            self._fast.rk4_step_into(x, u_L, dt, self.body_array, self.ground_array, self._work, out)
+            self._step_kernel(x, u_L, dt, self.body_array, self.ground_array, self._work, out)
 
     def simulate(self, x0, u_L, dt: float, n_steps: int) -> np.ndarray:
         """Integrate ``n_steps`` steps from ``x0`` with constant ``u_L``; returns (n_steps + 1, STATE_SIZE)."""
@@ -233,8 +265,15 @@ class HROM:
         self._fast.sliding_feet(x, self.body_array, self.ground_array, out)
         return out > 0.0
 
+    def surface_forces(self, x) -> np.ndarray:
+        """Ground reaction force on each foot in the surface frame ``(u_1, u_2, u_n)`` (4, 3) [N]: along
+        the uphill in-plane axis, along world y and along the surface normal (world components on level
+        ground; :attr:`plant.params.GroundParams.surface_frame`)."""
+        return self.ground_forces(x) @ self.ground.surface_frame.T
+
     def anchors(self, x) -> np.ndarray:
-        """Stick-slip anchors stored in ``x``, world (x, y) per foot (4, 2) [m] (a copy)."""
+        """Stick-slip anchors stored in ``x``, in-plane coordinates per foot (4, 2) [m] (a copy; world (x, y)
+        on level ground, ``(t_1 . p, y)`` on a slope)."""
         return self._state(x)[S.ANCHORS].reshape(S.N_LEGS, 2).copy()
 
     def slid_m(self, x) -> np.ndarray:
@@ -242,11 +281,15 @@ class HROM:
         return self._state(x)[S.SLID].copy()
 
     def with_contact_at_feet(self, x) -> np.ndarray:
-        """A copy of ``x`` with a fresh contact state: anchors under the feet, odometers at zero."""
-        return dynamics.contact_state_at_feet(self._state(x), self.husky)
+        """A copy of ``x`` with a fresh contact state: anchors at the feet, odometers at zero."""
+        return dynamics.contact_state_at_feet(self._state(x), self.husky, self.ground)
 
     def standing_state(self, height: float | None = None, *, preload: bool = False) -> np.ndarray:
-        """A state at rest, level (``R_B = I``), with the feet straight under the hips.
+        """A state at rest, level (``R_B = I``), with the feet straight (vertically) under the hips.
+
+        The CoM is above the world origin, where the ground plane passes: ``height`` is also its height
+        above the surface, on a slope too. On a slope the feet stand on the tilted plane (the uphill legs
+        shorter), the body stays level.
 
         Parameters
         ----------
@@ -255,25 +298,36 @@ class HROM:
         preload : bool
             False: feet exactly on the surface (zero ground force; the body then sinks to the
             static penetration). True: the legs are longer by ``weight / (4 k_gz)`` so each foot
-            already carries a quarter of the weight (an equilibrium when the hips are symmetric
-            about the CoM, as in the defaults).
+            already carries a quarter of the weight along the surface normal, ``W cos(slope) / 4``
+            (an equilibrium on level ground when the hips are symmetric about the CoM, as in the
+            defaults); on a slope, under ``"stick_slip"``, the anchors are also set uphill of the feet
+            so that each pad already holds ``W sin(slope) / 4`` up the slope (near the equilibrium: the
+            moment of the friction about the CoM still shifts load to the downhill feet).
 
         Returns
         -------
         ndarray (STATE_SIZE,)
-            With a fresh contact state (anchors under the feet, odometers at zero).
+            With a fresh contact state (anchors at the feet or preloaded, odometers at zero).
         """
         height = self.husky.leg_length if height is None else check.positive("height", height, "m")
         hips = self.husky.hip_offsets
         depth = self.husky.weight_N / (4.0 * self.ground.k_gz) if preload else 0.0
         leg = height + hips[:, 2] + depth
+        if not self.ground.level:
+            leg = leg - self.ground.surface_height_m(hips[:, 0])
         if np.any(leg <= kin.MIN_LEG_LENGTH_M):
             raise InputError("height", height, f"a height above every hip (hip z offsets {hips[:, 2].tolist()} m)")
         x = np.zeros(S.STATE_SIZE)
         x[S.LENGTH] = leg
         x[S.ROTATION] = np.eye(3).ravel()
         x[S.POSITION] = [0.0, 0.0, height]
-        return dynamics.contact_state_at_feet(x, self.husky)
+        if self.ground.level:
+            return dynamics.contact_state_at_feet(x, self.husky)
+        x = dynamics.contact_state_at_feet(x, self.husky, self.ground)
+        if preload and self.ground.stick_slip:
+            uphill_N = self.husky.weight_N * math.sin(self.ground.slope_rad) / 4.0
+            x[S.ANCHORS.start:S.ANCHORS.stop:2] += uphill_N / self.ground.k_t
+        return x
 
     def max_stable_dt(self, load_N: float | None = None, height: float | None = None) -> float:
         """Largest RK4 step [s] for which the stick-phase friction mode is stable (docs/plant.md 2, 2b).

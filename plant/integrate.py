@@ -49,7 +49,8 @@ def rk4(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, dt: float) -> np.n
     return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
-def rk4_step(x: np.ndarray, u_L: np.ndarray, dt: float, husky: HuskyParams, ground: GroundParams) -> np.ndarray:
+def rk4_step(x: np.ndarray, u_L: np.ndarray, dt: float, husky: HuskyParams, ground: GroundParams,
+             external_force_N: np.ndarray | None = None) -> np.ndarray:
     """Contact update, one RK4 step of the HROM and re-orthonormalisation of ``R_B`` (STATE_SIZE,).
 
     Parameters
@@ -60,8 +61,10 @@ def rk4_step(x: np.ndarray, u_L: np.ndarray, dt: float, husky: HuskyParams, grou
         Joint accelerations, held over the step [rad/s^2, m/s^2].
     dt : float
         Step [s].
+    external_force_N : ndarray (3,), optional
+        A force on the body CoM, world [N], held over the step (a push). None: zero.
     """
     x = dynamics.update_contact_state(x, husky, ground, dt)
-    x_next = rk4(lambda z: dynamics.derivative(z, u_L, husky, ground), x, dt)
+    x_next = rk4(lambda z: dynamics.derivative(z, u_L, husky, ground, external_force_N), x, dt)
     x_next[S.ROTATION] = orthonormalise(x_next[S.ROTATION].reshape(3, 3)).ravel()
     return x_next

@@ -18,6 +18,10 @@ from .exceptions import InputError
 GRAVITY_MPS2 = np.array([0.0, 0.0, -9.81])  # world-frame gravity [m/s^2], z up
 
 GROUND_MODELS = ("stick_slip", "regularised")
+MAX_FRICTION_PATCHES = 8
+"""Most friction patches a :class:`GroundParams` may hold (the compiled kernels pack them in a fixed array)."""
+MAX_SLOPE_DEG = 45.0
+"""Largest ``|slope_deg|`` a :class:`GroundParams` accepts [deg]."""
 """Friction laws of :class:`GroundParams` (``model``); docs/plant.md sections 2 and 2b."""
 
 FOOT_EFFECTIVE_MASS_KG = 0.1
@@ -85,6 +89,58 @@ class HuskyParams:
         """Body weight ``m |g|`` [N]."""
         return self.mass * float(-GRAVITY_MPS2[2])
 
+    def with_mass(self, mass_kg: float) -> "HuskyParams":
+        """The same robot with body mass ``mass_kg`` and the inertia scaled by ``mass_kg / mass`` (a payload
+        spread like the body's own mass: the CoM and the hips stay where they are) [kg]."""
+        mass_kg = check.positive("HuskyParams.with_mass.mass_kg", mass_kg, "kg")
+        return HuskyParams(mass=mass_kg, inertia=self.inertia * (mass_kg / self.mass), hip_offsets=self.hip_offsets,
+                           leg_length=self.leg_length)
+
+
+@dataclass(frozen=True)
+class FrictionPatch:
+    """A strip of ground ``x_min_m <= x < x_max_m`` (world x, any y) with its own friction.
+
+    The friction under a foot is the patch's when the foot's world x is in the strip, else the
+    ground's (:class:`GroundParams`). On a slope the strip is the part of the tilted plane between two
+    vertical planes ``x = x_min_m`` and ``x = x_max_m``.
+
+    Attributes
+    ----------
+    x_min_m, x_max_m : float
+        The strip's edges, world x [m]; ``x_min_m < x_max_m``; either may be infinite (a half-plane).
+    mu_s : float
+        Static friction coefficient on the strip [-], > 0.
+    mu_c : float, optional
+        Coulomb (sliding) coefficient on the strip, ``0 < mu_c <= mu_s``; default ``0.9 mu_s`` (as the
+        ground's own default).
+    """
+
+    x_min_m: float
+    x_max_m: float
+    mu_s: float
+    mu_c: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("x_min_m", "x_max_m"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+                    or math.isnan(value):
+                raise InputError(f"FrictionPatch.{name}", value, "a number (world x) [m], +-inf allowed")
+            object.__setattr__(self, name, float(value))
+        if not self.x_min_m < self.x_max_m:
+            raise InputError("FrictionPatch.x_max_m", self.x_max_m, f"a number > x_min_m = {self.x_min_m} m")
+        mu_s = check.positive("FrictionPatch.mu_s", self.mu_s)
+        object.__setattr__(self, "mu_s", mu_s)
+        mu_c = 0.9 * mu_s if self.mu_c is None else check.positive("FrictionPatch.mu_c", self.mu_c)
+        if mu_c > mu_s:
+            raise InputError("FrictionPatch.mu_c", mu_c, f"0 < mu_c <= mu_s = {mu_s}")
+        object.__setattr__(self, "mu_c", mu_c)
+
+    def contains(self, x_m: float) -> bool:
+        """True if world ``x_m`` lies in the strip ``x_min_m <= x < x_max_m``."""
+        return self.x_min_m <= x_m < self.x_max_m
+
 
 @dataclass(frozen=True)
 class GroundParams:
@@ -133,6 +189,16 @@ class GroundParams:
         ``"stick_slip"`` only: tangential damping of a sticking foot [N s/m]. Default (``None``):
         ``2 sqrt(k_t m_eff)`` with ``m_eff`` = :data:`FOOT_EFFECTIVE_MASS_KG`, critical for the
         lateral effective mass of a foot (178.9 N s/m at the default ``k_t``).
+    slope_deg : float
+        Tilt of the ground plane about the world y axis [deg], uphill toward +x; the plane passes
+        through the world origin (``z = x tan(slope)``). Default 0 (level). The normal law acts along
+        the plane's normal ``n = (-sin, 0, cos)``, friction per in-plane axis ``t_1 = (cos, 0, sin)``
+        and ``t_2 = y`` (the friction pyramid aligned with the surface), and the anchors are in-plane
+        coordinates ``(t_1 . p, y)`` (docs/plant.md section 2c). ``|slope_deg| <= 45``.
+    patches : tuple of FrictionPatch
+        Strips of ground with their own friction (at most :data:`MAX_FRICTION_PATCHES`, not
+        overlapping; a list or mappings with the :class:`FrictionPatch` fields are accepted). Default
+        none: ``mu_s``/``mu_c`` everywhere.
     """
 
     k_gz: float = 8000.0
@@ -145,6 +211,8 @@ class GroundParams:
     model: str = "stick_slip"
     k_t: float = 80000.0
     d_t: float | None = None
+    slope_deg: float = 0.0
+    patches: tuple = ()
 
     def __post_init__(self) -> None:
         k_gz = check.positive("GroundParams.k_gz", self.k_gz, "N/m")
@@ -167,11 +235,91 @@ class GroundParams:
         d_t = (2.0 * math.sqrt(k_t * FOOT_EFFECTIVE_MASS_KG) if self.d_t is None
                else check.non_negative("GroundParams.d_t", self.d_t, "N s/m"))
         object.__setattr__(self, "d_t", d_t)
+        slope = check.finite("GroundParams.slope_deg", self.slope_deg, "deg")
+        if abs(slope) > MAX_SLOPE_DEG:
+            raise InputError("GroundParams.slope_deg", slope, f"an angle in [-{MAX_SLOPE_DEG:g}, {MAX_SLOPE_DEG:g}] deg")
+        object.__setattr__(self, "slope_deg", slope)
+        object.__setattr__(self, "patches", _patches(self.patches))
 
     @property
     def stick_slip(self) -> bool:
         """True for the stick-slip friction law."""
         return self.model == "stick_slip"
+
+    @property
+    def level(self) -> bool:
+        """True on level ground (``slope_deg == 0``)."""
+        return self.slope_deg == 0.0
+
+    @property
+    def uniform(self) -> bool:
+        """True without friction patches (``mu_s``, ``mu_c`` everywhere)."""
+        return not self.patches
+
+    @property
+    def slope_rad(self) -> float:
+        """``slope_deg`` in radians."""
+        return math.radians(self.slope_deg)
+
+    @property
+    def surface_normal(self) -> np.ndarray:
+        """Unit normal of the ground plane, world, ``(-sin, 0, cos)`` of the slope (3,)."""
+        a = self.slope_rad
+        return np.array([-math.sin(a), 0.0, math.cos(a)])
+
+    @property
+    def surface_frame(self) -> np.ndarray:
+        """Rows ``t_1, t_2, n`` (3, 3): the in-plane axes (uphill, world y) and the normal, world.
+
+        ``surface_frame @ v`` gives a world vector's surface-frame components; its transpose maps back.
+        On level ground it is the identity.
+        """
+        a = self.slope_rad
+        c, s = math.cos(a), math.sin(a)
+        return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+    def surface_height_m(self, x_m: float | np.ndarray) -> float | np.ndarray:
+        """World z of the ground plane at world ``x_m``: ``x tan(slope)`` [m]."""
+        return np.asarray(x_m, dtype=float) * math.tan(self.slope_rad) if self.slope_deg != 0.0 else \
+            np.zeros_like(np.asarray(x_m, dtype=float))
+
+    def friction_at(self, x_m: float) -> tuple[float, float]:
+        """``(mu_s, mu_c)`` under a point at world ``x_m``: the patch's where one holds it, else the ground's."""
+        for patch in self.patches:
+            if patch.contains(x_m):
+                return patch.mu_s, patch.mu_c
+        return self.mu_s, self.mu_c
+
+
+def _patches(value: object) -> tuple:
+    """``GroundParams.patches`` as a validated tuple of :class:`FrictionPatch`, sorted by ``x_min_m``."""
+    if isinstance(value, FrictionPatch) or isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+        raise InputError("GroundParams.patches", value, "a list of friction patches (x_min_m, x_max_m, mu_s[, mu_c])")
+    out = []
+    for k, item in enumerate(value):
+        if isinstance(item, FrictionPatch):
+            out.append(item)
+            continue
+        if not hasattr(item, "keys"):
+            raise InputError(f"GroundParams.patches[{k}]", item, "a FrictionPatch or a table with x_min_m, x_max_m, mu_s[, mu_c]")
+        unknown = sorted(set(item) - {"x_min_m", "x_max_m", "mu_s", "mu_c"})
+        missing = sorted({"x_min_m", "x_max_m", "mu_s"} - set(item))
+        if unknown or missing:
+            raise InputError(f"GroundParams.patches[{k}]", dict(item),
+                             f"the keys x_min_m, x_max_m, mu_s and optionally mu_c (unknown: {unknown or 'none'}, "
+                             f"missing: {missing or 'none'})")
+        try:
+            out.append(FrictionPatch(**item))
+        except InputError as exc:
+            raise InputError(f"GroundParams.patches[{k}].{exc.field.split('.', 1)[-1]}", exc.value, exc.allowed) from None
+    if len(out) > MAX_FRICTION_PATCHES:
+        raise InputError("GroundParams.patches", f"<{len(out)} patches>", f"at most {MAX_FRICTION_PATCHES} patches")
+    out.sort(key=lambda p: p.x_min_m)
+    for a, b in zip(out, out[1:]):
+        if b.x_min_m < a.x_max_m:
+            raise InputError("GroundParams.patches", [(p.x_min_m, p.x_max_m) for p in out],
+                             f"strips that do not overlap ([{a.x_min_m}, {a.x_max_m}) and [{b.x_min_m}, {b.x_max_m}) do)")
+    return tuple(out)
 
 
 def as_dict(params: object) -> dict:
@@ -179,5 +327,9 @@ def as_dict(params: object) -> dict:
     out = {}
     for f in fields(params):  # type: ignore[arg-type]
         value = getattr(params, f.name)
-        out[f.name] = value.tolist() if isinstance(value, np.ndarray) else value
+        if isinstance(value, np.ndarray):
+            value = value.tolist()
+        elif isinstance(value, tuple) and all(hasattr(v, "__dataclass_fields__") for v in value):
+            value = [as_dict(v) for v in value]
+        out[f.name] = value
     return out
