@@ -5,9 +5,11 @@ unchecked in-place ``HROM.step_into`` of the fast one, each call timed on its
 own with ``perf_counter_ns`` (the timer's own cost, printed, is included), on a
 standing state with all four feet in contact and slipping slightly (every
 branch of the ground model active), for both friction laws (``stick_slip``, the
-default, and ``regularised``); the fast calls of the two laws are interleaved in
-blocks so that both see the same machine load, and their median ratio is printed. Also runs the paper-length run (5 s at
-dt = 1e-4 s, 50,000 steps) through ``HROM.simulate`` and prints its wall time.
+default, and ``regularised``), and for the stick-slip law on a 10 deg slope with a
+friction patch under the front feet (the surface-frame kernels, docs/plant.md 2c); the fast calls are
+interleaved in blocks so that all see the same machine load, and their median ratios are printed. Also
+runs the paper-length run (5 s at dt = 1e-4 s, 50,000 steps) through ``HROM.simulate`` and prints its
+wall time.
 
 Take the figures as upper bounds on a loaded machine: run it twice, and keep
 the lower.
@@ -74,6 +76,9 @@ def main(argv: list[str] | None = None) -> int:
 
     fast = HROM(backend="fast")
     regularised = HROM(ground=GroundParams(model="regularised"), backend="fast")
+    surface = HROM(ground=GroundParams(slope_deg=10.0, mu_s=0.6,
+                                       patches=[{"x_min_m": 0.1, "x_max_m": 1.0, "mu_s": 0.3}]), backend="fast")
+    x_surface = bench_state(surface)
     ref = HROM(backend="reference")
     x = bench_state(fast)
     u = np.zeros(S.INPUT_SIZE)
@@ -84,22 +89,24 @@ def main(argv: list[str] | None = None) -> int:
     fast.step(x, u, dt)  # compile or load the numba cache
     warm_s = time.perf_counter() - t0
     for _ in range(2000):
-        for model in (fast, regularised):
-            model.step(x, u, dt)
-            model.step_into(x.copy(), u, dt, out)
+        for model, state in ((fast, x), (regularised, x), (surface, x_surface)):
+            model.step(state, u, dt)
+            model.step_into(state.copy(), u, dt, out)
 
     print(f"plant.bench: HROM per-step wall time, dt = {dt:g} s, python {platform.python_version()}, "
           f"{platform.machine()}; first fast call (compile/cache load) {warm_s:.2f} s")
     print(f"{'call':<44} {'median us':>10} {'p99 us':>10} {'min us':>10} {'calls':>8}")
     print(_row("timer overhead (empty call)", time_calls(lambda: None, 20_000)))
-    laws = {"stick_slip": fast, "regularised": regularised}
-    step = interleaved({name: (lambda m=m: m.step(x, u, dt)) for name, m in laws.items()}, args.n_fast)
-    into = interleaved({name: (lambda m=m: m.step_into(x, u, dt, out)) for name, m in laws.items()}, args.n_fast)
+    laws = {"stick_slip": (fast, x), "regularised": (regularised, x), "surface": (surface, x_surface)}
+    step = interleaved({name: (lambda m=m, z=z: m.step(z, u, dt)) for name, (m, z) in laws.items()}, args.n_fast)
+    into = interleaved({name: (lambda m=m, z=z: m.step_into(z, u, dt, out)) for name, (m, z) in laws.items()},
+                       args.n_fast)
     for name in laws:
         print(_row(f"fast {name:<11} HROM.step", step[name]))
         print(_row(f"fast {name:<11} HROM.step_into (unchecked)", into[name]))
-    print(f"stick_slip / regularised median: HROM.step {np.median(step['stick_slip']) / np.median(step['regularised']):.3f}, "
-          f"step_into {np.median(into['stick_slip']) / np.median(into['regularised']):.3f}")
+    for other in ("regularised", "surface"):
+        print(f"stick_slip / {other} median: HROM.step {np.median(step['stick_slip']) / np.median(step[other]):.3f}, "
+              f"step_into {np.median(into['stick_slip']) / np.median(into[other]):.3f}")
     print(_row("reference stick_slip  HROM.step", time_calls(lambda: ref.step(x, u, dt), args.n_reference)))
 
     n_run = int(round(5.0 / dt))
