@@ -36,14 +36,15 @@ from numba import njit
 
 from governors.base import Enforcer, Observation
 from governors import tip_fast
-from governors.tip_fast import constraint_values_batch
+from governors.tip_fast import constraint_values_rows
 from plant import fast as pf
 from plant import gait_fast as gf
 from plant.exceptions import InputError, UnknownNameError
-from plant.gait import TrotSchedule
+from plant.gait import TrotSchedule, speed_breakpoints
 from plant.hrom import HROM
 from plant.state import I_OMEGA, I_POS, I_SLID, I_VEL, INPUT_SIZE, POSITION, STATE_SIZE, TROT_PAIRS
 
+from . import events as ev
 from . import metrics
 from .enforcers import spec_for
 from .layout import Layout
@@ -58,7 +59,8 @@ N_SCHEDULE = 4
 # "foot" holds all four feet) and the stance pair's foot positions (the TIP rows are computed from them
 # after the loop; not a log group of their own, the log has them in "foot").
 _ROW_GROUPS_BEFORE_FEET = ("time", "p", "v", "attitude", "w", "xr", "grf", "foot")
-_ROW_GROUPS_AFTER_FEET = ("slip", "sliding", "sliding_speed", "slid")
+_ROW_GROUPS_AFTER_FEET = ("slip", "sliding", "sliding_speed", "slid", "push", "plant_mass", "mu_true", "patch",
+                          "mu_model", "obs")
 LOG_ROW = Layout([*((g, group_size(g)) for g in _ROW_GROUPS_BEFORE_FEET), ("stance_feet", 6),
                   *((g, group_size(g)) for g in _ROW_GROUPS_AFTER_FEET)])
 """One float log row (``logf[row]``); every field but ``stance_feet`` is the schema group of that name."""
@@ -75,16 +77,24 @@ L_SLIP = LOG_ROW.offset("slip")
 L_SLIDING = LOG_ROW.offset("sliding")  # stance feet's sliding flags (2) and speeds (2); odometers (4)
 L_SLSPEED = LOG_ROW.offset("sliding_speed")
 L_SLID = LOG_ROW.offset("slid")
+L_PUSH = LOG_ROW.offset("push")
+L_MASS = LOG_ROW.offset("plant_mass")
+L_MU = LOG_ROW.offset("mu_true")
+L_PATCH = LOG_ROW.offset("patch")
+L_MU_MODEL = LOG_ROW.offset("mu_model")
+L_OBS = LOG_ROW.offset("obs")
 N_LOGF = LOG_ROW.size
 
 OBSERVATION = Layout([("x_p", 6), ("x_r", 6), ("stance_feet", 6), ("schedule_times_s", N_SCHEDULE),
-                      ("schedule_feet", 6 * N_SCHEDULE)])
+                      ("schedule_feet", 6 * N_SCHEDULE), ("x_r_rate", 6), ("mu_s", 1)])
 """The observation buffer ``obs`` _observe_into fills; the :class:`Observation` fields are views of it."""
 O_XP = OBSERVATION.offset("x_p")
 O_XR = OBSERVATION.offset("x_r")
 O_FEET = OBSERVATION.offset("stance_feet")
 O_TIMES = OBSERVATION.offset("schedule_times_s")
 O_SFEET = OBSERVATION.offset("schedule_feet")
+O_RATE = OBSERVATION.offset("x_r_rate")
+O_MU = OBSERVATION.offset("mu_s")
 N_OBS = OBSERVATION.size
 
 # The run context: one float64 array holding every constant of the run and the kernels' scratch, so
@@ -92,19 +102,23 @@ N_OBS = OBSERVATION.size
 # Integers (counts of steps and rows) are stored as floats, exactly (they are far below 2**53); a
 # structured dtype would name them as integers but costs about 0.1 us per control step more.
 CONTEXT = Layout([
-    ("physics_dt_s", 1), ("control_dt_s", 1), ("stand_time_s", 1), ("step_time_s", 1), ("speed_mps", 1),
+    ("physics_dt_s", 1), ("control_dt_s", 1), ("stand_time_s", 1), ("step_time_s", 1),
     ("target_height_m", 1), ("p_ref0_m", 3), ("min_height_m", 1), ("max_height_m", 1), ("max_tilt_rad", 1),
     ("control_period_steps", 1), ("stand_rows", 1), ("rows_per_phase", 1), ("n_rows", 1),  # integers
+    ("model_mu_s", 1), ("pyramid_divisor", 1),  # the TIP rows' face coefficient: [model] mu_s / divisor
+    ("under_feet", 1), ("noisy", 1),  # flags 1.0 / 0.0: [model] friction = "under_feet", [sensing] on
     ("body", pf.BODY_SIZE), ("ground", pf.GROUND_SIZE), ("gait", gf.N_PRM),
+    ("speed_profile", gf.SPEED_PROFILE_SIZE),  # the target speed over time (plant.gait_fast.pack_speed_profile)
     ("rk4_work", pf.WORK_ROWS * STATE_SIZE),  # (pf.WORK_ROWS, STATE_SIZE) RK4 scratch
     ("u_leg", INPUT_SIZE),  # joint accelerations, scratch
+    ("sensed", STATE_SIZE),  # the state as the noisy sensors read it, scratch
 ])
-"""The run context ``ctx`` (:func:`_make_context`)."""
+"""The run context ``ctx`` (:func:`_make_context`). With ``[sensing]`` on, the sensor noise of every control
+step follows it, ``n_rows x 12`` entries from :data:`X_NOISE` on (its length depends on the run)."""
 X_DT = CONTEXT.offset("physics_dt_s")
 X_DTC = CONTEXT.offset("control_dt_s")
 X_TWALK = CONTEXT.offset("stand_time_s")
 X_STEP = CONTEXT.offset("step_time_s")
-X_SPEED = CONTEXT.offset("speed_mps")
 X_ZREF = CONTEXT.offset("target_height_m")
 X_P0 = CONTEXT.offset("p_ref0_m")
 X_MINH = CONTEXT.offset("min_height_m")
@@ -114,11 +128,20 @@ X_NSUB = CONTEXT.offset("control_period_steps")
 X_STAND = CONTEXT.offset("stand_rows")
 X_SPP = CONTEXT.offset("rows_per_phase")
 X_NROWS = CONTEXT.offset("n_rows")
+X_MODEL_MU = CONTEXT.offset("model_mu_s")
+X_PYRAMID = CONTEXT.offset("pyramid_divisor")
+X_UNDER_FEET = CONTEXT.offset("under_feet")
+X_NOISY = CONTEXT.offset("noisy")
 X_BODY, X_BODY_END = CONTEXT.offset("body"), CONTEXT.end("body")
 X_GROUND, X_GROUND_END = CONTEXT.offset("ground"), CONTEXT.end("ground")
 X_PRM, X_PRM_END = CONTEXT.offset("gait"), CONTEXT.end("gait")
+X_PROFILE, X_PROFILE_END = CONTEXT.offset("speed_profile"), CONTEXT.end("speed_profile")
 X_WORK, X_WORK_END = CONTEXT.offset("rk4_work"), CONTEXT.end("rk4_work")
 X_ULEG, X_ULEG_END = CONTEXT.offset("u_leg"), CONTEXT.end("u_leg")
+X_SENSED, X_SENSED_END = CONTEXT.offset("sensed"), CONTEXT.end("sensed")
+X_NOISE = CONTEXT.size
+NOISE_SIZE = 12
+"""Sensor noise entries per control step: position, velocity, attitude, angular velocity (bench.events)."""
 
 _PAIRS = np.array(TROT_PAIRS, dtype=np.int64)
 _PAIR_TUPLES = (tuple(TROT_PAIRS[0]), tuple(TROT_PAIRS[1]))
@@ -153,17 +176,16 @@ class Result:
 
 # ---------------------------------------------------------------- compiled per-step helpers
 @njit(cache=True)
-def _observe_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, body, ground, prm,
-                  logf, row, obs):
-    """Fill log row ``row`` of ``logf`` and the observation buffer ``obs`` for the state ``x`` at time ``t``
-    (the HROM: feet and contact forces from :func:`plant.fast.foot_states`)."""
+def _observe_into(x, cs, row, ctx, logf, obs):
+    """Fill log row ``row`` of ``logf`` and the observation buffer ``obs`` for the state ``x`` (the HROM: feet
+    and contact forces from :func:`plant.fast.foot_states`)."""
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
     grf = np.empty((4, 3))
     sliding = np.empty(4)
-    pf.foot_states(x, body, ground, pos, vel, grf, sliding)
-    _observe_feet_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, body, prm, pos, vel, logf, row, obs)
-    _log_contacts(phase, grf, sliding, logf, row)
+    pf.foot_states(x, ctx[X_BODY:X_BODY_END], ctx[X_GROUND:X_GROUND_END], pos, vel, grf, sliding)
+    _observe_feet_row(x, cs, row, ctx, pos, vel, logf, obs)
+    _log_contacts(_phase_of(row, ctx), grf, sliding, logf, row)
 
 
 @njit(cache=True)
@@ -184,10 +206,26 @@ def _log_contacts(phase, grf, sliding, logf, row):
 
 
 @njit(cache=True)
-def _observe_feet_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_ref, body, prm, pos, vel,
-                       logf, row, obs):
-    """:func:`_observe_into` for given foot positions and velocities ``pos``, ``vel`` (4, 3), except the
-    contact columns (GRF, sliding flags and speeds: :func:`_log_contacts`), whichever plant computed them."""
+def _observe_feet_row(x, cs, row, ctx, pos, vel, logf, obs):
+    """:func:`_observe_feet_into` for control row ``row`` (its time, phase and the run's constants from the
+    context); every plant's observation calls it."""
+    _observe_feet_into(x, cs, row * ctx[X_DTC], _phase_of(row, ctx), ctx[X_TWALK], ctx[X_STEP], ctx[X_P0:X_P0 + 3],
+                       ctx[X_PROFILE:X_PROFILE_END], ctx[X_ZREF], ctx[X_BODY:X_BODY_END], ctx[X_GROUND:X_GROUND_END],
+                       ctx[X_PRM:X_PRM_END], ctx[X_MODEL_MU], ctx[X_PYRAMID], ctx[X_UNDER_FEET] > 0.0,
+                       ctx[X_NOISY] > 0.0, _noise_of(row, ctx), pos, vel, logf, row, obs)
+
+
+@njit(cache=True)
+def _observe_feet_into(x, cs, t, phase, sched_t0, step_time, p_ref0, profile, z_ref, body, ground, prm, model_mu,
+                       pyramid_divisor, under_feet, noisy, noise, pos, vel, logf, row, obs):
+    """The observation and the log row but its contact columns (GRF, sliding flags and speeds:
+    :func:`_log_contacts`) for foot positions and velocities ``pos``, ``vel`` (4, 3), whichever plant computed them.
+
+    ``noise`` (12,): this control step's sensor noise, added to the observed ``x_p`` when ``noisy``. The friction
+    coefficient observed: ``model_mu`` (the TIP rows' face coefficient), or with ``under_feet`` the smaller true
+    one under the stance feet divided by ``pyramid_divisor``. The target reference follows the speed ``profile``
+    and the surface (:func:`plant.gait_fast.target_reference`).
+    """
     logf[row, L_T] = t
     for i in range(4):
         logf[row, L_SLID + i] = x[I_SLID + i]
@@ -195,24 +233,28 @@ def _observe_feet_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_re
         logf[row, L_P + k] = x[I_POS + k]
         logf[row, L_V + k] = x[I_VEL + k]
         logf[row, L_W + k] = x[I_OMEGA + k]
-        obs[O_XP + k] = x[I_POS + k]
-        obs[O_XP + 3 + k] = x[I_VEL + k]
+        if noisy:
+            obs[O_XP + k] = x[I_POS + k] + noise[k]
+            obs[O_XP + 3 + k] = x[I_VEL + k] + noise[3 + k]
+        else:
+            obs[O_XP + k] = x[I_POS + k]
+            obs[O_XP + 3 + k] = x[I_VEL + k]
+        logf[row, L_PUSH + k] = body[pf.B_FORCE + k]
+    for k in range(6):
+        logf[row, L_OBS + k] = obs[O_XP + k]
+    logf[row, L_MASS] = body[pf.B_MASS]
     roll, pitch, yaw = gf.euler_zyx(x)
     logf[row, L_RPY] = roll
     logf[row, L_RPY + 1] = pitch
     logf[row, L_RPY + 2] = yaw
     walking = phase >= 0
-    tw = max(0.0, t - sched_t0)
     xr = np.empty(6)
-    xr[0] = p_ref0[0] + (speed * tw if walking else 0.0)
-    xr[1] = p_ref0[1]
-    xr[2] = z_ref
-    xr[3] = speed if walking else 0.0
-    xr[4] = 0.0
-    xr[5] = 0.0
+    rate = np.empty(6)
+    gf.target_reference(t, walking, p_ref0, z_ref, profile, ground[pf.G_SIN], ground[pf.G_COS], xr, rate)
     for k in range(6):
         logf[row, L_XR + k] = xr[k]
         obs[O_XR + k] = xr[k]
+        obs[O_RATE + k] = rate[k]
     for i in range(4):
         for k in range(3):
             logf[row, L_FOOT + 3 * i + k] = pos[i, k]
@@ -227,6 +269,15 @@ def _observe_feet_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_re
             obs[O_FEET + 3 + k] = pos[f2, k]
         logf[row, L_SLIP] = math.sqrt(vel[f1, 0] ** 2 + vel[f1, 1] ** 2)
         logf[row, L_SLIP + 1] = math.sqrt(vel[f2, 0] ** 2 + vel[f2, 1] ** 2)
+        mu1 = pf.friction_at(pos[f1, 0], ground)[0]
+        mu2 = pf.friction_at(pos[f2, 0], ground)[0]
+        logf[row, L_MU] = mu1
+        logf[row, L_MU + 1] = mu2
+        logf[row, L_PATCH] = pf.patch_at(pos[f1, 0], ground)
+        logf[row, L_PATCH + 1] = pf.patch_at(pos[f2, 0], ground)
+        mu = (mu1 if mu1 < mu2 else mu2) / pyramid_divisor if under_feet else model_mu
+        obs[O_MU] = mu
+        logf[row, L_MU_MODEL] = mu
         # schedule: end times of this phase and the next ones, their stance feet
         t_end = sched_t0 + (phase + 1) * step_time
         for j in range(4):
@@ -253,19 +304,28 @@ def _observe_feet_into(x, cs, t, phase, sched_t0, step_time, p_ref0, speed, z_re
             logf[row, L_SLIP + k] = np.nan
             logf[row, L_SLIDING + k] = 0.0
             logf[row, L_SLSPEED + k] = np.nan
+            logf[row, L_MU + k] = np.nan
+            logf[row, L_PATCH + k] = -1.0
+        logf[row, L_MU_MODEL] = np.nan
+        obs[O_MU] = model_mu
 
 
 def _make_context(sc: Scenario, body: np.ndarray, ground: np.ndarray, prm: np.ndarray, p_ref0: np.ndarray,
-                  stand_rows: int, steps_per_phase: int, n_rows: int) -> np.ndarray:
-    """The run context :data:`CONTEXT` of scenario ``sc`` (scratch fields zero)."""
-    return CONTEXT.pack({
+                  stand_rows: int, steps_per_phase: int, n_rows: int, profile: np.ndarray,
+                  noise: np.ndarray | None) -> np.ndarray:
+    """The run context :data:`CONTEXT` of scenario ``sc`` (scratch fields zero), followed by the sensor noise of
+    every control step (``noise`` (n_rows, 12), when ``[sensing]`` is on)."""
+    ctx = CONTEXT.pack({
         "physics_dt_s": sc.physics_dt_s, "control_dt_s": sc.control_dt_s,
         "stand_time_s": sc.gait.stand_time_s, "step_time_s": sc.gait.step_time_s,
-        "speed_mps": sc.speed_mps, "target_height_m": sc.target_height_m, "p_ref0_m": p_ref0,
+        "target_height_m": sc.target_height_m, "p_ref0_m": p_ref0,
         "min_height_m": sc.min_height_m, "max_height_m": sc.max_height_m, "max_tilt_rad": math.radians(sc.max_tilt_deg),
         "control_period_steps": sc.control_period_steps, "stand_rows": stand_rows, "rows_per_phase": steps_per_phase,
-        "n_rows": n_rows, "body": body, "ground": ground, "gait": prm,
+        "n_rows": n_rows, "body": body, "ground": ground, "gait": prm, "speed_profile": profile,
+        "model_mu_s": sc.model_mu, "pyramid_divisor": sc.pyramid_divisor,
+        "under_feet": 1.0 if sc.model.under_feet else 0.0, "noisy": 0.0 if noise is None else 1.0,
     })
+    return ctx if noise is None else np.concatenate([ctx, np.ravel(noise)])
 
 
 @njit(cache=True)
@@ -278,11 +338,27 @@ def _phase_of(row, ctx):
 
 
 @njit(cache=True)
+def _noise_of(row, ctx):
+    """The sensor noise (12,) of control row ``row`` (a view; without ``[sensing]`` a scratch stand-in the
+    kernels do not read)."""
+    if ctx[X_NOISY] > 0.0:
+        return ctx[X_NOISE + NOISE_SIZE * row:X_NOISE + NOISE_SIZE * (row + 1)]
+    return ctx[X_SENSED:X_SENSED + NOISE_SIZE]
+
+
+@njit(cache=True)
 def _observe_row(x, cs, row, ctx, logf, obs):
     """:func:`_observe_into` for control row ``row`` (time and phase from the run context)."""
-    _observe_into(x, cs, row * ctx[X_DTC], _phase_of(row, ctx), ctx[X_TWALK], ctx[X_STEP], ctx[X_P0:X_P0 + 3],
-                  ctx[X_SPEED], ctx[X_ZREF], ctx[X_BODY:X_BODY_END], ctx[X_GROUND:X_GROUND_END], ctx[X_PRM:X_PRM_END],
-                  logf, row, obs)
+    _observe_into(x, cs, row, ctx, logf, obs)
+
+
+@njit(cache=True)
+def _height_above_ground(x, ground):
+    """Body CoM height above the surface below it [m] (world z on level ground)."""
+    z = x[I_POS + 2]
+    if ground[pf.G_SIN] == 0.0:
+        return z
+    return z - x[I_POS] * (ground[pf.G_SIN] / ground[pf.G_COS])
 
 
 @njit(cache=True)
@@ -313,7 +389,8 @@ def _fell_or_switch(x, cs, row, ctx):
     for j in range(STATE_SIZE):
         if not math.isfinite(x[j]):
             return True
-    z = x[I_POS + 2]
+    ground = ctx[X_GROUND:X_GROUND_END]
+    z = _height_above_ground(x, ground)
     if z < ctx[X_MINH] or z > ctx[X_MAXH]:
         return True
     roll, pitch, yaw = gf.euler_zyx(x)
@@ -331,11 +408,20 @@ def _fell_or_switch(x, cs, row, ctx):
             else:
                 mask[1] = 1.0
                 mask[2] = 1.0
-            cs[gf.C_VREF] = ctx[X_SPEED]
-            cs[gf.C_VREF + 1] = 0.0
-            cs[gf.C_VREF + 2] = 0.0
             t = nxt * ctx[X_DTC]
+            # the placement's reference velocity: the target's at the switch
+            xr = np.empty(6)
+            rate = np.empty(6)
+            gf.target_reference(t, True, ctx[X_P0:X_P0 + 3], ctx[X_ZREF], ctx[X_PROFILE:X_PROFILE_END],
+                                ground[pf.G_SIN], ground[pf.G_COS], xr, rate)
+            cs[gf.C_VREF] = xr[3]
+            cs[gf.C_VREF + 1] = xr[4]
+            cs[gf.C_VREF + 2] = xr[5]
             gf.switch_phase(x, cs, mask, t, t + ctx[X_STEP], ctx[X_BODY:X_BODY_END], ctx[X_PRM:X_PRM_END])
+            if ctx[X_NOISY] > 0.0:  # the attitude reference restarts where the noisy attitude sensor says
+                sensed = ctx[X_SENSED:X_SENSED_END]
+                gf.sense_into(x, _noise_of(nxt, ctx), sensed)
+                gf.reset_attitude_reference(sensed, cs)
     return False
 
 
@@ -388,7 +474,7 @@ def _fall_reason(x: np.ndarray, sc: Scenario) -> str:
     """'' if the state is within the scenario's bounds, else why not."""
     if not np.all(np.isfinite(x)):
         return "non-finite state"
-    z = x[I_POS + 2]
+    z = x[I_POS + 2] - float(sc.ground.surface_height_m(x[I_POS]))
     if z < sc.min_height_m:
         return f"body height {z:.3f} m below {sc.min_height_m} m"
     if z > sc.max_height_m:
@@ -441,7 +527,7 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     enf, name = _make_enforcer(enforcer, enforcer_options)
 
     body, ground = pf.pack_params(sc.husky, sc.ground)
-    prm = sc.gait.pack()
+    prm = sc.gait.pack(sc.ground.slope_deg)
     loop = make_plant_loop(sc)  # the plant-stepping seam: the HROM (default) or MuJoCo
     x = loop.x
     cs = np.zeros(gf.N_CS)
@@ -451,15 +537,19 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     steps_per_phase = int(round(sc.gait.step_time_s / dt_c))
     stand_rows = int(round(sc.gait.stand_time_s / dt_c))
     K = np.array(sc.K, dtype=float)
-    # the TIP rows' face coefficient ([model] pyramid: mu_s or mu_s / sqrt(2)); the plant's own is sc.ground.mu_s
-    mass, mu_s, u_min = sc.husky.mass, sc.model_mu, sc.u_min_N
+    # what the enforcers believe ([model]: the mass; mu_s per control step in the observation, the TIP rows'
+    # face coefficient, [model] pyramid); the plant's own are sc.husky and sc.ground
+    mass, u_min = sc.model.mass_kg, sc.u_min_N
     p_ref0 = x[POSITION].copy()
     z_ref = sc.target_height_m
     x_stand = np.array([p_ref0[0], p_ref0[1], z_ref, 0.0, 0.0, 0.0])
-    x_r_rate = np.array([sc.speed_mps, 0.0, 0.0, 0.0, 0.0, 0.0])
-    x_r_rate.setflags(write=False)
     K_ro = K.copy()
     K_ro.setflags(write=False)
+    normal = sc.ground.surface_normal
+    normal.setflags(write=False)
+    changes = [(e.t_s, e.speed_mps, e.duration_s) for e in sc.events if e.kind == "speed"]
+    profile = gf.pack_speed_profile(speed_breakpoints(sc.speed_mps, sc.gait.stand_time_s, changes))
+    noise = sc.sensing.draw(n_rows) if sc.sensing.active else None
 
     logf = np.full((n_rows, N_LOGF), np.nan)
     a_log = np.full((n_rows, 3), np.nan)
@@ -477,7 +567,12 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     perf = time.perf_counter_ns
     command = enf.command
 
-    ctx = _make_context(sc, body, ground, prm, p_ref0, stand_rows, steps_per_phase, n_rows)
+    ctx = _make_context(sc, body, ground, prm, p_ref0, stand_rows, steps_per_phase, n_rows, profile, noise)
+    ctx_body = ctx[X_BODY:X_BODY_END]  # a view: the events change the plant's truth in place
+    actions = _event_actions(sc, dt_c, n_rows)
+    action_rows = sorted(actions)
+    next_action = action_rows[0] if action_rows else -1
+    action_index = 0
     schedule_pairs = tuple(tuple(_PAIR_TUPLES[(j + p) % 2] for j in range(N_SCHEDULE)) for p in range(2))
     # phase of every row, as plain ints for the Python loop
     row_phase = [-1] * min(stand_rows, n_rows) + [(r - stand_rows) // steps_per_phase for r in range(stand_rows, n_rows)]
@@ -500,16 +595,22 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     buf = np.empty(N_OBS)
     loop.observe(x, cs, 0, ctx, logf, buf)
     for row in range(n_rows):
+        if row == next_action:  # an event starts or ends before this control step's physics
+            for apply in actions[row]:
+                apply(ctx_body, logf, row)
+            action_index += 1
+            next_action = action_rows[action_index] if action_index < len(action_rows) else -1
         phase = row_phase[row]
         if phase < 0:
             a = K @ (x_stand - buf[O_XP:O_XP + 6])
         else:
             pairs = schedule_pairs[phase % 2]
             obs = Observation(
-                time_s=row * dt_c, x_p=buf[O_XP:O_XP + 6], x_r=buf[O_XR:O_XR + 6], x_r_rate=x_r_rate,
+                time_s=row * dt_c, x_p=buf[O_XP:O_XP + 6], x_r=buf[O_XR:O_XR + 6], x_r_rate=buf[O_RATE:O_RATE + 6],
                 stance_pair=pairs[0], stance_feet=buf[O_FEET:O_FEET + 6].reshape(2, 3), K=K_ro, mass=mass,
-                mu_s=mu_s, u_min=u_min, dt=dt_c, schedule_times_s=buf[O_TIMES:O_TIMES + N_SCHEDULE],
+                mu_s=float(buf[O_MU]), u_min=u_min, dt=dt_c, schedule_times_s=buf[O_TIMES:O_TIMES + N_SCHEDULE],
                 schedule_pairs=pairs, schedule_feet=buf[O_SFEET:O_SFEET + 6 * N_SCHEDULE].reshape(N_SCHEDULE, 2, 3),
+                surface_normal=normal,
             )
             if row == stand_rows:
                 enf.reset(obs)
@@ -540,11 +641,50 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     wall = time.perf_counter() - wall_start
 
     log = _build_log(n_done, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, iter_log, stime_log,
-                     fb_log, K, mass, mu_s, u_min, sc.ground.mu_s)
+                     fb_log, K, mass, u_min, sc)
     summary = metrics.summarize(log, sc, fell, wall_time_s=wall, physics_steps=physics_steps,
                                 fell_time_s=fell_time, fell_reason=fell_reason)
     return Result(log=log, summary=summary, scenario=sc, enforcer_name=name, observations=observations,
                   wall_time_s=wall)
+
+
+def _event_actions(sc: Scenario, dt_c: float, n_rows: int) -> dict[int, list]:
+    """What the loop does at which control step: ``{row: [apply(ctx_body, logf, row), ...]}``.
+
+    A push sets the net external force on the CoM from its start row to its end row (``duration_s`` in whole
+    control steps; pushes may overlap); a payload sets the plant's body mass (the inertia scaled) at its start
+    row. Each action also corrects that row's logged value (the row was observed before the change, which acts
+    over the row's physics steps). Speed changes need nothing here: they are in the reference's speed profile.
+    """
+    actions: dict[int, list] = {}
+    pushes = [e for e in sc.events if e.kind == "push"]
+    edges = sorted({ev.start_row(e, dt_c) for e in pushes} | {ev.end_row(e, dt_c) for e in pushes})
+    for row in edges:
+        if row >= n_rows:
+            continue
+        force = np.zeros(3)
+        for e in pushes:
+            if ev.start_row(e, dt_c) <= row < ev.end_row(e, dt_c):
+                force += np.asarray(e.force_N)
+
+        def set_force(ctx_body, logf, r, f=force):
+            pf.set_external_force(ctx_body, f)
+            logf[r, L_PUSH:L_PUSH + 3] = f
+        actions.setdefault(row, []).append(set_force)
+    mass = sc.husky.mass
+    for e in sc.events:
+        if e.kind != "payload":
+            continue
+        mass += e.mass_kg
+        row = ev.start_row(e, dt_c)
+        if row >= n_rows:
+            continue
+
+        def set_mass(ctx_body, logf, r, m=mass):
+            pf.set_body_mass(ctx_body, sc.husky, m)
+            logf[r, L_MASS] = m
+        actions.setdefault(row, []).append(set_mass)
+    return actions
 
 
 # ---------------------------------------------------------------- post-processing (vectorised)
@@ -562,39 +702,43 @@ def tip_acceleration_rows(p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s
 
 
 def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, iter_log, stime_log, fb_log,
-               K, mass, mu_s, u_min, plant_mu_s) -> pd.DataFrame:
-    """The log DataFrame: ``h_r``, ``h_w`` from the TIP rows with face coefficient ``mu_s``; the actual violation
-    against the plant's friction coefficient ``plant_mu_s`` (they differ with ``[model] pyramid = "inner"``)."""
+               K, mass, u_min, sc: Scenario) -> pd.DataFrame:
     f = logf[:n]
     a = a_log[:n]
     walking = pair_log[:n] >= 0
+    frame = np.ascontiguousarray(sc.ground.surface_frame)
     h_r = np.full((n, 10), np.nan)
     h_w = np.full((n, 10), np.nan)
     ratio = np.full((n, 2), np.nan)
     viol = np.full((n, 2), np.nan)
     if walking.any():
         idx = np.flatnonzero(walking)
-        p = f[idx, LOG_ROW.slice("p")]
         feet = f[idx, LOG_ROW.slice("stance_feet")].reshape(-1, 2, 3)
-        x_p = np.concatenate([p, f[idx, LOG_ROW.slice("v")]], axis=1)
+        x_p = f[idx, LOG_ROW.slice("obs")]  # what the enforcer observed: the model's view
+        p = np.ascontiguousarray(x_p[:, :3])
         a_r = (f[idx, LOG_ROW.slice("xr")] - x_p) @ K.T
+        mu_model = np.ascontiguousarray(f[idx, L_MU_MODEL])
         out = np.empty((len(idx), 10))
-        # the TIP model's constraint values of both accelerations (governors.tip_fast, same for every enforcer)
-        constraint_values_batch(p, feet, np.ascontiguousarray(a_r), mass, mu_s, mu_s, u_min, out)
+        # the TIP model's constraint values of both accelerations (governors.tip_fast, same for every enforcer), each
+        # row with the coefficient the enforcer was given, in the surface's frame
+        constraint_values_rows(p, feet, np.ascontiguousarray(a_r), mass, mu_model, u_min, frame, out)
         h_r[idx] = out
-        constraint_values_batch(p, feet, np.ascontiguousarray(a[idx]), mass, mu_s, mu_s, u_min, out)
+        constraint_values_rows(p, feet, np.ascontiguousarray(a[idx]), mass, mu_model, u_min, frame, out)
         h_w[idx] = out
-        # actual GRF of the stance feet, front foot first
+        # actual GRF of the stance feet, front foot first, in the surface frame, against the true friction under them
         grf = f[idx, LOG_ROW.slice("grf")].reshape(-1, 4, 3)
+        if not sc.ground.level:
+            grf = grf @ frame.T
         pairs = pair_log[:n][idx]
         first, second = _PAIRS[pairs, 0], _PAIRS[pairs, 1]
         rows = np.arange(len(idx))
         for j, leg in enumerate((first, second)):
             u = grf[rows, leg]
+            mu_true = f[idx, L_MU + j]
             tangential = np.maximum(np.abs(u[:, 0]), np.abs(u[:, 1]))
             with np.errstate(invalid="ignore", divide="ignore"):
                 ratio[idx, j] = np.where(u[:, 2] > 0.0, tangential / u[:, 2], np.nan)
-            viol[idx, j] = np.maximum(0.0, np.maximum(tangential - plant_mu_s * u[:, 2], u_min - u[:, 2]))
+            viol[idx, j] = np.maximum(0.0, np.maximum(tangential - mu_true * u[:, 2], u_min - u[:, 2]))
     with np.errstate(all="ignore"):
         h_r_min = np.where(walking, np.min(h_r, axis=1), np.nan)
         h_w_min = np.where(walking, np.min(h_w, axis=1), np.nan)
@@ -605,6 +749,7 @@ def _build_log(n, logf, a_log, xw_log, pred_log, pair_log, ns_log, status_log, i
         "h_r_min": h_r_min, "h_w_min": h_w_min, "friction_ratio": ratio, "violation": viol,
         "compute_ns": ns_log[:n], "solver_status": pd.array(status_log[:n], dtype="string"),
         "solver_iterations": iter_log[:n], "solver_time_us": stime_log[:n], "fallback": fb_log[:n],
+        "event": ev.event_column(sc.events, len(logf), float(sc.control_dt_s))[:n],
     })
     if set(groups) != set(GROUPS):
         raise LogSchemaError(f"log groups filled {sorted(groups)} differ from the schema's {sorted(GROUPS)}")

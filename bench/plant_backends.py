@@ -54,11 +54,8 @@ def _mujoco_observe_row(x, cs, row, ctx, logf, obs):
     contact columns of the row are written by :func:`_mujoco_step` once MuJoCo has solved them."""
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
-    body = ctx[H.X_BODY:H.X_BODY_END]
-    pf._foot_kinematics(x, body, pos, vel)
-    H._observe_feet_into(x, cs, row * ctx[H.X_DTC], H._phase_of(row, ctx), ctx[H.X_TWALK], ctx[H.X_STEP],
-                         ctx[H.X_P0:H.X_P0 + 3], ctx[H.X_SPEED], ctx[H.X_ZREF], body, ctx[H.X_PRM:H.X_PRM_END],
-                         pos, vel, logf, row, obs)
+    pf._foot_kinematics(x, ctx[H.X_BODY:H.X_BODY_END], pos, vel)
+    H._observe_feet_row(x, cs, row, ctx, pos, vel, logf, obs)
 
 
 @njit(cache=True)

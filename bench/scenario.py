@@ -25,6 +25,12 @@ feeds, or :data:`DEFAULTS` for the keys the scenario reads itself):
 ``[report]``     ``notes`` (paragraphs the report adds under its summary table), ``unbound_note`` (added to the
                  report's "the constraint never binds here" paragraph, when it applies: how to make it bind)
 
+Stress additions (:mod:`bench.events`; docs/harness.md "Stress scenarios"): ``[ground]`` ``slope_deg`` and
+``[[ground.patches]]`` (``x_min_m``, ``x_max_m``, ``mu_s``, ``mu_c``); ``[[events]]`` (``type`` = ``"push"``,
+``"speed"`` or ``"payload"``, ``t_s`` and the type's keys: an array of tables, inherited as a whole);
+``[model]`` (``mass``, ``mu_s``, ``friction``: what the controller and the enforcers believe);
+``[sensing]`` (noise standard deviations) with ``[run] seed``.
+
 Inheritance: ``[scenario] base = "paper"`` (a shipped scenario's name, or a path ending in ``.toml``,
 relative to the file's directory) loads the base first (itself possibly inheriting), then merges this
 file's tables into it key by key; the ``[scenario]`` table (name, description, base) is the file's own and
@@ -52,20 +58,24 @@ from plant.gait import GaitParams
 from plant.mujoco.params import MujocoParams
 from plant.params import GroundParams, HuskyParams
 
+from .events import Event, ModelBelief, SensingNoise, parse_events, parse_model, parse_sensing
+
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
 DEFAULTS: dict[str, dict[str, Any]] = {
     "controller": {"kp": [0.0, 15.0, 20.0], "kd": [5.0, 5.0, 0.0], "u_min_N": 1.0},
     "target": {"speed_mps": 0.2, "height_m": None},
     "run": {"n_steps": 20, "physics_dt_s": 1e-4, "control_period_steps": 1, "min_height_m": 0.3,
-            "max_height_m": 0.8, "max_tilt_deg": 30.0},
+            "max_height_m": 0.8, "max_tilt_deg": 30.0, "seed": 0},
     "initial": {"height_m": None, "preload": True},
-    "model": {"pyramid": "outer"},
+    "model": {"pyramid": "outer", "mass": None, "mu_s": None, "friction": "nominal"},
     "plant": {"backend": "hrom"},
     "report": {"notes": [], "unbound_note": ""},
+    "sensing": {"position_m": 0.0, "velocity_mps": 0.0, "attitude_rad": 0.0, "angular_velocity_rps": 0.0},
 }
 """Defaults of the keys the scenario reads itself (the only place they are declared); ``None``: derived
-(``initial.height_m`` = ``robot.leg_length``, ``target.height_m`` = the initial height). The other sections'
+(``initial.height_m`` = ``robot.leg_length``, ``target.height_m`` = the initial height, ``model.mass`` and
+``model.mu_s`` = the true ``robot.mass`` and ``ground.mu_s``). The other sections'
 defaults are those of the plant dataclasses they feed (:class:`~plant.params.HuskyParams`,
 :class:`~plant.params.GroundParams`, :class:`~plant.gait.GaitParams`, :class:`~plant.mujoco.MujocoParams`).
 Sources: docs/harness.md."""
@@ -83,8 +93,12 @@ _SECTIONS: dict[str, tuple[str, ...]] = {
     "gait": GaitParams.field_names(),
     "mujoco": tuple(f.name for f in fields(MujocoParams)),
     **{section: tuple(keys) for section, keys in DEFAULTS.items()},
+    "events": (),
 }
 """Every section and its keys: what a scenario file may hold."""
+
+_LIST_SECTIONS = ("events",)
+"""Sections that are arrays of tables (``[[events]]``; validated by their parser, inherited as a whole)."""
 
 _OWN_TABLE = "scenario"
 """The section a file does not inherit from its base: its name, description and base."""
@@ -125,7 +139,8 @@ class Scenario:
     control_period_steps : int
         Physics steps per control step (enforcer call).
     min_height_m, max_height_m, max_tilt_deg : float
-        Fall bounds: the run stops and is marked fell outside them.
+        Fall bounds: the run stops and is marked fell outside them (the height measured from the surface
+        below the CoM on a slope).
     pyramid : str
         ``[model] pyramid``: ``"outer"`` (faces at ``mu_s``) or ``"inner"`` (faces at ``mu_s / sqrt(2)``).
     plant_backend : str
@@ -138,6 +153,12 @@ class Scenario:
         ``[report] unbound_note``: added to the report's "the constraint never binds here" paragraph.
     bases : tuple of str
         The files this scenario inherits from, nearest first (empty: a scenario of its own).
+    events : tuple of Event
+        ``[[events]]`` in time order (:mod:`bench.events`).
+    model : ModelBelief
+        ``[model]``: what the controller and the enforcers believe (default: the truth at t = 0).
+    sensing : SensingNoise
+        ``[sensing]`` and ``[run] seed``: the observation noise (default: none).
 
     Every attribute is read from the table (:meth:`from_dict`); the defaults are :data:`DEFAULTS` and
     those of the plant dataclasses, declared there only.
@@ -168,6 +189,9 @@ class Scenario:
     report_notes: tuple[str, ...] = field(repr=False)
     unbound_note: str = field(repr=False)
     bases: tuple[str, ...] = ()
+    events: tuple[Event, ...] = ()
+    model: ModelBelief | None = None
+    sensing: SensingNoise = SensingNoise()
 
     # ------------------------------------------------------------------ derived
     @property
@@ -179,9 +203,16 @@ class Scenario:
     def model_mu(self) -> float:
         """Face coefficient of the TIP rows' friction pyramid [-]: ``mu_s`` (``pyramid = "outer"``, the four faces
         touch the cone of radius ``mu_s`` from outside and exceed it by up to sqrt(2) along the diagonals) or
-        ``mu_s / sqrt(2)`` (``"inner"``, the largest four-face pyramid inside the cone). What the enforcers get as
-        ``Observation.mu_s`` and the model constraint columns ``h_r``, ``h_w`` use; the plant keeps ``mu_s``."""
-        return self.ground.mu_s if self.pyramid == "outer" else self.ground.mu_s / math.sqrt(2.0)
+        ``mu_s / sqrt(2)`` (``"inner"``, the largest four-face pyramid inside the cone), of the believed ``mu_s``
+        (``[model] mu_s``, default the ground's). What the enforcers get as ``Observation.mu_s`` (with ``friction =
+        "under_feet"``: the coefficient under the feet, divided likewise) and the model constraint columns ``h_r``,
+        ``h_w`` use; the plant keeps its own."""
+        return self.model.mu_s / self.pyramid_divisor
+
+    @property
+    def pyramid_divisor(self) -> float:
+        """What the believed ``mu_s`` is divided by for the TIP rows' faces: 1 (``"outer"``) or sqrt(2) (``"inner"``)."""
+        return 1.0 if self.pyramid == "outer" else math.sqrt(2.0)
 
     @property
     def duration_s(self) -> float:
@@ -271,6 +302,16 @@ class Scenario:
                                 "\"stick_slip\" with plant.backend = \"mujoco\" (the friction laws are the HROM's; "
                                 "MuJoCo has its own contact model, set in [mujoco])")
         mujoco = _build(source, "mujoco", MujocoParams, sec("mujoco"))
+        if backend == "mujoco":  # the terrain and the body's disturbances live in the HROM's kernels
+            for key, value, unset in (("ground.slope_deg", ground.slope_deg, 0.0), ("ground.patches", ground.patches, ())):
+                if value != unset:
+                    raise ScenarioError(source, key, value, f"{unset!r} with plant.backend = \"mujoco\" (the HROM's terrain)")
+            pushed = [e.label() for e in parse_events(source, data.get("events"), walk_start_s=gait.stand_time_s,
+                                                      end_s=gait.stand_time_s + n_steps * gait.step_time_s)
+                      if e.kind in ("push", "payload")]
+            if pushed:
+                raise ScenarioError(source, "events", pushed, "no push or payload events with plant.backend = \"mujoco\" "
+                                    "(they act on the HROM's packed body)")
         rep = sec("report")
         notes = rep["notes"]
         if not isinstance(notes, list) or not all(isinstance(n, str) for n in notes):
@@ -279,6 +320,12 @@ class Scenario:
         unbound = rep["unbound_note"]
         if not isinstance(unbound, str):
             raise ScenarioError(source, "report.unbound_note", unbound, "a string")
+        end_s = gait.stand_time_s + n_steps * gait.step_time_s
+        events = parse_events(source, data.get("events"), walk_start_s=gait.stand_time_s, end_s=end_s,
+                              body_mass_kg=husky.mass)
+        mod = sec("model")
+        model = parse_model(source, {**mod, "mass": _or(mod["mass"], husky.mass), "mu_s": _or(mod["mu_s"], ground.mu_s)})
+        sensing = parse_sensing(source, sec("sensing"), run["seed"])
         rows_per_step = gait.step_time_s / control_dt
         n_rows = (gait.stand_time_s + n_steps * gait.step_time_s) / control_dt
         memory = available_memory_bytes()
@@ -293,7 +340,8 @@ class Scenario:
                    gait=gait, K=K, u_min_N=u_min, speed_mps=speed, target_height_m=target_height,
                    initial_height_m=initial_height, preload=preload, n_steps=n_steps, physics_dt_s=dt,
                    control_period_steps=every, min_height_m=min_h, max_height_m=max_h, max_tilt_deg=tilt,
-                   pyramid=pyramid, plant_backend=backend, mujoco=mujoco, report_notes=notes, unbound_note=unbound, bases=bases)
+                   pyramid=pyramid, plant_backend=backend, mujoco=mujoco, report_notes=notes, unbound_note=unbound, bases=bases,
+                   events=events, model=model, sensing=sensing)
 
     def with_overrides(self, overrides: Mapping[str, Any] | None) -> "Scenario":
         """A copy with dotted keys replaced (``{"ground.mu_s": 0.3}``); unknown keys raise ScenarioError."""
@@ -302,7 +350,8 @@ class Scenario:
         data = copy.deepcopy(self.data)
         for dotted, value in overrides.items():
             parts = str(dotted).split(".")
-            if len(parts) != 2 or parts[0] not in _SECTIONS or parts[1] not in _SECTIONS[parts[0]] or dotted == "scenario.base":
+            if len(parts) != 2 or parts[0] not in _SECTIONS or parts[1] not in _SECTIONS[parts[0]] or dotted == "scenario.base" \
+                    or parts[0] in _LIST_SECTIONS:
                 allowed = ", ".join(f"{s}.{k}" for s, keys in _SECTIONS.items() for k in keys if f"{s}.{k}" != "scenario.base")
                 raise ScenarioError(f"{self.source} (override)", str(dotted), value, f"a dotted key, one of: {allowed}")
             if isinstance(value, np.ndarray):
@@ -399,6 +448,8 @@ def _checked_tables(data: Any, source: str) -> dict:
     for section, table in data.items():
         if section not in _SECTIONS:
             raise ScenarioError(source, section, table, f"a section, one of: {', '.join(_SECTIONS)}")
+        if section in _LIST_SECTIONS:
+            continue  # an array of tables: its parser validates it
         if not isinstance(table, Mapping):
             raise ScenarioError(source, section, table, "a table")
         for key in table:
@@ -440,9 +491,13 @@ def _load_base(base: Any, source: str, chain: tuple[str, ...]) -> Scenario:
 
 def _merged(base: Mapping[str, Mapping[str, Any]], child: Mapping[str, Mapping[str, Any]]) -> dict:
     """``base`` with ``child``'s tables merged in key by key (a new dict; base order, new keys after)."""
-    out = {section: dict(table) for section, table in copy.deepcopy(dict(base)).items()}
+    out = {section: (table if isinstance(table, list) else dict(table))
+           for section, table in copy.deepcopy(dict(base)).items()}
     for section, table in child.items():
-        out.setdefault(section, {}).update(copy.deepcopy(dict(table)))
+        if isinstance(table, list):  # an array of tables ([[events]]) replaces the base's
+            out[section] = copy.deepcopy(table)
+        else:
+            out.setdefault(section, {}).update(copy.deepcopy(dict(table)))
     return out
 
 
@@ -503,7 +558,10 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, (int, np.integer)):
         return str(int(value))
     if isinstance(value, (float, np.floating)):
-        return repr(float(value))
+        value = float(value)
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, np.ndarray):
@@ -513,12 +571,31 @@ def _toml_value(value: Any) -> str:
     raise InputError("scenario value", value, "a bool, number, string or list")
 
 
-def dumps_toml(data: Mapping[str, Mapping[str, Any]]) -> str:
-    """Write a two-level table (sections of scalars/lists) as TOML text."""
+def dumps_toml(data: Mapping[str, Any]) -> str:
+    """Write a scenario table as TOML text: sections of scalars and lists, and arrays of tables
+    (``[[events]]``, ``[[ground.patches]]``)."""
     lines: list[str] = []
     for section, table in data.items():
+        if isinstance(table, list):  # an array of tables
+            for entry in table:
+                lines.append(f"[[{section}]]")
+                lines.extend(f"{key} = {_toml_value(value)}" for key, value in entry.items())
+                lines.append("")
+            continue
         lines.append(f"[{section}]")
+        nested = {key: value for key, value in table.items() if _table_list(value)}
         for key, value in table.items():
-            lines.append(f"{key} = {_toml_value(value)}")
+            if key not in nested:
+                lines.append(f"{key} = {_toml_value(value)}")
         lines.append("")
+        for key, entries in nested.items():
+            for entry in entries:
+                lines.append(f"[[{section}.{key}]]")
+                lines.extend(f"{k} = {_toml_value(v)}" for k, v in entry.items())
+                lines.append("")
     return "\n".join(lines)
+
+
+def _table_list(value: Any) -> bool:
+    """True for a non-empty list of tables (written as ``[[section.key]]``)."""
+    return isinstance(value, list) and bool(value) and all(isinstance(v, Mapping) for v in value)

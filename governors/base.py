@@ -10,10 +10,14 @@ is the enforcer's doing. One verb per step: ``reset`` once per run,
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+
+LEVEL_NORMAL = np.array([0.0, 0.0, 1.0])
+"""The surface normal of level ground (the default of :attr:`Observation.surface_normal`; read-only)."""
+LEVEL_NORMAL.setflags(write=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,6 +55,10 @@ class Observation:
     schedule_feet : ndarray (n, 2, 3)
         Stance foot positions of each phase: entry 0 the actual ones, later entries the
         gait's planned touchdown points [m].
+    surface_normal : ndarray (3,)
+        Unit normal of the ground plane, world frame (``(0, 0, 1)`` on level ground; on a slope
+        ``(-sin, 0, cos)``): the friction pyramid of each stance foot is aligned with it
+        (docs/tip.md).
     """
 
     time_s: float
@@ -67,6 +75,7 @@ class Observation:
     schedule_times_s: np.ndarray
     schedule_pairs: tuple[tuple[int, int], ...]
     schedule_feet: np.ndarray
+    surface_normal: np.ndarray = field(default_factory=lambda: LEVEL_NORMAL)
 
 
 @dataclass(frozen=True, slots=True)

@@ -254,3 +254,29 @@ def constraint_values_batch(p_com, feet, a, mass, mu_1, mu_2, u_min, h):
                 h[n, k] = np.nan
             continue
         pyramid_values_into(u, mu_1, mu_2, u_min, h[n])
+
+
+@_inline
+def to_surface_into(F, u):
+    """The stance forces ``u`` (2, 3) [N] in place in the surface frame ``F`` (3, 3), rows ``t_1, t_2, n``."""
+    for i in range(2):
+        a, b, c = u[i, 0], u[i, 1], u[i, 2]
+        for r in range(3):
+            u[i, r] = F[r, 0] * a + F[r, 1] * b + F[r, 2] * c
+
+
+@_jit
+def constraint_values_rows(p_com, feet, a, mass, mu, u_min, F, h):
+    """:func:`constraint_values_batch` with one coefficient per row ``mu`` (n,) (both feet; what the enforcer was
+    given at that step) and each foot's pyramid in the surface frame ``F`` (3, 3), rows ``t_1, t_2, n`` (level
+    ground, ``F[2, 2] == 1``: the world components, the same arithmetic as :func:`constraint_values_batch`)."""
+    u = np.empty((2, 3))
+    tilted = F[2, 2] != 1.0
+    for n in range(p_com.shape[0]):
+        if not grf_from_acceleration_into(p_com[n], feet[n], a[n], mass, u):
+            for k in range(N_ROWS):
+                h[n, k] = np.nan
+            continue
+        if tilted:
+            to_surface_into(F, u)
+        pyramid_values_into(u, mu[n], mu[n], u_min, h[n])

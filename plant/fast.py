@@ -251,6 +251,23 @@ def _friction_at(x_m: float, ground: np.ndarray) -> tuple[float, float]:
 
 
 @njit(cache=True)
+def friction_at(x_m: float, ground: np.ndarray) -> tuple[float, float]:
+    """``(mu_s, mu_c)`` under a point at world ``x_m`` (packed ``ground``; ref.
+    :meth:`plant.params.GroundParams.friction_at`)."""
+    return _friction_at(x_m, ground)
+
+
+@njit(cache=True)
+def patch_at(x_m: float, ground: np.ndarray) -> int:
+    """Index (in ``GroundParams.patches``, sorted by ``x_min_m``) of the patch under world ``x_m``, -1 for none."""
+    for k in range(int(ground[G_N_PATCHES])):
+        b = G_PATCHES + PATCH_SIZE * k
+        if ground[b] <= x_m < ground[b + 1]:
+            return k
+    return -1
+
+
+@njit(cache=True)
 def _uniform_level(ground: np.ndarray) -> bool:
     """True on level ground without patches: the kernels take the level-only branch."""
     return ground[G_SIN] == 0.0 and ground[G_N_PATCHES] == 0.0

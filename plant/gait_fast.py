@@ -253,6 +253,37 @@ def advance(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg):
 
 
 @njit(cache=True)
+def sense_into(x, noise, out):
+    """``out`` = ``x`` as a noisy sensor reads it: the body position, velocity and angular velocity offset by
+    ``noise[0:3]``, ``noise[3:6]``, ``noise[9:12]``, the attitude rotated by the world rotation vector
+    ``noise[6:9]`` (``R_sensed = Rot(noise[6:9]) R_B``); legs and contact state exact."""
+    for j in range(x.shape[0]):
+        out[j] = x[j]
+    for k in range(3):
+        out[I_POS + k] += noise[k]
+        out[I_VEL + k] += noise[3 + k]
+        out[I_OMEGA + k] += noise[9 + k]
+    rn = np.empty((3, 3))
+    _rotvec_into(noise[6], noise[7], noise[8], rn)
+    for i in range(3):
+        for j in range(3):
+            out[I_ROT + 3 * i + j] = (rn[i, 0] * x[I_ROT + j] + rn[i, 1] * x[I_ROT + 3 + j]
+                                      + rn[i, 2] * x[I_ROT + 6 + j])
+
+
+@njit(cache=True)
+def reset_attitude_reference(x, cs):
+    """Restart the attitude reference at the attitude and world angular velocity of ``x`` (what
+    :func:`switch_phase` does with the state it is given; the harness calls it with the sensed state)."""
+    R = x[I_ROT:I_ROT + 9].reshape(3, 3)
+    th = matrix_to_rotvec(R)
+    w_world = R @ x[I_OMEGA:I_OMEGA + 3]
+    for k in range(3):
+        cs[C_TH + k] = th[k]
+        cs[C_THD + k] = w_world[k]
+
+
+@njit(cache=True)
 def switch_phase(x, cs, stance_mask, t0, t1, body, prm):
     """Start a phase from ``t0`` to ``t1``: legs with ``stance_mask[i] > 0`` stand, the others swing.
 
@@ -278,12 +309,7 @@ def switch_phase(x, cs, stance_mask, t0, t1, body, prm):
                 cs[C_SW0 + b + k] = pos[leg, k]
                 cs[C_SWT + b + k] = pos[leg, k]
             cs[C_STANCE + leg] = 0.0
-    R = x[I_ROT:I_ROT + 9].reshape(3, 3)
-    th = matrix_to_rotvec(R)
-    w_world = R @ x[I_OMEGA:I_OMEGA + 3]
-    for k in range(3):
-        cs[C_TH + k] = th[k]
-        cs[C_THD + k] = w_world[k]
+    reset_attitude_reference(x, cs)
     cs[C_T0] = t0
     cs[C_T1] = t1
 

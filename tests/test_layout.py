@@ -45,10 +45,11 @@ def test_the_log_row_is_sized_from_the_schema():
 
 
 def test_the_observation_buffer_and_the_context():
-    assert harness.N_OBS == 18 + 7 * harness.N_SCHEDULE  # x_p, x_r, stance feet; per phase a time and two feet
+    # x_p, x_r, stance feet; per phase a time and two feet; x_r_rate and the friction coefficient
+    assert harness.N_OBS == 18 + 7 * harness.N_SCHEDULE + 6 + 1
     ctx = harness.CONTEXT
     assert ctx.field_size("rk4_work") == pf.WORK_ROWS * STATE_SIZE
-    assert ctx.end("u_leg") == ctx.size
+    assert ctx.end("sensed") == ctx.size == harness.X_NOISE  # the sensor noise table follows the context
     assert (harness.X_BODY_END - harness.X_BODY, harness.X_GROUND_END - harness.X_GROUND) == (pf.BODY_SIZE, pf.GROUND_SIZE)
 
 

@@ -65,6 +65,16 @@ def synthetic_log(n: int = 400, *, seed: int = 0, mu_s: float = 0.2, dt_s: float
         data[f"sliding_speed_{i}_mps"] = np.where(data[f"sliding_{i}"], data[f"slip_{i}_mps"], 0.0)
     for leg in LEG_NAMES:
         data[f"slid_{leg}_m"] = np.cumsum(np.abs(rng.normal(0, 1e-6, n)))
+    data["event"] = np.where(t > 0.2, 0, -1)
+    for ax in "xyz":
+        data[f"push_{ax}_N"] = np.where((t > 0.2) & (t < 0.3), 10.0, 0.0)
+    data["plant_mass_kg"] = np.full(n, 4.3)
+    for i in (1, 2):
+        data[f"mu_true_{i}"] = np.full(n, mu_s)
+        data[f"patch_{i}"] = np.full(n, -1)
+    data["mu_model"] = np.full(n, mu_s)
+    for c in ("px", "py", "pz", "vx", "vy", "vz"):
+        data[f"obs_{c}"] = data[f"{c[0]}_{c[1]}"]
     data["compute_ns"] = rng.integers(2_000, 40_000, n)
     data["solver_status"] = ["ok"] * n
     data["solver_iterations"] = rng.integers(0, 20, n)

@@ -165,7 +165,14 @@ def _resolved_values(sc: Scenario) -> dict:
         return value.tolist() if isinstance(value, np.ndarray) else value
 
     skip = {"data", "source", "bases", "report_notes", "unbound_note", "pyramid", "plant_backend", "mujoco"}  # last three: newer
-    return {f.name: plain(getattr(sc, f.name)) for f in dataclasses.fields(sc) if f.name not in skip}
+    values = {f.name: plain(getattr(sc, f.name)) for f in dataclasses.fields(sc) if f.name not in skip}
+    # the stress additions (bench.events, plant.params): a scenario that does not use them holds their defaults,
+    # which the files saved before them did not have
+    assert values.pop("events") == () and not sc.sensing.active
+    assert values.pop("model") == {"mass_kg": sc.husky.mass, "mu_s": sc.ground.mu_s, "friction": "nominal"}
+    values.pop("sensing")
+    assert values["ground"].pop("slope_deg") == 0.0 and values["ground"].pop("patches") == []
+    return values
 
 
 @pytest.mark.parametrize("name", ["paper", "slippery", "grippy", "short", "paper_placement"])
