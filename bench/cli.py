@@ -40,10 +40,16 @@ def _progress_enabled(args) -> bool:
 def cmd_list(args) -> int:
     import governors
 
-    list_scenarios = compare.harness()[1]
+    load_scenario, list_scenarios, _ = compare.harness()
+    names = list_scenarios()
+    width = max((len(n) for n in names), default=0)
     print("scenarios:")
-    for name in list_scenarios():
-        print(f"  {name}")
+    for name in names:
+        try:
+            description = load_scenario(name).description
+        except GrfbenchError as exc:  # a broken file is listed, not fatal
+            description = f"(does not load: {str(exc).splitlines()[0]})"
+        print(f"  {name:<{width}}  {description}")
     print("enforcers (available here):")
     for name in governors.available():
         print(f"  {name}")

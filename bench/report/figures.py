@@ -34,9 +34,41 @@ def _contact_mask(log: pd.DataFrame, leg: str) -> np.ndarray:
 
 
 def _time_figure(log: pd.DataFrame, nrows: int, ncols: int, size_in: tuple[float, float]):
-    """``(t, fig, axes)``: the log's time column [s] and a grid of panels sharing the time axis (size in inches)."""
+    """``(t, fig, axes)``: the log's time column [s] and a grid of panels sharing the time axis (size in inches),
+    with the log's events marked on every panel (:func:`mark_events`)."""
     fig, axes = _pyplot().subplots(nrows, ncols, figsize=size_in, sharex=True)
+    for ax in np.ravel(axes):
+        mark_events(ax, log)
     return log["time_s"].to_numpy(), fig, axes
+
+
+def _segments(t: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
+    """The time intervals ``[t_start, t_end)`` where ``mask`` holds (contiguous rows) [s]."""
+    if not mask.any():
+        return []
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    return [(float(t[a]), float(t[b - 1]) + dt) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def mark_events(ax, log: pd.DataFrame) -> None:
+    """Mark the log's disturbances on a time axis: pushes shaded (orange) while they act, the start of every
+    event (the ``event`` column taking a new value) a dotted line, and the time a stance foot stands on a
+    friction patch shaded (blue). Logs without these columns (made before them) are left unmarked."""
+    if "event" not in log or not len(log):
+        return
+    t = log["time_s"].to_numpy()
+    push = np.abs(log[["push_x_N", "push_y_N", "push_z_N"]].to_numpy()).sum(axis=1) > 0.0
+    for a, b in _segments(t, push):
+        ax.axvspan(a, b, color="C1", alpha=0.2, lw=0)
+    on_patch = (log["patch_1"].to_numpy() >= 0) | (log["patch_2"].to_numpy() >= 0)
+    for a, b in _segments(t, on_patch):
+        ax.axvspan(a, b, color="C0", alpha=0.08, lw=0)
+    event = log["event"].to_numpy()
+    starts = np.flatnonzero((event >= 0) & (np.diff(np.concatenate([[-1], event])) != 0))
+    for row in starts:
+        if row == 0 or event[row] != event[row - 1]:
+            ax.axvline(t[row], color="0.4", ls=":", lw=1.0)
 
 
 def _finish(fig, title: str):
@@ -135,19 +167,25 @@ def figure_reference(log: pd.DataFrame, title: str):
 def figure_compare(logs: Mapping[str, pd.DataFrame], mu_s: float, title: str):
     """The GRF/constraint view of every enforcer side by side (one column each).
 
-    Rows: actual friction ratio of the stance feet (``mu_s`` dashed), the model constraint
-    (``min h_w``, ``min h_r`` faint) and the actual violation.
+    Rows: actual friction ratio of the stance feet (``mu_s`` dashed; the true coefficient under the feet,
+    dotted, where friction patches change it), the model constraint (``min h_w``, ``min h_r`` faint) and the
+    actual violation. Events marked (:func:`mark_events`).
     """
     plt = _pyplot()
     names = list(logs)
     fig, axes = plt.subplots(3, len(names), figsize=(3.3 * len(names) + 1, 7.5), sharex=True, sharey="row", squeeze=False)
     for j, name in enumerate(names):
         log = logs[name]
+        for ax in axes[:, j]:
+            mark_events(ax, log)
         t = log["time_s"].to_numpy()
         ratio = np.fmax(log["friction_ratio_1"].to_numpy(), log["friction_ratio_2"].to_numpy())
         ax = axes[0, j]
         ax.plot(t, ratio, lw=0.8)
         ax.axhline(mu_s, color="k", ls="--", lw=0.8, label=r"$\mu_s$")
+        if "mu_true_1" in log and np.nanmin(log[["mu_true_1", "mu_true_2"]].to_numpy(), initial=mu_s) < mu_s:
+            under = np.fmin(log["mu_true_1"].to_numpy(), log["mu_true_2"].to_numpy())
+            ax.plot(t, under, "k:", lw=0.8, label=r"$\mu_s$ under the feet")
         ax.set_ylim(0.0, max(3.0 * mu_s, 1e-3))
         ax.set_title(name)
         ax = axes[1, j]
