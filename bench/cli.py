@@ -46,7 +46,7 @@ def cmd_list(args) -> int:
     print("scenarios:")
     for name in names:
         try:
-            description = load_scenario(name).description
+            description = str(getattr(load_scenario(name), "description", ""))
         except GrfbenchError as exc:  # a broken file is listed, not fatal
             description = f"(does not load: {str(exc).splitlines()[0]})"
         print(f"  {name:<{width}}  {description}")
