@@ -115,6 +115,10 @@ def _flat_keys(obj: Any, prefix: str = "") -> list[str]:
     return out
 
 
+_BELIEF_SECTION = "model"
+"""The scenario section that holds beliefs, not truths (bench.events): a bare grid key never means it."""
+
+
 def _scenario_keys(scenario: Any) -> list[str]:
     """Every dotted key a scenario override accepts (from bench.scenario's section table when present)."""
     try:
@@ -129,13 +133,18 @@ def _scenario_keys(scenario: Any) -> list[str]:
 def resolve_grid(scenario: Any, grid: tuple[str, list[float]]) -> tuple[str, list[float]]:
     """Return the full dotted scenario key of a grid (``mu_s`` -> ``ground.mu_s``) after checking it applies.
 
-    A key with a dot is used as given; a bare key must match the last part of exactly one scenario key.
+    A key with a dot is used as given; a bare key must match the last part of exactly one scenario key, the
+    keys of ``[model]`` (what the enforcers believe) aside when a true quantity has the same name: ``mu_s`` is
+    ``ground.mu_s``, the model's is ``model.mu_s``.
     """
     key, values = grid
     candidates = [key]
     if "." not in key:
         names = _scenario_keys(scenario)
         matches = [n for n in names if n == key or n.endswith("." + key)]
+        truth = [n for n in matches if not n.startswith(_BELIEF_SECTION + ".")]
+        if len(matches) > 1 and len(truth) == 1:
+            matches = truth
         if len(matches) > 1:
             raise InputError("--grid", key, f"an unambiguous key: one of {', '.join(matches)}")
         if matches:
