@@ -151,7 +151,11 @@ def test_the_committed_manifest_names_every_committed_result_with_its_recorded_c
     planned = {p.out_dir.resolve(): p for p in reproduce.resolve_all(manifest)}
     # every result directory at any depth (reports/mujoco/<scenario> too)
     committed = [p.parent for p in (fingerprint.SOURCE_ROOT / "reports").rglob(results.METADATA_FILE)]
-    assert committed and sorted(planned) == sorted(d.resolve() for d in committed)
+    assert committed and set(d.resolve() for d in committed) <= set(planned)
+    # an entry whose directory does not exist yet is a result still to generate (`grfbench reproduce` makes it,
+    # `--check` reports it missing); it must not be a directory that holds something else
+    for missing in set(planned) - set(d.resolve() for d in committed):
+        assert not missing.exists(), missing
     for directory in committed:
         recorded = json.loads((directory / results.METADATA_FILE).read_text())["command"]
         assert planned[directory.resolve()].entry.command == recorded
