@@ -550,6 +550,15 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     changes = [(e.t_s, e.speed_mps, e.duration_s) for e in sc.events if e.kind == "speed"]
     profile = gf.pack_speed_profile(speed_breakpoints(sc.speed_mps, sc.gait.stand_time_s, changes))
     noise = sc.sensing.draw(n_rows) if sc.sensing.active else None
+    # what stays constant while walking is passed as constants (a view and a float() cost ~0.2 us per step):
+    # the coefficient without "under_feet", the reference's rate without a speed change
+    mu_fixed = None if sc.model.under_feet else float(sc.model_mu)
+    rate_fixed = None
+    if not changes:
+        c, s = math.cos(sc.ground.slope_rad), math.sin(sc.ground.slope_rad)
+        rate_fixed = np.array([sc.speed_mps * c, 0.0, sc.speed_mps * s, 0.0, 0.0, 0.0]) if s != 0.0 else \
+            np.array([sc.speed_mps, 0.0, 0.0, 0.0, 0.0, 0.0])
+        rate_fixed.setflags(write=False)
 
     logf = np.full((n_rows, N_LOGF), np.nan)
     a_log = np.full((n_rows, 3), np.nan)
@@ -606,9 +615,10 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
         else:
             pairs = schedule_pairs[phase % 2]
             obs = Observation(
-                time_s=row * dt_c, x_p=buf[O_XP:O_XP + 6], x_r=buf[O_XR:O_XR + 6], x_r_rate=buf[O_RATE:O_RATE + 6],
+                time_s=row * dt_c, x_p=buf[O_XP:O_XP + 6], x_r=buf[O_XR:O_XR + 6],
+                x_r_rate=buf[O_RATE:O_RATE + 6] if rate_fixed is None else rate_fixed,
                 stance_pair=pairs[0], stance_feet=buf[O_FEET:O_FEET + 6].reshape(2, 3), K=K_ro, mass=mass,
-                mu_s=float(buf[O_MU]), u_min=u_min, dt=dt_c, schedule_times_s=buf[O_TIMES:O_TIMES + N_SCHEDULE],
+                mu_s=float(buf[O_MU]) if mu_fixed is None else mu_fixed, u_min=u_min, dt=dt_c, schedule_times_s=buf[O_TIMES:O_TIMES + N_SCHEDULE],
                 schedule_pairs=pairs, schedule_feet=buf[O_SFEET:O_SFEET + 6 * N_SCHEDULE].reshape(N_SCHEDULE, 2, 3),
                 surface_normal=normal,
             )
