@@ -366,6 +366,9 @@ class ErgEnforcer:
     def reset(self, obs: Observation) -> None:
         """Start a run: ``x_w`` = the first target if it is feasible, else the plant state ``x_p``.
 
+        The ground plane's normal (``obs.surface_normal``) is taken here for the run (the compiled path keeps
+        its contact frame in ``work``); the reference path reads it at every call.
+
         Raises
         ------
         InputError
@@ -389,12 +392,16 @@ class ErgEnforcer:
             )
         start = x_p
         try:
-            J_r, d_r = tip.constraint_rows(x_p, feet, K, mass, mu_s, u_min)
+            J_r, d_r = tip.constraint_rows(x_p, feet, K, mass, mu_s, u_min, obs.surface_normal)
             if float(np.min(J_r @ x_r + d_r)) >= 0.0:
                 start = x_r
         except SingularSupportError:
             pass
         self._x_w[:] = start
+        if self._kernel is not None:  # the compiled path reads the ground's normal once per run, here
+            from . import erg_fast
+
+            erg_fast.set_surface(self._work, obs.surface_normal)
         self._last = np.full(RESULT_SIZE, np.nan)
         self._last_a = np.zeros(3)
         if self._kernel is not None:
@@ -483,7 +490,7 @@ class ErgEnforcer:
         K = np.asarray(obs.K, dtype=float)
         out = np.full(RESULT_SIZE, np.nan)
         try:
-            J_r, d_r = tip.constraint_rows(x_p, obs.stance_feet, K, obs.mass, obs.mu_s, obs.u_min)
+            J_r, d_r = tip.constraint_rows(x_p, obs.stance_feet, K, obs.mass, obs.mu_s, obs.u_min, obs.surface_normal)
         except SingularSupportError:
             out[_A] = K @ (self._x_w - x_p)
             out[_X_W] = self._x_w

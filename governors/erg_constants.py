@@ -85,6 +85,7 @@ WORK_BLOCKS = (
     ("targets", 1),  # its targets
     ("y", 1),        # its solution
     ("last_a", 1),   # the last good a (columns 0-2): the fallback of an invalid call [m/s^2]
+    ("frame", 3),    # the surface frame the pyramids are aligned with (columns 0-2; rows t_1, t_2, n): identity level
 )
 """Rows of the kernel's ``work`` array (float64, ``WORK_WIDTH`` wide, kept by the enforcer), in order."""
 

@@ -12,14 +12,15 @@ output array, and the kernel allocates nothing.
 Layouts (declared once, as ordered blocks, in :mod:`governors.erg_constants`; every offset here is
 derived from that declaration)
 -------
-``work`` (float64, shape :data:`WORK_SHAPE` = (46, 6), kept by the enforcer): the rows of
+``work`` (float64, shape :data:`WORK_SHAPE` = (49, 6), kept by the enforcer): the rows of
 :data:`~governors.erg_constants.WORK_BLOCKS`: ``gains`` (``alpha_r, alpha_t, alpha_n`` [1/s],
 recover flag 0/1), ``x_w`` (in/out), ``J_r`` (10 rows), ``J_a`` (10, columns 0-2), the force split
 ``M`` (6, columns 0-2), the Gram-Schmidt basis ``Q`` (6), ``v``, ``x_c``, ``x_next``, the
 triangular factor ``R`` (6) of the recovery's min-norm step, its ``targets`` and solution ``y``, and
 ``last_a`` (columns 0-2): the last good ``a`` [m/s^2], the fallback of a call whose inputs are
 invalid (:func:`governors.validate.obs_code`, inlined: checked before any element is read) or whose
-result is not finite. Two-dimensional so that every block is a plain slice: a ``reshape`` inside
+result is not finite, and ``frame`` (3, columns 0-2): the ground plane's contact frame the pyramids are
+aligned with (:func:`set_surface`, the identity on level ground). Two-dimensional so that every block is a plain slice: a ``reshape`` inside
 the kernel costs about 30 ns each.
 ``out`` (float64, :data:`OUT_SIZE` = 75, fresh every call): the entries of
 :data:`~governors.erg_constants.OUT_BLOCKS`: ``a`` (3) [m/s^2], ``x_w`` (6) [m, m/s], the TIP
@@ -92,7 +93,16 @@ def new_work(alpha_r: float, alpha_t: float, alpha_n: float, recover: bool) -> n
     """A zeroed ``work`` array with the gains and mode set (``x_w`` = 0)."""
     work = np.zeros(WORK_SHAPE)
     work[_W.gains[0], 0:4] = (alpha_r, alpha_t, alpha_n, 1.0 if recover else 0.0)
+    work[_W.frame[0]:_W.frame[1], 0:3] = np.eye(3)  # level ground until set_surface says otherwise
     return work
+
+
+def set_surface(work: np.ndarray, normal: np.ndarray) -> None:
+    """Align the pyramids of ``work``'s kernel with the ground plane of unit ``normal`` (3,) (its contact frame,
+    :func:`governors.tip.surface_frame`; exactly the identity for level ground)."""
+    from . import tip
+
+    work[_W.frame[0]:_W.frame[1], 0:3] = tip.surface_frame(normal)
 
 
 @_jit_inline
@@ -412,7 +422,8 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
     d_r = out[_O.d_r[0]:_O.d_r[1]]
     d_a = out[_O.d_a[0]:_O.d_a[1]]
     h = out[_O.h[0]:_O.h[1]]
-    if not tip_fast.constraint_rows_into(x_p, feet, K, mass, mu_s, mu_s, u_min, M, J_a, d_a, J_r, d_r):
+    F = work[_W.frame[0]:_W.frame[1], 0:3]
+    if not tip_fast.constraint_rows_into(x_p, feet, K, mass, mu_s, mu_s, u_min, M, J_a, d_a, J_r, d_r, F):
         for i in range(3):
             acc = 0.0
             for j in range(6):
@@ -453,6 +464,12 @@ def erg_command(x_p, x_r, feet, K, work, out, grf, mass, mu_s, u_min, dt):
     u = out[_O.grf[0]:_O.grf[1]]
     a0 = _O.a[0]
     apply_split_into(M, mass * out[a0], mass * out[a0 + 1], mass * (out[a0 + 2] - _G_Z), u)
+    if F[2, 2] != 1.0:  # on a slope M is in the surface frame: the forces back to the world, F^T u_i
+        for i in range(2):
+            b = 3 * i
+            s0, s1, s2 = u[b], u[b + 1], u[b + 2]
+            for c in range(3):
+                u[b + c] = F[0, c] * s0 + F[1, c] * s1 + F[2, c] * s2
     for r in range(6):
         grf[r // 3, r % 3] = u[r]
     for k in range(N_ROWS):

@@ -24,9 +24,11 @@ friction pyramid and the minimum normal force of both feet gives
 ``h = J_r x_r + d_r >= 0`` (10 rows: foot 1 rows 0-4, foot 2 rows 5-9, each
 ``[mu u_z - u_x, mu u_z + u_x, mu u_z - u_y, mu u_z + u_y, u_z - u_min]``).
 
-Flat ground: each foot's pyramid is written in the world basis ``(x, y, z)`` (:func:`foot_pyramid`,
-the one place a contact frame ``(t_1, t_2, n)`` of a slope would enter); the friction coefficient may
-differ per foot (``mu_s`` a pair).
+Slopes: each foot's pyramid is written in the contact frame ``(t_1, t_2, n)`` of the ground plane whose
+normal the observation carries (:func:`surface_frame`, :func:`foot_pyramid`; the world basis on level
+ground, the default): the faces ``mu u_n -+ u_1``, ``mu u_n -+ u_2`` and ``u_n - u_min`` of the force's
+surface-frame components. The TIP split of the net force (above) is the paper's either way: a slope changes
+only which directions the pyramid limits. The friction coefficient may differ per foot (``mu_s`` a pair).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ import math
 
 import numpy as np
 
-from plant.exceptions import SingularSupportError
+from plant.exceptions import InputError, SingularSupportError
 from plant.params import GRAVITY_MPS2
 
 MIN_SUPPORT_LENGTH_M = 1e-6
@@ -166,11 +168,46 @@ def grf(x_p: np.ndarray, x_r: np.ndarray, feet: np.ndarray, K: np.ndarray, mass:
     return grf_from_acceleration(x_p[0:3], feet, K @ (x_r - x_p), mass)
 
 
-def foot_pyramid(mu: float) -> np.ndarray:
-    """One foot's rows ``C_f`` (5, 3) on its force ``u`` [-]: ``C_f u + [0, 0, 0, 0, -u_min] >= 0`` is
-    ``[mu u_z - u_x, mu u_z + u_x, mu u_z - u_y, mu u_z + u_y, u_z - u_min] >= 0`` (flat ground: the
-    contact frame is the world's)."""
-    return np.array([[-1.0, 0.0, mu], [1.0, 0.0, mu], [0.0, -1.0, mu], [0.0, 1.0, mu], [0.0, 0.0, 1.0]])
+LEVEL_NORMAL = np.array([0.0, 0.0, 1.0])
+"""The surface normal of level ground (world z)."""
+
+
+def surface_frame(normal: np.ndarray | None = None) -> np.ndarray:
+    """The contact frame (3, 3) of a ground plane with unit ``normal`` (world): rows ``t_1, t_2, n`` [-].
+
+    ``t_1 = (y x n) / |y x n|`` (for a plane tilted about world y, the uphill in-plane axis ``(cos, 0, sin)``,
+    as the plant's friction axes, docs/plant.md 2c), ``t_2 = n x t_1``. ``None`` or ``(0, 0, 1)``: the identity
+    (level ground; the world's axes).
+
+    Raises
+    ------
+    InputError
+        If ``normal`` is not a finite unit vector (to 1e-9) or is parallel to world y.
+    """
+    if normal is None:
+        return np.eye(3)
+    n = np.asarray(normal, dtype=float)
+    if n.shape != (3,) or not np.all(np.isfinite(n)) or abs(float(n @ n) - 1.0) > 1e-9:
+        raise InputError("surface_normal", n.tolist() if n.ndim else n, "a finite unit vector (3,), world frame")
+    if n[0] == 0.0 and n[1] == 0.0 and n[2] == 1.0:
+        return np.eye(3)
+    t1 = np.cross([0.0, 1.0, 0.0], n)
+    length = float(np.linalg.norm(t1))
+    if not length > 1e-9:
+        raise InputError("surface_normal", n.tolist(), "a normal not parallel to world y")
+    t1 /= length
+    return np.array([t1, np.cross(n, t1), n])
+
+
+def foot_pyramid(mu: float, normal: np.ndarray | None = None) -> np.ndarray:
+    """One foot's rows ``C_f`` (5, 3) on its force ``u`` (world) [-]: ``C_f u + [0, 0, 0, 0, -u_min] >= 0`` is
+    ``[mu u_n - u_1, mu u_n + u_1, mu u_n - u_2, mu u_n + u_2, u_n - u_min] >= 0`` with ``(u_1, u_2, u_n)`` the
+    force in the surface frame (:func:`surface_frame`; on level ground, the default, ``(u_x, u_y, u_z)``)."""
+    local = np.array([[-1.0, 0.0, mu], [1.0, 0.0, mu], [0.0, -1.0, mu], [0.0, 1.0, mu], [0.0, 0.0, 1.0]])
+    if normal is None:
+        return local
+    frame = surface_frame(normal)
+    return local if frame[2, 2] == 1.0 else local @ frame
 
 
 def foot_coefficients(mu_s: float | tuple[float, float]) -> tuple[float, float]:
@@ -181,44 +218,51 @@ def foot_coefficients(mu_s: float | tuple[float, float]) -> tuple[float, float]:
     return float(mu_1), float(mu_2)
 
 
-def friction_rows(mu_s: float | tuple[float, float], u_min: float) -> tuple[np.ndarray, np.ndarray]:
+def friction_rows(mu_s: float | tuple[float, float], u_min: float,
+                  normal: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Constraint rows on the stacked forces: ``h = C u + c >= 0`` with ``C`` (10, 6), ``c`` (10,).
 
-    ``mu_s`` is one friction coefficient for both feet, or a pair ``(mu_1, mu_2)`` [-].
+    ``mu_s`` is one friction coefficient for both feet, or a pair ``(mu_1, mu_2)`` [-]; ``normal``: the ground
+    plane's normal, each foot's pyramid aligned with it (default level, :func:`foot_pyramid`).
     """
     C = np.zeros((N_ROWS, 6))
     for foot, mu in enumerate(foot_coefficients(mu_s)):
-        C[ROWS_PER_FOOT * foot : ROWS_PER_FOOT * (foot + 1), 3 * foot : 3 * foot + 3] = foot_pyramid(mu)
+        C[ROWS_PER_FOOT * foot : ROWS_PER_FOOT * (foot + 1), 3 * foot : 3 * foot + 3] = foot_pyramid(mu, normal)
     c = np.zeros(N_ROWS)
     c[ROWS_PER_FOOT - 1 :: ROWS_PER_FOOT] = -u_min
     return C, c
 
 
 def acceleration_rows(
-    p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float | tuple[float, float], u_min: float
+    p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float | tuple[float, float], u_min: float,
+    normal: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Constraint rows on the body acceleration: ``h = J_a a + d_a >= 0`` (10, 3), (10,).
 
-    ``mu_s``: one friction coefficient, or a pair (one per foot) [-].
+    ``mu_s``: one friction coefficient, or a pair (one per foot) [-]; ``normal``: the ground plane's normal
+    (default level): the TIP split of the net force is unchanged, each foot's pyramid is aligned with the
+    surface (:func:`friction_rows`).
     """
-    C, c = friction_rows(mu_s, u_min)
+    C, c = friction_rows(mu_s, u_min, normal)
     CM = C @ force_split(p_com, feet)
     return mass * CM, c - mass * (CM @ GRAVITY_MPS2)
 
 
 def constraint_rows(
-    x_p: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float, mu_s: float | tuple[float, float], u_min: float
+    x_p: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float, mu_s: float | tuple[float, float], u_min: float,
+    normal: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The paper's ``J_r`` (10, 6) and ``d_r`` (10,): ``h_r = J_r x_r + d_r >= 0`` (eq. 11-13)."""
-    J_a, d_a = acceleration_rows(x_p[0:3], feet, mass, mu_s, u_min)
+    """The paper's ``J_r`` (10, 6) and ``d_r`` (10,): ``h_r = J_r x_r + d_r >= 0`` (eq. 11-13); ``normal`` as
+    :func:`acceleration_rows`."""
+    J_a, d_a = acceleration_rows(x_p[0:3], feet, mass, mu_s, u_min, normal)
     J_r = J_a @ K
     return J_r, d_a - J_r @ x_p
 
 
 def constraint_values(
     x_p: np.ndarray, x_ref: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float,
-    mu_s: float | tuple[float, float], u_min: float
+    mu_s: float | tuple[float, float], u_min: float, normal: np.ndarray | None = None,
 ) -> np.ndarray:
     """``h(x_p, x_ref)`` (10,) [N]: the model constraint values for an applied reference."""
-    J_r, d_r = constraint_rows(x_p, feet, K, mass, mu_s, u_min)
+    J_r, d_r = constraint_rows(x_p, feet, K, mass, mu_s, u_min, normal)
     return J_r @ x_ref + d_r

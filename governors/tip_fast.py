@@ -22,9 +22,11 @@ and their compositions, the twins of the functions of :mod:`governors.tip`:
 ones callable from Python: :func:`acceleration_rows`, :func:`constraint_rows`, :func:`grf_from_acceleration`,
 :func:`constraint_values_batch`.
 
-Extension points, not used yet (docs/tip.md): the friction coefficient is per foot (``mu_1``,
-``mu_2``) in every row function; a foot's rows are written in the world basis by
-:func:`foot_rows_into` alone, the one place a contact frame (a slope's surface normal) would enter.
+The contact frame: every row function takes the surface frame ``F`` (3, 3) (rows ``t_1, t_2, n``,
+:func:`surface_frame_into`; the identity on level ground, where nothing is rotated); on a slope the split is
+taken into that frame (:func:`surface_split_into`) before :func:`foot_rows_into` writes the pyramid.
+
+The friction coefficient is per foot (``mu_1``, ``mu_2``) in every row function (docs/tip.md).
 
 A singular support (feet closer than :data:`governors.tip.MIN_SUPPORT_LENGTH_M` horizontally) is
 reported by ``ok = False`` / a ``False`` return, never by an exception (numba code cannot raise the
@@ -174,10 +176,44 @@ def pyramid_values_into(u, mu_1, mu_2, u_min, h):
 
 
 @_inline
-def acceleration_rows_into(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a):
+def surface_split_into(F, M):
+    """The split ``M`` (6, 3) in place in the surface frame ``F`` (3, 3), rows ``t_1, t_2, n``: each foot's block
+    ``F M_i``, so that :func:`foot_rows_into` writes the pyramid aligned with the surface. Call only for a
+    tilted surface (``F[2, 2] != 1``); on level ground the split stays the world's (the same arithmetic)."""
+    for i in range(2):
+        b = 3 * i
+        for c in range(3):
+            m0, m1, m2 = M[b, c], M[b + 1, c], M[b + 2, c]
+            for r in range(3):
+                M[b + r, c] = F[r, 0] * m0 + F[r, 1] * m1 + F[r, 2] * m2
+
+
+@_inline
+def surface_frame_into(normal, F):
+    """The contact frame ``F`` (3, 3) of the unit ``normal`` (3,): rows ``t_1 = y x n / |y x n|``, ``t_2 = n x t_1``,
+    ``n``; exactly the identity for ``(0, 0, 1)``. Twin of :func:`governors.tip.surface_frame` (unchecked)."""
+    nx, ny, nz = normal[0], normal[1], normal[2]
+    if nx == 0.0 and ny == 0.0 and nz == 1.0:
+        for r in range(3):
+            for c in range(3):
+                F[r, c] = 1.0 if r == c else 0.0
+        return
+    ax, ay, az = nz, 0.0, -nx  # y x n
+    length = math.sqrt(ax * ax + az * az)
+    ax /= length
+    az /= length
+    F[0, 0], F[0, 1], F[0, 2] = ax, ay, az
+    F[1, 0], F[1, 1], F[1, 2] = ny * az - nz * ay, nz * ax - nx * az, nx * ay - ny * ax
+    F[2, 0], F[2, 1], F[2, 2] = nx, ny, nz
+
+
+@_inline
+def acceleration_rows_into(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a, F):
     """Force split ``M`` (6, 3) and rows ``J_a`` (10, 3), ``d_a`` (10,) on the body acceleration.
 
-    Twin of :func:`governors.tip.force_split` and :func:`governors.tip.acceleration_rows`.
+    Twin of :func:`governors.tip.force_split` and :func:`governors.tip.acceleration_rows`. ``F`` (3, 3): the
+    surface frame the pyramids are aligned with (:func:`surface_frame_into`; the identity on level ground); on a
+    slope ``M`` comes back in that frame (:func:`surface_split_into`).
     Returns ``False`` (arrays untouched) if the support is singular.
     """
     ok, length, sx, sy, d1, d2 = support_line(p_com, feet)
@@ -185,16 +221,18 @@ def acceleration_rows_into(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a):
         return False
     w1, w2 = lever_shares(length, d1, d2)
     split_matrix_into(sx, sy, w1, w2, M)
+    if F[2, 2] != 1.0:
+        surface_split_into(F, M)
     pyramid_rows_into(M, mass, _G_Z, mu_1, mu_2, u_min, J_a, d_a)
     return True
 
 
 @_inline
-def constraint_rows_into(x_p, feet, K, mass, mu_1, mu_2, u_min, M, J_a, d_a, J_r, d_r):
+def constraint_rows_into(x_p, feet, K, mass, mu_1, mu_2, u_min, M, J_a, d_a, J_r, d_r, F):
     """``J_r`` (10, 6) and ``d_r`` (10,) of :func:`governors.tip.constraint_rows`, into the given arrays
     (``M``, ``J_a``, ``d_a`` as :func:`acceleration_rows_into`). Returns ``False`` if the support is singular.
     """
-    if not acceleration_rows_into(x_p[0:3], feet, mass, mu_1, mu_2, u_min, M, J_a, d_a):
+    if not acceleration_rows_into(x_p[0:3], feet, mass, mu_1, mu_2, u_min, M, J_a, d_a, F):
         return False
     for k in range(N_ROWS):
         acc = d_a[k]
@@ -223,16 +261,39 @@ def grf_from_acceleration_into(p_com, feet, a, mass, u):
 # ------------------------------------------------------------------------------------ Python entry points
 
 
+_LEVEL_FRAME = np.eye(3)
+"""The contact frame of level ground (the Python entry points' default)."""
+
+
 @_jit
 def acceleration_rows(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a):
-    """Compiled :func:`governors.tip.acceleration_rows` (and ``force_split`` into ``M``); False if singular."""
-    return acceleration_rows_into(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a)
+    """Compiled :func:`governors.tip.acceleration_rows` (and ``force_split`` into ``M``) on level ground; False if
+    singular (:func:`acceleration_rows_surface` on a slope)."""
+    return acceleration_rows_into(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a, _LEVEL_FRAME)
+
+
+@_jit
+def acceleration_rows_surface(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a, F):
+    """:func:`acceleration_rows` with the pyramids aligned with the surface frame ``F`` (3, 3)."""
+    return acceleration_rows_into(p_com, feet, mass, mu_1, mu_2, u_min, M, J_a, d_a, F)
 
 
 @_jit
 def constraint_rows(x_p, feet, K, mass, mu_1, mu_2, u_min, M, J_a, d_a, J_r, d_r):
-    """Compiled :func:`governors.tip.constraint_rows` into ``J_r``, ``d_r``; False if singular."""
-    return constraint_rows_into(x_p, feet, K, mass, mu_1, mu_2, u_min, M, J_a, d_a, J_r, d_r)
+    """Compiled :func:`governors.tip.constraint_rows` into ``J_r``, ``d_r`` on level ground; False if singular."""
+    return constraint_rows_into(x_p, feet, K, mass, mu_1, mu_2, u_min, M, J_a, d_a, J_r, d_r, _LEVEL_FRAME)
+
+
+@_jit
+def constraint_rows_surface(x_p, feet, K, mass, mu_1, mu_2, u_min, M, J_a, d_a, J_r, d_r, F):
+    """:func:`constraint_rows` with the pyramids aligned with the surface frame ``F`` (3, 3)."""
+    return constraint_rows_into(x_p, feet, K, mass, mu_1, mu_2, u_min, M, J_a, d_a, J_r, d_r, F)
+
+
+@_jit
+def surface_frame(normal, F):
+    """Compiled :func:`governors.tip.surface_frame` into ``F`` (3, 3) (unchecked)."""
+    surface_frame_into(normal, F)
 
 
 @_jit

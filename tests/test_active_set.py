@@ -92,7 +92,7 @@ def test_compiled_qp_kernel_is_its_python_function_bit_for_bit():
         x_r = np.array([0.0, 0.0, 0.5, 0.2, 0.0, 0.0])
         feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]]) + rng.normal(0, 0.03, (2, 3))
         mu_s, u_max = (0.05, 0.1, 0.3, 0.6)[i % 4], (200.0, 25.0)[i % 2]
-        args = (x_p, x_r, K, feet, 4.3, mu_s, 2.0, u_max, 1e-6)
+        args = (x_p, x_r, K, feet, 4.3, mu_s, 2.0, u_max, 1e-6, np.eye(3))
         out_c, out_py = np.zeros(13), np.zeros(13)
         code_c = qp.gi_solve(*args, out_c)
         code_py = qp.gi_kernel(*args, out_py)

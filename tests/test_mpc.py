@@ -171,7 +171,7 @@ def test_fast_stage_rows_and_split_match_the_numpy_reference():
     feet = np.stack([FEET_A + rng.normal(0, 0.03, (2, 3)) for _ in range(n)])
     J = np.empty((n, 10, 3))
     d = np.empty((n, 10))
-    assert stage_rows_fast(p, feet, MASS_KG, 0.3, 1.5, J, d)
+    assert stage_rows_fast(p, feet, MASS_KG, 0.3, 1.5, J, d, np.eye(3))
     J_ref, d_ref = stage_rows_reference(p, feet, MASS_KG, 0.3, 1.5)
     np.testing.assert_allclose(J, J_ref, atol=1e-12)
     np.testing.assert_allclose(d, d_ref, atol=1e-12)
@@ -180,7 +180,7 @@ def test_fast_stage_rows_and_split_match_the_numpy_reference():
     assert grf_fast(p[0], feet[0], a, MASS_KG, out)
     np.testing.assert_allclose(out, tip.grf_from_acceleration(p[0], feet[0], a, MASS_KG), atol=1e-12)
     feet[3, 1] = feet[3, 0]
-    assert not stage_rows_fast(p, feet, MASS_KG, 0.3, 1.5, J, d)
+    assert not stage_rows_fast(p, feet, MASS_KG, 0.3, 1.5, J, d, np.eye(3))
 
 
 def test_fast_stage_geometry_matches_the_reference():

@@ -19,7 +19,7 @@ import numpy as np
 from plant import validation as check
 from plant.exceptions import InputError, UnknownNameError
 
-from .. import fallback, validate
+from .. import fallback, tip, validate
 from ..base import Command, Observation, command_factory
 from ..tip import N_ROWS
 from .backends import BACKENDS, make_backend
@@ -117,6 +117,7 @@ class MpcEnforcer:
         self._new_command = command_factory()
         self._built_for: np.ndarray | None = None
         self.Q = self.R = self.P = None
+        self._frame = np.eye(3)  # the ground's contact frame: level until reset says otherwise
         self._reset_run()
 
     # ------------------------------------------------------------------ build
@@ -138,7 +139,7 @@ class MpcEnforcer:
         N = self.horizon
         feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
         stage_rows_fast(np.zeros((N, 3)), np.broadcast_to(feet, (N, 2, 3)).copy(), 1.0, 0.5, 0.0,
-                        np.empty((N, N_ROWS, 3)), np.empty((N, N_ROWS)))
+                        np.empty((N, N_ROWS, 3)), np.empty((N, N_ROWS)), np.eye(3))
         grf_fast(np.zeros(6), feet, np.zeros(3), 1.0, np.empty((2, 3)))
         stage_geometry_fast(np.zeros(6), 0.0, self.stage_dt_s, np.array([0.25, 0.5]), np.stack([feet, feet]), feet,
                             np.empty((N, 3)), np.empty((N, 2, 3)))
@@ -147,7 +148,8 @@ class MpcEnforcer:
     # ------------------------------------------------------------------ protocol
 
     def reset(self, obs: Observation) -> None:
-        """Build the solver if needed (``K`` of this run) and forget the previous plan."""
+        """Build the solver if needed (``K`` of this run) and forget the previous plan; take the ground plane's
+        normal for the run (``obs.surface_normal``: every stage's pyramids aligned with it)."""
         check.positive("Observation.mass", obs.mass, "kg")
         check.positive("Observation.mu_s", obs.mu_s)
         check.non_negative("Observation.u_min", obs.u_min, "N")
@@ -160,6 +162,7 @@ class MpcEnforcer:
         check.array("Observation.schedule_feet", obs.schedule_feet, (n_phase, 2, 3))  # the kernel reads it unchecked
         if self._built_for is None or not np.array_equal(K, self._built_for):
             self._build(K)
+        self._frame = tip.surface_frame(obs.surface_normal)
         self._reset_run()
 
     def _reset_run(self) -> None:
@@ -208,7 +211,7 @@ class MpcEnforcer:
     def _solve(self, obs: Observation) -> Command:
         self._fill_stage_geometry(obs)
         if not stage_rows_fast(self._p_pred, self._feet, float(obs.mass), float(obs.mu_s), float(obs.u_min),
-                               self._J, self._d):
+                               self._J, self._d, self._frame):
             return self._fallback(obs, fallback.SINGULAR_SUPPORT, 0, math.nan)
         plan = self._plan
         shift = 0 if plan is None else min(max(self._stages_elapsed(obs.time_s), 0), self.horizon - 1)

@@ -24,24 +24,26 @@ __all__ = ["stage_rows_reference", "stage_rows_fast", "stage_geometry_reference"
 _jit = nb.njit(cache=True, nogil=True)
 
 
-def stage_rows_reference(p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float, u_min: float
-                         ) -> tuple[np.ndarray, np.ndarray]:
-    """Readable reference: ``(J (N, 10, 3), d (N, 10))`` by :func:`governors.tip.acceleration_rows` per stage."""
+def stage_rows_reference(p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float, u_min: float,
+                         normal: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Readable reference: ``(J (N, 10, 3), d (N, 10))`` by :func:`governors.tip.acceleration_rows` per stage
+    (``normal``: the ground plane's, the pyramids aligned with it; default level)."""
     n = p_com.shape[0]
     J = np.empty((n, N_ROWS, 3))
     d = np.empty((n, N_ROWS))
     for k in range(n):
-        J[k], d[k] = tip.acceleration_rows(p_com[k], feet[k], mass, mu_s, u_min)
+        J[k], d[k] = tip.acceleration_rows(p_com[k], feet[k], mass, mu_s, u_min, normal)
     return J, d
 
 
 @_jit
-def stage_rows_fast(p_com, feet, mass, mu_s, u_min, J, d):  # pragma: no cover - compiled
-    """Compiled :func:`stage_rows_reference`, writing into ``J`` (N, 10, 3), ``d`` (N, 10); returns False
-    (stopping there) at the first singular support."""
+def stage_rows_fast(p_com, feet, mass, mu_s, u_min, J, d, F):  # pragma: no cover - compiled
+    """Compiled :func:`stage_rows_reference`, writing into ``J`` (N, 10, 3), ``d`` (N, 10), the pyramids in the
+    surface frame ``F`` (3, 3) (:func:`governors.tip.surface_frame`; the identity on level ground); returns
+    False (stopping there) at the first singular support."""
     M = np.empty((6, 3))
     for k in range(p_com.shape[0]):
-        if not acceleration_rows_into(p_com[k], feet[k], mass, mu_s, mu_s, u_min, M, J[k], d[k]):
+        if not acceleration_rows_into(p_com[k], feet[k], mass, mu_s, mu_s, u_min, M, J[k], d[k], F):
             return False
     return True
 

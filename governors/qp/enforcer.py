@@ -9,7 +9,7 @@ import numpy as np
 from plant import validation as check
 from plant.exceptions import InputError, UnknownNameError
 
-from .. import fallback, validate
+from .. import fallback, tip, validate
 from ..base import Command, Observation, command_factory
 from .backends import BACKENDS, make_backend
 from .problem import N_DIST, N_VAR, QpSettings, distribution_rows, placeholder_distribution_rows
@@ -120,6 +120,10 @@ class QpEnforcer:
         D = np.zeros((N_DIST, N_VAR))
         if not distribution_rows(obs.x_p[0:3], obs.stance_feet, D):
             D = placeholder_distribution_rows()  # the pattern is what setup needs
+        frame = tip.surface_frame(obs.surface_normal)  # the ground plane's, taken for the run
+        self._backend.set_surface(frame)
+        if frame[2, 2] != 1.0:  # on a slope the rows are solved in the surface frame, where D is dense
+            D = np.ones((N_DIST, N_VAR))
         # OSQP refuses l > u at setup: an empty u_z range is reported as infeasible by the enforcer
         self._bounds_status = (
             f"{fallback.PRIMAL_INFEASIBLE}: u_min = {u_min} N > u_max = {self.u_max} N" if u_min > self.u_max else ""

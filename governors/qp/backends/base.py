@@ -41,6 +41,14 @@ class QpBackend:
         self.mu_s = math.nan
         self.u_min = math.nan
         self.u_max = math.nan
+        self.frame = np.eye(3)
+        self.tilted = False
+
+    def set_surface(self, frame: np.ndarray) -> None:
+        """The ground plane's contact frame (3, 3), rows ``t_1, t_2, n`` (:func:`governors.tip.surface_frame`), for
+        the next run; call before :meth:`setup`. Level ground (the identity) changes nothing."""
+        self.frame = np.array(frame, dtype=float)
+        self.tilted = bool(self.frame[2, 2] != 1.0)
 
     def setup(self, mu_s: float, u_min: float, u_max: float, D: np.ndarray) -> None:
         """Prepare for a run with this friction model; ``D`` (3, 6) shows the distribution rows' pattern."""
@@ -71,6 +79,10 @@ class RowsBackend(QpBackend):
 
         Never hands NaN or inf to a solver (OSQP's factorisation would be left broken): a
         non-finite ``F`` or ``D`` gives ``found=False`` with ``non_finite_input``.
+
+        On a slope (:meth:`set_surface`) the problem is solved in the surface frame, where the pyramid faces and
+        the normal-force bounds are those of level ground: variables ``u'_i = T u_i`` (``T`` the frame's rows),
+        rows ``D' = D diag(T', T')``, force ``T F_des`` (the rotation keeps the objective), and ``u_i = T' u'_i``.
         """
         F = desired_force(obs, self._F)
         D = self._D
@@ -78,7 +90,14 @@ class RowsBackend(QpBackend):
             return Solution(False, None, fallback.SINGULAR_SUPPORT)
         if not math.isfinite(F[0] + F[1] + F[2] + D[1, 2] + D[0, 0] + D[0, 1]):
             return Solution(False, None, fallback.NON_FINITE_INPUT)
-        sol = self.solve_rows(D, F)
+        if self.tilted:
+            T = self.frame
+            D_s = np.hstack((D[:, 0:3] @ T.T, D[:, 3:6] @ T.T))
+            sol = self.solve_rows(D_s, T @ F)
+            if sol.found and sol.x is not None:
+                sol.x = np.concatenate((T.T @ sol.x[0:3], T.T @ sol.x[3:6]))
+        else:
+            sol = self.solve_rows(D, F)
         u = sol.x
         if not sol.found or not math.isfinite(u[0] + u[1] + u[2] + u[3] + u[4] + u[5]):
             status = sol.status if not sol.found else fallback.NON_FINITE_SOLUTION

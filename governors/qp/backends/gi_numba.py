@@ -27,7 +27,7 @@ from ...active_set import GI_OK, dual_active_set_core
 from ...base import Observation
 from ...tip import FACES_PER_FOOT, GRAVITY_Z_MPS2
 from ...solution import Solution
-from ...tip_fast import apply_split_into, foot_rows_into, lever_shares, split_matrix_into, support_line
+from ...tip_fast import apply_split_into, foot_rows_into, lever_shares, split_matrix_into, support_line, surface_split_into
 from ..problem import N_FACES, QpSettings
 from .base import QpBackend
 
@@ -50,9 +50,10 @@ _G_Z = GRAVITY_Z_MPS2
 _SOLVED = fallback.SOLVED
 
 
-def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, out):  # pragma: no cover - compiled
+def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, T, out):  # pragma: no cover - compiled
     """Solve the hard-distribution QP; ``out[0:6]`` = u, ``out[6:9]`` = F, ``out[9]`` = iterations,
-    ``out[10:13]`` = a.
+    ``out[10:13]`` = a. ``T`` (3, 3): the surface frame the pyramids and the normal-force bounds are aligned
+    with (rows ``t_1, t_2, n``; the identity on level ground).
 
     Returns a status code (``GI_OK``, ``GI_MAX_ITER_REACHED``, ``GI_INFEASIBLE``, :data:`GI_SINGULAR`).
     """
@@ -96,10 +97,14 @@ def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, out):  # pragma:
     # (tip_fast with mass 1, no gravity), faces first, then the normal-force bounds of u_i = M_i F
     J = np.empty((1, N_GI_ROWS, 3))
     d = np.empty((1, N_GI_ROWS))
+    R = M
+    if T[2, 2] != 1.0:  # on a slope: the rows from the split in the surface frame (H is the same: T'T = I)
+        R = M.copy()
+        surface_split_into(T, R)
     for i in range(2):
-        foot_rows_into(M, i, 1.0, 0.0, mu_s, u_min, J[0], d[0], FACES_PER_FOOT * i, N_FACES + i)
+        foot_rows_into(R, i, 1.0, 0.0, mu_s, u_min, J[0], d[0], FACES_PER_FOOT * i, N_FACES + i)
         for j in range(3):
-            J[0, N_FACES + 2 + i, j] = -M[3 * i + 2, j]
+            J[0, N_FACES + 2 + i, j] = -R[3 * i + 2, j]
         d[0, N_FACES + 2 + i] = u_max
     # min 1/2 F'HF + f'F subject to the rows
     x = np.empty(3)
@@ -141,12 +146,12 @@ class GiNumbaBackend(QpBackend):
         super().setup(mu_s, u_min, u_max, D)
         # compile (or load) now, not in the first timed call
         self._kernel(np.zeros(6), np.zeros(6), np.zeros((3, 6)), np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]]),
-                     1.0, 0.5, 0.0, 100.0, self.settings.regularization, self._out)
+                     1.0, 0.5, 0.0, 100.0, self.settings.regularization, self.frame, self._out)
 
     def solve(self, obs: Observation) -> Solution:
         out = self._out
         code = self._kernel(obs.x_p, obs.x_r, obs.K, obs.stance_feet, obs.mass, obs.mu_s, obs.u_min, self.u_max,
-                            self.settings.regularization, out)
+                            self.settings.regularization, self.frame, out)
         iters = int(out[OUT_ITER])
         if code != GI_OK:
             status = fallback.SINGULAR_SUPPORT if code == GI_SINGULAR else fallback.gi_status(code)
