@@ -177,9 +177,13 @@ def figure(overview: Overview):
     import matplotlib.pyplot as plt
 
     scenarios, enforcers = overview.scenarios, overview.enforcers
-    fig, axes = plt.subplots(1, len(METRICS), figsize=(2.0 + 1.1 * len(enforcers) * len(METRICS),
-                                                      1.2 + 0.45 * len(scenarios)), squeeze=False)
-    for ax, (metric, heading) in zip(axes[0], METRICS.items()):
+    ncols = 2
+    nrows = -(-len(METRICS) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(ncols * (1.6 + 0.85 * len(enforcers)),
+                                                    nrows * (1.4 + 0.42 * len(scenarios))), squeeze=False)
+    for ax in axes.ravel()[len(METRICS):]:
+        ax.set_visible(False)
+    for ax, (metric, heading) in zip(axes.ravel(), METRICS.items()):
         values = np.array([[overview.value(s, e, metric) for e in enforcers] for s in scenarios])
         scale = np.nanmax(np.where(np.isfinite(values), values, np.nan), axis=1, keepdims=True)
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -193,7 +197,7 @@ def figure(overview: Overview):
                 ax.text(j, i, text, ha="center", va="center", fontsize=7,
                         color="white" if relative[i, j] > 0.6 else "black")
         ax.set_xticks(range(len(enforcers)), enforcers, rotation=45, ha="right", fontsize=8)
-        ax.set_yticks(range(len(scenarios)), scenarios if ax is axes[0, 0] else [""] * len(scenarios), fontsize=8)
+        ax.set_yticks(range(len(scenarios)), scenarios, fontsize=8)
         ax.set_title(heading, fontsize=9)
     fig.suptitle("Stress suite (colour: relative to the worst enforcer of each scenario)")
     fig.tight_layout()
