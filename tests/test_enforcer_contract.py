@@ -2,8 +2,9 @@
 
 Properties that must hold for all of them (docs/design.md section 5): a finite body acceleration of shape (3,)
 every step; where the target violates the TIP model constraint, a constraint enforcer applies a command that
-satisfies it (to the solver tolerance); and a
-degenerate observation (coincident stance feet) falls back and is flagged, never raises.
+satisfies it (to the solver tolerance); a degenerate observation (coincident stance feet) falls back and is
+flagged, never raises; and every command is finite on the observations of every stress scenario (pushes, ice,
+slopes, a payload, wrong beliefs, a speed step, sensor noise; bench/scenarios).
 """
 
 from __future__ import annotations
@@ -13,9 +14,11 @@ import dataclasses
 import numpy as np
 import pytest
 
+import bench
 import governors
 from bench.enforcers import default_enforcers
 from bench.replay import synthetic_observations
+from bench.scenario import load_scenario
 from governors import tip
 
 LABELS = default_enforcers()
@@ -84,3 +87,37 @@ def test_coincident_stance_feet_fall_back_and_are_flagged(label, slippery_sequen
     assert np.all(np.isfinite(command.a))
     # and it carries on normally afterwards
     assert np.all(np.isfinite(enforcer.command(slippery_sequence[2]).a))
+
+
+# ------------------------------------------------------------------ every enforcer, every stress scenario
+STRESS = ["push_lateral", "push_forward", "ice_patch", "ice_patch_blind", "slope_up", "slope_down", "payload",
+          "overconfident", "sprint", "noisy"]
+
+
+@pytest.fixture(scope="module")
+def stress_observations():
+    """About 120 observations per stress scenario, from a `none` run, taken around its events (or evenly)."""
+    out = {}
+    for name in STRESS:
+        result = bench.run(load_scenario(name), "none", record_observations=True)
+        obs = result.observations
+        times = np.array([o.time_s for o in obs])
+        sc = result.scenario
+        marks = [e.t_s for e in sc.events] or [float(times[len(times) // 2])]
+        picked = set(np.linspace(0, len(obs) - 1, 40).astype(int))
+        for t in marks:
+            start = int(np.searchsorted(times, t))
+            picked |= set(range(max(0, start - 20), min(len(obs), start + 2000), 25))
+        out[name] = [obs[i] for i in sorted(picked)]
+    return out
+
+
+@pytest.mark.parametrize("label", default_enforcers())
+def test_every_enforcer_stays_finite_on_every_stress_scenario(label, stress_observations):
+    for name, observations in stress_observations.items():
+        enforcer = make(label)
+        enforcer.reset(observations[0])
+        for obs in observations:
+            command = enforcer.command(obs)
+            assert command.a.shape == (3,) and np.all(np.isfinite(command.a)), (name, command.status)
+            assert isinstance(command.status, str) and isinstance(command.fallback, bool)

@@ -1,4 +1,5 @@
-"""The TIP rows on a slope and every enforcer following them; every enforcer finite on every stress scenario.
+"""The TIP rows on a slope and every enforcer following them (the stress scenarios' contract test is in
+tests/test_enforcer_contract.py).
 
 The pyramid of each stance foot is aligned with the ground plane whose normal the observation carries
 (docs/tip.md): the reference (governors.tip), the compiled kernel (governors.tip_fast) and each enforcer's use of
@@ -15,7 +16,7 @@ import pytest
 import bench
 import governors
 from bench.enforcers import default_enforcers
-from bench.scenario import Scenario, load_scenario
+from bench.scenario import Scenario
 from governors import tip, tip_fast
 from plant.exceptions import InputError
 from plant.params import GroundParams
@@ -154,37 +155,3 @@ def test_the_closed_loop_logs_the_slope_rows_of_the_command():
         J, d = tip.acceleration_rows(obs.x_p[:3], obs.stance_feet, obs.mass, obs.mu_s, obs.u_min, NORMAL)
         np.testing.assert_allclose(row[[f"h_w_{i}" for i in range(10)]].to_numpy(float), J @ a + d, atol=1e-9)
     assert walk["h_w_min"].min() >= -TOL_N
-
-
-# ------------------------------------------------------------------ every enforcer, every stress scenario
-STRESS = ["push_lateral", "push_forward", "ice_patch", "ice_patch_blind", "slope_up", "slope_down", "payload",
-          "overconfident", "sprint", "noisy"]
-
-
-@pytest.fixture(scope="module")
-def stress_observations():
-    """About 120 observations per stress scenario, from a `none` run, taken around its events (or evenly)."""
-    out = {}
-    for name in STRESS:
-        result = bench.run(load_scenario(name), "none", record_observations=True)
-        obs = result.observations
-        times = np.array([o.time_s for o in obs])
-        sc = result.scenario
-        marks = [e.t_s for e in sc.events] or [float(times[len(times) // 2])]
-        picked = set(np.linspace(0, len(obs) - 1, 40).astype(int))
-        for t in marks:
-            start = int(np.searchsorted(times, t))
-            picked |= set(range(max(0, start - 20), min(len(obs), start + 2000), 25))
-        out[name] = [obs[i] for i in sorted(picked)]
-    return out
-
-
-@pytest.mark.parametrize("label", default_enforcers())
-def test_every_enforcer_stays_finite_on_every_stress_scenario(label, stress_observations):
-    for name, observations in stress_observations.items():
-        enforcer = make(label)
-        enforcer.reset(observations[0])
-        for obs in observations:
-            command = enforcer.command(obs)
-            assert command.a.shape == (3,) and np.all(np.isfinite(command.a)), (name, command.status)
-            assert isinstance(command.status, str) and isinstance(command.fallback, bool)
