@@ -100,7 +100,8 @@ def run_kernel_timing(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: 
     print()
     print(markdown_table(tables["layers"][list(LAYERS_HEADERS)], LAYERS_HEADERS))
     print()
-    print(erg_target_sentence(tables["kernel"]))
+    ops = tables["erg_operations"]
+    print(erg_target_sentence(tables["kernel"], int(ops.loc[ops["item"] == "total_multiply_adds", "value"].iloc[0])))
     if out_dir is not None:
         protocol = {"recorded_with": record_spec.label, "recorded_observations": len(result.observations),
                     "observations": et.n_observations, "repetitions": repetitions, "block_size": block_size,

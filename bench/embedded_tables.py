@@ -114,16 +114,20 @@ def split_table(et: EmbeddedTiming) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def step_cost_fit(counts: np.ndarray, ns: np.ndarray, min_calls: int = 5) -> tuple[float, float]:
+def step_cost_fit(counts: np.ndarray, ns: np.ndarray, min_calls: int = 5, min_counts: int = 3) -> tuple[float, float]:
     """``(base_ns, per_step_ns)``: least squares through the median time of each count seen at least
-    ``min_calls`` times (NaN, NaN with fewer than two such counts)."""
+    ``min_calls`` times. NaN, NaN with fewer than ``min_counts`` such counts or a slope that is not positive:
+    two counts (0 and 1 active-set steps, say) mix the cost of a step with that of the observations that took
+    it, and a negative cost per step would extrapolate to a negative time at the iteration limit."""
     counts = np.asarray(counts)
     values, n = np.unique(counts, return_counts=True)
     keep = values[n >= min_calls]
-    if keep.size < 2:
+    if keep.size < min_counts:
         return math.nan, math.nan
     med = np.array([np.median(ns[counts == c]) for c in keep], dtype=float)
     slope, base = np.polyfit(keep.astype(float), med, 1)
+    if not slope > 0.0:
+        return math.nan, math.nan
     return float(base), float(slope)
 
 

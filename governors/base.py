@@ -17,6 +17,10 @@ import numpy as np
 
 from .tip import DEFAULT_FACES
 
+LEVEL_NORMAL = np.array([0.0, 0.0, 1.0])
+"""The surface normal of level ground (the default of :attr:`Observation.surface_normal`; read-only)."""
+LEVEL_NORMAL.setflags(write=False)
+
 
 @dataclass(frozen=True, slots=True)
 class Observation:
@@ -59,6 +63,10 @@ class Observation:
         >= 0`` (:func:`governors.tip.pyramid_faces`; ``mu_s`` above is then the faces' coefficient,
         :func:`governors.tip.face_coefficient`). Default: the paper's four faces (the scenario's
         ``[model] pyramid_faces`` / ``pyramid`` choose another).
+    surface_normal : ndarray (3,)
+        Unit normal of the ground plane, world frame (``(0, 0, 1)`` on level ground; on a slope
+        ``(-sin, 0, cos)``): the friction pyramid of each stance foot is aligned with it
+        (docs/tip.md).
     """
 
     time_s: float
@@ -76,6 +84,7 @@ class Observation:
     schedule_pairs: tuple[tuple[int, int], ...]
     schedule_feet: np.ndarray
     friction_faces: np.ndarray = field(default_factory=lambda: DEFAULT_FACES)  # the one read-only table
+    surface_normal: np.ndarray = field(default_factory=lambda: LEVEL_NORMAL)
 
 
 @dataclass(frozen=True, slots=True)

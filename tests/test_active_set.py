@@ -93,7 +93,7 @@ def test_compiled_qp_kernel_is_its_python_function_bit_for_bit():
         feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]]) + rng.normal(0, 0.03, (2, 3))
         mu_s, u_max = (0.05, 0.1, 0.3, 0.6)[i % 4], (200.0, 25.0)[i % 2]
         faces = tip.pyramid_faces(*((4, "outer"), (8, "inner"), (16, "outer"))[i % 3])
-        args = (x_p, x_r, K, feet, 4.3, mu_s, 2.0, u_max, 1e-6, faces)
+        args = (x_p, x_r, K, feet, 4.3, mu_s, 2.0, u_max, 1e-6, faces, np.eye(3))
         out_c, out_py = np.zeros(13), np.zeros(13)
         code_c = qp.gi_solve(*args, out_c)
         code_py = qp.gi_kernel(*args, out_py)

@@ -16,6 +16,9 @@ from .text import header_table
 
 ERG_TARGET_US = 0.5
 """The ERG kernel's target median (issue 14) [us]."""
+ASSUMED_GHZ = 2.6
+"""The clock the flop comparison assumes [GHz]: the nominal clock ``/proc/cpuinfo`` reports on the host of the
+committed reports (a turbo clock would make the bound smaller, the kernel's distance from it larger)."""
 
 KERNEL_HEADERS = {
     "enforcer": "enforcer", "calls": "calls", "median_ns": "median [ns]", "p99_ns": "p99 [ns]", "max_ns": "max [ns]",
@@ -51,17 +54,28 @@ def _deadline_headers(deadlines: pd.DataFrame) -> dict[str, str]:
     return headers
 
 
-def erg_target_sentence(kernel: pd.DataFrame) -> str:
-    """How far the ERG kernel's median is from :data:`ERG_TARGET_US`, gross and net of the floor."""
+def erg_target_sentence(kernel: pd.DataFrame, multiply_adds: int | None = None) -> str:
+    """How far the ERG kernel's median is from :data:`ERG_TARGET_US`, gross and net of the floor; with
+    ``multiply_adds`` (the step's fixed work, :func:`bench.embedded_tables.erg_operation_count`) also the
+    arithmetic rate that median implies [flop/ns] and the time one multiply-add per cycle at ``ASSUMED_GHZ``
+    would take, i.e. how far the kernel is from its flop count."""
     rows = kernel.set_index("enforcer")
     if "erg" not in rows.index:
         return "No ERG kernel was timed."
     gross = float(rows.loc["erg", "median_ns"]) / 1e3
     net = float(rows.loc["erg", "net_median_ns"]) / 1e3
     verdict = "meets" if gross <= ERG_TARGET_US else "misses"
-    return (f"The ERG kernel's median is {gross:.3f} us per step ({net:.3f} us net of the pass-through floor): it "
+    text = (f"The ERG kernel's median is {gross:.3f} us per step ({net:.3f} us net of the pass-through floor): it "
             f"{verdict} the {ERG_TARGET_US:g} us target by {abs(ERG_TARGET_US - gross):.3f} us "
             f"({100.0 * gross / ERG_TARGET_US:.0f} % of the target).")
+    if multiply_adds:
+        flops = 2 * int(multiply_adds)
+        bound_us = multiply_adds / (ASSUMED_GHZ * 1e3)
+        text += (f" Its fixed work is {multiply_adds} multiply-adds ({flops} flops): {flops / (net * 1e3):.2f} flop/ns "
+                 f"net, {net / bound_us:.1f} times the {bound_us:.3f} us of one scalar multiply-add per cycle at "
+                 f"{ASSUMED_GHZ:g} GHz (the rest is the branches, divisions, square roots and memory traffic of the "
+                 "row loops, not arithmetic).")
+    return text
 
 
 def deadline_sentences(worst: pd.DataFrame, deadlines: pd.DataFrame, deadlines_us: tuple[float, ...]) -> list[str]:
@@ -82,6 +96,12 @@ def deadline_sentences(worst: pd.DataFrame, deadlines: pd.DataFrame, deadlines_u
                        f"(the run's largest count was {format_value(record['count_max'])}); "
                        + (f"within {' and '.join(fits)}." if fits else "over every deadline here."))
     return out
+
+
+def _total_multiply_adds(ops: pd.DataFrame) -> int | None:
+    """The ``total_multiply_adds`` entry of the ERG operation table, or None."""
+    match = ops.loc[ops["item"] == "total_multiply_adds", "value"] if "item" in ops else []
+    return int(match.iloc[0]) if len(match) else None
 
 
 def kernel_markdown(tables: Mapping[str, pd.DataFrame], metadata: Mapping[str, Any]) -> str:
@@ -110,7 +130,7 @@ def kernel_markdown(tables: Mapping[str, pd.DataFrame], metadata: Mapping[str, A
         "",
         markdown_table(kernel[[c for c in KERNEL_HEADERS if c in kernel.columns]], KERNEL_HEADERS),
         "",
-        erg_target_sentence(kernel),
+        erg_target_sentence(kernel, _total_multiply_adds(ops)),
         "",
         "## Three layers side by side",
         "",

@@ -19,7 +19,7 @@ import numpy as np
 from plant import validation as check
 from plant.exceptions import InputError, UnknownNameError
 
-from .. import fallback, validate
+from .. import fallback, tip, validate
 from ..base import Command, Observation, command_factory
 from ..tip import DEFAULT_FACES, N_ROWS, n_rows
 from .backends import BACKENDS, make_backend
@@ -118,6 +118,7 @@ class MpcEnforcer:
         self._new_command = command_factory()
         self._built_for: np.ndarray | None = None
         self.Q = self.R = self.P = None
+        self._frame = np.eye(3)  # the ground's contact frame: level until reset says otherwise
         self._reset_run()
 
     @property
@@ -150,7 +151,7 @@ class MpcEnforcer:
         N = self.horizon
         feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
         stage_rows_fast(np.zeros((N, 3)), np.broadcast_to(feet, (N, 2, 3)).copy(), 1.0, 0.5, 0.0, self._faces,
-                        np.empty_like(self._J), np.empty_like(self._d))
+                        np.empty_like(self._J), np.empty_like(self._d), np.eye(3))
         grf_fast(np.zeros(6), feet, np.zeros(3), 1.0, np.empty((2, 3)))
         stage_geometry_fast(np.zeros(6), 0.0, self.stage_dt_s, np.array([0.25, 0.5]), np.stack([feet, feet]), feet,
                             np.empty((N, 3)), np.empty((N, 2, 3)))
@@ -159,7 +160,8 @@ class MpcEnforcer:
     # ------------------------------------------------------------------ protocol
 
     def reset(self, obs: Observation) -> None:
-        """Build the solver if needed (``K`` of this run) and forget the previous plan."""
+        """Build the solver if needed (``K`` of this run) and forget the previous plan; take the ground plane's
+        normal for the run (``obs.surface_normal``: every stage's pyramids aligned with it)."""
         check.positive("Observation.mass", obs.mass, "kg")
         check.positive("Observation.mu_s", obs.mu_s)
         check.non_negative("Observation.u_min", obs.u_min, "N")
@@ -176,6 +178,7 @@ class MpcEnforcer:
             raise InputError("Observation.friction_faces", problem, "a pyramid of governors.tip.pyramid_faces")
         if self._built_for is None or not np.array_equal(K, self._built_for) or not self._same_faces(faces):
             self._build(K, np.ascontiguousarray(faces, dtype=np.float64))
+        self._frame = tip.surface_frame(obs.surface_normal)
         self._reset_run()
 
     def _same_faces(self, faces) -> bool:
@@ -231,7 +234,7 @@ class MpcEnforcer:
     def _solve(self, obs: Observation) -> Command:
         self._fill_stage_geometry(obs)
         if not stage_rows_fast(self._p_pred, self._feet, float(obs.mass), float(obs.mu_s), float(obs.u_min),
-                               self._faces, self._J, self._d):
+                               self._faces, self._J, self._d, self._frame):
             return self._fallback(obs, fallback.SINGULAR_SUPPORT, 0, math.nan)
         plan = self._plan
         shift = 0 if plan is None else min(max(self._stages_elapsed(obs.time_s), 0), self.horizon - 1)

@@ -24,25 +24,28 @@ _jit = nb.njit(cache=True, nogil=True)
 
 
 def stage_rows_reference(p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float, u_min: float,
-                         faces: np.ndarray = tip.DEFAULT_FACES) -> tuple[np.ndarray, np.ndarray]:
+                         faces: np.ndarray = tip.DEFAULT_FACES, normal: np.ndarray | None = None
+                         ) -> tuple[np.ndarray, np.ndarray]:
     """Readable reference: ``(J (N, R, 3), d (N, R))`` by :func:`governors.tip.acceleration_rows` per stage
-    (R = ``governors.tip.n_rows(faces)``, 10 by default)."""
+    (R = ``governors.tip.n_rows(faces)``, 10 by default; ``normal``: the ground plane's, the pyramids aligned
+    with it; default level)."""
     n = p_com.shape[0]
     rows = tip.n_rows(faces)
     J = np.empty((n, rows, 3))
     d = np.empty((n, rows))
     for k in range(n):
-        J[k], d[k] = tip.acceleration_rows(p_com[k], feet[k], mass, mu_s, u_min, faces)
+        J[k], d[k] = tip.acceleration_rows(p_com[k], feet[k], mass, mu_s, u_min, faces, normal)
     return J, d
 
 
 @_jit
-def stage_rows_fast(p_com, feet, mass, mu_s, u_min, faces, J, d):  # pragma: no cover - compiled
-    """Compiled :func:`stage_rows_reference`, writing into ``J`` (N, R, 3), ``d`` (N, R); returns False
-    (stopping there) at the first singular support."""
+def stage_rows_fast(p_com, feet, mass, mu_s, u_min, faces, J, d, F):  # pragma: no cover - compiled
+    """Compiled :func:`stage_rows_reference`, writing into ``J`` (N, R, 3), ``d`` (N, R), the pyramid ``faces``
+    in the surface frame ``F`` (3, 3) (:func:`governors.tip.surface_frame`; the identity on level ground);
+    returns False (stopping there) at the first singular support."""
     M = np.empty((6, 3))
     for k in range(p_com.shape[0]):
-        if not acceleration_rows_into(p_com[k], feet[k], mass, mu_s, mu_s, u_min, faces, M, J[k], d[k]):
+        if not acceleration_rows_into(p_com[k], feet[k], mass, mu_s, mu_s, u_min, faces, M, J[k], d[k], F):
             return False
     return True
 

@@ -46,11 +46,17 @@ _gradient = _jit(gi_gradient.py_func)
 _all_finite = _jit(all_finite.py_func)
 
 
+_LEVEL_FRAME = np.eye(3)
+"""The contact frame these steps assume: level ground (the kernel timing replays level scenarios; on a slope the
+enforcer's :func:`governors.mpc.stages.stage_rows_fast` takes the surface frame)."""
+
+
 @_jit
 def _stage_rows(p_pred, feet_pred, mass, mu_s, u_min, faces, M, J, d):  # pragma: no cover - compiled
     """:func:`governors.mpc.stages.stage_rows_fast` on a split ``M`` (6, 3) the caller keeps (no allocation)."""
     for k in range(p_pred.shape[0]):
-        if not acceleration_rows_into(p_pred[k], feet_pred[k], mass, mu_s, mu_s, u_min, faces, M, J[k], d[k]):
+        if not acceleration_rows_into(p_pred[k], feet_pred[k], mass, mu_s, mu_s, u_min, faces, M, J[k], d[k],
+                                      _LEVEL_FRAME):
             return False
     return True
 

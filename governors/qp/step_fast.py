@@ -46,6 +46,11 @@ def new_scratch() -> tuple[np.ndarray, ...]:
             np.zeros((1, MAX_GI_ROWS)), np.zeros(3), np.zeros(OUT_SIZE))
 
 
+_LEVEL_FRAME = np.eye(3)
+"""The contact frame these steps assume: level ground (the kernel timing replays level scenarios; on a slope the
+enforcer's :func:`governors.qp.gi_solve` takes the surface frame, one 6 x 3 rotation more per step)."""
+
+
 @_jit
 def gi_qp_assemble(x_p, x_r, feet, K, faces, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J,
                    d):  # pragma: no cover - compiled
@@ -57,8 +62,8 @@ def gi_qp_assemble(x_p, x_r, feet, K, faces, mass, mu_s, u_min, u_max, eps, M, f
     if valid != _VALID_OK:
         return STEP_INVALID_INPUT if valid == _VALID_INVALID else STEP_NON_FINITE_INPUT
     rows = 2 * faces.shape[0] + 4
-    if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, M, f, H, Hi, J[:, 0:rows],
-                            d[:, 0:rows]):
+    if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, _LEVEL_FRAME, M, M, f, H, Hi,
+                            J[:, 0:rows], d[:, 0:rows]):  # level ground: the surface-frame scratch is never written
         return STEP_SINGULAR_SUPPORT
     return STEP_OK
 

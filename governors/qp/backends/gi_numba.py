@@ -27,7 +27,7 @@ from ...active_set import GI_OK, dual_active_set_core
 from ...base import Observation
 from ...tip import DEFAULT_FACES, GRAVITY_Z_MPS2, MAX_FACES_PER_FOOT
 from ...solution import Solution
-from ...tip_fast import apply_split_into, foot_rows_into, lever_shares, split_matrix_into, support_line
+from ...tip_fast import apply_split_into, foot_rows_into, lever_shares, split_matrix_into, support_line, surface_split_into
 from ..problem import N_FACES, QpSettings
 from .base import QpBackend
 
@@ -62,11 +62,13 @@ _inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")
 
 
 @_inline
-def gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, M, f, H, Hi, J,
+def gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T, M, MS, f, H, Hi, J,
                      d):  # pragma: no cover - compiled
     """The problem of one step, into the given arrays: the split ``M`` (6, 3), the linear term ``f`` (3,)
     [N], ``H`` and ``Hi = H^-1`` (3, 3), the rows ``J`` (1, :func:`gi_rows` (F), 3) and ``d`` (1, ...) [N]
-    for the pyramid ``faces`` (F, 3). Returns False (arrays untouched) if the support is singular.
+    for the pyramid ``faces`` (F, 3) aligned with the surface frame ``T`` (3, 3) (rows ``t_1, t_2, n``; the
+    identity on level ground; on a slope ``MS`` (6, 3) receives the split in that frame, the rows' source,
+    while ``M`` stays the world's). Returns False (arrays untouched) if the support is singular.
 
     The assembly half of :func:`gi_kernel` (the kernel timing of bench/kernel_timing.py times the two
     halves apart).
@@ -105,11 +107,19 @@ def gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, M,
     Hi[2, 2] = (H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]) / det
     # rows n_i' F - b_i >= 0 as one block J[0] F + d[0] >= 0: the TIP rows on the net force
     # (tip_fast with mass 1, no gravity), faces first, then the normal-force bounds of u_i = M_i F
+    # (on a slope from the split in the surface frame; H is the same: T'T = I)
+    R = M
+    if T[2, 2] != 1.0:
+        for r in range(6):
+            for c in range(3):
+                MS[r, c] = M[r, c]
+        surface_split_into(T, MS)
+        R = MS
     n_faces = faces.shape[0]
     for i in range(2):
-        foot_rows_into(M, i, 1.0, 0.0, mu_s, u_min, faces, J[0], d[0], n_faces * i, 2 * n_faces + i)
+        foot_rows_into(R, i, 1.0, 0.0, mu_s, u_min, faces, J[0], d[0], n_faces * i, 2 * n_faces + i)
         for j in range(3):
-            J[0, 2 * n_faces + 2 + i, j] = -M[3 * i + 2, j]
+            J[0, 2 * n_faces + 2 + i, j] = -R[3 * i + 2, j]
         d[0, 2 * n_faces + 2 + i] = u_max
     return True
 
@@ -126,21 +136,23 @@ def gi_outputs_into(M, x, iters, mass, out):  # pragma: no cover - compiled
     out[OUT_A + 2] = x[2] / mass + _G_Z  # a = F/m + g
 
 
-def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, out):  # pragma: no cover - compiled
+def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T, out):  # pragma: no cover - compiled
     """Solve the hard-distribution QP for the pyramid ``faces`` (F, 3); ``out[0:6]`` = u, ``out[6:9]`` = F,
-    ``out[9]`` = iterations, ``out[10:13]`` = a.
+    ``out[9]`` = iterations, ``out[10:13]`` = a. ``T`` (3, 3): the surface frame the pyramids and the
+    normal-force bounds are aligned with (rows ``t_1, t_2, n``; the identity on level ground).
 
     Returns a status code (``GI_OK``, ``GI_MAX_ITER_REACHED``, ``GI_INFEASIBLE``, :data:`GI_SINGULAR`).
     Assembly (:func:`gi_assemble_into`), the dual active set, the outputs (:func:`gi_outputs_into`).
     """
     M = np.empty((6, 3))
+    MS = np.empty((6, 3))
     f = np.empty(3)
     H = np.empty((3, 3))
     Hi = np.empty((3, 3))
     rows = 2 * faces.shape[0] + 4
     J = np.empty((1, rows, 3))
     d = np.empty((1, rows))
-    if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, M, f, H, Hi, J, d):
+    if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T, M, MS, f, H, Hi, J, d):
         return GI_SINGULAR
     # min 1/2 F'HF + f'F subject to the rows
     x = np.empty(3)
@@ -176,12 +188,12 @@ class GiNumbaBackend(QpBackend):
         super().setup(mu_s, u_min, u_max, D, faces)
         # compile (or load) now, not in the first timed call
         self._kernel(np.zeros(6), np.zeros(6), np.zeros((3, 6)), np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]]),
-                     1.0, 0.5, 0.0, 100.0, self.settings.regularization, self.faces, self._out)
+                     1.0, 0.5, 0.0, 100.0, self.settings.regularization, self.faces, self.frame, self._out)
 
     def solve(self, obs: Observation) -> Solution:
         out = self._out
         code = self._kernel(obs.x_p, obs.x_r, obs.K, obs.stance_feet, obs.mass, obs.mu_s, obs.u_min, self.u_max,
-                            self.settings.regularization, self.faces, out)
+                            self.settings.regularization, self.faces, self.frame, out)
         iters = int(out[OUT_ITER])
         if code != GI_OK:
             status = fallback.SINGULAR_SUPPORT if code == GI_SINGULAR else fallback.gi_status(code)
