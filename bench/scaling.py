@@ -46,8 +46,10 @@ DEFAULT_OBSERVATIONS = 1000
 """Replayed observations per configuration (``--observations``)."""
 DEFAULT_REPETITIONS = 3
 """Passes over them (``--repetitions``)."""
-RATIO_TOL = 1e-6
-"""Allowance on the friction-ratio bound for solver tolerances [-] (OSQP's 1e-6 N on ~20 N forces)."""
+FORCE_TOL_N = 1e-5
+"""Allowance on the bound in force for solver tolerances [N]: ``|u_t| - bound u_z <= FORCE_TOL_N`` on every step
+(:data:`governors.qp.problem.INACCURATE_TOL_N`; OSQP's ``eps_abs`` 1e-6 N is a ratio error of 1e-6 / u_z, up to
+1e-6 at the minimum normal force of 1 N, so a ratio tolerance would have to depend on the force)."""
 STRICT_ENFORCERS = ("erg_recover", "qp", "mpc")
 """Enforcers that keep their rows on every step they do not fall back (the literal ``erg`` need not: Algorithm 1
 lets ``x_w`` cross the boundary, docs/erg.md); their commanded forces are checked against the ratio bound."""
@@ -169,11 +171,13 @@ def consistency_table(observations: Sequence[Observation], labels: Sequence[str]
             grf, kept = commanded_forces(obs, factories(label))
             u = grf[kept]
             u = u[np.isfinite(u).all(axis=(1, 2)) & (u[..., 2] > 0).all(axis=1)]
-            ratio = float((np.hypot(u[..., 0], u[..., 1]) / u[..., 2]).max()) if u.size else math.nan
+            tangential = np.hypot(u[..., 0], u[..., 1])
+            ratio = float((tangential / u[..., 2]).max()) if u.size else math.nan
+            excess = float((tangential - bound * u[..., 2]).max()) if u.size else math.nan
             strict = label.partition(":")[0] in STRICT_ENFORCERS
             rows.append({"check": "max friction ratio", "faces": n, "pyramid": kind, "enforcer": label,
                          "value": ratio, "bound": bound,
-                         "ok": (ratio <= bound * (1.0 + RATIO_TOL)) if strict else None})
+                         "ok": (excess <= FORCE_TOL_N) if strict else None})
     return pd.DataFrame(rows)
 
 

@@ -196,17 +196,26 @@ def test_the_budget_tiers_say_which_layer_they_time(tmp_path):
         _tier(tmp_path, '[t]\nlayer = "wall"\n')
 
 
-def test_fast_kernel_budgets_hold():
-    checks, text = _measure_kernel("kernel_fast")
+def _kernel_budgets_hold(tier_name: str, require_all: bool = False) -> None:
+    """Measure the kernel tier; on a failure measure it once more (a preemption on the shared host moves a
+    median of a few hundred ns) and fail only if the second measurement fails too. The medians and ratios are
+    of one process and one interleaved replay, so a load change moves numerator and denominator together."""
+    checks, text = _measure_kernel(tier_name)
     print(text)
-    assert all(c.status != "skipped" for c in checks)
-    if budgets.failures(checks):
-        pytest.fail("\n" + text, pytrace=False)
+    if require_all:
+        assert all(c.status != "skipped" for c in checks)
+    if not budgets.failures(checks):
+        return
+    again, text_again = _measure_kernel(tier_name)
+    print(text_again)
+    if budgets.failures(again):
+        pytest.fail("\n" + text + "\nmeasured again:\n" + text_again, pytrace=False)
+
+
+def test_fast_kernel_budgets_hold():
+    _kernel_budgets_hold("kernel_fast", require_all=True)
 
 
 @pytest.mark.slow
 def test_strict_kernel_budgets_hold():
-    checks, text = _measure_kernel("kernel_strict")
-    print(text)
-    if budgets.failures(checks):
-        pytest.fail("\n" + text, pytrace=False)
+    _kernel_budgets_hold("kernel_strict")
