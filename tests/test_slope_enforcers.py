@@ -8,6 +8,7 @@ them are checked against each other and against the plant's own surface frame.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -155,3 +156,39 @@ def test_the_closed_loop_logs_the_slope_rows_of_the_command():
         J, d = tip.acceleration_rows(obs.x_p[:3], obs.stance_feet, obs.mass, obs.mu_s, obs.u_min, normal=NORMAL)
         np.testing.assert_allclose(row[[f"h_w_{i}" for i in range(10)]].to_numpy(float), J @ a + d, atol=1e-9)
     assert walk["h_w_min"].min() >= -TOL_N
+
+
+# ------------------------------------------------------------------ other pyramids on the slope
+@pytest.mark.parametrize("label", ["erg_recover", "qp", "qp:gi_numba", "mpc", "mpc:gi_numba"])
+def test_every_constraint_enforcer_keeps_an_eight_face_pyramid_in_the_slope_plane(label, slope_observations):
+    """The pyramid of ``[model] pyramid_faces`` lies in the surface's tangent plane: every enforcer that keeps its
+    rows keeps the 8-face inner pyramid's rows in the surface frame (faces and normal together)."""
+    name, _, solver = label.partition(":")
+    if solver and solver not in governors.solvers(name):
+        pytest.skip(f"{label} not available here")
+    faces = tip.pyramid_faces(8, "inner")
+    obs_all = [dataclasses.replace(o, friction_faces=faces, mu_s=tip.face_coefficient(o.mu_s, 8, "inner"))
+               for o in slope_observations[::5]]
+    enforcer = make(label)
+    enforcer.reset(obs_all[0])
+    worst = np.inf
+    for obs in obs_all:
+        J_a, d_a = tip.acceleration_rows(obs.x_p[0:3], obs.stance_feet, obs.mass, obs.mu_s, obs.u_min, faces,
+                                         obs.surface_normal)
+        assert J_a.shape == (18, 3)
+        worst = min(worst, float((J_a @ enforcer.command(obs).a + d_a).min()))
+    assert worst >= -TOL_N, f"{label}: min h_w = {worst:.3g} N, 8 inner faces on the slope"
+
+
+def test_compiled_rows_of_sixteen_faces_on_a_slope_equal_the_reference():
+    faces = tip.pyramid_faces(16, "outer")
+    p = np.array([0.01, -0.02, 0.45])
+    feet = np.array([[0.2, -0.1, 0.03], [-0.2, 0.1, -0.03]])
+    frame = tip.surface_frame(NORMAL)
+    M, J, d = np.empty((6, 3)), np.empty((34, 3)), np.empty(34)
+    assert tip_fast.acceleration_rows_surface(p, feet, 4.3, 0.25, 0.25, 1.0, faces, M, J, d, frame)
+    J_ref, d_ref = tip.acceleration_rows(p, feet, 4.3, 0.25, 1.0, faces, NORMAL)
+    np.testing.assert_allclose(J, J_ref, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(d, d_ref, rtol=1e-12, atol=1e-12)
+    level, _ = tip.acceleration_rows(p, feet, 4.3, 0.25, 1.0, faces)
+    assert not np.allclose(J, level)  # the slope does turn the faces
