@@ -47,9 +47,9 @@ DEFAULT_OBSERVATIONS = 1000
 DEFAULT_REPETITIONS = 3
 """Passes over them (``--repetitions``)."""
 FORCE_TOL_N = 1e-5
-"""Allowance on the bound in force for solver tolerances [N]: ``|u_t| - bound u_z <= FORCE_TOL_N`` on every step
-(:data:`governors.qp.problem.INACCURATE_TOL_N`; OSQP's ``eps_abs`` 1e-6 N is a ratio error of 1e-6 / u_z, up to
-1e-6 at the minimum normal force of 1 N, so a ratio tolerance would have to depend on the force)."""
+"""Allowance on every face row for solver tolerances [N]: ``c_k u_x + s_k u_y - mu u_z <= FORCE_TOL_N`` on every
+step (:data:`governors.qp.problem.INACCURATE_TOL_N`; OSQP's ``eps_abs`` and ``eps_rel`` of 1e-6 allow a few 1e-6 N
+on forces of ~20 N). The forces within the faces are within the ratio bound (the corners' radius)."""
 STRICT_ENFORCERS = ("erg_recover", "qp", "mpc")
 """Enforcers that keep their rows on every step they do not fall back (the literal ``erg`` need not: Algorithm 1
 lets ``x_w`` cross the boundary, docs/erg.md); their commanded forces are checked against the ratio bound."""
@@ -173,7 +173,12 @@ def consistency_table(observations: Sequence[Observation], labels: Sequence[str]
             u = u[np.isfinite(u).all(axis=(1, 2)) & (u[..., 2] > 0).all(axis=1)]
             tangential = np.hypot(u[..., 0], u[..., 1])
             ratio = float((tangential / u[..., 2]).max()) if u.size else math.nan
-            excess = float((tangential - bound * u[..., 2]).max()) if u.size else math.nan
+            # kept within the pyramid: every face row to the solver tolerance (a face missed by e N moves a corner
+            # of an F-face pyramid out by e / sin(pi / F), so the ratio bound itself is checked only through the faces)
+            faces = tip.pyramid_faces(n, kind)
+            mu = tip.face_coefficient(mu_s, n, kind)
+            excess = (float((u[..., 0:1] * faces[:, 0] + u[..., 1:2] * faces[:, 1] - mu * u[..., 2:3]).max())
+                      if u.size else math.nan)
             strict = label.partition(":")[0] in STRICT_ENFORCERS
             rows.append({"check": "max friction ratio", "faces": n, "pyramid": kind, "enforcer": label,
                          "value": ratio, "bound": bound,

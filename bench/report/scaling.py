@@ -76,11 +76,14 @@ def consistency_lines(consistency: pd.DataFrame) -> list[str]:
     nested = bool(target["ok"].all()) if len(target) else False
     lines = [f"Target forces (the unconstrained PD, the same for every enforcer), steps violating each set: {order}: "
              + ("in the nesting order (pass)." if nested else "NOT in the nesting order (FAIL).")]
+    from ..scaling import FORCE_TOL_N
+
     ratios = consistency[consistency["check"] == "max friction ratio"]
     checked = ratios[ratios["ok"].notna()]
     failed = checked[checked["ok"] == False]  # noqa: E712 - a column of True/False/None
-    lines.append(f"Largest commanded friction ratio `|u_t| / u_z` of the enforcers that keep their rows against the "
-                 f"pyramid's bound (its corners' radius): {len(checked) - len(failed)} of {len(checked)} within it"
+    lines.append(f"Enforcers that keep their rows, commanded forces on every step within every face of the pyramid to "
+                 f"{FORCE_TOL_N:g} N (hence within its friction-ratio bound `|u_t| / u_z`, the corners' radius): "
+                 f"{len(checked) - len(failed)} of {len(checked)} pass"
                  + ("." if failed.empty else ", FAIL: " + ", ".join(f"{r['enforcer']} {r['pyramid']} {r['faces']} "
                                                                     f"({format_value(r['value'])} > {format_value(r['bound'])})"
                                                                     for r in failed.to_dict("records")) + "."))
