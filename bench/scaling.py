@@ -46,10 +46,11 @@ DEFAULT_OBSERVATIONS = 1000
 """Replayed observations per configuration (``--observations``)."""
 DEFAULT_REPETITIONS = 3
 """Passes over them (``--repetitions``)."""
-FORCE_TOL_N = 1e-5
+FORCE_TOL_N = 1e-4
 """Allowance on every face row for solver tolerances [N]: ``c_k u_x + s_k u_y - mu u_z <= FORCE_TOL_N`` on every
-step (:data:`governors.qp.problem.INACCURATE_TOL_N`; OSQP's ``eps_abs`` and ``eps_rel`` of 1e-6 allow a few 1e-6 N
-on forces of ~20 N). The forces within the faces are within the ratio bound (the corners' radius)."""
+step. OSQP stops at a residual of ``eps_abs + eps_rel |A x|`` (1e-6 + 1e-6 x ~20 N, about 2e-5 N: the ``qp``
+enforcer's faces miss by up to 2.1e-5 N on slippery); the exact active sets miss by rounding only. The same
+1e-4 N as tests/test_pyramid_faces.py. Forces within the faces are within the ratio bound (the corners' radius)."""
 STRICT_ENFORCERS = ("erg_recover", "qp", "mpc")
 """Enforcers that keep their rows on every step they do not fall back (the literal ``erg`` need not: Algorithm 1
 lets ``x_w`` cross the boundary, docs/erg.md); their commanded forces are checked against the ratio bound."""

@@ -154,7 +154,7 @@ def kernel_markdown(tables: Mapping[str, pd.DataFrame], metadata: Mapping[str, A
         "",
         "Per-step counts over the whole run: active-set steps of the compiled dual active sets, recovery passes of "
         "`erg_recover` (0: none needed, 1-4 min-norm passes, 5: the ray step toward the interior point), the "
-        "iterations the other solvers report. `per step` is the least-squares slope of the kernel's median time "
+        "iterations the other solvers report (0 throughout where a backend reports none, e.g. OSQP through CasADi, `mpc`). `per step` is the least-squares slope of the kernel's median time "
         "against its count, `at the limit` the kernel time that slope gives at the solver's iteration limit. The "
         "maxima are single calls on a shared machine: a preemption shows up there, not in the medians.",
         "",
