@@ -302,6 +302,7 @@ def test_then_is_a_list_of_strings(tmp_path):
         load_manifest(path)
 
 
+@pytest.mark.slow  # compiles another signature set / a whole reproduce: ~10-20 s cold
 def test_reproduce_makes_the_animation_and_reruns_only_it_when_only_it_is_missing(tmp_path, capsys):
     path = _manifest(tmp_path, [THEN])
     out = tmp_path / "reports" / "small"

@@ -10,6 +10,7 @@ slopes, a payload, wrong beliefs, a speed step, sensor noise; bench/scenarios).
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -96,10 +97,18 @@ STRESS = ["push_lateral", "push_forward", "ice_patch", "ice_patch_blind", "slope
 
 @pytest.fixture(scope="module")
 def stress_observations():
-    """About 120 observations per stress scenario, from a `none` run, taken around its events (or evenly)."""
+    """About 120 observations per stress scenario, from a `none` run, taken around its events (or evenly).
+
+    Each run stops a gait step after the last picked observation (0.2 s past its last event; 1 s of walking if it
+    has none), which keeps the fixture's cost to what the test reads.
+    """
     out = {}
     for name in STRESS:
-        result = bench.run(load_scenario(name), "none", record_observations=True)
+        scenario = load_scenario(name)
+        last_s = max([e.t_s for e in scenario.events], default=0.8) + 0.2
+        steps = math.ceil((last_s - scenario.gait.stand_time_s) / scenario.gait.step_time_s) + 1
+        result = bench.run(scenario.with_overrides({"run.n_steps": min(scenario.n_steps, max(steps, 1))}), "none",
+                           record_observations=True)
         obs = result.observations
         times = np.array([o.time_s for o in obs])
         sc = result.scenario

@@ -208,6 +208,7 @@ def test_kernels_are_callable_from_other_compiled_code():
     close(forces, REF.ground_forces(expected), 1e-9)
 
 
+@pytest.mark.slow  # compiles another signature set / a whole reproduce: ~10-20 s cold
 def test_read_only_and_strided_inputs_work():
     x = contact_state(RNG)
     expected = FAST.step(x, None, 1e-4)

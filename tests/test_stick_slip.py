@@ -79,13 +79,13 @@ def applied(load_N: float, rise_s: float = 0.05):
 @pytest.mark.parametrize("fraction", [0.5, 0.9])
 def test_a_foot_below_the_static_limit_does_not_drift(fraction):
     rig = OneFootRig(STICK_SLIP, applied(fraction * limit_N(STICK_SLIP)))
-    rows = rig.run(2.5)
+    rows = rig.run(1.5)
     after = rows[rows[:, 0] > 0.5]  # after the elastic transient
     assert np.max(np.abs(after[:, 4])) < 1e-5  # speed [m/s]
-    assert abs(after[-1, 1] - after[0, 1]) < 1e-5 * 2.0  # drift over 2 s below 1e-5 m/s
+    assert abs(after[-1, 1] - after[0, 1]) < 1e-5 * 1.0  # drift over 1 s below 1e-5 m/s
     assert not rows[:, 11].any()
     # the same rig under the regularised law creeps: the check above can fail
-    creep = OneFootRig(GroundParams(mu_s=0.3, model="regularised"), applied(fraction * limit_N(STICK_SLIP))).run(1.0)
+    creep = OneFootRig(GroundParams(mu_s=0.3, model="regularised"), applied(fraction * limit_N(STICK_SLIP))).run(0.6)
     assert abs(creep[-1, 4]) > 1e-3
 
 
@@ -109,9 +109,9 @@ def test_above_the_limit_the_foot_slides_with_the_stribeck_kinetic_force():
 
 def test_a_ramped_load_starts_sliding_at_the_static_limit():
     ground = STICK_SLIP
-    rate_N_per_s = 0.5 * limit_N(ground)  # quasi-static: reaches the limit at t = 2 s
+    rate_N_per_s = 1.0 * limit_N(ground)  # quasi-static (the pad's time constant is ~1 ms): the limit at t = 1 s
     rig = OneFootRig(ground, lambda t: rate_N_per_s * t)
-    rows = rig.run(2.2)
+    rows = rig.run(1.1)
     first = int(np.argmax(rows[:, 11] > 0))
     assert rows[first, 11]
     u_z = rows[first, 10]
