@@ -169,6 +169,10 @@ def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
                 keys = ("enforcer", sweep_key.rsplit(".", 1)[-1])
             if args.command == "scale":  # its deterministic table: the pyramid checks, one row per check
                 keys = ("enforcer", "check", "pyramid", "faces")
+                # the MPC backends of the horizon axis, named as the scale command's metadata names them
+                mpc_specs = parse_enforcers(args.mpc_enforcers, [o for o in (args.option or []) if o.startswith("mpc.")])
+                definition["enforcers"] = {**definition["enforcers"], **{
+                    f"{k} (horizon axis)": v for k, v in enforcers_metadata(mpc_specs).items()}}
     except GrfbenchError as exc:
         raise ManifestError(where, key, entry.command, f"a command the CLI accepts ({_one_line(exc)})") from None
     out_dir = manifest.root / args.out
