@@ -381,7 +381,8 @@ def _signatures() -> list:
     """Explicit signatures of :func:`erg_command`: numba then never compiles a new version for other
     argument types (a wrong ``ndim``, a list, ``None``): it raises ``TypeError`` at once, which the
     enforcer turns into a flagged fallback. Two exact matches (the harness's read-only ``K``, and a
-    writable one: no conversion cost) and a read-only any-layout catch-all for the four inputs."""
+    writable one: no conversion cost) and a read-only any-layout catch-all for the four inputs; the face
+    table is always read-only any-layout (one type: each signature is ~20 s of compile on a fresh machine)."""
     f8 = nb.types.float64
     c1, c2 = nb.types.Array(f8, 1, "C"), nb.types.Array(f8, 2, "C")
     c2_ro = nb.types.Array(f8, 2, "C", readonly=True)
@@ -389,13 +390,16 @@ def _signatures() -> list:
     outputs = (c2, c1, c2, f8, f8, f8, f8)
     return [nb.types.int64(*inputs, faces, *outputs) for inputs in ((c1, c1, c2, c2_ro), (c1, c1, c2, c2),
                                                                      (a1_ro, a1_ro, a2_ro, a2_ro))
-            for faces in (c2_ro, c2, a2_ro)]
+            for faces in (a2_ro,)]
 
 
 @_jit_inline
 def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt):
-    """The body of :func:`erg_command` (pasted twice there: once with the paper's four faces as a compiled
-    constant, so that every row loop has a fixed length, once with the caller's table)."""
+    """The body of :func:`erg_command` (after its size check), inlined there.
+
+    One body for every face table: a second copy specialised to the paper's four faces as a compiled
+    constant was tried (0.45 instead of 0.59 us) and removed, because it doubled the kernel's compile time,
+    which a fresh machine pays on the first import (docs/embedded.md)."""
     x_w = work[_W.x_w[0]]
     out[_O.recover_passes[0]] = 0.0
     valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, dt)
@@ -477,21 +481,6 @@ def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_mi
 
 
 
-_PAPER_FACES = np.ascontiguousarray(DEFAULT_FACES)
-"""The paper's four face normals as a compiled constant (its shape, hence every row count, known at compile time)."""
-
-
-@_jit_inline
-def _is_paper_pyramid(faces):
-    """True if ``faces`` holds exactly the paper's four face normals."""
-    if faces.ndim != 2 or faces.shape[0] != 4 or faces.shape[1] != 2:
-        return False
-    for k in range(4):
-        if faces[k, 0] != _PAPER_FACES[k, 0] or faces[k, 1] != _PAPER_FACES[k, 1]:
-            return False
-    return True
-
-
 @nb.njit(_signatures(), cache=True, nogil=True, boundscheck=False)
 def erg_command(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt):
     """One enforcer step: rows, Algorithm 1, optional recovery, ``a``, TIP GRF, ``h_r``, ``h_w``.
@@ -515,8 +504,6 @@ def erg_command(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt)
     """
     if out.shape[0] < OUT_SIZE or work.shape[0] < WORK_SHAPE[0] or work.shape[1] != WORK_SHAPE[1]:
         raise ValueError("erg_command: work must have shape WORK_SHAPE and out at least OUT_SIZE entries")
-    if _is_paper_pyramid(faces):  # the default: fixed-length row loops (0.45 instead of 0.59 us here, docs/benchmark.md)
-        return _erg_command_body(x_p, x_r, feet, K, _PAPER_FACES, work, out, grf, mass, mu_s, u_min, dt)
     return _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt)
 
 

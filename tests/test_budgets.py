@@ -212,6 +212,7 @@ def _kernel_budgets_hold(tier_name: str, require_all: bool = False) -> None:
         pytest.fail("\n" + text + "\nmeasured again:\n" + text_again, pytrace=False)
 
 
+@pytest.mark.slow  # compiles the timing loops of every kernel: minutes on a fresh machine
 def test_fast_kernel_budgets_hold():
     _kernel_budgets_hold("kernel_fast", require_all=True)
 

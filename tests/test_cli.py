@@ -321,6 +321,7 @@ def test_time_with_budgets_exits_1_on_a_failing_budget(fake, tmp_path, capsys):
     assert "qp median" in out and "FAIL" in out
 
 
+@pytest.mark.slow  # compiles the timing loops of every kernel: minutes on a fresh machine
 def test_time_kernel_writes_every_table_and_the_report(fake, tmp_path, capsys):
     out = tmp_path / "k"
     argv = ["time", "--kernel", "--scenario", "fake", "--enforcers", "none,erg,qp,qp:gi_numba", "--repetitions", "2",

@@ -101,6 +101,7 @@ def test_a_kernel_refuses_what_it_cannot_time(arrays) -> None:
         kernels.kernel_for("erg", governors.make("erg", fast=False), arrays, OBS[0])
 
 
+@pytest.mark.slow  # compiles the timing loops of every kernel: minutes on a fresh machine
 def test_the_split_loop_times_both_halves_of_the_same_step(arrays) -> None:
     built = kt.build_kernels({label: _factory(label) for label in ("qp:gi_numba", "mpc:gi_numba")}, arrays, OBS[0])
     split = kt.split_replay(built, arrays.n, repetitions=2, block_size=50)
@@ -133,6 +134,7 @@ def test_the_python_pass_times_the_solver_call_inside_the_command() -> None:
     assert np.nanmedian(records["qp"].internal_us) > 0.0  # OSQP reports its own time
 
 
+@pytest.mark.slow  # compiles the timing loops of every kernel: minutes on a fresh machine
 def test_embedded_timing_tables_state_the_floor_and_the_ratios() -> None:
     labels = ("none", "erg", "erg_recover", "qp", "qp:gi_numba", "mpc:gi_numba")
     et = kt.embedded_timing(OBS, {label: _factory(label) for label in labels}, max_observations=200, repetitions=2,

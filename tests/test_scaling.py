@@ -53,6 +53,7 @@ def test_fitted_exponents_recover_a_power_law() -> None:
     assert fits.loc["m", "exponent"] == pytest.approx(2.0) and fits.loc["m", "points"] == 3
 
 
+@pytest.mark.slow  # compiles the timing loops of every kernel: minutes on a fresh machine
 def test_a_small_scaling_run_times_both_axes_and_passes_its_checks() -> None:
     result = scaling.scale(OBS, ["none", "erg", "erg_recover", "qp:gi_numba"], ["mpc:gi_numba"], MU_S,
                            max_observations=80, repetitions=1, horizons=(5, 10), pyramids=((4, "outer"), (16, "inner")))
