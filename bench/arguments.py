@@ -25,7 +25,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The parser of every grfbench verb; its errors raise :class:`UsageError` (one line)."""
-    parser = _Parser(prog="grfbench", description="Friction-constraint enforcers on a trotting quadruped: run, compare, time, sweep, report, animate, reproduce.")
+    parser = _Parser(prog="grfbench", description="Friction-constraint enforcers on a trotting quadruped: run, compare, time, sweep, robust, report, animate, reproduce.")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -93,6 +93,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output directory (finished cases are kept and skipped on rerun)")
     output_opts(p, logs=False)
 
+    p = sub.add_parser("robust", help="robustness map: success rates with 95 %% intervals over randomised trials on one or two "
+                       "varied keys (serial, --jobs, Dask; resumable)")
+    common(p)
+    p.add_argument("--vary", action="append", required=True, metavar="KEY=START:STOP:STEP",
+                   help="varied scenario key, or KEY=V1,V2,... (once: a curve; twice: a map)")
+    p.add_argument("--trials", type=int, required=True, help="randomised trials per cell and enforcer (what a trial draws: the scenario's [randomize] table)")
+    p.add_argument("--seed", type=int, default=None, help="seed of every trial's draws (default 0)")
+    p.add_argument("--success", default=None, metavar="EXPR", help="success beyond not falling, e.g. 'sliding_distance_m < 0.05'")
+    p.add_argument("--jobs", type=int, default=None, help="local worker processes (default 1: serial); with --dask local, the LocalCluster's workers")
+    p.add_argument("--dask", default=None, metavar="local|ADDRESS", help="run on Dask: 'local' starts a LocalCluster here, "
+                   "tcp://HOST:PORT submits to a running scheduler (`dask scheduler`, `dask worker ADDRESS`)")
+    p.add_argument("--batch", type=int, default=None, help="trials per task (default: about 0.5 s of work per task)")
+    p.add_argument("--out", required=True, help="output directory (finished trials are kept and skipped on rerun)")
+    output_opts(p, logs=False)
+
     p = sub.add_parser("report", help="regenerate report.md, figures and summary.tex of a result directory")
     p.add_argument("dir", help="a directory written by compare, run or sweep")
 
@@ -119,8 +134,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def check_counts(args) -> None:
     """Refuse a count option (``--repetitions``, ``--observations``, ``--block-size``, ``--jobs``,
-    ``--run-observations``) below 1."""
-    for name in ("repetitions", "observations", "block_size", "jobs", "run_observations"):
+    ``--run-observations``, ``--trials``, ``--batch``) below 1."""
+    for name in ("repetitions", "observations", "block_size", "jobs", "run_observations", "trials", "batch"):
         value = getattr(args, name, None)
         if value is not None and value < 1:
             raise InputError(f"--{name.replace('_', '-')}", value, "an integer >= 1")

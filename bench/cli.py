@@ -1,4 +1,4 @@
-"""The ``grfbench`` command line: ``list | run | compare | time | sweep | report | animate | reproduce``.
+"""The ``grfbench`` command line: ``list | run | compare | time | sweep | robust | report | animate | reproduce``.
 
 ``main(argv)`` returns the exit status (0 success; 1 a timing budget failed, every run of the command
 failed, or ``reproduce`` found stale results or a command failed; 2 bad input; 130 interrupted) and
@@ -29,6 +29,7 @@ from . import replay as _replay
 from .arguments import build_parser, check_counts
 from .compare import RunsFailedError, enforcers_metadata, load_scenario_with_sets, scenario_name, scenario_text, timing_text
 from .enforcers import parse_enforcers, reference_label
+from .executors import WorkerLostError
 from .results import atomic_directory, check_writable_dir, collect_metadata
 
 
@@ -208,6 +209,25 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_robust(args) -> int:
+    from . import executors, robust
+
+    scenario, overrides = load_scenario_with_sets(args.scenario, args.set)
+    specs = parse_enforcers(args.enforcers, args.option)
+    plan = robust.make_plan(scenario=scenario, scenario_arg=args.scenario, overrides=overrides, vary=args.vary,
+                            enforcers=specs, trials=args.trials, seed=0 if args.seed is None else args.seed,
+                            success=args.success)
+    out_dir = check_writable_dir(args.out)
+    with executors.make_executor(args.jobs or 1, args.dask, jobs_given=args.jobs is not None) as executor:
+        outcome = robust.run_robust(plan, out_dir, executor=executor, batch=args.batch, progress=_progress_enabled(args),
+                                    command=args.command_line, figures=not args.no_figures)
+    print(robust.describe_outcome(outcome, out_dir))
+    if outcome.total and outcome.failed == outcome.total:
+        print("grfbench: error: every trial failed (see the error column of trials.parquet)", file=sys.stderr)
+        return 1
+    return 0
+
+
 def cmd_report(args) -> int:
     from . import report
 
@@ -252,6 +272,7 @@ _COMMANDS = {
     "time": cmd_time,
     "scale": cmd_scale,
     "sweep": cmd_sweep,
+    "robust": cmd_robust,
     "report": cmd_report,
     "animate": cmd_animate,
     "reproduce": cmd_reproduce,
@@ -268,7 +289,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.command_line = "grfbench " + shlex.join(argv)
         check_counts(args)
         return _COMMANDS[args.command](args)
-    except RunsFailedError as exc:
+    except (RunsFailedError, WorkerLostError) as exc:
         print(f"grfbench: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 1
     except GrfbenchError as exc:

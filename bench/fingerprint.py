@@ -144,11 +144,14 @@ def file_hashes(root: str | Path = SOURCE_ROOT, patterns: tuple[str, ...] = FING
 
 
 def scenario_digest(definition: Mapping[str, Any]) -> str:
-    """SHA-256 of the resolved scenario text (``scenario_toml``) and, for a sweep, ``sweep_key`` and ``sweep_values``."""
+    """SHA-256 of the resolved scenario text (``scenario_toml``) and, for a sweep, ``sweep_key`` and ``sweep_values``;
+    for a robustness map, ``robust`` (varied keys and values, trials, seed, success rule)."""
     part: dict[str, Any] = {"scenario_toml": str(definition.get("scenario_toml", ""))}
     if definition.get("sweep_key") is not None:
         part["sweep_key"] = str(definition["sweep_key"])
         part["sweep_values"] = [float(v) for v in definition.get("sweep_values") or []]
+    if definition.get("robust") is not None:
+        part["robust"] = definition["robust"]
     return _sha256(_canonical(part))
 
 

@@ -42,7 +42,7 @@ from plant import gait_fast as gf
 from plant.exceptions import InputError, UnknownNameError
 from plant.gait import TrotSchedule, speed_breakpoints
 from plant.hrom import HROM
-from plant.state import I_OMEGA, I_POS, I_SLID, I_VEL, INPUT_SIZE, POSITION, STATE_SIZE, TROT_PAIRS
+from plant.state import I_OMEGA, I_POS, I_SLID, I_VEL, INPUT_SIZE, POSITION, Q_LEGS, STATE_SIZE, TROT_PAIRS
 
 from . import events as ev
 from . import metrics
@@ -451,10 +451,26 @@ class PlantLoop:
     plant: object
 
 
+def initial_state(plant: HROM, sc: Scenario) -> np.ndarray:
+    """The run's initial state (HROM layout): the standing pose (:meth:`plant.hrom.HROM.standing_state`) and,
+    with ``initial.com_offset_m``, the body displaced by that offset while the feet (and their stick-slip
+    anchors) stay where they stand, the legs re-solved by inverse kinematics. The reference starts at the
+    undisplaced CoM (:func:`run`), so the controller starts with the offset as its error. A zero offset leaves
+    the standing state untouched (bit for bit)."""
+    x = plant.standing_state(sc.initial_height_m, preload=sc.preload)
+    offset = np.asarray(sc.initial_com_offset_m, dtype=float)
+    if np.any(offset != 0.0):
+        feet = plant.foot_positions(x)
+        x[POSITION] = x[POSITION] + offset
+        q_legs, _ = plant.leg_ik(feet - x[POSITION])  # R_B = I at the standing pose: world offsets = body frame
+        x[Q_LEGS] = q_legs
+    return x
+
+
 def _hrom_loop(sc: Scenario) -> PlantLoop:
-    """The stick-slip HROM at the scenario's initial state, stepped by :func:`_step`."""
+    """The stick-slip HROM at the scenario's initial state (:func:`initial_state`), stepped by :func:`_step`."""
     hrom = HROM(sc.husky, sc.ground, backend="fast")
-    return PlantLoop("hrom", hrom.standing_state(sc.initial_height_m, preload=sc.preload), _step, _observe_row, hrom)
+    return PlantLoop("hrom", initial_state(hrom, sc), _step, _observe_row, hrom)
 
 
 PLANT_LOOPS: dict[str, Callable[[Scenario], PlantLoop]] = {"hrom": _hrom_loop}
@@ -541,7 +557,7 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     # face coefficient, [model] pyramid, pyramid_faces: the faces' normals); the plant's own are sc.husky and sc.ground
     mass, u_min = sc.model.mass_kg, sc.u_min_N
     faces = sc.friction_faces
-    p_ref0 = x[POSITION].copy()
+    p_ref0 = x[POSITION] - sc.initial_com_offset_m  # the undisplaced standing CoM (initial_state)
     z_ref = sc.target_height_m
     x_stand = np.array([p_ref0[0], p_ref0[1], z_ref, 0.0, 0.0, 0.0])
     K_ro = K.copy()

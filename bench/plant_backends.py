@@ -33,12 +33,12 @@ from plant.mujoco import MujocoPlant
 from plant.mujoco import fast as mf
 
 from . import harness as H
-from .harness import PlantLoop
+from .harness import PlantLoop, initial_state
 
 
 def make_mujoco_loop(sc) -> PlantLoop:
     """The MuJoCo plant of scenario ``sc`` at the scenario's initial state (the HROM's standing state)."""
-    x0 = HROM(sc.husky, sc.ground, backend="fast").standing_state(sc.initial_height_m, preload=sc.preload)
+    x0 = initial_state(HROM(sc.husky, sc.ground, backend="fast"), sc)  # standing, displaced by initial.com_offset_m
     plant = MujocoPlant(sc.husky, sc.ground, sc.gait, sc.physics_dt_s, params=sc.mujoco)
     plant.reset(x0)
     first = np.zeros((4, mf.N_CONTACT))

@@ -16,7 +16,9 @@ feeds, or :data:`DEFAULTS` for the keys the scenario reads itself):
 ``[controller]`` ``kp`` (3) [1/s^2], ``kd`` (3) [1/s] (the body PD ``K = [diag(kp), diag(kd)]``), ``u_min_N``
 ``[target]``     ``speed_mps`` (forward), ``height_m`` (default: the initial height)
 ``[run]``        ``n_steps``, ``physics_dt_s``, ``control_period_steps``, ``min_height_m``, ``max_height_m``, ``max_tilt_deg``
-``[initial]``    ``height_m`` (default: ``robot.leg_length``), ``preload`` (feet already carry the weight)
+``[initial]``    ``height_m`` (default: ``robot.leg_length``), ``preload`` (feet already carry the weight),
+                 ``com_offset_m`` (3) [m]: the body starts displaced from its standing pose, feet where they were
+``[randomize]``  what a trial of ``grfbench robust`` draws (:mod:`bench.randomize`); ignored by single runs
 ``[model]``      the enforcers' TIP model: ``pyramid`` = ``"outer"`` (default: the TIP rows' faces touch the friction
                  cone ``|u_t| <= mu_s u_z`` from outside; four faces: ``|u_x|, |u_y| <= mu_s u_z``) or ``"inner"``
                  (the polygon inscribed in the cone; four faces at ``mu_s / sqrt(2)``), ``pyramid_faces`` = 4
@@ -61,6 +63,7 @@ from plant.mujoco.params import MujocoParams
 from plant.params import GroundParams, HuskyParams
 
 from .events import Event, ModelBelief, SensingNoise, parse_events, parse_model, parse_sensing
+from .randomize import RANDOMIZE_DEFAULTS, Randomize, parse_randomize
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
@@ -69,7 +72,8 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "target": {"speed_mps": 0.2, "height_m": None},
     "run": {"n_steps": 20, "physics_dt_s": 1e-4, "control_period_steps": 1, "min_height_m": 0.3,
             "max_height_m": 0.8, "max_tilt_deg": 30.0, "seed": 0},
-    "initial": {"height_m": None, "preload": True},
+    "initial": {"height_m": None, "preload": True, "com_offset_m": [0.0, 0.0, 0.0]},
+    "randomize": RANDOMIZE_DEFAULTS,
     "model": {"pyramid": "outer", "pyramid_faces": 4, "mass": None, "mu_s": None, "friction": "nominal"},
     "plant": {"backend": "hrom"},
     "report": {"notes": [], "unbound_note": ""},
@@ -77,7 +81,8 @@ DEFAULTS: dict[str, dict[str, Any]] = {
 }
 """Defaults of the keys the scenario reads itself (the only place they are declared); ``None``: derived
 (``initial.height_m`` = ``robot.leg_length``, ``target.height_m`` = the initial height, ``model.mass`` and
-``model.mu_s`` = the true ``robot.mass`` and ``ground.mu_s``). The other sections'
+``model.mu_s`` = the true ``robot.mass`` and ``ground.mu_s``); ``[randomize]`` is declared with its parser
+(:data:`bench.randomize.RANDOMIZE_DEFAULTS`). The other sections'
 defaults are those of the plant dataclasses they feed (:class:`~plant.params.HuskyParams`,
 :class:`~plant.params.GroundParams`, :class:`~plant.gait.GaitParams`, :class:`~plant.mujoco.MujocoParams`).
 Sources: docs/harness.md."""
@@ -101,6 +106,10 @@ _SECTIONS: dict[str, tuple[str, ...]] = {
 
 _LIST_SECTIONS = ("events",)
 """Sections that are arrays of tables (``[[events]]``; validated by their parser, inherited as a whole)."""
+
+MAX_COM_OFFSET_M = 0.1
+"""Largest initial CoM offset per axis, nominal plus any randomised part [m]: a tenth of the hip width,
+well inside the legs' reach from the standing pose."""
 
 _OWN_TABLE = "scenario"
 """The section a file does not inherit from its base: its name, description and base."""
@@ -165,6 +174,11 @@ class Scenario:
     sensing : SensingNoise
         ``[sensing]`` and ``[run] seed``: the observation noise (default: none).
 
+    initial_com_offset_m : ndarray (3,)
+        Initial displacement of the body from its standing pose, feet left where they stand [m].
+    randomize : Randomize
+        The ``[randomize]`` table: what a robustness trial draws (:mod:`bench.randomize`).
+
     Every attribute is read from the table (:meth:`from_dict`); the defaults are :data:`DEFAULTS` and
     those of the plant dataclasses, declared there only.
     """
@@ -194,6 +208,8 @@ class Scenario:
     mujoco: MujocoParams = field(repr=False)
     report_notes: tuple[str, ...] = field(repr=False)
     unbound_note: str = field(repr=False)
+    initial_com_offset_m: np.ndarray = field(repr=False)
+    randomize: Randomize = field(repr=False)
     bases: tuple[str, ...] = ()
     events: tuple[Event, ...] = ()
     model: ModelBelief | None = None
@@ -283,6 +299,14 @@ class Scenario:
         preload = init["preload"]
         if not isinstance(preload, bool):
             raise ScenarioError(source, "initial.preload", preload, "true or false")
+        com_offset = _vector(source, "initial.com_offset_m", init["com_offset_m"], 3)
+        com_offset.setflags(write=False)
+        randomize = parse_randomize(source, sec("randomize"))
+        for i, (nominal, width) in enumerate(zip(com_offset, randomize.com_offset_m)):
+            if abs(nominal) + width > MAX_COM_OFFSET_M:
+                key = "initial.com_offset_m" if width == 0.0 else "randomize.com_offset_m"
+                raise ScenarioError(source, f"{key}[{i}]", width if width else float(nominal),
+                                    f"|initial.com_offset_m| + randomize.com_offset_m <= {MAX_COM_OFFSET_M} m per axis")
 
         tgt = sec("target")
         speed = _number(source, "target.speed_mps", tgt["speed_mps"])
@@ -362,7 +386,8 @@ class Scenario:
                    initial_height_m=initial_height, preload=preload, n_steps=n_steps, physics_dt_s=dt,
                    control_period_steps=every, min_height_m=min_h, max_height_m=max_h, max_tilt_deg=tilt,
                    pyramid=pyramid, pyramid_faces=n_faces, plant_backend=backend, mujoco=mujoco, report_notes=notes,
-                   unbound_note=unbound, bases=bases, events=events, model=model, sensing=sensing)
+                   unbound_note=unbound, initial_com_offset_m=com_offset, randomize=randomize, bases=bases,
+                   events=events, model=model, sensing=sensing)
 
     def with_overrides(self, overrides: Mapping[str, Any] | None) -> "Scenario":
         """A copy with dotted keys replaced (``{"ground.mu_s": 0.3}``); unknown keys raise ScenarioError."""

@@ -18,11 +18,7 @@ import contextlib
 import hashlib
 import json
 import math
-import os
 import re
-import signal
-import threading
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, is_dataclass, fields
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -30,6 +26,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 from plant.exceptions import InputError, ScenarioError
 
+from .executors import ProcessExecutor
 from .fingerprint import sources_digest
 from .results import (
     ResultsTable,
@@ -45,18 +42,18 @@ _GRID_HELP = "KEY=START:STOP:STEP (e.g. mu_s=0.1:0.6:0.05) or KEY=V1,V2,... with
 _MAX_CASES_PER_PARAMETER = 1000
 
 
-def parse_grid(text: str) -> tuple[str, list[float]]:
+def parse_grid(text: str, field: str = "--grid") -> tuple[str, list[float]]:
     """Parse ``"mu_s=0.1:0.6:0.05"`` (inclusive of STOP within a 1e-9 step tolerance) or ``"mu_s=0.1,0.2"``.
 
     Raises
     ------
     InputError
-        Naming ``--grid`` for a malformed text, a non-positive step, STOP < START or a non-finite number.
+        Naming ``field`` (``--grid``; ``--vary`` for ``grfbench robust``) for a malformed text, a non-positive step, STOP < START or a non-finite number.
     """
     key, sep, spec = str(text).partition("=")
     key, spec = key.strip(), spec.strip()
     if not sep or not key or not spec or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.]*", key):
-        raise InputError("--grid", text, _GRID_HELP)
+        raise InputError(field, text, _GRID_HELP)
     try:
         if ":" in spec:
             parts = spec.split(":")
@@ -67,10 +64,10 @@ def parse_grid(text: str) -> tuple[str, list[float]]:
             if not all(math.isfinite(v) for v in (start, stop, step)):
                 raise ValueError
             if step <= 0 or stop < start:
-                raise InputError("--grid", text, "START <= STOP and STEP > 0 in " + _GRID_HELP)
+                raise InputError(field, text, "START <= STOP and STEP > 0 in " + _GRID_HELP)
             count = int(math.floor((stop - start) / step + 1e-9)) + 1
             if count > _MAX_CASES_PER_PARAMETER:
-                raise InputError("--grid", text, f"at most {_MAX_CASES_PER_PARAMETER} values")
+                raise InputError(field, text, f"at most {_MAX_CASES_PER_PARAMETER} values")
             if integers:  # integer keys (run.n_steps, ...) stay integers
                 values = [int(start) + k * int(step) for k in range(count)]
             else:
@@ -82,9 +79,9 @@ def parse_grid(text: str) -> tuple[str, list[float]]:
     except InputError:
         raise
     except ValueError:
-        raise InputError("--grid", text, _GRID_HELP) from None
+        raise InputError(field, text, _GRID_HELP) from None
     if len(set(values)) != len(values):
-        raise InputError("--grid", text, "distinct values")
+        raise InputError(field, text, "distinct values")
     return key, values
 
 
@@ -130,7 +127,7 @@ def _scenario_keys(scenario: Any) -> list[str]:
         return _flat_keys(scenario)
 
 
-def resolve_grid(scenario: Any, grid: tuple[str, list[float]]) -> tuple[str, list[float]]:
+def resolve_grid(scenario: Any, grid: tuple[str, list[float]], field: str = "--grid") -> tuple[str, list[float]]:
     """Return the full dotted scenario key of a grid (``mu_s`` -> ``ground.mu_s``) after checking it applies.
 
     A key with a dot is used as given; a bare key must match the last part of exactly one scenario key, the
@@ -146,7 +143,7 @@ def resolve_grid(scenario: Any, grid: tuple[str, list[float]]) -> tuple[str, lis
         if len(matches) > 1 and len(truth) == 1:
             matches = truth
         if len(matches) > 1:
-            raise InputError("--grid", key, f"an unambiguous key: one of {', '.join(matches)}")
+            raise InputError(field, key, f"an unambiguous key: one of {', '.join(matches)}")
         if matches:
             candidates = matches
     full = candidates[0]
@@ -155,8 +152,8 @@ def resolve_grid(scenario: Any, grid: tuple[str, list[float]]) -> tuple[str, lis
             scenario.with_overrides({full: value})
         except ScenarioError as exc:
             if exc.allowed.startswith("a dotted key"):
-                raise InputError("--grid", key, f"a scenario key ({' '.join(str(exc).split())})") from None
-            raise InputError("--grid", f"{key}={value}", f"values the scenario accepts ({' '.join(str(exc).split())})") from None
+                raise InputError(field, key, f"a scenario key ({' '.join(str(exc).split())})") from None
+            raise InputError(field, f"{key}={value}", f"values the scenario accepts ({' '.join(str(exc).split())})") from None
     return full, values
 
 
@@ -381,48 +378,11 @@ def _run_sweep_locked(out: Path, *, scenario_arg, overrides, key, values, enforc
 
 
 # ------------------------------------------------------------------ the worker pool
-def _worker_init(parent_pid: int) -> None:
-    """Every sweep worker: ignore SIGINT (the parent decides: a terminal Ctrl-C reaches the whole process
-    group) and die with the parent, even on ``kill -9`` of it: ``PR_SET_PDEATHSIG`` on Linux, and
-    everywhere a watchdog thread that exits when the parent pid changes."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's handler (it would unwind, not end, a worker)
-    with contextlib.suppress(Exception):
-        import ctypes
-
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
-    if os.getppid() != parent_pid:  # the parent died before prctl took effect
-        os._exit(1)
-
-    def watchdog() -> None:
-        while True:
-            if os.getppid() != parent_pid:
-                os._exit(1)
-            threading.Event().wait(0.5)
-
-    threading.Thread(target=watchdog, name="grfbench-parent-watchdog", daemon=True).start()
-
-
 def _run_pool(todo: Sequence[SweepCase], jobs: int, bar) -> None:
-    """Run ``todo`` in ``jobs`` worker processes. On Ctrl-C (or any error) the queued cases are cancelled
-    and the running workers terminated at once; a case whose worker is killed writes no file, so a
-    rerun runs it again."""
-    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(),))
-    try:
-        futures = [pool.submit(run_case, case) for case in todo]
-        for future in as_completed(futures):
-            future.result()
+    """Run ``todo`` in ``jobs`` worker processes (:class:`bench.executors.ProcessExecutor`: on Ctrl-C or any
+    error the queued cases are cancelled and the running workers terminated at once). A case whose worker
+    is killed writes no file, so a rerun runs it again."""
+    with ProcessExecutor(jobs) as executor:
+        for _ in executor.map_unordered(run_case, todo):
             if bar:
                 bar.update(1)
-    except BaseException:
-        processes = list(getattr(pool, "_processes", {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in processes:
-            with contextlib.suppress(Exception):
-                proc.terminate()
-        for proc in processes:
-            with contextlib.suppress(Exception):
-                proc.join(timeout=5)
-        raise
-    pool.shutdown(wait=True)
