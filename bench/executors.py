@@ -143,6 +143,14 @@ class ProcessExecutor(Executor):
             pool.shutdown(wait=True)
 
 
+def dask_setup(worker: Any) -> None:
+    """Dask preload of the LocalCluster's workers (this module is their ``preload``): ignore SIGINT. A
+    terminal's Ctrl-C reaches the whole process group; the command alone decides (it cancels the tasks and
+    closes the cluster), as in the local pool (:func:`worker_init`)."""
+    with contextlib.suppress(ValueError):  # not the main thread: nothing to do
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class DaskExecutor(Executor):
     """Tasks on a Dask cluster: a :class:`distributed.LocalCluster` started here, or a running scheduler.
 
@@ -170,7 +178,7 @@ class DaskExecutor(Executor):
                 raise InputError("--jobs", n_workers, "an integer >= 1 (the LocalCluster's workers)")
             self._cluster = distributed.LocalCluster(
                 n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                silence_logs=logging.ERROR,
+                silence_logs=logging.ERROR, preload=[__name__],  # each (re)started worker runs dask_setup
             )
             self._client = distributed.Client(self._cluster)
             self.description = f"Dask LocalCluster, {n} worker process{'es' if n > 1 else ''}"
@@ -215,10 +223,23 @@ class DaskExecutor(Executor):
                                           "finished before were kept: rerun the command to finish the rest") from None
                 yield index[future.key], result
                 future.release()
-        except BaseException:
+        except BaseException:  # Ctrl-C, SIGTERM, an error: cancel the queue, stop the local workers now
             with contextlib.suppress(Exception):
                 self._client.cancel(futures)
+            self._kill_local_workers()
             raise
+
+    def _kill_local_workers(self) -> None:
+        """End the LocalCluster's worker processes at once (a graceful close waits seconds for a running
+        trial), with their nannies told not to restart them. Nothing to do on a remote scheduler."""
+        if self._cluster is None:
+            return
+        for nanny in list(getattr(self._cluster, "workers", {}).values()):
+            with contextlib.suppress(Exception):
+                nanny.auto_restart = False
+                process = nanny.process.process if nanny.process is not None else None
+                if process is not None and process.pid:
+                    os.kill(process.pid, signal.SIGKILL)
 
     def close(self) -> None:
         client, self._client = getattr(self, "_client", None), None
