@@ -49,7 +49,7 @@ from .results import METADATA_FILE
 #: (``time`` only with ``--kernel --out``: the embedded-cost tables; ``scale``: its pyramid checks, the table
 #: that does not change with the machine's load; bench/embedded.py).
 RESULT_VERBS: dict[str, str] = {"run": "summary.csv", "compare": "summary.csv", "sweep": "sweep.csv", "time": "kernel.csv",
-                                "scale": "consistency.csv"}
+                                "scale": "consistency.csv", "robust": "cells.csv"}
 
 #: The verbs a manifest entry's ``then`` commands may use: they write into the entry's result directory.
 FOLLOW_UP_VERBS: tuple[str, ...] = ("animate",)
@@ -66,15 +66,16 @@ class Planned:
     ----------
     entry : ManifestEntry
     verb : str
-        ``run``, ``compare`` or ``sweep``.
+        ``run``, ``compare``, ``sweep`` or ``robust``.
     out_dir : Path
         The result directory (``--out``, relative to the manifest's root).
     table_file : str
-        Its result table (``summary.csv`` or ``sweep.csv``).
+        Its result table (``summary.csv``, ``sweep.csv`` or ``cells.csv``).
     keys : tuple of str
         Columns that identify a row of that table.
     definition : dict
-        What the fingerprint hashes (``scenario_toml``, ``enforcers``, and ``sweep_key`` / ``sweep_values``).
+        What the fingerprint hashes (``scenario_toml``, ``enforcers``, and ``sweep_key`` / ``sweep_values``
+        or ``robust``).
     follow_ups : tuple of FollowUp
         The entry's ``then`` commands, resolved.
     """
@@ -153,7 +154,7 @@ def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
     try:
         check_counts(args)
         with contextlib.chdir(manifest.root):  # relative scenario paths are relative to the root
-            scenario, _ = load_scenario_with_sets(args.scenario, args.set)
+            scenario, set_overrides = load_scenario_with_sets(args.scenario, args.set)
             specs = parse_enforcers(args.enforcer if args.command == "run" else args.enforcers, args.option)
             definition: dict[str, Any] = {
                 "scenario_toml": scenario_text(scenario),
@@ -173,6 +174,14 @@ def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
                 mpc_specs = parse_enforcers(args.mpc_enforcers, [o for o in (args.option or []) if o.startswith("mpc.")])
                 definition["enforcers"] = {**definition["enforcers"], **{
                     f"{k} (horizon axis)": v for k, v in enforcers_metadata(mpc_specs).items()}}
+            if args.command == "robust":
+                from . import robust
+
+                plan = robust.make_plan(scenario=scenario, scenario_arg=args.scenario, overrides=set_overrides,
+                                        vary=args.vary, enforcers=specs, trials=args.trials,
+                                        seed=0 if args.seed is None else args.seed, success=args.success)
+                definition["robust"] = plan.definition()
+                keys = ("enforcer", *plan.keys)
     except GrfbenchError as exc:
         raise ManifestError(where, key, entry.command, f"a command the CLI accepts ({_one_line(exc)})") from None
     out_dir = manifest.root / args.out

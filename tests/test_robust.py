@@ -334,3 +334,25 @@ def test_serial_pool_and_local_cluster_give_the_same_tables(tmp_path, capsys):
     text = (outs["serial"] / "report.md").read_text()
     assert "Wilson" in text and "exact" in text and "McNemar" in text and "sliding_distance_m < 0.02" in text
     assert (outs["serial"] / "figures" / "success.png").is_file() and (outs["serial"] / "figures" / "sliding.png").is_file()
+
+
+# ------------------------------------------------------------------ grfbench reproduce
+def test_a_robust_manifest_entry_is_reproduced_then_current_and_a_changed_grid_is_stale(tmp_path, capsys):
+    from bench.manifest import load_manifest
+    from bench import reproduce
+
+    command = ("grfbench robust --scenario short --set randomize.com_offset_m=[0.0,0.02,0.0] --set run.n_steps=1 "
+               "--vary mu_s=0.2,0.3 --trials 2 --enforcers none --no-figures --out reports/tiny_robust")
+    (tmp_path / "reports").mkdir()
+    path = tmp_path / "reports" / "manifest.toml"
+    path.write_text(f'[[result]]\nname = "tiny_robust"\ndescription = "test"\ncommand = "{command}"\n')
+    assert cli.main(["reproduce", "--manifest", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "tiny_robust: done" in out
+    planned = reproduce.resolve_all(load_manifest(path))[0]
+    assert (planned.verb, planned.table_file, planned.keys) == ("robust", "cells.csv", ("enforcer", "ground.mu_s"))
+    assert cli.main(["reproduce", "--manifest", str(path), "--check"]) == 0
+    assert "tiny_robust  current" in capsys.readouterr().out
+    path.write_text(path.read_text().replace("--trials 2", "--trials 3"))
+    assert cli.main(["reproduce", "--manifest", str(path), "--check"]) == 1
+    assert "scenario changed" in capsys.readouterr().out

@@ -43,15 +43,15 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         enforcer, loop, log and summary) and ``loop_time_s`` (the closed loop alone) [s], ``worker``
         (``host:pid``) and ``sources``.
     """
-    import governors
+    import governors  # imported (the first time: a worker's start-up) before the trial's clock starts
+
+    from ..harness import run as harness_run
 
     start = time.perf_counter()
     record: dict[str, Any] = {"trial_id": trial.trial_id, "fingerprint": trial.fingerprint}
     try:
         scenario = trial.scenario.with_overrides(trial.overrides) if trial.overrides else trial.scenario
-        runner = trial.runner
-        if runner is None:
-            from ..harness import run as runner
+        runner = trial.runner or harness_run
         result = runner(scenario, governors.make(trial.name, **trial.options))
         record.update(status="ok", error="", summary=dict(result.summary),
                       loop_time_s=float(getattr(result, "wall_time_s", float("nan"))))
