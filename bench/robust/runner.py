@@ -143,18 +143,15 @@ def run_robust(plan: Plan, out_dir: str | Path, *, executor: Executor | None = N
 
 def _finished(out: Path, plan: Plan) -> dict[str, dict[str, Any]]:
     """Finished records of the plan's trials (matching fingerprints) from ``trials.parquet`` and the journal."""
-    records: dict[str, dict[str, Any]] = {}
     table = out / TRIALS_PARQUET
     if table.is_file():
         with contextlib.suppress(GrfbenchError, OSError, ValueError):
             previous = records_from_frame(read_parquet_checked(table))
             if previous:
                 journal.write_records(out, list(previous.values()))  # kept before the table is removed
-            records.update(previous)
     journalled, _ = journal.read_records(out)
-    records.update(journal.by_id(journalled))
     wanted = {t.trial_id: t.fingerprint for t in plan.trials}
-    return {tid: r for tid, r in records.items() if wanted.get(tid) == r.get("fingerprint")}
+    return journal.by_id(r for r in journalled if wanted.get(str(r["trial_id"])) == r.get("fingerprint"))
 
 
 def _run_locked(plan: Plan, out: Path, executor: Executor, batch: int | None, progress: bool, command: str,
