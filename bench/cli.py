@@ -1,7 +1,8 @@
 """The ``grfbench`` command line: ``list | run | compare | time | sweep | robust | report | animate | reproduce``.
 
 ``main(argv)`` returns the exit status (0 success; 1 a timing budget failed, every run of the command
-failed, or ``reproduce`` found stale results or a command failed; 2 bad input; 130 interrupted) and
+failed, a worker process died (``sweep``, ``robust``: a rerun finishes), or ``reproduce`` found stale results
+or a command failed; 2 bad input; 130 interrupted) and
 never prints a traceback for bad input: an unknown scenario, enforcer, solver, option or ``--set`` key,
 a malformed ``--grid``, an unwritable ``--out``, a bad manifest entry or a corrupt result file given to
 ``report`` give one line on stderr, ``grfbench: error: ...``, and status 2. See "What happens when

@@ -3,7 +3,8 @@
 A fingerprint has three parts, each a SHA-256 hex digest:
 
 * ``files``: one hash per source file of the plant, the controller, the enforcers, the closed loop and
-  the metrics, the files matched by :data:`FINGERPRINTED_SOURCES` (one list of globs, so a new module
+  the metrics, and of what turns a robustness map's trials into its tables (the draws, the success rule,
+  the statistics): the files matched by :data:`FINGERPRINTED_SOURCES` (one list of globs, so a new module
   in ``plant/`` or ``governors/`` is covered without editing anything);
 * ``scenario``: the resolved scenario text (the scenario file after ``--set`` overrides, as stored in
   ``metadata.json`` under ``scenario_toml``) and, for a sweep, the swept key and its values;
@@ -43,6 +44,10 @@ FINGERPRINTED_SOURCES: tuple[str, ...] = (
     "bench/metrics.py",
     "bench/scenario.py",
     "bench/schema.py",
+    "bench/randomize.py",
+    "bench/stats.py",
+    "bench/robust/success.py",
+    "bench/robust/tables.py",
 )
 
 #: The source root of the code that is running.

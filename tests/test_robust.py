@@ -356,3 +356,19 @@ def test_a_robust_manifest_entry_is_reproduced_then_current_and_a_changed_grid_i
     path.write_text(path.read_text().replace("--trials 2", "--trials 3"))
     assert cli.main(["reproduce", "--manifest", str(path), "--check"]) == 1
     assert "scenario changed" in capsys.readouterr().out
+
+
+def test_a_two_key_map_draws_its_heatmap_and_regenerates(tmp_path, capsys):
+    plan = _plan(trials=8, vary=("ground.mu_s=0.1:0.4:0.1", "target.speed_mps=0.3,0.5"))
+    out = tmp_path / "M"
+    robust.run_robust(plan, out, figures=True)
+    for name in ("success.png", "success_map.png", "sliding.png"):
+        assert (out / "figures" / name).stat().st_size > 10_000
+    text = (out / "report.md").read_text()
+    assert "| ground.mu_s | target.speed_mps | none | erg |" in text
+    assert "50 % crossing (ground.mu_s)" in text
+    before = (out / "cells.csv").read_bytes()
+    (out / "report.md").unlink()
+    assert cli.main(["report", str(out)]) == 0
+    assert (out / "report.md").read_text() == text and (out / "cells.csv").read_bytes() == before
+    capsys.readouterr()

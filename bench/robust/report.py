@@ -409,7 +409,7 @@ def _header(metadata: Mapping[str, Any]) -> str:
 
 
 def write_report(out: str | Path, *, cells: pd.DataFrame, trials: pd.DataFrame, metadata: Mapping[str, Any],
-                 figures: bool = True, plan: Any = None) -> Path:
+                 figures: bool = True) -> Path:
     """Write ``report.md`` (and the figures) into ``out``; returns the report's path."""
     where = Path(out)
     drawn = write_figures(where, cells, trials, metadata) if figures else []

@@ -218,7 +218,7 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, batch: int | None, pr
     _write_parquet(out / TRIALS_PARQUET, trials)
     atomic_write_text(out / CELLS_CSV, cells.to_csv(index=False))
     metadata["robust_timing"] = outcome.timing()
-    report.write_report(out, plan=plan, cells=cells, trials=trials, metadata=metadata, figures=figures)
+    report.write_report(out, cells=cells, trials=trials, metadata=metadata, figures=figures)
     report.write_metadata(out, metadata)
     journal.clear(out)
     return outcome
@@ -230,11 +230,6 @@ def _write_parquet(path: Path, frame: pd.DataFrame) -> None:
     buffer = io.BytesIO()
     frame.to_parquet(buffer, index=False)
     atomic_write_bytes(path, buffer.getvalue())
-
-
-def read_trials(path: str | Path) -> pd.DataFrame:
-    """A stored ``trials.parquet`` (checked readable)."""
-    return read_parquet_checked(path)
 
 
 def describe_outcome(outcome: RobustOutcome, out: str | Path) -> str:
