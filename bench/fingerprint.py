@@ -210,6 +210,18 @@ def differences(stored: Fingerprint, current: Fingerprint) -> list[str]:
     return reasons
 
 
+#: Fingerprinted files that only turn finished runs into tables (a robustness map's success rule and
+#: statistics): a change makes a result stale (its tables would change) but no closed loop needs rerunning.
+TABLE_SOURCES: tuple[str, ...] = ("bench/stats.py", "bench/robust/success.py", "bench/robust/tables.py")
+
+
+def closed_loop_digest(files: Mapping[str, str] | None = None, root: str | Path = SOURCE_ROOT) -> str:
+    """:func:`sources_digest` of the fingerprinted files but :data:`TABLE_SOURCES`: what a robustness trial's own
+    fingerprint hashes (the code that determines one closed-loop run and its draws)."""
+    hashes = dict(files) if files is not None else file_hashes(root)
+    return sources_digest({k: v for k, v in hashes.items() if k not in TABLE_SOURCES})
+
+
 def sources_digest(files: Mapping[str, str] | None = None, root: str | Path = SOURCE_ROOT) -> str:
     """SHA-256 over the fingerprinted files' hashes only (what a sweep case adds to its own fingerprint)."""
     hashes = dict(files) if files is not None else file_hashes(root)

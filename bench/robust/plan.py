@@ -7,7 +7,8 @@ here is decided before anything runs, so bad input fails up front and nothing is
 
 A trial's fingerprint hashes everything that determines its numbers: the scenario text (after ``--set``),
 the cell's coordinates, its draws, the enforcer (label, registry name, options) and the fingerprinted
-sources (:func:`bench.fingerprint.sources_digest`). A finished trial whose fingerprint matches is never
+sources that determine a closed-loop run (:func:`bench.fingerprint.closed_loop_digest`: a change to the
+statistics alone rewrites the tables without rerunning a trial). A finished trial whose fingerprint matches is never
 run again, so an interrupted map resumes, a longer ``--trials`` or a grid with more values reuses what is
 done, and a code change reruns everything.
 """
@@ -24,7 +25,7 @@ from plant.exceptions import InputError, ScenarioError
 
 from .. import randomize as _randomize
 from .. import sweep as _sweep
-from ..fingerprint import sources_digest
+from ..fingerprint import closed_loop_digest
 from .success import SuccessRule
 
 MAX_VARIED_KEYS = 2
@@ -231,7 +232,7 @@ def make_plan(*, scenario: Any, scenario_arg: str, overrides: Mapping[str, Any],
                              "declare what a trial draws in its [randomize] table, e.g. --set randomize.com_offset_m=[0.0,0.02,0.0]")
         cells.append(Cell(index, coordinates, _randomize.cell_key(coordinates), cell_scenario))
     text = scenario.to_toml_text()
-    sources = sources_digest()
+    sources = closed_loop_digest()
     planned = []
     for cell in cells:
         for k in range(trials):
