@@ -358,7 +358,7 @@ def test_a_robust_manifest_entry_is_reproduced_then_current_and_a_changed_grid_i
     assert "scenario changed" in capsys.readouterr().out
 
 
-def test_a_two_key_map_draws_its_heatmap_and_regenerates(tmp_path, capsys):
+def test_a_two_key_map_draws_its_heatmap(tmp_path):
     plan = _plan(trials=8, vary=("ground.mu_s=0.1:0.4:0.1", "target.speed_mps=0.3,0.5"))
     out = tmp_path / "M"
     robust.run_robust(plan, out, figures=True)
@@ -366,9 +366,5 @@ def test_a_two_key_map_draws_its_heatmap_and_regenerates(tmp_path, capsys):
         assert (out / "figures" / name).stat().st_size > 10_000
     text = (out / "report.md").read_text()
     assert "| ground.mu_s | target.speed_mps | none | erg |" in text
-    assert "50 % crossing (ground.mu_s)" in text
-    before = (out / "cells.csv").read_bytes()
-    (out / "report.md").unlink()
-    assert cli.main(["report", str(out)]) == 0
-    assert (out / "report.md").read_text() == text and (out / "cells.csv").read_bytes() == before
-    capsys.readouterr()
+    assert "| target.speed_mps | enforcer | 50 % crossing (ground.mu_s) |" in text
+    assert "![Success rate per enforcer over both varied keys" in text

@@ -82,7 +82,8 @@ def figure_success(cells: pd.DataFrame, axes: Sequence[tuple[str, list[Any]]], l
     panels = [(None, cells)] if len(axes) == 1 else [(v, cells[cells[axes[1][0]] == v]) for v in axes[1][1]]
     ncols = min(3, len(panels))
     nrows = math.ceil(len(panels) / ncols)
-    fig, grid = plt.subplots(nrows, ncols, figsize=(5.2 * ncols, 3.6 * nrows), squeeze=False, sharey=True)
+    fig, grid = plt.subplots(nrows, ncols, figsize=(5.2 * ncols, 3.6 * nrows + 0.6), squeeze=False, sharey=True,
+                             layout="constrained")
     colours = _colours(labels)
     for ax, (value, part) in zip(grid.ravel(), panels):
         for label in labels:
@@ -103,10 +104,9 @@ def figure_success(cells: pd.DataFrame, axes: Sequence[tuple[str, list[Any]]], l
     for ax in grid[:, 0]:
         ax.set_ylabel("success rate (95 % Wilson band)")
     handles, names = grid.ravel()[0].get_legend_handles_labels()
-    fig.legend(handles, names, loc="upper center", ncol=min(len(names), 5), fontsize=8, bbox_to_anchor=(0.5, 1.0 + 0.06 / nrows))
+    fig.legend(handles, names, loc="outside lower center", ncol=min(len(names), 5), fontsize=8)
     if len(axes) > 1:
-        fig.suptitle(title, y=1.0 + 0.12 / nrows, fontsize=10)
-    fig.tight_layout()
+        fig.suptitle(title, fontsize=10)
     return fig
 
 
@@ -132,7 +132,7 @@ def figure_map(cells: pd.DataFrame, axes: Sequence[tuple[str, list[Any]]], label
     grids = {label: _grid(cells, label, axes) for label in labels}
     ncols = min(3, len(labels))
     nrows = math.ceil(len(labels) / ncols)
-    fig, panels = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.7 * nrows), squeeze=False)
+    fig, panels = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.7 * nrows + 0.8), squeeze=False, layout="constrained")
     colours = _colours(labels)
     image = None
     can_contour = len(x) >= 2 and len(y) >= 2
@@ -152,9 +152,8 @@ def figure_map(cells: pd.DataFrame, axes: Sequence[tuple[str, list[Any]]], label
     if image is not None:
         fig.colorbar(image, ax=panels.ravel().tolist(), shrink=0.8, label="success rate")
     proxies = [Line2D([0], [0], color=colours[label], lw=1.6) for label in labels]
-    fig.legend(proxies, [f"{label} 50 %" for label in labels], loc="upper center", ncol=min(len(labels), 5), fontsize=8,
-               bbox_to_anchor=(0.45, 1.0 + 0.08 / nrows))
-    fig.suptitle(title + " (thick: this enforcer's 50 % boundary; dashed: the others')", y=1.0 + 0.14 / nrows, fontsize=10)
+    fig.legend(proxies, [f"{label} 50 %" for label in labels], loc="outside lower center", ncol=min(len(labels), 5), fontsize=8)
+    fig.suptitle(title + " (thick: this enforcer's 50 % boundary; dashed: the others')", fontsize=10)
     return fig
 
 
@@ -223,8 +222,8 @@ def write_figures(out: Path, cells: pd.DataFrame, trials: pd.DataFrame, metadata
         _save(figure_map(cells, axes, labels, f"{scenario}: success rate"), where / "success_map.png")
         drawn.append(("success_map.png", "Success rate per enforcer over both varied keys; every enforcer's 50 % boundary overlaid"))
     _save(figure_sliding(trials, axes, labels, f"{scenario}: sliding distance of loaded stance feet"), where / "sliding.png")
-    drawn.append(("sliding.png", "Distribution of sliding_distance_m: box plots against " + axes[0][0] + " (per enforcer) "
-                  "and the empirical CDF over every trial"))
+    drawn.append(("sliding.png", "Distribution of sliding_distance_m: box plots against " + axes[0][0] + " per enforcer"
+                  + (f" (pooled over {axes[1][0]})" if len(axes) > 1 else "") + ", and the empirical CDF over every trial"))
     return drawn
 
 
