@@ -231,13 +231,15 @@ def cmd_robust(args) -> int:
 
 def cmd_report(args) -> int:
     from . import report
+    from .robust import report as robust_report
 
-    from .results import output_lock
+    from .results import output_lock, read_result_metadata
 
     if not Path(args.dir).is_dir():
         raise InputError("DIR", args.dir, "an existing result directory")
     with output_lock(args.dir, field="DIR"):  # not while another grfbench writes it
-        path = report.regenerate(args.dir)
+        robust_map = read_result_metadata(args.dir).get("kind") == "robust"
+        path = (robust_report if robust_map else report).regenerate(args.dir)
     print(f"wrote {path}")
     return 0
 

@@ -17,7 +17,7 @@ import pandas as pd
 import pytest
 
 from bench import cli, executors, robust, stats
-from bench.cli import EnforcerSpec
+from bench.enforcers import EnforcerSpec
 from bench.metrics import SUMMARY_KEYS
 from bench.robust import journal
 from bench.robust import trial as trial_module

@@ -215,10 +215,6 @@ def regenerate(directory: str | os.PathLike) -> Path:
     """
     where = Path(directory)
     metadata = read_result_metadata(directory)
-    if metadata.get("kind") == "robust":
-        from ..robust.report import regenerate as regenerate_robust
-
-        return regenerate_robust(where)
     if metadata.get("kind") == "sweep":
         sweep = ResultsTable.load(where / SWEEP_CSV).to_frame()
         check_sweep_complete(sweep, metadata, where / SWEEP_CSV)

@@ -27,7 +27,7 @@ from ..results import (
     atomic_write_json,
     atomic_write_text,
     read_csv_checked,
-    read_metadata,
+    read_result_metadata,
     read_parquet_checked,
 )
 from .tables import BASELINE, CELL_METRICS
@@ -420,7 +420,7 @@ def write_report(out: str | Path, *, cells: pd.DataFrame, trials: pd.DataFrame, 
 def regenerate(directory: str | Path) -> Path:
     """Rebuild ``report.md`` and the figures of a robustness map from ``cells.csv``, ``trials.parquet`` and the metadata."""
     where = Path(directory)
-    metadata = read_metadata(where)
+    metadata = read_result_metadata(where)
     cells = read_csv_checked(where / "cells.csv", what="cells.csv", required=["enforcer", "success_rate"])
     trials = read_parquet_checked(where / "trials.parquet")
     missing = [k for k, _ in _axes(metadata) if k not in cells.columns or k not in trials.columns]
