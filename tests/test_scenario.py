@@ -165,7 +165,7 @@ def _resolved_values(sc: Scenario) -> dict:
         return value.tolist() if isinstance(value, np.ndarray) else value
 
     skip = {"data", "source", "bases", "report_notes", "unbound_note", "pyramid", "pyramid_faces", "plant_backend",
-            "mujoco"}  # the last four: newer
+            "mujoco", "initial_com_offset_m", "randomize"}  # added after the snapshot: at their defaults (checked below)
     values = {f.name: plain(getattr(sc, f.name)) for f in dataclasses.fields(sc) if f.name not in skip}
     # the stress additions (bench.events, plant.params): a scenario that does not use them holds their defaults,
     # which the files saved before them did not have
@@ -182,6 +182,7 @@ def test_the_shipped_scenarios_resolve_to_the_full_files_they_replaced(name):
     sc = load_scenario(name)
     assert _resolved_values(sc) == before["resolved"]
     assert sc.plant_backend == "hrom" and sc.pyramid == "outer" and sc.pyramid_faces == 4  # keys added since: defaults
+    assert not np.any(sc.initial_com_offset_m) and not sc.randomize.active
     table = {section: keys for section, keys in sc.data.items() if section != "report"}
     if name == "short":  # it listed only what differed from the defaults; the defaults are the paper's values
         assert all(before["table"][section].items() <= table[section].items() for section in before["table"])
