@@ -385,6 +385,8 @@ def build_markdown(cells: pd.DataFrame, trials: pd.DataFrame, metadata: Mapping[
             f"and the whole run (scenario, enforcer, loop, log, summary) {_fmt(wall)} s"
             + (f": the executor's overhead is {_fmt(100 * (per_trial - wall) / loop, 2)} % of the loop time"
                if all(math.isfinite(float(v)) for v in (per_trial, loop, wall)) and loop > 0 else "")
+            + (f"; a trial's worker got {100 * float(timing['trial_cpu_share']):.0f} % of a core (CPU time over wall time)"
+               if math.isfinite(float(timing.get("trial_cpu_share", math.nan))) else "")
             + ". Timings depend on the machine's load; the numbers of every other section do not depend on the executor.",
             "",
         ]

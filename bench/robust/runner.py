@@ -66,8 +66,9 @@ class RobustOutcome:
         Trials planned, run now, taken from an earlier run, and failed (in all).
     elapsed_s : float
         Wall time of this invocation's trials [s] (from the first submission to the last result).
-    trial_wall_s, trial_loop_s : float
-        Sum over the trials run now of their whole time and of their closed loop's time [s].
+    trial_wall_s, trial_loop_s, trial_cpu_s : float
+        Sum over the trials run now of their whole time, of their closed loop's time and of their worker's CPU
+        time [s].
     workers : int
     batch : int
     executor : str
@@ -81,6 +82,7 @@ class RobustOutcome:
     elapsed_s: float = 0.0
     trial_wall_s: float = 0.0
     trial_loop_s: float = 0.0
+    trial_cpu_s: float = 0.0
     workers: int = 1
     batch: int = 1
     executor: str = ""
@@ -96,6 +98,7 @@ class RobustOutcome:
             "executor": self.executor, "workers": self.workers, "batch": self.batch, "trials_run": self.ran,
             "trials_reused": self.reused, "elapsed_s": self.elapsed_s,
             "worker_seconds_per_trial": per_trial, "trial_wall_s_mean": wall, "trial_loop_s_mean": loop,
+            "trial_cpu_share": self.trial_cpu_s / self.trial_wall_s if self.trial_wall_s > 0 else math.nan,
             "throughput_trials_per_s": self.ran / self.elapsed_s if self.elapsed_s > 0 else math.nan,
         }
 
@@ -204,6 +207,7 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, batch: int | None, pr
                 outcome.trial_wall_s += float(record.get("wall_time_s") or 0.0)
                 loop = record.get("loop_time_s")
                 outcome.trial_loop_s += float(loop) if loop is not None and math.isfinite(float(loop)) else 0.0
+                outcome.trial_cpu_s += float(record.get("cpu_time_s") or 0.0)
             if bar is not None:
                 bar.update(len(records))
     finally:

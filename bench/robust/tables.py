@@ -4,7 +4,8 @@
 within the cell), ``enforcer``, ``success`` (NA for a trial that failed to run), ``status``, ``error``, every
 summary metric (:data:`bench.metrics.SUMMARY_KEYS`), ``draws`` (the trial's scenario overrides as JSON:
 ``grfbench run --set KEY=VALUE`` reruns the trial alone) and one ``draw:KEY[i]`` column per drawn number,
-``trial_id``, ``fingerprint``, and the timing columns (:data:`bench.robust.trial.TIMING_COLUMNS`). Rows in
+``trial_id``, ``fingerprint``, and the timing columns (:data:`bench.robust.trial.TIMING_COLUMNS`: wall, loop
+and CPU time of the trial, the worker). Rows in
 grid order (cell, trial, enforcer as given), whatever executor ran them and in whatever order.
 
 ``cells.csv``: per cell and enforcer, over the trials that ran (status ``ok``; a failed trial is counted
@@ -66,12 +67,13 @@ def trials_frame(plan: Plan, records: Mapping[str, Mapping[str, Any]]) -> pd.Dat
             row[column] = float(value[index] if index is not None else value) if value is not None else math.nan
         row.update(trial_id=trial.trial_id, fingerprint=trial.fingerprint,
                    wall_time_s=float(record.get("wall_time_s", math.nan)),
-                   loop_time_s=float(_number(record.get("loop_time_s"))), worker=str(record.get("worker", "")))
+                   loop_time_s=float(_number(record.get("loop_time_s"))),
+                   cpu_time_s=float(_number(record.get("cpu_time_s"))), worker=str(record.get("worker", "")))
         rows.append(row)
     frame = pd.DataFrame(rows)
     dtypes = {"cell": "int64", "trial": "int64", "enforcer": "string", "success": "boolean", "status": "string",
               "error": "string", "draws": "string", "trial_id": "string", "fingerprint": "string",
-              "wall_time_s": "float64", "loop_time_s": "float64", "worker": "string"}
+              "wall_time_s": "float64", "loop_time_s": "float64", "cpu_time_s": "float64", "worker": "string"}
     dtypes.update(_METRIC_DTYPES)
     dtypes.update({c: "float64" for c in draw_columns})
     for key in plan.keys:
@@ -118,6 +120,7 @@ def records_from_frame(frame: pd.DataFrame) -> dict[str, dict[str, Any]]:
             "trial_id": str(row["trial_id"]), "fingerprint": str(row["fingerprint"]), "status": str(row["status"]),
             "error": "" if _plain(row["error"]) is None else str(row["error"]), "summary": summary,
             "wall_time_s": _plain(row.get("wall_time_s")), "loop_time_s": _plain(row.get("loop_time_s")),
+            "cpu_time_s": _plain(row.get("cpu_time_s")),
             "worker": "" if _plain(row.get("worker")) is None else str(row.get("worker")),
         }
     return out

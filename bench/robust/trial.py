@@ -19,9 +19,9 @@ from ..fingerprint import sources_digest
 from .plan import Trial
 
 #: Columns of ``trials.parquet`` that measure time or place (machine load, not the closed-loop result):
-#: the trial's wall time and loop time, the worker, and the summary's timing metrics.
+#: the trial's wall time, loop time and CPU time, the worker, and the summary's timing metrics.
 TIMING_COLUMNS: tuple[str, ...] = (
-    "wall_time_s", "loop_time_s", "worker", "compute_median_us", "compute_p95_us", "compute_p99_us",
+    "wall_time_s", "loop_time_s", "cpu_time_s", "worker", "compute_median_us", "compute_p95_us", "compute_p99_us",
     "compute_max_us", "solver_internal_median_us", "loop_steps_per_s", "realtime_factor",
 )
 
@@ -40,14 +40,15 @@ def run_trial(trial: Trial) -> dict[str, Any]:
     dict
         ``trial_id``, ``fingerprint``, ``status`` (``ok`` / ``failed``), ``error``, ``summary`` (the run's
         :func:`bench.metrics.summarize` dict, empty when failed), ``wall_time_s`` (the whole trial: scenario,
-        enforcer, loop, log and summary) and ``loop_time_s`` (the closed loop alone) [s], ``worker``
-        (``host:pid``) and ``sources``.
+        enforcer, loop, log and summary), ``loop_time_s`` (the closed loop alone) and ``cpu_time_s`` (the
+        worker process's CPU time over the whole trial: below ``wall_time_s`` when the machine is busy) [s],
+        ``worker`` (``host:pid``) and ``sources``.
     """
     import governors  # imported (the first time: a worker's start-up) before the trial's clock starts
 
     from ..harness import run as harness_run
 
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     record: dict[str, Any] = {"trial_id": trial.trial_id, "fingerprint": trial.fingerprint}
     try:
         scenario = trial.scenario.with_overrides(trial.overrides) if trial.overrides else trial.scenario
@@ -59,6 +60,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         record.update(status="failed", error=f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:500], summary={},
                       loop_time_s=float("nan"))
     record["wall_time_s"] = time.perf_counter() - start
+    record["cpu_time_s"] = time.process_time() - cpu_start
     record["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     record["sources"] = worker_sources()
     return record
