@@ -44,6 +44,7 @@ FINGERPRINTED_SOURCES: tuple[str, ...] = (
     "bench/metrics.py",
     "bench/scenario.py",
     "bench/schema.py",
+    "bench/overrides.py",
     "bench/randomize.py",
     "bench/stats.py",
     "bench/robust/success.py",

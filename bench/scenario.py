@@ -43,7 +43,8 @@ is not inherited. The result is the fully resolved scenario: :attr:`Scenario.dat
 stores and the fingerprint hashes), :attr:`Scenario.bases` the files it came from. A missing base or a
 chain that leads back to a file already in it raises :class:`~plant.exceptions.ScenarioError` naming it.
 
-Overrides use dotted keys: ``scenario.with_overrides({"ground.mu_s": 0.3, "run.n_steps": 4})``.
+Overrides use dotted keys: ``scenario.with_overrides({"ground.mu_s": 0.3, "run.n_steps": 4})``; one element of a
+list-valued key: ``{"initial.com_offset_m[1]": 0.02}`` (:mod:`bench.overrides`).
 """
 
 from __future__ import annotations
@@ -63,6 +64,7 @@ from plant.mujoco.params import MujocoParams
 from plant.params import GroundParams, HuskyParams
 
 from .events import Event, ModelBelief, SensingNoise, parse_events, parse_model, parse_sensing
+from .overrides import is_indexed, set_indexed
 from .randomize import RANDOMIZE_DEFAULTS, Randomize, parse_randomize
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -390,11 +392,16 @@ class Scenario:
                    events=events, model=model, sensing=sensing)
 
     def with_overrides(self, overrides: Mapping[str, Any] | None) -> "Scenario":
-        """A copy with dotted keys replaced (``{"ground.mu_s": 0.3}``); unknown keys raise ScenarioError."""
+        """A copy with dotted keys replaced (``{"ground.mu_s": 0.3}``, or one element of a list:
+        ``{"initial.com_offset_m[1]": 0.02}``); unknown keys raise ScenarioError."""
         if not overrides:
             return self
         data = copy.deepcopy(self.data)
         for dotted, value in overrides.items():
+            if is_indexed(dotted):  # one element of a list: SECTION.KEY[i] (bench.overrides)
+                set_indexed(data, str(dotted), value, source=f"{self.source} (override)", sections=_SECTIONS,
+                            defaults=DEFAULTS)
+                continue
             parts = str(dotted).split(".")
             if len(parts) != 2 or parts[0] not in _SECTIONS or parts[1] not in _SECTIONS[parts[0]] or dotted == "scenario.base" \
                     or parts[0] in _LIST_SECTIONS:

@@ -97,3 +97,28 @@ def test_the_offset_is_the_controllers_first_error_and_zero_is_bit_identical():
     zero = bench.run(_short(**{"run.n_steps": 1, "initial.com_offset_m": [0.0, 0.0, 0.0]}), "none").log
     cols = [c for c in plain.columns if c != "compute_ns"]
     assert plain[cols].equals(zero[cols])
+
+
+# ------------------------------------------------------------------ indexed overrides
+def test_one_element_of_a_list_key_can_be_overridden():
+    sc = _short(**{"initial.com_offset_m[1]": 0.02, "controller.kp[2]": 25.0})
+    assert list(sc.initial_com_offset_m) == [0.0, 0.02, 0.0]  # from the default list
+    assert sc.K[2, 2] == 25.0 and sc.K[1, 1] == load_scenario("short").K[1, 1]
+    assert sc.data["controller"]["kp"][2] == 25.0
+    hips = _short(**{"robot.hip_offsets[0][1]": -0.12}).husky.hip_offsets
+    assert hips[0, 1] == -0.12 and hips[1, 1] == 0.1
+    assert _short(**{"initial.com_offset_m[1]": 0.02}).to_toml_text() == _short(
+        **{"initial.com_offset_m": [0.0, 0.02, 0.0]}).to_toml_text()
+
+
+@pytest.mark.parametrize("key, value, needle", [
+    ("initial.com_offset_m[3]", 0.1, "a list of 3"),
+    ("initial.nope[0]", 0.1, "not a scenario key"),
+    ("ground.mu_s[0]", 0.1, "not a list"),
+    ("initial.com_offset_m[1]", [0.1], "one number"),
+    ("initial.com_offset_m[1]", 0.5, r"initial.com_offset_m\[1\]"),  # the table's own validation
+    ("initial.com_offset_m[x]", 0.1, "SECTION.KEY"),
+])
+def test_bad_indexed_overrides_are_scenario_errors_naming_the_key(key, value, needle):
+    with pytest.raises(ScenarioError, match=needle):
+        _short(**{key: value})

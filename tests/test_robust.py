@@ -368,3 +368,12 @@ def test_a_two_key_map_draws_its_heatmap(tmp_path):
     assert "| ground.mu_s | target.speed_mps | none | erg |" in text
     assert "| target.speed_mps | enforcer | 50 % crossing (ground.mu_s) |" in text
     assert "![Success rate per enforcer over both varied keys" in text
+
+
+def test_a_varied_element_of_a_list_key_is_a_cell_coordinate_the_draws_add_to():
+    plan = _plan(trials=3, vary=("initial.com_offset_m[0]=0.0,0.02",))
+    assert plan.keys == ("initial.com_offset_m[0]",)
+    for trial in plan.trials:
+        x_offset = plan.cells[trial.cell].coordinates["initial.com_offset_m[0]"]
+        drawn = trial.overrides["initial.com_offset_m"]
+        assert drawn[0] == x_offset and abs(drawn[1]) <= 0.03  # nominal x of the cell, y drawn around 0
