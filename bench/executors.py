@@ -158,7 +158,7 @@ class DaskExecutor(Executor):
     ----------
     address : str or None
         ``None`` (or ``"local"``): start a LocalCluster of ``n_workers`` worker processes with one thread
-        each (no dashboard). Otherwise the address of a running scheduler (``tcp://HOST:PORT``, as printed
+        each (its scheduler's HTTP server on any free port, so that another cluster on 8787 is no conflict). Otherwise the address of a running scheduler (``tcp://HOST:PORT``, as printed
         by ``dask scheduler``); its workers (``dask worker ADDRESS``) must import the same grfbench.
     n_workers : int, optional
         Workers of the LocalCluster (default: the CPU count). Not allowed with an address.
@@ -177,7 +177,7 @@ class DaskExecutor(Executor):
             if isinstance(n, bool) or not isinstance(n, int) or n < 1:
                 raise InputError("--jobs", n_workers, "an integer >= 1 (the LocalCluster's workers)")
             self._cluster = distributed.LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",  # any free port
                 silence_logs=logging.ERROR, preload=[__name__],  # each (re)started worker runs dask_setup
             )
             self._client = distributed.Client(self._cluster)
