@@ -158,7 +158,8 @@ class DaskExecutor(Executor):
     ----------
     address : str or None
         ``None`` (or ``"local"``): start a LocalCluster of ``n_workers`` worker processes with one thread
-        each (its scheduler's HTTP server on any free port, so that another cluster on 8787 is no conflict). Otherwise the address of a running scheduler (``tcp://HOST:PORT``, as printed
+        each (its scheduler's HTTP server on any free port, so that another cluster on 8787 is no conflict).
+        Otherwise the address of a running scheduler (``tcp://HOST:PORT``, as printed
         by ``dask scheduler``); its workers (``dask worker ADDRESS``) must import the same grfbench.
     n_workers : int, optional
         Workers of the LocalCluster (default: the CPU count). Not allowed with an address.
