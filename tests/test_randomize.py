@@ -76,10 +76,10 @@ def test_initial_offset_moves_the_body_and_leaves_the_feet_and_anchors():
     offset = np.array([0.02, -0.03, 0.01])
     sc = _short(**{"initial.com_offset_m": offset.tolist()})
     plant = HROM(sc.husky, sc.ground, backend="fast")
-    x, p_ref0 = initial_state(plant, sc)
-    x0, p_ref00 = initial_state(plant, _short())
-    assert np.array_equal(p_ref0, p_ref00)
-    assert x[33:36] - p_ref0 == pytest.approx(offset, abs=1e-15)
+    x = initial_state(plant, sc)
+    x0 = initial_state(plant, _short())
+    assert np.array_equal(x0, plant.standing_state(sc.initial_height_m, preload=sc.preload))  # zero offset: untouched
+    assert x[33:36] - x0[33:36] == pytest.approx(offset, abs=1e-15)
     assert plant.foot_positions(x) == pytest.approx(plant.foot_positions(x0), abs=1e-12)
     assert np.array_equal(x[42:54], x0[42:54])  # anchors and odometers
     assert not np.array_equal(x[0:12], x0[0:12])  # the legs lean
