@@ -66,6 +66,9 @@ class RobustOutcome:
         Trials planned, run now, taken from an earlier run, and failed (in all).
     elapsed_s : float
         Wall time of this invocation's trials [s] (from the first submission to the last result).
+    command_cpu_s : float
+        CPU time of this process over the same span [s] (submission, result handling, journal; with a
+        LocalCluster also its scheduler and nannies, which run in this process).
     trial_wall_s, trial_loop_s, trial_cpu_s : float
         Sum over the trials run now of their whole time, of their closed loop's time and of their worker's CPU
         time [s].
@@ -80,6 +83,7 @@ class RobustOutcome:
     reused: int = 0
     failed: int = 0
     elapsed_s: float = 0.0
+    command_cpu_s: float = 0.0
     trial_wall_s: float = 0.0
     trial_loop_s: float = 0.0
     trial_cpu_s: float = 0.0
@@ -99,6 +103,7 @@ class RobustOutcome:
             "trials_reused": self.reused, "elapsed_s": self.elapsed_s,
             "worker_seconds_per_trial": per_trial, "trial_wall_s_mean": wall, "trial_loop_s_mean": loop,
             "trial_cpu_share": self.trial_cpu_s / self.trial_wall_s if self.trial_wall_s > 0 else math.nan,
+            "command_cpu_s_per_trial": self.command_cpu_s / self.ran if self.ran else math.nan,
             "throughput_trials_per_s": self.ran / self.elapsed_s if self.elapsed_s > 0 else math.nan,
         }
 
@@ -192,7 +197,7 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, batch: int | None, pr
         bar = tqdm(total=len(plan.trials), initial=len(plan.trials) - len(todo), desc="robust trials", unit="trial",
                    smoothing=0.05)
     expected_sources = worker_sources()
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     try:
         for _, records in executor.map_unordered(run_batch, tasks):
             for record in records:
@@ -212,6 +217,7 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, batch: int | None, pr
                 bar.update(len(records))
     finally:
         outcome.elapsed_s = time.perf_counter() - start
+        outcome.command_cpu_s = time.process_time() - cpu_start
         if bar is not None:
             bar.close()
 

@@ -15,7 +15,9 @@ spends per trial on anything but the trial (submission, transfer, result handlin
 end), relative to the loop time; ``harness_pct``: ``(trial_wall_s - loop_s) / loop_s``, the run's own cost
 outside its loop (scenario, enforcer, log table, summary), the same for every executor. ``speedup`` is the
 throughput of the two-worker executor over its one-worker twin; ``cpu_share`` the CPU time a trial's worker
-got over its wall time (1 on an idle core, below 1 when other processes take the cores). On a machine shared with other jobs the
+got over its wall time (1 on an idle core, below 1 when other processes take the cores); ``command_cpu_pct``
+the command's own CPU time per trial (serial: the trials themselves; otherwise result handling and journal,
+and a LocalCluster's scheduler) over the loop time. On a machine shared with other jobs the
 absolute times move with the load; the two overheads, each measured within one run, much less.
 """
 
@@ -78,11 +80,12 @@ def measure(trials: int = 8, rounds: int = 3, steps: int = 4) -> list[dict[str, 
     for name in executors:
         med = {key: statistics.median(float(s[key]) for s in samples[name])
                for key in ("elapsed_s", "worker_seconds_per_trial", "trial_wall_s_mean", "trial_loop_s_mean",
-                           "throughput_trials_per_s", "trial_cpu_share")}
+                           "throughput_trials_per_s", "trial_cpu_share", "command_cpu_s_per_trial")}
         rows.append({"executor": name, "batch": samples[name][0]["batch"], "elapsed_s": med["elapsed_s"],
                      "worker_s_per_trial": med["worker_seconds_per_trial"], "trial_wall_s": med["trial_wall_s_mean"],
                      "loop_s": med["trial_loop_s_mean"], "trials_per_s": med["throughput_trials_per_s"],
                      "cpu_share": med["trial_cpu_share"],
+                     "command_cpu_pct": 100.0 * med["command_cpu_s_per_trial"] / med["trial_loop_s_mean"],
                      "overhead_pct": 100.0 * (med["worker_seconds_per_trial"] - med["trial_wall_s_mean"]) / med["trial_loop_s_mean"],
                      "harness_pct": 100.0 * (med["trial_wall_s_mean"] - med["trial_loop_s_mean"]) / med["trial_loop_s_mean"]})
     by_name = {r["executor"]: r for r in rows}
@@ -99,7 +102,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.disable(logging.INFO)  # several clusters start and stop: no INFO lines
     rows = measure(args.trials, args.rounds, args.steps)
-    keys = ["executor", "batch", "elapsed_s", "worker_s_per_trial", "trial_wall_s", "loop_s", "trials_per_s", "cpu_share", "overhead_pct", "harness_pct", "speedup"]
+    keys = ["executor", "batch", "elapsed_s", "worker_s_per_trial", "trial_wall_s", "loop_s", "trials_per_s", "cpu_share", "command_cpu_pct", "overhead_pct", "harness_pct",
+            "speedup"]
     print(" | ".join(keys))
     for row in rows:
         print(" | ".join(f"{row[k]:.3g}" if isinstance(row.get(k), float) else str(row.get(k, "")) for k in keys))
