@@ -3,9 +3,9 @@
 ``python -m bench.robust.speed [--trials N] [--rounds R] [--steps S]`` runs the same robustness map (the
 ``short`` scenario with ``S`` trot steps, a randomised CoM offset, ``none`` and ``erg``, ``N`` trials on three
 friction values) on every executor: serial, a local pool and a Dask LocalCluster, each with one and with
-two workers, all started (and warmed up: imports and the numba cache loaded in every worker) before the
-clock starts. The rounds rotate the order of the executors, and the table reports medians over the rounds,
-so that the load of a shared machine falls on all of them alike.
+two workers, each started (and warmed up: imports and the numba cache loaded in every worker) before the
+clock starts and closed after its map. The rounds rotate the order of the executors, and the table reports
+medians over the rounds, so that the load of a shared machine falls on all of them alike.
 
 Per executor: ``elapsed_s`` (the trials of one map, first submission to last result, journal writes
 included), ``worker_s_per_trial`` (elapsed x workers / trials: what a trial costs a worker),
@@ -29,7 +29,7 @@ import statistics
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from ..executors import DaskExecutor, Executor, ProcessExecutor, SerialExecutor
 from ..scenario import load_scenario
@@ -52,30 +52,35 @@ def _plan(trials: int, steps: int, seed: int):
                      enforcers=specs, trials=trials, seed=seed)
 
 
+_EXECUTORS: dict[str, Callable[[], Executor]] = {
+    "serial": SerialExecutor,
+    "pool x1": lambda: ProcessExecutor(1),
+    "pool x2": lambda: ProcessExecutor(2),
+    "dask x1": lambda: DaskExecutor(None, 1),
+    "dask x2": lambda: DaskExecutor(None, 2),
+}
+
+
 def measure(trials: int = 8, rounds: int = 3, steps: int = 4) -> list[dict[str, float | str]]:
-    """Run the map ``rounds`` times on each executor; one row of medians per executor (see the module docstring)."""
-    executors: dict[str, Executor] = {
-        "serial": SerialExecutor(),
-        "pool x1": ProcessExecutor(1),
-        "pool x2": ProcessExecutor(2),
-        "dask x1": DaskExecutor(None, 1),
-        "dask x2": DaskExecutor(None, 2),
-    }
-    samples: dict[str, list[dict[str, float]]] = {name: [] for name in executors}
-    try:
-        with tempfile.TemporaryDirectory(prefix="grfbench-speed-") as tmp:
-            names = list(executors)
-            for round_index in range(rounds + 1):  # round 0 warms every worker up and is not counted
-                order = names[round_index % len(names):] + names[:round_index % len(names)]
-                for name in order:
+    """Run the map ``rounds`` times on each executor; one row of medians per executor (see the module docstring).
+
+    Each measurement starts its executor, warms it up on a small map (imports and the numba cache loaded in
+    every worker), times the map and closes it, so that no other executor's processes (a LocalCluster's
+    scheduler and nannies live in this process) run beside it.
+    """
+    samples: dict[str, list[dict[str, float]]] = {name: [] for name in _EXECUTORS}
+    names = list(_EXECUTORS)
+    with tempfile.TemporaryDirectory(prefix="grfbench-speed-") as tmp:
+        for round_index in range(rounds):
+            order = names[round_index % len(names):] + names[:round_index % len(names)]
+            for name in order:
+                with _EXECUTORS[name]() as executor:
+                    tag = f"{name.replace(' ', '_')}-{round_index}"
+                    run_robust(_plan(2, steps, seed=10_000 + round_index), Path(tmp) / f"warm-{tag}", executor=executor,
+                               figures=False)
                     plan = _plan(trials, steps, seed=round_index)  # new draws: nothing is reused from a round before
-                    out = Path(tmp) / f"{name.replace(' ', '_')}-{round_index}"
-                    outcome = run_robust(plan, out, executor=executors[name], figures=False)
-                    if round_index:
-                        samples[name].append(outcome.timing())
-    finally:
-        for executor in executors.values():
-            executor.close()
+                    samples[name].append(run_robust(plan, Path(tmp) / tag, executor=executor, figures=False).timing())
+    executors = _EXECUTORS
     rows = []
     for name in executors:
         med = {key: statistics.median(float(s[key]) for s in samples[name])
