@@ -66,6 +66,7 @@ from plant.params import GroundParams, HuskyParams
 from .events import Event, ModelBelief, SensingNoise, parse_events, parse_model, parse_sensing
 from .overrides import is_indexed, set_indexed
 from .randomize import RANDOMIZE_DEFAULTS, Randomize, parse_randomize
+from .randomize import check_against as check_randomize
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
@@ -373,6 +374,7 @@ class Scenario:
         mod = sec("model")
         model = parse_model(source, {**mod, "mass": _or(mod["mass"], husky.mass), "mu_s": _or(mod["mu_s"], ground.mu_s)})
         sensing = parse_sensing(source, sec("sensing"), run["seed"])
+        check_randomize(source, randomize, events, data.get("events"), sensing, end_s=end_s)
         rows_per_step = gait.step_time_s / control_dt
         n_rows = (gait.stand_time_s + n_steps * gait.step_time_s) / control_dt
         memory = available_memory_bytes()

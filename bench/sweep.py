@@ -52,7 +52,7 @@ def parse_grid(text: str, field: str = "--grid") -> tuple[str, list[float]]:
     """
     key, sep, spec = str(text).partition("=")
     key, spec = key.strip(), spec.strip()
-    if not sep or not key or not spec or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.]*(\[\d+\])*", key):
+    if not sep or not key or not spec or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*|\[\d+\])*", key):
         raise InputError(field, text, _GRID_HELP)
     try:
         if ":" in spec:

@@ -168,8 +168,21 @@ def parse_vary(scenario: Any, texts: Sequence[str]) -> tuple[Axis, ...]:
             raise InputError("--vary", key, "a key that changes the run (not the scenario's name or description)")
         if any(a.key == key for a in axes):
             raise InputError("--vary", " ".join(texts), f"two different keys ({key} is given twice)")
+        drawn = _drawn_keys(scenario)
+        if key in drawn or any(key.startswith(d + "[") for d in drawn):
+            raise InputError("--vary", key, f"a key that [randomize] does not draw ({drawn[key.split('[')[0]] if key in drawn else ''}"
+                             "every trial would overwrite the cell's value: vary the nominal another way or drop the draw)")
         axes.append(Axis(key, tuple(values)))
     return tuple(axes)
+
+
+def _drawn_keys(scenario: Any) -> dict[str, str]:
+    """The scenario keys whose value a trial's draw replaces outright (not added to): ``run.seed`` under
+    ``randomize.sensing_seed`` -> the ``[randomize]`` key that draws it."""
+    out = {}
+    if scenario.randomize.sensing_seed:
+        out["run.seed"] = "randomize.sensing_seed draws run.seed; "
+    return out
 
 
 def trial_fingerprint(scenario_text: str, coordinates: Mapping[str, Any], overrides: Mapping[str, Any], label: str,
