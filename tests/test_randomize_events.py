@@ -196,3 +196,44 @@ def test_cli_bad_event_keys_are_one_line_and_exit_2(extra, needle, tmp_path, cap
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and needle in err and "Traceback" not in err
     assert not (tmp_path / "R").exists()
+
+
+# ------------------------------------------------------------------ the speed benchmark's outputs
+def _speed_rows(pool_x2_overhead: float, dask_speedup: float) -> list[dict]:
+    def row(name, batch=2, overhead=1.0, share=1.0, speedup=None, tps=1.0):
+        out = {"executor": name, "batch": batch, "elapsed_s": 10.0, "worker_s_per_trial": 0.5, "trial_wall_s": 0.45,
+               "loop_s": 0.4, "trials_per_s": tps, "cpu_share": share, "command_cpu_pct": 1.0,
+               "overhead_pct": overhead, "harness_pct": 12.5}
+        if speedup is not None:
+            out["speedup"] = speedup
+        return out
+    return [row("serial"), row("pool x1"), row("pool x2", overhead=pool_x2_overhead, share=0.9, speedup=1.8),
+            row("dask x1"), row("dask x2", share=0.5, speedup=dask_speedup)]
+
+
+def test_the_speed_benchmark_writes_its_table_and_judges_the_targets_from_it(tmp_path):
+    import pandas as pd
+
+    from bench.robust import speed
+
+    speed.write_outputs(_speed_rows(12.0, 1.0), tmp_path, command="python -m bench.robust.speed --out X",
+                        load_before=(1.0, 2.0, 3.0), load_after=(0.5, 0.25, 0.125), started="2026-01-01 00:00 UTC",
+                        seconds=120.0)
+    table = pd.read_csv(tmp_path / "benchmark.csv")
+    assert list(table.columns) == list(speed.KEYS) and list(table["executor"])[2] == "pool x2"
+    text = (tmp_path / "benchmark.md").read_text()
+    assert "before: 1.00, 2.00, 3.00; after: 0.50, 0.25, 0.12" in text
+    assert "pool x2: 12.00 % of the loop time (above the 10 % target)" in text
+    assert "dask x2: 1.00 % of the loop time (within" in text
+    assert "pool: 2 workers 1.80x 1 worker (meets" in text
+    assert "dask: 2 workers 1.00x 1 worker (misses" in text
+    assert "divided by that ratio (0.50) the scaling is 2.00x" in text
+
+
+@pytest.mark.parametrize("flag", ["--trials", "--rounds", "--steps"])
+def test_the_speed_benchmark_refuses_a_count_below_one(flag, capsys):
+    from bench.robust import speed
+
+    assert speed.main([flag, "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and flag in err

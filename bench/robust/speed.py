@@ -19,14 +19,22 @@ got over its wall time (1 on an idle core, below 1 when other processes take the
 the command's own CPU time per trial (serial: the trials themselves; otherwise result handling and journal,
 and a LocalCluster's scheduler) over the loop time. On a machine shared with other jobs the
 absolute times move with the load; the two overheads, each measured within one run, much less.
+
+``--out DIR`` also writes ``DIR/benchmark.csv`` (the table, one row per executor) and ``DIR/benchmark.md``
+(the table, the machine's load average before and after, the targets and what limits the scaling, every
+figure computed from the table), so the committed numbers come from a command, not from hand.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import os
+import platform
 import statistics
+import sys
 import tempfile
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -99,16 +107,102 @@ def measure(trials: int = 8, rounds: int = 3, steps: int = 4) -> list[dict[str, 
     return rows
 
 
+KEYS = ("executor", "batch", "elapsed_s", "worker_s_per_trial", "trial_wall_s", "loop_s", "trials_per_s", "cpu_share",
+        "command_cpu_pct", "overhead_pct", "harness_pct", "speedup")
+"""The columns of the table (``benchmark.csv``), in order."""
+
+OVERHEAD_TARGET_PCT = 10.0
+"""Issue 10's target: per-trial overhead of ``--jobs 2`` and a 2-worker LocalCluster within 10 % of the loop time."""
+SPEEDUP_TARGET = 1.7
+"""Issue 10's target: two workers' throughput at least 1.7 x one worker's."""
+
+
+def write_outputs(rows: Sequence[dict[str, Any]], out: Path, *, command: str, load_before: Sequence[float],
+                  load_after: Sequence[float], started: str, seconds: float) -> None:
+    """``out/benchmark.csv`` and ``out/benchmark.md`` from the rows of :func:`measure`.
+
+    Parameters
+    ----------
+    load_before, load_after : sequence of 3 floats
+        ``os.getloadavg()`` before and after the measurement (1, 5, 15 min).
+    started : str
+        UTC time the measurement started (ISO 8601).
+    seconds : float
+        Its duration [s].
+    """
+    import pandas as pd
+
+    out.mkdir(parents=True, exist_ok=True)
+    frame = pd.DataFrame([{k: row.get(k, float("nan")) for k in KEYS} for row in rows])
+    frame.to_csv(out / "benchmark.csv", index=False, float_format="%.6g")
+    by = {r["executor"]: r for r in rows}
+
+    def fmt(v: Any, digits: int = 3) -> str:
+        return f"{v:.{digits}g}" if isinstance(v, float) else str(v)
+
+    lines = [
+        "# Robustness maps: the executors' speed",
+        "",
+        f"`{command}` (`bench/robust/speed.py`), {started}, {seconds / 60:.1f} min, on {os.cpu_count()} CPUs "
+        f"({platform.processor() or platform.machine()}), Python {platform.python_version()}.",
+        f"Load average (1, 5, 15 min) before: {', '.join(f'{v:.2f}' for v in load_before)}; after: "
+        f"{', '.join(f'{v:.2f}' for v in load_after)}.",
+        "",
+        "The same map (the `short` scenario, a randomised CoM offset, `none` and `erg`, 3 friction values) on each "
+        "executor, each started and warmed up before its map and closed after it, rounds in rotating order; "
+        "medians over the rounds. Every trial records its own wall, loop and CPU time, so the overheads are "
+        "measured within one run (the module docstring defines every column).",
+        "",
+        "| " + " | ".join(KEYS) + " |",
+        "|" + "|".join([":--"] + ["--:"] * (len(KEYS) - 1)) + "|",
+    ]
+    for row in rows:
+        lines.append("| " + " | ".join(fmt(row.get(k, "")) for k in KEYS) + " |")
+    lines += ["", "## Against the targets", ""]
+    for name in ("pool x2", "dask x2"):
+        r = by[name]
+        verdict = "within" if r["overhead_pct"] <= OVERHEAD_TARGET_PCT else "above"
+        lines.append(f"* Overhead, {name}: {r['overhead_pct']:.2f} % of the loop time ({verdict} the "
+                     f"{OVERHEAD_TARGET_PCT:g} % target); the run's own cost outside its loop (scenario, enforcer, "
+                     f"log, summary), the same on every executor: {r['harness_pct']:.1f} %.")
+    for kind in ("pool", "dask"):
+        two, one = by[f"{kind} x2"], by[f"{kind} x1"]
+        ratio = two["speedup"]
+        share = two["cpu_share"] / one["cpu_share"] if one["cpu_share"] > 0 else float("nan")
+        verdict = "meets" if ratio >= SPEEDUP_TARGET else "misses"
+        lines.append(f"* Throughput, {kind}: 2 workers {ratio:.2f}x 1 worker ({verdict} the {SPEEDUP_TARGET:g}x "
+                     f"target). A trial's worker got {one['cpu_share']:.2f} of a core alone and {two['cpu_share']:.2f} "
+                     f"with two workers (CPU time over wall time): divided by that ratio ({share:.2f}) the scaling "
+                     f"is {ratio / share:.2f}x, what two free cores would give (an approximation).")
+    lines += ["", "What limits the scaling here is the second core: the machine has "
+              f"{os.cpu_count()} CPUs, shared with other jobs (the load average above), and with two workers each "
+              "gets what the other jobs leave; the command's own CPU (`command_cpu_pct`: result handling, journal, "
+              "and a LocalCluster's scheduler and nannies, which run in the command's process) takes a little more.",
+              ""]
+    (out / "benchmark.md").write_text("\n".join(lines), encoding="utf-8")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.robust.speed", description=__doc__.split("\n\n")[0])
     parser.add_argument("--trials", type=int, default=8, help="trials per cell and enforcer (3 cells, 2 enforcers)")
     parser.add_argument("--rounds", type=int, default=3, help="timed rounds per executor (medians)")
     parser.add_argument("--steps", type=int, default=4, help="trot steps per trial (run.n_steps)")
+    parser.add_argument("--out", type=Path, default=None, help="write DIR/benchmark.csv and DIR/benchmark.md")
     args = parser.parse_args(argv)
+    for name in ("trials", "rounds", "steps"):
+        if getattr(args, name) < 1:
+            print(f"error: --{name} = {getattr(args, name)} is not allowed: expected an integer >= 1", file=sys.stderr)
+            return 2
     logging.disable(logging.INFO)  # several clusters start and stop: no INFO lines
+    load_before, start = os.getloadavg(), time.time()
+    started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(start))
     rows = measure(args.trials, args.rounds, args.steps)
-    keys = ["executor", "batch", "elapsed_s", "worker_s_per_trial", "trial_wall_s", "loop_s", "trials_per_s", "cpu_share", "command_cpu_pct", "overhead_pct", "harness_pct",
-            "speedup"]
+    if args.out is not None:
+        command = "python -m bench.robust.speed " + " ".join(
+            f"--{k} {getattr(args, k)}" for k in ("trials", "rounds", "steps")) + f" --out {args.out}"
+        write_outputs(rows, args.out, command=command, load_before=load_before, load_after=os.getloadavg(),
+                      started=started, seconds=time.time() - start)
+    keys = list(KEYS)
     print(" | ".join(keys))
     for row in rows:
         print(" | ".join(f"{row[k]:.3g}" if isinstance(row.get(k), float) else str(row.get(k, "")) for k in keys))
