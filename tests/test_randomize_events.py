@@ -228,6 +228,8 @@ def test_the_speed_benchmark_writes_its_table_and_judges_the_targets_from_it(tmp
     assert "pool: 2 workers 1.80x 1 worker (meets" in text
     assert "dask: 2 workers 1.00x 1 worker (misses" in text
     assert "divided by that ratio (0.50) the scaling is 2.00x" in text
+    # the trial wall times are equal in the fake table: the limit is the overhead alone, 2 / (1 + 0.12 x 0.4 / 0.45)
+    assert f"they allow {2 / (1 + 0.12 * 0.4 / 0.45):.2f}x, against 1.80x measured" in text
 
 
 @pytest.mark.parametrize("flag", ["--trials", "--rounds", "--steps"])

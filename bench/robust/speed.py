@@ -174,11 +174,19 @@ def write_outputs(rows: Sequence[dict[str, Any]], out: Path, *, command: str, lo
                      f"target). A trial's worker got {one['cpu_share']:.2f} of a core alone and {two['cpu_share']:.2f} "
                      f"with two workers (CPU time over wall time): divided by that ratio ({share:.2f}) the scaling "
                      f"is {ratio / share:.2f}x, what two free cores would give (an approximation).")
-    lines += ["", "What limits the scaling here is the second core: the machine has "
-              f"{os.cpu_count()} CPUs, shared with other jobs (the load average above), and with two workers each "
-              "gets what the other jobs leave; the command's own CPU (`command_cpu_pct`: result handling, journal, "
-              "and a LocalCluster's scheduler and nannies, which run in the command's process) takes a little more.",
-              ""]
+    lines += ["", "What limits the scaling, from the table: 2x would need each of two workers to run a trial as fast as "
+              "one alone, at no overhead."]
+    for kind in ("pool", "dask"):
+        two, one = by[f"{kind} x2"], by[f"{kind} x1"]
+        slower = two["trial_wall_s"] / one["trial_wall_s"]
+        ideal = 2.0 / slower / (1.0 + two["overhead_pct"] / 100.0 * two["loop_s"] / two["trial_wall_s"])
+        lines.append(f"* {kind}: a trial took {slower:.2f}x its one-worker wall time with two workers running (CPU share "
+                     f"{two['cpu_share']:.2f}: below 1, other jobs took CPU; near 1, the two logical CPUs share one "
+                     f"core's resources), and the overhead adds {two['overhead_pct']:.1f} % of the loop: together "
+                     f"they allow {ideal:.2f}x, against {two['speedup']:.2f}x measured.")
+    lines += ["", f"The machine has {os.cpu_count()} logical CPUs, shared with other jobs (the load average above); the "
+              "command's own CPU (`command_cpu_pct`: result handling, journal, and a LocalCluster's scheduler and "
+              "nannies, which run in the command's process) competes with the workers for them.", ""]
     (out / "benchmark.md").write_text("\n".join(lines), encoding="utf-8")
 
 
