@@ -3,7 +3,8 @@
 A fingerprint has three parts, each a SHA-256 hex digest:
 
 * ``files``: one hash per source file of the plant, the controller, the enforcers, the closed loop and
-  the metrics, the files matched by :data:`FINGERPRINTED_SOURCES` (one list of globs, so a new module
+  the metrics, and of what turns a robustness map's trials into its tables (the draws, the success rule,
+  the statistics): the files matched by :data:`FINGERPRINTED_SOURCES` (one list of globs, so a new module
   in ``plant/`` or ``governors/`` is covered without editing anything);
 * ``scenario``: the resolved scenario text (the scenario file after ``--set`` overrides, as stored in
   ``metadata.json`` under ``scenario_toml``) and, for a sweep, the swept key and its values;
@@ -43,6 +44,11 @@ FINGERPRINTED_SOURCES: tuple[str, ...] = (
     "bench/metrics.py",
     "bench/scenario.py",
     "bench/schema.py",
+    "bench/overrides.py",
+    "bench/randomize.py",
+    "bench/stats.py",
+    "bench/robust/success.py",
+    "bench/robust/tables.py",
 )
 
 #: The source root of the code that is running.
@@ -144,11 +150,14 @@ def file_hashes(root: str | Path = SOURCE_ROOT, patterns: tuple[str, ...] = FING
 
 
 def scenario_digest(definition: Mapping[str, Any]) -> str:
-    """SHA-256 of the resolved scenario text (``scenario_toml``) and, for a sweep, ``sweep_key`` and ``sweep_values``."""
+    """SHA-256 of the resolved scenario text (``scenario_toml``) and, for a sweep, ``sweep_key`` and ``sweep_values``;
+    for a robustness map, ``robust`` (varied keys and values, trials, seed, success rule)."""
     part: dict[str, Any] = {"scenario_toml": str(definition.get("scenario_toml", ""))}
     if definition.get("sweep_key") is not None:
         part["sweep_key"] = str(definition["sweep_key"])
         part["sweep_values"] = [float(v) for v in definition.get("sweep_values") or []]
+    if definition.get("robust") is not None:
+        part["robust"] = definition["robust"]
     return _sha256(_canonical(part))
 
 
@@ -200,6 +209,18 @@ def differences(stored: Fingerprint, current: Fingerprint) -> list[str]:
     if not reasons and stored.digest != current.digest:
         reasons.append("digest differs")
     return reasons
+
+
+#: Fingerprinted files that only turn finished runs into tables (a robustness map's success rule and
+#: statistics): a change makes a result stale (its tables would change) but no closed loop needs rerunning.
+TABLE_SOURCES: tuple[str, ...] = ("bench/stats.py", "bench/robust/success.py", "bench/robust/tables.py")
+
+
+def closed_loop_digest(files: Mapping[str, str] | None = None, root: str | Path = SOURCE_ROOT) -> str:
+    """:func:`sources_digest` of the fingerprinted files but :data:`TABLE_SOURCES`: what a robustness trial's own
+    fingerprint hashes (the code that determines one closed-loop run and its draws)."""
+    hashes = dict(files) if files is not None else file_hashes(root)
+    return sources_digest({k: v for k, v in hashes.items() if k not in TABLE_SOURCES})
 
 
 def sources_digest(files: Mapping[str, str] | None = None, root: str | Path = SOURCE_ROOT) -> str:
