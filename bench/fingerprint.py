@@ -43,6 +43,7 @@ FINGERPRINTED_SOURCES: tuple[str, ...] = (
     "bench/plant_backends.py",
     "bench/metrics.py",
     "bench/scenario.py",
+    "bench/events.py",
     "bench/schema.py",
     "bench/overrides.py",
     "bench/randomize.py",
