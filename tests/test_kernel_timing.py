@@ -60,7 +60,10 @@ def test_observations_pack_into_rows_with_the_schedule_padded(arrays) -> None:
         kernels.pack_observations([])
 
 
-@pytest.mark.parametrize("label", kernels.KERNEL_LABELS)
+# The pass-through runs in the default suite; the other timing loops take 15-30 s each to compile on a fresh
+# machine and run with `pytest -m slow` (the enforcers' own compiled-equals-reference tests stay in the default run).
+@pytest.mark.parametrize("label", [pytest.param(label, marks=[] if label == "none" else [pytest.mark.slow])
+                                   for label in kernels.KERNEL_LABELS])
 def test_each_kernel_equals_its_enforcer_step_by_step(label, arrays) -> None:
     """The compiled step run from the compiled loop, observation by observation, commands exactly what
     the enforcer's Python ``command`` does (same state carried from step to step, same counts)."""
