@@ -1,7 +1,7 @@
-"""``python -m bench``: the grfbench command line (see :mod:`bench.cli`)."""
+"""``python -m bench``: the grfbench command line (see :mod:`bench.cli.main`)."""
 
 import sys
 
-from bench.cli import main
+from bench.cli.main import main
 
 sys.exit(main())

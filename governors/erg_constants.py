@@ -111,7 +111,7 @@ OUT_BLOCKS = (
 )
 """Entries of the kernel's ``out`` array (float64, fresh every call), in order; the first five are
 the enforcer's outputs, then the kernel's scratch, then the count of recovery passes (for the worst-case
-report, bench/kernel_timing.py)."""
+report, bench/timing/kernel_layers.py)."""
 
 OUT_SLICES = block_offsets("OutSlices", OUT_BLOCKS)
 """``(start, stop)`` of every block of ``out``, by name (``OUT_SLICES.h_r``)."""

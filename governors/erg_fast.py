@@ -44,6 +44,7 @@ import warnings
 import numba as nb
 import numpy as np
 
+from . import tip_fast
 from .erg_constants import (
     INTERIOR_RTOL,
     OUT_SIZE,
@@ -51,10 +52,10 @@ from .erg_constants import (
     RANK_RTOL,
     RECOVER_MARGIN_N,
     RECOVER_PASSES,
+    STATUS_INVALID_INPUT,
     STATUS_MODEL_INFEASIBLE,
     STATUS_NON_FINITE_INPUT,
     STATUS_NON_FINITE_RESULT,
-    STATUS_INVALID_INPUT,
     STATUS_OK,
     STATUS_RECOVERED,
     STATUS_SINGULAR_SUPPORT,
@@ -62,9 +63,10 @@ from .erg_constants import (
     WORK_SHAPE,
 )
 from .tip import DEFAULT_FACES, GRAVITY_Z_MPS2
-from . import tip_fast
 from .tip_fast import apply_split_into, support_line
-from .validate import OK as _VALID_OK, INVALID as _VALID_INVALID, obs_code
+from .validate import INVALID as _VALID_INVALID
+from .validate import OK as _VALID_OK
+from .validate import obs_code
 
 __all__ = ["OUT_SIZE", "WORK_SHAPE", "new_work", "erg_command", "erg_command_inline", "erg_update_fast", "erg_step_into",
            "min_norm_step_into", "recover_into"]
@@ -509,6 +511,6 @@ def erg_command(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt)
 
 erg_command_inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")(erg_command.py_func)
 """The same function as :func:`erg_command`, inlined into a compiled caller (the kernel timing's loop,
-bench/kernels.py) instead of called: a numba-level call passes each of its seven arrays with a
+bench/timing/kernel_loops.py) instead of called: a numba-level call passes each of its seven arrays with a
 reference-count increment and decrement, a cost an embedded build of the step does not have. Without
 the explicit signatures (the compiled caller's types are fixed)."""

@@ -1,6 +1,6 @@
 """Compiled (numba) twin of :mod:`governors.none`: the pass-through step ``a = K (x_r - x_p)``.
 
-The floor of the kernel timing (bench/kernel_timing.py): the least a compiled enforcer step does
+The floor of the kernel timing (bench/timing/kernel_layers.py): the least a compiled enforcer step does
 (read the observation, write ``a``), timed in the same compiled loop as the other kernels, so that the
 loop's and the clock's own cost is measured rather than guessed. Inlined into its compiled caller (as
 every kernel the timing loop calls: no numba call boundary in the timed step). Same result as

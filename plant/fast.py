@@ -36,8 +36,20 @@ import numpy as np
 from numba import njit
 
 from .params import GRAVITY_MPS2, MAX_FRICTION_PATCHES, GroundParams, HuskyParams
-from .state import (I_ANCHOR, I_GAMMA, I_LENGTH, I_OMEGA, I_PHI, I_POS, I_QD, I_ROT, I_SLID, I_VEL, RIGID_STATE_SIZE,
-                    STATE_SIZE)
+from .state import (
+    I_ANCHOR,
+    I_GAMMA,
+    I_LENGTH,
+    I_OMEGA,
+    I_PHI,
+    I_POS,
+    I_QD,
+    I_ROT,
+    I_SLID,
+    I_VEL,
+    RIGID_STATE_SIZE,
+    STATE_SIZE,
+)
 
 # indices into the packed arrays
 B_MASS, B_INERTIA, B_HIPS, B_FORCE = 0, 1, 4, 16

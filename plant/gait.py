@@ -14,7 +14,7 @@ Identical for every enforcer: the enforcer decides only the commanded body accel
 * :func:`switch_phase` -- what happens at a phase switch (references restart from the actual feet).
 
 The compiled twin is :mod:`plant.gait_fast` (plain arrays: ``x``, ``cs``, packed ``prm`` =
-:meth:`GaitParams.pack`, ``body`` = :func:`plant.fast.pack_params`); ``tests/test_gait.py`` holds the two
+:meth:`GaitParams.pack`, ``body`` = :func:`plant.fast.pack_params`); ``tests/plant/test_gait.py`` holds the two
 equal. Both share the controller memory ``cs`` (layout ``gait_fast.C_*``).
 """
 
@@ -25,13 +25,13 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from . import gait_fast as gf
 from . import kinematics as kin
 from . import state as S
 from . import validation as check
 from .exceptions import InputError
 from .params import MAX_SLOPE_DEG
 from .state import TROT_PAIRS
-from . import gait_fast as gf
 
 
 @dataclass(frozen=True)

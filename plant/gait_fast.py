@@ -1,6 +1,6 @@
 """Compiled (numba) twin of :mod:`plant.gait`: the supervisory trot controller and the closed loop.
 
-:mod:`plant.gait` is the readable NumPy reference; ``tests/test_gait.py`` holds the two equal.
+:mod:`plant.gait` is the readable NumPy reference; ``tests/plant/test_gait.py`` holds the two equal.
 The plant itself is :mod:`plant.fast` (the plant engineer's kernels: ``rk4_step_into``,
 ``ground_forces``, ...), called from here so the whole physics step stays compiled.
 

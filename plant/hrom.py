@@ -20,8 +20,7 @@ import math
 
 import numpy as np
 
-from . import dynamics
-from . import integrate
+from . import dynamics, integrate
 from . import kinematics as kin
 from . import state as S
 from . import validation as check

@@ -14,9 +14,8 @@ One module per job (qpbenchmark keeps its report apart from its plots):
 The names below are the package's interface (``from bench import report; report.write_report(...)``).
 """
 
-from ..enforcers import REFERENCE_ENFORCER
-from ..results import SUMMARY_CSV, SWEEP_CSV, TIMING_CSV, TIMING_SAMPLES
-from .figures import (
+from bench.loop.enforcers import REFERENCE_ENFORCER
+from bench.report.figures import (
     figure_compare,
     figure_compute_times,
     figure_constraints,
@@ -25,7 +24,7 @@ from .figures import (
     figure_states,
     figure_sweep,
 )
-from .tables import (
+from bench.report.tables import (
     LATEX_SUMMARY_HEADERS,
     LATEX_TIMING_HEADERS,
     SUMMARY_HEADERS,
@@ -35,8 +34,9 @@ from .tables import (
     latex_table,
     markdown_table,
 )
-from .text import KNOWN_LIMITATIONS, binding_note, build_markdown, contact_model_note, scenario_of
-from .writer import regenerate, write_metadata, write_report
+from bench.report.text import KNOWN_LIMITATIONS, binding_note, build_markdown, contact_model_note, scenario_of
+from bench.report.writer import regenerate, write_metadata, write_report
+from bench.store.results import SUMMARY_CSV, SWEEP_CSV, TIMING_CSV, TIMING_SAMPLES
 
 __all__ = [
     "REFERENCE_ENFORCER", "SUMMARY_CSV", "SWEEP_CSV", "TIMING_CSV", "TIMING_SAMPLES",

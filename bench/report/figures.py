@@ -12,9 +12,8 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
+from bench.report.tables import SWEEP_METRICS
 from plant.state import LEG_NAMES
-
-from .tables import SWEEP_METRICS
 
 FIG_DPI = 110
 """Resolution of the written figures [dots per inch]."""

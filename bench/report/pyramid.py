@@ -21,11 +21,10 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
+from bench.analysis.metrics import ACTUAL_VIOLATION_TOL_N, MODEL_VIOLATION_TOL_N, stance_legs
+from bench.report.figures import _finish, _pyplot
+from bench.report.scene import Scene
 from plant.state import LEG_NAMES
-
-from ..metrics import ACTUAL_VIOLATION_TOL_N, MODEL_VIOLATION_TOL_N, stance_legs
-from ..scene import Scene
-from .figures import _finish, _pyplot
 
 #: File name of the figure in a report's ``figures/``.
 FIGURE_NAME = "pyramid.png"
@@ -155,9 +154,9 @@ def figure_pyramid(logs: Mapping[str, pd.DataFrame], scene: Scene, title: str,
     Parameters
     ----------
     logs : mapping label -> DataFrame
-        Per-enforcer logs (:mod:`bench.schema` columns).
+        Per-enforcer logs (:mod:`bench.analysis.schema` columns).
     scene : Scene
-        Friction (patches, the enforcers' belief), ``u_min`` and slope (:mod:`bench.scene`).
+        Friction (patches, the enforcers' belief), ``u_min`` and slope (:mod:`bench.report.scene`).
     title : str
     points : mapping, optional
         :func:`run_points` of each log, when already computed.

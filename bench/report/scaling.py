@@ -1,5 +1,5 @@
 """``grfbench scale``'s figures and ``report.md``: time against constraint rows and MPC horizon, log-log,
-with the fitted exponents, and the pyramid consistency checks (:mod:`bench.scaling`)."""
+with the fitted exponents, and the pyramid consistency checks (:mod:`bench.timing.scaling`)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ from typing import Any, Mapping
 
 import pandas as pd
 
-from .figures import _finish, _pyplot
-from .tables import format_value, markdown_table
-from .text import header_table
+from bench.report.figures import _finish, _pyplot
+from bench.report.tables import format_value, markdown_table
+from bench.report.text import header_table
 
 LAYERS = ("kernel", "python call")
 
@@ -76,7 +76,7 @@ def consistency_lines(consistency: pd.DataFrame) -> list[str]:
     nested = bool(target["ok"].all()) if len(target) else False
     lines = [f"Target forces (the unconstrained PD, the same for every enforcer), steps violating each set: {order}: "
              + ("in the nesting order (pass)." if nested else "NOT in the nesting order (FAIL).")]
-    from ..scaling import FORCE_TOL_N
+    from bench.timing.scaling import FORCE_TOL_N
 
     ratios = consistency[consistency["check"] == "max friction ratio"]
     checked = ratios[ratios["ok"].notna()]

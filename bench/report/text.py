@@ -12,13 +12,12 @@ from typing import Any, Mapping, Sequence
 
 import pandas as pd
 
+from bench.loop.enforcers import REFERENCE_ENFORCER
+from bench.report.tables import SUMMARY_HEADERS, SWEEP_METRICS, TIMING_HEADERS, format_value, markdown_table
+from bench.scenario import Scenario
+from bench.store.results import SWEEP_CSV
 from plant.exceptions import InputError
 from plant.params import GroundParams
-
-from ..enforcers import REFERENCE_ENFORCER
-from ..results import SWEEP_CSV
-from ..scenario import Scenario
-from .tables import SUMMARY_HEADERS, SWEEP_METRICS, TIMING_HEADERS, format_value, markdown_table
 
 
 def header_table(metadata: Mapping[str, Any], mu_s: float | None) -> str:
@@ -160,7 +159,7 @@ def build_markdown(
     animation: Sequence[str] = (),
 ) -> str:
     """The text of ``report.md``. ``figures`` lists ``(section title, file name, caption)``; None: skipped;
-    ``animation``: the lines linking the result's animations (:func:`bench.animate.report_block`)."""
+    ``animation``: the lines linking the result's animations (:func:`bench.report.animate.report_block`)."""
     scenario = scenario_of(metadata)
     kind = "sweep" if sweep is not None else "comparison"
     out = [f"# grfbench {kind}: scenario `{metadata.get('scenario', '?')}`", ""]

@@ -6,13 +6,13 @@
   the summary table, the fair-timing table with ratios to the reference enforcer, the figures, the
   failures, a "Known limitations" section and the scenario file;
 * ``timing.csv`` (the replay table) and ``summary.tex`` (both tables as LaTeX ``tabular``,
-  :mod:`bench.report.tables`); ``summary.csv`` is written by the caller (:class:`bench.results.ResultsTable`);
+  :mod:`bench.report.tables`); ``summary.csv`` is written by the caller (:class:`bench.store.results.ResultsTable`);
 * ``figures/*.png`` (:mod:`bench.report.figures`): the paper's Figs. 4-7 for the reference enforcer, the
   GRF/constraint view of every enforcer side by side, every stance GRF in its friction pyramid's
   cross-section per enforcer (:mod:`bench.report.pyramid`), compute-time distributions on a log axis and,
   for a sweep, its metrics against the swept parameter;
 * in ``report.md``, a link to each animation ``grfbench animate`` recorded in the metadata
-  (:func:`bench.animate.report_block`).
+  (:func:`bench.report.animate.report_block`).
 
 Every file is written atomically and the figures directory is staged and swapped in whole.
 :func:`regenerate` rebuilds the report of an existing directory from its stored files
@@ -29,11 +29,14 @@ from typing import Any, Mapping
 
 import pandas as pd
 
-from plant.exceptions import InputError
-
-from .. import animate as _animate
-from ..enforcers import REFERENCE_ENFORCER
-from ..results import (
+from bench.loop.enforcers import REFERENCE_ENFORCER
+from bench.report import animate as _animate
+from bench.report import figures as _figures
+from bench.report import pyramid as _pyramid
+from bench.report.scene import scene_from_metadata
+from bench.report.tables import LATEX_SUMMARY_HEADERS, LATEX_TIMING_HEADERS, latex_table
+from bench.report.text import build_markdown
+from bench.store.results import (
     METADATA_FILE,
     SUMMARY_CSV,
     SWEEP_CSV,
@@ -50,11 +53,7 @@ from ..results import (
     read_timing_csv,
     replace_subdirectory,
 )
-from ..scene import scene_from_metadata
-from . import figures as _figures
-from . import pyramid as _pyramid
-from .tables import LATEX_SUMMARY_HEADERS, LATEX_TIMING_HEADERS, latex_table
-from .text import build_markdown
+from plant.exceptions import InputError
 
 
 def _write_figures(figures_dir: Path, specs: list[tuple[str, str, str, Any]]) -> list[tuple[str, str, str]]:
@@ -84,11 +83,11 @@ def write_report(
     Parameters
     ----------
     summary : DataFrame
-        The summary table (:meth:`bench.results.ResultsTable.to_frame`); written by the caller.
+        The summary table (:meth:`bench.store.results.ResultsTable.to_frame`); written by the caller.
     logs : mapping label -> DataFrame
-        Per-enforcer logs (schema of :mod:`bench.schema`); may be empty (a sweep).
+        Per-enforcer logs (schema of :mod:`bench.analysis.schema`); may be empty (a sweep).
     metadata : mapping
-        :func:`bench.results.collect_metadata` plus ``mu_s`` [-] (the friction bound drawn in the figures).
+        :func:`bench.store.results.collect_metadata` plus ``mu_s`` [-] (the friction bound drawn in the figures).
     timing, timing_samples, timing_protocol
         The replay's table, long-form samples and protocol (observations, repetitions, block_size,
         recorded_with), or None when no replay was run.

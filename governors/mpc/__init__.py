@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from .backends.gi_numba import GI_MAX_ITER, GI_TOL_N, gi_gradient
 from .backends.gi_numba import NAME as COMPILED
+
 # (the CasADi backend is imported by the registry only, guarded: without CasADi, gi_numba remains)
 from .enforcer import MpcEnforcer, available_solvers
 from .problem import MpcModel, condensed_cost, double_integrator, riccati_cost_to_go, weights_from_gains

@@ -124,7 +124,7 @@ class MpcEnforcer:
     @property
     def backend(self):
         """The solver backend this enforcer drives (built at construction; the timing tools time its
-        solver call apart from the rest of :meth:`command`, bench/kernel_timing.py)."""
+        solver call apart from the rest of :meth:`command`, bench/timing/kernel_layers.py)."""
         return self._backend
 
     # ------------------------------------------------------------------ build

@@ -3,7 +3,7 @@
 :class:`governors.mpc.MpcEnforcer` with ``solver="gi_numba"`` makes five compiled calls per step from
 Python (stage geometry, stage rows, the linear term, the dual active set, the predicted GRF). This
 module composes the same compiled functions (inlined; the stage rows on a split the caller keeps, so the
-step allocates nothing but the dual active set's scratch), in the same order, into :func:`gi_mpc_step`, so that a compiled loop (the kernel timing of bench/kernel_timing.py) can run an
+step allocates nothing but the dual active set's scratch), in the same order, into :func:`gi_mpc_step`, so that a compiled loop (the kernel timing of bench/timing/kernel_layers.py) can run an
 MPC step without a Python call. It is the twin of ``MpcEnforcer.command`` for ``resolve_every = 1``
 on a valid observation whose plan is found (the tests hold the two equal bit for bit); it has no
 fallback chain (a code says what went wrong) and no warm start (the dual method has none).
@@ -22,6 +22,7 @@ import math
 import numba as nb
 import numpy as np
 
+from ..active_set import GI_MAX_ITER_REACHED, GI_OK, dual_active_set_core
 from ..step_codes import (
     STEP_INFEASIBLE,
     STEP_INVALID_INPUT,
@@ -31,9 +32,10 @@ from ..step_codes import (
     STEP_OK,
     STEP_SINGULAR_SUPPORT,
 )
-from ..active_set import GI_MAX_ITER_REACHED, GI_OK, dual_active_set_core
 from ..tip_fast import acceleration_rows_into, faces_ok, grf_from_acceleration_into
-from ..validate import OK as _VALID_OK, INVALID as _VALID_INVALID, obs_code
+from ..validate import INVALID as _VALID_INVALID
+from ..validate import OK as _VALID_OK
+from ..validate import obs_code
 from .backends.gi_numba import GI_MAX_ITER, GI_TOL_N, gi_gradient
 from .stages import all_finite, stage_geometry_fast
 

@@ -4,7 +4,7 @@
 (the input check :func:`governors.validate.check_arrays`, then :func:`governors.qp.gi_solve`, which
 allocates its scratch on every call). This module composes the same compiled pieces, in the same
 order, on scratch arrays the caller keeps (:func:`new_scratch`), so that a compiled loop (the kernel
-timing of bench/kernel_timing.py) runs a QP step without a Python call or a heap allocation other than
+timing of bench/timing/kernel_layers.py) runs a QP step without a Python call or a heap allocation other than
 the dual active set's own two. Twin of ``QpEnforcer.command`` on a valid observation (the tests hold
 its forces and acceleration equal to ``gi_solve``'s bit for bit).
 
@@ -30,7 +30,9 @@ from ..step_codes import (
     STEP_SINGULAR_SUPPORT,
 )
 from ..tip_fast import faces_ok
-from ..validate import OK as _VALID_OK, INVALID as _VALID_INVALID, obs_code
+from ..validate import INVALID as _VALID_INVALID
+from ..validate import OK as _VALID_OK
+from ..validate import obs_code
 from .backends.gi_numba import GI_MAX_ITER, GI_TOL_N, MAX_GI_ROWS, OUT_A, OUT_SIZE, gi_assemble_into, gi_outputs_into
 
 _jit = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")

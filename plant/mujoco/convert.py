@@ -1,6 +1,6 @@
 """Between MuJoCo's arrays and the HROM's state layout (readable NumPy reference; docs/mujoco.md).
 
-:mod:`plant.mujoco.fast` holds the compiled twins (``tests/test_mujoco.py`` holds them equal).
+:mod:`plant.mujoco.fast` holds the compiled twins (``tests/plant/mujoco/test_plant.py`` holds them equal).
 
 MuJoCo's generalised coordinates of the model of :mod:`plant.mujoco.model`:
 

@@ -18,11 +18,10 @@ import numpy as np
 
 from plant.params import GRAVITY_MPS2
 
-from ...tip import DEFAULT_FACES
-
 from ... import fallback
 from ...base import Observation
 from ...solution import Solution
+from ...tip import DEFAULT_FACES
 from ..problem import N_DIST, N_VAR, QpSettings, base_hessian, desired_force, distribution_rows
 
 

@@ -25,9 +25,16 @@ from plant.exceptions import InputError
 from ... import fallback
 from ...active_set import GI_OK, dual_active_set_core
 from ...base import Observation
-from ...tip import DEFAULT_FACES, GRAVITY_Z_MPS2, MAX_FACES_PER_FOOT
 from ...solution import Solution
-from ...tip_fast import apply_split_into, foot_rows_into, lever_shares, split_matrix_into, support_line, surface_split_into
+from ...tip import DEFAULT_FACES, GRAVITY_Z_MPS2, MAX_FACES_PER_FOOT
+from ...tip_fast import (
+    apply_split_into,
+    foot_rows_into,
+    lever_shares,
+    split_matrix_into,
+    support_line,
+    surface_split_into,
+)
 from ..problem import N_FACES, QpSettings
 from .base import QpBackend
 
@@ -70,7 +77,7 @@ def gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T,
     identity on level ground; on a slope ``MS`` (6, 3) receives the split in that frame, the rows' source,
     while ``M`` stays the world's). Returns False (arrays untouched) if the support is singular.
 
-    The assembly half of :func:`gi_kernel` (the kernel timing of bench/kernel_timing.py times the two
+    The assembly half of :func:`gi_kernel` (the kernel timing of bench/timing/kernel_layers.py times the two
     halves apart).
     """
     ok, length, sx, sy, d1, d2 = support_line(x_p, feet)

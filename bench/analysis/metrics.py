@@ -1,0 +1,222 @@
+"""Per-run summary of a closed-loop log (docs/harness.md, docs/design.md section 6).
+
+:func:`summarize` computes every metric over the **walking phase only** (rows with
+``stance_pair >= 0``; the standing phase before the first step is left out, the enforcer is not
+called there).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from plant.state import LEG_NAMES
+
+MODEL_VIOLATION_TOL_N = 1e-4
+"""A model constraint counts as violated when ``h_w_min < -MODEL_VIOLATION_TOL_N`` [N]."""
+
+ACTUAL_VIOLATION_TOL_N = 1e-4
+"""An actual stance GRF counts as violating when ``violation_i_N > ACTUAL_VIOLATION_TOL_N`` [N]."""
+
+@dataclass(frozen=True)
+class Metric:
+    """One per-run summary metric: name, pandas dtype, unit and meaning.
+
+    ``tabulated``: a column of the results table (``summary.csv``, :data:`bench.store.results.METRIC_COLUMNS`
+    is built from these); the others are in :attr:`bench.loop.run.Result.summary` only.
+    """
+
+    name: str
+    dtype: str
+    unit: str
+    description: str
+    tabulated: bool = True
+
+
+METRICS: tuple[Metric, ...] = (
+    Metric("fell", "boolean", "-", "body height or tilt left its bounds"),
+    Metric("fell_time_s", "float64", "s", "time the body left its bounds (NaN if it did not)", tabulated=False),
+    Metric("fell_reason", "string", "-", "which bound it left ('' if it did not)", tabulated=False),
+    Metric("distance_m", "float64", "m", "forward distance travelled"),
+    Metric("mean_speed_mps", "float64", "m/s", "mean forward speed"),
+    Metric("speed_rmse_mps", "float64", "m/s", "RMS forward speed error vs the target"),
+    Metric("model_violation_steps", "Int64", "-", "control steps with h_w < 0 (TIP model constraint at the command)"),
+    Metric("model_violation_max_N", "float64", "N", "largest model constraint violation, max(0, -h_w)"),
+    Metric("model_unknown_steps", "Int64", "-", "control steps whose h_w is NaN (unknown: neither satisfied nor violated)"),
+    Metric("actual_violation_steps", "Int64", "-", "control steps where an actual stance GRF leaves the friction pyramid"),
+    Metric("actual_violation_max_N", "float64", "N", "largest actual violation"),
+    Metric("slip_distance_m", "float64", "m", "stance-foot motion: horizontal speed integrated (pads' elastic motion and scuffs included)"),
+    Metric("sliding_distance_m", "float64", "m", "distance the anchors of loaded stance feet (u_z >= u_min) were dragged: real sliding"),
+    Metric("scuff_distance_m", "float64", "m", "anchor drag of every other foot on the ground (touchdown below u_min, lift-off)"),
+    Metric("friction_limit_steps", "Int64", "-", "control steps with a loaded stance foot at its friction limit (sliding)"),
+    Metric("friction_ratio_max", "float64", "-", "largest actual max(|u_x|, |u_y|)/u_z of a loaded stance foot"),
+    Metric("compute_median_us", "float64", "us", "in-loop enforcer call time, median"),
+    Metric("compute_p95_us", "float64", "us", "in-loop enforcer call time, 95th percentile"),
+    Metric("compute_p99_us", "float64", "us", "in-loop enforcer call time, 99th percentile"),
+    Metric("compute_max_us", "float64", "us", "in-loop enforcer call time, maximum"),
+    Metric("solver_internal_median_us", "float64", "us", "solver-reported time, median (NaN where not reported)"),
+    Metric("fallbacks", "Int64", "-", "control steps that used a fallback command"),
+    Metric("loop_steps_per_s", "float64", "1/s", "whole closed-loop steps per wall-clock second"),
+    Metric("realtime_factor", "float64", "-", "simulated time / wall-clock time"),
+)
+"""Every key of :func:`summarize`'s result, in order: the one declaration of the summary metrics."""
+
+SUMMARY_KEYS: tuple[str, ...] = tuple(m.name for m in METRICS)
+
+
+def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: float = float("nan"),
+              physics_steps: int | None = None, fell_time_s: float = float("nan"),
+              fell_reason: str = "") -> dict:
+    """Summary metrics of one run, over the walking phase (``stance_pair >= 0``).
+
+    Parameters
+    ----------
+    log : DataFrame
+        The run's log (:mod:`bench.analysis.schema` columns).
+    scenario : Scenario
+        Supplies the control period ``control_dt_s`` [s] and the physics step.
+    fell : bool
+        The run stopped because the body left its bounds.
+    wall_time_s : float
+        Wall-clock time of the loop [s] (for ``loop_steps_per_s`` and ``realtime_factor``).
+    physics_steps : int, optional
+        Physics steps taken (default: log rows x ``control_period_steps``).
+
+    Returns
+    -------
+    dict
+        ``fell``, ``fell_time_s`` (NaN if not fallen), ``fell_reason``;
+        ``distance_m``: forward (x) distance of the CoM from the first walking row to the last row [m];
+        ``mean_speed_mps``: that distance over that time [m/s];
+        ``speed_rmse_mps``: RMS of ``v_x - xr_vx`` [m/s];
+        ``model_violation_steps`` / ``_max_N``: rows with ``h_w_min < -1e-4 N`` and the largest ``-h_w_min`` (0 if none);
+        ``model_unknown_steps``: rows whose model constraint value is unknown (a NaN ``h_w``, e.g. a singular
+        support or a non-finite command): counted neither as satisfied nor as violated;
+        ``actual_violation_steps`` / ``_max_N``: rows where a stance foot's ``violation_i_N > 1e-4 N``, largest value;
+        ``slip_distance_m``: sum of both stance feet's horizontal speed x control period [m] (any foot
+        motion: sliding, the stick spring's elastic motion, touchdown scuffs; under the regularised
+        law also creep);
+        ``sliding_distance_m``: distance the anchors of loaded stance feet (``u_z >= u_min``) were
+        dragged: real sliding [m] (:func:`anchor_drag_m`);
+        ``scuff_distance_m``: the same for every other foot on the ground (stance feet below ``u_min``,
+        i.e. touchdown, and swing feet still touching at lift-off) [m];
+        ``friction_limit_steps``: rows where a loaded stance foot is at its friction limit (slides):
+        the plant-level friction violation;
+        ``friction_ratio_max``: largest actual ``max(|u_x|, |u_y|) / u_z`` of a loaded stance foot [-];
+        ``compute_*_us``: median/p95/p99/max of ``compute_ns`` [us];
+        ``solver_internal_median_us``: median of the solver-reported time (NaN if none reported);
+        ``fallbacks``: rows with a fallback command;
+        ``loop_steps_per_s``: physics steps per wall-clock second of the whole loop (plant, controller,
+        enforcer, logging); ``realtime_factor``: simulated time / wall-clock time.
+    """
+    dt_c = float(scenario.control_dt_s)
+    walk = log[log["stance_pair"] >= 0]
+    n_rows = len(log)
+    if physics_steps is None:
+        physics_steps = n_rows * int(scenario.control_period_steps)
+    out: dict[str, Any] = {"fell": bool(fell), "fell_time_s": float(fell_time_s) if fell else float("nan"),
+                           "fell_reason": str(fell_reason) if fell else ""}
+    if len(walk) >= 2:
+        t = walk["time_s"].to_numpy()
+        px = walk["p_x"].to_numpy()
+        duration = t[-1] - t[0]
+        out["distance_m"] = float(px[-1] - px[0])
+        out["mean_speed_mps"] = float((px[-1] - px[0]) / duration) if duration > 0 else float("nan")
+    else:
+        out["distance_m"] = 0.0
+        out["mean_speed_mps"] = float("nan")
+    if len(walk):
+        err = walk["v_x"].to_numpy() - walk["xr_vx"].to_numpy()
+        out["speed_rmse_mps"] = float(np.sqrt(np.mean(err * err)))
+        h_w = walk["h_w_min"].to_numpy()
+        bad = h_w < -MODEL_VIOLATION_TOL_N
+        out["model_violation_steps"] = int(np.count_nonzero(bad))
+        h_w_all = walk[[f"h_w_{k}" for k in range(10)]].to_numpy() if "h_w_0" in walk else h_w[:, None]
+        out["model_unknown_steps"] = int(np.count_nonzero(np.isnan(h_w_all).any(axis=1)))
+        out["model_violation_max_N"] = float(max(0.0, -np.nanmin(h_w))) if np.isfinite(h_w).any() else float("nan")
+        viol = np.fmax(walk["violation_1_N"].to_numpy(), walk["violation_2_N"].to_numpy())
+        out["actual_violation_steps"] = int(np.count_nonzero(viol > ACTUAL_VIOLATION_TOL_N))
+        out["actual_violation_max_N"] = float(np.nanmax(viol)) if np.isfinite(viol).any() else float("nan")
+        slip = np.nan_to_num(walk["slip_1_mps"].to_numpy()) + np.nan_to_num(walk["slip_2_mps"].to_numpy())
+        out["slip_distance_m"] = float(np.sum(slip) * dt_c)
+        loaded = loaded_stance_feet(walk, float(scenario.u_min_N))
+        drag = anchor_drag_m(walk)
+        out["sliding_distance_m"] = float(np.sum(drag[loaded]))
+        out["scuff_distance_m"] = float(np.sum(drag[~loaded]))
+        stance_loaded = _stance_columns(loaded, walk)  # (n, 2): stance feet 1 and 2 carry u_z >= u_min
+        sliding = walk[["sliding_1", "sliding_2"]].to_numpy()
+        out["friction_limit_steps"] = int(np.count_nonzero((sliding & stance_loaded).any(axis=1)))
+        ratio = walk[["friction_ratio_1", "friction_ratio_2"]].to_numpy()
+        out["friction_ratio_max"] = float(np.max(ratio[stance_loaded])) if stance_loaded.any() else float("nan")
+        us = walk["compute_ns"].to_numpy() / 1e3
+        out["compute_median_us"] = float(np.median(us))
+        out["compute_p95_us"] = float(np.percentile(us, 95))
+        out["compute_p99_us"] = float(np.percentile(us, 99))
+        out["compute_max_us"] = float(np.max(us))
+        st = walk["solver_time_us"].to_numpy()
+        out["solver_internal_median_us"] = float(np.nanmedian(st)) if np.isfinite(st).any() else float("nan")
+        out["fallbacks"] = int(walk["fallback"].sum())
+    else:
+        for key in ("speed_rmse_mps", "model_violation_max_N", "actual_violation_max_N", "compute_median_us",
+                    "compute_p95_us", "compute_p99_us", "compute_max_us", "solver_internal_median_us"):
+            out[key] = float("nan")
+        out.update(model_violation_steps=0, model_unknown_steps=0, actual_violation_steps=0, slip_distance_m=0.0,
+                   sliding_distance_m=0.0, scuff_distance_m=0.0, friction_limit_steps=0, friction_ratio_max=float("nan"), fallbacks=0)
+    wall = float(wall_time_s)
+    ok = math.isfinite(wall) and wall > 0
+    out["loop_steps_per_s"] = float(physics_steps / wall) if ok else float("nan")
+    out["realtime_factor"] = float(physics_steps * float(scenario.physics_dt_s) / wall) if ok else float("nan")
+    return {key: out[key] for key in SUMMARY_KEYS}
+
+
+LEGS = LEG_NAMES
+
+
+def stance_legs(log: pd.DataFrame) -> np.ndarray:
+    """Leg indices of stance feet 1 and 2 per row (n, 2); -1 in standing rows (all four feet stand)."""
+    pair = log["stance_pair"].to_numpy()
+    first = np.where(pair == 0, 0, np.where(pair == 1, 1, -1))
+    second = np.where(pair == 0, 3, np.where(pair == 1, 2, -1))
+    return np.stack([first, second], axis=1)
+
+
+def loaded_stance_feet(log: pd.DataFrame, u_min_N: float) -> np.ndarray:
+    """(n, 4) bool: leg ``j`` is a stance foot of row ``n`` and carries ``u_z >= u_min_N``."""
+    legs = stance_legs(log)
+    u_z = log[[f"grf_{leg}_z" for leg in LEGS]].to_numpy()
+    loaded = np.zeros(u_z.shape, dtype=bool)
+    rows = np.arange(len(log))
+    for j in range(2):
+        ok = legs[:, j] >= 0
+        loaded[rows[ok], legs[ok, j]] = u_z[rows[ok], legs[ok, j]] >= u_min_N
+    return loaded
+
+
+def _stance_columns(per_leg: np.ndarray, log: pd.DataFrame) -> np.ndarray:
+    """(n, 4) per-leg values picked for stance feet 1 and 2 -> (n, 2) (False in standing rows)."""
+    legs = stance_legs(log)
+    rows = np.arange(len(log))
+    out = np.zeros((len(log), 2), dtype=per_leg.dtype)
+    for j in range(2):
+        ok = legs[:, j] >= 0
+        out[rows[ok], j] = per_leg[rows[ok], legs[ok, j]]
+    return out
+
+
+def anchor_drag_m(log: pd.DataFrame) -> np.ndarray:
+    """Distance each foot's anchor was dragged during each row's control step (n, 4) [m].
+
+    The difference of the plant's odometers (``slid_<leg>_m``) between consecutive rows; the last
+    row, whose end state is not logged, gets 0. The plant updates the odometers at the start of
+    each physics step for the step just ended, so row ``n``'s value covers the physics steps
+    from one step before row ``n`` to one step before row ``n + 1``.
+    """
+    slid = log[[f"slid_{leg}_m" for leg in LEGS]].to_numpy()
+    drag = np.zeros_like(slid)
+    if len(slid) > 1:
+        drag[:-1] = np.diff(slid, axis=0)
+    return drag

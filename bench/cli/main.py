@@ -1,0 +1,341 @@
+"""The ``grfbench`` command line: ``list | run | compare | time | sweep | robust | report | animate | reproduce``.
+
+``main(argv)`` returns the exit status (0 success; 1 a timing budget failed, every run of the command
+failed, a worker process died (``sweep``, ``robust``: a rerun finishes), or ``reproduce`` found stale results
+or a command failed; 2 bad input; 130 interrupted) and
+never prints a traceback for bad input: an unknown scenario, enforcer, solver, option or ``--set`` key,
+a malformed ``--grid``, an unwritable ``--out``, a bad manifest entry or a corrupt result file given to
+``report`` give one line on stderr, ``grfbench: error: ...``, and status 2. See "What happens when
+things go wrong" in docs/benchmark.md.
+
+This module only parses arguments (:mod:`bench.cli.arguments`) and calls the code that does the work:
+:func:`bench.runs.compare.run_comparison` (``run``, ``compare``), :mod:`bench.timing.replay` (``time``),
+:mod:`bench.runs.sweep`, :mod:`bench.report`, :mod:`bench.report.animate` and :mod:`bench.repro.reproduce`. Enforcers are named as in
+:mod:`bench.loop.enforcers`: ``NAME`` or ``NAME:SOLVER``, options by ``--option qp.eps_abs=1e-6``
+(repeatable). Nothing imports this module (tests/contracts/test_layers.py); ``python -m bench`` runs it.
+"""
+
+from __future__ import annotations
+
+import shlex
+import signal
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from bench.cli.arguments import build_parser, check_counts
+from bench.loop.enforcers import parse_enforcers, reference_label
+from bench.runs import compare
+from bench.runs.compare import (
+    RunsFailedError,
+    enforcers_metadata,
+    load_scenario_with_sets,
+    scenario_name,
+    scenario_text,
+    timing_text,
+)
+from bench.runs.executors import WorkerLostError
+from bench.store.results import atomic_directory, check_writable_dir, collect_metadata
+from bench.timing import replay as _replay
+from plant.exceptions import GrfbenchError, InputError
+
+
+def _progress_enabled(args) -> bool:
+    return not args.quiet and sys.stderr.isatty()
+
+
+# ------------------------------------------------------------------ commands
+def cmd_list(args) -> int:
+    import governors
+
+    load_scenario, list_scenarios, _ = compare.harness()
+    names = list_scenarios()
+    width = max((len(n) for n in names), default=0)
+    print("scenarios:")
+    for name in names:
+        try:
+            description = str(getattr(load_scenario(name), "description", ""))
+        except GrfbenchError as exc:  # a broken file is listed, not fatal
+            description = f"(does not load: {str(exc).splitlines()[0]})"
+        print(f"  {name:<{width}}  {description}")
+    print("enforcers (available here):")
+    for name in governors.available():
+        print(f"  {name}")
+    for name, reason in governors.unavailable().items():
+        print(f"  ({name}: unavailable: {reason})")
+    for name in ("qp", "mpc"):
+        if name in governors.available():
+            print(f"solvers for {name}: {', '.join(governors.solvers(name)) or '(none)'}")
+    return 0
+
+
+def _comparison_from_args(args, *, enforcers_arg: str | None, timing: bool) -> int:
+    """:func:`bench.runs.compare.run_comparison` with the arguments ``run`` and ``compare`` share; they differ in the enforcers and timing flags."""
+    return compare.run_comparison(
+        scenario_arg=args.scenario,
+        sets=args.set,
+        enforcers_arg=enforcers_arg,
+        option_args=args.option,
+        out=args.out,
+        timing=timing,
+        repetitions=args.repetitions,
+        max_observations=args.observations,
+        block_size=args.block_size,
+        progress=_progress_enabled(args),
+        command=args.command_line,
+        figures=not args.no_figures,
+        keep_logs=not args.no_logs,
+    )
+
+
+def cmd_run(args) -> int:
+    return _comparison_from_args(args, enforcers_arg=args.enforcer, timing=args.timing)
+
+
+def cmd_compare(args) -> int:
+    return _comparison_from_args(args, enforcers_arg=args.enforcers, timing=not args.no_timing)
+
+
+def cmd_time(args) -> int:
+    from bench import report
+    from bench.timing import budgets as _budgets
+
+    tier = _budgets.load_budgets(args.budgets_file).tier(args.budgets) if args.budgets else None
+    if args.kernel:
+        from bench.timing.kernel import run_kernel_timing
+
+        return run_kernel_timing(scenario_arg=args.scenario, sets=args.set, enforcers_arg=args.enforcers,
+                                 option_args=args.option, out=args.out, repetitions=args.repetitions,
+                                 max_observations=args.observations, block_size=args.block_size,
+                                 run_observations=args.run_observations, record_with=args.record_with,
+                                 progress=_progress_enabled(args), command=args.command_line, tier=tier)
+    if tier is not None and tier.layer != "call":
+        raise InputError("--budgets", args.budgets, f"a tier of the Python-call layer without --kernel (tier {tier.name} "
+                         f"times the {tier.layer} layer: add --kernel)")
+    if args.run_observations is not None:
+        raise InputError("--run-observations", args.run_observations, "only with --kernel")
+    scenario, overrides = load_scenario_with_sets(args.scenario, args.set)
+    specs = parse_enforcers(args.enforcers, args.option)
+    out_dir = check_writable_dir(args.out) if args.out else None
+    reference = reference_label(specs)
+    record_with = args.record_with or reference
+    record_spec = next((s for s in specs if s.label == record_with), None)
+    if record_spec is None:
+        record_spec = parse_enforcers(record_with)[0]
+    result = compare.harness()[2](scenario, record_spec.make(), record_observations=True)
+    obs = _replay.subsample(result.observations or [], args.observations)
+    if not obs:
+        raise InputError("--scenario", args.scenario, "a scenario whose run records observations")
+    replayed = _replay.replay_timing(
+        obs,
+        {s.label: s.make for s in specs},
+        repetitions=args.repetitions,
+        block_size=args.block_size,
+        reference=reference,
+        progress=_progress_enabled(args),
+    )
+    frame = replayed.table()
+    print(
+        f"replayed {len(obs)} observations of the {record_spec.label} run, {args.repetitions} repetitions, "
+        f"blocks of {args.block_size}, interleaved; ratios to {reference}"
+    )
+    print(timing_text(frame))
+    if out_dir is not None:
+        from bench.store.results import atomic_write_text
+
+        with atomic_directory(out_dir) as stage:
+            protocol = {"recorded_with": record_spec.label, "observations": len(obs), "repetitions": args.repetitions, "block_size": args.block_size}
+            meta = collect_metadata(
+                scenario_name=scenario_name(scenario, args.scenario),
+                scenario_text=scenario_text(scenario),
+                extra={
+                    "kind": "timing",
+                    "command": args.command_line,
+                    "overrides": overrides,
+                    "enforcers": enforcers_metadata(specs),
+                    "timing_protocol": protocol,
+                },
+            )
+            report.write_metadata(stage, meta)
+            atomic_write_text(stage / report.TIMING_CSV, frame.to_csv(index=False))
+            replayed.samples_frame().to_parquet(stage / report.TIMING_SAMPLES, index=False)
+        print(f"wrote {out_dir}/{report.TIMING_CSV}")
+    if tier is not None:
+        checks = _budgets.check_budgets(frame, tier)
+        print(_budgets.format_checks(checks, f"timing budgets, tier {tier.name}"))
+        return 1 if _budgets.failures(checks) else 0
+    return 0
+
+
+def cmd_scale(args) -> int:
+    from bench.timing.kernel import run_scale
+
+    horizons = []
+    for item in str(args.horizons).split(","):
+        try:
+            horizons.append(int(item))
+        except ValueError:
+            raise InputError("--horizons", args.horizons, "comma-separated integers >= 1, e.g. 5,10,20,40") from None
+    if not horizons or min(horizons) < 1:
+        raise InputError("--horizons", args.horizons, "comma-separated integers >= 1, e.g. 5,10,20,40")
+    return run_scale(scenario_arg=args.scenario, sets=args.set, enforcers_arg=args.enforcers,
+                     mpc_enforcers_arg=args.mpc_enforcers, option_args=args.option, out=args.out,
+                     repetitions=args.repetitions, max_observations=args.observations, block_size=args.block_size,
+                     horizons=horizons, progress=_progress_enabled(args), command=args.command_line,
+                     figures=not args.no_figures)
+
+
+def cmd_sweep(args) -> int:
+    from bench.runs import sweep
+
+    scenario, overrides = load_scenario_with_sets(args.scenario, args.set)
+    grid = [sweep.parse_grid(g) for g in args.grid]
+    if len(grid) != 1:
+        raise InputError("--grid", " ".join(args.grid), "exactly one --grid KEY=START:STOP:STEP (one swept parameter)")
+    key, values = sweep.resolve_grid(scenario, grid[0])
+    specs = parse_enforcers(args.enforcers, args.option)
+    out_dir = check_writable_dir(args.out)
+    summary = sweep.run_sweep(
+        scenario_arg=args.scenario,
+        overrides=overrides,
+        key=key,
+        values=values,
+        enforcers=specs,
+        out_dir=out_dir,
+        jobs=args.jobs,
+        progress=_progress_enabled(args),
+        command=args.command_line,
+        scenario=scenario,
+        runner=compare.harness()[2],
+        figures=not args.no_figures,
+    )
+    print(f"wrote {out_dir}/report.md: {summary.ran} cases run, {summary.skipped} already done, {summary.failed} failed")
+    if summary.table is not None and len(summary.table) and summary.failed == len(summary.table):
+        print("grfbench: error: every case of the sweep failed (see the error column of sweep.csv)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_robust(args) -> int:
+    from bench.runs import executors, robust
+
+    scenario, overrides = load_scenario_with_sets(args.scenario, args.set)
+    specs = parse_enforcers(args.enforcers, args.option)
+    plan = robust.make_plan(scenario=scenario, scenario_arg=args.scenario, overrides=overrides, vary=args.vary,
+                            enforcers=specs, trials=args.trials, seed=0 if args.seed is None else args.seed,
+                            success=args.success)
+    out_dir = check_writable_dir(args.out)
+    with executors.make_executor(args.jobs or 1, args.dask, jobs_given=args.jobs is not None) as executor:
+        outcome = robust.run_robust(plan, out_dir, executor=executor, batch=args.batch, progress=_progress_enabled(args),
+                                    command=args.command_line, figures=not args.no_figures)
+    print(robust.describe_outcome(outcome, out_dir))
+    if outcome.total and outcome.failed == outcome.total:
+        print("grfbench: error: every trial failed (see the error column of trials.parquet)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_report(args) -> int:
+    from bench import report
+    from bench.report import robust as robust_report
+    from bench.store.results import output_lock, read_result_metadata
+
+    if not Path(args.dir).is_dir():
+        raise InputError("DIR", args.dir, "an existing result directory")
+    with output_lock(args.dir, field="DIR"):  # not while another grfbench writes it
+        robust_map = read_result_metadata(args.dir).get("kind") == "robust"
+        path = (robust_report if robust_map else report).regenerate(args.dir)
+    print(f"wrote {path}")
+    return 0
+
+
+def cmd_animate(args) -> int:
+    from bench.report import animate
+
+    info = animate.animate_result(args.dir, enforcers=args.enforcers, t0_s=args.t0, t1_s=args.t1, speed=args.speed,
+                                  fps=args.fps, dpi=args.dpi, fmt=args.format, out=args.out,
+                                  command=args.command_line, progress=_progress_enabled(args))
+    print(f"wrote {info.path} ({info.frames} frames, {info.width_px} x {info.height_px} px, "
+          f"{info.bytes / 1e6:.2f} MB, rendered in {info.render_s:.1f} s)")
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from bench.repro import reproduce
+
+    return reproduce.reproduce(
+        manifest_path=args.manifest,
+        only=args.only,
+        jobs=args.jobs,
+        force=args.force,
+        check_only=args.check,
+        progress=_progress_enabled(args),
+    )
+
+
+_COMMANDS = {
+    "list": cmd_list,
+    "run": cmd_run,
+    "compare": cmd_compare,
+    "time": cmd_time,
+    "scale": cmd_scale,
+    "sweep": cmd_sweep,
+    "robust": cmd_robust,
+    "report": cmd_report,
+    "animate": cmd_animate,
+    "reproduce": cmd_reproduce,
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit status (0 ok, 1 budget failure, every run failed or stale/failed reproduce,
+    2 bad input, 130 interrupted, 143 terminated by SIGTERM)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    previous = _terminate_like_interrupt()
+    try:
+        args = build_parser().parse_args(argv)
+        args.command_line = "grfbench " + shlex.join(argv)
+        check_counts(args)
+        return _COMMANDS[args.command](args)
+    except (RunsFailedError, WorkerLostError) as exc:
+        print(f"grfbench: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 1
+    except GrfbenchError as exc:
+        print(f"grfbench: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    except SystemExit as exc:  # --help
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
+    except Terminated:
+        print("grfbench: terminated (SIGTERM); nothing half-written was kept", file=sys.stderr)
+        return 143
+    except KeyboardInterrupt:
+        print("grfbench: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill PID``, a logout, a batch system's time limit): unwinds like Ctrl-C, so staging
+    directories are removed and no case is recorded half-done."""
+
+
+def _terminate_like_interrupt():
+    """Turn SIGTERM into :class:`Terminated` while ``main`` runs (main thread only); returns the previous handler."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum, frame):
+        raise Terminated()
+
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except (ValueError, OSError):
+        return None
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

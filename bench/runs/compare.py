@@ -1,0 +1,212 @@
+"""A comparison: every enforcer on one scenario, closed loop, fair replay timing, report; written atomically.
+
+:func:`run_comparison` is the body of ``grfbench compare`` and ``grfbench run`` (in the manner of
+qpbenchmark's ``benchmark.py``: the command line only parses arguments and calls it). The scenario helpers
+here (:func:`harness`, :func:`load_scenario_with_sets`, :func:`scenario_text`, ...) serve every command
+that loads a scenario: ``time``, ``sweep`` and ``reproduce`` too.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, Callable, Sequence
+
+from bench import report
+from bench.loop.enforcers import parse_assignment, parse_enforcers, reference_label
+from bench.store.results import ResultsTable, atomic_directory, check_writable_dir, collect_metadata, write_log
+from bench.timing import replay as _replay
+from plant.exceptions import GrfbenchError
+
+
+class RunsFailedError(GrfbenchError):
+    """Every run of a command failed: exit status 1, and a previous output is left as it was."""
+
+
+class HarnessMissingError(GrfbenchError):
+    """The closed-loop harness (bench.loop.run / bench.scenario) is not importable."""
+
+
+# --------------------------------------------------------------- scenarios
+def harness():
+    """``(load_scenario, list_scenarios, run)`` of the harness (one place, so tests can substitute fakes)."""
+    try:
+        from bench import run
+        from bench.scenario import list_scenarios, load_scenario
+    except ImportError as exc:
+        raise HarnessMissingError(f"the closed-loop harness is not available: {exc}") from None
+    return load_scenario, list_scenarios, run
+
+
+def load_scenario_with_sets(name: str, sets: Sequence[str]):
+    """Load scenario ``name`` and apply the ``--set KEY=VALUE`` overrides; returns (scenario, overrides dict)."""
+    load_scenario = harness()[0]
+    scenario = load_scenario(name)
+    overrides = dict(parse_assignment(s, "--set") for s in sets)
+    if overrides:
+        scenario = scenario.with_overrides(overrides)
+    return scenario, overrides
+
+
+def scenario_text(scenario: Any) -> str:
+    """The scenario file's text for the metadata (:meth:`bench.scenario.Scenario.to_toml_text`; '' without it)."""
+    writer = getattr(scenario, "to_toml_text", None)
+    return str(writer()) if callable(writer) else ""
+
+
+def scenario_mu_s(scenario: Any) -> float | None:
+    """The scenario's friction coefficient mu_s (drawn as the friction bound in the figures)."""
+    ground = getattr(scenario, "ground", None)
+    value = getattr(ground, "mu_s", None)
+    return float(value) if value is not None else None
+
+
+def scenario_name(scenario: Any, fallback: str) -> str:
+    """The scenario's name, or ``fallback`` (the name or path it was given by) when it has none."""
+    value = getattr(scenario, "name", None)
+    return str(value) if value else fallback
+
+
+def enforcers_metadata(specs: Sequence[Any]) -> dict[str, dict[str, Any]]:
+    """label -> ``{"name", "options"}`` of every spec run, as stored in ``metadata.json`` and fingerprinted."""
+    return {s.label: {"name": s.name, "options": s.options} for s in specs}
+
+
+# ------------------------------------------------------------------ output
+def timing_text(frame) -> str:
+    """The replay table as the commands print it."""
+    cols = ["enforcer", "calls", "median_us", "p95_us", "p99_us", "max_us", "median_ratio_to_ref"]
+    return frame[cols].to_string(index=False, float_format=lambda v: f"{v:.3g}")
+
+
+def progress_bar(items, enabled: bool, desc: str):
+    """``items`` with a tqdm bar when ``enabled``."""
+    if not enabled:
+        return items
+    from tqdm import tqdm
+
+    return tqdm(items, desc=desc, unit="run", leave=False)
+
+
+# -------------------------------------------------------------- comparison
+def run_comparison(
+    *,
+    scenario_arg: str,
+    sets: Sequence[str],
+    enforcers_arg: str | None,
+    option_args: Sequence[str],
+    out: str,
+    timing: bool,
+    repetitions: int,
+    max_observations: int,
+    block_size: int,
+    progress: bool,
+    command: str,
+    figures: bool = True,
+    keep_logs: bool = True,
+    runner: Callable[..., Any] | None = None,
+) -> int:
+    """Closed-loop runs, optional replay timing and the report, written atomically into ``out``; returns 0.
+
+    Parameters
+    ----------
+    scenario_arg, sets
+        The scenario (name or path) and its ``--set KEY=VALUE`` overrides.
+    enforcers_arg, option_args
+        ``--enforcers`` (None: :func:`bench.loop.enforcers.default_enforcers`) and the ``--option`` arguments.
+    out : str
+        The result directory (replaced as a whole, or left as it was on failure).
+    timing : bool
+        Replay the reference enforcer's observations to every enforcer (:mod:`bench.timing.replay`).
+    repetitions, max_observations, block_size : int
+        The replay protocol.
+    progress : bool
+        Progress bars on stderr.
+    command : str
+        The command line, for the metadata.
+    figures, keep_logs : bool
+        Draw the figures; keep ``logs/*.parquet``.
+    runner : callable, optional
+        ``runner(scenario, enforcer, record_observations=...) -> Result``; default :func:`bench.run`.
+
+    Raises
+    ------
+    RunsFailedError
+        If every run failed (``out`` is left as it was).
+    """
+    scenario, overrides = load_scenario_with_sets(scenario_arg, sets)
+    specs = parse_enforcers(enforcers_arg, option_args)
+    out_dir = check_writable_dir(out)
+    if runner is None:
+        runner = harness()[2]
+    reference = reference_label(specs)
+    table = ResultsTable()
+    logs = {}
+    observations = None
+    with atomic_directory(out_dir) as stage:
+        if keep_logs:
+            (stage / "logs").mkdir()
+        for spec in progress_bar(specs, progress, "closed-loop runs"):
+            replayed_run = timing and spec.label == reference  # its observations are replayed
+            try:
+                result = runner(scenario, spec.make(), record_observations=replayed_run)
+                table.update(spec.label, result.summary, wall_time_s=getattr(result, "wall_time_s", float("nan")))
+                if keep_logs:
+                    write_log(result.log, stage / "logs" / f"{spec.label}.parquet")
+                logs[spec.label] = result.log
+                if replayed_run:
+                    observations = result.observations
+            except Exception as exc:  # recorded in the summary; the others go on
+                table.update(spec.label, None, status="failed", error=f"{type(exc).__name__}: {exc}")
+                print(f"grfbench: warning: {spec.label} failed: {type(exc).__name__}: {' '.join(str(exc).split())}", file=sys.stderr)
+        if not logs:  # every run failed: nothing to report, keep the previous output
+            errors = "; ".join(f"{r['enforcer']}: {r['error']}" for r in table.to_frame().to_dict("records"))
+            raise RunsFailedError(f"every run failed ({' '.join(errors.split())[:400]}); {out_dir} left as it was")
+        timing_frame = samples = protocol = None
+        if timing:
+            if not observations:
+                print(f"grfbench: warning: no observations recorded ({reference} run failed): fair timing skipped", file=sys.stderr)
+            else:
+                obs = _replay.subsample(observations, max_observations)
+                factories = {s.label: s.make for s in specs}
+                replayed = _replay.replay_timing(
+                    obs, factories, repetitions=repetitions, block_size=block_size, reference=reference, progress=progress
+                )
+                timing_frame, samples = replayed.table(), replayed.samples_frame()
+                samples.to_parquet(stage / report.TIMING_SAMPLES, index=False)
+                protocol = {
+                    "recorded_with": reference,
+                    "recorded_observations": len(observations),
+                    "observations": len(obs),
+                    "repetitions": repetitions,
+                    "block_size": block_size,
+                    "gc_disabled_in_blocks": True,
+                }
+        metadata = collect_metadata(
+            scenario_name=scenario_name(scenario, scenario_arg),
+            scenario_text=scenario_text(scenario),
+            extra={
+                "kind": "comparison",
+                "command": command,
+                "overrides": overrides,
+                "enforcers": enforcers_metadata(specs),
+                "mu_s": scenario_mu_s(scenario),
+                "timing_protocol": protocol,
+            },
+        )
+        report.write_metadata(stage, metadata)
+        table.save(stage / report.SUMMARY_CSV)
+        report.write_report(
+            stage,
+            summary=table.to_frame(),
+            logs=logs,
+            metadata=metadata,
+            timing=timing_frame,
+            timing_samples=samples,
+            timing_protocol=protocol,
+            figures=figures,
+        )
+    frame = table.to_frame()
+    print(f"wrote {out_dir}/report.md ({len(frame)} enforcers, {int((frame['status'] != 'ok').sum())} failed)")
+    if timing_frame is not None:
+        print(timing_text(timing_frame))
+    return 0

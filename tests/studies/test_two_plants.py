@@ -1,0 +1,78 @@
+"""The two-plants page (studies/two_plants.py): tables from the result directories, rankings and their verdict."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from bench.store import results
+from bench.store.results import ResultsTable
+from studies import two_plants as tp
+from tests.bench.store.test_results import synthetic_summary
+
+
+def _result(directory, backend: str, values: dict[str, dict]) -> None:
+    """A minimal compare result: summary.csv with the given metric values per enforcer, metadata.json."""
+    table = ResultsTable()
+    for i, (label, metrics) in enumerate(values.items()):
+        row = synthetic_summary(i)
+        row.update(metrics)
+        table.update(label, row)
+    directory.mkdir(parents=True)
+    table.save(directory / "summary.csv")
+    toml = '[scenario]\nname = "x"\n' + (f'[plant]\nbackend = "{backend}"\n' if backend != "hrom" else "")
+    (directory / results.METADATA_FILE).write_text(json.dumps({"scenario_toml": toml, "git_revision": "abc"}))
+
+
+HROM = {"none": {"sliding_distance_m": 0.0178, "friction_limit_steps": 3615, "model_violation_steps": 2413},
+        "erg": {"sliding_distance_m": 0.0037, "friction_limit_steps": 2603, "model_violation_steps": 971},
+        "qp": {"sliding_distance_m": 0.0033, "friction_limit_steps": 2504, "model_violation_steps": 0}}
+
+
+def test_same_ranking_is_reported_as_same(tmp_path):
+    _result(tmp_path / "h" / "s", "hrom", HROM)
+    mujoco = {k: {**v, "sliding_distance_m": v["sliding_distance_m"] * 1.5} for k, v in HROM.items()}
+    _result(tmp_path / "m" / "s", "mujoco", mujoco)
+    page = tp.build_page(["s"], tmp_path / "h", tmp_path / "m")
+    assert "The ranking of the enforcers is the same on both plants" in page
+    assert "qp < erg < none" in page
+    assert "| `erg` |" in page and "3.7 | 5.55 |" in page  # sliding [mm] side by side
+
+
+def test_a_reversal_is_named(tmp_path):
+    _result(tmp_path / "h" / "s", "hrom", HROM)
+    mujoco = {k: dict(v) for k, v in HROM.items()}
+    mujoco["erg"]["sliding_distance_m"] = 0.0020  # erg now slides less than qp
+    _result(tmp_path / "m" / "s", "mujoco", mujoco)
+    page = tp.build_page(["s"], tmp_path / "h", tmp_path / "m")
+    assert "The ranking differs" in page
+    assert "erg / qp" in page
+    sliding = next(m for m in tp.METRICS if m.column == "sliding_distance_m")
+    hrom = ResultsTable.load(tmp_path / "h" / "s" / "summary.csv").to_frame().set_index("enforcer")
+    muj = ResultsTable.load(tmp_path / "m" / "s" / "summary.csv").to_frame().set_index("enforcer")
+    r = tp.rank(sliding, hrom, muj, ["none", "erg", "qp"])
+    assert r.reversals == (("erg", "qp"),) and not r.same
+    assert r.tau == pytest.approx(1 / 3)
+
+
+def test_near_equal_values_tie_and_a_tie_is_not_a_reversal(tmp_path):
+    _result(tmp_path / "h" / "s", "hrom", HROM)
+    mujoco = {k: dict(v) for k, v in HROM.items()}
+    mujoco["erg"]["friction_limit_steps"] = 2510  # within 2 % of qp's 2504: a tie on MuJoCo
+    _result(tmp_path / "m" / "s", "mujoco", mujoco)
+    page = tp.build_page(["s"], tmp_path / "h", tmp_path / "m")
+    assert "qp = erg < none" in page or "erg = qp < none" in page
+    assert "tie on one plant only: erg / qp" in page
+    assert "The ranking of the enforcers is the same" in page
+
+
+def test_wrong_plant_or_missing_result_is_exit_2(tmp_path, capsys):
+    _result(tmp_path / "h" / "s", "hrom", HROM)
+    _result(tmp_path / "m" / "s", "hrom", HROM)  # made on the HROM, given as MuJoCo
+    argv = ["--scenarios", "s", "--hrom-dir", str(tmp_path / "h"), "--mujoco-dir", str(tmp_path / "m"),
+            "--out", str(tmp_path / "page.md")]
+    assert tp.main(argv) == 2
+    assert "mujoco plant" in capsys.readouterr().err
+    assert tp.main(argv[:3] + [str(tmp_path / "nowhere")] + argv[4:]) == 2
+    assert not (tmp_path / "page.md").exists()
