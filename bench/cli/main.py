@@ -102,7 +102,7 @@ def cmd_time(args) -> int:
 
     tier = _budgets.load_budgets(args.budgets_file).tier(args.budgets) if args.budgets else None
     if args.kernel:
-        from bench.timing.kernel import run_kernel_timing
+        from bench.runs.kernel import run_kernel_timing
 
         return run_kernel_timing(scenario_arg=args.scenario, sets=args.set, enforcers_arg=args.enforcers,
                                  option_args=args.option, out=args.out, repetitions=args.repetitions,
@@ -168,7 +168,7 @@ def cmd_time(args) -> int:
 
 
 def cmd_scale(args) -> int:
-    from bench.timing.kernel import run_scale
+    from bench.runs.kernel import run_scale
 
     horizons = []
     for item in str(args.horizons).split(","):

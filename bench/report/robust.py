@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from bench.analysis import stats
-from bench.runs.robust.cells import BASELINE, CELL_METRICS
+from bench.analysis.maps import BASELINE, CELL_METRICS
 from bench.store.results import (
     METADATA_FILE,
     ResultsSchemaError,

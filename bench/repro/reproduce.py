@@ -1,6 +1,6 @@
 """``grfbench reproduce``: rerun the manifest's commands, skipping current results; ``--check`` lists stale ones.
 
-A result is **current** when its ``metadata.json`` holds a fingerprint (:mod:`bench.repro.fingerprint`) equal
+A result is **current** when its ``metadata.json`` holds a fingerprint (:mod:`bench.store.fingerprint`) equal
 to the one its manifest command would produce now, it was made by that same command, and its result
 table is there. Otherwise it is **stale**, for one or more of these reasons: ``missing directory``,
 ``missing metadata.json``, ``metadata.json unreadable``, ``no fingerprint``, ``files changed: ...``
@@ -39,14 +39,14 @@ from typing import Any, Callable, Mapping, Sequence
 
 from bench.report import animate as _animate
 from bench.repro import changes as _changes
-from bench.repro.fingerprint import SOURCE_ROOT, Fingerprint, differences, file_hashes, for_definition, sources_digest
 from bench.repro.manifest import MANIFEST_RELATIVE, Manifest, ManifestEntry, ManifestError, load_manifest
+from bench.store.fingerprint import SOURCE_ROOT, Fingerprint, differences, file_hashes, for_definition, sources_digest
 from bench.store.results import METADATA_FILE
 from plant.exceptions import GrfbenchError, InputError
 
 #: The verbs a manifest command may use (those that write a result directory) -> the result table they write
 #: (``time`` only with ``--kernel --out``: the embedded-cost tables; ``scale``: its pyramid checks, the table
-#: that does not change with the machine's load; bench/timing/kernel.py).
+#: that does not change with the machine's load; bench/runs/kernel.py).
 RESULT_VERBS: dict[str, str] = {"run": "summary.csv", "compare": "summary.csv", "sweep": "sweep.csv", "time": "kernel.csv",
                                 "scale": "consistency.csv", "robust": "cells.csv"}
 
@@ -356,7 +356,7 @@ def numba_cache_dir(code_root: Path = SOURCE_ROOT) -> Path:
     numba invalidates a cached function when its own file changes, not when a function it calls from
     another module does, so a cache kept across a code change can run stale machine code (seen here: after
     the plant state grew, a closed-loop test aborted until the old cache was deleted). A cache keyed by
-    :func:`bench.repro.fingerprint.sources_digest` is reused only by the exact sources it was compiled from.
+    :func:`bench.store.fingerprint.sources_digest` is reused only by the exact sources it was compiled from.
     """
     return Path(tempfile.gettempdir()) / f"grfbench-numba-{sources_digest(root=code_root)[:16]}"
 

@@ -30,7 +30,7 @@ class HarnessMissingError(GrfbenchError):
 def harness():
     """``(load_scenario, list_scenarios, run)`` of the harness (one place, so tests can substitute fakes)."""
     try:
-        from bench import run
+        from bench.loop.run import run
         from bench.scenario import list_scenarios, load_scenario
     except ImportError as exc:
         raise HarnessMissingError(f"the closed-loop harness is not available: {exc}") from None

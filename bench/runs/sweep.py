@@ -3,7 +3,7 @@
 Each case (enforcer, value) is one closed-loop run; its summary is written atomically to its own
 file ``DIR/cases/<case>.json`` as soon as it finishes, with a fingerprint of everything that
 defines it (scenario text, overrides, enforcer options, parameter and value, and the hash of the
-fingerprinted sources, :func:`bench.repro.fingerprint.sources_digest`, so a code change reruns it). A rerun skips every
+fingerprinted sources, :func:`bench.store.fingerprint.sources_digest`, so a code change reruns it). A rerun skips every
 case whose file exists with the same fingerprint, so an interrupted sweep resumes where it stopped
 and a finished one costs nothing. A case that raised is recorded (status ``failed``) and is a
 finished case too; delete its file to rerun it. When all cases are done the sweep table
@@ -23,8 +23,8 @@ from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-from bench.repro.fingerprint import sources_digest
 from bench.runs.executors import ProcessExecutor
+from bench.store.fingerprint import sources_digest
 from bench.store.results import (
     ResultsTable,
     atomic_write_json,
@@ -222,7 +222,7 @@ def run_case(case: SweepCase) -> dict[str, Any]:
     try:
         runner = case.runner
         if runner is None:
-            from bench import run as runner
+            from bench.loop.run import run as runner
         result = runner(case.scenario, governors.make(case.name, **case.options))
         record.update(status="ok", error="", summary=dict(result.summary), wall_time_s=float(getattr(result, "wall_time_s", time.perf_counter() - start)))
     except Exception as exc:  # recorded; the other cases go on

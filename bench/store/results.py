@@ -34,7 +34,7 @@ import pandas as pd
 
 from bench.analysis.metrics import METRICS
 from bench.analysis.schema import check_log
-from bench.repro import fingerprint as _fingerprint
+from bench.store import fingerprint as _fingerprint
 from plant.exceptions import GrfbenchError, InputError
 
 #: Marker file that identifies a directory written by grfbench (safe to replace wholesale).
@@ -618,7 +618,7 @@ def collect_metadata(*, scenario_name: str = "", scenario_text: str = "", extra:
         ``date_utc`` (ISO 8601), ``grfbench_version``, ``git_revision``, ``python``, ``platform``,
         ``cpu``, ``cpu_count``, ``packages`` (name -> version), ``scenario`` (name),
         ``scenario_toml`` (the scenario file's text), any ``extra`` items and ``fingerprint``
-        (:func:`bench.repro.fingerprint.for_definition` of all that: source file hashes, scenario, enforcer options).
+        (:func:`bench.store.fingerprint.for_definition` of all that: source file hashes, scenario, enforcer options).
     """
     versions = package_versions()
     if versions["grfbench"] == "not installed":

@@ -266,7 +266,7 @@ def replay_timing(
 
 def record_observations(scenario: Any, enforcer: Any = "none", **overrides: Any) -> list[Observation]:
     """Run ``scenario`` once with ``enforcer`` and return its observation sequence (``bench.run(..., record_observations=True)``)."""
-    from bench import run  # the harness; imported here so this module works without it
+    from bench.loop.run import run  # the harness; imported here so this module works without it
 
     result = run(scenario, enforcer, record_observations=True, **overrides)
     if not result.observations:

@@ -1,17 +1,21 @@
-"""The package layers: ``plant`` <- ``governors`` <- ``bench`` (docs/design.md section 2), no import cycle,
-and nothing imports the command line.
+"""The package layers (docs/design.md section 2), no import cycle, and nothing imports the command line.
 
 Every import of every module (module level and inside functions, absolute and relative) is read with
 ``ast``:
 
-* a lower layer never imports a higher one;
+* between packages: ``plant`` <- ``governors`` <- ``bench`` <- ``studies``; a lower layer never imports a higher
+  one;
+* inside ``bench``, the folders follow the data flow (:data:`BENCH_LAYERS`): a scenario, the closed loop, its log
+  and metrics, the results store, the timing, the reports, the runs (compare, sweep, robust, kernel), the command
+  grammar, reproduction, the command line; a module imports only modules of its own folder or of the folders
+  before it;
 * no module imports ``bench.cli.main`` (the command line sits on top: it imports the code that does the work,
   never the other way round); ``bench/__main__.py``, the ``python -m bench`` launcher, is the one exception;
-* the module import graph of the three packages has no cycle (no strongly connected component with more
-  than one module, and no module importing itself).
+* the module import graph of the packages has no cycle (no strongly connected component with more than one
+  module, and no module importing itself).
 
-An import names the most specific module it reaches: ``from . import report`` in ``bench/runs/sweep.py`` is
-``bench.report``, ``from . import run`` (a function of ``bench/__init__.py``) is ``bench``; importing a
+An import names the most specific module it reaches: ``from bench import report`` in ``bench/runs/sweep.py`` is
+``bench.report``, ``from bench import run`` (a function of ``bench/__init__.py``) is ``bench``; importing a
 submodule is not counted as importing its package's ``__init__`` too (Python runs it, but the graph shows
 what each module's code asks for).
 """
@@ -25,8 +29,15 @@ import pytest
 
 from tests.support import REPO_ROOT as ROOT
 
-LAYERS = ("plant", "governors", "bench")
+LAYERS = ("plant", "governors", "bench", "studies")
 """Lowest first: a package may import only the packages before it (and itself)."""
+
+BENCH_LAYERS = ("bench.scenario", "bench.analysis", "bench.loop", "bench", "bench.store", "bench.timing",
+                "bench.report", "bench.runs", "bench.cli.arguments", "bench.repro", "bench.cli", "bench.__main__")
+"""The folders of ``bench`` in data-flow order, lowest first: a module of one may import modules of the same folder
+and of those before it. ``bench`` is the package's own ``__init__`` (``bench.run``, ``bench.load_scenario``): it sits
+on the loop. ``bench.cli.arguments``, the command grammar, sits below ``bench.repro`` (``reproduce`` parses the
+manifest's commands with it); the rest of ``bench.cli`` is the top."""
 
 COMMAND_LINE = "bench.cli.main"
 LAUNCHERS = ("bench.__main__",)
@@ -171,6 +182,44 @@ def test_no_package_imports_a_higher_layer(package):
     assert not offenders, f"imports from a higher layer: {offenders}"
 
 
+def bench_layer(module: str) -> int:
+    """Index in :data:`BENCH_LAYERS` of the folder that holds ``module`` (the longest matching prefix)."""
+    matches = [layer for layer in BENCH_LAYERS if module == layer or module.startswith(layer + ".")]
+    if not matches:
+        raise AssertionError(f"{module} is in no folder of BENCH_LAYERS: add its folder there and to docs/design.md")
+    return BENCH_LAYERS.index(max(matches, key=len))
+
+
+def bench_layer_offenders(graph: dict[str, set[str]]) -> dict[str, list[str]]:
+    """module -> the ``bench`` modules it imports from a later folder of :data:`BENCH_LAYERS`."""
+    offenders = {}
+    for name, targets in graph.items():
+        if name != "bench" and not name.startswith("bench."):
+            continue
+        bad = sorted(t for t in targets if (t == "bench" or t.startswith("bench.")) and bench_layer(t) > bench_layer(name))
+        if bad:
+            offenders[name] = bad
+    return offenders
+
+
+def test_bench_folders_follow_the_data_flow():
+    offenders = bench_layer_offenders(import_graph())
+    assert not offenders, f"imports from a later folder of bench (BENCH_LAYERS): {offenders}"
+
+
+def test_every_bench_module_is_in_a_folder_of_the_data_flow():
+    for name in import_graph():
+        if name == "bench" or name.startswith("bench."):
+            bench_layer(name)
+
+
+def test_the_folder_check_can_fail():
+    graph = {"bench.loop.run": {"bench.store.results", "bench.scenario"}, "bench.cli.arguments": {"bench.cli.main"},
+             "bench.repro.reproduce": {"bench.cli.arguments"}}
+    assert bench_layer_offenders(graph) == {"bench.loop.run": ["bench.store.results"],
+                                           "bench.cli.arguments": ["bench.cli.main"]}
+
+
 def test_the_check_can_fail(tmp_path):
     module = tmp_path / "bad.py"
     module.write_text("def f():\n    from bench import harness\n    import governors.tip\n")
@@ -186,7 +235,7 @@ def test_nothing_imports_the_command_line():
 
 def test_the_graph_sees_every_module_and_relative_imports():
     graph = import_graph()
-    assert {"plant", "governors", "bench", "bench.loop.run", "bench.report.writer"} <= set(graph)
+    assert {"plant", "governors", "bench", "studies", "bench.loop.run", "bench.report.writer"} <= set(graph)
     assert "bench.scenario" in graph["bench.loop.run"] and "bench.report.figures" in graph["bench.report.writer"]
 
 

@@ -30,15 +30,10 @@ import numpy as np
 import pandas as pd
 
 from bench.analysis import stats
+from bench.analysis.maps import BASELINE, CELL_METRICS
 from bench.analysis.metrics import SUMMARY_KEYS
 from bench.runs.robust.plan import Plan
 from bench.store.results import METRIC_COLUMNS
-
-#: The enforcer every other is compared with, pair by pair.
-BASELINE = "none"
-
-#: Metrics summarised per cell by median and quartiles.
-CELL_METRICS: tuple[str, ...] = ("sliding_distance_m", "friction_limit_steps", "model_violation_steps", "speed_rmse_mps")
 
 _METRIC_DTYPES: dict[str, str] = {c.name: c.dtype for c in METRIC_COLUMNS}
 _METRIC_DTYPES.update({"fell_time_s": "float64", "fell_reason": "string"})

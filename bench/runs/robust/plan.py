@@ -7,7 +7,7 @@ here is decided before anything runs, so bad input fails up front and nothing is
 
 A trial's fingerprint hashes everything that determines its numbers: the scenario text (after ``--set``),
 the cell's coordinates, its draws, the enforcer (label, registry name, options) and the fingerprinted
-sources that determine a closed-loop run (:func:`bench.repro.fingerprint.closed_loop_digest`: a change to the
+sources that determine a closed-loop run (:func:`bench.store.fingerprint.closed_loop_digest`: a change to the
 statistics alone rewrites the tables without rerunning a trial). A finished trial whose fingerprint matches is never
 run again, so an interrupted map resumes, a longer ``--trials`` or a grid with more values reuses what is
 done, and a code change reruns everything.
@@ -21,10 +21,10 @@ import json
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
-from bench.repro.fingerprint import closed_loop_digest
 from bench.runs import sweep as _sweep
 from bench.runs.robust.success import SuccessRule
 from bench.scenario import randomize as _randomize
+from bench.store.fingerprint import closed_loop_digest
 from plant.exceptions import InputError, ScenarioError
 
 MAX_VARIED_KEYS = 2

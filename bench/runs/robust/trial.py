@@ -4,7 +4,7 @@ The records travel back to the command that submitted them (in this process, fro
 a Dask worker on another machine), which alone writes files: workers need no shared file system.
 A trial that raises is recorded as ``failed`` with its error, and the batch goes on; only an interrupt
 stops it. Each record carries the digest of the sources the worker ran
-(:func:`bench.repro.fingerprint.sources_digest`), so a worker running other code than the command is caught.
+(:func:`bench.store.fingerprint.sources_digest`), so a worker running other code than the command is caught.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ import socket
 import time
 from typing import Any, Sequence
 
-from bench.repro.fingerprint import sources_digest
 from bench.runs.robust.plan import Trial
+from bench.store.fingerprint import sources_digest
 
 #: Columns of ``trials.parquet`` that measure time or place (machine load, not the closed-loop result):
 #: the trial's wall time, loop time and CPU time, the worker, and the summary's timing metrics.

@@ -18,10 +18,10 @@ import pytest
 import tests.bench.cli.test_cli as test_cli
 from bench.cli import main as cli
 from bench.loop.enforcers import EnforcerSpec
-from bench.repro import changes, fingerprint, reproduce
+from bench.repro import changes, reproduce
 from bench.repro.manifest import ManifestError, load_manifest
 from bench.runs import sweep
-from bench.store import results
+from bench.store import fingerprint, results
 from tests.bench.cli.test_cli import FakeScenario, fake_run
 
 TINY = "grfbench compare --scenario short --enforcers none --no-timing --no-figures --no-logs --set run.n_steps=1 --out reports/tiny"
@@ -75,7 +75,7 @@ def test_fingerprint_covers_every_module_of_plant_and_governors_and_not_the_cli(
         assert on_disk and set(on_disk) <= set(files)
     for name in ("bench/loop/run.py", "plant/layout.py", "bench/analysis/metrics.py", "bench/scenario/__init__.py", "bench/analysis/schema.py"):
         assert name in files
-    for name in ("bench/cli/main.py", "bench/runs/compare.py", "bench/report/writer.py", "bench/store/results.py", "bench/repro/reproduce.py", "bench/repro/fingerprint.py"):
+    for name in ("bench/cli/main.py", "bench/runs/compare.py", "bench/report/writer.py", "bench/store/results.py", "bench/repro/reproduce.py", "bench/store/fingerprint.py"):
         assert name not in files
 
 

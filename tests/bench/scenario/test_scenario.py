@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.repro import fingerprint
 from bench.scenario import DEFAULTS, Scenario, dumps_toml, list_scenarios, load_scenario
+from bench.store import fingerprint
 from plant.exceptions import InputError, ScenarioError, UnknownNameError
 from plant.gait import GaitParams
 from plant.params import GroundParams, HuskyParams, as_dict

@@ -166,7 +166,7 @@ def _available(label: str) -> bool:
 
 def _measure_kernel(tier_name: str):
     """The kernel tier: the compiled steps in a compiled loop on the same replayed observations."""
-    from bench.timing import kernel as embedded
+    from bench.runs import kernel as embedded
     from bench.timing import kernel_layers as kernel_timing
     from bench.timing import kernel_loops as kernels
 

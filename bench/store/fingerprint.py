@@ -36,20 +36,13 @@ FINGERPRINT_VERSION = 1
 #: The fingerprinted source files, as globs relative to the source root (the directory that holds
 #: ``plant/``, ``governors/`` and ``bench/``). The one place that says which code determines the numbers.
 FINGERPRINTED_SOURCES: tuple[str, ...] = (
-    "plant/**/*.py",
-    "governors/**/*.py",
-    "bench/loop/run.py",
-    "plant/layout.py",
-    "bench/loop/mujoco.py",
-    "bench/analysis/metrics.py",
-    "bench/scenario/__init__.py",
-    "bench/scenario/events.py",
-    "bench/analysis/schema.py",
-    "bench/scenario/overrides.py",
-    "bench/scenario/randomize.py",
-    "bench/analysis/stats.py",
-    "bench/runs/robust/success.py",
-    "bench/runs/robust/cells.py",
+    "plant/**/*.py",  # the plant, its compiled twin, the controller
+    "governors/**/*.py",  # the enforcers
+    "bench/scenario/**/*.py",  # what a scenario file means: defaults, events, overrides, the trials' draws
+    "bench/loop/**/*.py",  # the closed loop on either plant, and which enforcer a label builds
+    "bench/analysis/**/*.py",  # the log schema, the summary metrics, the maps' statistics
+    "bench/runs/robust/success.py",  # what a robustness map's trial counts as a success
+    "bench/runs/robust/cells.py",  # how its trials become its tables
 )
 
 #: The source root of the code that is running.
