@@ -477,7 +477,7 @@ def _update_contact_surface(x: np.ndarray, pos: np.ndarray, vel: np.ndarray, gro
 
 
 @njit(cache=True)
-def _foot_kinematics(x: np.ndarray, body: np.ndarray, pos: np.ndarray, vel: np.ndarray) -> None:
+def foot_kinematics(x: np.ndarray, body: np.ndarray, pos: np.ndarray, vel: np.ndarray) -> None:
     """Foot positions and velocities, world frame, into ``pos`` and ``vel`` (4, 3), in one pass."""
     lever = np.empty((4, 3))
     lever_rate = np.empty((4, 3))
@@ -488,13 +488,13 @@ def _foot_kinematics(x: np.ndarray, body: np.ndarray, pos: np.ndarray, vel: np.n
 @njit(cache=True)
 def foot_positions(x: np.ndarray, body: np.ndarray, out: np.ndarray) -> None:
     """Foot positions, world frame, into ``out`` (4, 3) (ref. :func:`plant.kinematics.foot_positions`)."""
-    _foot_kinematics(x, body, out, np.empty((4, 3)))
+    foot_kinematics(x, body, out, np.empty((4, 3)))
 
 
 @njit(cache=True)
 def foot_velocities(x: np.ndarray, body: np.ndarray, out: np.ndarray) -> None:
     """Foot velocities, world frame, into ``out`` (4, 3) (ref. :func:`plant.kinematics.foot_velocities`)."""
-    _foot_kinematics(x, body, np.empty((4, 3)), out)
+    foot_kinematics(x, body, np.empty((4, 3)), out)
 
 
 @njit(cache=True)
@@ -503,7 +503,7 @@ def foot_states(x: np.ndarray, body: np.ndarray, ground: np.ndarray, pos: np.nda
     """:func:`foot_positions`, :func:`foot_velocities`, :func:`ground_forces` and the sliding flags at
     once, into ``pos``, ``vel``, ``forces`` (4, 3) and ``sliding`` (4,) (1.0 where the foot slides):
     the leg kinematics are evaluated once instead of three times."""
-    _foot_kinematics(x, body, pos, vel)
+    foot_kinematics(x, body, pos, vel)
     _contact(pos, vel, x[I_ANCHOR:I_SLID], ground, forces, sliding)
 
 
@@ -525,7 +525,7 @@ def update_contact_state_into(x: np.ndarray, body: np.ndarray, ground: np.ndarra
     :func:`plant.dynamics.update_contact_state`); ``out`` may be ``x``."""
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
-    _foot_kinematics(x, body, pos, vel)
+    foot_kinematics(x, body, pos, vel)
     contact = np.empty(12)
     _update_contact(x, pos, vel, ground, dt, contact)
     for j in range(RIGID_STATE_SIZE):

@@ -53,7 +53,7 @@ def _mujoco_observe_row(x, cs, row, ctx, logf, obs):
     contact columns of the row are written by :func:`_mujoco_step` once MuJoCo has solved them."""
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
-    pf._foot_kinematics(x, ctx[H.X_BODY:H.X_BODY_END], pos, vel)
+    pf.foot_kinematics(x, ctx[H.X_BODY:H.X_BODY_END], pos, vel)
     H._observe_feet_row(x, cs, row, ctx, pos, vel, logf, obs)
 
 
