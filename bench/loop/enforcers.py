@@ -3,17 +3,21 @@
 An enforcer is named by its registry name (``governors.available()``), optionally with a solver:
 ``qp:daqp`` is ``governors.make("qp", solver="daqp")`` and is labelled ``qp:daqp`` in every output.
 :func:`parse_enforcers` turns the CLI's ``--enforcers`` and ``--option`` arguments into
-:class:`EnforcerSpec` objects; :func:`spec_for` does it for one label (``bench.run`` uses it too, so
-``bench.run("paper", "qp:gi_numba")`` and ``grfbench run --enforcer qp:gi_numba`` build the same thing).
+:class:`EnforcerSpec` objects; :func:`spec_for` does it for one label (``bench.run`` uses it too, through
+:func:`resolve_enforcer`, so ``bench.run("paper", "qp:gi_numba")`` and ``grfbench run --enforcer qp:gi_numba``
+build the same thing).
 """
 
 from __future__ import annotations
 
 import tomllib
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 from plant.exceptions import InputError, UnknownNameError
+
+if TYPE_CHECKING:
+    from governors.base import Enforcer
 
 #: The enforcer whose run is replayed for the fair timing, whose run gets the paper's figures and
 #: that timing ratios refer to.
@@ -94,6 +98,27 @@ def spec_for(label: str, options: Mapping[str, Any] | None = None) -> EnforcerSp
             raise InputError(f"{name}.solver", opts["solver"], f"{solver!r} (the solver the label {label!r} names) or no solver option")
         opts["solver"] = solver
     return EnforcerSpec(label, name, opts)
+
+
+def resolve_enforcer(enforcer: str | Enforcer, options: Mapping[str, Any] | None = None) -> tuple[Enforcer, str]:
+    """The enforcer a run is given and its label: a ``NAME`` / ``NAME:SOLVER`` label (:func:`spec_for`) with
+    ``options`` is built (labelled as given); an instance (an object with ``reset(obs)`` and ``command(obs)``) is
+    passed through, labelled by its ``name``.
+
+    Raises
+    ------
+    InputError
+        If options come with an instance, or ``enforcer`` is neither a label nor an enforcer; the errors of
+        :func:`spec_for` for a label.
+    """
+    if isinstance(enforcer, str):
+        spec = spec_for(enforcer, options)
+        return spec.make(), spec.label
+    if options:
+        raise InputError("enforcer_options", dict(options), "no options when an Enforcer instance is given")
+    if not (callable(getattr(enforcer, "command", None)) and callable(getattr(enforcer, "reset", None))):
+        raise InputError("enforcer", enforcer, "an enforcer name or an object with reset(obs) and command(obs)")
+    return enforcer, str(getattr(enforcer, "name", type(enforcer).__name__))
 
 
 def default_enforcers() -> list[str]:

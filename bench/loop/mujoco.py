@@ -1,15 +1,10 @@
-"""The MuJoCo plant behind the closed loop's plant-stepping seam (docs/mujoco.md).
+"""The MuJoCo plant behind the plant seam (:mod:`bench.loop.seam`), ``[plant] backend = "mujoco"`` (docs/mujoco.md).
 
-:func:`bench.loop.run.make_plant_loop` gives :func:`bench.loop.run.run` the plant of the scenario's
-``[plant] backend`` from :data:`bench.loop.run.PLANT_LOOPS`: ``"hrom"`` (the harness's own ``_step`` /
-``_observe_row``), and ``"mujoco"``, which this module registers there when it is imported (``bench``'s
-``__init__`` imports it): :class:`plant.mujoco.MujocoPlant`, stepped by :func:`_mujoco_step` /
-:func:`_mujoco_observe_row`. (This module builds on the harness's kernels, so the harness does not import it.)
-
-Both steps have the signature ``step(x, cs, a, row, ctx, logf, obs_next) -> (physics steps, fell)`` and run
-the same controller (``plant.gait_fast.controller``), fall check, phase switch and observation code; only
-the physics step differs. ``x`` is the state in the HROM layout; on MuJoCo the kernels keep it mapped
-from MuJoCo's ``qpos``/``qvel`` after every physics step.
+:class:`plant.mujoco.MujocoPlant`, stepped by :func:`step_mujoco` and observed by :func:`observe_mujoco`, which
+have the seam's signatures and run the same controller (``plant.gait_fast.controller``), fall test, phase switch
+and observation code as the HROM (:mod:`bench.loop.kernels_fast`, :mod:`bench.loop.falls`); only the physics step
+differs. ``x`` is the state in the HROM layout; the kernels keep it mapped from MuJoCo's ``qpos``/``qvel`` after
+every physics step. Importing this module registers the backend (:func:`bench.loop.seam.register_plant`).
 
 Contact columns of the log on MuJoCo (the same schema, defined from MuJoCo's contacts): the GRF of row
 ``n`` is the force MuJoCo's solver applied over the first physics step of control step ``n`` (computed
@@ -27,34 +22,39 @@ from functools import partial
 import numpy as np
 from numba import njit
 
-from bench.loop import run as H
-from bench.loop.run import PlantLoop, initial_state
+from bench.loop.buffers import L_SLSPEED, X_BODY, X_BODY_END, X_DT, X_DTC, X_NROWS, X_NSUB, X_PRM, X_PRM_END, \
+    X_ULEG, X_ULEG_END
+from bench.loop.falls import IN_BOUNDS, fall_check
+from bench.loop.kernels_fast import log_contacts, observe_feet, phase_of, stance_legs, start_phase_if_due
+from bench.loop.seam import PlantLoop, initial_state, register_plant
+from bench.scenario import Scenario
 from plant import fast as pf
 from plant.hrom import HROM
 from plant.mujoco import MujocoPlant
 from plant.mujoco import fast as mf
 
 
-def make_mujoco_loop(sc) -> PlantLoop:
-    """The MuJoCo plant of scenario ``sc`` at the scenario's initial state (the HROM's standing state)."""
+def make_mujoco_loop(sc: Scenario) -> PlantLoop:
+    """The MuJoCo plant of scenario ``sc`` at the run's initial state (the HROM's,
+    :func:`bench.loop.seam.initial_state`)."""
     x0 = initial_state(HROM(sc.husky, sc.ground, backend="fast"), sc)  # standing, displaced by initial.com_offset_m
     plant = MujocoPlant(sc.husky, sc.ground, sc.gait, sc.physics_dt_s, params=sc.mujoco)
     plant.reset(x0)
     first = np.zeros((4, mf.N_CONTACT))
-    step = partial(_mujoco_step, plant.handles(), plant.qpos, plant.qvel, plant.ctrl, plant.sensordata,
+    step = partial(step_mujoco, plant.handles(), plant.qpos, plant.qvel, plant.ctrl, plant.sensordata,
                    plant.contact_array, first, sc.mujoco.sliding_speed_mps)
-    return PlantLoop("mujoco", plant.live_state, step, _mujoco_observe_row, plant)
+    return PlantLoop("mujoco", plant.live_state, step, observe_mujoco, plant)
 
 
-# ---------------------------------------------------------------- the MuJoCo step (compiled)
 @njit(cache=True)
-def _mujoco_observe_row(x, cs, row, ctx, logf, obs):
-    """:func:`bench.loop.run._observe_row` on MuJoCo: feet from the kinematics of the mapped state; the
-    contact columns of the row are written by :func:`_mujoco_step` once MuJoCo has solved them."""
+def observe_mujoco(x, cs, row, ctx, logf, obs):
+    """The seam's ``observe`` on MuJoCo: feet from the kinematics of the mapped state, then the shared log row and
+    observation (:func:`bench.loop.kernels_fast.observe_feet`); the contact columns of the row are written by
+    :func:`step_mujoco` once MuJoCo has solved them."""
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
-    pf.foot_kinematics(x, ctx[H.X_BODY:H.X_BODY_END], pos, vel)
-    H._observe_feet_row(x, cs, row, ctx, pos, vel, logf, obs)
+    pf.foot_kinematics(x, ctx[X_BODY:X_BODY_END], pos, vel)
+    observe_feet(x, cs, row, ctx, pos, vel, logf, obs)
 
 
 @njit(cache=True)
@@ -68,27 +68,29 @@ def _log_mujoco_contacts(contact, row, ctx, logf, sliding_speed_mps):
         speed = math.hypot(contact[i, mf.C_SLIP], contact[i, mf.C_SLIP + 1])
         if contact[i, mf.C_FOUND] > 0.0 and grf[i, 2] > 0.0 and speed > sliding_speed_mps:
             sliding[i] = 1.0
-    phase = H._phase_of(row, ctx)
-    H._log_contacts(phase, grf, sliding, logf, row)
+    phase = phase_of(row, ctx)
+    log_contacts(phase, grf, sliding, logf, row)
     if phase >= 0:  # sliding speed: the contact point's (the HROM logs the foot's, which is its contact point)
-        f1 = 0 if phase % 2 == 0 else 1
-        f2 = 3 if phase % 2 == 0 else 2
-        logf[row, H.L_SLSPEED] = sliding[f1] * math.hypot(contact[f1, mf.C_SLIP], contact[f1, mf.C_SLIP + 1])
-        logf[row, H.L_SLSPEED + 1] = sliding[f2] * math.hypot(contact[f2, mf.C_SLIP], contact[f2, mf.C_SLIP + 1])
+        f1, f2 = stance_legs(phase)
+        logf[row, L_SLSPEED] = sliding[f1] * math.hypot(contact[f1, mf.C_SLIP], contact[f1, mf.C_SLIP + 1])
+        logf[row, L_SLSPEED + 1] = sliding[f2] * math.hypot(contact[f2, mf.C_SLIP], contact[f2, mf.C_SLIP + 1])
 
 
 @njit(cache=True)
-def _mujoco_step(mj, qpos, qvel, ctrl, sens, contact, first, sliding_speed_mps, x, cs, a, row, ctx, logf, obs_next):
-    """:func:`bench.loop.run._step` on MuJoCo (the first eight arguments bound by :func:`make_plant_loop`)."""
-    n = mf.advance(mj, qpos, qvel, ctrl, sens, x, cs, a, row * ctx[H.X_DTC], ctx[H.X_DT], int(ctx[H.X_NSUB]),
-                   ctx[H.X_BODY:H.X_BODY_END], ctx[H.X_PRM:H.X_PRM_END], ctx[H.X_ULEG:H.X_ULEG_END], contact, first)
+def step_mujoco(mj, qpos, qvel, ctrl, sens, contact, first, sliding_speed_mps, x, cs, a, row, ctx, logf, obs_next):
+    """The seam's ``step`` on MuJoCo (the first eight arguments bound by :func:`make_mujoco_loop`): controller,
+    servos and ``mj_step`` with ``a`` held, the first physics step's contact columns, fall test, phase switch,
+    observation of row ``row + 1``. Returns ``(physics steps taken, fell)``."""
+    n = mf.advance(mj, qpos, qvel, ctrl, sens, x, cs, a, row * ctx[X_DTC], ctx[X_DT], int(ctx[X_NSUB]),
+                   ctx[X_BODY:X_BODY_END], ctx[X_PRM:X_PRM_END], ctx[X_ULEG:X_ULEG_END], contact, first)
     if n > 0:
         _log_mujoco_contacts(first, row, ctx, logf, sliding_speed_mps)
-    if H._fell_or_switch(x, cs, row, ctx):
+    if fall_check(x, ctx)[0] != IN_BOUNDS:
         return n, True
-    if row + 1 < int(ctx[H.X_NROWS]):
-        _mujoco_observe_row(x, cs, row + 1, ctx, logf, obs_next)
+    start_phase_if_due(x, cs, row + 1, ctx)
+    if row + 1 < int(ctx[X_NROWS]):
+        observe_mujoco(x, cs, row + 1, ctx, logf, obs_next)
     return n, False
 
 
-H.PLANT_LOOPS["mujoco"] = make_mujoco_loop
+register_plant("mujoco", make_mujoco_loop)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import bench
-from bench.loop.run import initial_state
+from bench.loop.seam import initial_state
 from bench.scenario import MAX_COM_OFFSET_M, load_scenario, randomize
 from plant.exceptions import ScenarioError
 from plant.hrom import HROM

@@ -1,0 +1,59 @@
+"""The stick-slip HROM behind the plant seam (:mod:`bench.loop.seam`), the default ``[plant] backend = "hrom"``.
+
+One control step is one compiled call: ``control_period_steps`` physics steps of the shared controller and RK4
+(:func:`plant.gait_fast.advance`), then the seam's fall test, phase switch and observation of the next row. The
+feet, their velocities and the contact forces of a row come from one pass of :func:`plant.fast.foot_states`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from bench.loop.buffers import X_BODY, X_BODY_END, X_DT, X_DTC, X_GROUND, X_GROUND_END, X_NROWS, X_NSUB, X_PRM, \
+    X_PRM_END, X_ULEG, X_ULEG_END, X_WORK, X_WORK_END
+from bench.loop.falls import IN_BOUNDS, fall_check
+from bench.loop.kernels_fast import log_contacts, observe_feet, phase_of, start_phase_if_due
+from bench.loop.seam import PlantLoop, initial_state, register_plant
+from bench.scenario import Scenario
+from plant import fast as pf
+from plant import gait_fast as gf
+from plant.hrom import HROM
+from plant.state import STATE_SIZE
+
+
+@njit(cache=True)
+def observe_hrom(x, cs, row, ctx, logf, obs):
+    """The seam's ``observe`` on the HROM: feet and contact forces of the state ``x`` in one pass, then the shared
+    log row and observation (:func:`bench.loop.kernels_fast.observe_feet`, ``log_contacts``)."""
+    pos = np.empty((4, 3))
+    vel = np.empty((4, 3))
+    grf = np.empty((4, 3))
+    sliding = np.empty(4)
+    pf.foot_states(x, ctx[X_BODY:X_BODY_END], ctx[X_GROUND:X_GROUND_END], pos, vel, grf, sliding)
+    observe_feet(x, cs, row, ctx, pos, vel, logf, obs)
+    log_contacts(phase_of(row, ctx), grf, sliding, logf, row)
+
+
+@njit(cache=True)
+def step_hrom(x, cs, a, row, ctx, logf, obs_next):
+    """The seam's ``step`` on the HROM: controller + RK4 with ``a`` held, fall test, phase switch, observation of
+    row ``row + 1``. Returns ``(physics steps taken, fell)``."""
+    work = ctx[X_WORK:X_WORK_END].reshape(pf.WORK_ROWS, STATE_SIZE)
+    n = gf.advance(x, cs, a, row * ctx[X_DTC], ctx[X_DT], int(ctx[X_NSUB]), ctx[X_BODY:X_BODY_END],
+                   ctx[X_GROUND:X_GROUND_END], ctx[X_PRM:X_PRM_END], work, ctx[X_ULEG:X_ULEG_END])
+    if fall_check(x, ctx)[0] != IN_BOUNDS:
+        return n, True
+    start_phase_if_due(x, cs, row + 1, ctx)
+    if row + 1 < int(ctx[X_NROWS]):
+        observe_hrom(x, cs, row + 1, ctx, logf, obs_next)
+    return n, False
+
+
+def make_hrom_loop(sc: Scenario) -> PlantLoop:
+    """The stick-slip HROM of scenario ``sc`` at the run's initial state (:func:`bench.loop.seam.initial_state`)."""
+    hrom = HROM(sc.husky, sc.ground, backend="fast")
+    return PlantLoop("hrom", initial_state(hrom, sc), step_hrom, observe_hrom, hrom)
+
+
+register_plant("hrom", make_hrom_loop)

@@ -1,0 +1,131 @@
+"""The run's log DataFrame, built after the loop from the log buffers, with the rows computed from them.
+
+For every enforcer alike (vectorised): the TIP model's constraint values ``h_w = J_a(p, feet) a + d_a`` at the
+commanded acceleration and ``h_r`` at ``a_r = K (x_r - x_p)``, from the one compiled TIP kernel
+(:func:`governors.tip_fast.constraint_values_rows`: the pyramid's faces in the surface's frame, each row with the
+face coefficient the enforcer was given); the actual friction ratio and violation of each stance foot from the
+logged GRF, against the true friction under it. Standing rows have NaN there. Every schema group
+(:mod:`bench.analysis.schema`) is filled once, from the float rows or from the enforcer's outputs.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from bench.analysis.schema import COLUMN_NAMES, DTYPES, GROUPS, LogSchemaError, check_log, group_columns
+from bench.loop.buffers import L_MU, L_MU_MODEL, LOG_ROW
+from bench.loop.plan import RunPlan
+from bench.scenario import events as ev
+from governors import tip
+from governors.tip_fast import constraint_values_rows
+from plant.state import TROT_PAIRS
+
+_PAIRS = np.array(TROT_PAIRS, dtype=np.int64)
+
+
+def build_log(plan: RunPlan, n_rows: int) -> pd.DataFrame:
+    """The log of the first ``n_rows`` control rows of the run ``plan`` (all of them, or up to the fall).
+
+    ``h_r``, ``h_w`` are the TIP rows of the run's pyramid (``plan.faces``); the log's per-row ``h`` columns are the
+    paper pyramid's 10, so another pyramid's rows fill only ``h_r_min``, ``h_w_min`` (the per-row columns are NaN).
+    The actual violation is measured against the true friction under the feet (it differs from the model's with
+    ``[model] pyramid = "inner"``).
+    """
+    buffers, sc = plan.buffers, plan.scenario
+    f = buffers.rows[:n_rows]
+    a = buffers.a[:n_rows]
+    pairs = buffers.stance_pair[:n_rows]
+    walking = pairs >= 0
+    rows_h = tip.n_rows(plan.faces)  # the model's rows: 10 for the paper's pyramid (the log's per-row columns)
+    h_r, h_w = np.full((n_rows, rows_h), np.nan), np.full((n_rows, rows_h), np.nan)
+    ratio, viol = np.full((n_rows, 2), np.nan), np.full((n_rows, 2), np.nan)
+    if walking.any():
+        idx = np.flatnonzero(walking)
+        h_r[idx], h_w[idx] = _model_constraints(plan, f, a, idx)
+        ratio[idx], viol[idx] = _actual_friction(plan, f, pairs, idx)
+    with np.errstate(all="ignore"):
+        h_r_min = np.where(walking, np.min(h_r, axis=1), np.nan)
+        h_w_min = np.where(walking, np.min(h_w, axis=1), np.nan)
+    if rows_h != tip.N_ROWS:  # the log keeps the paper pyramid's 10 per-row columns: another pyramid logs its minima
+        h_r = np.full((n_rows, tip.N_ROWS), np.nan)
+        h_w = np.full((n_rows, tip.N_ROWS), np.nan)
+    # every schema group (bench/analysis/schema.py) once: those of the float row, then the others
+    groups: dict[str, Any] = {g: f[:, LOG_ROW.slice(g)] for g in LOG_ROW.names if g in GROUPS}
+    groups.update({
+        "stance_pair": pairs, "xw": buffers.x_w[:n_rows], "a": a, "grf_pred": buffers.grf_pred[:n_rows],
+        "h_r": h_r, "h_w": h_w, "h_r_min": h_r_min, "h_w_min": h_w_min, "friction_ratio": ratio, "violation": viol,
+        "compute_ns": buffers.compute_ns[:n_rows],
+        "solver_status": pd.array(buffers.solver_status[:n_rows], dtype="string"),
+        "solver_iterations": buffers.solver_iterations[:n_rows], "solver_time_us": buffers.solver_time_us[:n_rows],
+        "fallback": buffers.fallback[:n_rows],
+        "event": ev.event_column(sc.events, buffers.n_rows, float(sc.control_dt_s))[:n_rows],
+    })
+    return _frame(groups)
+
+
+def _model_constraints(plan: RunPlan, f: np.ndarray, a: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(h_r, h_w)`` (len(idx), rows) of the walking rows ``idx`` of the float rows ``f`` and the commands ``a``
+    (n, 3): the TIP model's constraint values (the same for every enforcer) at ``a_r = K (x_r - x_p)`` and at ``a``,
+    from what the enforcer observed (the model's view), each row with the coefficient it was given, in the
+    surface's frame."""
+    sc = plan.scenario
+    frame = np.ascontiguousarray(sc.ground.surface_frame)
+    feet = f[idx, LOG_ROW.slice("stance_feet")].reshape(-1, 2, 3)
+    x_p = f[idx, LOG_ROW.slice("obs")]
+    p = np.ascontiguousarray(x_p[:, :3])
+    a_r = (f[idx, LOG_ROW.slice("xr")] - x_p) @ plan.K.T
+    mu_model = np.ascontiguousarray(f[idx, L_MU_MODEL])
+    mass, u_min = sc.model.mass_kg, sc.u_min_N
+    h_r = np.empty((len(idx), tip.n_rows(plan.faces)))
+    h_w = np.empty_like(h_r)
+    constraint_values_rows(p, feet, np.ascontiguousarray(a_r), mass, mu_model, u_min, plan.faces, frame, h_r)
+    constraint_values_rows(p, feet, np.ascontiguousarray(a[idx]), mass, mu_model, u_min, plan.faces, frame, h_w)
+    return h_r, h_w
+
+
+def _actual_friction(plan: RunPlan, f: np.ndarray, pairs: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(friction ratio, violation [N])`` (len(idx), 2) of the stance feet of the walking rows ``idx`` of the float
+    rows ``f`` (stance pairs ``pairs``), front foot first: the actual GRF in the surface's frame against the true
+    friction under the foot, ``max(|u_x|, |u_y|) / u_z`` (NaN unloaded) and ``max(0, max(|u_x|, |u_y|) - mu u_z,
+    u_min - u_z)``."""
+    sc = plan.scenario
+    grf = f[idx, LOG_ROW.slice("grf")].reshape(-1, 4, 3)
+    if not sc.ground.level:
+        grf = grf @ np.ascontiguousarray(sc.ground.surface_frame).T
+    walking_pairs = pairs[idx]
+    rows = np.arange(len(idx))
+    ratio, viol = np.empty((len(idx), 2)), np.empty((len(idx), 2))
+    for j, leg in enumerate((_PAIRS[walking_pairs, 0], _PAIRS[walking_pairs, 1])):
+        u = grf[rows, leg]
+        tangential = np.maximum(np.abs(u[:, 0]), np.abs(u[:, 1]))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio[:, j] = np.where(u[:, 2] > 0.0, tangential / u[:, 2], np.nan)
+        viol[:, j] = np.maximum(0.0, np.maximum(tangential - f[idx, L_MU + j] * u[:, 2], sc.u_min_N - u[:, 2]))
+    return ratio, viol
+
+
+def _frame(groups: dict[str, Any]) -> pd.DataFrame:
+    """The DataFrame of the schema's groups (``group -> values``, (n,) or (n, columns)), checked against the schema.
+
+    Raises
+    ------
+    LogSchemaError
+        If the groups are not exactly the schema's.
+    """
+    if set(groups) != set(GROUPS):
+        raise LogSchemaError(f"log groups filled {sorted(groups)} differ from the schema's {sorted(GROUPS)}")
+    cols: dict[str, Any] = {}
+    for group, values in groups.items():
+        names = group_columns(group)
+        for k, name in enumerate(names):
+            column = values if len(names) == 1 and np.ndim(values) == 1 else values[:, k]
+            if DTYPES[name] == "bool" and column.dtype.kind == "f":  # flags of the float row: 1.0 / 0.0
+                column = column > 0.0
+            cols[name] = column
+    df = pd.DataFrame(cols, columns=list(COLUMN_NAMES))
+    df = df.astype(DTYPES)
+    check_log(df)
+    return df

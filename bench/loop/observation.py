@@ -1,0 +1,67 @@
+"""What the enforcer is given at a walking control step: the :class:`~governors.base.Observation` of the buffer
+the kernels filled (:data:`bench.loop.buffers.OBSERVATION`) and the run's constants.
+
+The observation's arrays are views of that step's buffer (the loop takes a fresh buffer every step, so a recorded
+observation is never overwritten); the constants are read-only arrays shared by every step. What stays constant
+while walking is passed as a constant, not read from the buffer (a view and a ``float()`` cost about 0.2 us per
+step): the friction coefficient without ``[model] friction = "under_feet"``, the reference's rate without a speed
+change.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+from bench.loop.buffers import N_SCHEDULE, O_FEET, O_MU, O_RATE, O_SFEET, O_TIMES, O_XP, O_XR
+from bench.scenario import Scenario
+from governors.base import Observation
+from plant.state import TROT_PAIRS
+
+ObservationMaker = Callable[[int, int, np.ndarray], Observation]
+"""``observation(row, phase, buf)``: the observation of walking control row ``row`` of phase ``phase`` from the
+filled buffer ``buf``."""
+
+_PAIR_TUPLES = (tuple(TROT_PAIRS[0]), tuple(TROT_PAIRS[1]))
+SCHEDULE_PAIRS = tuple(tuple(_PAIR_TUPLES[(j + p) % 2] for j in range(N_SCHEDULE)) for p in range(2))
+"""The schedule's stance pairs of an even phase (entry 0) and of an odd one (entry 1)."""
+
+
+def observation_maker(sc: Scenario, K: np.ndarray, faces: np.ndarray) -> ObservationMaker:
+    """The observation of a walking row of scenario ``sc``: the buffer's views and what the enforcers believe
+    (``[model]``: the mass; the body PD gains ``K`` (3, 6) and the TIP rows' pyramid ``faces`` (F, 2), given
+    read-only; the plant's own are ``sc.husky`` and ``sc.ground``)."""
+    dt_c = sc.control_dt_s
+    mass, u_min = sc.model.mass_kg, sc.u_min_N
+    K_ro = K.copy()
+    K_ro.setflags(write=False)
+    normal = sc.ground.surface_normal
+    normal.setflags(write=False)
+    mu_fixed = None if sc.model.under_feet else float(sc.model_mu)
+    rate_fixed = None if any(e.kind == "speed" for e in sc.events) else _constant_rate(sc)
+
+    def observation(row: int, phase: int, buf: np.ndarray) -> Observation:
+        pairs = SCHEDULE_PAIRS[phase % 2]
+        return Observation(
+            time_s=row * dt_c, x_p=buf[O_XP:O_XP + 6], x_r=buf[O_XR:O_XR + 6],
+            x_r_rate=buf[O_RATE:O_RATE + 6] if rate_fixed is None else rate_fixed,
+            stance_pair=pairs[0], stance_feet=buf[O_FEET:O_FEET + 6].reshape(2, 3), K=K_ro, mass=mass,
+            mu_s=float(buf[O_MU]) if mu_fixed is None else mu_fixed, u_min=u_min, dt=dt_c,
+            schedule_times_s=buf[O_TIMES:O_TIMES + N_SCHEDULE], schedule_pairs=pairs,
+            schedule_feet=buf[O_SFEET:O_SFEET + 6 * N_SCHEDULE].reshape(N_SCHEDULE, 2, 3),
+            friction_faces=faces, surface_normal=normal,
+        )
+
+    return observation
+
+
+def _constant_rate(sc: Scenario) -> np.ndarray:
+    """The target reference's rate (6,) while walking at the constant speed ``sc.speed_mps`` along the surface,
+    read-only."""
+    c, s = math.cos(sc.ground.slope_rad), math.sin(sc.ground.slope_rad)
+    rate = np.array([sc.speed_mps * c, 0.0, sc.speed_mps * s, 0.0, 0.0, 0.0]) if s != 0.0 else \
+        np.array([sc.speed_mps, 0.0, 0.0, 0.0, 0.0, 0.0])
+    rate.setflags(write=False)
+    return rate

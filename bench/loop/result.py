@@ -1,0 +1,36 @@
+"""The outcome of one closed-loop run (:func:`bench.loop.run.run`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pandas as pd
+
+from bench.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class Result:
+    """Outcome of one closed-loop run.
+
+    Attributes
+    ----------
+    log : pandas.DataFrame
+        One row per control step, columns and dtypes of :mod:`bench.analysis.schema`.
+    summary : dict
+        :func:`bench.analysis.metrics.summarize` of the log (walking phase).
+    scenario : Scenario
+        The scenario as run (after overrides).
+    enforcer_name : str
+    observations : list of Observation or None
+        Every observation given to the enforcer (``record_observations=True``).
+    wall_time_s : float
+        Wall-clock time of the loop [s].
+    """
+
+    log: pd.DataFrame
+    summary: dict
+    scenario: Scenario
+    enforcer_name: str
+    observations: list | None
+    wall_time_s: float
