@@ -27,7 +27,7 @@ class Metric:
     """One per-run summary metric: name, pandas dtype, unit and meaning.
 
     ``tabulated``: a column of the results table (``summary.csv``, :data:`bench.store.results.METRIC_COLUMNS`
-    is built from these); the others are in :attr:`bench.loop.run.Result.summary` only.
+    is built from these); the others are in :attr:`bench.loop.result.Result.summary` only.
     """
 
     name: str

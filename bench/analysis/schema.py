@@ -1,6 +1,6 @@
 """The per-control-step log schema (docs/harness.md), declared in one place.
 
-Every column of :attr:`bench.loop.run.Result.log` is listed here with its dtype,
+Every column of :attr:`bench.loop.result.Result.log` is listed here with its dtype,
 unit, meaning and group; the harness builds its log, and sizes the buffers it fills, from this list. :func:`check_log` verifies a DataFrame (e.g. one read back
 from a parquet file) against it and raises :class:`LogSchemaError` naming the
 first offending column.

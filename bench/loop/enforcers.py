@@ -39,7 +39,8 @@ the fastest backends of the QP and the MPC, so that optimization is compared at 
 
 
 def parse_assignment(text: str, field_name: str) -> tuple[str, Any]:
-    """``"key=value"`` -> ``(key, value)``; the value is read as a TOML literal (number, bool, string, array), else kept as text."""
+    """``"key=value"`` -> ``(key, value)``; the value is read as a TOML literal (number, bool, string, array), else
+    kept as text."""
     key, sep, raw = text.partition("=")
     key, raw = key.strip(), raw.strip()
     if not sep or not key or not raw:
@@ -95,7 +96,8 @@ def spec_for(label: str, options: Mapping[str, Any] | None = None) -> EnforcerSp
         if solver not in available_solvers:
             raise UnknownNameError(f"solver of {name}", solver, available_solvers)
         if opts.get("solver", solver) != solver:
-            raise InputError(f"{name}.solver", opts["solver"], f"{solver!r} (the solver the label {label!r} names) or no solver option")
+            raise InputError(f"{name}.solver", opts["solver"],
+                             f"{solver!r} (the solver the label {label!r} names) or no solver option")
         opts["solver"] = solver
     return EnforcerSpec(label, name, opts)
 

@@ -10,8 +10,22 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from bench.loop.buffers import X_BODY, X_BODY_END, X_DT, X_DTC, X_GROUND, X_GROUND_END, X_NROWS, X_NSUB, X_PRM, \
-    X_PRM_END, X_ULEG, X_ULEG_END, X_WORK, X_WORK_END
+from bench.loop.buffers import (
+    X_BODY,
+    X_BODY_END,
+    X_DT,
+    X_DTC,
+    X_GROUND,
+    X_GROUND_END,
+    X_NROWS,
+    X_NSUB,
+    X_PRM,
+    X_PRM_END,
+    X_ULEG,
+    X_ULEG_END,
+    X_WORK,
+    X_WORK_END,
+)
 from bench.loop.falls import IN_BOUNDS, fall_check
 from bench.loop.kernels_fast import log_contacts, observe_feet, phase_of, start_phase_if_due
 from bench.loop.seam import PlantLoop, initial_state, register_plant

@@ -22,8 +22,19 @@ from functools import partial
 import numpy as np
 from numba import njit
 
-from bench.loop.buffers import L_SLSPEED, X_BODY, X_BODY_END, X_DT, X_DTC, X_NROWS, X_NSUB, X_PRM, X_PRM_END, \
-    X_ULEG, X_ULEG_END
+from bench.loop.buffers import (
+    L_SLSPEED,
+    X_BODY,
+    X_BODY_END,
+    X_DT,
+    X_DTC,
+    X_NROWS,
+    X_NSUB,
+    X_PRM,
+    X_PRM_END,
+    X_ULEG,
+    X_ULEG_END,
+)
 from bench.loop.falls import IN_BOUNDS, fall_check
 from bench.loop.kernels_fast import log_contacts, observe_feet, phase_of, stance_legs, start_phase_if_due
 from bench.loop.seam import PlantLoop, initial_state, register_plant

@@ -1,4 +1,4 @@
-"""plant/layout.py and the harness's flat buffers: offsets derived from one declaration each."""
+"""plant/layout.py: offsets derived from one declaration (the closed loop's buffers: tests/bench/loop/test_buffers.py)."""
 
 from __future__ import annotations
 
@@ -6,11 +6,8 @@ import numpy as np
 import pytest
 
 from bench.analysis import schema
-from bench.loop import run as harness
-from plant import fast as pf
 from plant.exceptions import InputError, ShapeError
 from plant.layout import Layout
-from plant.state import STATE_SIZE
 
 
 def test_offsets_follow_the_sizes_in_order():
@@ -34,24 +31,6 @@ def test_pack_refuses_unknown_fields_and_wrong_sizes():
         layout.pack({"b": 1.0})
     with pytest.raises(ShapeError, match="'a'"):
         layout.pack({"a": [1.0, 2.0, 3.0]})
-
-
-def test_the_log_row_is_sized_from_the_schema():
-    for name in harness.LOG_ROW.names:
-        if name in schema.GROUPS:
-            assert harness.LOG_ROW.field_size(name) == len(schema.group_columns(name))
-    assert harness.LOG_ROW.field_size("stance_feet") == 6 and "stance_feet" not in schema.GROUPS
-    assert harness.N_LOGF == harness.LOG_ROW.size == sum(harness.LOG_ROW.field_size(n) for n in harness.LOG_ROW.names)
-    assert (harness.L_P, harness.L_SLID) == (harness.LOG_ROW.offset("p"), harness.LOG_ROW.offset("slid"))
-
-
-def test_the_observation_buffer_and_the_context():
-    # x_p, x_r, stance feet; per phase a time and two feet; x_r_rate and the friction coefficient
-    assert harness.N_OBS == 18 + 7 * harness.N_SCHEDULE + 6 + 1
-    ctx = harness.CONTEXT
-    assert ctx.field_size("rk4_work") == pf.WORK_ROWS * STATE_SIZE
-    assert ctx.end("sensed") == ctx.size == harness.X_NOISE  # the sensor noise table follows the context
-    assert (harness.X_BODY_END - harness.X_BODY, harness.X_GROUND_END - harness.X_GROUND) == (pf.BODY_SIZE, pf.GROUND_SIZE)
 
 
 def test_schema_groups_cover_every_column_once():

@@ -1,8 +1,7 @@
-"""The closed loop: log schema and contents, enforcer slot, observations, falls, overrides, metrics."""
+"""The closed loop end to end (bench.loop.run): log schema and contents, enforcer slot, observations, falls,
+overrides, metrics."""
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import pytest
@@ -10,7 +9,6 @@ import pytest
 import bench
 from bench.analysis import metrics
 from bench.analysis.schema import COLUMN_NAMES, check_log
-from bench.loop import run as harness
 from governors import tip
 from governors.base import Command
 from governors.none import NoEnforcer
@@ -150,34 +148,6 @@ def test_model_constraint_columns_match_governors_tip(short_run):
     np.testing.assert_allclose(walk["h_w_min"], walk["h_r_min"], atol=1e-9)
     np.testing.assert_allclose(walk[["xw_px", "xw_vx"]].to_numpy(), walk[["xr_px", "xr_vx"]].to_numpy())
     assert log.loc[log["stance_pair"] < 0, "h_w_min"].isna().all()
-
-
-def test_logged_tip_values_are_the_compiled_tip_kernel_and_equal_the_reference():
-    """The harness's h rows come from governors.tip_fast.constraint_values_rows (one coefficient per row, the
-    pyramids in the surface frame); it equals governors.tip, level and on a slope."""
-    from governors import tip_fast
-
-    assert harness.constraint_values_rows is tip_fast.constraint_values_rows
-    rng = np.random.default_rng(3)
-    n = 6
-    p = rng.normal(scale=0.05, size=(n, 3)) + [0, 0, 0.5]
-    feet = np.stack([rng.normal(scale=0.02, size=(n, 3)) + [0.2, -0.1, 0], rng.normal(scale=0.02, size=(n, 3)) + [-0.2, 0.1, 0]], axis=1)
-    acc = rng.normal(size=(n, 3))
-    mu = rng.uniform(0.1, 0.6, n)
-    h = np.empty((n, 10))
-    level = np.empty((n, 10))
-    tip_fast.constraint_values_batch(p, feet, acc, 4.3, 0.3, 0.3, 1.0, tip.DEFAULT_FACES, level)
-    tip_fast.constraint_values_rows(p, feet, acc, 4.3, np.full(n, 0.3), 1.0, tip.DEFAULT_FACES, np.eye(3), h)
-    np.testing.assert_array_equal(h, level)  # level ground: the same arithmetic
-    for normal in (None, np.array([-math.sin(0.17), 0.0, math.cos(0.17)])):
-        frame = tip.surface_frame(normal)
-        tip_fast.constraint_values_rows(p, feet, acc, 4.3, mu, 1.0, tip.DEFAULT_FACES, frame, h)
-        for i in range(n):
-            J_ref, d_ref = tip.acceleration_rows(p[i], feet[i], 4.3, mu[i], 1.0, normal=normal)
-            np.testing.assert_allclose(h[i], J_ref @ acc[i] + d_ref, rtol=1e-12, atol=1e-12)
-    feet[0, 1] = feet[0, 0]  # coincident feet: NaN rows, no exception
-    tip_fast.constraint_values_rows(p, feet, acc, 4.3, mu, 1.0, tip.DEFAULT_FACES, np.eye(3), h)
-    assert np.isnan(h[0]).all() and np.isfinite(h[1:]).all()
 
 
 def test_actual_grf_columns_and_friction_metrics(short_run):

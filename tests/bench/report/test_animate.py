@@ -82,7 +82,7 @@ def test_rotations_give_back_the_logged_zyx_angles():
     roll, pitch, yaw = rng.uniform(-0.5, 0.5, (3, 50))
     R = animation_view.rotations(roll, pitch, yaw)
     assert np.allclose(np.einsum("nij,nkj->nik", R, R), np.eye(3))
-    assert np.allclose(np.arctan2(R[:, 2, 1], R[:, 2, 2]), roll)  # as bench.loop.run._fall_reason reads them
+    assert np.allclose(np.arctan2(R[:, 2, 1], R[:, 2, 2]), roll)  # as bench.loop.falls.fall_check reads them
     assert np.allclose(-np.arcsin(R[:, 2, 0]), pitch)
     assert np.allclose(np.arctan2(R[:, 1, 0], R[:, 0, 0]), yaw)
 
