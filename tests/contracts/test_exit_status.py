@@ -17,8 +17,8 @@ from bench.cli import main as cli
 from bench.runs import sweep
 from bench.scenario import load_scenario
 from bench.store import results
-from tests.bench.cli.test_cli import FAILING, _one_error_line, fake  # noqa: F401 - the fixture
 from tests.support import REPO_ROOT as ROOT
+from tests.support.cli_fakes import FAILING, one_error_line
 
 
 def _previous_output(out: Path) -> bytes:
@@ -34,7 +34,7 @@ def test_absurd_n_steps_is_refused_up_front_and_keeps_the_output(tmp_path, capsy
     status = cli.main(["run", "--scenario", "short", "--enforcer", "erg", "--set", "run.n_steps=1000000000",
                        "--out", str(out)])
     assert status == 2
-    _one_error_line(capsys, "run.n_steps", "1000000000", "memory")
+    one_error_line(capsys, "run.n_steps", "1000000000", "memory")
     assert (out / "metadata.json").read_bytes() == before
 
 
@@ -48,7 +48,7 @@ def test_bad_mpc_solver_options_are_refused_up_front(options, tmp_path, capsys):
     status = cli.main(["run", "--scenario", "short", "--enforcer", "mpc", "--option", f"mpc.solver_options={options}",
                        "--out", str(tmp_path / "o"), "--no-figures"])
     assert status == 2
-    _one_error_line(capsys, "solver_options")
+    one_error_line(capsys, "solver_options")
     assert not (tmp_path / "o").exists()
 
 
@@ -80,7 +80,7 @@ def test_binary_or_non_utf8_scenario_file_is_one_line_exit_2(content, tmp_path, 
     path = tmp_path / "bad.toml"
     path.write_bytes(content)
     assert cli.main(["run", "--scenario", str(path), "--enforcer", "erg", "--out", str(tmp_path / "o")]) == 2
-    _one_error_line(capsys, str(path))
+    one_error_line(capsys, str(path))
 
 
 @pytest.fixture(scope="module")
@@ -122,7 +122,7 @@ def test_report_on_a_corrupt_file_is_one_line_exit_2_naming_it(name, how, result
     shutil.copytree(result_dir, where)
     _corrupt(where / name, how)
     assert cli.main(["report", str(where)]) == 2
-    _one_error_line(capsys, Path(name).name)
+    one_error_line(capsys, Path(name).name)
 
 
 @pytest.mark.parametrize("column,value", [("fell", "maybe"), ("distance_m", "abc"), ("fallbacks", "1.5"),
@@ -134,7 +134,7 @@ def test_corrupted_summary_values_are_refused_naming_file_and_line(column, value
     frame.loc[0, column] = value
     frame.to_csv(where / "summary.csv", index=False)
     assert cli.main(["report", str(where)]) == 2
-    _one_error_line(capsys, "summary.csv", "line 2", value)
+    one_error_line(capsys, "summary.csv", "line 2", value)
 
 
 def test_truncated_sweep_csv_is_refused(fake, tmp_path, capsys):
@@ -145,7 +145,7 @@ def test_truncated_sweep_csv_is_refused(fake, tmp_path, capsys):
     for cut in ("".join(lines[:-1]), "".join(lines)[:-40]):  # a whole row lost, and a row cut in the middle
         (out / "sweep.csv").write_text(cut)
         assert cli.main(["report", str(out)]) == 2
-        _one_error_line(capsys, "sweep.csv")
+        one_error_line(capsys, "sweep.csv")
 
 
 def test_out_inside_a_read_only_parent_is_one_line_exit_2(fake, tmp_path, capsys, monkeypatch):
@@ -162,7 +162,7 @@ def test_out_inside_a_read_only_parent_is_one_line_exit_2(fake, tmp_path, capsys
     monkeypatch.setattr(results.tempfile, "mkdtemp", refuse)
     status = cli.main(["compare", "--scenario", "fake", "--enforcers", "none", "--no-timing", "--out", str(out)])
     assert status == 2
-    _one_error_line(capsys, "--out", "Permission denied")
+    one_error_line(capsys, "--out", "Permission denied")
     assert (out / "metadata.json").read_bytes() == before
 
 
@@ -192,5 +192,5 @@ def test_a_bad_grid_value_is_refused_before_anything_is_written(tmp_path, capsys
     status = cli.main(["sweep", "--scenario", "short", "--grid", "mu_s=0.2,-1", "--enforcers", "none",
                        "--out", str(out)])
     assert status == 2
-    _one_error_line(capsys, "--grid", "-1")
+    one_error_line(capsys, "--grid", "-1")
     assert not out.exists()

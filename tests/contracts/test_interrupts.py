@@ -22,7 +22,6 @@ import governors
 from bench.cli import main as cli
 from bench.store import results
 from bench.timing.replay import synthetic_observations
-from tests.bench.cli.test_cli import fake  # noqa: F401 - the fixture
 from tests.support import REPO_ROOT as ROOT
 
 # ------------------------------------------------------------ solvers that trap SIGINT
@@ -83,7 +82,7 @@ def test_concurrent_compares_never_lose_a_result_silently(tmp_path):
     """Four processes write the same --out at once: each either succeeds or fails with one clear line."""
     out = tmp_path / "X"
     code = (
-        "from tests.bench.cli.test_cli import *; "
+        "import sys; from bench.cli import main as cli; from tests.support.cli_fakes import fake_load, fake_run; "
         "from bench.runs import compare; compare.harness = lambda: (fake_load, lambda: ['fake'], fake_run); "
         f"sys.exit(cli.main(['compare', '--scenario', 'fake', '--enforcers', 'none', '--no-timing', '--no-figures', '--out', {str(out)!r}]))"
     )

@@ -11,13 +11,7 @@ import pytest
 from governors import guarded as gi
 from governors.mpc import backends as mpc_backends
 from governors.qp import backends as qp_backends
-
-
-def _module_file(tmp_path, monkeypatch, name: str, source: str) -> str:
-    (tmp_path / f"{name}.py").write_text(source)
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.delitem(sys.modules, name, raising=False)
-    return name
+from tests.support.modules import module_file
 
 
 def test_a_missing_solver_package_drops_that_backend_only(monkeypatch) -> None:
@@ -40,7 +34,7 @@ def test_without_casadi_the_mpc_keeps_its_compiled_backend(monkeypatch) -> None:
 
 
 def test_a_backend_that_raises_on_import_propagates(tmp_path, monkeypatch) -> None:
-    broken = _module_file(tmp_path, monkeypatch, "_grfbench_broken_backend", "x = {}['missing key']\n")
+    broken = module_file(tmp_path, monkeypatch, "_grfbench_broken_backend", "x = {}['missing key']\n")
     with pytest.raises(KeyError, match="missing key"):
         qp_backends.discover(direct=(("broken", broken, "Backend"),))
     with pytest.raises(KeyError, match="missing key"):
@@ -48,13 +42,13 @@ def test_a_backend_that_raises_on_import_propagates(tmp_path, monkeypatch) -> No
 
 
 def test_a_backend_needing_an_absent_package_is_listed_as_unavailable(tmp_path, monkeypatch) -> None:
-    absent = _module_file(tmp_path, monkeypatch, "_grfbench_absent_backend", "import _grfbench_absent_pkg\n")
+    absent = module_file(tmp_path, monkeypatch, "_grfbench_absent_backend", "import _grfbench_absent_pkg\n")
     backends, unavailable = qp_backends.discover(direct=(("absent", absent, "Backend"),))
     assert "absent" not in backends and "_grfbench_absent_pkg" in unavailable[absent]
 
 
 def test_an_import_error_about_the_project_is_not_a_missing_package(tmp_path, monkeypatch) -> None:
-    renamed = _module_file(tmp_path, monkeypatch, "_grfbench_renamed", "from governors.qp.problem import N_VARS\n")
+    renamed = module_file(tmp_path, monkeypatch, "_grfbench_renamed", "from governors.qp.problem import N_VARS\n")
     with pytest.raises(ImportError, match="N_VARS"):
         qp_backends.discover(direct=(("renamed", renamed, "Backend"),))
     with pytest.raises(ImportError):

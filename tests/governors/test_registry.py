@@ -11,6 +11,7 @@ import pytest
 import governors
 from governors.base import Enforcer
 from plant.exceptions import InputError, UnknownNameError
+from tests.support.modules import module_file
 
 
 @pytest.fixture
@@ -132,29 +133,22 @@ def test_a_registered_class_missing_from_its_module_is_a_bug(monkeypatch, fake_m
         governors.available()
 
 
-def _module_file(tmp_path, monkeypatch, name: str, source: str) -> str:
-    (tmp_path / f"{name}.py").write_text(source)
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.delitem(sys.modules, name, raising=False)
-    return name
-
-
 def test_a_module_that_raises_on_import_propagates(tmp_path, monkeypatch) -> None:
-    name = _module_file(tmp_path, monkeypatch, "_grfbench_raises", "raise ZeroDivisionError('bug at import')\n")
+    name = module_file(tmp_path, monkeypatch, "_grfbench_raises", "raise ZeroDivisionError('bug at import')\n")
     monkeypatch.setitem(governors._REGISTRY, "raises", (name, "X"))
     with pytest.raises(ZeroDivisionError, match="bug at import"):
         governors.available()
 
 
 def test_a_module_missing_a_package_is_unavailable_with_the_reason(tmp_path, monkeypatch) -> None:
-    name = _module_file(tmp_path, monkeypatch, "_grfbench_needs_pkg", "import _grfbench_no_such_package\n")
+    name = module_file(tmp_path, monkeypatch, "_grfbench_needs_pkg", "import _grfbench_no_such_package\n")
     monkeypatch.setitem(governors._REGISTRY, "needs_pkg", (name, "X"))
     assert "needs_pkg" not in governors.available()
     assert "_grfbench_no_such_package" in governors.unavailable()["needs_pkg"]
 
 
 def test_an_import_error_about_a_project_module_is_a_bug_not_a_missing_package(tmp_path, monkeypatch) -> None:
-    name = _module_file(tmp_path, monkeypatch, "_grfbench_bad_name", "from governors.tip import no_such_name\n")
+    name = module_file(tmp_path, monkeypatch, "_grfbench_bad_name", "from governors.tip import no_such_name\n")
     monkeypatch.setitem(governors._REGISTRY, "bad_name", (name, "X"))
     with pytest.raises(ImportError, match="no_such_name"):
         governors.available()

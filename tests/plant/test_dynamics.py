@@ -10,7 +10,7 @@ from plant import dynamics as dyn
 from plant import kinematics as kin
 from plant import state as S
 from plant.integrate import orthonormality_error
-from tests.plant.test_kinematics import random_state
+from tests.support.states import flying_state, random_state
 
 RNG = np.random.default_rng(7)
 
@@ -51,14 +51,6 @@ def test_kinematic_rows_of_the_derivative():
     np.testing.assert_array_equal(xdot[S.POSITION], x[S.VELOCITY])
     R = x[S.ROTATION].reshape(3, 3)
     np.testing.assert_allclose(xdot[S.ROTATION].reshape(3, 3), R @ dyn.skew(x[S.OMEGA]), atol=1e-15)
-
-
-def flying_state(rng, omega):
-    x = random_state(rng)
-    x[S.POSITION] = [0.3, -0.2, 50.0]  # far above the ground: no foot touches
-    x[S.VELOCITY] = [0.4, -0.3, 2.0]
-    x[S.OMEGA] = omega
-    return x
 
 
 @pytest.mark.parametrize("backend", ["fast", "reference"])

@@ -9,7 +9,7 @@ import pytest
 
 from plant import HROM, GroundParams, HuskyParams, InputError, ShapeError, UnknownNameError, fast
 from plant import state as S
-from tests.plant.test_kinematics import random_rotation
+from tests.support.states import random_rotation
 
 RNG = np.random.default_rng(99)
 HUSKY = HuskyParams(inertia=[0.03, 0.06, 0.07])

@@ -8,8 +8,7 @@ import pytest
 from plant import HROM, HuskyParams
 from plant import integrate as integ
 from plant import state as S
-from tests.plant.test_dynamics import flying_state
-from tests.plant.test_kinematics import random_rotation
+from tests.support.states import flying_state, random_rotation
 
 RNG = np.random.default_rng(11)
 

@@ -8,6 +8,7 @@ import pytest
 from plant import HROM, HuskyParams, InputError, ShapeError, fast
 from plant import kinematics as kin
 from plant import state as S
+from tests.support.states import random_joints, random_state
 
 RNG = np.random.default_rng(20261212)
 
@@ -20,33 +21,6 @@ def rot_x(a: float) -> np.ndarray:
 def rot_y(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def random_rotation(rng) -> np.ndarray:
-    q = rng.normal(size=4)
-    q /= np.linalg.norm(q)
-    w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def random_joints(rng, n=4):
-    return rng.uniform(-1.2, 1.2, n), rng.uniform(-1.2, 1.2, n), rng.uniform(0.1, 0.9, n)
-
-
-def random_state(rng) -> np.ndarray:
-    x = np.zeros(S.STATE_SIZE)
-    phi, gamma, r = random_joints(rng)
-    x[S.PHI], x[S.GAMMA], x[S.LENGTH] = phi, gamma, r
-    x[S.QD_LEGS] = rng.normal(0, 2, 12)
-    x[S.ROTATION] = random_rotation(rng).ravel()
-    x[S.POSITION] = rng.normal(0, 1, 3)
-    x[S.VELOCITY] = rng.normal(0, 1, 3)
-    x[S.OMEGA] = rng.normal(0, 2, 3)
-    return x
 
 
 def test_leg_vector_matches_the_design_formula():

@@ -16,7 +16,7 @@ from plant import HROM, GroundParams, HuskyParams, InputError, fast
 from plant import ground as gm
 from plant import state as S
 from plant.params import MAX_FRICTION_PATCHES, FrictionPatch
-from tests.plant.test_kinematics import random_rotation
+from tests.support.states import random_rotation
 
 G = 9.81
 HUSKY = HuskyParams(inertia=[0.03, 0.06, 0.07])

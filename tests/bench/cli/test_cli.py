@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
@@ -21,93 +20,10 @@ from bench.cli import main as cli
 from bench.loop import enforcers
 from bench.runs import compare
 from bench.store import results
-from bench.timing.replay import synthetic_observations
-from plant.exceptions import ScenarioError, UnknownNameError
-from tests.bench.store.test_results import synthetic_log
 from tests.support import REPO_ROOT
+from tests.support.cli_fakes import CALLS, FAILING, fake_load, fake_run, one_error_line
 
 ENFORCERS = "none,erg,qp"
-
-
-# ------------------------------------------------------------- fake harness
-@dataclass(frozen=True)
-class FakeGround:
-    mu_s: float = 0.2
-
-
-@dataclass(frozen=True)
-class FakeScenario:
-    name: str = "fake"
-    ground: FakeGround = field(default_factory=FakeGround)
-    n_steps: int = 4
-
-    def with_overrides(self, overrides):
-        out = self
-        for key, value in dict(overrides).items():
-            if key == "ground.mu_s":
-                out = replace(out, ground=FakeGround(float(value)))
-            elif key == "run.n_steps":
-                out = replace(out, n_steps=int(value))
-            else:
-                raise ScenarioError("fake.toml (override)", key, value, "a dotted key, one of: ground.mu_s, run.n_steps")
-        return out
-
-    def to_toml_text(self):
-        return f'[scenario]\nname = "{self.name}"\n\n[ground]\nmu_s = {self.ground.mu_s}\n'
-
-
-@dataclass(frozen=True)
-class FakeResult:
-    log: pd.DataFrame
-    summary: dict
-    scenario: FakeScenario
-    enforcer_name: str
-    observations: list | None
-    wall_time_s: float
-
-
-FAILING: set[str] = set()
-CALLS: list[tuple[str, float]] = []
-
-
-def fake_load(name):
-    if name not in ("fake", "short"):
-        raise UnknownNameError("scenario", name, ["fake", "short"])
-    return FakeScenario(name=name)
-
-
-def fake_run(scenario, enforcer, *, record_observations=False, **_):
-    """Drive the enforcer over a synthetic sequence; the summary depends on mu_s so a sweep has a trend."""
-    CALLS.append((enforcer.name, scenario.ground.mu_s))
-    if enforcer.name in FAILING:
-        raise RuntimeError(f"{enforcer.name} blew up (injected)")
-    obs = synthetic_observations(120, mu_s=scenario.ground.mu_s)
-    enforcer.reset(obs[0])
-    for o in obs:
-        enforcer.command(o)
-    mu = scenario.ground.mu_s
-    summary = {name: 0.0 for name in results.METRIC_NAMES}
-    summary.update(fell=mu < 0.15, actual_violation_max_N=max(0.0, 0.4 - mu), speed_rmse_mps=0.1 / mu, fallbacks=0)
-    return FakeResult(synthetic_log(300, mu_s=mu), summary, scenario, enforcer.name, obs if record_observations else None, 0.01)
-
-
-@pytest.fixture
-def fake(monkeypatch):
-    FAILING.clear()
-    CALLS.clear()
-    monkeypatch.setattr(compare, "harness", lambda: (fake_load, lambda: ["fake", "short"], fake_run))
-    yield
-    FAILING.clear()
-
-
-def _one_error_line(capsys, *needles):
-    err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0, err
-    assert err.startswith("grfbench: error:"), err
-    assert "Traceback" not in err
-    for needle in needles:
-        assert needle in err, err
-    return err
 
 
 # -------------------------------------------------------------------- list
@@ -144,14 +60,14 @@ def test_bad_input_is_one_line_on_stderr_and_exit_2(fake, capsys, tmp_path, argv
     (tmp_path / "afile").write_text("not a directory")
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
     assert cli.main(argv) == 2
-    _one_error_line(capsys, *needles)
+    one_error_line(capsys, *needles)
     assert not (tmp_path / "o").exists()  # nothing half-written
     assert CALLS == []  # validated before anything ran
 
 
 def test_out_dir_that_cannot_be_created_is_exit_2(fake, capsys):
     assert cli.main(["compare", "--scenario", "fake", "--out", "/proc/grfbench-no-such-dir/out"]) == 2
-    _one_error_line(capsys, "--out", "/proc/grfbench-no-such-dir/out", "writable")
+    one_error_line(capsys, "--out", "/proc/grfbench-no-such-dir/out", "writable")
     assert CALLS == []
 
 
@@ -165,7 +81,7 @@ def test_read_only_out_dir_is_exit_2(fake, capsys, tmp_path):
         if os.access(locked, os.W_OK):  # running as root: permissions are not enforced
             pytest.skip("permission bits are not enforced for this user")
         assert cli.main(["compare", "--scenario", "fake", "--out", str(locked / "o")]) == 2
-        _one_error_line(capsys, "--out", "writable")
+        one_error_line(capsys, "--out", "writable")
     finally:
         locked.chmod(0o700)
 
@@ -303,7 +219,7 @@ def test_no_figures_says_so_in_the_report(fake, tmp_path):
 
 def test_report_refuses_a_directory_that_is_not_a_result(fake, tmp_path, capsys):
     assert cli.main(["report", str(tmp_path)]) == 2
-    _one_error_line(capsys, "metadata.json")
+    one_error_line(capsys, "metadata.json")
 
 
 # -------------------------------------------------------------------- time
@@ -347,11 +263,11 @@ def test_time_kernel_writes_every_table_and_the_report(fake, tmp_path, capsys):
 
 def test_kernel_options_and_tiers_need_kernel(fake, tmp_path, capsys):
     assert cli.main(["time", "--scenario", "fake", "--enforcers", "erg", "--run-observations", "10"]) == 2
-    _one_error_line(capsys, "--run-observations", "only with --kernel")
+    one_error_line(capsys, "--run-observations", "only with --kernel")
     assert cli.main(["time", "--scenario", "fake", "--enforcers", "erg", "--budgets", "kernel_fast"]) == 2
-    _one_error_line(capsys, "--budgets", "add --kernel")
+    one_error_line(capsys, "--budgets", "add --kernel")
     assert cli.main(["time", "--kernel", "--scenario", "fake", "--enforcers", "erg", "--run-observations", "0"]) == 2
-    _one_error_line(capsys, "--run-observations")
+    one_error_line(capsys, "--run-observations")
 
 
 # ------------------------------------------------------------------- misc
@@ -380,13 +296,13 @@ def test_real_list_names_the_scenarios(capsys):
 def test_real_unknown_scenario_is_exit_2(capsys, tmp_path):
     _real_harness()
     assert cli.main(["run", "--scenario", "nosuch", "--enforcer", "erg", "--out", str(tmp_path / "o")]) == 2
-    _one_error_line(capsys, "scenario", "nosuch", "paper")
+    one_error_line(capsys, "scenario", "nosuch", "paper")
 
 
 def test_real_unknown_set_key_is_exit_2(capsys, tmp_path):
     _real_harness()
     assert cli.main(["run", "--scenario", "short", "--enforcer", "erg", "--set", "ground.friction=1", "--out", str(tmp_path / "o")]) == 2
-    _one_error_line(capsys, "ground.friction")
+    one_error_line(capsys, "ground.friction")
 
 
 def test_real_compare_on_the_short_scenario(tmp_path):

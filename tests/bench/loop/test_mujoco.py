@@ -15,7 +15,7 @@ from bench.analysis.schema import check_log
 from bench.cli import main as cli
 from bench.scenario import Scenario, load_scenario
 from plant.exceptions import ScenarioError
-from tests.bench.loop.test_walking import DRIFT_M, SPEED_TOL, TILT_DEG, acceptance
+from tests.support.acceptance import DRIFT_M, SPEED_TOL, TILT_DEG, acceptance
 
 MUJOCO = {"plant.backend": "mujoco"}
 

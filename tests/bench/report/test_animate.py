@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 from PIL import Image
 
-import tests.bench.cli.test_cli as test_cli
 from bench import report
 from bench.cli import main as cli
 from bench.report import animate, animation_view
@@ -20,7 +19,8 @@ from bench.repro import reproduce
 from bench.repro.manifest import ManifestError, load_manifest
 from bench.store import results
 from plant.state import LEG_NAMES
-from tests.bench.store.test_results import synthetic_log
+from tests.support.cli_fakes import one_error_line
+from tests.support.logs import synthetic_log
 
 
 # ----------------------------------------------------------------- fixtures
@@ -254,18 +254,18 @@ def test_mp4_without_ffmpeg_falls_back_to_gif_with_a_one_line_note(result_dir, t
 def test_bad_input_is_one_line_and_exit_2(result_dir, extra, needles, capsys):
     before = sorted(p.name for p in result_dir.iterdir())
     assert cli.main(["animate", str(result_dir), *extra]) == 2
-    test_cli._one_error_line(capsys, *needles)
+    one_error_line(capsys, *needles)
     assert sorted(p.name for p in result_dir.iterdir()) == before  # nothing written, no leftovers
 
 
 def test_a_directory_without_logs_is_refused(tmp_path, capsys):
     assert cli.main(["animate", str(tmp_path / "missing")]) == 2
-    test_cli._one_error_line(capsys, "DIR", "an existing result directory")
+    one_error_line(capsys, "DIR", "an existing result directory")
     assert cli.main(["animate", str(tmp_path)]) == 2
-    test_cli._one_error_line(capsys, "DIR", "metadata.json")
+    one_error_line(capsys, "DIR", "metadata.json")
     (tmp_path / "metadata.json").write_text(json.dumps({"kind": "comparison", "enforcers": {"erg": {}}}))
     assert cli.main(["animate", str(tmp_path)]) == 2
-    test_cli._one_error_line(capsys, "DIR", "logs/*.parquet")
+    one_error_line(capsys, "DIR", "logs/*.parquet")
 
 
 # -------------------------------------------------- manifest follow-ups
@@ -295,7 +295,7 @@ def test_a_bad_then_command_is_a_manifest_error(tmp_path, then, needle, capsys):
     with pytest.raises(ManifestError, match=needle):
         reproduce.resolve_all(load_manifest(path))
     assert cli.main(["reproduce", "--manifest", str(path), "--check"]) == 2
-    test_cli._one_error_line(capsys, "small.then[0]", needle)
+    one_error_line(capsys, "small.then[0]", needle)
 
 
 def test_then_is_a_list_of_strings(tmp_path):

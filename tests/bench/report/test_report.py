@@ -8,21 +8,9 @@ import pytest
 
 from bench import report
 from bench.store.results import ResultsTable, collect_metadata
-from bench.timing.replay import replay_timing, synthetic_observations
-from governors.none import NoEnforcer
+from bench.timing.replay import replay_timing
 from plant.exceptions import InputError
-from tests.bench.store.test_results import synthetic_log, synthetic_summary
-
-
-def _inputs():
-    logs = {name: synthetic_log(300, seed=k) for k, name in enumerate(("none", "erg", "qp"))}
-    table = ResultsTable()
-    for k, name in enumerate(logs):
-        table.update(name, synthetic_summary(k))
-    table.update("mpc", None, status="failed", error="SolverError: infeasible at step 3")
-    timing = replay_timing(synthetic_observations(60), {"erg": NoEnforcer, "none": NoEnforcer}, repetitions=1, block_size=20)
-    meta = collect_metadata(scenario_name="fake", scenario_text="[ground]\nmu_s = 0.2\n", extra={"mu_s": 0.2, "command": "grfbench compare --scenario fake"})
-    return logs, table.to_frame(), timing, meta
+from tests.support.logs import report_inputs, synthetic_log
 
 
 def test_markdown_table_formats_numbers_and_missing_values():
@@ -43,7 +31,7 @@ def test_latex_table_escapes_and_uses_booktabs():
 
 
 def test_build_markdown_has_the_qpbenchmark_sections_in_order():
-    logs, summary, timing, meta = _inputs()
+    logs, summary, timing, meta = report_inputs()
     text = report.build_markdown(metadata=meta, summary=summary, timing=timing.table(), figures=[("A", "a.png", "cap")], mu_s=0.2)
     order = ["# grfbench comparison", "| grfbench version |", "| Date (UTC) |", "| CPU |", "| numpy |", "## Summary", "## Fair timing", "## Figures", "## Known limitations", "## Scenario file"]
     positions = [text.index(s) for s in order]
@@ -54,7 +42,7 @@ def test_build_markdown_has_the_qpbenchmark_sections_in_order():
 
 
 def test_write_report_writes_every_file_and_every_figure(tmp_path):
-    logs, summary, timing, meta = _inputs()
+    logs, summary, timing, meta = report_inputs()
     path = report.write_report(tmp_path, summary=summary, logs=logs, metadata=meta, timing=timing.table(), timing_samples=timing.samples_frame(), timing_protocol={"observations": 60, "repetitions": 1, "block_size": 20, "recorded_with": "erg"})
     text = path.read_text()
     figures = sorted(p.name for p in (tmp_path / "figures").iterdir())
@@ -99,13 +87,13 @@ def test_compute_time_axis_is_logarithmic():
 
 
 def test_write_report_needs_an_existing_directory(tmp_path):
-    logs, summary, timing, meta = _inputs()
+    logs, summary, timing, meta = report_inputs()
     with pytest.raises(InputError, match="out_dir"):
         report.write_report(tmp_path / "missing", summary=summary, logs=logs, metadata=meta)
 
 
 def test_a_failure_while_drawing_keeps_the_previous_figures(tmp_path, monkeypatch):
-    logs, summary, timing, meta = _inputs()
+    logs, summary, timing, meta = report_inputs()
     samples = timing.samples_frame()
     report.write_report(tmp_path, summary=summary, logs={}, metadata=meta, timing_samples=samples)  # one figure
     before = {p.name: p.read_bytes() for p in (tmp_path / "figures").iterdir()}
@@ -155,7 +143,7 @@ def _meta_with(scenario_toml: str):
 
 
 def test_scenario_notes_come_from_the_scenario_and_the_results():
-    logs, summary, timing, _ = _inputs()
+    logs, summary, timing, _ = report_inputs()
     toml = '[report]\nnotes = ["First note.", "Second note."]\nunbound_note = "Try the icy one."\n'
     binding = summary.copy()
     binding.loc[binding["enforcer"] == "none", "model_violation_steps"] = 7
@@ -172,11 +160,11 @@ def test_scenario_notes_come_from_the_scenario_and_the_results():
 
 
 def test_the_contact_note_states_the_scenarios_own_values():
-    stick = report.build_markdown(metadata=_meta_with("[ground]\nk_t = 40000.0\n"), summary=_inputs()[1], timing=None,
+    stick = report.build_markdown(metadata=_meta_with("[ground]\nk_t = 40000.0\n"), summary=report_inputs()[1], timing=None,
                                   figures=None, mu_s=0.2)
     assert "`k_t` = 40000 N/m, `d_t` = 126.5 N s/m" in stick  # d_t = 2 sqrt(k_t 0.1 kg)
     reg = report.build_markdown(metadata=_meta_with('[ground]\nmodel = "regularised"\nv_eps = 0.02\nmu_s = 0.5\nmu_c = 0.4\n'),
-                                summary=_inputs()[1], timing=None, figures=None, mu_s=0.5)
+                                summary=report_inputs()[1], timing=None, figures=None, mu_s=0.5)
     assert "`v_eps` = 0.02 m/s" in reg and "(20 % below `mu_s u_z`)" in reg and "stick-slip" not in reg
 
 

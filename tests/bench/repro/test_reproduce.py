@@ -15,14 +15,13 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-import tests.bench.cli.test_cli as test_cli
 from bench.cli import main as cli
 from bench.loop.enforcers import EnforcerSpec
 from bench.repro import changes, reproduce
 from bench.repro.manifest import ManifestError, load_manifest
 from bench.runs import sweep
 from bench.store import fingerprint, results
-from tests.bench.cli.test_cli import FakeScenario, fake_run
+from tests.support.cli_fakes import FakeScenario, fake_run, one_error_line
 
 TINY = "grfbench compare --scenario short --enforcers none --no-timing --no-figures --no-logs --set run.n_steps=1 --out reports/tiny"
 
@@ -207,7 +206,7 @@ def test_a_bad_manifest_entry_is_one_line_and_exit_2(case, tmp_path, capsys):
     path.write_text(text)
     for extra in ([], ["--check"]):
         assert cli.main(["reproduce", "--manifest", str(path), *extra]) == 2
-        test_cli._one_error_line(capsys, str(path), needle)
+        one_error_line(capsys, str(path), needle)
     with pytest.raises(ManifestError):
         reproduce.resolve_all(load_manifest(path))
 
@@ -215,7 +214,7 @@ def test_a_bad_manifest_entry_is_one_line_and_exit_2(case, tmp_path, capsys):
 def test_unknown_only_name_is_exit_2(tmp_path, capsys):
     path = _manifest(tmp_path, [("tiny", TINY)])
     assert cli.main(["reproduce", "--manifest", str(path), "--only", "nope"]) == 2
-    test_cli._one_error_line(capsys, "--only", "nope", "tiny")
+    one_error_line(capsys, "--only", "nope", "tiny")
 
 
 # ---------------------------------------------------------------- a real run

@@ -6,13 +6,13 @@ import json
 
 import pytest
 
-import tests.bench.cli.test_cli as test_cli
 from bench.cli import main as cli
 from bench.loop.enforcers import EnforcerSpec
 from bench.runs import compare, sweep
 from bench.store import results
 from plant.exceptions import InputError
-from tests.bench.cli.test_cli import FakeScenario, fake_load, fake_run
+from tests.support import cli_fakes
+from tests.support.cli_fakes import FakeScenario, fake_load, fake_run
 
 
 # -------------------------------------------------------------------- grid
@@ -68,7 +68,7 @@ def _sweep(out, values=(0.1, 0.2, 0.3), jobs=1, **kw):
 
 
 def test_sweep_writes_one_case_file_each_and_the_table(tmp_path):
-    test_cli.CALLS.clear()
+    cli_fakes.CALLS.clear()
     out = tmp_path / "sw"
     summary = _sweep(out)
     assert (summary.ran, summary.skipped, summary.failed) == (6, 0, 0)
@@ -80,7 +80,7 @@ def test_sweep_writes_one_case_file_each_and_the_table(tmp_path):
     for row in table.itertuples():
         assert row.actual_violation_max_N == pytest.approx(max(0.0, 0.4 - row.mu_s))
         assert bool(row.fell) == (row.mu_s < 0.15)
-    assert sorted(test_cli.CALLS) == sorted((e, v) for e in ("none", "erg") for v in (0.1, 0.2, 0.3))
+    assert sorted(cli_fakes.CALLS) == sorted((e, v) for e in ("none", "erg") for v in (0.1, 0.2, 0.3))
     assert "## Sweep" in (out / "report.md").read_text()
     meta = json.loads((out / results.METADATA_FILE).read_text())
     assert meta["kind"] == "sweep" and meta["sweep_key"] == "ground.mu_s"
@@ -90,19 +90,19 @@ def test_rerun_skips_finished_cases_and_runs_only_the_missing_one(tmp_path):
     out = tmp_path / "sw"
     _sweep(out)
     (out / "cases" / "erg__ground.mu_s=0.2.json").unlink()
-    test_cli.CALLS.clear()
+    cli_fakes.CALLS.clear()
     summary = _sweep(out)
     assert (summary.ran, summary.skipped) == (1, 5)
-    assert test_cli.CALLS == [("erg", 0.2)]
-    test_cli.CALLS.clear()
+    assert cli_fakes.CALLS == [("erg", 0.2)]
+    cli_fakes.CALLS.clear()
     again = _sweep(out)
-    assert (again.ran, again.skipped) == (0, 6) and test_cli.CALLS == []
+    assert (again.ran, again.skipped) == (0, 6) and cli_fakes.CALLS == []
 
 
 def test_a_changed_case_definition_is_rerun(tmp_path):
     out = tmp_path / "sw"
     _sweep(out, values=(0.1, 0.2))
-    test_cli.CALLS.clear()
+    cli_fakes.CALLS.clear()
     summary = sweep.run_sweep(
         scenario_arg="fake",
         overrides={"run.n_steps": 2},
@@ -130,11 +130,11 @@ def test_process_pool_runs_every_case_and_resumes(tmp_path):
 
 
 def test_a_failing_case_is_recorded_and_the_others_finish(tmp_path):
-    test_cli.FAILING.add("erg")
+    cli_fakes.FAILING.add("erg")
     try:
         summary = _sweep(tmp_path / "sw")
     finally:
-        test_cli.FAILING.clear()
+        cli_fakes.FAILING.clear()
     assert summary.failed == 3
     table = summary.table.set_index(["enforcer", "mu_s"])
     assert table.loc[("erg", 0.2), "status"] == "failed" and "blew up" in table.loc[("erg", 0.2), "error"]
