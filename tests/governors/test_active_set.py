@@ -1,8 +1,8 @@
 """Tests of the shared compiled dual active-set method (governors/active_set.py).
 
 References: quadprog (Goldfarb-Idnani, the same method, independent implementation) on random
-block-row QPs, the KKT conditions, and the Python function of ``qp.gi_solve`` (which calls this
-module's own dispatcher) for the compiled QP kernel that inlines the method.
+block-row QPs and the KKT conditions. The compiled QP kernel that inlines the method is held to its Python
+function in tests/governors/qp/backends/test_gi_numba.py (a stale numba cache of this module fails there).
 """
 
 from __future__ import annotations
@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from governors import qp, tip
 from governors.active_set import GI_INFEASIBLE, GI_MAX_ITER_REACHED, GI_OK, dual_active_set, dual_active_set_core
 
 quadprog = pytest.importorskip("quadprog")
@@ -80,24 +79,3 @@ def test_infeasible_and_iteration_limit_are_reported():
     H, f, J, d = block_problem(rng, 2, 10, slack=0.0)
     status, steps = dual_active_set_core(np.linalg.inv(H), f, J, d, np.empty(6), 1e-10, 1)
     assert status == GI_MAX_ITER_REACHED and steps == 2
-
-
-def test_compiled_qp_kernel_is_its_python_function_bit_for_bit():
-    """Guards numba's cache: ``qp.gi_solve`` inlines this module's method; a stale cached copy differs."""
-    K = np.hstack((np.diag([0.0, 15.0, 20.0]), np.diag([5.0, 5.0, 0.0])))
-    rng = np.random.default_rng(11)
-    n_steps = 0
-    for i in range(80):
-        x_p = np.array([0.0, 0.0, 0.5, 0.2, 0.0, 0.0]) + rng.normal(0, [0.03, 0.06, 0.03, 0.5, 0.6, 0.4])
-        x_r = np.array([0.0, 0.0, 0.5, 0.2, 0.0, 0.0])
-        feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]]) + rng.normal(0, 0.03, (2, 3))
-        mu_s, u_max = (0.05, 0.1, 0.3, 0.6)[i % 4], (200.0, 25.0)[i % 2]
-        faces = tip.pyramid_faces(*((4, "outer"), (8, "inner"), (16, "outer"))[i % 3])
-        args = (x_p, x_r, K, feet, 4.3, mu_s, 2.0, u_max, 1e-6, faces, np.eye(3))
-        out_c, out_py = np.zeros(13), np.zeros(13)
-        code_c = qp.gi_solve(*args, out_c)
-        code_py = qp.gi_kernel(*args, out_py)
-        assert code_c == code_py
-        np.testing.assert_array_equal(out_c, out_py)
-        n_steps += out_c[9] > 1
-    assert n_steps > 20

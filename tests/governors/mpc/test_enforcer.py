@@ -1,9 +1,9 @@
 """Tests of the CasADi MPC enforcer (governors/mpc/).
 
-The references are computed independently here: the exact discretisation by a
-matrix exponential, the unconstrained optimum by batch least squares in NumPy,
-the infinite-horizon gain from the Riccati fixed point, the TIP rows by
-:mod:`governors.tip`.
+The references are computed independently (tests/support/mpc_observations.py): the unconstrained optimum
+by batch least squares in NumPy, the infinite-horizon gain from the Riccati fixed point, the TIP rows by
+:mod:`governors.tip`. The model's pieces are tested in tests/governors/mpc/test_problem.py and
+test_stages.py, each backend's own solution, status and warm start in tests/governors/mpc/backends/.
 """
 
 from __future__ import annotations
@@ -12,88 +12,27 @@ import time
 
 import numpy as np
 import pytest
-from scipy.linalg import expm, solve_discrete_are
 
 from governors import tip
 from governors.base import Observation
 from governors.mpc import (
     MpcEnforcer,
     available_solvers,
-    condensed_cost,
-    double_integrator,
-    grf_fast,
-    riccati_cost_to_go,
-    stage_geometry_fast,
     stage_geometry_reference,
-    stage_rows_fast,
-    stage_rows_reference,
-    weights_from_gains,
 )
 from plant.exceptions import InputError, UnknownNameError
-
-MASS_KG = 4.3
-MU_S = 0.2
-U_MIN_N = 2.0
-K = np.hstack((np.diag([0.0, 15.0, 20.0]), np.diag([5.0, 5.0, 0.0])))
-FEET_A = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])  # (FR, HL), front first
-FEET_B = np.array([[0.25, 0.1, 0.0], [-0.15, -0.1, 0.0]])  # (FL, HR) planned touchdown
-QP_SOLVERS = [s for s in ("osqp", "qpoases", "daqp", "proxqp", "gi_numba") if s in available_solvers()]
-
-
-def make_obs(x_p, x_r=None, x_r_rate=None, time_s=0.1, switch_s=0.25, feet=FEET_A, u_min=U_MIN_N) -> Observation:
-    """Trot observation: stance (FR, HL) until ``switch_s``, then (FL, HR) at FEET_B until 0.5 s."""
-    x_r = np.array([0.0, 0.0, 0.5, 0.2, 0.0, 0.0]) if x_r is None else np.asarray(x_r, float)
-    x_r_rate = np.array([0.2, 0, 0, 0, 0, 0.0]) if x_r_rate is None else np.asarray(x_r_rate, float)
-    return Observation(
-        time_s=time_s, x_p=np.asarray(x_p, float), x_r=x_r, x_r_rate=x_r_rate, stance_pair=(0, 3),
-        stance_feet=np.asarray(feet, float), K=K, mass=MASS_KG, mu_s=MU_S, u_min=u_min, dt=1e-3,
-        schedule_times_s=np.array([switch_s, switch_s + 0.25]), schedule_pairs=((0, 3), (1, 2)),
-        schedule_feet=np.stack([np.asarray(feet, float), FEET_B]),
-    )
-
-
-def batch_lq(mpc: MpcEnforcer, obs: Observation) -> np.ndarray:
-    """Unconstrained optimum (N, 3) of the MPC cost by batch least squares (independent of CasADi)."""
-    N, dt = mpc.horizon, mpc.stage_dt_s
-    A, B = mpc.A_d, mpc.B_d
-    Phi = np.zeros((6 * N, 6))
-    Gam = np.zeros((6 * N, 3 * N))
-    Ak = np.eye(6)
-    for k in range(N):  # rows of x_{k+1}
-        Ak = A @ Ak
-        Phi[6 * k : 6 * k + 6] = Ak
-        for j in range(k + 1):
-            Gam[6 * k : 6 * k + 6, 3 * j : 3 * j + 3] = np.linalg.matrix_power(A, k - j) @ B
-    ref = np.concatenate([obs.x_r + (k + 1) * dt * obs.x_r_rate for k in range(N)])
-    W = np.zeros((6 * N, 6 * N))
-    for k in range(N):
-        W[6 * k : 6 * k + 6, 6 * k : 6 * k + 6] = mpc.P if k == N - 1 else mpc.Q
-    Rbar = np.kron(np.eye(N), mpc.R)
-    H = Gam.T @ W @ Gam + Rbar
-    g = Gam.T @ W @ (Phi @ obs.x_p - ref)
-    return np.linalg.solve(H, -g).reshape(N, 3)
-
-
-def stage_h(mpc: MpcEnforcer, obs: Observation, plan: np.ndarray) -> np.ndarray:
-    """TIP rows (N, 10) of a plan at the MPC's stage geometry, by governors.tip."""
-    p_com, feet = mpc.stage_geometry(obs)
-    out = []
-    for k in range(mpc.horizon):
-        J_a, d_a = tip.acceleration_rows(p_com[k], feet[k], MASS_KG, MU_S, obs.u_min)
-        out.append(J_a @ plan[k] + d_a)
-    return np.array(out)
-
-
-@pytest.fixture(scope="module")
-def built():
-    """One built enforcer per QP solver (building costs ~0.1 s each)."""
-    out = {}
-    for name in QP_SOLVERS:
-        mpc = MpcEnforcer(solver=name)
-        mpc.reset(make_obs([0, 0, 0.5, 0.2, 0, 0]))
-        out[name] = mpc
-    return out
-
+from tests.support.mpc_observations import (
+    FEET_A,
+    FEET_B,
+    MASS_KG,
+    MU_S,
+    QP_SOLVERS,
+    U_MIN_N,
+    K,
+    batch_lq,
+    make_obs,
+    stage_h,
+)
 
 # ------------------------------------------------------------------ names, options
 
@@ -129,99 +68,6 @@ def test_options_are_keyword_only():
 
 
 # ------------------------------------------------------------------ model pieces
-
-
-def test_double_integrator_is_the_exact_discretisation():
-    dt = 0.013
-    Ac = np.zeros((9, 9))
-    Ac[0:3, 3:6] = np.eye(3)
-    Ac[3:6, 6:9] = np.eye(3)
-    E = expm(Ac * dt)
-    A, B = double_integrator(dt)
-    np.testing.assert_allclose(A, E[0:6, 0:6], atol=1e-14)
-    np.testing.assert_allclose(B, E[0:6, 6:9], atol=1e-14)
-
-
-def test_weights_reproduce_the_pd_where_an_lq_cost_can():
-    Q, R = weights_from_gains(K, 2.0, 1.0)
-    q = np.diag(Q)
-    r = R[0, 0]
-    # continuous LQ of a double integrator: k_p = sqrt(q_p/r), k_d = sqrt(q_v/r + 2 k_p)
-    k_p = np.sqrt(q[0:3] / r)
-    k_d = np.sqrt(q[3:6] / r + 2 * k_p)
-    np.testing.assert_allclose(k_p, [0.0, 15.0, 20.0])
-    np.testing.assert_allclose(k_d, [5.0, np.sqrt(30.0), np.sqrt(40.0)])
-
-
-def test_riccati_fixed_point_solves_the_dare():
-    A, B = double_integrator(0.01)
-    Q, R = weights_from_gains(K, 1.0, 0.01)
-    P = riccati_cost_to_go(A, B, Q, R)
-    res = Q + A.T @ P @ A - A.T @ P @ B @ np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A) - P
-    assert np.abs(res).max() <= 1e-9 * np.abs(P).max()
-    # with every mode weighted the DARE has a unique stabilising solution: the same P
-    Q2 = Q + 0.5 * np.eye(6) * 0.01
-    np.testing.assert_allclose(riccati_cost_to_go(A, B, Q2, R), solve_discrete_are(A, B, Q2, R), rtol=1e-7)
-
-
-def test_fast_stage_rows_and_split_match_the_numpy_reference():
-    rng = np.random.default_rng(7)
-    n = 12
-    p = np.column_stack((rng.uniform(-0.1, 0.1, (n, 2)), 0.5 + rng.uniform(-0.05, 0.05, n)))
-    feet = np.stack([FEET_A + rng.normal(0, 0.03, (2, 3)) for _ in range(n)])
-    J = np.empty((n, 10, 3))
-    d = np.empty((n, 10))
-    assert stage_rows_fast(p, feet, MASS_KG, 0.3, 1.5, tip.DEFAULT_FACES, J, d, np.eye(3))
-    J_ref, d_ref = stage_rows_reference(p, feet, MASS_KG, 0.3, 1.5)
-    np.testing.assert_allclose(J, J_ref, atol=1e-12)
-    np.testing.assert_allclose(d, d_ref, atol=1e-12)
-    out = np.empty((2, 3))
-    a = np.array([0.3, -1.2, 0.7])
-    assert grf_fast(p[0], feet[0], a, MASS_KG, out)
-    np.testing.assert_allclose(out, tip.grf_from_acceleration(p[0], feet[0], a, MASS_KG), atol=1e-12)
-    feet[3, 1] = feet[3, 0]
-    assert not stage_rows_fast(p, feet, MASS_KG, 0.3, 1.5, tip.DEFAULT_FACES, J, d, np.eye(3))
-
-
-def test_fast_stage_geometry_matches_the_reference():
-    rng = np.random.default_rng(9)
-    for _ in range(30):
-        x_p = rng.normal(0, 0.3, 6)
-        t = rng.uniform(0.0, 0.6)
-        times = np.sort(rng.uniform(0.0, 0.8, 3))
-        sched_feet = rng.normal(0, 0.2, (3, 2, 3))
-        stance = rng.normal(0, 0.2, (2, 3))
-        p_ref, f_ref = stage_geometry_reference(x_p, t, 0.013, 12, times, sched_feet, stance)
-        p_com, feet = np.empty((12, 3)), np.empty((12, 2, 3))
-        stage_geometry_fast(x_p, t, 0.013, times, sched_feet, stance, p_com, feet)
-        np.testing.assert_allclose(p_com, p_ref, atol=1e-15)
-        np.testing.assert_array_equal(feet, f_ref)
-
-
-def test_condensed_cost_is_the_batch_least_squares_cost():
-    mpc = MpcEnforcer(horizon=6, stage_dt_s=0.02)
-    obs = make_obs([0.01, 0.02, 0.49, 0.15, -0.1, 0.05])
-    mpc.reset(obs)
-    H, F0, F1, F2 = condensed_cost(mpc.A_d, mpc.B_d, mpc.Q, mpc.R, mpc.P, 6, 0.02)
-    f = F0 @ obs.x_p - F1 @ obs.x_r - F2 @ obs.x_r_rate
-    np.testing.assert_allclose(np.linalg.solve(H, -f).reshape(6, 3), batch_lq(mpc, obs), atol=1e-10)
-
-
-def test_compiled_mpc_matches_daqp_on_constrained_states(built):
-    gi, ref = built["gi_numba"], built["daqp"] if "daqp" in built else built["osqp"]
-    rng = np.random.default_rng(12)
-    n_active = 0
-    for i in range(60):
-        x_p = np.array([0.0, 0.0, 0.5, 0.2, 0.0, 0.0]) + rng.normal(0, [0.02, 0.06, 0.02, 0.3, 0.4, 0.3])
-        obs = make_obs(x_p, time_s=0.2 + 0.002 * i)
-        gi.reset(obs)
-        ref.reset(obs)
-        a, b = gi.command(obs), ref.command(obs)
-        assert a.fallback == b.fallback
-        if not a.fallback:
-            np.testing.assert_allclose(gi._plan, ref._plan, atol=1e-7)
-            n_active += a.iterations > 0
-    assert n_active > 20
 
 
 def test_stage_geometry_follows_the_schedule_and_constant_velocity():
@@ -288,26 +134,6 @@ def test_solvers_agree_when_constrained(built):
         answers[name] = mpc.command(obs).a
     for name, a in answers.items():
         np.testing.assert_allclose(a, answers["osqp"], atol=1e-4, err_msg=name)
-
-
-def test_positional_call_matches_buffer_call():
-    obs = make_obs([0.0, 0.12, 0.5, -0.2, 0.3, 0.3], time_s=0.22)
-    a = {}
-    for mode in ("buffer", "positional"):
-        mpc = MpcEnforcer(solver="daqp" if "daqp" in available_solvers() else "osqp", call_mode=mode)
-        mpc.reset(obs)
-        a[mode] = mpc.command(obs).a
-    np.testing.assert_allclose(a["buffer"], a["positional"], atol=1e-12)
-
-
-@pytest.mark.skipif("ipopt" not in available_solvers(), reason="ipopt plugin not available")
-def test_ipopt_agrees_with_the_qp_plugins(built):
-    obs = make_obs([0.0, 0.12, 0.5, -0.2, 0.3, 0.3], time_s=0.22)
-    mpc = MpcEnforcer(solver="ipopt")
-    mpc.reset(obs)
-    ref = built["osqp"]
-    ref.reset(obs)
-    np.testing.assert_allclose(mpc.command(obs).a, ref.command(obs).a, atol=1e-4)
 
 
 # ------------------------------------------------------------------ hold, warm start, fallback

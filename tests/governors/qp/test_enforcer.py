@@ -1,8 +1,9 @@
 """Tests of the force-distribution QP enforcer (governors/qp/).
 
 Checks are against things derived independently of the module: the TIP split of
-:mod:`governors.tip`, the unconstrained PD, an SLSQP solution of the same problem
-written on the body acceleration, and infeasibility that follows from geometry.
+:mod:`governors.tip`, the unconstrained PD, and infeasibility that follows from geometry. Each backend's
+own tests (its solution, status and warm start) are in tests/governors/qp/backends/, the problem's pieces
+in tests/governors/qp/test_problem.py.
 """
 
 from __future__ import annotations
@@ -11,76 +12,22 @@ import warnings
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize
 
 from governors import tip
-from governors.base import Command, Observation
-from governors.qp import QpEnforcer, available_solvers, distribution_rows, face_rows
+from governors.base import Observation
+from governors.qp import QpEnforcer, available_solvers, distribution_rows
 from plant.exceptions import InputError, UnknownNameError
 from plant.params import GRAVITY_MPS2
+from tests.support.qp_observations import FEET_FR_HL, MASS_KG, MU_S, U_MIN_N, K, make_obs, random_observations, solve
 
-MASS_KG = 4.3
-MU_S = 0.2
-U_MIN_N = 2.0
-K = np.hstack((np.diag([0.0, 15.0, 20.0]), np.diag([5.0, 5.0, 0.0])))
-FEET_FR_HL = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
 DIRECT = ["osqp", "daqp_direct", "quadprog_direct", "gi_numba"]
 FAST_BACKENDS = DIRECT + ["daqp", "quadprog", "clarabel", "qpsolvers:osqp"]
-
-
-def make_obs(x_p, x_r=None, feet=FEET_FR_HL, mu_s=MU_S, u_min=U_MIN_N, time_s=0.0) -> Observation:
-    """A trotting observation: CoM at ~0.5 m over the (FR, HL) diagonal, the authors' gains."""
-    x_r = np.array([0.0, 0.0, 0.5, 0.2, 0.0, 0.0]) if x_r is None else np.asarray(x_r, float)
-    feet = np.asarray(feet, float)
-    return Observation(
-        time_s=time_s, x_p=np.asarray(x_p, float), x_r=x_r, x_r_rate=np.array([0.2, 0, 0, 0, 0, 0.0]),
-        stance_pair=(0, 3), stance_feet=feet, K=K, mass=MASS_KG, mu_s=mu_s, u_min=u_min, dt=1e-3,
-        schedule_times_s=np.array([0.25, 0.5]), schedule_pairs=((0, 3), (1, 2)),
-        schedule_feet=np.stack([feet, feet * [1, -1, 1]]),
-    )
-
-
-def random_observations(n: int, seed: int, spread: float = 1.0) -> list[Observation]:
-    """Plant states scattered around a 0.2 m/s trot; ``spread`` scales the errors (1: often constrained)."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for _ in range(n):
-        x_p = np.array([0.0, 0.0, 0.5, 0.2, 0.0, 0.0]) + spread * rng.normal(0, [0.02, 0.06, 0.02, 0.2, 0.3, 0.3])
-        x_p[0:2] += rng.uniform(-0.05, 0.05, 2)
-        out.append(make_obs(x_p))
-    return out
 
 
 def model_h(obs: Observation, a: np.ndarray) -> np.ndarray:
     """TIP model constraint values (10,) [N] of the applied acceleration (what the log calls h_w)."""
     J_a, d_a = tip.acceleration_rows(obs.x_p[0:3], obs.stance_feet, obs.mass, obs.mu_s, obs.u_min)
     return J_a @ a + d_a
-
-
-def solve(solver: str, obs: Observation, **options) -> Command:
-    enforcer = QpEnforcer(solver=solver, **options)
-    enforcer.reset(obs)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return enforcer.command(obs)
-
-
-def reference_solution(obs: Observation, u_max: float = 200.0) -> np.ndarray:
-    """Independent solution on the body acceleration: min |m(a - g) - F_des|^2 s.t. tip rows >= 0, u_z <= u_max."""
-    F_des = obs.mass * (obs.K @ (obs.x_r - obs.x_p) - GRAVITY_MPS2)
-    J_a, d_a = tip.acceleration_rows(obs.x_p[0:3], obs.stance_feet, obs.mass, obs.mu_s, obs.u_min)
-    M = tip.force_split(obs.x_p[0:3], obs.stance_feet)
-    uz = M[[2, 5]] * obs.mass
-    cons = [
-        {"type": "ineq", "fun": lambda a: J_a @ a + d_a, "jac": lambda a: J_a},
-        {"type": "ineq", "fun": lambda a: u_max - uz @ (a - GRAVITY_MPS2), "jac": lambda a: -uz},
-    ]
-    a_des = F_des / obs.mass + GRAVITY_MPS2  # same minimiser, objective in (m/s^2)^2
-    obj = lambda a: 0.5 * np.sum((a - a_des) ** 2)  # noqa: E731
-    jac = lambda a: a - a_des  # noqa: E731
-    res = minimize(obj, np.zeros(3), jac=jac, constraints=cons, method="SLSQP", options={"ftol": 1e-12, "maxiter": 500})
-    assert res.success, res.message
-    return res.x
 
 
 # ------------------------------------------------------------------ names and options
@@ -115,29 +62,6 @@ def test_options_are_keyword_only():
     with pytest.raises(TypeError):
         QpEnforcer("osqp")  # type: ignore[misc]
     assert QpEnforcer().name == "qp"
-
-
-# ------------------------------------------------------------------ problem pieces
-
-
-def test_face_rows_match_tip_friction_rows():
-    C, c = tip.friction_rows(0.3, 1.5)
-    G = face_rows(0.3)
-    np.testing.assert_array_equal(G, C[[0, 1, 2, 3, 5, 6, 7, 8]])
-
-
-def test_distribution_rows_are_tip_rows_scaled():
-    p = np.array([0.03, -0.02, 0.5])
-    feet = np.array([[0.21, -0.12, 0.0], [-0.18, 0.09, 0.01]])
-    D = np.zeros((3, 6))
-    assert distribution_rows(p, feet, D)
-    A = tip.distribution_matrix(p, feet)
-    L = np.hypot(*(feet[0, :2] - feet[1, :2]))
-    np.testing.assert_allclose(D, A[3:6] / np.array([[1.0], [L], [L]]), atol=1e-14)
-    # the TIP split satisfies them for any net force
-    u = tip.force_split(p, feet) @ np.array([1.0, -2.0, 40.0])
-    np.testing.assert_allclose(D @ u, 0.0, atol=1e-12)
-    assert not distribution_rows(p, np.array([[0.1, 0.1, 0.0], [0.1, 0.1, 0.0]]), D)
 
 
 # ------------------------------------------------------------------ solutions
@@ -176,49 +100,6 @@ def test_constraints_hold_to_solver_tolerance_and_a_is_force_balance(solver):
         assert model_h(obs, cmd.a).min() >= -1e-5  # h_w of the applied command
         n_active += model_h(obs, K @ (obs.x_r - obs.x_p)).min() < 0.0
     assert n_active > 40  # the set really exercises the constraints
-
-
-def test_osqp_matches_other_backends_and_an_independent_solution_to_1e4_newton():
-    obs_list = random_observations(60, seed=11)
-    others = ["daqp_direct", "quadprog_direct", "clarabel"]
-    enforcers = {name: QpEnforcer(solver=name) for name in ["osqp"] + others}
-    for e in enforcers.values():
-        e.reset(obs_list[0])
-    worst = {name: 0.0 for name in others + ["slsqp"]}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        for obs in obs_list:
-            ref = enforcers["osqp"].command(obs).grf
-            for name in others:
-                worst[name] = max(worst[name], np.abs(enforcers[name].command(obs).grf - ref).max())
-            a_ref = reference_solution(obs)
-            u_ref = tip.grf_from_acceleration(obs.x_p[0:3], obs.stance_feet, a_ref, MASS_KG)
-            worst["slsqp"] = max(worst["slsqp"], np.abs(u_ref - ref).max())
-    for name, err in worst.items():
-        assert err <= 1e-4, (name, err)
-
-
-def test_compiled_dual_active_set_matches_quadprog_to_1e9_newton():
-    """gi_numba (3-variable Goldfarb-Idnani in numba) against quadprog's implementation of the same method."""
-    obs_list = random_observations(400, seed=21, spread=1.5)
-    gi, ref = QpEnforcer(solver="gi_numba"), QpEnforcer(solver="quadprog_direct")
-    gi.reset(obs_list[0])
-    ref.reset(obs_list[0])
-    n_active = 0
-    for obs in obs_list:
-        a, b = gi.command(obs), ref.command(obs)
-        assert a.fallback == b.fallback
-        if not a.fallback:
-            np.testing.assert_allclose(a.grf, b.grf, atol=1e-9)
-            np.testing.assert_allclose(a.a, b.a, atol=1e-10)
-            n_active += a.iterations > 0
-    assert n_active > 100
-
-
-def test_compiled_dual_active_set_has_no_soft_mode():
-    with pytest.raises(InputError) as err:
-        QpEnforcer(solver="gi_numba", soft_distribution=True)
-    assert "soft_distribution" in str(err.value)
 
 
 @pytest.mark.parametrize("solver", ["osqp", "daqp_direct", "quadprog_direct", "daqp"])
@@ -288,12 +169,6 @@ def test_singular_support_falls_back_without_raising():
     obs = make_obs([0.0, 0.0, 0.5, 0.0, 0.0, 0.0], feet=feet)
     cmd = solve("osqp", obs)
     assert cmd.fallback and cmd.status.startswith("singular_support")
-
-
-def test_osqp_reports_its_own_solve_time_and_iterations():
-    cmd = solve("osqp", make_obs([0.0, 0.15, 0.5, -0.3, 0.2, 0.3]))
-    assert cmd.iterations >= 1
-    assert 0.0 < cmd.solver_time_us < 1e5
 
 
 @pytest.mark.parametrize("solver", DIRECT)
