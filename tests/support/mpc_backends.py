@@ -19,9 +19,10 @@ PERTURBATION_MPS2 = 1e-3
 """What is added to every planned input to show that the KKT check rejects a point that is not optimal [m/s^2]."""
 
 
-def built(name: str, model: MpcModel | None = None, solver_options: dict | None = None,
-          call_mode: str = "buffer") -> MpcBackend:
-    """Backend ``name`` of the registry, built for ``model`` (default :func:`~tests.support.mpc_observations.mpc_model`)."""
+def built_backend(name: str, model: MpcModel | None = None, solver_options: dict | None = None,
+                  call_mode: str = "buffer") -> MpcBackend:
+    """Backend ``name`` of the registry, built for ``model`` (default:
+    :func:`~tests.support.mpc_observations.mpc_model`)."""
     model = mpc_model() if model is None else model
     backend = make_backend(name, model.horizon, solver_options or {}, call_mode)
     backend.build(model)

@@ -15,7 +15,13 @@ from governors.qp.problem import N_DIST, N_VAR, distribution_rows, placeholder_d
 from governors.solution import Solution
 from plant.params import GRAVITY_MPS2
 from tests.support.kkt import ACTIVE_TOL, KktResiduals, kkt_residuals
-from tests.support.qp_observations import U_MAX_N, force_qp, net_force_obs, unconstrained_midpoint_grf
+from tests.support.qp_observations import (
+    U_MAX_N,
+    bounded_midpoint_grf,
+    force_qp,
+    net_force_obs,
+    unconstrained_midpoint_grf,
+)
 
 PERTURBATION_N = 1e-3
 """What is added to every force of a solution to show that the KKT check rejects a point that is not optimal [N]."""
@@ -104,3 +110,13 @@ def assert_bad_supports_reported(backend: QpBackend) -> None:
                   "singular_support")
     assert_failed(solve(backend, net_force_obs([np.nan, 0.0, 40.0])), "non_finite_input")
     np.testing.assert_allclose(solve(backend, good).x, unconstrained_midpoint_grf([2.0, 1.0, 40.0]), atol=1e-6)
+
+
+def assert_normal_force_bounds_hold(backend: QpBackend, atol: float) -> None:
+    """A desired net force of 3 N up (1.5 N a foot) gives each foot ``u_min`` = 2 N, one of 500 N gives each
+    ``u_max`` = 200 N (CoM midway between the feet)."""
+    for F_z, u_z in ((3.0, 2.0), (500.0, U_MAX_N)):
+        obs = net_force_obs([0.0, 0.0, F_z], u_min=2.0)
+        sol = solve(set_up(backend, obs), obs)
+        assert sol.found and sol.status == "solved", sol.status
+        np.testing.assert_allclose(sol.x, bounded_midpoint_grf(u_z), rtol=0, atol=atol, err_msg=f"F_z = {F_z} N")

@@ -116,6 +116,12 @@ def sliding_midpoint_grf(F_x_N: float, F_z_N: float, mu_s: float = MU_S, eps: fl
     return np.tile(t * np.array([mu_s, 0.0, 1.0]), 2)
 
 
+def bounded_midpoint_grf(u_z_N: float) -> np.ndarray:
+    """The QP's forces (6,) [N] for ``F = (0, 0, F_z)`` with ``F_z / 2`` outside ``[u_min, u_max]``, CoM midway
+    between the feet: both feet at the bound ``u_z_N``, no tangential force."""
+    return np.array([0.0, 0.0, u_z_N, 0.0, 0.0, u_z_N])
+
+
 def force_qp(obs: Observation, u_max: float = U_MAX_N, eps: float = REGULARIZATION, soft_weight: float | None = None
              ) -> StandardQp:
     """The QP of ``obs`` on ``u = [u_1; u_2]`` (6,) [N] in standard form (the paper's four-face pyramid).

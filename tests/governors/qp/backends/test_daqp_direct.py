@@ -19,6 +19,7 @@ from tests.support.qp_backends import (
     assert_failed,
     assert_found,
     assert_no_hidden_state,
+    assert_normal_force_bounds_hold,
     set_up,
     solve,
     worst_kkt,
@@ -60,6 +61,10 @@ def test_a_force_beyond_the_pyramid_lands_on_its_face():
     sol = solve(set_up(backend(), obs), obs)
     assert_found(sol, obs, time_reported=True)
     np.testing.assert_allclose(sol.x, sliding_midpoint_grf(10.0, 40.0), rtol=0, atol=1e-12)
+
+
+def test_the_normal_force_bounds_hold_at_their_limits():
+    assert_normal_force_bounds_hold(backend(), atol=1e-12)
 
 
 @pytest.mark.parametrize("soft", [False, True])

@@ -22,6 +22,7 @@ from tests.support.qp_backends import (
     assert_bad_supports_reported,
     assert_failed,
     assert_found,
+    assert_normal_force_bounds_hold,
     set_up,
     solve,
     worst_kkt,
@@ -72,6 +73,10 @@ def test_a_force_beyond_the_pyramid_lands_on_its_face():
     sol = solve(set_up(backend(), obs), obs)
     assert_found(sol, obs, time_reported=True)
     np.testing.assert_allclose(sol.x, sliding_midpoint_grf(10.0, 40.0), rtol=0, atol=1e-9)
+
+
+def test_the_normal_force_bounds_hold_at_their_limits():
+    assert_normal_force_bounds_hold(backend(), atol=1e-9)
 
 
 def test_constrained_solutions_meet_the_kkt_conditions():

@@ -19,6 +19,7 @@ from tests.support.qp_backends import (
     assert_bad_supports_reported,
     assert_failed,
     assert_found,
+    assert_normal_force_bounds_hold,
     set_up,
     solve,
     worst_kkt,
@@ -70,6 +71,11 @@ def test_closed_form_splits_and_the_fields_qpsolvers_reports(solver):
         assert_found(sol, obs, time_reported=False)
         np.testing.assert_allclose(sol.x, expected, rtol=0, atol=tol)
         assert sol.iterations == 0  # qpsolvers reports neither iterations nor time
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_the_normal_force_bounds_hold_at_their_limits(solver):
+    assert_normal_force_bounds_hold(backend(solver), atol=CASES[solver][2])
 
 
 @pytest.mark.parametrize("solver", SOLVERS)
