@@ -1,7 +1,8 @@
-"""The grfbench CLI: every command through ``main(argv)``, errors as one line and exit status 2.
+"""The grfbench CLI (bench/cli/main.py, its grammar in bench/cli/arguments.py): every command through ``main(argv)``,
+errors as one line and exit status 2.
 
-Most tests substitute a small fake harness (``bench.runs.compare.harness``) so that they test the CLI's own
-logic in milliseconds; the real harness is exercised by the tests marked ``real`` at the end
+Most tests substitute the fake harness of tests/support/cli_fakes.py (``bench.runs.compare.harness``) so that they
+test the CLI's own logic in milliseconds; the real harness is exercised by the tests marked ``real`` at the end
 (short scenario).
 """
 

@@ -1,0 +1,38 @@
+"""The report's figures (bench/report/figures.py): friction bounds at mu_s times the normal force, one column per
+enforcer, a logarithmic compute-time axis."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bench import report
+from tests.support.logs import synthetic_log
+
+
+def test_figure_grf_draws_the_friction_bounds_at_mu_times_normal_force():
+    log = synthetic_log(200)
+    fig = report.figure_grf(log, 0.3, "t")
+    ax = fig.axes[0]  # FR, x
+    lines = ax.get_lines()
+    bound = lines[1].get_ydata()
+    uz = log["grf_FR_z"].to_numpy()
+    contact = uz > 1e-9
+    assert np.allclose(bound[contact], 0.3 * uz[contact])
+    assert np.all(np.isnan(bound[~contact]))
+    assert np.allclose(lines[2].get_ydata()[contact], -0.3 * uz[contact])
+    assert lines[1].get_linestyle() == "--"
+    report.figures._pyplot().close(fig)
+
+
+def test_figure_compare_has_one_column_per_enforcer():
+    logs = {name: synthetic_log(100, seed=k) for k, name in enumerate(("none", "erg", "qp", "mpc"))}
+    fig = report.figure_compare(logs, 0.2, "t")
+    titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
+    assert titles == ["none", "erg", "qp", "mpc"] and len(fig.axes) == 12
+    report.figures._pyplot().close(fig)
+
+
+def test_compute_time_axis_is_logarithmic():
+    fig = report.figure_compute_times(None, {"erg": synthetic_log(100)}, "t")
+    assert fig.axes[0].get_xscale() == "log"
+    report.figures._pyplot().close(fig)
