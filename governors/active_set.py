@@ -21,9 +21,9 @@ Callers: :mod:`governors.mpc.backends.gi_numba` calls :func:`dual_active_set` fr
 :func:`governors.qp.gi_solve` inlines :func:`dual_active_set_core` into its own compiled kernel. numba's
 cache does not notice a change in a function of another file that a cached kernel calls (numba issue
 1833): after editing this file, the cached ``qp.gi_solve`` may still run the old copy until
-``governors/qp/backends/gi_numba.py`` changes or the cache is cleared. ``tests/governors/test_active_set.py`` compares the compiled ``qp.gi_solve`` bit for bit with its
-Python function (which calls this module's own, correctly cached, dispatcher), so a stale copy fails
-there.
+``governors/qp/backends/gi_numba.py`` changes or the cache is cleared. ``tests/governors/qp/backends/test_gi_numba.py``
+compares the compiled ``qp.gi_solve`` bit for bit with its Python function (which calls this module's own,
+correctly cached, dispatcher), so a stale copy fails there.
 """
 
 from __future__ import annotations
