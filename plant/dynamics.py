@@ -14,7 +14,7 @@ The paper's generalized-force form (eq. 3), ``M vdot + h = sum_i B_gi^T u_gi``
 with ``v = [v_B, w_B]`` and ``B_gi = d(pdot_Fi)/dv``, is given by
 :func:`mass_matrix`, :func:`bias_vector` and :func:`contact_jacobian`; the tests
 check that both forms agree. The compiled counterpart is
-:func:`plant.fast.derivative_into`.
+:func:`plant.dynamics_fast.derivative_into`.
 """
 
 from __future__ import annotations

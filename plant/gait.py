@@ -14,8 +14,9 @@ Identical for every enforcer: the enforcer decides only the commanded body accel
 * :func:`switch_phase` -- what happens at a phase switch (references restart from the actual feet).
 
 The compiled twin is :mod:`plant.gait_fast` (plain arrays: ``x``, ``cs``, packed ``prm`` =
-:meth:`GaitParams.pack`, ``body`` = :func:`plant.fast.pack_params`); ``tests/plant/test_gait.py`` holds the two
-equal. Both share the controller memory ``cs`` (layout ``gait_fast.C_*``).
+:meth:`GaitParams.pack`, ``body`` = :func:`plant.params_fast.pack_params`); ``tests/plant/test_gait.py`` holds the
+two equal. Both share the packed parameters :data:`GAIT_PARAMS` and the controller memory ``cs``
+(:data:`GAIT_MEMORY`), declared here once; :mod:`plant.gait_fast` binds its ``P_*`` and ``C_*`` offsets from them.
 """
 
 from __future__ import annotations
@@ -25,13 +26,46 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from . import gait_fast as gf
 from . import kinematics as kin
 from . import state as S
 from . import validation as check
 from .exceptions import InputError
+from .layout import Layout
 from .params import MAX_SLOPE_DEG
 from .state import TROT_PAIRS
+
+GAIT_PARAMS = Layout([
+    ("joint_kp_1ps2", 1), ("joint_kd_1ps", 1), ("step_time_s", 1), ("swing_apex_m", 1), ("swing_offset_x_m", 1),
+    ("touchdown_depth_m", 1), ("capture_gain_s", 1),
+    ("neutral_point", 1),                # 1.0: add v T / 2 (Raibert neutral point), 0.0: no
+    ("placement_velocity_feedback", 1),  # 1.0: placement uses the measured velocity, 0.0: the reference velocity
+    ("attitude_control", 1), ("attitude_kp_1ps2", 1), ("attitude_kd_1ps", 1), ("height_damping_1ps", 1),
+    ("touchdown_velocity_fix", 1),       # 1.0: stance reference starts at v_F - v_B; 0.0: at zero (authors' code)
+    ("slope_tan", 1),                    # tan(slope) of the ground (0.0: level, the level-only branch)
+    ("slope_sec", 1),                    # 1 / cos(slope)
+])
+"""The packed gait parameters ``prm`` (:meth:`GaitParams.pack`): the :class:`GaitParams` fields the controller
+reads (flags as 1.0 / 0.0), then the ground's slope."""
+
+GAIT_MEMORY = Layout([
+    ("foot_offset_m", 12),           # desired foot position relative to the CoM, world frame, 3 per leg [m]
+    ("foot_offset_rate_mps", 12),    # its rate [m/s]
+    ("swing_start_m", 12),           # swing start (lift-off) point, world, 3 per leg [m]
+    ("attitude_ref_rad", 3),         # attitude reference rotation vector (world) [rad]
+    ("attitude_ref_rate_radps", 3),  # its rate [rad/s]
+    ("stance", 4),                   # 1.0 if the leg is in stance
+    ("phase_start_s", 1),            # start time of the current phase [s]
+    ("phase_end_s", 1),              # end time of the current phase [s]
+    ("velocity_ref_mps", 3),         # reference velocity (for placement) [m/s]
+    ("swing_target_m", 12),          # current swing touchdown target, world, 3 per leg [m] (for the schedule)
+])
+"""The controller memory ``cs`` (:func:`new_controller_memory`)."""
+
+_FOOT_OFFSET, _FOOT_OFFSET_RATE = GAIT_MEMORY.slice("foot_offset_m"), GAIT_MEMORY.slice("foot_offset_rate_mps")
+_SWING_START, _SWING_TARGET = GAIT_MEMORY.slice("swing_start_m"), GAIT_MEMORY.slice("swing_target_m")
+_ATTITUDE, _ATTITUDE_RATE = GAIT_MEMORY.slice("attitude_ref_rad"), GAIT_MEMORY.slice("attitude_ref_rate_radps")
+_STANCE, _VELOCITY_REF = GAIT_MEMORY.offset("stance"), GAIT_MEMORY.slice("velocity_ref_mps")
+_PHASE_START, _PHASE_END = GAIT_MEMORY.offset("phase_start_s"), GAIT_MEMORY.offset("phase_end_s")
 
 
 @dataclass(frozen=True)
@@ -102,7 +136,7 @@ class GaitParams:
             object.__setattr__(self, name, bool(getattr(self, name)))
 
     def pack(self, slope_deg: float = 0.0) -> np.ndarray:
-        """The packed array ``prm`` (gait_fast.N_PRM,) the kernels take.
+        """The packed array ``prm`` (:data:`GAIT_PARAMS`) the kernels take.
 
         ``slope_deg``: the ground's slope (:attr:`plant.params.GroundParams.slope_deg`), for the touchdown
         targets on the surface; 0 (level) packs ``tan = 0`` and the level-only branch.
@@ -110,24 +144,10 @@ class GaitParams:
         slope = check.finite("slope_deg", slope_deg, "deg")
         if abs(slope) > MAX_SLOPE_DEG:
             raise InputError("slope_deg", slope, f"an angle in [-{MAX_SLOPE_DEG:g}, {MAX_SLOPE_DEG:g}] deg")
-        p = np.zeros(gf.N_PRM)
-        p[gf.P_JOINT_KP] = self.joint_kp_1ps2
-        p[gf.P_JOINT_KD] = self.joint_kd_1ps
-        p[gf.P_STEP_TIME] = self.step_time_s
-        p[gf.P_SWING_APEX] = self.swing_apex_m
-        p[gf.P_SWING_OFFSET_X] = self.swing_offset_x_m
-        p[gf.P_TD_DEPTH] = self.touchdown_depth_m
-        p[gf.P_CAPTURE_GAIN] = self.capture_gain_s
-        p[gf.P_NEUTRAL_POINT] = float(self.neutral_point)
-        p[gf.P_PLACE_VEL_FB] = float(self.placement_velocity_feedback)
-        p[gf.P_ATT_ON] = float(self.attitude_control)
-        p[gf.P_ATT_KP] = self.attitude_kp_1ps2
-        p[gf.P_ATT_KD] = self.attitude_kd_1ps
-        p[gf.P_HEIGHT_DAMP] = self.height_damping_1ps
-        p[gf.P_TD_VEL_FIX] = float(self.touchdown_velocity_fix)
-        p[gf.P_SLOPE_TAN] = math.tan(math.radians(slope)) if slope != 0.0 else 0.0
-        p[gf.P_SLOPE_SEC] = 1.0 / math.cos(math.radians(slope)) if slope != 0.0 else 1.0
-        return p
+        fields = {name: float(getattr(self, name)) for name in GAIT_PARAMS.names if not name.startswith("slope_")}
+        fields["slope_tan"] = math.tan(math.radians(slope)) if slope != 0.0 else 0.0
+        fields["slope_sec"] = 1.0 / math.cos(math.radians(slope)) if slope != 0.0 else 1.0
+        return GAIT_PARAMS.pack(fields)
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
@@ -136,8 +156,8 @@ class GaitParams:
 
 
 def new_controller_memory() -> np.ndarray:
-    """A zeroed controller memory ``cs`` (gait_fast.N_CS,)."""
-    return np.zeros(gf.N_CS)
+    """A zeroed controller memory ``cs`` (:data:`GAIT_MEMORY`)."""
+    return np.zeros(GAIT_MEMORY.size)
 
 
 # ---------------------------------------------------------------- the state machine
@@ -396,7 +416,7 @@ def controller_step(x: np.ndarray, cs: np.ndarray, a: np.ndarray, t_s: float, dt
     w, v = x[S.OMEGA], x[S.VELOCITY]
     a_s = np.asarray(a, dtype=float) - np.array([0.0, 0.0, params.height_damping_1ps * v[2]])
     if params.attitude_control:
-        th, thd = cs[gf.C_TH:gf.C_TH + 3], cs[gf.C_THD:gf.C_THD + 3]
+        th, thd = cs[_ATTITUDE], cs[_ATTITUDE_RATE]
         thd += dt_s * (-params.attitude_kp_1ps2 * th - params.attitude_kd_1ps * thd)
         th += dt_s * thd
         Rd = rotvec_to_matrix(th)
@@ -404,21 +424,21 @@ def controller_step(x: np.ndarray, cs: np.ndarray, a: np.ndarray, t_s: float, dt
     else:  # the paper: rotate the world-frame reference by the actual R_B^T
         Rd, wd_b = R, w
     u_leg = np.empty(12)
-    t0, t1 = cs[gf.C_T0], cs[gf.C_T1]
+    t0, t1 = cs[_PHASE_START], cs[_PHASE_END]
     for leg in range(4):
         sl = slice(3 * leg, 3 * leg + 3)
-        if cs[gf.C_STANCE + leg] > 0.0:
-            dd = cs[gf.C_DD:gf.C_DD + 12][sl]
-            d = cs[gf.C_D:gf.C_D + 12][sl]
+        if cs[_STANCE + leg] > 0.0:
+            dd = cs[_FOOT_OFFSET_RATE][sl]
+            d = cs[_FOOT_OFFSET][sl]
             dd -= dt_s * a_s
             d += dt_s * dd
             rel_b = Rd.T @ d
             rel_bd = Rd.T @ dd - np.cross(wd_b, rel_b)
         else:
             s = (t_s - t0) / (t1 - t0)
-            target = touchdown_target(x, cs[gf.C_VREF:gf.C_VREF + 3], hips_body[leg], params, t_s, t1, slope_deg)
-            cs[gf.C_SWT + 3 * leg:gf.C_SWT + 3 * leg + 3] = target
-            pos, der = swing_curve(cs[gf.C_SW0 + 3 * leg:gf.C_SW0 + 3 * leg + 3], target, params.swing_apex_m, s)
+            target = touchdown_target(x, cs[_VELOCITY_REF], hips_body[leg], params, t_s, t1, slope_deg)
+            cs[_SWING_TARGET][sl] = target
+            pos, der = swing_curve(cs[_SWING_START][sl], target, params.swing_apex_m, s)
             if s >= 1.0:
                 der[:] = 0.0
             rel_b = R.T @ (pos - x[S.POSITION])
@@ -440,19 +460,19 @@ def switch_phase(x: np.ndarray, cs: np.ndarray, stance_mask: np.ndarray, t0_s: f
     for leg in range(4):
         sl = slice(3 * leg, 3 * leg + 3)
         if stance_mask[leg] > 0.0:
-            cs[gf.C_D + 3 * leg:gf.C_D + 3 * leg + 3] = pos[leg] - x[S.POSITION]
+            cs[_FOOT_OFFSET][sl] = pos[leg] - x[S.POSITION]
             fix = 1.0 if params.touchdown_velocity_fix else 0.0
-            cs[gf.C_DD + 3 * leg:gf.C_DD + 3 * leg + 3] = -fix * x[S.VELOCITY]
-            cs[gf.C_STANCE + leg] = 1.0
+            cs[_FOOT_OFFSET_RATE][sl] = -fix * x[S.VELOCITY]
+            cs[_STANCE + leg] = 1.0
         else:
-            cs[gf.C_SW0:gf.C_SW0 + 12][sl] = pos[leg]
-            cs[gf.C_SWT:gf.C_SWT + 12][sl] = pos[leg]
-            cs[gf.C_STANCE + leg] = 0.0
+            cs[_SWING_START][sl] = pos[leg]
+            cs[_SWING_TARGET][sl] = pos[leg]
+            cs[_STANCE + leg] = 0.0
     R = x[S.ROTATION].reshape(3, 3)
-    cs[gf.C_TH:gf.C_TH + 3] = matrix_to_rotvec(R)
-    cs[gf.C_THD:gf.C_THD + 3] = R @ x[S.OMEGA]
-    cs[gf.C_T0] = t0_s
-    cs[gf.C_T1] = t1_s
+    cs[_ATTITUDE] = matrix_to_rotvec(R)
+    cs[_ATTITUDE_RATE] = R @ x[S.OMEGA]
+    cs[_PHASE_START] = t0_s
+    cs[_PHASE_END] = t1_s
 
 
 def euler_zyx(R: np.ndarray) -> tuple[float, float, float]:

@@ -1,15 +1,18 @@
 """Compiled (numba) twin of :mod:`plant.gait`: the supervisory trot controller and the closed loop.
 
 :mod:`plant.gait` is the readable NumPy reference; ``tests/plant/test_gait.py`` holds the two equal.
-The plant itself is :mod:`plant.fast` (the plant engineer's kernels: ``rk4_step_into``,
-``ground_forces``, ...), called from here so the whole physics step stays compiled.
+The plant itself is the plant engineer's kernels (:mod:`plant.integrate_fast` ``rk4_step_*_into``,
+:mod:`plant.kinematics_fast`, ...), called from here so the whole physics step stays compiled.
 
 Everything works on plain float64 arrays:
 
 * ``x`` (STATE_SIZE,): the HROM state with its contact state (layout in :mod:`plant.state`);
-* ``body`` (BODY_SIZE,), ``ground`` (GROUND_SIZE,): :func:`plant.fast.pack_params`;
-* ``prm`` (N_PRM,): the gait parameters, :meth:`plant.gait.GaitParams.pack` (indices ``P_*``);
-* ``cs`` (N_CS,): the controller's memory (indices ``C_*``), :func:`plant.gait.new_controller_memory`.
+* ``body`` (BODY_SIZE,), ``ground`` (GROUND_SIZE,): :func:`plant.params_fast.pack_params`;
+* ``prm`` (N_PRM,): the gait parameters, :meth:`plant.gait.GaitParams.pack` (indices ``P_*``, bound from
+  :data:`plant.gait.GAIT_PARAMS`);
+* ``cs`` (N_CS,): the controller's memory (indices ``C_*``, bound from :data:`plant.gait.GAIT_MEMORY`),
+  :func:`plant.gait.new_controller_memory`;
+* ``profile`` (SPEED_PROFILE_SIZE,): the target speed over time (:data:`SPEED_PROFILE`, :func:`pack_speed_profile`).
 
 One physics step (:func:`physics_step`): controller -> joint accelerations ``u_L`` (held over the
 step) -> RK4 of the plant. :func:`advance` does ``n_sub`` of them with one commanded body
@@ -23,40 +26,31 @@ import math
 import numpy as np
 from numba import njit
 
-from . import fast as pf
-from .state import I_GAMMA, I_LENGTH, I_OMEGA, I_PHI, I_POS, I_QD, I_ROT, I_VEL
+from plant import integrate_fast, kinematics_fast, params_fast
+from plant.exceptions import InputError
+from plant.gait import GAIT_MEMORY, GAIT_PARAMS
+from plant.layout import Layout
+from plant.state import I_GAMMA, I_LENGTH, I_OMEGA, I_PHI, I_POS, I_QD, I_ROT, I_VEL
 
-# ---------------------------------------------------------------- packed gait parameters
-P_JOINT_KP = 0
-P_JOINT_KD = 1
-P_STEP_TIME = 2
-P_SWING_APEX = 3
-P_SWING_OFFSET_X = 4
-P_TD_DEPTH = 5
-P_CAPTURE_GAIN = 6
-P_NEUTRAL_POINT = 7  # 1.0: add v T / 2 (Raibert neutral point), 0.0: no
-P_PLACE_VEL_FB = 8  # 1.0: placement uses the measured velocity, 0.0: the reference velocity
-P_ATT_ON = 9
-P_ATT_KP = 10
-P_ATT_KD = 11
-P_HEIGHT_DAMP = 12
-P_TD_VEL_FIX = 13  # 1.0: stance reference starts at v_F - v_B; 0.0: at zero (authors' code)
-P_SLOPE_TAN = 14  # tan(slope) of the ground (0.0: level, the level-only branch)
-P_SLOPE_SEC = 15  # 1 / cos(slope)
-N_PRM = 16
+# ---------------------------------------------------------------- packed gait parameters (plant.gait.GAIT_PARAMS)
+P_JOINT_KP, P_JOINT_KD = GAIT_PARAMS.offset("joint_kp_1ps2"), GAIT_PARAMS.offset("joint_kd_1ps")
+P_STEP_TIME, P_SWING_APEX = GAIT_PARAMS.offset("step_time_s"), GAIT_PARAMS.offset("swing_apex_m")
+P_SWING_OFFSET_X, P_TD_DEPTH = GAIT_PARAMS.offset("swing_offset_x_m"), GAIT_PARAMS.offset("touchdown_depth_m")
+P_CAPTURE_GAIN, P_NEUTRAL_POINT = GAIT_PARAMS.offset("capture_gain_s"), GAIT_PARAMS.offset("neutral_point")
+P_PLACE_VEL_FB = GAIT_PARAMS.offset("placement_velocity_feedback")
+P_ATT_ON, P_ATT_KP = GAIT_PARAMS.offset("attitude_control"), GAIT_PARAMS.offset("attitude_kp_1ps2")
+P_ATT_KD, P_HEIGHT_DAMP = GAIT_PARAMS.offset("attitude_kd_1ps"), GAIT_PARAMS.offset("height_damping_1ps")
+P_TD_VEL_FIX = GAIT_PARAMS.offset("touchdown_velocity_fix")
+P_SLOPE_TAN, P_SLOPE_SEC = GAIT_PARAMS.offset("slope_tan"), GAIT_PARAMS.offset("slope_sec")
+N_PRM = GAIT_PARAMS.size
 
-# ---------------------------------------------------------------- controller memory indices
-C_D = 0  # 12: desired foot position relative to the CoM, world frame, per leg [m]
-C_DD = 12  # 12: its rate [m/s]
-C_SW0 = 24  # 12: swing start (lift-off) point, world [m]
-C_TH = 36  # 3: attitude reference rotation vector (world) [rad]
-C_THD = 39  # 3: its rate [rad/s]
-C_STANCE = 42  # 4: 1.0 if the leg is in stance
-C_T0 = 46  # start time of the current phase [s]
-C_T1 = 47  # end time of the current phase [s]
-C_VREF = 48  # 3: reference velocity (for placement) [m/s]
-C_SWT = 51  # 12: current swing touchdown target, world [m] (for the schedule)
-N_CS = 63
+# ---------------------------------------------------------------- controller memory (plant.gait.GAIT_MEMORY)
+C_D, C_DD = GAIT_MEMORY.offset("foot_offset_m"), GAIT_MEMORY.offset("foot_offset_rate_mps")
+C_SW0, C_SWT = GAIT_MEMORY.offset("swing_start_m"), GAIT_MEMORY.offset("swing_target_m")
+C_TH, C_THD = GAIT_MEMORY.offset("attitude_ref_rad"), GAIT_MEMORY.offset("attitude_ref_rate_radps")
+C_STANCE, C_VREF = GAIT_MEMORY.offset("stance"), GAIT_MEMORY.offset("velocity_ref_mps")
+C_T0, C_T1 = GAIT_MEMORY.offset("phase_start_s"), GAIT_MEMORY.offset("phase_end_s")
+N_CS = GAIT_MEMORY.size
 
 
 # ---------------------------------------------------------------- controller pieces
@@ -86,7 +80,8 @@ def matrix_to_rotvec(R):
 
 @njit(cache=True)
 def swing_curve(p0, p1, apex, s):
-    """Swing curve at phase ``s`` (clipped to [0, 1]): position (3,) and d/ds (3,) (ref. :func:`plant.gait.swing_curve`)."""
+    """Swing curve at phase ``s`` (clipped to [0, 1]): position (3,) and d/ds (3,) (ref.
+    :func:`plant.gait.swing_curve`)."""
     s = min(1.0, max(0.0, s))
     h = 3.0 * s * s - 2.0 * s * s * s
     dh = 6.0 * s - 6.0 * s * s
@@ -106,8 +101,8 @@ def swing_curve(p0, p1, apex, s):
 @njit(cache=True)
 def touchdown_target(x, cs, body, prm, leg, t, t_end):
     """Planned touchdown point (3,) of ``leg`` for a phase ending at ``t_end``, world [m] (ref. ``plant.gait``)."""
-    hx = body[pf.B_HIPS + 3 * leg]
-    hy = body[pf.B_HIPS + 3 * leg + 1]
+    hx = body[params_fast.B_HIPS + 3 * leg]
+    hy = body[params_fast.B_HIPS + 3 * leg + 1]
     yaw = math.atan2(x[I_ROT + 3], x[I_ROT])  # R[1, 0], R[0, 0]
     cy, sy = math.cos(yaw), math.sin(yaw)
     remaining = max(0.0, t_end - t)
@@ -132,13 +127,13 @@ def touchdown_target(x, cs, body, prm, leg, t, t_end):
 def _leg_pd(x, body, prm, leg, bx, by, bz, vx, vy, vz, u_leg):
     """Stiff joint PD towards the IK of the body-frame foot target ``b`` (rate ``v``); writes ``leg``'s ``u_leg``.
 
-    IK: :func:`plant.fast.leg_ik`; joint rates ``J^{-1} v`` with the closed-form inverse (the leg
+    IK: :func:`plant.kinematics_fast.leg_ik`; joint rates ``J^{-1} v`` with the closed-form inverse (the leg
     Jacobian has orthogonal columns of squared lengths ``(r cos gamma)^2, r^2, 1``).
     """
-    lx = bx - body[pf.B_HIPS + 3 * leg]
-    ly = by - body[pf.B_HIPS + 3 * leg + 1]
-    lz = bz - body[pf.B_HIPS + 3 * leg + 2]
-    phi, gamma, r = pf.leg_ik(lx, ly, lz)
+    lx = bx - body[params_fast.B_HIPS + 3 * leg]
+    ly = by - body[params_fast.B_HIPS + 3 * leg + 1]
+    lz = bz - body[params_fast.B_HIPS + 3 * leg + 2]
+    phi, gamma, r = kinematics_fast.leg_ik(lx, ly, lz)
     sp, cp, sg, cg = math.sin(phi), math.cos(phi), math.sin(gamma), math.cos(gamma)
     phid = (cp * vy + sp * vz) / (r * cg)
     gammad = (-cg * vx - sp * sg * vy + cp * sg * vz) / r
@@ -172,7 +167,8 @@ def _rotvec_into(t0, t1, t2, out):
 
 @njit(cache=True)
 def controller(x, cs, a, t, dt, body, prm, u_leg):
-    """Update ``cs`` by ``dt`` and write the joint accelerations ``u_leg`` (12,) (ref. :func:`plant.gait.controller_step`).
+    """Update ``cs`` by ``dt`` and write the joint accelerations ``u_leg`` (12,) (ref.
+    :func:`plant.gait.controller_step`).
 
     Allocation-free except one (3, 3) scratch matrix.
     """
@@ -240,13 +236,13 @@ def advance(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg):
     ``work`` (WORK_ROWS, STATE_SIZE) and ``u_leg`` (12,) are scratch. Returns the number of steps taken
     (fewer than ``n_sub`` if the state became non-finite).
     """
-    level = pf.uniform_level(ground)
+    level = params_fast.uniform_level(ground)
     for k in range(n_sub):
         controller(x, cs, a, t + k * dt, dt, body, prm, u_leg)
-        if level:  # the level-only kernel, else the surface-frame one (plant.fast.rk4_step_into)
-            pf.rk4_step_level_into(x, u_leg, dt, body, ground, work, x)
+        if level:  # the level-only kernel, else the surface-frame one (plant.integrate_fast.rk4_step_into)
+            integrate_fast.rk4_step_level_into(x, u_leg, dt, body, ground, work, x)
         else:
-            pf.rk4_step_surface_into(x, u_leg, dt, body, ground, work, x)
+            integrate_fast.rk4_step_surface_into(x, u_leg, dt, body, ground, work, x)
         if not (math.isfinite(x[I_POS + 2]) and math.isfinite(x[I_VEL]) and math.isfinite(x[I_ROT])):
             return k + 1
     return n_sub
@@ -294,8 +290,8 @@ def switch_phase(x, cs, stance_mask, t0, t1, body, prm):
     """
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
-    pf.foot_positions(x, body, pos)
-    pf.foot_velocities(x, body, vel)
+    kinematics_fast.foot_positions(x, body, pos)
+    kinematics_fast.foot_velocities(x, body, vel)
     fix = prm[P_TD_VEL_FIX]
     for leg in range(4):
         b = 3 * leg
@@ -324,35 +320,37 @@ def euler_zyx(x):
 
 
 # ---------------------------------------------------------------- target reference
-SPEED_PROFILE_SIZE = 1 + 2 * 33
-"""Length of a packed speed profile ``[n, t_0, v_0, ..., t_{n-1}, v_{n-1}]`` (up to 33 breakpoints: the
-initial speed and 16 changes)."""
+MAX_SPEED_BREAKPOINTS = 33
+"""Breakpoints a packed speed profile holds: the initial speed and up to 16 changes (two breakpoints each)."""
+SPEED_PROFILE = Layout([("n_breakpoints", 1), ("breakpoints", 2 * MAX_SPEED_BREAKPOINTS)])
+"""A packed speed profile ``[n, t_0 [s], v_0 [m/s], ..., t_{n-1}, v_{n-1}]`` (the breakpoints row-major)."""
+SP_COUNT, SP_BREAKPOINTS = SPEED_PROFILE.offset("n_breakpoints"), SPEED_PROFILE.offset("breakpoints")
+SPEED_PROFILE_SIZE = SPEED_PROFILE.size
 
 
 def pack_speed_profile(breakpoints: np.ndarray) -> np.ndarray:
     """Pack breakpoints (n, 2) (:func:`plant.gait.speed_breakpoints`) into ``(SPEED_PROFILE_SIZE,)``."""
     n = len(breakpoints)
-    if not 1 <= n <= (SPEED_PROFILE_SIZE - 1) // 2:
-        from .exceptions import InputError
-
-        raise InputError("speed profile", f"<{n} breakpoints>", f"1 to {(SPEED_PROFILE_SIZE - 1) // 2} breakpoints")
-    out = np.zeros(SPEED_PROFILE_SIZE)
-    out[0] = n
-    out[1:1 + 2 * n] = np.asarray(breakpoints, dtype=float).ravel()
-    return out
+    if not 1 <= n <= MAX_SPEED_BREAKPOINTS:
+        raise InputError("speed profile", f"<{n} breakpoints>", f"1 to {MAX_SPEED_BREAKPOINTS} breakpoints")
+    table = np.zeros((MAX_SPEED_BREAKPOINTS, 2))
+    table[:n] = breakpoints
+    return SPEED_PROFILE.pack({"n_breakpoints": n, "breakpoints": table})
 
 
 @njit(cache=True)
 def distance_along(profile, t):
-    """``(distance, speed, acceleration)`` of a packed speed profile at ``t`` (ref. :func:`plant.gait.distance_along`)."""
-    n = int(profile[0])
-    t0, v0 = profile[1], profile[2]
+    """``(distance, speed, acceleration)`` of a packed speed profile at ``t`` (ref.
+    :func:`plant.gait.distance_along`)."""
+    n = int(profile[SP_COUNT])
+    t0, v0 = profile[SP_BREAKPOINTS], profile[SP_BREAKPOINTS + 1]
     if n == 1:
         return v0 * max(0.0, t - t0), v0, 0.0
     dist = 0.0
     for k in range(n - 1):
-        ta, va = profile[1 + 2 * k], profile[2 + 2 * k]
-        tb, vb = profile[3 + 2 * k], profile[4 + 2 * k]
+        a, b = SP_BREAKPOINTS + 2 * k, SP_BREAKPOINTS + 2 * k + 2
+        ta, va = profile[a], profile[a + 1]
+        tb, vb = profile[b], profile[b + 1]
         if t <= ta:
             return dist, va, 0.0
         if tb > ta:
@@ -361,7 +359,8 @@ def distance_along(profile, t):
             dist += va * tau + 0.5 * slope * tau * tau
             if t < tb:
                 return dist, va + slope * tau, slope
-    t_last, v_last = profile[2 * n - 1], profile[2 * n]
+    last = SP_BREAKPOINTS + 2 * (n - 1)
+    t_last, v_last = profile[last], profile[last + 1]
     return dist + v_last * max(0.0, t - t_last), v_last, 0.0
 
 

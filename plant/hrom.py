@@ -4,7 +4,8 @@
 motion, the RK4 step, the foot kinematics, the ground model and inverse
 kinematics. Two backends compute the same thing:
 
-* ``"fast"`` (default): numba kernels of :mod:`plant.fast`;
+* ``"fast"`` (default): the numba kernels of :mod:`plant.kinematics_fast`, :mod:`plant.dynamics_fast` and
+  :mod:`plant.integrate_fast` on the parameters packed by :mod:`plant.params_fast`;
 * ``"reference"``: the readable NumPy modules (:mod:`plant.kinematics`,
   :mod:`plant.ground`, :mod:`plant.dynamics`, :mod:`plant.integrate`).
 
@@ -71,15 +72,19 @@ class HROM:
         self.ground = ground
         self.backend = backend
         self._external_force: np.ndarray | None = None
-        self._fast = None
-        if backend == "fast":
-            from . import fast
+        self._fast = backend == "fast"
+        if self._fast:  # imported here: the reference backend does not load numba
+            from plant import dynamics_fast, integrate_fast, kinematics_fast, params_fast
 
-            self._fast = fast
-            self.body_array, self.ground_array = fast.pack_params(husky, ground)
-            # the step kernel for this ground, chosen once (plant.fast.rk4_step_into's two branches)
-            self._step_kernel = fast.rk4_step_level_into if ground.level and ground.uniform else fast.rk4_step_surface_into
-            self._work = np.empty((fast.WORK_ROWS, S.STATE_SIZE))  # RK4 scratch: one HROM per thread
+            self._kinematics_fast = kinematics_fast
+            self._dynamics_fast = dynamics_fast
+            self._integrate_fast = integrate_fast
+            self._params_fast = params_fast
+            self.body_array, self.ground_array = params_fast.pack_params(husky, ground)
+            # the step kernel for this ground, chosen once (integrate_fast.rk4_step_into's two branches)
+            self._step_kernel = (integrate_fast.rk4_step_level_into if ground.level and ground.uniform
+                                 else integrate_fast.rk4_step_surface_into)
+            self._work = np.empty((integrate_fast.WORK_ROWS, S.STATE_SIZE))  # RK4 scratch: one HROM per thread
             self._u_zero = np.zeros(S.INPUT_SIZE)
 
     def __repr__(self) -> str:
@@ -98,8 +103,8 @@ class HROM:
         """
         force = np.zeros(3) if force_N is None else np.array(check.array("force_N", force_N, (3,)), dtype=float)
         self._external_force = None if not np.any(force) else force
-        if self._fast is not None:
-            self._fast.set_external_force(self.body_array, force)
+        if self._fast:
+            self._params_fast.set_external_force(self.body_array, force)
 
     def set_body_mass(self, mass_kg: float) -> None:
         """Change the body mass to ``mass_kg`` [kg] from the next step on, the inertia scaled with it.
@@ -109,8 +114,8 @@ class HROM:
         constructor's parameters.
         """
         self.husky = self.nominal_husky.with_mass(mass_kg)
-        if self._fast is not None:
-            self._fast.set_body_mass(self.body_array, self.nominal_husky, mass_kg)
+        if self._fast:
+            self._params_fast.set_body_mass(self.body_array, self.nominal_husky, mass_kg)
 
     # ------------------------------------------------------------------ input checks
     @staticmethod
@@ -159,10 +164,10 @@ class HROM:
         """
         x = self._state(x)
         u_L = self._input(u_L)
-        if self._fast is None:
+        if not self._fast:
             return dynamics.derivative(x, u_L, self.husky, self.ground, self._external_force)
         out = np.empty(S.STATE_SIZE)
-        self._fast.derivative_into(x, u_L, self.body_array, self.ground_array, out)
+        self._dynamics_fast.derivative_into(x, u_L, self.body_array, self.ground_array, out)
         return out
 
     def step(self, x, u_L, dt: float) -> np.ndarray:
@@ -186,13 +191,14 @@ class HROM:
             On a wrong shape, a non-finite entry (the message names it) or ``dt <= 0``.
         """
         dt = self._dt(dt)
-        if self._fast is None:
+        if not self._fast:
             return integrate.rk4_step(self._state(x), self._input(u_L), dt, self.husky, self.ground,
                                       self._external_force)
         x = self._vector("x", x, S.STATE_SIZE)
         u_L = self._u_zero if u_L is None else self._vector("u_L", u_L, S.INPUT_SIZE)
         out = np.empty(S.STATE_SIZE)
-        status = self._fast.checked_rk4_step_into(x, u_L, dt, self.body_array, self.ground_array, self._work, out)
+        status = self._integrate_fast.checked_rk4_step_into(x, u_L, dt, self.body_array, self.ground_array, self._work,
+                                                            out)
         if status != 0:
             self._raise_non_finite("x" if status == 1 else "u_L", x if status == 1 else u_L)
         return out
@@ -204,7 +210,7 @@ class HROM:
         float64 arrays of shape (STATE_SIZE,), ``u_L`` of shape (12,), ``dt`` > 0. Nothing is checked;
         bad input gives garbage (or a numba error), not a project exception.
         """
-        if self._fast is None:
+        if not self._fast:
             out[:] = integrate.rk4_step(x, u_L, dt, self.husky, self.ground, self._external_force)
         else:
             self._step_kernel(x, u_L, dt, self.body_array, self.ground_array, self._work, out)
@@ -226,28 +232,28 @@ class HROM:
     def foot_positions(self, x) -> np.ndarray:
         """Foot positions, world frame (4, 3) [m]."""
         x = self._state(x)
-        if self._fast is None:
+        if not self._fast:
             return kin.foot_positions(x, self.husky)
         out = np.empty((4, 3))
-        self._fast.foot_positions(x, self.body_array, out)
+        self._kinematics_fast.foot_positions(x, self.body_array, out)
         return out
 
     def foot_velocities(self, x) -> np.ndarray:
         """Foot velocities, world frame (4, 3) [m/s]."""
         x = self._state(x)
-        if self._fast is None:
+        if not self._fast:
             return kin.foot_velocities(x, self.husky)
         out = np.empty((4, 3))
-        self._fast.foot_velocities(x, self.body_array, out)
+        self._kinematics_fast.foot_velocities(x, self.body_array, out)
         return out
 
     def ground_forces(self, x) -> np.ndarray:
         """Ground reaction force on each foot, world frame (4, 3) [N]."""
         x = self._state(x)
-        if self._fast is None:
+        if not self._fast:
             return dynamics.ground_forces(x, self.husky, self.ground)
         out = np.empty((4, 3))
-        self._fast.ground_forces(x, self.body_array, self.ground_array, out)
+        self._dynamics_fast.ground_forces(x, self.body_array, self.ground_array, out)
         return out
 
     def sliding_feet(self, x) -> np.ndarray:
@@ -258,10 +264,10 @@ class HROM:
         foot's speed along an axis exceeds ``v_eps``. Feet in the air do not slide.
         """
         x = self._state(x)
-        if self._fast is None:
+        if not self._fast:
             return dynamics.sliding_feet(x, self.husky, self.ground)
         out = np.empty(4)
-        self._fast.sliding_feet(x, self.body_array, self.ground_array, out)
+        self._dynamics_fast.sliding_feet(x, self.body_array, self.ground_array, out)
         return out > 0.0
 
     def surface_forces(self, x) -> np.ndarray:

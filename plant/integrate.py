@@ -8,7 +8,7 @@ step (its derivative is zero). ``u_L`` is held constant over the step (zero-orde
 and the Newton step squares that error, so ``R_B`` stays orthonormal to
 rounding (tests: < 1e-9 over long runs). It costs two 3x3 products, against an
 SVD for the exact polar factor (:func:`polar_factor`, kept for comparison).
-The compiled counterpart is :func:`plant.fast.rk4_step_into`.
+The compiled counterpart is :func:`plant.integrate_fast.rk4_step_into`.
 """
 
 from __future__ import annotations

@@ -29,35 +29,52 @@ the joint acceleration ``[phidd(4), gammadd(4), rdd(4)]`` [rad/s^2, m/s^2].
 
 from __future__ import annotations
 
-RIGID_STATE_SIZE = 42
+from plant.layout import Layout
+
+STATE = Layout([
+    ("phi", 4), ("gamma", 4), ("length", 4),                # hip frontal, hip sagittal angles [rad], leg lengths [m]
+    ("phi_rate", 4), ("gamma_rate", 4), ("length_rate", 4),  # their rates [rad/s, m/s]
+    ("rotation", 9),                                         # R_B row-major [-]
+    ("position", 3), ("velocity", 3),                        # p_B [m], v_B [m/s], world frame
+    ("omega", 3),                                            # w_B, body frame [rad/s]
+    ("anchors", 8),                                          # stick-slip anchor (x, y) per foot, world [m]
+    ("slid", 4),                                             # sliding odometer per foot [m]
+])
+"""The state vector ``x``, declared once: every slice and offset below is bound from it."""
+
+RIGID = STATE.span("phi", "omega")
+CONTACT = STATE.span("anchors", "slid")
+RIGID_STATE_SIZE = RIGID.stop
 """Entries of the paper's state (legs, body attitude, position and velocities)."""
-CONTACT_STATE_SIZE = 12
+CONTACT_STATE_SIZE = CONTACT.stop - CONTACT.start
 """Entries of the contact state (anchors and sliding odometers)."""
-STATE_SIZE = RIGID_STATE_SIZE + CONTACT_STATE_SIZE
+STATE_SIZE = STATE.size
 INPUT_SIZE = 12
 N_LEGS = 4
 LEG_NAMES = ("FR", "FL", "HR", "HL")
 TROT_PAIRS = ((0, 3), (1, 2))  # (FR, HL) and (FL, HR)
 
-PHI = slice(0, 4)
-GAMMA = slice(4, 8)
-LENGTH = slice(8, 12)
-Q_LEGS = slice(0, 12)
-PHI_RATE = slice(12, 16)
-GAMMA_RATE = slice(16, 20)
-LENGTH_RATE = slice(20, 24)
-QD_LEGS = slice(12, 24)
-ROTATION = slice(24, 33)
-POSITION = slice(33, 36)
-VELOCITY = slice(36, 39)
-OMEGA = slice(39, 42)
-RIGID = slice(0, 42)
-ANCHORS = slice(42, 50)
-SLID = slice(50, 54)
-CONTACT = slice(42, 54)
+PHI = STATE.slice("phi")
+GAMMA = STATE.slice("gamma")
+LENGTH = STATE.slice("length")
+Q_LEGS = STATE.span("phi", "length")
+PHI_RATE = STATE.slice("phi_rate")
+GAMMA_RATE = STATE.slice("gamma_rate")
+LENGTH_RATE = STATE.slice("length_rate")
+QD_LEGS = STATE.span("phi_rate", "length_rate")
+ROTATION = STATE.slice("rotation")
+POSITION = STATE.slice("position")
+VELOCITY = STATE.slice("velocity")
+OMEGA = STATE.slice("omega")
+ANCHORS = STATE.slice("anchors")
+SLID = STATE.slice("slid")
 
 # Integer offsets (for compiled code, which cannot take slices as constants).
-I_PHI, I_GAMMA, I_LENGTH = 0, 4, 8
-I_QD = 12
-I_ROT, I_POS, I_VEL, I_OMEGA = 24, 33, 36, 39
-I_ANCHOR, I_SLID = 42, 50
+I_PHI, I_GAMMA, I_LENGTH = STATE.offset("phi"), STATE.offset("gamma"), STATE.offset("length")
+I_QD = QD_LEGS.start
+"""First joint rate; ``I_QD + I_PHI + leg`` is the rate of ``phi`` of ``leg`` (the rates mirror the joints)."""
+I_PHI_RATE, I_GAMMA_RATE, I_LENGTH_RATE = (STATE.offset("phi_rate"), STATE.offset("gamma_rate"),
+                                           STATE.offset("length_rate"))
+I_ROT, I_POS, I_VEL, I_OMEGA = (STATE.offset("rotation"), STATE.offset("position"), STATE.offset("velocity"),
+                                STATE.offset("omega"))
+I_ANCHOR, I_SLID = STATE.offset("anchors"), STATE.offset("slid")

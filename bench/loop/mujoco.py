@@ -29,7 +29,7 @@ from numba import njit
 
 from bench.loop import run as H
 from bench.loop.run import PlantLoop, initial_state
-from plant import fast as pf
+from plant import kinematics_fast
 from plant.hrom import HROM
 from plant.mujoco import MujocoPlant
 from plant.mujoco import fast as mf
@@ -53,7 +53,7 @@ def _mujoco_observe_row(x, cs, row, ctx, logf, obs):
     contact columns of the row are written by :func:`_mujoco_step` once MuJoCo has solved them."""
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
-    pf._foot_kinematics(x, ctx[H.X_BODY:H.X_BODY_END], pos, vel)
+    kinematics_fast.foot_kinematics(x, ctx[H.X_BODY:H.X_BODY_END], pos, vel)
     H._observe_feet_row(x, cs, row, ctx, pos, vel, logf, obs)
 
 

@@ -42,7 +42,7 @@ from bench.scenario import events as ev
 from governors import tip, tip_fast
 from governors.base import Enforcer, Observation
 from governors.tip_fast import constraint_values_rows
-from plant import fast as pf
+from plant import dynamics_fast, integrate_fast, params_fast
 from plant import gait_fast as gf
 from plant.exceptions import InputError, UnknownNameError
 from plant.gait import TrotSchedule, speed_breakpoints
@@ -106,9 +106,9 @@ CONTEXT = Layout([
     ("control_period_steps", 1), ("stand_rows", 1), ("rows_per_phase", 1), ("n_rows", 1),  # integers
     ("model_mu_s", 1), ("pyramid_divisor", 1),  # the TIP rows' face coefficient: [model] mu_s / divisor
     ("under_feet", 1), ("noisy", 1),  # flags 1.0 / 0.0: [model] friction = "under_feet", [sensing] on
-    ("body", pf.BODY_SIZE), ("ground", pf.GROUND_SIZE), ("gait", gf.N_PRM),
+    ("body", params_fast.BODY_SIZE), ("ground", params_fast.GROUND_SIZE), ("gait", gf.N_PRM),
     ("speed_profile", gf.SPEED_PROFILE_SIZE),  # the target speed over time (plant.gait_fast.pack_speed_profile)
-    ("rk4_work", pf.WORK_ROWS * STATE_SIZE),  # (pf.WORK_ROWS, STATE_SIZE) RK4 scratch
+    ("rk4_work", integrate_fast.WORK_ROWS * STATE_SIZE),  # (integrate_fast.WORK_ROWS, STATE_SIZE) RK4 scratch
     ("u_leg", INPUT_SIZE),  # joint accelerations, scratch
     ("sensed", STATE_SIZE),  # the state as the noisy sensors read it, scratch
 ])
@@ -177,12 +177,12 @@ class Result:
 @njit(cache=True)
 def _observe_into(x, cs, row, ctx, logf, obs):
     """Fill log row ``row`` of ``logf`` and the observation buffer ``obs`` for the state ``x`` (the HROM: feet
-    and contact forces from :func:`plant.fast.foot_states`)."""
+    and contact forces from :func:`plant.dynamics_fast.foot_states`)."""
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
     grf = np.empty((4, 3))
     sliding = np.empty(4)
-    pf.foot_states(x, ctx[X_BODY:X_BODY_END], ctx[X_GROUND:X_GROUND_END], pos, vel, grf, sliding)
+    dynamics_fast.foot_states(x, ctx[X_BODY:X_BODY_END], ctx[X_GROUND:X_GROUND_END], pos, vel, grf, sliding)
     _observe_feet_row(x, cs, row, ctx, pos, vel, logf, obs)
     _log_contacts(_phase_of(row, ctx), grf, sliding, logf, row)
 
@@ -238,10 +238,10 @@ def _observe_feet_into(x, cs, t, phase, sched_t0, step_time, p_ref0, profile, z_
         else:
             obs[O_XP + k] = x[I_POS + k]
             obs[O_XP + 3 + k] = x[I_VEL + k]
-        logf[row, L_PUSH + k] = body[pf.B_FORCE + k]
+        logf[row, L_PUSH + k] = body[params_fast.B_FORCE + k]
     for k in range(6):
         logf[row, L_OBS + k] = obs[O_XP + k]
-    logf[row, L_MASS] = body[pf.B_MASS]
+    logf[row, L_MASS] = body[params_fast.B_MASS]
     roll, pitch, yaw = gf.euler_zyx(x)
     logf[row, L_RPY] = roll
     logf[row, L_RPY + 1] = pitch
@@ -249,7 +249,8 @@ def _observe_feet_into(x, cs, t, phase, sched_t0, step_time, p_ref0, profile, z_
     walking = phase >= 0
     xr = np.empty(6)
     rate = np.empty(6)
-    gf.target_reference(t, walking, p_ref0, z_ref, profile, ground[pf.G_SIN], ground[pf.G_COS], xr, rate)
+    gf.target_reference(t, walking, p_ref0, z_ref, profile, ground[params_fast.G_SIN], ground[params_fast.G_COS], xr,
+                        rate)
     for k in range(6):
         logf[row, L_XR + k] = xr[k]
         obs[O_XR + k] = xr[k]
@@ -268,12 +269,12 @@ def _observe_feet_into(x, cs, t, phase, sched_t0, step_time, p_ref0, profile, z_
             obs[O_FEET + 3 + k] = pos[f2, k]
         logf[row, L_SLIP] = math.sqrt(vel[f1, 0] ** 2 + vel[f1, 1] ** 2)
         logf[row, L_SLIP + 1] = math.sqrt(vel[f2, 0] ** 2 + vel[f2, 1] ** 2)
-        mu1 = pf.friction_at(pos[f1, 0], ground)[0]
-        mu2 = pf.friction_at(pos[f2, 0], ground)[0]
+        mu1 = params_fast.friction_at(pos[f1, 0], ground)[0]
+        mu2 = params_fast.friction_at(pos[f2, 0], ground)[0]
         logf[row, L_MU] = mu1
         logf[row, L_MU + 1] = mu2
-        logf[row, L_PATCH] = pf.patch_at(pos[f1, 0], ground)
-        logf[row, L_PATCH + 1] = pf.patch_at(pos[f2, 0], ground)
+        logf[row, L_PATCH] = params_fast.patch_at(pos[f1, 0], ground)
+        logf[row, L_PATCH + 1] = params_fast.patch_at(pos[f2, 0], ground)
         mu = (mu1 if mu1 < mu2 else mu2) / pyramid_divisor if under_feet else model_mu
         obs[O_MU] = mu
         logf[row, L_MU_MODEL] = mu
@@ -355,9 +356,9 @@ def _observe_row(x, cs, row, ctx, logf, obs):
 def _height_above_ground(x, ground):
     """Body CoM height above the surface below it [m] (world z on level ground)."""
     z = x[I_POS + 2]
-    if ground[pf.G_SIN] == 0.0:
+    if ground[params_fast.G_SIN] == 0.0:
         return z
-    return z - x[I_POS] * (ground[pf.G_SIN] / ground[pf.G_COS])
+    return z - x[I_POS] * (ground[params_fast.G_SIN] / ground[params_fast.G_COS])
 
 
 @njit(cache=True)
@@ -371,7 +372,7 @@ def _step(x, cs, a, row, ctx, logf, obs_next):
     dt_c = ctx[X_DTC]
     body = ctx[X_BODY:X_BODY_END]
     prm = ctx[X_PRM:X_PRM_END]
-    work = ctx[X_WORK:X_WORK_END].reshape(pf.WORK_ROWS, STATE_SIZE)
+    work = ctx[X_WORK:X_WORK_END].reshape(integrate_fast.WORK_ROWS, STATE_SIZE)
     n = gf.advance(x, cs, a, row * dt_c, ctx[X_DT], int(ctx[X_NSUB]), body, ctx[X_GROUND:X_GROUND_END], prm, work,
                    ctx[X_ULEG:X_ULEG_END])
     if _fell_or_switch(x, cs, row, ctx):
@@ -412,7 +413,7 @@ def _fell_or_switch(x, cs, row, ctx):
             xr = np.empty(6)
             rate = np.empty(6)
             gf.target_reference(t, True, ctx[X_P0:X_P0 + 3], ctx[X_ZREF], ctx[X_PROFILE:X_PROFILE_END],
-                                ground[pf.G_SIN], ground[pf.G_COS], xr, rate)
+                                ground[params_fast.G_SIN], ground[params_fast.G_COS], xr, rate)
             cs[gf.C_VREF] = xr[3]
             cs[gf.C_VREF + 1] = xr[4]
             cs[gf.C_VREF + 2] = xr[5]
@@ -541,7 +542,7 @@ def run(scenario: "str | Scenario", enforcer: "str | Enforcer" = "none", *,
     sc = load_scenario(scenario).with_overrides(overrides)
     enf, name = _make_enforcer(enforcer, enforcer_options)
 
-    body, ground = pf.pack_params(sc.husky, sc.ground)
+    body, ground = params_fast.pack_params(sc.husky, sc.ground)
     prm = sc.gait.pack(sc.ground.slope_deg)
     loop = make_plant_loop(sc)  # the plant-stepping seam: the HROM (default) or MuJoCo
     x = loop.x
@@ -694,7 +695,7 @@ def _event_actions(sc: Scenario, dt_c: float, n_rows: int) -> dict[int, list]:
                 force += np.asarray(e.force_N)
 
         def set_force(ctx_body, logf, r, f=force):
-            pf.set_external_force(ctx_body, f)
+            params_fast.set_external_force(ctx_body, f)
             logf[r, L_PUSH:L_PUSH + 3] = f
         actions.setdefault(row, []).append(set_force)
     mass = sc.husky.mass
@@ -707,7 +708,7 @@ def _event_actions(sc: Scenario, dt_c: float, n_rows: int) -> dict[int, list]:
             continue
 
         def set_mass(ctx_body, logf, r, m=mass):
-            pf.set_body_mass(ctx_body, sc.husky, m)
+            params_fast.set_body_mass(ctx_body, sc.husky, m)
             logf[r, L_MASS] = m
         actions.setdefault(row, []).append(set_mass)
     return actions

@@ -13,7 +13,8 @@ import os
 
 import numpy as np
 
-from .. import fast as pf
+from plant import kinematics_fast, params_fast
+
 from .. import state as S
 from .. import validation as check
 from ..exceptions import InputError, SolverError
@@ -97,7 +98,7 @@ class MujocoPlant:
                 (convert.NQ,), (convert.NV,), (convert.NU,), (4 * M.SENSOR_SIZE,)):  # pragma: no cover
             raise InputError("MujocoPlant.model", self.model, "the model of plant.mujoco.model")
         self.servo_inertias = M.servo_inertias(husky, params)
-        self.body_array, _ = pf.pack_params(husky, ground)
+        self.body_array, _ = params_fast.pack_params(husky, ground)
         self._kp, self._kd = gait.joint_kp_1ps2, gait.joint_kd_1ps
         self._x = np.zeros(S.STATE_SIZE)
         self._contact = np.zeros((4, mf.N_CONTACT))
@@ -186,13 +187,13 @@ class MujocoPlant:
     def foot_positions(self) -> np.ndarray:
         """Foot (sphere centre) positions, world (4, 3) [m]: the HROM's kinematics of the current joints."""
         out = np.empty((4, 3))
-        pf.foot_positions(self._x, self.body_array, out)
+        kinematics_fast.foot_positions(self._x, self.body_array, out)
         return out
 
     def foot_velocities(self) -> np.ndarray:
         """Foot (sphere centre) velocities, world (4, 3) [m/s]."""
         out = np.empty((4, 3))
-        pf.foot_velocities(self._x, self.body_array, out)
+        kinematics_fast.foot_velocities(self._x, self.body_array, out)
         return out
 
     def contacts(self) -> dict[str, np.ndarray]:

@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from plant import fast as pf
-from plant import gait
+from plant import gait, kinematics_fast, params_fast
 from plant import gait_fast as gf
 from plant import kinematics as kin
 from plant.exceptions import InputError
@@ -177,7 +176,7 @@ def _state(velocity=(0.0, 0.0, 0.0), rotation=None, rng=None):
 def test_fast_controller_equals_reference(attitude, phase):
     rng = np.random.default_rng(7 + phase)
     husky, ground = HuskyParams(), GroundParams(mu_s=0.6)
-    body, _ = pf.pack_params(husky, ground)
+    body, _ = params_fast.pack_params(husky, ground)
     params = gait.GaitParams(attitude_control=attitude, height_damping_1ps=3.0, capture_gain_s=0.05)
     prm = params.pack()
     sched = gait.TrotSchedule(0.25, 0.5, 4)
@@ -221,7 +220,7 @@ def test_stance_targets_round_trip_through_ik():
 def test_stance_feet_track_their_reference_in_the_loop():
     """In a closed-loop run the stance feet stay where the stance reference says (IK + stiff PD)."""
     husky, ground = HuskyParams(), GroundParams(mu_s=0.6)
-    body, gnd = pf.pack_params(husky, ground)
+    body, gnd = params_fast.pack_params(husky, ground)
     params = gait.GaitParams()
     prm = params.pack()
     from plant.hrom import HROM
@@ -250,7 +249,7 @@ def test_stance_feet_track_their_reference_in_the_loop():
         gf.advance(x, cs, a, t, dt, 1, body, gnd, prm, work, u)
         if phase >= 0 and i % 50 == 0:
             feet = np.empty((4, 3))
-            pf.foot_positions(x, body, feet)
+            kinematics_fast.foot_positions(x, body, feet)
             Rd = gf.rotvec_to_matrix(cs[gf.C_TH:gf.C_TH + 3])
             R = x[24:33].reshape(3, 3)
             for leg in TROT_PAIRS[phase % 2]:
@@ -265,7 +264,7 @@ def test_fast_closed_loop_equals_the_reference_loop():
     from plant.hrom import HROM
 
     husky, ground = HuskyParams(), GroundParams(mu_s=0.6)
-    body, gnd = pf.pack_params(husky, ground)
+    body, gnd = params_fast.pack_params(husky, ground)
     params = gait.GaitParams()
     prm = params.pack()
     ref_plant = HROM(husky, ground, backend="reference")

@@ -12,8 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from plant import fast as pf
-from plant import gait
+from plant import gait, integrate_fast, kinematics_fast, params_fast
 from plant import gait_fast as gf
 from plant import state as S
 from plant.exceptions import InputError
@@ -33,7 +32,7 @@ def _walking_state(rng) -> np.ndarray:
 def test_touchdown_targets_lie_on_the_slope_and_the_twin_agrees(slope_deg):
     rng = np.random.default_rng(4)
     husky = HuskyParams()
-    body, _ = pf.pack_params(husky, GroundParams(slope_deg=slope_deg))
+    body, _ = params_fast.pack_params(husky, GroundParams(slope_deg=slope_deg))
     ground = GroundParams(slope_deg=slope_deg)
     for depth in (0.0, 0.003):
         params = gait.GaitParams(touchdown_depth_m=depth)
@@ -69,7 +68,7 @@ def test_level_packing_keeps_the_level_branch():
 def test_fast_controller_equals_reference_on_a_slope(phase):
     rng = np.random.default_rng(17 + phase)
     husky = HuskyParams()
-    body, _ = pf.pack_params(husky, GroundParams(slope_deg=9.0))
+    body, _ = params_fast.pack_params(husky, GroundParams(slope_deg=9.0))
     params = gait.GaitParams()
     prm = params.pack(9.0)
     sched = gait.TrotSchedule(0.25, 0.5, 4)
@@ -131,13 +130,13 @@ def test_a_single_speed_reproduces_the_level_reference_exactly():
 @pytest.mark.parametrize("slope_deg", [10.0, -8.0])
 def test_the_reference_climbs_with_the_surface(slope_deg):
     ground = GroundParams(slope_deg=slope_deg)
-    _, gnd = pf.pack_params(HuskyParams(), ground)
+    _, gnd = params_fast.pack_params(HuskyParams(), ground)
     points = gait.speed_breakpoints(0.3, 0.5, [(2.0, 0.5, 0.4)])
     packed = gf.pack_speed_profile(points)
     p0 = np.array([0.0, 0.0, 0.5])
     xr, rate = np.empty(6), np.empty(6)
     for t in (0.7, 2.1, 3.0):
-        gf.target_reference(t, True, p0, 0.5, packed, gnd[pf.G_SIN], gnd[pf.G_COS], xr, rate)
+        gf.target_reference(t, True, p0, 0.5, packed, gnd[params_fast.G_SIN], gnd[params_fast.G_COS], xr, rate)
         ref_xr, ref_rate = gait.target_reference(t, True, p0, 0.5, points, slope_deg)
         np.testing.assert_allclose(xr, ref_xr, atol=1e-15)
         np.testing.assert_allclose(rate, ref_rate, atol=1e-15)
@@ -164,18 +163,18 @@ def test_fast_closed_loop_equals_the_reference_loop_on_a_slope_with_patches_and_
     slope = 9.0
     husky = HuskyParams()
     ground = GroundParams(mu_s=0.5, slope_deg=slope, patches=[{"x_min_m": 0.1, "x_max_m": 1.0, "mu_s": 0.15}])
-    body, gnd = pf.pack_params(husky, ground)
+    body, gnd = params_fast.pack_params(husky, ground)
     params = gait.GaitParams()
     prm = params.pack(slope)
     ref_plant = HROM(husky, ground, backend="reference")
     ref_plant.set_external_force([0.0, 6.0, 0.0])
-    pf.set_external_force(body, [0.0, 6.0, 0.0])
+    params_fast.set_external_force(body, [0.0, 6.0, 0.0])
     x_ref = ref_plant.standing_state(0.5, preload=True)
     x_fast = x_ref.copy()
     cs_ref, cs_fast = gait.new_controller_memory(), gait.new_controller_memory()
     sched = gait.TrotSchedule(0.25, 0.02, 2)
     K = np.hstack([np.diag([0.0, 15.0, 20.0]), np.diag([5.0, 5.0, 0.0])])
-    work, u = np.empty((pf.WORK_ROWS, S.STATE_SIZE)), np.empty(12)
+    work, u = np.empty((integrate_fast.WORK_ROWS, S.STATE_SIZE)), np.empty(12)
     points = gait.speed_breakpoints(0.5, 0.02)
     packed = gf.pack_speed_profile(points)
     xr, rate = np.empty(6), np.empty(6)
@@ -190,7 +189,8 @@ def test_fast_closed_loop_equals_the_reference_loop_on_a_slope_with_patches_and_
             t1 = sched.phase_end_s(p)
             gait.switch_phase(x_ref, cs_ref, sched.stance_mask(p), t, t1, husky.hip_offsets, params, husky)
             gf.switch_phase(x_fast, cs_fast, sched.stance_mask(p), t, t1, body, prm)
-        gf.target_reference(t, p >= 0, np.zeros(3), 0.5, packed, gnd[pf.G_SIN], gnd[pf.G_COS], xr, rate)
+        gf.target_reference(t, p >= 0, np.zeros(3), 0.5, packed, gnd[params_fast.G_SIN], gnd[params_fast.G_COS], xr,
+                            rate)
         ref_target, _ = gait.target_reference(t, p >= 0, np.zeros(3), 0.5, points, slope)
         a_ref = K @ (ref_target - x_ref[S.POSITION.start:S.VELOCITY.stop])
         a_fast = K @ (xr - x_fast[S.POSITION.start:S.VELOCITY.stop])
@@ -209,11 +209,11 @@ def test_the_trot_walks_up_and_down_a_slope():
     keeps its height above the surface, and the touchdowns land on it."""
     for slope in (10.0, -10.0):
         husky, ground = HuskyParams(), GroundParams(mu_s=0.6, slope_deg=slope)
-        body, gnd = pf.pack_params(husky, ground)
+        body, gnd = params_fast.pack_params(husky, ground)
         prm = gait.GaitParams().pack(slope)
         x = HROM(husky, ground).standing_state(0.5, preload=True)
         cs = gait.new_controller_memory()
-        work, u = np.empty((pf.WORK_ROWS, S.STATE_SIZE)), np.empty(12)
+        work, u = np.empty((integrate_fast.WORK_ROWS, S.STATE_SIZE)), np.empty(12)
         sched = gait.TrotSchedule(0.25, 0.5, 20)
         K = np.hstack([np.diag([0.0, 15.0, 20.0]), np.diag([5.0, 5.0, 0.0])])
         packed = gf.pack_speed_profile(gait.speed_breakpoints(0.2, 0.5))
@@ -228,10 +228,11 @@ def test_the_trot_walks_up_and_down_a_slope():
                 gf.switch_phase(x, cs, sched.stance_mask(p), t, sched.phase_end_s(p), body, prm)
                 if p >= 1:  # the feet that just touched down stand on the surface
                     feet = np.empty((4, 3))
-                    pf.foot_positions(x, body, feet)
+                    kinematics_fast.foot_positions(x, body, feet)
                     for leg in sched.pair(p):
                         assert abs(gm_height(feet[leg], ground)) < 2e-3
-            gf.target_reference(t, p >= 0, np.zeros(3), 0.5, packed, gnd[pf.G_SIN], gnd[pf.G_COS], xr, rate)
+            gf.target_reference(t, p >= 0, np.zeros(3), 0.5, packed, gnd[params_fast.G_SIN], gnd[params_fast.G_COS],
+                                xr, rate)
             gf.advance(x, cs, K @ (xr - x[S.POSITION.start:S.VELOCITY.stop]), t, dt, 1, body, gnd, prm, work, u)
             heights.append(x[S.POSITION.start + 2] - float(ground.surface_height_m(x[S.POSITION.start])))
         assert np.all(np.isfinite(x))

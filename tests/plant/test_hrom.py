@@ -7,7 +7,17 @@ import time
 import numpy as np
 import pytest
 
-from plant import HROM, GroundParams, HuskyParams, InputError, ShapeError, UnknownNameError, fast
+from plant import (
+    HROM,
+    GroundParams,
+    HuskyParams,
+    InputError,
+    ShapeError,
+    UnknownNameError,
+    dynamics_fast,
+    integrate_fast,
+    params_fast,
+)
 from plant import state as S
 from tests.plant.test_kinematics import random_rotation
 
@@ -101,14 +111,14 @@ def test_step_into_may_write_in_place_and_matches_step():
 
 
 def test_kernels_callable_with_packed_params():
-    body, ground = fast.pack_params(HUSKY, GROUND)
+    body, ground = params_fast.pack_params(HUSKY, GROUND)
     x = contact_state(RNG)
     out = np.empty(S.STATE_SIZE)
-    fast.derivative_into(x, np.zeros(12), body, ground, out)
+    dynamics_fast.derivative_into(x, np.zeros(12), body, ground, out)
     close(out, REF.derivative(x))
     assert np.all(out[S.CONTACT] == 0.0)
-    work = np.empty((fast.WORK_ROWS, S.STATE_SIZE))
-    fast.rk4_step_into(x, np.zeros(12), 1e-4, body, ground, work, out)
+    work = np.empty((integrate_fast.WORK_ROWS, S.STATE_SIZE))
+    integrate_fast.rk4_step_into(x, np.zeros(12), 1e-4, body, ground, work, out)
     close(out, REF.step(x, None, 1e-4))
 
 
@@ -190,14 +200,14 @@ def test_kernels_are_callable_from_other_compiled_code():
 
     @njit
     def run(x, u, dt, body, ground, n):
-        work = np.empty((fast.WORK_ROWS, S.STATE_SIZE))
+        work = np.empty((integrate_fast.WORK_ROWS, S.STATE_SIZE))
         forces = np.empty((4, 3))
         for _ in range(n):
-            fast.rk4_step_into(x, u, dt, body, ground, work, x)
-        fast.ground_forces(x, body, ground, forces)
+            integrate_fast.rk4_step_into(x, u, dt, body, ground, work, x)
+        dynamics_fast.ground_forces(x, body, ground, forces)
         return forces
 
-    body, ground = fast.pack_params(HUSKY, GROUND)
+    body, ground = params_fast.pack_params(HUSKY, GROUND)
     x0 = contact_state(np.random.default_rng(1))
     x = x0.copy()
     forces = run(x, np.zeros(12), 1e-4, body, ground, 20)

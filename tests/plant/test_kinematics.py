@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from plant import HROM, HuskyParams, InputError, ShapeError, fast
+from plant import HROM, HuskyParams, InputError, ShapeError, kinematics_fast
 from plant import kinematics as kin
 from plant import state as S
 
@@ -133,18 +133,18 @@ def test_fast_leg_kernels_match_the_reference():
     for _ in range(50):
         q = np.array([RNG.uniform(-1.2, 1.2), RNG.uniform(-1.2, 1.2), RNG.uniform(0.1, 0.9)])
         qd = RNG.normal(0, 2, 3)
-        fast.leg_vector(*q, v)
+        kinematics_fast.leg_vector(*q, v)
         np.testing.assert_allclose(v, kin.leg_vector(*q), atol=1e-15)
-        fast.leg_jacobian(*q, J)
+        kinematics_fast.leg_jacobian(*q, J)
         np.testing.assert_allclose(J, kin.leg_jacobian(*q), atol=1e-15)
-        fast.leg_jacobian_rate_term(*q, *qd, v)
+        kinematics_fast.leg_jacobian_rate_term(*q, *qd, v)
         np.testing.assert_allclose(v, kin.leg_jacobian_rate_term(*q, *qd), atol=1e-12)
         l_f, l_rate = kin.leg_vector(*q), kin.leg_velocity(*q, *qd)
-        np.testing.assert_allclose(fast.leg_ik(*l_f), q, atol=1e-12)
-        fast.leg_ik_rates(l_f, l_rate, six)
+        np.testing.assert_allclose(kinematics_fast.leg_ik(*l_f), q, atol=1e-12)
+        kinematics_fast.leg_ik_rates(l_f, l_rate, six)
         np.testing.assert_allclose(six, np.concatenate([q, qd]), atol=1e-10)
         accel = RNG.normal(0, 1, 3)
-        fast.leg_ik_accelerations(l_f, l_rate, accel, v)
+        kinematics_fast.leg_ik_accelerations(l_f, l_rate, accel, v)
         np.testing.assert_allclose(v, kin.leg_ik_accelerations(l_f, l_rate, accel), atol=1e-10)
 
 

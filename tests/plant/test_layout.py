@@ -7,7 +7,7 @@ import pytest
 
 from bench.analysis import schema
 from bench.loop import run as harness
-from plant import fast as pf
+from plant import integrate_fast, params_fast
 from plant.exceptions import InputError, ShapeError
 from plant.layout import Layout
 from plant.state import STATE_SIZE
@@ -49,9 +49,10 @@ def test_the_observation_buffer_and_the_context():
     # x_p, x_r, stance feet; per phase a time and two feet; x_r_rate and the friction coefficient
     assert harness.N_OBS == 18 + 7 * harness.N_SCHEDULE + 6 + 1
     ctx = harness.CONTEXT
-    assert ctx.field_size("rk4_work") == pf.WORK_ROWS * STATE_SIZE
+    assert ctx.field_size("rk4_work") == integrate_fast.WORK_ROWS * STATE_SIZE
     assert ctx.end("sensed") == ctx.size == harness.X_NOISE  # the sensor noise table follows the context
-    assert (harness.X_BODY_END - harness.X_BODY, harness.X_GROUND_END - harness.X_GROUND) == (pf.BODY_SIZE, pf.GROUND_SIZE)
+    assert harness.X_BODY_END - harness.X_BODY == params_fast.BODY_SIZE
+    assert harness.X_GROUND_END - harness.X_GROUND == params_fast.GROUND_SIZE
 
 
 def test_schema_groups_cover_every_column_once():

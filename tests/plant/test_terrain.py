@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from plant import HROM, GroundParams, HuskyParams, InputError, fast
+from plant import HROM, GroundParams, HuskyParams, InputError, ground_fast, integrate_fast, params_fast
 from plant import ground as gm
 from plant import state as S
 from plant.params import MAX_FRICTION_PATCHES, FrictionPatch
@@ -101,10 +101,10 @@ def test_the_surface_kernel_on_level_ground_agrees_with_the_level_one():
     x = contact_state(model, np.random.default_rng(11))
     u = np.random.default_rng(12).normal(0, 5, 12)
     level, surface = x.copy(), x.copy()
-    work = np.empty((fast.WORK_ROWS, S.STATE_SIZE))
+    work = np.empty((integrate_fast.WORK_ROWS, S.STATE_SIZE))
     for _ in range(300):
-        fast.rk4_step_level_into(level, u, 1e-4, model.body_array, model.ground_array, work, level)
-        fast.rk4_step_surface_into(surface, u, 1e-4, model.body_array, model.ground_array, work, surface)
+        integrate_fast.rk4_step_level_into(level, u, 1e-4, model.body_array, model.ground_array, work, level)
+        integrate_fast.rk4_step_surface_into(surface, u, 1e-4, model.body_array, model.ground_array, work, surface)
     close(surface, level, 1e-12)
 
 
@@ -199,7 +199,7 @@ def test_the_friction_limit_is_the_patchs_inside_the_strip_and_not_outside():
     model = HROM(ground=ground)
     f = np.empty((4, 3))
     s = np.empty(4)
-    fast._contact(pos, vel, pulled.ravel().copy(), model.ground_array, f, s)
+    ground_fast.contact_forces_into(pos, vel, pulled.ravel().copy(), model.ground_array, f, s)
     np.testing.assert_allclose(f, forces, rtol=1e-12)
 
 
@@ -313,8 +313,8 @@ def test_a_payload_changes_the_mass_and_scales_the_inertia(backend):
     np.testing.assert_allclose(model.husky.inertia, nominal.inertia * (nominal.mass + 1.5) / nominal.mass)
     assert model.nominal_husky is nominal
     if backend == "fast":
-        assert model.body_array[fast.B_MASS] == nominal.mass + 1.5
-        np.testing.assert_allclose(model.body_array[fast.B_INERTIA:fast.B_INERTIA + 3], model.husky.inertia)
+        assert model.body_array[params_fast.B_MASS] == nominal.mass + 1.5
+        np.testing.assert_allclose(model.body_array[params_fast.BODY.slice("inertia_kgm2")], model.husky.inertia)
     # a standing robot settles until the ground carries the new weight
     n = 20000 if backend == "fast" else 40
     traj = model.simulate(x0, None, 1e-4, n)
