@@ -30,6 +30,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from plant.layout import Layout
+
 try:  # numba is a dependency; keep the module importable without it
     import numba as _nb
 except ImportError:  # pragma: no cover
@@ -38,7 +40,11 @@ except ImportError:  # pragma: no cover
 GI_OK, GI_MAX_ITER_REACHED, GI_INFEASIBLE = 0, 1, 2
 """Status codes of :func:`dual_active_set`."""
 
-_ACT, _ACT_K, _ACT_R, _IN = 0, 1, 2, 3  # rows of the integer scratch
+_ACTIVE_SET_ROWS = Layout([("active", 1), ("active_block", 1), ("active_row", 1), ("is_active", 1)], dtype=np.int64)
+"""Rows of the integer scratch ``iw`` of :func:`_dual_active_set_core`: the active rows (flat index), their block
+and their row (the first ``q`` entries each), and one flag per row of the problem (1 if it is active)."""
+_ACT, _ACT_K = _ACTIVE_SET_ROWS.offset("active"), _ACTIVE_SET_ROWS.offset("active_block")
+_ACT_R, _IN = _ACTIVE_SET_ROWS.offset("active_row"), _ACTIVE_SET_ROWS.offset("is_active")
 
 
 def _dual_active_set_core(Hi, f, J, d, x, tol, max_iter):  # pragma: no cover - compiled

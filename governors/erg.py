@@ -43,10 +43,11 @@ from .erg_constants import (
     DEFAULT_ALPHA_N,
     DEFAULT_ALPHA_R,
     DEFAULT_ALPHA_T,
+    ERG_OUT,
+    ERG_WORK,
     FALLBACK_FROM,
     INTERIOR_RTOL,
     INVALID_FROM,
-    OUT_SLICES,
     RANK_RTOL,
     RECOVER_MARGIN_N,
     RECOVER_PASSES,
@@ -59,13 +60,12 @@ from .erg_constants import (
     STATUS_OK,
     STATUS_RECOVERED,
     STATUS_SINGULAR_SUPPORT,
-    WORK_ROWS,
 )
 
-_A, _X_W, _GRF = slice(*OUT_SLICES.a), slice(*OUT_SLICES.x_w), slice(*OUT_SLICES.grf)
-_H_R, _H_W = slice(*OUT_SLICES.h_r), slice(*OUT_SLICES.h_w)
-_WORK_GAINS, _WORK_X_W = WORK_ROWS.gains[0], WORK_ROWS.x_w[0]
-_WORK_LAST_A = WORK_ROWS.last_a[0]
+_A, _X_W, _GRF = ERG_OUT.slice("a"), ERG_OUT.slice("x_w"), ERG_OUT.slice("grf")
+_H_R, _H_W = ERG_OUT.slice("h_r"), ERG_OUT.slice("h_w")
+_WORK_GAINS, _WORK_X_W = ERG_WORK.offset("gains"), ERG_WORK.offset("x_w")
+_WORK_LAST_A = ERG_WORK.offset("last_a")
 
 # ---------------------------------------------------------------------------------------------
 # Reference update law (NumPy)

@@ -8,7 +8,7 @@ compiled kernel) both import this module and nothing of each other's constants, 
 
 from __future__ import annotations
 
-from collections import namedtuple
+from plant.layout import Layout
 
 from .tip import MAX_ROWS
 
@@ -57,23 +57,10 @@ INVALID_FROM = STATUS_INVALID_INPUT
 
 
 # ---------------------------------------------------------------------------------------- buffer layout
-
-
-def block_offsets(typename: str, blocks: tuple[tuple[str, int], ...]) -> tuple:
-    """A named tuple of ``(start, stop)`` per block, consecutive blocks of the given sizes in declaration
-    order (a named tuple of int pairs, so that numba freezes it into compile-time constants)."""
-    offsets = []
-    start = 0
-    for _, size in blocks:
-        offsets.append((start, start + size))
-        start += size
-    return namedtuple(typename, [name for name, _ in blocks])(*offsets)
-
-
 WORK_WIDTH = 6
 """Columns of the kernel's ``work`` array (the reference's dimension)."""
 
-WORK_BLOCKS = (
+ERG_WORK = Layout([
     ("gains", 1),    # alpha_r, alpha_t, alpha_n [1/s], recover flag (0/1)
     ("x_w", 1),      # the applied reference, kept across steps [m, m/s]
     ("J_r", MAX_ROWS),  # constraint rows on the reference (the first 2 (F + 1) used: 10 for four faces)
@@ -88,16 +75,14 @@ WORK_BLOCKS = (
     ("y", 1),        # its solution
     ("last_a", 1),   # the last good a (columns 0-2): the fallback of an invalid call [m/s^2]
     ("frame", 3),    # the surface frame the pyramids are aligned with (columns 0-2; rows t_1, t_2, n): identity level
-)
-"""Rows of the kernel's ``work`` array (float64, ``WORK_WIDTH`` wide, kept by the enforcer), in order."""
+])
+"""The rows of the kernel's ``work`` array (float64, ``WORK_WIDTH`` wide, kept by the enforcer), in order: a
+:class:`plant.layout.Layout` whose unit is a row (``ERG_WORK.offset("J_r")`` is the first row of ``J_r``)."""
 
-WORK_ROWS = block_offsets("WorkRows", WORK_BLOCKS)
-"""``(first row, stop row)`` of every block of ``work``, by name (``WORK_ROWS.J_r``)."""
-
-WORK_SHAPE = (WORK_ROWS[-1][1], WORK_WIDTH)
+WORK_SHAPE = (ERG_WORK.size, WORK_WIDTH)
 """Shape of ``work``."""
 
-OUT_BLOCKS = (
+ERG_OUT = Layout([
     ("a", 3),        # commanded acceleration [m/s^2]
     ("x_w", 6),      # applied reference [m, m/s]
     ("grf", 6),      # TIP GRF at x_w, (2, 3) row-major [N]
@@ -108,16 +93,13 @@ OUT_BLOCKS = (
     ("h", MAX_ROWS),       # scratch: constraint values of the recovery
     ("active", MAX_ROWS),  # scratch: the recovery's active-row flags
     ("recover_passes", 1),  # min-norm passes the recovery used (0: none; RECOVER_PASSES + 1: it took the ray step)
-)
-"""Entries of the kernel's ``out`` array (float64, fresh every call), in order; the first five are
-the enforcer's outputs, then the kernel's scratch, then the count of recovery passes (for the worst-case
-report, bench/timing/kernel_layers.py)."""
+])
+"""The entries of the kernel's ``out`` array (float64, fresh every call), in order; the first five are the
+enforcer's outputs, then the kernel's scratch, then the count of recovery passes (for the worst-case report,
+bench/timing/kernel_layers.py)."""
 
-OUT_SLICES = block_offsets("OutSlices", OUT_BLOCKS)
-"""``(start, stop)`` of every block of ``out``, by name (``OUT_SLICES.h_r``)."""
-
-OUT_SIZE = OUT_SLICES[-1][1]
+OUT_SIZE = ERG_OUT.size
 """Length of ``out``."""
 
-RESULT_SIZE = OUT_SLICES.h_w[1]
+RESULT_SIZE = ERG_OUT.end("h_w")
 """Length of the outputs at the head of ``out`` (``a``, ``x_w``, ``grf``, ``h_r``, ``h_w``)."""

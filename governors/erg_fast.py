@@ -9,11 +9,11 @@ of array arguments (about 80 ns each here) and with arrays it allocates and retu
 makes **one** call per step, passes one ``work`` array (gains, mode, ``x_w``, scratch) and one fresh
 output array, and the kernel allocates nothing.
 
-Layouts (declared once, as ordered blocks, in :mod:`governors.erg_constants`; every offset here is
-derived from that declaration)
+Layouts (declared once, as :class:`plant.layout.Layout` s, in :mod:`governors.erg_constants`; every offset here
+is bound from that declaration)
 -------
 ``work`` (float64, shape :data:`WORK_SHAPE` = (97, 6), kept by the enforcer): the rows of
-:data:`~governors.erg_constants.WORK_BLOCKS`: ``gains`` (``alpha_r, alpha_t, alpha_n`` [1/s],
+:data:`~governors.erg_constants.ERG_WORK`: ``gains`` (``alpha_r, alpha_t, alpha_n`` [1/s],
 recover flag 0/1), ``x_w`` (in/out), ``J_r`` (34 rows: room for the 16-face pyramid; the first
 ``R = 2 (F + 1)`` are used, 10 for the paper's four faces), ``J_a`` (34, columns 0-2), the force split
 ``M`` (6, columns 0-2), the Gram-Schmidt basis ``Q`` (6), ``v``, ``x_c``, ``x_next``, the
@@ -21,13 +21,13 @@ triangular factor ``R`` (6) of the recovery's min-norm step, its ``targets`` and
 ``last_a`` (columns 0-2): the last good ``a`` [m/s^2], the fallback of a call whose inputs are
 invalid (:func:`governors.validate.obs_code`, inlined: checked before any element is read) or whose
 result is not finite, and ``frame`` (3, columns 0-2): the ground plane's contact frame the pyramids are
-aligned with (:func:`set_surface`, the identity on level ground). Two-dimensional so that every block is a plain slice: a ``reshape`` inside
-the kernel costs about 30 ns each.
+aligned with (:func:`set_surface`, the identity on level ground). Two-dimensional so that every block is a plain
+slice: a ``reshape`` inside the kernel costs about 30 ns each.
 ``out`` (float64, :data:`OUT_SIZE` = 220, fresh every call): the entries of
-:data:`~governors.erg_constants.OUT_BLOCKS`: ``a`` (3) [m/s^2], ``x_w`` (6) [m, m/s], the TIP
+:data:`~governors.erg_constants.ERG_OUT`: ``a`` (3) [m/s^2], ``x_w`` (6) [m, m/s], the TIP
 ``grf`` (2, 3) [N], ``h_r`` (34) [N], ``h_w`` (34) [N] (the first ``R`` entries used), then scratch:
-``d_r``, ``d_a``, ``h`` and the recovery's active-row flags (34 each), and last the number of min-norm passes the recovery used
-(0 when it was not needed, ``RECOVER_PASSES + 1`` when it took the ray step).
+``d_r``, ``d_a``, ``h`` and the recovery's active-row flags (34 each), and last the number of min-norm passes the
+recovery used (0 when it was not needed, ``RECOVER_PASSES + 1`` when it took the ray step).
 
 The null-space projector ``sum_k n_k n_k^T`` over an orthonormal basis of ``null(C_r)`` equals
 ``I - Q^T Q`` for an orthonormal basis ``Q`` of the row space of ``C_r``; the kernel builds ``Q`` by
@@ -39,16 +39,16 @@ instead of the reference's SVD.
 from __future__ import annotations
 
 import math
-import warnings
 
 import numba as nb
 import numpy as np
 
 from . import tip_fast
 from .erg_constants import (
+    ERG_OUT,
+    ERG_WORK,
     INTERIOR_RTOL,
     OUT_SIZE,
-    OUT_SLICES,
     RANK_RTOL,
     RECOVER_MARGIN_N,
     RECOVER_PASSES,
@@ -59,20 +59,30 @@ from .erg_constants import (
     STATUS_OK,
     STATUS_RECOVERED,
     STATUS_SINGULAR_SUPPORT,
-    WORK_ROWS,
     WORK_SHAPE,
 )
-from .tip import DEFAULT_FACES, GRAVITY_Z_MPS2
+from .tip import GRAVITY_Z_MPS2
 from .tip_fast import apply_split_into, support_line
 from .validate import INVALID as _VALID_INVALID
 from .validate import OK as _VALID_OK
 from .validate import obs_code
 
-__all__ = ["OUT_SIZE", "WORK_SHAPE", "new_work", "erg_command", "erg_command_inline", "erg_update_fast", "erg_step_into",
-           "min_norm_step_into", "recover_into"]
+__all__ = ["OUT_SIZE", "WORK_SHAPE", "new_work", "erg_command", "erg_command_inline", "erg_update_fast",
+           "erg_step_into", "min_norm_step_into", "recover_into"]
 
-_W = WORK_ROWS  # (start, stop) of every block, by name: a named tuple numba freezes into constants
-_O = OUT_SLICES
+# The first row (and one past the last) of the blocks of work, the first entry (and one past the last) of those
+# of out: ints bound from the declarations, which numba freezes into compile-time constants.
+_W_GAINS, _W_X_W, _W_J_R, _W_J_A = (ERG_WORK.offset(name) for name in ("gains", "x_w", "J_r", "J_a"))
+_W_M, _W_M_END, _W_Q, _W_Q_END = ERG_WORK.offset("M"), ERG_WORK.end("M"), ERG_WORK.offset("Q"), ERG_WORK.end("Q")
+_W_V, _W_X_C, _W_X_NEXT = (ERG_WORK.offset(name) for name in ("v", "x_c", "x_next"))
+_W_R, _W_R_END = ERG_WORK.offset("R"), ERG_WORK.end("R")
+_W_TARGETS, _W_Y, _W_LAST_A = (ERG_WORK.offset(name) for name in ("targets", "y", "last_a"))
+_W_FRAME, _W_FRAME_END = ERG_WORK.offset("frame"), ERG_WORK.end("frame")
+_O_A, _O_X_W, _O_GRF, _O_GRF_END = ERG_OUT.offset("a"), ERG_OUT.offset("x_w"), ERG_OUT.offset("grf"), ERG_OUT.end("grf")
+_O_H_R, _O_H_R_END = ERG_OUT.offset("h_r"), ERG_OUT.end("h_r")
+_O_H_W, _O_H_W_END = ERG_OUT.offset("h_w"), ERG_OUT.end("h_w")
+_O_D_R, _O_D_A, _O_H, _O_ACTIVE = (ERG_OUT.offset(name) for name in ("d_r", "d_a", "h", "active"))
+_O_RECOVER_PASSES = ERG_OUT.offset("recover_passes")
 
 _G_Z = GRAVITY_Z_MPS2
 _RANK_RTOL = RANK_RTOL
@@ -85,19 +95,11 @@ _jit_inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always"
 reference-count increment/decrement, about 0.2 us for a dozen arrays; inlining removes it."""
 
 
-def constraint_rows_into(x_p, feet, K, mass, mu_s, u_min, M, J_a, d_a, J_r, d_r):
-    """Deprecated: :func:`governors.tip_fast.constraint_rows` (the one compiled TIP kernel; it takes the
-    friction coefficient per foot, so pass ``mu_s`` twice)."""
-    warnings.warn("governors.erg_fast.constraint_rows_into is deprecated: use governors.tip_fast.constraint_rows",
-                  DeprecationWarning, stacklevel=2)
-    return tip_fast.constraint_rows(x_p, feet, K, mass, mu_s, mu_s, u_min, DEFAULT_FACES, M, J_a, d_a, J_r, d_r)
-
-
 def new_work(alpha_r: float, alpha_t: float, alpha_n: float, recover: bool) -> np.ndarray:
     """A zeroed ``work`` array with the gains and mode set (``x_w`` = 0)."""
     work = np.zeros(WORK_SHAPE)
-    work[_W.gains[0], 0:4] = (alpha_r, alpha_t, alpha_n, 1.0 if recover else 0.0)
-    work[_W.frame[0]:_W.frame[1], 0:3] = np.eye(3)  # level ground until set_surface says otherwise
+    work[_W_GAINS, 0:4] = (alpha_r, alpha_t, alpha_n, 1.0 if recover else 0.0)
+    work[_W_FRAME:_W_FRAME_END, 0:3] = np.eye(3)  # level ground until set_surface says otherwise
     return work
 
 
@@ -106,7 +108,7 @@ def set_surface(work: np.ndarray, normal: np.ndarray) -> None:
     :func:`governors.tip.surface_frame`; exactly the identity for level ground)."""
     from . import tip
 
-    work[_W.frame[0]:_W.frame[1], 0:3] = tip.surface_frame(normal)
+    work[_W_FRAME:_W_FRAME_END, 0:3] = tip.surface_frame(normal)
 
 
 @_jit_inline
@@ -133,11 +135,8 @@ def _orthogonalise_row(Q, nq, R):
 
 
 @_jit_inline
-def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_next, h_r):
-    """Algorithm 1 (same as :func:`governors.erg.erg_update`) writing ``x_next``.
-
-    ``Q`` (6, 6), ``v`` (6,) are scratch; ``h_r`` (10,) receives ``J_r x_r + d_r``.
-    """
+def _row_values_into(x_r, x_w, J_r, d_r, h_r):
+    """``h_r = J_r x_r + d_r``; returns ``(min h_r, min (J_r x_w + d_r), the row of the latter)``."""
     min_hr = np.inf
     min_hw = np.inf
     k_min = 0
@@ -153,6 +152,85 @@ def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_nex
         if hw < min_hw:
             min_hw = hw
             k_min = k
+    return min_hr, min_hw, k_min
+
+
+@_jit_inline
+def _violated_basis_into(J_r, h_r, Q):
+    """An orthonormal basis of the violated rows (``h_r < 0``) of ``J_r`` into the first rows of ``Q`` (modified
+    Gram-Schmidt, re-orthogonalised, rank tolerance :data:`~governors.erg_constants.RANK_RTOL` relative to the
+    largest violated row); returns its size ``nq`` (<= 6)."""
+    max_norm2 = 0.0
+    for k in range(J_r.shape[0]):
+        if h_r[k] < 0.0:
+            nrm2 = 0.0
+            for j in range(6):
+                nrm2 += J_r[k, j] * J_r[k, j]
+            if nrm2 > max_norm2:
+                max_norm2 = nrm2
+    tol = _RANK_RTOL * math.sqrt(max_norm2)
+    nq = 0
+    for k in range(J_r.shape[0]):
+        if nq == 6:
+            break
+        if not h_r[k] < 0.0:
+            continue
+        for j in range(6):
+            Q[nq, j] = J_r[k, j]
+        nrm = _orthogonalise_row(Q, nq, None)
+        if nrm > tol and nrm > 0.0:
+            for j in range(6):
+                Q[nq, j] /= nrm
+            nq += 1
+    return nq
+
+
+@_jit_inline
+def _add_tangential(Q, nq, e0, e1, e2, e3, e4, e5, alpha_t, v):
+    """``v += alpha_t (I - Q^T Q) e``: the error ``e`` projected on the null space of the first ``nq`` rows of
+    ``Q`` (sliding along the boundary)."""
+    p0, p1, p2, p3, p4, p5 = e0, e1, e2, e3, e4, e5
+    for q in range(nq):
+        dot = Q[q, 0] * e0 + Q[q, 1] * e1 + Q[q, 2] * e2 + Q[q, 3] * e3 + Q[q, 4] * e4 + Q[q, 5] * e5
+        p0 -= dot * Q[q, 0]
+        p1 -= dot * Q[q, 1]
+        p2 -= dot * Q[q, 2]
+        p3 -= dot * Q[q, 3]
+        p4 -= dot * Q[q, 4]
+        p5 -= dot * Q[q, 5]
+    v[0] += alpha_t * p0
+    v[1] += alpha_t * p1
+    v[2] += alpha_t * p2
+    v[3] += alpha_t * p3
+    v[4] += alpha_t * p4
+    v[5] += alpha_t * p5
+
+
+@_jit_inline
+def _add_normal(J_r, h_r, k_min, min_hw, e0, e1, e2, e3, e4, e5, alpha_n, v):
+    """``v += +-alpha_n n (n . e) / |n|^2`` along the row ``n = J_r[k_min]`` most violated at ``x_w`` (toward the
+    boundary when the target is no worse on that row, back otherwise)."""
+    nrm2 = 0.0
+    for j in range(6):
+        nrm2 += J_r[k_min, j] * J_r[k_min, j]
+    if nrm2 > 0.0:
+        dot = (J_r[k_min, 0] * e0 + J_r[k_min, 1] * e1 + J_r[k_min, 2] * e2
+               + J_r[k_min, 3] * e3 + J_r[k_min, 4] * e4 + J_r[k_min, 5] * e5)
+        gain = alpha_n if h_r[k_min] >= min_hw else -alpha_n
+        for j in range(6):
+            v[j] += gain * J_r[k_min, j] * dot / nrm2
+
+
+@_jit_inline
+def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_next, h_r):
+    """Algorithm 1 (same as :func:`governors.erg.erg_update`) writing ``x_next``.
+
+    ``Q`` (6, 6), ``v`` (6,) are scratch; ``h_r`` (10,) receives ``J_r x_r + d_r``. The rate ``v`` is
+    ``alpha_r e`` (``e = x_r - x_w``) when ``x_w`` or ``x_r`` is feasible, plus the tangential term
+    (:func:`_add_tangential`) when only ``x_w`` is, and the normal term alone (:func:`_add_normal`) when
+    neither is.
+    """
+    min_hr, min_hw, k_min = _row_values_into(x_r, x_w, J_r, d_r, h_r)
     e0 = x_r[0] - x_w[0]
     e1 = x_r[1] - x_w[1]
     e2 = x_r[2] - x_w[2]
@@ -171,55 +249,10 @@ def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_nex
         v[4] = alpha_r * e4
         v[5] = alpha_r * e5
     if feasible_w and not feasible_r:
-        # orthonormal basis Q of the violated rows (modified Gram-Schmidt, re-orthogonalised)
-        max_norm2 = 0.0
-        for k in range(J_r.shape[0]):
-            if h_r[k] < 0.0:
-                nrm2 = 0.0
-                for j in range(6):
-                    nrm2 += J_r[k, j] * J_r[k, j]
-                if nrm2 > max_norm2:
-                    max_norm2 = nrm2
-        tol = _RANK_RTOL * math.sqrt(max_norm2)
-        nq = 0
-        for k in range(J_r.shape[0]):
-            if nq == 6:
-                break
-            if not h_r[k] < 0.0:
-                continue
-            for j in range(6):
-                Q[nq, j] = J_r[k, j]
-            nrm = _orthogonalise_row(Q, nq, None)
-            if nrm > tol and nrm > 0.0:
-                for j in range(6):
-                    Q[nq, j] /= nrm
-                nq += 1
-        # v_t = alpha_t (I - Q^T Q) e
-        p0, p1, p2, p3, p4, p5 = e0, e1, e2, e3, e4, e5
-        for q in range(nq):
-            dot = Q[q, 0] * e0 + Q[q, 1] * e1 + Q[q, 2] * e2 + Q[q, 3] * e3 + Q[q, 4] * e4 + Q[q, 5] * e5
-            p0 -= dot * Q[q, 0]
-            p1 -= dot * Q[q, 1]
-            p2 -= dot * Q[q, 2]
-            p3 -= dot * Q[q, 3]
-            p4 -= dot * Q[q, 4]
-            p5 -= dot * Q[q, 5]
-        v[0] += alpha_t * p0
-        v[1] += alpha_t * p1
-        v[2] += alpha_t * p2
-        v[3] += alpha_t * p3
-        v[4] += alpha_t * p4
-        v[5] += alpha_t * p5
+        nq = _violated_basis_into(J_r, h_r, Q)
+        _add_tangential(Q, nq, e0, e1, e2, e3, e4, e5, alpha_t, v)
     if not feasible_w and not feasible_r:
-        nrm2 = 0.0
-        for j in range(6):
-            nrm2 += J_r[k_min, j] * J_r[k_min, j]
-        if nrm2 > 0.0:
-            dot = (J_r[k_min, 0] * e0 + J_r[k_min, 1] * e1 + J_r[k_min, 2] * e2
-                   + J_r[k_min, 3] * e3 + J_r[k_min, 4] * e4 + J_r[k_min, 5] * e5)
-            gain = alpha_n if h_r[k_min] >= min_hw else -alpha_n
-            for j in range(6):
-                v[j] += gain * J_r[k_min, j] * dot / nrm2
+        _add_normal(J_r, h_r, k_min, min_hw, e0, e1, e2, e3, e4, e5, alpha_n, v)
     for j in range(6):
         x_next[j] = x_w[j] + dt * v[j]
 
@@ -358,11 +391,11 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
 @_jit_inline
 def _nan_predictions(out, grf):
     """The predicted outputs (``grf``, ``h_r``, ``h_w`` of ``out``, and ``grf``) set to NaN."""
-    for i in range(_O.grf[0], _O.grf[1]):
+    for i in range(_O_GRF, _O_GRF_END):
         out[i] = np.nan
-    for i in range(_O.h_r[0], _O.h_r[1]):
+    for i in range(_O_H_R, _O_H_R_END):
         out[i] = np.nan
-    for i in range(_O.h_w[0], _O.h_w[1]):
+    for i in range(_O_H_W, _O_H_W_END):
         out[i] = np.nan
     for i in range(2):
         for j in range(3):
@@ -373,9 +406,9 @@ def _nan_predictions(out, grf):
 def _hold_last(work, out, grf):
     """Fallback outputs: ``a`` = the last good ``a``, ``x_w`` held, the predictions NaN."""
     for i in range(3):
-        out[_O.a[0] + i] = work[_W.last_a[0], i]
+        out[_O_A + i] = work[_W_LAST_A, i]
     for j in range(6):
-        out[_O.x_w[0] + j] = work[_W.x_w[0], j]
+        out[_O_X_W + j] = work[_W_X_W, j]
     _nan_predictions(out, grf)
 
 
@@ -396,54 +429,46 @@ def _signatures() -> list:
 
 
 @_jit_inline
-def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt):
-    """The body of :func:`erg_command` (after its size check), inlined there.
-
-    One body for every face table: a second copy specialised to the paper's four faces as a compiled
-    constant was tried (0.45 instead of 0.59 us) and removed, because it doubled the kernel's compile time,
-    which a fresh machine pays on the first import (docs/embedded.md)."""
-    x_w = work[_W.x_w[0]]
-    out[_O.recover_passes[0]] = 0.0
+def _observation_status(x_p, x_r, feet, K, faces, mass, mu_s, u_min, dt):
+    """:data:`~governors.erg_constants.STATUS_OK` for a valid observation and face table, else
+    ``STATUS_INVALID_INPUT`` or ``STATUS_NON_FINITE_INPUT`` (:func:`governors.validate.obs_code`, inlined:
+    checked before any element is read)."""
     valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, dt)
     if valid == _VALID_OK and not tip_fast.faces_ok(faces):
         valid = _VALID_INVALID
-    if valid != _VALID_OK:
-        _hold_last(work, out, grf)
-        return STATUS_INVALID_INPUT if valid == _VALID_INVALID else STATUS_NON_FINITE_INPUT
-    n_rows = 2 * (faces.shape[0] + 1)
-    J_r = work[_W.J_r[0]:_W.J_r[0] + n_rows]
-    J_a = work[_W.J_a[0]:_W.J_a[0] + n_rows, 0:3]
-    M = work[_W.M[0]:_W.M[1], 0:3]
-    Q = work[_W.Q[0]:_W.Q[1]]
-    v = work[_W.v[0]]
-    x_c = work[_W.x_c[0]]
-    x_n = work[_W.x_next[0]]
-    d_r = out[_O.d_r[0]:_O.d_r[0] + n_rows]
-    d_a = out[_O.d_a[0]:_O.d_a[0] + n_rows]
-    h = out[_O.h[0]:_O.h[0] + n_rows]
-    F = work[_W.frame[0]:_W.frame[1], 0:3]
-    if not tip_fast.constraint_rows_into(x_p, feet, K, mass, mu_s, mu_s, u_min, faces, M, J_a, d_a, J_r, d_r, F):
-        for i in range(3):
-            acc = 0.0
-            for j in range(6):
-                acc += K[i, j] * (x_w[j] - x_p[j])
-            out[_O.a[0] + i] = acc
+    if valid == _VALID_OK:
+        return STATUS_OK
+    return STATUS_INVALID_INPUT if valid == _VALID_INVALID else STATUS_NON_FINITE_INPUT
+
+
+@_jit_inline
+def _hold_reference(K, x_w, x_p, out, grf):
+    """Singular-support outputs: ``x_w`` held, ``a = K (x_w - x_p)``, the predictions NaN."""
+    for i in range(3):
+        acc = 0.0
         for j in range(6):
-            out[_O.x_w[0] + j] = x_w[j]
-        _nan_predictions(out, grf)
-        return STATUS_SINGULAR_SUPPORT
-    h_r = out[_O.h_r[0]:_O.h_r[0] + n_rows]
-    g = _W.gains[0]
-    erg_step_into(x_r, x_w, J_r, d_r, dt, work[g, 0], work[g, 1], work[g, 2], Q, v, x_n, h_r)
-    status = STATUS_OK
-    passes = 0
-    if work[g, 3] != 0.0:
+            acc += K[i, j] * (x_w[j] - x_p[j])
+        out[_O_A + i] = acc
+    for j in range(6):
+        out[_O_X_W + j] = x_w[j]
+    _nan_predictions(out, grf)
+
+
+@_jit_inline
+def _recover_if_asked(work, out, n_rows, J_r, d_r, x_n, x_p, K, feet, mass, u_min, h, x_c, Q, v):
+    """The ``erg_recover`` correction of ``x_n`` (in place) when ``work``'s recover flag is set and ``x_n`` violates
+    a row; returns ``(status code, passes)`` (:func:`recover_into`; ``(STATUS_OK, 0)`` when not needed)."""
+    if work[_W_GAINS, 3] != 0.0:
         min_h, _ = _eval_rows(J_r, d_r, x_n, h)
         if min_h < 0.0:  # only then pay for the call (16 array arguments cost ~0.2 us even when it returns at once)
-            status, passes = recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c,
-                                  out[_O.active[0]:_O.active[0] + n_rows], Q, work[_W.R[0]:_W.R[1]],
-                                  work[_W.targets[0]], work[_W.y[0]], v)
-    out[_O.recover_passes[0]] = passes
+            return recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, out[_O_ACTIVE:_O_ACTIVE + n_rows],
+                                Q, work[_W_R:_W_R_END], work[_W_TARGETS], work[_W_Y], v)
+    return STATUS_OK, 0
+
+
+@_jit_inline
+def _acceleration_into(K, x_n, x_p, out):
+    """``a = K (x_n - x_p)`` into ``out``; returns 0.0 when ``x_n`` and ``a`` are finite, NaN otherwise."""
     check = 0.0
     for j in range(6):
         check += x_n[j] * 0.0
@@ -451,19 +476,26 @@ def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_mi
         acc = 0.0
         for j in range(6):
             acc += K[i, j] * (x_n[j] - x_p[j])
-        out[_O.a[0] + i] = acc
+        out[_O_A + i] = acc
         check += acc * 0.0
-    if check != 0.0:  # finite inputs can still overflow (e.g. 1e300 gains): keep x_w, fall back
-        _hold_last(work, out, grf)
-        return STATUS_NON_FINITE_RESULT
+    return check
+
+
+@_jit_inline
+def _accept_into(work, out, x_w, x_n):
+    """The step accepted: ``x_w = x_n`` (in ``work`` and ``out``), and ``out``'s ``a`` kept as the last good one."""
     for j in range(6):
         x_w[j] = x_n[j]
-        out[_O.x_w[0] + j] = x_n[j]
+        out[_O_X_W + j] = x_n[j]
     for i in range(3):
-        work[_W.last_a[0], i] = out[_O.a[0] + i]
-    # TIP GRF at the applied reference: u = M m (a - g)
-    u = out[_O.grf[0]:_O.grf[1]]
-    a0 = _O.a[0]
+        work[_W_LAST_A, i] = out[_O_A + i]
+
+
+@_jit_inline
+def _tip_grf_into(M, F, mass, out, grf):
+    """The TIP GRF at the applied reference, ``u = M m (a - g)`` (world), into ``out``'s ``grf`` and ``grf`` (2, 3)."""
+    u = out[_O_GRF:_O_GRF_END]
+    a0 = _O_A
     apply_split_into(M, mass * out[a0], mass * out[a0 + 1], mass * (out[a0 + 2] - _G_Z), u)
     if F[2, 2] != 1.0:  # on a slope M is in the surface frame: the forces back to the world, F^T u_i
         for i in range(2):
@@ -473,14 +505,58 @@ def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_mi
                 u[b + c] = F[0, c] * s0 + F[1, c] * s1 + F[2, c] * s2
     for r in range(6):
         grf[r // 3, r % 3] = u[r]
+
+
+@_jit_inline
+def _h_w_into(J_r, d_r, x_n, out, n_rows):
+    """``h_w = J_r x_n + d_r``, the constraint values at the applied reference, into ``out``."""
     for k in range(n_rows):
         hw = d_r[k]
         for j in range(6):
             hw += J_r[k, j] * x_n[j]
-        out[_O.h_w[0] + k] = hw
+        out[_O_H_W + k] = hw
+
+
+@_jit_inline
+def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt):
+    """The body of :func:`erg_command` (after its size check), inlined there: the observation checked, the TIP
+    rows, Algorithm 1, the optional recovery, ``a``, and the predictions at the accepted ``x_w``.
+
+    One body for every face table: a second copy specialised to the paper's four faces as a compiled
+    constant was tried (0.45 instead of 0.59 us) and removed, because it doubled the kernel's compile time,
+    which a fresh machine pays on the first import (docs/embedded.md)."""
+    x_w = work[_W_X_W]
+    out[_O_RECOVER_PASSES] = 0.0
+    status = _observation_status(x_p, x_r, feet, K, faces, mass, mu_s, u_min, dt)
+    if status != STATUS_OK:
+        _hold_last(work, out, grf)
+        return status
+    n_rows = 2 * (faces.shape[0] + 1)
+    J_r = work[_W_J_R:_W_J_R + n_rows]
+    J_a = work[_W_J_A:_W_J_A + n_rows, 0:3]
+    M = work[_W_M:_W_M_END, 0:3]
+    Q = work[_W_Q:_W_Q_END]
+    v = work[_W_V]
+    x_n = work[_W_X_NEXT]
+    d_r = out[_O_D_R:_O_D_R + n_rows]
+    d_a = out[_O_D_A:_O_D_A + n_rows]
+    F = work[_W_FRAME:_W_FRAME_END, 0:3]
+    if not tip_fast.constraint_rows_into(x_p, feet, K, mass, mu_s, mu_s, u_min, faces, M, J_a, d_a, J_r, d_r, F):
+        _hold_reference(K, x_w, x_p, out, grf)
+        return STATUS_SINGULAR_SUPPORT
+    g = _W_GAINS
+    erg_step_into(x_r, x_w, J_r, d_r, dt, work[g, 0], work[g, 1], work[g, 2], Q, v, x_n, out[_O_H_R:_O_H_R + n_rows])
+    status, passes = _recover_if_asked(work, out, n_rows, J_r, d_r, x_n, x_p, K, feet, mass, u_min,
+                                       out[_O_H:_O_H + n_rows], work[_W_X_C], Q, v)
+    out[_O_RECOVER_PASSES] = passes
+    # finite inputs can still overflow (e.g. 1e300 gains): then keep x_w and fall back
+    if _acceleration_into(K, x_n, x_p, out) != 0.0:
+        _hold_last(work, out, grf)
+        return STATUS_NON_FINITE_RESULT
+    _accept_into(work, out, x_w, x_n)
+    _tip_grf_into(M, F, mass, out, grf)
+    _h_w_into(J_r, d_r, x_n, out, n_rows)
     return status
-
-
 
 
 @nb.njit(_signatures(), cache=True, nogil=True, boundscheck=False)

@@ -30,7 +30,7 @@ anchor of a foot in the air and puts it at the predicted contact point.
 The force on the foot in the world is ``u_1 t_1 + u_2 t_2 + u_n n`` (on level ground
 ``(u_x, u_y, u_z)``). The viscous term follows the paper literally: it acts whenever the foot is at or
 below the surface, also while the normal force is clipped at zero (a foot leaving the ground fast).
-The compiled counterparts are in :mod:`plant.fast` (``_contact``, ``_update_contact``).
+The compiled counterparts are in :mod:`plant.ground_fast` (``contact_forces_into``, ``update_contact_into``).
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ closed form; it is singular at ``r = 0`` and ``cos(gamma) = 0``.
 
 The leg functions broadcast: ``phi``, ``gamma``, ``r`` may be scalars (one leg)
 or arrays of equal shape (e.g. (4,) for all legs); vectors get a trailing
-axis of length 3. The compiled counterparts are in :mod:`plant.fast`.
+axis of length 3. The compiled counterparts are in :mod:`plant.kinematics_fast`.
 """
 
 from __future__ import annotations

@@ -1,5 +1,8 @@
 """Layout of the HROM state vector: the paper's 42 entries, then the contact state (12).
 
+Declared once, as :data:`STATE` (a :class:`plant.layout.Layout`); every slice and integer offset below is bound
+from it.
+
 ``x = [phi(4), gamma(4), r(4), phid(4), gammad(4), rd(4), R_B row-major(9), p_B(3), v_B(3), w_B(3),
 anchors(4 x 2), slid(4)]``
 

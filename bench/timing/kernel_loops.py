@@ -39,9 +39,7 @@ from numba.core.extending import intrinsic
 
 from governors import erg_fast, tip
 from governors.base import Observation
-from governors.erg_constants import OUT_SIZE as ERG_OUT_SIZE
-from governors.erg_constants import OUT_SLICES as ERG_OUT
-from governors.erg_constants import WORK_ROWS as ERG_WORK
+from governors.erg_constants import ERG_OUT, ERG_WORK
 from governors.mpc.problem import MpcModel, condensed_problem
 from governors.mpc.step_fast import gi_mpc_assemble, gi_mpc_solve, gi_mpc_step
 from governors.none_fast import pass_through_command
@@ -53,6 +51,8 @@ from plant.exceptions import InputError
 __all__ = ["ObservationArrays", "pack_observations", "clock_ns", "Kernel", "kernel_for", "KERNEL_LABELS"]
 
 _CLOCK_ID = time.CLOCK_MONOTONIC
+_ERG_RECOVER_PASSES = ERG_OUT.offset("recover_passes")
+"""Where the ERG kernel's ``out`` holds the recovery's pass count (an int the compiled loop freezes)."""
 _jit = nb.njit(cache=True, nogil=True, boundscheck=False)
 
 
@@ -182,7 +182,7 @@ def _loop_none(x_p, x_r, K, a, start, stop, ns, code, count, k0):  # pragma: no 
 @_jit
 def _loop_erg(x_p, x_r, feet, K, faces, mass, mu_s, u_min, dt, work, out, grf, start, stop, ns, code, count,
               k0):  # pragma: no cover - compiled
-    passes = ERG_OUT.recover_passes[0]
+    passes = _ERG_RECOVER_PASSES
     for i in range(start, stop):
         t0 = _clock_gettime_ns()
         c = erg_fast.erg_command_inline(x_p[i], x_r[i], feet[i], K[i], faces, work, out, grf, mass[i], mu_s[i], u_min[i],
@@ -320,14 +320,14 @@ class ErgKernel(Kernel):
         if self.recover:
             self.count_name = "recovery passes"
         self.work = erg_fast.new_work(enforcer.alpha_r, enforcer.alpha_t, enforcer.alpha_n, self.recover)
-        self.out = np.zeros(ERG_OUT_SIZE)
+        self.out = np.zeros(ERG_OUT.size)
         self.grf = np.zeros((2, 3))
 
     def reset(self) -> None:
         self.enforcer.reset(self.first)
         self.work[:] = erg_fast.new_work(self.enforcer.alpha_r, self.enforcer.alpha_t, self.enforcer.alpha_n,
                                          self.recover)
-        self.work[ERG_WORK.x_w[0]] = self.enforcer.x_w
+        self.work[ERG_WORK.offset("x_w")] = self.enforcer.x_w
 
     def run(self, start, stop, ns, code, count, k0) -> None:
         o = self.arrays
@@ -337,7 +337,7 @@ class ErgKernel(Kernel):
     @property
     def a(self) -> np.ndarray:
         """The last step's commanded acceleration [m/s^2]."""
-        return self.out[ERG_OUT.a[0]:ERG_OUT.a[1]]
+        return self.out[ERG_OUT.slice("a")]
 
 
 class QpGiKernel(Kernel):

@@ -24,12 +24,18 @@ from __future__ import annotations
 import numpy as np
 
 from .. import state as S
+from ..layout import Layout
 from . import model as M
 
-NQ, NV, NU = 19, 18, 12
+QPOS = Layout([("position_m", 3), ("quaternion", 4), ("legs", 12)])
+"""MuJoCo's ``qpos`` of the model: the free joint (``p_B``, the quaternion ``(w, x, y, z)``), then the legs."""
+QVEL = Layout([("velocity_mps", 3), ("omega_radps", 3), ("legs", 12)])
+"""MuJoCo's ``qvel`` of the model: the free joint (``v_B`` world, ``w_B`` trunk frame), then the legs."""
+NQ, NV, NU = QPOS.size, QVEL.size, 12
 """Sizes of ``qpos``, ``qvel`` and ``ctrl`` of the model."""
-Q_LEGS0, V_LEGS0 = 7, 6
-"""Offsets of the first leg joint in ``qpos`` and ``qvel``."""
+Q_POS, Q_QUAT, Q_LEGS0 = QPOS.offset("position_m"), QPOS.offset("quaternion"), QPOS.offset("legs")
+V_VEL, V_OMEGA, V_LEGS0 = QVEL.offset("velocity_mps"), QVEL.offset("omega_radps"), QVEL.offset("legs")
+"""Offsets in ``qpos`` and ``qvel`` (``*_LEGS0``: the first leg joint)."""
 
 
 def quaternion_to_rotation(quat: np.ndarray) -> np.ndarray:
@@ -81,10 +87,10 @@ def hrom_state(qpos: np.ndarray, qvel: np.ndarray, contact: np.ndarray | None = 
         for j in range(3):
             x[4 * j + leg] = qpos[Q_LEGS0 + leg_joint_index(leg, j)]
             x[S.I_QD + 4 * j + leg] = qvel[V_LEGS0 + leg_joint_index(leg, j)]
-    x[S.ROTATION] = quaternion_to_rotation(qpos[3:7]).ravel()
-    x[S.POSITION] = qpos[0:3]
-    x[S.VELOCITY] = qvel[0:3]
-    x[S.OMEGA] = qvel[3:6]
+    x[S.ROTATION] = quaternion_to_rotation(qpos[QPOS.slice("quaternion")]).ravel()
+    x[S.POSITION] = qpos[QPOS.slice("position_m")]
+    x[S.VELOCITY] = qvel[QVEL.slice("velocity_mps")]
+    x[S.OMEGA] = qvel[QVEL.slice("omega_radps")]
     if contact is not None:
         x[S.CONTACT] = contact
     return x
@@ -95,10 +101,10 @@ def mujoco_coordinates(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     x = np.asarray(x, dtype=float)
     qpos = np.zeros(NQ)
     qvel = np.zeros(NV)
-    qpos[0:3] = x[S.POSITION]
-    qpos[3:7] = rotation_to_quaternion(x[S.ROTATION].reshape(3, 3))
-    qvel[0:3] = x[S.VELOCITY]
-    qvel[3:6] = x[S.OMEGA]
+    qpos[QPOS.slice("position_m")] = x[S.POSITION]
+    qpos[QPOS.slice("quaternion")] = rotation_to_quaternion(x[S.ROTATION].reshape(3, 3))
+    qvel[QVEL.slice("velocity_mps")] = x[S.VELOCITY]
+    qvel[QVEL.slice("omega_radps")] = x[S.OMEGA]
     for leg in range(4):
         for j in range(3):
             qpos[Q_LEGS0 + leg_joint_index(leg, j)] = x[4 * j + leg]
@@ -142,11 +148,11 @@ def contact_data(sensordata: np.ndarray) -> dict[str, np.ndarray]:
     for i in range(4):
         if not out["found"][i]:
             continue
-        n = block[i, M.S_NORMAL:M.S_NORMAL + 3]
-        t1 = block[i, M.S_TANGENT:M.S_TANGENT + 3]
+        n = block[i, M.SENSOR.slice("normal")]
+        t1 = block[i, M.SENSOR.slice("tangent")]
         frame = np.stack([n, t1, np.cross(n, t1)])  # rows: the contact frame's axes, world
-        out["force_N"][i] = frame.T @ block[i, M.S_FORCE:M.S_FORCE + 3]
-        out["slip_mps"][i] = frame.T @ block[i, M.S_LINVEL:M.S_LINVEL + 3]
+        out["force_N"][i] = frame.T @ block[i, M.SENSOR.slice("force")]
+        out["slip_mps"][i] = frame.T @ block[i, M.SENSOR.slice("linvel")]
         out["depth_m"][i] = max(0.0, -block[i, M.S_DIST])
-        out["point_m"][i] = block[i, M.S_POS:M.S_POS + 3]
+        out["point_m"][i] = block[i, M.SENSOR.slice("pos")]
     return out

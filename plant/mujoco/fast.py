@@ -19,15 +19,24 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 from .. import gait_fast as gf
+from ..layout import Layout
 from ..state import I_ANCHOR, I_OMEGA, I_POS, I_QD, I_ROT, I_SLID, I_VEL
 from . import model as M
-from .convert import Q_LEGS0, V_LEGS0
+from .convert import Q_LEGS0, Q_POS, Q_QUAT, V_LEGS0, V_OMEGA, V_VEL
 
-# contact summary per foot written by contact_into (rows of a (4, N_CONTACT) array)
-C_FORCE, C_SLIP, C_POINT, C_DEPTH, C_FOUND = 0, 3, 6, 9, 10
-N_CONTACT = 11
-"""Columns per foot: force of the floor on the foot (3, world) [N], contact-point slip velocity (3,
-world) [m/s], contact point (3, world) [m], penetration [m], found (1.0 / 0.0)."""
+CONTACT_ROW = Layout([("force_N", 3), ("slip_mps", 3), ("point_m", 3), ("depth_m", 1), ("found", 1)])
+"""The columns of one foot's row of the contact summary (4, N_CONTACT) that :func:`contact_into` writes: the force
+of the floor on the foot (world) [N], the contact point's slip velocity (world) [m/s], the contact point (world)
+[m], the penetration [m] and whether a contact was found (1.0 / 0.0)."""
+C_FORCE, C_SLIP, C_POINT = CONTACT_ROW.offset("force_N"), CONTACT_ROW.offset("slip_mps"), CONTACT_ROW.offset("point_m")
+C_DEPTH, C_FOUND = CONTACT_ROW.offset("depth_m"), CONTACT_ROW.offset("found")
+N_CONTACT = CONTACT_ROW.size
+"""Columns per foot of the contact summary."""
+
+MJ_HANDLES = Layout([("mj_step", 1), ("model", 1), ("data", 1)], dtype=np.int64)
+"""The ``mj`` array the kernels take: the addresses of the C function ``mj_step``, of the ``mjModel`` and of the
+``mjData``."""
+MJ_STEP, MJ_MODEL, MJ_DATA = MJ_HANDLES.offset("mj_step"), MJ_HANDLES.offset("model"), MJ_HANDLES.offset("data")
 
 
 @intrinsic
@@ -47,8 +56,8 @@ def _call_step(typingctx, fn, model, data):
 
 @njit(cache=True)
 def mj_step(mj):
-    """One ``mj_step(model, data)``; ``mj`` = [address of mj_step, model, data]."""
-    _call_step(mj[0], mj[1], mj[2])
+    """One ``mj_step(model, data)``; ``mj`` = [address of mj_step, model, data] (:data:`MJ_HANDLES`)."""
+    _call_step(mj[MJ_STEP], mj[MJ_MODEL], mj[MJ_DATA])
 
 
 @njit(cache=True)
@@ -61,7 +70,7 @@ def hrom_state_into(qpos, qvel, x):
         for j in range(3):
             x[4 * j + leg] = qpos[Q_LEGS0 + 3 * leg + j]
             x[I_QD + 4 * j + leg] = qvel[V_LEGS0 + 3 * leg + j]
-    w, a, b, c = qpos[3], qpos[4], qpos[5], qpos[6]
+    w, a, b, c = qpos[Q_QUAT], qpos[Q_QUAT + 1], qpos[Q_QUAT + 2], qpos[Q_QUAT + 3]
     norm = math.sqrt(w * w + a * a + b * b + c * c)
     w, a, b, c = w / norm, a / norm, b / norm, c / norm
     x[I_ROT] = 1.0 - 2.0 * (b * b + c * c)
@@ -74,9 +83,9 @@ def hrom_state_into(qpos, qvel, x):
     x[I_ROT + 7] = 2.0 * (b * c + w * a)
     x[I_ROT + 8] = 1.0 - 2.0 * (a * a + b * b)
     for k in range(3):
-        x[I_POS + k] = qpos[k]
-        x[I_VEL + k] = qvel[k]
-        x[I_OMEGA + k] = qvel[3 + k]
+        x[I_POS + k] = qpos[Q_POS + k]
+        x[I_VEL + k] = qvel[V_VEL + k]
+        x[I_OMEGA + k] = qvel[V_OMEGA + k]
 
 
 @njit(cache=True)
@@ -171,5 +180,5 @@ def advance(mj, qpos, qvel, ctrl, sens, x, cs, a, t, dt, n_sub, body, prm, u_leg
 
 
 def handles_array(step_address: int, model_address: int, data_address: int) -> np.ndarray:
-    """The ``mj`` array the kernels take."""
-    return np.array([step_address, model_address, data_address], dtype=np.int64)
+    """The ``mj`` array the kernels take (:data:`MJ_HANDLES`)."""
+    return MJ_HANDLES.pack({"mj_step": step_address, "model": model_address, "data": data_address})

@@ -30,6 +30,7 @@ import numpy as np
 
 from ..exceptions import InputError
 from ..gait import GaitParams
+from ..layout import Layout
 from ..params import GRAVITY_MPS2, GroundParams, HuskyParams
 from ..state import LEG_NAMES
 from .params import MujocoParams
@@ -38,12 +39,16 @@ N_LINKS_PER_LEG = 3
 JOINTS = ("phi", "gamma", "r")
 """Joint names per leg, in MuJoCo's order within a leg (``<leg>_<joint>``)."""
 
-SENSOR_FIELDS = ("found", "force", "dist", "pos", "normal", "tangent", "linvel")
+SENSOR = Layout([("found", 1), ("force", 3), ("dist", 1), ("pos", 3), ("normal", 3), ("tangent", 3), ("linvel", 3)])
+"""One foot's block of ``mjData.sensordata``: the data of its contact sensor, in MuJoCo's order (the field names
+are MuJoCo's ``data`` keywords)."""
+SENSOR_FIELDS = SENSOR.names
 """Data of each foot's contact sensor, in MuJoCo's order."""
-SENSOR_SIZES = {"found": 1, "force": 3, "dist": 1, "pos": 3, "normal": 3, "tangent": 3, "linvel": 3}
-SENSOR_SIZE = sum(SENSOR_SIZES.values())
+SENSOR_SIZE = SENSOR.size
 """Numbers per foot in ``mjData.sensordata`` (17)."""
-S_FOUND, S_FORCE, S_DIST, S_POS, S_NORMAL, S_TANGENT, S_LINVEL = 0, 1, 4, 5, 8, 11, 14
+S_FOUND, S_FORCE, S_DIST = SENSOR.offset("found"), SENSOR.offset("force"), SENSOR.offset("dist")
+S_POS, S_NORMAL = SENSOR.offset("pos"), SENSOR.offset("normal")
+S_TANGENT, S_LINVEL = SENSOR.offset("tangent"), SENSOR.offset("linvel")
 """Offsets of the fields within one foot's block."""
 
 

@@ -611,20 +611,20 @@ def test_enforcer_pickles_and_copies_with_its_state(cls) -> None:
 
 
 def test_kernel_buffers_follow_their_one_declaration() -> None:
-    """work / out offsets are derived from erg_constants' block lists, and the docstring states their sizes."""
+    """work / out offsets are derived from erg_constants' layouts, and the docstring states their sizes."""
     from governors import erg_constants as c
 
-    rows = [size for _, size in c.WORK_BLOCKS]
+    rows = [c.ERG_WORK.field_size(name) for name in c.ERG_WORK.names]
     assert c.WORK_SHAPE == (sum(rows), c.WORK_WIDTH)
-    assert c.OUT_SIZE == sum(size for _, size in c.OUT_BLOCKS)
-    starts = [start for start, _ in c.WORK_ROWS]
+    assert c.OUT_SIZE == sum(c.ERG_OUT.field_size(name) for name in c.ERG_OUT.names)
+    starts = [c.ERG_WORK.offset(name) for name in c.ERG_WORK.names]
     assert starts == list(np.cumsum([0] + rows[:-1]))
-    assert c.OUT_SLICES.h_r == (c.OUT_SLICES.grf[1], c.OUT_SLICES.grf[1] + tip.MAX_ROWS)
+    assert c.ERG_OUT.slice("h_r") == slice(c.ERG_OUT.end("grf"), c.ERG_OUT.end("grf") + tip.MAX_ROWS)
     assert erg_fast.WORK_SHAPE == c.WORK_SHAPE and erg_fast.OUT_SIZE == c.OUT_SIZE
     assert f"= {c.WORK_SHAPE}" in erg_fast.__doc__ and f"= {c.OUT_SIZE}" in erg_fast.__doc__
     work = erg_fast.new_work(1.0, 2.0, 3.0, True)
     assert work.shape == c.WORK_SHAPE
-    np.testing.assert_array_equal(work[c.WORK_ROWS.gains[0], 0:4], [1.0, 2.0, 3.0, 1.0])
+    np.testing.assert_array_equal(work[c.ERG_WORK.offset("gains"), 0:4], [1.0, 2.0, 3.0, 1.0])
 
 
 def test_the_kernel_returns_the_named_status_codes() -> None:

@@ -273,17 +273,10 @@ def test_every_compiled_consumer_takes_the_tip_split_from_tip_fast() -> None:
 
 
 def test_the_deprecated_aliases_warn_and_give_the_kernels_rows() -> None:
-    """erg_fast.constraint_rows_into and bench.loop.run.tip_acceleration_rows (documented before the one
-    kernel) still work, with a DeprecationWarning, and equal governors.tip."""
-    from governors import erg_fast
-
+    """bench.loop.run.tip_acceleration_rows (documented before the one kernel) still works, with a
+    DeprecationWarning, and equals governors.tip."""
     rng = np.random.default_rng(5)
     x_p, _, feet = random_problem(rng)
-    buffers = [np.empty((6, 3)), np.empty((10, 3)), np.empty(10), np.empty((10, 6)), np.empty(10)]
-    with pytest.warns(DeprecationWarning, match="tip_fast.constraint_rows"):
-        assert erg_fast.constraint_rows_into(x_p, feet, K_GAINS, MASS_KG, MU_S, U_MIN_N, *buffers)
-    J_r, d_r = tip.constraint_rows(x_p, feet, K_GAINS, MASS_KG, MU_S, U_MIN_N)
-    np.testing.assert_allclose(buffers[3], J_r, rtol=1e-12, atol=1e-11)
     harness = pytest.importorskip("bench.loop.run")
     with pytest.warns(DeprecationWarning, match="tip_fast.acceleration_rows"):
         J, d = harness.tip_acceleration_rows(x_p[None, 0:3], feet[None], MASS_KG, MU_S, U_MIN_N)

@@ -21,6 +21,7 @@ import numba as nb
 import numpy as np
 
 from plant.exceptions import InputError
+from plant.layout import Layout
 
 from ... import fallback
 from ...active_set import GI_OK, dual_active_set_core
@@ -55,11 +56,15 @@ def gi_rows(n_faces: int) -> int:
     """Rows of the 3-variable problem for ``n_faces`` faces per foot."""
     return 2 * n_faces + 4
 
-OUT_U, OUT_F, OUT_ITER, OUT_A = 0, 6, 9, 10
-"""Offsets in the kernel's ``out`` (13,): ``u`` (6) [N], ``F`` (3) [N], iterations, ``a`` (3) [m/s^2]."""
-OUT_SIZE = 13
-_U = slice(OUT_U, OUT_U + 6)
-_A = slice(OUT_A, OUT_A + 3)
+GI_OUT = Layout([("u_N", 6), ("F_N", 3), ("iterations", 1), ("a_mps2", 3)])
+"""The kernel's ``out`` (13,): the two feet's forces ``u`` (6) [N], the net force ``F`` (3) [N], the step count of
+the dual active set, the acceleration ``a`` (3) [m/s^2]."""
+OUT_U, OUT_F = GI_OUT.offset("u_N"), GI_OUT.offset("F_N")
+OUT_ITER, OUT_A = GI_OUT.offset("iterations"), GI_OUT.offset("a_mps2")
+"""Offsets in the kernel's ``out``."""
+OUT_SIZE = GI_OUT.size
+_U = GI_OUT.slice("u_N")
+_A = GI_OUT.slice("a_mps2")
 
 _G_Z = GRAVITY_Z_MPS2
 _SOLVED = fallback.SOLVED
@@ -134,7 +139,7 @@ def gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T,
 @_inline
 def gi_outputs_into(M, x, iters, mass, out):  # pragma: no cover - compiled
     """``out`` of :func:`gi_kernel` from the solved net force ``x`` (3,) [N] and the step count."""
-    apply_split_into(M, x[0], x[1], x[2], out[OUT_U : OUT_U + 6])
+    apply_split_into(M, x[0], x[1], x[2], out[OUT_U:OUT_U + 6])
     for i in range(3):
         out[OUT_F + i] = x[i]
     out[OUT_ITER] = iters
@@ -144,8 +149,8 @@ def gi_outputs_into(M, x, iters, mass, out):  # pragma: no cover - compiled
 
 
 def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T, out):  # pragma: no cover - compiled
-    """Solve the hard-distribution QP for the pyramid ``faces`` (F, 3); ``out[0:6]`` = u, ``out[6:9]`` = F,
-    ``out[9]`` = iterations, ``out[10:13]`` = a. ``T`` (3, 3): the surface frame the pyramids and the
+    """Solve the hard-distribution QP for the pyramid ``faces`` (F, 3) into ``out`` (:data:`GI_OUT`: u, F,
+    iterations, a). ``T`` (3, 3): the surface frame the pyramids and the
     normal-force bounds are aligned with (rows ``t_1, t_2, n``; the identity on level ground).
 
     Returns a status code (``GI_OK``, ``GI_MAX_ITER_REACHED``, ``GI_INFEASIBLE``, :data:`GI_SINGULAR`).
@@ -205,6 +210,7 @@ class GiNumbaBackend(QpBackend):
         if code != GI_OK:
             status = fallback.SINGULAR_SUPPORT if code == GI_SINGULAR else fallback.gi_status(code)
             return Solution(False, None, status, iters)
-        if not math.isfinite(out[10] + out[11] + out[12] + out[0] + out[3]):  # NaN input runs through as NaN
+        # NaN input runs through as NaN
+        if not math.isfinite(out[OUT_A] + out[OUT_A + 1] + out[OUT_A + 2] + out[OUT_U] + out[OUT_U + 3]):
             return Solution(False, None, fallback.NON_FINITE_INPUT, iters)
         return Solution(True, out[_U], _SOLVED, iters, a=out[_A].copy())
