@@ -248,19 +248,26 @@ def advance(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg):
     return n_sub
 
 
+SENSOR_NOISE = Layout([("position_m", 3), ("velocity_mps", 3), ("attitude_rad", 3), ("angular_velocity_radps", 3)])
+"""One control step's sensor noise (:func:`sense_into`): offsets of the body position and velocity (world), a world
+rotation vector applied to the attitude, an offset of the angular velocity (body frame)."""
+N_POS, N_VEL = SENSOR_NOISE.offset("position_m"), SENSOR_NOISE.offset("velocity_mps")
+N_ATT, N_OMEGA = SENSOR_NOISE.offset("attitude_rad"), SENSOR_NOISE.offset("angular_velocity_radps")
+
+
 @njit(cache=True)
 def sense_into(x, noise, out):
-    """``out`` = ``x`` as a noisy sensor reads it: the body position, velocity and angular velocity offset by
-    ``noise[0:3]``, ``noise[3:6]``, ``noise[9:12]``, the attitude rotated by the world rotation vector
-    ``noise[6:9]`` (``R_sensed = Rot(noise[6:9]) R_B``); legs and contact state exact."""
+    """``out`` = ``x`` as a noisy sensor reads it (``noise``: :data:`SENSOR_NOISE`): the body position, velocity
+    and angular velocity offset by their noise, the attitude rotated by the noise's world rotation vector
+    (``R_sensed = Rot(noise_att) R_B``); legs and contact state exact."""
     for j in range(x.shape[0]):
         out[j] = x[j]
     for k in range(3):
-        out[I_POS + k] += noise[k]
-        out[I_VEL + k] += noise[3 + k]
-        out[I_OMEGA + k] += noise[9 + k]
+        out[I_POS + k] += noise[N_POS + k]
+        out[I_VEL + k] += noise[N_VEL + k]
+        out[I_OMEGA + k] += noise[N_OMEGA + k]
     rn = np.empty((3, 3))
-    _rotvec_into(noise[6], noise[7], noise[8], rn)
+    _rotvec_into(noise[N_ATT], noise[N_ATT + 1], noise[N_ATT + 2], rn)
     for i in range(3):
         for j in range(3):
             out[I_ROT + 3 * i + j] = (rn[i, 0] * x[I_ROT + j] + rn[i, 1] * x[I_ROT + 3 + j]

@@ -85,8 +85,9 @@ def _declared_layouts() -> dict:
 
     return {"state": state.STATE, "body": params_fast.BODY, "ground": params_fast.GROUND, "patch": params_fast.PATCH,
             "rk4 work": integrate_fast.RK4_WORK, "gait params": gait.GAIT_PARAMS, "gait memory": gait.GAIT_MEMORY,
-            "speed profile": gait_fast.SPEED_PROFILE, "mujoco sensor": model.SENSOR, "qpos": convert.QPOS,
-            "qvel": convert.QVEL, "mujoco contact row": mujoco_fast.CONTACT_ROW, "mujoco handles": mujoco_fast.MJ_HANDLES,
+            "speed profile": gait_fast.SPEED_PROFILE, "sensor noise": gait_fast.SENSOR_NOISE,
+            "mujoco sensor": model.SENSOR, "qpos": convert.QPOS, "qvel": convert.QVEL,
+            "mujoco contact row": mujoco_fast.CONTACT_ROW, "mujoco handles": mujoco_fast.MJ_HANDLES,
             "erg work": erg_constants.ERG_WORK, "erg out": erg_constants.ERG_OUT, "gi out": gi_numba.GI_OUT,
             "active-set rows": active_set._ACTIVE_SET_ROWS}
 
@@ -133,6 +134,7 @@ def test_the_bound_offsets_keep_their_values():
     assert (gf.C_D, gf.C_DD, gf.C_SW0, gf.C_TH, gf.C_THD, gf.C_STANCE, gf.C_T0, gf.C_T1, gf.C_VREF, gf.C_SWT,
             gf.N_CS) == (0, 12, 24, 36, 39, 42, 46, 47, 48, 51, 63)
     assert (gf.SP_COUNT, gf.SP_BREAKPOINTS, gf.SPEED_PROFILE_SIZE) == (0, 1, 67)
+    assert (gf.N_POS, gf.N_VEL, gf.N_ATT, gf.N_OMEGA, gf.SENSOR_NOISE.size) == (0, 3, 6, 9, 12)
     assert (model.S_FOUND, model.S_FORCE, model.S_DIST, model.S_POS, model.S_NORMAL, model.S_TANGENT,
             model.S_LINVEL, model.SENSOR_SIZE) == (0, 1, 4, 5, 8, 11, 14, 17)
     assert model.SENSOR_FIELDS == ("found", "force", "dist", "pos", "normal", "tangent", "linvel")
