@@ -135,27 +135,6 @@ def _orthogonalise_row(Q, nq, R):
 
 
 @_jit_inline
-def _row_values_into(x_r, x_w, J_r, d_r, h_r):
-    """``h_r = J_r x_r + d_r``; returns ``(min h_r, min (J_r x_w + d_r), the row of the latter)``."""
-    min_hr = np.inf
-    min_hw = np.inf
-    k_min = 0
-    for k in range(J_r.shape[0]):
-        hr = d_r[k]
-        hw = d_r[k]
-        for j in range(6):
-            hr += J_r[k, j] * x_r[j]
-            hw += J_r[k, j] * x_w[j]
-        h_r[k] = hr
-        if hr < min_hr:
-            min_hr = hr
-        if hw < min_hw:
-            min_hw = hw
-            k_min = k
-    return min_hr, min_hw, k_min
-
-
-@_jit_inline
 def _violated_basis_into(J_r, h_r, Q):
     """An orthonormal basis of the violated rows (``h_r < 0``) of ``J_r`` into the first rows of ``Q`` (modified
     Gram-Schmidt, re-orthogonalised, rank tolerance :data:`~governors.erg_constants.RANK_RTOL` relative to the
@@ -228,9 +207,25 @@ def erg_step_into(x_r, x_w, J_r, d_r, dt, alpha_r, alpha_t, alpha_n, Q, v, x_nex
     ``Q`` (6, 6), ``v`` (6,) are scratch; ``h_r`` (10,) receives ``J_r x_r + d_r``. The rate ``v`` is
     ``alpha_r e`` (``e = x_r - x_w``) when ``x_w`` or ``x_r`` is feasible, plus the tangential term
     (:func:`_add_tangential`) when only ``x_w`` is, and the normal term alone (:func:`_add_normal`) when
-    neither is.
+    neither is. Those branches are the named steps; the common path (the row values) is written out here, as in
+    :func:`erg_command`'s body, because an inlined step costs a reference-count increment and decrement per array
+    it takes.
     """
-    min_hr, min_hw, k_min = _row_values_into(x_r, x_w, J_r, d_r, h_r)
+    min_hr = np.inf  # the row values at x_r and x_w, their minima, the row of the least at x_w
+    min_hw = np.inf
+    k_min = 0
+    for k in range(J_r.shape[0]):
+        hr = d_r[k]
+        hw = d_r[k]
+        for j in range(6):
+            hr += J_r[k, j] * x_r[j]
+            hw += J_r[k, j] * x_w[j]
+        h_r[k] = hr
+        if hr < min_hr:
+            min_hr = hr
+        if hw < min_hw:
+            min_hw = hw
+            k_min = k
     e0 = x_r[0] - x_w[0]
     e1 = x_r[1] - x_w[1]
     e2 = x_r[2] - x_w[2]
@@ -429,19 +424,6 @@ def _signatures() -> list:
 
 
 @_jit_inline
-def _observation_status(x_p, x_r, feet, K, faces, mass, mu_s, u_min, dt):
-    """:data:`~governors.erg_constants.STATUS_OK` for a valid observation and face table, else
-    ``STATUS_INVALID_INPUT`` or ``STATUS_NON_FINITE_INPUT`` (:func:`governors.validate.obs_code`, inlined:
-    checked before any element is read)."""
-    valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, dt)
-    if valid == _VALID_OK and not tip_fast.faces_ok(faces):
-        valid = _VALID_INVALID
-    if valid == _VALID_OK:
-        return STATUS_OK
-    return STATUS_INVALID_INPUT if valid == _VALID_INVALID else STATUS_NON_FINITE_INPUT
-
-
-@_jit_inline
 def _hold_reference(K, x_w, x_p, out, grf):
     """Singular-support outputs: ``x_w`` held, ``a = K (x_w - x_p)``, the predictions NaN."""
     for i in range(3):
@@ -454,21 +436,55 @@ def _hold_reference(K, x_w, x_p, out, grf):
     _nan_predictions(out, grf)
 
 
+# The steps of the common path are written out in _erg_command_body, in commented blocks, and only the fallbacks
+# (taken on a bad call) are functions of their own: an inlined step on the common path costs the kernel a
+# reference-count increment and decrement per array it takes, and the common path split into six named steps made
+# it about 60 ns (15 %) slower (medians of `grfbench time --kernel`, interleaved). One body serves every face
+# table: a second copy specialised to the paper's four faces as a compiled constant was tried (0.45 instead of
+# 0.59 us) and removed, because it doubled the kernel's compile time, which a fresh machine pays on the first
+# import (docs/embedded.md).
 @_jit_inline
-def _recover_if_asked(work, out, n_rows, J_r, d_r, x_n, x_p, K, feet, mass, u_min, h, x_c, Q, v):
-    """The ``erg_recover`` correction of ``x_n`` (in place) when ``work``'s recover flag is set and ``x_n`` violates
-    a row; returns ``(status code, passes)`` (:func:`recover_into`; ``(STATUS_OK, 0)`` when not needed)."""
-    if work[_W_GAINS, 3] != 0.0:
+def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt):
+    """The body of :func:`erg_command` (after its size check), inlined there: the observation checked, the TIP
+    rows, Algorithm 1, the optional recovery, ``a``, and the predictions at the accepted ``x_w``."""
+    x_w = work[_W_X_W]
+    out[_O_RECOVER_PASSES] = 0.0
+    valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, dt)
+    if valid == _VALID_OK and not tip_fast.faces_ok(faces):
+        valid = _VALID_INVALID
+    if valid != _VALID_OK:
+        _hold_last(work, out, grf)
+        return STATUS_INVALID_INPUT if valid == _VALID_INVALID else STATUS_NON_FINITE_INPUT
+    # the TIP rows (into work and out)
+    n_rows = 2 * (faces.shape[0] + 1)
+    J_r = work[_W_J_R:_W_J_R + n_rows]
+    J_a = work[_W_J_A:_W_J_A + n_rows, 0:3]
+    M = work[_W_M:_W_M_END, 0:3]
+    Q = work[_W_Q:_W_Q_END]
+    v = work[_W_V]
+    x_c = work[_W_X_C]
+    x_n = work[_W_X_NEXT]
+    d_r = out[_O_D_R:_O_D_R + n_rows]
+    d_a = out[_O_D_A:_O_D_A + n_rows]
+    h = out[_O_H:_O_H + n_rows]
+    F = work[_W_FRAME:_W_FRAME_END, 0:3]
+    if not tip_fast.constraint_rows_into(x_p, feet, K, mass, mu_s, mu_s, u_min, faces, M, J_a, d_a, J_r, d_r, F):
+        _hold_reference(K, x_w, x_p, out, grf)
+        return STATUS_SINGULAR_SUPPORT
+    # Algorithm 1, then the recovery (erg_recover) when the new x_w violates a row
+    h_r = out[_O_H_R:_O_H_R + n_rows]
+    g = _W_GAINS
+    erg_step_into(x_r, x_w, J_r, d_r, dt, work[g, 0], work[g, 1], work[g, 2], Q, v, x_n, h_r)
+    status = STATUS_OK
+    passes = 0
+    if work[g, 3] != 0.0:
         min_h, _ = _eval_rows(J_r, d_r, x_n, h)
         if min_h < 0.0:  # only then pay for the call (16 array arguments cost ~0.2 us even when it returns at once)
-            return recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, out[_O_ACTIVE:_O_ACTIVE + n_rows],
-                                Q, work[_W_R:_W_R_END], work[_W_TARGETS], work[_W_Y], v)
-    return STATUS_OK, 0
-
-
-@_jit_inline
-def _acceleration_into(K, x_n, x_p, out):
-    """``a = K (x_n - x_p)`` into ``out``; returns 0.0 when ``x_n`` and ``a`` are finite, NaN otherwise."""
+            status, passes = recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c,
+                                          out[_O_ACTIVE:_O_ACTIVE + n_rows], Q, work[_W_R:_W_R_END],
+                                          work[_W_TARGETS], work[_W_Y], v)
+    out[_O_RECOVER_PASSES] = passes
+    # a = K (x_n - x_p), and the finiteness of x_n and a
     check = 0.0
     for j in range(6):
         check += x_n[j] * 0.0
@@ -478,22 +494,15 @@ def _acceleration_into(K, x_n, x_p, out):
             acc += K[i, j] * (x_n[j] - x_p[j])
         out[_O_A + i] = acc
         check += acc * 0.0
-    return check
-
-
-@_jit_inline
-def _accept_into(work, out, x_w, x_n):
-    """The step accepted: ``x_w = x_n`` (in ``work`` and ``out``), and ``out``'s ``a`` kept as the last good one."""
+    if check != 0.0:  # finite inputs can still overflow (e.g. 1e300 gains): keep x_w, fall back
+        _hold_last(work, out, grf)
+        return STATUS_NON_FINITE_RESULT
+    # accepted: x_w = x_n, the last good a; then the TIP GRF at x_w, u = M m (a - g), and the row values there
     for j in range(6):
         x_w[j] = x_n[j]
         out[_O_X_W + j] = x_n[j]
     for i in range(3):
         work[_W_LAST_A, i] = out[_O_A + i]
-
-
-@_jit_inline
-def _tip_grf_into(M, F, mass, out, grf):
-    """The TIP GRF at the applied reference, ``u = M m (a - g)`` (world), into ``out``'s ``grf`` and ``grf`` (2, 3)."""
     u = out[_O_GRF:_O_GRF_END]
     a0 = _O_A
     apply_split_into(M, mass * out[a0], mass * out[a0 + 1], mass * (out[a0 + 2] - _G_Z), u)
@@ -505,57 +514,11 @@ def _tip_grf_into(M, F, mass, out, grf):
                 u[b + c] = F[0, c] * s0 + F[1, c] * s1 + F[2, c] * s2
     for r in range(6):
         grf[r // 3, r % 3] = u[r]
-
-
-@_jit_inline
-def _h_w_into(J_r, d_r, x_n, out, n_rows):
-    """``h_w = J_r x_n + d_r``, the constraint values at the applied reference, into ``out``."""
     for k in range(n_rows):
         hw = d_r[k]
         for j in range(6):
             hw += J_r[k, j] * x_n[j]
         out[_O_H_W + k] = hw
-
-
-@_jit_inline
-def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt):
-    """The body of :func:`erg_command` (after its size check), inlined there: the observation checked, the TIP
-    rows, Algorithm 1, the optional recovery, ``a``, and the predictions at the accepted ``x_w``.
-
-    One body for every face table: a second copy specialised to the paper's four faces as a compiled
-    constant was tried (0.45 instead of 0.59 us) and removed, because it doubled the kernel's compile time,
-    which a fresh machine pays on the first import (docs/embedded.md)."""
-    x_w = work[_W_X_W]
-    out[_O_RECOVER_PASSES] = 0.0
-    status = _observation_status(x_p, x_r, feet, K, faces, mass, mu_s, u_min, dt)
-    if status != STATUS_OK:
-        _hold_last(work, out, grf)
-        return status
-    n_rows = 2 * (faces.shape[0] + 1)
-    J_r = work[_W_J_R:_W_J_R + n_rows]
-    J_a = work[_W_J_A:_W_J_A + n_rows, 0:3]
-    M = work[_W_M:_W_M_END, 0:3]
-    Q = work[_W_Q:_W_Q_END]
-    v = work[_W_V]
-    x_n = work[_W_X_NEXT]
-    d_r = out[_O_D_R:_O_D_R + n_rows]
-    d_a = out[_O_D_A:_O_D_A + n_rows]
-    F = work[_W_FRAME:_W_FRAME_END, 0:3]
-    if not tip_fast.constraint_rows_into(x_p, feet, K, mass, mu_s, mu_s, u_min, faces, M, J_a, d_a, J_r, d_r, F):
-        _hold_reference(K, x_w, x_p, out, grf)
-        return STATUS_SINGULAR_SUPPORT
-    g = _W_GAINS
-    erg_step_into(x_r, x_w, J_r, d_r, dt, work[g, 0], work[g, 1], work[g, 2], Q, v, x_n, out[_O_H_R:_O_H_R + n_rows])
-    status, passes = _recover_if_asked(work, out, n_rows, J_r, d_r, x_n, x_p, K, feet, mass, u_min,
-                                       out[_O_H:_O_H + n_rows], work[_W_X_C], Q, v)
-    out[_O_RECOVER_PASSES] = passes
-    # finite inputs can still overflow (e.g. 1e300 gains): then keep x_w and fall back
-    if _acceleration_into(K, x_n, x_p, out) != 0.0:
-        _hold_last(work, out, grf)
-        return STATUS_NON_FINITE_RESULT
-    _accept_into(work, out, x_w, x_n)
-    _tip_grf_into(M, F, mass, out, grf)
-    _h_w_into(J_r, d_r, x_n, out, n_rows)
     return status
 
 
