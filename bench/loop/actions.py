@@ -18,7 +18,7 @@ import numpy as np
 from bench.loop.buffers import L_MASS, L_PUSH, X_BODY, X_BODY_END
 from bench.scenario import Scenario
 from bench.scenario import events as ev
-from plant import fast as pf
+from plant import params_fast
 from plant.params import HuskyParams
 
 Action = Callable[[np.ndarray, np.ndarray, int], None]
@@ -32,7 +32,7 @@ class SetPush:
     force_N: np.ndarray
 
     def __call__(self, ctx: np.ndarray, logf: np.ndarray, row: int) -> None:
-        pf.set_external_force(ctx[X_BODY:X_BODY_END], self.force_N)
+        params_fast.set_external_force(ctx[X_BODY:X_BODY_END], self.force_N)
         logf[row, L_PUSH:L_PUSH + 3] = self.force_N
 
 
@@ -44,7 +44,7 @@ class SetMass:
     mass_kg: float
 
     def __call__(self, ctx: np.ndarray, logf: np.ndarray, row: int) -> None:
-        pf.set_body_mass(ctx[X_BODY:X_BODY_END], self.husky, self.mass_kg)
+        params_fast.set_body_mass(ctx[X_BODY:X_BODY_END], self.husky, self.mass_kg)
         logf[row, L_MASS] = self.mass_kg
 
 

@@ -21,8 +21,8 @@ import numpy as np
 
 from bench.analysis.schema import group_size
 from governors.base import Command
-from plant import fast as pf
 from plant import gait_fast as gf
+from plant import integrate_fast, params_fast
 from plant.layout import Layout
 from plant.state import INPUT_SIZE, STATE_SIZE
 
@@ -86,9 +86,9 @@ CONTEXT = Layout([
     ("control_period_steps", 1), ("stand_rows", 1), ("rows_per_phase", 1), ("n_rows", 1),  # integers
     ("model_mu_s", 1), ("pyramid_divisor", 1),  # the TIP rows' face coefficient: [model] mu_s / divisor
     ("under_feet", 1), ("noisy", 1),  # flags 1.0 / 0.0: [model] friction = "under_feet", [sensing] on
-    ("body", pf.BODY_SIZE), ("ground", pf.GROUND_SIZE), ("gait", gf.N_PRM),
+    ("body", params_fast.BODY_SIZE), ("ground", params_fast.GROUND_SIZE), ("gait", gf.N_PRM),
     ("speed_profile", gf.SPEED_PROFILE_SIZE),  # the target speed over time (plant.gait_fast.pack_speed_profile)
-    ("rk4_work", pf.WORK_ROWS * STATE_SIZE),  # (pf.WORK_ROWS, STATE_SIZE) RK4 scratch
+    ("rk4_work", integrate_fast.WORK_ROWS * STATE_SIZE),  # (integrate_fast.WORK_ROWS, STATE_SIZE) RK4 scratch
     ("u_leg", INPUT_SIZE),  # joint accelerations, scratch
     ("sensed", STATE_SIZE),  # the state as the noisy sensors read it, scratch
 ])

@@ -24,8 +24,8 @@ from numba import njit
 
 from bench.loop.buffers import X_GROUND, X_GROUND_END, X_MAXH, X_MINH, X_TILT
 from bench.scenario import Scenario
-from plant import fast as pf
 from plant import gait_fast as gf
+from plant import params_fast
 from plant.exceptions import InputError
 from plant.state import I_POS, STATE_SIZE
 
@@ -41,11 +41,11 @@ FALL_CODES = (IN_BOUNDS, NON_FINITE, TOO_LOW, TOO_HIGH, TILTED)
 @njit(cache=True)
 def height_above_ground(x, ground):
     """Body CoM height above the surface below it [m] (world z on level ground); ``ground`` packed
-    (:func:`plant.fast.pack_params`)."""
+    (:func:`plant.params_fast.pack_params`)."""
     z = x[I_POS + 2]
-    if ground[pf.G_SIN] == 0.0:
+    if ground[params_fast.G_SIN] == 0.0:
         return z
-    return z - x[I_POS] * (ground[pf.G_SIN] / ground[pf.G_COS])
+    return z - x[I_POS] * (ground[params_fast.G_SIN] / ground[params_fast.G_COS])
 
 
 @njit(cache=True)

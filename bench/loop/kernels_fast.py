@@ -76,8 +76,8 @@ from bench.loop.buffers import (
     X_UNDER_FEET,
     X_ZREF,
 )
-from plant import fast as pf
 from plant import gait_fast as gf
+from plant import params_fast
 from plant.state import I_OMEGA, I_POS, I_SLID, I_VEL
 
 
@@ -146,8 +146,8 @@ def _log_body(x, t, body, logf, row):
         logf[row, L_P + k] = x[I_POS + k]
         logf[row, L_V + k] = x[I_VEL + k]
         logf[row, L_W + k] = x[I_OMEGA + k]
-        logf[row, L_PUSH + k] = body[pf.B_FORCE + k]
-    logf[row, L_MASS] = body[pf.B_MASS]
+        logf[row, L_PUSH + k] = body[params_fast.B_FORCE + k]
+    logf[row, L_MASS] = body[params_fast.B_MASS]
     roll, pitch, yaw = gf.euler_zyx(x)
     logf[row, L_RPY] = roll
     logf[row, L_RPY + 1] = pitch
@@ -174,8 +174,8 @@ def _observe_reference(t, walking, ctx, logf, row, obs):
     ground = ctx[X_GROUND:X_GROUND_END]
     xr = np.empty(6)
     rate = np.empty(6)
-    gf.target_reference(t, walking, ctx[X_P0:X_P0 + 3], ctx[X_ZREF], ctx[X_PROFILE:X_PROFILE_END], ground[pf.G_SIN],
-                        ground[pf.G_COS], xr, rate)
+    gf.target_reference(t, walking, ctx[X_P0:X_P0 + 3], ctx[X_ZREF], ctx[X_PROFILE:X_PROFILE_END],
+                        ground[params_fast.G_SIN], ground[params_fast.G_COS], xr, rate)
     for k in range(6):
         logf[row, L_XR + k] = xr[k]
         obs[O_XR + k] = xr[k]
@@ -195,12 +195,12 @@ def _observe_stance(phase, ctx, pos, vel, logf, row, obs):
         obs[O_FEET + 3 + k] = pos[f2, k]
     logf[row, L_SLIP] = math.sqrt(vel[f1, 0] ** 2 + vel[f1, 1] ** 2)
     logf[row, L_SLIP + 1] = math.sqrt(vel[f2, 0] ** 2 + vel[f2, 1] ** 2)
-    mu1 = pf.friction_at(pos[f1, 0], ground)[0]
-    mu2 = pf.friction_at(pos[f2, 0], ground)[0]
+    mu1 = params_fast.friction_at(pos[f1, 0], ground)[0]
+    mu2 = params_fast.friction_at(pos[f2, 0], ground)[0]
     logf[row, L_MU] = mu1
     logf[row, L_MU + 1] = mu2
-    logf[row, L_PATCH] = pf.patch_at(pos[f1, 0], ground)
-    logf[row, L_PATCH + 1] = pf.patch_at(pos[f2, 0], ground)
+    logf[row, L_PATCH] = params_fast.patch_at(pos[f1, 0], ground)
+    logf[row, L_PATCH + 1] = params_fast.patch_at(pos[f2, 0], ground)
     mu = (mu1 if mu1 < mu2 else mu2) / ctx[X_PYRAMID] if ctx[X_UNDER_FEET] > 0.0 else ctx[X_MODEL_MU]
     obs[O_MU] = mu
     logf[row, L_MU_MODEL] = mu
@@ -281,8 +281,8 @@ def start_phase_if_due(x, cs, row, ctx):
     t = row * ctx[X_DTC]
     xr = np.empty(6)
     rate = np.empty(6)
-    gf.target_reference(t, True, ctx[X_P0:X_P0 + 3], ctx[X_ZREF], ctx[X_PROFILE:X_PROFILE_END], ground[pf.G_SIN],
-                        ground[pf.G_COS], xr, rate)
+    gf.target_reference(t, True, ctx[X_P0:X_P0 + 3], ctx[X_ZREF], ctx[X_PROFILE:X_PROFILE_END],
+                        ground[params_fast.G_SIN], ground[params_fast.G_COS], xr, rate)
     cs[gf.C_VREF] = xr[3]
     cs[gf.C_VREF + 1] = xr[4]
     cs[gf.C_VREF + 2] = xr[5]

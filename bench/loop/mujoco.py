@@ -39,7 +39,7 @@ from bench.loop.falls import IN_BOUNDS, fall_check
 from bench.loop.kernels_fast import log_contacts, observe_feet, phase_of, stance_legs, start_phase_if_due
 from bench.loop.seam import PlantLoop, initial_state, register_plant
 from bench.scenario import Scenario
-from plant import fast as pf
+from plant import kinematics_fast
 from plant.hrom import HROM
 from plant.mujoco import MujocoPlant
 from plant.mujoco import fast as mf
@@ -64,7 +64,7 @@ def observe_mujoco(x, cs, row, ctx, logf, obs):
     :func:`step_mujoco` once MuJoCo has solved them."""
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
-    pf.foot_kinematics(x, ctx[X_BODY:X_BODY_END], pos, vel)
+    kinematics_fast.foot_kinematics(x, ctx[X_BODY:X_BODY_END], pos, vel)
     observe_feet(x, cs, row, ctx, pos, vel, logf, obs)
 
 

@@ -271,16 +271,3 @@ def test_every_compiled_consumer_takes_the_tip_split_from_tip_fast() -> None:
                      for p in (root / package).rglob("*.py") if pattern in p.read_text())
     assert holders == ["governors/tip_fast.py"], holders
 
-
-def test_the_deprecated_alias_warns_and_gives_the_kernels_rows() -> None:
-    """erg_fast.constraint_rows_into (documented before the one kernel) still works, with a DeprecationWarning,
-    and equals governors.tip."""
-    from governors import erg_fast
-
-    rng = np.random.default_rng(5)
-    x_p, _, feet = random_problem(rng)
-    buffers = [np.empty((6, 3)), np.empty((10, 3)), np.empty(10), np.empty((10, 6)), np.empty(10)]
-    with pytest.warns(DeprecationWarning, match="tip_fast.constraint_rows"):
-        assert erg_fast.constraint_rows_into(x_p, feet, K_GAINS, MASS_KG, MU_S, U_MIN_N, *buffers)
-    J_r, d_r = tip.constraint_rows(x_p, feet, K_GAINS, MASS_KG, MU_S, U_MIN_N)
-    np.testing.assert_allclose(buffers[3], J_r, rtol=1e-12, atol=1e-11)

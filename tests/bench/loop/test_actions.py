@@ -9,7 +9,7 @@ import pytest
 from bench.loop.actions import EventActions, SetMass, SetPush, event_actions
 from bench.loop.buffers import CONTEXT, L_MASS, L_PUSH, N_LOGF, X_BODY
 from bench.scenario import Scenario
-from plant import fast as pf
+from plant import params_fast
 
 
 def _short(events) -> Scenario:
@@ -50,14 +50,14 @@ def test_apply_acts_on_the_body_and_the_row_and_says_the_next_row():
     actions = event_actions(sc, _rows(sc))
     start, end = sorted(actions.by_row)
     assert [type(a) for a in actions.by_row[start]] == [SetPush, SetMass]  # pushes first, then payloads
-    body, ground = pf.pack_params(sc.husky, sc.ground)
+    body, ground = params_fast.pack_params(sc.husky, sc.ground)
     ctx = CONTEXT.pack({"body": body, "ground": ground})
     logf = np.zeros((_rows(sc), N_LOGF))
     assert actions.apply(start, ctx, logf) == end
     pushed = ctx[X_BODY:X_BODY + len(body)]
-    np.testing.assert_array_equal(pushed[pf.B_FORCE:pf.B_FORCE + 3], [0.0, 10.0, 0.0])
-    assert pushed[pf.B_MASS] == sc.husky.mass + 1.0
+    np.testing.assert_array_equal(pushed[params_fast.B_FORCE:params_fast.B_FORCE + 3], [0.0, 10.0, 0.0])
+    assert pushed[params_fast.B_MASS] == sc.husky.mass + 1.0
     np.testing.assert_array_equal(logf[start, L_PUSH:L_PUSH + 3], [0.0, 10.0, 0.0])
     assert logf[start, L_MASS] == sc.husky.mass + 1.0 and not logf[start - 1].any()
     assert actions.apply(end, ctx, logf) == -1
-    np.testing.assert_array_equal(ctx[X_BODY + pf.B_FORCE:X_BODY + pf.B_FORCE + 3], 0.0)
+    np.testing.assert_array_equal(ctx[X_BODY + params_fast.B_FORCE:X_BODY + params_fast.B_FORCE + 3], 0.0)

@@ -8,7 +8,7 @@ import numpy as np
 from bench.analysis import schema
 from bench.loop import buffers as B
 from governors.base import Command
-from plant import fast as pf
+from plant import integrate_fast, params_fast
 from plant.state import STATE_SIZE
 
 
@@ -25,9 +25,9 @@ def test_the_observation_buffer_and_the_context():
     # x_p, x_r, stance feet; per phase a time and two feet; x_r_rate and the friction coefficient
     assert B.N_OBS == 18 + 7 * B.N_SCHEDULE + 6 + 1
     ctx = B.CONTEXT
-    assert ctx.field_size("rk4_work") == pf.WORK_ROWS * STATE_SIZE
+    assert ctx.field_size("rk4_work") == integrate_fast.WORK_ROWS * STATE_SIZE
     assert ctx.end("sensed") == ctx.size == B.X_NOISE  # the sensor noise table follows the context
-    assert (B.X_BODY_END - B.X_BODY, B.X_GROUND_END - B.X_GROUND) == (pf.BODY_SIZE, pf.GROUND_SIZE)
+    assert (B.X_BODY_END - B.X_BODY, B.X_GROUND_END - B.X_GROUND) == (params_fast.BODY_SIZE, params_fast.GROUND_SIZE)
 
 
 def test_log_buffers_start_at_their_fill_values():
