@@ -27,7 +27,8 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from bench.store.results import ResultsTable, read_metadata
+from bench.store.metadata import read_metadata
+from bench.store.summary import ResultsTable
 from plant.exceptions import GrfbenchError, InputError
 
 DEFAULT_SCENARIOS = ("paper", "grippy", "slippery")

@@ -26,7 +26,7 @@ ACTUAL_VIOLATION_TOL_N = 1e-4
 class Metric:
     """One per-run summary metric: name, pandas dtype, unit and meaning.
 
-    ``tabulated``: a column of the results table (``summary.csv``, :data:`bench.store.results.METRIC_COLUMNS`
+    ``tabulated``: a column of the results table (``summary.csv``, :data:`bench.store.summary.METRIC_COLUMNS`
     is built from these); the others are in :attr:`bench.loop.run.Result.summary` only.
     """
 

@@ -35,7 +35,8 @@ from bench.runs.compare import (
     timing_text,
 )
 from bench.runs.executors import WorkerLostError
-from bench.store.results import atomic_directory, check_writable_dir, collect_metadata
+from bench.store.atomic import atomic_directory, check_writable_dir
+from bench.store.metadata import collect_metadata
 from bench.timing import replay as _replay
 from plant.exceptions import GrfbenchError, InputError
 
@@ -141,7 +142,7 @@ def cmd_time(args) -> int:
     )
     print(timing_text(frame))
     if out_dir is not None:
-        from bench.store.results import atomic_write_text
+        from bench.store.atomic import atomic_write_text
 
         with atomic_directory(out_dir) as stage:
             protocol = {"recorded_with": record_spec.label, "observations": len(obs), "repetitions": args.repetitions, "block_size": args.block_size}
@@ -238,7 +239,8 @@ def cmd_robust(args) -> int:
 def cmd_report(args) -> int:
     from bench import report
     from bench.report import robust as robust_report
-    from bench.store.results import output_lock, read_result_metadata
+    from bench.store.atomic import output_lock
+    from bench.store.metadata import read_result_metadata
 
     if not Path(args.dir).is_dir():
         raise InputError("DIR", args.dir, "an existing result directory")

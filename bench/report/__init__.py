@@ -36,7 +36,7 @@ from bench.report.tables import (
 )
 from bench.report.text import KNOWN_LIMITATIONS, binding_note, build_markdown, contact_model_note, scenario_of
 from bench.report.writer import regenerate, write_metadata, write_report
-from bench.store.results import SUMMARY_CSV, SWEEP_CSV, TIMING_CSV, TIMING_SAMPLES
+from bench.store.files import SUMMARY_CSV, SWEEP_CSV, TIMING_CSV, TIMING_SAMPLES
 
 __all__ = [
     "REFERENCE_ENFORCER", "SUMMARY_CSV", "SWEEP_CSV", "TIMING_CSV", "TIMING_SAMPLES",

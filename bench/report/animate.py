@@ -4,10 +4,10 @@
 
     grfbench animate reports/slippery --enforcers none,erg,qp,mpc --t0 0.4 --t1 2.4 --speed 0.5
 
-reads the result directory's ``logs/<enforcer>.parquet`` and ``metadata.json`` (:mod:`bench.store.results`),
-draws one panel per enforcer on one clock (:mod:`bench.report.animation_view`) and writes ``DIR/animation.gif``
-(or ``--out``). Frames are taken every ``speed / fps`` seconds of simulation time: ``--speed 0.5`` plays
-at half real time. GIF frames are reduced to an adaptive palette without dithering (flat drawings keep
+reads the result directory's ``logs/<enforcer>.parquet`` and ``metadata.json`` (:mod:`bench.store.logs`,
+:mod:`bench.store.metadata`), draws one panel per enforcer on one clock (:mod:`bench.report.animation_view`) and
+writes ``DIR/animation.gif`` (or ``--out``). Frames are taken every ``speed / fps`` seconds of simulation time:
+``--speed 0.5`` plays at half real time. GIF frames are reduced to an adaptive palette without dithering (flat drawings keep
 their colours, the file stays small); MP4 needs ffmpeg and falls back to GIF, with a one-line note, where
 ffmpeg is missing. The file is written beside its target and renamed into place.
 
@@ -37,16 +37,10 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from bench.report.scene import Scene, scene_from_metadata
-from bench.store.results import (
-    METADATA_FILE,
-    atomic_write_json,
-    atomic_write_text,
-    current_umask,
-    output_lock,
-    read_log,
-    read_metadata,
-    read_result_metadata,
-)
+from bench.store.atomic import atomic_write_json, atomic_write_text, current_umask, output_lock
+from bench.store.files import METADATA_FILE
+from bench.store.logs import read_log
+from bench.store.metadata import read_metadata, read_result_metadata
 from plant.exceptions import InputError, UnknownNameError
 
 FORMATS = ("gif", "mp4")

@@ -21,16 +21,11 @@ import pandas as pd
 
 from bench.analysis import stats
 from bench.analysis.maps import BASELINE, CELL_METRICS
-from bench.store.results import (
-    METADATA_FILE,
-    ResultsSchemaError,
-    atomic_write_bytes,
-    atomic_write_json,
-    atomic_write_text,
-    read_csv_checked,
-    read_parquet_checked,
-    read_result_metadata,
-)
+from bench.store.atomic import atomic_write_bytes, atomic_write_json, atomic_write_text
+from bench.store.columns import ResultsSchemaError
+from bench.store.files import METADATA_FILE
+from bench.store.logs import read_csv_checked, read_parquet_checked
+from bench.store.metadata import read_result_metadata
 
 FIGURES_DIR = "figures"
 _DPI = 110

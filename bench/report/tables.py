@@ -1,7 +1,7 @@
 """The report's tables: Markdown and LaTeX from a DataFrame, number formatting, which columns each table shows.
 
 Everything is in ``summary.csv`` / ``timing.csv`` / ``sweep.csv``; the header mappings here choose the
-columns a report shows and their headers (each name is a declared column: :mod:`bench.store.results`,
+columns a report shows and their headers (each name is a declared column: :mod:`bench.store.summary`,
 :mod:`bench.analysis.metrics`; tested).
 """
 

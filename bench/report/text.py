@@ -15,7 +15,7 @@ import pandas as pd
 from bench.loop.enforcers import REFERENCE_ENFORCER
 from bench.report.tables import SUMMARY_HEADERS, SWEEP_METRICS, TIMING_HEADERS, format_value, markdown_table
 from bench.scenario import Scenario
-from bench.store.results import SWEEP_CSV
+from bench.store.files import SWEEP_CSV
 from plant.exceptions import InputError
 from plant.params import GroundParams
 

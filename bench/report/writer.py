@@ -6,7 +6,7 @@
   the summary table, the fair-timing table with ratios to the reference enforcer, the figures, the
   failures, a "Known limitations" section and the scenario file;
 * ``timing.csv`` (the replay table) and ``summary.tex`` (both tables as LaTeX ``tabular``,
-  :mod:`bench.report.tables`); ``summary.csv`` is written by the caller (:class:`bench.store.results.ResultsTable`);
+  :mod:`bench.report.tables`); ``summary.csv`` is written by the caller (:class:`bench.store.summary.ResultsTable`);
 * ``figures/*.png`` (:mod:`bench.report.figures`): the paper's Figs. 4-7 for the reference enforcer, the
   GRF/constraint view of every enforcer side by side, every stance GRF in its friction pyramid's
   cross-section per enforcer (:mod:`bench.report.pyramid`), compute-time distributions on a log axis and,
@@ -36,23 +36,12 @@ from bench.report import pyramid as _pyramid
 from bench.report.scene import scene_from_metadata
 from bench.report.tables import LATEX_SUMMARY_HEADERS, LATEX_TIMING_HEADERS, latex_table
 from bench.report.text import build_markdown
-from bench.store.results import (
-    METADATA_FILE,
-    SUMMARY_CSV,
-    SWEEP_CSV,
-    TIMING_CSV,
-    TIMING_SAMPLES,
-    ResultsSchemaError,
-    ResultsTable,
-    atomic_write_json,
-    atomic_write_text,
-    check_sweep_complete,
-    read_log,
-    read_parquet_checked,
-    read_result_metadata,
-    read_timing_csv,
-    replace_subdirectory,
-)
+from bench.store.atomic import atomic_write_json, atomic_write_text, replace_subdirectory
+from bench.store.columns import ResultsSchemaError
+from bench.store.files import METADATA_FILE, SUMMARY_CSV, SWEEP_CSV, TIMING_CSV, TIMING_SAMPLES
+from bench.store.logs import check_sweep_complete, read_log, read_parquet_checked, read_timing_csv
+from bench.store.metadata import read_result_metadata
+from bench.store.summary import ResultsTable
 from plant.exceptions import InputError
 
 
@@ -83,11 +72,11 @@ def write_report(
     Parameters
     ----------
     summary : DataFrame
-        The summary table (:meth:`bench.store.results.ResultsTable.to_frame`); written by the caller.
+        The summary table (:meth:`bench.store.summary.ResultsTable.to_frame`); written by the caller.
     logs : mapping label -> DataFrame
         Per-enforcer logs (schema of :mod:`bench.analysis.schema`); may be empty (a sweep).
     metadata : mapping
-        :func:`bench.store.results.collect_metadata` plus ``mu_s`` [-] (the friction bound drawn in the figures).
+        :func:`bench.store.metadata.collect_metadata` plus ``mu_s`` [-] (the friction bound drawn in the figures).
     timing, timing_samples, timing_protocol
         The replay's table, long-form samples and protocol (observations, repetitions, block_size,
         recorded_with), or None when no replay was run.

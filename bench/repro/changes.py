@@ -17,7 +17,7 @@ from typing import Any, Sequence
 import pandas as pd
 
 #: Summary columns that measure time (machine load, not the closed-loop result); never compared.
-#: Each must be a column of :data:`bench.store.results.SUMMARY_COLUMNS` (tested).
+#: Each must be a column of :data:`bench.store.summary.SUMMARY_COLUMNS` (tested).
 TIMING_COLUMNS: tuple[str, ...] = (
     "wall_time_s",
     "compute_median_us",

@@ -40,8 +40,8 @@ from typing import Any, Callable, Mapping, Sequence
 from bench.report import animate as _animate
 from bench.repro import changes as _changes
 from bench.repro.manifest import MANIFEST_RELATIVE, Manifest, ManifestEntry, ManifestError, load_manifest
+from bench.store.files import METADATA_FILE
 from bench.store.fingerprint import SOURCE_ROOT, Fingerprint, differences, file_hashes, for_definition, sources_digest
-from bench.store.results import METADATA_FILE
 from plant.exceptions import GrfbenchError, InputError
 
 #: The verbs a manifest command may use (those that write a result directory) -> the result table they write

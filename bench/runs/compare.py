@@ -13,7 +13,10 @@ from typing import Any, Callable, Sequence
 
 from bench import report
 from bench.loop.enforcers import parse_assignment, parse_enforcers, reference_label
-from bench.store.results import ResultsTable, atomic_directory, check_writable_dir, collect_metadata, write_log
+from bench.store.atomic import atomic_directory, check_writable_dir
+from bench.store.logs import write_log
+from bench.store.metadata import collect_metadata
+from bench.store.summary import ResultsTable
 from bench.timing import replay as _replay
 from plant.exceptions import GrfbenchError
 

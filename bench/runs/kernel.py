@@ -83,7 +83,8 @@ def run_kernel_timing(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: 
         scenario_name,
         scenario_text,
     )
-    from bench.store.results import atomic_directory, atomic_write_text, check_writable_dir, collect_metadata
+    from bench.store.atomic import atomic_directory, atomic_write_text, check_writable_dir
+    from bench.store.metadata import collect_metadata
     from bench.timing import budgets as _budgets
 
     scenario, overrides = load_scenario_with_sets(scenario_arg, sets)
@@ -157,7 +158,8 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
         scenario_name,
         scenario_text,
     )
-    from bench.store.results import atomic_directory, atomic_write_text, check_writable_dir, collect_metadata
+    from bench.store.atomic import atomic_directory, atomic_write_text, check_writable_dir
+    from bench.store.metadata import collect_metadata
     from bench.timing import scaling
 
     scenario, overrides = load_scenario_with_sets(scenario_arg, sets)

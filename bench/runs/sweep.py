@@ -24,15 +24,10 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from bench.runs.executors import ProcessExecutor
+from bench.store.atomic import atomic_write_json, atomic_write_text, is_grfbench_output, output_lock
 from bench.store.fingerprint import sources_digest
-from bench.store.results import (
-    ResultsTable,
-    atomic_write_json,
-    atomic_write_text,
-    collect_metadata,
-    is_grfbench_output,
-    output_lock,
-)
+from bench.store.metadata import collect_metadata
+from bench.store.summary import ResultsTable
 from plant.exceptions import InputError, ScenarioError
 
 CASES_DIR = "cases"

@@ -15,7 +15,7 @@ the reproduce code are deliberately not fingerprinted: they do not change the cl
 replay timer only changes the timing columns, which differ from run to run anyway).
 
 :func:`for_definition` computes a fingerprint from a metadata-like mapping, so the same function serves
-when a result is written (:func:`bench.store.results.collect_metadata`) and when ``grfbench reproduce --check``
+when a result is written (:func:`bench.store.metadata.collect_metadata`) and when ``grfbench reproduce --check``
 recomputes what a manifest command would produce now (:mod:`bench.repro.reproduce`); :func:`differences` says
 which parts differ.
 """

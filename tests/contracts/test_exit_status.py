@@ -16,7 +16,7 @@ import governors
 from bench.cli import main as cli
 from bench.runs import sweep
 from bench.scenario import load_scenario
-from bench.store import results
+from bench.store import atomic
 from tests.bench.cli.test_cli import FAILING, _one_error_line, fake  # noqa: F401 - the fixture
 from tests.support import REPO_ROOT as ROOT
 
@@ -152,14 +152,14 @@ def test_out_inside_a_read_only_parent_is_one_line_exit_2(fake, tmp_path, capsys
     """An existing output whose parent cannot take the staging directory (simulated: root ignores modes)."""
     out = tmp_path / "X"
     before = _previous_output(out)
-    real = results.tempfile.mkdtemp
+    real = atomic.tempfile.mkdtemp
 
     def refuse(*args, **kwargs):
         if "staging" in str(kwargs.get("prefix", "")):
             raise PermissionError(13, "Permission denied")
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(results.tempfile, "mkdtemp", refuse)
+    monkeypatch.setattr(atomic.tempfile, "mkdtemp", refuse)
     status = cli.main(["compare", "--scenario", "fake", "--enforcers", "none", "--no-timing", "--out", str(out)])
     assert status == 2
     _one_error_line(capsys, "--out", "Permission denied")

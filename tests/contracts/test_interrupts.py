@@ -20,7 +20,7 @@ import pytest
 
 import governors
 from bench.cli import main as cli
-from bench.store import results
+from bench.store.atomic import output_lock
 from bench.timing.replay import synthetic_observations
 from tests.bench.cli.test_cli import fake  # noqa: F401 - the fixture
 from tests.support import REPO_ROOT as ROOT
@@ -67,7 +67,7 @@ def test_interrupted_status_is_never_a_fallback():
 # ------------------------------------------------------------ concurrent writers, leftovers, umask
 def test_a_second_writer_of_the_same_out_fails_clearly(fake, tmp_path, capsys):
     out = tmp_path / "X"
-    with results.output_lock(out):
+    with output_lock(out):
         status = cli.main(["compare", "--scenario", "fake", "--enforcers", "none", "--no-timing", "--no-figures",
                            "--out", str(out)])
         assert status == 2

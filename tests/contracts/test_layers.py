@@ -214,9 +214,9 @@ def test_every_bench_module_is_in_a_folder_of_the_data_flow():
 
 
 def test_the_folder_check_can_fail():
-    graph = {"bench.loop.run": {"bench.store.results", "bench.scenario"}, "bench.cli.arguments": {"bench.cli.main"},
+    graph = {"bench.loop.run": {"bench.store.summary", "bench.scenario"}, "bench.cli.arguments": {"bench.cli.main"},
              "bench.repro.reproduce": {"bench.cli.arguments"}}
-    assert bench_layer_offenders(graph) == {"bench.loop.run": ["bench.store.results"],
+    assert bench_layer_offenders(graph) == {"bench.loop.run": ["bench.store.summary"],
                                            "bench.cli.arguments": ["bench.cli.main"]}
 
 

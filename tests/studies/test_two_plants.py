@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from bench.store import results
-from bench.store.results import ResultsTable
+from bench.store.files import METADATA_FILE
+from bench.store.summary import ResultsTable
 from studies import two_plants as tp
 from tests.bench.store.test_results import synthetic_summary
 
@@ -22,7 +22,7 @@ def _result(directory, backend: str, values: dict[str, dict]) -> None:
     directory.mkdir(parents=True)
     table.save(directory / "summary.csv")
     toml = '[scenario]\nname = "x"\n' + (f'[plant]\nbackend = "{backend}"\n' if backend != "hrom" else "")
-    (directory / results.METADATA_FILE).write_text(json.dumps({"scenario_toml": toml, "git_revision": "abc"}))
+    (directory / METADATA_FILE).write_text(json.dumps({"scenario_toml": toml, "git_revision": "abc"}))
 
 
 HROM = {"none": {"sliding_distance_m": 0.0178, "friction_limit_steps": 3615, "model_violation_steps": 2413},

@@ -33,7 +33,7 @@ from bench.analysis import stats
 from bench.analysis.maps import BASELINE, CELL_METRICS
 from bench.analysis.metrics import SUMMARY_KEYS
 from bench.runs.robust.plan import Plan
-from bench.store.results import METRIC_COLUMNS
+from bench.store.summary import METRIC_COLUMNS
 
 _METRIC_DTYPES: dict[str, str] = {c.name: c.dtype for c in METRIC_COLUMNS}
 _METRIC_DTYPES.update({"fell_time_s": "float64", "fell_reason": "string"})

@@ -15,7 +15,7 @@ import shutil
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
-from bench.store.results import atomic_write_json
+from bench.store.atomic import atomic_write_json
 
 JOURNAL_DIR = "journal"
 JOURNAL_FORMAT = 1

@@ -1,6 +1,6 @@
 """Running a robustness map: resume from what is done, run the rest on an executor, write the tables and report.
 
-:func:`run_robust` holds the output lock (:func:`bench.store.results.output_lock`) the whole time and
+:func:`run_robust` holds the output lock (:func:`bench.store.atomic.output_lock`) the whole time and
 
 1. reads the finished trials (``trials.parquet`` of an earlier run and the journal, :mod:`bench.runs.robust.journal`),
    keeping those whose fingerprint matches the plan's;
@@ -29,14 +29,9 @@ from bench.runs.robust import journal
 from bench.runs.robust.cells import cells_frame, records_from_frame, trials_frame
 from bench.runs.robust.plan import REFERENCE_RATE_STEPS_PER_S, Plan, Trial
 from bench.runs.robust.trial import run_batch, worker_sources
-from bench.store.results import (
-    atomic_write_bytes,
-    atomic_write_text,
-    collect_metadata,
-    is_grfbench_output,
-    output_lock,
-    read_parquet_checked,
-)
+from bench.store.atomic import atomic_write_bytes, atomic_write_text, is_grfbench_output, output_lock
+from bench.store.logs import read_parquet_checked
+from bench.store.metadata import collect_metadata
 from plant.exceptions import GrfbenchError, InputError
 
 TRIALS_PARQUET = "trials.parquet"

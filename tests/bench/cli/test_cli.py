@@ -20,7 +20,8 @@ from bench import report
 from bench.cli import main as cli
 from bench.loop import enforcers
 from bench.runs import compare
-from bench.store import results
+from bench.store.logs import read_log
+from bench.store.summary import METRIC_NAMES, ResultsTable
 from bench.timing.replay import synthetic_observations
 from plant.exceptions import ScenarioError, UnknownNameError
 from tests.bench.store.test_results import synthetic_log
@@ -86,7 +87,7 @@ def fake_run(scenario, enforcer, *, record_observations=False, **_):
     for o in obs:
         enforcer.command(o)
     mu = scenario.ground.mu_s
-    summary = {name: 0.0 for name in results.METRIC_NAMES}
+    summary = {name: 0.0 for name in METRIC_NAMES}
     summary.update(fell=mu < 0.15, actual_violation_max_N=max(0.0, 0.4 - mu), speed_rmse_mps=0.1 / mu, fallbacks=0)
     return FakeResult(synthetic_log(300, mu_s=mu), summary, scenario, enforcer.name, obs if record_observations else None, 0.01)
 
@@ -192,10 +193,10 @@ def test_compare_writes_every_output(compared):
     for name in ("summary.csv", "summary.tex", "report.md", "timing.csv", "metadata.json", "timing_samples.parquet"):
         assert (out / name).is_file(), name
     for label in ENFORCERS.split(","):
-        results.read_log(out / "logs" / f"{label}.parquet")  # schema-checked
+        read_log(out / "logs" / f"{label}.parquet")  # schema-checked
     figures = {p.name for p in (out / "figures").iterdir()}
     assert {"states_erg.png", "grf_erg.png", "constraints_erg.png", "reference_erg.png", "compare_grf.png", "pyramid.png", "compute_times.png"} <= figures
-    summary = results.ResultsTable.load(out / "summary.csv").to_frame()
+    summary = ResultsTable.load(out / "summary.csv").to_frame()
     assert summary["enforcer"].tolist() == ENFORCERS.split(",")
     assert (summary["status"] == "ok").all()
     timing = pd.read_csv(out / "timing.csv").set_index("enforcer")
@@ -217,7 +218,7 @@ def test_compare_defaults_to_every_available_enforcer_and_the_fastest_backends(f
 
     out = tmp_path / "all"
     assert cli.main(["compare", "--scenario", "fake", "--out", str(out), "--no-timing", "--no-figures"]) == 0
-    summary = results.ResultsTable.load(out / "summary.csv").to_frame()
+    summary = ResultsTable.load(out / "summary.csv").to_frame()
     labels = summary["enforcer"].tolist()
     assert labels == enforcers.default_enforcers()
     assert set(governors.available()) <= set(labels)
@@ -229,7 +230,7 @@ def test_one_enforcer_failing_is_recorded_and_does_not_stop_the_others(fake, cap
     FAILING.add("qp")
     out = tmp_path / "cmp"
     assert cli.main(["compare", "--scenario", "fake", "--enforcers", ENFORCERS, "--out", str(out), "--repetitions", "1", "--no-figures"]) == 0
-    summary = results.ResultsTable.load(out / "summary.csv").to_frame().set_index("enforcer")
+    summary = ResultsTable.load(out / "summary.csv").to_frame().set_index("enforcer")
     assert summary.loc["qp", "status"] == "failed" and "blew up" in summary.loc["qp", "error"]
     assert summary.loc["none", "status"] == "ok" and summary.loc["erg", "status"] == "ok"
     assert not (out / "logs" / "qp.parquet").exists() and (out / "logs" / "erg.parquet").exists()
@@ -266,7 +267,7 @@ def test_set_overrides_reach_the_run_and_the_metadata(fake, tmp_path):
 def test_solver_suffix_selects_the_solver_and_labels_the_row(fake, tmp_path):
     out = tmp_path / "r"
     assert cli.main(["compare", "--scenario", "fake", "--enforcers", "erg,qp:daqp", "--out", str(out), "--repetitions", "1", "--no-figures"]) == 0
-    summary = results.ResultsTable.load(out / "summary.csv").to_frame()
+    summary = ResultsTable.load(out / "summary.csv").to_frame()
     assert summary["enforcer"].tolist() == ["erg", "qp:daqp"]
     meta = json.loads((out / "metadata.json").read_text())
     assert meta["enforcers"]["qp:daqp"] == {"name": "qp", "options": {"solver": "daqp"}}
@@ -292,7 +293,7 @@ def test_no_logs_keeps_the_summary_and_drops_the_parquet_files(fake, tmp_path):
     out = tmp_path / "nologs"
     assert cli.main(["compare", "--scenario", "fake", "--enforcers", "none,erg", "--out", str(out), "--no-timing", "--no-figures", "--no-logs"]) == 0
     assert not (out / "logs").exists()
-    assert results.ResultsTable.load(out / "summary.csv").to_frame()["status"].tolist() == ["ok", "ok"]
+    assert ResultsTable.load(out / "summary.csv").to_frame()["status"].tolist() == ["ok", "ok"]
 
 
 def test_no_figures_says_so_in_the_report(fake, tmp_path):
@@ -394,12 +395,12 @@ def test_real_compare_on_the_short_scenario(tmp_path):
     out = tmp_path / "short"
     argv = ["compare", "--scenario", "short", "--enforcers", "none,erg", "--out", str(out), "--repetitions", "1", "--observations", "200", "--no-figures"]
     assert cli.main(argv) == 0
-    summary = results.ResultsTable.load(out / "summary.csv").to_frame()
+    summary = ResultsTable.load(out / "summary.csv").to_frame()
     assert summary["enforcer"].tolist() == ["none", "erg"]
     assert (summary["status"] == "ok").all(), summary[["enforcer", "error"]]
     assert (out / "report.md").is_file()
     timing = pd.read_csv(out / "timing.csv").set_index("enforcer")
     assert timing.loc["erg", "calls"] == 200 and np.isfinite(timing.loc["none", "median_us"])
     for label in ("none", "erg"):
-        log = results.read_log(out / "logs" / f"{label}.parquet")
+        log = read_log(out / "logs" / f"{label}.parquet")
         assert len(log) > 0

@@ -18,7 +18,8 @@ from bench.report import animate, animation_view
 from bench.report.scene import scene_from_table
 from bench.repro import reproduce
 from bench.repro.manifest import ManifestError, load_manifest
-from bench.store import results
+from bench.store.metadata import read_metadata
+from bench.store.summary import ResultsTable
 from plant.state import LEG_NAMES
 from tests.bench.store.test_results import synthetic_log
 
@@ -194,7 +195,7 @@ def test_animate_writes_a_gif_of_the_window_and_links_it_from_the_report(result_
         assert gif.size[0] == width and 300 < gif.size[1] < 700
     assert 5_000 < path.stat().st_size < 2_000_000
     assert seconds < 60
-    meta = results.read_metadata(result_dir)
+    meta = read_metadata(result_dir)
     entry = meta[animate.ANIMATIONS_KEY]["animation.gif"]
     assert entry["command"] == "grfbench " + " ".join(argv) and entry["enforcers"] == ["none", "erg"]
     assert entry["frames"] == 4 and (entry["t0_s"], entry["t1_s"]) == (0.3, 0.6)
@@ -207,8 +208,8 @@ def test_animate_writes_a_gif_of_the_window_and_links_it_from_the_report(result_
         assert gif.n_frames == 7
     # the report, when written again, keeps the link (it reads the animations from metadata.json)
     linked = (result_dir / "report.md").read_text()
-    summary = results.ResultsTable.load(result_dir / "summary.csv").to_frame()
-    report.write_report(result_dir, summary=summary, logs={}, metadata=results.read_metadata(result_dir), figures=False)
+    summary = ResultsTable.load(result_dir / "summary.csv").to_frame()
+    report.write_report(result_dir, summary=summary, logs={}, metadata=read_metadata(result_dir), figures=False)
     written = (result_dir / "report.md").read_text()
 
     def block(text):
@@ -314,7 +315,7 @@ def test_reproduce_makes_the_animation_and_reruns_only_it_when_only_it_is_missin
     assert f"{SMALL} && {THEN}" in capsys.readouterr().out
     with Image.open(out / "animation.gif") as gif:
         assert gif.n_frames == 2
-    meta = results.read_metadata(out)
+    meta = read_metadata(out)
     assert meta[animate.ANIMATIONS_KEY]["animation.gif"]["command"] == THEN
     assert "](animation.gif)" in (out / "report.md").read_text()
     assert cli.main(["reproduce", "--manifest", str(path), "--check"]) == 0

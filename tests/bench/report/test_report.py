@@ -7,7 +7,8 @@ import pandas as pd
 import pytest
 
 from bench import report
-from bench.store.results import ResultsTable, collect_metadata
+from bench.store.metadata import collect_metadata
+from bench.store.summary import ResultsTable
 from bench.timing.replay import replay_timing, synthetic_observations
 from governors.none import NoEnforcer
 from plant.exceptions import InputError

@@ -21,7 +21,10 @@ from bench.loop.enforcers import EnforcerSpec
 from bench.repro import changes, reproduce
 from bench.repro.manifest import ManifestError, load_manifest
 from bench.runs import sweep
-from bench.store import fingerprint, results
+from bench.store import fingerprint
+from bench.store.files import METADATA_FILE
+from bench.store.metadata import collect_metadata, read_metadata
+from bench.store.summary import SUMMARY_NAMES
 from tests.bench.cli.test_cli import FakeScenario, fake_run
 
 TINY = "grfbench compare --scenario short --enforcers none --no-timing --no-figures --no-logs --set run.n_steps=1 --out reports/tiny"
@@ -52,7 +55,7 @@ def _fake_result(planned: reproduce.Planned, code_root: Path, *, with_fingerprin
     meta = {"kind": "comparison", "command": planned.entry.command, **planned.definition}
     if with_fingerprint:
         meta["fingerprint"] = fingerprint.for_definition(planned.definition, root=code_root).to_json()
-    (planned.out_dir / results.METADATA_FILE).write_text(json.dumps(meta))
+    (planned.out_dir / METADATA_FILE).write_text(json.dumps(meta))
     (planned.out_dir / planned.table_file).write_text("enforcer\nnone\n")
 
 
@@ -75,7 +78,7 @@ def test_fingerprint_covers_every_module_of_plant_and_governors_and_not_the_cli(
         assert on_disk and set(on_disk) <= set(files)
     for name in ("bench/loop/run.py", "plant/layout.py", "bench/analysis/metrics.py", "bench/scenario/__init__.py", "bench/analysis/schema.py"):
         assert name in files
-    for name in ("bench/cli/main.py", "bench/runs/compare.py", "bench/report/writer.py", "bench/store/results.py", "bench/repro/reproduce.py", "bench/store/fingerprint.py"):
+    for name in ("bench/cli/main.py", "bench/runs/compare.py", "bench/report/writer.py", "bench/store/summary.py", "bench/store/metadata.py", "bench/repro/reproduce.py", "bench/store/fingerprint.py"):
         assert name not in files
 
 
@@ -103,7 +106,7 @@ def test_fingerprint_round_trips_through_json_and_separates_its_parts():
 
 
 def test_every_kind_of_metadata_holds_the_fingerprint():
-    meta = results.collect_metadata(scenario_name="x", scenario_text="[run]\n", extra={"enforcers": {"none": {"name": "none", "options": {}}}})
+    meta = collect_metadata(scenario_name="x", scenario_text="[run]\n", extra={"enforcers": {"none": {"name": "none", "options": {}}}})
     stored = fingerprint.Fingerprint.from_json(meta["fingerprint"])
     assert stored == fingerprint.for_definition(meta)
     assert "plant/ground.py" in stored.files and "bench/cli/main.py" not in stored.files
@@ -145,7 +148,7 @@ def test_check_lists_results_without_fingerprint_and_missing_ones(setup, capsys)
     assert reproduce.check([planned], code)[0].reasons == ("no fingerprint",)
     (planned.out_dir / planned.table_file).unlink()
     assert reproduce.check([planned], code)[0].reasons == ("no fingerprint", "incomplete (no summary.csv)")
-    (planned.out_dir / results.METADATA_FILE).write_text("{not json")
+    (planned.out_dir / METADATA_FILE).write_text("{not json")
     assert reproduce.check([planned], code)[0].reasons == ("metadata.json unreadable",)
 
 
@@ -153,14 +156,14 @@ def test_the_committed_manifest_names_every_committed_result_with_its_recorded_c
     manifest = load_manifest(reproduce.DEFAULT_MANIFEST)
     planned = {p.out_dir.resolve(): p for p in reproduce.resolve_all(manifest)}
     # every result directory at any depth (reports/mujoco/<scenario> too)
-    committed = [p.parent for p in (fingerprint.SOURCE_ROOT / "reports").rglob(results.METADATA_FILE)]
+    committed = [p.parent for p in (fingerprint.SOURCE_ROOT / "reports").rglob(METADATA_FILE)]
     assert committed and set(d.resolve() for d in committed) <= set(planned)
     # an entry whose directory does not exist yet is a result still to generate (`grfbench reproduce` makes it,
     # `--check` reports it missing); it must not be a directory that holds something else
     for missing in set(planned) - set(d.resolve() for d in committed):
         assert not missing.exists(), missing
     for directory in committed:
-        recorded = json.loads((directory / results.METADATA_FILE).read_text())["command"]
+        recorded = json.loads((directory / METADATA_FILE).read_text())["command"]
         assert planned[directory.resolve()].entry.command == recorded
 
 
@@ -225,7 +228,7 @@ def test_reproduce_only_runs_the_named_result_then_it_is_current_and_skipped(tmp
     out = capsys.readouterr().out
     assert "to run: tiny (missing directory)" in out and "other" not in out
     assert not (tmp_path / "reports" / "other").exists()
-    meta = results.read_metadata(tmp_path / "reports" / "tiny")
+    meta = read_metadata(tmp_path / "reports" / "tiny")
     assert meta["command"] == TINY
     assert fingerprint.Fingerprint.from_json(meta["fingerprint"]).files == fingerprint.file_hashes()
 
@@ -266,7 +269,7 @@ def test_changes_ignore_timing_and_list_each_changed_metric(tmp_path):
 
 
 def test_timing_columns_are_summary_columns():
-    assert set(changes.TIMING_COLUMNS) <= set(results.SUMMARY_NAMES)
+    assert set(changes.TIMING_COLUMNS) <= set(SUMMARY_NAMES)
     assert not any(changes.is_timing_column(name) for name in ("fell", "slip_distance_m", "model_violation_steps", "actual_violation_max_N"))
 
 
@@ -290,12 +293,12 @@ def test_a_sweep_is_fingerprinted_only_once_complete_and_a_code_change_reruns_it
     seen = []
 
     def spying_run(scenario, enforcer, **kw):
-        seen.append("fingerprint" in results.read_metadata(out))
+        seen.append("fingerprint" in read_metadata(out))
         return fake_run(scenario, enforcer, **kw)
 
     assert _sweep(out, spying_run).ran == 2
     assert seen == [False, False]  # while cases run, metadata.json claims nothing
-    meta = results.read_metadata(out)
+    meta = read_metadata(out)
     assert fingerprint.Fingerprint.from_json(meta["fingerprint"]) == fingerprint.for_definition(meta)
     assert _sweep(out).ran == 0
     monkeypatch.setattr(sweep, "sources_digest", lambda: "another source tree")

@@ -10,7 +10,8 @@ import tests.bench.cli.test_cli as test_cli
 from bench.cli import main as cli
 from bench.loop.enforcers import EnforcerSpec
 from bench.runs import compare, sweep
-from bench.store import results
+from bench.store.files import METADATA_FILE
+from bench.store.summary import ResultsTable
 from plant.exceptions import InputError
 from tests.bench.cli.test_cli import FakeScenario, fake_load, fake_run
 
@@ -75,14 +76,14 @@ def test_sweep_writes_one_case_file_each_and_the_table(tmp_path):
     assert sorted(p.name for p in (out / "cases").iterdir()) == sorted(
         f"{e}__ground.mu_s={v:g}.json" for e in ("none", "erg") for v in (0.1, 0.2, 0.3)
     )
-    table = results.ResultsTable.load(out / "sweep.csv").to_frame()
+    table = ResultsTable.load(out / "sweep.csv").to_frame()
     assert len(table) == 6 and list(table.columns[:2]) == ["enforcer", "mu_s"]
     for row in table.itertuples():
         assert row.actual_violation_max_N == pytest.approx(max(0.0, 0.4 - row.mu_s))
         assert bool(row.fell) == (row.mu_s < 0.15)
     assert sorted(test_cli.CALLS) == sorted((e, v) for e in ("none", "erg") for v in (0.1, 0.2, 0.3))
     assert "## Sweep" in (out / "report.md").read_text()
-    meta = json.loads((out / results.METADATA_FILE).read_text())
+    meta = json.loads((out / METADATA_FILE).read_text())
     assert meta["kind"] == "sweep" and meta["sweep_key"] == "ground.mu_s"
 
 

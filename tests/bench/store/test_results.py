@@ -10,8 +10,13 @@ import pandas as pd
 import pytest
 
 from bench.analysis.schema import COLUMN_NAMES, DTYPES, LogSchemaError
-from bench.store import results
-from bench.store.results import ResultsTable, atomic_directory, atomic_write_text, collect_metadata, read_log, write_log
+from bench.store import atomic
+from bench.store.atomic import atomic_directory, atomic_write_text, check_writable_dir
+from bench.store.columns import ResultsSchemaError
+from bench.store.files import METADATA_FILE
+from bench.store.logs import read_log, write_log
+from bench.store.metadata import collect_metadata
+from bench.store.summary import METRIC_NAMES, SUMMARY_NAMES, ResultsTable
 from plant.exceptions import InputError
 from plant.state import LEG_NAMES
 
@@ -86,7 +91,7 @@ def synthetic_log(n: int = 400, *, seed: int = 0, mu_s: float = 0.2, dt_s: float
 
 def synthetic_summary(seed: int = 0) -> dict:
     rng = np.random.default_rng(seed)
-    out = {name: float(rng.uniform(0, 1)) for name in results.METRIC_NAMES}
+    out = {name: float(rng.uniform(0, 1)) for name in METRIC_NAMES}
     out.update(fell=False, model_violation_steps=3, actual_violation_steps=5, fallbacks=0)
     return out
 
@@ -100,9 +105,9 @@ def test_summary_schema_is_declared_once_and_covers_the_issue_metrics():
         "friction_limit_steps friction_ratio_max compute_median_us compute_p95_us "
         "compute_p99_us compute_max_us solver_internal_median_us fallbacks loop_steps_per_s realtime_factor"
     ).split()
-    assert list(results.METRIC_NAMES) == issue_keys
+    assert list(METRIC_NAMES) == issue_keys
     table = ResultsTable()
-    assert table.to_frame().columns.tolist() == list(results.SUMMARY_NAMES)
+    assert table.to_frame().columns.tolist() == list(SUMMARY_NAMES)
     assert dict(table.to_frame().dtypes.astype(str)) == table.dtypes
 
 
@@ -154,7 +159,7 @@ def test_csv_round_trip_keeps_values_and_dtypes(tmp_path):
 def test_load_rejects_a_table_without_the_declared_columns(tmp_path):
     path = tmp_path / "bad.csv"
     path.write_text("enforcer,status\nerg,ok\n")
-    with pytest.raises(results.ResultsSchemaError, match="misses"):
+    with pytest.raises(ResultsSchemaError, match="misses"):
         ResultsTable.load(path)
 
 
@@ -166,7 +171,7 @@ def test_atomic_write_leaves_previous_file_on_failure(tmp_path, monkeypatch):
     def broken_replace(src, dst):
         raise OSError("disk full (injected)")
 
-    monkeypatch.setattr(results.os, "replace", broken_replace)
+    monkeypatch.setattr(atomic.os, "replace", broken_replace)
     with pytest.raises(OSError, match="injected"):
         atomic_write_text(path, "new")
     monkeypatch.undo()
@@ -177,17 +182,17 @@ def test_atomic_write_leaves_previous_file_on_failure(tmp_path, monkeypatch):
 def test_atomic_directory_keeps_previous_output_when_the_body_raises(tmp_path):
     out = tmp_path / "out"
     with atomic_directory(out) as stage:
-        (stage / results.METADATA_FILE).write_text("{}")
+        (stage / METADATA_FILE).write_text("{}")
         (stage / "summary.csv").write_text("first")
     with pytest.raises(RuntimeError):
         with atomic_directory(out) as stage:
-            (stage / results.METADATA_FILE).write_text("{}")
+            (stage / METADATA_FILE).write_text("{}")
             (stage / "summary.csv").write_text("half")
             raise RuntimeError("crash in the middle (injected)")
     assert (out / "summary.csv").read_text() == "first"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
     with atomic_directory(out) as stage:
-        (stage / results.METADATA_FILE).write_text("{}")
+        (stage / METADATA_FILE).write_text("{}")
         (stage / "summary.csv").write_text("second")
     assert (out / "summary.csv").read_text() == "second"
 
@@ -204,10 +209,10 @@ def test_check_writable_dir_names_the_field(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")
     with pytest.raises(InputError, match="--out"):
-        results.check_writable_dir(blocker)
+        check_writable_dir(blocker)
     with pytest.raises(InputError, match="--out"):
-        results.check_writable_dir(blocker / "sub")
-    assert results.check_writable_dir(tmp_path / "new" / "dir") == tmp_path / "new" / "dir"
+        check_writable_dir(blocker / "sub")
+    assert check_writable_dir(tmp_path / "new" / "dir") == tmp_path / "new" / "dir"
 
 
 # ------------------------------------------------------------------- logs
@@ -251,7 +256,7 @@ def test_metadata_has_versions_cpu_revision_scenario_and_utc_date():
 def test_git_revision_ignores_regenerated_reports_but_not_code(tmp_path):
     import subprocess
 
-    from bench.store.results import git_revision
+    from bench.store.metadata import git_revision
 
     def git(*args):
         subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
@@ -273,4 +278,4 @@ def test_summary_schema_declares_exactly_the_harness_metrics_in_order():
     from bench.analysis import metrics
 
     # fell_time_s and fell_reason are the harness's, not summary-table columns (a failed run's error is)
-    assert results.METRIC_NAMES == tuple(k for k in metrics.SUMMARY_KEYS if k not in ("fell_time_s", "fell_reason"))
+    assert METRIC_NAMES == tuple(k for k in metrics.SUMMARY_KEYS if k not in ("fell_time_s", "fell_reason"))
