@@ -19,11 +19,12 @@ import hashlib
 import json
 import math
 import re
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from bench.runs.executors import ProcessExecutor
+from bench.scenario import SECTIONS
 from bench.store.atomic import atomic_write_json, atomic_write_text, is_grfbench_output, output_lock
 from bench.store.fingerprint import sources_digest
 from bench.store.metadata import collect_metadata
@@ -91,33 +92,13 @@ def _grid_value(text: str) -> int | float | bool:
     return value
 
 
-def _flat_keys(obj: Any, prefix: str = "") -> list[str]:
-    """Dotted keys of a nested dataclass / mapping (leaves only)."""
-    if is_dataclass(obj) and not isinstance(obj, type):
-        items = [(f.name, getattr(obj, f.name)) for f in fields(obj)]
-    elif isinstance(obj, Mapping):
-        items = list(obj.items())
-    else:
-        return [prefix[:-1]] if prefix else []
-    out = []
-    for name, value in items:
-        out += _flat_keys(value, f"{prefix}{name}.")
-    return out
-
-
 _BELIEF_SECTION = "model"
 """The scenario section that holds beliefs, not truths (bench.scenario.events): a bare grid key never means it."""
 
 
-def _scenario_keys(scenario: Any) -> list[str]:
-    """Every dotted key a scenario override accepts (from bench.scenario's section table when present)."""
-    try:
-        from bench import scenario as _scenario_module
-
-        sections = getattr(_scenario_module, "_SECTIONS")
-        return [f"{s}.{k}" for s, keys in sections.items() for k in keys]
-    except (ImportError, AttributeError):
-        return _flat_keys(scenario)
+def _scenario_keys() -> list[str]:
+    """Every dotted key a scenario override accepts (:data:`bench.scenario.SECTIONS`)."""
+    return [f"{s}.{k}" for s, keys in SECTIONS.items() for k in keys]
 
 
 def resolve_grid(scenario: Any, grid: tuple[str, list[float]], field: str = "--grid") -> tuple[str, list[float]]:
@@ -130,7 +111,7 @@ def resolve_grid(scenario: Any, grid: tuple[str, list[float]], field: str = "--g
     key, values = grid
     candidates = [key]
     if "." not in key:
-        names = _scenario_keys(scenario)
+        names = _scenario_keys()
         matches = [n for n in names if n == key or n.endswith("." + key)]
         truth = [n for n in matches if not n.startswith(_BELIEF_SECTION + ".")]
         if len(matches) > 1 and len(truth) == 1:

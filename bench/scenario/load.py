@@ -1,0 +1,137 @@
+"""Scenario files: the shipped names, paths, reading TOML and inheritance through ``[scenario] base``.
+
+A scenario is named (``"paper"``: ``bench/scenario/shipped/paper.toml``) or given as a path. A file may inherit:
+``[scenario] base = "paper"`` (a shipped scenario's name, or a path ending in ``.toml``, relative to the file's
+directory) loads the base first (itself possibly inheriting, and validated as a scenario of its own, so that a
+bad value in a base names the base's file), then merges the file's tables into it key by key; the
+``[scenario]`` table is the file's own. :func:`resolved_table` returns the fully resolved table and the files it
+came from; :meth:`bench.scenario.model.Scenario.from_dict` validates it. Format: docs/harness.md ("Scenario
+files", "Inheritance").
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+from typing import Any, Mapping
+
+from bench.scenario.keys import OWN_TABLE
+from bench.scenario.validate import checked_tables, scenario_fields
+from plant.exceptions import InputError, ScenarioError, UnknownNameError
+
+SCENARIO_DIR = Path(__file__).resolve().parent / "shipped"
+"""The shipped scenarios: one ``NAME.toml`` each."""
+
+
+def list_scenarios() -> list[str]:
+    """Names of the scenarios shipped in ``bench/scenario/shipped``."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """The file a scenario name (``"paper"``) or path names.
+
+    Raises
+    ------
+    InputError
+        If ``name_or_path`` is neither a string nor a path.
+    UnknownNameError
+        If a bare name is not a shipped scenario (lists the available ones).
+    ScenarioError
+        If the path is not an existing file.
+    """
+    if not isinstance(name_or_path, (str, Path)):
+        raise InputError("scenario", name_or_path, "a scenario name, a path to a .toml file, or a Scenario")
+    text = str(name_or_path)
+    path = Path(text)
+    if path.suffix != ".toml" and not path.exists():
+        if text not in list_scenarios():
+            raise UnknownNameError("scenario", text, list_scenarios())
+        path = SCENARIO_DIR / f"{text}.toml"
+    if not path.is_file():
+        raise ScenarioError(str(path), "<file>", text, "an existing TOML file")
+    return path
+
+
+def read_table(path: Path, given: str) -> dict:
+    """The TOML table of the scenario file ``path`` (``given``: how it was named, for the messages)."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(str(path), "<syntax>", str(exc), "valid TOML") from None
+    except UnicodeDecodeError as exc:
+        where = f"byte {exc.object[exc.start:exc.start + 1]!r} at offset {exc.start}"
+        raise ScenarioError(str(path), "<encoding>", where, "a UTF-8 text file (TOML)") from None
+    except OSError as exc:
+        raise ScenarioError(str(path), "<file>", given, f"a readable TOML file ({exc.strerror or exc})") from None
+
+
+# ---------------------------------------------------------------- inheritance
+def resolved_table(data: Any, source: str, chain: tuple[str, ...] = ()) -> tuple[dict, tuple[str, ...]]:
+    """The table ``data`` (read from ``source``) with its base chain merged in, and the files of that chain.
+
+    Parameters
+    ----------
+    data : mapping
+        A scenario table (checked: known sections and keys).
+    source : str
+        The file it was read from (a relative base path is taken from its directory), or ``"<dict>"``.
+    chain : tuple of str
+        The files already being loaded below this one (to refuse a base chain that comes back).
+
+    Returns
+    -------
+    table : dict
+        Every key of the chain, without ``base``; the ``[scenario]`` table is ``data``'s own.
+    bases : tuple of str
+        The files it inherits from, nearest first (empty without a base).
+    """
+    data = checked_tables(data, source)
+    meta = dict(data.get(OWN_TABLE, {}))
+    if "base" not in meta:
+        return data, ()
+    base = meta.pop("base")
+    path = _base_path(base, source)
+    below = (*chain, source)
+    seen = [Path(p).resolve() for p in below if p != "<dict>"]
+    if path.resolve() in seen:
+        loop = " -> ".join([*(str(p) for p in below), str(path)])
+        raise ScenarioError(source, "scenario.base", base,
+                            f"a base that does not lead back to a file of the chain ({loop})")
+    base_table, base_bases = resolved_table(read_table(path, base), str(path), below)
+    scenario_fields(base_table, str(path))  # the base is a scenario of its own: its bad values name its file
+    merged = _merged(base_table, data)
+    merged[OWN_TABLE] = meta
+    return merged, (str(path), *base_bases)
+
+
+def _base_path(base: Any, source: str) -> Path:
+    """The file ``[scenario] base`` names: a path ending in ``.toml`` (relative to ``source``'s directory), or a
+    shipped scenario's name."""
+    if not isinstance(base, str) or not base:
+        raise ScenarioError(source, "scenario.base", base, "a shipped scenario's name or a path to a .toml file")
+    if base.endswith(".toml"):
+        path = Path(base)
+        if not path.is_absolute() and source != "<dict>":
+            path = Path(source).parent / path
+    else:
+        if base not in list_scenarios():
+            raise ScenarioError(source, "scenario.base", base,
+                                f"a shipped scenario (one of: {', '.join(list_scenarios())}) or a path to a .toml file")
+        path = SCENARIO_DIR / f"{base}.toml"
+    if not path.is_file():
+        raise ScenarioError(source, "scenario.base", base, f"an existing scenario file ({path} is not one)")
+    return path
+
+
+def _merged(base: Mapping[str, Mapping[str, Any]], child: Mapping[str, Mapping[str, Any]]) -> dict:
+    """``base`` with ``child``'s tables merged in key by key (a new dict; base order, new keys after)."""
+    out = {section: (table if isinstance(table, list) else dict(table))
+           for section, table in copy.deepcopy(dict(base)).items()}
+    for section, table in child.items():
+        if isinstance(table, list):  # an array of tables ([[events]]) replaces the base's
+            out[section] = copy.deepcopy(table)
+        else:
+            out.setdefault(section, {}).update(copy.deepcopy(dict(table)))
+    return out
