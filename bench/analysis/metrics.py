@@ -113,64 +113,93 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
         ``loop_steps_per_s``: physics steps per wall-clock second of the whole loop (plant, controller,
         enforcer, logging); ``realtime_factor``: simulated time / wall-clock time.
     """
-    dt_c = float(scenario.control_dt_s)
     walk = log[log["stance_pair"] >= 0]
-    n_rows = len(log)
     if physics_steps is None:
-        physics_steps = n_rows * int(scenario.control_period_steps)
+        physics_steps = len(log) * int(scenario.control_period_steps)
     out: dict[str, Any] = {"fell": bool(fell), "fell_time_s": float(fell_time_s) if fell else float("nan"),
                            "fell_reason": str(fell_reason) if fell else ""}
-    if len(walk) >= 2:
-        t = walk["time_s"].to_numpy()
-        px = walk["p_x"].to_numpy()
-        duration = t[-1] - t[0]
-        out["distance_m"] = float(px[-1] - px[0])
-        out["mean_speed_mps"] = float((px[-1] - px[0]) / duration) if duration > 0 else float("nan")
-    else:
-        out["distance_m"] = 0.0
-        out["mean_speed_mps"] = float("nan")
+    out.update(_progress(walk))
     if len(walk):
-        err = walk["v_x"].to_numpy() - walk["xr_vx"].to_numpy()
-        out["speed_rmse_mps"] = float(np.sqrt(np.mean(err * err)))
-        h_w = walk["h_w_min"].to_numpy()
-        bad = h_w < -MODEL_VIOLATION_TOL_N
-        out["model_violation_steps"] = int(np.count_nonzero(bad))
-        h_w_all = walk[[f"h_w_{k}" for k in range(10)]].to_numpy() if "h_w_0" in walk else h_w[:, None]
-        out["model_unknown_steps"] = int(np.count_nonzero(np.isnan(h_w_all).any(axis=1)))
-        out["model_violation_max_N"] = float(max(0.0, -np.nanmin(h_w))) if np.isfinite(h_w).any() else float("nan")
-        viol = np.fmax(walk["violation_1_N"].to_numpy(), walk["violation_2_N"].to_numpy())
-        out["actual_violation_steps"] = int(np.count_nonzero(viol > ACTUAL_VIOLATION_TOL_N))
-        out["actual_violation_max_N"] = float(np.nanmax(viol)) if np.isfinite(viol).any() else float("nan")
-        slip = np.nan_to_num(walk["slip_1_mps"].to_numpy()) + np.nan_to_num(walk["slip_2_mps"].to_numpy())
-        out["slip_distance_m"] = float(np.sum(slip) * dt_c)
-        loaded = loaded_stance_feet(walk, float(scenario.u_min_N))
-        drag = anchor_drag_m(walk)
-        out["sliding_distance_m"] = float(np.sum(drag[loaded]))
-        out["scuff_distance_m"] = float(np.sum(drag[~loaded]))
-        stance_loaded = _stance_columns(loaded, walk)  # (n, 2): stance feet 1 and 2 carry u_z >= u_min
-        sliding = walk[["sliding_1", "sliding_2"]].to_numpy()
-        out["friction_limit_steps"] = int(np.count_nonzero((sliding & stance_loaded).any(axis=1)))
-        ratio = walk[["friction_ratio_1", "friction_ratio_2"]].to_numpy()
-        out["friction_ratio_max"] = float(np.max(ratio[stance_loaded])) if stance_loaded.any() else float("nan")
-        us = walk["compute_ns"].to_numpy() / 1e3
-        out["compute_median_us"] = float(np.median(us))
-        out["compute_p95_us"] = float(np.percentile(us, 95))
-        out["compute_p99_us"] = float(np.percentile(us, 99))
-        out["compute_max_us"] = float(np.max(us))
-        st = walk["solver_time_us"].to_numpy()
-        out["solver_internal_median_us"] = float(np.nanmedian(st)) if np.isfinite(st).any() else float("nan")
-        out["fallbacks"] = int(walk["fallback"].sum())
+        out.update(_tracking_and_violations(walk))
+        out.update(_feet(walk, float(scenario.control_dt_s), float(scenario.u_min_N)))
+        out.update(_compute_times(walk))
     else:
-        for key in ("speed_rmse_mps", "model_violation_max_N", "actual_violation_max_N", "compute_median_us",
-                    "compute_p95_us", "compute_p99_us", "compute_max_us", "solver_internal_median_us"):
-            out[key] = float("nan")
-        out.update(model_violation_steps=0, model_unknown_steps=0, actual_violation_steps=0, slip_distance_m=0.0,
-                   sliding_distance_m=0.0, scuff_distance_m=0.0, friction_limit_steps=0, friction_ratio_max=float("nan"), fallbacks=0)
+        out.update(_WITHOUT_WALKING)
     wall = float(wall_time_s)
     ok = math.isfinite(wall) and wall > 0
     out["loop_steps_per_s"] = float(physics_steps / wall) if ok else float("nan")
     out["realtime_factor"] = float(physics_steps * float(scenario.physics_dt_s) / wall) if ok else float("nan")
     return {key: out[key] for key in SUMMARY_KEYS}
+
+
+_WITHOUT_WALKING: dict[str, Any] = {
+    **dict.fromkeys(("speed_rmse_mps", "model_violation_max_N", "actual_violation_max_N", "compute_median_us",
+                     "compute_p95_us", "compute_p99_us", "compute_max_us", "solver_internal_median_us"), float("nan")),
+    "model_violation_steps": 0, "model_unknown_steps": 0, "actual_violation_steps": 0, "slip_distance_m": 0.0,
+    "sliding_distance_m": 0.0, "scuff_distance_m": 0.0, "friction_limit_steps": 0, "friction_ratio_max": float("nan"),
+    "fallbacks": 0,
+}
+"""The metrics of a run without a walking row (it fell while standing): no value, or nothing counted."""
+
+
+def _progress(walk: pd.DataFrame) -> dict[str, float]:
+    """``distance_m`` and ``mean_speed_mps`` over the walking rows (0 and NaN with fewer than two)."""
+    if len(walk) < 2:
+        return {"distance_m": 0.0, "mean_speed_mps": float("nan")}
+    t = walk["time_s"].to_numpy()
+    px = walk["p_x"].to_numpy()
+    duration = t[-1] - t[0]
+    return {"distance_m": float(px[-1] - px[0]),
+            "mean_speed_mps": float((px[-1] - px[0]) / duration) if duration > 0 else float("nan")}
+
+
+def _tracking_and_violations(walk: pd.DataFrame) -> dict[str, Any]:
+    """``speed_rmse_mps``, the model constraint's ``model_*`` and the plant's ``actual_violation_*`` metrics."""
+    out: dict[str, Any] = {}
+    err = walk["v_x"].to_numpy() - walk["xr_vx"].to_numpy()
+    out["speed_rmse_mps"] = float(np.sqrt(np.mean(err * err)))
+    h_w = walk["h_w_min"].to_numpy()
+    bad = h_w < -MODEL_VIOLATION_TOL_N
+    out["model_violation_steps"] = int(np.count_nonzero(bad))
+    h_w_all = walk[[f"h_w_{k}" for k in range(10)]].to_numpy() if "h_w_0" in walk else h_w[:, None]
+    out["model_unknown_steps"] = int(np.count_nonzero(np.isnan(h_w_all).any(axis=1)))
+    out["model_violation_max_N"] = float(max(0.0, -np.nanmin(h_w))) if np.isfinite(h_w).any() else float("nan")
+    viol = np.fmax(walk["violation_1_N"].to_numpy(), walk["violation_2_N"].to_numpy())
+    out["actual_violation_steps"] = int(np.count_nonzero(viol > ACTUAL_VIOLATION_TOL_N))
+    out["actual_violation_max_N"] = float(np.nanmax(viol)) if np.isfinite(viol).any() else float("nan")
+    return out
+
+
+def _feet(walk: pd.DataFrame, dt_c: float, u_min_N: float) -> dict[str, Any]:
+    """``slip_distance_m``, ``sliding_distance_m``, ``scuff_distance_m``, ``friction_limit_steps`` and
+    ``friction_ratio_max`` (control period ``dt_c`` [s], loaded feet carry ``u_z >= u_min_N`` [N])."""
+    out: dict[str, Any] = {}
+    slip = np.nan_to_num(walk["slip_1_mps"].to_numpy()) + np.nan_to_num(walk["slip_2_mps"].to_numpy())
+    out["slip_distance_m"] = float(np.sum(slip) * dt_c)
+    loaded = loaded_stance_feet(walk, u_min_N)
+    drag = anchor_drag_m(walk)
+    out["sliding_distance_m"] = float(np.sum(drag[loaded]))
+    out["scuff_distance_m"] = float(np.sum(drag[~loaded]))
+    stance_loaded = _stance_columns(loaded, walk)  # (n, 2): stance feet 1 and 2 carry u_z >= u_min
+    sliding = walk[["sliding_1", "sliding_2"]].to_numpy()
+    out["friction_limit_steps"] = int(np.count_nonzero((sliding & stance_loaded).any(axis=1)))
+    ratio = walk[["friction_ratio_1", "friction_ratio_2"]].to_numpy()
+    out["friction_ratio_max"] = float(np.max(ratio[stance_loaded])) if stance_loaded.any() else float("nan")
+    return out
+
+
+def _compute_times(walk: pd.DataFrame) -> dict[str, Any]:
+    """``compute_*_us`` (the in-loop enforcer call), ``solver_internal_median_us`` and ``fallbacks``."""
+    out: dict[str, Any] = {}
+    us = walk["compute_ns"].to_numpy() / 1e3
+    out["compute_median_us"] = float(np.median(us))
+    out["compute_p95_us"] = float(np.percentile(us, 95))
+    out["compute_p99_us"] = float(np.percentile(us, 99))
+    out["compute_max_us"] = float(np.max(us))
+    st = walk["solver_time_us"].to_numpy()
+    out["solver_internal_median_us"] = float(np.nanmedian(st)) if np.isfinite(st).any() else float("nan")
+    out["fallbacks"] = int(walk["fallback"].sum())
+    return out
 
 
 LEGS = LEG_NAMES

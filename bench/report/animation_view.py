@@ -259,40 +259,60 @@ class _Panel:
     # ------------------------------------------------------------ per frame
     def update(self, t_s: float, t_prev_s: float) -> None:
         """Move every artist to the state at ``t_s``; slides are counted since ``t_prev_s``."""
-        track, scene = self.track, self.scene
+        track = self.track
         row = track.row_at(t_s)
         prev = track.row_at(t_prev_s)
         p, R, feet, grf = track.p_m[row], track.R[row], track.feet_m[row], track.grf_N[row]
+        self._follow(p)
+        self._draw_body(p, R, feet)
+        contact = grf[:, 2] > 1e-9
+        slid, drag = self._draw_feet(row, prev, feet, grf, contact)
+        self._draw_forces(feet, grf, contact)
+        self._draw_pushes(p, t_s)
+        self._write_status(t_s, slid, drag)
+
+    def _follow(self, p: np.ndarray) -> None:
+        """The views' limits: centred on the body at ``p`` (or fixed, when the panel does not follow it)."""
         cx = float(p[0]) if self.follow else self.fixed_x
-        cz = float(scene.ground_z(cx))
+        cz = float(self.scene.ground_z(cx))
         self.side.set_xlim(cx - VIEW_WIDTH_M / 2, cx + VIEW_WIDTH_M / 2)
         self.side.set_ylim(cz + SIDE_Z_M[0], cz + SIDE_Z_M[1])
         self.top.set_xlim(cx - VIEW_WIDTH_M / 2, cx + VIEW_WIDTH_M / 2)
         cy = float(p[1]) if self.follow else self.fixed_y
         self.top.set_ylim(cy - TOP_HALF_WIDTH_M, cy + TOP_HALF_WIDTH_M)
 
-        half = scene.body_box_m / 2.0
+    def _draw_body(self, p: np.ndarray, R: np.ndarray, feet: np.ndarray) -> None:
+        """The body box (at ``p``, attitude ``R``) and the legs from the hips to the feet, in both views."""
+        half = self.scene.body_box_m / 2.0
         corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
         world = p + corners @ R.T
         self.body[0].set_xy(convex_hull(world[:, [0, 2]]))
         self.body[1].set_xy(convex_hull(world[:, [0, 1]]))
-        hips = p + scene.hip_offsets_m @ R.T
+        hips = p + self.scene.hip_offsets_m @ R.T
         self.legs_side.set_segments([[hips[i, [0, 2]], feet[i, [0, 2]]] for i in range(4)])
         self.legs_top.set_segments([[hips[i, [0, 1]], feet[i, [0, 1]]] for i in range(4)])
 
-        contact = grf[:, 2] > 1e-9
+    def _draw_feet(self, row: int, prev: int, feet: np.ndarray, grf: np.ndarray,
+                   contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The feet (filled in contact) and a ring on each loaded foot that slid since row ``prev``; returns which
+        feet slid and how far (4,) [m]."""
+        track = self.track
         colours = np.where(contact, "k", "white")
         for view, cols in zip(self.feet, ((0, 2), (0, 1))):
             view.set_offsets(feet[:, cols])
             view.set_facecolors(colours)
         drag = track.slid_m[row] - track.slid_m[prev]
         flagged = track.leg_sliding_count[row + 1] - track.leg_sliding_count[prev + 1] > 0
-        slid = (flagged | (drag > SLIDE_MARK_M)) & (grf[:, 2] >= scene.u_min_N)
+        slid = (flagged | (drag > SLIDE_MARK_M)) & (grf[:, 2] >= self.scene.u_min_N)
         for view, cols in zip(self.rings, ((0, 2), (0, 1))):
             view.set_offsets(feet[slid][:, cols] if slid.any() else np.empty((0, 2)))
+        return slid, drag
 
+    def _draw_forces(self, feet: np.ndarray, grf: np.ndarray, contact: np.ndarray) -> None:
+        """Each contact force as an arrow coloured by its friction margin, with its friction cone (side view) and
+        pyramid (top view)."""
         u_s = grf @ self.rotation.T  # surface frame
-        mu = scene.mu_at(feet[:, 0])
+        mu = self.scene.mu_at(feet[:, 0])
         margin = friction_margin(u_s, mu)
         colour = self.cmap(self.norm(np.clip(np.nan_to_num(margin, nan=1.0), 0.0, 1.0)))
         tangent, normal = self.rotation[0], self.rotation[2]
@@ -317,13 +337,15 @@ class _Panel:
             h = self.top_scale * mu[i] * u_s[i, 2]
             squares.append([(f[0] - h, f[1] - h), (f[0] + h, f[1] - h), (f[0] + h, f[1] + h), (f[0] - h, f[1] + h),
                             (f[0] - h, f[1] - h)])
-            top_arrow.set_positions((f[0], f[1]), (f[0] + self.top_scale * u_s[i, 0], f[1] + self.top_scale * u_s[i, 1]))
+            top_arrow.set_positions((f[0], f[1]),
+                                    (f[0] + self.top_scale * u_s[i, 0], f[1] + self.top_scale * u_s[i, 1]))
             top_arrow.set_color(colour[i])
             top_arrow.set_visible(self.top_scale * math.hypot(u_s[i, 0], u_s[i, 1]) > _MIN_ARROW_M)
         self.cones.set_segments(cones)
         self.squares.set_segments(squares)
 
-        active = scene.active_events(t_s)
+    def _draw_pushes(self, p: np.ndarray, t_s: float) -> None:
+        """An arrow onto the body at ``p`` for each push acting at ``t_s``."""
         for event, side_arrow, top_arrow in self.pushes:
             on = event.active(t_s)
             side_arrow.set_visible(on)
@@ -333,13 +355,18 @@ class _Panel:
                 tail = p - 0.35 * direction
                 side_arrow.set_positions((tail[0], tail[2]), (p[0], p[2]))
                 top_arrow.set_positions((tail[0], tail[1]), (p[0], p[1]))
-                side_arrow.set_visible(math.hypot(direction[0], direction[2]) > 0.1)  # a lateral push shows from the top
+                # a lateral push shows from the top only
+                side_arrow.set_visible(math.hypot(direction[0], direction[2]) > 0.1)
                 top_arrow.set_visible(math.hypot(direction[0], direction[1]) > 0.1)
-        self.events.set_text("\n".join(e.label for e in active))
-        if track.ended_at(t_s):
-            self.status.set_text(f"run ended at {track.time_s[-1]:.2f} s (fell)")
+
+    def _write_status(self, t_s: float, slid: np.ndarray, drag: np.ndarray) -> None:
+        """The events in effect at ``t_s``, and the run's end or the feet sliding."""
+        self.events.set_text("\n".join(e.label for e in self.scene.active_events(t_s)))
+        if self.track.ended_at(t_s):
+            self.status.set_text(f"run ended at {self.track.time_s[-1]:.2f} s (fell)")
         elif slid.any():
-            self.status.set_text("sliding: " + ", ".join(f"{leg} {1e3 * d:.2f} mm" for leg, s, d in zip(LEG_NAMES, slid, drag) if s))
+            self.status.set_text("sliding: " + ", ".join(f"{leg} {1e3 * d:.2f} mm"
+                                                         for leg, s, d in zip(LEG_NAMES, slid, drag) if s))
         else:
             self.status.set_text("")
 
