@@ -305,88 +305,115 @@ def _boundary_section(cells: pd.DataFrame, axes: Sequence[tuple[str, list[Any]]]
     return lines
 
 
-def build_markdown(cells: pd.DataFrame, trials: pd.DataFrame, metadata: Mapping[str, Any], figures: Sequence[tuple[str, str]]) -> str:
+def build_markdown(cells: pd.DataFrame, trials: pd.DataFrame, metadata: Mapping[str, Any],
+                   figures: Sequence[tuple[str, str]]) -> str:
     """The text of ``report.md``."""
     axes = _axes(metadata)
     keys = [k for k, _ in axes]
     labels = _labels(metadata, cells)
-    robust = metadata.get("robust") or {}
-    n_trials = int(robust.get("trials", 0))
-    success = str(robust.get("success") or "")
-    scenario = metadata.get("scenario", "?")
-    randomized = list(metadata.get("randomize") or [])
-    timing = metadata.get("robust_timing") or {}
-    lines = [f"# Robustness map: `{scenario}`, {' x '.join(f'`{k}`' for k in keys)}", ""]
+    lines = [f"# Robustness map: `{metadata.get('scenario', '?')}`, {' x '.join(f'`{k}`' for k in keys)}", ""]
     lines += [f"Command: `{metadata.get('command', '')}`", ""]
     lines += [_header(metadata), ""]
-    lines += ["## Method", ""]
-    grid = "; ".join(f"`{k}` = {', '.join(f'{v:g}' for v in values)}" for k, values in axes)
-    lines += [
-        f"* **Grid**: {grid} ({len(_coord(cells, keys))} cells). **Trials**: {n_trials} per cell and enforcer "
-        f"({len(trials)} closed-loop runs), enforcers {', '.join(f'`{label}`' for label in labels)}.",
-        "* **What a trial draws** (the scenario's `[randomize]` table): " + ("; ".join(randomized) if randomized else
-                                                                           "nothing (one trial per cell)") + ".",
-        f"* **Common random numbers**: the draws of trial k of a cell come from seed {robust.get('seed', 0)}, the cell's "
-        "coordinates and k only (NumPy PCG64 seeded by `SeedSequence([seed, hash(cell), k])`, one stream per "
-        "randomised quantity), never from the enforcer: every enforcer meets the same disturbances in the same trial, "
-        "and `trials.parquet` holds each trial's draws (`draws`, as `--set` overrides that rerun it alone).",
-        "* **Success**: the robot " + ("did not fall" + (f" and `{success}`" if success else "")) + " (fall: body height "
-        "or tilt out of the scenario's bounds, or a non-finite state). A trial that failed to run is left out of the rates "
-        "and counted in `failed`.",
-        "* **Interval**: 95 % Wilson score interval of the success rate per cell and enforcer (it stays inside [0, 1] "
-        "and is not degenerate at 0 or n successes, unlike the normal approximation).",
-        f"* **Paired comparison with `{BASELINE}`**: on the same draws, the difference in success rate and the *exact* "
-        "two-sided McNemar test (binomial on the discordant pairs: only this enforcer succeeded / only "
-        f"`{BASELINE}` did). p-values are per cell and not corrected for the number of cells and enforcers compared.",
-        "* **Distributions**: median and interquartile range (25th-75th percentile) over every trial that ran, fallen "
-        "ones included (a fallen run stops early, so its totals cover a shorter time).",
-        "",
-    ]
+    lines += _method_section(cells, trials, metadata, axes, labels)
     lines += ["## Success rate [95 % Wilson interval]", "", _pivot_table(cells, keys, labels, _success_text), ""]
     lines += ["## Failure boundary", ""] + _boundary_section(cells, axes, labels) + [""]
-    if BASELINE in labels and len(labels) > 1:
-        lines += [f"## Paired comparison with `{BASELINE}` (same draws)", "",
-                  f"Success rate minus that of `{BASELINE}` (trials only this enforcer / only `{BASELINE}` succeeded, exact "
-                  "McNemar p):", "", _pivot_table(cells, keys, [x for x in labels if x != BASELINE], _paired_text), ""]
-    else:
-        lines += [f"## Paired comparison with `{BASELINE}`", "", f"`{BASELINE}` was not run: no paired comparison.", ""]
-    names = {"sliding_distance_m": "Sliding distance of loaded stance feet [m]",
-             "friction_limit_steps": "Control steps at the friction limit",
-             "model_violation_steps": "Control steps violating the TIP model constraint",
-             "speed_rmse_mps": "Speed RMSE [m/s]"}
+    lines += _paired_section(cells, keys, labels)
     for metric in CELL_METRICS:
-        lines += [f"## {names[metric]}: median [q25, q75]", "", _pivot_table(cells, keys, labels, _quartile_text(metric)), ""]
+        lines += [f"## {_METRIC_TITLES[metric]}: median [q25, q75]", "",
+                  _pivot_table(cells, keys, labels, _quartile_text(metric)), ""]
     if figures:
         lines += ["## Figures", ""]
         for name, caption in figures:
             lines += [f"![{caption}]({FIGURES_DIR}/{name})", "", f"*{caption}.*", ""]
-    failed = trials[trials["status"] != "ok"]
-    if len(failed):
-        lines += ["## Trials that failed to run", ""]
-        for row in failed.head(_MAX_FAILURES_LISTED).itertuples(index=False):
-            lines.append(f"* `{row.trial_id}`: {row.error}")
-        if len(failed) > _MAX_FAILURES_LISTED:
-            lines.append(f"* ... and {len(failed) - _MAX_FAILURES_LISTED} more (see `trials.parquet`)")
-        lines.append("")
-    if timing:
-        lines += ["## Execution", ""]
-        per_trial = timing.get("worker_seconds_per_trial", math.nan)
-        loop = timing.get("trial_loop_s_mean", math.nan)
-        wall = timing.get("trial_wall_s_mean", math.nan)
-        lines += [
-            f"{timing.get('trials_run', 0)} trials run on {timing.get('executor', '?')} in batches of {timing.get('batch', 1)} "
-            f"({timing.get('trials_reused', 0)} taken from an earlier run), {_fmt(timing.get('elapsed_s'))} s. Per trial: "
-            f"{_fmt(per_trial)} worker-seconds (elapsed x workers / trials), of which the closed loop took {_fmt(loop)} s "
-            f"and the whole run (scenario, enforcer, loop, log, summary) {_fmt(wall)} s"
-            + (f": the executor's overhead is {_fmt(100 * (per_trial - wall) / loop, 2)} % of the loop time"
-               if all(math.isfinite(float(v)) for v in (per_trial, loop, wall)) and loop > 0 else "")
-            + (f"; a trial's worker got {100 * float(timing['trial_cpu_share']):.0f} % of a core (CPU time over wall time)"
-               if math.isfinite(float(timing.get("trial_cpu_share", math.nan))) else "")
-            + ". Timings depend on the machine's load; the numbers of every other section do not depend on the executor.",
-            "",
-        ]
+    lines += _failures_section(trials)
+    lines += _execution_section(metadata.get("robust_timing") or {})
     lines += ["## Scenario", "", "```toml", str(metadata.get("scenario_toml", "")).rstrip(), "```", ""]
     return "\n".join(lines)
+
+
+_METRIC_TITLES = {"sliding_distance_m": "Sliding distance of loaded stance feet [m]",
+                  "friction_limit_steps": "Control steps at the friction limit",
+                  "model_violation_steps": "Control steps violating the TIP model constraint",
+                  "speed_rmse_mps": "Speed RMSE [m/s]"}
+"""The section title of each metric of :data:`CELL_METRICS`."""
+
+
+def _method_section(cells: pd.DataFrame, trials: pd.DataFrame, metadata: Mapping[str, Any],
+                    axes: list[tuple[str, list[float]]], labels: list[str]) -> list[str]:
+    """``## Method``: the grid, the trials, what a trial draws, the common random numbers, the success rule and
+    the statistics."""
+    robust = metadata.get("robust") or {}
+    success = str(robust.get("success") or "")
+    randomized = list(metadata.get("randomize") or [])
+    grid = "; ".join(f"`{k}` = {', '.join(f'{v:g}' for v in values)}" for k, values in axes)
+    return [
+        "## Method", "",
+        f"* **Grid**: {grid} ({len(_coord(cells, [k for k, _ in axes]))} cells). **Trials**: "
+        f"{int(robust.get('trials', 0))} per cell and enforcer "
+        f"({len(trials)} closed-loop runs), enforcers {', '.join(f'`{label}`' for label in labels)}.",
+        "* **What a trial draws** (the scenario's `[randomize]` table): "
+        + ("; ".join(randomized) if randomized else "nothing (one trial per cell)") + ".",
+        f"* **Common random numbers**: the draws of trial k of a cell come from seed {robust.get('seed', 0)}, the "
+        "cell's coordinates and k only (NumPy PCG64 seeded by `SeedSequence([seed, hash(cell), k])`, one stream per "
+        "randomised quantity), never from the enforcer: every enforcer meets the same disturbances in the same "
+        "trial, and `trials.parquet` holds each trial's draws (`draws`, as `--set` overrides that rerun it alone).",
+        "* **Success**: the robot " + ("did not fall" + (f" and `{success}`" if success else "")) + " (fall: body "
+        "height or tilt out of the scenario's bounds, or a non-finite state). A trial that failed to run is left out "
+        "of the rates and counted in `failed`.",
+        "* **Interval**: 95 % Wilson score interval of the success rate per cell and enforcer (it stays inside "
+        "[0, 1] and is not degenerate at 0 or n successes, unlike the normal approximation).",
+        f"* **Paired comparison with `{BASELINE}`**: on the same draws, the difference in success rate and the "
+        "*exact* two-sided McNemar test (binomial on the discordant pairs: only this enforcer succeeded / only "
+        f"`{BASELINE}` did). p-values are per cell and not corrected for the number of cells and enforcers compared.",
+        "* **Distributions**: median and interquartile range (25th-75th percentile) over every trial that ran, "
+        "fallen ones included (a fallen run stops early, so its totals cover a shorter time).",
+        "",
+    ]
+
+
+def _paired_section(cells: pd.DataFrame, keys: list[str], labels: list[str]) -> list[str]:
+    """``## Paired comparison with`` the baseline, or why there is none."""
+    if BASELINE not in labels or len(labels) == 1:
+        return [f"## Paired comparison with `{BASELINE}`", "", f"`{BASELINE}` was not run: no paired comparison.", ""]
+    return [f"## Paired comparison with `{BASELINE}` (same draws)", "",
+            f"Success rate minus that of `{BASELINE}` (trials only this enforcer / only `{BASELINE}` succeeded, "
+            "exact McNemar p):", "", _pivot_table(cells, keys, [x for x in labels if x != BASELINE], _paired_text), ""]
+
+
+def _failures_section(trials: pd.DataFrame) -> list[str]:
+    """``## Trials that failed to run`` (the first :data:`_MAX_FAILURES_LISTED`), or nothing."""
+    failed = trials[trials["status"] != "ok"]
+    if not len(failed):
+        return []
+    lines = ["## Trials that failed to run", ""]
+    for row in failed.head(_MAX_FAILURES_LISTED).itertuples(index=False):
+        lines.append(f"* `{row.trial_id}`: {row.error}")
+    if len(failed) > _MAX_FAILURES_LISTED:
+        lines.append(f"* ... and {len(failed) - _MAX_FAILURES_LISTED} more (see `trials.parquet`)")
+    lines.append("")
+    return lines
+
+
+def _execution_section(timing: Mapping[str, Any]) -> list[str]:
+    """``## Execution``: where and how fast the trials ran (the metadata's ``robust_timing``), or nothing."""
+    if not timing:
+        return []
+    per_trial = timing.get("worker_seconds_per_trial", math.nan)
+    loop = timing.get("trial_loop_s_mean", math.nan)
+    wall = timing.get("trial_wall_s_mean", math.nan)
+    overhead = (f": the executor's overhead is {_fmt(100 * (per_trial - wall) / loop, 2)} % of the loop time"
+                if all(math.isfinite(float(v)) for v in (per_trial, loop, wall)) and loop > 0 else "")
+    share = (f"; a trial's worker got {100 * float(timing['trial_cpu_share']):.0f} % of a core (CPU time over wall "
+             "time)" if math.isfinite(float(timing.get("trial_cpu_share", math.nan))) else "")
+    return ["## Execution", "",
+            f"{timing.get('trials_run', 0)} trials run on {timing.get('executor', '?')} in batches of "
+            f"{timing.get('batch', 1)} ({timing.get('trials_reused', 0)} taken from an earlier run), "
+            f"{_fmt(timing.get('elapsed_s'))} s. Per trial: {_fmt(per_trial)} worker-seconds (elapsed x workers / "
+            f"trials), of which the closed loop took {_fmt(loop)} s and the whole run (scenario, enforcer, loop, log, "
+            f"summary) {_fmt(wall)} s" + overhead + share
+            + ". Timings depend on the machine's load; the numbers of every other section do not depend on the "
+            "executor.",
+            ""]
 
 
 def _header(metadata: Mapping[str, Any]) -> str:

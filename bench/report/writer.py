@@ -97,89 +97,13 @@ def write_report(
     mu_s = float(mu_s) if mu_s is not None else None
     bound = mu_s if mu_s is not None else float("nan")
     ok_logs = {k: v for k, v in logs.items() if v is not None and len(v)}
-
-    specs: list[tuple[str, str, str, Any]] = []
-    ref = REFERENCE_ENFORCER if REFERENCE_ENFORCER in ok_logs else (next(iter(ok_logs)) if ok_logs else None)
-    if ref is not None:
-        log = ok_logs[ref]
-        specs += [
-            (f"{ref}: body states (paper Fig. 4)", f"states_{ref}.png", f"Body position, velocity (target dashed) and attitude, `{ref}`.", lambda: _figures.figure_states(log, f"{ref}: body states")),
-            (
-                f"{ref}: stance GRF and friction pyramid (paper Fig. 5)",
-                f"grf_{ref}.png",
-                f"Tangential plant GRF of each foot in contact, with the friction-pyramid bounds +-mu_s u_z dashed, `{ref}`.",
-                lambda: _figures.figure_grf(log, bound, f"{ref}: stance GRF (mu_s = {bound:g})"),
-            ),
-            (
-                f"{ref}: model constraint at target and command (paper Fig. 6)",
-                f"constraints_{ref}.png",
-                f"TIP model constraint values: min over rows at the target (h_r) and at the applied command (h_w), and h_w per row, `{ref}`.",
-                lambda: _figures.figure_constraints(log, f"{ref}: h_r vs h_w"),
-            ),
-            (
-                f"{ref}: target vs applied reference (paper Fig. 7)",
-                f"reference_{ref}.png",
-                f"Target reference x_r (dashed) and the applied reference x_w, `{ref}`.",
-                lambda: _figures.figure_reference(log, f"{ref}: target vs applied reference"),
-            ),
-        ]
-    if ok_logs:
-        specs.append(
-            (
-                "Every enforcer: friction ratio, model constraint, actual violation",
-                "compare_grf.png",
-                "Per enforcer (columns): the actual friction ratio max(|u_x|,|u_y|)/u_z of the stance feet (mu_s dashed), "
-                "the model constraint min h_w (min h_r faint) and the actual violation.",
-                lambda: _figures.figure_compare(ok_logs, bound, "GRF and constraints, every enforcer"),
-            )
-        )
-    if ok_logs and figures:  # the points are counted for the caption: only when the figure is drawn
-        scene = scene_from_metadata(metadata)
-        pyramid = {name: _pyramid.run_points(log, scene) for name, log in ok_logs.items()}
-        specs.append(
-            (
-                "Every enforcer: stance GRF in the friction pyramid",
-                _pyramid.FIGURE_NAME,
-                _pyramid.caption(pyramid),
-                lambda: _pyramid.figure_pyramid(ok_logs, scene, f"Stance GRF in the friction pyramid (mu_s = {scene.mu_s:g})", pyramid),
-            )
-        )
-    if ok_logs or (timing_samples is not None and len(timing_samples)):
-        specs.append(
-            (
-                "Compute time per enforcer call",
-                "compute_times.png",
-                "Distribution of the time per enforcer call (log axis): on the replayed observations and in each closed loop.",
-                lambda: _figures.figure_compute_times(timing_samples, ok_logs, "Compute time per call"),
-            )
-        )
+    specs = _reference_figures(ok_logs, bound) + _comparison_figures(ok_logs, bound, metadata, figures, timing_samples)
     if sweep is not None and sweep_parameter is not None and len(sweep):
-        specs.append(
-            (
-                f"Sweep over {sweep_parameter}",
-                "sweep.png",
-                f"Model violation steps, actual violation, fall and speed error against {sweep_parameter}, one line per enforcer.",
-                lambda: _figures.figure_sweep(sweep, sweep_parameter, f"Sweep over {sweep_parameter}"),
-            )
-        )
-
-    written: list[tuple[str, str, str]] | None = None
-    if figures:
-        staging = Path(tempfile.mkdtemp(prefix=".figures.staging-", dir=out))
-        try:
-            written = _write_figures(staging, specs)
-        except BaseException:
-            shutil.rmtree(staging, ignore_errors=True)
-            raise
-        replace_subdirectory(staging, out / "figures")
-
+        specs.append(_sweep_figure(sweep, sweep_parameter))
+    written = _draw_figures(out, specs) if figures else None
     if timing is not None:
         atomic_write_text(out / TIMING_CSV, timing.to_csv(index=False))
-    tex = [f"% grfbench {metadata.get('grfbench_version', '')}, {metadata.get('date_utc', '')}, scenario {metadata.get('scenario', '')}", ""]
-    tex.append(latex_table(summary, LATEX_SUMMARY_HEADERS, f"Closed-loop results, scenario {metadata.get('scenario', '')}.", "tab:grfbench-summary"))
-    if timing is not None:
-        tex.append(latex_table(timing, LATEX_TIMING_HEADERS, "Time per enforcer call on replayed observations.", "tab:grfbench-timing"))
-    atomic_write_text(out / "summary.tex", "\n".join(tex))
+    _write_tex(out, summary, timing, metadata)
     text = build_markdown(
         metadata=metadata,
         summary=summary,
@@ -193,6 +117,114 @@ def write_report(
     )
     atomic_write_text(out / "report.md", text)
     return out / "report.md"
+
+
+_FigureSpec = tuple[str, str, str, Any]
+"""A figure of the report: ``(section title, file name, caption, function drawing it)``."""
+
+
+def _reference_figures(ok_logs: Mapping[str, pd.DataFrame], bound: float) -> list[_FigureSpec]:
+    """The paper's Figs. 4-7 for the reference enforcer (or the first logged one; none without logs)."""
+    ref = REFERENCE_ENFORCER if REFERENCE_ENFORCER in ok_logs else (next(iter(ok_logs)) if ok_logs else None)
+    if ref is None:
+        return []
+    log = ok_logs[ref]
+    return [
+        (f"{ref}: body states (paper Fig. 4)", f"states_{ref}.png",
+         f"Body position, velocity (target dashed) and attitude, `{ref}`.",
+         lambda: _figures.figure_states(log, f"{ref}: body states")),
+        (
+            f"{ref}: stance GRF and friction pyramid (paper Fig. 5)",
+            f"grf_{ref}.png",
+            "Tangential plant GRF of each foot in contact, with the friction-pyramid bounds +-mu_s u_z dashed, "
+            f"`{ref}`.",
+            lambda: _figures.figure_grf(log, bound, f"{ref}: stance GRF (mu_s = {bound:g})"),
+        ),
+        (
+            f"{ref}: model constraint at target and command (paper Fig. 6)",
+            f"constraints_{ref}.png",
+            "TIP model constraint values: min over rows at the target (h_r) and at the applied command (h_w), and "
+            f"h_w per row, `{ref}`.",
+            lambda: _figures.figure_constraints(log, f"{ref}: h_r vs h_w"),
+        ),
+        (
+            f"{ref}: target vs applied reference (paper Fig. 7)",
+            f"reference_{ref}.png",
+            f"Target reference x_r (dashed) and the applied reference x_w, `{ref}`.",
+            lambda: _figures.figure_reference(log, f"{ref}: target vs applied reference"),
+        ),
+    ]
+
+
+def _comparison_figures(ok_logs: Mapping[str, pd.DataFrame], bound: float, metadata: Mapping[str, Any], figures: bool,
+                        timing_samples: pd.DataFrame | None) -> list[_FigureSpec]:
+    """Every enforcer side by side: GRF and constraints, the stance GRF in the friction pyramid (only when the
+    figures are drawn: its caption counts the points), the compute-time distributions."""
+    specs: list[_FigureSpec] = []
+    if ok_logs:
+        specs.append((
+            "Every enforcer: friction ratio, model constraint, actual violation",
+            "compare_grf.png",
+            "Per enforcer (columns): the actual friction ratio max(|u_x|,|u_y|)/u_z of the stance feet (mu_s dashed), "
+            "the model constraint min h_w (min h_r faint) and the actual violation.",
+            lambda: _figures.figure_compare(ok_logs, bound, "GRF and constraints, every enforcer"),
+        ))
+    if ok_logs and figures:
+        scene = scene_from_metadata(metadata)
+        pyramid = {name: _pyramid.run_points(log, scene) for name, log in ok_logs.items()}
+        title = f"Stance GRF in the friction pyramid (mu_s = {scene.mu_s:g})"
+        specs.append((
+            "Every enforcer: stance GRF in the friction pyramid",
+            _pyramid.FIGURE_NAME,
+            _pyramid.caption(pyramid),
+            lambda: _pyramid.figure_pyramid(ok_logs, scene, title, pyramid),
+        ))
+    if ok_logs or (timing_samples is not None and len(timing_samples)):
+        specs.append((
+            "Compute time per enforcer call",
+            "compute_times.png",
+            "Distribution of the time per enforcer call (log axis): on the replayed observations and in each closed "
+            "loop.",
+            lambda: _figures.figure_compute_times(timing_samples, ok_logs, "Compute time per call"),
+        ))
+    return specs
+
+
+def _sweep_figure(sweep: pd.DataFrame, sweep_parameter: str) -> _FigureSpec:
+    """A sweep's metrics against the swept parameter."""
+    return (
+        f"Sweep over {sweep_parameter}",
+        "sweep.png",
+        f"Model violation steps, actual violation, fall and speed error against {sweep_parameter}, one line per "
+        "enforcer.",
+        lambda: _figures.figure_sweep(sweep, sweep_parameter, f"Sweep over {sweep_parameter}"),
+    )
+
+
+def _draw_figures(out: Path, specs: list[_FigureSpec]) -> list[tuple[str, str, str]]:
+    """Draw ``specs`` into a staging directory swapped in for ``out/figures`` whole; the ``(section, file name,
+    caption)`` of each."""
+    staging = Path(tempfile.mkdtemp(prefix=".figures.staging-", dir=out))
+    try:
+        written = _write_figures(staging, specs)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    replace_subdirectory(staging, out / "figures")
+    return written
+
+
+def _write_tex(out: Path, summary: pd.DataFrame, timing: pd.DataFrame | None, metadata: Mapping[str, Any]) -> None:
+    """``summary.tex``: the summary table and, with a replay, the timing table, as LaTeX ``tabular``."""
+    scenario = metadata.get("scenario", "")
+    version, date = metadata.get("grfbench_version", ""), metadata.get("date_utc", "")
+    tex = [f"% grfbench {version}, {date}, scenario {scenario}", ""]
+    tex.append(latex_table(summary, LATEX_SUMMARY_HEADERS, f"Closed-loop results, scenario {scenario}.",
+                           "tab:grfbench-summary"))
+    if timing is not None:
+        tex.append(latex_table(timing, LATEX_TIMING_HEADERS, "Time per enforcer call on replayed observations.",
+                               "tab:grfbench-timing"))
+    atomic_write_text(out / "summary.tex", "\n".join(tex))
 
 
 def regenerate(directory: str | os.PathLike) -> Path:
