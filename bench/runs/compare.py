@@ -9,6 +9,7 @@ that loads a scenario: ``time``, ``sweep`` and ``reproduce`` too.
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from bench import report
@@ -91,23 +92,10 @@ def progress_bar(items, enabled: bool, desc: str):
 
 
 # -------------------------------------------------------------- comparison
-def run_comparison(
-    *,
-    scenario_arg: str,
-    sets: Sequence[str],
-    enforcers_arg: str | None,
-    option_args: Sequence[str],
-    out: str,
-    timing: bool,
-    repetitions: int,
-    max_observations: int,
-    block_size: int,
-    progress: bool,
-    command: str,
-    figures: bool = True,
-    keep_logs: bool = True,
-    runner: Callable[..., Any] | None = None,
-) -> int:
+def run_comparison(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | None, option_args: Sequence[str],
+                   out: str, timing: bool, repetitions: int, max_observations: int, block_size: int, progress: bool,
+                   command: str, figures: bool = True, keep_logs: bool = True,
+                   runner: Callable[..., Any] | None = None) -> int:
     """Closed-loop runs, optional replay timing and the report, written atomically into ``out``; returns 0.
 
     Parameters
@@ -143,73 +131,80 @@ def run_comparison(
         runner = harness()[2]
     reference = reference_label(specs)
     table = ResultsTable()
-    logs = {}
-    observations = None
     with atomic_directory(out_dir) as stage:
-        if keep_logs:
-            (stage / "logs").mkdir()
-        for spec in progress_bar(specs, progress, "closed-loop runs"):
-            replayed_run = timing and spec.label == reference  # its observations are replayed
-            try:
-                result = runner(scenario, spec.make(), record_observations=replayed_run)
-                table.update(spec.label, result.summary, wall_time_s=getattr(result, "wall_time_s", float("nan")))
-                if keep_logs:
-                    write_log(result.log, stage / "logs" / f"{spec.label}.parquet")
-                logs[spec.label] = result.log
-                if replayed_run:
-                    observations = result.observations
-            except Exception as exc:  # recorded in the summary; the others go on
-                table.update(spec.label, None, status="failed", error=f"{type(exc).__name__}: {exc}")
-                print(f"grfbench: warning: {spec.label} failed: {type(exc).__name__}: {' '.join(str(exc).split())}", file=sys.stderr)
+        logs, observations = _run_enforcers(scenario, specs, runner, table, stage, keep_logs=keep_logs,
+                                            record=reference if timing else None, progress=progress)
         if not logs:  # every run failed: nothing to report, keep the previous output
             errors = "; ".join(f"{r['enforcer']}: {r['error']}" for r in table.to_frame().to_dict("records"))
             raise RunsFailedError(f"every run failed ({' '.join(errors.split())[:400]}); {out_dir} left as it was")
         timing_frame = samples = protocol = None
         if timing:
             if not observations:
-                print(f"grfbench: warning: no observations recorded ({reference} run failed): fair timing skipped", file=sys.stderr)
+                print(f"grfbench: warning: no observations recorded ({reference} run failed): fair timing skipped",
+                      file=sys.stderr)
             else:
-                obs = _replay.subsample(observations, max_observations)
-                factories = {s.label: s.make for s in specs}
-                replayed = _replay.replay_timing(
-                    obs, factories, repetitions=repetitions, block_size=block_size, reference=reference, progress=progress
-                )
-                timing_frame, samples = replayed.table(), replayed.samples_frame()
-                samples.to_parquet(stage / report.TIMING_SAMPLES, index=False)
-                protocol = {
-                    "recorded_with": reference,
-                    "recorded_observations": len(observations),
-                    "observations": len(obs),
-                    "repetitions": repetitions,
-                    "block_size": block_size,
-                    "gc_disabled_in_blocks": True,
-                }
-        metadata = collect_metadata(
-            scenario_name=scenario_name(scenario, scenario_arg),
-            scenario_text=scenario_text(scenario),
-            extra={
-                "kind": "comparison",
-                "command": command,
-                "overrides": overrides,
-                "enforcers": enforcers_metadata(specs),
-                "mu_s": scenario_mu_s(scenario),
-                "timing_protocol": protocol,
-            },
-        )
+                timing_frame, samples, protocol = _replay_timing(observations, specs, reference, stage,
+                                                                 repetitions=repetitions, block_size=block_size,
+                                                                 max_observations=max_observations, progress=progress)
+        metadata = collect_metadata(scenario_name=scenario_name(scenario, scenario_arg),
+                                    scenario_text=scenario_text(scenario),
+                                    extra={"kind": "comparison", "command": command, "overrides": overrides,
+                                           "enforcers": enforcers_metadata(specs), "mu_s": scenario_mu_s(scenario),
+                                           "timing_protocol": protocol})
         report.write_metadata(stage, metadata)
         table.save(stage / report.SUMMARY_CSV)
-        report.write_report(
-            stage,
-            summary=table.to_frame(),
-            logs=logs,
-            metadata=metadata,
-            timing=timing_frame,
-            timing_samples=samples,
-            timing_protocol=protocol,
-            figures=figures,
-        )
+        report.write_report(stage, summary=table.to_frame(), logs=logs, metadata=metadata, timing=timing_frame,
+                            timing_samples=samples, timing_protocol=protocol, figures=figures)
     frame = table.to_frame()
     print(f"wrote {out_dir}/report.md ({len(frame)} enforcers, {int((frame['status'] != 'ok').sum())} failed)")
     if timing_frame is not None:
         print(timing_text(timing_frame))
     return 0
+
+
+def _run_enforcers(scenario: Any, specs: Sequence[Any], runner: Callable[..., Any], table: ResultsTable, stage: Path,
+                   *, keep_logs: bool, record: str | None, progress: bool) -> tuple[dict[str, Any], Any]:
+    """One closed-loop run per spec, each row into ``table`` (a failed run recorded as such, the others going on)
+    and its log into ``stage/logs`` (with ``keep_logs``); returns the logs by label and the observations of the
+    ``record`` run (None if it failed or none is recorded)."""
+    logs = {}
+    observations = None
+    if keep_logs:
+        (stage / "logs").mkdir()
+    for spec in progress_bar(specs, progress, "closed-loop runs"):
+        replayed_run = spec.label == record  # its observations are replayed
+        try:
+            result = runner(scenario, spec.make(), record_observations=replayed_run)
+            table.update(spec.label, result.summary, wall_time_s=getattr(result, "wall_time_s", float("nan")))
+            if keep_logs:
+                write_log(result.log, stage / "logs" / f"{spec.label}.parquet")
+            logs[spec.label] = result.log
+            if replayed_run:
+                observations = result.observations
+        except Exception as exc:  # recorded in the summary; the others go on
+            table.update(spec.label, None, status="failed", error=f"{type(exc).__name__}: {exc}")
+            print(f"grfbench: warning: {spec.label} failed: {type(exc).__name__}: {' '.join(str(exc).split())}",
+                  file=sys.stderr)
+    return logs, observations
+
+
+def _replay_timing(observations: Sequence[Any], specs: Sequence[Any], reference: str, stage: Path, *,
+                   repetitions: int, block_size: int, max_observations: int, progress: bool):
+    """The fair timing of every spec on the reference run's ``observations`` (:mod:`bench.timing.replay`), its
+    samples written to ``stage``; returns ``(table, samples, protocol)``."""
+    obs = _replay.subsample(observations, max_observations)
+    factories = {s.label: s.make for s in specs}
+    replayed = _replay.replay_timing(
+        obs, factories, repetitions=repetitions, block_size=block_size, reference=reference, progress=progress
+    )
+    timing_frame, samples = replayed.table(), replayed.samples_frame()
+    samples.to_parquet(stage / report.TIMING_SAMPLES, index=False)
+    protocol = {
+        "recorded_with": reference,
+        "recorded_observations": len(observations),
+        "observations": len(obs),
+        "repetitions": repetitions,
+        "block_size": block_size,
+        "gc_disabled_in_blocks": True,
+    }
+    return timing_frame, samples, protocol

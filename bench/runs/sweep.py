@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
+import pandas as pd
+
 from bench.runs.executors import ProcessExecutor
 from bench.scenario import SECTIONS
 from bench.store.atomic import atomic_write_json, atomic_write_text, is_grfbench_output, output_lock
@@ -261,35 +263,15 @@ def run_sweep(
 def _run_sweep_locked(out: Path, *, scenario_arg, overrides, key, values, enforcers, jobs, progress, command,
                       scenario, runner, parameter_label, figures) -> SweepSummary:
     from bench import report
-
-    if out.exists() and not is_grfbench_output(out):
-        raise InputError("--out", str(out), "a new directory, an empty one or a previous grfbench output (metadata.json)")
-    cases_dir = out / CASES_DIR
     from bench.runs.compare import enforcers_metadata, scenario_mu_s, scenario_name, scenario_text
 
+    if out.exists() and not is_grfbench_output(out):
+        raise InputError("--out", str(out),
+                         "a new directory, an empty one or a previous grfbench output (metadata.json)")
     text = scenario_text(scenario)
-    sources = sources_digest()
     label_col = parameter_label or key.rsplit(".", 1)[-1]
-    cases = []
-    for value in values:
-        case_scenario = scenario.with_overrides({key: value})
-        for spec in enforcers:
-            cid = case_id(spec.label, key, value)
-            cases.append(
-                SweepCase(
-                    cid,
-                    spec.label,
-                    spec.name,
-                    dict(spec.options),
-                    key,
-                    float(value),
-                    case_scenario,
-                    _fingerprint(text, overrides, spec.label, spec.options, key, float(value), sources),
-                    str(cases_dir / f"{cid}.json"),
-                    runner,
-                )
-            )
-    cases_dir.mkdir(parents=True, exist_ok=True)  # only now: every case's scenario was built without error
+    cases = _cases(out / CASES_DIR, scenario, text, overrides, key, values, enforcers, runner)
+    (out / CASES_DIR).mkdir(parents=True, exist_ok=True)  # only now: every case's scenario was built without error
     for derived in (report.SWEEP_CSV, "report.md", "summary.tex"):
         # the table and report describe the previous definition until every case of this one is done:
         # remove them first, so an interrupted rerun never leaves old results under the new metadata
@@ -314,23 +296,66 @@ def _run_sweep_locked(out: Path, *, scenario_arg, overrides, key, values, enforc
     )
     # marks the directory as grfbench output from the start; fingerprinted only once sweep.csv is complete
     report.write_metadata(out, {k: v for k, v in metadata.items() if k != "fingerprint"})
+    _run_cases(todo, int(jobs), progress)
+    frame = _sweep_table(cases, label_col)
+    summary.failed = int((frame["status"] != "ok").sum())
+    summary.table = frame
+    atomic_write_text(out / report.SWEEP_CSV, frame.to_csv(index=False))
+    report.write_report(out, summary=frame, logs={}, metadata=metadata, sweep=frame, sweep_parameter=label_col,
+                        figures=figures)
+    report.write_metadata(out, metadata)
+    return summary
+
+
+def _cases(cases_dir: Path, scenario: Any, text: str, overrides: Mapping[str, Any], key: str, values: Sequence[float],
+           enforcers: Sequence[Any], runner: Callable[..., Any] | None) -> list[SweepCase]:
+    """Every (value, enforcer) case of the sweep, each with its scenario (``{key: value}`` applied, so a bad value
+    is refused here, before anything is written) and fingerprint."""
+    sources = sources_digest()
+    cases = []
+    for value in values:
+        case_scenario = scenario.with_overrides({key: value})
+        for spec in enforcers:
+            cid = case_id(spec.label, key, value)
+            cases.append(
+                SweepCase(
+                    cid,
+                    spec.label,
+                    spec.name,
+                    dict(spec.options),
+                    key,
+                    float(value),
+                    case_scenario,
+                    _fingerprint(text, overrides, spec.label, spec.options, key, float(value), sources),
+                    str(cases_dir / f"{cid}.json"),
+                    runner,
+                )
+            )
+    return cases
+
+
+def _run_cases(todo: Sequence[SweepCase], jobs: int, progress: bool) -> None:
+    """Run ``todo`` here (one job, or one case) or in a pool of ``jobs`` workers, with a progress bar."""
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(todo), desc="sweep cases", unit="case")
     try:
-        if int(jobs) == 1 or len(todo) <= 1:
+        if jobs == 1 or len(todo) <= 1:
             for case in todo:
                 run_case(case)
                 if bar:
                     bar.update(1)
         else:
-            _run_pool(todo, int(jobs), bar)
+            _run_pool(todo, jobs, bar)
     finally:
         if bar:
             bar.close()
 
+
+def _sweep_table(cases: Sequence[SweepCase], label_col: str) -> pd.DataFrame:
+    """The table of every case from its stored record, sorted by the parameter (enforcers in the given order)."""
     table = ResultsTable([label_col])
     for case in cases:
         record = json.loads(Path(case.path).read_text())
@@ -342,13 +367,7 @@ def _run_sweep_locked(out: Path, *, scenario_arg, overrides, key, values, enforc
             error=record.get("error", ""),
             wall_time_s=record.get("wall_time_s", float("nan")),
         )
-    frame = table.to_frame().sort_values([label_col], kind="stable").reset_index(drop=True)  # enforcers in the given order
-    summary.failed = int((frame["status"] != "ok").sum())
-    summary.table = frame
-    atomic_write_text(out / report.SWEEP_CSV, frame.to_csv(index=False))
-    report.write_report(out, summary=frame, logs={}, metadata=metadata, sweep=frame, sweep_parameter=label_col, figures=figures)
-    report.write_metadata(out, metadata)
-    return summary
+    return table.to_frame().sort_values([label_col], kind="stable").reset_index(drop=True)
 
 
 # ------------------------------------------------------------------ the worker pool

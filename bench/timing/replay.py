@@ -190,39 +190,16 @@ def replay_timing(
         ``errors`` with the calls timed so far, and the others go on.
     """
     obs = list(observations)
-    if not obs:
-        raise InputError("observations", "[]", "a non-empty sequence of Observation")
-    if not isinstance(repetitions, (int, np.integer)) or isinstance(repetitions, bool) or repetitions < 1:
-        raise InputError("repetitions", repetitions, "an integer >= 1")
-    if not isinstance(block_size, (int, np.integer)) or isinstance(block_size, bool) or block_size < 1:
-        raise InputError("block_size", block_size, "an integer >= 1")
-    if not factories:
-        raise InputError("factories", "{}", "at least one enforcer")
-
+    _check_protocol(obs, factories, repetitions, block_size)
     labels = list(factories)
     n = len(obs)
     samples = {label: np.zeros(repetitions * n, dtype=np.int64) for label in labels}
     counts = dict.fromkeys(labels, 0)
     errors: dict[str, str] = {}
-    enforcers: dict[str, Any] = {}
-    for label in labels:
-        try:
-            enforcers[label] = factories[label]()
-        except Exception as exc:  # recorded, the others go on
-            errors[label] = f"{type(exc).__name__}: {exc}"
-
-    n_warm = min(n, block_size if warmup is None else int(warmup))
-    for label, enforcer in enforcers.items():
-        try:
-            enforcer.reset(obs[0])
-            for i in range(n_warm):
-                enforcer.command(obs[i])
-        except Exception as exc:
-            errors[label] = f"{type(exc).__name__}: {exc}"
-
+    enforcers = _make_enforcers(factories, errors)
+    _warm_up(enforcers, obs, min(n, block_size if warmup is None else int(warmup)), errors)
     blocks = [(start, min(start + block_size, n)) for start in range(0, n, block_size)]
     bar = _progress(repetitions * len(blocks), progress)
-    perf = time.perf_counter_ns
     gc_was_enabled = gc.isenabled()
     try:
         for _rep in range(repetitions):
@@ -239,20 +216,9 @@ def replay_timing(
                     gc.collect()
                     gc.disable()
                 for label in order:
-                    if label in errors:
-                        continue
-                    command = enforcers[label].command
-                    out = samples[label]
-                    k = counts[label]
-                    try:
-                        for i in range(start, stop):
-                            t0 = perf()
-                            command(obs[i])
-                            out[k] = perf() - t0
-                            k += 1
-                    except Exception as exc:
-                        errors[label] = f"{type(exc).__name__}: {exc}"
-                    counts[label] = k
+                    if label not in errors:
+                        counts[label] = _time_calls(label, enforcers[label].command, obs, start, stop, samples[label],
+                                                    counts[label], errors)
                 if disable_gc and gc_was_enabled:
                     gc.enable()
                 bar.update(1)
@@ -261,7 +227,59 @@ def replay_timing(
             gc.enable()
         bar.close()
     call_ns = {label: samples[label][: counts[label]].copy() for label in labels}
-    return ReplayTiming(call_ns, errors, n_observations=n, repetitions=int(repetitions), block_size=int(block_size), reference=reference)
+    return ReplayTiming(call_ns, errors, n_observations=n, repetitions=int(repetitions), block_size=int(block_size),
+                        reference=reference)
+
+
+def _check_protocol(obs: Sequence[Observation], factories: Mapping[str, EnforcerFactory], repetitions: Any,
+                    block_size: Any) -> None:
+    """Refuse an empty sequence, no enforcer, or a repetition count or block size that is not an integer >= 1."""
+    if not obs:
+        raise InputError("observations", "[]", "a non-empty sequence of Observation")
+    if not isinstance(repetitions, (int, np.integer)) or isinstance(repetitions, bool) or repetitions < 1:
+        raise InputError("repetitions", repetitions, "an integer >= 1")
+    if not isinstance(block_size, (int, np.integer)) or isinstance(block_size, bool) or block_size < 1:
+        raise InputError("block_size", block_size, "an integer >= 1")
+    if not factories:
+        raise InputError("factories", "{}", "at least one enforcer")
+
+
+def _make_enforcers(factories: Mapping[str, EnforcerFactory], errors: dict[str, str]) -> dict[str, Any]:
+    """One enforcer per label; a factory that raises is recorded in ``errors`` (the others go on)."""
+    enforcers: dict[str, Any] = {}
+    for label in factories:
+        try:
+            enforcers[label] = factories[label]()
+        except Exception as exc:  # recorded, the others go on
+            errors[label] = f"{type(exc).__name__}: {exc}"
+    return enforcers
+
+
+def _warm_up(enforcers: Mapping[str, Any], obs: Sequence[Observation], n_warm: int, errors: dict[str, str]) -> None:
+    """Untimed: reset each enforcer and call it on the first ``n_warm`` observations (one-time costs)."""
+    for label, enforcer in enforcers.items():
+        try:
+            enforcer.reset(obs[0])
+            for i in range(n_warm):
+                enforcer.command(obs[i])
+        except Exception as exc:
+            errors[label] = f"{type(exc).__name__}: {exc}"
+
+
+def _time_calls(label: str, command: Callable[[Observation], Any], obs: Sequence[Observation], start: int, stop: int,
+                out: np.ndarray, k: int, errors: dict[str, str]) -> int:
+    """Time ``command`` on ``obs[start:stop]``, each call alone, into ``out[k:]`` [ns]; returns the next free index.
+    A call that raises ends the enforcer's timing (recorded in ``errors`` under ``label``)."""
+    perf = time.perf_counter_ns
+    try:
+        for i in range(start, stop):
+            t0 = perf()
+            command(obs[i])
+            out[k] = perf() - t0
+            k += 1
+    except Exception as exc:
+        errors[label] = f"{type(exc).__name__}: {exc}"
+    return k
 
 
 def record_observations(scenario: Any, enforcer: Any = "none", **overrides: Any) -> list[Observation]:
