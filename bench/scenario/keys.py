@@ -7,8 +7,8 @@ The file format is described in docs/harness.md ("Scenario files"). Here it is d
   another key (:data:`DERIVED_DEFAULTS`);
 * :data:`SECTION_CLASSES`: the sections that are the fields of a plant dataclass, which holds their defaults
   and checks them;
-* :data:`KEYS`: how every other plain key is checked (its kind, range or allowed values), walked in order by
-  :func:`bench.scenario.validate.checked_keys`.
+* :data:`KEYS`: how every other plain key is checked (its kind, range or allowed values) and which attribute of
+  :class:`~bench.scenario.model.Scenario` holds it, walked in order by :func:`bench.scenario.validate.checked_keys`.
 
 ``[randomize]``, ``[[events]]``, ``[model]`` (beliefs) and ``[sensing]`` are checked by their parsers
 (:mod:`bench.scenario.randomize`, :mod:`bench.scenario.events`); the checks that relate several keys are the
@@ -112,6 +112,9 @@ class Key:
         Length of a vector.
     allowed : tuple
         The values of a choice or a count.
+    attribute : str
+        The :class:`~bench.scenario.model.Scenario` attribute that holds the checked value (``""``: none; the gains
+        ``kp`` and ``kd`` make ``K``).
     """
 
     name: str
@@ -123,31 +126,33 @@ class Key:
     range_text: str = ""
     size: int = 0
     allowed: tuple = ()
+    attribute: str = ""
 
 
 KEYS: tuple[Key, ...] = (
-    Key("scenario.name", "name"),
-    Key("scenario.description", "text"),
+    Key("scenario.name", "name", attribute="name"),
+    Key("scenario.description", "text", attribute="description"),
     Key("controller.kp", "vector", size=3, minimum=0.0),
     Key("controller.kd", "vector", size=3, minimum=0.0),
-    Key("controller.u_min_N", "number", minimum=0.0),
-    Key("initial.height_m", "number", minimum=0.0, strict=True),
-    Key("initial.preload", "flag"),
-    Key("initial.com_offset_m", "vector", size=3),
-    Key("target.speed_mps", "number"),
-    Key("target.height_m", "number", minimum=0.0, strict=True),
-    Key("run.n_steps", "integer", minimum=1),
-    Key("run.physics_dt_s", "number", minimum=0.0, strict=True, maximum=1e-2, range_text="a step in (0, 0.01] s"),
-    Key("run.control_period_steps", "integer", minimum=1),
-    Key("run.min_height_m", "number", minimum=0.0),
-    Key("run.max_height_m", "number", minimum=0.0, strict=True),
+    Key("controller.u_min_N", "number", minimum=0.0, attribute="u_min_N"),
+    Key("initial.height_m", "number", minimum=0.0, strict=True, attribute="initial_height_m"),
+    Key("initial.preload", "flag", attribute="preload"),
+    Key("initial.com_offset_m", "vector", size=3, attribute="initial_com_offset_m"),
+    Key("target.speed_mps", "number", attribute="speed_mps"),
+    Key("target.height_m", "number", minimum=0.0, strict=True, attribute="target_height_m"),
+    Key("run.n_steps", "integer", minimum=1, attribute="n_steps"),
+    Key("run.physics_dt_s", "number", minimum=0.0, strict=True, maximum=1e-2, range_text="a step in (0, 0.01] s",
+        attribute="physics_dt_s"),
+    Key("run.control_period_steps", "integer", minimum=1, attribute="control_period_steps"),
+    Key("run.min_height_m", "number", minimum=0.0, attribute="min_height_m"),
+    Key("run.max_height_m", "number", minimum=0.0, strict=True, attribute="max_height_m"),
     Key("run.max_tilt_deg", "number", minimum=0.0, strict=True, maximum=90.0, maximum_strict=True,
-        range_text="an angle in (0, 90) deg"),
-    Key("model.pyramid", "choice", allowed=PYRAMIDS),
-    Key("model.pyramid_faces", "count", allowed=PYRAMID_FACE_COUNTS),
-    Key("plant.backend", "choice", allowed=PLANT_BACKENDS),
-    Key("report.notes", "paragraphs"),
-    Key("report.unbound_note", "text"),
+        range_text="an angle in (0, 90) deg", attribute="max_tilt_deg"),
+    Key("model.pyramid", "choice", allowed=PYRAMIDS, attribute="pyramid"),
+    Key("model.pyramid_faces", "count", allowed=PYRAMID_FACE_COUNTS, attribute="pyramid_faces"),
+    Key("plant.backend", "choice", allowed=PLANT_BACKENDS, attribute="plant_backend"),
+    Key("report.notes", "paragraphs", attribute="report_notes"),
+    Key("report.unbound_note", "text", attribute="unbound_note"),
 )
 """The plain keys the scenario reads itself, in the order they are checked (a key derived from another comes
 after it)."""

@@ -93,17 +93,9 @@ def scenario_fields(data: Mapping[str, Any], source: str) -> dict[str, Any]:
     check_log_fits(source, values["run.n_steps"], gait.stand_time_s, gait.step_time_s, control_dt_s)
     K = np.hstack([np.diag(values["controller.kp"]), np.diag(values["controller.kd"])])
     K.setflags(write=False)
-    return dict(
-        name=values["scenario.name"], description=values["scenario.description"], husky=husky, ground=ground,
-        gait=gait, K=K, u_min_N=values["controller.u_min_N"], speed_mps=values["target.speed_mps"],
-        target_height_m=values["target.height_m"], initial_height_m=values["initial.height_m"],
-        preload=values["initial.preload"], n_steps=values["run.n_steps"], physics_dt_s=values["run.physics_dt_s"],
-        control_period_steps=values["run.control_period_steps"], min_height_m=values["run.min_height_m"],
-        max_height_m=values["run.max_height_m"], max_tilt_deg=values["run.max_tilt_deg"],
-        pyramid=values["model.pyramid"], pyramid_faces=values["model.pyramid_faces"],
-        plant_backend=values["plant.backend"], mujoco=built["mujoco"], report_notes=values["report.notes"],
-        unbound_note=values["report.unbound_note"], initial_com_offset_m=values["initial.com_offset_m"],
-        randomize=randomize, events=events, model=model, sensing=sensing)
+    plain = {key.attribute: values[key.name] for key in KEYS if key.attribute}
+    return dict(plain, husky=husky, ground=ground, gait=gait, K=K, mujoco=built["mujoco"], randomize=randomize,
+                events=events, model=model, sensing=sensing)
 
 
 def _with_defaults(data: Mapping[str, Any], source: str) -> dict[str, dict]:
