@@ -9,7 +9,7 @@ import pytest
 from bench.store.files import METADATA_FILE
 from bench.store.summary import ResultsTable
 from studies import two_plants as tp
-from tests.bench.store.test_results import synthetic_summary
+from tests.bench.store.test_summary import synthetic_summary
 
 
 def _result(directory, backend: str, values: dict[str, dict]) -> None:

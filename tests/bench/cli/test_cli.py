@@ -24,7 +24,7 @@ from bench.store.logs import read_log
 from bench.store.summary import METRIC_NAMES, ResultsTable
 from bench.timing.replay import synthetic_observations
 from plant.exceptions import ScenarioError, UnknownNameError
-from tests.bench.store.test_results import synthetic_log
+from tests.bench.store.test_summary import synthetic_log
 from tests.support import REPO_ROOT
 
 ENFORCERS = "none,erg,qp"

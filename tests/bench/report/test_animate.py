@@ -21,7 +21,7 @@ from bench.repro.manifest import ManifestError, load_manifest
 from bench.store.metadata import read_metadata
 from bench.store.summary import ResultsTable
 from plant.state import LEG_NAMES
-from tests.bench.store.test_results import synthetic_log
+from tests.bench.store.test_summary import synthetic_log
 
 
 # ----------------------------------------------------------------- fixtures

@@ -16,7 +16,7 @@ from bench.report import pyramid as pp
 from bench.report.scene import Scene, scene_from_metadata, scene_from_table
 from plant.exceptions import InputError
 from plant.params import HuskyParams
-from tests.bench.store.test_results import synthetic_log
+from tests.bench.store.test_summary import synthetic_log
 
 STANCE = {0: ("FR", "HL"), 1: ("FL", "HR")}  # trot pairs, front foot first (docs/design.md)
 

@@ -12,7 +12,7 @@ from bench.store.summary import ResultsTable
 from bench.timing.replay import replay_timing, synthetic_observations
 from governors.none import NoEnforcer
 from plant.exceptions import InputError
-from tests.bench.store.test_results import synthetic_log, synthetic_summary
+from tests.bench.store.test_summary import synthetic_log, synthetic_summary
 
 
 def _inputs():

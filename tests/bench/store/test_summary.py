@@ -1,21 +1,16 @@
-"""bench/store/results.py: declared summary schema, idempotent updates, atomic writes, log round trip, metadata."""
+"""bench/store/summary.py: the declared summary schema, idempotent updates, the CSV round trip.
+
+Also the synthetic log and summary other test modules build on (``synthetic_log``, ``synthetic_summary``).
+"""
 
 from __future__ import annotations
-
-import json
-import math
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from bench.analysis.schema import COLUMN_NAMES, DTYPES, LogSchemaError
-from bench.store import atomic
-from bench.store.atomic import atomic_directory, atomic_write_text, check_writable_dir
+from bench.analysis.schema import COLUMN_NAMES, DTYPES
 from bench.store.columns import ResultsSchemaError
-from bench.store.files import METADATA_FILE
-from bench.store.logs import read_log, write_log
-from bench.store.metadata import collect_metadata
 from bench.store.summary import METRIC_NAMES, SUMMARY_NAMES, ResultsTable
 from plant.exceptions import InputError
 from plant.state import LEG_NAMES
@@ -161,117 +156,6 @@ def test_load_rejects_a_table_without_the_declared_columns(tmp_path):
     path.write_text("enforcer,status\nerg,ok\n")
     with pytest.raises(ResultsSchemaError, match="misses"):
         ResultsTable.load(path)
-
-
-# ----------------------------------------------------------- atomic writes
-def test_atomic_write_leaves_previous_file_on_failure(tmp_path, monkeypatch):
-    path = tmp_path / "f.txt"
-    atomic_write_text(path, "old")
-
-    def broken_replace(src, dst):
-        raise OSError("disk full (injected)")
-
-    monkeypatch.setattr(atomic.os, "replace", broken_replace)
-    with pytest.raises(OSError, match="injected"):
-        atomic_write_text(path, "new")
-    monkeypatch.undo()
-    assert path.read_text() == "old"
-    assert [p.name for p in tmp_path.iterdir()] == ["f.txt"]  # no temp file left behind
-
-
-def test_atomic_directory_keeps_previous_output_when_the_body_raises(tmp_path):
-    out = tmp_path / "out"
-    with atomic_directory(out) as stage:
-        (stage / METADATA_FILE).write_text("{}")
-        (stage / "summary.csv").write_text("first")
-    with pytest.raises(RuntimeError):
-        with atomic_directory(out) as stage:
-            (stage / METADATA_FILE).write_text("{}")
-            (stage / "summary.csv").write_text("half")
-            raise RuntimeError("crash in the middle (injected)")
-    assert (out / "summary.csv").read_text() == "first"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
-    with atomic_directory(out) as stage:
-        (stage / METADATA_FILE).write_text("{}")
-        (stage / "summary.csv").write_text("second")
-    assert (out / "summary.csv").read_text() == "second"
-
-
-def test_atomic_directory_refuses_to_replace_a_foreign_directory(tmp_path):
-    (tmp_path / "precious.txt").write_text("keep me")
-    with pytest.raises(InputError, match="other files"):
-        with atomic_directory(tmp_path):
-            pass
-    assert (tmp_path / "precious.txt").read_text() == "keep me"
-
-
-def test_check_writable_dir_names_the_field(tmp_path):
-    blocker = tmp_path / "file"
-    blocker.write_text("x")
-    with pytest.raises(InputError, match="--out"):
-        check_writable_dir(blocker)
-    with pytest.raises(InputError, match="--out"):
-        check_writable_dir(blocker / "sub")
-    assert check_writable_dir(tmp_path / "new" / "dir") == tmp_path / "new" / "dir"
-
-
-# ------------------------------------------------------------------- logs
-def test_log_schema_round_trip_through_parquet(tmp_path):
-    log = synthetic_log(300)
-    path = tmp_path / "erg.parquet"
-    write_log(log, path)
-    back = read_log(path)
-    pd.testing.assert_frame_equal(log, back)
-
-
-def test_write_log_rejects_a_log_off_schema(tmp_path):
-    log = synthetic_log(10).drop(columns=["h_w_min"])
-    with pytest.raises(LogSchemaError, match="h_w_min"):
-        write_log(log, tmp_path / "x.parquet")
-    assert not list(tmp_path.iterdir())
-
-
-def test_read_log_rejects_a_file_with_a_wrong_dtype(tmp_path):
-    log = synthetic_log(10)
-    log["compute_ns"] = log["compute_ns"].astype("float64")
-    path = tmp_path / "x.parquet"
-    log.to_parquet(path, index=False)
-    with pytest.raises(LogSchemaError, match="compute_ns"):
-        read_log(path)
-
-
-# --------------------------------------------------------------- metadata
-def test_metadata_has_versions_cpu_revision_scenario_and_utc_date():
-    meta = collect_metadata(scenario_name="paper", scenario_text="[ground]\nmu_s = 0.2\n")
-    for key in ("date_utc", "grfbench_version", "git_revision", "python", "cpu", "packages", "scenario_toml"):
-        assert meta[key]
-    assert meta["date_utc"].endswith("+00:00")
-    for pkg in ("numpy", "osqp", "casadi", "pandas"):
-        assert meta["packages"][pkg] != "not installed"
-    assert meta["scenario_toml"].startswith("[ground]")
-    json.dumps(meta)  # serialisable
-    assert not math.isnan(float(meta["cpu_count"]))
-
-
-def test_git_revision_ignores_regenerated_reports_but_not_code(tmp_path):
-    import subprocess
-
-    from bench.store.metadata import git_revision
-
-    def git(*args):
-        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
-
-    git("init", "-q")
-    (tmp_path / "reports").mkdir()
-    (tmp_path / "reports" / "report.md").write_text("old\n")
-    (tmp_path / "code.py").write_text("x = 1\n")
-    git("add", ".")
-    git("-c", "user.email=t@t", "-c", "user.name=t", "commit", "-qm", "init")
-    assert not git_revision(tmp_path).endswith("+dirty")
-    (tmp_path / "reports" / "report.md").write_text("regenerated\n")
-    assert not git_revision(tmp_path).endswith("+dirty")
-    (tmp_path / "code.py").write_text("x = 2\n")
-    assert git_revision(tmp_path).endswith("+dirty")
 
 
 def test_summary_schema_declares_exactly_the_harness_metrics_in_order():
