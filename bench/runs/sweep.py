@@ -19,20 +19,18 @@ import hashlib
 import json
 import math
 import re
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
+import pandas as pd
+
 from bench.runs.executors import ProcessExecutor
+from bench.scenario import SECTIONS
+from bench.store.atomic import atomic_write_json, atomic_write_text, is_grfbench_output, output_lock
 from bench.store.fingerprint import sources_digest
-from bench.store.results import (
-    ResultsTable,
-    atomic_write_json,
-    atomic_write_text,
-    collect_metadata,
-    is_grfbench_output,
-    output_lock,
-)
+from bench.store.metadata import collect_metadata
+from bench.store.summary import ResultsTable
 from plant.exceptions import InputError, ScenarioError
 
 CASES_DIR = "cases"
@@ -96,33 +94,13 @@ def _grid_value(text: str) -> int | float | bool:
     return value
 
 
-def _flat_keys(obj: Any, prefix: str = "") -> list[str]:
-    """Dotted keys of a nested dataclass / mapping (leaves only)."""
-    if is_dataclass(obj) and not isinstance(obj, type):
-        items = [(f.name, getattr(obj, f.name)) for f in fields(obj)]
-    elif isinstance(obj, Mapping):
-        items = list(obj.items())
-    else:
-        return [prefix[:-1]] if prefix else []
-    out = []
-    for name, value in items:
-        out += _flat_keys(value, f"{prefix}{name}.")
-    return out
-
-
 _BELIEF_SECTION = "model"
 """The scenario section that holds beliefs, not truths (bench.scenario.events): a bare grid key never means it."""
 
 
-def _scenario_keys(scenario: Any) -> list[str]:
-    """Every dotted key a scenario override accepts (from bench.scenario's section table when present)."""
-    try:
-        from bench import scenario as _scenario_module
-
-        sections = getattr(_scenario_module, "_SECTIONS")
-        return [f"{s}.{k}" for s, keys in sections.items() for k in keys]
-    except (ImportError, AttributeError):
-        return _flat_keys(scenario)
+def _scenario_keys() -> list[str]:
+    """Every dotted key a scenario override accepts (:data:`bench.scenario.SECTIONS`)."""
+    return [f"{s}.{k}" for s, keys in SECTIONS.items() for k in keys]
 
 
 def resolve_grid(scenario: Any, grid: tuple[str, list[float]], field: str = "--grid") -> tuple[str, list[float]]:
@@ -135,7 +113,7 @@ def resolve_grid(scenario: Any, grid: tuple[str, list[float]], field: str = "--g
     key, values = grid
     candidates = [key]
     if "." not in key:
-        names = _scenario_keys(scenario)
+        names = _scenario_keys()
         matches = [n for n in names if n == key or n.endswith("." + key)]
         truth = [n for n in matches if not n.startswith(_BELIEF_SECTION + ".")]
         if len(matches) > 1 and len(truth) == 1:
@@ -285,35 +263,15 @@ def run_sweep(
 def _run_sweep_locked(out: Path, *, scenario_arg, overrides, key, values, enforcers, jobs, progress, command,
                       scenario, runner, parameter_label, figures) -> SweepSummary:
     from bench import report
-
-    if out.exists() and not is_grfbench_output(out):
-        raise InputError("--out", str(out), "a new directory, an empty one or a previous grfbench output (metadata.json)")
-    cases_dir = out / CASES_DIR
     from bench.runs.compare import enforcers_metadata, scenario_mu_s, scenario_name, scenario_text
 
+    if out.exists() and not is_grfbench_output(out):
+        raise InputError("--out", str(out),
+                         "a new directory, an empty one or a previous grfbench output (metadata.json)")
     text = scenario_text(scenario)
-    sources = sources_digest()
     label_col = parameter_label or key.rsplit(".", 1)[-1]
-    cases = []
-    for value in values:
-        case_scenario = scenario.with_overrides({key: value})
-        for spec in enforcers:
-            cid = case_id(spec.label, key, value)
-            cases.append(
-                SweepCase(
-                    cid,
-                    spec.label,
-                    spec.name,
-                    dict(spec.options),
-                    key,
-                    float(value),
-                    case_scenario,
-                    _fingerprint(text, overrides, spec.label, spec.options, key, float(value), sources),
-                    str(cases_dir / f"{cid}.json"),
-                    runner,
-                )
-            )
-    cases_dir.mkdir(parents=True, exist_ok=True)  # only now: every case's scenario was built without error
+    cases = _cases(out / CASES_DIR, scenario, text, overrides, key, values, enforcers, runner)
+    (out / CASES_DIR).mkdir(parents=True, exist_ok=True)  # only now: every case's scenario was built without error
     for derived in (report.SWEEP_CSV, "report.md", "summary.tex"):
         # the table and report describe the previous definition until every case of this one is done:
         # remove them first, so an interrupted rerun never leaves old results under the new metadata
@@ -338,23 +296,66 @@ def _run_sweep_locked(out: Path, *, scenario_arg, overrides, key, values, enforc
     )
     # marks the directory as grfbench output from the start; fingerprinted only once sweep.csv is complete
     report.write_metadata(out, {k: v for k, v in metadata.items() if k != "fingerprint"})
+    _run_cases(todo, int(jobs), progress)
+    frame = _sweep_table(cases, label_col)
+    summary.failed = int((frame["status"] != "ok").sum())
+    summary.table = frame
+    atomic_write_text(out / report.SWEEP_CSV, frame.to_csv(index=False))
+    report.write_report(out, summary=frame, logs={}, metadata=metadata, sweep=frame, sweep_parameter=label_col,
+                        figures=figures)
+    report.write_metadata(out, metadata)
+    return summary
+
+
+def _cases(cases_dir: Path, scenario: Any, text: str, overrides: Mapping[str, Any], key: str, values: Sequence[float],
+           enforcers: Sequence[Any], runner: Callable[..., Any] | None) -> list[SweepCase]:
+    """Every (value, enforcer) case of the sweep, each with its scenario (``{key: value}`` applied, so a bad value
+    is refused here, before anything is written) and fingerprint."""
+    sources = sources_digest()
+    cases = []
+    for value in values:
+        case_scenario = scenario.with_overrides({key: value})
+        for spec in enforcers:
+            cid = case_id(spec.label, key, value)
+            cases.append(
+                SweepCase(
+                    cid,
+                    spec.label,
+                    spec.name,
+                    dict(spec.options),
+                    key,
+                    float(value),
+                    case_scenario,
+                    _fingerprint(text, overrides, spec.label, spec.options, key, float(value), sources),
+                    str(cases_dir / f"{cid}.json"),
+                    runner,
+                )
+            )
+    return cases
+
+
+def _run_cases(todo: Sequence[SweepCase], jobs: int, progress: bool) -> None:
+    """Run ``todo`` here (one job, or one case) or in a pool of ``jobs`` workers, with a progress bar."""
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(todo), desc="sweep cases", unit="case")
     try:
-        if int(jobs) == 1 or len(todo) <= 1:
+        if jobs == 1 or len(todo) <= 1:
             for case in todo:
                 run_case(case)
                 if bar:
                     bar.update(1)
         else:
-            _run_pool(todo, int(jobs), bar)
+            _run_pool(todo, jobs, bar)
     finally:
         if bar:
             bar.close()
 
+
+def _sweep_table(cases: Sequence[SweepCase], label_col: str) -> pd.DataFrame:
+    """The table of every case from its stored record, sorted by the parameter (enforcers in the given order)."""
     table = ResultsTable([label_col])
     for case in cases:
         record = json.loads(Path(case.path).read_text())
@@ -366,13 +367,7 @@ def _run_sweep_locked(out: Path, *, scenario_arg, overrides, key, values, enforc
             error=record.get("error", ""),
             wall_time_s=record.get("wall_time_s", float("nan")),
         )
-    frame = table.to_frame().sort_values([label_col], kind="stable").reset_index(drop=True)  # enforcers in the given order
-    summary.failed = int((frame["status"] != "ok").sum())
-    summary.table = frame
-    atomic_write_text(out / report.SWEEP_CSV, frame.to_csv(index=False))
-    report.write_report(out, summary=frame, logs={}, metadata=metadata, sweep=frame, sweep_parameter=label_col, figures=figures)
-    report.write_metadata(out, metadata)
-    return summary
+    return table.to_frame().sort_values([label_col], kind="stable").reset_index(drop=True)
 
 
 # ------------------------------------------------------------------ the worker pool

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field, replace
 
 import pandas as pd
 
-from bench.store import results
+from bench.store.summary import METRIC_NAMES
 from bench.timing.replay import synthetic_observations
 from plant.exceptions import ScenarioError, UnknownNameError
 from tests.support.logs import synthetic_log
@@ -70,7 +70,7 @@ def fake_run(scenario, enforcer, *, record_observations=False, **_):
     for o in obs:
         enforcer.command(o)
     mu = scenario.ground.mu_s
-    summary = {name: 0.0 for name in results.METRIC_NAMES}
+    summary = {name: 0.0 for name in METRIC_NAMES}
     summary.update(fell=mu < 0.15, actual_violation_max_N=max(0.0, 0.4 - mu), speed_rmse_mps=0.1 / mu, fallbacks=0)
     return FakeResult(synthetic_log(300, mu_s=mu), summary, scenario, enforcer.name,
                       obs if record_observations else None, 0.01)

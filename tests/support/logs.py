@@ -6,8 +6,9 @@ import numpy as np
 import pandas as pd
 
 from bench.analysis.schema import COLUMN_NAMES, DTYPES
-from bench.store import results
-from bench.store.results import ResultsTable, collect_metadata
+from bench.store import summary
+from bench.store.metadata import collect_metadata
+from bench.store.summary import ResultsTable
 from bench.timing.replay import replay_timing, synthetic_observations
 from governors.none import NoEnforcer
 from plant.state import LEG_NAMES
@@ -83,7 +84,7 @@ def synthetic_log(n: int = 400, *, seed: int = 0, mu_s: float = 0.2, dt_s: float
 
 def synthetic_summary(seed: int = 0) -> dict:
     rng = np.random.default_rng(seed)
-    out = {name: float(rng.uniform(0, 1)) for name in results.METRIC_NAMES}
+    out = {name: float(rng.uniform(0, 1)) for name in summary.METRIC_NAMES}
     out.update(fell=False, model_violation_steps=3, actual_violation_steps=5, fallbacks=0)
     return out
 

@@ -30,11 +30,11 @@ def test_latex_table_escapes_and_uses_booktabs():
 def test_the_report_tables_show_declared_columns():
     from bench.analysis import metrics
     from bench.repro import changes
-    from bench.store import results
+    from bench.store import summary
 
-    declared = set(results.SUMMARY_NAMES)
+    declared = set(summary.SUMMARY_NAMES)
     for headers in (report.SUMMARY_HEADERS, report.LATEX_SUMMARY_HEADERS, report.SWEEP_METRICS):
         assert set(headers) <= declared
-    assert results.METRIC_NAMES == tuple(m.name for m in metrics.METRICS if m.tabulated)
-    assert set(metrics.SUMMARY_KEYS) - set(results.METRIC_NAMES) == {"fell_time_s", "fell_reason"}
+    assert summary.METRIC_NAMES == tuple(m.name for m in metrics.METRICS if m.tabulated)
+    assert set(metrics.SUMMARY_KEYS) - set(summary.METRIC_NAMES) == {"fell_time_s", "fell_reason"}
     assert set(changes.TIMING_COLUMNS) <= declared

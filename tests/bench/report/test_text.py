@@ -4,7 +4,7 @@ results, and no scenario or parameter value written into the report's code."""
 from __future__ import annotations
 
 from bench import report
-from bench.store.results import collect_metadata
+from bench.store.metadata import collect_metadata
 from tests.support.logs import report_inputs
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pandas as pd
 
 from bench.repro import changes
-from bench.store import results
+from bench.store import summary
 
 
 def _table(**metrics):
@@ -37,6 +37,6 @@ def test_changes_ignore_timing_and_list_each_changed_metric(tmp_path):
 
 
 def test_timing_columns_are_summary_columns():
-    assert set(changes.TIMING_COLUMNS) <= set(results.SUMMARY_NAMES)
+    assert set(changes.TIMING_COLUMNS) <= set(summary.SUMMARY_NAMES)
     metrics = ("fell", "slip_distance_m", "model_violation_steps", "actual_violation_max_N")
     assert not any(changes.is_timing_column(name) for name in metrics)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 
-from bench.store import fingerprint, results
+from bench.store import fingerprint, metadata
 from tests.support.sources import copy_sources
 
 
@@ -18,7 +18,7 @@ def test_fingerprint_covers_every_module_of_plant_and_governors_and_not_the_cli(
     for name in ("bench/loop/run.py", "plant/layout.py", "bench/analysis/metrics.py", "bench/scenario/__init__.py",
                  "bench/analysis/schema.py"):
         assert name in files
-    for name in ("bench/cli/main.py", "bench/runs/compare.py", "bench/report/writer.py", "bench/store/results.py",
+    for name in ("bench/cli/main.py", "bench/runs/compare.py", "bench/report/writer.py", "bench/store/summary.py",
                  "bench/repro/reproduce.py", "bench/store/fingerprint.py"):
         assert name not in files
 
@@ -49,7 +49,7 @@ def test_fingerprint_round_trips_through_json_and_separates_its_parts():
 
 
 def test_every_kind_of_metadata_holds_the_fingerprint():
-    meta = results.collect_metadata(scenario_name="x", scenario_text="[run]\n",
+    meta = metadata.collect_metadata(scenario_name="x", scenario_text="[run]\n",
                                     extra={"enforcers": {"none": {"name": "none", "options": {}}}})
     stored = fingerprint.Fingerprint.from_json(meta["fingerprint"])
     assert stored == fingerprint.for_definition(meta)
