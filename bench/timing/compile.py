@@ -45,18 +45,17 @@ DEFAULT_TIMEOUT_S = 3600.0
 """Longest a single run of a workload may take [s] before it is killed and reported as failed."""
 
 
-def machine_text(load_before: tuple[float, ...], load_after: tuple[float, ...]) -> str:
-    """One paragraph: CPU, cores, Python, numba and llvmlite versions, load averages, revision, date."""
+def machine_text(runs: Sequence[WorkloadRun]) -> str:
+    """One paragraph: CPU, cores, Python, numba and llvmlite versions, the load average over the runs, the
+    revision and the date."""
     import llvmlite
     import numba
 
-    def load(values: tuple[float, ...]) -> str:
-        return " / ".join(f"{v:.1f}" for v in values)
-
+    loads = [v for run in runs for v in run.load_average if v == v]
+    load = f"{min(loads):.1f} to {max(loads):.1f}" if loads else "unknown"
     return (f"{cpu_name()}, {os.cpu_count()} cores; Python {platform.python_version()}, numba {numba.__version__}, "
-            f"llvmlite {llvmlite.__version__}; load average (1, 5, 15 min) {load(load_before)} at the start, "
-            f"{load(load_after)} at the end; revision {git_revision(workloads.ROOT)}; "
-            f"{_dt.datetime.now(_dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}.")
+            f"llvmlite {llvmlite.__version__}; 1-minute load average {load} at the starts and ends of the runs; "
+            f"revision {git_revision(workloads.ROOT)}; {_dt.datetime.now(_dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}.")
 
 
 def _log(start: float, text: str) -> None:
@@ -151,6 +150,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S, help="seconds per run (default %(default)s)")
     parser.add_argument("--keep", action="store_true", help="keep the scratch directory (caches, outputs, stderr)")
     parser.add_argument("--list", action="store_true", help="list the workloads and exit")
+    parser.add_argument("--report-from", default=None, metavar="SCRATCH",
+                        help="run nothing: the report of the runs kept in SCRATCH by an earlier --keep")
     return parser
 
 
@@ -167,17 +168,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyError as exc:
         print(f"error: {exc.args[0]}", file=sys.stderr)
         return 2
-    start, load_before = time.perf_counter(), os.getloadavg()
-    scratch = Path(tempfile.mkdtemp(prefix="grfbench-compile-"))
-    try:
-        runs = measure(chosen, scratch, again=not args.once, timeout_s=args.timeout, start=start)
-    finally:
-        if args.keep:
-            _log(start, f"kept {scratch}")
-        else:
-            shutil.rmtree(scratch, ignore_errors=True)
+    start = time.perf_counter()
+    if args.report_from:
+        runs = workloads.load_runs(Path(args.report_from))
+    else:
+        scratch = Path(tempfile.mkdtemp(prefix="grfbench-compile-"))
+        try:
+            runs = measure(chosen, scratch, again=not args.once, timeout_s=args.timeout, start=start)
+        finally:
+            if args.keep:
+                _log(start, f"kept {scratch}")
+            else:
+                shutil.rmtree(scratch, ignore_errors=True)
     packages = workloads.project_packages()
-    report = report_text(runs, machine_text(load_before, os.getloadavg()), packages)
+    report = report_text(runs, machine_text(runs), packages)
     if args.out:
         write_outputs(Path(args.out), runs, report, packages)
         _log(start, f"wrote {Path(args.out) / MARKDOWN}")

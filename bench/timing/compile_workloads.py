@@ -13,13 +13,14 @@ written, nor is its bytecode, which goes to ``PYTHONPYCACHEPREFIX``) and the rec
 
 from __future__ import annotations
 
+import json
 import os
 import resource
 import subprocess
 import sys
 import time
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -81,6 +82,8 @@ class WorkloadRun:
     root_pid: int
     records: list[dict[str, Any]] = field(default_factory=list)
     stderr_tail: str = ""
+    load_average: tuple[float, float] = (float("nan"), float("nan"))
+    """The machine's 1-minute load average at the run's start and end."""
 
     @property
     def ok(self) -> bool:
@@ -201,7 +204,7 @@ def run_workload(workload: Workload, scratch: Path, hook_dir: Path, phase: str, 
     argv = [sys.executable] + [a.replace("{out}", str(out_dir)) for a in workload.argv]
     stdout_path, stderr_path = scratch / f"stdout-{phase}.txt", scratch / f"stderr-{phase}.txt"
     cwd = root if workload.in_root else scratch
-    cpu0, start = _children_cpu_s(), time.perf_counter()
+    cpu0, start, load0 = _children_cpu_s(), time.perf_counter(), os.getloadavg()[0]
     with open(stdout_path, "wb") as stdout, open(stderr_path, "wb") as stderr:
         proc = subprocess.Popen(argv, cwd=cwd, env=env, stdout=stdout, stderr=stderr, stdin=subprocess.DEVNULL)
         try:
@@ -213,4 +216,27 @@ def run_workload(workload: Workload, scratch: Path, hook_dir: Path, phase: str, 
     wall, cpu = time.perf_counter() - start, _children_cpu_s() - cpu0
     records = [dict(r, workload=workload.name, phase=phase) for r in compile_events.read_records(events_dir)]
     tail = "" if returncode == 0 else "\n".join(stderr_path.read_text(errors="replace").splitlines()[-5:])
-    return WorkloadRun(workload, phase, returncode, wall, cpu, proc.pid, records, tail)
+    run = WorkloadRun(workload, phase, returncode, wall, cpu, proc.pid, records, tail, (load0, os.getloadavg()[0]))
+    (scratch / f"run-{phase}.json").write_text(json.dumps(run_summary(run)), encoding="utf-8")
+    return run
+
+
+def run_summary(run: WorkloadRun) -> dict[str, Any]:
+    """What :func:`load_run` needs besides the records (``run-PHASE.json`` beside them)."""
+    return {"workload": asdict(run.workload), "phase": run.phase, "returncode": run.returncode, "wall_s": run.wall_s,
+            "cpu_s": run.cpu_s, "root_pid": run.root_pid, "stderr_tail": run.stderr_tail,
+            "load_average": list(run.load_average)}
+
+
+def load_runs(scratch_root: Path) -> list[WorkloadRun]:
+    """Every run kept under a scratch directory of :func:`bench.timing.compile.measure` (``--keep``), in the
+    order they ran."""
+    runs = []
+    for path in scratch_root.glob("*/run-*.json"):
+        meta = json.loads(path.read_text(encoding="utf-8"))
+        workload = Workload(**dict(meta["workload"], argv=tuple(meta["workload"]["argv"])))
+        records = [dict(r, workload=workload.name, phase=meta["phase"])
+                   for r in compile_events.read_records(path.parent / f"events-{meta['phase']}")]
+        runs.append(WorkloadRun(workload, meta["phase"], meta["returncode"], meta["wall_s"], meta["cpu_s"],
+                                meta["root_pid"], records, meta["stderr_tail"], tuple(meta["load_average"])))
+    return sorted(runs, key=lambda r: min((x.get("unix_s", 0.0) for x in r.records), default=0.0))
