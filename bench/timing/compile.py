@@ -116,7 +116,8 @@ def report_text(runs: Sequence[WorkloadRun], machine: str, packages: Sequence[st
         "Each command ran twice in fresh processes: first on an empty numba cache of its own, then again on the "
         "cache it left. Times in seconds; CPU seconds are the compiling threads' (load-independent, roughly), wall "
         "seconds grow with the machine's load. Self times exclude nested compiles of callees and cache "
-        "writes; summing them counts every second once.", "",
+        "writes; summing them counts every second once. *of it LLVM*: the part of the self CPU time spent in "
+        "LLVM (code generation, optimisation); the rest is numba's typing, inlining and lowering.", "",
         "## Commands", "", described, "",
         tables.commands_markdown(commands), "",
         "## Kernels and signatures (the project's), slowest first", "",

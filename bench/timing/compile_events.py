@@ -6,7 +6,9 @@ the numba cache's ``load_overload`` and ``save_overload``; each finished one app
 ``os._exit`` loses nothing; a forked worker writes its own file). A compile that happens while another is
 running (a callee typed for its caller) is that caller's child: each record carries its inclusive time and
 its self time (inclusive minus its children's), in wall and thread-CPU seconds, so that summing the self
-times counts every second once.
+times counts every second once, and the part of its self time spent holding numba's LLVM lock (``llvm_*``:
+LLVM's code generation and optimisation; the rest is numba's own typing, inlining and lowering). The first
+cache load of a process is preceded by an ``init`` record: numba's one-time set-up of its target context.
 
 Each record says where the compile came from: ``imported``, the project module whose top-level code was
 running (the compile happened during its import: an eager signature, or a kernel called at module level;
@@ -50,6 +52,8 @@ class _Open:
     cpu0: float
     child_wall: float = 0.0
     child_cpu: float = 0.0
+    llvm_wall: float = 0.0
+    llvm_cpu: float = 0.0
     id: int = 0
 
 
@@ -102,8 +106,28 @@ class CompileRecorder:
             stack[-1].child_wall += wall
             stack[-1].child_cpu += cpu
         record = dict(frame.fields, **more)
-        record.update(wall_s=wall, cpu_s=cpu, self_wall_s=wall - frame.child_wall, self_cpu_s=cpu - frame.child_cpu)
+        record.update(wall_s=wall, cpu_s=cpu, self_wall_s=wall - frame.child_wall, self_cpu_s=cpu - frame.child_cpu,
+                      llvm_wall_s=frame.llvm_wall, llvm_cpu_s=frame.llvm_cpu)
         self.write(record)
+
+    def llvm_begin(self) -> None:
+        """numba took its LLVM lock (code generation and optimisation): time it for the innermost frame."""
+        depth = getattr(self._local, "llvm_depth", 0)
+        self._local.llvm_depth = depth + 1
+        if depth == 0:
+            stack = self._stack()
+            self._local.llvm_start = (stack[-1] if stack else None, time.perf_counter(), time.thread_time())
+
+    def llvm_end(self) -> None:
+        """The LLVM lock released: its time joins the self time's LLVM part of the frame it started in."""
+        depth = getattr(self._local, "llvm_depth", 0) - 1
+        self._local.llvm_depth = max(depth, 0)
+        if depth == 0 and getattr(self._local, "llvm_start", None) is not None:
+            frame, wall0, cpu0 = self._local.llvm_start
+            self._local.llvm_start = None
+            if frame is not None:
+                frame.llvm_wall += time.perf_counter() - wall0
+                frame.llvm_cpu += time.thread_time() - cpu0
 
     def write(self, record: dict[str, Any]) -> None:
         """Append ``record`` (with this process's pid) to this process's file."""
@@ -199,6 +223,19 @@ def _compile_listener(recorder: CompileRecorder):
     return _Listener()
 
 
+def _llvm_listener(recorder: CompileRecorder):
+    from numba.core import event as ev
+
+    class _Listener(ev.Listener):
+        def on_start(self, event):
+            recorder.llvm_begin()
+
+        def on_end(self, event):
+            recorder.llvm_end()
+
+    return _Listener()
+
+
 def _argument_types(sig: Any) -> tuple:
     """The argument types of a signature as the cache receives it (a tuple of types, a ``Signature`` or a
     string such as ``"float64(float64)"``)."""
@@ -243,6 +280,7 @@ def install(directory: str | os.PathLike) -> CompileRecorder:
 
     recorder = CompileRecorder(Path(directory))
     ev.register("numba:compile", _compile_listener(recorder))
+    ev.register("numba:llvm_lock", _llvm_listener(recorder))
     for kind, name in (("load", "load_overload"), ("save", "save_overload")):
         method = getattr(caching.Cache, name)
         setattr(caching.Cache, name, _timed(recorder, kind, getattr(method, "__wrapped__", method)))

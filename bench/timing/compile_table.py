@@ -26,7 +26,7 @@ FIRST, AGAIN = "first", "again"
 class KernelRow:
     """One kernel and signature over every first run that compiled it (times in s, medians over those compiles).
 
-    ``at_import`` names the modules whose import compiled it ('' when only a first call did); ``commands`` the
+    ``llvm_cpu_s`` is the part of the self CPU time spent in LLVM. ``at_import`` names the modules whose import compiled it ('' when only a first call did); ``commands`` the
     workloads that compiled it; ``compiles`` how many times it compiled in all (pool workers each count).
     """
 
@@ -38,6 +38,7 @@ class KernelRow:
     inclusive_cpu_s: float
     self_wall_s: float
     inclusive_wall_s: float
+    llvm_cpu_s: float
     compiles: int
     at_import: str
     at_first_call: bool
@@ -49,7 +50,8 @@ class KernelRow:
 class CommandRow:
     """One workload: both runs' wall and CPU time, and what its first run spent in numba [s].
 
-    ``compile_*`` sums the compiles' self times over every process of the first run; ``import_cpu_s`` is the
+    ``compile_*`` sums the compiles' self times over every process of the first run (``llvm_cpu_s`` the part
+    in LLVM, nan for records without it); ``import_cpu_s`` is the
     part compiled during an import; ``init_cpu_s`` numba's one-time set-up of each process; ``save_cpu_s``
     writing the cache; ``again_load_cpu_s`` reading it in the second run. ``kernels`` counts the project's
     distinct kernels and signatures compiled, ``compiles`` every compile (numba's own implementations and
@@ -67,6 +69,7 @@ class CommandRow:
     again_cpu_s: float
     compile_cpu_s: float
     compile_wall_s: float
+    llvm_cpu_s: float
     import_cpu_s: float
     init_cpu_s: float
     save_cpu_s: float
@@ -128,6 +131,7 @@ def kernel_rows(runs: Sequence[WorkloadRun], packages: Sequence[str]) -> list[Ke
             inclusive_cpu_s=_median([r["cpu_s"] for r in records]),
             self_wall_s=_median([r["self_wall_s"] for r in records]),
             inclusive_wall_s=_median([r["wall_s"] for r in records]),
+            llvm_cpu_s=_median([r.get("llvm_cpu_s", float("nan")) for r in records]),
             compiles=len(records), at_import="; ".join(imported),
             at_first_call=any(not r.get("imported") for r in records),
             commands=needed_by({r["workload"] for r in records}, every),
@@ -157,6 +161,7 @@ def command_row(first: WorkloadRun, again: WorkloadRun | None, packages: Sequenc
         first_wall_s=first.wall_s, again_wall_s=again.wall_s if again else nan,
         first_cpu_s=first.cpu_s, again_cpu_s=again.cpu_s if again else nan,
         compile_cpu_s=_sum(compiles, "self_cpu_s"), compile_wall_s=_sum(compiles, "self_wall_s"),
+        llvm_cpu_s=float(sum(r.get("llvm_cpu_s", float("nan")) for r in compiles)),
         import_cpu_s=_sum((r for r in compiles if r.get("imported")), "self_cpu_s"),
         init_cpu_s=_sum(_of([first], FIRST, "init"), "self_cpu_s"),
         save_cpu_s=_sum(_of([first], FIRST, "save"), "self_cpu_s"),
@@ -198,7 +203,7 @@ def markdown_table(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str
 
 
 COMMAND_HEADERS = ("command", "first run s", "again s", "first CPU s", "compile CPU s", "compile wall s",
-                   "of it at import CPU s", "numba set-up CPU s", "cache save CPU s", "cache load CPU s (again)",
+                   "of it LLVM CPU s", "of it at import CPU s", "numba set-up CPU s", "cache save CPU s", "cache load CPU s (again)",
                    "kernels", "compiles", "processes", "repeated", "compiles again", "status")
 
 
@@ -206,12 +211,12 @@ def commands_markdown(rows: Sequence[CommandRow]) -> str:
     """The per-command table."""
     return markdown_table(COMMAND_HEADERS, [
         (f"`{r.command}`", r.first_wall_s, r.again_wall_s, r.first_cpu_s, r.compile_cpu_s, r.compile_wall_s,
-         r.import_cpu_s, r.init_cpu_s, r.save_cpu_s, r.again_load_cpu_s, r.kernels, r.compiles, r.processes,
+         r.llvm_cpu_s, r.import_cpu_s, r.init_cpu_s, r.save_cpu_s, r.again_load_cpu_s, r.kernels, r.compiles, r.processes,
          r.repeated, r.again_compiles, r.status) for r in rows])
 
 
-KERNEL_HEADERS = ("kernel", "signature", "self CPU s", "incl. CPU s", "self wall s", "incl. wall s", "compiled",
-                  "compiles", "needed by")
+KERNEL_HEADERS = ("kernel", "signature", "self CPU s", "of it LLVM", "incl. CPU s", "self wall s", "incl. wall s",
+                  "compiled", "compiles", "needed by")
 
 
 def _when(row: KernelRow) -> str:
@@ -223,7 +228,7 @@ def kernels_markdown(rows: Sequence[KernelRow], limit: int | None = None) -> str
     """The per-kernel table of the project's kernels (``limit``: the slowest only)."""
     chosen = [r for r in rows if r.project][:limit]
     return markdown_table(KERNEL_HEADERS, [
-        (f"`{r.kernel}`", f"`{r.signature_short}`", r.self_cpu_s, r.inclusive_cpu_s, r.self_wall_s,
+        (f"`{r.kernel}`", f"`{r.signature_short}`", r.self_cpu_s, r.llvm_cpu_s, r.inclusive_cpu_s, r.self_wall_s,
          r.inclusive_wall_s, _when(r), r.compiles, r.commands) for r in chosen])
 
 

@@ -60,6 +60,7 @@ def test_empty_cache_compiles_the_kernel_its_callee_and_the_eager_signature(toy_
     assert inner["parent"] == outer["id"] and outer["parent"] == 0
     assert outer["cpu_s"] >= outer["self_cpu_s"] + inner["cpu_s"] - 1e-6  # self excludes the nested compile
     assert outer["wall_s"] > 0 and inner["self_wall_s"] > 0
+    assert 0.0 < outer["llvm_cpu_s"] <= outer["self_cpu_s"] + 1e-6  # LLVM's part of its own compile
     assert eager["imported"] == "toy_kernels" and eager["signature_short"] == "(f8)"
     assert outer["imported"] == "" and outer["trigger"] == "__main__:<module>"
     assert {r["kind"] for r in first.records} >= {"process", "init", "load", "save"}
