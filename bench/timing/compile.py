@@ -145,7 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python3 -m bench.timing.compile", description=__doc__.splitlines()[0])
     parser.add_argument("--commands", action="append", default=[], metavar="NAME[,NAME...]",
                         help="workloads to measure (repeatable; NAME* takes every one it starts, e.g. run:*; "
-                             "default: all, see --list)")
+                             "default: all but the test session, see --list)")
     parser.add_argument("--out", default=None, help="directory for compile.md, the CSV files and the records")
     parser.add_argument("--once", action="store_true", help="only the first run of each workload (no second run)")
     parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S, help="seconds per run (default %(default)s)")
@@ -161,11 +161,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     every = workloads.default_workloads()
     if args.list:
         for w in every:
-            print(f"{w.name:<14} {w.description}")
+            print(f"{w.name:<20} {w.description}")
         return 0
     names = [n.strip() for item in args.commands for n in item.split(",") if n.strip()]
     try:
-        chosen = workloads.select(every, names) if names else every
+        chosen = workloads.select(every, names) if names else [w for w in every if w.default]
     except KeyError as exc:
         print(f"error: {exc.args[0]}", file=sys.stderr)
         return 2

@@ -56,13 +56,16 @@ class Workload:
     description : str
         What it runs, for the report (the command as a user would type it).
     in_root : bool
-        Run in the checkout's root (the test collection); otherwise in a scratch directory.
+        Run in the checkout's root (the test session); otherwise in a scratch directory.
+    default : bool
+        Measured without ``--commands``; the others only when named (the whole test session: minutes).
     """
 
     name: str
     argv: tuple[str, ...]
     description: str
     in_root: bool = False
+    default: bool = True
 
 
 @dataclass
@@ -120,8 +123,8 @@ def _bench(*args: str) -> tuple[str, ...]:
 
 def default_workloads(root: Path = ROOT) -> list[Workload]:
     """The workloads of issue 29: the imports, ``compare`` on the paper scenario, ``run`` with each default
-    enforcer alone, the MuJoCo plant, ``time --kernel``, ``robust`` on a local pool and on Dask, and the
-    default test session's collection."""
+    enforcer alone, the MuJoCo plant, ``time --kernel``, ``robust`` on a local pool and on Dask, the default
+    test session's collection, and the whole default test session (``default=False``: measured when named)."""
     paper = ("--scenario", SCENARIO)
     out = [Workload("import", ("-c", IMPORT_SCRIPT, *project_modules(root)),
                     "import every project module (plant, governors, bench, studies) in one process"),
@@ -144,6 +147,9 @@ def default_workloads(root: Path = ROOT) -> list[Workload]:
                         "grfbench " + " ".join(robust) + " --dask local --jobs 2 (a Dask LocalCluster of 2 workers)"))
     out.append(Workload("tests-collect", ("-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider"),
                         "python3 -m pytest --collect-only -q (the default test session's imports)", in_root=True))
+    out.append(Workload("tests", ("-m", "pytest", "-q", "-p", "no:cacheprovider"),
+                        "python3 -m pytest -q (the default test session; only when named)", in_root=True,
+                        default=False))
     return out
 
 

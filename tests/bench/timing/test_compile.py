@@ -107,6 +107,7 @@ def test_default_workloads_are_discovered():
     every = workloads.default_workloads()
     names = [w.name for w in every]
     assert {"import", "compare", "mujoco", "time-kernel", "robust-pool", "robust-dask", "tests-collect"} <= set(names)
+    assert [w.name for w in every if not w.default] == ["tests"]
     assert [n for n in names if n.startswith("run:")] == [f"run:{label}" for label in DEFAULT_COMPARISON]
     modules = set(every[0].argv[2:])
     assert {"governors.erg_fast", "plant.fast", "bench.loop.run"} <= modules and "bench.__main__" not in modules
