@@ -20,7 +20,7 @@ from bench.loop.enforcers import EnforcerSpec
 from bench.repro import reproduce
 from bench.repro.manifest import load_manifest
 from bench.runs import sweep
-from bench.store import fingerprint, results
+from bench.store import files, fingerprint, metadata
 from tests.support.cli_fakes import FakeScenario, fake_run, one_error_line
 from tests.support.sources import copy_sources
 
@@ -43,7 +43,7 @@ def _fake_result(planned: reproduce.Planned, code_root: Path, *, with_fingerprin
     meta = {"kind": "comparison", "command": planned.entry.command, **planned.definition}
     if with_fingerprint:
         meta["fingerprint"] = fingerprint.for_definition(planned.definition, root=code_root).to_json()
-    (planned.out_dir / results.METADATA_FILE).write_text(json.dumps(meta))
+    (planned.out_dir / files.METADATA_FILE).write_text(json.dumps(meta))
     (planned.out_dir / planned.table_file).write_text("enforcer\nnone\n")
 
 
@@ -94,7 +94,7 @@ def test_check_lists_results_without_fingerprint_and_missing_ones(setup, capsys)
     assert reproduce.check([planned], code)[0].reasons == ("no fingerprint",)
     (planned.out_dir / planned.table_file).unlink()
     assert reproduce.check([planned], code)[0].reasons == ("no fingerprint", "incomplete (no summary.csv)")
-    (planned.out_dir / results.METADATA_FILE).write_text("{not json")
+    (planned.out_dir / files.METADATA_FILE).write_text("{not json")
     assert reproduce.check([planned], code)[0].reasons == ("metadata.json unreadable",)
 
 
@@ -121,7 +121,7 @@ def test_reproduce_only_runs_the_named_result_then_it_is_current_and_skipped(tmp
     out = capsys.readouterr().out
     assert "to run: tiny (missing directory)" in out and "other" not in out
     assert not (tmp_path / "reports" / "other").exists()
-    meta = results.read_metadata(tmp_path / "reports" / "tiny")
+    meta = metadata.read_metadata(tmp_path / "reports" / "tiny")
     assert meta["command"] == TINY
     assert fingerprint.Fingerprint.from_json(meta["fingerprint"]).files == fingerprint.file_hashes()
 
@@ -156,12 +156,12 @@ def test_a_sweep_is_fingerprinted_only_once_complete_and_a_code_change_reruns_it
     seen = []
 
     def spying_run(scenario, enforcer, **kw):
-        seen.append("fingerprint" in results.read_metadata(out))
+        seen.append("fingerprint" in metadata.read_metadata(out))
         return fake_run(scenario, enforcer, **kw)
 
     assert _sweep(out, spying_run).ran == 2
     assert seen == [False, False]  # while cases run, metadata.json claims nothing
-    meta = results.read_metadata(out)
+    meta = metadata.read_metadata(out)
     assert fingerprint.Fingerprint.from_json(meta["fingerprint"]) == fingerprint.for_definition(meta)
     assert _sweep(out).ran == 0
     monkeypatch.setattr(sweep, "sources_digest", lambda: "another source tree")
