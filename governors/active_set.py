@@ -52,6 +52,7 @@ _ACTIVE_SET_ROWS = Layout([("active", 1), ("active_block", 1), ("active_row", 1)
 and their row (the first ``q`` entries each), and one flag per row of the problem (1 if it is active)."""
 _ACT, _ACT_K = _ACTIVE_SET_ROWS.offset("active"), _ACTIVE_SET_ROWS.offset("active_block")
 _ACT_R, _IN = _ACTIVE_SET_ROWS.offset("active_row"), _ACTIVE_SET_ROWS.offset("is_active")
+_N_ACTIVE_SET_ROWS = _ACTIVE_SET_ROWS.size
 
 
 # The core's scratch: two arrays, indexed directly by row (a view per vector would cost a reference-count
@@ -74,7 +75,7 @@ def _dual_active_set_core(Hi, f, J, d, x, tol, max_iter):  # pragma: no cover - 
     n = Hi.shape[0]
     m = J.shape[0] * J.shape[1]
     unconstrained_minimiser(Hi, f, x)
-    iw = np.zeros((4, max(n + 1, m)), dtype=np.int64)  # the scratch: see above
+    iw = np.zeros((_N_ACTIVE_SET_ROWS, max(n + 1, m)), dtype=np.int64)  # the scratch: see above
     W = np.empty((2 * (n + 1) + 5, n + 1))
     hin, lam = n + 1, 2 * (n + 1)
     rhs, rd, zr, hp = lam + 1, lam + 2, lam + 3, lam + 4

@@ -29,8 +29,9 @@ from plant.state import INPUT_SIZE, STATE_SIZE
 N_SCHEDULE = 4
 """Phases in the observation's schedule: the current one and the next three."""
 
-NOISE_SIZE = 12
-"""Sensor noise entries per control step: position, velocity, attitude, angular velocity (bench.scenario.events)."""
+NOISE_SIZE = gf.SENSOR_NOISE.size
+"""Sensor noise entries per control step (:data:`plant.gait_fast.SENSOR_NOISE`: position, velocity, attitude,
+angular velocity; drawn as bench.scenario.events says)."""
 
 # ---------------------------------------------------------------- the float log row
 # Schema groups (bench/analysis/schema.py, sized from it; "foot" holds all four feet) and the stance pair's foot

@@ -22,19 +22,7 @@ from functools import partial
 import numpy as np
 from numba import njit
 
-from bench.loop.buffers import (
-    L_SLSPEED,
-    X_BODY,
-    X_BODY_END,
-    X_DT,
-    X_DTC,
-    X_NROWS,
-    X_NSUB,
-    X_PRM,
-    X_PRM_END,
-    X_ULEG,
-    X_ULEG_END,
-)
+from bench.loop import buffers
 from bench.loop.falls import IN_BOUNDS, fall_check
 from bench.loop.kernels_fast import log_contacts, observe_feet, phase_of, stance_legs, start_phase_if_due
 from bench.loop.seam import PlantLoop, initial_state, register_plant
@@ -64,7 +52,7 @@ def observe_mujoco(x, cs, row, ctx, logf, obs):
     :func:`step_mujoco` once MuJoCo has solved them."""
     pos = np.empty((4, 3))
     vel = np.empty((4, 3))
-    kinematics_fast.foot_kinematics(x, ctx[X_BODY:X_BODY_END], pos, vel)
+    kinematics_fast.foot_kinematics(x, ctx[buffers.X_BODY:buffers.X_BODY_END], pos, vel)
     observe_feet(x, cs, row, ctx, pos, vel, logf, obs)
 
 
@@ -83,8 +71,8 @@ def _log_mujoco_contacts(contact, row, ctx, logf, sliding_speed_mps):
     log_contacts(phase, grf, sliding, logf, row)
     if phase >= 0:  # sliding speed: the contact point's (the HROM logs the foot's, which is its contact point)
         f1, f2 = stance_legs(phase)
-        logf[row, L_SLSPEED] = sliding[f1] * math.hypot(contact[f1, mf.C_SLIP], contact[f1, mf.C_SLIP + 1])
-        logf[row, L_SLSPEED + 1] = sliding[f2] * math.hypot(contact[f2, mf.C_SLIP], contact[f2, mf.C_SLIP + 1])
+        logf[row, buffers.L_SLSPEED] = sliding[f1] * math.hypot(contact[f1, mf.C_SLIP], contact[f1, mf.C_SLIP + 1])
+        logf[row, buffers.L_SLSPEED + 1] = sliding[f2] * math.hypot(contact[f2, mf.C_SLIP], contact[f2, mf.C_SLIP + 1])
 
 
 @njit(cache=True)
@@ -92,14 +80,18 @@ def step_mujoco(mj, qpos, qvel, ctrl, sens, contact, first, sliding_speed_mps, x
     """The seam's ``step`` on MuJoCo (the first eight arguments bound by :func:`make_mujoco_loop`): controller,
     servos and ``mj_step`` with ``a`` held, the first physics step's contact columns, fall test, phase switch,
     observation of row ``row + 1``. Returns ``(physics steps taken, fell)``."""
-    n = mf.advance(mj, qpos, qvel, ctrl, sens, x, cs, a, row * ctx[X_DTC], ctx[X_DT], int(ctx[X_NSUB]),
-                   ctx[X_BODY:X_BODY_END], ctx[X_PRM:X_PRM_END], ctx[X_ULEG:X_ULEG_END], contact, first)
+    body = ctx[buffers.X_BODY:buffers.X_BODY_END]
+    gait = ctx[buffers.X_PRM:buffers.X_PRM_END]
+    u_leg = ctx[buffers.X_ULEG:buffers.X_ULEG_END]
+    t_s = row * ctx[buffers.X_DTC]
+    n = mf.advance(mj, qpos, qvel, ctrl, sens, x, cs, a, t_s, ctx[buffers.X_DT], int(ctx[buffers.X_NSUB]), body, gait,
+                   u_leg, contact, first)
     if n > 0:
         _log_mujoco_contacts(first, row, ctx, logf, sliding_speed_mps)
     if fall_check(x, ctx)[0] != IN_BOUNDS:
         return n, True
     start_phase_if_due(x, cs, row + 1, ctx)
-    if row + 1 < int(ctx[X_NROWS]):
+    if row + 1 < int(ctx[buffers.X_NROWS]):
         observe_mujoco(x, cs, row + 1, ctx, logf, obs_next)
     return n, False
 

@@ -21,6 +21,7 @@ import pandas as pd
 
 from bench.analysis import stats
 from bench.analysis.maps import BASELINE, CELL_METRICS
+from bench.report.text import provenance_rows
 from bench.store.atomic import atomic_write_bytes, atomic_write_json, atomic_write_text
 from bench.store.columns import ResultsSchemaError
 from bench.store.files import METADATA_FILE
@@ -417,12 +418,7 @@ def _execution_section(timing: Mapping[str, Any]) -> list[str]:
 
 
 def _header(metadata: Mapping[str, Any]) -> str:
-    rows = [
-        ("grfbench version", metadata.get("grfbench_version", "unknown")),
-        ("Date (UTC)", metadata.get("date_utc", "unknown")),
-        ("CPU", f"{metadata.get('cpu', 'unknown')} ({metadata.get('cpu_count', '?')} logical cores)"),
-        ("Git revision", metadata.get("git_revision", "unknown")),
-        ("Python", metadata.get("python", "unknown")),
+    rows = provenance_rows(metadata) + [
         ("Scenario", f"`{metadata.get('scenario', '?')}`" + (f" (mu_s = {metadata['mu_s']:g})" if metadata.get("mu_s") is not None else "")),
     ]
     overrides = metadata.get("overrides") or {}

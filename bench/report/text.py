@@ -20,17 +20,23 @@ from plant.exceptions import InputError
 from plant.params import GroundParams
 
 
-def header_table(metadata: Mapping[str, Any], mu_s: float | None) -> str:
-    """The report's header: version, date, machine, revision, scenario, plant, overrides, package versions."""
-    packages = metadata.get("packages", {})
-    scenario = scenario_of(metadata)
-    mujoco = scenario is not None and scenario.plant_backend == "mujoco"
-    rows = [
+def provenance_rows(metadata: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """The first rows of every report's header (name, value): version, date, CPU, revision, Python."""
+    return [
         ("grfbench version", metadata.get("grfbench_version", "unknown")),
         ("Date (UTC)", metadata.get("date_utc", "unknown")),
         ("CPU", f"{metadata.get('cpu', 'unknown')} ({metadata.get('cpu_count', '?')} logical cores)"),
         ("Git revision", metadata.get("git_revision", "unknown")),
         ("Python", metadata.get("python", "unknown")),
+    ]
+
+
+def header_table(metadata: Mapping[str, Any], mu_s: float | None) -> str:
+    """The report's header: version, date, machine, revision, scenario, plant, overrides, package versions."""
+    packages = metadata.get("packages", {})
+    scenario = scenario_of(metadata)
+    mujoco = scenario is not None and scenario.plant_backend == "mujoco"
+    rows = provenance_rows(metadata) + [
         ("Platform", metadata.get("platform", "unknown")),
         ("Scenario", f"`{metadata.get('scenario', '?')}`" + (f" (mu_s = {mu_s:g})" if mu_s is not None else "")),
         ("Plant", "MuJoCo (docs/mujoco.md)" if mujoco else "HROM (docs/plant.md)"),

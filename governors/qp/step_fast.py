@@ -19,16 +19,8 @@ import math
 import numba as nb
 import numpy as np
 
+from .. import step_codes as codes
 from ..active_set import GI_MAX_ITER_REACHED, GI_OK, dual_active_set_core
-from ..step_codes import (
-    STEP_INFEASIBLE,
-    STEP_INVALID_INPUT,
-    STEP_MAX_ITER,
-    STEP_NON_FINITE_INPUT,
-    STEP_NON_FINITE_SOLUTION,
-    STEP_OK,
-    STEP_SINGULAR_SUPPORT,
-)
 from ..tip_fast import faces_ok
 from ..validate import INVALID as _VALID_INVALID
 from ..validate import OK as _VALID_OK
@@ -57,30 +49,30 @@ enforcer's :func:`governors.qp.gi_solve` takes the surface frame, one 6 x 3 rota
 def gi_qp_assemble(x_p, x_r, feet, K, faces, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J,
                    d):  # pragma: no cover - compiled
     """Check the inputs and build the problem for the pyramid ``faces`` into the scratch (its first
-    ``2 F + 4`` rows); returns :data:`STEP_OK` or why not."""
+    ``2 F + 4`` rows); returns :data:`~governors.step_codes.STEP_OK` or why not."""
     valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, 1.0)  # the QP does not read dt
     if valid == _VALID_OK and not faces_ok(faces):
         valid = _VALID_INVALID
     if valid != _VALID_OK:
-        return STEP_INVALID_INPUT if valid == _VALID_INVALID else STEP_NON_FINITE_INPUT
+        return codes.STEP_INVALID_INPUT if valid == _VALID_INVALID else codes.STEP_NON_FINITE_INPUT
     rows = 2 * faces.shape[0] + 4
     if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, _LEVEL_FRAME, M, M, f, H, Hi,
                             J[:, 0:rows], d[:, 0:rows]):  # level ground: the surface-frame scratch is never written
-        return STEP_SINGULAR_SUPPORT
-    return STEP_OK
+        return codes.STEP_SINGULAR_SUPPORT
+    return codes.STEP_OK
 
 
 @_jit
 def gi_qp_solve(faces, M, f, Hi, J, d, x, mass, out):  # pragma: no cover - compiled
-    """Solve the assembled problem (net force ``x``) and write ``out``; returns :data:`STEP_OK` or why not."""
+    """Solve the assembled problem (net force ``x``) and write ``out``; returns :data:`~governors.step_codes.STEP_OK` or why not."""
     rows = 2 * faces.shape[0] + 4
     status, iters = dual_active_set_core(Hi, f, J[:, 0:rows], d[:, 0:rows], x, GI_TOL_N, GI_MAX_ITER)
     gi_outputs_into(M, x, iters, mass, out)
     if status != GI_OK:
-        return STEP_MAX_ITER if status == GI_MAX_ITER_REACHED else STEP_INFEASIBLE
+        return codes.STEP_MAX_ITER if status == GI_MAX_ITER_REACHED else codes.STEP_INFEASIBLE
     if not math.isfinite(out[OUT_A] + out[OUT_A + 1] + out[OUT_A + 2] + out[0] + out[3]):
-        return STEP_NON_FINITE_SOLUTION
-    return STEP_OK
+        return codes.STEP_NON_FINITE_SOLUTION
+    return codes.STEP_OK
 
 
 @_jit
@@ -89,6 +81,6 @@ def gi_qp_step(x_p, x_r, feet, K, faces, mass, mu_s, u_min, u_max, eps, M, f, H,
     """One ``qp:gi_numba`` step (:func:`gi_qp_assemble`, then :func:`gi_qp_solve`); returns a code of
     :data:`governors.step_codes.STEP_NAMES`."""
     code = gi_qp_assemble(x_p, x_r, feet, K, faces, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d)
-    if code != STEP_OK:
+    if code != codes.STEP_OK:
         return code
     return gi_qp_solve(faces, M, f, Hi, J, d, x, mass, out)

@@ -22,7 +22,7 @@ from ... import fallback
 from ...base import Observation
 from ...solution import Solution
 from ...tip import DEFAULT_FACES
-from ..problem import N_DIST, N_VAR, QpSettings, base_hessian, desired_force, distribution_rows
+from ..problem import N_DIST, N_VAR, QpSettings, base_hessian, desired_force, distribution_rows, face_rows
 
 
 class QpBackend:
@@ -73,6 +73,15 @@ class RowsBackend(QpBackend):
         super().__init__(settings)
         self._D = np.zeros((N_DIST, N_VAR))
         self._F = np.zeros(3)
+
+    def setup_face_rows(self, mu_s: float, u_min: float, u_max: float, D: np.ndarray, faces: np.ndarray) -> np.ndarray:
+        """:meth:`QpBackend.setup`, then the pyramid's face rows ``G`` (2 F, 6) for ``mu_s``
+        (:func:`governors.qp.problem.face_rows`), after the subclass's ``_resize(n_faces)`` has sized its
+        matrices for them. A backend's :meth:`setup` starts with it."""
+        QpBackend.setup(self, mu_s, u_min, u_max, D, faces)
+        G = face_rows(mu_s, self.faces)
+        self._resize(G.shape[0])
+        return G
 
     def base_hessian(self) -> np.ndarray:
         """``S'S + eps I`` (6, 6) [-] (:func:`governors.qp.problem.base_hessian`)."""

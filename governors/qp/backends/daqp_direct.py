@@ -10,7 +10,7 @@ import numpy as np
 from ... import fallback
 from ...solution import Solution
 from ...tip import DEFAULT_FACES
-from ..problem import BIG_BOUND, N_FACES, N_VAR, QpSettings, face_rows
+from ..problem import BIG_BOUND, N_FACES, N_VAR, QpSettings
 from .base import RowsBackend
 
 DAQP_EQUALITY = 5
@@ -38,10 +38,8 @@ class DaqpBackend(RowsBackend):
         self.sense = np.zeros(N_VAR + n_rows, dtype=np.int32)
 
     def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES) -> None:
-        super().setup(mu_s, u_min, u_max, D, faces)
-        G = face_rows(mu_s, self.faces)
+        G = self.setup_face_rows(mu_s, u_min, u_max, D, faces)
         nf = G.shape[0]
-        self._resize(nf)
         self.A[0:nf] = G
         self.bl[[2, 5]] = u_min
         self.bu[[2, 5]] = u_max

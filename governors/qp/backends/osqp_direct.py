@@ -12,7 +12,7 @@ from ... import fallback
 from ...base import raise_if_interrupted
 from ...solution import Solution
 from ...tip import DEFAULT_FACES
-from ..problem import INACCURATE_TOL_N, N_DIST, N_FACES, N_VAR, QpSettings, face_rows
+from ..problem import INACCURATE_TOL_N, N_DIST, N_FACES, N_VAR, QpSettings
 from .base import RowsBackend
 
 OSQP_SOLVED = 1
@@ -56,10 +56,8 @@ class OsqpBackend(RowsBackend):
         return P[self.p_rows, self.p_cols]
 
     def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES) -> None:
-        super().setup(mu_s, u_min, u_max, D, faces)
-        G = face_rows(mu_s, self.faces)
+        G = self.setup_face_rows(mu_s, u_min, u_max, D, faces)
         nf = G.shape[0]
-        self._resize(nf)
         self.A[0:nf] = G
         self.A[nf, 2] = 1.0
         self.A[nf + 1, 5] = 1.0

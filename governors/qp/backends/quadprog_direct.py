@@ -8,7 +8,7 @@ import quadprog
 from ... import fallback
 from ...solution import Solution
 from ...tip import DEFAULT_FACES
-from ..problem import N_DIST, N_FACES, N_VAR, QpSettings, face_rows
+from ..problem import N_DIST, N_FACES, N_VAR, QpSettings
 from .base import RowsBackend
 
 
@@ -32,10 +32,8 @@ class QuadprogBackend(RowsBackend):
         self.b = np.zeros(n_rows)
 
     def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES) -> None:
-        super().setup(mu_s, u_min, u_max, D, faces)
-        G = face_rows(mu_s, self.faces)
+        G = self.setup_face_rows(mu_s, u_min, u_max, D, faces)
         nf = G.shape[0]
-        self._resize(nf)
         m = self.meq
         self.Ct[m : m + nf] = G
         k = m + nf

@@ -211,8 +211,8 @@ def test_median_call_is_below_a_few_milliseconds(built):
 
 def test_closed_loop_smoke_keeps_the_model_constraint():
     """Short trot on mu_s = 0.1: the target violates the model rows by > 3 N, the applied command does not."""
-    harness = pytest.importorskip("bench.loop.run")
-    result = harness.run("short", "mpc", **{"ground.mu_s": 0.1})
+    loop_run = pytest.importorskip("bench.loop.run")
+    result = loop_run.run("short", "mpc", **{"ground.mu_s": 0.1})
     log = result.log
     walking = log["stance_pair"] >= 0
     assert not result.summary["fell"]
