@@ -175,7 +175,7 @@ def test_commands_get_a_numba_cache_of_their_own_source_state(tmp_path, monkeypa
     assert env["PYTHONPATH"].split(":")[0] == str(code)
     before = env["NUMBA_CACHE_DIR"]
     assert before == str(reproduce.numba_cache_dir(code))
-    fast = code / "plant" / "fast.py"
+    fast = code / "plant" / "dynamics_fast.py"
     fast.write_text(fast.read_text() + "\n# edited\n")
     assert reproduce.command_env(code)["NUMBA_CACHE_DIR"] != before  # a cache compiled from other sources is never reused
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "mine"))
