@@ -329,7 +329,7 @@ class ErgEnforcer:
             from . import erg_fast
 
             self._work = erg_fast.new_work(*gains)
-            self._kernel = erg_fast.erg_command
+            self._kernel = erg_fast.command_kernel()  # its one signature: compiled (or loaded) here
             self._out_size = erg_fast.OUT_SIZE
             self._status_names = STATUS_NAMES
             self._new_command = command_factory()
@@ -412,8 +412,8 @@ class ErgEnforcer:
         self._last_a = np.zeros(3)
         if self._kernel is not None:
             self._work[_WORK_LAST_A] = 0.0  # the compiled path's last good a
-            # load/compile the kernel for these argument types now, on a throw-away copy of the state,
-            # so that the first timed command() does not include it (measured: 0.16-0.18 s in a fresh process)
+            # one call for these argument types now, on a throw-away copy of the state, so that the first timed
+            # command() does not include numba's first dispatch (its conversion rules for the arrays' types)
             self._kernel(x_p, x_r, feet, K, np.ascontiguousarray(faces, dtype=np.float64), self._work.copy(),
                          np.empty(self._out_size), np.empty((2, 3)), mass, mu_s, u_min, dt)
 

@@ -67,8 +67,8 @@ from .validate import INVALID as _VALID_INVALID
 from .validate import OK as _VALID_OK
 from .validate import obs_code
 
-__all__ = ["OUT_SIZE", "WORK_SHAPE", "new_work", "erg_command", "erg_command_inline", "erg_update_fast",
-           "erg_step_into", "min_norm_step_into", "recover_into"]
+__all__ = ["OUT_SIZE", "WORK_SHAPE", "new_work", "signature", "command_kernel", "erg_command", "erg_command_inline",
+           "erg_update_fast", "erg_step_into", "min_norm_step_into", "recover_into"]
 
 # The first row (and one past the last) of the blocks of work, the first entry (and one past the last) of those
 # of out: ints bound from the declarations, which numba freezes into compile-time constants.
@@ -407,20 +407,34 @@ def _hold_last(work, out, grf):
     _nan_predictions(out, grf)
 
 
-def _signatures() -> list:
-    """Explicit signatures of :func:`erg_command`: numba then never compiles a new version for other
-    argument types (a wrong ``ndim``, a list, ``None``): it raises ``TypeError`` at once, which the
-    enforcer turns into a flagged fallback. Two exact matches (the harness's read-only ``K``, and a
-    writable one: no conversion cost) and a read-only any-layout catch-all for the four inputs; the face
-    table is always read-only any-layout (one type: each signature is ~20 s of compile on a fresh machine)."""
+def signature() -> nb.core.typing.Signature:
+    """The one signature of :func:`erg_command` (what :func:`command_kernel` compiles): the five inputs
+    ``x_p``, ``x_r``, ``feet``, ``K``, ``faces`` read-only C-contiguous float64 (a writable C array converts to
+    it at no compile: the harness's writable buffer views, its read-only ``K`` and face table, a caller's own
+    arrays all take this one version), ``work``, ``out``, ``grf`` writable C-contiguous float64, the four
+    scalars float64. One signature is ~30 CPU s of compile on a fresh machine; three (the exact matches of a
+    writable and a read-only ``K`` and an any-layout catch-all) were compiled at every import before."""
     f8 = nb.types.float64
     c1, c2 = nb.types.Array(f8, 1, "C"), nb.types.Array(f8, 2, "C")
-    c2_ro = nb.types.Array(f8, 2, "C", readonly=True)
-    a1_ro, a2_ro = nb.types.Array(f8, 1, "A", readonly=True), nb.types.Array(f8, 2, "A", readonly=True)
-    outputs = (c2, c1, c2, f8, f8, f8, f8)
-    return [nb.types.int64(*inputs, faces, *outputs) for inputs in ((c1, c1, c2, c2_ro), (c1, c1, c2, c2),
-                                                                     (a1_ro, a1_ro, a2_ro, a2_ro))
-            for faces in (a2_ro,)]
+    c1_ro, c2_ro = nb.types.Array(f8, 1, "C", readonly=True), nb.types.Array(f8, 2, "C", readonly=True)
+    return nb.types.int64(c1_ro, c1_ro, c2_ro, c2_ro, c2_ro, c2, c1, c2, f8, f8, f8, f8)
+
+
+def command_kernel():
+    """:func:`erg_command` with its one :func:`signature` compiled (or loaded from the numba cache) and no other
+    compile allowed: numba then never compiles a new version for other argument types (a wrong ``ndim``, a
+    non-contiguous view, a list, ``None``): it raises ``TypeError`` at once (type checks in numba's C
+    dispatcher, nothing added to the call), which the enforcer turns into a converted retry or a flagged
+    fallback. Compiled at the first call of this function (the ERG enforcer's construction), not at the
+    import of this module, which every command and the test collection pay."""
+    if not _COMMAND_READY:
+        erg_command.compile(signature())
+        erg_command.disable_compile()
+        _COMMAND_READY.append(True)
+    return erg_command
+
+
+_COMMAND_READY: list = []  # [True] once command_kernel has compiled the signature (a list: no ``global``)
 
 
 @_jit_inline
@@ -522,7 +536,7 @@ def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_mi
     return status
 
 
-@nb.njit(_signatures(), cache=True, nogil=True, boundscheck=False)
+@_jit
 def erg_command(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt):
     """One enforcer step: rows, Algorithm 1, optional recovery, ``a``, TIP GRF, ``h_r``, ``h_w``.
 
@@ -541,7 +555,8 @@ def erg_command(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt)
     :data:`~governors.erg_constants.STATUS_SINGULAR_SUPPORT` with ``x_w`` held and ``a = K (x_w - x_p)``.
 
     Raises ``ValueError`` if ``work`` or ``out`` is smaller than its layout (the kernel runs without
-    bounds checks, so this is checked once here).
+    bounds checks, so this is checked once here). Compiled lazily: call it as :func:`command_kernel` ``()``, which
+    compiles its one :func:`signature` and refuses other argument types with ``TypeError``.
     """
     if out.shape[0] < OUT_SIZE or work.shape[0] < WORK_SHAPE[0] or work.shape[1] != WORK_SHAPE[1]:
         raise ValueError("erg_command: work must have shape WORK_SHAPE and out at least OUT_SIZE entries")
@@ -552,4 +567,4 @@ erg_command_inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="
 """The same function as :func:`erg_command`, inlined into a compiled caller (the kernel timing's loop,
 bench/timing/kernel_loops.py) instead of called: a numba-level call passes each of its seven arrays with a
 reference-count increment and decrement, a cost an embedded build of the step does not have. Without
-the explicit signatures (the compiled caller's types are fixed)."""
+:func:`command_kernel`'s one signature (the compiled caller's types are fixed)."""

@@ -568,8 +568,9 @@ def test_enforcer_call_meets_the_3_microsecond_budget(cls) -> None:
 def test_kernel_refuses_undersized_buffers() -> None:
     obs = observation()
     with pytest.raises(ValueError, match="OUT_SIZE"):
-        erg_fast.erg_command(obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.friction_faces, erg_fast.new_work(1.0, 1.0, 1.0, False),
-                             np.empty(35), np.empty((2, 3)), MASS_KG, MU_S, U_MIN_N, DT_S)
+        erg_fast.command_kernel()(obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.friction_faces,
+                                  erg_fast.new_work(1.0, 1.0, 1.0, False), np.empty(35), np.empty((2, 3)), MASS_KG, MU_S,
+                                  U_MIN_N, DT_S)
 
 
 def test_closed_loop_on_a_slippery_short_walk() -> None:
@@ -635,13 +636,41 @@ def test_the_kernel_returns_the_named_status_codes() -> None:
     work = erg_fast.new_work(100.0, 100.0, 200.0, False)
     out, grf = np.empty(erg_fast.OUT_SIZE), np.empty((2, 3))
     args = (obs.K, obs.friction_faces, work, out, grf, obs.mass, obs.mu_s, obs.u_min, obs.dt)
-    assert erg_fast.erg_command(obs.x_p, obs.x_r, obs.stance_feet, *args) == c.STATUS_OK
+    assert erg_fast.command_kernel()(obs.x_p, obs.x_r, obs.stance_feet, *args) == c.STATUS_OK
     feet = np.array([obs.stance_feet[0], obs.stance_feet[0]])
-    assert erg_fast.erg_command(obs.x_p, obs.x_r, feet, *args) == c.STATUS_SINGULAR_SUPPORT
+    assert erg_fast.command_kernel()(obs.x_p, obs.x_r, feet, *args) == c.STATUS_SINGULAR_SUPPORT
     x_nan = obs.x_p.copy()
     x_nan[0] = np.nan
-    assert erg_fast.erg_command(x_nan, obs.x_r, obs.stance_feet, *args) == c.STATUS_NON_FINITE_INPUT
+    assert erg_fast.command_kernel()(x_nan, obs.x_r, obs.stance_feet, *args) == c.STATUS_NON_FINITE_INPUT
     assert c.STATUS_NAMES[c.STATUS_SINGULAR_SUPPORT] == "singular_support"
+
+
+def test_the_kernel_has_one_signature_and_refuses_other_types_without_compiling() -> None:
+    """command_kernel compiles one signature (read-only C inputs: writable and read-only arrays both take it); another
+    ndim, a strided view, a list or None raise TypeError at once (no new compile), and the enforcer turns that into
+    the same command on contiguous copies or a flagged fallback."""
+    import dataclasses
+
+    kernel = erg_fast.command_kernel()
+    obs = observation()
+    work = erg_fast.new_work(100.0, 100.0, 200.0, False)
+    out, grf = np.empty(erg_fast.OUT_SIZE), np.empty((2, 3))
+    rest = (obs.x_r, obs.stance_feet, obs.K, obs.friction_faces, work, out, grf, obs.mass, obs.mu_s, obs.u_min, obs.dt)
+    x_p_ro = obs.x_p.copy()
+    x_p_ro.setflags(write=False)
+    for good in (obs.x_p, x_p_ro):
+        kernel(good, *rest)
+    strided = np.repeat(obs.x_p, 2)[::2]
+    for bad in (obs.x_p.reshape(6, 1), strided, list(obs.x_p), None):
+        with pytest.raises(TypeError):
+            kernel(bad, *rest)
+    assert kernel.signatures == [erg_fast.signature().args]
+    enforcer, twin = erg.ErgEnforcer(), erg.ErgEnforcer()
+    enforcer.reset(obs)
+    twin.reset(obs)
+    np.testing.assert_array_equal(enforcer.command(dataclasses.replace(obs, x_p=strided)).a, twin.command(obs).a)
+    assert enforcer.command(dataclasses.replace(obs, x_r=None)).fallback
+    assert kernel.signatures == [erg_fast.signature().args]
 
 
 def test_the_erg_and_its_kernel_share_constants_not_each_other() -> None:
