@@ -71,10 +71,15 @@ class Executor:
         Tasks that run at once.
     description : str
         What runs them, for metadata and reports (e.g. ``"2 local processes"``).
+    shares_cache : bool
+        Whether other processes of this machine run the tasks, reading this process's numba cache (a local pool, a
+        LocalCluster): the command then warms the cache first (:func:`bench.runs.warm.warm_cache`), so that they
+        load the kernels instead of each compiling them.
     """
 
     workers: int = 1
     description: str = "this process"
+    shares_cache: bool = False
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         """Yield ``(index into tasks, fn(task))`` for every task as it finishes."""
@@ -106,6 +111,7 @@ class ProcessExecutor(Executor):
             raise InputError("--jobs", jobs, "an integer >= 1")
         self.workers = jobs
         self.description = f"{jobs} local process{'es' if jobs > 1 else ''}"
+        self.shares_cache = True
         self._pool: ProcessPoolExecutor | None = None
 
     def map_unordered(self, fn, tasks):
@@ -182,6 +188,7 @@ class DaskExecutor(Executor):
                 silence_logs=logging.ERROR, preload=[__name__],  # each (re)started worker runs dask_setup
             )
             self._client = distributed.Client(self._cluster)
+            self.shares_cache = True
             self.description = f"Dask LocalCluster, {n} worker process{'es' if n > 1 else ''}"
         else:
             if n_workers is not None:

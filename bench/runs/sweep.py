@@ -26,6 +26,7 @@ from typing import Any, Callable, Mapping, Sequence
 import pandas as pd
 
 from bench.runs.executors import ProcessExecutor
+from bench.runs.warm import WarmRun, warm_cache
 from bench.scenario import SECTIONS
 from bench.store.atomic import atomic_write_json, atomic_write_text, is_grfbench_output, output_lock
 from bench.store.fingerprint import sources_digest
@@ -375,6 +376,8 @@ def _run_pool(todo: Sequence[SweepCase], jobs: int, bar) -> None:
     """Run ``todo`` in ``jobs`` worker processes (:class:`bench.runs.executors.ProcessExecutor`: on Ctrl-C or any
     error the queued cases are cancelled and the running workers terminated at once). A case whose worker
     is killed writes no file, so a rerun runs it again."""
+    warm_cache((WarmRun(case.name, case.options, case.scenario, runner=case.runner) for case in todo),
+               progress=bar is not None)  # the workers then load the kernels this process compiles once
     with ProcessExecutor(jobs) as executor:
         for _ in executor.map_unordered(run_case, todo):
             if bar:

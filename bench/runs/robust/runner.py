@@ -29,6 +29,7 @@ from bench.runs.robust import journal
 from bench.runs.robust.cells import cells_frame, records_from_frame, trials_frame
 from bench.runs.robust.plan import REFERENCE_RATE_STEPS_PER_S, Plan, Trial
 from bench.runs.robust.trial import run_batch, worker_sources
+from bench.runs.warm import WarmRun, warm_cache
 from bench.store.atomic import atomic_write_bytes, atomic_write_text, is_grfbench_output, output_lock
 from bench.store.logs import read_parquet_checked
 from bench.store.metadata import collect_metadata
@@ -190,6 +191,8 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, batch: int | None, pr
 
         bar = tqdm(total=len(plan.trials), initial=len(plan.trials) - len(todo), desc="robust trials", unit="trial",
                    smoothing=0.05)
+    if todo and executor.shares_cache:  # local workers then load the kernels this process compiles once
+        warm_cache((WarmRun(t.name, t.options, t.scenario, t.overrides, t.runner) for t in todo), progress=progress)
     expected_sources = worker_sources()
     start, cpu_start = time.perf_counter(), time.process_time()
     try:

@@ -1,0 +1,53 @@
+"""bench.runs.warm: one shortened run per enforcer, here, before local workers start; never a substituted runner."""
+
+from __future__ import annotations
+
+import pytest
+
+import bench.loop.run
+from bench.runs import warm
+from bench.runs.executors import ProcessExecutor, SerialExecutor
+from bench.scenario import load_scenario
+
+
+@pytest.fixture
+def harness_calls(monkeypatch):
+    """The harness replaced by a recorder (what warm_cache runs: scenario and enforcer), and a fresh warmed set."""
+    calls = []
+    monkeypatch.setattr(bench.loop.run, "run", lambda scenario, enforcer: calls.append((scenario, enforcer)))
+    monkeypatch.setattr(warm, "_WARMED", set())
+    return calls
+
+
+def test_one_shortened_run_per_enforcer_and_none_again(harness_calls):
+    sc = load_scenario("short")
+    runs = [warm.WarmRun("none", {}, sc, {"ground.mu_s": 0.4}), warm.WarmRun("none", {}, sc, {"ground.mu_s": 0.5}),
+            warm.WarmRun("erg", {"alpha_r": 50.0}, sc)]
+    warm.warm_cache(runs)
+    assert [enforcer.name for _, enforcer in harness_calls] == ["none", "erg"]
+    first, _ = harness_calls[0]
+    assert first.n_steps == 1 and first.ground.mu_s == 0.4  # the trial's overrides, then the shortening
+    assert harness_calls[1][1].alpha_r == 50.0
+    assert warm.warm_cache(runs) == 0.0 and len(harness_calls) == 2  # warmed once per process
+
+
+def test_a_substituted_runner_is_never_called(harness_calls):
+    called = []
+    assert warm.warm_cache([warm.WarmRun("none", {}, load_scenario("short"), runner=called.append)]) == 0.0
+    assert called == [] and harness_calls == []
+
+
+def test_a_failing_warm_up_is_skipped(monkeypatch):
+    monkeypatch.setattr(warm, "_WARMED", set())
+
+    def broken(scenario, enforcer):
+        raise RuntimeError("injected")
+
+    monkeypatch.setattr(bench.loop.run, "run", broken)
+    warm.warm_cache([warm.WarmRun("none", {}, load_scenario("short"))])
+    assert warm._WARMED == set()  # tried again next time
+
+
+def test_only_local_workers_share_the_cache():
+    assert not SerialExecutor().shares_cache
+    assert ProcessExecutor(2).shares_cache
