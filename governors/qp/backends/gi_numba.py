@@ -177,6 +177,30 @@ gi_solve = nb.njit(cache=True, nogil=True)(gi_kernel)
 """The compiled :func:`gi_kernel` (its Python function stays callable: the tests compare the two)."""
 
 
+def solve_signature() -> tuple:
+    """The one argument signature :func:`solve_kernel` compiles: the inputs ``x_p``, ``x_r``, ``K``, ``feet``,
+    ``faces``, ``T`` read-only C-contiguous float64 (a writable C array converts to it without a compile: the
+    harness's read-only ``K`` and a replayed observation's writable one take the same version), the five scalars
+    float64, ``out`` writable. Each version is ~9 CPU s of compile on a fresh machine; two were compiled before."""
+    f8 = nb.types.float64
+    c1_ro, c2_ro = nb.types.Array(f8, 1, "C", readonly=True), nb.types.Array(f8, 2, "C", readonly=True)
+    return (c1_ro, c1_ro, c2_ro, c2_ro, f8, f8, f8, f8, f8, c2_ro, c2_ro, nb.types.Array(f8, 1, "C"))
+
+
+def solve_kernel():
+    """:func:`gi_solve` with its one :func:`solve_signature` compiled (or loaded from the numba cache) and no
+    other compile allowed: other argument types raise ``TypeError`` at once (numba's dispatcher), which the QP
+    enforcer turns into a flagged fallback. Compiled at the first call (a backend's construction), not at import."""
+    if not _SOLVE_READY:
+        gi_solve.compile(solve_signature())
+        gi_solve.disable_compile()
+        _SOLVE_READY.append(True)
+    return gi_solve
+
+
+_SOLVE_READY: list = []  # [True] once solve_kernel has compiled the signature (a list: no ``global``)
+
+
 class GiNumbaBackend(QpBackend):
     """The 3-variable hard-row QP by the compiled dual active set (no soft mode).
 
@@ -194,7 +218,7 @@ class GiNumbaBackend(QpBackend):
                              "False with solver 'gi_numba' (it solves the 3-variable hard-row problem)")
         super().__init__(settings)
         self._out = np.zeros(OUT_SIZE)
-        self._kernel = gi_solve
+        self._kernel = solve_kernel()
 
     def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES) -> None:
         super().setup(mu_s, u_min, u_max, D, faces)
@@ -204,8 +228,13 @@ class GiNumbaBackend(QpBackend):
 
     def solve(self, obs: Observation) -> Solution:
         out = self._out
-        code = self._kernel(obs.x_p, obs.x_r, obs.K, obs.stance_feet, obs.mass, obs.mu_s, obs.u_min, self.u_max,
-                            self.settings.regularization, self.faces, self.frame, out)
+        try:
+            code = self._kernel(obs.x_p, obs.x_r, obs.K, obs.stance_feet, obs.mass, obs.mu_s, obs.u_min, self.u_max,
+                                self.settings.regularization, self.faces, self.frame, out)
+        except TypeError:  # not the kernel's one signature (a strided view, an integer): convert, call again
+            arrays = [np.ascontiguousarray(v, dtype=np.float64) for v in (obs.x_p, obs.x_r, obs.K, obs.stance_feet)]
+            code = self._kernel(*arrays, float(obs.mass), float(obs.mu_s), float(obs.u_min), float(self.u_max),
+                                float(self.settings.regularization), self.faces, self.frame, out)
         iters = int(out[OUT_ITER])
         if code != GI_OK:
             status = fallback.SINGULAR_SUPPORT if code == GI_SINGULAR else fallback.gi_status(code)

@@ -13,7 +13,7 @@ import pytest
 
 from governors import qp, tip
 from governors.qp import QpEnforcer
-from governors.qp.backends import BACKENDS
+from governors.qp.backends import BACKENDS, gi_numba
 from governors.qp.backends.gi_numba import GI_MAX_ITER, GiNumbaBackend
 from governors.qp.problem import QpSettings
 from plant.exceptions import InputError
@@ -132,7 +132,7 @@ def test_compiled_qp_kernel_is_its_python_function_bit_for_bit():
         faces = tip.pyramid_faces(*((4, "outer"), (8, "inner"), (16, "outer"))[i % 3])
         args = (x_p, x_r, K, feet, 4.3, mu_s, 2.0, u_max, 1e-6, faces, np.eye(3))
         out_c, out_py = np.zeros(13), np.zeros(13)
-        code_c = qp.gi_solve(*args, out_c)
+        code_c = gi_numba.solve_kernel()(*args, out_c)
         code_py = qp.gi_kernel(*args, out_py)
         assert code_c == code_py
         np.testing.assert_array_equal(out_c, out_py)
