@@ -10,4 +10,5 @@ from __future__ import annotations
 BASELINE = "none"
 
 #: Metrics summarised per cell by median and quartiles.
-CELL_METRICS: tuple[str, ...] = ("sliding_distance_m", "friction_limit_steps", "model_violation_steps", "speed_rmse_mps")
+CELL_METRICS: tuple[str, ...] = (
+    "sliding_distance_m", "friction_limit_steps", "model_violation_steps", "speed_rmse_mps")

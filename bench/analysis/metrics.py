@@ -46,13 +46,19 @@ METRICS: tuple[Metric, ...] = (
     Metric("speed_rmse_mps", "float64", "m/s", "RMS forward speed error vs the target"),
     Metric("model_violation_steps", "Int64", "-", "control steps with h_w < 0 (TIP model constraint at the command)"),
     Metric("model_violation_max_N", "float64", "N", "largest model constraint violation, max(0, -h_w)"),
-    Metric("model_unknown_steps", "Int64", "-", "control steps whose h_w is NaN (unknown: neither satisfied nor violated)"),
-    Metric("actual_violation_steps", "Int64", "-", "control steps where an actual stance GRF leaves the friction pyramid"),
+    Metric("model_unknown_steps", "Int64", "-",
+           "control steps whose h_w is NaN (unknown: neither satisfied nor violated)"),
+    Metric("actual_violation_steps", "Int64", "-",
+           "control steps where an actual stance GRF leaves the friction pyramid"),
     Metric("actual_violation_max_N", "float64", "N", "largest actual violation"),
-    Metric("slip_distance_m", "float64", "m", "stance-foot motion: horizontal speed integrated (pads' elastic motion and scuffs included)"),
-    Metric("sliding_distance_m", "float64", "m", "distance the anchors of loaded stance feet (u_z >= u_min) were dragged: real sliding"),
-    Metric("scuff_distance_m", "float64", "m", "anchor drag of every other foot on the ground (touchdown below u_min, lift-off)"),
-    Metric("friction_limit_steps", "Int64", "-", "control steps with a loaded stance foot at its friction limit (sliding)"),
+    Metric("slip_distance_m", "float64", "m",
+           "stance-foot motion: horizontal speed integrated (pads' elastic motion and scuffs included)"),
+    Metric("sliding_distance_m", "float64", "m",
+           "distance the anchors of loaded stance feet (u_z >= u_min) were dragged: real sliding"),
+    Metric("scuff_distance_m", "float64", "m",
+           "anchor drag of every other foot on the ground (touchdown below u_min, lift-off)"),
+    Metric("friction_limit_steps", "Int64", "-",
+           "control steps with a loaded stance foot at its friction limit (sliding)"),
     Metric("friction_ratio_max", "float64", "-", "largest actual max(|u_x|, |u_y|)/u_z of a loaded stance foot"),
     Metric("compute_median_us", "float64", "us", "in-loop enforcer call time, median"),
     Metric("compute_p95_us", "float64", "us", "in-loop enforcer call time, 95th percentile"),
@@ -93,7 +99,8 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
         ``distance_m``: forward (x) distance of the CoM from the first walking row to the last row [m];
         ``mean_speed_mps``: that distance over that time [m/s];
         ``speed_rmse_mps``: RMS of ``v_x - xr_vx`` [m/s];
-        ``model_violation_steps`` / ``_max_N``: rows with ``h_w_min < -1e-4 N`` and the largest ``-h_w_min`` (0 if none);
+        ``model_violation_steps`` / ``_max_N``: rows with ``h_w_min < -1e-4 N`` and the largest ``-h_w_min``
+        (0 if none);
         ``model_unknown_steps``: rows whose model constraint value is unknown (a NaN ``h_w``, e.g. a singular
         support or a non-finite command): counted neither as satisfied nor as violated;
         ``actual_violation_steps`` / ``_max_N``: rows where a stance foot's ``violation_i_N > 1e-4 N``, largest value;

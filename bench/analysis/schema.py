@@ -1,7 +1,8 @@
 """The per-control-step log schema (docs/harness.md), declared in one place.
 
 Every column of :attr:`bench.loop.result.Result.log` is listed here with its dtype,
-unit, meaning and group; the harness builds its log, and sizes the buffers it fills, from this list. :func:`check_log` verifies a DataFrame (e.g. one read back
+unit, meaning and group; the harness builds its log, and sizes the buffers it fills, from this list.
+:func:`check_log` verifies a DataFrame (e.g. one read back
 from a parquet file) against it and raises :class:`LogSchemaError` naming the
 first offending column.
 """
@@ -40,11 +41,13 @@ def _group(group: str, names, dtype: str, unit: str, describe) -> list[Column]:
 
 
 def _vec(prefix: str, axes: str, dtype: str, unit: str, what: str) -> list[Column]:
-    return _group(prefix.rstrip("_"), [(f"{prefix}{ax}", ax) for ax in axes], dtype, unit, lambda ax: f"{what}, {ax} component")
+    return _group(prefix.rstrip("_"), [(f"{prefix}{ax}", ax) for ax in axes], dtype, unit,
+                  lambda ax: f"{what}, {ax} component")
 
 
 def _per(group: str, name: str, parts, dtype: str, unit: str, what: str) -> list[Column]:
-    """One column per ``part`` (stance foot 1/2, a leg, a row; a tuple fills several ``{}``), named ``name.format(*part)``."""
+    """One column per ``part`` (stance foot 1/2, a leg, a row; a tuple fills several ``{}``), named
+    ``name.format(*part)``."""
     def args(part):
         return part if isinstance(part, tuple) else (part,)
 
@@ -58,7 +61,8 @@ _STANCE = (1, 2)
 LOG_COLUMNS: tuple[Column, ...] = tuple(
     [
         Column("time_s", "float64", "s", "simulation time at the start of the control step", "time"),
-        Column("stance_pair", "int8", "-", "0: (FR, HL) in stance, 1: (FL, HR), -1: all four feet (standing phase)", "stance_pair"),
+        Column("stance_pair", "int8", "-", "0: (FR, HL) in stance, 1: (FL, HR), -1: all four feet (standing phase)",
+               "stance_pair"),
         *_vec("p_", "xyz", "float64", "m", "body CoM position, world"),
         *_vec("v_", "xyz", "float64", "m/s", "body CoM velocity, world"),
         Column("roll_rad", "float64", "rad", "body roll (ZYX Euler angles of R_B)", "attitude"),
@@ -76,8 +80,10 @@ LOG_COLUMNS: tuple[Column, ...] = tuple(
               "enforcer's predicted GRF of stance foot {}, {} (NaN if none)"),
         *_per("h_r", "h_r_{}", range(10), "float64", "N", "TIP model constraint row {} at the target reference"),
         *_per("h_w", "h_w_{}", range(10), "float64", "N", "TIP model constraint row {} at the applied command"),
-        Column("h_r_min", "float64", "N", "min over rows of h_r (< 0: the target would violate the model constraint)", "h_r_min"),
-        Column("h_w_min", "float64", "N", "min over rows of h_w (< 0: the applied command violates the model constraint)", "h_w_min"),
+        Column("h_r_min", "float64", "N", "min over rows of h_r (< 0: the target would violate the model constraint)",
+               "h_r_min"),
+        Column("h_w_min", "float64", "N",
+               "min over rows of h_w (< 0: the applied command violates the model constraint)", "h_w_min"),
         *_per("friction_ratio", "friction_ratio_{}", _STANCE, "float64", "-",
               "actual max(|u_1|,|u_2|)/u_n of stance foot {} in the surface frame (world x, y, z on level ground; "
               "NaN if u_n <= 0)"),
@@ -90,22 +96,28 @@ LOG_COLUMNS: tuple[Column, ...] = tuple(
               "horizontal speed of stance foot {} while it slides, else 0"),
         *_per("slid", "slid_{}_m", LEG_NAMES, "float64", "m",
               "plant odometer of foot {}: distance its anchor was dragged in contact since t = 0"),
-        Column("event", "int16", "-", "index (in the scenario's [[events]], time order) of the event in effect: a push while "
+        Column("event", "int16", "-",
+               "index (in the scenario's [[events]], time order) of the event in effect: a push while "
                "it acts, a speed change or a payload from its start on (the latest started); -1: none", "event"),
         *_per("push", "push_{}_N", "xyz", "float64", "N",
               "external force the plant applies on the CoM during this control step (a push), world {}"),
-        Column("plant_mass_kg", "float64", "kg", "the plant's true body mass (a payload event changes it)", "plant_mass"),
+        Column("plant_mass_kg", "float64", "kg", "the plant's true body mass (a payload event changes it)",
+               "plant_mass"),
         *_per("mu_true", "mu_true_{}", _STANCE, "float64", "-",
               "true static friction coefficient under stance foot {} (its patch's or the ground's; NaN standing)"),
         *_per("patch", "patch_{}", _STANCE, "int8", "-",
-              "index of the friction patch under stance foot {} (ground.patches sorted by x_min_m; -1: none or standing)"),
-        Column("mu_model", "float64", "-", "friction coefficient the enforcer was given ([model] mu_s, or the smaller true one "
+              "index of the friction patch under stance foot {} "
+              "(ground.patches sorted by x_min_m; -1: none or standing)"),
+        Column("mu_model", "float64", "-",
+               "friction coefficient the enforcer was given ([model] mu_s, or the smaller true one "
                "under the stance feet with friction = \"under_feet\"); NaN standing", "mu_model"),
-        *_per("obs", "obs_{}", _REF, "float64", "m or m/s", "observed x_p, {} (the true state plus the [sensing] noise)"),
+        *_per("obs", "obs_{}", _REF, "float64", "m or m/s",
+              "observed x_p, {} (the true state plus the [sensing] noise)"),
         Column("compute_ns", "int64", "ns", "perf_counter_ns around the enforcer call only", "compute_ns"),
         Column("solver_status", "string", "-", "enforcer/solver status ('ok' when nothing to report)", "solver_status"),
         Column("solver_iterations", "int32", "-", "solver iterations (0 where not applicable)", "solver_iterations"),
-        Column("solver_time_us", "float64", "us", "time inside the solver as the solver reports it (NaN if not reported)", "solver_time_us"),
+        Column("solver_time_us", "float64", "us",
+               "time inside the solver as the solver reports it (NaN if not reported)", "solver_time_us"),
         Column("fallback", "bool", "-", "the command is a fallback after a solver failure", "fallback"),
     ]
 )

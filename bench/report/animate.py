@@ -7,8 +7,8 @@
 reads the result directory's ``logs/<enforcer>.parquet`` and ``metadata.json`` (:mod:`bench.store.logs`,
 :mod:`bench.store.metadata`), draws one panel per enforcer on one clock (:mod:`bench.report.animation_view`) and
 writes ``DIR/animation.gif`` (or ``--out``). Frames are taken every ``speed / fps`` seconds of simulation time:
-``--speed 0.5`` plays at half real time. GIF frames are reduced to an adaptive palette without dithering (flat drawings keep
-their colours, the file stays small); MP4 needs ffmpeg and falls back to GIF, with a one-line note, where
+``--speed 0.5`` plays at half real time. GIF frames are reduced to an adaptive palette without dithering (flat drawings
+keep their colours, the file stays small); MP4 needs ffmpeg and falls back to GIF, with a one-line note, where
 ffmpeg is missing. The file is written beside its target and renamed into place.
 
 When the animation is written into ``DIR`` itself, it is recorded in ``DIR/metadata.json`` under
@@ -175,12 +175,14 @@ def make_request(directory: str | os.PathLike, *, enforcers: str | None = None, 
     frames = len(request.frame_times_s)
     if frames > MAX_FRAMES:
         raise InputError("--t0/--t1", f"{t0:g} to {t1:g} s at speed {speed:g} and {fps} fps",
-                         f"at most {MAX_FRAMES} frames ({frames} asked): a shorter window, a higher --speed or a lower --fps")
+                         f"at most {MAX_FRAMES} frames ({frames} asked): "
+                         "a shorter window, a higher --speed or a lower --fps")
     return request, metadata, logs
 
 
 def _check_number(name: str, value: Any, allowed: str, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or (positive and value <= 0):
+    if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+            or (positive and value <= 0)):
         raise InputError(name, value, allowed)
     return float(value)
 

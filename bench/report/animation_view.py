@@ -173,7 +173,8 @@ def friction_margin(u_surface: np.ndarray, mu: np.ndarray) -> np.ndarray:
     """``1 - max(|u_x|, |u_y|) / (mu u_z)`` per foot [-] (surface-frame force; NaN without normal force)."""
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(u_surface[..., 2] > 0.0,
-                        1.0 - np.maximum(np.abs(u_surface[..., 0]), np.abs(u_surface[..., 1])) / (mu * u_surface[..., 2]),
+                        1.0 - np.maximum(np.abs(u_surface[..., 0]), np.abs(u_surface[..., 1]))
+                        / (mu * u_surface[..., 2]),
                         np.nan)
 
 
@@ -210,8 +211,10 @@ class _Panel:
         self.legs_top = top.add_collection(LineCollection([], colors="0.35", lw=1.5, zorder=2))
         self.cones = side.add_collection(LineCollection([], colors="0.45", lw=0.6, linestyles="--", zorder=4))
         self.squares = top.add_collection(LineCollection([], colors="0.3", lw=0.7, zorder=4))
-        self.feet = [ax.scatter(np.zeros(4), np.zeros(4), s=14, c="k", edgecolors="k", lw=0.8, zorder=5) for ax in (side, top)]
-        self.rings = [ax.scatter([], [], s=90, facecolors="none", edgecolors=_SLIDE, lw=1.5, zorder=6) for ax in (side, top)]
+        self.feet = [ax.scatter(np.zeros(4), np.zeros(4), s=14, c="k", edgecolors="k", lw=0.8, zorder=5)
+                     for ax in (side, top)]
+        self.rings = [ax.scatter([], [], s=90, facecolors="none", edgecolors=_SLIDE, lw=1.5, zorder=6)
+                      for ax in (side, top)]
         arrow = dict(arrowstyle="-|>", mutation_scale=8, lw=1.6, zorder=7, shrinkA=0, shrinkB=0)
         self.arrows_side = [side.add_patch(FancyArrowPatch((0, 0), (0, 0), **arrow)) for _ in LEG_NAMES]
         self.arrows_top = [top.add_patch(FancyArrowPatch((0, 0), (0, 0), **{**arrow, "mutation_scale": 6, "lw": 1.3}))
@@ -220,8 +223,8 @@ class _Panel:
         self.pushes = [(event, side.add_patch(FancyArrowPatch((0, 0), (0, 0), **push)),
                         top.add_patch(FancyArrowPatch((0, 0), (0, 0), **push)))
                        for event in scene.events if event.force_N is not None]
-        self.status = side.text(0.99, 0.97, "", transform=side.transAxes, ha="right", va="top", fontsize=7, color=_SLIDE,
-                                zorder=9)
+        self.status = side.text(0.99, 0.97, "", transform=side.transAxes, ha="right", va="top", fontsize=7,
+                                color=_SLIDE, zorder=9)
         self.events = side.text(0.01, 0.88, "", transform=side.transAxes, ha="left", va="top", fontsize=7, color=_PUSH,
                                 zorder=9)
         self._scale_bar(fig)
@@ -234,7 +237,8 @@ class _Panel:
         xs = np.array(travel)
         zs = scene.ground_z(xs)
         depth = 0.06
-        side.add_patch(Polygon([[xs[0], zs[0]], [xs[1], zs[1]], [xs[1], zs[1] - 5], [xs[0], zs[0] - 5]], fc="0.88", ec="none", zorder=0))
+        side.add_patch(Polygon([[xs[0], zs[0]], [xs[1], zs[1]], [xs[1], zs[1] - 5], [xs[0], zs[0] - 5]],
+                               fc="0.88", ec="none", zorder=0))
         side.plot(xs, zs, color="0.2", lw=1.0, zorder=1)
         ticks = np.arange(math.floor(xs[0] * 10) / 10, xs[1], 0.1)
         tz = scene.ground_z(ticks)
@@ -246,8 +250,8 @@ class _Panel:
             pz = scene.ground_z(px)
             side.add_patch(Polygon([[px[0], pz[0]], [px[1], pz[1]], [px[1], pz[1] - depth], [px[0], pz[0] - depth]],
                                    fc="#9ecae1", ec="#3182bd", lw=0.6, zorder=1))
-            side.text(px.mean(), scene.ground_z(px.mean()) - depth / 2, f"$\\mu_s$={patch.mu_s:g}", ha="center", va="center",
-                      fontsize=6, color="#08519c", zorder=1, clip_on=True)
+            side.text(px.mean(), scene.ground_z(px.mean()) - depth / 2, f"$\\mu_s$={patch.mu_s:g}",
+                      ha="center", va="center", fontsize=6, color="#08519c", zorder=1, clip_on=True)
             top.axvspan(px[0], px[1], color="#9ecae1", alpha=0.6, lw=0, zorder=0)
 
     def _scale_bar(self, fig) -> None:
@@ -423,7 +427,8 @@ class AnimationFigure:
         self.timeline = tl = fig.add_axes(box(0.15 + 0.75, tl_top, width - 0.3 - 0.75 - 1.6, timeline_h - 0.15))
         self._draw_timeline(scene, window)
         cax = fig.add_axes(box(width - 1.35, tl_top, 1.1, 0.09))
-        bar = fig.colorbar(matplotlib.cm.ScalarMappable(norm=self.norm, cmap=self.cmap), cax=cax, orientation="horizontal")
+        bar = fig.colorbar(matplotlib.cm.ScalarMappable(norm=self.norm, cmap=self.cmap), cax=cax,
+                           orientation="horizontal")
         bar.set_ticks([0.0, 0.5, 1.0])
         bar.ax.tick_params(labelsize=6, length=2, pad=1)
         bar.set_label("GRF friction margin\n" r"$1 - \max(|u_x|,|u_y|)/(\mu u_z)$", fontsize=6, labelpad=2)

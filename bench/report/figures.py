@@ -150,7 +150,8 @@ def figure_constraints(log: pd.DataFrame, title: str):
 def figure_reference(log: pd.DataFrame, title: str):
     """Paper Fig. 7: target reference ``x_r`` against the applied reference ``x_w``."""
     t, fig, axes = _time_figure(log, 2, 3, (11, 5.5))
-    labels = {"px": "$p_x$ [m]", "py": "$p_y$ [m]", "pz": "$p_z$ [m]", "vx": "$v_x$ [m/s]", "vy": "$v_y$ [m/s]", "vz": "$v_z$ [m/s]"}
+    labels = {"px": "$p_x$ [m]", "py": "$p_y$ [m]", "pz": "$p_z$ [m]",
+              "vx": "$v_x$ [m/s]", "vy": "$v_y$ [m/s]", "vz": "$v_z$ [m/s]"}
     for k, comp in enumerate(("px", "py", "pz", "vx", "vy", "vz")):
         ax = axes[k // 3, k % 3]
         ax.plot(t, log[f"xr_{comp}"], "--", label="target $x_r$")
@@ -172,7 +173,8 @@ def figure_compare(logs: Mapping[str, pd.DataFrame], mu_s: float, title: str):
     """
     plt = _pyplot()
     names = list(logs)
-    fig, axes = plt.subplots(3, len(names), figsize=(3.3 * len(names) + 1, 7.5), sharex=True, sharey="row", squeeze=False)
+    fig, axes = plt.subplots(3, len(names), figsize=(3.3 * len(names) + 1, 7.5), sharex=True, sharey="row",
+                             squeeze=False)
     for j, name in enumerate(names):
         log = logs[name]
         for ax in axes[:, j]:
@@ -209,11 +211,13 @@ def figure_compute_times(replay_samples: pd.DataFrame | None, logs: Mapping[str,
     plt = _pyplot()
     panels = []
     if replay_samples is not None and len(replay_samples):
-        panels.append(("replayed observations (fair timing)", {n: g["call_ns"].to_numpy() for n, g in replay_samples.groupby("enforcer", sort=False)}))
+        panels.append(("replayed observations (fair timing)",
+                       {n: g["call_ns"].to_numpy() for n, g in replay_samples.groupby("enforcer", sort=False)}))
     if logs or not panels:
         panels.append(("in the closed loop", {n: log["compute_ns"].to_numpy() for n, log in logs.items()}))
     fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4), squeeze=False, sharex=True)
-    all_us = np.concatenate([np.asarray(v, float) / 1e3 for _, d in panels for v in d.values() if len(v)] or [np.array([1.0])])
+    all_us = np.concatenate([np.asarray(v, float) / 1e3 for _, d in panels for v in d.values() if len(v)]
+                            or [np.array([1.0])])
     all_us = all_us[all_us > 0]
     lo, hi = (max(all_us.min(), 1e-2), all_us.max()) if all_us.size else (0.1, 10.0)
     bins = np.logspace(np.log10(lo) - 0.05, np.log10(max(hi, lo * 10)) + 0.05, 80)
@@ -222,7 +226,8 @@ def figure_compute_times(replay_samples: pd.DataFrame | None, logs: Mapping[str,
             us = np.asarray(ns, float) / 1e3
             us = us[us > 0]
             if us.size:
-                ax.hist(us, bins=bins, histtype="step", weights=np.full(us.size, 1.0 / us.size), lw=1.2, label=f"{label} (median {np.median(us):.3g} us)")
+                ax.hist(us, bins=bins, histtype="step", weights=np.full(us.size, 1.0 / us.size), lw=1.2,
+                        label=f"{label} (median {np.median(us):.3g} us)")
         ax.set_xscale("log")
         ax.set_xlabel("time per enforcer call [us]")
         ax.set_ylabel("fraction of calls per bin")
@@ -244,7 +249,8 @@ def figure_sweep(sweep: pd.DataFrame, parameter: str, title: str):
     for ax, (metric, label) in zip(axes.ravel(), SWEEP_METRICS.items()):
         for name, group in sweep.groupby("enforcer", sort=False):
             g = group.sort_values(parameter)
-            y = pd.to_numeric(g[metric].astype("object").where(g[metric].notna(), np.nan), errors="coerce").astype(float)
+            y = pd.to_numeric(g[metric].astype("object").where(g[metric].notna(), np.nan),
+                              errors="coerce").astype(float)
             ax.plot(g[parameter].to_numpy(float), y.to_numpy(), "o-", ms=3, label=str(name))
         if metric == "fell":
             ax.set_ylim(-0.05, 1.05)

@@ -85,14 +85,16 @@ def deadline_sentences(worst: pd.DataFrame, deadlines: pd.DataFrame, deadlines_u
     for layer, group in deadlines.groupby("layer", sort=False):
         worst_p = group.loc[group["p99_9_us"].idxmax()]
         over = {d: int(group[f"over_{d:g}us"].sum()) for d in deadlines_us}
-        out.append(f"{layer} layer: the largest p99.9 is `{worst_p['enforcer']}`'s {format_value(worst_p['p99_9_us'])} us; "
+        out.append(f"{layer} layer: the largest p99.9 is `{worst_p['enforcer']}`'s "
+                   f"{format_value(worst_p['p99_9_us'])} us; "
                    + ", ".join(f"{n} of {int(group['calls'].sum())} timed calls over {d:g} us" for d, n in over.items())
                    + ".")
     if not worst.empty and "time_at_limit_us" in worst:
         for record in worst.dropna(subset=["time_at_limit_us"]).to_dict("records"):
             fits = [f"{d:g} us" for d in deadlines_us if record["time_at_limit_us"] <= d]
             out.append(f"`{record['enforcer']}` at its iteration limit ({format_value(record['count_limit'])} steps of "
-                       f"{format_value(record['per_step_ns'])} ns): about {format_value(record['time_at_limit_us'])} us "
+                       f"{format_value(record['per_step_ns'])} ns): "
+                       f"about {format_value(record['time_at_limit_us'])} us "
                        f"(the run's largest count was {format_value(record['count_max'])}); "
                        + (f"within {' and '.join(fits)}." if fits else "over every deadline here."))
     return out
@@ -117,7 +119,8 @@ def kernel_markdown(tables: Mapping[str, pd.DataFrame], metadata: Mapping[str, A
         header_table(metadata, metadata.get("mu_s")),
         "",
         f"Replayed: {protocol.get('observations', '?')} observations of the `{protocol.get('recorded_with', '?')}` run "
-        f"(evenly subsampled), {protocol.get('repetitions', '?')} repetitions, blocks of {protocol.get('block_size', '?')}, "
+        f"(evenly subsampled), {protocol.get('repetitions', '?')} repetitions, "
+        f"blocks of {protocol.get('block_size', '?')}, "
         f"interleaved (the replay protocol of docs/benchmark.md); the per-run counts, the Python-call split and the "
         f"solver-internal times over {protocol.get('run_observations', '?')} observations of the run.",
         "",
@@ -154,7 +157,8 @@ def kernel_markdown(tables: Mapping[str, pd.DataFrame], metadata: Mapping[str, A
         "",
         "Per-step counts over the whole run: active-set steps of the compiled dual active sets, recovery passes of "
         "`erg_recover` (0: none needed, 1-4 min-norm passes, 5: the ray step toward the interior point), the "
-        "iterations the other solvers report (0 throughout where a backend reports none, e.g. OSQP through CasADi, `mpc`). `per step` is the least-squares slope of the kernel's median time "
+        "iterations the other solvers report (0 throughout where a backend reports none, e.g. OSQP through CasADi, "
+        "`mpc`). `per step` is the least-squares slope of the kernel's median time "
         "against its count, `at the limit` the kernel time that slope gives at the solver's iteration limit. The "
         "maxima are single calls on a shared machine: a preemption shows up there, not in the medians.",
         "",

@@ -106,7 +106,8 @@ def predicted_points(log: pd.DataFrame, scene: Scene) -> PyramidPoints:
     source = PREDICTED
     if not any(np.isfinite(p).all(axis=1).any() for p in pred):
         h = log[[f"h_w_{k}" for k in range(10)]].to_numpy(float)[rows]
-        pred = [np.stack([(h[:, b + 1] - h[:, b]) / 2.0, (h[:, b + 3] - h[:, b + 2]) / 2.0, h[:, b + 4] + scene.u_min_N], axis=1)
+        pred = [np.stack([(h[:, b + 1] - h[:, b]) / 2.0, (h[:, b + 3] - h[:, b + 2]) / 2.0,
+                          h[:, b + 4] + scene.u_min_N], axis=1)
                 for b in (0, 5)]
         surface, source = True, TIP_AT_COMMAND
     u = np.concatenate(pred)
@@ -176,7 +177,8 @@ def figure_pyramid(logs: Mapping[str, pd.DataFrame], scene: Scene, title: str,
     fig, axes = plt.subplots(nrows, ncols, figsize=(3.2 * ncols + 0.6, 4.0 * nrows + 0.6), squeeze=False)
     for ax in axes.ravel()[len(names):]:
         ax.set_visible(False)
-    extent = max([1.25] + [float(np.max(np.abs(np.r_[p.x, p.y]))) * 1.05 for pair in points.values() for p in pair if p.n])
+    extent = max([1.25] + [float(np.max(np.abs(np.r_[p.x, p.y]))) * 1.05
+                           for pair in points.values() for p in pair if p.n])
     lim = min(extent, 2.5)
     for ax, name in zip(axes.ravel(), names):
         actual, predicted = points[name]
@@ -196,10 +198,12 @@ def figure_pyramid(logs: Mapping[str, pd.DataFrame], scene: Scene, title: str,
         ax.set_xlabel(r"$u_x / (\mu u_z)$")
         ax.set_ylabel(r"$u_y / (\mu u_z)$")
         ax.grid(alpha=0.3)
-        handles = [Line2D([], [], ls="", marker="o", ms=4, color="C0"), Line2D([], [], ls="", marker="x", ms=5, color="C3")]
+        handles = [Line2D([], [], ls="", marker="o", ms=4, color="C0"),
+                   Line2D([], [], ls="", marker="x", ms=5, color="C3")]
         labels = [f"actual: {actual.n} samples", f"actual outside: {actual.n_outside}"]
         if predicted.n:
-            handles += [Line2D([], [], ls="", marker="o", ms=4, color="C1"), Line2D([], [], ls="", marker="x", ms=5, color="m")]
+            handles += [Line2D([], [], ls="", marker="o", ms=4, color="C1"),
+                        Line2D([], [], ls="", marker="x", ms=5, color="m")]
             labels += [f"{predicted.source}: {predicted.n}", f"{predicted.source} outside: {predicted.n_outside}"]
         ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize=7, frameon=False)
     return _finish(fig, title)

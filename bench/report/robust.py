@@ -88,7 +88,8 @@ def figure_success(cells: pd.DataFrame, axes: Sequence[tuple[str, list[Any]]], l
             x = rows[key].to_numpy(dtype=float)
             ax.fill_between(x, rows["success_lo95"].to_numpy(dtype=float), rows["success_hi95"].to_numpy(dtype=float),
                             color=colours[label], alpha=0.12, linewidth=0)
-            ax.plot(x, rows["success_rate"].to_numpy(dtype=float), "o-", color=colours[label], label=label, ms=3.5, lw=1.4)
+            ax.plot(x, rows["success_rate"].to_numpy(dtype=float), "o-", color=colours[label], label=label,
+                    ms=3.5, lw=1.4)
         ax.axhline(0.5, color="0.5", lw=0.8, ls=":")
         ax.set_ylim(-0.03, 1.03)
         ax.set_xlabel(key)
@@ -127,7 +128,8 @@ def figure_map(cells: pd.DataFrame, axes: Sequence[tuple[str, list[Any]]], label
     grids = {label: _grid(cells, label, axes) for label in labels}
     ncols = min(3, len(labels))
     nrows = math.ceil(len(labels) / ncols)
-    fig, panels = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.7 * nrows + 0.8), squeeze=False, layout="constrained")
+    fig, panels = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.7 * nrows + 0.8), squeeze=False,
+                               layout="constrained")
     colours = _colours(labels)
     image = None
     can_contour = len(x) >= 2 and len(y) >= 2
@@ -137,7 +139,8 @@ def figure_map(cells: pd.DataFrame, axes: Sequence[tuple[str, list[Any]]], label
             for other in labels:
                 z = grids[other]
                 if np.isfinite(z).sum() >= 4 and np.nanmin(z) < 0.5 < np.nanmax(z):
-                    ax.contour(x, y, z, levels=[0.5], colors=[colours[other]], linewidths=2.6 if other == label else 1.1,
+                    ax.contour(x, y, z, levels=[0.5], colors=[colours[other]],
+                               linewidths=2.6 if other == label else 1.1,
                                linestyles="solid" if other == label else "dashed")
         ax.set_title(label, fontsize=9)
         ax.set_xlabel(k1)
@@ -147,7 +150,8 @@ def figure_map(cells: pd.DataFrame, axes: Sequence[tuple[str, list[Any]]], label
     if image is not None:
         fig.colorbar(image, ax=panels.ravel().tolist(), shrink=0.8, label="success rate")
     proxies = [Line2D([0], [0], color=colours[label], lw=1.6) for label in labels]
-    fig.legend(proxies, [f"{label} 50 %" for label in labels], loc="outside lower center", ncol=min(len(labels), 5), fontsize=8)
+    fig.legend(proxies, [f"{label} 50 %" for label in labels], loc="outside lower center", ncol=min(len(labels), 5),
+               fontsize=8)
     fig.suptitle(title + " (thick: this enforcer's 50 % boundary; dashed: the others')", fontsize=10)
     return fig
 
@@ -202,7 +206,8 @@ def figure_sliding(trials: pd.DataFrame, axes: Sequence[tuple[str, list[Any]]], 
     return fig
 
 
-def write_figures(out: Path, cells: pd.DataFrame, trials: pd.DataFrame, metadata: Mapping[str, Any]) -> list[tuple[str, str]]:
+def write_figures(
+        out: Path, cells: pd.DataFrame, trials: pd.DataFrame, metadata: Mapping[str, Any]) -> list[tuple[str, str]]:
     """Draw every figure into ``out/figures``; returns (file name, caption) pairs."""
     axes = _axes(metadata)
     labels = _labels(metadata, cells)
@@ -211,14 +216,18 @@ def write_figures(out: Path, cells: pd.DataFrame, trials: pd.DataFrame, metadata
     where.mkdir(exist_ok=True)
     drawn = []
     _save(figure_success(cells, axes, labels, f"{scenario}: success rate"), where / "success.png")
-    drawn.append(("success.png", "Success rate against " + axes[0][0] + " with its 95 % Wilson band, one line per enforcer"
+    drawn.append(("success.png", "Success rate against " + axes[0][0]
+                  + " with its 95 % Wilson band, one line per enforcer"
                   + (f" (a panel per value of {axes[1][0]})" if len(axes) > 1 else "")))
     if len(axes) == 2:
         _save(figure_map(cells, axes, labels, f"{scenario}: success rate"), where / "success_map.png")
-        drawn.append(("success_map.png", "Success rate per enforcer over both varied keys; every enforcer's 50 % boundary overlaid"))
-    _save(figure_sliding(trials, axes, labels, f"{scenario}: sliding distance of loaded stance feet"), where / "sliding.png")
+        drawn.append(("success_map.png",
+                      "Success rate per enforcer over both varied keys; every enforcer's 50 % boundary overlaid"))
+    _save(figure_sliding(trials, axes, labels, f"{scenario}: sliding distance of loaded stance feet"),
+          where / "sliding.png")
     drawn.append(("sliding.png", "Distribution of sliding_distance_m: box plots against " + axes[0][0] + " per enforcer"
-                  + (f" (pooled over {axes[1][0]})" if len(axes) > 1 else "") + ", and the empirical CDF over every trial"))
+                  + (f" (pooled over {axes[1][0]})" if len(axes) > 1 else "")
+                  + ", and the empirical CDF over every trial"))
     return drawn
 
 
@@ -263,7 +272,8 @@ def _pivot_table(cells: pd.DataFrame, keys: Sequence[str], labels: Sequence[str]
         for label in labels:
             index = tuple(coords) + (label,)
             texts.append(cell_text(indexed.loc[index]) if index in indexed.index else "–")
-        lines.append("| " + " | ".join([f"{c:g}" if isinstance(c, (int, float, np.number)) else str(c) for c in coords] + texts) + " |")
+        lines.append("| " + " | ".join([f"{c:g}" if isinstance(c, (int, float, np.number)) else str(c)
+                                        for c in coords] + texts) + " |")
     return "\n".join(lines)
 
 
@@ -275,7 +285,8 @@ def _paired_text(row) -> str:
     if pd.isna(row["vs_none_pairs"]):
         return "–"
     diff = float(row["vs_none_difference"])
-    return f"{diff:+.2f} ({int(row['vs_none_only_this'])}/{int(row['vs_none_only_none'])}, p = {_fmt(row['vs_none_mcnemar_p'], 2)})"
+    return (f"{diff:+.2f} ({int(row['vs_none_only_this'])}/{int(row['vs_none_only_none'])}, "
+            f"p = {_fmt(row['vs_none_mcnemar_p'], 2)})")
 
 
 def _quartile_text(metric: str):
@@ -286,11 +297,12 @@ def _quartile_text(metric: str):
 
 def _boundary_section(cells: pd.DataFrame, axes: Sequence[tuple[str, list[Any]]], labels: Sequence[str]) -> list[str]:
     key, values = axes[0]
-    lines = [f"Where the success rate crosses 50 % along `{key}` (linear interpolation between cells; – where it stays on "
-             "one side), and the cells whose 95 % interval contains 50 % (the boundary cannot be placed more finely than "
-             "them at this number of trials):", ""]
+    lines = [f"Where the success rate crosses 50 % along `{key}` (linear interpolation between cells; "
+             "– where it stays on one side), and the cells whose 95 % interval contains 50 % "
+             "(the boundary cannot be placed more finely than them at this number of trials):", ""]
     groups = [(None, cells)] if len(axes) == 1 else [(v, cells[cells[axes[1][0]] == v]) for v in axes[1][1]]
-    head = ([axes[1][0]] if len(axes) > 1 else []) + ["enforcer", f"50 % crossing ({key})", "cells with 0.5 inside the interval"]
+    head = (([axes[1][0]] if len(axes) > 1 else [])
+            + ["enforcer", f"50 % crossing ({key})", "cells with 0.5 inside the interval"])
     lines += ["| " + " | ".join(head) + " |", "|" + "|".join(":--" for _ in head) + "|"]
     for value, part in groups:
         for label in labels:
@@ -423,7 +435,8 @@ def _header(metadata: Mapping[str, Any]) -> str:
         ("CPU", f"{metadata.get('cpu', 'unknown')} ({metadata.get('cpu_count', '?')} logical cores)"),
         ("Git revision", metadata.get("git_revision", "unknown")),
         ("Python", metadata.get("python", "unknown")),
-        ("Scenario", f"`{metadata.get('scenario', '?')}`" + (f" (mu_s = {metadata['mu_s']:g})" if metadata.get("mu_s") is not None else "")),
+        ("Scenario", f"`{metadata.get('scenario', '?')}`"
+         + (f" (mu_s = {metadata['mu_s']:g})" if metadata.get("mu_s") is not None else "")),
     ]
     overrides = metadata.get("overrides") or {}
     if overrides:
@@ -442,12 +455,14 @@ def write_report(out: str | Path, *, cells: pd.DataFrame, trials: pd.DataFrame, 
 
 
 def regenerate(directory: str | Path) -> Path:
-    """Rebuild ``report.md`` and the figures of a robustness map from ``cells.csv``, ``trials.parquet`` and the metadata."""
+    """Rebuild ``report.md`` and the figures of a robustness map from ``cells.csv``, ``trials.parquet`` and the
+    metadata."""
     where = Path(directory)
     metadata = read_result_metadata(where)
     cells = read_csv_checked(where / "cells.csv", what="cells.csv", required=["enforcer", "success_rate"])
     trials = read_parquet_checked(where / "trials.parquet")
     missing = [k for k, _ in _axes(metadata) if k not in cells.columns or k not in trials.columns]
     if missing or "status" not in trials.columns:
-        raise ResultsSchemaError(f"{where}: cells.csv / trials.parquet miss the columns {missing or ['status']} its metadata describes")
+        raise ResultsSchemaError(f"{where}: cells.csv / trials.parquet miss the columns {missing or ['status']} "
+                                 "its metadata describes")
     return write_report(where, cells=cells, trials=trials, metadata=metadata, figures=True)

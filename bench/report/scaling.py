@@ -71,7 +71,8 @@ def _pivot(timing: pd.DataFrame, axis: str, layer: str) -> pd.DataFrame:
 def consistency_lines(consistency: pd.DataFrame) -> list[str]:
     """The checks in words: the nesting order of the target's violations and every ratio bound (pass or fail)."""
     target = consistency[consistency["check"] == "target violated steps"]
-    order = " <= ".join(f"{r['pyramid']} {r['faces']}: {int(r['value'])}" if r["pyramid"] != "cone" else f"cone: {int(r['value'])}"
+    order = " <= ".join(f"{r['pyramid']} {r['faces']}: {int(r['value'])}" if r["pyramid"] != "cone"
+                        else f"cone: {int(r['value'])}"
                         for r in target.to_dict("records"))
     nested = bool(target["ok"].all()) if len(target) else False
     lines = [f"Target forces (the unconstrained PD, the same for every enforcer), steps violating each set: {order}: "
@@ -84,9 +85,10 @@ def consistency_lines(consistency: pd.DataFrame) -> list[str]:
     lines.append(f"Enforcers that keep their rows, commanded forces on every step within every face of the pyramid to "
                  f"{FORCE_TOL_N:g} N (hence within its friction-ratio bound `|u_t| / u_z`, the corners' radius): "
                  f"{len(checked) - len(failed)} of {len(checked)} pass"
-                 + ("." if failed.empty else ", FAIL: " + ", ".join(f"{r['enforcer']} {r['pyramid']} {r['faces']} "
-                                                                    f"({format_value(r['value'])} > {format_value(r['bound'])})"
-                                                                    for r in failed.to_dict("records")) + "."))
+                 + ("." if failed.empty else ", FAIL: " + ", ".join(
+                     f"{r['enforcer']} {r['pyramid']} {r['faces']} "
+                     f"({format_value(r['value'])} > {format_value(r['bound'])})"
+                     for r in failed.to_dict("records")) + "."))
     return lines
 
 
@@ -107,7 +109,8 @@ def scaling_markdown(result: Any, metadata: Mapping[str, Any], figures: Mapping[
         "",
         f"Replayed: {protocol.get('observations', '?')} observations of the `{protocol.get('recorded_with', '?')}` run "
         f"(four-face pyramid), {protocol.get('repetitions', '?')} repetitions, blocks of "
-        f"{protocol.get('block_size', '?')}, interleaved within each configuration. Pyramid axis: the same observations "
+        f"{protocol.get('block_size', '?')}, interleaved within each configuration. "
+        "Pyramid axis: the same observations "
         "with 4, 8 and 16 faces per foot, outer and inner (`governors.tip.pyramid_faces`: face normals and face "
         "coefficient), 10, 18 and 34 rows per stance pair (the MPC: per stage). Horizon axis: the MPC's N, "
         "10 N rows and 3 N variables. Exponent: the slope of log(median) against log(rows) or log(N).",
@@ -135,7 +138,8 @@ def scaling_markdown(result: Any, metadata: Mapping[str, Any], figures: Mapping[
         "",
         markdown_table(ratios.reset_index()),
         "",
-        "Bounds: " + ", ".join(f"{r['pyramid']} {r['faces']}: {format_value(r['bound'], 4)}" for r in bounds.to_dict("records"))
+        "Bounds: " + ", ".join(f"{r['pyramid']} {r['faces']}: {format_value(r['bound'], 4)}"
+                               for r in bounds.to_dict("records"))
         + ".",
         "",
     ]

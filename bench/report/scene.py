@@ -152,7 +152,8 @@ def scene_from_table(data: Mapping[str, Any], default_mu_s: float | None = None)
     patches = []
     for i, item in enumerate(_list(ground, "ground.patches")):
         key = f"ground.patches[{i}]"
-        patches.append(Patch(_number(f"{key}.x_min_m", item.get("x_min_m")), _number(f"{key}.x_max_m", item.get("x_max_m")),
+        patches.append(Patch(_number(f"{key}.x_min_m", item.get("x_min_m")),
+                             _number(f"{key}.x_max_m", item.get("x_max_m")),
                              _number(f"{key}.mu_s", item.get("mu_s"), positive=True)))
     return Scene(
         mass_kg=mass,
@@ -220,7 +221,8 @@ def _list(data: Mapping[str, Any], key: str) -> list:
 
 
 def _number(key: str, value: Any, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or (positive and value <= 0):
+    if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+            or (positive and value <= 0)):
         raise InputError(key, value, "a finite number" + (" > 0" if positive else ""))
     return float(value)
 

@@ -37,7 +37,8 @@ def markdown_table(frame: pd.DataFrame, headers: Mapping[str, str] | None = None
     """A GitHub Markdown table of ``frame`` (columns renamed by ``headers``), numbers to 3 significant digits."""
     headers = dict(headers or {})
     names = [headers.get(c, c) for c in frame.columns]
-    lines = ["| " + " | ".join(names) + " |", "|" + "|".join(":--" if i == 0 else "--:" for i in range(len(names))) + "|"]
+    lines = ["| " + " | ".join(names) + " |",
+             "|" + "|".join(":--" if i == 0 else "--:" for i in range(len(names))) + "|"]
     for record in frame.itertuples(index=False):
         lines.append("| " + " | ".join(format_value(v) for v in record) + " |")
     return "\n".join(lines)

@@ -101,7 +101,8 @@ def contact_model_note(ground: GroundParams | None, plant_backend: str = "hrom")
         below = "" if ground is None else f" ({100.0 * (1.0 - ground.mu_c / ground.mu_s):.3g} % below `mu_s u_z`)"
         return (
             "The plant's friction sign is regularised (`tanh(v / v_eps)`"
-            f"{'' if ground is None else ', `v_eps`' + _value(ground.v_eps, 'm/s')}, the first milestone's model, kept for "
+            f"{'' if ground is None else ', `v_eps`' + _value(ground.v_eps, 'm/s')}, "
+            "the first milestone's model, kept for "
             "reproducing earlier figures; docs/plant.md 2). Two consequences: a stance foot under any tangential "
             "load creeps at a few mm/s, so `foot motion` and `sliding` are never zero (under this law `sliding` is "
             "the loaded stance feet's horizontal path: creep included); and the plant's tangential force saturates "
@@ -141,7 +142,8 @@ def binding_note(summary: pd.DataFrame, unbound_note: str = "") -> list[str]:
         return [f"{text} {unbound_note}".rstrip(), ""]
     return [
         f"Without enforcement (`none`) the target violates the TIP model constraint on {steps} control steps "
-        f"(largest violation {format_value(float(rows['model_violation_max_N'].iloc[0]))} N): the enforcers have work to do.",
+        f"(largest violation {format_value(float(rows['model_violation_max_N'].iloc[0]))} N): "
+        "the enforcers have work to do.",
         "",
     ]
 
