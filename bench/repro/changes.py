@@ -32,14 +32,16 @@ TIMING_COLUMNS: tuple[str, ...] = (
 
 def is_timing_column(name: str) -> bool:
     """True for :data:`TIMING_COLUMNS`, any column in micro- or nanoseconds (name ending ``_us``, ``_ns``) and
-    any ratio of times (``*_ratio_to_*``, ``*_share_of_*``: the kernel timing's tables, bench/timing/kernel_tables.py)."""
+    any ratio of times (``*_ratio_to_*``, ``*_share_of_*``: the kernel timing's tables,
+    bench/timing/kernel_tables.py)."""
     return (name in TIMING_COLUMNS or name.endswith(("_us", "_ns")) or "_ratio_to_" in name
             or "_share_of_" in name)
 
 
 @dataclass(frozen=True)
 class Change:
-    """One difference: the result, the row (e.g. ``erg`` or ``erg @ mu_s=0.04``), the metric, old and new value as text."""
+    """One difference: the result, the row (e.g. ``erg`` or ``erg @ mu_s=0.04``), the metric, old and new value as
+    text."""
 
     result: str
     row: str
@@ -49,7 +51,8 @@ class Change:
 
 
 def read_table(path: str | Path) -> pd.DataFrame | None:
-    """A stored table as written (no schema coercion, so tables of other schema versions compare too); None if absent or unreadable."""
+    """A stored table as written (no schema coercion, so tables of other schema versions compare too); None if absent
+    or unreadable."""
     try:
         return pd.read_csv(path, keep_default_na=True)
     except (OSError, ValueError, pd.errors.ParserError):
@@ -71,7 +74,8 @@ def table_changes(result: str, old: pd.DataFrame | None, new: pd.DataFrame | Non
     if old is None and new is None:
         return []
     if old is None or new is None:
-        return [Change(result, "(table)", "(all)", "absent" if old is None else "present", "absent" if new is None else "present")]
+        return [Change(result, "(table)", "(all)", "absent" if old is None else "present",
+                       "absent" if new is None else "present")]
     keys = [k for k in keys if k in old.columns and k in new.columns]
     changes: list[Change] = []
     for name in [c for c in new.columns if c not in old.columns]:
@@ -126,7 +130,8 @@ def _missing(value: Any) -> bool:
 def _same(a: Any, b: Any) -> bool:
     if _missing(a) or _missing(b):
         return _missing(a) and _missing(b)
-    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool) and not isinstance(b, bool):
+    if (isinstance(a, (int, float)) and isinstance(b, (int, float))
+            and not isinstance(a, bool) and not isinstance(b, bool)):
         return float(a) == float(b)
     return str(a) == str(b)
 

@@ -14,9 +14,9 @@ Every bad key or value raises :class:`~plant.exceptions.ScenarioError` naming th
     the enforcers keep believing ``[model] mass``.
 
 * ``[model]``: what the controller and the enforcers believe where it differs from the truth: ``mass`` [kg]
-  and ``mu_s`` (defaults, in :data:`bench.scenario.DEFAULTS`: the true values at t = 0), ``friction = "nominal"`` (``model.mu_s`` everywhere:
-  the enforcers do not know a patch) or ``"under_feet"`` (the smaller true static coefficient under the two
-  stance feet: a perfect friction estimator).
+  and ``mu_s`` (defaults, in :data:`bench.scenario.DEFAULTS`: the true values at t = 0), ``friction = "nominal"``
+  (``model.mu_s`` everywhere: the enforcers do not know a patch) or ``"under_feet"`` (the smaller true static
+  coefficient under the two stance feet: a perfect friction estimator).
 
 * ``[sensing]``: standard deviations of Gaussian noise on what the controller and the enforcers observe:
   ``position_m``, ``velocity_mps`` (the CoM), ``attitude_rad`` (a rotation vector), ``angular_velocity_rps``
@@ -225,7 +225,8 @@ def parse_events(source: str, entries: Any, *, walk_start_s: float, end_s: float
     for k, e in enumerate(events):
         mass += e.mass_kg
         if e.kind == "payload" and not mass > 0.0:
-            raise ScenarioError(source, "events", e.label(), f"payloads that leave the body mass > 0 kg (here {mass:g} kg)")
+            raise ScenarioError(source, "events", e.label(),
+                                f"payloads that leave the body mass > 0 kg (here {mass:g} kg)")
     speeds = [e for e in events if e.kind == "speed"]
     for a, b in zip(speeds, speeds[1:]):
         if b.t_s < a.end_s:
@@ -240,7 +241,8 @@ def parse_model(source: str, table: Mapping[str, Any]) -> ModelBelief:
     resolved to the truth where the file leaves them out)."""
     for key in table:
         if key not in MODEL_KEYS:
-            raise ScenarioError(source, f"model.{key}", table[key], f"a key of [model], one of: {', '.join(MODEL_KEYS)}")
+            raise ScenarioError(source, f"model.{key}", table[key],
+                                f"a key of [model], one of: {', '.join(MODEL_KEYS)}")
     mass = _number(source, "model.mass", table["mass"], minimum=0.0, strict=True)
     mu = _number(source, "model.mu_s", table["mu_s"], minimum=0.0, strict=True)
     friction = table["friction"]

@@ -11,8 +11,9 @@ from one trial to the next is declared in the scenario::
     sensing_seed = true               # each trial its own [run] seed (the sensor noise's draws)
 
 Every randomised quantity is realised as an ordinary scenario key (``initial.com_offset_m``,
-``events[i].t_s``, ``events[i].force_N``, ``run.seed``), so a trial is the scenario with a few ``--set`` overrides and can be rerun alone with ``grfbench run``. A plain
-``run`` / ``compare`` / ``sweep`` ignores the table: it runs the nominal scenario.
+``events[i].t_s``, ``events[i].force_N``, ``run.seed``), so a trial is the scenario with a few ``--set`` overrides
+and can be rerun alone with ``grfbench run``. A plain ``run`` / ``compare`` / ``sweep`` ignores the table: it runs
+the nominal scenario.
 
 Common random numbers: the draws of trial ``k`` of a cell depend only on ``(seed, cell, k)``, never on
 the enforcer, so every enforcer meets the same disturbances, and a paired comparison (McNemar) is
@@ -105,8 +106,8 @@ class Randomize:
             lines.append(f"push direction: uniform (in solid angle) within {self.push_cone_deg:g} deg of each push's "
                          "nominal direction, magnitude kept")
         if self.push_yaw_deg > 0.0:
-            lines.append(f"push direction: each push turned about the vertical by U(-w, w), w = {self.push_yaw_deg:g} deg, "
-                         "magnitude kept")
+            lines.append("push direction: each push turned about the vertical by U(-w, w), "
+                         f"w = {self.push_yaw_deg:g} deg, magnitude kept")
         if self.sensing_seed:
             lines.append("sensor noise: each trial its own `run.seed`")
         return lines
@@ -134,7 +135,8 @@ def parse_randomize(source: str, table: Mapping[str, Any]) -> Randomize:
     """
     for key in table:
         if key not in STREAMS:
-            raise ScenarioError(source, f"randomize.{key}", table[key], f"a key of [randomize], one of: {', '.join(RANDOMIZE_KEYS)}")
+            raise ScenarioError(source, f"randomize.{key}", table[key],
+                                f"a key of [randomize], one of: {', '.join(RANDOMIZE_KEYS)}")
     widths = table.get("com_offset_m", [0.0, 0.0, 0.0])
     if isinstance(widths, np.ndarray):
         widths = widths.tolist()
@@ -218,7 +220,8 @@ def _canonical_number(value: Any) -> str:
 
 
 def trial_entropy(seed: int, cell: str, trial: int) -> list[int]:
-    """The entropy of trial ``trial`` of cell ``cell`` (:func:`cell_key`) under ``seed``: ``[seed, hash(cell), trial]``."""
+    """The entropy of trial ``trial`` of cell ``cell`` (:func:`cell_key`) under ``seed``:
+    ``[seed, hash(cell), trial]``."""
     digest = int.from_bytes(hashlib.sha256(cell.encode("utf-8")).digest()[:16], "big")
     return [int(seed), digest, int(trial)]
 

@@ -161,7 +161,8 @@ def options_digest(definition: Mapping[str, Any]) -> str:
     return _sha256(_canonical([[str(label), spec] for label, spec in dict(enforcers).items()]))
 
 
-def for_definition(definition: Mapping[str, Any], *, files: Mapping[str, str] | None = None, root: str | Path = SOURCE_ROOT) -> Fingerprint:
+def for_definition(definition: Mapping[str, Any], *, files: Mapping[str, str] | None = None,
+                   root: str | Path = SOURCE_ROOT) -> Fingerprint:
     """The fingerprint of a result defined by ``definition``.
 
     Parameters
@@ -177,7 +178,8 @@ def for_definition(definition: Mapping[str, Any], *, files: Mapping[str, str] | 
     hashes = dict(files) if files is not None else file_hashes(root)
     scenario = scenario_digest(definition)
     options = options_digest(definition)
-    digest = _sha256(_canonical({"version": FINGERPRINT_VERSION, "files": hashes, "scenario": scenario, "options": options}))
+    digest = _sha256(_canonical({"version": FINGERPRINT_VERSION, "files": hashes, "scenario": scenario,
+                                 "options": options}))
     return Fingerprint(digest=digest, files=hashes, scenario=scenario, options=options)
 
 
@@ -207,7 +209,8 @@ def differences(stored: Fingerprint, current: Fingerprint) -> list[str]:
 
 #: Fingerprinted files that only turn finished runs into tables (a robustness map's success rule and
 #: statistics): a change makes a result stale (its tables would change) but no closed loop needs rerunning.
-TABLE_SOURCES: tuple[str, ...] = ("bench/analysis/stats.py", "bench/runs/robust/success.py", "bench/runs/robust/cells.py")
+TABLE_SOURCES: tuple[str, ...] = (
+    "bench/analysis/stats.py", "bench/runs/robust/success.py", "bench/runs/robust/cells.py")
 
 
 def closed_loop_digest(files: Mapping[str, str] | None = None, root: str | Path = SOURCE_ROOT) -> str:

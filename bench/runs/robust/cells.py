@@ -1,4 +1,5 @@
-"""The two tables of a robustness map: ``trials.parquet`` (one row per trial) and ``cells.csv`` (one per cell and enforcer).
+"""The two tables of a robustness map: ``trials.parquet`` (one row per trial) and ``cells.csv`` (one per cell and
+enforcer).
 
 ``trials.parquet``: ``cell`` (index in grid order), the varied keys (full dotted names), ``trial`` (index
 within the cell), ``enforcer``, ``success`` (NA for a trial that failed to run), ``status``, ``error``, every
@@ -170,7 +171,8 @@ def _paired(this: pd.DataFrame, baseline: pd.DataFrame) -> dict[str, Any]:
     joined = this[["trial", "success"]].merge(baseline[["trial", "success"]], on="trial", suffixes=("", "_base"))
     if joined.empty:
         return _no_pairs()
-    result = stats.paired_comparison(joined["success"].astype(bool).to_numpy(), joined["success_base"].astype(bool).to_numpy())
+    result = stats.paired_comparison(joined["success"].astype(bool).to_numpy(),
+                                     joined["success_base"].astype(bool).to_numpy())
     return {"vs_none_pairs": result.n, "vs_none_only_this": result.only_first, "vs_none_only_none": result.only_second,
             "vs_none_difference": result.difference, "vs_none_mcnemar_p": result.p_value}
 

@@ -169,8 +169,11 @@ def parse_vary(scenario: Any, texts: Sequence[str]) -> tuple[Axis, ...]:
             raise InputError("--vary", " ".join(texts), f"two different keys ({key} is given twice)")
         drawn = _drawn_keys(scenario)
         if key in drawn or any(key.startswith(d + "[") for d in drawn):
-            raise InputError("--vary", key, f"a key that [randomize] does not draw ({drawn[key.split('[')[0]] if key in drawn else ''}"
-                             "every trial would overwrite the cell's value: vary the nominal another way or drop the draw)")
+            raise InputError("--vary", key,
+                             "a key that [randomize] does not draw "
+                             f"({drawn[key.split('[')[0]] if key in drawn else ''}"
+                             "every trial would overwrite the cell's value: "
+                             "vary the nominal another way or drop the draw)")
         axes.append(Axis(key, tuple(values)))
     return tuple(axes)
 
@@ -230,7 +233,8 @@ def make_plan(*, scenario: Any, scenario_arg: str, overrides: Mapping[str, Any],
         n_cells *= len(axis.values)
     total = n_cells * trials * len(enforcers)
     if total > MAX_TRIALS_TOTAL:
-        raise InputError("--trials", trials, f"at most {MAX_TRIALS_TOTAL} runs in all (cells x trials x enforcers = {total})")
+        raise InputError("--trials", trials,
+                         f"at most {MAX_TRIALS_TOTAL} runs in all (cells x trials x enforcers = {total})")
     cells = []
     for index, values in enumerate(itertools.product(*(a.values for a in axes))):
         coordinates = {a.key: v for a, v in zip(axes, values)}
@@ -240,8 +244,10 @@ def make_plan(*, scenario: Any, scenario_arg: str, overrides: Mapping[str, Any],
             raise InputError("--vary", _randomize.cell_key(coordinates),
                              f"a combination the scenario accepts ({' '.join(str(exc).split())})") from None
         if trials > 1 and not cell_scenario.randomize.active:
-            raise InputError("--trials", trials, "1 for a scenario that randomises nothing (every trial would be the same run): "
-                             "declare what a trial draws in its [randomize] table, e.g. --set randomize.com_offset_m=[0.0,0.02,0.0]")
+            raise InputError("--trials", trials,
+                             "1 for a scenario that randomises nothing (every trial would be the same run): "
+                             "declare what a trial draws in its [randomize] table, "
+                             "e.g. --set randomize.com_offset_m=[0.0,0.02,0.0]")
         cells.append(Cell(index, coordinates, _randomize.cell_key(coordinates), cell_scenario))
     text = scenario.to_toml_text()
     sources = closed_loop_digest()
@@ -253,12 +259,14 @@ def make_plan(*, scenario: Any, scenario_arg: str, overrides: Mapping[str, Any],
                 try:
                     cell.scenario.with_overrides(draws)
                 except ScenarioError as exc:
-                    raise InputError("[randomize]", draws, f"draws the scenario accepts ({' '.join(str(exc).split())})") from None
+                    raise InputError("[randomize]", draws,
+                                     f"draws the scenario accepts ({' '.join(str(exc).split())})") from None
             for spec in enforcers:
                 planned.append(Trial(
                     trial_id=f"{cell.key}|{k}|{spec.label}", cell=cell.index, trial=k, label=spec.label, name=spec.name,
                     options=dict(spec.options), overrides=draws,
-                    fingerprint=trial_fingerprint(text, cell.coordinates, draws, spec.label, spec.name, spec.options, sources),
+                    fingerprint=trial_fingerprint(text, cell.coordinates, draws, spec.label, spec.name, spec.options,
+                                                  sources),
                     scenario=cell.scenario, runner=runner))
     return Plan(scenario_arg=scenario_arg, scenario=scenario, overrides=dict(overrides), axes=axes, cells=tuple(cells),
                 enforcers=tuple(enforcers), trials_per_cell=trials, seed=seed, success=rule, trials=tuple(planned))

@@ -99,8 +99,10 @@ def measure(trials: int = 8, rounds: int = 3, steps: int = 4) -> list[dict[str, 
                      "loop_s": med["trial_loop_s_mean"], "trials_per_s": med["throughput_trials_per_s"],
                      "cpu_share": med["trial_cpu_share"],
                      "command_cpu_pct": 100.0 * med["command_cpu_s_per_trial"] / med["trial_loop_s_mean"],
-                     "overhead_pct": 100.0 * (med["worker_seconds_per_trial"] - med["trial_wall_s_mean"]) / med["trial_loop_s_mean"],
-                     "harness_pct": 100.0 * (med["trial_wall_s_mean"] - med["trial_loop_s_mean"]) / med["trial_loop_s_mean"]})
+                     "overhead_pct": 100.0 * (med["worker_seconds_per_trial"] - med["trial_wall_s_mean"])
+                     / med["trial_loop_s_mean"],
+                     "harness_pct": 100.0 * (med["trial_wall_s_mean"] - med["trial_loop_s_mean"])
+                     / med["trial_loop_s_mean"]})
     by_name = {r["executor"]: r for r in rows}
     for kind in ("pool", "dask"):
         by_name[f"{kind} x2"]["speedup"] = by_name[f"{kind} x2"]["trials_per_s"] / by_name[f"{kind} x1"]["trials_per_s"]
@@ -174,18 +176,19 @@ def write_outputs(rows: Sequence[dict[str, Any]], out: Path, *, command: str, lo
                      f"target). A trial's worker got {one['cpu_share']:.2f} of a core alone and {two['cpu_share']:.2f} "
                      f"with two workers (CPU time over wall time): divided by that ratio ({share:.2f}) the scaling "
                      f"is {ratio / share:.2f}x, what two free cores would give (an approximation).")
-    lines += ["", "What limits the scaling, from the table: 2x would need each of two workers to run a trial as fast as "
-              "one alone, at no overhead."]
+    lines += ["", "What limits the scaling, from the table: "
+              "2x would need each of two workers to run a trial as fast as one alone, at no overhead."]
     for kind in ("pool", "dask"):
         two, one = by[f"{kind} x2"], by[f"{kind} x1"]
         slower = two["trial_wall_s"] / one["trial_wall_s"]
         ideal = 2.0 / slower / (1.0 + two["overhead_pct"] / 100.0 * two["loop_s"] / two["trial_wall_s"])
-        lines.append(f"* {kind}: a trial took {slower:.2f}x its one-worker wall time with two workers running (CPU share "
+        lines.append(f"* {kind}: a trial took {slower:.2f}x its one-worker wall time with two workers running "
+                     "(CPU share "
                      f"{two['cpu_share']:.2f}: below 1, other jobs took CPU; near 1, the two logical CPUs share one "
                      f"core's resources), and the overhead adds {two['overhead_pct']:.1f} % of the loop: together "
                      f"they allow {ideal:.2f}x, against {two['speedup']:.2f}x measured.")
-    lines += ["", f"The machine has {os.cpu_count()} logical CPUs, shared with other jobs (the load average above); the "
-              "command's own CPU (`command_cpu_pct`: result handling, journal, and a LocalCluster's scheduler and "
+    lines += ["", f"The machine has {os.cpu_count()} logical CPUs, shared with other jobs (the load average above); "
+              "the command's own CPU (`command_cpu_pct`: result handling, journal, and a LocalCluster's scheduler and "
               "nannies, which run in the command's process) competes with the workers for them.", ""]
     (out / "benchmark.md").write_text("\n".join(lines), encoding="utf-8")
 
