@@ -22,7 +22,8 @@ RECOVER_PASSES = 4
 """Min-norm passes the recovery tries before its guaranteed ray step [-]."""
 
 INTERIOR_RTOL = 1e-9
-"""The interior point of the recovery needs the CoM strictly inside the support: ``min(d_1, d_2) > INTERIOR_RTOL L`` [-]."""
+"""The interior point of the recovery needs the CoM strictly inside the support:
+``min(d_1, d_2) > INTERIOR_RTOL L`` [-]."""
 
 DEFAULT_ALPHA_R = 100.0
 """Default ``alpha_r`` [1/s]: time constant 10 ms, 1 % of a gap left after 46 ms (0.18 of a 0.25 s phase)."""

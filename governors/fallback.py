@@ -43,7 +43,8 @@ DAQP_EXITFLAGS: dict[int, str] = {
 }
 """DAQP's exit flags (``daqp.solve`` and CasADi's daqp plugin report the bare integer); >= 1 is a solution."""
 
-GI_STATUS_NAMES: dict[int, str] = {GI_OK: SOLVED, GI_MAX_ITER_REACHED: MAX_ITER_REACHED, GI_INFEASIBLE: PRIMAL_INFEASIBLE}
+GI_STATUS_NAMES: dict[int, str] = {
+    GI_OK: SOLVED, GI_MAX_ITER_REACHED: MAX_ITER_REACHED, GI_INFEASIBLE: PRIMAL_INFEASIBLE}
 """Status codes of :func:`governors.active_set.dual_active_set` (the ``gi_numba`` backends)."""
 
 PREVIOUS_PLAN = "previous plan"

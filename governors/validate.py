@@ -145,7 +145,8 @@ def faces_problem(faces: Any) -> str:
 
     field = "Observation.friction_faces"
     if not isinstance(faces, np.ndarray) or faces.dtype.kind not in "fiu":
-        return f"{INVALID_STATUS}: {field} = {_short(faces)} (expected a real ndarray (F, 2), governors.tip.pyramid_faces)"
+        return (f"{INVALID_STATUS}: {field} = {_short(faces)} "
+                "(expected a real ndarray (F, 2), governors.tip.pyramid_faces)")
     if faces.ndim != 2 or faces.shape[1] != 2 or not 1 <= faces.shape[0] <= MAX_FACES_PER_FOOT:
         return f"{INVALID_STATUS}: {field} has shape {faces.shape} (expected (F, 2), 1 <= F <= {MAX_FACES_PER_FOOT})"
     if not np.isfinite(faces).all():

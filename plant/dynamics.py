@@ -92,7 +92,8 @@ def sliding_feet(x: np.ndarray, husky: HuskyParams, ground: GroundParams) -> np.
 
 
 def update_contact_state(x: np.ndarray, husky: HuskyParams, ground: GroundParams, dt_s: float) -> np.ndarray:
-    """A copy of ``x`` with the contact state updated for a step of ``dt_s`` (:func:`plant.ground.update_contact_state`)."""
+    """A copy of ``x`` with the contact state updated for a step of ``dt_s``
+    (:func:`plant.ground.update_contact_state`)."""
     out = np.array(x, dtype=float)
     new_anchors, slid = ground_model.update_contact_state(kin.foot_positions(x, husky), kin.foot_velocities(x, husky),
                                                           anchors(x), x[S.SLID], ground, dt_s)
@@ -201,7 +202,8 @@ def stick_mode_eigenvalues(x: np.ndarray, husky: HuskyParams, ground: GroundPara
 
     Linearisation about ``x`` with the legs held by their joints: the body's velocity ``v = [v_B, w_B]``
     moves foot ``i`` in the ground plane by ``P B_gi v`` (``B_gi``: :func:`contact_jacobian`, ``P`` the
-    projection on the plane, horizontal on level ground), and each sticking foot pushes back with ``-k_t`` and ``-d_t`` times that.
+    projection on the plane, horizontal on level ground), and each sticking foot pushes back with ``-k_t`` and
+    ``-d_t`` times that.
     Returns the 12 eigenvalues of ``[[0, I], [-M^-1 K, -M^-1 D]]`` with
     ``K = k_t sum_i B_gi^T P B_gi``, ``D = d_t sum_i B_gi^T P B_gi`` (6 of them are 0: the vertical
     and roll/pitch-about-the-feet directions the horizontal springs do not hold give 0).

@@ -129,7 +129,8 @@ class GaitParams:
         for name in ("stand_time_s", "swing_apex_m", "touchdown_depth_m", "capture_gain_s",
                      "attitude_kp_1ps2", "attitude_kd_1ps", "height_damping_1ps"):
             object.__setattr__(self, name, check.non_negative(f"GaitParams.{name}", getattr(self, name)))
-        object.__setattr__(self, "swing_offset_x_m", check.finite("GaitParams.swing_offset_x_m", self.swing_offset_x_m, "m"))
+        object.__setattr__(self, "swing_offset_x_m",
+                           check.finite("GaitParams.swing_offset_x_m", self.swing_offset_x_m, "m"))
         for name in ("neutral_point", "placement_velocity_feedback", "attitude_control", "touchdown_velocity_fix"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise InputError(f"GaitParams.{name}", getattr(self, name), "true or false")

@@ -61,7 +61,8 @@ class HuskyParams:
         Hip positions ``l_h`` in the body frame, legs FR, FL, HR, HL [m].
         Source: authors' code, (+-0.2, +-0.1, 0).
     leg_length : float
-        Nominal leg length [m], used for the standing height. Source: project default (0.5 m), the leg length of the authors' model.
+        Nominal leg length [m], used for the standing height. Source: project default (0.5 m), the leg length of
+        the authors' model.
     """
 
     mass: float = _BODY_MASS_KG
@@ -217,7 +218,8 @@ class GroundParams:
     def __post_init__(self) -> None:
         k_gz = check.positive("GroundParams.k_gz", self.k_gz, "N/m")
         object.__setattr__(self, "k_gz", k_gz)
-        k_dz = 3.0 * math.sqrt(k_gz) if self.k_dz is None else check.non_negative("GroundParams.k_dz", self.k_dz, "N s/m")
+        k_dz = (3.0 * math.sqrt(k_gz) if self.k_dz is None
+                else check.non_negative("GroundParams.k_dz", self.k_dz, "N s/m"))
         object.__setattr__(self, "k_dz", k_dz)
         mu_s = check.positive("GroundParams.mu_s", self.mu_s)
         object.__setattr__(self, "mu_s", mu_s)
@@ -237,7 +239,8 @@ class GroundParams:
         object.__setattr__(self, "d_t", d_t)
         slope = check.finite("GroundParams.slope_deg", self.slope_deg, "deg")
         if abs(slope) > MAX_SLOPE_DEG:
-            raise InputError("GroundParams.slope_deg", slope, f"an angle in [-{MAX_SLOPE_DEG:g}, {MAX_SLOPE_DEG:g}] deg")
+            raise InputError("GroundParams.slope_deg", slope,
+                             f"an angle in [-{MAX_SLOPE_DEG:g}, {MAX_SLOPE_DEG:g}] deg")
         object.__setattr__(self, "slope_deg", slope)
         object.__setattr__(self, "patches", _patches(self.patches))
 
@@ -301,7 +304,8 @@ def _patches(value: object) -> tuple:
             out.append(item)
             continue
         if not hasattr(item, "keys"):
-            raise InputError(f"GroundParams.patches[{k}]", item, "a FrictionPatch or a table with x_min_m, x_max_m, mu_s[, mu_c]")
+            raise InputError(f"GroundParams.patches[{k}]", item,
+                             "a FrictionPatch or a table with x_min_m, x_max_m, mu_s[, mu_c]")
         unknown = sorted(set(item) - {"x_min_m", "x_max_m", "mu_s", "mu_c"})
         missing = sorted({"x_min_m", "x_max_m", "mu_s"} - set(item))
         if unknown or missing:
@@ -311,14 +315,16 @@ def _patches(value: object) -> tuple:
         try:
             out.append(FrictionPatch(**item))
         except InputError as exc:
-            raise InputError(f"GroundParams.patches[{k}].{exc.field.split('.', 1)[-1]}", exc.value, exc.allowed) from None
+            raise InputError(f"GroundParams.patches[{k}].{exc.field.split('.', 1)[-1]}", exc.value,
+                             exc.allowed) from None
     if len(out) > MAX_FRICTION_PATCHES:
         raise InputError("GroundParams.patches", f"<{len(out)} patches>", f"at most {MAX_FRICTION_PATCHES} patches")
     out.sort(key=lambda p: p.x_min_m)
     for a, b in zip(out, out[1:]):
         if b.x_min_m < a.x_max_m:
             raise InputError("GroundParams.patches", [(p.x_min_m, p.x_max_m) for p in out],
-                             f"strips that do not overlap ([{a.x_min_m}, {a.x_max_m}) and [{b.x_min_m}, {b.x_max_m}) do)")
+                             "strips that do not overlap "
+                             f"([{a.x_min_m}, {a.x_max_m}) and [{b.x_min_m}, {b.x_max_m}) do)")
     return tuple(out)
 
 

@@ -55,7 +55,8 @@ class BudgetTier:
         Ratio limits.
     layer : str
         What is timed: ``"call"`` (default: ``enforcer.command`` from Python, :mod:`bench.timing.replay`) or
-        ``"kernel"`` (the compiled step inside a compiled loop, :mod:`bench.timing.kernel_loops`; ``grfbench time --kernel``).
+        ``"kernel"`` (the compiled step inside a compiled loop, :mod:`bench.timing.kernel_loops`;
+        ``grfbench time --kernel``).
     """
 
     name: str
@@ -148,14 +149,16 @@ def _tier(file: str, name: str, body: Mapping[str, Any]) -> BudgetTier:
             raise InputError(where, entry, "a table with numerator, denominator, quantity, max")
         unknown = set(entry) - {"numerator", "denominator", "quantity", "max"}
         if unknown:
-            raise InputError(f"{where}.{sorted(unknown)[0]}", entry[sorted(unknown)[0]], "numerator, denominator, quantity or max")
+            raise InputError(f"{where}.{sorted(unknown)[0]}", entry[sorted(unknown)[0]],
+                             "numerator, denominator, quantity or max")
         for key in ("numerator", "denominator"):
             if not isinstance(entry.get(key), str) or not entry.get(key):
                 raise InputError(f"{where}.{key}", entry.get(key), "an enforcer name")
         quantity = entry.get("quantity", "median")
         if quantity not in _QUANTITIES:
             raise InputError(f"{where}.quantity", quantity, f"one of {sorted(_QUANTITIES)}")
-        ratios.append(RatioLimit(entry["numerator"], entry["denominator"], quantity, _positive(f"{where}.max", entry.get("max"))))
+        ratios.append(RatioLimit(entry["numerator"], entry["denominator"], quantity,
+                                 _positive(f"{where}.max", entry.get("max"))))
     layer = body.get("layer", "call")
     if layer not in LAYERS:
         raise InputError(f"{file}: {name}.layer", layer, f"one of {list(LAYERS)}")
@@ -209,7 +212,8 @@ def check_budgets(timing: pd.DataFrame, tier: BudgetTier) -> list[BudgetCheck]:
         label = f"{ratio.numerator}/{ratio.denominator} {ratio.quantity}"
         state = "FAIL" if "FAIL" in (s1, s2) else ("skipped" if "skipped" in (s1, s2) else "")
         value = num / den if not state and den > 0 else math.nan
-        checks.append(BudgetCheck(label, value, ratio.max_ratio, "x", state or ("ok" if value <= ratio.max_ratio else "FAIL")))
+        checks.append(BudgetCheck(label, value, ratio.max_ratio, "x",
+                                  state or ("ok" if value <= ratio.max_ratio else "FAIL")))
     return checks
 
 

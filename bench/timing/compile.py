@@ -56,7 +56,8 @@ def machine_text(runs: Sequence[WorkloadRun]) -> str:
     load = f"{min(loads):.1f} to {max(loads):.1f}" if loads else "unknown"
     return (f"{cpu_name()}, {os.cpu_count()} cores; Python {platform.python_version()}, numba {numba.__version__}, "
             f"llvmlite {llvmlite.__version__}; 1-minute load average {load} at the starts and ends of the runs; "
-            f"revision {git_revision(workloads.ROOT)}; {_dt.datetime.now(_dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}.")
+            f"revision {git_revision(workloads.ROOT)}; "
+            f"{_dt.datetime.now(_dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}.")
 
 
 def _log(start: float, text: str) -> None:
@@ -139,7 +140,8 @@ def write_outputs(out: Path, runs: Sequence[WorkloadRun], report: str, packages:
     atomic_write_text(out / MARKDOWN, report)
     atomic_write_text(out / KERNELS_CSV, tables.to_csv(tables.kernel_rows(runs, packages)))
     atomic_write_text(out / COMMANDS_CSV, tables.to_csv(tables.command_rows(runs, packages)))
-    atomic_write_text(out / EVENTS_JSONL, "".join(json.dumps(r, default=str) + "\n" for run in runs for r in run.records))
+    atomic_write_text(out / EVENTS_JSONL,
+                      "".join(json.dumps(r, default=str) + "\n" for run in runs for r in run.records))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -149,7 +151,8 @@ def build_parser() -> argparse.ArgumentParser:
                              "default: all but the test session, see --list)")
     parser.add_argument("--out", default=None, help="directory for compile.md, the CSV files and the records")
     parser.add_argument("--once", action="store_true", help="only the first run of each workload (no second run)")
-    parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S, help="seconds per run (default %(default)s)")
+    parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S,
+                        help="seconds per run (default %(default)s)")
     parser.add_argument("--keep", action="store_true", help="keep the scratch directory (caches, outputs, stderr)")
     parser.add_argument("--list", action="store_true", help="list the workloads and exit")
     parser.add_argument("--report-from", default=None, metavar="SCRATCH",

@@ -252,7 +252,8 @@ def _timed(recorder: CompileRecorder, kind: str, method: Callable) -> Callable:
 
     def timed(cache, sig, *args, **kwargs):
         if kind == "load" and not recorder.initialised and args:  # numba's one-time set-up, on the first load
-            recorder.begin({"kind": "init", "kernel": "", "signature": "", "signature_short": "", "unix_s": time.time()})
+            recorder.begin({"kind": "init", "kernel": "", "signature": "", "signature_short": "",
+                            "unix_s": time.time()})
             try:
                 args[0].refresh()  # the target context, which load_overload refreshes first (idempotent)
             finally:

@@ -26,8 +26,9 @@ FIRST, AGAIN = "first", "again"
 class KernelRow:
     """One kernel and signature over every first run that compiled it (times in s, medians over those compiles).
 
-    ``llvm_cpu_s`` is the part of the self CPU time spent in LLVM. ``at_import`` names the modules whose import compiled it ('' when only a first call did); ``commands`` the
-    workloads that compiled it; ``compiles`` how many times it compiled in all (pool workers each count).
+    ``llvm_cpu_s`` is the part of the self CPU time spent in LLVM. ``at_import`` names the modules whose import
+    compiled it ('' when only a first call did); ``commands`` the workloads that compiled it; ``compiles`` how many
+    times it compiled in all (pool workers each count).
     """
 
     kernel: str
@@ -203,16 +204,17 @@ def markdown_table(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str
 
 
 COMMAND_HEADERS = ("command", "first run s", "again s", "first CPU s", "compile CPU s", "compile wall s",
-                   "of it LLVM CPU s", "of it at import CPU s", "numba set-up CPU s", "cache save CPU s", "cache load CPU s (again)",
-                   "kernels", "compiles", "processes", "repeated", "compiles again", "status")
+                   "of it LLVM CPU s", "of it at import CPU s", "numba set-up CPU s", "cache save CPU s",
+                   "cache load CPU s (again)", "kernels", "compiles", "processes", "repeated", "compiles again",
+                   "status")
 
 
 def commands_markdown(rows: Sequence[CommandRow]) -> str:
     """The per-command table."""
     return markdown_table(COMMAND_HEADERS, [
         (f"`{r.command}`", r.first_wall_s, r.again_wall_s, r.first_cpu_s, r.compile_cpu_s, r.compile_wall_s,
-         r.llvm_cpu_s, r.import_cpu_s, r.init_cpu_s, r.save_cpu_s, r.again_load_cpu_s, r.kernels, r.compiles, r.processes,
-         r.repeated, r.again_compiles, r.status) for r in rows])
+         r.llvm_cpu_s, r.import_cpu_s, r.init_cpu_s, r.save_cpu_s, r.again_load_cpu_s, r.kernels, r.compiles,
+         r.processes, r.repeated, r.again_compiles, r.status) for r in rows])
 
 
 KERNEL_HEADERS = ("kernel", "signature", "self CPU s", "of it LLVM", "incl. CPU s", "self wall s", "incl. wall s",

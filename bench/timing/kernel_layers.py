@@ -117,7 +117,8 @@ def build_kernels(labels_and_factories: Mapping[str, Callable[[], Any]], arrays:
     return out
 
 
-def kernel_replay(kernels: Mapping[str, Kernel], n: int, *, repetitions: int, block_size: int) -> dict[str, StepSamples]:
+def kernel_replay(kernels: Mapping[str, Kernel], n: int, *, repetitions: int,
+                  block_size: int) -> dict[str, StepSamples]:
     """Time every kernel on observations ``0..n-1`` of its arrays, interleaved (:func:`interleave`).
 
     One untimed pass over the first block first (numba compiles or loads each loop there).

@@ -131,7 +131,8 @@ def pack_observations(observations: Sequence[Observation]) -> ObservationArrays:
         raise InputError("Observation.schedule_times_s", "not 1-D", "a 1-D array of phase end times [s]")
     faces = np.ascontiguousarray(obs[0].friction_faces, dtype=np.float64)
     if any(o.friction_faces is not obs[0].friction_faces and not np.array_equal(o.friction_faces, faces) for o in obs):
-        raise InputError("Observation.friction_faces", "differs within the sequence", "one pyramid for the whole sequence")
+        raise InputError("Observation.friction_faces", "differs within the sequence",
+                         "one pyramid for the whole sequence")
     width = max(int(phases.max()), 1)
     times = np.zeros((n, width))
     feet = np.zeros((n, width, 2, 3))
@@ -158,7 +159,8 @@ def pack_observations(observations: Sequence[Observation]) -> ObservationArrays:
             friction_faces=faces,
         )
     except ValueError as err:
-        raise InputError("observations", str(err)[:80], "observations of the shapes of governors.base.Observation") from None
+        raise InputError("observations", str(err)[:80],
+                         "observations of the shapes of governors.base.Observation") from None
     return arrays
 
 
@@ -185,8 +187,8 @@ def _loop_erg(x_p, x_r, feet, K, faces, mass, mu_s, u_min, dt, work, out, grf, s
     passes = _ERG_RECOVER_PASSES
     for i in range(start, stop):
         t0 = _clock_gettime_ns()
-        c = erg_fast.erg_command_inline(x_p[i], x_r[i], feet[i], K[i], faces, work, out, grf, mass[i], mu_s[i], u_min[i],
-                                        dt[i])
+        c = erg_fast.erg_command_inline(x_p[i], x_r[i], feet[i], K[i], faces, work, out, grf, mass[i], mu_s[i],
+                                        u_min[i], dt[i])
         t1 = _clock_gettime_ns()
         k = k0 + i - start
         ns[k] = t1 - t0
@@ -233,8 +235,8 @@ def _loop_mpc(time_s, x_p, x_r, x_r_rate, feet, K, faces, mass, mu_s, u_min, dt,
         m = n_ph[i]
         t0 = _clock_gettime_ns()
         c = gi_mpc_step(x_p[i], x_r[i], x_r_rate[i], time_s[i], feet[i], sched_t[i, 0:m], sched_f[i, 0:m], K[i], faces,
-                        mass[i],
-                        mu_s[i], u_min[i], dt[i], stage_dt_s, Hi, F0, F1, F2, p_pred, feet_pred, M, J, d, f, w, iters, a, grf)
+                        mass[i], mu_s[i], u_min[i], dt[i], stage_dt_s, Hi, F0, F1, F2, p_pred, feet_pred, M, J, d, f,
+                        w, iters, a, grf)
         t1 = _clock_gettime_ns()
         k = k0 + i - start
         ns[k] = t1 - t0
@@ -251,7 +253,8 @@ def _split_mpc(time_s, x_p, x_r, x_r_rate, feet, K, faces, mass, mu_s, u_min, dt
         m = n_ph[i]
         t0 = _clock_gettime_ns()
         c = gi_mpc_assemble(x_p[i], x_r[i], x_r_rate[i], time_s[i], feet[i], sched_t[i, 0:m], sched_f[i, 0:m], K[i],
-                            faces, mass[i], mu_s[i], u_min[i], dt[i], stage_dt_s, F0, F1, F2, p_pred, feet_pred, M, J, d, f)
+                            faces, mass[i], mu_s[i], u_min[i], dt[i], stage_dt_s, F0, F1, F2, p_pred, feet_pred, M, J,
+                            d, f)
         t1 = _clock_gettime_ns()
         if c == STEP_OK:
             gi_mpc_solve(Hi, f, J, d, w, iters, x_p[i], feet[i], mass[i], a, grf)
@@ -381,7 +384,8 @@ class MpcGiKernel(Kernel):
         if getattr(enforcer, "solver", None) != "gi_numba":
             raise InputError("mpc.solver", getattr(enforcer, "solver", None), "'gi_numba' for the kernel timing")
         if enforcer.resolve_every != 1:
-            raise InputError("mpc.resolve_every", enforcer.resolve_every, "1 for the kernel timing (a re-plan every step)")
+            raise InputError("mpc.resolve_every", enforcer.resolve_every,
+                             "1 for the kernel timing (a re-plan every step)")
         N = enforcer.horizon
         rows = tip.n_rows(arrays.friction_faces)
         self.buffers = (np.zeros((N, 3)), np.zeros((N, 2, 3)), np.zeros((6, 3)), np.zeros((N, rows, 3)),

@@ -49,7 +49,8 @@ FORCE_TOL_N = 1e-4
 """Allowance on every face row for solver tolerances [N]: ``c_k u_x + s_k u_y - mu u_z <= FORCE_TOL_N`` on every
 step. OSQP stops at a residual of ``eps_abs + eps_rel |A x|`` (1e-6 + 1e-6 x ~20 N, about 2e-5 N: the ``qp``
 enforcer's faces miss by up to 2.1e-5 N on slippery); the exact active sets miss by rounding only. The same
-1e-4 N as tests/governors/test_pyramid_faces.py. Forces within the faces are within the ratio bound (the corners' radius)."""
+1e-4 N as tests/governors/test_pyramid_faces.py. Forces within the faces are within the ratio bound (the corners'
+radius)."""
 STRICT_ENFORCERS = ("erg_recover", "qp", "mpc")
 """Enforcers that keep their rows on every step they do not fall back (the literal ``erg`` need not: Algorithm 1
 lets ``x_w`` cross the boundary, docs/erg.md); their commanded forces are checked against the ratio bound."""
@@ -134,7 +135,8 @@ def target_forces(observations: Sequence[Observation]) -> np.ndarray:
 
 
 def violated_steps(u: np.ndarray, n_faces: int | None, kind: str, mu_s: float, tol_N: float = 0.0) -> int:
-    """Steps whose forces ``u`` (n, 2, 3) violate a face of the pyramid (``n_faces`` None: the cone) by more than ``tol_N``."""
+    """Steps whose forces ``u`` (n, 2, 3) violate a face of the pyramid (``n_faces`` None: the cone) by more than
+    ``tol_N``."""
     ok = np.isfinite(u).all(axis=(1, 2))
     u = u[ok]
     if n_faces is None:

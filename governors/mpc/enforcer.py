@@ -202,7 +202,8 @@ class MpcEnforcer:
             detail = (validate.problem(obs, x_r_rate=True, schedule=True)
                       or f"{validate.INVALID_STATUS}: argument types")
             return self._fallback(obs, detail, 0, math.nan, valid=False)
-        if self._built_for is None or not np.array_equal(obs.K, self._built_for) or not self._same_faces(obs.friction_faces):
+        if (self._built_for is None or not np.array_equal(obs.K, self._built_for)
+                or not self._same_faces(obs.friction_faces)):
             problem = validate.faces_problem(obs.friction_faces)
             if problem:
                 return self._fallback(obs, problem, 0, math.nan, valid=False)

@@ -3,7 +3,8 @@
 :class:`governors.mpc.MpcEnforcer` with ``solver="gi_numba"`` makes five compiled calls per step from
 Python (stage geometry, stage rows, the linear term, the dual active set, the predicted GRF). This
 module composes the same compiled functions (inlined; the stage rows on a split the caller keeps, so the
-step allocates nothing but the dual active set's scratch), in the same order, into :func:`gi_mpc_step`, so that a compiled loop (the kernel timing of bench/timing/kernel_layers.py) can run an
+step allocates nothing but the dual active set's scratch), in the same order, into :func:`gi_mpc_step`, so that a
+compiled loop (the kernel timing of bench/timing/kernel_layers.py) can run an
 MPC step without a Python call. It is the twin of ``MpcEnforcer.command`` for ``resolve_every = 1``
 on a valid observation whose plan is found (the tests hold the two equal bit for bit); it has no
 fallback chain (a code says what went wrong) and no warm start (the dual method has none).

@@ -71,7 +71,8 @@ class TrunkInertial:
 
 
 def _nominal_link_positions(husky: HuskyParams) -> np.ndarray:
-    """Centres of the leg links at the nominal pose (legs straight down, length ``leg_length``), trunk frame (12, 3) [m]."""
+    """Centres of the leg links at the nominal pose (legs straight down, length ``leg_length``), trunk frame
+    (12, 3) [m]."""
     out = []
     for hip in np.asarray(husky.hip_offsets):
         foot = hip + np.array([0.0, 0.0, -husky.leg_length])
@@ -96,7 +97,8 @@ def trunk_inertial(husky: HuskyParams, params: MujocoParams) -> TrunkInertial:
     m_l = params.link_mass_kg
     mass = husky.mass - m_l * len(links)
     if mass <= 0.0:
-        raise InputError("MujocoParams.link_mass_kg", m_l, f"links lighter than {husky.mass / len(links):.4g} kg in total per link")
+        raise InputError("MujocoParams.link_mass_kg", m_l,
+                         f"links lighter than {husky.mass / len(links):.4g} kg in total per link")
     com = -m_l * links.sum(axis=0) / mass
     target = np.diag(np.asarray(husky.inertia, dtype=float))
     legs = sum(params.link_inertia_kgm2 * np.eye(3) + _point_inertia(m_l, d) for d in links)
@@ -106,7 +108,8 @@ def trunk_inertial(husky: HuskyParams, params: MujocoParams) -> TrunkInertial:
     if moments[0] <= 0.0 or 2.0 * moments.max() > moments.sum() + 1e-12:
         raise InputError("MujocoParams.link_mass_kg", m_l,
                          "leg links light enough that the trunk keeps a physical inertia "
-                         f"(the HROM inertia {np.asarray(husky.inertia).tolist()} kg m^2 minus the legs' leaves moments {moments.tolist()})")
+                         f"(the HROM inertia {np.asarray(husky.inertia).tolist()} kg m^2 "
+                         f"minus the legs' leaves moments {moments.tolist()})")
     return TrunkInertial(mass_kg=float(mass), com_m=com, inertia_kgm2=inertia)
 
 
@@ -152,11 +155,13 @@ def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s:
     S = servo_inertias(husky, params)
     kp, kd = gait.joint_kp_1ps2, gait.joint_kd_1ps
     inertia = trunk.inertia_kgm2
+    full_inertia_kgm2 = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
     mu = ground.mu_s
     rf = params.foot_radius_m
     # the floor-foot contacts are explicit pairs (the geoms themselves collide with nothing), so that the
     # friction rows get their own solref (solreffriction) besides the normal row's
-    pair = (f'condim="3" friction="{mu!r} {mu!r} 0 0 0" solref="{params.solref_timeconst_s!r} {params.solref_dampratio!r}" '
+    pair = (f'condim="3" friction="{mu!r} {mu!r} 0 0 0" '
+            f'solref="{params.solref_timeconst_s!r} {params.solref_dampratio!r}" '
             f'solreffriction="{params.friction_timeconst_s!r} 1.0"')
     link_inertial = (f'<inertial pos="0 0 0" mass="{params.link_mass_kg!r}" '
                      f'diaginertia="{_fmt([params.link_inertia_kgm2] * 3)}"/>')
@@ -164,14 +169,15 @@ def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s:
         '<mujoco model="husky_hrom">',
         '  <compiler angle="radian" autolimits="true"/>',
         f'  <option timestep="{float(dt_s)!r}" gravity="{_fmt(GRAVITY_MPS2)}" integrator="{params.integrator}" '
-        f'cone="{params.cone}" impratio="{params.impratio!r}" noslip_iterations="{params.noslip_iterations}" noslip_tolerance="{params.noslip_tolerance!r}" '
+        f'cone="{params.cone}" impratio="{params.impratio!r}" noslip_iterations="{params.noslip_iterations}" '
+        f'noslip_tolerance="{params.noslip_tolerance!r}" '
         f'iterations="{params.solver_iterations}" tolerance="{params.solver_tolerance!r}"/>',
         '  <worldbody>',
         f'    <geom name="floor" type="plane" size="0 0 1" pos="0 0 {-rf!r}" contype="0" conaffinity="0"/>',
         f'    <body name="trunk" pos="0 0 {husky.leg_length!r}">',
         '      <freejoint name="root"/>',
         f'      <inertial pos="{_fmt(trunk.com_m)}" mass="{trunk.mass_kg!r}" '
-        f'fullinertia="{_fmt([inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]])}"/>',
+        f'fullinertia="{_fmt(full_inertia_kgm2)}"/>',
     ]
     for leg, hip in zip(LEG_NAMES, np.asarray(husky.hip_offsets)):
         lines += [
@@ -179,7 +185,8 @@ def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s:
             f'        <joint name="{leg}_phi" type="hinge" axis="1 0 0" armature="{params.hinge_armature_kgm2!r}"/>',
             f'        {link_inertial}',
             f'        <body name="{leg}_hip_sagittal">',
-            f'          <joint name="{leg}_gamma" type="hinge" axis="0 1 0" armature="{params.hinge_armature_kgm2!r}"/>',
+            f'          <joint name="{leg}_gamma" type="hinge" axis="0 1 0" '
+            f'armature="{params.hinge_armature_kgm2!r}"/>',
             f'          {link_inertial}',
             f'          <body name="{leg}_foot">',
             f'            <joint name="{leg}_r" type="slide" axis="0 0 -1" armature="{params.slide_armature_kg!r}"/>',
@@ -195,7 +202,8 @@ def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s:
     for leg in LEG_NAMES:
         for j, joint in enumerate(JOINTS):
             gain = S[j] * kp
-            lines.append(f'    <general name="{leg}_{joint}_servo" joint="{leg}_{joint}" gaintype="fixed" biastype="affine" '
+            lines.append(f'    <general name="{leg}_{joint}_servo" joint="{leg}_{joint}" '
+                         'gaintype="fixed" biastype="affine" '
                          f'gainprm="{_fmt([gain])}" biasprm="0 {_fmt([-gain, -S[j] * kd])}"/>')
     lines += ['  </actuator>', '  <sensor>']
     data = " ".join(SENSOR_FIELDS)

@@ -113,8 +113,9 @@ class MujocoParams:
     def __post_init__(self) -> None:
         for name, unit in (("foot_radius_m", "m"), ("link_mass_kg", "kg"), ("link_inertia_kgm2", "kg m^2"),
                            ("hinge_armature_kgm2", "kg m^2"), ("slide_armature_kg", "kg"),
-                           ("solref_timeconst_s", "s"), ("solref_dampratio", ""), ("friction_timeconst_s", "s"), ("impratio", ""),
-                           ("solver_tolerance", ""), ("noslip_tolerance", ""), ("sliding_speed_mps", "m/s")):
+                           ("solref_timeconst_s", "s"), ("solref_dampratio", ""), ("friction_timeconst_s", "s"),
+                           ("impratio", ""), ("solver_tolerance", ""), ("noslip_tolerance", ""),
+                           ("sliding_speed_mps", "m/s")):
             object.__setattr__(self, name, check.positive(f"MujocoParams.{name}", getattr(self, name), unit))
         for name, low in (("noslip_iterations", 0), ("solver_iterations", 1)):
             value = getattr(self, name)

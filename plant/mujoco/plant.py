@@ -166,16 +166,19 @@ class MujocoPlant:
             raise SolverError(f"MuJoCo's state became non-finite at t = {self.time_s:.6g} s (the simulation diverged)")
 
     def hold_joints(self, q_target=None) -> np.ndarray:
-        """Joint accelerations ``u_L`` (12,) that servo the legs to ``q_target`` (12,) at rest (default: the current joints)."""
+        """Joint accelerations ``u_L`` (12,) that servo the legs to ``q_target`` (12,) at rest (default: the current
+        joints)."""
         q_target = self._x[S.Q_LEGS] if q_target is None else check.array("q_target", q_target, (12,))
         return self._kp * (q_target - self._x[S.Q_LEGS]) - self._kd * self._x[S.QD_LEGS]
 
     def handles(self) -> np.ndarray:
-        """``[address of mj_step, of the mjModel, of the mjData]`` for the compiled kernels (:mod:`plant.mujoco.fast`)."""
+        """``[address of mj_step, of the mjModel, of the mjData]`` for the compiled kernels
+        (:mod:`plant.mujoco.fast`)."""
         return mf.handles_array(mj_step_address(), self.model._address, self.data._address)
 
     def push(self, force_N=None, torque_Nm=None) -> None:
-        """Apply a constant external force (world frame, at the trunk's frame origin = the CoM) and torque from now on."""
+        """Apply a constant external force (world frame, at the trunk's frame origin = the CoM) and torque from now
+        on."""
         force = np.zeros(3) if force_N is None else check.array("force_N", force_N, (3,))
         torque = np.zeros(3) if torque_Nm is None else check.array("torque_Nm", torque_Nm, (3,))
         # mjData.xfrc_applied acts at the body's centre of mass; move the force to the frame origin
@@ -213,7 +216,8 @@ class MujocoPlant:
         return self._contact[:, mf.C_FORCE:mf.C_FORCE + 3].copy()
 
     def sliding_feet(self) -> np.ndarray:
-        """(4,) bool: the foot is loaded and its contact point moves over the floor faster than ``sliding_speed_mps``."""
+        """(4,) bool: the foot is loaded and its contact point moves over the floor faster than
+        ``sliding_speed_mps``."""
         c = self._contact
         speed = np.hypot(c[:, mf.C_SLIP], c[:, mf.C_SLIP + 1])
         return (c[:, mf.C_FORCE + 2] > 0.0) & (speed > self.params.sliding_speed_mps)

@@ -1,4 +1,5 @@
-"""What a QP backend is: ``setup`` once per run, ``solve`` once per control step, a :class:`~governors.solution.Solution` back.
+"""What a QP backend is: ``setup`` once per run, ``solve`` once per control step, a
+:class:`~governors.solution.Solution` back.
 
 Two kinds:
 

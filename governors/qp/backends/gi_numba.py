@@ -8,7 +8,8 @@ force split (6, 3) and ``F = u_1 + u_2`` the net force. In ``F`` the problem is
     minimise 1/2 F' H F - F_des' F,  H = I + eps M'M      subject to  n_i' F >= b_i,  i = 0..2F+3
 
 (2F pyramid faces, F per foot: 8 for the paper's pyramid; 2 rows ``u_iz >= u_min``, 2 rows
-``-u_iz >= -u_max``), the same minimiser as the 6-variable problem. :func:`gi_kernel` builds the split and the rows with :mod:`governors.tip_fast`
+``-u_iz >= -u_max``), the same minimiser as the 6-variable problem. :func:`gi_kernel` builds the split and the
+rows with :mod:`governors.tip_fast`
 and calls the Goldfarb-Idnani dual active-set method of :mod:`governors.active_set` (the method
 quadprog implements; here a single block of 12 rows on 3 variables), all in one numba call.
 """

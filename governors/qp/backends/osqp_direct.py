@@ -75,7 +75,8 @@ class OsqpBackend(RowsBackend):
             P = self.P
         n_a = self.n_rows * N_VAR
         A_csc = sp.csc_matrix(
-            (self.A.ravel(order="F").copy(), np.tile(np.arange(self.n_rows), N_VAR), np.arange(0, n_a + 1, self.n_rows)),
+            (self.A.ravel(order="F").copy(), np.tile(np.arange(self.n_rows), N_VAR),
+             np.arange(0, n_a + 1, self.n_rows)),
             shape=(self.n_rows, N_VAR),
         )
         n_p = len(self.p_rows)
