@@ -130,8 +130,8 @@ def validation_table(rows: list[dict]) -> str:
 
 def sensitivity_table(rows: list[dict]) -> str:
     """Markdown: the headline metrics per k_t factor."""
-    head = ("fell", "sliding_distance_m", "friction_limit_steps", "model_violation_steps", "distance_m", "speed_rmse_mps",
-            "slip_distance_m")
+    head = ("fell", "sliding_distance_m", "friction_limit_steps", "model_violation_steps", "distance_m",
+            "speed_rmse_mps", "slip_distance_m")
     lines = ["| case | k_t [N/m] | d_t [N s/m] | dt [s] | " + " | ".join(head) + " |",
              "|:--|--:|--:|--:|" + "--:|" * len(head)]
     k_t0 = GroundParams().k_t
@@ -142,9 +142,11 @@ def sensitivity_table(rows: list[dict]) -> str:
         cells = []
         for key in head:
             value = s[key]
-            cells.append(("yes" if value else "no") if key == "fell" else (f"{value:d}" if isinstance(value, int) else f"{value:.4g}"))
+            cells.append(("yes" if value else "no") if key == "fell"
+                         else (f"{value:d}" if isinstance(value, int) else f"{value:.4g}"))
         dt = s["overrides"].get("run.physics_dt_s", _CONTROL_DT_S)
-        lines.append(f"| {row['scenario']} / {row['enforcer']} | {k_t:g} | {d_t:.1f} | {dt:g} | " + " | ".join(cells) + " |")
+        lines.append(f"| {row['scenario']} / {row['enforcer']} | {k_t:g} | {d_t:.1f} | {dt:g} | "
+                     + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -164,7 +166,8 @@ def speed_table(speeds: dict) -> str:
 
     lines = ["| friction law | median [physics steps/s] | min | max | runs |", "|:--|--:|--:|--:|--:|"]
     for name, values in speeds.items():
-        lines.append(f"| {name} | {statistics.median(values):.0f} | {min(values):.0f} | {max(values):.0f} | {len(values)} |")
+        lines.append(f"| {name} | {statistics.median(values):.0f} | {min(values):.0f} | {max(values):.0f} "
+                     f"| {len(values)} |")
     ratio = statistics.median(speeds["stick_slip"]) / statistics.median(speeds["regularised"])
     return "\n".join(lines) + f"\n\nstick_slip / regularised median: {ratio:.3f}\n"
 

@@ -48,7 +48,8 @@ PUSH_VARIANTS: tuple[tuple[str, dict], ...] = (
 TROT_VARIANTS: tuple[tuple[str, dict], ...] = (
     ("default", {}),
     ("integrator = implicitfast", {"integrator": "implicitfast"}),
-    ("integrator = implicitfast, friction_timeconst_s = 0.019", {"integrator": "implicitfast", "friction_timeconst_s": 0.019}),
+    ("integrator = implicitfast, friction_timeconst_s = 0.019",
+     {"integrator": "implicitfast", "friction_timeconst_s": 0.019}),
     ("friction_timeconst_s = 0.019", {"friction_timeconst_s": 0.019}),
     ("friction_timeconst_s = 0.005", {"friction_timeconst_s": 0.005}),
     ("friction_timeconst_s = 0.0005", {"friction_timeconst_s": 0.0005}),
@@ -74,7 +75,8 @@ def standing(timeconst_s: float) -> dict:
 
 
 def drop(height_m: float = 0.005, seconds: float = 0.3) -> dict:
-    """The robot dropped from ``height_m`` above touching, legs held, on both plants: lowest and final CoM height [mm]."""
+    """The robot dropped from ``height_m`` above touching, legs held, on both plants: lowest and final CoM height
+    [mm]."""
     from plant.hrom import HROM
 
     plant = MujocoPlant()
@@ -117,7 +119,8 @@ def push(fraction: float, options: dict, settle_s: float = 0.5, watch_s: float =
         c = plant.contacts()
         slip.append(np.hypot(c["slip_mps"][:, 0], c["slip_mps"][:, 1]).max())
     drift = np.linalg.norm(plant.state()[S.POSITION] - p0) / watch_s
-    return {"fraction": fraction, "contact_creep_mmps": float(np.mean(slip) * 1e3), "body_drift_mmps": float(drift * 1e3)}
+    return {"fraction": fraction, "contact_creep_mmps": float(np.mean(slip) * 1e3),
+            "body_drift_mmps": float(drift * 1e3)}
 
 
 def trot(options: dict | None) -> dict:
@@ -193,7 +196,8 @@ def main(argv: list[str] | None = None) -> None:
         out["push"] = rows
         print("## Push\n\n" + _table(rows, list(rows[0])) + "\n")
     if "trot" in which:
-        rows = [{"plant": "HROM", **trot(None)}] + [{"plant": f"MuJoCo, {label}", **trot(o)} for label, o in TROT_VARIANTS]
+        rows = ([{"plant": "HROM", **trot(None)}]
+                + [{"plant": f"MuJoCo, {label}", **trot(o)} for label, o in TROT_VARIANTS])
         out["trot"] = rows
         print("## Trot (`short`, `none`)\n\n" + _table(rows, list(rows[0])) + "\n")
     if "speed" in which:

@@ -37,7 +37,8 @@ METRICS: dict[str, str] = {
     "model_violation_steps": "model-violation steps",
     "speed_rmse_mps": "speed RMSE [m/s]",
 }
-"""The overview's metrics (summary columns, bench/analysis/metrics.py) and their headings; ``fell`` comes first in a cell."""
+"""The overview's metrics (summary columns, bench/analysis/metrics.py) and their headings; ``fell`` comes first in a
+cell."""
 
 _SCALE = {"sliding_distance_m": 1e3}  # shown in mm
 
@@ -99,8 +100,8 @@ def collect(directory: str | Path) -> Overview:
         frames.append(frame[["scenario", "enforcer", "fell", *METRICS]])
         descriptions[name] = description
     if not frames:
-        raise InputError("stress results directory", str(base), "a directory whose subdirectories hold summary.csv files "
-                         "(grfbench compare --out DIR/NAME)")
+        raise InputError("stress results directory", str(base),
+                         "a directory whose subdirectories hold summary.csv files (grfbench compare --out DIR/NAME)")
     table = pd.concat(frames, ignore_index=True)
     table["fell"] = table["fell"].astype(str).str.lower().isin(("true", "1"))
     return Overview(table=table, descriptions=descriptions)
@@ -152,7 +153,8 @@ def markdown(overview: Overview) -> str:
         "|:--|" + "--:|" * len(enforcers),
     ]
     for scenario in overview.scenarios:
-        lines.append(f"| [{scenario}]({scenario}/report.md) | " + " | ".join(cell(overview, scenario, e) for e in enforcers) + " |")
+        lines.append(f"| [{scenario}]({scenario}/report.md) | "
+                     + " | ".join(cell(overview, scenario, e) for e in enforcers) + " |")
     lines += ["", "Scenarios:", ""]
     lines += [f"* `{s}`: {overview.descriptions[s] or '(no description)'}" for s in overview.scenarios]
     for metric, heading in METRICS.items():
@@ -205,7 +207,8 @@ def figure(overview: Overview):
 
 
 def write(directory: str | Path) -> Path:
-    """Write ``overview.md``, ``overview.csv`` and ``figures/overview_heatmap.png`` into ``directory``; returns the page."""
+    """Write ``overview.md``, ``overview.csv`` and ``figures/overview_heatmap.png`` into ``directory``; returns the
+    page."""
     base = Path(directory)
     overview = collect(base)
     overview.table.to_csv(base / "overview.csv", index=False)
