@@ -59,7 +59,8 @@ def _cases(x: np.ndarray):
         (_at_height(x, 0.8123), falls.TOO_HIGH, "body height 0.812 m above 0.8 m"),
         (_tilted(x, math.radians(-35.31), math.radians(4.04)), falls.TILTED,
          "tilt (roll -35.3, pitch 4.0 deg) beyond 30.0 deg"),
-        (_tilted(x, math.radians(2.0), math.radians(31.5)), falls.TILTED, "tilt (roll 2.0, pitch 31.5 deg) beyond 30.0 deg"),
+        (_tilted(x, math.radians(2.0), math.radians(31.5)), falls.TILTED,
+         "tilt (roll 2.0, pitch 31.5 deg) beyond 30.0 deg"),
         (low_and_tilted, falls.TOO_LOW, "body height 0.250 m below 0.3 m"),  # the height is checked first
     ]
 

@@ -47,7 +47,8 @@ def test_grippy_with_none_walks_on_mujoco_within_the_hrom_acceptance_bounds(grip
     assert fig["max_roll_deg"] < TILT_DEG and fig["max_pitch_deg"] < TILT_DEG, fig
     assert fig["max_drift_m"] < DRIFT_M, fig
     log = grippy_mujoco.log
-    assert log["time_s"].iloc[-1] == pytest.approx(grippy_mujoco.scenario.duration_s - grippy_mujoco.scenario.control_dt_s)
+    assert log["time_s"].iloc[-1] == pytest.approx(grippy_mujoco.scenario.duration_s
+                                                   - grippy_mujoco.scenario.control_dt_s)
 
 
 def test_the_mujoco_log_has_the_shared_schema_and_physical_contact_columns(grippy_mujoco):
@@ -59,7 +60,8 @@ def test_the_mujoco_log_has_the_shared_schema_and_physical_contact_columns(gripp
     # over whole steps the floor carries the weight (the body neither rises nor sinks on average)
     assert fz.mean() == pytest.approx(sc.husky.weight_N, rel=0.02)
     # swing feet carry nothing once they are off the ground; the cone is never exceeded (elliptic, mu_s)
-    swing_fr = walk[(walk["stance_pair"] == 1) & (((walk["time_s"] - sc.gait.stand_time_s) % sc.gait.step_time_s) > 0.05)]
+    swing_fr = walk[(walk["stance_pair"] == 1)
+                    & (((walk["time_s"] - sc.gait.stand_time_s) % sc.gait.step_time_s) > 0.05)]
     assert (swing_fr["grf_FR_z"] == 0.0).all()
     for leg in ("FR", "FL", "HR", "HL"):
         tangential = np.hypot(log[f"grf_{leg}_x"], log[f"grf_{leg}_y"])
@@ -117,15 +119,18 @@ def main() -> None:  # pragma: no cover - the figures quoted in docs/mujoco.md
             s = r.summary
             print(f"{name} on {backend}: fell {fig['fell']}, speed {s['mean_speed_mps']:.4f} m/s "
                   f"({100 * fig['speed_error']:.1f} % off), max roll {fig['max_roll_deg']:.2f} deg, pitch "
-                  f"{fig['max_pitch_deg']:.2f} deg, drift {fig['max_drift_m']:.4f} m, sliding {s['sliding_distance_m']:.2e} m, "
+                  f"{fig['max_pitch_deg']:.2f} deg, drift {fig['max_drift_m']:.4f} m, "
+                  f"sliding {s['sliding_distance_m']:.2e} m, "
                   f"friction-limit rows {s['friction_limit_steps']}, loop {s['loop_steps_per_s']:.0f} steps/s")
     speeds = {"hrom": [], "mujoco": []}
     for _ in range(7):
         for backend in speeds:
             speeds[backend].append(bench.run("paper", "none", **{"plant.backend": backend}).summary["loop_steps_per_s"])
     for backend, v in speeds.items():
-        print(f"paper none loop on {backend}: median {statistics.median(v):.0f} physics steps/s (min {min(v):.0f}, max {max(v):.0f})")
-    print(f"ratio mujoco / hrom of the medians: {statistics.median(speeds['mujoco']) / statistics.median(speeds['hrom']):.2f}")
+        print(f"paper none loop on {backend}: median {statistics.median(v):.0f} physics steps/s "
+              f"(min {min(v):.0f}, max {max(v):.0f})")
+    print("ratio mujoco / hrom of the medians: "
+          f"{statistics.median(speeds['mujoco']) / statistics.median(speeds['hrom']):.2f}")
 
 
 if __name__ == "__main__":  # pragma: no cover

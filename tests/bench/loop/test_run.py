@@ -141,7 +141,8 @@ def test_model_constraint_columns_match_governors_tip(short_run):
         obs = result.observations[k]
         a = row[["a_x", "a_y", "a_z"]].to_numpy(float)
         J_a, d_a = tip.acceleration_rows(obs.x_p[0:3], obs.stance_feet, sc.husky.mass, sc.ground.mu_s, sc.u_min_N)
-        np.testing.assert_allclose(row[[f"h_w_{i}" for i in range(10)]].to_numpy(float), J_a @ a + d_a, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(row[[f"h_w_{i}" for i in range(10)]].to_numpy(float), J_a @ a + d_a,
+                                   rtol=1e-9, atol=1e-9)
         h_r = tip.constraint_values(obs.x_p, obs.x_r, obs.stance_feet, sc.K, sc.husky.mass, sc.ground.mu_s, sc.u_min_N)
         np.testing.assert_allclose(row[[f"h_r_{i}" for i in range(10)]].to_numpy(float), h_r, rtol=1e-9, atol=1e-9)
     # none applies the target: h_w == h_r, and its a is K (x_r - x_p)

@@ -40,7 +40,8 @@ def plain():
     ({"events": [{"type": "push", "t_s": 0.5, "force_N": [1.0, 2.0]}]}, "events[0].duration_s", "needs duration_s"),
     ({"events": [{"type": "push", "t_s": 0.5, "force_N": [1.0, 2.0], "duration_s": 0.1}]}, "events[0].force_N",
      "3 numbers"),
-    ({"events": [{"type": "push", "t_s": 0.5, "force_N": [1, 2, 3], "duration_s": 0.0}]}, "events[0].duration_s", "> 0"),
+    ({"events": [{"type": "push", "t_s": 0.5, "force_N": [1, 2, 3], "duration_s": 0.0}]}, "events[0].duration_s",
+     "> 0"),
     ({"events": [{"type": "push", "t_s": 9.0, "force_N": [1, 2, 3], "duration_s": 0.1}]}, "events[0].t_s", "[0, 1.25)"),
     ({"events": [{"type": "push", "t_s": 0.5, "force_N": [1, 2, 3], "duration_s": 0.1, "torque": 1}]},
      "events[0].torque", "a key of a push event"),
@@ -82,7 +83,8 @@ def test_every_stress_scenario_loads_inherits_from_paper_and_says_how_it_was_cho
 
 def test_unused_stress_keys_leave_the_run_bit_identical(plain):
     """The defaults written out (level, no patch, the true model, zero noise with a seed) change no bit."""
-    spelled = scenario(ground={"slope_deg": 0.0, "patches": []}, model={"mass": 4.3, "mu_s": 0.6, "friction": "nominal"},
+    spelled = scenario(ground={"slope_deg": 0.0, "patches": []},
+                       model={"mass": 4.3, "mu_s": 0.6, "friction": "nominal"},
                        sensing={"position_m": 0.0}, run={"seed": 7}, events=[])
     other = bench.run(spelled, "none").log.drop(columns=["compute_ns"])
     base = plain.log.drop(columns=["compute_ns"])
@@ -243,7 +245,8 @@ def test_the_stress_overview_tabulates_every_result(tmp_path):
         d = tmp_path / name
         d.mkdir()
         rows = [{"enforcer": e, "status": "ok", "fell": e == "none" and name == "a_scenario",
-                 "sliding_distance_m": sliding * k, "friction_limit_steps": 100 * k, "model_violation_steps": 7 * (e == "none"),
+                 "sliding_distance_m": sliding * k, "friction_limit_steps": 100 * k,
+                 "model_violation_steps": 7 * (e == "none"),
                  "speed_rmse_mps": 0.05} for k, e in enumerate(("none", "erg", "qp"), start=1)]
         pd.DataFrame(rows).to_csv(d / "summary.csv", index=False)
     page = stress_overview.write(tmp_path)

@@ -50,7 +50,8 @@ STABILISERS = {
     "neutral-point placement": {"gait.neutral_point": False},
     "placement velocity feedback": {"gait.placement_velocity_feedback": False},
     "touchdown velocity fix": {"gait.touchdown_velocity_fix": False},
-    "neutral point (the paper's fixed 0.08 m offset instead)": {"gait.neutral_point": False, "gait.swing_offset_x_m": 0.08},
+    "neutral point (the paper's fixed 0.08 m offset instead)": {"gait.neutral_point": False,
+                                                                "gait.swing_offset_x_m": 0.08},
 }
 
 
@@ -101,8 +102,10 @@ def test_halving_the_physics_step_changes_grippy_by_less_than_5_percent(grippy):
 def _figure_line(label: str, result) -> str:
     fig, s = acceptance(result), result.summary
     return (f"{label}: fell={s['fell']} {s['fell_reason'] or ''} mean_speed={s['mean_speed_mps']:.4f} m/s "
-            f"({100 * fig['speed_error']:.1f} % off) roll={fig['max_roll_deg']:.2f} pitch={fig['max_pitch_deg']:.2f} deg "
-            f"drift={fig['max_drift_m']:.4f} m slip={s['slip_distance_m']:.4f} m model_viol={s['model_violation_steps']} "
+            f"({100 * fig['speed_error']:.1f} % off) roll={fig['max_roll_deg']:.2f} "
+            f"pitch={fig['max_pitch_deg']:.2f} deg "
+            f"drift={fig['max_drift_m']:.4f} m slip={s['slip_distance_m']:.4f} m "
+            f"model_viol={s['model_violation_steps']} "
             f"actual_viol={s['actual_violation_steps']} (max {s['actual_violation_max_N']:.3f} N)")
 
 
@@ -127,13 +130,15 @@ def main() -> None:  # pragma: no cover - prints the figures quoted in docs/gait
               f"violation rows {int(viol.sum())}, of which > 20 ms after a switch {int((viol & settled).sum())}")
     for label, ov in STABILISERS.items():
         print(_figure_line(f"grippy without the {label}", bench.run("grippy", "none", **ov)))
-    print(_figure_line("grippy, touchdown 2.5 mm deep", bench.run("grippy", "none", **{"gait.touchdown_depth_m": 0.0025})))
+    print(_figure_line("grippy, touchdown 2.5 mm deep",
+                       bench.run("grippy", "none", **{"gait.touchdown_depth_m": 0.0025})))
     half = bench.run("grippy", "none", **{"run.physics_dt_s": 5e-5, "run.control_period_steps": 2})
     for key in CONVERGED_METRICS + ("sliding_distance_m", "friction_limit_steps", "slip_distance_m"):
         a, b = grippy_run.summary[key], half.summary[key]
         print(f"dt 1e-4 -> 5e-5: {key} {a:.6g} -> {b:.6g} ({100 * (b - a) / a:+.2f} %)")
     sps = [bench.run("paper", "none").summary["loop_steps_per_s"] for _ in range(7)]
-    print(f"paper none loop: median {statistics.median(sps):.0f} physics steps/s (min {min(sps):.0f}, max {max(sps):.0f})")
+    print(f"paper none loop: median {statistics.median(sps):.0f} physics steps/s "
+          f"(min {min(sps):.0f}, max {max(sps):.0f})")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -107,7 +107,8 @@ def test_animate_writes_a_gif_of_the_window_and_links_it_from_the_report(result_
     # the report, when written again, keeps the link (it reads the animations from metadata.json)
     linked = (result_dir / "report.md").read_text()
     summary = ResultsTable.load(result_dir / "summary.csv").to_frame()
-    report.write_report(result_dir, summary=summary, logs={}, metadata=metadata.read_metadata(result_dir), figures=False)
+    report.write_report(result_dir, summary=summary, logs={}, metadata=metadata.read_metadata(result_dir),
+                        figures=False)
     written = (result_dir / "report.md").read_text()
 
     def block(text):
@@ -127,7 +128,8 @@ def test_one_enforcer_at_half_speed_to_another_file(result_dir, tmp_path, capsys
 
 def test_mp4_without_ffmpeg_falls_back_to_gif_with_a_one_line_note(result_dir, tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(animate, "ffmpeg_available", lambda: False)
-    assert cli.main(["-q", "animate", str(result_dir), "--t0", "0.3", "--t1", "0.4", "--out", str(tmp_path / "a.mp4")]) == 0
+    assert cli.main(["-q", "animate", str(result_dir), "--t0", "0.3", "--t1", "0.4",
+                     "--out", str(tmp_path / "a.mp4")]) == 0
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and err.startswith("grfbench: note: ffmpeg not found")
     assert not (tmp_path / "a.mp4").exists()
@@ -227,9 +229,11 @@ def test_reproduce_makes_the_animation_and_reruns_only_it_when_only_it_is_missin
     assert cli.main(["reproduce", "--manifest", str(path)]) == 0
     printed = capsys.readouterr().out
     assert f"to run: small (missing animation.gif): {THEN}" in printed
-    assert (out / "animation.gif").is_file() and (out / "summary.csv").stat().st_mtime_ns == summary  # compare not rerun
+    # compare not rerun
+    assert (out / "animation.gif").is_file() and (out / "summary.csv").stat().st_mtime_ns == summary
 
     changed = THEN.replace("--fps 10", "--fps 20")
     path = _manifest(tmp_path, [changed])
-    assert reproduce.check(reproduce.resolve_all(load_manifest(path)))[0].reasons == ("animation.gif made by another command",)
+    assert (reproduce.check(reproduce.resolve_all(load_manifest(path)))[0].reasons
+            == ("animation.gif made by another command",))
     capsys.readouterr()

@@ -57,7 +57,8 @@ def test_outside_counts_match_a_row_by_row_count_of_the_log():
     scene = _scene(mu_s=0.15, model_mu_s=0.3, u_min_N=20.0)
     actual, predicted = pp.run_points(log, scene)
     assert (actual.n_outside, actual.n, actual.below_u_min) == _loop_count(log, lambda x: 0.15, 20.0)
-    assert (predicted.n_outside, predicted.n, predicted.below_u_min) == _loop_count(log, lambda x: 0.3, 20.0, predicted=True)
+    assert (predicted.n_outside, predicted.n, predicted.below_u_min) == _loop_count(log, lambda x: 0.3, 20.0,
+                                                                                    predicted=True)
     assert 0 < actual.n_outside < actual.n and predicted.source == pp.PREDICTED
     # every point counted outside lies outside the unit square, every other one inside it
     assert np.all(np.maximum(np.abs(actual.x), np.abs(actual.y))[actual.outside] > 1.0)

@@ -24,7 +24,8 @@ from bench.store import files, fingerprint, metadata
 from tests.support.cli_fakes import FakeScenario, fake_run, one_error_line
 from tests.support.sources import copy_sources
 
-TINY = "grfbench compare --scenario short --enforcers none --no-timing --no-figures --no-logs --set run.n_steps=1 --out reports/tiny"
+TINY = ("grfbench compare --scenario short --enforcers none --no-timing --no-figures --no-logs --set run.n_steps=1 "
+        "--out reports/tiny")
 
 
 # ------------------------------------------------------------------ helpers
@@ -52,7 +53,8 @@ def setup(tmp_path):
     """A copy of the sources and a manifest of one (not yet written) result."""
     code = copy_sources(tmp_path / "src")
     root = tmp_path / "repo"
-    path = _manifest(root, [("cmp", "grfbench compare --scenario short --enforcers none,erg --no-timing --out reports/cmp")])
+    path = _manifest(root, [("cmp",
+                             "grfbench compare --scenario short --enforcers none,erg --no-timing --out reports/cmp")])
     manifest = load_manifest(path)
     planned = reproduce.resolve_all(manifest)
     return code, path, planned[0]
@@ -79,12 +81,14 @@ def test_check_names_scenario_options_and_command_changes(setup, tmp_path):
     _fake_result(planned, code)
     changed = _manifest(
         path.parent.parent,
-        [("cmp", "grfbench compare --scenario short --enforcers none --set ground.mu_s=0.5 --no-timing --out reports/cmp")],
+        [("cmp", "grfbench compare --scenario short --enforcers none --set ground.mu_s=0.5 --no-timing "
+                 "--out reports/cmp")],
     )
     (state,) = reproduce.check(reproduce.resolve_all(load_manifest(changed)), code)
     assert state.reasons[0] == "scenario changed"
     assert state.reasons[1] == "options changed: enforcers removed erg"
-    assert state.reasons[2].startswith("command changed (made by: grfbench compare --scenario short --enforcers none,erg")
+    assert state.reasons[2].startswith("command changed "
+                                       "(made by: grfbench compare --scenario short --enforcers none,erg")
 
 
 def test_check_lists_results_without_fingerprint_and_missing_ones(setup, capsys):
@@ -177,6 +181,7 @@ def test_commands_get_a_numba_cache_of_their_own_source_state(tmp_path, monkeypa
     assert before == str(reproduce.numba_cache_dir(code))
     fast = code / "plant" / "fast.py"
     fast.write_text(fast.read_text() + "\n# edited\n")
-    assert reproduce.command_env(code)["NUMBA_CACHE_DIR"] != before  # a cache compiled from other sources is never reused
+    # a cache compiled from other sources is never reused
+    assert reproduce.command_env(code)["NUMBA_CACHE_DIR"] != before
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "mine"))
     assert reproduce.command_env(code)["NUMBA_CACHE_DIR"] == str(tmp_path / "mine")

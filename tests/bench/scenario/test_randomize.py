@@ -24,7 +24,8 @@ def _short(**overrides):
     ({"randomize.com_offset_m": [0.0, "a", 0.0]}, "randomize.com_offset_m[1]"),
     ({"randomize.com_offset_m": [0.0, 0.2, 0.0]}, "randomize.com_offset_m[1]"),
     ({"initial.com_offset_m": [0.0, 0.0, 0.15]}, "initial.com_offset_m[2]"),
-    ({"initial.com_offset_m": [0.0, 0.06, 0.0], "randomize.com_offset_m": [0.0, 0.05, 0.0]}, "randomize.com_offset_m[1]"),
+    ({"initial.com_offset_m": [0.0, 0.06, 0.0], "randomize.com_offset_m": [0.0, 0.05, 0.0]},
+     "randomize.com_offset_m[1]"),
 ])
 def test_bad_randomize_and_offset_values_are_scenario_errors_naming_the_key(overrides, key):
     with pytest.raises(ScenarioError, match=key.replace("[", r"\[").replace("]", r"\]")):
@@ -51,7 +52,8 @@ def test_draws_are_common_random_numbers_of_seed_cell_and_trial():
     assert offset[2] == 0.0  # a zero width draws nothing on that axis
     assert abs(offset[0]) <= 0.01 and abs(offset[1] - 0.005) <= 0.02
     # the documented derivation: PCG64 of SeedSequence([seed, hash(cell), trial], spawn_key=(stream,))
-    sequence = np.random.SeedSequence(randomize.trial_entropy(7, cell, 3), spawn_key=(randomize.STREAMS["com_offset_m"],))
+    sequence = np.random.SeedSequence(randomize.trial_entropy(7, cell, 3),
+                                      spawn_key=(randomize.STREAMS["com_offset_m"],))
     unit = np.random.Generator(np.random.PCG64(sequence)).uniform(-1.0, 1.0, size=3)
     assert offset == pytest.approx(np.array([0.0, 0.005, 0.0]) + unit * [0.01, 0.02, 0.0], abs=0)
 

@@ -165,10 +165,11 @@ def _resolved_values(sc: Scenario) -> dict:
         return value.tolist() if isinstance(value, np.ndarray) else value
 
     skip = {"data", "source", "bases", "report_notes", "unbound_note", "pyramid", "pyramid_faces", "plant_backend",
-            "mujoco", "initial_com_offset_m", "randomize"}  # added after the snapshot: at their defaults (checked below)
+            # added after the snapshot: at their defaults (checked below)
+            "mujoco", "initial_com_offset_m", "randomize"}
     values = {f.name: plain(getattr(sc, f.name)) for f in dataclasses.fields(sc) if f.name not in skip}
-    # the stress additions (bench.scenario.events, plant.params): a scenario that does not use them holds their defaults,
-    # which the files saved before them did not have
+    # the stress additions (bench.scenario.events, plant.params): a scenario that does not use them holds their
+    # defaults, which the files saved before them did not have
     assert values.pop("events") == () and not sc.sensing.active
     assert values.pop("model") == {"mass_kg": sc.husky.mass, "mu_s": sc.ground.mu_s, "friction": "nominal"}
     values.pop("sensing")
@@ -194,7 +195,8 @@ def test_the_shipped_scenarios_resolve_to_the_full_files_they_replaced(name):
 
 def test_a_child_takes_its_base_and_overrides_key_by_key(tmp_path):
     (tmp_path / "parent.toml").write_text('[scenario]\nname = "parent"\ndescription = "the parent"\nbase = "paper"\n'
-                                          '[ground]\nmu_s = 0.3\nk_gz = 9000.0\n[report]\nnotes = ["from the parent"]\n')
+                                          '[ground]\nmu_s = 0.3\nk_gz = 9000.0\n'
+                                          '[report]\nnotes = ["from the parent"]\n')
     (tmp_path / "child.toml").write_text('[scenario]\nbase = "parent.toml"\n[ground]\nmu_s = 0.4\n[run]\nn_steps = 3\n')
     sc = load_scenario(tmp_path / "child.toml")
     paper = load_scenario("paper")
@@ -255,7 +257,8 @@ def test_defaults_are_declared_once():
     sc = Scenario.from_dict({})
     assert as_dict(sc.husky) == as_dict(HuskyParams()) and sc.ground == GroundParams() and sc.gait == GaitParams()
     run, ctrl = DEFAULTS["run"], DEFAULTS["controller"]
-    assert (sc.n_steps, sc.physics_dt_s, sc.control_period_steps) == (run["n_steps"], run["physics_dt_s"], run["control_period_steps"])
+    assert (sc.n_steps, sc.physics_dt_s, sc.control_period_steps) == (run["n_steps"], run["physics_dt_s"],
+                                                                      run["control_period_steps"])
     np.testing.assert_array_equal(sc.K, np.hstack([np.diag(ctrl["kp"]), np.diag(ctrl["kd"])]))
     assert sc.initial_height_m == sc.target_height_m == HuskyParams().leg_length
     assert sc.speed_mps == DEFAULTS["target"]["speed_mps"] and sc.report_notes == () and sc.unbound_note == ""

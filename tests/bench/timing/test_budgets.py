@@ -139,7 +139,8 @@ def _measure(tier_name: str):
         reference="erg",
     )
     checks = budgets.check_budgets(result.table(), tier)
-    title = f"timing budgets, tier {tier.name}: {len(obs)} {source} observations x {tier.repetitions} repetitions, interleaved"
+    title = (f"timing budgets, tier {tier.name}: {len(obs)} {source} observations x {tier.repetitions} repetitions, "
+             "interleaved")
     return checks, budgets.format_checks(checks, title)
 
 

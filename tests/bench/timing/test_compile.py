@@ -42,7 +42,8 @@ def toy_runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("compile")
     (base / "src").mkdir()
     (base / "src" / "toy_kernels.py").write_text(TOY)
-    script = f"import sys; sys.path.insert(0, {str(base / 'src')!r}); import toy_kernels; toy_kernels.twice_plus_one(1.0)"
+    script = (f"import sys; sys.path.insert(0, {str(base / 'src')!r}); "
+              "import toy_kernels; toy_kernels.twice_plus_one(1.0)")
     toy = Workload("toy", ("-c", script), "the toy module")
     runs = compile_tool.measure([toy], base / "scratch", timeout_s=600)
     return base, runs
@@ -110,7 +111,8 @@ def test_default_workloads_are_discovered():
     assert [w.name for w in every if not w.default] == ["tests"]
     assert [n for n in names if n.startswith("run:")] == [f"run:{label}" for label in DEFAULT_COMPARISON]
     modules = set(every[0].argv[2:])
-    assert {"governors.erg_fast", "plant.dynamics_fast", "bench.loop.run"} <= modules and "bench.__main__" not in modules
+    assert ({"governors.erg_fast", "plant.dynamics_fast", "bench.loop.run"} <= modules
+            and "bench.__main__" not in modules)
     assert [w.name for w in workloads.select(every, ["run:*"])] == names[2:2 + len(DEFAULT_COMPARISON)]
     with pytest.raises(KeyError):
         workloads.select(every, ["nope"])

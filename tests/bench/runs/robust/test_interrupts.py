@@ -24,8 +24,9 @@ psutil = pytest.importorskip("psutil")
 from bench.runs import robust  # noqa: E402
 from tests.support import REPO_ROOT as ROOT  # noqa: E402
 
-MAP = ["robust", "--scenario", "short", "--set", "randomize.com_offset_m=[0.0,0.03,0.0]", "--vary", "ground.mu_s=0.1:0.3:0.1",
-       "--trials", "6", "--enforcers", "none,erg", "--success", "sliding_distance_m < 0.02", "--batch", "1", "--no-figures"]
+MAP = ["robust", "--scenario", "short", "--set", "randomize.com_offset_m=[0.0,0.03,0.0]",
+       "--vary", "ground.mu_s=0.1:0.3:0.1", "--trials", "6", "--enforcers", "none,erg",
+       "--success", "sliding_distance_m < 0.02", "--batch", "1", "--no-figures"]
 TOTAL = 36
 
 pytestmark = pytest.mark.slow
@@ -38,8 +39,9 @@ def _env() -> dict[str, str]:
 
 
 def _start(out: Path, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "bench", "-q", *MAP, *extra, "--out", str(out)], cwd=ROOT, env=_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    return subprocess.Popen([sys.executable, "-m", "bench", "-q", *MAP, *extra, "--out", str(out)], cwd=ROOT,
+                            env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
 
 
 def _run(out: Path, *extra: str, timeout: float = 900) -> subprocess.CompletedProcess:
@@ -181,12 +183,14 @@ def test_a_running_scheduler_with_two_workers_gives_the_same_result(reference, t
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
-    started = [subprocess.Popen([*dask, "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"], cwd=tmp_path, env=_env(),
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)]
+    started = [subprocess.Popen([*dask, "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"], cwd=tmp_path,
+                                env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)]
     try:
         for _ in range(2):
-            started.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
-                                             "--no-dashboard"], cwd=tmp_path, env=_env(), stdout=subprocess.DEVNULL,
+            started.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
+                                             "--nthreads", "1", "--no-dashboard"],
+                                            cwd=tmp_path, env=_env(), stdout=subprocess.DEVNULL,
                                             stderr=subprocess.DEVNULL, start_new_session=True))
         out = tmp_path / "R"
         done = _run(out, "--dask", address)

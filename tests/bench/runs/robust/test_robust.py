@@ -52,7 +52,8 @@ def fake_run(scenario, enforcer):
         raise KeyboardInterrupt
     dy = float(scenario.initial_com_offset_m[1])
     summary = {key: math.nan for key in SUMMARY_KEYS}
-    summary.update(fell=fake_outcome(dy, scenario.ground.mu_s, enforcer.name), fell_reason="", sliding_distance_m=abs(dy) * 10,
+    summary.update(fell=fake_outcome(dy, scenario.ground.mu_s, enforcer.name), fell_reason="",
+                   sliding_distance_m=abs(dy) * 10,
                    friction_limit_steps=int(abs(dy) * 1e5), model_violation_steps=0, speed_rmse_mps=abs(dy),
                    compute_median_us=1.0)
     return FakeResult(summary, 0.001)
@@ -77,10 +78,12 @@ def _results(out: Path) -> tuple[pd.DataFrame, str]:
 def test_plan_orders_cells_trials_and_enforcers_and_shares_the_draws():
     plan = _plan(trials=3, vary=("ground.mu_s=0.1,0.2", "target.speed_mps=0.3:0.5:0.2"))
     assert plan.keys == ("ground.mu_s", "target.speed_mps")
-    assert [c.coordinates for c in plan.cells] == [{"ground.mu_s": 0.1, "target.speed_mps": 0.3}, {"ground.mu_s": 0.1, "target.speed_mps": 0.5},
-                                                   {"ground.mu_s": 0.2, "target.speed_mps": 0.3}, {"ground.mu_s": 0.2, "target.speed_mps": 0.5}]
+    assert [c.coordinates for c in plan.cells] == [
+        {"ground.mu_s": 0.1, "target.speed_mps": 0.3}, {"ground.mu_s": 0.1, "target.speed_mps": 0.5},
+        {"ground.mu_s": 0.2, "target.speed_mps": 0.3}, {"ground.mu_s": 0.2, "target.speed_mps": 0.5}]
     assert len(plan.trials) == 4 * 3 * 2
-    assert [(t.cell, t.trial, t.label) for t in plan.trials[:4]] == [(0, 0, "none"), (0, 0, "erg"), (0, 1, "none"), (0, 1, "erg")]
+    assert [(t.cell, t.trial, t.label) for t in plan.trials[:4]] == [(0, 0, "none"), (0, 0, "erg"), (0, 1, "none"),
+                                                                     (0, 1, "erg")]
     for a, b in zip(plan.trials[::2], plan.trials[1::2]):
         assert a.overrides == b.overrides and a.fingerprint != b.fingerprint  # common random numbers
     assert len({json.dumps(t.overrides) for t in plan.trials}) == 12  # one draw per (cell, trial)
@@ -112,8 +115,10 @@ def test_bad_input_is_an_input_error_naming_the_option(kwargs, field):
 def test_several_trials_of_a_scenario_that_randomises_nothing_are_refused():
     scenario = load_scenario("short")
     with pytest.raises(InputError, match=r"--trials.*\[randomize\]"):
-        robust.make_plan(scenario=scenario, scenario_arg="short", overrides={}, vary=["mu_s=0.1,0.2"], enforcers=list(SPECS), trials=5)
-    plan = robust.make_plan(scenario=scenario, scenario_arg="short", overrides={}, vary=["mu_s=0.1,0.2"], enforcers=list(SPECS), trials=1)
+        robust.make_plan(scenario=scenario, scenario_arg="short", overrides={}, vary=["mu_s=0.1,0.2"],
+                         enforcers=list(SPECS), trials=5)
+    plan = robust.make_plan(scenario=scenario, scenario_arg="short", overrides={}, vary=["mu_s=0.1,0.2"],
+                            enforcers=list(SPECS), trials=1)
     assert len(plan.trials) == 4 and all(t.overrides == {} for t in plan.trials)
 
 
@@ -123,7 +128,8 @@ def test_success_rule():
     assert not rule({"fell": True, "sliding_distance_m": 0.01, "friction_limit_steps": 3})
     assert not rule({"fell": False, "sliding_distance_m": 0.06, "friction_limit_steps": 3})
     assert not rule({"fell": False, "sliding_distance_m": 0.01, "friction_limit_steps": 30})
-    assert not rule({"fell": False, "sliding_distance_m": math.nan, "friction_limit_steps": 3})  # unknown: never a success
+    # unknown: never a success
+    assert not rule({"fell": False, "sliding_distance_m": math.nan, "friction_limit_steps": 3})
     assert SuccessRule()({"fell": False}) and not SuccessRule()({"fell": None})
     assert SuccessRule("-0.1 < speed_rmse_mps <= 0.2")({"fell": False, "speed_rmse_mps": 0.2})
     assert rule.names == ("friction_limit_steps", "sliding_distance_m")
@@ -216,7 +222,8 @@ def test_a_rerun_reuses_finished_trials_and_reruns_a_changed_definition(tmp_path
     assert (outcome.ran, outcome.reused) == (12, 36)
     outcome = _run(_plan(trials=6, seed=1), out)  # other draws: everything reruns
     assert (outcome.ran, outcome.reused) == (36, 0)
-    outcome = _run(_plan(trials=6, seed=1, specs=(EnforcerSpec("none", "none", {}), EnforcerSpec("erg", "erg", {"alpha_r": 40.0}))), out)
+    outcome = _run(_plan(trials=6, seed=1,
+                         specs=(EnforcerSpec("none", "none", {}), EnforcerSpec("erg", "erg", {"alpha_r": 40.0}))), out)
     assert (outcome.ran, outcome.reused) == (18, 18)  # the changed enforcer only
 
 
@@ -239,7 +246,8 @@ def test_a_worker_running_other_sources_is_refused(tmp_path, monkeypatch):
     monkeypatch.setattr(trial_module, "worker_sources", lambda: "0123456789abcdef-other")
     with pytest.raises(robust.runner.WorkerSourcesError, match="other grfbench sources"):
         _run(_plan(trials=2), tmp_path / "R")
-    assert not journal.journal_dir(tmp_path / "R").exists() or not list(journal.journal_dir(tmp_path / "R").glob("*.json"))
+    assert (not journal.journal_dir(tmp_path / "R").exists()
+            or not list(journal.journal_dir(tmp_path / "R").glob("*.json")))
 
 
 def test_a_foreign_directory_is_refused(tmp_path):
@@ -302,14 +310,16 @@ def test_cli_unreachable_scheduler_is_one_line_and_exit_2(tmp_path, capsys, monk
 
 
 def test_cli_without_randomisation_needs_one_trial(tmp_path, capsys):
-    argv = ["robust", "--scenario", "short", "--vary", "mu_s=0.2,0.3", "--trials", "3", "--enforcers", "none", "--out", str(tmp_path / "R")]
+    argv = ["robust", "--scenario", "short", "--vary", "mu_s=0.2,0.3", "--trials", "3", "--enforcers", "none",
+            "--out", str(tmp_path / "R")]
     code, _, err = _main(argv, capsys)
     assert code == 2 and "[randomize]" in err
 
 
 # ------------------------------------------------------------------ real closed loops, three executors
 REAL = ["robust", "--scenario", "short", "--set", "randomize.com_offset_m=[0.0,0.03,0.0]", "--set", "run.n_steps=2",
-        "--vary", "ground.mu_s=0.1,0.3", "--trials", "2", "--enforcers", "none,erg", "--success", "sliding_distance_m < 0.02"]
+        "--vary", "ground.mu_s=0.1,0.3", "--trials", "2", "--enforcers", "none,erg",
+        "--success", "sliding_distance_m < 0.02"]
 
 
 def test_serial_pool_and_local_cluster_give_the_same_tables(tmp_path, capsys):
@@ -320,7 +330,8 @@ def test_serial_pool_and_local_cluster_give_the_same_tables(tmp_path, capsys):
         assert code == 0, err
         assert "8 trials run" in out
     meta = json.loads((outs["dask2"] / "metadata.json").read_text())
-    assert meta["robust_timing"]["executor"].startswith("Dask LocalCluster, 2 worker") and meta["robust_timing"]["workers"] == 2
+    assert (meta["robust_timing"]["executor"].startswith("Dask LocalCluster, 2 worker")
+            and meta["robust_timing"]["workers"] == 2)
     serial = _results(outs["serial"])
     assert serial[0]["success"].any() and not serial[0]["success"].all()  # the rule separates the trials
     assert set(serial[0]["status"]) == {"ok"}
@@ -335,7 +346,8 @@ def test_serial_pool_and_local_cluster_give_the_same_tables(tmp_path, capsys):
     assert code == 0, err
     text = (outs["serial"] / "report.md").read_text()
     assert "Wilson" in text and "exact" in text and "McNemar" in text and "sliding_distance_m < 0.02" in text
-    assert (outs["serial"] / "figures" / "success.png").is_file() and (outs["serial"] / "figures" / "sliding.png").is_file()
+    assert ((outs["serial"] / "figures" / "success.png").is_file()
+            and (outs["serial"] / "figures" / "sliding.png").is_file())
 
 
 # ------------------------------------------------------------------ grfbench reproduce
