@@ -90,7 +90,8 @@ def test_literal_erg_does_nothing_when_the_target_crosses_the_boundary_with_the_
     # what no enforcement applies (docs/erg.md).
     none_log, erg_log = paper_placement_runs["none"].log, paper_placement_runs["erg"].log
     assert np.array_equal(none_log[["a_x", "a_y", "a_z"]].to_numpy(), erg_log[["a_x", "a_y", "a_z"]].to_numpy())
-    assert paper_placement_runs["erg"].summary["model_violation_steps"] == paper_placement_runs["none"].summary["model_violation_steps"]
+    assert (paper_placement_runs["erg"].summary["model_violation_steps"]
+            == paper_placement_runs["none"].summary["model_violation_steps"])
 
 
 @pytest.mark.parametrize("name", ["erg_recover", "qp"])

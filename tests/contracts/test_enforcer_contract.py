@@ -82,7 +82,8 @@ def test_coincident_stance_feet_fall_back_and_are_flagged(label, slippery_sequen
     enforcer.reset(slippery_sequence[0])
     good = slippery_sequence[1]
     feet = np.repeat(good.stance_feet[:1], 2, axis=0)
-    bad = dataclasses.replace(good, stance_feet=feet, schedule_feet=np.concatenate([feet[None], good.schedule_feet[1:]]))
+    bad = dataclasses.replace(good, stance_feet=feet,
+                              schedule_feet=np.concatenate([feet[None], good.schedule_feet[1:]]))
     command = enforcer.command(bad)
     assert command.fallback, f"{label}: status {command.status!r}"
     assert np.all(np.isfinite(command.a))

@@ -75,7 +75,8 @@ def test_one_run_of_two_failing_still_writes_the_output(fake, tmp_path):
 
 
 # ------------------------------------------------------------ corrupt inputs
-@pytest.mark.parametrize("content", [bytes(range(256)) * 4, b"\xff\xfe[run]\nn_steps = 4\n"], ids=["binary", "non-utf8"])
+@pytest.mark.parametrize("content", [bytes(range(256)) * 4, b"\xff\xfe[run]\nn_steps = 4\n"],
+                         ids=["binary", "non-utf8"])
 def test_binary_or_non_utf8_scenario_file_is_one_line_exit_2(content, tmp_path, capsys):
     path = tmp_path / "bad.toml"
     path.write_bytes(content)

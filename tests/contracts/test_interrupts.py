@@ -84,7 +84,8 @@ def test_concurrent_compares_never_lose_a_result_silently(tmp_path):
     code = (
         "import sys; from bench.cli import main as cli; from tests.support.cli_fakes import fake_load, fake_run; "
         "from bench.runs import compare; compare.harness = lambda: (fake_load, lambda: ['fake'], fake_run); "
-        f"sys.exit(cli.main(['compare', '--scenario', 'fake', '--enforcers', 'none', '--no-timing', '--no-figures', '--out', {str(out)!r}]))"
+        "sys.exit(cli.main(['compare', '--scenario', 'fake', '--enforcers', 'none', '--no-timing', '--no-figures', "
+        f"'--out', {str(out)!r}]))"
     )
     procs = [subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True) for _ in range(4)]

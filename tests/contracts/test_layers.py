@@ -196,7 +196,8 @@ def bench_layer_offenders(graph: dict[str, set[str]]) -> dict[str, list[str]]:
     for name, targets in graph.items():
         if name != "bench" and not name.startswith("bench."):
             continue
-        bad = sorted(t for t in targets if (t == "bench" or t.startswith("bench.")) and bench_layer(t) > bench_layer(name))
+        bad = sorted(t for t in targets
+                     if (t == "bench" or t.startswith("bench.")) and bench_layer(t) > bench_layer(name))
         if bad:
             offenders[name] = bad
     return offenders

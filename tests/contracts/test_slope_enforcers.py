@@ -45,7 +45,8 @@ def slope_observations():
 
 
 def applied_h(obs, command) -> np.ndarray:
-    J_a, d_a = tip.acceleration_rows(obs.x_p[0:3], obs.stance_feet, obs.mass, obs.mu_s, obs.u_min, normal=obs.surface_normal)
+    J_a, d_a = tip.acceleration_rows(obs.x_p[0:3], obs.stance_feet, obs.mass, obs.mu_s, obs.u_min,
+                                     normal=obs.surface_normal)
     return J_a @ command.a + d_a
 
 
@@ -85,7 +86,8 @@ def test_slope_rows_are_the_pyramid_of_the_surface_frame_components():
 def test_standing_still_on_a_slope_asks_tan_of_the_pyramid():
     """a = 0 on a slope: each foot's force is vertical, its ratio in the surface frame is tan(slope)."""
     p = np.array([0.0, 0.0, 0.5])
-    feet = np.array([[0.2, -0.1, 0.2 * math.tan(math.radians(SLOPE_DEG))], [-0.2, 0.1, -0.2 * math.tan(math.radians(SLOPE_DEG))]])
+    feet = np.array([[0.2, -0.1, 0.2 * math.tan(math.radians(SLOPE_DEG))],
+                     [-0.2, 0.1, -0.2 * math.tan(math.radians(SLOPE_DEG))]])
     tan = math.tan(math.radians(SLOPE_DEG))
     J, d = tip.acceleration_rows(p, feet, 4.3, tan, 0.0, normal=NORMAL)
     h = d  # a = 0

@@ -30,7 +30,8 @@ def _admitted(u: np.ndarray, n: int, kind: str, mu_s: float = MU_S) -> np.ndarra
 def test_the_four_faces_are_the_papers_rows_outer_and_inner() -> None:
     for kind in tip.PYRAMID_KINDS:
         np.testing.assert_array_equal(tip.pyramid_faces(4, kind), [[1, 0], [-1, 0], [0, 1], [0, -1]])
-    np.testing.assert_array_equal(tip.foot_pyramid(MU_S), [[-1, 0, MU_S], [1, 0, MU_S], [0, -1, MU_S], [0, 1, MU_S], [0, 0, 1]])
+    np.testing.assert_array_equal(tip.foot_pyramid(MU_S),
+                                  [[-1, 0, MU_S], [1, 0, MU_S], [0, -1, MU_S], [0, 1, MU_S], [0, 0, 1]])
     assert tip.face_coefficient(MU_S) == MU_S
     assert tip.face_coefficient(MU_S, 4, "inner") == MU_S / math.sqrt(2.0)  # as [model] pyramid = "inner" computes it
     assert tip.DEFAULT_FACES is not None and not tip.DEFAULT_FACES.flags.writeable

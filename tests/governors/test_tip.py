@@ -110,7 +110,8 @@ def test_constraint_rows_agree_with_finite_differences_of_grf(seed: int) -> None
     J_r, d_r = tip.constraint_rows(x_p, feet, K_GAINS, MASS_KG, MU_S, U_MIN_N)
     step = 1e-6
     J_fd = np.column_stack(
-        [(h_from_grf(x_p, x_r + step * ei, feet) - h_from_grf(x_p, x_r - step * ei, feet)) / (2 * step) for ei in np.eye(6)]
+        [(h_from_grf(x_p, x_r + step * ei, feet) - h_from_grf(x_p, x_r - step * ei, feet)) / (2 * step)
+         for ei in np.eye(6)]
     )
     np.testing.assert_allclose(J_r, J_fd, rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(J_r @ x_r + d_r, h_from_grf(x_p, x_r, feet), rtol=1e-12, atol=1e-10)
@@ -161,7 +162,8 @@ def test_compiled_rows_match_the_reference(seed: int) -> None:
     d_a = np.empty(10)
     J_r = np.empty((10, 6))
     d_r = np.empty(10)
-    assert tip_fast.constraint_rows(x_p, feet, K_GAINS, MASS_KG, MU_S, MU_S, U_MIN_N, tip.DEFAULT_FACES, M, J_a, d_a, J_r, d_r)
+    assert tip_fast.constraint_rows(x_p, feet, K_GAINS, MASS_KG, MU_S, MU_S, U_MIN_N, tip.DEFAULT_FACES,
+                                    M, J_a, d_a, J_r, d_r)
     np.testing.assert_allclose(M, tip.force_split(x_p[0:3], feet), rtol=1e-13, atol=1e-13)
     J_a_ref, d_a_ref = tip.acceleration_rows(x_p[0:3], feet, MASS_KG, MU_S, U_MIN_N)
     np.testing.assert_allclose(J_a, J_a_ref, rtol=1e-12, atol=1e-12)
@@ -174,7 +176,8 @@ def test_compiled_rows_match_the_reference(seed: int) -> None:
 def test_compiled_rows_report_singular_support() -> None:
     feet = np.array([[0.1, 0.1, 0.0], [0.1, 0.1, 0.0]])
     buffers = [np.empty((6, 3)), np.empty((10, 3)), np.empty(10), np.empty((10, 6)), np.empty(10)]
-    assert not tip_fast.constraint_rows(np.zeros(6), feet, K_GAINS, MASS_KG, MU_S, MU_S, U_MIN_N, tip.DEFAULT_FACES, *buffers)
+    assert not tip_fast.constraint_rows(np.zeros(6), feet, K_GAINS, MASS_KG, MU_S, MU_S, U_MIN_N, tip.DEFAULT_FACES,
+                                        *buffers)
 
 
 def test_distribution_matrix_invertible_along_a_walking_run() -> None:
@@ -211,7 +214,8 @@ def test_compiled_kernel_equals_the_reference_on_random_inputs(seed: int) -> Non
     assert tip_fast.grf_from_acceleration(p_com, feet, a, MASS_KG, u)
     np.testing.assert_allclose(u, tip.grf_from_acceleration(p_com, feet, a, MASS_KG), rtol=1e-12, atol=1e-12)
     h = np.empty((1, 10))
-    tip_fast.constraint_values_batch(p_com[None], feet[None], a[None], MASS_KG, mu_1, mu_2, U_MIN_N, tip.DEFAULT_FACES, h)
+    tip_fast.constraint_values_batch(p_com[None], feet[None], a[None], MASS_KG, mu_1, mu_2, U_MIN_N,
+                                     tip.DEFAULT_FACES, h)
     np.testing.assert_allclose(h[0], J_ref @ a + d_ref, rtol=1e-12, atol=1e-11)
     C, c = tip.friction_rows((mu_1, mu_2), U_MIN_N)  # the values are the pyramid of the forces
     np.testing.assert_allclose(h[0], C @ u.ravel() + c, rtol=1e-12, atol=1e-11)

@@ -181,8 +181,8 @@ def test_fast_controller_equals_reference(attitude, phase):
     prm = params.pack()
     sched = gait.TrotSchedule(0.25, 0.5, 4)
     for trial in range(4):
-        x = _state(velocity=rng.normal(scale=0.3, size=3), rotation=gait.rotvec_to_matrix(rng.normal(scale=0.1, size=3)),
-                   rng=rng)
+        x = _state(velocity=rng.normal(scale=0.3, size=3),
+                   rotation=gait.rotvec_to_matrix(rng.normal(scale=0.1, size=3)), rng=rng)
         cs_ref = gait.new_controller_memory()
         cs_ref[gf.C_VREF] = 0.5
         cs_fast = cs_ref.copy()

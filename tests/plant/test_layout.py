@@ -1,4 +1,5 @@
-"""plant/layout.py: offsets derived from one declaration (the closed loop's buffers: tests/bench/loop/test_buffers.py)."""
+"""plant/layout.py: offsets derived from one declaration (the closed loop's buffers:
+tests/bench/loop/test_buffers.py)."""
 
 from __future__ import annotations
 

@@ -256,7 +256,8 @@ def test_patch_validation_names_the_field():
         GroundParams(patches=[{"x_min_m": 0.0, "x_max_m": 1.0, "mu_s": 0.1},
                               {"x_min_m": 2.0, "x_max_m": 3.0, "mu_s": -0.1}])
     with pytest.raises(InputError, match="overlap"):
-        GroundParams(patches=[{"x_min_m": 0.0, "x_max_m": 1.0, "mu_s": 0.1}, {"x_min_m": 0.5, "x_max_m": 3.0, "mu_s": 0.1}])
+        GroundParams(patches=[{"x_min_m": 0.0, "x_max_m": 1.0, "mu_s": 0.1},
+                              {"x_min_m": 0.5, "x_max_m": 3.0, "mu_s": 0.1}])
     with pytest.raises(InputError, match=f"at most {MAX_FRICTION_PATCHES}"):
         GroundParams(patches=[{"x_min_m": k, "x_max_m": k + 0.5, "mu_s": 0.1} for k in range(MAX_FRICTION_PATCHES + 1)])
     with pytest.raises(InputError, match="slope_deg"):

@@ -85,8 +85,8 @@ def test_links_too_heavy_for_the_hrom_inertia_are_refused():
 
 
 @pytest.mark.parametrize("field, value", [("foot_radius_m", 0.0), ("impratio", -1.0), ("noslip_iterations", -1),
-                                          ("noslip_iterations", 2.5), ("cone", "round"), ("solref_timeconst_s", float("nan")),
-                                          ("solver_iterations", True)])
+                                          ("noslip_iterations", 2.5), ("cone", "round"),
+                                          ("solref_timeconst_s", float("nan")), ("solver_iterations", True)])
 def test_bad_mujoco_params_raise_input_error_naming_the_field(field, value):
     with pytest.raises(InputError, match=f"MujocoParams.{field}"):
         MujocoParams(**{field: value})
@@ -299,8 +299,10 @@ def test_no_viewer_or_display_is_needed(tmp_path):
     code = ("import sys\nfrom plant.mujoco import MujocoPlant\np = MujocoPlant()\n"
             "[p.step(p.hold_joints()) for _ in range(10)]\n"
             "assert 'mujoco.viewer' not in sys.modules\nprint('ok', p.contact_forces()[:, 2].sum())\n")
-    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("DISPLAY", "WAYLAND_DISPLAY", "MUJOCO_GL", "PYOPENGL_PLATFORM")}
     env["PYTHONPATH"] = str(ROOT)
-    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith("ok")
