@@ -202,9 +202,8 @@ def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s:
     for leg in LEG_NAMES:
         for j, joint in enumerate(JOINTS):
             gain = S[j] * kp
-            lines.append(f'    <general name="{leg}_{joint}_servo" joint="{leg}_{joint}" '
-                         'gaintype="fixed" biastype="affine" '
-                         f'gainprm="{_fmt([gain])}" biasprm="0 {_fmt([-gain, -S[j] * kd])}"/>')
+            lines.append(f'    <general name="{leg}_{joint}_servo" joint="{leg}_{joint}" gaintype="fixed" '
+                         f'biastype="affine" gainprm="{_fmt([gain])}" biasprm="0 {_fmt([-gain, -S[j] * kd])}"/>')
     lines += ['  </actuator>', '  <sensor>']
     data = " ".join(SENSOR_FIELDS)
     for leg in LEG_NAMES:
