@@ -64,7 +64,8 @@ def gi_qp_assemble(x_p, x_r, feet, K, faces, mass, mu_s, u_min, u_max, eps, M, f
 
 @_jit
 def gi_qp_solve(faces, M, f, Hi, J, d, x, mass, out):  # pragma: no cover - compiled
-    """Solve the assembled problem (net force ``x``) and write ``out``; returns :data:`~governors.step_codes.STEP_OK` or why not."""
+    """Solve the assembled problem (net force ``x``) and write ``out``; returns
+    :data:`~governors.step_codes.STEP_OK` or why not."""
     rows = 2 * faces.shape[0] + 4
     status, iters = dual_active_set_core(Hi, f, J[:, 0:rows], d[:, 0:rows], x, GI_TOL_N, GI_MAX_ITER)
     gi_outputs_into(M, x, iters, mass, out)
