@@ -19,9 +19,14 @@ block to block) is fed that block, one ``command`` call per observation, each
 call timed alone with :func:`time.perf_counter_ns`. So every enforcer sees
 the whole sequence in order, keeps its own state across blocks, and the
 enforcers take turns every few milliseconds. The garbage collector is
-disabled inside timing blocks (``disable_gc=True``, collected between
-blocks) so that a collection triggered by one enforcer's garbage is not
-billed to another.
+disabled inside timing blocks (``disable_gc=True``) so that a collection
+triggered by one enforcer's garbage is not billed to another. It is kept
+cheap: one full collection before the timed loop, then the whole heap is
+frozen (:func:`gc.freeze`: the long-lived objects leave the collector's view)
+and between blocks only the young generation is collected
+(``gc.collect(0)``: the blocks' cyclic garbage, microseconds instead of the
+milliseconds of a full collection over the whole heap); the heap is unfrozen
+when the replay ends.
 """
 
 from __future__ import annotations
@@ -175,7 +180,8 @@ def replay_timing(
     reference : str
         Label the ratios are taken against.
     disable_gc : bool
-        Disable the garbage collector inside timing blocks (collect between blocks).
+        Disable the garbage collector inside timing blocks (one full collection and :func:`gc.freeze` before
+        the timed loop, a young-generation collection between blocks, :func:`gc.unfreeze` at the end).
     warmup : int, optional
         Untimed calls per enforcer (reset, then the first ``warmup`` observations) before the
         first repetition, so that one-time costs (numba compilation, solver set-up, caches) are
@@ -201,6 +207,7 @@ def replay_timing(
     blocks = [(start, min(start + block_size, n)) for start in range(0, n, block_size)]
     bar = _progress(repetitions * len(blocks), progress)
     gc_was_enabled = gc.isenabled()
+    froze = disable_gc and _freeze_heap()
     try:
         for _rep in range(repetitions):
             for label, enforcer in enforcers.items():
@@ -213,7 +220,7 @@ def replay_timing(
             for b, (start, stop) in enumerate(blocks):
                 order = labels[b % len(labels):] + labels[: b % len(labels)]
                 if disable_gc:
-                    gc.collect()
+                    gc.collect(0)  # the young generation only: the heap was frozen before the loop
                     gc.disable()
                 for label in order:
                     if label not in errors:
@@ -223,12 +230,25 @@ def replay_timing(
                     gc.enable()
                 bar.update(1)
     finally:
+        if froze:
+            gc.unfreeze()
         if gc_was_enabled:
             gc.enable()
         bar.close()
     call_ns = {label: samples[label][: counts[label]].copy() for label in labels}
     return ReplayTiming(call_ns, errors, n_observations=n, repetitions=int(repetitions), block_size=int(block_size),
                         reference=reference)
+
+
+def _freeze_heap() -> bool:
+    """Collect the whole heap once, then freeze it (:func:`gc.freeze`) so that the per-block collections only
+    traverse what the replay allocates. Returns whether the caller must :func:`gc.unfreeze` at the end: not if
+    someone else had frozen objects already (unfreezing would release theirs too; ours then stay frozen)."""
+    gc.collect()
+    if gc.get_freeze_count():
+        return False
+    gc.freeze()
+    return True
 
 
 def _check_protocol(obs: Sequence[Observation], factories: Mapping[str, EnforcerFactory], repetitions: Any,

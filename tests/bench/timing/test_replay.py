@@ -115,6 +115,55 @@ def test_gc_is_off_inside_timing_blocks_and_restored_after():
     assert gc.isenabled()
 
 
+class HeapWatcher(NoEnforcer):
+    """Records, at every call, how many objects are frozen and leaves one reference cycle behind."""
+
+    def __init__(self):
+        self.frozen_in_calls: set[int] = set()
+
+    def command(self, obs):
+        self.frozen_in_calls.add(gc.get_freeze_count())
+        cycle: list = []
+        cycle.append(cycle)  # garbage only the collector frees
+        return super().command(obs)
+
+
+def test_the_heap_is_frozen_during_the_replay_and_unfrozen_after():
+    watcher = HeapWatcher()
+    assert gc.get_freeze_count() == 0
+    replay_timing(synthetic_observations(60), {"erg": lambda: watcher}, repetitions=2, block_size=10, warmup=0)
+    assert min(watcher.frozen_in_calls) > 0  # the long-lived heap left the collector's view
+    assert gc.get_freeze_count() == 0 and gc.isenabled()
+
+
+def test_the_heap_is_unfrozen_when_an_interrupt_ends_the_replay():
+    class Interrupting(NoEnforcer):
+        def command(self, obs):
+            if obs.time_s > 0.02:
+                raise KeyboardInterrupt
+            return super().command(obs)
+
+    with pytest.raises(KeyboardInterrupt):
+        replay_timing(synthetic_observations(60), {"erg": Interrupting}, repetitions=1, block_size=10, warmup=0)
+    assert gc.get_freeze_count() == 0 and gc.isenabled()
+
+
+def test_someone_elses_frozen_objects_stay_frozen():
+    gc.freeze()
+    try:
+        replay_timing(synthetic_observations(30), {"erg": NoEnforcer}, repetitions=1, block_size=10, warmup=0)
+        assert gc.get_freeze_count() > 0  # not unfrozen by the replay (a few may have been freed since)
+    finally:
+        gc.unfreeze()
+
+
+def test_without_disable_gc_nothing_is_frozen():
+    watcher = HeapWatcher()
+    replay_timing(synthetic_observations(30), {"erg": lambda: watcher}, repetitions=1, block_size=10, warmup=0,
+                  disable_gc=False)
+    assert watcher.frozen_in_calls == {0}
+
+
 def test_a_slower_enforcer_is_measured_slower_by_about_its_cost():
     obs = synthetic_observations(200)
     result = replay_timing(obs, {"erg": NoEnforcer, "slow": lambda: BusyWait(100e-6)}, repetitions=2, block_size=25)
