@@ -26,7 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The parser of every grfbench verb; its errors raise :class:`UsageError` (one line)."""
     parser = _Parser(prog="grfbench", description="Friction-constraint enforcers on a trotting quadruped: run, "
                      "compare, time, sweep, robust, report, animate, reproduce.")
-    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    parser.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sub.add_parser("list", help="scenarios, enforcers available here, solvers for qp and mpc")
     _add_comparison(sub, "run", "one closed-loop run of one enforcer", one_enforcer=True)
@@ -34,6 +34,20 @@ def build_parser() -> argparse.ArgumentParser:
     for add_verb in (_add_time, _add_scale, _add_sweep, _add_robust, _add_report, _add_animate, _add_reproduce):
         add_verb(sub)
     return parser
+
+
+QUIET_HELP = "no phase lines or progress bars on stderr (errors and warnings are still printed)"
+
+
+def _add_quiet(p: argparse.ArgumentParser) -> None:
+    """``-q``/``--quiet`` after a long verb too (``grfbench compare -q ...``); the global one before the verb
+    keeps working (``SUPPRESS``: the verb's parser does not reset it)."""
+    p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help=QUIET_HELP)
+
+
+def is_quiet(args: argparse.Namespace) -> bool:
+    """Whether ``-q`` was given, before or after the verb."""
+    return bool(getattr(args, "quiet", False))
 
 
 # ---------------------------------------------------------------- option groups shared by several verbs
@@ -74,6 +88,7 @@ def _add_comparison(sub, name: str, help_text: str, *, one_enforcer: bool) -> No
     """``run`` (one enforcer, replay timing on request) and ``compare`` (many, replay timing by default):
     both are :func:`bench.runs.compare.run_comparison`."""
     p = sub.add_parser(name, help=help_text)
+    _add_quiet(p)
     _add_common(p, enforcers=not one_enforcer)
     if one_enforcer:
         p.add_argument("--enforcer", required=True, help="NAME or NAME:SOLVER")
@@ -89,6 +104,7 @@ def _add_comparison(sub, name: str, help_text: str, *, one_enforcer: bool) -> No
 def _add_time(sub) -> None:
     """``time``: the replay timing alone; ``--kernel``: the compiled steps (:mod:`bench.runs.kernel`)."""
     p = sub.add_parser("time", help="fair replay timing only; --kernel: the compiled steps without Python too")
+    _add_quiet(p)
     _add_common(p)
     p.add_argument("--record-with", default=None,
                    help="enforcer whose run is recorded (default: erg if timed, else the first)")
@@ -110,6 +126,7 @@ def _add_scale(sub) -> None:
     """``scale``: the embedded cost against the problem size."""
     p = sub.add_parser("scale", help="embedded cost against problem size: pyramid faces (constraint rows) and "
                        "MPC horizon")
+    _add_quiet(p)
     _add_common(p)
     p.add_argument("--out", required=True, help="output directory (replaced atomically): scaling.csv, fits.csv, "
                    "consistency.csv, figures, report.md")
@@ -128,6 +145,7 @@ def _add_scale(sub) -> None:
 def _add_sweep(sub) -> None:
     """``sweep``: closed-loop runs over a grid (:mod:`bench.runs.sweep`)."""
     p = sub.add_parser("sweep", help="closed-loop runs over a parameter grid (process pool, resumable)")
+    _add_quiet(p)
     _add_common(p)
     p.add_argument("--grid", action="append", required=True, metavar="KEY=START:STOP:STEP",
                    help="swept parameter, or KEY=V1,V2,...")
@@ -140,6 +158,7 @@ def _add_robust(sub) -> None:
     """``robust``: a robustness map (:mod:`bench.runs.robust`)."""
     p = sub.add_parser("robust", help="robustness map: success rates with 95 %% intervals over randomised trials "
                        "on one or two varied keys (serial, --jobs, Dask; resumable)")
+    _add_quiet(p)
     _add_common(p)
     p.add_argument("--vary", action="append", required=True, metavar="KEY=START:STOP:STEP",
                    help="varied scenario key, or KEY=V1,V2,... (once: a curve; twice: a map)")
@@ -167,6 +186,7 @@ def _add_report(sub) -> None:
 def _add_animate(sub) -> None:
     """``animate``: a side-by-side animation of a result's runs (:mod:`bench.report.animate`)."""
     p = sub.add_parser("animate", help="side-by-side animation (GIF, or MP4 with ffmpeg) of a result's logged runs")
+    _add_quiet(p)
     p.add_argument("dir", help="a result directory written by compare or run (with logs/)")
     p.add_argument("--enforcers", default=None,
                    help="comma-separated enforcer labels, one panel each (default: every logged run)")
@@ -187,6 +207,7 @@ def _add_reproduce(sub) -> None:
     """``reproduce``: rerun the stale committed results (:mod:`bench.repro.reproduce`)."""
     p = sub.add_parser("reproduce", help="rerun the committed results of reports/manifest.toml whose fingerprint "
                        "is stale; --check only lists them")
+    _add_quiet(p)
     p.add_argument("--only", action="extend", nargs="+", default=[], metavar="NAME",
                    help="only these results of the manifest (repeatable)")
     p.add_argument("--jobs", type=int, default=1, help="commands run at once (default %(default)s; more than 1 "

@@ -23,9 +23,10 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from bench.cli.arguments import build_parser, check_counts
+from bench.cli.arguments import build_parser, check_counts, is_quiet
 from bench.loop.enforcers import parse_enforcers, reference_label
 from bench.runs import compare
+from bench.runs import progress as _progress
 from bench.runs.compare import (
     RunsFailedError,
     enforcers_metadata,
@@ -42,7 +43,8 @@ from plant.exceptions import GrfbenchError, InputError
 
 
 def _progress_enabled(args) -> bool:
-    return not args.quiet and sys.stderr.isatty()
+    """Whether to draw progress bars: the phase lines are on (no ``-q``) and stderr is a terminal."""
+    return not is_quiet(args) and _progress.bars()
 
 
 # ------------------------------------------------------------------ commands
@@ -86,6 +88,7 @@ def _comparison_from_args(args, *, enforcers_arg: str | None, timing: bool) -> i
         command=args.command_line,
         figures=not args.no_figures,
         keep_logs=not args.no_logs,
+        verb=args.command,
     )
 
 
@@ -123,10 +126,15 @@ def cmd_time(args) -> int:
     record_spec = next((s for s in specs if s.label == record_with), None)
     if record_spec is None:
         record_spec = parse_enforcers(record_with)[0]
+    what = f"time {scenario_name(scenario, args.scenario)}"
+    _progress.say_compiling(what, "time")
+    _progress.phase(f"{what}: recording the {record_spec.label} run ...")
     result = compare.harness()[2](scenario, record_spec.make(), record_observations=True)
     obs = _replay.subsample(result.observations or [], args.observations)
     if not obs:
         raise InputError("--scenario", args.scenario, "a scenario whose run records observations")
+    _progress.phase(f"replay timing: {len(obs)} observations, {args.repetitions} repetitions, "
+                    f"{len(specs)} enforcers ...")
     replayed = _replay.replay_timing(
         obs,
         {s.label: s.make for s in specs},
@@ -160,6 +168,7 @@ def cmd_time(args) -> int:
             report.write_metadata(stage, meta)
             atomic_write_text(stage / report.TIMING_CSV, frame.to_csv(index=False))
             replayed.samples_frame().to_parquet(stage / report.TIMING_SAMPLES, index=False)
+        _progress.phase(f"timing written to {out_dir}")
         print(f"wrote {out_dir}/{report.TIMING_CSV}")
     if tier is not None:
         checks = _budgets.check_budgets(frame, tier)
@@ -257,6 +266,7 @@ def cmd_animate(args) -> int:
     info = animate.animate_result(args.dir, enforcers=args.enforcers, t0_s=args.t0, t1_s=args.t1, speed=args.speed,
                                   fps=args.fps, dpi=args.dpi, fmt=args.format, out=args.out,
                                   command=args.command_line, progress=_progress_enabled(args))
+    _progress.phase(f"animation written to {info.path} ({info.frames} frames in {info.render_s:.1f} s)")
     print(f"wrote {info.path} ({info.frames} frames, {info.width_px} x {info.height_px} px, "
           f"{info.bytes / 1e6:.2f} MB, rendered in {info.render_s:.1f} s)")
     return 0
@@ -298,7 +308,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         args.command_line = "grfbench " + shlex.join(argv)
         check_counts(args)
-        return _COMMANDS[args.command](args)
+        with _progress.reporting(enabled=not is_quiet(args)):
+            return _COMMANDS[args.command](args)
     except (RunsFailedError, WorkerLostError) as exc:
         print(f"grfbench: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 1

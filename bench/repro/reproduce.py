@@ -40,6 +40,7 @@ from typing import Any, Callable, Mapping, Sequence
 from bench.report import animate as _animate
 from bench.repro import changes as _changes
 from bench.repro.manifest import MANIFEST_RELATIVE, Manifest, ManifestEntry, ManifestError, load_manifest
+from bench.runs import progress as _progress
 from bench.store.files import METADATA_FILE
 from bench.store.fingerprint import SOURCE_ROOT, Fingerprint, differences, file_hashes, for_definition, sources_digest
 from plant.exceptions import GrfbenchError, InputError
@@ -445,6 +446,8 @@ def run_all(
         for future in as_completed(futures):
             outcome = future.result()
             outcomes[outcome.name] = outcome
+            state = "done" if outcome.returncode == 0 else f"FAILED (exit {outcome.returncode})"
+            _progress.phase(f"{outcome.name}: {state} in {outcome.seconds:.0f} s ({len(outcomes)} of {len(todo)})")
             say(_outcome_line(outcome))
             if bar is not None:
                 bar.update(1)
@@ -523,6 +526,10 @@ def reproduce(
         print("nothing to run")
         return 0
     only_then = [p.name for p, s in zip(planned, statuses) if s.follow_ups_only and not force]
+    _progress.phase(f"reproduce: {len(todo)} result{'s' if len(todo) != 1 else ''} to run, {int(jobs)} at once: "
+                    f"{', '.join(p.name for p in todo)}")
+    _progress.say_compiling("reproduce", "reproduce", root=code_root,
+                            cache_dir=command_env(code_root)["NUMBA_CACHE_DIR"])
     for item, state in zip(planned, statuses):
         if item in todo:
             commands = [f.command for f in item.follow_ups] if item.name in only_then else [item.entry.command, *item.entry.then]

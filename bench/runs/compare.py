@@ -9,11 +9,13 @@ that loads a scenario: ``time``, ``sweep`` and ``reproduce`` too.
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from bench import report
 from bench.loop.enforcers import parse_assignment, parse_enforcers, reference_label
+from bench.runs import progress as _progress
 from bench.store.atomic import atomic_directory, check_writable_dir
 from bench.store.logs import write_log
 from bench.store.metadata import collect_metadata
@@ -95,7 +97,7 @@ def progress_bar(items, enabled: bool, desc: str):
 def run_comparison(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | None, option_args: Sequence[str],
                    out: str, timing: bool, repetitions: int, max_observations: int, block_size: int, progress: bool,
                    command: str, figures: bool = True, keep_logs: bool = True,
-                   runner: Callable[..., Any] | None = None) -> int:
+                   runner: Callable[..., Any] | None = None, verb: str = "compare") -> int:
     """Closed-loop runs, optional replay timing and the report, written atomically into ``out``; returns 0.
 
     Parameters
@@ -118,6 +120,8 @@ def run_comparison(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str
         Draw the figures; keep ``logs/*.parquet``.
     runner : callable, optional
         ``runner(scenario, enforcer, record_observations=...) -> Result``; default :func:`bench.run`.
+    verb : str
+        The command (``compare`` or ``run``) its phase lines name (:mod:`bench.runs.progress`).
 
     Raises
     ------
@@ -131,7 +135,11 @@ def run_comparison(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str
         runner = harness()[2]
     reference = reference_label(specs)
     table = ResultsTable()
-    with atomic_directory(out_dir) as stage:
+    what = f"{verb} {scenario_name(scenario, scenario_arg)}"
+    with atomic_directory(out_dir) as stage:  # a refused --out is one error line, before any phase line
+        _progress.phase(f"{what}: {len(specs)} enforcer{'s' if len(specs) != 1 else ''} "
+                        f"({', '.join(s.label for s in specs)}){', replay timing' if timing else ''}")
+        _progress.say_compiling(what, verb)
         logs, observations = _run_enforcers(scenario, specs, runner, table, stage, keep_logs=keep_logs,
                                             record=reference if timing else None, progress=progress)
         if not logs:  # every run failed: nothing to report, keep the previous output
@@ -153,8 +161,10 @@ def run_comparison(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str
                                            "timing_protocol": protocol})
         report.write_metadata(stage, metadata)
         table.save(stage / report.SUMMARY_CSV)
+        _progress.phase("report and figures ..." if figures else "report ...")
         report.write_report(stage, summary=table.to_frame(), logs=logs, metadata=metadata, timing=timing_frame,
                             timing_samples=samples, timing_protocol=protocol, figures=figures)
+    _progress.phase(f"report written to {out_dir}")
     frame = table.to_frame()
     print(f"wrote {out_dir}/report.md ({len(frame)} enforcers, {int((frame['status'] != 'ok').sum())} failed)")
     if timing_frame is not None:
@@ -173,6 +183,7 @@ def _run_enforcers(scenario: Any, specs: Sequence[Any], runner: Callable[..., An
         (stage / "logs").mkdir()
     for spec in progress_bar(specs, progress, "closed-loop runs"):
         replayed_run = spec.label == record  # its observations are replayed
+        start_s = time.perf_counter()
         try:
             result = runner(scenario, spec.make(), record_observations=replayed_run)
             table.update(spec.label, result.summary, wall_time_s=getattr(result, "wall_time_s", float("nan")))
@@ -181,11 +192,22 @@ def _run_enforcers(scenario: Any, specs: Sequence[Any], runner: Callable[..., An
             logs[spec.label] = result.log
             if replayed_run:
                 observations = result.observations
+            _progress.phase(f"run {spec.label}: {time.perf_counter() - start_s:.1f} s, {_run_status(result)}")
         except Exception as exc:  # recorded in the summary; the others go on
+            _progress.phase(f"run {spec.label}: {time.perf_counter() - start_s:.1f} s, failed")
             table.update(spec.label, None, status="failed", error=f"{type(exc).__name__}: {exc}")
             print(f"grfbench: warning: {spec.label} failed: {type(exc).__name__}: {' '.join(str(exc).split())}",
                   file=sys.stderr)
     return logs, observations
+
+
+def _run_status(result: Any) -> str:
+    """``ok``, or ``fell at 3.21 s`` when the run's summary says the body left its bounds."""
+    summary = getattr(result, "summary", None) or {}
+    if not summary.get("fell"):
+        return "ok"
+    fell_s = float(summary.get("fell_time_s", float("nan")))
+    return f"fell at {fell_s:.2f} s" if fell_s == fell_s else "fell"
 
 
 def _replay_timing(observations: Sequence[Any], specs: Sequence[Any], reference: str, stage: Path, *,
@@ -194,6 +216,8 @@ def _replay_timing(observations: Sequence[Any], specs: Sequence[Any], reference:
     samples written to ``stage``; returns ``(table, samples, protocol)``."""
     obs = _replay.subsample(observations, max_observations)
     factories = {s.label: s.make for s in specs}
+    _progress.phase(f"replay timing: {len(obs)} observations of the {reference} run, {repetitions} repetitions, "
+                    f"{len(specs)} enforcers ...")
     replayed = _replay.replay_timing(
         obs, factories, repetitions=repetitions, block_size=block_size, reference=reference, progress=progress
     )

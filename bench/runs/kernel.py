@@ -18,6 +18,7 @@ from typing import Any, Sequence
 
 import pandas as pd
 
+from bench.runs import progress as _progress
 from bench.timing import kernel_tables as _tables
 from bench.timing.kernel_layers import EmbeddedTiming, embedded_timing
 from plant.exceptions import InputError
@@ -92,9 +93,14 @@ def run_kernel_timing(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: 
     out_dir = check_writable_dir(out) if out else None
     record_label = record_with or reference_label(specs)
     record_spec = next((s for s in specs if s.label == record_label), None) or parse_enforcers(record_label)[0]
+    what = f"time --kernel {scenario_name(scenario, scenario_arg)}"
+    _progress.say_compiling(what, "time --kernel")
+    _progress.phase(f"{what}: recording the {record_spec.label} run ...")
     result = harness()[2](scenario, record_spec.make(), record_observations=True)
     if not result.observations:
         raise InputError("--scenario", scenario_arg, "a scenario whose run records observations")
+    _progress.phase(f"kernel timing: {len(specs)} enforcers, {repetitions} repetitions (compiled loops, Python calls, "
+                    "per-run counts) ...")
     et = embedded_timing(result.observations, {s.label: s.make for s in specs}, max_observations=max_observations,
                          repetitions=repetitions, block_size=block_size, max_run_observations=run_observations,
                          progress=progress)
@@ -127,6 +133,7 @@ def run_kernel_timing(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: 
                                    columns=["enforcer", "call_ns"])
             samples.to_parquet(stage / "timing_samples.parquet", index=False)
             atomic_write_text(Path(stage) / "report.md", kernel_markdown(tables, meta))
+        _progress.phase(f"report written to {out_dir}")
         print(f"wrote {out_dir}/{KERNEL_CSV} and report.md")
     if tier is not None:
         table = kernel_budget_table(et) if tier.layer == "kernel" else python_budget_table(et)
@@ -174,10 +181,15 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
         raise InputError("--option", "mpc.horizon", "no horizon option (the horizon axis sets it: --horizons)")
     out_dir = check_writable_dir(out)
     reference = next((s for s in specs if s.label == "erg"), specs[0])
+    what = f"scale {scenario_name(scenario, scenario_arg)}"
+    _progress.say_compiling(what, "scale")
+    _progress.phase(f"{what}: recording the {reference.label} run ...")
     result = harness()[2](scenario, reference.make(), record_observations=True)
     if not result.observations:
         raise InputError("--scenario", scenario_arg, "a scenario whose run records observations")
     options = {s.name: {k: v for k, v in s.options.items() if k != "solver"} for s in specs}
+    _progress.phase(f"scaling: {len(specs)} enforcers on {len(scaling.PYRAMIDS)} pyramids, {len(mpc_specs)} MPC "
+                    f"backends on horizons {', '.join(str(h) for h in horizons)} ...")
     measured = scaling.scale(result.observations, [s.label for s in specs], [s.label for s in mpc_specs],
                              scenario.ground.mu_s, max_observations=max_observations, repetitions=repetitions,
                              block_size=block_size, horizons=horizons, options=options, progress=progress)
@@ -197,6 +209,7 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
                                                               for k, v in enforcers_metadata(mpc_specs).items()}},
                "mu_s": scenario_mu_s(scenario), "timing_protocol": protocol},
     )
+    _progress.phase("report and figures ..." if figures else "report ...")
     with atomic_directory(out_dir) as stage:
         write_metadata(stage, meta)
         for name, file in SCALING_FILES.items():
@@ -211,6 +224,7 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
                          stage / "figures" / file)
                     drawn[axis] = f"figures/{file}"
         atomic_write_text(Path(stage) / "report.md", scaling_markdown(measured, meta, drawn))
+    _progress.phase(f"report written to {out_dir}")
     print(f"wrote {out_dir}/{SCALING_CSV} and report.md")
     checked = measured.consistency["ok"].dropna()
     return 0 if bool(checked.astype(bool).all()) else 1

@@ -25,6 +25,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import pandas as pd
 
+from bench.runs import progress as _progress
 from bench.runs.executors import ProcessExecutor
 from bench.scenario import SECTIONS
 from bench.store.atomic import atomic_write_json, atomic_write_text, is_grfbench_output, output_lock
@@ -296,14 +297,22 @@ def _run_sweep_locked(out: Path, *, scenario_arg, overrides, key, values, enforc
     )
     # marks the directory as grfbench output from the start; fingerprinted only once sweep.csv is complete
     report.write_metadata(out, {k: v for k, v in metadata.items() if k != "fingerprint"})
+    what = f"sweep {scenario_name(scenario, scenario_arg)}"
+    jobs_text = f"{int(jobs)} job{'s' if int(jobs) != 1 else ''}"
+    _progress.phase(f"{what}: {len(cases)} cases ({len(enforcers)} enforcers x {len(values)} values of {key}), "
+                    f"{summary.skipped} already done, {len(todo)} to run on {jobs_text}")
+    if todo:
+        _progress.say_compiling(what, "sweep")
     _run_cases(todo, int(jobs), progress)
     frame = _sweep_table(cases, label_col)
     summary.failed = int((frame["status"] != "ok").sum())
     summary.table = frame
     atomic_write_text(out / report.SWEEP_CSV, frame.to_csv(index=False))
+    _progress.phase("report and figures ..." if figures else "report ...")
     report.write_report(out, summary=frame, logs={}, metadata=metadata, sweep=frame, sweep_parameter=label_col,
                         figures=figures)
     report.write_metadata(out, metadata)
+    _progress.phase(f"report written to {out}")
     return summary
 
 
@@ -343,8 +352,8 @@ def _run_cases(todo: Sequence[SweepCase], jobs: int, progress: bool) -> None:
         bar = tqdm(total=len(todo), desc="sweep cases", unit="case")
     try:
         if jobs == 1 or len(todo) <= 1:
-            for case in todo:
-                run_case(case)
+            for k, case in enumerate(todo, 1):
+                _say_case(run_case(case), k, len(todo))
                 if bar:
                     bar.update(1)
         else:
@@ -352,6 +361,13 @@ def _run_cases(todo: Sequence[SweepCase], jobs: int, progress: bool) -> None:
     finally:
         if bar:
             bar.close()
+
+
+def _say_case(record: Mapping[str, Any], k: int, n: int) -> None:
+    """The phase line of the ``k``-th of ``n`` finished cases: ``case erg, mu_s = 0.3: 1.2 s, ok (3 of 12)``."""
+    key = str(record.get("key", "")).rsplit(".", 1)[-1]
+    _progress.phase(f"case {record.get('enforcer')}, {key} = {record.get('value')}: "
+                    f"{float(record.get('wall_time_s') or 0.0):.1f} s, {record.get('status')} ({k} of {n})")
 
 
 def _sweep_table(cases: Sequence[SweepCase], label_col: str) -> pd.DataFrame:
@@ -376,6 +392,7 @@ def _run_pool(todo: Sequence[SweepCase], jobs: int, bar) -> None:
     error the queued cases are cancelled and the running workers terminated at once). A case whose worker
     is killed writes no file, so a rerun runs it again."""
     with ProcessExecutor(jobs) as executor:
-        for _ in executor.map_unordered(run_case, todo):
+        for k, (_, record) in enumerate(executor.map_unordered(run_case, todo), 1):
+            _say_case(record, k, len(todo))
             if bar:
                 bar.update(1)

@@ -210,13 +210,7 @@ def replay_timing(
     froze = disable_gc and _freeze_heap()
     try:
         for _rep in range(repetitions):
-            for label, enforcer in enforcers.items():
-                if label in errors:
-                    continue
-                try:
-                    enforcer.reset(obs[0])
-                except Exception as exc:
-                    errors[label] = f"{type(exc).__name__}: {exc}"
+            _reset_all(enforcers, obs[0], errors)
             for b, (start, stop) in enumerate(blocks):
                 order = labels[b % len(labels):] + labels[: b % len(labels)]
                 if disable_gc:
@@ -273,6 +267,17 @@ def _make_enforcers(factories: Mapping[str, EnforcerFactory], errors: dict[str, 
         except Exception as exc:  # recorded, the others go on
             errors[label] = f"{type(exc).__name__}: {exc}"
     return enforcers
+
+
+def _reset_all(enforcers: Mapping[str, Any], first: Observation, errors: dict[str, str]) -> None:
+    """``reset(first)`` every enforcer that has not failed; one that raises is recorded in ``errors``."""
+    for label, enforcer in enforcers.items():
+        if label in errors:
+            continue
+        try:
+            enforcer.reset(first)
+        except Exception as exc:
+            errors[label] = f"{type(exc).__name__}: {exc}"
 
 
 def _warm_up(enforcers: Mapping[str, Any], obs: Sequence[Observation], n_warm: int, errors: dict[str, str]) -> None:

@@ -139,7 +139,7 @@ def test_corrupted_summary_values_are_refused_naming_file_and_line(column, value
 
 def test_truncated_sweep_csv_is_refused(fake, tmp_path, capsys):
     out = tmp_path / "S"
-    assert cli.main(["sweep", "--scenario", "fake", "--grid", "mu_s=0.2,0.3,0.4", "--enforcers", "none",
+    assert cli.main(["-q", "sweep", "--scenario", "fake", "--grid", "mu_s=0.2,0.3,0.4", "--enforcers", "none",
                      "--no-figures", "--out", str(out)]) == 0
     lines = (out / "sweep.csv").read_text().splitlines(keepends=True)
     for cut in ("".join(lines[:-1]), "".join(lines)[:-40]):  # a whole row lost, and a row cut in the middle

@@ -24,6 +24,7 @@ from typing import Any
 
 import pandas as pd
 
+from bench.runs import progress as _progress
 from bench.runs.executors import Executor, SerialExecutor
 from bench.runs.robust import journal
 from bench.runs.robust.cells import cells_frame, records_from_frame, trials_frame
@@ -44,6 +45,9 @@ milliseconds, docs/benchmark.md) is then about 1 % of it."""
 
 TASKS_PER_WORKER_MIN = 4
 """The automatic batch size leaves at least this many tasks per worker, so the load stays balanced."""
+
+TRIAL_LINE_EVERY_S = 5.0
+"""Shortest interval between two phase lines of the trials [s] (the last line excepted)."""
 
 
 class WorkerSourcesError(GrfbenchError):
@@ -191,6 +195,7 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, batch: int | None, pr
         bar = tqdm(total=len(plan.trials), initial=len(plan.trials) - len(todo), desc="robust trials", unit="trial",
                    smoothing=0.05)
     expected_sources = worker_sources()
+    lines = _TrialLines(plan, outcome)
     start, cpu_start = time.perf_counter(), time.process_time()
     try:
         for _, records in executor.map_unordered(run_batch, tasks):
@@ -207,6 +212,7 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, batch: int | None, pr
                 loop = record.get("loop_time_s")
                 outcome.trial_loop_s += float(loop) if loop is not None and math.isfinite(float(loop)) else 0.0
                 outcome.trial_cpu_s += float(record.get("cpu_time_s") or 0.0)
+            lines.done(records)
             if bar is not None:
                 bar.update(len(records))
     finally:
@@ -222,10 +228,39 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, batch: int | None, pr
     _write_parquet(out / TRIALS_PARQUET, trials)
     atomic_write_text(out / CELLS_CSV, cells.to_csv(index=False))
     metadata["robust_timing"] = outcome.timing()
+    _progress.phase("report and figures ..." if figures else "report ...")
     report.write_report(out, cells=cells, trials=trials, metadata=metadata, figures=figures)
     report.write_metadata(out, metadata)
     journal.clear(out)
+    _progress.phase(f"report written to {out}")
     return outcome
+
+
+class _TrialLines:
+    """The phase lines of the trials: what is to run, then one line at every tenth of the trials to run (and at
+    the last), never more often than :data:`TRIAL_LINE_EVERY_S` apart except the last."""
+
+    def __init__(self, plan: Plan, outcome: RobustOutcome):
+        self.todo, self.finished, self.failed, self.next_fraction = outcome.ran, 0, 0, 0.1
+        self.last_s = time.perf_counter()
+        what = f"robust {getattr(plan.scenario, 'name', '') or plan.scenario_arg}"
+        _progress.phase(f"{what}: {outcome.total} trials, {outcome.reused} already done, {outcome.ran} to run on "
+                        f"{outcome.executor} (batches of {outcome.batch})")
+        if self.todo:
+            _progress.say_compiling(what, "robust")
+
+    def done(self, records: list[dict[str, Any]]) -> None:
+        """Count a finished batch; say so when a tenth more is done."""
+        self.finished += len(records)
+        self.failed += sum(1 for r in records if r.get("status") != "ok")
+        now = time.perf_counter()
+        last = self.finished >= self.todo
+        if last or (self.finished >= self.next_fraction * self.todo and now - self.last_s >= TRIAL_LINE_EVERY_S):
+            _progress.phase(f"trials {self.finished} of {self.todo} ({100 * self.finished / self.todo:.0f} %), "
+                            f"{self.failed} failed")
+            self.last_s = now
+            while self.next_fraction * self.todo <= self.finished:
+                self.next_fraction += 0.1
 
 
 def _write_parquet(path: Path, frame: pd.DataFrame) -> None:
