@@ -127,7 +127,6 @@ def cmd_time(args) -> int:
     if record_spec is None:
         record_spec = parse_enforcers(record_with)[0]
     what = f"time {scenario_name(scenario, args.scenario)}"
-    _progress.say_compiling(what, "time")
     _progress.phase(f"{what}: recording the {record_spec.label} run ...")
     result = compare.harness()[2](scenario, record_spec.make(), record_observations=True)
     obs = _replay.subsample(result.observations or [], args.observations)
@@ -285,6 +284,18 @@ def cmd_reproduce(args) -> int:
     )
 
 
+def _say_first_run(args) -> None:
+    """The "compiling kernels" line of a command that compiles on a first run (:func:`bench.runs.progress.first_run`),
+    said before the command builds its enforcers (an eager kernel compiles at its module's import)."""
+    if args.command not in _COMPILING:
+        return
+    estimate = "time --kernel" if getattr(args, "kernel", False) else args.command
+    _progress.say_compiling(f"{estimate} {args.scenario}", estimate)
+
+
+_COMPILING = ("run", "compare", "time", "scale", "sweep", "robust")
+"""The verbs whose own process runs the closed loop and the enforcers (``reproduce`` says it for its commands)."""
+
 _COMMANDS = {
     "list": cmd_list,
     "run": cmd_run,
@@ -308,7 +319,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         args.command_line = "grfbench " + shlex.join(argv)
         check_counts(args)
-        with _progress.reporting(enabled=not is_quiet(args)):
+        with _progress.reporting(enabled=not is_quiet(args), start_s=_progress.process_start_s()):
+            _say_first_run(args)
             return _COMMANDS[args.command](args)
     except (RunsFailedError, WorkerLostError) as exc:
         print(f"grfbench: error: {' '.join(str(exc).split())}", file=sys.stderr)

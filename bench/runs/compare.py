@@ -139,7 +139,6 @@ def run_comparison(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str
     with atomic_directory(out_dir) as stage:  # a refused --out is one error line, before any phase line
         _progress.phase(f"{what}: {len(specs)} enforcer{'s' if len(specs) != 1 else ''} "
                         f"({', '.join(s.label for s in specs)}){', replay timing' if timing else ''}")
-        _progress.say_compiling(what, verb)
         logs, observations = _run_enforcers(scenario, specs, runner, table, stage, keep_logs=keep_logs,
                                             record=reference if timing else None, progress=progress)
         if not logs:  # every run failed: nothing to report, keep the previous output

@@ -94,7 +94,6 @@ def run_kernel_timing(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: 
     record_label = record_with or reference_label(specs)
     record_spec = next((s for s in specs if s.label == record_label), None) or parse_enforcers(record_label)[0]
     what = f"time --kernel {scenario_name(scenario, scenario_arg)}"
-    _progress.say_compiling(what, "time --kernel")
     _progress.phase(f"{what}: recording the {record_spec.label} run ...")
     result = harness()[2](scenario, record_spec.make(), record_observations=True)
     if not result.observations:
@@ -182,7 +181,6 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
     out_dir = check_writable_dir(out)
     reference = next((s for s in specs if s.label == "erg"), specs[0])
     what = f"scale {scenario_name(scenario, scenario_arg)}"
-    _progress.say_compiling(what, "scale")
     _progress.phase(f"{what}: recording the {reference.label} run ...")
     result = harness()[2](scenario, reference.make(), record_observations=True)
     if not result.observations:

@@ -104,16 +104,31 @@ def _is_terminal(stream: TextIO) -> bool:
 
 
 @contextlib.contextmanager
-def reporting(enabled: bool, stream: TextIO | None = None) -> Iterator[Progress]:
+def reporting(enabled: bool, stream: TextIO | None = None, start_s: float | None = None) -> Iterator[Progress]:
     """Phase lines on ``stream`` (default: the current ``sys.stderr``) while the block runs, when ``enabled``;
-    the clock starts here. The previous reporter is restored at the end."""
+    the elapsed seconds count from ``start_s`` (a :func:`time.perf_counter` value; default: now). The previous
+    reporter is restored at the end."""
     global _current
     previous = _current
-    _current = Progress(stream or sys.stderr) if enabled else Progress()
+    start_s = time.perf_counter() if start_s is None else float(start_s)
+    _current = Progress(stream or sys.stderr, start_s) if enabled else Progress(None, start_s)
     try:
         yield _current
     finally:
         _current = previous
+
+
+def process_start_s() -> float:
+    """When this process started, on the :func:`time.perf_counter` clock [s] (so the imports before ``main``
+    count); now where the start is not known (not Linux)."""
+    now = time.perf_counter()
+    try:
+        fields = Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()
+        uptime_s = float(Path("/proc/uptime").read_text().split()[0])
+        age_s = uptime_s - int(fields[19]) / os.sysconf("SC_CLK_TCK")  # field 22 of stat: start time in ticks
+    except (OSError, ValueError, IndexError):
+        return now
+    return now - age_s if 0.0 <= age_s < 3600.0 else now
 
 
 def current() -> Progress:

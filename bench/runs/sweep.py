@@ -301,8 +301,6 @@ def _run_sweep_locked(out: Path, *, scenario_arg, overrides, key, values, enforc
     jobs_text = f"{int(jobs)} job{'s' if int(jobs) != 1 else ''}"
     _progress.phase(f"{what}: {len(cases)} cases ({len(enforcers)} enforcers x {len(values)} values of {key}), "
                     f"{summary.skipped} already done, {len(todo)} to run on {jobs_text}")
-    if todo:
-        _progress.say_compiling(what, "sweep")
     _run_cases(todo, int(jobs), progress)
     frame = _sweep_table(cases, label_col)
     summary.failed = int((frame["status"] != "ok").sum())

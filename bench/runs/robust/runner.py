@@ -246,8 +246,6 @@ class _TrialLines:
         what = f"robust {getattr(plan.scenario, 'name', '') or plan.scenario_arg}"
         _progress.phase(f"{what}: {outcome.total} trials, {outcome.reused} already done, {outcome.ran} to run on "
                         f"{outcome.executor} (batches of {outcome.batch})")
-        if self.todo:
-            _progress.say_compiling(what, "robust")
 
     def done(self, records: list[dict[str, Any]]) -> None:
         """Count a finished batch; say so when a tenth more is done."""

@@ -75,7 +75,19 @@ def test_a_first_run_announces_the_compilation_with_an_estimate(fake, tmp_path, 
     monkeypatch.setattr(progress, "first_run", lambda *a, **k: True)
     assert cli.main(_compare(tmp_path)) == 0
     phases = _phases(capsys.readouterr().err)
-    assert phases[1] == f"compare fake: compiling kernels (first run on this machine: {progress.COMPILE_ESTIMATES['compare']}) ..."
+    estimate = progress.COMPILE_ESTIMATES["compare"]
+    assert phases[0] == f"compare fake: compiling kernels (first run on this machine: {estimate}) ..."
+    assert phases[1] == "compare fake: 2 enforcers (none, erg)"  # said before the enforcers are built
+
+
+def test_time_kernel_has_its_own_estimate(fake, tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(progress, "first_run", lambda *a, **k: True)
+    argv = ["time", "--kernel", "--scenario", "fake", "--enforcers", "erg", "--repetitions", "1", "--observations",
+            "30", "--run-observations", "30"]
+    assert cli.main(argv) == 0
+    phases = _phases(capsys.readouterr().err)
+    assert phases[0].endswith(f"compiling kernels (first run on this machine: {progress.COMPILE_ESTIMATES['time --kernel']}) ...")
+    assert "kernel timing:" in " ".join(phases)
 
 
 def test_compare_with_timing_says_the_replay(fake, tmp_path, capsys):

@@ -96,3 +96,10 @@ def test_say_compiling_announces_the_estimate_only_on_a_first_run(tmp_path, monk
     assert len(lines) == 1
     assert lines[0].endswith("compare paper: compiling kernels (first run on this machine: "
                              f"{progress.COMPILE_ESTIMATES['compare']}) ...")
+
+
+def test_the_process_start_is_before_now_and_not_in_the_future():
+    import time
+
+    start = progress.process_start_s()
+    assert start <= time.perf_counter()
