@@ -13,12 +13,6 @@ from bench.runs import progress
 PHASE = re.compile(r"^\[ *\d+\.\d s\] \S")
 
 
-@pytest.fixture(autouse=True)
-def kernels_cached(monkeypatch):
-    """As on a machine that compiled the kernels before (whatever this checkout's ``__pycache__`` holds)."""
-    monkeypatch.setattr(progress, "first_run", lambda *a, **k: False)
-
-
 def _phases(err: str) -> list[str]:
     """The phase lines of ``err`` (each checked for the elapsed-seconds prefix), without the prefix."""
     lines = [line for line in err.splitlines() if not line.startswith("grfbench: ")]

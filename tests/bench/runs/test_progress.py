@@ -8,6 +8,8 @@ import re
 from bench.runs import progress
 
 LINE = re.compile(r"^\[ *\d+\.\d s\] ")
+FIRST_RUN = progress.first_run
+"""The real function (tests/conftest.py replaces it in every test)."""
 
 
 class Terminal(io.StringIO):
@@ -68,26 +70,27 @@ def _tree(tmp_path, *indexed):
 def test_first_run_is_told_by_the_numba_index_files_beside_the_kernels(tmp_path, monkeypatch):
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     kernels = progress.SENTINEL_KERNELS
-    assert progress.first_run(_tree(tmp_path / "fresh"))
-    assert progress.first_run(_tree(tmp_path / "half", *kernels[:-1]))
-    assert not progress.first_run(_tree(tmp_path / "warm", *kernels))
+    assert FIRST_RUN(_tree(tmp_path / "fresh"))
+    assert FIRST_RUN(_tree(tmp_path / "half", *kernels[:-1]))
+    assert not FIRST_RUN(_tree(tmp_path / "warm", *kernels))
 
 
 def test_first_run_looks_under_numba_cache_dir_when_set(tmp_path, monkeypatch):
     root = _tree(tmp_path / "src", *progress.SENTINEL_KERNELS)
     cache = tmp_path / "cache"
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
-    assert progress.first_run(root)  # the checkout's __pycache__ is not where numba looks then
+    assert FIRST_RUN(root)  # the checkout's __pycache__ is not where numba looks then
     for kernel in progress.SENTINEL_KERNELS:
         stem = kernel.rsplit("/", 1)[-1].removesuffix(".py")
         where = cache / f"{kernel.split('/')[-2]}_0123abcd"
         where.mkdir(parents=True, exist_ok=True)
         (where / f"{stem}.step-12.py311.nbi").write_bytes(b"")
-    assert not progress.first_run(root)
+    assert not FIRST_RUN(root)
 
 
 def test_say_compiling_announces_the_estimate_only_on_a_first_run(tmp_path, monkeypatch):
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setattr(progress, "first_run", FIRST_RUN)
     stream = io.StringIO()
     with progress.reporting(True, stream):
         progress.say_compiling("compare paper", "compare", root=_tree(tmp_path / "fresh"))
