@@ -23,9 +23,10 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from bench.cli.arguments import build_parser, check_counts
+from bench.cli.arguments import build_parser, check_counts, is_quiet
 from bench.loop.enforcers import parse_enforcers, reference_label
 from bench.runs import compare
+from bench.runs import progress as _progress
 from bench.runs.compare import (
     RunsFailedError,
     enforcers_metadata,
@@ -42,7 +43,8 @@ from plant.exceptions import GrfbenchError, InputError
 
 
 def _progress_enabled(args) -> bool:
-    return not args.quiet and sys.stderr.isatty()
+    """Whether to draw progress bars: the phase lines are on (no ``-q``) and stderr is a terminal."""
+    return not is_quiet(args) and _progress.bars()
 
 
 # ------------------------------------------------------------------ commands
@@ -86,6 +88,7 @@ def _comparison_from_args(args, *, enforcers_arg: str | None, timing: bool) -> i
         command=args.command_line,
         figures=not args.no_figures,
         keep_logs=not args.no_logs,
+        verb=args.command,
     )
 
 
@@ -123,10 +126,14 @@ def cmd_time(args) -> int:
     record_spec = next((s for s in specs if s.label == record_with), None)
     if record_spec is None:
         record_spec = parse_enforcers(record_with)[0]
+    what = f"time {scenario_name(scenario, args.scenario)}"
+    _progress.phase(f"{what}: recording the {record_spec.label} run ...")
     result = compare.harness()[2](scenario, record_spec.make(), record_observations=True)
     obs = _replay.subsample(result.observations or [], args.observations)
     if not obs:
         raise InputError("--scenario", args.scenario, "a scenario whose run records observations")
+    _progress.phase(f"replay timing: {len(obs)} observations, {args.repetitions} repetitions, "
+                    f"{len(specs)} enforcers ...")
     replayed = _replay.replay_timing(
         obs,
         {s.label: s.make for s in specs},
@@ -160,6 +167,7 @@ def cmd_time(args) -> int:
             report.write_metadata(stage, meta)
             atomic_write_text(stage / report.TIMING_CSV, frame.to_csv(index=False))
             replayed.samples_frame().to_parquet(stage / report.TIMING_SAMPLES, index=False)
+        _progress.phase(f"timing written to {out_dir}")
         print(f"wrote {out_dir}/{report.TIMING_CSV}")
     if tier is not None:
         checks = _budgets.check_budgets(frame, tier)
@@ -257,6 +265,7 @@ def cmd_animate(args) -> int:
     info = animate.animate_result(args.dir, enforcers=args.enforcers, t0_s=args.t0, t1_s=args.t1, speed=args.speed,
                                   fps=args.fps, dpi=args.dpi, fmt=args.format, out=args.out,
                                   command=args.command_line, progress=_progress_enabled(args))
+    _progress.phase(f"animation written to {info.path} ({info.frames} frames in {info.render_s:.1f} s)")
     print(f"wrote {info.path} ({info.frames} frames, {info.width_px} x {info.height_px} px, "
           f"{info.bytes / 1e6:.2f} MB, rendered in {info.render_s:.1f} s)")
     return 0
@@ -274,6 +283,18 @@ def cmd_reproduce(args) -> int:
         progress=_progress_enabled(args),
     )
 
+
+def _say_first_run(args) -> None:
+    """The "compiling kernels" line of a command that compiles on a first run (:func:`bench.runs.progress.first_run`),
+    said before the command builds its enforcers (an eager kernel compiles at its module's import)."""
+    if args.command not in _COMPILING:
+        return
+    estimate = "time --kernel" if getattr(args, "kernel", False) else args.command
+    _progress.say_compiling(f"{estimate} {args.scenario}", estimate)
+
+
+_COMPILING = ("run", "compare", "time", "scale", "sweep", "robust")
+"""The verbs whose own process runs the closed loop and the enforcers (``reproduce`` says it for its commands)."""
 
 _COMMANDS = {
     "list": cmd_list,
@@ -298,7 +319,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         args.command_line = "grfbench " + shlex.join(argv)
         check_counts(args)
-        return _COMMANDS[args.command](args)
+        with _progress.reporting(enabled=not is_quiet(args), start_s=_progress.process_start_s()):
+            _say_first_run(args)
+            return _COMMANDS[args.command](args)
     except (RunsFailedError, WorkerLostError) as exc:
         print(f"grfbench: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 1
