@@ -77,9 +77,14 @@ def _finish(fig, title: str):
     return fig
 
 
-def save(fig, path: Path) -> None:
-    """Write ``fig`` to ``path`` (PNG) and close it."""
-    fig.savefig(path, dpi=FIG_DPI, bbox_inches="tight")
+def save(fig, path: Path, *, crop: bool = False) -> None:
+    """Write ``fig`` to ``path`` (PNG) and close it.
+
+    ``crop``: cut the canvas to what is drawn (``bbox_inches="tight"``), for a figure with artists outside its
+    axes that :meth:`~matplotlib.figure.Figure.tight_layout` does not place (the pyramid's legends below the
+    axes). Off for the others, which ``tight_layout`` has laid out already: cropping lays a figure out a second
+    time, a quarter of a report's drawing time."""
+    fig.savefig(path, dpi=FIG_DPI, bbox_inches="tight" if crop else None)
     _pyplot().close(fig)
 
 

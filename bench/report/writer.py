@@ -49,7 +49,7 @@ def _write_figures(figures_dir: Path, specs: list[tuple[str, str, str, Any]]) ->
     written = []
     for section, name, caption, make in specs:
         fig = make()
-        _figures.save(fig, figures_dir / name)
+        _figures.save(fig, figures_dir / name, crop=name == _pyramid.FIGURE_NAME)
         written.append((section, name, caption))
     return written
 
