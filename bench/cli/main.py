@@ -10,9 +10,10 @@ things go wrong" in docs/benchmark.md.
 
 This module only parses arguments (:mod:`bench.cli.arguments`) and calls the code that does the work:
 :func:`bench.runs.compare.run_comparison` (``run``, ``compare``), :mod:`bench.timing.replay` (``time``),
-:mod:`bench.runs.sweep`, :mod:`bench.report`, :mod:`bench.report.animate` and :mod:`bench.repro.reproduce`. Enforcers are named as in
-:mod:`bench.loop.enforcers`: ``NAME`` or ``NAME:SOLVER``, options by ``--option qp.eps_abs=1e-6``
-(repeatable). Nothing imports this module (tests/contracts/test_layers.py); ``python -m bench`` runs it.
+:mod:`bench.runs.sweep`, :mod:`bench.report`, :mod:`bench.report.animate` and :mod:`bench.repro.reproduce`.
+Enforcers are named as in :mod:`bench.loop.enforcers`: ``NAME`` or ``NAME:SOLVER``, options by
+``--option qp.eps_abs=1e-6`` (repeatable). Nothing imports this module (tests/contracts/test_layers.py);
+``python -m bench`` runs it.
 """
 
 from __future__ import annotations
@@ -73,7 +74,10 @@ def cmd_list(args) -> int:
 
 
 def _comparison_from_args(args, *, enforcers_arg: str | None, timing: bool) -> int:
-    """:func:`bench.runs.compare.run_comparison` with the arguments ``run`` and ``compare`` share; they differ in the enforcers and timing flags."""
+    """:func:`bench.runs.compare.run_comparison` with the arguments ``run`` and ``compare`` share.
+
+    They differ in the enforcers and timing flags.
+    """
     return compare.run_comparison(
         scenario_arg=args.scenario,
         sets=args.set,
@@ -114,7 +118,8 @@ def cmd_time(args) -> int:
                                  run_observations=args.run_observations, record_with=args.record_with,
                                  progress=_progress_enabled(args), command=args.command_line, tier=tier)
     if tier is not None and tier.layer != "call":
-        raise InputError("--budgets", args.budgets, f"a tier of the Python-call layer without --kernel (tier {tier.name} "
+        raise InputError("--budgets", args.budgets,
+                         f"a tier of the Python-call layer without --kernel (tier {tier.name} "
                          f"times the {tier.layer} layer: add --kernel)")
     if args.run_observations is not None:
         raise InputError("--run-observations", args.run_observations, "only with --kernel")
@@ -152,7 +157,8 @@ def cmd_time(args) -> int:
         from bench.store.atomic import atomic_write_text
 
         with atomic_directory(out_dir) as stage:
-            protocol = {"recorded_with": record_spec.label, "observations": len(obs), "repetitions": args.repetitions, "block_size": args.block_size}
+            protocol = {"recorded_with": record_spec.label, "observations": len(obs),
+                        "repetitions": args.repetitions, "block_size": args.block_size}
             meta = collect_metadata(
                 scenario_name=scenario_name(scenario, args.scenario),
                 scenario_text=scenario_text(scenario),
@@ -218,7 +224,8 @@ def cmd_sweep(args) -> int:
         runner=compare.harness()[2],
         figures=not args.no_figures,
     )
-    print(f"wrote {out_dir}/report.md: {summary.ran} cases run, {summary.skipped} already done, {summary.failed} failed")
+    print(f"wrote {out_dir}/report.md: {summary.ran} cases run, {summary.skipped} already done, "
+          f"{summary.failed} failed")
     if summary.table is not None and len(summary.table) and summary.failed == len(summary.table):
         print("grfbench: error: every case of the sweep failed (see the error column of sweep.csv)", file=sys.stderr)
         return 1
@@ -235,8 +242,9 @@ def cmd_robust(args) -> int:
                             success=args.success)
     out_dir = check_writable_dir(args.out)
     with executors.make_executor(args.jobs or 1, args.dask, jobs_given=args.jobs is not None) as executor:
-        outcome = robust.run_robust(plan, out_dir, executor=executor, batch=args.batch, progress=_progress_enabled(args),
-                                    command=args.command_line, figures=not args.no_figures)
+        outcome = robust.run_robust(plan, out_dir, executor=executor, batch=args.batch,
+                                    progress=_progress_enabled(args), command=args.command_line,
+                                    figures=not args.no_figures)
     print(robust.describe_outcome(outcome, out_dir))
     if outcome.total and outcome.failed == outcome.total:
         print("grfbench: error: every trial failed (see the error column of trials.parquet)", file=sys.stderr)
