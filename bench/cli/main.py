@@ -74,10 +74,8 @@ def cmd_list(args) -> int:
 
 
 def _comparison_from_args(args, *, enforcers_arg: str | None, timing: bool) -> int:
-    """:func:`bench.runs.compare.run_comparison` with the arguments ``run`` and ``compare`` share.
-
-    They differ in the enforcers and timing flags.
-    """
+    """:func:`bench.runs.compare.run_comparison` with the arguments ``run`` and ``compare`` share; they differ in the
+    enforcers and timing flags."""
     return compare.run_comparison(
         scenario_arg=args.scenario,
         sets=args.set,

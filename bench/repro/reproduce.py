@@ -48,8 +48,8 @@ from plant.exceptions import GrfbenchError, InputError
 #: The verbs a manifest command may use (those that write a result directory) -> the result table they write
 #: (``time`` only with ``--kernel --out``: the embedded-cost tables; ``scale``: its pyramid checks, the table
 #: that does not change with the machine's load; bench/runs/kernel.py).
-RESULT_VERBS: dict[str, str] = {"run": "summary.csv", "compare": "summary.csv", "sweep": "sweep.csv", "time": "kernel.csv",
-                                "scale": "consistency.csv", "robust": "cells.csv"}
+RESULT_VERBS: dict[str, str] = {"run": "summary.csv", "compare": "summary.csv", "sweep": "sweep.csv",
+                                "time": "kernel.csv", "scale": "consistency.csv", "robust": "cells.csv"}
 
 #: The verbs a manifest entry's ``then`` commands may use: they write into the entry's result directory.
 FOLLOW_UP_VERBS: tuple[str, ...] = ("animate",)
@@ -150,7 +150,8 @@ def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
     where, key = str(manifest.path), f"{entry.name}.command"
     args = _parsed(where, key, entry.command, entry.argv, tuple(RESULT_VERBS), "writes a result")
     if args.command == "time" and not (args.kernel and args.out):
-        raise ManifestError(where, key, entry.command, "a command that writes a result directory (time only with --kernel and --out)")
+        raise ManifestError(where, key, entry.command,
+                            "a command that writes a result directory (time only with --kernel and --out)")
     try:
         check_counts(args)
         with contextlib.chdir(manifest.root):  # relative scenario paths are relative to the root
@@ -171,7 +172,8 @@ def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
             if args.command == "scale":  # its deterministic table: the pyramid checks, one row per check
                 keys = ("enforcer", "check", "pyramid", "faces")
                 # the MPC backends of the horizon axis, named as the scale command's metadata names them
-                mpc_specs = parse_enforcers(args.mpc_enforcers, [o for o in (args.option or []) if o.startswith("mpc.")])
+                mpc_specs = parse_enforcers(args.mpc_enforcers,
+                                            [o for o in (args.option or []) if o.startswith("mpc.")])
                 definition["enforcers"] = {**definition["enforcers"], **{
                     f"{k} (horizon axis)": v for k, v in enforcers_metadata(mpc_specs).items()}}
             if args.command == "robust":
@@ -218,7 +220,8 @@ def _follow_up(entry: ManifestEntry, manifest: Manifest, index: int, out_dir: Pa
     if fmt != "gif":
         raise ManifestError(where, key, command, "a GIF (an MP4 depends on ffmpeg being installed where it runs)")
     if output.resolve().parent != out_dir.resolve():
-        raise ManifestError(where, key, command, "an --out directly inside the result directory (it is recorded and linked there)")
+        raise ManifestError(where, key, command,
+                            "an --out directly inside the result directory (it is recorded and linked there)")
     return FollowUp(command, tuple(argv), output)
 
 
@@ -229,14 +232,16 @@ def resolve_all(manifest: Manifest) -> list[Planned]:
     for item in planned:
         target = item.out_dir.resolve()
         if target in owners:
-            raise ManifestError(str(manifest.path), f"{item.name}.command", item.entry.command, f"an --out not already written by {owners[target]!r}")
+            raise ManifestError(str(manifest.path), f"{item.name}.command", item.entry.command,
+                                f"an --out not already written by {owners[target]!r}")
         owners[target] = item.name
     return planned
 
 
 # ------------------------------------------------------------------- checking
 def status(planned: Planned, files: Mapping[str, str]) -> Status:
-    """Compare the stored result of ``planned`` with what its command would produce from the sources hashed in ``files``."""
+    """Compare the stored result of ``planned`` with what its command would produce from the sources hashed in
+    ``files``."""
     out = planned.out_dir
     if not out.is_dir():
         return Status(planned.name, ("missing directory",))
@@ -259,7 +264,8 @@ def status(planned: Planned, files: Mapping[str, str]) -> Status:
         else:
             for reason in differences(stored, for_definition(planned.definition, files=files)):
                 if reason == "options changed":
-                    reason = f"options changed: {_options_detail(meta.get('enforcers'), planned.definition['enforcers'])}"
+                    reason = ("options changed: "
+                              f"{_options_detail(meta.get('enforcers'), planned.definition['enforcers'])}")
                 reasons.append(reason)
     recorded = _split(str(meta.get("command", "")))
     if recorded != ["grfbench", *planned.entry.argv]:
@@ -298,7 +304,8 @@ def _options_detail(stored: Any, current: Mapping[str, Any]) -> str:
     parts = []
     added = [k for k in current if k not in old]
     removed = [k for k in old if k not in current]
-    differ = [k for k in current if k in old and json.dumps(old[k], sort_keys=True, default=str) != json.dumps(current[k], sort_keys=True, default=str)]
+    differ = [k for k in current if k in old and json.dumps(old[k], sort_keys=True, default=str)
+              != json.dumps(current[k], sort_keys=True, default=str)]
     if added:
         parts.append(f"enforcers added {', '.join(added)}")
     if removed:
@@ -363,7 +370,8 @@ def numba_cache_dir(code_root: Path = SOURCE_ROOT) -> Path:
 
 
 def command_env(code_root: Path = SOURCE_ROOT) -> dict[str, str]:
-    """Environment of a command: ``code_root`` first on ``PYTHONPATH``, ``NUMBA_CACHE_DIR`` (unless set) from :func:`numba_cache_dir`."""
+    """Environment of a command: ``code_root`` first on ``PYTHONPATH``, ``NUMBA_CACHE_DIR`` (unless set) from
+    :func:`numba_cache_dir`."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(code_root)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
     env.setdefault("NUMBA_CACHE_DIR", str(numba_cache_dir(code_root)))
@@ -388,12 +396,14 @@ def run_planned(planned: Planned, root: Path, *, code_root: Path = SOURCE_ROOT, 
     seconds = time.perf_counter() - start
     found: list[_changes.Change] = []
     if returncode == 0 and not follow_ups_only:
-        found = _changes.table_changes(planned.name, old, _changes.read_table(planned.out_dir / planned.table_file), planned.keys)
+        found = _changes.table_changes(planned.name, old, _changes.read_table(planned.out_dir / planned.table_file),
+                                       planned.keys)
     after = status(planned, file_hashes(code_root))
     return Outcome(planned.name, returncode, seconds, stderr, tuple(found), after)
 
 
-def _run_command(argv: Sequence[str], root: Path, env: Mapping[str, str], children: _Children | None) -> tuple[int, str]:
+def _run_command(argv: Sequence[str], root: Path, env: Mapping[str, str],
+                 children: _Children | None) -> tuple[int, str]:
     """``python -m bench ARGV`` in ``root``: (exit status, stderr)."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "bench", *argv],
@@ -467,7 +477,8 @@ def _outcome_line(outcome: Outcome) -> str:
     if outcome.returncode != 0:
         lines.append(f"{outcome.name}: FAILED (exit {outcome.returncode}) after {outcome.seconds:.0f} s")
     elif not outcome.after.current:
-        lines.append(f"{outcome.name}: ran in {outcome.seconds:.0f} s but is still stale: {'; '.join(outcome.after.reasons)}")
+        lines.append(f"{outcome.name}: ran in {outcome.seconds:.0f} s but is still stale: "
+                     f"{'; '.join(outcome.after.reasons)}")
     else:
         lines.append(f"{outcome.name}: done in {outcome.seconds:.0f} s, {len(outcome.changes)} change(s) beyond timing")
     tail = [line for line in outcome.stderr.splitlines() if line.strip()]
@@ -483,7 +494,8 @@ def _outcome_line(outcome: Outcome) -> str:
 def format_statuses(statuses: Sequence[Status]) -> str:
     """One line per result: its name and ``current`` or ``stale: reasons``."""
     width = max((len(s.name) for s in statuses), default=0)
-    return "\n".join(f"{s.name.ljust(width)}  {'current' if s.current else 'stale: ' + '; '.join(s.reasons)}" for s in statuses)
+    return "\n".join(f"{s.name.ljust(width)}  {'current' if s.current else 'stale: ' + '; '.join(s.reasons)}"
+                     for s in statuses)
 
 
 def reproduce(
@@ -532,13 +544,17 @@ def reproduce(
                             cache_dir=command_env(code_root)["NUMBA_CACHE_DIR"])
     for item, state in zip(planned, statuses):
         if item in todo:
-            commands = [f.command for f in item.follow_ups] if item.name in only_then else [item.entry.command, *item.entry.then]
-            print(f"to run: {item.name} ({'forced' if state.current else '; '.join(state.reasons)}): {' && '.join(commands)}")
-    outcomes = run_all(todo, manifest.root, jobs=jobs, progress=progress, code_root=code_root, follow_ups_only=only_then)
+            commands = ([f.command for f in item.follow_ups] if item.name in only_then
+                        else [item.entry.command, *item.entry.then])
+            print(f"to run: {item.name} ({'forced' if state.current else '; '.join(state.reasons)}): "
+                  f"{' && '.join(commands)}")
+    outcomes = run_all(todo, manifest.root, jobs=jobs, progress=progress, code_root=code_root,
+                       follow_ups_only=only_then)
     ran = [o for o in outcomes if o.returncode == 0]
     print()
     print("What changed beyond the timing columns:")
-    print(_changes.format_changes([c for o in ran for c in o.changes], [o.name for o in ran]) or "(nothing ran successfully)")
+    print(_changes.format_changes([c for o in ran for c in o.changes], [o.name for o in ran])
+          or "(nothing ran successfully)")
     bad = [o.name for o in outcomes if o.returncode != 0 or not o.after.current]
     if bad:
         print(f"{len(bad)} of {len(outcomes)} results failed or are still stale: {', '.join(bad)}", file=sys.stderr)
