@@ -48,13 +48,15 @@ def kernel_samples_frame(et: EmbeddedTiming) -> pd.DataFrame:
     """Long-form kernel samples: ``enforcer``, ``call_ns``, ``code``, ``count``."""
     parts = [pd.DataFrame({"enforcer": label, "call_ns": s.ns, "code": s.code, "count": s.count})
              for label, s in et.kernel.items()]
-    frame = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=["enforcer", "call_ns", "code", "count"])
+    frame = (pd.concat(parts, ignore_index=True) if parts
+             else pd.DataFrame(columns=["enforcer", "call_ns", "code", "count"]))
     frame["enforcer"] = frame["enforcer"].astype("string")
     return frame
 
 
 def kernel_budget_table(et: EmbeddedTiming) -> pd.DataFrame:
-    """The kernel layer as a :func:`bench.timing.replay.timing_table` (what :func:`bench.timing.budgets.check_budgets` reads)."""
+    """The kernel layer as a :func:`bench.timing.replay.timing_table` (what :func:`bench.timing.budgets.check_budgets`
+    reads)."""
     from bench.timing.replay import timing_table
 
     return timing_table({label: s.ns for label, s in et.kernel.items()}, {}, reference="erg")
@@ -76,26 +78,19 @@ def run_kernel_timing(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: 
     from bench.report import markdown_table
     from bench.report.kernel import KERNEL_HEADERS, LAYERS_HEADERS, erg_target_sentence, kernel_markdown
     from bench.report.writer import write_metadata
-    from bench.runs.compare import (
-        enforcers_metadata,
-        harness,
-        load_scenario_with_sets,
-        scenario_mu_s,
-        scenario_name,
-        scenario_text,
-    )
+    from bench.runs import compare
     from bench.store.atomic import atomic_directory, atomic_write_text, check_writable_dir
     from bench.store.metadata import collect_metadata
     from bench.timing import budgets as _budgets
 
-    scenario, overrides = load_scenario_with_sets(scenario_arg, sets)
+    scenario, overrides = compare.load_scenario_with_sets(scenario_arg, sets)
     specs = parse_enforcers(enforcers_arg, option_args)
     out_dir = check_writable_dir(out) if out else None
     record_label = record_with or reference_label(specs)
     record_spec = next((s for s in specs if s.label == record_label), None) or parse_enforcers(record_label)[0]
-    what = f"time --kernel {scenario_name(scenario, scenario_arg)}"
+    what = f"time --kernel {compare.scenario_name(scenario, scenario_arg)}"
     _progress.phase(f"{what}: recording the {record_spec.label} run ...")
-    result = harness()[2](scenario, record_spec.make(), record_observations=True)
+    result = compare.harness()[2](scenario, record_spec.make(), record_observations=True)
     if not result.observations:
         raise InputError("--scenario", scenario_arg, "a scenario whose run records observations")
     _progress.phase(f"kernel timing: {len(specs)} enforcers, {repetitions} repetitions (compiled loops, Python calls, "
@@ -119,9 +114,10 @@ def run_kernel_timing(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: 
                     "observations": et.n_observations, "repetitions": repetitions, "block_size": block_size,
                     "run_observations": et.n_run_observations, "gc_disabled_in_blocks": True}
         meta = collect_metadata(
-            scenario_name=scenario_name(scenario, scenario_arg), scenario_text=scenario_text(scenario),
+            scenario_name=compare.scenario_name(scenario, scenario_arg), scenario_text=compare.scenario_text(scenario),
             extra={"kind": "kernel_timing", "command": command, "overrides": overrides,
-                   "enforcers": enforcers_metadata(specs), "mu_s": scenario_mu_s(scenario), "timing_protocol": protocol},
+                   "enforcers": compare.enforcers_metadata(specs), "mu_s": compare.scenario_mu_s(scenario),
+                   "timing_protocol": protocol},
         )
         with atomic_directory(out_dir) as stage:
             write_metadata(stage, meta)
@@ -156,22 +152,16 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
     from bench.report.figures import save
     from bench.report.scaling import consistency_lines, figure_scaling, scaling_markdown
     from bench.report.writer import write_metadata
-    from bench.runs.compare import (
-        enforcers_metadata,
-        harness,
-        load_scenario_with_sets,
-        scenario_mu_s,
-        scenario_name,
-        scenario_text,
-    )
+    from bench.runs import compare
     from bench.store.atomic import atomic_directory, atomic_write_text, check_writable_dir
     from bench.store.metadata import collect_metadata
     from bench.timing import scaling
 
-    scenario, overrides = load_scenario_with_sets(scenario_arg, sets)
+    scenario, overrides = compare.load_scenario_with_sets(scenario_arg, sets)
     if scenario.pyramid_faces != 4 or scenario.pyramid != "outer":
         raise InputError("--set model.pyramid_faces / model.pyramid", f"{scenario.pyramid_faces} {scenario.pyramid}",
-                         "the paper's four-face outer pyramid in the recorded run (the scaling sets every pyramid itself)")
+                         "the paper's four-face outer pyramid in the recorded run "
+                         "(the scaling sets every pyramid itself)")
     specs = parse_enforcers(enforcers_arg, option_args)
     mpc_specs = parse_enforcers(mpc_enforcers_arg, [o for o in option_args if o.startswith("mpc.")])
     if any(s.name != "mpc" for s in mpc_specs):
@@ -180,9 +170,9 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
         raise InputError("--option", "mpc.horizon", "no horizon option (the horizon axis sets it: --horizons)")
     out_dir = check_writable_dir(out)
     reference = next((s for s in specs if s.label == "erg"), specs[0])
-    what = f"scale {scenario_name(scenario, scenario_arg)}"
+    what = f"scale {compare.scenario_name(scenario, scenario_arg)}"
     _progress.phase(f"{what}: recording the {reference.label} run ...")
-    result = harness()[2](scenario, reference.make(), record_observations=True)
+    result = compare.harness()[2](scenario, reference.make(), record_observations=True)
     if not result.observations:
         raise InputError("--scenario", scenario_arg, "a scenario whose run records observations")
     options = {s.name: {k: v for k, v in s.options.items() if k != "solver"} for s in specs}
@@ -201,11 +191,11 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
                 "block_size": block_size, "horizons": list(horizons),
                 "pyramids": [list(p) for p in scaling.PYRAMIDS]}
     meta = collect_metadata(
-        scenario_name=scenario_name(scenario, scenario_arg), scenario_text=scenario_text(scenario),
+        scenario_name=compare.scenario_name(scenario, scenario_arg), scenario_text=compare.scenario_text(scenario),
         extra={"kind": "scaling", "command": command, "overrides": overrides,
-               "enforcers": {**enforcers_metadata(specs), **{f"{k} (horizon axis)": v
-                                                              for k, v in enforcers_metadata(mpc_specs).items()}},
-               "mu_s": scenario_mu_s(scenario), "timing_protocol": protocol},
+               "enforcers": {**compare.enforcers_metadata(specs),
+                             **{f"{k} (horizon axis)": v for k, v in compare.enforcers_metadata(mpc_specs).items()}},
+               "mu_s": compare.scenario_mu_s(scenario), "timing_protocol": protocol},
     )
     _progress.phase("report and figures ..." if figures else "report ...")
     with atomic_directory(out_dir) as stage:
