@@ -192,7 +192,8 @@ class DaskExecutor(Executor):
             self.description = f"Dask LocalCluster, {n} worker process{'es' if n > 1 else ''}"
         else:
             if n_workers is not None:
-                raise InputError("--jobs", n_workers, "no --jobs with --dask ADDRESS (the cluster's workers run the trials)")
+                raise InputError("--jobs", n_workers,
+                                 "no --jobs with --dask ADDRESS (the cluster's workers run the trials)")
             text = str(address)
             if "://" not in text:
                 text = "tcp://" + text

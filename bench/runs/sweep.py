@@ -46,11 +46,13 @@ def parse_grid(text: str, field: str = "--grid") -> tuple[str, list[float]]:
     Raises
     ------
     InputError
-        Naming ``field`` (``--grid``; ``--vary`` for ``grfbench robust``) for a malformed text, a non-positive step, STOP < START or a non-finite number.
+        Naming ``field`` (``--grid``; ``--vary`` for ``grfbench robust``) for a malformed text, a non-positive step,
+        STOP < START or a non-finite number.
     """
     key, sep, spec = str(text).partition("=")
     key, spec = key.strip(), spec.strip()
-    if not sep or not key or not spec or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*|\[\d+\])*", key):
+    if (not sep or not key or not spec
+            or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*|\[\d+\])*", key)):
         raise InputError(field, text, _GRID_HELP)
     try:
         if ":" in spec:
@@ -131,7 +133,8 @@ def resolve_grid(scenario: Any, grid: tuple[str, list[float]], field: str = "--g
         except ScenarioError as exc:
             if exc.allowed.startswith("a dotted key"):
                 raise InputError(field, key, f"a scenario key ({' '.join(str(exc).split())})") from None
-            raise InputError(field, f"{key}={value}", f"values the scenario accepts ({' '.join(str(exc).split())})") from None
+            raise InputError(field, f"{key}={value}",
+                             f"values the scenario accepts ({' '.join(str(exc).split())})") from None
     return full, values
 
 
@@ -168,10 +171,12 @@ def case_id(label: str, key: str, value: float) -> str:
 
 
 def _fingerprint(
-    scenario_text: str, overrides: Mapping[str, Any], label: str, options: Mapping[str, Any], key: str, value: float, sources: str = ""
+    scenario_text: str, overrides: Mapping[str, Any], label: str, options: Mapping[str, Any], key: str, value: float,
+    sources: str = ""
 ) -> str:
     blob = json.dumps(
-        {"scenario": scenario_text, "overrides": dict(overrides), "label": label, "options": dict(options), "key": key, "value": value, "sources": sources},
+        {"scenario": scenario_text, "overrides": dict(overrides), "label": label, "options": dict(options), "key": key,
+         "value": value, "sources": sources},
         sort_keys=True,
         default=str,
     )
@@ -204,9 +209,11 @@ def run_case(case: SweepCase) -> dict[str, Any]:
         if runner is None:
             from bench.loop.run import run as runner
         result = runner(case.scenario, governors.make(case.name, **case.options))
-        record.update(status="ok", error="", summary=dict(result.summary), wall_time_s=float(getattr(result, "wall_time_s", time.perf_counter() - start)))
+        record.update(status="ok", error="", summary=dict(result.summary),
+                      wall_time_s=float(getattr(result, "wall_time_s", time.perf_counter() - start)))
     except Exception as exc:  # recorded; the other cases go on
-        record.update(status="failed", error=f"{type(exc).__name__}: {exc}", summary={}, wall_time_s=time.perf_counter() - start)
+        record.update(status="failed", error=f"{type(exc).__name__}: {exc}", summary={},
+                      wall_time_s=time.perf_counter() - start)
     atomic_write_json(case.path, record)
     return record
 

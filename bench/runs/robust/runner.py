@@ -143,7 +143,8 @@ def run_robust(plan: Plan, out_dir: str | Path, *, executor: Executor | None = N
     executor = executor or SerialExecutor()
     with output_lock(out):
         if out.exists() and not is_grfbench_output(out):
-            raise InputError("--out", str(out), "a new directory, an empty one or a previous grfbench output (metadata.json)")
+            raise InputError("--out", str(out),
+                             "a new directory, an empty one or a previous grfbench output (metadata.json)")
         out.mkdir(parents=True, exist_ok=True)
         return _run_locked(plan, out, executor, batch, progress, command, figures)
 
@@ -275,8 +276,10 @@ def _write_parquet(path: Path, frame: pd.DataFrame) -> None:
 def describe_outcome(outcome: RobustOutcome, out: str | Path) -> str:
     """The command's last line."""
     timing = outcome.timing()
-    parts = [f"wrote {Path(out) / REPORT_MD}: {outcome.ran} trials run, {outcome.reused} already done, {outcome.failed} failed"]
+    parts = [f"wrote {Path(out) / REPORT_MD}: {outcome.ran} trials run, {outcome.reused} already done, "
+             f"{outcome.failed} failed"]
     if outcome.ran:
         parts.append(f"{outcome.elapsed_s:.1f} s on {outcome.executor} (batches of {outcome.batch}; "
-                     f"{timing['worker_seconds_per_trial']:.3f} worker-s per trial, loop {timing['trial_loop_s_mean']:.3f} s)")
+                     f"{timing['worker_seconds_per_trial']:.3f} worker-s per trial, "
+                     f"loop {timing['trial_loop_s_mean']:.3f} s)")
     return "; ".join(parts)
