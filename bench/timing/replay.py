@@ -111,7 +111,8 @@ TIMING_COLUMNS: tuple[str, ...] = (
 )
 
 
-def timing_table(call_ns: Mapping[str, np.ndarray], errors: Mapping[str, str] | None = None, reference: str = "erg") -> pd.DataFrame:
+def timing_table(call_ns: Mapping[str, np.ndarray], errors: Mapping[str, str] | None = None,
+                 reference: str = "erg") -> pd.DataFrame:
     """Summarise per-call samples: see :meth:`ReplayTiming.table`. Ratios are NaN without a reference."""
     errors = dict(errors or {})
     stats = {}
@@ -308,7 +309,8 @@ def _time_calls(label: str, command: Callable[[Observation], Any], obs: Sequence
 
 
 def record_observations(scenario: Any, enforcer: Any = "none", **overrides: Any) -> list[Observation]:
-    """Run ``scenario`` once with ``enforcer`` and return its observation sequence (``bench.run(..., record_observations=True)``)."""
+    """Run ``scenario`` once with ``enforcer`` and return its observation sequence
+    (``bench.run(..., record_observations=True)``)."""
     from bench.loop.run import run  # the harness; imported here so this module works without it
 
     result = run(scenario, enforcer, record_observations=True, **overrides)
@@ -333,7 +335,8 @@ class _NoBar:
         pass
 
 
-def synthetic_observations(n: int, *, dt_s: float = 1e-3, speed_mps: float = 0.2, mu_s: float = 0.2, seed: int = 0) -> list[Observation]:
+def synthetic_observations(n: int, *, dt_s: float = 1e-3, speed_mps: float = 0.2, mu_s: float = 0.2,
+                           seed: int = 0) -> list[Observation]:
     """A plausible trot-like observation sequence without the plant (for tests and budgets without the harness).
 
     The body moves forward at ``speed_mps`` at 0.5 m height with small noise; the stance
@@ -359,7 +362,8 @@ def synthetic_observations(n: int, *, dt_s: float = 1e-3, speed_mps: float = 0.2
         times = np.array([(phase + 1 + j) * half_period_s for j in range(3)])
         sched_pairs = tuple(pairs[(phase + j) % 2] for j in range(3))
         sched_feet = np.array(
-            [[[speed_mps * (phase + j) * half_period_s + hips[i, 0], hips[i, 1], 0.0] for i in p] for j, p in enumerate(sched_pairs)]
+            [[[speed_mps * (phase + j) * half_period_s + hips[i, 0], hips[i, 1], 0.0] for i in p]
+             for j, p in enumerate(sched_pairs)]
         )
         out.append(
             Observation(
