@@ -42,13 +42,19 @@ def test_list_shows_scenarios_enforcers_and_solvers(fake, capsys):
     "argv, needles",
     [
         (["compare", "--scenario", "nosuch", "--out", "{tmp}/o"], ("scenario", "nosuch", "fake, short")),
-        (["compare", "--scenario", "fake", "--enforcers", "erg,magic", "--out", "{tmp}/o"], ("enforcer", "magic", "erg")),
-        (["compare", "--scenario", "fake", "--enforcers", "qp:nosolver", "--out", "{tmp}/o"], ("solver", "nosolver", "osqp")),
-        (["run", "--scenario", "fake", "--enforcer", "erg", "--set", "ground.nope=1", "--out", "{tmp}/o"], ("ground.nope", "ground.mu_s")),
-        (["run", "--scenario", "fake", "--enforcer", "erg", "--set", "ground.mu_s", "--out", "{tmp}/o"], ("--set", "KEY=VALUE")),
-        (["run", "--scenario", "fake", "--enforcer", "erg", "--option", "erg.nope=1", "--out", "{tmp}/o"], ("option", "nope")),
+        (["compare", "--scenario", "fake", "--enforcers", "erg,magic", "--out", "{tmp}/o"],
+         ("enforcer", "magic", "erg")),
+        (["compare", "--scenario", "fake", "--enforcers", "qp:nosolver", "--out", "{tmp}/o"],
+         ("solver", "nosolver", "osqp")),
+        (["run", "--scenario", "fake", "--enforcer", "erg", "--set", "ground.nope=1", "--out", "{tmp}/o"],
+         ("ground.nope", "ground.mu_s")),
+        (["run", "--scenario", "fake", "--enforcer", "erg", "--set", "ground.mu_s", "--out", "{tmp}/o"],
+         ("--set", "KEY=VALUE")),
+        (["run", "--scenario", "fake", "--enforcer", "erg", "--option", "erg.nope=1", "--out", "{tmp}/o"],
+         ("option", "nope")),
         (["sweep", "--scenario", "fake", "--grid", "mu_s=0.1:0.6", "--out", "{tmp}/o"], ("--grid", "START:STOP:STEP")),
-        (["sweep", "--scenario", "fake", "--grid", "mu_s=0.6:0.1:0.1", "--out", "{tmp}/o"], ("--grid", "START <= STOP")),
+        (["sweep", "--scenario", "fake", "--grid", "mu_s=0.6:0.1:0.1", "--out", "{tmp}/o"],
+         ("--grid", "START <= STOP")),
         (["sweep", "--scenario", "fake", "--grid", "mu_s=a,b", "--out", "{tmp}/o"], ("--grid",)),
         (["sweep", "--scenario", "fake", "--grid", "zz=0.1,0.2", "--out", "{tmp}/o"], ("--grid", "zz")),
         (["compare", "--scenario", "fake", "--out", "{tmp}/afile/sub"], ("--out", "afile")),
@@ -97,7 +103,8 @@ def compared(tmp_path_factory):
     CALLS.clear()
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(compare, "harness", lambda: (fake_load, lambda: ["fake", "short"], fake_run))
-        argv = ["compare", "--scenario", "fake", "--enforcers", ENFORCERS, "--out", str(out), "--repetitions", "2", "--observations", "100"]
+        argv = ["compare", "--scenario", "fake", "--enforcers", ENFORCERS, "--out", str(out), "--repetitions", "2",
+                "--observations", "100"]
         status = cli.main(argv)
     calls = list(CALLS)
     CALLS.clear()
@@ -112,7 +119,8 @@ def test_compare_writes_every_output(compared):
     for label in ENFORCERS.split(","):
         logs.read_log(out / "logs" / f"{label}.parquet")  # schema-checked
     figures = {p.name for p in (out / "figures").iterdir()}
-    assert {"states_erg.png", "grf_erg.png", "constraints_erg.png", "reference_erg.png", "compare_grf.png", "pyramid.png", "compute_times.png"} <= figures
+    assert {"states_erg.png", "grf_erg.png", "constraints_erg.png", "reference_erg.png", "compare_grf.png",
+            "pyramid.png", "compute_times.png"} <= figures
     summary = ResultsTable.load(out / "summary.csv").to_frame()
     assert summary["enforcer"].tolist() == ENFORCERS.split(",")
     assert (summary["status"] == "ok").all()
@@ -146,7 +154,8 @@ def test_compare_defaults_to_every_available_enforcer_and_the_fastest_backends(f
 def test_one_enforcer_failing_is_recorded_and_does_not_stop_the_others(fake, capsys, tmp_path):
     FAILING.add("qp")
     out = tmp_path / "cmp"
-    assert cli.main(["compare", "--scenario", "fake", "--enforcers", ENFORCERS, "--out", str(out), "--repetitions", "1", "--no-figures"]) == 0
+    assert cli.main(["compare", "--scenario", "fake", "--enforcers", ENFORCERS, "--out", str(out), "--repetitions", "1",
+                     "--no-figures"]) == 0
     summary = ResultsTable.load(out / "summary.csv").to_frame().set_index("enforcer")
     assert summary.loc["qp", "status"] == "failed" and "blew up" in summary.loc["qp", "error"]
     assert summary.loc["none", "status"] == "ok" and summary.loc["erg", "status"] == "ok"
@@ -157,7 +166,8 @@ def test_one_enforcer_failing_is_recorded_and_does_not_stop_the_others(fake, cap
 
 def test_a_crash_while_writing_leaves_the_previous_result_intact(fake, tmp_path, monkeypatch):
     out = tmp_path / "cmp"
-    argv = ["compare", "--scenario", "fake", "--enforcers", "none,erg", "--out", str(out), "--no-timing", "--no-figures"]
+    argv = ["compare", "--scenario", "fake", "--enforcers", "none,erg", "--out", str(out), "--no-timing",
+            "--no-figures"]
     assert cli.main(argv) == 0
     before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
 
@@ -166,7 +176,8 @@ def test_a_crash_while_writing_leaves_the_previous_result_intact(fake, tmp_path,
 
     monkeypatch.setattr(report, "write_report", crash)
     with pytest.raises(RuntimeError, match="power cut"):
-        cli.main(["compare", "--scenario", "fake", "--enforcers", "erg", "--set", "ground.mu_s=0.5", "--out", str(out), "--no-timing", "--no-figures"])
+        cli.main(["compare", "--scenario", "fake", "--enforcers", "erg", "--set", "ground.mu_s=0.5", "--out", str(out),
+                  "--no-timing", "--no-figures"])
     after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     assert after == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cmp"]  # no staging directory left
@@ -174,7 +185,8 @@ def test_a_crash_while_writing_leaves_the_previous_result_intact(fake, tmp_path,
 
 def test_set_overrides_reach_the_run_and_the_metadata(fake, tmp_path):
     out = tmp_path / "r"
-    assert cli.main(["run", "--scenario", "fake", "--enforcer", "erg", "--set", "ground.mu_s=0.35", "--out", str(out), "--no-figures"]) == 0
+    assert cli.main(["run", "--scenario", "fake", "--enforcer", "erg", "--set", "ground.mu_s=0.35", "--out", str(out),
+                     "--no-figures"]) == 0
     assert CALLS == [("erg", 0.35)]
     meta = json.loads((out / "metadata.json").read_text())
     assert meta["overrides"] == {"ground.mu_s": 0.35} and meta["mu_s"] == 0.35
@@ -183,7 +195,8 @@ def test_set_overrides_reach_the_run_and_the_metadata(fake, tmp_path):
 
 def test_solver_suffix_selects_the_solver_and_labels_the_row(fake, tmp_path):
     out = tmp_path / "r"
-    assert cli.main(["compare", "--scenario", "fake", "--enforcers", "erg,qp:daqp", "--out", str(out), "--repetitions", "1", "--no-figures"]) == 0
+    assert cli.main(["compare", "--scenario", "fake", "--enforcers", "erg,qp:daqp", "--out", str(out),
+                     "--repetitions", "1", "--no-figures"]) == 0
     summary = ResultsTable.load(out / "summary.csv").to_frame()
     assert summary["enforcer"].tolist() == ["erg", "qp:daqp"]
     meta = json.loads((out / "metadata.json").read_text())
@@ -208,14 +221,16 @@ def test_report_regenerates_the_same_markdown_and_figures(compared, tmp_path):
 
 def test_no_logs_keeps_the_summary_and_drops_the_parquet_files(fake, tmp_path):
     out = tmp_path / "nologs"
-    assert cli.main(["compare", "--scenario", "fake", "--enforcers", "none,erg", "--out", str(out), "--no-timing", "--no-figures", "--no-logs"]) == 0
+    assert cli.main(["compare", "--scenario", "fake", "--enforcers", "none,erg", "--out", str(out), "--no-timing",
+                     "--no-figures", "--no-logs"]) == 0
     assert not (out / "logs").exists()
     assert ResultsTable.load(out / "summary.csv").to_frame()["status"].tolist() == ["ok", "ok"]
 
 
 def test_no_figures_says_so_in_the_report(fake, tmp_path):
     out = tmp_path / "nofig"
-    assert cli.main(["compare", "--scenario", "fake", "--enforcers", "erg", "--out", str(out), "--no-timing", "--no-figures"]) == 0
+    assert cli.main(["compare", "--scenario", "fake", "--enforcers", "erg", "--out", str(out), "--no-timing",
+                     "--no-figures"]) == 0
     assert not (out / "figures").exists() and "figures skipped" in (out / "report.md").read_text()
 
 
@@ -227,7 +242,8 @@ def test_report_refuses_a_directory_that_is_not_a_result(fake, tmp_path, capsys)
 # -------------------------------------------------------------------- time
 def test_time_prints_the_table_and_writes_timing_csv(fake, tmp_path, capsys):
     out = tmp_path / "t"
-    assert cli.main(["time", "--scenario", "fake", "--enforcers", "erg,qp", "--repetitions", "2", "--observations", "60", "--out", str(out)]) == 0
+    assert cli.main(["time", "--scenario", "fake", "--enforcers", "erg,qp", "--repetitions", "2",
+                     "--observations", "60", "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "median_us" in text and "qp" in text and "replayed 60 observations" in text
     frame = pd.read_csv(out / "timing.csv")
@@ -237,7 +253,8 @@ def test_time_prints_the_table_and_writes_timing_csv(fake, tmp_path, capsys):
 def test_time_with_budgets_exits_1_on_a_failing_budget(fake, tmp_path, capsys):
     path = tmp_path / "b.toml"
     path.write_text('[tiny.limits.qp]\nmedian_us = 0.001\n')
-    argv = ["time", "--scenario", "fake", "--enforcers", "erg,qp", "--repetitions", "1", "--budgets", "tiny", "--budgets-file", str(path)]
+    argv = ["time", "--scenario", "fake", "--enforcers", "erg,qp", "--repetitions", "1", "--budgets", "tiny",
+            "--budgets-file", str(path)]
     assert cli.main(argv) == 1
     out = capsys.readouterr().out
     assert "qp median" in out and "FAIL" in out
@@ -274,7 +291,8 @@ def test_kernel_options_and_tiers_need_kernel(fake, tmp_path, capsys):
 
 # ------------------------------------------------------------------- misc
 def test_python_dash_m_bench_help_works():
-    proc = subprocess.run([sys.executable, "-m", "bench", "--help"], capture_output=True, text=True, cwd=REPO_ROOT, timeout=60)
+    proc = subprocess.run([sys.executable, "-m", "bench", "--help"], capture_output=True, text=True, cwd=REPO_ROOT,
+                          timeout=60)
     assert proc.returncode == 0
     for command in ("list", "run", "compare", "time", "sweep", "report"):
         assert command in proc.stdout
@@ -303,14 +321,16 @@ def test_real_unknown_scenario_is_exit_2(capsys, tmp_path):
 
 def test_real_unknown_set_key_is_exit_2(capsys, tmp_path):
     _real_harness()
-    assert cli.main(["run", "--scenario", "short", "--enforcer", "erg", "--set", "ground.friction=1", "--out", str(tmp_path / "o")]) == 2
+    assert cli.main(["run", "--scenario", "short", "--enforcer", "erg", "--set", "ground.friction=1",
+                     "--out", str(tmp_path / "o")]) == 2
     one_error_line(capsys, "ground.friction")
 
 
 def test_real_compare_on_the_short_scenario(tmp_path):
     _real_harness()
     out = tmp_path / "short"
-    argv = ["compare", "--scenario", "short", "--enforcers", "none,erg", "--out", str(out), "--repetitions", "1", "--observations", "200", "--no-figures"]
+    argv = ["compare", "--scenario", "short", "--enforcers", "none,erg", "--out", str(out), "--repetitions", "1",
+            "--observations", "200", "--no-figures"]
     assert cli.main(argv) == 0
     summary = ResultsTable.load(out / "summary.csv").to_frame()
     assert summary["enforcer"].tolist() == ["none", "erg"]

@@ -80,7 +80,8 @@ def test_time_kernel_has_its_own_estimate(fake, tmp_path, capsys, monkeypatch):
             "30", "--run-observations", "30"]
     assert cli.main(argv) == 0
     phases = _phases(capsys.readouterr().err)
-    assert phases[0].endswith(f"compiling kernels (first run on this machine: {progress.COMPILE_ESTIMATES['time --kernel']}) ...")
+    assert phases[0].endswith("compiling kernels (first run on this machine: "
+                              f"{progress.COMPILE_ESTIMATES['time --kernel']}) ...")
     assert "kernel timing:" in " ".join(phases)
 
 
