@@ -195,7 +195,8 @@ def test_lyapunov_function_decreases_on_feasible_steps_of_an_infeasible_target()
 def _random_states(seed: int, n: int):
     rng = np.random.default_rng(seed)
     for _ in range(n):
-        x_p = np.concatenate(([rng.uniform(-0.15, 0.15), rng.uniform(-0.08, 0.08), rng.uniform(0.4, 0.6)], rng.normal(0, 0.3, 3)))
+        x_p = np.concatenate(([rng.uniform(-0.15, 0.15), rng.uniform(-0.08, 0.08), rng.uniform(0.4, 0.6)],
+                              rng.normal(0, 0.3, 3)))
         feet = FEET_A + rng.normal(0, 0.02, (2, 3))
         J_r, d_r = rows(x_p, feet)
         x_r = x_p + rng.normal(0, 0.08, 6)
@@ -370,8 +371,11 @@ def test_start_at_the_target_if_feasible_else_at_the_plant(cls, fast) -> None:
     assert enforcer.last_h_w.min() >= -1e-3  # started feasible, one step from x_p
     np.testing.assert_allclose(cmd.a, K_GAINS @ (cmd.x_w - X_P), atol=1e-12)
     np.testing.assert_allclose(cmd.grf, tip.grf(X_P, cmd.x_w, FEET_A, K_GAINS, MASS_KG), atol=1e-10)
-    np.testing.assert_allclose(enforcer.last_h_w, tip.constraint_values(X_P, cmd.x_w, FEET_A, K_GAINS, MASS_KG, MU_S, U_MIN_N), atol=1e-10)
-    np.testing.assert_allclose(enforcer.last_h_r, tip.constraint_values(X_P, infeasible, FEET_A, K_GAINS, MASS_KG, MU_S, U_MIN_N), atol=1e-10)
+    np.testing.assert_allclose(enforcer.last_h_w,
+                               tip.constraint_values(X_P, cmd.x_w, FEET_A, K_GAINS, MASS_KG, MU_S, U_MIN_N), atol=1e-10)
+    np.testing.assert_allclose(enforcer.last_h_r,
+                               tip.constraint_values(X_P, infeasible, FEET_A, K_GAINS, MASS_KG, MU_S, U_MIN_N),
+                               atol=1e-10)
 
 
 FEET_B = np.array([[0.06, 0.1, 0.0], [-0.34, -0.1, 0.0]])  # FL, HR with the CoM near FL: HR carries 22 %
@@ -569,8 +573,8 @@ def test_kernel_refuses_undersized_buffers() -> None:
     obs = observation()
     with pytest.raises(ValueError, match="OUT_SIZE"):
         erg_fast.command_kernel()(obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.friction_faces,
-                                  erg_fast.new_work(1.0, 1.0, 1.0, False), np.empty(35), np.empty((2, 3)), MASS_KG, MU_S,
-                                  U_MIN_N, DT_S)
+                                  erg_fast.new_work(1.0, 1.0, 1.0, False), np.empty(35), np.empty((2, 3)), MASS_KG,
+                                  MU_S, U_MIN_N, DT_S)
 
 
 def test_closed_loop_on_a_slippery_short_walk() -> None:

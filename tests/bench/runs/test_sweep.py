@@ -33,7 +33,8 @@ def test_parse_grid(text, key, values):
     assert len(v) == len(values)
 
 
-@pytest.mark.parametrize("text", ["mu_s", "mu_s=", "=0.1:0.2:0.1", "mu_s=0.1:0.2", "mu_s=0.1:0.2:0", "mu_s=0.2:0.1:0.1", "mu_s=a,b", "mu_s=0.1,0.1", "mu_s=0.1:inf:0.1", "mu s=0.1"])
+@pytest.mark.parametrize("text", ["mu_s", "mu_s=", "=0.1:0.2:0.1", "mu_s=0.1:0.2", "mu_s=0.1:0.2:0", "mu_s=0.2:0.1:0.1",
+                                  "mu_s=a,b", "mu_s=0.1,0.1", "mu_s=0.1:inf:0.1", "mu s=0.1"])
 def test_malformed_grid_is_an_input_error_naming_grid(text):
     with pytest.raises(InputError, match="--grid"):
         sweep.parse_grid(text)
@@ -151,7 +152,8 @@ def test_sweep_refuses_a_foreign_directory(tmp_path):
 def test_cli_sweep_with_figures_and_report_regeneration(monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(compare, "harness", lambda: (fake_load, lambda: ["fake"], fake_run))
     out = tmp_path / "cli"
-    argv = ["sweep", "--scenario", "fake", "--grid", "mu_s=0.1:0.3:0.1", "--enforcers", "none,erg", "--jobs", "2", "--out", str(out)]
+    argv = ["sweep", "--scenario", "fake", "--grid", "mu_s=0.1:0.3:0.1", "--enforcers", "none,erg", "--jobs", "2",
+            "--out", str(out)]
     assert cli.main(argv) == 0
     assert "6 cases run, 0 already done" in capsys.readouterr().out
     assert (out / "figures" / "sweep.png").is_file()

@@ -197,7 +197,8 @@ def test_an_enforcer_that_raises_is_recorded_and_the_others_go_on():
         raise ValueError("no licence")
 
     obs = synthetic_observations(200)
-    result = replay_timing(obs, {"erg": NoEnforcer, "bad": Breaks, "unbuildable": cannot_build}, repetitions=2, block_size=30, warmup=0)
+    result = replay_timing(obs, {"erg": NoEnforcer, "bad": Breaks, "unbuildable": cannot_build}, repetitions=2,
+                           block_size=30, warmup=0)
     assert result.call_ns["erg"].size == 400
     assert result.call_ns["bad"].size == 100  # the calls before t = 0.1 s
     assert result.call_ns["unbuildable"].size == 0
@@ -236,7 +237,8 @@ def test_subsample_is_even_ordered_and_keeps_both_ends():
 
 
 def test_samples_frame_is_long_form():
-    result = replay_timing(synthetic_observations(40), {"erg": NoEnforcer, "none": NoEnforcer}, repetitions=1, block_size=10)
+    result = replay_timing(synthetic_observations(40), {"erg": NoEnforcer, "none": NoEnforcer}, repetitions=1,
+                           block_size=10)
     frame = result.samples_frame()
     assert list(frame.columns) == ["enforcer", "call_ns"]
     assert frame.groupby("enforcer").size().to_dict() == {"erg": 40, "none": 40}
