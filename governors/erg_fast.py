@@ -44,6 +44,7 @@ import numba as nb
 import numpy as np
 
 from . import tip_fast
+from .compile_once import compile_once
 from .erg_constants import (
     ERG_OUT,
     ERG_WORK,
@@ -427,14 +428,7 @@ def command_kernel():
     dispatcher, nothing added to the call), which the enforcer turns into a converted retry or a flagged
     fallback. Compiled at the first call of this function (the ERG enforcer's construction), not at the
     import of this module, which every command and the test collection pay."""
-    if not _COMMAND_READY:
-        erg_command.compile(signature())
-        erg_command.disable_compile()
-        _COMMAND_READY.append(True)
-    return erg_command
-
-
-_COMMAND_READY: list = []  # [True] once command_kernel has compiled the signature (a list: no ``global``)
+    return compile_once(erg_command, signature())
 
 
 @_jit_inline

@@ -27,6 +27,7 @@ from plant.layout import Layout
 from ... import fallback
 from ...active_set import GI_OK, dual_active_set_core
 from ...base import Observation
+from ...compile_once import compile_once
 from ...solution import Solution
 from ...tip import DEFAULT_FACES, GRAVITY_Z_MPS2, MAX_FACES_PER_FOOT
 from ...tip_fast import (
@@ -192,14 +193,7 @@ def solve_kernel():
     """:func:`gi_solve` with its one :func:`solve_signature` compiled (or loaded from the numba cache) and no
     other compile allowed: other argument types raise ``TypeError`` at once (numba's dispatcher), which the QP
     enforcer turns into a flagged fallback. Compiled at the first call (a backend's construction), not at import."""
-    if not _SOLVE_READY:
-        gi_solve.compile(solve_signature())
-        gi_solve.disable_compile()
-        _SOLVE_READY.append(True)
-    return gi_solve
-
-
-_SOLVE_READY: list = []  # [True] once solve_kernel has compiled the signature (a list: no ``global``)
+    return compile_once(gi_solve, solve_signature())
 
 
 class GiNumbaBackend(QpBackend):
