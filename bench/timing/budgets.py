@@ -1,18 +1,21 @@
 """Timing budgets: load ``bench/timing/budgets.toml`` and compare replayed call times against it.
 
 The file has tiers (``fast`` for the default test run, ``strict`` for ``pytest -m slow``, and their
-``kernel_`` twins for the compiled steps); each tier gives the replay protocol (observations,
+``kernel_`` twins for the compiled steps) and a ``[compile]`` table (the first-run compile budgets, below); each
+tier gives the replay protocol (observations,
 repetitions, block size), the layer it times (``call`` or ``kernel``), per-enforcer median / p99
 time limits [us] and ratio limits between enforcers. :func:`check_budgets`
 turns a :meth:`bench.timing.replay.ReplayTiming.table` into one :class:`BudgetCheck` per limit and
-:func:`format_checks` prints them as a measured-vs-budget table.
+:func:`format_checks` prints them as a measured-vs-budget table. ``[compile]`` maps a workload of
+:mod:`bench.timing.compile` (``import``, ``run:erg``, ``compare``, ...) to the most CPU seconds its first run on
+an empty numba cache may spend compiling; :func:`check_compile` checks one measured figure against it.
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -80,11 +83,13 @@ class BudgetTier:
 
 @dataclass(frozen=True)
 class Budgets:
-    """The whole budgets file: the scenario to record and its tiers."""
+    """The whole budgets file: the scenario to record, its tiers, and the first-run compile budgets
+    (``compile_cpu_s``: workload name -> most compile CPU seconds on an empty cache)."""
 
     scenario: str
     tiers: dict[str, BudgetTier]
     path: str
+    compile_cpu_s: dict[str, float] = field(default_factory=dict)
 
     def tier(self, name: str) -> BudgetTier:
         """Return tier ``name``; :class:`InputError` listing the tiers if absent."""
@@ -112,6 +117,10 @@ def load_budgets(path: str | Path | None = None) -> Budgets:
     scenario = data.pop("scenario", "short")
     if not isinstance(scenario, str) or not scenario:
         raise InputError(f"{file}: scenario", scenario, "a scenario name or path")
+    compile_table = data.pop("compile", {})
+    if not isinstance(compile_table, dict):
+        raise InputError(f"{file}: compile", compile_table, "a table [compile] of workload = CPU seconds")
+    compile_cpu_s = {str(k): _positive(f"{file}: compile.{k}", v) for k, v in compile_table.items()}
     tiers = {}
     for name, body in data.items():
         if not isinstance(body, dict):
@@ -119,7 +128,7 @@ def load_budgets(path: str | Path | None = None) -> Budgets:
         tiers[name] = _tier(file, name, body)
     if not tiers:
         raise InputError(f"{file}", "(no tiers)", "at least one tier table, e.g. [fast]")
-    return Budgets(scenario=scenario, tiers=tiers, path=file)
+    return Budgets(scenario=scenario, tiers=tiers, path=file, compile_cpu_s=compile_cpu_s)
 
 
 def _tier(file: str, name: str, body: Mapping[str, Any]) -> BudgetTier:
@@ -181,6 +190,22 @@ class BudgetCheck:
     unit: str
     status: str
     note: str = ""
+
+
+def check_compile(budgets: Budgets, workload: str, measured_cpu_s: float) -> BudgetCheck:
+    """The first-run compile time of ``workload`` [CPU s] against ``budgets.compile_cpu_s[workload]``.
+
+    Raises
+    ------
+    InputError
+        If the file has no compile budget for ``workload`` (naming the ones it has).
+    """
+    if workload not in budgets.compile_cpu_s:
+        raise InputError(f"{budgets.path}: compile", workload, f"one of {sorted(budgets.compile_cpu_s)}")
+    budget = budgets.compile_cpu_s[workload]
+    status = "ok" if measured_cpu_s <= budget else "FAIL"
+    return BudgetCheck(f"{workload}: first-run compile", float(measured_cpu_s), budget, "CPU s", status,
+                       "on an empty numba cache (python -m bench.timing.compile)")
 
 
 def check_budgets(timing: pd.DataFrame, tier: BudgetTier) -> list[BudgetCheck]:
