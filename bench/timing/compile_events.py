@@ -157,11 +157,16 @@ def _skipped(module: str) -> bool:
     return module.startswith(_NOT_THE_CALLER)
 
 
+_PROGRAMS = ("__main__", "__channelexec__")
+"""Top-level code that runs a program, not an import: a script, and pytest-xdist's worker (execnet runs its
+bootstrap as the module ``__channelexec__``)."""
+
+
 def call_site(frame) -> tuple[str, str]:
     """``(imported, trigger)`` of the Python stack from ``frame`` outwards.
 
-    ``imported`` is the innermost module (not numba's, not ``__main__``) whose top-level code is running, ''
-    if none; ``trigger`` is the innermost function outside numba, as ``module:qualname``.
+    ``imported`` is the innermost module (not numba's, not a program of :data:`_PROGRAMS`) whose top-level code is
+    running, '' if none; ``trigger`` is the innermost function outside numba, as ``module:qualname``.
     """
     imported = trigger = ""
     while frame is not None:
@@ -170,7 +175,7 @@ def call_site(frame) -> tuple[str, str]:
             code = frame.f_code
             if not trigger:
                 trigger = f"{module}:{getattr(code, 'co_qualname', code.co_name)}"
-            if code.co_name == "<module>" and module != "__main__":
+            if code.co_name == "<module>" and module not in _PROGRAMS:
                 imported = module
                 break
         frame = frame.f_back

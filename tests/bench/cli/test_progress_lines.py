@@ -74,11 +74,24 @@ def test_a_first_run_announces_the_compilation_with_an_estimate(fake, tmp_path, 
     assert phases[1] == "compare fake: 2 enforcers (none, erg)"  # said before the enforcers are built
 
 
+class _StopBeforeTheTimingLoops(Exception):
+    """Raised in place of the embedded timing: compiling its loops takes minutes on a fresh clone, and this test is
+    about the lines said before them (tests/bench/cli/test_main.py runs the whole command, marked slow)."""
+
+
+def _no_embedded_timing(*args, **kwargs):
+    raise _StopBeforeTheTimingLoops
+
+
 def test_time_kernel_has_its_own_estimate(fake, tmp_path, capsys, monkeypatch):
+    from bench.runs import kernel
+
     monkeypatch.setattr(progress, "first_run", lambda *a, **k: True)
+    monkeypatch.setattr(kernel, "embedded_timing", _no_embedded_timing)
     argv = ["time", "--kernel", "--scenario", "fake", "--enforcers", "erg", "--repetitions", "1", "--observations",
             "30", "--run-observations", "30"]
-    assert cli.main(argv) == 0
+    with pytest.raises(_StopBeforeTheTimingLoops):
+        cli.main(argv)
     phases = _phases(capsys.readouterr().err)
     assert phases[0].endswith("compiling kernels (first run on this machine: "
                               f"{progress.COMPILE_ESTIMATES['time --kernel']}) ...")
