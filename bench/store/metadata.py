@@ -53,13 +53,38 @@ def package_versions(names: Iterable[str] = METADATA_PACKAGES) -> dict[str, str]
     return out
 
 
-def cpu_name() -> str:
-    """The CPU model name (from /proc/cpuinfo on Linux, else :func:`platform.processor`)."""
-    with contextlib.suppress(OSError):
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    return platform.processor() or platform.machine() or "unknown"
+def cpu_name(cpuinfo: str | None = None) -> str:
+    """The CPU model name, with its family, model and current clock where ``/proc/cpuinfo`` gives them (Linux; a
+    virtual machine's name can be as short as ``AMD EPYC``, and the family tells one generation from another),
+    else :func:`platform.processor`.
+
+    Parameters
+    ----------
+    cpuinfo
+        The text of ``/proc/cpuinfo``; None reads it (an unreadable file counts as empty).
+
+    Example: ``AMD EPYC (family 26, model 2, 2596 MHz)``.
+    """
+    if cpuinfo is None:
+        cpuinfo = ""
+        with contextlib.suppress(OSError):
+            cpuinfo = Path("/proc/cpuinfo").read_text()
+    fields: dict[str, str] = {}
+    for line in cpuinfo.splitlines():
+        key, sep, value = line.partition(":")
+        if not sep:
+            if fields:
+                break  # the blank line that ends the first processor's block
+            continue
+        fields.setdefault(key.strip().lower(), value.strip())
+    name = fields.get("model name")
+    if not name:
+        return platform.processor() or platform.machine() or "unknown"
+    detail = [f"{label} {fields[key]}" for key, label in (("cpu family", "family"), ("model", "model"))
+              if key in fields]
+    with contextlib.suppress(KeyError, ValueError):
+        detail.append(f"{float(fields['cpu mhz']):.0f} MHz")
+    return f"{name} ({', '.join(detail)})" if detail else name
 
 
 def git_revision(repo_dir: str | os.PathLike | None = None) -> str:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import math
 
-from bench.store.metadata import collect_metadata
+from bench.store.metadata import collect_metadata, cpu_name
 
 
 def test_metadata_has_versions_cpu_revision_scenario_and_utc_date():
@@ -18,6 +18,26 @@ def test_metadata_has_versions_cpu_revision_scenario_and_utc_date():
     assert meta["scenario_toml"].startswith("[ground]")
     json.dumps(meta)  # serialisable
     assert not math.isnan(float(meta["cpu_count"]))
+
+
+CPUINFO = """processor\t: 0
+vendor_id\t: AuthenticAMD
+cpu family\t: 26
+model\t\t: 2
+model name\t: AMD EPYC
+cpu MHz\t\t: 2596.118
+
+processor\t: 1
+cpu family\t: 99
+model name\t: Other
+"""
+
+
+def test_cpu_name_carries_the_family_model_and_clock_of_the_first_processor():
+    assert cpu_name(CPUINFO) == "AMD EPYC (family 26, model 2, 2596 MHz)"
+    assert cpu_name("model name\t: Intel Xeon\n") == "Intel Xeon"  # nothing else given: the bare name
+    assert cpu_name("model name\t: X\ncpu MHz\t: n/a\n") == "X"  # an unreadable clock is left out
+    assert cpu_name("") != ""  # no /proc/cpuinfo: platform's name, never empty
 
 
 def test_git_revision_ignores_regenerated_reports_but_not_code(tmp_path):
