@@ -14,8 +14,9 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from bench import report
-from bench.loop.enforcers import parse_assignment, parse_enforcers, reference_label
+from bench.loop.enforcers import default_enforcers, parse_assignment, parse_enforcers, reference_label
 from bench.runs import progress as _progress
+from bench.runs.warm_background import background_warmup
 from bench.store.atomic import atomic_directory, check_writable_dir
 from bench.store.logs import write_log
 from bench.store.metadata import collect_metadata
@@ -128,11 +129,24 @@ def run_comparison(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str
     RunsFailedError
         If every run failed (``out`` is left as it was).
     """
+    settings = dict(scenario_arg=scenario_arg, timing=timing, repetitions=repetitions,
+                    max_observations=max_observations, block_size=block_size, progress=progress, command=command,
+                    figures=figures, keep_logs=keep_logs, verb=verb)
     scenario, overrides = load_scenario_with_sets(scenario_arg, sets)
-    specs = parse_enforcers(enforcers_arg, option_args)
     out_dir = check_writable_dir(out)
-    if runner is None:
-        runner = harness()[2]
+    if runner is not None:  # a substituted runner (tests' fakes) compiles nothing
+        return _compare(scenario, overrides, parse_enforcers(enforcers_arg, option_args), runner, out_dir,
+                        **settings)
+    labels = default_enforcers() if enforcers_arg is None else enforcers_arg.split(",")
+    with background_warmup(scenario, [label.strip() for label in labels]):  # a first run's second core
+        specs = parse_enforcers(enforcers_arg, option_args)  # builds every enforcer: the ERG's kernel compiles
+        return _compare(scenario, overrides, specs, harness()[2], out_dir, **settings)
+
+
+def _compare(scenario: Any, overrides: dict[str, Any], specs: Sequence[Any], runner: Callable[..., Any],
+             out_dir: Path, *, scenario_arg: str, timing: bool, repetitions: int, max_observations: int,
+             block_size: int, progress: bool, command: str, figures: bool, keep_logs: bool, verb: str) -> int:
+    """The body of :func:`run_comparison` once the scenario, the enforcers and the runner are known."""
     reference = reference_label(specs)
     table = ResultsTable()
     what = f"{verb} {scenario_name(scenario, scenario_arg)}"
