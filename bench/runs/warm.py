@@ -8,8 +8,9 @@ one very short closed loop (:data:`WARM_OVERRIDES`) per distinct enforcer of the
 loop's and that enforcer's kernels are then compiled once, by this process, and the workers load them.
 
 Only runs of the harness itself (:func:`bench.loop.run.run`) are warmed: a substituted runner (tests' fakes)
-is never called here. A warm-up that fails (a scenario the shortening makes invalid) is skipped: its workers
-then compile what it would have, as before. Enforcers warmed once are not warmed again in the same process.
+is never called here. A warm-up that fails (a scenario the shortening makes invalid) is skipped with a warning
+line on stderr: its workers then compile what it would have, as before. Enforcers warmed once are not warmed
+again in the same process.
 """
 
 from __future__ import annotations
@@ -72,7 +73,10 @@ def warm_cache(runs: Iterable[WarmRun], *, progress: bool = False) -> float:
         try:
             scenario = run.scenario.with_overrides({**run.overrides, **WARM_OVERRIDES})
             harness_run(scenario, governors.make(run.name, **run.options))
-        except Exception:  # noqa: BLE001 - best effort: the workers compile what a failed warm-up did not
+        except Exception as exc:  # noqa: BLE001 - best effort: the workers compile what a failed warm-up did not
+            print(f"grfbench: warning: the warm-up run of {run.name} failed ({type(exc).__name__}: "
+                  f"{' '.join(str(exc).split())[:300]}); its workers compile its kernels themselves",
+                  file=sys.stderr, flush=True)
             continue
         _WARMED.add(key)
     elapsed_s = time.perf_counter() - start

@@ -37,7 +37,7 @@ def test_a_substituted_runner_is_never_called(harness_calls):
     assert called == [] and harness_calls == []
 
 
-def test_a_failing_warm_up_is_skipped(monkeypatch):
+def test_a_failing_warm_up_is_skipped_with_a_warning(monkeypatch, capsys):
     monkeypatch.setattr(warm, "_WARMED", set())
 
     def broken(scenario, enforcer):
@@ -46,6 +46,9 @@ def test_a_failing_warm_up_is_skipped(monkeypatch):
     monkeypatch.setattr(bench.loop.run, "run", broken)
     warm.warm_cache([warm.WarmRun("none", {}, load_scenario("short"))])
     assert warm._WARMED == set()  # tried again next time
+    err = capsys.readouterr().err.splitlines()
+    assert err == ["grfbench: warning: the warm-up run of none failed (RuntimeError: injected); its workers compile "
+                   "its kernels themselves"]
 
 
 def test_only_local_workers_share_the_cache():
