@@ -34,7 +34,7 @@ SENTINEL_KERNELS: tuple[str, ...] = ("plant/dynamics_fast.py", "bench/loop/kerne
 """Kernel sources of :data:`SOURCE_ROOT` that every closed-loop command compiles (the plant, the loop, the ERG)."""
 
 COMPILE_ESTIMATES: dict[str, str] = {
-    "compare": "about 2-3 min",
+    "compare": "about 1-3 min",
     "run": "about 1-2 min",
     "time": "about 2-3 min",
     "time --kernel": "about 5 min",
