@@ -186,9 +186,30 @@ def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
                 keys = ("enforcer", *plan.keys)
     except GrfbenchError as exc:
         raise ManifestError(where, key, entry.command, f"a command the CLI accepts ({_one_line(exc)})") from None
-    out_dir = manifest.root / args.out
+    out_dir = _result_directory(where, entry, args.out, manifest)
     follow_ups = tuple(_follow_up(entry, manifest, i, out_dir) for i in range(len(entry.then_argv)))
     return Planned(entry, args.command, out_dir, RESULT_VERBS[args.command], keys, definition, follow_ups)
+
+
+def _result_directory(where: str, entry: ManifestEntry, out: str, manifest: Manifest) -> Path:
+    """The result directory ``--out`` of ``entry`` (relative to the manifest's root), which ``reproduce`` replaces.
+
+    Raises
+    ------
+    ManifestError
+        Naming the entry and ``--out`` if ``out`` is absolute, or if, with ``..`` and symlinks followed, it is
+        not strictly inside the manifest's root or it holds the manifest itself (the root, ``reports/``): a
+        rerun would replace a directory that is not this manifest's result.
+    """
+    key = f"{entry.name}.command: --out"
+    root = manifest.root.resolve()
+    if Path(out).is_absolute():
+        raise ManifestError(where, key, out, f"a directory inside the manifest's root {root}, as a relative path")
+    target = (root / out).resolve()
+    if not target.is_relative_to(root) or manifest.path.resolve().is_relative_to(target):
+        raise ManifestError(where, key, out, f"a directory inside the manifest's root {root}, not holding the "
+                            f"manifest (with '..' and symlinks followed it is {target})")
+    return manifest.root / out
 
 
 def _parsed(where: str, key: str, command: str, argv: Sequence[str], verbs: Sequence[str], writes: str):
