@@ -27,6 +27,7 @@ from typing import Sequence
 from bench.cli.arguments import build_parser, check_counts, is_quiet
 from bench.loop.enforcers import parse_enforcers, reference_label
 from bench.runs import compare
+from bench.runs import lifeline as _lifeline
 from bench.runs import progress as _progress
 from bench.runs.compare import (
     RunsFailedError,
@@ -322,6 +323,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     previous = _terminate_like_interrupt()
     try:
+        _lifeline.arm_from_environment()  # started by `grfbench reproduce`: die with it (SIGTERM), even on kill -9
         args = build_parser().parse_args(argv)
         args.command_line = "grfbench " + shlex.join(argv)
         check_counts(args)

@@ -26,7 +26,6 @@ import contextlib
 import json
 import os
 import shlex
-import signal
 import subprocess
 import sys
 import tempfile
@@ -40,6 +39,7 @@ from typing import Any, Callable, Mapping, Sequence
 from bench.report import animate as _animate
 from bench.repro import changes as _changes
 from bench.repro.manifest import MANIFEST_RELATIVE, Manifest, ManifestEntry, ManifestError, load_manifest
+from bench.runs import lifeline as _lifeline
 from bench.runs import progress as _progress
 from bench.store.files import METADATA_FILE
 from bench.store.fingerprint import SOURCE_ROOT, Fingerprint, differences, file_hashes, for_definition, sources_digest
@@ -351,32 +351,38 @@ def _one_line(exc: BaseException) -> str:
 
 # -------------------------------------------------------------------- running
 class _Children:
-    """The command processes running now, so that an interrupt can stop every one of them."""
+    """The command processes running now, so that an interrupt can stop every one of them, and none starts after.
+
+    Each command is started by :func:`bench.runs.lifeline.start_tied`: it dies with this process even on
+    ``kill -9`` of it (it gets SIGTERM, unwinds and keeps its previous result), and it has a session of its own,
+    so a terminal's Ctrl-C reaches only ``reproduce``, which interrupts each command once (:meth:`interrupt_all`).
+    """
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self._procs: set[subprocess.Popen] = set()
+        self._stopping = False
 
-    def add(self, proc: subprocess.Popen) -> None:
+    def start(self, args: Sequence[str], **popen: Any) -> subprocess.Popen | None:
+        """Start ``args`` tied to this process (keywords to :class:`subprocess.Popen`); None once stopping."""
         with self._lock:
+            if self._stopping:
+                return None
+            proc = _lifeline.start_tied(args, **popen)
             self._procs.add(proc)
+            return proc
 
     def discard(self, proc: subprocess.Popen) -> None:
         with self._lock:
             self._procs.discard(proc)
 
-    def interrupt_all(self, grace_s: float = 30.0) -> None:
-        """SIGINT every running command (each then discards its staging directory and exits), kill after ``grace_s``."""
+    def interrupt_all(self, grace_s: float = _lifeline.STOP_GRACE_S) -> None:
+        """Start no more commands; SIGINT every running one (each then discards its staging directory and exits),
+        kill its process group after ``grace_s`` [s]."""
         with self._lock:
+            self._stopping = True
             procs = list(self._procs)
-        for proc in procs:
-            with contextlib.suppress(OSError):
-                proc.send_signal(signal.SIGINT)
-        for proc in procs:
-            try:
-                proc.wait(timeout=grace_s)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+        _lifeline.stop_tied(procs, grace_s)
 
 
 def numba_cache_dir(code_root: Path = SOURCE_ROOT) -> Path:
@@ -425,23 +431,17 @@ def run_planned(planned: Planned, root: Path, *, code_root: Path = SOURCE_ROOT, 
 
 def _run_command(argv: Sequence[str], root: Path, env: Mapping[str, str],
                  children: _Children | None) -> tuple[int, str]:
-    """``python -m bench ARGV`` in ``root``: (exit status, stderr)."""
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "bench", *argv],
-        cwd=root,
-        env=dict(env),
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    if children is not None:
-        children.add(proc)
+    """``python -m bench ARGV`` in ``root``, tied to this process: (exit status, stderr); (130, why) without
+    starting it once ``children`` is stopping."""
+    children = _Children() if children is None else children
+    proc = children.start([sys.executable, "-m", "bench", *argv], cwd=root, env=dict(env), stdin=subprocess.DEVNULL,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if proc is None:
+        return 130, f"not started: reproduce is stopping (grfbench {shlex.join(argv)})\n"
     try:
         _, stderr = proc.communicate()
     finally:
-        if children is not None:
-            children.discard(proc)
+        children.discard(proc)
     return proc.returncode, stderr
 
 

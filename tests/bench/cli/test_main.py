@@ -341,3 +341,13 @@ def test_real_compare_on_the_short_scenario(tmp_path):
     for label in ("none", "erg"):
         log = logs.read_log(out / "logs" / f"{label}.parquet")
         assert len(log) > 0
+
+
+def test_a_command_started_by_reproduce_arms_itself_and_refuses_a_parent_pid_that_is_no_pid(monkeypatch, capsys):
+    """Every command reads bench/runs/lifeline.py's PARENT_PID_ENV as it starts (to die with the reproduce that ran
+    it); a value that is not a pid is one line naming the variable, exit 2."""
+    from bench.runs import lifeline
+
+    monkeypatch.setenv(lifeline.PARENT_PID_ENV, "not-a-pid")
+    assert cli.main(["list"]) == 2
+    one_error_line(capsys, lifeline.PARENT_PID_ENV, "'not-a-pid'", "pid")

@@ -10,6 +10,7 @@ through ``reproduce`` (a subprocess, about 2 s) and checks that it is then curre
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
@@ -19,7 +20,7 @@ from bench.cli import main as cli
 from bench.loop.enforcers import EnforcerSpec
 from bench.repro import reproduce
 from bench.repro.manifest import load_manifest
-from bench.runs import sweep
+from bench.runs import lifeline, sweep
 from bench.store import files, fingerprint, metadata
 from tests.support.cli_fakes import FakeScenario, fake_run, one_error_line
 from tests.support.sources import copy_sources
@@ -185,3 +186,36 @@ def test_commands_get_a_numba_cache_of_their_own_source_state(tmp_path, monkeypa
     assert reproduce.command_env(code)["NUMBA_CACHE_DIR"] != before
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "mine"))
     assert reproduce.command_env(code)["NUMBA_CACHE_DIR"] == str(tmp_path / "mine")
+
+
+# ---------------------------------------------------------------- the commands' processes
+def _fake_bench(root: Path) -> Path:
+    """A stand-in ``bench`` package in ``root`` (``python -m bench`` run there finds it first): it writes to stderr
+    the parent pid it was given and whether it leads a session of its own, and leaves a file ``ran``."""
+    (root / "bench").mkdir(parents=True)
+    (root / "bench" / "__init__.py").write_text("")
+    (root / "bench" / "__main__.py").write_text(
+        "import os, sys\n"
+        "open('ran', 'w').close()\n"
+        f"print(os.environ.get({lifeline.PARENT_PID_ENV!r}), os.getsid(0) == os.getpid(), file=sys.stderr)\n")
+    return root
+
+
+def test_a_command_is_tied_to_reproduce_and_has_a_session_of_its_own(tmp_path):
+    """So that it dies with reproduce, even on kill -9 (it arms itself: bench/runs/lifeline.py), and a terminal's
+    Ctrl-C reaches reproduce alone, which interrupts each command once."""
+    root = _fake_bench(tmp_path)
+    returncode, stderr = reproduce._run_command(["run"], root, {"PATH": os.environ.get("PATH", "")},
+                                                reproduce._Children())
+    assert returncode == 0 and stderr.split() == [str(os.getpid()), "True"]
+
+
+def test_no_command_starts_once_reproduce_is_stopping(tmp_path):
+    """A worker thread that was about to start a command (the next entry's, or a ``then`` command) when reproduce was
+    interrupted must not start it: nobody would stop it."""
+    root = _fake_bench(tmp_path)
+    children = reproduce._Children()
+    children.interrupt_all()
+    returncode, stderr = reproduce._run_command(["run"], root, {"PATH": os.environ.get("PATH", "")}, children)
+    assert returncode == 130 and "not started" in stderr
+    assert not (root / "ran").exists()
