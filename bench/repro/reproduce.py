@@ -11,7 +11,9 @@ Checking runs nothing: every manifest command is parsed by the CLI's own parser 
 command would resolve it (scenario file + ``--set``, enforcer list + ``--option``, sweep grid), which
 takes about a second. Running starts each command as ``python -m bench ARGS`` in the manifest's root,
 with this source tree first on ``PYTHONPATH``, so the result is fingerprinted by the code that checks it,
-and with a numba cache of its own source state (:func:`numba_cache_dir`). A manifest entry's ``then``
+and with a numba cache of its own source state (:func:`numba_cache_dir`); it dies with ``reproduce``, even on
+``kill -9`` of it, and an interrupt of ``reproduce`` interrupts it (:class:`_Children`,
+:mod:`bench.runs.lifeline`). Every ``--out`` must lie inside the manifest's root. A manifest entry's ``then``
 commands (``grfbench animate`` of the result, :data:`FOLLOW_UP_VERBS`) run after its command; an
 animation that is missing or was made by another command makes the result stale too, and when that is
 all that is stale and the result's logs are there, only the ``then`` commands run.

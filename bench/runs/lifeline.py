@@ -42,15 +42,16 @@ from plant.exceptions import InputError
 PARENT_PID_ENV = "GRFBENCH_PARENT_PID"
 
 #: How often the watchdog thread compares the parent pid [s]: a child of a killed parent on a system without
-#: ``PR_SET_PDEATHSIG`` notices within this time. A ``getppid`` call costs about a microsecond, so 0.5 s costs
-#: nothing measurable, and half a second more of an orphan's run writes nothing (a result is swapped in whole).
+#: ``PR_SET_PDEATHSIG`` notices within this time. A ``getppid`` call costs 0.2 us here, so polling costs nothing
+#: measurable, and half a second more of an orphan's run writes nothing (a result is swapped in whole).
 WATCHDOG_PERIOD_S = 0.5
 
 #: How long a signalled command may take to unwind before it is ended outright [s]. A command answers SIGINT or
-#: SIGTERM at its next Python bytecode; the longest stretch without one is a numba compilation of one kernel
-#: (LLVM optimising a module: up to a few seconds here, on a loaded 2-core machine) or a solver call of one
-#: control step (milliseconds), then removing its staging directory (a comparison's logs, a few MB: well under
-#: a second). 30 s covers that several times over on a loaded machine; a command still running after it is stuck.
+#: SIGTERM at its next Python bytecode, so what counts is its longest call without one (a numba compilation of one
+#: kernel, a solver call of one control step), then removing its staging directory and stopping its own workers.
+#: Measured here (tests/contracts/test_interrupts_repro.py): a comparison in the middle of its run ends 1.3-2.5 s
+#: after the SIGTERM of ``kill -9`` of its reproduce. 30 s leaves ten times that for a loaded machine or a longer
+#: compilation; a command still running after it is stuck, not unwinding.
 STOP_GRACE_S = 30.0
 
 _PR_SET_PDEATHSIG = 1
