@@ -13,8 +13,10 @@ at its construction), and writes them to the cache, where this process then load
 them. If this process gets to a kernel first, it compiles it itself, as without the warm-up: nothing waits.
 
 The second process never decides a result: it writes nothing but numba's cache (which numba writes atomically)
-and is stopped when the command ends, on success, error or interrupt. If it fails, one warning line says so and
-the command goes on (having compiled everything itself). ``GRFBENCH_PARALLEL_COMPILE=0`` turns it off.
+and is stopped when the command ends, on success, error or interrupt; it is tied to the command
+(:func:`bench.runs.lifeline.start_tied`), so it dies with it even when the command is killed with ``kill -9``.
+If it fails, one warning line says so and the command goes on (having compiled everything itself).
+``GRFBENCH_PARALLEL_COMPILE=0`` turns it off.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from pathlib import Path
 from typing import Any, Iterator, Sequence
 
 from bench.runs import progress as _progress
+from bench.runs.lifeline import arm_from_environment, start_tied
 
 ENV_SWITCH = "GRFBENCH_PARALLEL_COMPILE"
 """Environment variable: ``0`` turns the background compile off."""
@@ -67,9 +70,9 @@ def background_warmup(scenario: Any, labels: Sequence[str]) -> Iterator[subproce
         scenario_file.write_text(str(writer()))
         log_path = Path(scratch) / "stderr.txt"
         with open(log_path, "w") as log:
-            child = subprocess.Popen([sys.executable, "-m", "bench.runs.warm_background", str(scenario_file),
-                                      *labels_to_warm(labels)], stdin=subprocess.DEVNULL,
-                                     stdout=subprocess.DEVNULL, stderr=log)
+            child = start_tied([sys.executable, "-m", "bench.runs.warm_background", str(scenario_file),
+                                *labels_to_warm(labels)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                               stderr=log)
         try:
             yield child
         finally:
@@ -100,6 +103,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from bench.runs.warm import WARM_OVERRIDES
     from bench.scenario import load_scenario
 
+    arm_from_environment()  # dies with the command, even on its kill -9 (bench/runs/lifeline.py)
     args = list(sys.argv[1:] if argv is None else argv)
     if len(args) < 2:
         print("usage: python3 -m bench.runs.warm_background SCENARIO.toml LABEL [LABEL ...]", file=sys.stderr)

@@ -3,12 +3,13 @@ kernels; it is started only then, stopped when the command ends, and a failure o
 
 from __future__ import annotations
 
+import os
 import subprocess
 
 import pytest
 
 from bench.cli import main as cli
-from bench.runs import progress
+from bench.runs import lifeline, progress
 from bench.runs import warm_background as wb
 from bench.scenario import load_scenario
 
@@ -84,12 +85,13 @@ def test_main_runs_one_shortened_loop_per_label(tmp_path, monkeypatch):
 
 
 def test_a_real_first_compare_starts_it_and_ends_clean(first_run, tmp_path, capsys, monkeypatch):
-    started = []
+    started, tied = [], []
     real_popen = subprocess.Popen
 
     def recording_popen(argv, **kwargs):  # subprocess.Popen of every module (git, uname, ...): keep ours
         if "bench.runs.warm_background" in argv:
             started.append(argv)
+            tied.append(kwargs.get("start_new_session") and kwargs["env"].get(lifeline.PARENT_PID_ENV))
         return real_popen(argv, **kwargs)
 
     monkeypatch.setattr(wb.subprocess, "Popen", recording_popen)
@@ -98,4 +100,5 @@ def test_a_real_first_compare_starts_it_and_ends_clean(first_run, tmp_path, caps
     assert cli.main(argv) == 0
     assert len(started) == 1 and started[0][1:3] == ["-m", "bench.runs.warm_background"]
     assert started[0][4:] == ["none", "mpc:gi_numba"]
+    assert tied == [str(os.getpid())]  # dies with the command (bench/runs/lifeline.py), even on its kill -9
     assert "warning" not in capsys.readouterr().err
