@@ -7,6 +7,7 @@ which parses the commands of ``reports/manifest.toml`` exactly as the command li
 from __future__ import annotations
 
 import argparse
+import re
 
 from bench.report import animate as _animate
 from bench.timing import replay as _replay
@@ -17,7 +18,18 @@ class UsageError(GrfbenchError):
     """Bad command-line syntax (argparse's complaints, as one line)."""
 
 
+NEGATIVE_NUMBER = re.compile(r"^-(\.?\d|(inf|infinity|nan)$)", re.IGNORECASE)
+r"""What argparse takes for a negative number, a value and not an option: ``-`` then a digit or ``.digit``
+(``-1``, ``-.5``, ``-1e300``, ``-2.5E-3``, a list ``-5,10``), or ``-inf`` / ``-nan`` (refused later by the range
+checks with a message naming the option). Python 3.11's own pattern (``^-\d+$|^-\d*\.\d+$``) misses scientific
+notation, so ``--t0 -1e300`` was read as a missing value; no grfbench option starts with ``-`` and a digit."""
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER  # argparse's hook (3.11 to 3.13): a value, not an option
+
     def error(self, message: str):  # one line, no usage dump; the CLI's main() turns it into status 2
         raise UsageError(f"{message} (see `{self.prog} --help`)")
 

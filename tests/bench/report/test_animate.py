@@ -143,6 +143,7 @@ def test_mp4_without_ffmpeg_falls_back_to_gif_with_a_one_line_note(result_dir, t
     (["--t0", "0.5", "--t1", "0.5"], ["--t0/--t1", "t0 < t1"]),
     (["--t0", "0.6", "--t1", "0.4"], ["--t0/--t1", "t0 < t1"]),
     (["--t0", "5", "--t1", "6"], ["--t0/--t1", "overlapping the logged time"]),
+    (["--t0", "-1e300", "--t1", "-1e299"], ["--t0/--t1", "overlapping the logged time"]),  # parsed, then checked
     (["--speed", "0"], ["--speed", "> 0"]),
     (["--speed", "-1"], ["--speed"]),
     (["--speed", "nan"], ["--speed"]),
