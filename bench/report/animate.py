@@ -95,11 +95,26 @@ class AnimationRequest:
     out: Path
 
     @property
+    def frame_count(self) -> int:
+        """Number of frames (:func:`frame_count`; :func:`make_request` has refused more than :data:`MAX_FRAMES`)."""
+        return int(frame_count(self.t0_s, self.t1_s, self.speed, self.fps))
+
+    @property
     def frame_times_s(self) -> np.ndarray:
         """Simulation time of every frame [s]: from ``t0_s`` every ``speed / fps`` up to ``t1_s``."""
-        step = self.speed / self.fps
-        count = int(math.floor((self.t1_s - self.t0_s) / step + 1e-9)) + 1
-        return self.t0_s + step * np.arange(count)
+        return self.t0_s + (self.speed / self.fps) * np.arange(self.frame_count)
+
+
+def frame_count(t0_s: float, t1_s: float, speed: float, fps: int) -> float:
+    """Frames of the window ``t0_s`` to ``t1_s`` [s] taken every ``speed / fps`` s, by arithmetic alone (no array).
+
+    A float, ``inf`` when the window over the step overflows or the step underflows (a speed near the smallest
+    float): the count is checked against :data:`MAX_FRAMES` before any frame time is allocated (``--speed 1e-10``
+    would ask for 1.8 TiB).
+    """
+    step_s = speed / fps
+    steps = (t1_s - t0_s) / step_s if step_s > 0.0 else math.inf  # the step underflows to 0 below ~1e-322
+    return math.floor(steps + 1e-9) + 1.0 if math.isfinite(steps) else math.inf
 
 
 @dataclass(frozen=True)
@@ -171,12 +186,13 @@ def make_request(directory: str | os.PathLike, *, enforcers: str | None = None, 
                          f"a window with t0 < t1 overlapping the logged time {first:.4g} to {last:.4g} s")
     t0, t1 = max(t0, first), min(t1, last)
     fmt, target = _output(where, fmt, out)
-    request = AnimationRequest(where, tuple(chosen), t0, t1, float(speed), int(fps), int(dpi), fmt, target)
-    frames = len(request.frame_times_s)
+    frames = frame_count(t0, t1, float(speed), int(fps))
     if frames > MAX_FRAMES:
+        asked = f"{frames:.0f}" if frames < 1e12 else f"{frames:.3g}"
         raise InputError("--t0/--t1", f"{t0:g} to {t1:g} s at speed {speed:g} and {fps} fps",
-                         f"at most {MAX_FRAMES} frames ({frames} asked): "
+                         f"at most {MAX_FRAMES} frames ({asked} asked): "
                          "a shorter window, a higher --speed or a lower --fps")
+    request = AnimationRequest(where, tuple(chosen), t0, t1, float(speed), int(fps), int(dpi), fmt, target)
     return request, metadata, logs
 
 

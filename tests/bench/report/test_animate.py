@@ -149,6 +149,9 @@ def test_mp4_without_ffmpeg_falls_back_to_gif_with_a_one_line_note(result_dir, t
     (["--speed", "nan"], ["--speed"]),
     (["--fps", "0"], ["--fps", "1 to 60"]),
     (["--speed", "0.001"], ["at most 3000 frames"]),
+    (["--speed", "1e-10"], ["--t0/--t1", "at most 3000 frames"]),  # 1.8 TiB of frame times, never allocated
+    (["--speed", "1e-300"], ["--t0/--t1", "at most 3000 frames"]),  # more frames than an array can index
+    (["--speed", "1e-320"], ["--t0/--t1", "at most 3000 frames", "inf asked"]),  # window / step overflows
     (["--out", "movie.avi"], ["--out", ".gif or .mp4"]),
     (["--format", "mp4", "--out", "a.gif"], ["--out", "--format mp4"]),
     (["--out", "/nonexistent/dir/a.gif"], ["--out", "writable directory"]),
@@ -158,6 +161,28 @@ def test_bad_input_is_one_line_and_exit_2(result_dir, extra, needles, capsys):
     assert cli.main(["animate", str(result_dir), *extra]) == 2
     one_error_line(capsys, *needles)
     assert sorted(p.name for p in result_dir.iterdir()) == before  # nothing written, no leftovers
+
+
+def test_too_many_frames_are_refused_before_any_frame_time_is_allocated(result_dir, capsys):
+    """``--speed 1e-6`` asks for 4e6 frames: counted, not allocated (it peaked at 630 MB before the check)."""
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        assert cli.main(["animate", str(result_dir), "--speed", "1e-6"]) == 2
+        _, peak_bytes = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    one_error_line(capsys, "--t0/--t1", "at most 3000 frames")
+    assert peak_bytes < 20e6, f"{peak_bytes / 1e6:.0f} MB allocated before the refusal"
+
+
+def test_the_frame_count_is_arithmetic_and_matches_the_frame_times(result_dir):
+    request, _, _ = animate.make_request(result_dir, speed=0.01, fps=20)
+    assert request.frame_count == len(request.frame_times_s) > 1
+    assert request.frame_times_s[-1] <= request.t1_s < request.frame_times_s[-1] + 0.01 / 20
+    assert animate.frame_count(0.0, 1.0, 1.0, 20) == 21
+    assert animate.frame_count(0.0, 1.0, 5e-324, 60) == math.inf
 
 
 def test_a_directory_without_logs_is_refused(tmp_path, capsys):
