@@ -237,3 +237,27 @@ def check_counts(args) -> None:
         value = getattr(args, name, None)
         if value is not None and value < 1:
             raise InputError(f"--{name.replace('_', '-')}", value, "an integer >= 1")
+
+
+HORIZONS_ALLOWED = "distinct comma-separated integers >= 1, e.g. 5,10,20,40"
+"""What ``scale --horizons`` takes."""
+
+
+def parse_horizons(text: str) -> list[int]:
+    """``scale --horizons 5,10,20``: the MPC horizons, distinct integers >= 1, in the order given.
+
+    Raises
+    ------
+    InputError
+        Naming ``--horizons``: not integers, one below 1, or one given twice (duplicated rows, a fit over fewer sizes).
+    """
+    try:
+        horizons = [int(item) for item in str(text).split(",")]
+    except ValueError:
+        raise InputError("--horizons", text, HORIZONS_ALLOWED) from None
+    if not horizons or min(horizons) < 1:
+        raise InputError("--horizons", text, HORIZONS_ALLOWED)
+    repeated = sorted({h for h in horizons if horizons.count(h) > 1})
+    if repeated:
+        raise InputError("--horizons", text, f"{HORIZONS_ALLOWED} ({', '.join(map(str, repeated))} repeats)")
+    return horizons

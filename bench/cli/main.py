@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from bench.cli.arguments import build_parser, check_counts, is_quiet
+from bench.cli.arguments import build_parser, check_counts, is_quiet, parse_horizons
 from bench.loop.enforcers import parse_enforcers, reference_label
 from bench.runs import compare
 from bench.runs import progress as _progress
@@ -183,14 +183,7 @@ def cmd_time(args) -> int:
 def cmd_scale(args) -> int:
     from bench.runs.kernel import run_scale
 
-    horizons = []
-    for item in str(args.horizons).split(","):
-        try:
-            horizons.append(int(item))
-        except ValueError:
-            raise InputError("--horizons", args.horizons, "comma-separated integers >= 1, e.g. 5,10,20,40") from None
-    if not horizons or min(horizons) < 1:
-        raise InputError("--horizons", args.horizons, "comma-separated integers >= 1, e.g. 5,10,20,40")
+    horizons = parse_horizons(args.horizons)
     return run_scale(scenario_arg=args.scenario, sets=args.set, enforcers_arg=args.enforcers,
                      mpc_enforcers_arg=args.mpc_enforcers, option_args=args.option, out=args.out,
                      repetitions=args.repetitions, max_observations=args.observations, block_size=args.block_size,

@@ -137,17 +137,19 @@ def default_enforcers() -> list[str]:
     return items + [name for name in available if name not in items]
 
 
-def parse_enforcers(text: str | None, option_args: Sequence[str] = ()) -> list[EnforcerSpec]:
+def parse_enforcers(text: str | None, option_args: Sequence[str] = (), field: str = "--enforcers"
+                    ) -> list[EnforcerSpec]:
     """Parse ``"none,erg,qp:daqp"`` (None: :func:`default_enforcers`) and ``--option name.key=value``.
 
-    Every spec is built once here, so an unknown name, solver or option fails before anything runs.
+    Every spec is built once here, so an unknown name, solver or option fails before anything runs; ``field`` is
+    the argument an empty or repeating list is refused as (``--enforcers``, ``--mpc-enforcers``).
     """
     if text is None:
         items = default_enforcers()
     else:
         items = [item.strip() for item in text.split(",") if item.strip()]
         if not items:
-            raise InputError("--enforcers", text, "a comma-separated list of enforcer names, e.g. none,erg,qp,mpc")
+            raise InputError(field, text, "a comma-separated list of enforcer names, e.g. none,erg,qp,mpc")
     extra: dict[str, dict[str, Any]] = {}
     for arg in option_args:
         key, value = parse_assignment(arg, "--option")
@@ -164,7 +166,7 @@ def parse_enforcers(text: str | None, option_args: Sequence[str] = ()) -> list[E
             options.pop("solver", None)
         spec = spec_for(item, options)
         if item in seen:
-            raise InputError("--enforcers", text, f"each enforcer once ({item!r} repeats)")
+            raise InputError(field, text, f"each enforcer once ({item!r} repeats)")
         seen.add(item)
         spec.make()  # validates options now (UnknownNameError / InputError)
         specs.append(spec)

@@ -163,7 +163,8 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
                          "the paper's four-face outer pyramid in the recorded run "
                          "(the scaling sets every pyramid itself)")
     specs = parse_enforcers(enforcers_arg, option_args)
-    mpc_specs = parse_enforcers(mpc_enforcers_arg, [o for o in option_args if o.startswith("mpc.")])
+    mpc_specs = parse_enforcers(mpc_enforcers_arg, [o for o in option_args if o.startswith("mpc.")],
+                                field="--mpc-enforcers")
     if any(s.name != "mpc" for s in mpc_specs):
         raise InputError("--mpc-enforcers", mpc_enforcers_arg, "MPC backends only (mpc or mpc:SOLVER)")
     if any("horizon" in s.options for s in mpc_specs):

@@ -202,6 +202,13 @@ def fit_exponents(timing: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _check_distinct(field: str, values: list) -> None:
+    """Refuse a size given twice: its rows would be duplicated and the fit would have fewer distinct sizes."""
+    repeated = sorted({repr(v) for v in values if values.count(v) > 1})
+    if repeated:
+        raise InputError(field, values, f"distinct values ({', '.join(repeated)} repeats)")
+
+
 def scale(observations: Sequence[Observation], labels: Sequence[str], mpc_labels: Sequence[str], mu_s: float, *,
           max_observations: int | None = DEFAULT_OBSERVATIONS, repetitions: int = DEFAULT_REPETITIONS,
           block_size: int = 50, horizons: Sequence[int] = HORIZONS, pyramids: Sequence[tuple[int, str]] = PYRAMIDS,
@@ -217,6 +224,8 @@ def scale(observations: Sequence[Observation], labels: Sequence[str], mpc_labels
     """
     from bench.timing.replay import subsample
 
+    _check_distinct("horizons", list(horizons))
+    _check_distinct("pyramids", [tuple(p) for p in pyramids])
     obs = subsample(list(observations), max_observations)
     if not obs:
         raise InputError("observations", "[]", "a recorded run with at least one observation")

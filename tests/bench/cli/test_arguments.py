@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from bench.cli import main as cli
-from bench.cli.arguments import build_parser
+from bench.cli.arguments import build_parser, parse_horizons
+from plant.exceptions import InputError
 from tests.support.cli_fakes import one_error_line
 
 
@@ -25,3 +26,12 @@ def test_a_negative_count_and_a_negative_list_are_values_too():
 def test_an_option_after_an_option_still_is_a_missing_value(capsys):
     assert cli.main(["animate", "DIR", "--t0", "--t1", "1"]) == 2
     one_error_line(capsys, "--t0", "expected one argument")
+
+
+def test_horizons_are_distinct_integers_of_at_least_one_in_the_order_given():
+    assert parse_horizons("20,5,10") == [20, 5, 10]
+    for text, needle in (("5,5", "5 repeats"), ("5,x", "distinct comma-separated integers"), ("0,5", ">= 1"),
+                         ("", "integers")):
+        with pytest.raises(InputError, match="^--horizons") as raised:
+            parse_horizons(text)
+        assert needle in str(raised.value)

@@ -13,6 +13,8 @@ from bench.cli import main as cli
 from bench.timing import scaling
 from bench.timing.replay import synthetic_observations
 from governors import tip
+from plant.exceptions import InputError
+from tests.support.cli_fakes import one_error_line
 
 MU_S = 0.05
 OBS = synthetic_observations(160, mu_s=MU_S)
@@ -80,3 +82,25 @@ def test_scale_refuses_a_recorded_pyramid_it_would_replace(capsys) -> None:
     assert "four-face outer pyramid" in capsys.readouterr().err
     assert cli.main(["scale", "--scenario", "short", "--horizons", "5,x", "--out", "/tmp/never"]) == 2
     assert "--horizons" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("horizons, pyramids, field", [
+    ((5, 5), (), "horizons"), ((10, 5, 10), (), "horizons"),
+    ((), ((4, "outer"), (8, "inner"), (4, "outer")), "pyramids")])
+def test_scale_refuses_a_size_given_twice(horizons, pyramids, field) -> None:
+    """A repeated horizon or pyramid would time the same configuration twice: duplicated rows, a fit over fewer
+    distinct sizes than rows (an empty fit for ``5,5``)."""
+    with pytest.raises(InputError, match=rf"^{field} = .*distinct values"):
+        scaling.scale(OBS, ["none"], ["mpc:gi_numba"], MU_S, horizons=horizons, pyramids=pyramids)
+
+
+@pytest.mark.parametrize("extra, needles", [
+    (["--horizons", "5,5"], ["--horizons", "distinct", "5 repeats"]),
+    (["--horizons", "10,5,10"], ["--horizons", "distinct", "10 repeats"]),
+    (["--mpc-enforcers", "mpc:gi_numba,mpc:gi_numba"], ["--mpc-enforcers", "each enforcer once"]),
+])
+def test_the_scale_command_refuses_a_repeated_list_item_in_one_line(extra, needles, tmp_path, capsys) -> None:
+    argv = ["scale", "--scenario", "short", "--enforcers", "none", *extra, "--out", str(tmp_path / "never")]
+    assert cli.main(argv) == 2
+    one_error_line(capsys, *needles)
+    assert not (tmp_path / "never").exists()
