@@ -156,6 +156,7 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
     from bench.store.atomic import atomic_directory, atomic_write_text, check_writable_dir
     from bench.store.metadata import collect_metadata
     from bench.timing import scaling
+    from governors.mpc import check_horizon
 
     scenario, overrides = compare.load_scenario_with_sets(scenario_arg, sets)
     if scenario.pyramid_faces != 4 or scenario.pyramid != "outer":
@@ -169,6 +170,8 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
         raise InputError("--mpc-enforcers", mpc_enforcers_arg, "MPC backends only (mpc or mpc:SOLVER)")
     if any("horizon" in s.options for s in mpc_specs):
         raise InputError("--option", "mpc.horizon", "no horizon option (the horizon axis sets it: --horizons)")
+    for horizon in horizons:  # before the recorded run: an MPC would refuse it only when the axis reaches it
+        check_horizon(horizon, field="--horizons")
     out_dir = check_writable_dir(out)
     reference = next((s for s in specs if s.label == "erg"), specs[0])
     what = f"scale {compare.scenario_name(scenario, scenario_arg)}"

@@ -30,7 +30,7 @@ from .backends.gi_numba import GI_MAX_ITER, GI_TOL_N, gi_gradient
 from .backends.gi_numba import NAME as COMPILED
 
 # (the CasADi backend is imported by the registry only, guarded: without CasADi, gi_numba remains)
-from .enforcer import MpcEnforcer, available_solvers
+from .enforcer import MAX_HORIZON, MpcEnforcer, available_solvers, check_horizon
 from .problem import MpcModel, condensed_cost, double_integrator, riccati_cost_to_go, weights_from_gains
 from .stages import (
     all_finite,
@@ -42,7 +42,8 @@ from .stages import (
 )
 
 __all__ = [
-    "MpcEnforcer", "available_solvers", "MpcModel", "double_integrator", "weights_from_gains",
+    "MpcEnforcer", "available_solvers", "MAX_HORIZON", "check_horizon", "MpcModel", "double_integrator",
+    "weights_from_gains",
     "riccati_cost_to_go", "condensed_cost", "stage_rows_reference", "stage_rows_fast", "stage_geometry_reference",
     "stage_geometry_fast", "grf_fast", "all_finite", "gi_gradient", "COMPILED", "GI_MAX_ITER", "GI_TOL_N",
 ]

@@ -32,6 +32,34 @@ CALL_MODES = ("buffer", "positional")
 STAGE_EPS = 1e-9
 """Rounding allowance when counting the whole stages elapsed since a plan was made [-]."""
 
+MAX_HORIZON = 200
+"""Largest horizon ``N`` [stages] :class:`MpcEnforcer` accepts, from the cost of building its backend.
+
+The build (``reset``: the CasADi plugin on the symbolic condensed problem, or the condensed ``H^-1`` of
+``gi_numba``) grows faster than ``N^2`` in time and about as ``N^2`` in memory, and a CasADi build runs in native
+code that neither SIGINT nor SIGTERM interrupts. Measured on the 2-core development machine under load (build =
+construction + the first ``reset``; memory = peak RSS above the process before it; first solve after it):
+
+====  =======================  =======================  =======================  =======================
+N     osqp                     qpoases                  daqp                     gi_numba
+====  =======================  =======================  =======================  =======================
+10    0.02 s, 0 MB             0.01 s, 0 MB             0.04 s, 0 MB             0.005 s, 0 MB
+50    0.17 s, 3 MB             0.13 s, 5 MB             0.22 s, 3 MB             0.20 s, 3 MB
+100   0.79 s, 9 MB             0.83 s, 15 MB            0.44 s, 12 MB            0.15 s, 9 MB
+200   3.4 s, 28 MB (solve      7.2 s, 51 MB             5.8 s, 41 MB (solve      1.6 s, 29 MB
+      81 ms)                                            0.30 s)
+400   98 s, 99 MB (solve       112 s, 190 MB            55 s, 153 MB (solve      2.7 s, 114 MB
+      3.8 s)                                            3.1 s)
+====  =======================  =======================  =======================  =======================
+
+Time binds first: at ``N = 200`` every backend builds in under 10 s (so a Ctrl-C waits at most that long), at
+400 the CasADi builds take about 1-2 min each, uninterruptible, and a single solve takes seconds (no longer a
+controller at a 1 ms control period). Memory, ``~ N^2`` (about 1.2 kB x N^2 at 400), is 51 MB at most at 200 and
+would pass a few GB only near ``N = 2000``, well above this bound; ``N = 100000`` (the probe that ran 10 min at
+3 GB) would need hours and terabytes. ``N = 200`` is also 2 s of prediction at the default 0.01 s stages, eight
+trot phases of 0.25 s: longer horizons add no information the gait schedule has.
+"""
+
 
 def available_solvers() -> list[str]:
     """Solver names :class:`MpcEnforcer` accepts on this machine (the CasADi plugins that load, then
@@ -45,7 +73,7 @@ class MpcEnforcer:
     Parameters (keyword-only, all with defaults)
     ----------
     horizon : int
-        Number of stages ``N`` (>= 1). Default 10.
+        Number of stages ``N`` (1 to :data:`MAX_HORIZON`). Default 10.
     stage_dt_s : float
         Stage period [s] (> 0). Default 0.01 s (horizon 0.1 s).
     solver : str
@@ -69,7 +97,8 @@ class MpcEnforcer:
     UnknownNameError
         If ``solver`` is not one of :func:`available_solvers`.
     InputError
-        If a numeric option is out of range, or the backend refuses ``solver_options``.
+        If a numeric option is out of range (``horizon`` above :data:`MAX_HORIZON` too), or the backend refuses
+        ``solver_options``.
     """
 
     name = "mpc"
@@ -90,7 +119,7 @@ class MpcEnforcer:
         if not isinstance(solver, str) or solver not in names:
             raise UnknownNameError("MpcEnforcer.solver", solver, names)
         self.solver = solver
-        self.horizon = _positive_int("MpcEnforcer.horizon", horizon)
+        self.horizon = check_horizon(horizon)
         self.stage_dt_s = check.positive("MpcEnforcer.stage_dt_s", stage_dt_s, "s")
         self.resolve_every = _positive_int("MpcEnforcer.resolve_every", resolve_every)
         self.input_weight = check.positive("MpcEnforcer.input_weight", input_weight)
@@ -286,6 +315,21 @@ class MpcEnforcer:
         grf = self._grf(obs, a) if valid else None
         return Command(a=a, grf=grf, status=fallback.fallback_status(status, why), iterations=max(iters, 0),
                        solver_time_us=t_us, fallback=True)
+
+
+def check_horizon(value, field: str = "MpcEnforcer.horizon") -> int:
+    """``value`` as a horizon ``N`` [stages]: an integer from 1 to :data:`MAX_HORIZON`, checked before anything is
+    allocated or built (``grfbench scale`` checks its ``--horizons`` with it before recording its run).
+
+    Raises
+    ------
+    InputError
+        Naming ``field``, the value and the range (and why the top).
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value <= MAX_HORIZON:
+        raise InputError(field, value, f"an integer from 1 to {MAX_HORIZON} (MAX_HORIZON: a larger horizon's "
+                         "backend takes minutes and hundreds of MB to build, uninterruptibly)")
+    return int(value)
 
 
 def _positive_int(field: str, value) -> int:

@@ -16,8 +16,10 @@ import pytest
 from governors import tip
 from governors.base import Observation
 from governors.mpc import (
+    MAX_HORIZON,
     MpcEnforcer,
     available_solvers,
+    check_horizon,
     stage_geometry_reference,
 )
 from plant.exceptions import InputError, UnknownNameError
@@ -51,7 +53,8 @@ def test_unknown_solver_lists_available():
 
 @pytest.mark.parametrize(
     "options",
-    [{"horizon": 0}, {"horizon": 2.5}, {"stage_dt_s": -0.01}, {"resolve_every": 0}, {"input_weight": 0.0},
+    [{"horizon": 0}, {"horizon": 2.5}, {"horizon": MAX_HORIZON + 1}, {"horizon": 100000}, {"stage_dt_s": -0.01},
+     {"resolve_every": 0}, {"input_weight": 0.0},
      {"state_weight": [1, 2, 3]}, {"state_weight": [-1, 0, 0, 0, 0, 0]}, {"solver_options": "fast"},
      {"call_mode": "dict"}],
 )
@@ -59,6 +62,16 @@ def test_bad_options_raise_input_error_naming_the_field(options):
     with pytest.raises(InputError) as err:
         MpcEnforcer(**options)
     assert list(options)[0] in str(err.value)
+
+
+def test_the_largest_horizon_is_accepted_and_one_more_is_refused_before_anything_is_allocated():
+    """MAX_HORIZON is derived from the measured build cost (its docstring); N = 100000 took 10 min and 3 GB."""
+    assert MpcEnforcer(horizon=MAX_HORIZON, solver="gi_numba").horizon == MAX_HORIZON  # construction only: no build
+    with pytest.raises(InputError, match=rf"^MpcEnforcer.horizon = 100000 .*an integer from 1 to {MAX_HORIZON}"):
+        MpcEnforcer(horizon=100000)
+    assert check_horizon(7, field="--horizons") == 7
+    with pytest.raises(InputError, match="^--horizons = 201"):
+        check_horizon(201, field="--horizons")
 
 
 def test_options_are_keyword_only():
