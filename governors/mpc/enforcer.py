@@ -36,9 +36,10 @@ MAX_HORIZON = 200
 """Largest horizon ``N`` [stages] :class:`MpcEnforcer` accepts, from the cost of building its backend.
 
 The build (``reset``: the CasADi plugin on the symbolic condensed problem, or the condensed ``H^-1`` of
-``gi_numba``) grows faster than ``N^2`` in time and about as ``N^2`` in memory, and a CasADi build runs in native
-code that neither SIGINT nor SIGTERM interrupts. Measured on the 2-core development machine under load (build =
-construction + the first ``reset``; memory = peak RSS above the process before it; first solve after it):
+``gi_numba``) grows faster than ``N^2`` in time and about as ``N^2`` in memory, and a CasADi build runs largely in
+native code, where SIGINT and SIGTERM wait until control returns to Python. Measured on the 2-core development
+machine under load (build = construction + the first ``reset``; memory = peak RSS above the process before it; first
+solve after it):
 
 ====  =======================  =======================  =======================  =======================
 N     osqp                     qpoases                  daqp                     gi_numba
@@ -52,12 +53,14 @@ N     osqp                     qpoases                  daqp                    
       3.8 s)                                            3.1 s)
 ====  =======================  =======================  =======================  =======================
 
-Time binds first: at ``N = 200`` every backend builds in under 10 s (so a Ctrl-C waits at most that long), at
-400 the CasADi builds take about 1-2 min each, uninterruptible, and a single solve takes seconds (no longer a
-controller at a 1 ms control period). Memory, ``~ N^2`` (about 1.2 kB x N^2 at 400), is 51 MB at most at 200 and
-would pass a few GB only near ``N = 2000``, well above this bound; ``N = 100000`` (the probe that ran 10 min at
-3 GB) would need hours and terabytes. ``N = 200`` is also 2 s of prediction at the default 0.01 s stages, eight
-trot phases of 0.25 s: longer horizons add no information the gait schedule has.
+Time binds first: at ``N = 200`` every backend builds in under 10 s, at 400 the CasADi builds take about 1-2 min
+each and a single solve takes seconds (no longer a controller at a 1 ms control period). A SIGINT is acted on only
+between native calls: sent into a build it stopped the process 0.6 s (osqp, 1 s in) and 0.8-1.1 s (qpoases, 1 and
+4 s in) later at ``N = 200``, but 7.7 s later at 400 (osqp, 15 s in), and not within 10 min at 100000 (the probe
+that found this bound missing, at 3 GB by then). Memory, ``~ N^2`` (about 1.2 kB x N^2 at 400), is 51 MB at most at
+200 and would pass a few GB only near ``N = 2000``, well above this bound; ``N = 100000`` would need terabytes.
+``N = 200`` is also 2 s of prediction at the default 0.01 s stages, eight trot phases of 0.25 s: longer horizons add
+no information the gait schedule has.
 """
 
 
