@@ -330,8 +330,8 @@ def check_horizon(value, field: str = "MpcEnforcer.horizon") -> int:
         Naming ``field``, the value and the range (and why the top).
     """
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value <= MAX_HORIZON:
-        raise InputError(field, value, f"an integer from 1 to {MAX_HORIZON} (MAX_HORIZON: a larger horizon's "
-                         "backend takes minutes and hundreds of MB to build, uninterruptibly)")
+        raise InputError(field, value, f"an integer from 1 to {MAX_HORIZON} (MAX_HORIZON: beyond it the backend's "
+                         "build takes minutes, mostly in native code that Ctrl-C waits for)")
     return int(value)
 
 
