@@ -7,6 +7,7 @@ which parses the commands of ``reports/manifest.toml`` exactly as the command li
 from __future__ import annotations
 
 import argparse
+import re
 
 from bench.report import animate as _animate
 from bench.timing import replay as _replay
@@ -17,7 +18,18 @@ class UsageError(GrfbenchError):
     """Bad command-line syntax (argparse's complaints, as one line)."""
 
 
+NEGATIVE_NUMBER = re.compile(r"^-(\.?\d|(inf|infinity|nan)$)", re.IGNORECASE)
+r"""What argparse takes for a negative number, a value and not an option: ``-`` then a digit or ``.digit``
+(``-1``, ``-.5``, ``-1e300``, ``-2.5E-3``, a list ``-5,10``), or ``-inf`` / ``-nan`` (refused later by the range
+checks with a message naming the option). Python 3.11's own pattern (``^-\d+$|^-\d*\.\d+$``) misses scientific
+notation, so ``--t0 -1e300`` was read as a missing value; no grfbench option starts with ``-`` and a digit."""
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER  # argparse's hook (3.11 to 3.13): a value, not an option
+
     def error(self, message: str):  # one line, no usage dump; the CLI's main() turns it into status 2
         raise UsageError(f"{message} (see `{self.prog} --help`)")
 
@@ -225,3 +237,27 @@ def check_counts(args) -> None:
         value = getattr(args, name, None)
         if value is not None and value < 1:
             raise InputError(f"--{name.replace('_', '-')}", value, "an integer >= 1")
+
+
+HORIZONS_ALLOWED = "distinct comma-separated integers >= 1, e.g. 5,10,20,40"
+"""What ``scale --horizons`` takes."""
+
+
+def parse_horizons(text: str) -> list[int]:
+    """``scale --horizons 5,10,20``: the MPC horizons, distinct integers >= 1, in the order given.
+
+    Raises
+    ------
+    InputError
+        Naming ``--horizons``: not integers, one below 1, or one given twice (duplicated rows, a fit over fewer sizes).
+    """
+    try:
+        horizons = [int(item) for item in str(text).split(",")]
+    except ValueError:
+        raise InputError("--horizons", text, HORIZONS_ALLOWED) from None
+    if not horizons or min(horizons) < 1:
+        raise InputError("--horizons", text, HORIZONS_ALLOWED)
+    repeated = sorted({h for h in horizons if horizons.count(h) > 1})
+    if repeated:
+        raise InputError("--horizons", text, f"{HORIZONS_ALLOWED} ({', '.join(map(str, repeated))} repeats)")
+    return horizons
