@@ -319,13 +319,17 @@ def _patches(value: object) -> tuple:
                              exc.allowed) from None
     if len(out) > MAX_FRICTION_PATCHES:
         raise InputError("GroundParams.patches", f"<{len(out)} patches>", f"at most {MAX_FRICTION_PATCHES} patches")
-    out.sort(key=lambda p: p.x_min_m)
-    for a, b in zip(out, out[1:]):
+    order = sorted(range(len(out)), key=lambda k: out[k].x_min_m)  # indices as given, by x_min_m
+    for i, j in zip(order, order[1:]):
+        a, b = out[i], out[j]
         if b.x_min_m < a.x_max_m:
-            raise InputError("GroundParams.patches", [(p.x_min_m, p.x_max_m) for p in out],
-                             "strips that do not overlap "
-                             f"([{a.x_min_m}, {a.x_max_m}) and [{b.x_min_m}, {b.x_max_m}) do)")
-    return tuple(out)
+            later = max(i, j)  # the one written second is named; the message gives the other
+            raise InputError(f"GroundParams.patches[{later}].x_min_m" if later == j
+                             else f"GroundParams.patches[{later}].x_max_m",
+                             out[later].x_min_m if later == j else out[later].x_max_m,
+                             f"a strip that does not overlap patches[{min(i, j)}] "
+                             f"([{a.x_min_m}, {a.x_max_m}) and [{b.x_min_m}, {b.x_max_m}) overlap)")
+    return tuple(out[k] for k in order)
 
 
 def as_dict(params: object) -> dict:

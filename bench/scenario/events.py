@@ -220,20 +220,27 @@ def parse_events(source: str, entries: Any, *, walk_start_s: float, end_s: float
         else:
             mass = _number(source, f"{where}.mass_kg", entry["mass_kg"])
             events.append(Event("payload", t, mass_kg=mass))
-    events.sort(key=lambda e: e.t_s)
+    order = sorted(range(len(events)), key=lambda k: events[k].t_s)  # stable: entries at one time keep their order
+    _check_sequence(source, [(k, events[k]) for k in order], body_mass_kg)
+    return tuple(events[k] for k in order)
+
+
+def _check_sequence(source: str, timeline: list[tuple[int, Event]], body_mass_kg: float) -> None:
+    """The rules that relate several ``[[events]]`` entries, ``timeline`` their (index in the file, event) in time
+    order: the payloads leave the body mass > 0 kg, the speed changes do not overlap. A refusal names the entry
+    (``events[k].mass_kg``, ``events[k].t_s``) and the other entry it conflicts with."""
     mass = body_mass_kg
-    for k, e in enumerate(events):
+    for k, e in timeline:
         mass += e.mass_kg
         if e.kind == "payload" and not mass > 0.0:
-            raise ScenarioError(source, "events", e.label(),
+            raise ScenarioError(source, f"events[{k}].mass_kg", e.mass_kg,
                                 f"payloads that leave the body mass > 0 kg (here {mass:g} kg)")
-    speeds = [e for e in events if e.kind == "speed"]
-    for a, b in zip(speeds, speeds[1:]):
+    speeds = [(k, e) for k, e in timeline if e.kind == "speed"]
+    for (ka, a), (kb, b) in zip(speeds, speeds[1:]):
         if b.t_s < a.end_s:
-            raise ScenarioError(source, "events", [a.label(), b.label()],
-                                f"speed changes that do not overlap (one starts at {b.t_s:g} s, inside the "
-                                f"ramp {a.t_s:g}-{a.end_s:g} s)")
-    return tuple(events)
+            raise ScenarioError(source, f"events[{kb}].t_s", b.t_s,
+                                f"a speed change that does not overlap events[{ka}] (it starts at {b.t_s:g} s, "
+                                f"inside that ramp {a.t_s:g}-{a.end_s:g} s)")
 
 
 def parse_model(source: str, table: Mapping[str, Any]) -> ModelBelief:

@@ -202,10 +202,20 @@ def build_section(source: str, section: str, cls: type, table: Mapping[str, Any]
     try:
         return cls(**kwargs)
     except InputError as exc:
-        key = exc.field.split(".", 1)[-1].split("[", 1)[0]
-        raise ScenarioError(source, f"{section}.{key}", table.get(key, exc.value), exc.allowed) from None
+        raise _section_error(source, section, table, exc) from None
     except (TypeError, ValueError) as exc:
         raise ScenarioError(source, section, table, f"valid {cls.__name__} fields ({exc})") from None
+
+
+def _section_error(source: str, section: str, table: Mapping[str, Any], exc: InputError) -> ScenarioError:
+    """The :class:`ScenarioError` of a plant dataclass's refusal ``exc`` (field ``"Class.key"``, or inside an array
+    of tables ``"Class.key[k].field"``): ``section.key`` and the file's value, or the indexed field
+    (``ground.patches[0].mu_s``) and the value the dataclass names, never the whole array."""
+    field = exc.field.split(".", 1)[-1]
+    key = field.split("[", 1)[0]
+    if field == key:
+        return ScenarioError(source, f"{section}.{key}", table.get(key, exc.value), exc.allowed)
+    return ScenarioError(source, f"{section}.{field}", exc.value, exc.allowed)
 
 
 def _numeric_list(value: list) -> bool:
@@ -255,8 +265,8 @@ def _check_mujoco(source: str, ground: Any, event_tables: Any, *, walk_start_s: 
     for key, value, unset in (("ground.slope_deg", ground.slope_deg, 0.0), ("ground.patches", ground.patches, ())):
         if value != unset:
             raise ScenarioError(source, key, value, f"{unset!r} with plant.backend = \"mujoco\" (the HROM's terrain)")
-    pushed = [e.label() for e in parse_events(source, event_tables, walk_start_s=walk_start_s, end_s=end_s)
-              if e.kind in ("push", "payload")]
-    if pushed:
-        raise ScenarioError(source, "events", pushed, "no push or payload events with plant.backend = \"mujoco\" "
-                            "(they act on the HROM's packed body)")
+    parse_events(source, event_tables, walk_start_s=walk_start_s, end_s=end_s)  # the entries are valid tables
+    for k, entry in enumerate(event_tables or ()):
+        if entry["type"] in ("push", "payload"):
+            raise ScenarioError(source, f"events[{k}].type", entry["type"], "no push or payload events with "
+                                "plant.backend = \"mujoco\" (they act on the HROM's packed body)")
