@@ -64,6 +64,29 @@ class ScenarioError(InputError):
         self.key = key
 
 
+class EnforcerOutputError(InputError):
+    """An enforcer's ``command(obs)`` returned something the closed loop cannot apply or log.
+
+    The message names the enforcer and the field (``enforcer 'mine': command().a``), the value and what is
+    allowed.
+
+    Parameters
+    ----------
+    enforcer : str
+        The enforcer's label (its ``name``).
+    field : str
+        What was wrong: ``""`` (the returned object itself) or a :class:`governors.base.Command` field (``"a"``).
+    value : Any
+        The value returned (an array as ``<array of shape ...>``).
+    allowed : str
+        What is allowed.
+    """
+
+    def __init__(self, enforcer: str, field: str, value: Any, allowed: str) -> None:
+        super().__init__(f"enforcer {enforcer!r}: command(){'.' + field if field else ''}", value, allowed)
+        self.enforcer = enforcer
+
+
 class SingularSupportError(GrfbenchError, ValueError):
     """The TIP support is degenerate (e.g. the two stance feet coincide)."""
 

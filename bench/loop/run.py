@@ -11,7 +11,8 @@ step (docs/harness.md, "One control step"):
 
 1. the events due at this row act on the plant (:mod:`bench.loop.actions`);
 2. walking: ``enforcer.command(obs)``, timed with ``perf_counter_ns`` around that call only (``enforcer.reset(obs)``
-   at the first walking step); standing: ``a = K (x_stand - x_p)``, no enforcer call, ``compute_ns = 0``;
+   at the first walking step); standing: ``a = K (x_stand - x_p)``, no enforcer call, ``compute_ns = 0``; the
+   command of an enforcer the loop did not build is checked after that call (:mod:`bench.loop.commands`);
 3. one compiled call, the plant's ``step`` behind the seam (:mod:`bench.loop.seam`): ``control_period_steps``
    physics steps with ``a`` held, the fall test, at a phase boundary the gait's phase switch, and the log row's
    plant part and the observation of the next row;
@@ -30,6 +31,7 @@ import numpy as np
 from bench.analysis import metrics
 from bench.loop import hrom, mujoco  # noqa: F401 - the shipped plants register themselves behind the seam
 from bench.loop.buffers import N_OBS, O_XP
+from bench.loop.commands import CommandCheck, command_check
 from bench.loop.enforcers import resolve_enforcer
 from bench.loop.falls import fall_reason
 from bench.loop.log import build_log
@@ -90,7 +92,7 @@ def run(scenario: str | Scenario, enforcer: str | Enforcer = "none", *,
     sc = load_scenario(scenario).with_overrides(overrides)
     enf, label = resolve_enforcer(enforcer, enforcer_options)
     plan = plan_run(sc)
-    outcome = drive(plan, enf, record_observations)
+    outcome = drive(plan, enf, record_observations, command_check(enf, label))
     log = build_log(plan, outcome.n_rows)
     fell_time = outcome.n_rows * sc.control_dt_s if outcome.fell else float("nan")
     reason = fall_reason(plan.plant.x, plan.ctx, sc) if outcome.fell else ""
@@ -100,10 +102,14 @@ def run(scenario: str | Scenario, enforcer: str | Enforcer = "none", *,
                   wall_time_s=outcome.wall_time_s)
 
 
-def drive(plan: RunPlan, enf: Enforcer, record_observations: bool = False) -> LoopOutcome:
+def drive(plan: RunPlan, enf: Enforcer, record_observations: bool = False,
+          check: CommandCheck | None = None) -> LoopOutcome:
     """Run the control loop of ``plan`` with the enforcer ``enf`` until the end or a fall (the module's steps).
 
-    The clock runs from the first observation to the last step; every name the loop reads is a local.
+    ``check`` (:func:`bench.loop.commands.command_check`: None for a built-in enforcer) is applied to every
+    command after the timed call: it raises :class:`~plant.exceptions.EnforcerOutputError` on a command the loop
+    cannot apply and replaces a non-finite one by a logged fallback. The clock runs from the first observation to
+    the last step; every name the loop reads is a local.
     """
     x, cs, ctx, step = plan.plant.x, plan.cs, plan.ctx, plan.plant.step
     buffers = plan.buffers
@@ -131,6 +137,8 @@ def drive(plan: RunPlan, enf: Enforcer, record_observations: bool = False) -> Lo
             start = perf()
             cmd = command(obs)
             ns_log[row] = perf() - start
+            if check is not None:
+                cmd = check(cmd, obs)
             if observations is not None:
                 observations.append(obs)
             a = cmd.a
