@@ -239,8 +239,8 @@ def _check_sequence(source: str, timeline: list[tuple[int, Event]], body_mass_kg
     for (ka, a), (kb, b) in zip(speeds, speeds[1:]):
         if b.t_s < a.end_s:
             raise ScenarioError(source, f"events[{kb}].t_s", b.t_s,
-                                f"a speed change that does not overlap events[{ka}] (it starts at {b.t_s:g} s, "
-                                f"inside that ramp {a.t_s:g}-{a.end_s:g} s)")
+                                f"speed changes that do not overlap (this one starts inside the ramp of events[{ka}], "
+                                f"{a.t_s:g}-{a.end_s:g} s)")
 
 
 def parse_model(source: str, table: Mapping[str, Any]) -> ModelBelief:

@@ -25,7 +25,7 @@ def test_overlapping_speed_changes_name_the_later_entry_and_the_other():
     error = _refusal([{"type": "speed", "t_s": 4.0, "speed_mps": 0.3},
                       {"type": "speed", "t_s": 3.0, "speed_mps": 0.1, "ramp_s": 2.0}])
     assert error.key == "events[0].t_s" and error.value == 4.0, str(error)
-    assert "does not overlap events[1]" in str(error)
+    assert "do not overlap (this one starts inside the ramp of events[1]" in str(error)
 
 
 def test_events_come_back_in_time_order():
