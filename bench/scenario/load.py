@@ -71,10 +71,12 @@ def read_table(path: Path, given: str) -> dict:
 MAX_BASE_DEPTH = 100
 """Most files a scenario may inherit from through ``[scenario] base`` (its base, the base's base, ...).
 
-Derived from the time a chain costs to load: every level is read, checked, validated as a scenario of its own and
-merged, about 2.4 ms per level on this project's host (a 100-file chain of one-line files: 0.24 s). A limit of 100
-keeps the worst load at about a quarter of a second, which a run's set-up does not notice; real scenarios inherit
-through one or two files. The chain is walked in a loop, not by recursion, so the limit is not Python's stack."""
+Not a limit of time or memory: the chain is walked in a loop (not by recursion, so Python's stack sets no depth)
+and loads in linear time, about 0.3 ms per level measured on this project's host (a chain of 100 one-line files
+in 0.03 s; the recursive code of before spent 28 s on 1200 files, resolving every path of the chain at every
+level, and ended in a RecursionError). It is a guard against a runaway (generated or mis-linked) chain, two
+orders of magnitude above any real use (the shipped scenarios inherit through one file), which refuses such a
+chain after reading 101 files, in about 10 ms; the files past it are never read."""
 
 CHAIN_SHOWN = 3
 """Files of a cyclic chain a message names at each end (the middle of a longer chain is elided)."""
@@ -130,7 +132,7 @@ def _base_chain(data: dict, source: str) -> list[tuple[str, dict]]:
         if len(chain) > MAX_BASE_DEPTH:
             raise ScenarioError(child_source, "scenario.base", base,
                                 f"no further base: at most {MAX_BASE_DEPTH} bases below {source} "
-                                "(a limit on the time a chain takes to load)")
+                                "(a guard against a runaway chain)")
         path = _base_path(base, child_source)
         if path.resolve() in seen:
             raise ScenarioError(child_source, "scenario.base", base,
