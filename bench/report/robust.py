@@ -398,7 +398,9 @@ def _failures_section(trials: pd.DataFrame) -> list[str]:
     failed = trials[trials["status"] != "ok"]
     if not len(failed):
         return []
-    lines = ["## Trials that failed to run", ""]
+    lines = ["## Trials that failed to run", "",
+             f"{len(failed)} of {len(trials)} trials failed to run (left out of the rates, counted in `failed`); "
+             "the same command run again runs them again and reuses the others.", ""]
     for row in failed.head(_MAX_FAILURES_LISTED).itertuples(index=False):
         lines.append(f"* `{row.trial_id}`: {row.error}")
     if len(failed) > _MAX_FAILURES_LISTED:

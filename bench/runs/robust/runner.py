@@ -3,7 +3,8 @@
 :func:`run_robust` holds the output lock (:func:`bench.store.atomic.output_lock`) the whole time and
 
 1. reads the finished trials (``trials.parquet`` of an earlier run and the journal, :mod:`bench.runs.robust.journal`),
-   keeping those whose fingerprint matches the plan's;
+   keeping those whose fingerprint matches the plan's and that ran (status ``ok``): a trial that failed (an
+   exception, a ``MemoryError`` of a crowded machine) is run again by every rerun, never taken as done;
 2. moves a previous ``trials.parquet`` into the journal and removes the derived files (``trials.parquet``,
    ``cells.csv``, ``report.md``), then writes ``metadata.json`` without its fingerprint, so an interrupted
    map never shows old results under the new definition nor checks as current;
@@ -32,13 +33,16 @@ from bench.runs.robust.plan import REFERENCE_RATE_STEPS_PER_S, Plan, Trial
 from bench.runs.robust.trial import run_batch, worker_sources
 from bench.runs.warm import WarmRun, warm_cache
 from bench.store.atomic import atomic_write_bytes, atomic_write_text, is_grfbench_output, output_lock
+from bench.store.files import METADATA_FILE
 from bench.store.logs import read_parquet_checked
-from bench.store.metadata import collect_metadata
+from bench.store.metadata import collect_metadata, read_metadata
 from plant.exceptions import GrfbenchError, InputError
 
 TRIALS_PARQUET = "trials.parquet"
 CELLS_CSV = "cells.csv"
 REPORT_MD = "report.md"
+ROBUST_KIND = "robust"
+"""``kind`` in the ``metadata.json`` of a robustness map (other results: ``comparison``, ``sweep``, ``timing``, ...)."""
 
 TASK_TARGET_S = 0.5
 """Work per task the automatic batch size aims at [s]: the per-task cost of a pool or a Dask worker (a few
@@ -63,6 +67,8 @@ class RobustOutcome:
     ----------
     total, ran, reused, failed : int
         Trials planned, run now, taken from an earlier run, and failed (in all).
+    retried : int
+        Of those run now, the trials an earlier run of the same definition had recorded as failed.
     elapsed_s : float
         Wall time of this invocation's trials [s] (from the first submission to the last result).
     command_cpu_s : float
@@ -81,6 +87,7 @@ class RobustOutcome:
     ran: int = 0
     reused: int = 0
     failed: int = 0
+    retried: int = 0
     elapsed_s: float = 0.0
     command_cpu_s: float = 0.0
     trial_wall_s: float = 0.0
@@ -99,7 +106,7 @@ class RobustOutcome:
         wall = self.trial_wall_s / self.ran if self.ran else math.nan
         return {
             "executor": self.executor, "workers": self.workers, "batch": self.batch, "trials_run": self.ran,
-            "trials_reused": self.reused, "elapsed_s": self.elapsed_s,
+            "trials_reused": self.reused, "trials_retried": self.retried, "elapsed_s": self.elapsed_s,
             "worker_seconds_per_trial": per_trial, "trial_wall_s_mean": wall, "trial_loop_s_mean": loop,
             "trial_cpu_share": self.trial_cpu_s / self.trial_wall_s if self.trial_wall_s > 0 else math.nan,
             "command_cpu_s_per_trial": self.command_cpu_s / self.ran if self.ran else math.nan,
@@ -145,12 +152,28 @@ def run_robust(plan: Plan, out_dir: str | Path, *, executor: Executor | None = N
         if out.exists() and not is_grfbench_output(out):
             raise InputError("--out", str(out),
                              "a new directory, an empty one or a previous grfbench output (metadata.json)")
+        _check_same_kind(out)
         out.mkdir(parents=True, exist_ok=True)
         return _run_locked(plan, out, executor, batch, progress, command, figures)
 
 
-def _finished(out: Path, plan: Plan) -> dict[str, dict[str, Any]]:
-    """Finished records of the plan's trials (matching fingerprints) from ``trials.parquet`` and the journal."""
+def _check_same_kind(out: Path) -> None:
+    """Refuse an ``out`` that holds a result of another kind (``metadata.json`` ``kind`` other than ``robust``: a
+    comparison's summary and logs would stay beside the map's tables, and ``grfbench report`` would read the mixture
+    as a map). A map is resumed in place, so it is never swapped in whole; the other result is kept as it is."""
+    metadata = out / METADATA_FILE
+    if not metadata.is_file():
+        return
+    kind = read_metadata(out).get("kind")
+    if kind != ROBUST_KIND:
+        raise InputError("--out", str(out), "a new directory, an empty one or a previous robustness map (this one "
+                         f"holds a result of kind {kind!r}, says its {METADATA_FILE}: choose another --out or "
+                         "remove it first)")
+
+
+def _finished(out: Path, plan: Plan) -> tuple[dict[str, dict[str, Any]], int]:
+    """Records of the plan's trials that ran (status ``ok``, matching fingerprint) from ``trials.parquet`` and the
+    journal, and how many other trials of the plan were recorded only as failed (they run again)."""
     table = out / TRIALS_PARQUET
     if table.is_file():
         with contextlib.suppress(GrfbenchError, OSError, ValueError):
@@ -159,14 +182,17 @@ def _finished(out: Path, plan: Plan) -> dict[str, dict[str, Any]]:
                 journal.write_records(out, list(previous.values()))  # kept before the table is removed
     journalled, _ = journal.read_records(out)
     wanted = {t.trial_id: t.fingerprint for t in plan.trials}
-    return journal.by_id(r for r in journalled if wanted.get(str(r["trial_id"])) == r.get("fingerprint"))
+    current = [r for r in journalled if wanted.get(str(r["trial_id"])) == r.get("fingerprint")]
+    done = journal.by_id(r for r in current if r.get("status") == "ok")  # an ok record wins, whatever file holds it
+    failed_before = {str(r["trial_id"]) for r in current} - set(done)
+    return done, len(failed_before)
 
 
 def _run_locked(plan: Plan, out: Path, executor: Executor, batch: int | None, progress: bool, command: str,
                 figures: bool) -> RobustOutcome:
     from bench.report import robust as report
 
-    done = _finished(out, plan)
+    done, retried = _finished(out, plan)
     for derived in (TRIALS_PARQUET, CELLS_CSV, REPORT_MD):
         with contextlib.suppress(FileNotFoundError):
             (out / derived).unlink()
@@ -174,7 +200,7 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, batch: int | None, pr
         scenario_name=str(getattr(plan.scenario, "name", "") or plan.scenario_arg),
         scenario_text=plan.scenario.to_toml_text(),
         extra={
-            "kind": "robust",
+            "kind": ROBUST_KIND,
             "command": command,
             "overrides": dict(plan.overrides),
             "robust": plan.definition(),
@@ -189,7 +215,7 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, batch: int | None, pr
     size = batch or batch_size(plan, len(todo), executor.workers)
     tasks: list[list[Trial]] = [todo[i:i + size] for i in range(0, len(todo), size)]
     outcome = RobustOutcome(total=len(plan.trials), ran=len(todo), reused=len(plan.trials) - len(todo),
-                            workers=executor.workers, batch=size, executor=executor.description)
+                            retried=retried, workers=executor.workers, batch=size, executor=executor.description)
     bar = None
     if progress and todo:
         from tqdm import tqdm
@@ -248,8 +274,9 @@ class _TrialLines:
         self.todo, self.finished, self.failed, self.next_fraction = outcome.ran, 0, 0, 0.1
         self.last_s = time.perf_counter()
         what = f"robust {getattr(plan.scenario, 'name', '') or plan.scenario_arg}"
-        _progress.phase(f"{what}: {outcome.total} trials, {outcome.reused} already done, {outcome.ran} to run on "
-                        f"{outcome.executor} (batches of {outcome.batch})")
+        again = f" ({outcome.retried} of them failed before)" if outcome.retried else ""
+        _progress.phase(f"{what}: {outcome.total} trials, {outcome.reused} already done, {outcome.ran} to run{again} "
+                        f"on {outcome.executor} (batches of {outcome.batch})")
 
     def done(self, records: list[dict[str, Any]]) -> None:
         """Count a finished batch; say so when a tenth more is done."""
@@ -276,8 +303,9 @@ def _write_parquet(path: Path, frame: pd.DataFrame) -> None:
 def describe_outcome(outcome: RobustOutcome, out: str | Path) -> str:
     """The command's last line."""
     timing = outcome.timing()
-    parts = [f"wrote {Path(out) / REPORT_MD}: {outcome.ran} trials run, {outcome.reused} already done, "
-             f"{outcome.failed} failed"]
+    again = f" ({outcome.retried} of them failed before)" if outcome.retried else ""
+    parts = [f"wrote {Path(out) / REPORT_MD}: {outcome.ran} trials run{again}, {outcome.reused} already done, "
+             f"{outcome.failed} failed" + (" (run the command again to retry them)" if outcome.failed else "")]
     if outcome.ran:
         parts.append(f"{outcome.elapsed_s:.1f} s on {outcome.executor} (batches of {outcome.batch}; "
                      f"{timing['worker_seconds_per_trial']:.3f} worker-s per trial, "

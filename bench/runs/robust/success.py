@@ -7,6 +7,11 @@ evaluated by walking the tree (never ``eval``): only metric names, numeric liter
 boolean operators are accepted; anything else is an :class:`~plant.exceptions.InputError` naming
 ``--success``. A trial with a missing or NaN value of any metric the expression names is not a success
 (an unknown value never counts as one, whatever the expression says).
+
+The text is bounded before it is parsed (:data:`MAX_SUCCESS_CHARS`), the tree's nesting after
+(:data:`MAX_SUCCESS_DEPTH`), and the tree is evaluated with an explicit stack, never by recursion: so
+no expression that passes the check at plan time can fail (``RecursionError``, ``MemoryError``) after
+the trials have run.
 """
 
 from __future__ import annotations
@@ -25,6 +30,16 @@ NUMERIC_KEYS: tuple[str, ...] = tuple(k for k in SUMMARY_KEYS if k != "fell_reas
 
 _COMPARE = {ast.Lt: operator.lt, ast.LtE: operator.le, ast.Gt: operator.gt, ast.GtE: operator.ge,
             ast.Eq: operator.eq, ast.NotEq: operator.ne}
+MAX_SUCCESS_CHARS = 2 * 64 * len(NUMERIC_KEYS)
+"""Longest ``--success`` text [characters]: room for a two-sided comparison of every metric
+(``-0.05 <= sliding_distance_m <= 0.05 and ``, under 64 characters with the longest name) twice over. The bound is
+checked before :func:`ast.parse`, whose own recursion gives out at a few thousand nested operators."""
+
+MAX_SUCCESS_DEPTH = 32
+"""Deepest nesting of the expression's tree (operators, ``not``, parentheses): a condition on every metric in
+sum-of-products form is 5 deep (or / and / not / comparison / signed number); 32 leaves room for any grouping a
+person writes."""
+
 _HELP = ("comparisons of summary metrics with numbers joined by and/or/not, e.g. 'sliding_distance_m < 0.05'; "
          "metrics: " + ", ".join(NUMERIC_KEYS))
 
@@ -74,10 +89,39 @@ class SuccessRule:
 
 
 def _parse(text: str) -> ast.Expression:
+    """The tree of ``text``, bounded in length before parsing and in depth after."""
+    text = str(text)
+    if len(text) > MAX_SUCCESS_CHARS:
+        raise InputError("--success", text, f"{_HELP} (at most {MAX_SUCCESS_CHARS} characters, not {len(text)})")
     try:
-        return ast.parse(str(text), mode="eval")
-    except SyntaxError:
+        tree = ast.parse(text, mode="eval")
+    except (SyntaxError, RecursionError, MemoryError):  # the last two: nesting the parser cannot hold
         raise InputError("--success", text, _HELP) from None
+    depth = _depth(tree.body)
+    if depth > MAX_SUCCESS_DEPTH:
+        raise InputError("--success", text, f"{_HELP} (nested at most {MAX_SUCCESS_DEPTH} deep, not {depth})")
+    return tree
+
+
+def _children(node: ast.AST) -> list[ast.AST]:
+    """The operands of an accepted node, in evaluation order (none for a name or a number)."""
+    if isinstance(node, ast.BoolOp):
+        return list(node.values)
+    if isinstance(node, ast.UnaryOp):
+        return [node.operand]
+    if isinstance(node, ast.Compare):
+        return [node.left, *node.comparators]
+    return []
+
+
+def _depth(root: ast.AST) -> int:
+    """The number of nodes on the longest path from ``root`` down through operands (iterative)."""
+    deepest, stack = 0, [(root, 1)]
+    while stack:
+        node, depth = stack.pop()
+        deepest = max(deepest, depth)
+        stack.extend((child, depth + 1) for child in _children(node))
+    return deepest
 
 
 def _check(tree: ast.Expression, text: str) -> None:
@@ -101,23 +145,33 @@ def _check(tree: ast.Expression, text: str) -> None:
         raise InputError("--success", text, f"{_HELP} (the whole expression must be a condition)")
 
 
-def _evaluate(node: ast.AST, summary: Mapping[str, Any]) -> Any:
+def _evaluate(root: ast.AST, summary: Mapping[str, Any]) -> Any:
+    """The value of the checked tree ``root``: a post-order walk with an explicit stack (no recursion, so the
+    depth of the tree is bounded by :data:`MAX_SUCCESS_DEPTH` for readability, not for the interpreter's stack)."""
+    values: dict[int, Any] = {}
+    stack: list[tuple[ast.AST, bool]] = [(root, False)]
+    while stack:
+        node, operands_done = stack.pop()
+        children = _children(node)
+        if children and not operands_done:
+            stack.append((node, True))
+            stack.extend((child, False) for child in reversed(children))
+            continue
+        values[id(node)] = _apply(node, [values.pop(id(child)) for child in children], summary)
+    return values[id(root)]
+
+
+def _apply(node: ast.AST, operands: list[Any], summary: Mapping[str, Any]) -> Any:
+    """The value of one node from the values of its operands (:func:`_children` order)."""
     if isinstance(node, ast.BoolOp):
-        values = (_evaluate(v, summary) for v in node.values)
-        return all(values) if isinstance(node.op, ast.And) else any(values)
+        return all(operands) if isinstance(node.op, ast.And) else any(operands)
     if isinstance(node, ast.UnaryOp):
-        value = _evaluate(node.operand, summary)
+        value = operands[0]
         if isinstance(node.op, ast.Not):
             return not value
         return -value if isinstance(node.op, ast.USub) else +value
     if isinstance(node, ast.Compare):
-        left = _evaluate(node.left, summary)
-        for op, right_node in zip(node.ops, node.comparators):
-            right = _evaluate(right_node, summary)
-            if not _COMPARE[type(op)](left, right):
-                return False
-            left = right
-        return True
+        return all(_COMPARE[type(op)](left, right) for op, left, right in zip(node.ops, operands, operands[1:]))
     if isinstance(node, ast.Name):
         return float(summary[node.id])  # present and a number: checked by the caller
     if isinstance(node, ast.Constant):
