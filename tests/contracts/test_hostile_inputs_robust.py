@@ -4,6 +4,7 @@ line on stderr naming the option, exit 2, and nothing written or changed."""
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import pytest
@@ -44,3 +45,15 @@ def test_out_holding_a_result_of_another_kind_is_refused_and_kept(kind, tmp_path
     one_error_line(capsys, "--out", str(out), repr(kind), "robustness map")
     assert _tree(out) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["R"]  # no lock or staging left beside it
+
+
+def test_a_grid_of_a_million_cells_is_refused_at_once(tmp_path, capsys):
+    mu = ",".join(f"{0.3 + 0.6 * i / 999:.6f}" for i in range(1000))
+    speed = ",".join(f"{0.1 + 0.4 * i / 999:.6f}" for i in range(1000))
+    argv = [a for a in BASE if a not in ("--vary", "ground.mu_s=0.4,0.5")]
+    out = tmp_path / "R"
+    start = time.perf_counter()
+    status = cli.main(argv + ["--vary", f"ground.mu_s={mu}", "--vary", f"target.speed_mps={speed}", "--out", str(out)])
+    assert status == 2 and time.perf_counter() - start < 2.0
+    one_error_line(capsys, "--vary", "at most 100000 cells", "1000000")
+    assert not out.exists()

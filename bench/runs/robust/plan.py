@@ -18,12 +18,14 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
 from bench.runs import sweep as _sweep
 from bench.runs.robust.success import SuccessRule
 from bench.scenario import randomize as _randomize
+from bench.scenario.memory import available_memory_bytes
 from bench.store.fingerprint import closed_loop_digest
 from plant.exceptions import InputError, ScenarioError
 
@@ -32,6 +34,22 @@ MAX_VARIED_KEYS = 2
 
 MAX_TRIALS_TOTAL = 1_000_000
 """Cells x trials x enforcers of one command."""
+
+MAX_CELLS = 100_000
+"""Cells of one map (the product of the ``--vary`` lengths), checked before any value is resolved. Planning builds and
+validates every cell's scenario, measured at 0.23-0.71 ms per cell on this 2-core machine as its load varies (10,000
+cells of ``short`` in 2.3-7.1 s, 76 MB more resident memory): 100,000 cells are up to a minute of planning before the
+first trial, and their scenarios about 100,000 x :data:`PLAN_BYTES_PER_CELL` = 0.8 GB; the 10^6 cells the trial cap
+allows would be 4-12 min and 8 GB with nothing to show (a 316 x 316 map is the largest square one)."""
+
+PLAN_BYTES_PER_CELL = 8_200
+"""Peak memory one cell costs [bytes]: its validated scenario and coordinates (tracemalloc over the plan of 2,000
+cells of ``short``, one trial each: 16.4 MB)."""
+
+PLAN_BYTES_PER_TRIAL = 4_900
+"""Peak memory one trial costs over the whole command [bytes]: its planned draws and fingerprint (760, tracemalloc
+over the plan of 2,000 trials) and its record, row of ``trials.parquet`` and share of the tables (4,100, over
+the run of the same 2,000 trials)."""
 
 REFERENCE_RATE_STEPS_PER_S = 50_000.0
 """Physics steps per second assumed for a closed-loop run when sizing task batches (the cheapest enforcers
@@ -160,9 +178,15 @@ def parse_vary(scenario: Any, texts: Sequence[str]) -> tuple[Axis, ...]:
     texts = list(texts)
     if not 1 <= len(texts) <= MAX_VARIED_KEYS:
         raise InputError("--vary", " ".join(texts) or "(none)", "one or two --vary KEY=START:STOP:STEP")
+    grids = [_sweep.parse_grid(text, field="--vary") for text in texts]
+    n_cells = math.prod(len(values) for _, values in grids)
+    if n_cells > MAX_CELLS:
+        raise InputError("--vary", " x ".join(f"{key} ({len(values)} values)" for key, values in grids),
+                         f"at most {MAX_CELLS} cells in all (this grid has {n_cells}): planning validates every "
+                         f"cell's scenario, up to 0.7 ms and {PLAN_BYTES_PER_CELL // 1000} kB each")
     axes = []
-    for text in texts:
-        key, values = _sweep.resolve_grid(scenario, _sweep.parse_grid(text, field="--vary"), field="--vary")
+    for grid in grids:
+        key, values = _sweep.resolve_grid(scenario, grid, field="--vary")
         if key.split(".", 1)[0] == "scenario":
             raise InputError("--vary", key, "a key that changes the run (not the scenario's name or description)")
         if any(a.key == key for a in axes):
@@ -176,6 +200,31 @@ def parse_vary(scenario: Any, texts: Sequence[str]) -> tuple[Axis, ...]:
                              "vary the nominal another way or drop the draw)")
         axes.append(Axis(key, tuple(values)))
     return tuple(axes)
+
+
+def check_plan_fits(n_cells: int, n_trials: int, trials: int) -> None:
+    """Refuse a map whose plan, records and tables would not fit in the memory available.
+
+    Parameters
+    ----------
+    n_cells, n_trials : int
+        Cells of the grid, and trials in all (cells x trials per cell x enforcers).
+    trials : int
+        ``--trials`` (for the message).
+
+    Raises
+    ------
+    InputError
+        Naming ``--trials``, the estimate (:data:`PLAN_BYTES_PER_CELL`, :data:`PLAN_BYTES_PER_TRIAL`) and the memory
+        available (:func:`bench.scenario.memory.available_memory_bytes`).
+    """
+    need = n_cells * PLAN_BYTES_PER_CELL + n_trials * PLAN_BYTES_PER_TRIAL
+    memory = available_memory_bytes()
+    if need > memory:
+        raise InputError("--trials", trials,
+                         f"a map that fits in the {memory / 1e9:.3g} GB of memory available: {n_cells} cells x "
+                         f"{PLAN_BYTES_PER_CELL} bytes + {n_trials} trials x {PLAN_BYTES_PER_TRIAL} bytes "
+                         f"(plan, records and tables) = {need / 1e9:.3g} GB")
 
 
 def _drawn_keys(scenario: Any) -> dict[str, str]:
@@ -235,6 +284,7 @@ def make_plan(*, scenario: Any, scenario_arg: str, overrides: Mapping[str, Any],
     if total > MAX_TRIALS_TOTAL:
         raise InputError("--trials", trials,
                          f"at most {MAX_TRIALS_TOTAL} runs in all (cells x trials x enforcers = {total})")
+    check_plan_fits(n_cells, total, trials)
     cells = []
     for index, values in enumerate(itertools.product(*(a.values for a in axes))):
         coordinates = {a.key: v for a, v in zip(axes, values)}
