@@ -17,6 +17,7 @@ the trials have run.
 from __future__ import annotations
 
 import ast
+import functools
 import math
 import operator
 from dataclasses import dataclass
@@ -88,9 +89,15 @@ class SuccessRule:
         return tuple(sorted({n.id for n in ast.walk(_parse(self.extra)) if isinstance(n, ast.Name)}))
 
 
-def _parse(text: str) -> ast.Expression:
+def _parse(text: Any) -> ast.Expression:
     """The tree of ``text``, bounded in length before parsing and in depth after."""
-    text = str(text)
+    return _parse_text(str(text))
+
+
+@functools.lru_cache(maxsize=16)
+def _parse_text(text: str) -> ast.Expression:
+    """:func:`_parse` of a string, once per text (a rule is applied to every trial of a map; the tree is never
+    modified)."""
     if len(text) > MAX_SUCCESS_CHARS:
         raise InputError("--success", text, f"{_HELP} (at most {MAX_SUCCESS_CHARS} characters, not {len(text)})")
     try:
