@@ -15,6 +15,7 @@ again in the same process.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -22,7 +23,19 @@ from typing import Any, Callable, Iterable, Mapping
 
 WARM_OVERRIDES: Mapping[str, Any] = {"run.n_steps": 1}
 """What shortens a run to a warm-up: one walking step after the scenario's standing phase (every kernel of a
-walking run is called in it)."""
+walking run is called in it); more when an event needs them (:func:`warm_scenario`)."""
+
+
+def warm_scenario(scenario: Any) -> Any:
+    """``scenario`` shortened to a warm-up: :data:`WARM_OVERRIDES`' one walking step, or as many as it takes for
+    its last event to end inside the run (an event after the run's end is refused by the scenario: a push map's
+    push at 2.6 s made every warm-up fail before, and its workers compiled everything themselves); never longer
+    than the scenario itself."""
+    gait = scenario.gait
+    last_end_s = max((event.end_s for event in scenario.events), default=0.0)
+    steps_for_events = math.floor(max(0.0, last_end_s - gait.stand_time_s) / gait.step_time_s) + 1
+    n_steps = min(scenario.n_steps, max(int(WARM_OVERRIDES["run.n_steps"]), steps_for_events))
+    return scenario.with_overrides({**WARM_OVERRIDES, "run.n_steps": n_steps})
 
 _WARMED: set[tuple[str, str, str]] = set()
 """The (enforcer name, options, plant backend) warmed by this process."""
@@ -71,7 +84,7 @@ def warm_cache(runs: Iterable[WarmRun], *, progress: bool = False) -> float:
               file=sys.stderr, flush=True)
     for key, run in todo.items():
         try:
-            scenario = run.scenario.with_overrides({**run.overrides, **WARM_OVERRIDES})
+            scenario = warm_scenario(run.scenario.with_overrides(dict(run.overrides)))
             harness_run(scenario, governors.make(run.name, **run.options))
         except Exception as exc:  # noqa: BLE001 - best effort: the workers compile what a failed warm-up did not
             print(f"grfbench: warning: the warm-up run of {run.name} failed ({type(exc).__name__}: "

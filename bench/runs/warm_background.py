@@ -7,7 +7,7 @@ then 20 s for the plant and the closed loop at the first run and 7 s for the MPC
 one after the other on one core. These groups share no kernel, and the machine has a second core. So, when
 :func:`bench.runs.progress.first_run` says the cache is empty and there are two cores or more,
 :func:`background_warmup` starts ``python3 -m bench.runs.warm_background SCENARIO.toml LABEL ...`` first: it runs
-one very short closed loop (:data:`bench.runs.warm.WARM_OVERRIDES`) without enforcement (the plant's and the
+one very short closed loop (:func:`bench.runs.warm.warm_scenario`) without enforcement (the plant's and the
 loop's kernels) and one with each MPC label of the command (the MPC's kernels, compiled at its first step, not
 at its construction), and writes them to the cache, where this process then loads them instead of compiling
 them. If this process gets to a kernel first, it compiles it itself, as without the warm-up: nothing waits.
@@ -100,7 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``python3 -m bench.runs.warm_background SCENARIO.toml LABEL ...``: one shortened run per label, in order."""
     import governors
     from bench.loop.run import run as harness_run
-    from bench.runs.warm import WARM_OVERRIDES
+    from bench.runs.warm import warm_scenario
     from bench.scenario import load_scenario
 
     arm_from_environment()  # dies with the command, even on its kill -9 (bench/runs/lifeline.py)
@@ -108,7 +108,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if len(args) < 2:
         print("usage: python3 -m bench.runs.warm_background SCENARIO.toml LABEL [LABEL ...]", file=sys.stderr)
         return 2
-    scenario = load_scenario(Path(args[0])).with_overrides(dict(WARM_OVERRIDES))
+    scenario = warm_scenario(load_scenario(Path(args[0])))
     for label in args[1:]:
         harness_run(scenario, governors.make(label))
     return 0

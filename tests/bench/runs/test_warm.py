@@ -54,3 +54,19 @@ def test_a_failing_warm_up_is_skipped_with_a_warning(monkeypatch, capsys):
 def test_only_local_workers_share_the_cache():
     assert not SerialExecutor().shares_cache
     assert ProcessExecutor(2).shares_cache
+
+
+def test_a_warm_up_keeps_a_late_event_inside_the_run(harness_calls, capsys):
+    late = {"events[0].t_s": 2.48}  # a push map's drawn push time: after one walking step's end
+    warm.warm_cache([warm.WarmRun("none", {}, load_scenario("push_lateral"), late)])
+    assert capsys.readouterr().err == ""  # it failed (a warning line) with one walking step
+    (scenario, _), = harness_calls
+    assert scenario.events[0].t_s == 2.48 and scenario.events[0].end_s < scenario.duration_s
+    assert scenario.n_steps == 9  # the fewest whole steps that hold it, not the scenario's 20
+
+
+def test_a_warm_up_is_one_step_without_events_and_never_longer_than_the_scenario():
+    assert warm.warm_scenario(load_scenario("paper")).n_steps == 1
+    short = load_scenario("push_lateral").with_overrides({"run.n_steps": 8, "events[0].t_s": 2.45})
+    assert short.events[0].end_s > short.duration_s  # a push may outlast the run; the warm-up stays within it
+    assert warm.warm_scenario(short).n_steps == 8
