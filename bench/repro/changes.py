@@ -108,6 +108,9 @@ def _rows(frame: pd.DataFrame, keys: Sequence[str]) -> dict[tuple, dict[str, Any
 
 
 def _key_value(value: Any) -> Any:
+    """A key cell as a dictionary key: an empty cell (NaN, which never equals itself) is ``""`` in both tables."""
+    if _missing(value):
+        return ""
     if isinstance(value, float):
         return round(value, 12)
     return value

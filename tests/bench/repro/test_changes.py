@@ -40,3 +40,15 @@ def test_timing_columns_are_summary_columns():
     assert set(changes.TIMING_COLUMNS) <= set(summary.SUMMARY_NAMES)
     metrics = ("fell", "slip_distance_m", "model_violation_steps", "actual_violation_max_N")
     assert not any(changes.is_timing_column(name) for name in metrics)
+
+
+def test_a_row_whose_key_cell_is_empty_is_the_same_row_in_both_tables(tmp_path):
+    from bench.repro.changes import read_table, table_changes
+
+    text = "check,faces,enforcer,value\nviolated steps,4,,63.0\nviolated steps,4,erg,0.0\n"
+    (tmp_path / "a.csv").write_text(text)
+    (tmp_path / "b.csv").write_text(text.replace("63.0", "64.0"))
+    old, new = read_table(tmp_path / "a.csv"), read_table(tmp_path / "b.csv")
+    assert table_changes("r", old, old, ["check", "faces", "enforcer"]) == []  # NaN key: not removed and added
+    changes = table_changes("r", old, new, ["check", "faces", "enforcer"])
+    assert [(c.metric, c.old, c.new) for c in changes] == [("value", "63", "64")]
