@@ -23,11 +23,11 @@ import contextlib
 import logging
 import os
 import signal
-import threading
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Callable, Iterator, Sequence
 
+from bench.runs.lifeline import die_with_parent
 from plant.exceptions import GrfbenchError, InputError
 
 #: How long ``--dask ADDRESS`` waits for the scheduler to answer, and then for a first worker [s].
@@ -41,25 +41,11 @@ class WorkerLostError(GrfbenchError):
 # ------------------------------------------------------------------ local worker processes
 def worker_init(parent_pid: int) -> None:
     """Every local pool worker: ignore SIGINT (the parent decides: a terminal Ctrl-C reaches the whole process
-    group) and die with the parent, even on ``kill -9`` of it: ``PR_SET_PDEATHSIG`` on Linux, and
-    everywhere a watchdog thread that exits when the parent pid changes."""
+    group) and die with the parent, even on ``kill -9`` of it (:func:`bench.runs.lifeline.die_with_parent`:
+    ``PR_SET_PDEATHSIG`` on Linux, and everywhere a watchdog thread that ends it when the parent pid changes)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's handler (it would unwind, not end, a worker)
-    with contextlib.suppress(Exception):
-        import ctypes
-
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
-    if os.getppid() != parent_pid:  # the parent died before prctl took effect
-        os._exit(1)
-
-    def watchdog() -> None:
-        while True:
-            if os.getppid() != parent_pid:
-                os._exit(1)
-            threading.Event().wait(0.5)
-
-    threading.Thread(target=watchdog, name="grfbench-parent-watchdog", daemon=True).start()
+    die_with_parent(parent_pid, signal.SIGKILL, grace_s=0.0)  # a worker holds nothing to clean up: killed at once
 
 
 class Executor:
