@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import sys
 import time
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -134,13 +135,17 @@ def run_comparison(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str
                     figures=figures, keep_logs=keep_logs, verb=verb)
     scenario, overrides = load_scenario_with_sets(scenario_arg, sets)
     out_dir = check_writable_dir(out)
-    if runner is not None:  # a substituted runner (tests' fakes) compiles nothing
-        return _compare(scenario, overrides, parse_enforcers(enforcers_arg, option_args), runner, out_dir,
-                        **settings)
-    labels = default_enforcers() if enforcers_arg is None else enforcers_arg.split(",")
-    with background_warmup(scenario, [label.strip() for label in labels]):  # a first run's second core
+    # a first run's second core; a substituted runner (tests' fakes) compiles nothing
+    warmup = background_warmup(scenario, _labels(enforcers_arg)) if runner is None else nullcontext()
+    with warmup:
         specs = parse_enforcers(enforcers_arg, option_args)  # builds every enforcer: the ERG's kernel compiles
-        return _compare(scenario, overrides, specs, harness()[2], out_dir, **settings)
+        return _compare(scenario, overrides, specs, runner or harness()[2], out_dir, **settings)
+
+
+def _labels(enforcers_arg: str | None) -> list[str]:
+    """The labels of ``--enforcers`` (None: the default comparison), unparsed."""
+    labels = default_enforcers() if enforcers_arg is None else enforcers_arg.split(",")
+    return [label.strip() for label in labels]
 
 
 def _compare(scenario: Any, overrides: dict[str, Any], specs: Sequence[Any], runner: Callable[..., Any],

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any, Iterator, Sequence
 
 from bench.runs import progress as _progress
-from bench.runs.lifeline import arm_from_environment, start_tied
+from bench.runs.lifeline import arm_from_environment, start_tied, stop_tied
 
 ENV_SWITCH = "GRFBENCH_PARALLEL_COMPILE"
 """Environment variable: ``0`` turns the background compile off."""
@@ -59,7 +59,7 @@ def background_warmup(scenario: Any, labels: Sequence[str]) -> Iterator[subproce
     ``to_toml_text()``) when :func:`wanted`, and stop it when the block ends.
 
     Yields the child process, or None when none was started. A child that failed is reported on stderr in one
-    line when the block ends; a child still running then is terminated (its compiles are not needed any more).
+    line when the block ends; a child still running then is stopped (its compiles are not needed any more).
     """
     writer = getattr(scenario, "to_toml_text", None)
     if not callable(writer) or not wanted():
@@ -79,15 +79,14 @@ def background_warmup(scenario: Any, labels: Sequence[str]) -> Iterator[subproce
             _stop(child, log_path)
 
 
+STOP_GRACE_S = 10.0
+"""Time [s] a still-running compile process gets after its SIGINT before its process group is killed."""
+
+
 def _stop(child: subprocess.Popen, log_path: Path) -> None:
-    """Terminate ``child`` if it still runs; say in one line if it failed."""
+    """Stop ``child`` if it still runs (:func:`bench.runs.lifeline.stop_tied`); say in one line if it failed."""
     if child.poll() is None:
-        child.terminate()
-        try:
-            child.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            child.kill()
-            child.wait()
+        stop_tied([child], grace_s=STOP_GRACE_S)
         return
     if child.returncode != 0:
         lines = [line for line in log_path.read_text(errors="replace").splitlines() if line.strip()]
