@@ -15,7 +15,11 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .tip import DEFAULT_FACES
+from .tip import DEFAULT_FACES, ROW_CLASSES
+
+NO_HIPS = np.full((2, 3), np.nan)
+"""The default of :attr:`Observation.stance_hips` (NaN: not given; read only with a finite ``force_max_N``)."""
+NO_HIPS.setflags(write=False)
 
 LEVEL_NORMAL = np.array([0.0, 0.0, 1.0])
 """The surface normal of level ground (the default of :attr:`Observation.surface_normal`; read-only)."""
@@ -67,6 +71,16 @@ class Observation:
         Unit normal of the ground plane, world frame (``(0, 0, 1)`` on level ground; on a slope
         ``(-sin, 0, cos)``): the friction pyramid of each stance foot is aligned with it
         (docs/tip.md).
+    stance_hips : ndarray (2, 3)
+        World positions of the stance legs' hips, front leg first, ``p_B + R_B l_h`` [m] (the leg's axis runs from
+        its foot to its hip; read only with a finite ``force_max_N``). Default NaN (not given).
+    force_max_N : float
+        The force bound the model believes, per stance leg along its axis: ``F_max - n_leg . u >= 0`` [N]
+        (``[model] constraints`` with ``"force_bound"`` and ``[model] force_max_N``; docs/tip.md). ``inf``
+        (the default): the row class is off and the rows are today's.
+
+    Properties: :attr:`n_bound_rows` (force-bound rows per foot, 0 or 1) and :attr:`row_classes` (the enabled
+    classes of :data:`governors.tip.ROW_CLASSES`, in their order within a foot's rows).
     """
 
     time_s: float
@@ -85,6 +99,18 @@ class Observation:
     schedule_feet: np.ndarray
     friction_faces: np.ndarray = field(default_factory=lambda: DEFAULT_FACES)  # the one read-only table
     surface_normal: np.ndarray = field(default_factory=lambda: LEVEL_NORMAL)
+    stance_hips: np.ndarray = field(default_factory=lambda: NO_HIPS)
+    force_max_N: float = math.inf
+
+    @property
+    def n_bound_rows(self) -> int:
+        """Force-bound rows per stance foot: 1 with a finite :attr:`force_max_N`, else 0."""
+        return 1 if math.isfinite(self.force_max_N) else 0
+
+    @property
+    def row_classes(self) -> tuple[str, ...]:
+        """The enabled row classes, in their order within a foot's rows (:data:`governors.tip.ROW_CLASSES`)."""
+        return ROW_CLASSES if self.n_bound_rows else ROW_CLASSES[:2]
 
 
 @dataclass(frozen=True, slots=True)

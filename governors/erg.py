@@ -30,6 +30,7 @@ acceleration: the static load, feasible whenever the CoM projects strictly betwe
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -37,7 +38,7 @@ from plant import validation as check
 from plant.exceptions import InputError, SingularSupportError
 from plant.params import GRAVITY_MPS2
 
-from . import tip, validate
+from . import fallback, tip, validate
 from .base import NO_SOLVER_TIME, Command, Observation, command_factory
 from .erg_constants import (
     DEFAULT_ALPHA_N,
@@ -170,7 +171,8 @@ def erg_update(
     return x_w + dt * (v_r + v_t + v_n)
 
 
-def interior_acceleration(p_com: np.ndarray, feet: np.ndarray, mass: float, u_min: float) -> np.ndarray | None:
+def interior_acceleration(p_com: np.ndarray, feet: np.ndarray, mass: float, u_min: float,
+                          hips: np.ndarray | None = None, force_max_N: float = math.inf) -> np.ndarray | None:
     """A body acceleration strictly inside the TIP constraints, or ``None`` if none exists [m/s^2].
 
     ``a_c = [0, 0, a_z]`` loads both feet vertically only (the even/lever split of a vertical net
@@ -178,6 +180,12 @@ def interior_acceleration(p_com: np.ndarray, feet: np.ndarray, mass: float, u_mi
     minimum-normal rows bind. ``a_z = 0`` (the static load) unless that leaves a foot below
     ``2 u_min``; then the net vertical force is raised until the lighter foot carries ``2 u_min``.
     No such point exists when the CoM does not project strictly between the feet.
+
+    With the force bound (``hips`` (2, 3), a finite ``force_max_N``; docs/erg.md) foot ``i`` carries the axial
+    force ``w_i F_z n_iz`` (``w_i`` its lever share, ``n_iz`` its leg axis's z): the vertical load is capped at
+    ``F_cap = min_i F_max / (w_i n_iz)``; if the load above reaches the cap it is replaced by the middle of the
+    open interval ``(u_min L / d_min, F_cap)`` that the unilateral and bound rows leave, and ``None`` is returned
+    if that interval is empty (no vertical load keeps both rows).
     """
     s, _, d1, d2 = tip.support_geometry(p_com, feet)
     length = d1 + d2
@@ -186,6 +194,15 @@ def interior_acceleration(p_com: np.ndarray, feet: np.ndarray, mass: float, u_mi
         return None
     weight = mass * float(-GRAVITY_MPS2[2])
     force_z = max(weight, 2.0 * u_min * length / d_min)
+    if tip.bound_count(force_max_N):
+        axes = tip.leg_axes(feet, hips)
+        loads = [share * float(axes[i, 2]) for i, share in enumerate((d2 / length, d1 / length))]
+        cap = min((force_max_N / load for load in loads if load > 0.0), default=math.inf)
+        if not force_z < cap:
+            low = u_min * length / d_min
+            if not low < cap:
+                return None
+            force_z = 0.5 * (low + cap)
     return np.array([0.0, 0.0, force_z / mass + float(GRAVITY_MPS2[2])])
 
 
@@ -325,6 +342,7 @@ class ErgEnforcer:
         # (layout in governors.erg_constants); the reference path uses only the first two rows.
         gains = (self.alpha_r, self.alpha_t, self.alpha_n, 1.0 if self._recover else 0.0)
         self._kernel = None
+        self._bound = False  # the compiled path's kernel: with the force-bound rows (set by reset)
         if fast:
             from . import erg_fast
 
@@ -395,27 +413,41 @@ class ErgEnforcer:
                 f"dt (alpha_r + alpha_t) < 1 and dt alpha_n < 1 for the forward-Euler ERG update "
                 f"(alpha_r={self.alpha_r}, alpha_t={self.alpha_t}, alpha_n={self.alpha_n} 1/s)",
             )
+        hips, f_max = bound_of(obs)
         start = x_p
         try:
-            J_r, d_r = tip.constraint_rows(x_p, feet, K, mass, mu_s, u_min, faces, obs.surface_normal)
+            J_r, d_r = tip.constraint_rows(x_p, feet, K, mass, mu_s, u_min, faces, obs.surface_normal, hips, f_max)
             if float(np.min(J_r @ x_r + d_r)) >= 0.0:
                 start = x_r
         except SingularSupportError:
             pass
         self._x_w[:] = start
-        self._n_rows = tip.n_rows(faces)
+        self._n_rows = tip.n_rows(faces, tip.bound_count(f_max))
         if self._kernel is not None:  # the compiled path reads the ground's normal once per run, here
             from . import erg_fast
 
             erg_fast.set_surface(self._work, obs.surface_normal)
+            self._use_bound_kernel(math.isfinite(f_max))
         self._last = np.full(RESULT_SIZE, np.nan)
         self._last_a = np.zeros(3)
         if self._kernel is not None:
             self._work[_WORK_LAST_A] = 0.0  # the compiled path's last good a
             # one call for these argument types now, on a throw-away copy of the state, so that the first timed
             # command() does not include numba's first dispatch (its conversion rules for the arrays' types)
+            extra = (np.ascontiguousarray(hips, dtype=np.float64), f_max) if self._bound else ()
             self._kernel(x_p, x_r, feet, K, np.ascontiguousarray(faces, dtype=np.float64), self._work.copy(),
-                         np.empty(self._out_size), np.empty((2, 3)), mass, mu_s, u_min, dt)
+                         np.empty(self._out_size), np.empty((2, 3)), mass, mu_s, u_min, dt, *extra)
+
+    def _use_bound_kernel(self, bound: bool) -> None:
+        """The compiled path for a run with (``bound``) or without the force-bound rows: the kernel of
+        :func:`governors.erg_fast.erg_command_bound` (compiled at the first such run) or the paper's."""
+        from . import erg_fast
+
+        if bound == self._bound:
+            return
+        self._bound = bound
+        self._kernel = erg_fast.bound_command_kernel() if bound else erg_fast.command_kernel()
+        self.command = self._compiled_command()
 
     # -- one control step -------------------------------------------------------------------
 
@@ -458,8 +490,26 @@ class ErgEnforcer:
                 return new_command(out[a_part], out[x_w_part], grf, enforcer._describe(obs, code), 0, no_time, True)
             return new_command(out[a_part], out[x_w_part], grf, names[code], 0, no_time, code >= fallback_from)
 
-        command.__doc__ = ErgEnforcer.command.__doc__
-        return command
+        def command_bound(obs: Observation) -> Command:
+            if enforcer._rows_empty(obs):
+                return enforcer._infeasible_rows_command()
+            out = empty(out_size)
+            grf = empty((2, 3))
+            try:
+                code = kernel(obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.friction_faces, work, out, grf,
+                              obs.mass, obs.mu_s, obs.u_min, obs.dt, obs.stance_hips, obs.force_max_N)
+            except Exception:  # numba refused the argument types (wrong ndim or dtype, a list, None, ...)
+                return enforcer._retry_converted(obs)
+            return finish(obs, code, out, grf)
+
+        def finish(obs: Observation, code: int, out: np.ndarray, grf: np.ndarray) -> Command:
+            enforcer._last = out
+            if code >= invalid_from:
+                return new_command(out[a_part], out[x_w_part], grf, enforcer._describe(obs, code), 0, no_time, True)
+            return new_command(out[a_part], out[x_w_part], grf, names[code], 0, no_time, code >= fallback_from)
+
+        command.__doc__ = command_bound.__doc__ = ErgEnforcer.command.__doc__
+        return command_bound if self._bound else command
 
     def _describe(self, obs: Observation, code: int) -> str:
         """Status of a fallback for bad input: the code's name with the field :mod:`governors.validate` names."""
@@ -471,11 +521,14 @@ class ErgEnforcer:
         call on float64 copies (e.g. integer arrays or scalars: valid, just not the compiled types)."""
         if validate.problem(obs):
             return self._invalid_command(obs)
-        x_p, x_r, feet, K, faces = (np.ascontiguousarray(v, dtype=np.float64)
-                                    for v in (obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.friction_faces))
+        x_p, x_r, feet, K, faces, hips = (np.ascontiguousarray(v, dtype=np.float64)
+                                          for v in (obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.friction_faces,
+                                                    obs.stance_hips))
+        if hips.shape != (2, 3) or (self._bound and not np.isfinite(hips).all()):
+            return self._invalid_command(obs)
         converted = dataclasses.replace(obs, x_p=x_p, x_r=x_r, stance_feet=feet, K=K, mass=float(obs.mass),
                                         mu_s=float(obs.mu_s), u_min=float(obs.u_min), dt=float(obs.dt),
-                                        friction_faces=faces)
+                                        friction_faces=faces, stance_hips=hips, force_max_N=float(obs.force_max_N))
         return self.command(converted)
 
     def _invalid_command(self, obs: Observation) -> Command:
@@ -497,9 +550,12 @@ class ErgEnforcer:
         x_r = np.asarray(obs.x_r, dtype=float)
         K = np.asarray(obs.K, dtype=float)
         out = np.full(RESULT_SIZE, np.nan)
+        hips, f_max = bound_of(obs)
+        if self._rows_empty(obs):
+            return self._infeasible_rows_command()
         try:
             J_r, d_r = tip.constraint_rows(x_p, obs.stance_feet, K, obs.mass, obs.mu_s, obs.u_min, obs.friction_faces,
-                                           obs.surface_normal)
+                                           obs.surface_normal, hips, f_max)
         except SingularSupportError:
             out[_A] = K @ (self._x_w - x_p)
             out[_X_W] = self._x_w
@@ -509,7 +565,7 @@ class ErgEnforcer:
         x_w = erg_update(x_r, self._x_w, J_r, d_r, obs.dt, self.alpha_r, self.alpha_t, self.alpha_n)
         status = STATUS_OK
         if self._recover:
-            a_c = interior_acceleration(x_p[0:3], obs.stance_feet, obs.mass, obs.u_min)
+            a_c = interior_acceleration(x_p[0:3], obs.stance_feet, obs.mass, obs.u_min, hips, f_max)
             x_c = None if a_c is None else x_p + np.linalg.pinv(K) @ a_c
             x_w, status = recover_feasibility(x_w, J_r, d_r, x_c)
         a = K @ (x_w - x_p)
@@ -527,6 +583,24 @@ class ErgEnforcer:
         self._last = out
         return Command(out[_A], out[_X_W], out[_GRF].reshape(2, 3), STATUS_NAMES[status])
 
+
+    def _rows_empty(self, obs: Observation) -> bool:
+        """True if the force bound and the unilateral row exclude each other at a stance foot
+        (:func:`governors.tip.bound_conflict`; never with the bound off)."""
+        hips, f_max = bound_of(obs)
+        return hips is not None and tip.bound_conflict(obs.stance_feet, hips, obs.mu_s, obs.u_min, f_max,
+                                                       obs.friction_faces, obs.surface_normal)
+
+    def _infeasible_rows_command(self) -> Command:
+        """The rows admit no force (:meth:`_rows_empty`): ``x_w`` held, the last good ``a``, flagged
+        ``"infeasible_rows; fallback: last command"``."""
+        last_a = self._work[_WORK_LAST_A, 0:3] if self._kernel is not None else self._last_a
+        out = np.full(RESULT_SIZE, np.nan)
+        out[_A] = last_a
+        out[_X_W] = self._x_w
+        self._last = out
+        return Command(out[_A], out[_X_W], out[_GRF].reshape(2, 3),
+                       fallback.fallback_status(fallback.INFEASIBLE_ROWS, "last command"), fallback=True)
 
     def _invalid_command_result(self) -> Command:
         out = np.full(RESULT_SIZE, np.nan)
@@ -549,6 +623,15 @@ class ErgRecoverEnforcer(ErgEnforcer):
 
     name = "erg_recover"
     _recover = True
+
+
+def bound_of(obs: Observation) -> tuple[np.ndarray | None, float]:
+    """``(stance_hips, force_max_N)`` of ``obs`` with the force bound on, else ``(None, inf)`` (an observation
+    built without the fields counts as off)."""
+    f_max = float(getattr(obs, "force_max_N", math.inf))
+    if not math.isfinite(f_max):
+        return None, math.inf
+    return np.asarray(obs.stance_hips, dtype=float), f_max
 
 
 def _rebuild(cls: type, options: dict, x_w: np.ndarray) -> ErgEnforcer:

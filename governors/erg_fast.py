@@ -12,10 +12,10 @@ output array, and the kernel allocates nothing.
 Layouts (declared once, as :class:`plant.layout.Layout` s, in :mod:`governors.erg_constants`; every offset here
 is bound from that declaration)
 -------
-``work`` (float64, shape :data:`WORK_SHAPE` = (97, 6), kept by the enforcer): the rows of
+``work`` (float64, shape :data:`WORK_SHAPE` = (101, 6), kept by the enforcer): the rows of
 :data:`~governors.erg_constants.ERG_WORK`: ``gains`` (``alpha_r, alpha_t, alpha_n`` [1/s],
-recover flag 0/1), ``x_w`` (in/out), ``J_r`` (34 rows: room for the 16-face pyramid; the first
-``R = 2 (F + 1)`` are used, 10 for the paper's four faces), ``J_a`` (34, columns 0-2), the force split
+recover flag 0/1), ``x_w`` (in/out), ``J_r`` (36 rows: room for the 16-face pyramid and the force bound; the first
+``R = 2 (F + 1 + n_bound)`` are used, 10 for the paper's four faces), ``J_a`` (36, columns 0-2), the force split
 ``M`` (6, columns 0-2), the Gram-Schmidt basis ``Q`` (6), ``v``, ``x_c``, ``x_next``, the
 triangular factor ``R`` (6) of the recovery's min-norm step, its ``targets`` and solution ``y``, and
 ``last_a`` (columns 0-2): the last good ``a`` [m/s^2], the fallback of a call whose inputs are
@@ -23,10 +23,10 @@ invalid (:func:`governors.validate.obs_code`, inlined: checked before any elemen
 result is not finite, and ``frame`` (3, columns 0-2): the ground plane's contact frame the pyramids are
 aligned with (:func:`set_surface`, the identity on level ground). Two-dimensional so that every block is a plain
 slice: a ``reshape`` inside the kernel costs about 30 ns each.
-``out`` (float64, :data:`OUT_SIZE` = 220, fresh every call): the entries of
+``out`` (float64, :data:`OUT_SIZE` = 232, fresh every call): the entries of
 :data:`~governors.erg_constants.ERG_OUT`: ``a`` (3) [m/s^2], ``x_w`` (6) [m, m/s], the TIP
-``grf`` (2, 3) [N], ``h_r`` (34) [N], ``h_w`` (34) [N] (the first ``R`` entries used), then scratch:
-``d_r``, ``d_a``, ``h`` and the recovery's active-row flags (34 each), and last the number of min-norm passes the
+``grf`` (2, 3) [N], ``h_r`` (36) [N], ``h_w`` (36) [N] (the first ``R`` entries used), then scratch:
+``d_r``, ``d_a``, ``h`` and the recovery's active-row flags (36 each), and last the number of min-norm passes the
 recovery used (0 when it was not needed, ``RECOVER_PASSES + 1`` when it took the ray step).
 
 The null-space projector ``sum_k n_k n_k^T`` over an orthonormal basis of ``null(C_r)`` equals
@@ -69,7 +69,8 @@ from .validate import OK as _VALID_OK
 from .validate import obs_code
 
 __all__ = ["OUT_SIZE", "WORK_SHAPE", "new_work", "signature", "command_kernel", "erg_command", "erg_command_inline",
-           "erg_update_fast", "erg_step_into", "min_norm_step_into", "recover_into"]
+           "erg_command_bound", "bound_signature", "bound_command_kernel", "erg_update_fast", "erg_step_into",
+           "min_norm_step_into", "recover_into", "recover_bound_into"]
 
 # The first row (and one past the last) of the blocks of work, the first entry (and one past the last) of those
 # of out: ints bound from the declarations, which numba freezes into compile-time constants.
@@ -318,7 +319,33 @@ def min_norm_step_into(J_r, select, target, Q, R, t, y, delta):
 
 @_jit_inline
 def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t, y, delta):
+    """:func:`recover_bound_into` without the force bound (the rows of the paper)."""
+    return recover_bound_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t, y, delta, feet,
+                              math.inf)
+
+
+@_jit_inline
+def _interior_force_z(force_z, u_min, length, d1, d2, feet, hips, f_max):
+    """The net vertical force of the recovery's interior point with the force bound ``f_max`` [N] (twin of the
+    bound branch of :func:`governors.erg.interior_acceleration`): ``force_z`` if it keeps every leg's axial force
+    below ``f_max``, else the middle of the open interval the unilateral and bound rows leave; NaN if empty."""
+    cap = math.inf
+    for i in range(2):
+        share = d2 / length if i == 0 else d1 / length
+        _, _, nz = tip_fast.leg_axis(feet, hips, i)
+        if share * nz > 0.0:
+            cap = min(cap, f_max / (share * nz))
+    if force_z < cap:
+        return force_z
+    low = u_min * length / min(d1, d2)
+    return 0.5 * (low + cap) if low < cap else math.nan
+
+
+@_jit_inline
+def recover_bound_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t, y, delta, hips, f_max):
     """Compiled :func:`governors.erg.recover_feasibility` (in place on ``x``); returns ``(status code, passes)``.
+    ``hips`` (2, 3), ``f_max`` [N]: the force bound (off with ``f_max = inf``), which caps the interior point's
+    vertical load (:func:`_interior_force_z`).
 
     ``passes`` counts the min-norm passes made (0 if ``x`` was feasible); ``RECOVER_PASSES + 1`` means the
     ray step toward the interior point was tried as well. ``h``, ``active`` (10,) and ``Q``, ``R``, ``t``,
@@ -345,6 +372,10 @@ def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t
     if not d_min > INTERIOR_RTOL * length:
         return STATUS_MODEL_INFEASIBLE, ray
     force_z = max(-mass * _G_Z, 2.0 * u_min * length / d_min)
+    if math.isfinite(f_max):
+        force_z = _interior_force_z(force_z, u_min, length, d1, d2, feet, hips, f_max)
+        if not math.isfinite(force_z):
+            return STATUS_MODEL_INFEASIBLE, ray
     a_z = force_z / mass + _G_Z
     # y = (K K^T)^{-1} [0, 0, a_z]: third column of the inverse times a_z (cofactors)
     g00 = g01 = g02 = g11 = g12 = g22 = 0.0
@@ -452,9 +483,10 @@ def _hold_reference(K, x_w, x_p, out, grf):
 # 0.59 us) and removed, because it doubled the kernel's compile time, which a fresh machine pays on the first
 # import (docs/embedded.md).
 @_jit_inline
-def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt):
+def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt, hips, f_max):
     """The body of :func:`erg_command` (after its size check), inlined there: the observation checked, the TIP
-    rows, Algorithm 1, the optional recovery, ``a``, and the predictions at the accepted ``x_w``."""
+    rows, Algorithm 1, the optional recovery, ``a``, and the predictions at the accepted ``x_w``. ``hips`` (2, 3)
+    and ``f_max`` [N]: the force bound (:func:`erg_command_bound`; off, ``hips`` not read, with ``f_max = inf``)."""
     x_w = work[_W_X_W]
     out[_O_RECOVER_PASSES] = 0.0
     valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, dt)
@@ -464,7 +496,7 @@ def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_mi
         _hold_last(work, out, grf)
         return STATUS_INVALID_INPUT if valid == _VALID_INVALID else STATUS_NON_FINITE_INPUT
     # the TIP rows (into work and out)
-    n_rows = 2 * (faces.shape[0] + 1)
+    n_rows = 2 * (faces.shape[0] + 1 + (1 if math.isfinite(f_max) else 0))
     J_r = work[_W_J_R:_W_J_R + n_rows]
     J_a = work[_W_J_A:_W_J_A + n_rows, 0:3]
     M = work[_W_M:_W_M_END, 0:3]
@@ -476,7 +508,8 @@ def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_mi
     d_a = out[_O_D_A:_O_D_A + n_rows]
     h = out[_O_H:_O_H + n_rows]
     F = work[_W_FRAME:_W_FRAME_END, 0:3]
-    if not tip_fast.constraint_rows_into(x_p, feet, K, mass, mu_s, mu_s, u_min, faces, M, J_a, d_a, J_r, d_r, F):
+    if not tip_fast.constraint_rows_bound_into(x_p, feet, hips, K, mass, mu_s, mu_s, u_min, f_max, faces, M, J_a, d_a,
+                                               J_r, d_r, F):
         _hold_reference(K, x_w, x_p, out, grf)
         return STATUS_SINGULAR_SUPPORT
     # Algorithm 1, then the recovery (erg_recover) when the new x_w violates a row
@@ -488,9 +521,9 @@ def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_mi
     if work[g, 3] != 0.0:
         min_h, _ = _eval_rows(J_r, d_r, x_n, h)
         if min_h < 0.0:  # only then pay for the call (16 array arguments cost ~0.2 us even when it returns at once)
-            status, passes = recover_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c,
-                                          out[_O_ACTIVE:_O_ACTIVE + n_rows], Q, work[_W_R:_W_R_END],
-                                          work[_W_TARGETS], work[_W_Y], v)
+            status, passes = recover_bound_into(x_n, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c,
+                                                out[_O_ACTIVE:_O_ACTIVE + n_rows], Q, work[_W_R:_W_R_END],
+                                                work[_W_TARGETS], work[_W_Y], v, hips, f_max)
     out[_O_RECOVER_PASSES] = passes
     # a = K (x_n - x_p), and the finiteness of x_n and a
     check = 0.0
@@ -554,7 +587,31 @@ def erg_command(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt)
     """
     if out.shape[0] < OUT_SIZE or work.shape[0] < WORK_SHAPE[0] or work.shape[1] != WORK_SHAPE[1]:
         raise ValueError("erg_command: work must have shape WORK_SHAPE and out at least OUT_SIZE entries")
-    return _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt)
+    return _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt, feet, math.inf)
+
+
+@_jit
+def erg_command_bound(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt, hips, f_max):
+    """:func:`erg_command` with the force-bound rows (``[model] constraints`` with ``"force_bound"``): ``hips``
+    (2, 3) the stance legs' hips [m], ``f_max`` the bound [N]; ``R = 2 (F + 2)`` rows (faces, unilateral, bound per
+    foot). A kernel of its own (:func:`bound_command_kernel`), compiled only for a run with the bound, so that the
+    paper's rows keep their one compiled version."""
+    if out.shape[0] < OUT_SIZE or work.shape[0] < WORK_SHAPE[0] or work.shape[1] != WORK_SHAPE[1]:
+        raise ValueError("erg_command: work must have shape WORK_SHAPE and out at least OUT_SIZE entries")
+    return _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_min, dt, hips, f_max)
+
+
+def bound_signature() -> nb.core.typing.Signature:
+    """The one signature of :func:`erg_command_bound`: :func:`signature`'s, then ``hips`` (read-only C float64,
+    2-D) and ``f_max`` (float64)."""
+    f8 = nb.types.float64
+    base = signature().args
+    return nb.types.int64(*base, nb.types.Array(f8, 2, "C", readonly=True), f8)
+
+
+def bound_command_kernel():
+    """:func:`erg_command_bound` with its one :func:`bound_signature` compiled (or loaded from the cache)."""
+    return compile_once(erg_command_bound, bound_signature())
 
 
 erg_command_inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")(erg_command.py_func)

@@ -30,6 +30,9 @@ SINGULAR_SUPPORT = "singular_support"
 NON_FINITE_INPUT = "non_finite_input"
 NON_FINITE_SOLUTION = "non_finite_solution"
 NOT_FOUND = "not_found"
+INFEASIBLE_ROWS = "infeasible_rows"
+"""The enabled rows admit no force at some stance foot (the force bound below the least axial force the unilateral
+row leaves, :func:`governors.tip.bound_conflict`): every enforcer falls back without solving."""
 
 DAQP_EXITFLAGS: dict[int, str] = {
     1: SOLVED,

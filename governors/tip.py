@@ -57,8 +57,16 @@ PYRAMID_KINDS = ("outer", "inner")
 paper's four faces); ``inner``: the polygon is inscribed in it (every admitted force is inside the cone)."""
 MAX_FACES_PER_FOOT = max(PYRAMID_FACE_COUNTS)
 """The most faces per foot (the compiled kernels size their buffers for it)."""
-MAX_ROWS = 2 * (MAX_FACES_PER_FOOT + 1)
-"""Constraint rows of one stance pair with the most faces."""
+MAX_BOUND_ROWS_PER_FOOT = 1
+"""Force-bound rows per stance foot at most (``[model] constraints`` with ``"force_bound"``: one axial row)."""
+MAX_ROWS = 2 * (MAX_FACES_PER_FOOT + 1 + MAX_BOUND_ROWS_PER_FOOT)
+"""Constraint rows of one stance pair with the most faces and the force bound."""
+
+ROW_CLASSES = ("friction", "unilateral", "force_bound")
+"""The classes of constraint rows, in their order within a foot's rows: the pyramid's faces (``friction``), the
+minimum normal force (``unilateral``), the leg's axial force bound (``force_bound``, optional; docs/tip.md)."""
+MIN_LEG_LENGTH_M = 1e-9
+"""Foot-to-hip distance below which the leg's axis is taken as world z (a degenerate leg) [m]."""
 
 GRAVITY_Z_MPS2 = float(GRAVITY_MPS2[2])
 """The vertical component of :data:`plant.params.GRAVITY_MPS2` [m/s^2] (negative: z is up)."""
@@ -240,14 +248,46 @@ DEFAULT_FACES = pyramid_faces()
 """The paper's four-face pyramid's normals (``pyramid_faces(4, "outer")``)."""
 
 
-def rows_per_foot(faces: np.ndarray = DEFAULT_FACES) -> int:
-    """Constraint rows per stance foot for the pyramid ``faces``: one per face and the minimum normal force."""
-    return int(np.shape(faces)[0]) + 1
+def rows_per_foot(faces: np.ndarray = DEFAULT_FACES, n_bound: int = 0) -> int:
+    """Constraint rows per stance foot for the pyramid ``faces``: one per face, the minimum normal force, and
+    ``n_bound`` (0 or 1) force-bound rows."""
+    return int(np.shape(faces)[0]) + 1 + int(n_bound)
 
 
-def n_rows(faces: np.ndarray = DEFAULT_FACES) -> int:
-    """Constraint rows of one stance pair for the pyramid ``faces``."""
-    return 2 * rows_per_foot(faces)
+def n_rows(faces: np.ndarray = DEFAULT_FACES, n_bound: int = 0) -> int:
+    """Constraint rows of one stance pair for the pyramid ``faces`` (and ``n_bound`` force-bound rows per foot)."""
+    return 2 * rows_per_foot(faces, n_bound)
+
+
+def bound_count(force_max_N: float) -> int:
+    """Force-bound rows per foot for the bound ``force_max_N`` [N]: 1 if finite, 0 if ``inf`` (the bound off)."""
+    return 1 if math.isfinite(force_max_N) else 0
+
+
+def row_class_slices(faces: np.ndarray = DEFAULT_FACES, n_bound: int = 0) -> dict[str, np.ndarray]:
+    """The row indices (of the ``n_rows(faces, n_bound)`` rows of a stance pair) of each class of
+    :data:`ROW_CLASSES`, both feet: ``{"friction": ..., "unilateral": ..., "force_bound": ...}`` (the last empty
+    when ``n_bound`` is 0)."""
+    n_faces = int(np.shape(faces)[0])
+    per_foot = rows_per_foot(faces, n_bound)
+    feet = per_foot * np.arange(2)
+    return {
+        "friction": (feet[:, None] + np.arange(n_faces)[None, :]).ravel(),
+        "unilateral": feet + n_faces,
+        "force_bound": (feet[:, None] + n_faces + 1 + np.arange(int(n_bound))[None, :]).ravel(),
+    }
+
+
+def leg_axes(feet: np.ndarray, hips: np.ndarray) -> np.ndarray:
+    """The unit vectors ``n_leg`` (2, 3) from each stance foot to its hip, world frame [-]: the axis of a massless
+    prismatic leg, along which it carries its axial (compressive) force ``n_leg . u``. A leg shorter than
+    :data:`MIN_LEG_LENGTH_M` gets world z."""
+    out = np.empty((2, 3))
+    for i in range(2):
+        v = np.asarray(hips[i], dtype=float) - np.asarray(feet[i], dtype=float)
+        length = math.sqrt(float(v @ v))
+        out[i] = v / length if length > MIN_LEG_LENGTH_M else (0.0, 0.0, 1.0)
+    return out
 
 
 LEVEL_NORMAL = np.array([0.0, 0.0, 1.0])
@@ -309,45 +349,58 @@ def foot_coefficients(mu_s: float | tuple[float, float]) -> tuple[float, float]:
 
 
 def friction_rows(mu_s: float | tuple[float, float], u_min: float, faces: np.ndarray = DEFAULT_FACES,
-                  normal: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                  normal: np.ndarray | None = None, axes: np.ndarray | None = None,
+                  force_max_N: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
     """Constraint rows on the stacked forces: ``h = C u + c >= 0`` with ``C`` (R, 6), ``c`` (R,),
-    ``R = n_rows(faces)`` (10 for the default pyramid): foot 1's rows first, each foot its faces then
-    ``u_n - u_min``.
+    ``R = n_rows(faces, n_bound)`` (10 for the default pyramid): foot 1's rows first, each foot its faces, then
+    ``u_n - u_min``, then (with a finite ``force_max_N``) the force bound ``F_max - n_leg . u >= 0``.
 
     ``mu_s`` is one friction coefficient for both feet, or a pair ``(mu_1, mu_2)`` [-]; ``normal``: the ground
-    plane's normal, each foot's pyramid aligned with it (default level, :func:`foot_pyramid`).
+    plane's normal, each foot's pyramid aligned with it (default level, :func:`foot_pyramid`); ``axes`` (2, 3): each
+    stance leg's unit axis foot to hip (:func:`leg_axes`), read only with a finite ``force_max_N`` [N].
     """
-    per_foot = rows_per_foot(faces)
+    n_bound = bound_count(force_max_N)
+    per_foot = rows_per_foot(faces, n_bound)
+    n_faces = int(np.shape(faces)[0])
     C = np.zeros((2 * per_foot, 6))
-    for foot, mu in enumerate(foot_coefficients(mu_s)):
-        C[per_foot * foot : per_foot * (foot + 1), 3 * foot : 3 * foot + 3] = foot_pyramid(mu, faces, normal)
     c = np.zeros(2 * per_foot)
-    c[per_foot - 1 :: per_foot] = -u_min
+    for foot, mu in enumerate(foot_coefficients(mu_s)):
+        r = per_foot * foot
+        C[r : r + n_faces + 1, 3 * foot : 3 * foot + 3] = foot_pyramid(mu, faces, normal)
+        c[r + n_faces] = -u_min
+        if n_bound:
+            C[r + n_faces + 1, 3 * foot : 3 * foot + 3] = -np.asarray(axes[foot], dtype=float)
+            c[r + n_faces + 1] = force_max_N
     return C, c
 
 
 def acceleration_rows(
     p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float | tuple[float, float], u_min: float,
-    faces: np.ndarray = DEFAULT_FACES, normal: np.ndarray | None = None,
+    faces: np.ndarray = DEFAULT_FACES, normal: np.ndarray | None = None, hips: np.ndarray | None = None,
+    force_max_N: float = math.inf,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Constraint rows on the body acceleration: ``h = J_a a + d_a >= 0`` (R, 3), (R,) (R = 10 by default).
 
     ``mu_s``: one friction coefficient, or a pair (one per foot) [-]; ``faces``: the pyramid
     (:func:`pyramid_faces`); ``normal``: the ground plane's normal (default level): the TIP split of the net
-    force is unchanged, each foot's pyramid is aligned with the surface (:func:`friction_rows`).
+    force is unchanged, each foot's pyramid is aligned with the surface (:func:`friction_rows`); ``hips`` (2, 3):
+    the stance legs' hips, world [m], and ``force_max_N`` [N]: the force bound of each leg's axis from its foot to
+    its hip (off, and ``hips`` not read, when ``force_max_N`` is ``inf``, the default).
     """
-    C, c = friction_rows(mu_s, u_min, faces, normal)
+    axes = leg_axes(feet, hips) if bound_count(force_max_N) else None
+    C, c = friction_rows(mu_s, u_min, faces, normal, axes, force_max_N)
     CM = C @ force_split(p_com, feet)
     return mass * CM, c - mass * (CM @ GRAVITY_MPS2)
 
 
 def constraint_rows(
     x_p: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float, mu_s: float | tuple[float, float], u_min: float,
-    faces: np.ndarray = DEFAULT_FACES, normal: np.ndarray | None = None,
+    faces: np.ndarray = DEFAULT_FACES, normal: np.ndarray | None = None, hips: np.ndarray | None = None,
+    force_max_N: float = math.inf,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The paper's ``J_r`` (R, 6) and ``d_r`` (R,): ``h_r = J_r x_r + d_r >= 0`` (eq. 11-13; R = 10 by default);
-    ``faces`` and ``normal`` as :func:`acceleration_rows`."""
-    J_a, d_a = acceleration_rows(x_p[0:3], feet, mass, mu_s, u_min, faces, normal)
+    ``faces``, ``normal``, ``hips`` and ``force_max_N`` as :func:`acceleration_rows`."""
+    J_a, d_a = acceleration_rows(x_p[0:3], feet, mass, mu_s, u_min, faces, normal, hips, force_max_N)
     J_r = J_a @ K
     return J_r, d_a - J_r @ x_p
 
@@ -355,8 +408,50 @@ def constraint_rows(
 def constraint_values(
     x_p: np.ndarray, x_ref: np.ndarray, feet: np.ndarray, K: np.ndarray, mass: float,
     mu_s: float | tuple[float, float], u_min: float, faces: np.ndarray = DEFAULT_FACES,
-    normal: np.ndarray | None = None,
+    normal: np.ndarray | None = None, hips: np.ndarray | None = None, force_max_N: float = math.inf,
 ) -> np.ndarray:
-    """``h(x_p, x_ref)`` (R,) [N]: the model constraint values for an applied reference."""
-    J_r, d_r = constraint_rows(x_p, feet, K, mass, mu_s, u_min, faces, normal)
+    """``h(x_p, x_ref)`` (R,) [N]: the model constraint values for an applied reference (arguments as
+    :func:`constraint_rows`)."""
+    J_r, d_r = constraint_rows(x_p, feet, K, mass, mu_s, u_min, faces, normal, hips, force_max_N)
     return J_r @ x_ref + d_r
+
+
+def smallest_axial_force(mu: float, u_min: float, axis: np.ndarray, faces: np.ndarray = DEFAULT_FACES,
+                         normal: np.ndarray | None = None) -> float:
+    """The smallest axial force ``n_leg . u`` [N] of a foot force ``u`` that keeps the foot's friction and
+    unilateral rows (``u`` in the pyramid of ``faces`` with face coefficient ``mu``, ``u_n >= u_min``), for the unit
+    leg ``axis`` (3,) (world); ``-inf`` if unbounded below.
+
+    Per unit normal force the pyramid's section is the polygon ``{t : c_k t_1 + s_k t_2 <= mu}``; the linear
+    ``n_n + n_t . t`` takes its least value ``m`` at a vertex (consecutive faces meet there). With ``m > 0`` the
+    least axial force is ``u_min m`` (at ``u_n = u_min``); otherwise the axial force can be made as small as wanted
+    (``m = 0``: 0 at ``u_min``... and below by a larger ``u_n`` if ``m < 0``), so the value is ``u_min m`` or
+    ``-inf``.
+    """
+    n = surface_frame(normal) @ np.asarray(axis, dtype=float)
+    faces = np.asarray(faces, dtype=float)
+    least = math.inf
+    for k in range(faces.shape[0]):
+        a = faces[k]
+        b = faces[(k + 1) % faces.shape[0]]
+        det = a[0] * b[1] - a[1] * b[0]
+        if abs(det) < 1e-12:
+            continue
+        t1 = mu * (b[1] - a[1]) / det
+        t2 = mu * (a[0] - b[0]) / det
+        least = min(least, n[2] + n[0] * t1 + n[1] * t2)
+    if least < 0.0:
+        return -math.inf
+    return u_min * least
+
+
+def bound_conflict(feet: np.ndarray, hips: np.ndarray, mu_s: float | tuple[float, float], u_min: float,
+                   force_max_N: float, faces: np.ndarray = DEFAULT_FACES, normal: np.ndarray | None = None) -> bool:
+    """True if the force bound and the unilateral row cannot both hold at some stance foot: the foot's
+    :func:`smallest_axial_force` exceeds ``force_max_N`` (e.g. ``u_min > F_max`` on a vertical leg). The row set is
+    then empty whatever the acceleration (every enforcer reports ``"infeasible_rows"``); False with the bound off."""
+    if not bound_count(force_max_N):
+        return False
+    axes = leg_axes(feet, hips)
+    return any(smallest_axial_force(mu, u_min, axes[i], faces, normal) > force_max_N
+               for i, mu in enumerate(foot_coefficients(mu_s)))

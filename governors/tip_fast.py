@@ -42,10 +42,11 @@ import math
 import numba as nb
 import numpy as np
 
-from .tip import GRAVITY_Z_MPS2, MAX_FACES_PER_FOOT, MIN_SUPPORT_LENGTH_M
+from .tip import GRAVITY_Z_MPS2, MAX_FACES_PER_FOOT, MIN_LEG_LENGTH_M, MIN_SUPPORT_LENGTH_M
 
 _G_Z = GRAVITY_Z_MPS2
 _MIN_L = MIN_SUPPORT_LENGTH_M
+_MIN_LEG = MIN_LEG_LENGTH_M
 _MAX_FACES = MAX_FACES_PER_FOOT
 
 _inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")
@@ -166,13 +167,71 @@ def pyramid_rows_into(M, mass, g_z, mu_1, mu_2, u_min, faces, J, d):
 def pyramid_values_into(u, mu_1, mu_2, u_min, faces, h):
     """The ``R`` constraint values ``h`` [N] of the stance forces ``u`` (2, 3) [N] (same rows and order
     as :func:`pyramid_rows_into`)."""
+    pyramid_values_stride_into(u, mu_1, mu_2, u_min, faces, h, faces.shape[0] + 1)
+
+
+@_inline
+def pyramid_values_stride_into(u, mu_1, mu_2, u_min, faces, h, stride):
+    """:func:`pyramid_values_into` with foot ``i``'s rows from ``stride * i`` on (``stride = F + 1 + n_bound``:
+    room left after each foot's ``u_n - u_min`` for its force-bound row)."""
     n_faces = faces.shape[0]
     for i in range(2):
         mu = mu_1 if i == 0 else mu_2
-        r = (n_faces + 1) * i
+        r = stride * i
         for k in range(n_faces):
             h[r + k] = mu * u[i, 2] - (faces[k, 0] * u[i, 0] + faces[k, 1] * u[i, 1])
         h[r + n_faces] = u[i, 2] - u_min
+
+
+@_inline
+def leg_axis(feet, hips, i):
+    """The unit axis ``(n_x, n_y, n_z)`` of stance leg ``i`` from its foot ``feet[i]`` to its hip ``hips[i]``
+    (world; world z for a leg shorter than :data:`governors.tip.MIN_LEG_LENGTH_M`). Twin of
+    :func:`governors.tip.leg_axes`."""
+    vx = hips[i, 0] - feet[i, 0]
+    vy = hips[i, 1] - feet[i, 1]
+    vz = hips[i, 2] - feet[i, 2]
+    length = math.sqrt(vx * vx + vy * vy + vz * vz)
+    if not length > _MIN_LEG:
+        return 0.0, 0.0, 1.0
+    return vx / length, vy / length, vz / length
+
+
+@_inline
+def bound_row_into(M, foot, mass, g_z, feet, hips, f_max, F, J, d, r):
+    """Foot ``foot``'s force-bound row ``h = F_max - n_leg . u = J[r] a + d[r]`` from its split rows (``u = mass
+    M (a - g)``; ``mass = 1``, ``g_z = 0``: the row on the net force). ``M`` is in the surface frame ``F`` when
+    ``F`` is tilted (``F[2, 2] != 1``), so the leg's axis is taken into that frame. Twin of the bound row of
+    :func:`governors.tip.friction_rows`."""
+    nx, ny, nz = leg_axis(feet, hips, foot)
+    if F[2, 2] != 1.0:
+        nx, ny, nz = (F[0, 0] * nx + F[0, 1] * ny + F[0, 2] * nz, F[1, 0] * nx + F[1, 1] * ny + F[1, 2] * nz,
+                      F[2, 0] * nx + F[2, 1] * ny + F[2, 2] * nz)
+    b = 3 * foot
+    for c in range(3):
+        J[r, c] = -(mass * (nx * M[b, c] + ny * M[b + 1, c] + nz * M[b + 2, c]))
+    d[r] = -J[r, 2] * g_z + f_max
+
+
+@_inline
+def pyramid_rows_bound_into(M, mass, g_z, mu_1, mu_2, u_min, faces, J, d, feet, hips, f_max, F):
+    """:func:`pyramid_rows_into` with each foot's force-bound row after its ``u_n - u_min`` (``R = 2 (F + 2)``
+    rows: faces, unilateral, bound; :func:`bound_row_into`)."""
+    n_faces = faces.shape[0]
+    per_foot = n_faces + 2
+    foot_rows_into(M, 0, mass, g_z, mu_1, u_min, faces, J, d, 0, n_faces)
+    bound_row_into(M, 0, mass, g_z, feet, hips, f_max, F, J, d, n_faces + 1)
+    foot_rows_into(M, 1, mass, g_z, mu_2, u_min, faces, J, d, per_foot, per_foot + n_faces)
+    bound_row_into(M, 1, mass, g_z, feet, hips, f_max, F, J, d, per_foot + n_faces + 1)
+
+
+@_inline
+def bound_values_into(u, feet, hips, f_max, stride, n_faces, h):
+    """The force-bound values ``F_max - n_leg . u_i`` [N] of the world stance forces ``u`` (2, 3) into
+    ``h[stride i + n_faces + 1]``."""
+    for i in range(2):
+        nx, ny, nz = leg_axis(feet, hips, i)
+        h[stride * i + n_faces + 1] = f_max - (nx * u[i, 0] + ny * u[i, 1] + nz * u[i, 2])
 
 
 @_inline
@@ -252,6 +311,41 @@ def constraint_rows_into(x_p, feet, K, mass, mu_1, mu_2, u_min, faces, M, J_a, d
     if not acceleration_rows_into(x_p[0:3], feet, mass, mu_1, mu_2, u_min, faces, M, J_a, d_a, F):
         return False
     for k in range(2 * (faces.shape[0] + 1)):
+        acc = d_a[k]
+        for j in range(6):
+            v = J_a[k, 0] * K[0, j] + J_a[k, 1] * K[1, j] + J_a[k, 2] * K[2, j]
+            J_r[k, j] = v
+            acc -= v * x_p[j]
+        d_r[k] = acc
+    return True
+
+
+@_inline
+def acceleration_rows_bound_into(p_com, feet, hips, mass, mu_1, mu_2, u_min, f_max, faces, M, J_a, d_a, F):
+    """:func:`acceleration_rows_into` with the force bound ``f_max`` [N] of each leg's axis, foot to hip ``hips``
+    (2, 3) (world [m]): ``R = 2 (F + 2)`` rows (:func:`pyramid_rows_bound_into`); exactly
+    :func:`acceleration_rows_into` (``hips`` not read) when ``f_max`` is not finite (the bound off). Twin of
+    :func:`governors.tip.acceleration_rows` with ``hips`` and ``force_max_N``."""
+    if not math.isfinite(f_max):
+        return acceleration_rows_into(p_com, feet, mass, mu_1, mu_2, u_min, faces, M, J_a, d_a, F)
+    ok, length, sx, sy, d1, d2 = support_line(p_com, feet)
+    if not ok:
+        return False
+    w1, w2 = lever_shares(length, d1, d2)
+    split_matrix_into(sx, sy, w1, w2, M)
+    if F[2, 2] != 1.0:
+        surface_split_into(F, M)
+    pyramid_rows_bound_into(M, mass, _G_Z, mu_1, mu_2, u_min, faces, J_a, d_a, feet, hips, f_max, F)
+    return True
+
+
+@_inline
+def constraint_rows_bound_into(x_p, feet, hips, K, mass, mu_1, mu_2, u_min, f_max, faces, M, J_a, d_a, J_r, d_r, F):
+    """:func:`constraint_rows_into` with the force bound (:func:`acceleration_rows_bound_into`; ``R = 2 (F + 1 +
+    n_bound)`` rows, at least that many in each array). Returns ``False`` if the support is singular."""
+    if not acceleration_rows_bound_into(x_p[0:3], feet, hips, mass, mu_1, mu_2, u_min, f_max, faces, M, J_a, d_a, F):
+        return False
+    for k in range(2 * (faces.shape[0] + 1 + (1 if math.isfinite(f_max) else 0))):
         acc = d_a[k]
         for j in range(6):
             v = J_a[k, 0] * K[0, j] + J_a[k, 1] * K[1, j] + J_a[k, 2] * K[2, j]
@@ -361,3 +455,38 @@ def constraint_values_rows(p_com, feet, a, mass, mu, u_min, faces, F, h):
         if tilted:
             to_surface_into(F, u)
         pyramid_values_into(u, mu[n], mu[n], u_min, faces, h[n])
+
+
+@_jit
+def acceleration_rows_bound(p_com, feet, hips, mass, mu_1, mu_2, u_min, f_max, faces, M, J_a, d_a, F):
+    """Compiled :func:`governors.tip.acceleration_rows` with the force bound (:func:`acceleration_rows_bound_into`)
+    in the surface frame ``F`` (3, 3); False if singular."""
+    return acceleration_rows_bound_into(p_com, feet, hips, mass, mu_1, mu_2, u_min, f_max, faces, M, J_a, d_a, F)
+
+
+@_jit
+def constraint_rows_bound(x_p, feet, hips, K, mass, mu_1, mu_2, u_min, f_max, faces, M, J_a, d_a, J_r, d_r, F):
+    """Compiled :func:`governors.tip.constraint_rows` with the force bound (:func:`constraint_rows_bound_into`);
+    False if singular."""
+    return constraint_rows_bound_into(x_p, feet, hips, K, mass, mu_1, mu_2, u_min, f_max, faces, M, J_a, d_a, J_r,
+                                      d_r, F)
+
+
+@_jit
+def constraint_values_rows_bound(p_com, feet, hips, a, mass, mu, u_min, f_max, faces, F, h):
+    """:func:`constraint_values_rows` with each foot's force-bound row ``F_max - n_leg . u`` after its ``u_n -
+    u_min`` (``hips[n]`` (2, 3) the stance legs' hips of row ``n``; ``R = 2 (F + 2)`` rows). The harness logs
+    these with ``[model] constraints`` holding ``"force_bound"``."""
+    u = np.empty((2, 3))
+    n_faces = faces.shape[0]
+    stride = n_faces + 2
+    tilted = F[2, 2] != 1.0
+    for n in range(p_com.shape[0]):
+        if not grf_from_acceleration_into(p_com[n], feet[n], a[n], mass, u):
+            for k in range(2 * stride):
+                h[n, k] = np.nan
+            continue
+        bound_values_into(u, feet[n], hips[n], f_max, stride, n_faces, h[n])
+        if tilted:
+            to_surface_into(F, u)
+        pyramid_values_stride_into(u, mu[n], mu[n], u_min, faces, h[n], stride)
