@@ -413,6 +413,7 @@ class ErgEnforcer:
                 f"dt (alpha_r + alpha_t) < 1 and dt alpha_n < 1 for the forward-Euler ERG update "
                 f"(alpha_r={self.alpha_r}, alpha_t={self.alpha_t}, alpha_n={self.alpha_n} 1/s)",
             )
+        validate.check_bound(obs)
         hips, f_max = bound_of(obs)
         start = x_p
         try:

@@ -28,6 +28,8 @@ import numpy as np
 from numba import types
 from numba.extending import overload
 
+from plant.exceptions import InputError
+
 OK = 0
 INVALID = 1
 NON_FINITE = 2
@@ -210,3 +212,32 @@ def _schedule_problem(obs: Any) -> str:
 def _short(value: Any, limit: int = 60) -> str:
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def check_bound(obs: Any) -> float:
+    """The force bound of ``obs`` [N] (``inf``: off), checked: with a finite bound it must be > 0 and
+    ``obs.stance_hips`` finite (2, 3). Shared by the QP and the MPC at ``reset``.
+
+    Raises
+    ------
+    InputError
+        Naming ``Observation.force_max_N`` or ``Observation.stance_hips``.
+    """
+    f_max = getattr(obs, "force_max_N", math.inf)
+    if isinstance(f_max, bool) or not isinstance(f_max, (int, float, np.floating, np.integer)) or math.isnan(f_max):
+        raise InputError("Observation.force_max_N", f_max, "a force bound > 0 N, or inf (off)")
+    if math.isinf(f_max) and f_max > 0:
+        return math.inf
+    from plant import validation as check
+
+    check.positive("Observation.force_max_N", f_max, "N")
+    check.array("Observation.stance_hips", obs.stance_hips, (2, 3))
+    return float(f_max)
+
+
+def rows_empty(obs: Any) -> bool:
+    """True if the force bound excludes the unilateral row at a stance foot (:func:`governors.tip.bound_conflict`)."""
+    from .tip import bound_conflict
+
+    return bound_conflict(obs.stance_feet, obs.stance_hips, obs.mu_s, obs.u_min, obs.force_max_N,
+                          obs.friction_faces, obs.surface_normal)

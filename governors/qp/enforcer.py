@@ -129,6 +129,7 @@ class QpEnforcer:
         problem = validate.faces_problem(faces)
         if problem:
             raise InputError("Observation.friction_faces", problem, "a pyramid of governors.tip.pyramid_faces")
+        f_max = validate.check_bound(obs)
         D = np.zeros((N_DIST, N_VAR))
         if not distribution_rows(obs.x_p[0:3], obs.stance_feet, D):
             D = placeholder_distribution_rows()  # the pattern is what setup needs
@@ -140,7 +141,7 @@ class QpEnforcer:
         self._bounds_status = (
             f"{fallback.PRIMAL_INFEASIBLE}: u_min = {u_min} N > u_max = {self.u_max} N" if u_min > self.u_max else ""
         )
-        self._backend.setup(mu_s, u_min, max(self.u_max, u_min), D, faces)
+        self._backend.setup(mu_s, u_min, max(self.u_max, u_min), D, faces, f_max)
         self._faces = faces
         self._backend.reset_warm_start()
         self._last_a = None
@@ -162,10 +163,13 @@ class QpEnforcer:
             if problem:
                 return self._fallback(obs, problem, 0, math.nan, valid=False)
             self._ready = False  # another pyramid: set the solver up again
-        if not self._ready or obs.mu_s != backend.mu_s or obs.u_min != backend.u_min:
+        f_max = getattr(obs, "force_max_N", math.inf)
+        if not self._ready or obs.mu_s != backend.mu_s or obs.u_min != backend.u_min or f_max != backend.f_max:
             self.reset(obs)  # first call without reset, or the friction model changed
         if self._bounds_status:
             return self._fallback(obs, self._bounds_status, 0, math.nan)
+        if backend.n_bound and validate.rows_empty(obs):
+            return self._fallback(obs, fallback.INFEASIBLE_ROWS, 0, math.nan)
         sol = backend.solve(obs)
         if not sol.found:
             return self._fallback(obs, sol.status, sol.iterations, sol.solver_time_us)
@@ -180,3 +184,4 @@ class QpEnforcer:
         a, why = fallback.fallback_acceleration(obs, valid, self._last_a)
         return Command(a=a, status=fallback.fallback_status(status, why), iterations=iters, solver_time_us=t_us,
                        fallback=True)
+

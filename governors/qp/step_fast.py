@@ -57,7 +57,8 @@ def gi_qp_assemble(x_p, x_r, feet, K, faces, mass, mu_s, u_min, u_max, eps, M, f
         return codes.STEP_INVALID_INPUT if valid == _VALID_INVALID else codes.STEP_NON_FINITE_INPUT
     rows = 2 * faces.shape[0] + 4
     if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, _LEVEL_FRAME, M, M, f, H, Hi,
-                            J[:, 0:rows], d[:, 0:rows]):  # level ground: the surface-frame scratch is never written
+                            J[:, 0:rows], d[:, 0:rows], feet, math.inf):  # level ground (the surface-frame scratch is
+        # never written) and the paper's rows (no force bound)
         return codes.STEP_SINGULAR_SUPPORT
     return codes.STEP_OK
 

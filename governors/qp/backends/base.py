@@ -22,7 +22,7 @@ from plant.params import GRAVITY_MPS2
 from ... import fallback
 from ...base import Observation
 from ...solution import Solution
-from ...tip import DEFAULT_FACES
+from ...tip import DEFAULT_FACES, leg_axes
 from ..problem import N_DIST, N_VAR, QpSettings, base_hessian, desired_force, distribution_rows, face_rows
 
 
@@ -46,6 +46,9 @@ class QpBackend:
         self.faces = DEFAULT_FACES
         self.frame = np.eye(3)
         self.tilted = False
+        self.f_max = math.inf
+        self.n_bound = 0
+        """Force-bound rows of the problem (both feet): 2 with a finite ``f_max`` [N], else 0 (today's problem)."""
 
     def set_surface(self, frame: np.ndarray) -> None:
         """The ground plane's contact frame (3, 3), rows ``t_1, t_2, n`` (:func:`governors.tip.surface_frame`), for
@@ -53,10 +56,14 @@ class QpBackend:
         self.frame = np.array(frame, dtype=float)
         self.tilted = bool(self.frame[2, 2] != 1.0)
 
-    def setup(self, mu_s: float, u_min: float, u_max: float, D: np.ndarray, faces: np.ndarray = DEFAULT_FACES) -> None:
+    def setup(self, mu_s: float, u_min: float, u_max: float, D: np.ndarray, faces: np.ndarray = DEFAULT_FACES,
+              f_max: float = math.inf) -> None:
         """Prepare for a run with this friction model (``faces``: the pyramid, :func:`governors.tip.pyramid_faces`);
-        ``D`` (3, 6) shows the distribution rows' pattern."""
+        ``D`` (3, 6) shows the distribution rows' pattern; ``f_max`` [N]: the model's force bound along each stance
+        leg's axis, ``n_leg . u_i <= f_max`` (two rows more, in addition to ``u_z <= u_max``; ``inf``: off)."""
         self.mu_s, self.u_min, self.u_max = mu_s, u_min, u_max
+        self.f_max = float(f_max)
+        self.n_bound = 2 if math.isfinite(self.f_max) else 0
         self.faces = np.ascontiguousarray(faces, dtype=np.float64)
 
     def reset_warm_start(self) -> None:
@@ -74,12 +81,16 @@ class RowsBackend(QpBackend):
         super().__init__(settings)
         self._D = np.zeros((N_DIST, N_VAR))
         self._F = np.zeros(3)
+        self.bound_rows = np.zeros((2, N_VAR))
+        """This step's force-bound rows ``B`` (2, 6): ``B u <= f_max``, row ``i`` the leg axis ``n_i`` on foot ``i``'s
+        block (in the surface frame on a slope); written by :meth:`solve` when :attr:`n_bound` is 2."""
 
-    def setup_face_rows(self, mu_s: float, u_min: float, u_max: float, D: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    def setup_face_rows(self, mu_s: float, u_min: float, u_max: float, D: np.ndarray, faces: np.ndarray,
+                        f_max: float = math.inf) -> np.ndarray:
         """:meth:`QpBackend.setup`, then the pyramid's face rows ``G`` (2 F, 6) for ``mu_s``
         (:func:`governors.qp.problem.face_rows`), after the subclass's ``_resize(n_faces)`` has sized its
         matrices for them. A backend's :meth:`setup` starts with it."""
-        QpBackend.setup(self, mu_s, u_min, u_max, D, faces)
+        QpBackend.setup(self, mu_s, u_min, u_max, D, faces, f_max)
         G = face_rows(mu_s, self.faces)
         self._resize(G.shape[0])
         return G
@@ -104,6 +115,8 @@ class RowsBackend(QpBackend):
             return Solution(False, None, fallback.SINGULAR_SUPPORT)
         if not math.isfinite(F[0] + F[1] + F[2] + D[1, 2] + D[0, 0] + D[0, 1]):
             return Solution(False, None, fallback.NON_FINITE_INPUT)
+        if self.n_bound:
+            self._fill_bound_rows(obs)
         if self.tilted:
             T = self.frame
             D_s = np.hstack((D[:, 0:3] @ T.T, D[:, 3:6] @ T.T))
@@ -121,6 +134,16 @@ class RowsBackend(QpBackend):
             return Solution(False, None, fallback.NON_FINITE_SOLUTION, sol.iterations, sol.solver_time_us)
         sol.a = a
         return sol
+
+    def _fill_bound_rows(self, obs: Observation) -> None:
+        """:attr:`bound_rows` of this step: each stance leg's axis from its foot to its hip
+        (:func:`governors.tip.leg_axes`), in the surface frame on a slope."""
+        axes = leg_axes(obs.stance_feet, obs.stance_hips)
+        if self.tilted:
+            axes = axes @ self.frame.T
+        B = self.bound_rows
+        B[0, 0:3] = axes[0]
+        B[1, 3:6] = axes[1]
 
     def solve_rows(self, D: np.ndarray, F: np.ndarray) -> Solution:
         """Solve for the rows ``D`` (3, 6) and the desired net force ``F`` (3,) [N]: ``u`` (6,) and

@@ -31,23 +31,26 @@ class DaqpBackend(RowsBackend):
     def _resize(self, n_faces: int) -> None:
         """Rows and bounds for ``n_faces`` face rows (both feet), then the distribution rows."""
         self.n_faces = n_faces
-        n_rows = n_faces + (0 if self.settings.soft else 3)
+        self.n_fixed = n_faces + self.n_bound  # faces, force-bound rows: then the distribution rows
+        n_rows = self.n_fixed + (0 if self.settings.soft else 3)
         self.A = np.zeros((n_rows, N_VAR))
         self.bu = np.full(N_VAR + n_rows, BIG_BOUND)
         self.bl = np.full(N_VAR + n_rows, -BIG_BOUND)
         self.sense = np.zeros(N_VAR + n_rows, dtype=np.int32)
 
-    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES) -> None:
-        G = self.setup_face_rows(mu_s, u_min, u_max, D, faces)
+    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES, f_max=math.inf) -> None:
+        G = self.setup_face_rows(mu_s, u_min, u_max, D, faces, f_max)
         nf = G.shape[0]
+        m = self.n_fixed
         self.A[0:nf] = G
         self.bl[[2, 5]] = u_min
         self.bu[[2, 5]] = u_max
         self.bl[N_VAR : N_VAR + nf] = 0.0
+        self.bu[N_VAR + nf : N_VAR + m] = f_max  # the axis rows n_i . u_i <= f_max (none when off)
         if not self.settings.soft:
-            self.bu[N_VAR + nf :] = 0.0
-            self.bl[N_VAR + nf :] = 0.0
-            self.sense[N_VAR + nf :] = DAQP_EQUALITY
+            self.bu[N_VAR + m :] = 0.0
+            self.bl[N_VAR + m :] = 0.0
+            self.sense[N_VAR + m :] = DAQP_EQUALITY
 
     def solve_rows(self, D, F) -> Solution:
         f = self.f
@@ -58,7 +61,9 @@ class DaqpBackend(RowsBackend):
             H = self.H + self.settings.weight * (D.T @ D)
         else:
             H = self.H
-            self.A[self.n_faces:] = D
+            self.A[self.n_fixed:] = D
+        if self.n_bound:
+            self.A[self.n_faces:self.n_fixed] = self.bound_rows
         sense = self.sense.copy()  # daqp writes the final active set into sense
         x, _, exitflag, info = daqp.solve(H, f, self.A, self.bu, self.bl, sense)
         ok = exitflag >= 1

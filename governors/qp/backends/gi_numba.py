@@ -32,6 +32,7 @@ from ...solution import Solution
 from ...tip import DEFAULT_FACES, GRAVITY_Z_MPS2, MAX_FACES_PER_FOOT
 from ...tip_fast import (
     apply_split_into,
+    bound_row_into,
     foot_rows_into,
     lever_shares,
     split_matrix_into,
@@ -50,8 +51,8 @@ GI_SINGULAR = 3
 N_GI_ROWS = N_FACES + 4
 """Rows of the 3-variable problem with the default pyramid: the faces, then ``u_z >= u_min`` of both feet,
 then ``-u_z >= -u_max``."""
-MAX_GI_ROWS = 2 * MAX_FACES_PER_FOOT + 4
-"""Rows of the 3-variable problem with the most faces."""
+MAX_GI_ROWS = 2 * MAX_FACES_PER_FOOT + 6
+"""Rows of the 3-variable problem with the most faces and the force bound."""
 
 
 def gi_rows(n_faces: int) -> int:
@@ -77,12 +78,14 @@ _inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")
 
 @_inline
 def gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T, M, MS, f, H, Hi, J,
-                     d):  # pragma: no cover - compiled
+                     d, hips, f_max):  # pragma: no cover - compiled
     """The problem of one step, into the given arrays: the split ``M`` (6, 3), the linear term ``f`` (3,)
     [N], ``H`` and ``Hi = H^-1`` (3, 3), the rows ``J`` (1, :func:`gi_rows` (F), 3) and ``d`` (1, ...) [N]
     for the pyramid ``faces`` (F, 3) aligned with the surface frame ``T`` (3, 3) (rows ``t_1, t_2, n``; the
     identity on level ground; on a slope ``MS`` (6, 3) receives the split in that frame, the rows' source,
-    while ``M`` stays the world's). Returns False (arrays untouched) if the support is singular.
+    while ``M`` stays the world's). With a finite ``f_max`` [N] two rows more, ``F_max - n_leg . u_i >= 0``
+    (the legs' axes foot to ``hips`` (2, 3), :func:`governors.tip_fast.bound_row_into`), after the ``u_max``
+    rows; ``hips`` is not read otherwise. Returns False (arrays untouched) if the support is singular.
 
     The assembly half of :func:`gi_kernel` (the kernel timing of bench/timing/kernel_layers.py times the two
     halves apart).
@@ -135,6 +138,9 @@ def gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T,
         for j in range(3):
             J[0, 2 * n_faces + 2 + i, j] = -R[3 * i + 2, j]
         d[0, 2 * n_faces + 2 + i] = u_max
+    if math.isfinite(f_max):
+        for i in range(2):
+            bound_row_into(R, i, 1.0, 0.0, feet, hips, f_max, T, J[0], d[0], 2 * n_faces + 4 + i)
     return True
 
 
@@ -150,10 +156,12 @@ def gi_outputs_into(M, x, iters, mass, out):  # pragma: no cover - compiled
     out[OUT_A + 2] = x[2] / mass + _G_Z  # a = F/m + g
 
 
-def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T, out):  # pragma: no cover - compiled
+def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T, out, hips,
+              f_max):  # pragma: no cover - compiled
     """Solve the hard-distribution QP for the pyramid ``faces`` (F, 3) into ``out`` (:data:`GI_OUT`: u, F,
     iterations, a). ``T`` (3, 3): the surface frame the pyramids and the
-    normal-force bounds are aligned with (rows ``t_1, t_2, n``; the identity on level ground).
+    normal-force bounds are aligned with (rows ``t_1, t_2, n``; the identity on level ground). ``hips`` (2, 3),
+    ``f_max`` [N]: the model's force bound along each leg's axis (two rows more; off with ``f_max = inf``).
 
     Returns a status code (``GI_OK``, ``GI_MAX_ITER_REACHED``, ``GI_INFEASIBLE``, :data:`GI_SINGULAR`).
     Assembly (:func:`gi_assemble_into`), the dual active set, the outputs (:func:`gi_outputs_into`).
@@ -163,10 +171,11 @@ def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T, out): 
     f = np.empty(3)
     H = np.empty((3, 3))
     Hi = np.empty((3, 3))
-    rows = 2 * faces.shape[0] + 4
+    rows = 2 * faces.shape[0] + 4 + (2 if math.isfinite(f_max) else 0)
     J = np.empty((1, rows, 3))
     d = np.empty((1, rows))
-    if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T, M, MS, f, H, Hi, J, d):
+    if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T, M, MS, f, H, Hi, J, d, hips,
+                            f_max):
         return GI_SINGULAR
     # min 1/2 F'HF + f'F subject to the rows
     x = np.empty(3)
@@ -183,10 +192,11 @@ def solve_signature() -> tuple:
     """The one argument signature :func:`solve_kernel` compiles: the inputs ``x_p``, ``x_r``, ``K``, ``feet``,
     ``faces``, ``T`` read-only C-contiguous float64 (a writable C array converts to it without a compile: the
     harness's read-only ``K`` and a replayed observation's writable one take the same version), the five scalars
-    float64, ``out`` writable. Each version is ~9 CPU s of compile on a fresh machine; two were compiled before."""
+    float64, ``out`` writable, then ``hips`` (read-only C) and ``f_max`` (float64). Each version is ~9 CPU s of
+    compile on a fresh machine; two were compiled before."""
     f8 = nb.types.float64
     c1_ro, c2_ro = nb.types.Array(f8, 1, "C", readonly=True), nb.types.Array(f8, 2, "C", readonly=True)
-    return (c1_ro, c1_ro, c2_ro, c2_ro, f8, f8, f8, f8, f8, c2_ro, c2_ro, nb.types.Array(f8, 1, "C"))
+    return (c1_ro, c1_ro, c2_ro, c2_ro, f8, f8, f8, f8, f8, c2_ro, c2_ro, nb.types.Array(f8, 1, "C"), c2_ro, f8)
 
 
 def solve_kernel():
@@ -215,21 +225,23 @@ class GiNumbaBackend(QpBackend):
         self._out = np.zeros(OUT_SIZE)
         self._kernel = solve_kernel()
 
-    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES) -> None:
-        super().setup(mu_s, u_min, u_max, D, faces)
+    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES, f_max=math.inf) -> None:
+        super().setup(mu_s, u_min, u_max, D, faces, f_max)
         # compile (or load) now, not in the first timed call
-        self._kernel(np.zeros(6), np.zeros(6), np.zeros((3, 6)), np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]]),
-                     1.0, 0.5, 0.0, 100.0, self.settings.regularization, self.faces, self.frame, self._out)
+        feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
+        self._kernel(np.zeros(6), np.zeros(6), np.zeros((3, 6)), feet, 1.0, 0.5, 0.0, 100.0,
+                     self.settings.regularization, self.faces, self.frame, self._out, feet, math.inf)
 
     def solve(self, obs: Observation) -> Solution:
         out = self._out
         try:
             code = self._kernel(obs.x_p, obs.x_r, obs.K, obs.stance_feet, obs.mass, obs.mu_s, obs.u_min, self.u_max,
-                                self.settings.regularization, self.faces, self.frame, out)
+                                self.settings.regularization, self.faces, self.frame, out, self._hips(obs), self.f_max)
         except TypeError:  # not the kernel's one signature (a strided view, an integer): convert, call again
             arrays = [np.ascontiguousarray(v, dtype=np.float64) for v in (obs.x_p, obs.x_r, obs.K, obs.stance_feet)]
             code = self._kernel(*arrays, float(obs.mass), float(obs.mu_s), float(obs.u_min), float(self.u_max),
-                                float(self.settings.regularization), self.faces, self.frame, out)
+                                float(self.settings.regularization), self.faces, self.frame, out,
+                                np.ascontiguousarray(self._hips(obs), dtype=np.float64), self.f_max)
         iters = int(out[OUT_ITER])
         if code != GI_OK:
             status = fallback.SINGULAR_SUPPORT if code == GI_SINGULAR else fallback.gi_status(code)
@@ -238,3 +250,7 @@ class GiNumbaBackend(QpBackend):
         if not math.isfinite(out[OUT_A] + out[OUT_A + 1] + out[OUT_A + 2] + out[OUT_U] + out[OUT_U + 3]):
             return Solution(False, None, fallback.NON_FINITE_INPUT, iters)
         return Solution(True, out[_U], _SOLVED, iters, a=out[_A].copy())
+
+    def _hips(self, obs: Observation) -> np.ndarray:
+        """The stance hips the kernel reads with the force bound on (the stance feet, never read, when off)."""
+        return obs.stance_hips if self.n_bound else obs.stance_feet

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import osqp
 import scipy.sparse as sp
@@ -49,27 +51,27 @@ class OsqpBackend(RowsBackend):
     def _resize(self, n_faces: int) -> None:
         """The constraint matrix for ``n_faces`` face rows (both feet): faces, ``u_z`` bounds, distribution rows."""
         self.n_faces = n_faces
-        self.n_rows = n_faces + 2 + (0 if self.settings.soft else N_DIST)
+        self.n_fixed = n_faces + 2 + self.n_bound  # faces, u_z bounds, force-bound rows: then the distribution rows
+        self.n_rows = self.n_fixed + (0 if self.settings.soft else N_DIST)
         self.A = np.zeros((self.n_rows, N_VAR), order="F")  # column-major: ravel('F') is the CSC data
 
     def _p_data(self, P: np.ndarray) -> np.ndarray:
         return P[self.p_rows, self.p_cols]
 
-    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES) -> None:
-        G = self.setup_face_rows(mu_s, u_min, u_max, D, faces)
+    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES, f_max=math.inf) -> None:
+        G = self.setup_face_rows(mu_s, u_min, u_max, D, faces, f_max)
         nf = G.shape[0]
         self.A[0:nf] = G
         self.A[nf, 2] = 1.0
         self.A[nf + 1, 5] = 1.0
-        lower = np.zeros(self.n_rows)
-        upper = np.full(self.n_rows, np.inf)
-        lower[nf : nf + 2] = u_min
-        upper[nf : nf + 2] = u_max
+        lower, upper = self._limits()
+        if self.n_bound:  # the pattern of the axis rows: each foot's block (values per call)
+            self.A[nf + 2, 0:3] = 1.0
+            self.A[nf + 3, 3:6] = 1.0
         if self.settings.soft:
             P = self.base_hessian() + self.settings.weight * D.T @ D
         else:
-            self.A[nf + 2 :] = D
-            upper[nf + 2 :] = 0.0
+            self.A[self.n_fixed :] = D
             P = self.P
         n_a = self.n_rows * N_VAR
         A_csc = sp.csc_matrix(
@@ -99,13 +101,21 @@ class OsqpBackend(RowsBackend):
         core = self.core
         if self.settings.soft:
             Px = self._p_data(self.P + self.settings.weight * (D.T @ D))
+            Ax = None
+            if self.n_bound:
+                self.A[self.n_faces + 2 : self.n_fixed] = self.bound_rows
+                Ax = self.A.ravel(order="F")
             if core is not None:
                 core.update_data_vec(q=q, l=None, u=None)
-                core.update_data_mat(P_x=Px, P_i=None, A_x=None, A_i=None)
-            else:
+                core.update_data_mat(P_x=Px, P_i=None, A_x=Ax, A_i=None)
+            elif Ax is None:
                 self.solver.update(q=q, Px=Px)
+            else:
+                self.solver.update(q=q, Px=Px, Ax=Ax)
         else:
-            self.A[self.n_faces + 2 :] = D
+            self.A[self.n_fixed :] = D
+            if self.n_bound:
+                self.A[self.n_faces + 2 : self.n_fixed] = self.bound_rows
             Ax = self.A.ravel(order="F")
             if core is not None:
                 core.update_data_vec(q=q, l=None, u=None)
@@ -127,13 +137,21 @@ class OsqpBackend(RowsBackend):
         return Solution(ok, x, fallback.status_name(info.status), int(info.iter),
                           1e6 * (info.solve_time + info.polish_time))
 
+    def _limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)`` of every row: faces ``>= 0``, ``u_min <= u_z <= u_max``, the axis rows ``<= f_max``,
+        the distribution rows ``= 0``."""
+        lower = np.zeros(self.n_rows)
+        upper = np.full(self.n_rows, np.inf)
+        nf = self.n_faces
+        lower[nf : nf + 2] = self.u_min
+        upper[nf : nf + 2] = self.u_max
+        lower[nf + 2 : self.n_fixed] = -np.inf
+        upper[nf + 2 : self.n_fixed] = self.f_max
+        upper[self.n_fixed :] = 0.0
+        return lower, upper
+
     def _feasible(self, x: np.ndarray, tol_N: float = INACCURATE_TOL_N) -> bool:
         """True if ``x`` satisfies every constraint row to ``tol_N``."""
         Ax = self.A @ x
-        lo = np.zeros(self.n_rows)
-        hi = np.full(self.n_rows, np.inf)
-        nf = self.n_faces
-        lo[nf : nf + 2] = self.u_min
-        hi[nf : nf + 2] = self.u_max
-        hi[nf + 2 :] = 0.0
+        lo, hi = self._limits()
         return bool(np.all(Ax >= lo - tol_N) and np.all(Ax <= hi + tol_N))

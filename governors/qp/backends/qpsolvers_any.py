@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import qpsolvers
 import scipy.sparse as sp
@@ -49,10 +51,13 @@ class QpsolversBackend(RowsBackend):
         self.sparse = solver in qpsolvers.sparse_solvers and solver not in qpsolvers.dense_solvers
         self.kwargs = dict(OSQP_OPTIONS) if solver == "osqp" else {}
 
-    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES) -> None:
-        super().setup(mu_s, u_min, u_max, D, faces)
+    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES, f_max=math.inf) -> None:
+        super().setup(mu_s, u_min, u_max, D, faces, f_max)
         self.G = -face_rows(mu_s, self.faces)
         self.h = np.zeros(self.G.shape[0])
+        if self.n_bound:  # the axis rows n_i . u_i <= f_max last (values per call)
+            self.G = np.vstack((self.G, np.zeros((2, N_VAR))))
+            self.h = np.concatenate((self.h, [f_max, f_max]))
         self.lb[[2, 5]] = u_min
         self.ub[[2, 5]] = u_max
 
@@ -64,6 +69,8 @@ class QpsolversBackend(RowsBackend):
         q = -np.concatenate((F, F))
         P = self.P0 + self.settings.weight * (D.T @ D) if soft else self.P0
         G, A = self.G, (None if soft else D.copy())
+        if self.n_bound:
+            G[-2:] = self.bound_rows
         if self.sparse:  # hand sparse backends CSC matrices (else qpsolvers converts and warns)
             P, G = sp.csc_matrix(P), sp.csc_matrix(G)
             A = None if A is None else sp.csc_matrix(A)

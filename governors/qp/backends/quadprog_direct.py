@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import quadprog
 
@@ -27,12 +29,12 @@ class QuadprogBackend(RowsBackend):
 
     def _resize(self, n_faces: int) -> None:
         """Rows of ``C^T`` for ``n_faces`` face rows (both feet): equalities, faces, ``u_z`` bounds."""
-        n_rows = self.meq + n_faces + 4
+        n_rows = self.meq + n_faces + 4 + self.n_bound  # the axis rows last
         self.Ct = np.zeros((n_rows, N_VAR))  # rows of C^T: C^T u >= b
         self.b = np.zeros(n_rows)
 
-    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES) -> None:
-        G = self.setup_face_rows(mu_s, u_min, u_max, D, faces)
+    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES, f_max=math.inf) -> None:
+        G = self.setup_face_rows(mu_s, u_min, u_max, D, faces, f_max)
         nf = G.shape[0]
         m = self.meq
         self.Ct[m : m + nf] = G
@@ -43,6 +45,7 @@ class QuadprogBackend(RowsBackend):
         self.Ct[k + 3, 5] = -1.0
         self.b[k : k + 2] = u_min
         self.b[k + 2 : k + 4] = -u_max
+        self.b[k + 4 :] = -f_max  # -n_i . u_i >= -f_max (none when off)
 
     def solve_rows(self, D, F) -> Solution:
         a = self.a
@@ -53,6 +56,8 @@ class QuadprogBackend(RowsBackend):
         else:
             G = self.G
             self.Ct[0:N_DIST] = D
+        if self.n_bound:
+            self.Ct[-2:] = -self.bound_rows
         try:
             x, _, _, iters, _, _ = quadprog.solve_qp(G, a, self.Ct.T, self.b, self.meq)
         except ValueError as err:

@@ -8,6 +8,8 @@ implementation) and the kernel's own Python function.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -132,8 +134,10 @@ def test_compiled_qp_kernel_is_its_python_function_bit_for_bit():
         faces = tip.pyramid_faces(*((4, "outer"), (8, "inner"), (16, "outer"))[i % 3])
         args = (x_p, x_r, K, feet, 4.3, mu_s, 2.0, u_max, 1e-6, faces, np.eye(3))
         out_c, out_py = np.zeros(13), np.zeros(13)
-        code_c = gi_numba.solve_kernel()(*args, out_c)
-        code_py = qp.gi_kernel(*args, out_py)
+        f_max = (math.inf, 30.0)[i % 2]  # with and without the force bound (governors.tip.bound_count)
+        hips = feet + np.array([0.0, 0.0, 0.5])
+        code_c = gi_numba.solve_kernel()(*args, out_c, hips, f_max)
+        code_py = qp.gi_kernel(*args, out_py, hips, f_max)
         assert code_c == code_py
         np.testing.assert_array_equal(out_c, out_py)
         n_steps += out_c[9] > 1
