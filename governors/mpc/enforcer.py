@@ -24,7 +24,7 @@ from ..base import Command, Observation, command_factory
 from ..tip import DEFAULT_FACES, N_ROWS, n_rows
 from .backends import BACKENDS, make_backend
 from .problem import MpcModel, double_integrator, riccati_cost_to_go, weights_from_gains
-from .stages import all_finite, grf_fast, stage_geometry_fast, stage_rows_fast
+from .stages import all_finite, grf_fast, stage_geometry_fast, stage_rows_bound_fast, stage_rows_fast
 
 CALL_MODES = ("buffer", "positional")
 """How a CasADi backend is evaluated (:mod:`governors.mpc.backends.casadi_plugins`)."""
@@ -151,6 +151,8 @@ class MpcEnforcer:
         self._built_for: np.ndarray | None = None
         self.Q = self.R = self.P = None
         self._frame = np.eye(3)  # the ground's contact frame: level until reset says otherwise
+        self._f_max = math.inf  # the force bound the backend is built for (inf: off, the paper's rows)
+        self._stage_hips = np.empty((2, 3))
         self._reset_run()
 
     @property
@@ -161,17 +163,18 @@ class MpcEnforcer:
 
     # ------------------------------------------------------------------ build
 
-    def _build(self, K: np.ndarray, faces: np.ndarray = DEFAULT_FACES) -> None:
-        """Build the backend for the gains ``K`` and the pyramid ``faces`` (once per distinct pair) and
-        compile the stage kernels."""
+    def _build(self, K: np.ndarray, faces: np.ndarray = DEFAULT_FACES, f_max: float = math.inf) -> None:
+        """Build the backend for the gains ``K``, the pyramid ``faces`` and the force bound ``f_max`` [N] (``inf``:
+        off; once per distinct triple) and compile the stage kernels."""
         dt = self.stage_dt_s
         Q, R = weights_from_gains(K, self.input_weight, dt)
         if self.state_weight is not None:
             Q = np.diag(self.state_weight) * dt
         P = riccati_cost_to_go(self.A_d, self.B_d, Q, R)
         self.Q, self.R, self.P = Q, R, P
-        rows = n_rows(faces)
+        rows = n_rows(faces, tip.bound_count(f_max))
         self._faces = faces
+        self._f_max = f_max
         self._J = np.empty((self.horizon, rows, 3))
         self._d = np.empty((self.horizon, rows))
         self._backend.build(MpcModel(self.horizon, dt, self.A_d, self.B_d, Q, R, P, rows))
@@ -184,6 +187,10 @@ class MpcEnforcer:
         feet = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
         stage_rows_fast(np.zeros((N, 3)), np.broadcast_to(feet, (N, 2, 3)).copy(), 1.0, 0.5, 0.0, self._faces,
                         np.empty_like(self._J), np.empty_like(self._d), np.eye(3))
+        if math.isfinite(self._f_max):
+            stage_rows_bound_fast(np.zeros((N, 3)), np.broadcast_to(feet, (N, 2, 3)).copy(), feet, 1.0, 0.5, 0.0,
+                                  self._f_max, self._faces, np.empty_like(self._J), np.empty_like(self._d), np.eye(3),
+                                  self._stage_hips)
         grf_fast(np.zeros(6), feet, np.zeros(3), 1.0, np.empty((2, 3)))
         stage_geometry_fast(np.zeros(6), 0.0, self.stage_dt_s, np.array([0.25, 0.5]), np.stack([feet, feet]), feet,
                             np.empty((N, 3)), np.empty((N, 2, 3)))
@@ -208,8 +215,10 @@ class MpcEnforcer:
         problem = validate.faces_problem(faces)
         if problem:
             raise InputError("Observation.friction_faces", problem, "a pyramid of governors.tip.pyramid_faces")
-        if self._built_for is None or not np.array_equal(K, self._built_for) or not self._same_faces(faces):
-            self._build(K, np.ascontiguousarray(faces, dtype=np.float64))
+        f_max = validate.check_bound(obs)
+        if (self._built_for is None or not np.array_equal(K, self._built_for) or not self._same_faces(faces)
+                or f_max != self._f_max):
+            self._build(K, np.ascontiguousarray(faces, dtype=np.float64), f_max)
         self._frame = tip.surface_frame(obs.surface_normal)
         self._reset_run()
 
@@ -235,7 +244,7 @@ class MpcEnforcer:
                       or f"{validate.INVALID_STATUS}: argument types")
             return self._fallback(obs, detail, 0, math.nan, valid=False)
         if (self._built_for is None or not np.array_equal(obs.K, self._built_for)
-                or not self._same_faces(obs.friction_faces)):
+                or not self._same_faces(obs.friction_faces) or getattr(obs, "force_max_N", math.inf) != self._f_max):
             problem = validate.faces_problem(obs.friction_faces)
             if problem:
                 return self._fallback(obs, problem, 0, math.nan, valid=False)
@@ -266,8 +275,16 @@ class MpcEnforcer:
 
     def _solve(self, obs: Observation) -> Command:
         self._fill_stage_geometry(obs)
-        if not stage_rows_fast(self._p_pred, self._feet, float(obs.mass), float(obs.mu_s), float(obs.u_min),
-                               self._faces, self._J, self._d, self._frame):
+        if math.isfinite(self._f_max):
+            if validate.rows_empty(obs):
+                return self._fallback(obs, fallback.INFEASIBLE_ROWS, 0, math.nan)
+            ok = stage_rows_bound_fast(self._p_pred, self._feet, np.ascontiguousarray(obs.stance_hips, dtype=float),
+                                       float(obs.mass), float(obs.mu_s), float(obs.u_min), self._f_max, self._faces,
+                                       self._J, self._d, self._frame, self._stage_hips)
+        else:
+            ok = stage_rows_fast(self._p_pred, self._feet, float(obs.mass), float(obs.mu_s), float(obs.u_min),
+                                 self._faces, self._J, self._d, self._frame)
+        if not ok:
             return self._fallback(obs, fallback.SINGULAR_SUPPORT, 0, math.nan)
         plan = self._plan
         shift = 0 if plan is None else min(max(self._stages_elapsed(obs.time_s), 0), self.horizon - 1)

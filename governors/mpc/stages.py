@@ -15,27 +15,56 @@ import numba as nb
 import numpy as np
 
 from .. import tip
-from ..tip_fast import acceleration_rows_into, grf_from_acceleration
+from ..tip_fast import acceleration_rows_bound_into, acceleration_rows_into, grf_from_acceleration
 
-__all__ = ["stage_rows_reference", "stage_rows_fast", "stage_geometry_reference", "stage_geometry_fast",
-           "grf_fast", "all_finite"]
+__all__ = ["stage_rows_reference", "stage_rows_fast", "stage_rows_bound_fast", "stage_hips_reference",
+           "stage_geometry_reference", "stage_geometry_fast", "grf_fast", "all_finite"]
 
 _jit = nb.njit(cache=True, nogil=True)
 
 
 def stage_rows_reference(p_com: np.ndarray, feet: np.ndarray, mass: float, mu_s: float, u_min: float,
-                         faces: np.ndarray = tip.DEFAULT_FACES, normal: np.ndarray | None = None
+                         faces: np.ndarray = tip.DEFAULT_FACES, normal: np.ndarray | None = None,
+                         hips: np.ndarray | None = None, force_max_N: float = math.inf
                          ) -> tuple[np.ndarray, np.ndarray]:
     """Readable reference: ``(J (N, R, 3), d (N, R))`` by :func:`governors.tip.acceleration_rows` per stage
-    (R = ``governors.tip.n_rows(faces)``, 10 by default; ``normal``: the ground plane's, the pyramids aligned
-    with it; default level)."""
+    (R = ``governors.tip.n_rows(faces, n_bound)``, 10 by default; ``normal``: the ground plane's, the pyramids
+    aligned with it; default level). With a finite ``force_max_N`` [N] each foot's force-bound row too, the hips of
+    stage ``k`` moving with its CoM, ``hips + p_com[k] - p_com[0]`` (``hips`` (2, 3): those of stage 0, the
+    observation's; the attitude held; :func:`stage_hips_reference`)."""
     n = p_com.shape[0]
-    rows = tip.n_rows(faces)
+    n_bound = tip.bound_count(force_max_N)
+    rows = tip.n_rows(faces, n_bound)
     J = np.empty((n, rows, 3))
     d = np.empty((n, rows))
+    stage_hips = stage_hips_reference(p_com, hips) if n_bound else [None] * n
     for k in range(n):
-        J[k], d[k] = tip.acceleration_rows(p_com[k], feet[k], mass, mu_s, u_min, faces, normal)
+        J[k], d[k] = tip.acceleration_rows(p_com[k], feet[k], mass, mu_s, u_min, faces, normal, stage_hips[k],
+                                           force_max_N)
     return J, d
+
+
+def stage_hips_reference(p_com: np.ndarray, hips: np.ndarray) -> np.ndarray:
+    """The stance hips of every stage (N, 2, 3) [m]: the observation's ``hips`` (2, 3) moved with the predicted CoM,
+    ``hips + (p_com[k] - p_com[0])`` (the attitude held over the horizon)."""
+    return np.asarray(hips, dtype=float)[None] + (p_com - p_com[0])[:, None, :]
+
+
+@_jit
+def stage_rows_bound_fast(p_com, feet, hips, mass, mu_s, u_min, f_max, faces, J, d, F,
+                          stage_hips):  # pragma: no cover - compiled
+    """Compiled :func:`stage_rows_reference` with the force bound ``f_max`` [N] (``hips`` (2, 3): stage 0's;
+    ``stage_hips`` (2, 3): scratch for stage ``k``'s, moved with the CoM); returns False at the first singular
+    support."""
+    M = np.empty((6, 3))
+    for k in range(p_com.shape[0]):
+        for f in range(2):
+            for i in range(3):
+                stage_hips[f, i] = hips[f, i] + (p_com[k, i] - p_com[0, i])
+        if not acceleration_rows_bound_into(p_com[k], feet[k], stage_hips, mass, mu_s, mu_s, u_min, f_max, faces, M,
+                                            J[k], d[k], F):
+            return False
+    return True
 
 
 @_jit
