@@ -68,6 +68,11 @@ METRICS: tuple[Metric, ...] = (
     Metric("fallbacks", "Int64", "-", "control steps that used a fallback command"),
     Metric("loop_steps_per_s", "float64", "1/s", "whole closed-loop steps per wall-clock second"),
     Metric("realtime_factor", "float64", "-", "simulated time / wall-clock time"),
+    # the row classes of [model] constraints (bench.analysis.schema h_class_min; 0 / NaN when the class is off)
+    *(metric for cls in ("friction", "unilateral", "force_bound") for metric in (
+        Metric(f"model_violation_steps_{cls}", "Int64", "-", f"control steps with a {cls} row of h_w < 0 (0 if off)"),
+        Metric(f"model_violation_max_{cls}_N", "float64", "N",
+               f"largest violation of a {cls} row, max(0, -h_w) (NaN if the class is off)"))),
 )
 """Every key of :func:`summarize`'s result, in order: the one declaration of the summary metrics."""
 
@@ -145,6 +150,9 @@ _WITHOUT_WALKING: dict[str, Any] = {
     "model_violation_steps": 0, "model_unknown_steps": 0, "actual_violation_steps": 0, "slip_distance_m": 0.0,
     "sliding_distance_m": 0.0, "scuff_distance_m": 0.0, "friction_limit_steps": 0, "friction_ratio_max": float("nan"),
     "fallbacks": 0,
+    **{key: 0 if "steps" in key else float("nan") for key in
+       (f"model_violation_{what}" for cls in ("friction", "unilateral", "force_bound")
+        for what in (f"steps_{cls}", f"max_{cls}_N"))},
 }
 """The metrics of a run without a walking row (it fell while standing): no value, or nothing counted."""
 
@@ -174,6 +182,20 @@ def _tracking_and_violations(walk: pd.DataFrame) -> dict[str, Any]:
     viol = np.fmax(walk["violation_1_N"].to_numpy(), walk["violation_2_N"].to_numpy())
     out["actual_violation_steps"] = int(np.count_nonzero(viol > ACTUAL_VIOLATION_TOL_N))
     out["actual_violation_max_N"] = float(np.nanmax(viol)) if np.isfinite(viol).any() else float("nan")
+    out.update(class_violations(walk))
+    return out
+
+
+def class_violations(walk: pd.DataFrame) -> dict[str, Any]:
+    """``model_violation_steps_<class>`` and ``model_violation_max_<class>_N`` of each row class, from the
+    ``h_w_min_<class>`` columns: rows below ``-MODEL_VIOLATION_TOL_N`` and the largest ``-h_w`` (0 if none); a class
+    that is off (its column all NaN) gives 0 and NaN."""
+    out: dict[str, Any] = {}
+    for cls in ("friction", "unilateral", "force_bound"):
+        h = walk[f"h_w_min_{cls}"].to_numpy() if f"h_w_min_{cls}" in walk else np.full(len(walk), np.nan)
+        out[f"model_violation_steps_{cls}"] = int(np.count_nonzero(h < -MODEL_VIOLATION_TOL_N))
+        out[f"model_violation_max_{cls}_N"] = (float(max(0.0, -np.nanmin(h))) if np.isfinite(h).any()
+                                               else float("nan"))
     return out
 
 

@@ -56,6 +56,8 @@ def _per(group: str, name: str, parts, dtype: str, unit: str, what: str) -> list
 
 
 _REF = ("px", "py", "pz", "vx", "vy", "vz")
+ROW_CLASS_NAMES = ("friction", "unilateral", "force_bound")
+"""The TIP row classes with a minimum column each (:data:`governors.tip.ROW_CLASSES`, the same names)."""
 _STANCE = (1, 2)
 
 LOG_COLUMNS: tuple[Column, ...] = tuple(
@@ -84,6 +86,8 @@ LOG_COLUMNS: tuple[Column, ...] = tuple(
                "h_r_min"),
         Column("h_w_min", "float64", "N",
                "min over rows of h_w (< 0: the applied command violates the model constraint)", "h_w_min"),
+        *_per("h_class_min", "h_{}_min_{}", [(at, cls) for at in ("w", "r") for cls in ROW_CLASS_NAMES], "float64",
+              "N", "min over the {1} rows of h_{0} ([model] constraints; NaN when the class is off or standing)"),
         *_per("friction_ratio", "friction_ratio_{}", _STANCE, "float64", "-",
               "actual max(|u_1|,|u_2|)/u_n of stance foot {} in the surface frame (world x, y, z on level ground; "
               "NaN if u_n <= 0)"),

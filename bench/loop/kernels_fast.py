@@ -27,6 +27,7 @@ from bench.loop.buffers import (
     L_FEET,
     L_FOOT,
     L_GRF,
+    L_HIPS,
     L_MASS,
     L_MU,
     L_MU_MODEL,
@@ -46,6 +47,7 @@ from bench.loop.buffers import (
     N_SCHEDULE,
     NOISE_SIZE,
     O_FEET,
+    O_HIPS,
     O_MU,
     O_RATE,
     O_SFEET,
@@ -78,7 +80,7 @@ from bench.loop.buffers import (
 )
 from plant import gait_fast as gf
 from plant import params_fast
-from plant.state import I_OMEGA, I_POS, I_SLID, I_VEL
+from plant.state import I_OMEGA, I_POS, I_ROT, I_SLID, I_VEL
 
 
 # ---------------------------------------------------------------- what the run context says about a row
@@ -131,6 +133,7 @@ def observe_feet(x, cs, row, ctx, pos, vel, logf, obs):
             logf[row, L_FOOT + 3 * i + k] = pos[i, k]
     if phase >= 0:
         _observe_stance(phase, ctx, pos, vel, logf, row, obs)
+        _observe_hips(x, phase, ctx, logf, row, obs)
         _observe_schedule(x, cs, t, phase, ctx, pos, obs)
     else:
         _clear_stance(ctx, logf, row, obs)
@@ -207,6 +210,23 @@ def _observe_stance(phase, ctx, pos, vel, logf, row, obs):
 
 
 @njit(cache=True)
+def _observe_hips(x, phase, ctx, logf, row, obs):
+    """Walking: the stance legs' hips, world, ``p_B + R_B l_h`` (logged and observed; the force-bound rows' leg axes
+    run from each stance foot to its hip). From the plant's state (the feet are the plant's too)."""
+    body = ctx[X_BODY:X_BODY_END]
+    f1, f2 = stance_legs(phase)
+    for j in range(2):
+        leg = f1 if j == 0 else f2
+        b = params_fast.B_HIPS + 3 * leg
+        for k in range(3):
+            v = x[I_POS + k]
+            for c in range(3):
+                v += x[I_ROT + 3 * k + c] * body[b + c]
+            logf[row, L_HIPS + 3 * j + k] = v
+            obs[O_HIPS + 3 * j + k] = v
+
+
+@njit(cache=True)
 def _observe_schedule(x, cs, t, phase, ctx, pos, obs):
     """Walking: the schedule, the end times of this phase and the next ones and their stance feet: the actual ones,
     then the planned touchdown points (the controller's placement rule evaluated now for the touchdown time of
@@ -237,6 +257,7 @@ def _clear_stance(ctx, logf, row, obs):
     coefficient (it is not called)."""
     for k in range(6):
         logf[row, L_FEET + k] = np.nan
+        logf[row, L_HIPS + k] = np.nan
     for k in range(2):
         logf[row, L_SLIP + k] = np.nan
         logf[row, L_SLIDING + k] = 0.0

@@ -15,12 +15,20 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from bench.analysis.schema import COLUMN_NAMES, DTYPES, GROUPS, LogSchemaError, check_log, group_columns
+from bench.analysis.schema import (
+    COLUMN_NAMES,
+    DTYPES,
+    GROUPS,
+    ROW_CLASS_NAMES,
+    LogSchemaError,
+    check_log,
+    group_columns,
+)
 from bench.loop.buffers import L_MU, L_MU_MODEL, LOG_ROW
 from bench.loop.plan import RunPlan
 from bench.scenario import events as ev
 from governors import tip
-from governors.tip_fast import constraint_values_rows
+from governors.tip_fast import constraint_values_rows, constraint_values_rows_bound
 from plant.state import TROT_PAIRS
 
 _PAIRS = np.array(TROT_PAIRS, dtype=np.int64)
@@ -39,7 +47,8 @@ def build_log(plan: RunPlan, n_rows: int) -> pd.DataFrame:
     a = buffers.a[:n_rows]
     pairs = buffers.stance_pair[:n_rows]
     walking = pairs >= 0
-    rows_h = tip.n_rows(plan.faces)  # the model's rows: 10 for the paper's pyramid (the log's per-row columns)
+    n_bound = tip.bound_count(sc.model.force_max_N)
+    rows_h = tip.n_rows(plan.faces, n_bound)  # the model's rows: 10 for the paper's pyramid
     h_r, h_w = np.full((n_rows, rows_h), np.nan), np.full((n_rows, rows_h), np.nan)
     ratio, viol = np.full((n_rows, 2), np.nan), np.full((n_rows, 2), np.nan)
     if walking.any():
@@ -49,14 +58,20 @@ def build_log(plan: RunPlan, n_rows: int) -> pd.DataFrame:
     with np.errstate(all="ignore"):
         h_r_min = np.where(walking, np.min(h_r, axis=1), np.nan)
         h_w_min = np.where(walking, np.min(h_w, axis=1), np.nan)
-    if rows_h != tip.N_ROWS:  # the log keeps the paper pyramid's 10 per-row columns: another pyramid logs its minima
+    class_min = _class_minima(h_w, h_r, walking, plan.faces, n_bound)
+    if n_bound:  # the per-row columns keep the paper's rows (faces and u_n - u_min of each foot), the bound's apart
+        classes = tip.row_class_slices(plan.faces, n_bound)
+        paper = np.sort(np.concatenate((classes["friction"], classes["unilateral"])))
+        h_r, h_w = h_r[:, paper], h_w[:, paper]
+    if h_r.shape[1] != tip.N_ROWS:  # the log keeps the paper pyramid's 10 per-row columns: another pyramid logs minima
         h_r = np.full((n_rows, tip.N_ROWS), np.nan)
         h_w = np.full((n_rows, tip.N_ROWS), np.nan)
     # every schema group (bench/analysis/schema.py) once: those of the float row, then the others
     groups: dict[str, Any] = {g: f[:, LOG_ROW.slice(g)] for g in LOG_ROW.names if g in GROUPS}
     groups.update({
         "stance_pair": pairs, "xw": buffers.x_w[:n_rows], "a": a, "grf_pred": buffers.grf_pred[:n_rows],
-        "h_r": h_r, "h_w": h_w, "h_r_min": h_r_min, "h_w_min": h_w_min, "friction_ratio": ratio, "violation": viol,
+        "h_r": h_r, "h_w": h_w, "h_r_min": h_r_min, "h_w_min": h_w_min, "h_class_min": class_min,
+        "friction_ratio": ratio, "violation": viol,
         "compute_ns": buffers.compute_ns[:n_rows],
         "solver_status": pd.array(buffers.solver_status[:n_rows], dtype="string"),
         "solver_iterations": buffers.solver_iterations[:n_rows], "solver_time_us": buffers.solver_time_us[:n_rows],
@@ -64,6 +79,21 @@ def build_log(plan: RunPlan, n_rows: int) -> pd.DataFrame:
         "event": ev.event_column(sc.events, buffers.n_rows, float(sc.control_dt_s))[:n_rows],
     })
     return _frame(groups)
+
+
+def _class_minima(h_w: np.ndarray, h_r: np.ndarray, walking: np.ndarray, faces: np.ndarray,
+                  n_bound: int) -> np.ndarray:
+    """The ``h_class_min`` group (n, 6): the minimum of ``h_w`` then of ``h_r`` over the rows of each class of
+    :data:`bench.analysis.schema.ROW_CLASS_NAMES` (NaN for a class that is off and in standing rows)."""
+    classes = tip.row_class_slices(faces, n_bound)
+    out = np.full((len(walking), 2 * len(ROW_CLASS_NAMES)), np.nan)
+    with np.errstate(all="ignore"):
+        for j, h in enumerate((h_w, h_r)):
+            for k, name in enumerate(ROW_CLASS_NAMES):
+                rows = classes[name]
+                if len(rows):
+                    out[:, len(ROW_CLASS_NAMES) * j + k] = np.where(walking, np.min(h[:, rows], axis=1), np.nan)
+    return out
 
 
 def _model_constraints(plan: RunPlan, f: np.ndarray, a: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -78,9 +108,15 @@ def _model_constraints(plan: RunPlan, f: np.ndarray, a: np.ndarray, idx: np.ndar
     p = np.ascontiguousarray(x_p[:, :3])
     a_r = (f[idx, LOG_ROW.slice("xr")] - x_p) @ plan.K.T
     mu_model = np.ascontiguousarray(f[idx, L_MU_MODEL])
-    mass, u_min = sc.model.mass_kg, sc.u_min_N
-    h_r = np.empty((len(idx), tip.n_rows(plan.faces)))
+    mass, u_min, f_max = sc.model.mass_kg, sc.u_min_N, sc.model.force_max_N
+    h_r = np.empty((len(idx), tip.n_rows(plan.faces, tip.bound_count(f_max))))
     h_w = np.empty_like(h_r)
+    if tip.bound_count(f_max):  # the force-bound rows too, each leg's axis from its foot to its logged hip
+        hips = np.ascontiguousarray(f[idx, LOG_ROW.slice("stance_hips")].reshape(-1, 2, 3))
+        for h, acc in ((h_r, a_r), (h_w, a[idx])):
+            constraint_values_rows_bound(p, feet, hips, np.ascontiguousarray(acc), mass, mu_model, u_min, f_max,
+                                         plan.faces, frame, h)
+        return h_r, h_w
     constraint_values_rows(p, feet, np.ascontiguousarray(a_r), mass, mu_model, u_min, plan.faces, frame, h_r)
     constraint_values_rows(p, feet, np.ascontiguousarray(a[idx]), mass, mu_model, u_min, plan.faces, frame, h_w)
     return h_r, h_w

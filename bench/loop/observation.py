@@ -10,12 +10,13 @@ change.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Callable
 
 import numpy as np
 
-from bench.loop.buffers import N_SCHEDULE, O_FEET, O_MU, O_RATE, O_SFEET, O_TIMES, O_XP, O_XR
+from bench.loop.buffers import N_SCHEDULE, O_FEET, O_HIPS, O_MU, O_RATE, O_SFEET, O_TIMES, O_XP, O_XR
 from bench.scenario import Scenario
 from governors.base import Observation
 from plant.state import TROT_PAIRS
@@ -32,15 +33,24 @@ SCHEDULE_PAIRS = tuple(tuple(_PAIR_TUPLES[(j + p) % 2] for j in range(N_SCHEDULE
 def observation_maker(sc: Scenario, K: np.ndarray, faces: np.ndarray) -> ObservationMaker:
     """The observation of a walking row of scenario ``sc``: the buffer's views and what the enforcers believe
     (``[model]``: the mass; the body PD gains ``K`` (3, 6) and the TIP rows' pyramid ``faces`` (F, 2), given
-    read-only; the plant's own are ``sc.husky`` and ``sc.ground``)."""
-    dt_c = sc.control_dt_s
-    mass, u_min = sc.model.mass_kg, sc.u_min_N
-    K_ro = K.copy()
-    K_ro.setflags(write=False)
+    read-only; the plant's own are ``sc.husky`` and ``sc.ground``). With ``[model] constraints`` holding
+    ``"force_bound"`` the observation also carries the stance hips and ``[model] force_max_N``."""
     normal = sc.ground.surface_normal
     normal.setflags(write=False)
     mu_fixed = None if sc.model.under_feet else float(sc.model_mu)
     rate_fixed = None if any(e.kind == "speed" for e in sc.events) else _constant_rate(sc)
+    if sc.model.force_bound:
+        return _bounded(observation_maker_plain(sc, K, faces, normal, mu_fixed, rate_fixed), sc.model.force_max_N)
+    return observation_maker_plain(sc, K, faces, normal, mu_fixed, rate_fixed)
+
+
+def observation_maker_plain(sc: Scenario, K: np.ndarray, faces: np.ndarray, normal: np.ndarray,
+                            mu_fixed: float | None, rate_fixed: np.ndarray | None) -> ObservationMaker:
+    """The observation of a walking row without the force bound (the paper's rows: today's observation)."""
+    dt_c = sc.control_dt_s
+    mass, u_min = sc.model.mass_kg, sc.u_min_N
+    K_ro = K.copy()
+    K_ro.setflags(write=False)
 
     def observation(row: int, phase: int, buf: np.ndarray) -> Observation:
         pairs = SCHEDULE_PAIRS[phase % 2]
@@ -53,6 +63,17 @@ def observation_maker(sc: Scenario, K: np.ndarray, faces: np.ndarray) -> Observa
             schedule_feet=buf[O_SFEET:O_SFEET + 6 * N_SCHEDULE].reshape(N_SCHEDULE, 2, 3),
             friction_faces=faces, surface_normal=normal,
         )
+
+    return observation
+
+
+def _bounded(plain: ObservationMaker, force_max_N: float) -> ObservationMaker:
+    """``plain``'s observation with the force bound ``force_max_N`` [N] and the stance hips of the buffer."""
+    replace = dataclasses.replace
+
+    def observation(row: int, phase: int, buf: np.ndarray) -> Observation:
+        return replace(plain(row, phase, buf), stance_hips=buf[O_HIPS:O_HIPS + 6].reshape(2, 3),
+                       force_max_N=force_max_N)
 
     return observation
 

@@ -40,8 +40,17 @@ EVENT_TYPES = ("push", "speed", "payload")
 FRICTION_BELIEFS = ("nominal", "under_feet")
 """The values of ``[model] friction``."""
 
-MODEL_KEYS = ("mass", "mu_s", "friction", "pyramid", "pyramid_faces")
+MODEL_KEYS = ("mass", "mu_s", "friction", "pyramid", "pyramid_faces", "constraints", "force_max_N")
 """Keys of ``[model]`` (``pyramid``, the TIP rows' face coefficient, is validated by :mod:`bench.scenario`)."""
+CONSTRAINT_CLASSES = ("unilateral", "friction", "force_bound")
+"""The row classes ``[model] constraints`` may list (docs/tip.md); ``unilateral`` and ``friction`` must both be on."""
+REQUIRED_CONSTRAINTS = ("unilateral", "friction")
+"""The row classes every run keeps (the paper's rows: the enforcers are built around them)."""
+PLANNED_CONSTRAINTS = ("workspace",)
+"""Row classes planned but not built: refused with "not implemented yet"."""
+DEFAULT_CONSTRAINTS = ("unilateral", "friction")
+"""``[model] constraints`` by default: the paper's rows, as before the key existed."""
+
 SENSING_KEYS = ("position_m", "velocity_mps", "attitude_rad", "angular_velocity_rps")
 
 _EVENT_KEYS: dict[str, dict[str, bool]] = {  # key -> required
@@ -105,16 +114,29 @@ class ModelBelief:
     friction : {"nominal", "under_feet"}
         ``"nominal"``: ``mu_s`` everywhere; ``"under_feet"``: the smaller true coefficient under the two
         stance feet, per control step.
+    constraints : tuple of str
+        The TIP row classes the enforcers enforce (``[model] constraints``, of :data:`CONSTRAINT_CLASSES`; default
+        ``("unilateral", "friction")``, the paper's rows).
+    force_max_N : float
+        The force bound along each stance leg's axis the model believes (``[model] force_max_N``) [N]; ``inf``
+        without ``"force_bound"``.
     """
 
     mass_kg: float
     mu_s: float
     friction: str = "nominal"
+    constraints: tuple[str, ...] = DEFAULT_CONSTRAINTS
+    force_max_N: float = math.inf
 
     @property
     def under_feet(self) -> bool:
         """True for the perfect friction estimator."""
         return self.friction == "under_feet"
+
+    @property
+    def force_bound(self) -> bool:
+        """True with the force-bound rows on (``[model] constraints`` holds ``"force_bound"``)."""
+        return "force_bound" in self.constraints
 
 
 @dataclass(frozen=True)
@@ -255,7 +277,42 @@ def parse_model(source: str, table: Mapping[str, Any]) -> ModelBelief:
     friction = table["friction"]
     if friction not in FRICTION_BELIEFS:
         raise ScenarioError(source, "model.friction", friction, f"one of: {', '.join(FRICTION_BELIEFS)}")
-    return ModelBelief(mass_kg=mass, mu_s=mu, friction=friction)
+    constraints = parse_constraints(source, table.get("constraints", list(DEFAULT_CONSTRAINTS)))
+    force_max = table.get("force_max_N")
+    if "force_bound" in constraints:
+        if force_max is None:
+            raise ScenarioError(source, "model.force_max_N", force_max,
+                                'a finite force bound > 0 N (required with "force_bound" in model.constraints)')
+        force_max = _number(source, "model.force_max_N", force_max, minimum=0.0, strict=True)
+    elif force_max is not None:
+        _number(source, "model.force_max_N", force_max, minimum=0.0, strict=True)  # checked, unused without the row
+        force_max = math.inf
+    else:
+        force_max = math.inf
+    return ModelBelief(mass_kg=mass, mu_s=mu, friction=friction, constraints=constraints, force_max_N=force_max)
+
+
+def parse_constraints(source: str, value: Any) -> tuple[str, ...]:
+    """``[model] constraints`` checked: a list of distinct row classes of :data:`CONSTRAINT_CLASSES` holding both
+    :data:`REQUIRED_CONSTRAINTS`; returned in the order of :data:`CONSTRAINT_CLASSES`."""
+    allowed = f"a list of distinct row classes of: {', '.join(CONSTRAINT_CLASSES)} (unilateral and friction required)"
+    if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+        raise ScenarioError(source, "model.constraints", value, allowed)
+    for name in value:
+        if name in PLANNED_CONSTRAINTS:
+            raise ScenarioError(source, "model.constraints", list(value),
+                                f'row classes implemented so far ("{name}" rows are not implemented yet): '
+                                f"{', '.join(CONSTRAINT_CLASSES)}")
+        if name not in CONSTRAINT_CLASSES:
+            raise ScenarioError(source, "model.constraints", list(value), allowed)
+    if len(set(value)) != len(value):
+        raise ScenarioError(source, "model.constraints", list(value), allowed + ", each once")
+    missing = [name for name in REQUIRED_CONSTRAINTS if name not in value]
+    if missing:
+        raise ScenarioError(source, "model.constraints", list(value),
+                            f"lists that keep {' and '.join(REQUIRED_CONSTRAINTS)} (removing {', '.join(missing)} "
+                            "is not supported: every enforcer is built around the paper's rows)")
+    return tuple(name for name in CONSTRAINT_CLASSES if name in value)
 
 
 def parse_sensing(source: str, table: Mapping[str, Any], seed: Any) -> SensingNoise:
