@@ -278,16 +278,16 @@ def parse_model(source: str, table: Mapping[str, Any]) -> ModelBelief:
     if friction not in FRICTION_BELIEFS:
         raise ScenarioError(source, "model.friction", friction, f"one of: {', '.join(FRICTION_BELIEFS)}")
     constraints = parse_constraints(source, table.get("constraints", list(DEFAULT_CONSTRAINTS)))
-    force_max = table.get("force_max_N")
+    force_max = table.get("force_max_N", math.inf)  # inf (the default): not given
+    unset = isinstance(force_max, float) and force_max == math.inf
     if "force_bound" in constraints:
-        if force_max is None:
+        if unset:
             raise ScenarioError(source, "model.force_max_N", force_max,
                                 'a finite force bound > 0 N (required with "force_bound" in model.constraints)')
         force_max = _number(source, "model.force_max_N", force_max, minimum=0.0, strict=True)
-    elif force_max is not None:
-        _number(source, "model.force_max_N", force_max, minimum=0.0, strict=True)  # checked, unused without the row
-        force_max = math.inf
     else:
+        if not unset:  # checked, unused without the row class
+            _number(source, "model.force_max_N", force_max, minimum=0.0, strict=True)
         force_max = math.inf
     return ModelBelief(mass_kg=mass, mu_s=mu, friction=friction, constraints=constraints, force_max_N=force_max)
 

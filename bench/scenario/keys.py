@@ -17,6 +17,7 @@ named rules of :mod:`bench.scenario.validate`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -34,7 +35,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "initial": {"height_m": None, "preload": True, "com_offset_m": [0.0, 0.0, 0.0]},
     "randomize": RANDOMIZE_DEFAULTS,
     "model": {"pyramid": "outer", "pyramid_faces": 4, "mass": None, "mu_s": None, "friction": "nominal",
-              "constraints": ["unilateral", "friction"], "force_max_N": None},
+              "constraints": ["unilateral", "friction"], "force_max_N": math.inf},
     "plant": {"backend": "hrom"},
     "report": {"notes": [], "unbound_note": ""},
     "sensing": {"position_m": 0.0, "velocity_mps": 0.0, "attitude_rad": 0.0, "angular_velocity_rps": 0.0},

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -171,7 +172,8 @@ def _resolved_values(sc: Scenario) -> dict:
     # the stress additions (bench.scenario.events, plant.params): a scenario that does not use them holds their
     # defaults, which the files saved before them did not have
     assert values.pop("events") == () and not sc.sensing.active
-    assert values.pop("model") == {"mass_kg": sc.husky.mass, "mu_s": sc.ground.mu_s, "friction": "nominal"}
+    assert values.pop("model") == {"mass_kg": sc.husky.mass, "mu_s": sc.ground.mu_s, "friction": "nominal",
+                                   "constraints": ("unilateral", "friction"), "force_max_N": math.inf}
     values.pop("sensing")
     assert values["ground"].pop("slope_deg") == 0.0 and values["ground"].pop("patches") == []
     return values

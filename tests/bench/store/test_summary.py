@@ -19,7 +19,9 @@ def test_summary_schema_is_declared_once_and_covers_the_issue_metrics():
         "friction_limit_steps friction_ratio_max compute_median_us compute_p95_us "
         "compute_p99_us compute_max_us solver_internal_median_us fallbacks loop_steps_per_s realtime_factor"
     ).split()
-    assert list(METRIC_NAMES) == issue_keys
+    class_keys = [f"model_violation_{what}" for cls in ("friction", "unilateral", "force_bound")
+                  for what in (f"steps_{cls}", f"max_{cls}_N")]  # issue 26: the row classes, appended
+    assert list(METRIC_NAMES) == issue_keys + class_keys
     table = ResultsTable()
     assert table.to_frame().columns.tolist() == list(SUMMARY_NAMES)
     assert dict(table.to_frame().dtypes.astype(str)) == table.dtypes
