@@ -492,8 +492,6 @@ class ErgEnforcer:
             return new_command(out[a_part], out[x_w_part], grf, names[code], 0, no_time, code >= fallback_from)
 
         def command_bound(obs: Observation) -> Command:
-            if enforcer._rows_empty(obs):
-                return enforcer._infeasible_rows_command()
             out = empty(out_size)
             grf = empty((2, 3))
             try:

@@ -41,14 +41,17 @@ STATUS_SINGULAR_SUPPORT = 3
 STATUS_INVALID_INPUT = 4
 STATUS_NON_FINITE_INPUT = 5
 STATUS_NON_FINITE_RESULT = 6
+STATUS_INFEASIBLE_ROWS = 7
 STATUS_NAMES = ("ok", "recovered", "model_infeasible", "singular_support",
                 "invalid_input; fallback: last command", "non_finite_input; fallback: last command",
-                "non_finite_result; fallback: last command")
+                "non_finite_result; fallback: last command", "infeasible_rows; fallback: last command")
 """Status strings of the ``Command``, indexed by the status codes above. Codes
 >= :data:`FALLBACK_FROM` are fallbacks (``Command.fallback`` is True): a singular support
 holds ``x_w`` and applies ``K (x_w - x_p)``; an invalid or non-finite observation (checked on every
 call, :mod:`governors.validate`) or a non-finite result holds ``x_w`` and repeats the last good
-``a`` (zero before the first good step). The invalid/non-finite statuses name the field."""
+``a`` (zero before the first good step). The invalid/non-finite statuses name the field. ``infeasible_rows``: the
+force bound excludes the unilateral row at a stance foot (:func:`governors.tip.bound_conflict`): ``x_w`` held,
+the last good ``a``."""
 
 FALLBACK_FROM = STATUS_SINGULAR_SUPPORT
 """The first status code that is a fallback."""

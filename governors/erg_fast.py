@@ -53,6 +53,7 @@ from .erg_constants import (
     RANK_RTOL,
     RECOVER_MARGIN_N,
     RECOVER_PASSES,
+    STATUS_INFEASIBLE_ROWS,
     STATUS_INVALID_INPUT,
     STATUS_MODEL_INFEASIBLE,
     STATUS_NON_FINITE_INPUT,
@@ -495,6 +496,10 @@ def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_mi
     if valid != _VALID_OK:
         _hold_last(work, out, grf)
         return STATUS_INVALID_INPUT if valid == _VALID_INVALID else STATUS_NON_FINITE_INPUT
+    F = work[_W_FRAME:_W_FRAME_END, 0:3]
+    if math.isfinite(f_max) and tip_fast.bound_conflict_into(feet, hips, mu_s, mu_s, u_min, f_max, faces, F):
+        _hold_last(work, out, grf)  # the rows admit no force at a foot
+        return STATUS_INFEASIBLE_ROWS
     # the TIP rows (into work and out)
     n_rows = 2 * (faces.shape[0] + 1 + (1 if math.isfinite(f_max) else 0))
     J_r = work[_W_J_R:_W_J_R + n_rows]
@@ -507,7 +512,6 @@ def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_mi
     d_r = out[_O_D_R:_O_D_R + n_rows]
     d_a = out[_O_D_A:_O_D_A + n_rows]
     h = out[_O_H:_O_H + n_rows]
-    F = work[_W_FRAME:_W_FRAME_END, 0:3]
     if not tip_fast.constraint_rows_bound_into(x_p, feet, hips, K, mass, mu_s, mu_s, u_min, f_max, faces, M, J_a, d_a,
                                                J_r, d_r, F):
         _hold_reference(K, x_w, x_p, out, grf)

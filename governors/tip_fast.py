@@ -490,3 +490,45 @@ def constraint_values_rows_bound(p_com, feet, hips, a, mass, mu, u_min, f_max, f
         if tilted:
             to_surface_into(F, u)
         pyramid_values_stride_into(u, mu[n], mu[n], u_min, faces, h[n], stride)
+
+
+@_inline
+def smallest_axial_force_into(mu, u_min, nx, ny, nz, faces, F):
+    """Twin of :func:`governors.tip.smallest_axial_force` for the unit leg axis ``(nx, ny, nz)`` (world) and the
+    surface frame ``F`` (3, 3) (unchecked)."""
+    a0 = F[0, 0] * nx + F[0, 1] * ny + F[0, 2] * nz
+    a1 = F[1, 0] * nx + F[1, 1] * ny + F[1, 2] * nz
+    a2 = F[2, 0] * nx + F[2, 1] * ny + F[2, 2] * nz
+    n_faces = faces.shape[0]
+    least = math.inf
+    for k in range(n_faces):
+        j = (k + 1) % n_faces
+        det = faces[k, 0] * faces[j, 1] - faces[k, 1] * faces[j, 0]
+        if abs(det) < 1e-12:
+            continue
+        t1 = mu * (faces[j, 1] - faces[k, 1]) / det
+        t2 = mu * (faces[k, 0] - faces[j, 0]) / det
+        value = a2 + a0 * t1 + a1 * t2
+        if value < least:
+            least = value
+    if least < 0.0:
+        return -math.inf
+    return u_min * least
+
+
+@_inline
+def bound_conflict_into(feet, hips, mu_1, mu_2, u_min, f_max, faces, F):
+    """Twin of :func:`governors.tip.bound_conflict` (``F``: the surface frame; False when ``f_max`` is not finite)."""
+    if not math.isfinite(f_max):
+        return False
+    for i in range(2):
+        nx, ny, nz = leg_axis(feet, hips, i)
+        if smallest_axial_force_into(mu_1 if i == 0 else mu_2, u_min, nx, ny, nz, faces, F) > f_max:
+            return True
+    return False
+
+
+@_jit
+def bound_conflict(feet, hips, mu_1, mu_2, u_min, f_max, faces, F):
+    """Compiled :func:`governors.tip.bound_conflict` (:func:`bound_conflict_into`)."""
+    return bound_conflict_into(feet, hips, mu_1, mu_2, u_min, f_max, faces, F)

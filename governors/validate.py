@@ -237,7 +237,17 @@ def check_bound(obs: Any) -> float:
 
 def rows_empty(obs: Any) -> bool:
     """True if the force bound excludes the unilateral row at a stance foot (:func:`governors.tip.bound_conflict`)."""
-    from .tip import bound_conflict
+    from .tip import surface_frame
+    from .tip_fast import bound_conflict
 
-    return bound_conflict(obs.stance_feet, obs.stance_hips, obs.mu_s, obs.u_min, obs.force_max_N,
-                          obs.friction_faces, obs.surface_normal)
+    normal = obs.surface_normal
+    frame = _LEVEL if normal[0] == 0.0 and normal[1] == 0.0 and normal[2] == 1.0 else surface_frame(normal)
+    mu = float(obs.mu_s)
+    return bool(bound_conflict(np.ascontiguousarray(obs.stance_feet, dtype=np.float64),
+                               np.ascontiguousarray(obs.stance_hips, dtype=np.float64), mu, mu, float(obs.u_min),
+                               float(obs.force_max_N), np.ascontiguousarray(obs.friction_faces, dtype=np.float64),
+                               frame))
+
+
+_LEVEL = np.eye(3)
+"""The contact frame of level ground (:func:`rows_empty` on level ground)."""

@@ -134,6 +134,7 @@ def drive(plan: RunPlan, enf: Enforcer, record_observations: bool = False,
             obs = observation(row, phase, buf)
             if row == stand_rows:
                 enf.reset(obs)
+                command = enf.command  # reset may rebind it (the ERG's compiled path for the force-bound rows)
             start = perf()
             cmd = command(obs)
             ns_log[row] = perf() - start
