@@ -500,8 +500,7 @@ def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_mi
     if math.isfinite(f_max) and tip_fast.bound_conflict_into(feet, hips, mu_s, mu_s, u_min, f_max, faces, F):
         _hold_last(work, out, grf)  # the rows admit no force at a foot
         return STATUS_INFEASIBLE_ROWS
-    # the TIP rows (into work and out)
-    n_rows = 2 * (faces.shape[0] + 1 + (1 if math.isfinite(f_max) else 0))
+    n_rows = 2 * (faces.shape[0] + 1 + (1 if math.isfinite(f_max) else 0))  # the TIP rows (into work and out)
     J_r = work[_W_J_R:_W_J_R + n_rows]
     J_a = work[_W_J_A:_W_J_A + n_rows, 0:3]
     M = work[_W_M:_W_M_END, 0:3]
