@@ -20,6 +20,9 @@ pass-through's time is the floor every other kernel's time contains (loop, two c
 the observation). Each kernel keeps its state as its enforcer does (the ERG's ``x_w``), is reset to
 what its enforcer's ``reset`` gives, and is held equal to its enforcer's ``command`` by the tests.
 
+The kernels time the paper's rows (``[model] constraints`` without ``"force_bound"``): the ERG through
+:func:`governors.erg_fast.erg_command` (not ``erg_command_bound``), the QP and MPC steps with the bound off.
+
 The QP and MPC kernels also have a split loop (:meth:`Kernel.run_split`): a third clock read between
 the problem's assembly and the solver, for the build-versus-solve split.
 """
