@@ -4,7 +4,8 @@
 have the seam's signatures and run the same controller (``plant.gait_fast.controller``), fall test, phase switch
 and observation code as the HROM (:mod:`bench.loop.kernels_fast`, :mod:`bench.loop.falls`; the stance hips of the
 force-bound rows included); only the physics step differs. ``x`` is the state in the HROM layout; the kernels keep
-it mapped from MuJoCo's ``qpos``/``qvel`` after every physics step. Importing this module registers the backend (:func:`bench.loop.seam.register_plant`).
+it mapped from MuJoCo's ``qpos``/``qvel`` after every physics step. Importing this module registers the backend
+(:func:`bench.loop.seam.register_plant`).
 
 Contact columns of the log on MuJoCo (the same schema, defined from MuJoCo's contacts): the GRF of row
 ``n`` is the force MuJoCo's solver applied over the first physics step of control step ``n`` (computed
