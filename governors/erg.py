@@ -512,18 +512,18 @@ class ErgEnforcer:
 
     def _describe(self, obs: Observation, code: int) -> str:
         """Status of a fallback for bad input: the code's name with the field :mod:`governors.validate` names."""
-        detail = validate.problem(obs) if code != STATUS_NON_FINITE_RESULT else ""
+        detail = validate.problem(obs) or validate.bound_problem(obs) if code != STATUS_NON_FINITE_RESULT else ""
         return STATUS_NAMES[code] if not detail else f"{detail}; fallback: last command"
 
     def _retry_converted(self, obs: Observation) -> Command:
         """The kernel refused the argument types: a fallback if the observation is bad, else the same
         call on float64 copies (e.g. integer arrays or scalars: valid, just not the compiled types)."""
-        if validate.problem(obs):
+        if validate.problem(obs) or validate.bound_problem(obs):
             return self._invalid_command(obs)
         x_p, x_r, feet, K, faces, hips = (np.ascontiguousarray(v, dtype=np.float64)
                                           for v in (obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.friction_faces,
                                                     obs.stance_hips))
-        if hips.shape != (2, 3) or (self._bound and not np.isfinite(hips).all()):
+        if hips.shape != (2, 3):
             return self._invalid_command(obs)
         converted = dataclasses.replace(obs, x_p=x_p, x_r=x_r, stance_feet=feet, K=K, mass=float(obs.mass),
                                         mu_s=float(obs.mu_s), u_min=float(obs.u_min), dt=float(obs.dt),
@@ -537,13 +537,13 @@ class ErgEnforcer:
         out[_A] = last_a
         out[_X_W] = self._x_w
         self._last = out
-        detail = validate.problem(obs) or "invalid_input: argument types"
+        detail = validate.problem(obs) or validate.bound_problem(obs) or "invalid_input: argument types"
         return Command(out[_A], out[_X_W], out[_GRF].reshape(2, 3), f"{detail}; fallback: last command",
                        fallback=True)
 
     def _command_reference(self, obs: Observation) -> Command:
         """The NumPy reference path of :meth:`command` (same outputs as the kernel)."""
-        if validate.problem(obs):
+        if validate.problem(obs) or validate.bound_problem(obs):
             return self._invalid_command(obs)
         x_p = np.asarray(obs.x_p, dtype=float)
         x_r = np.asarray(obs.x_r, dtype=float)

@@ -491,7 +491,7 @@ def _erg_command_body(x_p, x_r, feet, K, faces, work, out, grf, mass, mu_s, u_mi
     x_w = work[_W_X_W]
     out[_O_RECOVER_PASSES] = 0.0
     valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, dt)
-    if valid == _VALID_OK and not tip_fast.faces_ok(faces):
+    if valid == _VALID_OK and not (tip_fast.faces_ok(faces) and tip_fast.bound_ok(hips, f_max)):
         valid = _VALID_INVALID
     if valid != _VALID_OK:
         _hold_last(work, out, grf)

@@ -532,3 +532,18 @@ def bound_conflict_into(feet, hips, mu_1, mu_2, u_min, f_max, faces, F):
 def bound_conflict(feet, hips, mu_1, mu_2, u_min, f_max, faces, F):
     """Compiled :func:`governors.tip.bound_conflict` (:func:`bound_conflict_into`)."""
     return bound_conflict_into(feet, hips, mu_1, mu_2, u_min, f_max, faces, F)
+
+
+@_inline
+def bound_ok(hips, f_max):
+    """True if the force bound's inputs are usable: ``f_max`` not NaN and, when finite, ``hips`` (2, 3) finite
+    (``f_max = inf``: the bound off, ``hips`` not read)."""
+    if f_max != f_max:
+        return False
+    if math.isinf(f_max):
+        return True
+    for i in range(2):
+        for k in range(3):
+            if not math.isfinite(hips[i, k]):
+                return False
+    return True

@@ -214,6 +214,19 @@ def _short(value: Any, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def bound_problem(obs: Any) -> str:
+    """What is wrong with the force bound of ``obs`` (``force_max_N``, and ``stance_hips`` with a finite bound), or
+    ``""``: the per-call check of the enforcers' ``command`` (never raises; :func:`check_bound` raises at
+    ``reset``)."""
+    try:
+        check_bound(obs)
+    except InputError as err:
+        return f"{INVALID_STATUS}: {err}"
+    except Exception:  # noqa: BLE001 - any other failure of a hostile value: reported, never raised
+        return f"{INVALID_STATUS}: Observation.force_max_N / stance_hips"
+    return ""
+
+
 def check_bound(obs: Any) -> float:
     """The force bound of ``obs`` [N] (``inf``: off), checked: with a finite bound it must be > 0 and
     ``obs.stance_hips`` finite (2, 3). Shared by the QP and the MPC at ``reset``.

@@ -243,8 +243,13 @@ class MpcEnforcer:
             detail = (validate.problem(obs, x_r_rate=True, schedule=True)
                       or f"{validate.INVALID_STATUS}: argument types")
             return self._fallback(obs, detail, 0, math.nan, valid=False)
+        f_max = getattr(obs, "force_max_N", math.inf)
+        if f_max != self._f_max or math.isfinite(self._f_max):
+            problem = validate.bound_problem(obs)
+            if problem:
+                return self._fallback(obs, problem, 0, math.nan, valid=False)
         if (self._built_for is None or not np.array_equal(obs.K, self._built_for)
-                or not self._same_faces(obs.friction_faces) or getattr(obs, "force_max_N", math.inf) != self._f_max):
+                or not self._same_faces(obs.friction_faces) or f_max != self._f_max):
             problem = validate.faces_problem(obs.friction_faces)
             if problem:
                 return self._fallback(obs, problem, 0, math.nan, valid=False)

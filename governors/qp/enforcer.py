@@ -164,6 +164,10 @@ class QpEnforcer:
                 return self._fallback(obs, problem, 0, math.nan, valid=False)
             self._ready = False  # another pyramid: set the solver up again
         f_max = getattr(obs, "force_max_N", math.inf)
+        if f_max != backend.f_max or backend.n_bound:
+            problem = validate.bound_problem(obs)
+            if problem:
+                return self._fallback(obs, problem, 0, math.nan, valid=False)
         if not self._ready or obs.mu_s != backend.mu_s or obs.u_min != backend.u_min or f_max != backend.f_max:
             self.reset(obs)  # first call without reset, or the friction model changed
         if self._bounds_status:

@@ -221,3 +221,48 @@ def test_recovery_under_conflicting_demand_reports_model_infeasible_not_a_wrong_
         statuses = {enforcer.command(obs).status for _ in range(5)}
         assert statuses == {"model_infeasible"}
         assert enforcer.last_h_w.min() < 0.0
+
+
+@pytest.mark.parametrize("name", [n for n in _enforcers() if not n.startswith("erg:")])
+def test_on_a_slope_the_bound_rows_are_kept_too(name):
+    """The bound rows in the surface frame (the QP's rotated problem, gi_numba's rotated split, the MPC's stages)."""
+    import dataclasses
+
+    enforcer = _make(name)
+    x_r = np.array([0.05, 0.0, 0.7, 0.0, 0.0, 0.0])
+    obs = dataclasses.replace(_obs(x_r, f_max=24.0), surface_normal=SLOPE, mu_s=0.4)
+    enforcer.reset(obs)
+    J_a, d_a = tip.acceleration_rows(obs.x_p[0:3], FEET, MASS_KG, 0.4, 1.0, tip.DEFAULT_FACES, SLOPE, HIPS, 24.0)
+    for _ in range(50):
+        cmd = enforcer.command(obs)
+        if name == "erg" or cmd.fallback:
+            continue
+        assert (J_a @ cmd.a + d_a).min() >= -1e-6, cmd.status
+
+
+@pytest.mark.parametrize("bad", [{"force_max_N": "x"}, {"force_max_N": -5.0}, {"force_max_N": math.nan},
+                                 {"force_max_N": None}, {"stance_hips": np.zeros(3)}, {"stance_hips": None},
+                                 {"stance_hips": np.full((2, 3), np.nan)}], ids=str)
+@pytest.mark.parametrize("name", ["erg", "erg_recover", "erg:reference", "qp:gi_numba", "qp:osqp", "mpc:gi_numba"])
+def test_a_bad_bound_in_a_command_is_a_flagged_fallback(name, bad):
+    """``command`` never raises: a hostile bound or hips after a run with the bound gives a flagged fallback."""
+    import dataclasses
+
+    enforcer = _make(name)
+    obs = _obs(np.array([0.0, 0.0, 0.5, 0.0, 0.0, 0.0]), f_max=30.0)
+    enforcer.reset(obs)
+    enforcer.command(obs)
+    cmd = enforcer.command(dataclasses.replace(obs, **bad))
+    assert cmd.fallback and np.isfinite(cmd.a).all()
+    assert cmd.status.startswith(("invalid_input", "infeasible_rows")), cmd.status
+
+
+def test_reset_refuses_a_bad_bound_naming_the_field():
+    import dataclasses
+
+    from plant.exceptions import InputError
+
+    for name in ("erg", "qp:osqp", "mpc:gi_numba"):
+        for bad, field in (({"force_max_N": -1.0}, "force_max_N"), ({"stance_hips": np.zeros(3)}, "stance_hips")):
+            with pytest.raises(InputError, match=field):
+                _make(name).reset(dataclasses.replace(_obs(np.zeros(6), f_max=30.0), **bad))
