@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-from plant import integrate_fast, kinematics_fast, params_fast
+from plant import actuators_fast, integrate_fast, kinematics_fast, params_fast
 from plant.exceptions import InputError
 from plant.gait import GAIT_MEMORY, GAIT_PARAMS
 from plant.layout import Layout
@@ -234,12 +234,17 @@ def advance(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg):
     """``n_sub`` physics steps (controller + RK4) with ``a`` held, ``x`` and ``cs`` in place.
 
     ``work`` (WORK_ROWS, STATE_SIZE) and ``u_leg`` (12,) are scratch. Returns the number of steps taken
-    (fewer than ``n_sub`` if the state became non-finite).
+    (fewer than ``n_sub`` if the state became non-finite). With the actuator limits packed in ``body``
+    (``B_ACT_ON``) each step is :func:`plant.actuators_fast.rk4_step_limited_into`, whose limit bits it ORs into
+    ``body[B_LIMITS:B_LIMITS + 4]`` (the caller clears them).
     """
     level = params_fast.uniform_level(ground)
+    limited = body[params_fast.B_ACT_ON] > 0.0
     for k in range(n_sub):
         controller(x, cs, a, t + k * dt, dt, body, prm, u_leg)
-        if level:  # the level-only kernel, else the surface-frame one (plant.integrate_fast.rk4_step_into)
+        if limited:  # the actuator limits (plant.actuators_fast); without them today's step, bit for bit
+            actuators_fast.rk4_step_limited_into(x, u_leg, dt, body, ground, work, x)
+        elif level:  # the level-only kernel, else the surface-frame one (plant.integrate_fast.rk4_step_into)
             integrate_fast.rk4_step_level_into(x, u_leg, dt, body, ground, work, x)
         else:
             integrate_fast.rk4_step_surface_into(x, u_leg, dt, body, ground, work, x)

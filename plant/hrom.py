@@ -21,12 +21,13 @@ import math
 
 import numpy as np
 
+from . import actuators as act_model
 from . import dynamics, integrate
 from . import kinematics as kin
 from . import state as S
 from . import validation as check
 from .exceptions import InputError, UnknownNameError
-from .params import GroundParams, HuskyParams
+from .params import ActuatorParams, GroundParams, HuskyParams
 
 BACKENDS = ("fast", "reference")
 
@@ -45,6 +46,9 @@ class HROM:
     backend : {"fast", "reference"}
         ``"fast"``: numba kernels (first use compiles or loads them from the cache);
         ``"reference"``: plain NumPy.
+    actuators : ActuatorParams, optional
+        Actuator limits (docs/plant.md 2d; :mod:`plant.actuators`). None, or limits all infinite: none, and the
+        step is the unlimited one bit for bit. With limits, :attr:`limits_hit` holds the last step's limit bits.
 
     Notes
     -----
@@ -56,7 +60,7 @@ class HROM:
     """
 
     def __init__(self, husky: HuskyParams | None = None, ground: GroundParams | None = None,
-                 backend: str = "fast") -> None:
+                 backend: str = "fast", actuators: ActuatorParams | None = None) -> None:
         if husky is None:
             husky = HuskyParams()
         if ground is None:
@@ -67,6 +71,11 @@ class HROM:
             raise InputError("ground", ground, "a GroundParams instance")
         if backend not in BACKENDS:
             raise UnknownNameError("backend", backend, BACKENDS)
+        if actuators is not None and not isinstance(actuators, ActuatorParams):
+            raise InputError("actuators", actuators, "an ActuatorParams instance or None")
+        self.actuators = actuators
+        self._limited = actuators is not None and actuators.enabled
+        self._limits_hit = np.zeros(S.N_LEGS, dtype=np.int64)
         self.husky = husky
         self.nominal_husky = husky
         self.ground = ground
@@ -74,21 +83,33 @@ class HROM:
         self._external_force: np.ndarray | None = None
         self._fast = backend == "fast"
         if self._fast:  # imported here: the reference backend does not load numba
-            from plant import dynamics_fast, integrate_fast, kinematics_fast, params_fast
+            from plant import actuators_fast, dynamics_fast, integrate_fast, kinematics_fast, params_fast
 
             self._kinematics_fast = kinematics_fast
             self._dynamics_fast = dynamics_fast
             self._integrate_fast = integrate_fast
             self._params_fast = params_fast
-            self.body_array, self.ground_array = params_fast.pack_params(husky, ground)
+            self._actuators_fast = actuators_fast
+            self.body_array, self.ground_array = params_fast.pack_params(husky, ground, actuators)
             # the step kernel for this ground, chosen once (integrate_fast.rk4_step_into's two branches)
             self._step_kernel = (integrate_fast.rk4_step_level_into if ground.level and ground.uniform
                                  else integrate_fast.rk4_step_surface_into)
+            if self._limited:
+                self._step_kernel = actuators_fast.rk4_step_limited_into
             self._work = np.empty((integrate_fast.WORK_ROWS, S.STATE_SIZE))  # RK4 scratch: one HROM per thread
             self._u_zero = np.zeros(S.INPUT_SIZE)
 
     def __repr__(self) -> str:
-        return f"HROM(husky={self.husky!r}, ground={self.ground!r}, backend={self.backend!r})"
+        return (f"HROM(husky={self.husky!r}, ground={self.ground!r}, backend={self.backend!r}, "
+                f"actuators={self.actuators!r})")
+
+    @property
+    def limits_hit(self) -> np.ndarray:
+        """The limit bits per leg of the last step (4,) int (:data:`plant.actuators.LIMIT_YIELD` = 1, ``_STOP`` = 2,
+        ``_RATE`` = 4, ``_ACCEL`` = 8; zeros without limits); a copy."""
+        if self._fast and self._limited:
+            return self.body_array[self._params_fast.B_LIMITS:self._params_fast.B_LIMITS + 4].astype(np.int64)
+        return self._limits_hit.copy()
 
     # ------------------------------------------------------------------ disturbances (the plant's truth only)
     @property
@@ -164,6 +185,8 @@ class HROM:
         """
         x = self._state(x)
         u_L = self._input(u_L)
+        if self._limited:  # the yield rule (reference: plant.actuators.derivative; one code path for both backends)
+            return act_model.derivative(x, u_L, self.husky, self.ground, self.actuators, self._external_force)[0]
         if not self._fast:
             return dynamics.derivative(x, u_L, self.husky, self.ground, self._external_force)
         out = np.empty(S.STATE_SIZE)
@@ -191,6 +214,10 @@ class HROM:
             On a wrong shape, a non-finite entry (the message names it) or ``dt <= 0``.
         """
         dt = self._dt(dt)
+        if self._limited:
+            out = np.empty(S.STATE_SIZE)
+            self.step_into(self._state(x), np.ascontiguousarray(self._input(u_L)), dt, out)
+            return out
         if not self._fast:
             return integrate.rk4_step(self._state(x), self._input(u_L), dt, self.husky, self.ground,
                                       self._external_force)
@@ -210,9 +237,14 @@ class HROM:
         float64 arrays of shape (STATE_SIZE,), ``u_L`` of shape (12,), ``dt`` > 0. Nothing is checked;
         bad input gives garbage (or a numba error), not a project exception.
         """
-        if not self._fast:
+        if self._limited and not self._fast:
+            out[:], self._limits_hit = act_model.rk4_step(x, u_L, dt, self.husky, self.ground, self.actuators,
+                                                          self._external_force)
+        elif not self._fast:
             out[:] = integrate.rk4_step(x, u_L, dt, self.husky, self.ground, self._external_force)
         else:
+            if self._limited:
+                self.body_array[self._params_fast.B_LIMITS:self._params_fast.B_LIMITS + 4] = 0.0
             self._step_kernel(x, u_L, dt, self.body_array, self.ground_array, self._work, out)
 
     def simulate(self, x0, u_L, dt: float, n_steps: int) -> np.ndarray:
@@ -248,13 +280,25 @@ class HROM:
         return out
 
     def ground_forces(self, x) -> np.ndarray:
-        """Ground reaction force on each foot, world frame (4, 3) [N]."""
+        """Ground reaction force on each foot, world frame (4, 3) [N] (with actuator limits: at the yield rates of
+        the legs that yield, :func:`plant.actuators.yield_forces`)."""
         x = self._state(x)
+        out = np.empty((4, 3))
+        if self._limited and not self._fast:
+            return act_model.yield_forces(x, self.husky, self.ground, self.actuators)[0]
+        if self._limited:
+            self._actuators_fast.ground_forces_limited(x, self.body_array, self.ground_array, out)
+            return out
         if not self._fast:
             return dynamics.ground_forces(x, self.husky, self.ground)
-        out = np.empty((4, 3))
         self._dynamics_fast.ground_forces(x, self.body_array, self.ground_array, out)
         return out
+
+    def leg_forces(self, x) -> np.ndarray:
+        """Axial compressive force of each leg at ``x`` (4,) [N]: the ground force (:meth:`ground_forces`) along the
+        foot-to-hip direction; 0 for a foot in the air."""
+        forces = self.ground_forces(x)
+        return act_model.axial_forces(forces, act_model.leg_axes(self._state(x)))
 
     def sliding_feet(self, x) -> np.ndarray:
         """Which feet slide at ``x`` (4,) bool: at the friction limit on either horizontal axis.

@@ -294,6 +294,86 @@ class GroundParams:
         return self.mu_s, self.mu_c
 
 
+_RANGE_FIELDS = ("leg_length_m", "hip_frontal_rad", "hip_sagittal_rad")
+_LIMIT_FIELDS = ("leg_force_max_N", "hip_rate_max_radps", "leg_rate_max_mps", "hip_accel_max_radps2",
+                 "leg_accel_max_mps2")
+_UNITS = {"leg_force_max_N": "N", "hip_rate_max_radps": "rad/s", "leg_rate_max_mps": "m/s",
+          "hip_accel_max_radps2": "rad/s^2", "leg_accel_max_mps2": "m/s^2", "leg_length_m": "m",
+          "hip_frontal_rad": "rad", "hip_sagittal_rad": "rad"}
+
+
+@dataclass(frozen=True)
+class ActuatorParams:
+    """Limits of the legs' actuators (docs/plant.md section 2d); every default is "no limit".
+
+    Attributes
+    ----------
+    leg_force_max_N : float
+        Largest axial compressive force a leg's prismatic actuator holds [N], > 0 (``inf``: none). Above it the
+        leg yields: it shortens at the rate that holds the axial force at the limit.
+    leg_length_m, hip_frontal_rad, hip_sagittal_rad : tuple (min, max)
+        Hard stops of the leg length [m] and the hip frontal / sagittal angles [rad], ``min < max`` (either may be
+        infinite). A joint outside its range at the end of a physics step is put back on the bound and its
+        outward rate zeroed (a perfectly inelastic stop).
+    hip_rate_max_radps, leg_rate_max_mps : float
+        Largest joint rate of the hips [rad/s] and the legs [m/s], > 0 (``inf``: none).
+    hip_accel_max_radps2, leg_accel_max_mps2 : float
+        Largest joint acceleration ``|u_L|`` of the hips [rad/s^2] and the legs [m/s^2], > 0 (``inf``: none).
+
+    The shipped profile with figures: :meth:`husky_profile`.
+    """
+
+    leg_force_max_N: float = math.inf
+    leg_length_m: tuple = (-math.inf, math.inf)
+    hip_frontal_rad: tuple = (-math.inf, math.inf)
+    hip_sagittal_rad: tuple = (-math.inf, math.inf)
+    hip_rate_max_radps: float = math.inf
+    leg_rate_max_mps: float = math.inf
+    hip_accel_max_radps2: float = math.inf
+    leg_accel_max_mps2: float = math.inf
+
+    def __post_init__(self) -> None:
+        for name in _LIMIT_FIELDS:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+                    or math.isnan(value) or value <= 0.0:
+                raise InputError(f"ActuatorParams.{name}", value, f"a number > 0 {_UNITS[name]} (inf: no limit)")
+            object.__setattr__(self, name, float(value))
+        for name in _RANGE_FIELDS:
+            object.__setattr__(self, name, _range(f"ActuatorParams.{name}", getattr(self, name), _UNITS[name]))
+
+    @property
+    def enabled(self) -> bool:
+        """True if any limit is finite (the plant then takes the limited step; otherwise today's, bit for bit)."""
+        ranges = (v for name in _RANGE_FIELDS for v in getattr(self, name))
+        return any(math.isfinite(v) for v in (*(getattr(self, n) for n in _LIMIT_FIELDS), *ranges))
+
+    @classmethod
+    def husky_profile(cls) -> "ActuatorParams":
+        """The shipped profile: each figure a stated multiple of the peak the shipped scenarios reach
+        (``paper``, ``grippy``, ``sprint``; measured by ``python -m studies.actuator_peaks``, docs/plant.md 2d)."""
+        return cls(**HUSKY_ACTUATOR_PROFILE)
+
+
+HUSKY_ACTUATOR_PROFILE: dict = {}
+"""The figures of :meth:`ActuatorParams.husky_profile` (docs/plant.md 2d: the measured peaks and the multiples)."""
+
+
+def _range(field_name: str, value: object, unit: str) -> tuple[float, float]:
+    """A joint range ``(min, max)`` with ``min < max`` (NaN refused, infinities allowed)."""
+    if isinstance(value, (str, bytes)):
+        raise InputError(field_name, value, f"a pair (min, max) of numbers [{unit}], +-inf allowed")
+    try:
+        lo, hi = (float(v) for v in value)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise InputError(field_name, value, f"a pair (min, max) of numbers [{unit}], +-inf allowed") from None
+    if any(isinstance(v, bool) for v in value) or math.isnan(lo) or math.isnan(hi):  # type: ignore[union-attr]
+        raise InputError(field_name, value, f"a pair (min, max) of numbers [{unit}], +-inf allowed")
+    if not lo < hi:
+        raise InputError(field_name, list(value), f"a pair (min, max) with min < max [{unit}]")  # type: ignore
+    return lo, hi
+
+
 def _patches(value: object) -> tuple:
     """``GroundParams.patches`` as a validated tuple of :class:`FrictionPatch`, sorted by ``x_min_m``."""
     if isinstance(value, FrictionPatch) or isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):

@@ -3,8 +3,8 @@
 Parameters are packed once by :func:`pack_params` into two float64 arrays, each declared once as a
 :class:`plant.layout.Layout` (the ``B_*`` and ``G_*`` offsets the kernels use are bound from them):
 
-``body`` (:data:`BODY_SIZE` = 19,): :data:`BODY` = ``[mass, I_x, I_y, I_z, hip_offsets row-major (12),
-F_ext (3)]`` [kg, kg m^2, m, N]. ``F_ext`` is an external force on the CoM (world; a push), zero when packed;
+``body`` (:data:`BODY_SIZE` = 37,): :data:`BODY` = ``[mass, I_x, I_y, I_z, hip_offsets row-major (12),
+F_ext (3), actuators (18)]`` [kg, kg m^2, m, N; the limits :data:`ACTUATORS`]. ``F_ext`` is an external force on the CoM (world; a push), zero when packed;
 the mass, inertia and ``F_ext`` may be changed between steps (:func:`set_external_force`,
 :func:`set_body_mass`: disturbances and payloads act on the plant's truth only).
 
@@ -25,12 +25,25 @@ import numpy as np
 from numba import njit
 
 from plant.layout import Layout
-from plant.params import MAX_FRICTION_PATCHES, GroundParams, HuskyParams
+from plant.params import MAX_FRICTION_PATCHES, ActuatorParams, GroundParams, HuskyParams
 
-BODY = Layout([("mass_kg", 1), ("inertia_kgm2", 3), ("hip_offsets_m", 12), ("external_force_N", 3)])
-"""The packed body (the inertia's diagonal; the hips row-major, one row per leg; the push on the CoM, world)."""
+ACTUATORS = Layout([("enabled", 1), ("leg_force_max_N", 1), ("joint_min", 3), ("joint_max", 3), ("rate_max", 3),
+                    ("accel_max", 3), ("limits_seen", 4)])
+"""The packed actuator limits (:class:`plant.params.ActuatorParams`): ``enabled`` 1.0 / 0.0, the leg force limit,
+the joint ranges, rate and acceleration limits per joint kind ``(phi, gamma, r)``; ``limits_seen`` (4,) is the
+limited step's output, the limit bits per leg (:data:`plant.actuators.LIMIT_YIELD` ...) OR-ed since last cleared."""
+
+BODY = Layout([("mass_kg", 1), ("inertia_kgm2", 3), ("hip_offsets_m", 12), ("external_force_N", 3),
+               ("actuators", ACTUATORS.size)])
+"""The packed body (the inertia's diagonal; the hips row-major, one row per leg; the push on the CoM, world; the
+actuator limits, :data:`ACTUATORS`)."""
 B_MASS, B_INERTIA = BODY.offset("mass_kg"), BODY.offset("inertia_kgm2")
 B_HIPS, B_FORCE = BODY.offset("hip_offsets_m"), BODY.offset("external_force_N")
+B_ACT = BODY.offset("actuators")
+B_ACT_ON, B_FORCE_MAX = B_ACT + ACTUATORS.offset("enabled"), B_ACT + ACTUATORS.offset("leg_force_max_N")
+B_Q_MIN, B_Q_MAX = B_ACT + ACTUATORS.offset("joint_min"), B_ACT + ACTUATORS.offset("joint_max")
+B_RATE_MAX, B_ACCEL_MAX = B_ACT + ACTUATORS.offset("rate_max"), B_ACT + ACTUATORS.offset("accel_max")
+B_LIMITS = B_ACT + ACTUATORS.offset("limits_seen")
 BODY_SIZE = BODY.size
 
 PATCH = Layout([("x_min_m", 1), ("x_max_m", 1), ("mu_s", 1), ("mu_c", 1)])
@@ -59,12 +72,15 @@ _INERTIA = BODY.slice("inertia_kgm2")
 _FORCE = BODY.slice("external_force_N")
 
 
-def pack_params(husky: HuskyParams, ground: GroundParams) -> tuple[np.ndarray, np.ndarray]:
+def pack_params(husky: HuskyParams, ground: GroundParams,
+                actuators: ActuatorParams | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Pack the parameter dataclasses into the kernels' ``(body (BODY_SIZE,), ground (GROUND_SIZE,))`` arrays.
 
-    ``F_ext`` is packed as zero. On level ground ``sin(slope)`` is exactly 0.0 and ``cos(slope)`` 1.0.
+    ``F_ext`` is packed as zero. On level ground ``sin(slope)`` is exactly 0.0 and ``cos(slope)`` 1.0. The
+    actuator limits (:func:`pack_actuators`) are packed disabled for ``actuators`` None or without a finite limit.
     """
-    body = BODY.pack({"mass_kg": husky.mass, "inertia_kgm2": husky.inertia, "hip_offsets_m": husky.hip_offsets})
+    body = BODY.pack({"mass_kg": husky.mass, "inertia_kgm2": husky.inertia, "hip_offsets_m": husky.hip_offsets,
+                      "actuators": pack_actuators(actuators)})
     patches = np.zeros((MAX_FRICTION_PATCHES, PATCH_SIZE))
     for k, patch in enumerate(ground.patches):
         patches[k] = PATCH.pack({"x_min_m": patch.x_min_m, "x_max_m": patch.x_max_m, "mu_s": patch.mu_s,
@@ -78,6 +94,18 @@ def pack_params(husky: HuskyParams, ground: GroundParams) -> tuple[np.ndarray, n
                        "sin_slope": sin_slope, "cos_slope": cos_slope, "n_patches": len(ground.patches),
                        "patches": patches})
     return body, gnd
+
+
+def pack_actuators(act: ActuatorParams | None) -> np.ndarray:
+    """The :data:`ACTUATORS` block of ``act`` (ACTUATORS.size,); ``enabled`` 0.0 (the unlimited step) for None or
+    limits that are all infinite."""
+    act = ActuatorParams() if act is None else act
+    ranges = (act.hip_frontal_rad, act.hip_sagittal_rad, act.leg_length_m)
+    return ACTUATORS.pack({
+        "enabled": 1.0 if act.enabled else 0.0, "leg_force_max_N": act.leg_force_max_N,
+        "joint_min": [r[0] for r in ranges], "joint_max": [r[1] for r in ranges],
+        "rate_max": [act.hip_rate_max_radps, act.hip_rate_max_radps, act.leg_rate_max_mps],
+        "accel_max": [act.hip_accel_max_radps2, act.hip_accel_max_radps2, act.leg_accel_max_mps2]})
 
 
 def set_external_force(body: np.ndarray, force_N) -> None:
