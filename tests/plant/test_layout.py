@@ -99,7 +99,10 @@ def test_the_bound_offsets_keep_their_values():
     assert (S.Q_LEGS, S.QD_LEGS, S.ROTATION, S.RIGID, S.CONTACT) == (
         slice(0, 12), slice(12, 24), slice(24, 33), slice(0, 42), slice(42, 54))
     pp = params_fast
-    assert (pp.B_MASS, pp.B_INERTIA, pp.B_HIPS, pp.B_FORCE, pp.BODY_SIZE) == (0, 1, 4, 16, 19)
+    assert (pp.B_MASS, pp.B_INERTIA, pp.B_HIPS, pp.B_FORCE, pp.BODY_SIZE) == (0, 1, 4, 16, 37)
+    # the actuator limits, appended after F_ext (docs/plant.md 2d)
+    assert (pp.B_ACT, pp.B_ACT_ON, pp.B_FORCE_MAX, pp.B_Q_MIN, pp.B_Q_MAX, pp.B_RATE_MAX, pp.B_ACCEL_MAX,
+            pp.B_LIMITS) == (19, 19, 20, 21, 24, 27, 30, 33)
     assert [pp.G_K_GZ, pp.G_K_DZ, pp.G_MU_S, pp.G_MU_C, pp.G_MU_V, pp.G_V_S, pp.G_V_EPS, pp.G_K_T, pp.G_D_T,
             pp.G_MODEL, pp.G_SIN, pp.G_COS, pp.G_N_PATCHES, pp.G_PATCHES] == list(range(14))
     assert (pp.PATCH_X_MIN, pp.PATCH_X_MAX, pp.PATCH_MU_S, pp.PATCH_MU_C, pp.PATCH_SIZE, pp.GROUND_SIZE) == (
