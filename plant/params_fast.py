@@ -4,7 +4,8 @@ Parameters are packed once by :func:`pack_params` into two float64 arrays, each 
 :class:`plant.layout.Layout` (the ``B_*`` and ``G_*`` offsets the kernels use are bound from them):
 
 ``body`` (:data:`BODY_SIZE` = 37,): :data:`BODY` = ``[mass, I_x, I_y, I_z, hip_offsets row-major (12),
-F_ext (3), actuators (18)]`` [kg, kg m^2, m, N; the limits :data:`ACTUATORS`]. ``F_ext`` is an external force on the CoM (world; a push), zero when packed;
+F_ext (3), actuators (18)]`` [kg, kg m^2, m, N; the limits :data:`ACTUATORS`].
+``F_ext`` is an external force on the CoM (world; a push), zero when packed;
 the mass, inertia and ``F_ext`` may be changed between steps (:func:`set_external_force`,
 :func:`set_body_mass`: disturbances and payloads act on the plant's truth only).
 

@@ -68,6 +68,11 @@ METRICS: tuple[Metric, ...] = (
     Metric("fallbacks", "Int64", "-", "control steps that used a fallback command"),
     Metric("loop_steps_per_s", "float64", "1/s", "whole closed-loop steps per wall-clock second"),
     Metric("realtime_factor", "float64", "-", "simulated time / wall-clock time"),
+    # the actuator limits ([actuators], docs/plant.md 2d)
+    Metric("actuator_saturated_steps", "Int64", "-",
+           "control steps with a leg at its force, rate or acceleration limit ([actuators])"),
+    Metric("joint_stop_steps", "Int64", "-", "control steps with a joint put back on its stop ([actuators])"),
+    Metric("leg_force_peak_N", "float64", "N", "largest axial compressive leg force"),
 )
 """Every key of :func:`summarize`'s result, in order: the one declaration of the summary metrics."""
 
@@ -136,7 +141,23 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
     ok = math.isfinite(wall) and wall > 0
     out["loop_steps_per_s"] = float(physics_steps / wall) if ok else float("nan")
     out["realtime_factor"] = float(physics_steps * float(scenario.physics_dt_s) / wall) if ok else float("nan")
+    out.update(actuator_metrics(walk))
     return {key: out[key] for key in SUMMARY_KEYS}
+
+
+SATURATION_BITS = 1 | 4 | 8
+"""The ``limits_<leg>`` bits ``actuator_saturated_steps`` counts: the leg force yield, the rate and the acceleration
+limits (bit 2, a joint stop, is ``joint_stop_steps``; docs/plant.md 2d)."""
+
+
+def actuator_metrics(walk: pd.DataFrame) -> dict[str, Any]:
+    """``actuator_saturated_steps``, ``joint_stop_steps`` (walking rows with a leg's limit bits) and
+    ``leg_force_peak_N`` (NaN without a walking row) of the walking rows ``walk``."""
+    bits = walk[[f"limits_{leg}" for leg in LEG_NAMES]].to_numpy().astype(np.int64)
+    force = walk[[f"leg_force_{leg}_N" for leg in LEG_NAMES]].to_numpy()
+    return {"actuator_saturated_steps": int(np.count_nonzero((bits & SATURATION_BITS).any(axis=1))),
+            "joint_stop_steps": int(np.count_nonzero((bits & 2).any(axis=1))),
+            "leg_force_peak_N": float(np.nanmax(force)) if np.isfinite(force).any() else float("nan")}
 
 
 _WITHOUT_WALKING: dict[str, Any] = {

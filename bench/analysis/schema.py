@@ -96,6 +96,11 @@ LOG_COLUMNS: tuple[Column, ...] = tuple(
               "horizontal speed of stance foot {} while it slides, else 0"),
         *_per("slid", "slid_{}_m", LEG_NAMES, "float64", "m",
               "plant odometer of foot {}: distance its anchor was dragged in contact since t = 0"),
+        *_per("leg_force", "leg_force_{}_N", LEG_NAMES, "float64", "N",
+              "axial compressive force of leg {}: its ground force along the foot-to-hip direction (0 in swing)"),
+        *_per("limits", "limits_{}", LEG_NAMES, "int8", "-",
+              "actuator limits leg {} met in the control step's physics steps, bits: 1 leg force yield, 2 joint "
+              "stop, 4 rate limit, 8 acceleration limit (docs/plant.md 2d; 0 without [actuators])"),
         Column("event", "int16", "-",
                "index (in the scenario's [[events]], time order) of the event in effect: a push while "
                "it acts, a speed change or a payload from its start on (the latest started); -1: none", "event"),

@@ -39,7 +39,7 @@ angular velocity; drawn as bench.scenario.events says)."""
 # "foot").
 _ROW_GROUPS_BEFORE_FEET = ("time", "p", "v", "attitude", "w", "xr", "grf", "foot")
 _ROW_GROUPS_AFTER_FEET = ("slip", "sliding", "sliding_speed", "slid", "push", "plant_mass", "mu_true", "patch",
-                          "mu_model", "obs")
+                          "mu_model", "obs", "limits")
 LOG_ROW = Layout([*((g, group_size(g)) for g in _ROW_GROUPS_BEFORE_FEET), ("stance_feet", 6),
                   *((g, group_size(g)) for g in _ROW_GROUPS_AFTER_FEET)])
 """One float log row (``LogBuffers.rows[row]``); every field but ``stance_feet`` is the schema group of that name."""
@@ -62,6 +62,7 @@ L_MU = LOG_ROW.offset("mu_true")
 L_PATCH = LOG_ROW.offset("patch")
 L_MU_MODEL = LOG_ROW.offset("mu_model")
 L_OBS = LOG_ROW.offset("obs")
+L_LIMITS = LOG_ROW.offset("limits")  # the actuator limit bits per leg (plant.actuators), written after the step
 N_LOGF = LOG_ROW.size
 
 # ---------------------------------------------------------------- the observation buffer

@@ -11,6 +11,7 @@ import numpy as np
 from numba import njit
 
 from bench.loop.buffers import (
+    L_LIMITS,
     X_BODY,
     X_BODY_END,
     X_DT,
@@ -30,7 +31,7 @@ from bench.loop.falls import IN_BOUNDS, fall_check
 from bench.loop.kernels_fast import log_contacts, observe_feet, phase_of, start_phase_if_due
 from bench.loop.seam import PlantLoop, initial_state, register_plant
 from bench.scenario import Scenario
-from plant import dynamics_fast, integrate_fast
+from plant import dynamics_fast, integrate_fast, params_fast
 from plant import gait_fast as gf
 from plant.hrom import HROM
 from plant.state import STATE_SIZE
@@ -51,11 +52,16 @@ def observe_hrom(x, cs, row, ctx, logf, obs):
 
 @njit(cache=True)
 def step_hrom(x, cs, a, row, ctx, logf, obs_next):
-    """The seam's ``step`` on the HROM: controller + RK4 with ``a`` held, fall test, phase switch, observation of
-    row ``row + 1``. Returns ``(physics steps taken, fell)``."""
+    """The seam's ``step`` on the HROM: controller + RK4 with ``a`` held, the actuator limits met logged in row
+    ``row`` (``limits``, then cleared), fall test, phase switch, observation of row ``row + 1``. Returns
+    ``(physics steps taken, fell)``."""
     work = ctx[X_WORK:X_WORK_END].reshape(integrate_fast.WORK_ROWS, STATE_SIZE)
-    n = gf.advance(x, cs, a, row * ctx[X_DTC], ctx[X_DT], int(ctx[X_NSUB]), ctx[X_BODY:X_BODY_END],
+    body = ctx[X_BODY:X_BODY_END]
+    n = gf.advance(x, cs, a, row * ctx[X_DTC], ctx[X_DT], int(ctx[X_NSUB]), body,
                    ctx[X_GROUND:X_GROUND_END], ctx[X_PRM:X_PRM_END], work, ctx[X_ULEG:X_ULEG_END])
+    for i in range(4):
+        logf[row, L_LIMITS + i] = body[params_fast.B_LIMITS + i]
+        body[params_fast.B_LIMITS + i] = 0.0
     if fall_check(x, ctx)[0] != IN_BOUNDS:
         return n, True
     start_phase_if_due(x, cs, row + 1, ctx)
@@ -66,7 +72,7 @@ def step_hrom(x, cs, a, row, ctx, logf, obs_next):
 
 def make_hrom_loop(sc: Scenario) -> PlantLoop:
     """The stick-slip HROM of scenario ``sc`` at the run's initial state (:func:`bench.loop.seam.initial_state`)."""
-    hrom = HROM(sc.husky, sc.ground, backend="fast")
+    hrom = HROM(sc.husky, sc.ground, backend="fast", actuators=sc.actuators)
     return PlantLoop("hrom", initial_state(hrom, sc), step_hrom, observe_hrom, hrom)
 
 

@@ -62,8 +62,27 @@ def build_log(plan: RunPlan, n_rows: int) -> pd.DataFrame:
         "solver_iterations": buffers.solver_iterations[:n_rows], "solver_time_us": buffers.solver_time_us[:n_rows],
         "fallback": buffers.fallback[:n_rows],
         "event": ev.event_column(sc.events, buffers.n_rows, float(sc.control_dt_s))[:n_rows],
+        "leg_force": leg_forces_N(f, sc.husky.hip_offsets),
+        "limits": np.nan_to_num(f[:, LOG_ROW.slice("limits")], nan=0.0),  # a plant without limits leaves NaN
     })
     return _frame(groups)
+
+
+def leg_forces_N(f: np.ndarray, hip_offsets_m: np.ndarray) -> np.ndarray:
+    """Axial compressive force of each leg (n, 4) [N] of the float rows ``f``: the logged GRF of each foot along the
+    unit vector from the foot to its hip (the hip at ``p + R l_h``, ``R`` from the logged ZYX attitude; 0 where the
+    foot carries no force). The same for every plant (docs/plant.md 2d)."""
+    roll, pitch, yaw = (f[:, LOG_ROW.offset("attitude") + k] for k in range(3))
+    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    R = np.stack([np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], axis=-1),
+                  np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], axis=-1),
+                  np.stack([-sp, cp * sr, cp * cr], axis=-1)], axis=1)  # (n, 3, 3)
+    hips = f[:, LOG_ROW.slice("p")][:, None, :] + np.einsum("nij,lj->nli", R, hip_offsets_m)
+    feet = f[:, LOG_ROW.slice("foot")].reshape(-1, 4, 3)
+    grf = f[:, LOG_ROW.slice("grf")].reshape(-1, 4, 3)
+    leg = hips - feet
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.sum(grf * leg, axis=2) / np.linalg.norm(leg, axis=2)
 
 
 def _model_constraints(plan: RunPlan, f: np.ndarray, a: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -121,7 +121,7 @@ def pack_context(sc: Scenario, p_ref0: np.ndarray, rows: RowPlan, noise: np.ndar
     starting at the standing CoM ``p_ref0`` (3,) [m], the target speed over time (``[run] speed_mps`` and the
     speed events), the packed plant and gait parameters; followed by the sensor noise of every control step
     (``noise`` (n_rows, NOISE_SIZE), when ``[sensing]`` is on)."""
-    body, ground = params_fast.pack_params(sc.husky, sc.ground)
+    body, ground = params_fast.pack_params(sc.husky, sc.ground, sc.actuators)  # [actuators]: docs/plant.md 2d
     changes = [(e.t_s, e.speed_mps, e.duration_s) for e in sc.events if e.kind == "speed"]
     ctx = CONTEXT.pack({
         "physics_dt_s": sc.physics_dt_s, "control_dt_s": sc.control_dt_s,

@@ -24,7 +24,7 @@ from bench.scenario.randomize import RANDOMIZE_DEFAULTS
 from governors.tip import PYRAMID_FACE_COUNTS
 from plant.gait import GaitParams
 from plant.mujoco.params import MujocoParams
-from plant.params import GroundParams, HuskyParams
+from plant.params import ActuatorParams, GroundParams, HuskyParams
 
 DEFAULTS: dict[str, dict[str, Any]] = {
     "controller": {"kp": [0.0, 15.0, 20.0], "kd": [5.0, 5.0, 0.0], "u_min_N": 1.0},
@@ -60,6 +60,13 @@ SECTION_CLASSES: dict[str, type] = {
 }
 """Sections whose keys are the fields of a plant dataclass: it declares their defaults and checks their values."""
 
+OPTIONAL_SECTION_CLASSES: dict[str, type] = {
+    "actuators": ActuatorParams,
+}
+"""Sections whose keys are the fields of a plant dataclass that exists only where the file has the table:
+``[actuators]`` (:class:`plant.params.ActuatorParams`, docs/plant.md 2d) makes ``Scenario.actuators``, None
+without it."""
+
 PYRAMIDS = ("outer", "inner")
 """Values of ``[model] pyramid``: the TIP rows' friction pyramid around the cone of radius mu_s, or inside it."""
 
@@ -72,6 +79,7 @@ OWN_TABLE = "scenario"
 SECTIONS: dict[str, tuple[str, ...]] = {
     OWN_TABLE: ("name", "description", "base"),
     **{section: tuple(f.name for f in fields(cls)) for section, cls in SECTION_CLASSES.items()},
+    **{section: tuple(f.name for f in fields(cls)) for section, cls in OPTIONAL_SECTION_CLASSES.items()},
     **{section: tuple(keys) for section, keys in DEFAULTS.items()},
     "events": (),
 }

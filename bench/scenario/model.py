@@ -30,7 +30,7 @@ from bench.scenario.validate import scenario_fields
 from plant.exceptions import ScenarioError
 from plant.gait import GaitParams
 from plant.mujoco.params import MujocoParams
-from plant.params import GroundParams, HuskyParams
+from plant.params import ActuatorParams, GroundParams, HuskyParams
 
 
 @dataclass(frozen=True)
@@ -91,6 +91,8 @@ class Scenario:
         ``[model]``: what the controller and the enforcers believe (default: the truth at t = 0).
     sensing : SensingNoise
         ``[sensing]`` and ``[run] seed``: the observation noise (default: none).
+    actuators : ActuatorParams or None
+        ``[actuators]``: the legs' actuator limits (docs/plant.md 2d); None without the table (no limits).
 
     initial_com_offset_m : ndarray (3,)
         Initial displacement of the body from its standing pose, feet left where they stand [m].
@@ -132,6 +134,7 @@ class Scenario:
     events: tuple[Event, ...] = ()
     model: ModelBelief | None = None
     sensing: SensingNoise = SensingNoise()
+    actuators: ActuatorParams | None = field(default=None, repr=False)
 
     # ------------------------------------------------------------------ derived
     @property

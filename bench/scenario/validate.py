@@ -7,7 +7,8 @@ into the checked values of a :class:`bench.scenario.model.Scenario`. In order:
 2. the plant dataclass sections are built (:data:`bench.scenario.keys.SECTION_CLASSES`: they check their fields);
 3. :func:`checked_keys` walks :data:`bench.scenario.keys.KEYS` (kind, range, allowed values; a derived default,
    :data:`bench.scenario.keys.DERIVED_DEFAULTS`, is taken from the key it follows);
-4. ``[randomize]``, ``[[events]]``, ``[model]`` and ``[sensing]`` are parsed by their own modules;
+4. ``[randomize]``, ``[[events]]``, ``[model]`` and ``[sensing]`` are parsed by their own modules; the optional
+   ``[actuators]`` (:data:`bench.scenario.keys.OPTIONAL_SECTION_CLASSES`) is built where the file has it;
 5. the rules that relate several keys are checked: the CoM offset bound, the height bounds, the gait's timing
    against the control period, what the MuJoCo plant cannot do, and the log's memory (:mod:`bench.scenario.memory`).
 
@@ -31,6 +32,7 @@ from bench.scenario.keys import (
     KEYS,
     LIST_SECTIONS,
     MAX_COM_OFFSET_M,
+    OPTIONAL_SECTION_CLASSES,
     OWN_TABLE,
     SECTION_CLASSES,
     SECTIONS,
@@ -82,8 +84,11 @@ def scenario_fields(data: Mapping[str, Any], source: str) -> dict[str, Any]:
     control_dt_s = values["run.physics_dt_s"] * values["run.control_period_steps"]
     _check_gait_timing(source, gait.step_time_s, gait.stand_time_s, control_dt_s)
     end_s = gait.stand_time_s + values["run.n_steps"] * gait.step_time_s
+    optional = {section: build_section(source, section, cls, data[section]) if section in data else None
+                for section, cls in OPTIONAL_SECTION_CLASSES.items()}
     if values["plant.backend"] == "mujoco":
         _check_mujoco(source, ground, data.get("events"), walk_start_s=gait.stand_time_s, end_s=end_s)
+        _check_mujoco_actuators(source, data.get("actuators"))
     events = parse_events(source, data.get("events"), walk_start_s=gait.stand_time_s, end_s=end_s,
                           body_mass_kg=husky.mass)
     beliefs = {key: _derived(f"model.{key}", value, values, built) for key, value in tables["model"].items()}
@@ -95,7 +100,7 @@ def scenario_fields(data: Mapping[str, Any], source: str) -> dict[str, Any]:
     K.setflags(write=False)
     plain = {key.attribute: values[key.name] for key in KEYS if key.attribute}
     return dict(plain, husky=husky, ground=ground, gait=gait, K=K, mujoco=built["mujoco"], randomize=randomize,
-                events=events, model=model, sensing=sensing)
+                events=events, model=model, sensing=sensing, actuators=optional["actuators"])
 
 
 def _with_defaults(data: Mapping[str, Any], source: str) -> dict[str, dict]:
@@ -253,6 +258,13 @@ def _check_gait_timing(source: str, step_time_s: float, stand_time_s: float, con
     if stand_time_s <= 0.0:
         raise ScenarioError(source, "gait.stand_time_s", stand_time_s,
                             "a standing phase > 0 s (the run starts on four feet)")
+
+
+def _check_mujoco_actuators(source: str, table: Any) -> None:
+    """The MuJoCo plant has no actuator limits yet (docs/plant.md 2d): a scenario with ``[actuators]`` is refused."""
+    if table is not None:
+        raise ScenarioError(source, "actuators", table, "no [actuators] table with plant.backend = \"mujoco\" (the "
+                            "actuator limits are the HROM's for now: docs/plant.md 2d)")
 
 
 def _check_mujoco(source: str, ground: Any, event_tables: Any, *, walk_start_s: float, end_s: float) -> None:

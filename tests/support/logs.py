@@ -63,6 +63,9 @@ def synthetic_log(n: int = 400, *, seed: int = 0, mu_s: float = 0.2, dt_s: float
         data[f"sliding_speed_{i}_mps"] = np.where(data[f"sliding_{i}"], data[f"slip_{i}_mps"], 0.0)
     for leg in LEG_NAMES:
         data[f"slid_{leg}_m"] = np.cumsum(np.abs(rng.normal(0, 1e-6, n)))
+    for leg in LEG_NAMES:  # no draws: the columns after these keep their values
+        data[f"leg_force_{leg}_N"] = data[f"grf_{leg}_z"]
+        data[f"limits_{leg}"] = np.zeros(n, dtype=np.int8)
     data["event"] = np.where(t > 0.2, 0, -1)
     for ax in "xyz":
         data[f"push_{ax}_N"] = np.where((t > 0.2) & (t < 0.3), 10.0, 0.0)
