@@ -173,6 +173,7 @@ def _resolved_values(sc: Scenario) -> dict:
     assert values.pop("events") == () and not sc.sensing.active
     assert values.pop("model") == {"mass_kg": sc.husky.mass, "mu_s": sc.ground.mu_s, "friction": "nominal"}
     values.pop("sensing")
+    assert values.pop("actuators") is None  # [actuators] (docs/plant.md 2d): absent, no limits
     assert values["ground"].pop("slope_deg") == 0.0 and values["ground"].pop("patches") == []
     return values
 
