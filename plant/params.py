@@ -355,8 +355,21 @@ class ActuatorParams:
         return cls(**HUSKY_ACTUATOR_PROFILE)
 
 
-HUSKY_ACTUATOR_PROFILE: dict = {}
-"""The figures of :meth:`ActuatorParams.husky_profile` (docs/plant.md 2d: the measured peaks and the multiples)."""
+HUSKY_ACTUATOR_PROFILE: dict = {
+    "leg_force_max_N": 58.0,  # 1.5 x 38.48 N (sprint, erg), the largest axial leg force of the shipped runs
+    "leg_length_m": (0.17, 0.65),  # [0.2498, 0.5679] m reached, widened by 25 % of the span each side
+    "hip_frontal_rad": (-0.15, 0.10),  # [-0.1078, 0.0533] rad reached, widened likewise
+    "hip_sagittal_rad": (-0.38, 0.41),  # [-0.2478, 0.2708] rad reached, widened likewise
+    "hip_rate_max_radps": 9.7,  # 1.5 x 6.404 rad/s (sagittal, sprint)
+    "leg_rate_max_mps": 4.3,  # 1.5 x 2.814 m/s (sprint)
+    "hip_accel_max_radps2": 750.0,  # 1.5 x 497.3 rad/s^2 (frontal, sprint)
+    "leg_accel_max_mps2": 200.0,  # 1.5 x 132.7 m/s^2 (grippy)
+}
+"""The figures of :meth:`ActuatorParams.husky_profile`: the paper gives no actuator figures of the Husky Carbon, so
+each is a stated multiple of the peak the shipped ``paper``, ``grippy`` and ``sprint`` runs reach without limits
+(enforcers none, erg, qp; ``python -m studies.actuator_peaks``, docs/plant.md 2d): forces, rates and accelerations
+1.5 x the peak, ranges the reached range widened by 25 % of its span on each side, two significant figures rounded
+away from the peak."""
 
 
 def _range(field_name: str, value: object, unit: str) -> tuple[float, float]:
