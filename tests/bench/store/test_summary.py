@@ -17,7 +17,8 @@ def test_summary_schema_is_declared_once_and_covers_the_issue_metrics():
         "model_unknown_steps actual_violation_steps actual_violation_max_N slip_distance_m sliding_distance_m "
         "scuff_distance_m "
         "friction_limit_steps friction_ratio_max compute_median_us compute_p95_us "
-        "compute_p99_us compute_max_us solver_internal_median_us fallbacks loop_steps_per_s realtime_factor"
+        "compute_p99_us compute_max_us solver_internal_median_us fallbacks loop_steps_per_s realtime_factor "
+        "actuator_saturated_steps joint_stop_steps leg_force_peak_N"  # issue 26: the actuator limits
     ).split()
     assert list(METRIC_NAMES) == issue_keys
     table = ResultsTable()
