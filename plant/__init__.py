@@ -3,14 +3,16 @@
 Public names:
 
 * :class:`HROM` - the plant (``derivative``, ``step``, ``step_into``, ``simulate``,
-  ``foot_positions``, ``foot_velocities``, ``ground_forces``, ``standing_state``, ``leg_ik``);
-* :class:`HuskyParams`, :class:`GroundParams`, :data:`GRAVITY_MPS2` - parameters (SI units);
+  ``foot_positions``, ``foot_velocities``, ``ground_forces``, ``leg_forces``, ``standing_state``, ``leg_ik``);
+* :class:`HuskyParams`, :class:`GroundParams`, :class:`ActuatorParams`, :data:`GRAVITY_MPS2` - parameters (SI units);
+* :mod:`plant.actuators` - the actuator limits (leg yield, joint stops, input clipping; docs/plant.md 2d);
 * :mod:`plant.state` - the state layout (the paper's 42 entries and the contact state);
 * :mod:`plant.kinematics` - leg forward/inverse kinematics, leg Jacobian (NumPy);
 * :mod:`plant.layout` - :class:`~plant.layout.Layout`, the one way a flat buffer is declared;
 * the numba kernels, each the compiled twin ``name_fast.py`` of the reference ``name.py`` (imported on first
   use of the fast backend): :mod:`plant.params_fast` (the packed parameters), :mod:`plant.kinematics_fast`,
-  :mod:`plant.ground_fast`, :mod:`plant.dynamics_fast`, :mod:`plant.integrate_fast`, :mod:`plant.gait_fast`.
+  :mod:`plant.ground_fast`, :mod:`plant.dynamics_fast`, :mod:`plant.integrate_fast`, :mod:`plant.actuators_fast`,
+  :mod:`plant.gait_fast`.
 """
 
 from . import state
@@ -33,9 +35,10 @@ from .kinematics import (
     leg_vector,
     leg_velocity,
 )
-from .params import GRAVITY_MPS2, GroundParams, HuskyParams
+from .params import GRAVITY_MPS2, ActuatorParams, GroundParams, HuskyParams
 
 __all__ = [
+    "ActuatorParams",
     "BACKENDS",
     "GRAVITY_MPS2",
     "GroundParams",

@@ -231,6 +231,24 @@ def rk4_step_limited_into(x: np.ndarray, u_L: np.ndarray, dt: float, body: np.nd
 
 
 @njit(cache=True)
+def derivative_limited_into(x: np.ndarray, u_L: np.ndarray, body: np.ndarray, ground: np.ndarray,
+                            out: np.ndarray) -> None:
+    """``xdot`` with the yield rule into ``out`` (STATE_SIZE,), zero over the contact state; ``u_L`` as given (not
+    clipped) and no limit bits marked (ref. :func:`plant.actuators.derivative`)."""
+    lever, lever_rate = np.empty((4, 3)), np.empty((4, 3))
+    pos, vel, forces = np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3))
+    rates = np.empty(4)
+    feet_body_into(x, body, lever, lever_rate)
+    feet_world_into(x, lever, lever_rate, pos, vel)
+    yield_forces_into(x, body, ground, x[I_ANCHOR:I_SLID], pos, vel, forces, np.empty(4), rates)
+    _body_rates(x, u_L, body, forces, lever, out)
+    for leg in range(4):
+        out[I_LENGTH + leg] = rates[leg]
+    for j in range(RIGID_STATE_SIZE, out.shape[0]):
+        out[j] = 0.0
+
+
+@njit(cache=True)
 def ground_forces_limited(x: np.ndarray, body: np.ndarray, ground: np.ndarray, forces: np.ndarray) -> None:
     """The ground forces at ``x`` with the yield rule into ``forces`` (4, 3) (ref.
     :func:`plant.actuators.yield_forces`)."""

@@ -185,12 +185,15 @@ class HROM:
         """
         x = self._state(x)
         u_L = self._input(u_L)
-        if self._limited:  # the yield rule (reference: plant.actuators.derivative; one code path for both backends)
-            return act_model.derivative(x, u_L, self.husky, self.ground, self.actuators, self._external_force)[0]
         if not self._fast:
+            if self._limited:  # the yield rule (plant.actuators.derivative; u_L as given, not clipped)
+                return act_model.derivative(x, u_L, self.husky, self.ground, self.actuators, self._external_force)[0]
             return dynamics.derivative(x, u_L, self.husky, self.ground, self._external_force)
         out = np.empty(S.STATE_SIZE)
-        self._dynamics_fast.derivative_into(x, u_L, self.body_array, self.ground_array, out)
+        if self._limited:
+            self._actuators_fast.derivative_limited_into(x, u_L, self.body_array, self.ground_array, out)
+        else:
+            self._dynamics_fast.derivative_into(x, u_L, self.body_array, self.ground_array, out)
         return out
 
     def step(self, x, u_L, dt: float) -> np.ndarray:
