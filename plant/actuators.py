@@ -110,10 +110,10 @@ def _yield_rate(pos: np.ndarray, vel: np.ndarray, anchors: np.ndarray, ground: G
 
     s_prev, f_prev = rd, excess(rd)
     s = rd - f_prev / slope
-    for _ in range(SECANT_ITERATIONS):
+    for k in range(SECANT_ITERATIONS):
         f = excess(s)
         if f == 0.0 or f == f_prev:
-            break
+            return rd if k == 0 and f != 0.0 else s  # the force does not depend on the rate: no yield through it
         s, s_prev, f_prev = s - f * (s - s_prev) / (f - f_prev), s, f
     return s
 

@@ -120,10 +120,10 @@ def _yield_rate(leg: int, rd: float, pos: np.ndarray, vel: np.ndarray, anchors: 
     s_prev = rd
     f_prev = _excess(rd, rd, leg, pos, vel, anchors, ground, axes, f_max, trial, tforces, tsliding)
     s = rd - f_prev / _slope_guess(ground)
-    for _ in range(SECANT_ITERATIONS):
+    for k in range(SECANT_ITERATIONS):
         f = _excess(s, rd, leg, pos, vel, anchors, ground, axes, f_max, trial, tforces, tsliding)
         if f == 0.0 or f == f_prev:
-            break
+            return rd if k == 0 and f != 0.0 else s  # the force does not depend on the rate: no yield through it
         s, s_prev, f_prev = s - f * (s - s_prev) / (f - f_prev), s, f
     return s
 

@@ -181,3 +181,15 @@ def test_the_profile_is_valid_and_hrom_refuses_a_non_params_actuators():
     assert profile.enabled and profile.leg_force_max_N == 58.0
     with pytest.raises(InputError):
         HROM(actuators={"leg_force_max_N": 10.0})
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_without_ground_damping_the_rate_cannot_hold_the_force_and_the_leg_keeps_its_rate(backend):
+    from plant.params import GroundParams
+
+    ground = GroundParams(k_dz=0.0, d_t=0.0)
+    hrom = HROM(ground=ground, actuators=ActuatorParams(leg_force_max_N=8.0), backend=backend)
+    x = hrom.standing_state(preload=True)
+    nxt = hrom.step(x, np.zeros(S.INPUT_SIZE), DT)
+    np.testing.assert_allclose(nxt, HROM(ground=ground, backend=backend).step(x, np.zeros(S.INPUT_SIZE), DT),
+                               rtol=0.0, atol=1e-12)
