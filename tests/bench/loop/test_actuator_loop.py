@@ -74,3 +74,11 @@ def test_joint_stops_are_counted():
     sc = load_scenario("short").with_overrides({"actuators.leg_length_m": [0.45, 0.5]})
     s = run(sc, "none").summary
     assert s["joint_stop_steps"] > 0 and s["actuator_saturated_steps"] == 0
+
+
+def test_the_shipped_profile_leaves_the_paper_run_within_every_limit():
+    profile = {f"actuators.{key}": list(value) if isinstance(value, tuple) else value
+               for key, value in vars(ActuatorParams.husky_profile()).items()}
+    s = run(load_scenario("paper").with_overrides(profile), "erg").summary
+    assert s["actuator_saturated_steps"] == 0 and s["joint_stop_steps"] == 0 and not s["fell"]
+    assert s["leg_force_peak_N"] < ActuatorParams.husky_profile().leg_force_max_N / 1.4
