@@ -46,7 +46,8 @@ STATUS_COLUMNS: tuple[SummaryColumn, ...] = (
 )
 
 #: Metric columns added after tables were first published: a stored table without them still loads (NA).
-ADDED_COLUMNS: tuple[str, ...] = ("model_unknown_steps",)
+ADDED_COLUMNS: tuple[str, ...] = ("model_unknown_steps",
+                                  "actuator_saturated_steps", "joint_stop_steps", "leg_force_peak_N")  # issue 26
 
 SUMMARY_COLUMNS: tuple[SummaryColumn, ...] = STATUS_COLUMNS + METRIC_COLUMNS
 METRIC_NAMES: tuple[str, ...] = tuple(c.name for c in METRIC_COLUMNS)

@@ -8,6 +8,7 @@ import pytest
 from bench.store.columns import ResultsSchemaError
 from bench.store.summary import METRIC_NAMES, SUMMARY_NAMES, ResultsTable
 from plant.exceptions import InputError
+from tests.support import REPO_ROOT
 from tests.support.logs import synthetic_summary
 
 
@@ -83,3 +84,12 @@ def test_summary_schema_declares_exactly_the_harness_metrics_in_order():
 
     # fell_time_s and fell_reason are the harness's, not summary-table columns (a failed run's error is)
     assert METRIC_NAMES == tuple(k for k in metrics.SUMMARY_KEYS if k not in ("fell_time_s", "fell_reason"))
+
+
+def test_every_committed_summary_still_loads_with_the_actuator_metrics_unknown():
+    paths = sorted((REPO_ROOT / "reports").glob("**/summary.csv"))
+    assert paths
+    for path in paths:
+        frame = ResultsTable.load(path).to_frame()
+        for name in ("actuator_saturated_steps", "joint_stop_steps", "leg_force_peak_N"):
+            assert name in frame.columns, path
