@@ -193,3 +193,44 @@ def test_without_ground_damping_the_rate_cannot_hold_the_force_and_the_leg_keeps
     nxt = hrom.step(x, np.zeros(S.INPUT_SIZE), DT)
     np.testing.assert_allclose(nxt, HROM(ground=ground, backend=backend).step(x, np.zeros(S.INPUT_SIZE), DT),
                                rtol=0.0, atol=1e-12)
+
+
+def test_the_compiled_closed_loop_with_limits_equals_the_reference_loop():
+    """60 ms of the gait (standing, a switch, 40 ms of trot) with limits acting: NumPy controller + reference HROM
+    with limits against ``plant.gait_fast.advance`` on the packed limits."""
+    from plant import gait, params_fast
+    from plant import gait_fast as gf
+    from plant.params import GroundParams, HuskyParams
+
+    act = ActuatorParams(leg_force_max_N=14.0, leg_length_m=(0.4995, 0.5017), hip_rate_max_radps=0.05,
+                         leg_accel_max_mps2=30.0)
+    husky, ground = HuskyParams(), GroundParams(mu_s=0.6)
+    body, gnd = params_fast.pack_params(husky, ground, act)
+    params = gait.GaitParams()
+    prm = params.pack()
+    ref_plant = HROM(husky, ground, backend="reference", actuators=act)
+    x_ref = ref_plant.standing_state(0.5, preload=True)
+    x_fast = x_ref.copy()
+    cs_ref, cs_fast = gait.new_controller_memory(), gait.new_controller_memory()
+    sched = gait.TrotSchedule(0.25, 0.02, 2)
+    K = np.hstack([np.diag([0.0, 15.0, 20.0]), np.diag([5.0, 5.0, 0.0])])
+    work, u = np.empty((5, S.STATE_SIZE)), np.empty(12)
+    dt, phase, seen_ref = 1e-4, None, 0
+    for i in range(600):
+        t = i * dt
+        p = sched.phase_at(t + 1e-9)
+        if p != phase:
+            phase = p
+            cs_ref[gf.C_VREF] = cs_fast[gf.C_VREF] = 0.0 if p < 0 else 0.5
+            t1 = sched.phase_end_s(p)
+            gait.switch_phase(x_ref, cs_ref, sched.stance_mask(p), t, t1, husky.hip_offsets, params, husky)
+            gf.switch_phase(x_fast, cs_fast, sched.stance_mask(p), t, t1, body, prm)
+        target = np.r_[0.0, 0.0, 0.5, (0.5 if p >= 0 else 0.0), 0.0, 0.0]
+        u_ref = gait.controller_step(x_ref, cs_ref, K @ (target - x_ref[33:39]), t, dt, husky.hip_offsets, params)
+        x_ref = ref_plant.step(x_ref, u_ref, dt)
+        seen_ref |= int(np.bitwise_or.reduce(ref_plant.limits_hit))
+        gf.advance(x_fast, cs_fast, K @ (target - x_fast[33:39]), t, dt, 1, body, gnd, prm, work, u)
+    np.testing.assert_allclose(x_fast, x_ref, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(cs_fast, cs_ref, rtol=1e-7, atol=1e-9)
+    seen_fast = int(np.bitwise_or.reduce(body[params_fast.B_LIMITS:params_fast.B_LIMITS + 4].astype(np.int64)))
+    assert seen_fast == seen_ref and seen_ref & 1 and seen_ref & 2 and seen_ref & 4 and seen_ref & 8
