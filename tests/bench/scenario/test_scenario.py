@@ -175,6 +175,7 @@ def _resolved_values(sc: Scenario) -> dict:
     assert values.pop("model") == {"mass_kg": sc.husky.mass, "mu_s": sc.ground.mu_s, "friction": "nominal",
                                    "constraints": ("unilateral", "friction"), "force_max_N": math.inf}
     values.pop("sensing")
+    assert values.pop("actuators") is None  # [actuators] (docs/plant.md 2d): absent, no limits
     assert values["ground"].pop("slope_deg") == 0.0 and values["ground"].pop("patches") == []
     return values
 

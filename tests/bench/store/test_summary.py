@@ -8,6 +8,7 @@ import pytest
 from bench.store.columns import ResultsSchemaError
 from bench.store.summary import METRIC_NAMES, SUMMARY_NAMES, ResultsTable
 from plant.exceptions import InputError
+from tests.support import REPO_ROOT
 from tests.support.logs import synthetic_summary
 
 
@@ -17,7 +18,8 @@ def test_summary_schema_is_declared_once_and_covers_the_issue_metrics():
         "model_unknown_steps actual_violation_steps actual_violation_max_N slip_distance_m sliding_distance_m "
         "scuff_distance_m "
         "friction_limit_steps friction_ratio_max compute_median_us compute_p95_us "
-        "compute_p99_us compute_max_us solver_internal_median_us fallbacks loop_steps_per_s realtime_factor"
+        "compute_p99_us compute_max_us solver_internal_median_us fallbacks loop_steps_per_s realtime_factor "
+        "actuator_saturated_steps joint_stop_steps leg_force_peak_N"  # issue 26: the actuator limits
     ).split()
     class_keys = [f"model_violation_{what}" for cls in ("friction", "unilateral", "force_bound")
                   for what in (f"steps_{cls}", f"max_{cls}_N")]  # issue 26: the row classes, appended
@@ -84,3 +86,13 @@ def test_summary_schema_declares_exactly_the_harness_metrics_in_order():
 
     # fell_time_s and fell_reason are the harness's, not summary-table columns (a failed run's error is)
     assert METRIC_NAMES == tuple(k for k in metrics.SUMMARY_KEYS if k not in ("fell_time_s", "fell_reason"))
+
+
+def test_every_committed_summary_still_loads_with_the_actuator_metrics_unknown():
+    paths = sorted((REPO_ROOT / "reports").glob("**/summary.csv"))
+    assert paths
+    for path in paths:
+        frame = ResultsTable.load(path).to_frame()
+        for name in ("actuator_saturated_steps", "joint_stop_steps", "leg_force_peak_N",
+                     "model_violation_steps_force_bound", "model_violation_max_force_bound_N"):
+            assert name in frame.columns, path

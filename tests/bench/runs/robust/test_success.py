@@ -14,7 +14,9 @@ GOOD = {"fell": False, "sliding_distance_m": 0.5, "friction_limit_steps": 3}
 
 
 @pytest.mark.parametrize("text, reason", [
-    ("not " * 1000 + "sliding_distance_m < 1", "characters"),  # the probe: crashed after every trial had run
+    # the probe (1000 "not"s: crashed after every trial had run), lengthened past the bound, which grows with the
+    # number of metrics (MAX_SUCCESS_CHARS)
+    ("not " * max(1000, MAX_SUCCESS_CHARS // 4) + "sliding_distance_m < 1", "characters"),
     ("not " * 100_000 + "sliding_distance_m < 1", "characters"),  # MemoryError / RecursionError in ast.parse
     ("(" * 1000 + "sliding_distance_m < 1" + ")" * 1000, "not allowed"),  # the parser's own limit: 200
     ("not " * MAX_SUCCESS_DEPTH + "sliding_distance_m < 1", "deep"),  # short enough, too deep
