@@ -13,6 +13,7 @@ from typing import Any, Mapping, Sequence
 import pandas as pd
 
 from bench.loop.enforcers import REFERENCE_ENFORCER
+from bench.report.limits import limits_section
 from bench.report.tables import SUMMARY_HEADERS, SWEEP_METRICS, TIMING_HEADERS, format_value, markdown_table
 from bench.scenario import Scenario
 from bench.store.files import SWEEP_CSV
@@ -221,6 +222,7 @@ def _summary_section(summary: pd.DataFrame, scenario: Scenario | None) -> list[s
     ]
     shown = summary[[c for c in SUMMARY_HEADERS if c in summary.columns]]
     out += [markdown_table(shown, SUMMARY_HEADERS), ""]
+    out += limits_section(summary, scenario is not None and scenario.actuators is not None)
     out += binding_note(summary, scenario.unbound_note if scenario is not None else "")
     for note in scenario.report_notes if scenario is not None else ():
         out += [note, ""]
