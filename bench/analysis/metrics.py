@@ -71,6 +71,8 @@ METRICS: tuple[Metric, ...] = (
     # the actuator limits ([actuators], docs/plant.md 2d)
     Metric("actuator_saturated_steps", "Int64", "-",
            "control steps with a leg at its force, rate or acceleration limit ([actuators])"),
+    Metric("actuator_saturated_fraction", "float64", "-",
+           "actuator_saturated_steps over the walking control steps (NaN without a walking step)"),
     Metric("joint_stop_steps", "Int64", "-", "control steps with a joint put back on its stop ([actuators])"),
     Metric("leg_force_peak_N", "float64", "N", "largest axial compressive leg force"),
     # the row classes of [model] constraints (bench.analysis.schema h_class_min; 0 / NaN when the class is off)
@@ -156,11 +158,14 @@ limits (bit 2, a joint stop, is ``joint_stop_steps``; docs/plant.md 2d)."""
 
 
 def actuator_metrics(walk: pd.DataFrame) -> dict[str, Any]:
-    """``actuator_saturated_steps``, ``joint_stop_steps`` (walking rows with a leg's limit bits) and
+    """``actuator_saturated_steps`` (and its ``actuator_saturated_fraction`` of the walk), ``joint_stop_steps``
+    (walking rows with a leg's limit bits) and
     ``leg_force_peak_N`` (NaN without a walking row) of the walking rows ``walk``."""
     bits = walk[[f"limits_{leg}" for leg in LEG_NAMES]].to_numpy().astype(np.int64)
     force = walk[[f"leg_force_{leg}_N" for leg in LEG_NAMES]].to_numpy()
-    return {"actuator_saturated_steps": int(np.count_nonzero((bits & SATURATION_BITS).any(axis=1))),
+    saturated = int(np.count_nonzero((bits & SATURATION_BITS).any(axis=1)))
+    return {"actuator_saturated_steps": saturated,
+            "actuator_saturated_fraction": saturated / len(walk) if len(walk) else float("nan"),
             "joint_stop_steps": int(np.count_nonzero((bits & 2).any(axis=1))),
             "leg_force_peak_N": float(np.nanmax(force)) if np.isfinite(force).any() else float("nan")}
 

@@ -24,6 +24,7 @@ LIMITS_HEADERS: dict[str, str] = {
     "model_violation_steps_force_bound": "force-bound viol. steps",
     "model_violation_max_force_bound_N": "force-bound viol. max [N]",
     "actuator_saturated_steps": "actuator saturated steps",
+    "actuator_saturated_fraction": "saturated share of the walk",
     "joint_stop_steps": "joint-stop steps",
     "leg_force_peak_N": "leg force peak [N]",
     "sliding_distance_m": "sliding [m]",

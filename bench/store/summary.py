@@ -47,7 +47,8 @@ STATUS_COLUMNS: tuple[SummaryColumn, ...] = (
 
 #: Metric columns added after tables were first published: a stored table without them still loads (NA).
 ADDED_COLUMNS: tuple[str, ...] = ("model_unknown_steps",
-                                  "actuator_saturated_steps", "joint_stop_steps", "leg_force_peak_N",  # issue 26
+                                  "actuator_saturated_steps", "actuator_saturated_fraction",  # issue 26
+                                  "joint_stop_steps", "leg_force_peak_N",
                                   *(f"model_violation_{what}" for cls in ("friction", "unilateral", "force_bound")
                                     for what in (f"steps_{cls}", f"max_{cls}_N")))  # issue 26: the row classes
 

@@ -52,6 +52,7 @@ def test_force_limited_saturates_none_on_more_than_one_percent_of_the_walk():
     limited = bench.run(short, "none")
     walking = _walking(limited.log)
     assert limited.summary["actuator_saturated_steps"] >= 0.01 * len(walking)
+    assert limited.summary["actuator_saturated_fraction"] == limited.summary["actuator_saturated_steps"] / len(walking)
     assert limited.summary["leg_force_peak_N"] <= short.actuators.leg_force_max_N + 1e-9
     # the consequence: the same run without the limit slides less and stands higher
     free = bench.run(load_scenario_with_sets("grippy", ["run.n_steps=6"])[0], "none")

@@ -19,7 +19,7 @@ def test_summary_schema_is_declared_once_and_covers_the_issue_metrics():
         "scuff_distance_m "
         "friction_limit_steps friction_ratio_max compute_median_us compute_p95_us "
         "compute_p99_us compute_max_us solver_internal_median_us fallbacks loop_steps_per_s realtime_factor "
-        "actuator_saturated_steps joint_stop_steps leg_force_peak_N"  # issue 26: the actuator limits
+        "actuator_saturated_steps actuator_saturated_fraction joint_stop_steps leg_force_peak_N"  # issue 26: limits
     ).split()
     class_keys = [f"model_violation_{what}" for cls in ("friction", "unilateral", "force_bound")
                   for what in (f"steps_{cls}", f"max_{cls}_N")]  # issue 26: the row classes, appended
