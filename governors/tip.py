@@ -455,3 +455,86 @@ def bound_conflict(feet: np.ndarray, hips: np.ndarray, mu_s: float | tuple[float
     axes = leg_axes(feet, hips)
     return any(smallest_axial_force(mu, u_min, axes[i], faces, normal) > force_max_N
                for i, mu in enumerate(foot_coefficients(mu_s)))
+
+
+# --------------------------------------------------------------------------- the workspace rows (docs/tip.md)
+WORKSPACE_ROWS_PER_FOOT = 6
+"""Workspace rows per stance foot: ``r_max - r, r - r_min, phi_max - phi, phi - phi_min, gamma_max - gamma,
+gamma - gamma_min`` (linearised, scaled to newtons; :func:`workspace_rows`)."""
+DEFAULT_WORKSPACE_PREVIEW_S = 0.1
+"""The preview time ``T`` of the workspace rows [s]: the CoM the command leads to is ``p + v T + a T^2 / 2``
+(docs/tip.md "The workspace rows": 0.1 s, under half the paper's 0.25 s stance, where the linearisation's error
+is measured)."""
+WORKSPACE_JOINTS = ("leg_length", "hip_frontal", "hip_sagittal")
+"""The joints of the workspace rows, in the order of a ``joint_ranges`` (3, 2) table's rows ``(min, max)``."""
+
+
+def stance_joints(feet: np.ndarray, hips: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """``(r, phi, gamma)`` (2, 3) of the stance legs [m, rad, rad]: the inverse kinematics of the body-frame leg
+    vector ``l_f = R_B^T (f - hip)`` (:func:`plant.kinematics.leg_ik`; ``phi = atan2(l_y, -l_z)``,
+    ``gamma = atan2(-l_x, sqrt(l_y^2 + l_z^2))``, ``r = |l_f|``)."""
+    out = np.empty((2, 3))
+    R = np.asarray(rotation, dtype=float)
+    for i in range(2):
+        lx, ly, lz = R.T @ (np.asarray(feet[i], dtype=float) - np.asarray(hips[i], dtype=float))
+        rho = math.hypot(ly, lz)
+        out[i] = (math.sqrt(lx * lx + rho * rho), math.atan2(ly, -lz), math.atan2(-lx, rho))
+    return out
+
+
+def stance_joint_gradients(feet: np.ndarray, hips: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """``dq/dp_B`` (2, 3, 3) of the stance legs, rows ``(r, phi, gamma)``, columns the world CoM components [m/m,
+    rad/m, rad/m]: the hip moves with the CoM, the attitude held and the foot fixed, so ``dl_f/dp_B = -R_B^T`` and
+    ``dq/dp_B = J_leg^{-1} (-R_B^T)``. ``J_leg``'s columns are orthogonal (:mod:`plant.kinematics`), so the rows of
+    ``J_leg^{-1}`` are its columns over their squared lengths: ``dr/dl = l/r``, ``dphi/dl = (0, -l_z, l_y)/rho^2``,
+    ``dgamma/dl = (-rho, l_x l_y / rho, l_x l_z / rho) / r^2`` (``rho = sqrt(l_y^2 + l_z^2)``, both floored at
+    :data:`MIN_LEG_LENGTH_M`)."""
+    R = np.asarray(rotation, dtype=float)
+    out = np.empty((2, 3, 3))
+    for i in range(2):
+        lx, ly, lz = R.T @ (np.asarray(feet[i], dtype=float) - np.asarray(hips[i], dtype=float))
+        rho = max(math.hypot(ly, lz), MIN_LEG_LENGTH_M)
+        r2 = max(lx * lx + ly * ly + lz * lz, MIN_LEG_LENGTH_M * MIN_LEG_LENGTH_M)
+        r = math.sqrt(r2)
+        d_l = np.array([[lx / r, ly / r, lz / r],
+                        [0.0, -lz / (rho * rho), ly / (rho * rho)],
+                        [-rho / r2, lx * ly / (rho * r2), lx * lz / (rho * r2)]])
+        out[i] = -(d_l @ R.T)
+    return out
+
+
+def workspace_rows(v_com: np.ndarray, feet: np.ndarray, hips: np.ndarray, rotation: np.ndarray,
+                   mass: float, joint_ranges: np.ndarray, preview_s: float = DEFAULT_WORKSPACE_PREVIEW_S,
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The workspace rows on the body acceleration: ``h = J_a a + d_a >= 0`` (12, 3), (12,) [N]: foot 1's six rows
+    first, each foot ``r_max - r, r - r_min, phi_max - phi, phi - phi_min, gamma_max - gamma, gamma - gamma_min``.
+
+    The joints are taken at the CoM the command leads to within the preview ``T = preview_s``,
+    ``p_T = p + v T + a T^2 / 2`` (attitude held, hips moving with the CoM, stance feet fixed), linearised about the
+    current CoM: ``q(p_T) ~= q(p) + G (p_T - p)``, ``G = dq/dp_B`` (:func:`stance_joint_gradients`). Each row is
+    scaled to newtons with ``s = 2 m / T^2``, the net force that moves the CoM by one metre from rest within ``T``: a
+    length margin ``dl`` is ``s dl``, an angle margin ``dq`` is ``s r dq`` (the arc of the current leg length). At
+    ``v = 0, a = 0`` a row is ``s (bound - q)`` (``s r (bound - q)`` for the angles). ``joint_ranges`` (3, 2): the
+    ``(min, max)`` of :data:`WORKSPACE_JOINTS`, as the plant's ``[actuators]`` ranges; an infinite bound gives an
+    infinite ``d_a``. ``v_com`` (3,) the CoM velocity [m/s], ``hips`` (2, 3) the stance hips ``p_B + R_B l_h``,
+    world [m] (they carry the CoM), ``rotation`` ``R_B`` (3, 3) body to world.
+    """
+    T = float(preview_s)
+    s = 2.0 * mass / (T * T)
+    q = stance_joints(feet, hips, rotation)
+    G = stance_joint_gradients(feet, hips, rotation)
+    ranges = np.asarray(joint_ranges, dtype=float)
+    v = np.asarray(v_com, dtype=float)
+    J_a = np.empty((2 * WORKSPACE_ROWS_PER_FOOT, 3))
+    d_a = np.empty(2 * WORKSPACE_ROWS_PER_FOOT)
+    for i in range(2):
+        for k in range(3):
+            w = 1.0 if k == 0 else q[i, 0]  # angle margins as arcs of the current leg length
+            g = G[i, k]
+            gv = T * float(g @ v)
+            row = WORKSPACE_ROWS_PER_FOOT * i + 2 * k
+            J_a[row] = -mass * w * g
+            d_a[row] = s * w * (ranges[k, 1] - q[i, k] - gv)
+            J_a[row + 1] = mass * w * g
+            d_a[row + 1] = s * w * (q[i, k] - ranges[k, 0] + gv)
+    return J_a, d_a

@@ -547,3 +547,59 @@ def bound_ok(hips, f_max):
             if not math.isfinite(hips[i, k]):
                 return False
     return True
+
+
+# ------------------------------------------------------------------------------------ the workspace rows
+@_inline
+def workspace_foot_rows_into(v_com, feet, hips, R, i, mass, ranges, preview_s, J, d, r):
+    """Stance foot ``i``'s six workspace rows ``h = J[r:r+6] a + d[r:r+6]`` [N] (``r_max - r, r - r_min,
+    phi_max - phi, ...``; joints at ``p + v T + a T^2 / 2`` linearised about the current CoM, scaled by
+    ``2 m / T^2``, angles by the arc of the leg length). Twin of :func:`governors.tip.workspace_rows`."""
+    ex = feet[i, 0] - hips[i, 0]
+    ey = feet[i, 1] - hips[i, 1]
+    ez = feet[i, 2] - hips[i, 2]
+    lx = R[0, 0] * ex + R[1, 0] * ey + R[2, 0] * ez
+    ly = R[0, 1] * ex + R[1, 1] * ey + R[2, 1] * ez
+    lz = R[0, 2] * ex + R[1, 2] * ey + R[2, 2] * ez
+    rho_true = math.sqrt(ly * ly + lz * lz)
+    length = math.sqrt(lx * lx + rho_true * rho_true)
+    rho = max(rho_true, _MIN_LEG)
+    r2 = max(lx * lx + ly * ly + lz * lz, _MIN_LEG * _MIN_LEG)
+    rr = math.sqrt(r2)
+    T = preview_s
+    s = 2.0 * mass / (T * T)
+    for k in range(3):
+        if k == 0:
+            q = length
+            w = 1.0
+            a0, a1, a2 = lx / rr, ly / rr, lz / rr
+        elif k == 1:
+            q = math.atan2(ly, -lz)
+            w = length
+            a0, a1, a2 = 0.0, -lz / (rho * rho), ly / (rho * rho)
+        else:
+            q = math.atan2(-lx, rho_true)
+            w = length
+            a0, a1, a2 = -rho / r2, lx * ly / (rho * r2), lx * lz / (rho * r2)
+        # G = -(dq/dl) R^T: world gradient of the joint in the CoM
+        g0 = -(a0 * R[0, 0] + a1 * R[0, 1] + a2 * R[0, 2])
+        g1 = -(a0 * R[1, 0] + a1 * R[1, 1] + a2 * R[1, 2])
+        g2 = -(a0 * R[2, 0] + a1 * R[2, 1] + a2 * R[2, 2])
+        gv = T * (g0 * v_com[0] + g1 * v_com[1] + g2 * v_com[2])
+        row = r + 2 * k
+        J[row, 0] = -mass * w * g0
+        J[row, 1] = -mass * w * g1
+        J[row, 2] = -mass * w * g2
+        d[row] = s * w * (ranges[k, 1] - q - gv)
+        J[row + 1, 0] = mass * w * g0
+        J[row + 1, 1] = mass * w * g1
+        J[row + 1, 2] = mass * w * g2
+        d[row + 1] = s * w * (q - ranges[k, 0] + gv)
+
+
+@_jit
+def workspace_rows(v_com, feet, hips, R, mass, ranges, preview_s, J_a, d_a):
+    """The twelve workspace rows of a stance pair into ``J_a`` (>= 12, 3), ``d_a`` (>= 12,): foot 1's six first
+    (:func:`workspace_foot_rows_into`; twin of :func:`governors.tip.workspace_rows`)."""
+    workspace_foot_rows_into(v_com, feet, hips, R, 0, mass, ranges, preview_s, J_a, d_a, 0)
+    workspace_foot_rows_into(v_com, feet, hips, R, 1, mass, ranges, preview_s, J_a, d_a, 6)
