@@ -136,3 +136,13 @@ def test_the_linearisation_error_vanishes_without_motion():
         rows[name] = np.full(30, value)
     err = linearisation_errors(pd.DataFrame(rows), husky.hip_offsets, MASS_KG, 0.02)
     assert err.shape == (20, 2, 3) and err.max() < 1e-9
+
+
+def test_the_study_prints_its_table_and_refuses_a_preview_past_the_stance(capsys):
+    from studies.workspace_linearisation import main
+
+    assert main(["short", "none", "0.1"]) == 0
+    out = capsys.readouterr().out
+    assert all(name in out for name in tip.WORKSPACE_JOINTS) and "T = 0.1 s" in out
+    with pytest.raises(ValueError, match="shorter than a stance phase"):
+        measure("short", "none", 0.3)
