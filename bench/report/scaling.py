@@ -59,7 +59,7 @@ def _pivot(timing: pd.DataFrame, axis: str, layer: str) -> pd.DataFrame:
     part = timing[(timing["axis"] == axis) & (timing["layer"] == layer)]
     if part.empty:
         return pd.DataFrame()
-    if axis == "pyramid":
+    if axis in ("pyramid", "mixed"):
         part = part.assign(config=[f"{kind} {int(n)} ({int(r)} rows)" for kind, n, r in
                                    zip(part["pyramid"], part["faces"], part["rows"])])
     else:
@@ -89,7 +89,63 @@ def consistency_lines(consistency: pd.DataFrame) -> list[str]:
                      f"{r['enforcer']} {r['pyramid']} {r['faces']} "
                      f"({format_value(r['value'])} > {format_value(r['bound'])})"
                      for r in failed.to_dict("records")) + "."))
+    mixed = consistency[consistency["pyramid"] == "mixed"] if "pyramid" in consistency else consistency.iloc[0:0]
+    if len(mixed):
+        target = mixed[mixed["check"] == "target steps beyond F_max"]
+        for r in target.to_dict("records"):
+            lines.append(f"Mixed rows: the target exceeds F_max on {int(r['value'])} of {int(r['bound'])} steps "
+                         + ("(the bound binds on part of them: pass)." if r["ok"] else "(FAIL: none or all)."))
+        kept = mixed[mixed["check"] != "target steps beyond F_max"]
+        bad = kept[kept["ok"] == False]  # noqa: E712
+        lines.append(f"Mixed rows, strict enforcers on every step they claim: every friction face and force-bound row "
+                     f"kept to {FORCE_TOL_N:g} N: {len(kept) - len(bad)} of {len(kept)} pass"
+                     + ("." if bad.empty else ", FAIL: " + ", ".join(
+                         f"{r['enforcer']} {r['faces']} faces {r['check']} {format_value(r['value'])}"
+                         for r in bad.to_dict("records")) + "."))
     return lines
+
+
+def mixed_headline(result: Any, layer: str = "kernel", label: str = "erg") -> str:
+    """The mixed axis' headline: the ERG's median at 36 mixed rows as a ratio to its 10-row median (same run)."""
+    from bench.timing.scaling import mixed_ratio_table
+
+    table = mixed_ratio_table(result.timing)
+    hit = table[(table["enforcer"] == label) & (table["layer"] == layer)] if len(table) else table
+    if hit.empty or "ratio_36" not in hit:
+        return f"No {label} {layer}-layer time at 36 mixed rows in this run."
+    r = hit.iloc[0]
+    f_max = getattr(result, "force_max_N", float("nan"))
+    return (f"Headline: the {label} {layer} step costs {format_value(r['median_us_36'], 3)} us (median) at 36 mixed "
+            f"rows (16 outer faces, unilateral and force bound per foot, F_max = {format_value(f_max, 4)} N) against "
+            f"{format_value(r['median_us_10'], 3)} us at the paper's 10 rows in the same run: "
+            f"{format_value(r['ratio_36'], 3)} x.")
+
+
+def _mixed_lines(result: Any) -> list[str]:
+    from bench.timing.scaling import mixed_ratio_table
+
+    table = mixed_ratio_table(result.timing)
+    if table.empty:
+        return []
+    f_max = getattr(result, "force_max_N", float("nan"))
+    headers = {"enforcer": "enforcer", "layer": "layer", "median_us_10": "10 rows (paper) [us]",
+               "median_us_12": "12 mixed [us]", "ratio_12": "x 10-row", "median_us_20": "20 mixed [us]",
+               "ratio_20": "x 10-row", "median_us_36": "36 mixed [us]", "ratio_36": "x 10-row"}
+    headers = {k: v for k, v in headers.items() if k in table}
+    return [
+        "## Mixed rows (friction faces, unilateral, force bound)",
+        "",
+        "The same observations with the outer pyramids of 4, 8 and 16 faces and the force bound "
+        "`F_max - n_leg . u >= 0` on: 12, 20 and 36 rows per stance pair of three kinds (faces + unilateral + bound "
+        f"per foot). F_max = {format_value(f_max, 4)} N, the median over the observations of the target's largest TIP "
+        "axial stance force (the bound binds the target on about half the steps). Each median against the same "
+        "enforcer's median in the same layer at the paper's 10 rows (4 outer faces, no bound) of this run:",
+        "",
+        markdown_table(table[list(headers)], headers),
+        "",
+        mixed_headline(result),
+        "",
+    ]
 
 
 def scaling_markdown(result: Any, metadata: Mapping[str, Any], figures: Mapping[str, str]) -> str:
@@ -128,6 +184,7 @@ def scaling_markdown(result: Any, metadata: Mapping[str, Any], figures: Mapping[
             table = _pivot(timing, axis, layer)
             if not table.empty:
                 lines += [f"Median time per step [us], {layer} layer:", "", markdown_table(table), ""]
+    lines += _mixed_lines(result)
     lines += [
         "## Consistency across pyramids",
         "",
@@ -146,4 +203,4 @@ def scaling_markdown(result: Any, metadata: Mapping[str, Any], figures: Mapping[
     return "\n".join(lines)
 
 
-__all__ = ["figure_scaling", "scaling_markdown", "consistency_lines", "LAYERS"]
+__all__ = ["figure_scaling", "scaling_markdown", "consistency_lines", "mixed_headline", "LAYERS"]

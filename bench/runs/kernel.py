@@ -140,7 +140,11 @@ def run_kernel_timing(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: 
 
 SCALING_CSV = "scaling.csv"
 """The timing table of ``grfbench scale`` (what ``grfbench reproduce`` checks)."""
-SCALING_FILES = {"timing": SCALING_CSV, "fits": "fits.csv", "consistency": "consistency.csv"}
+SCALING_FILES = {"timing": SCALING_CSV, "fits": "fits.csv", "consistency": "consistency.csv", "mixed": "mixed.csv"}
+RECORD_CONSTRAINTS = ("unilateral", "friction", "force_bound")
+RECORD_FORCE_MAX_N = 1e9
+"""The recorded run of ``grfbench scale`` has the force-bound rows at this ``F_max`` [N]: never binding (the motion is
+the paper's), but its observations give the stance hips the mixed axis' bound needs."""
 
 
 def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | None, mpc_enforcers_arg: str,
@@ -150,7 +154,7 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
     from bench.loop.enforcers import parse_enforcers
     from bench.report import markdown_table
     from bench.report.figures import save
-    from bench.report.scaling import consistency_lines, figure_scaling, scaling_markdown
+    from bench.report.scaling import consistency_lines, figure_scaling, mixed_headline, scaling_markdown
     from bench.report.writer import write_metadata
     from bench.runs import compare
     from bench.store.atomic import atomic_directory, atomic_write_text, check_writable_dir
@@ -176,7 +180,11 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
     reference = next((s for s in specs if s.label == "erg"), specs[0])
     what = f"scale {compare.scenario_name(scenario, scenario_arg)}"
     _progress.phase(f"{what}: recording the {reference.label} run ...")
-    result = compare.harness()[2](scenario, reference.make(), record_observations=True)
+    # recorded with the force-bound rows present but never binding, so that the observations give the stance hips
+    # (the mixed axis) and the motion is the paper's; the pyramid and horizon axes replay them with the bound off
+    recording = scenario.with_overrides({"model.constraints": list(RECORD_CONSTRAINTS),
+                                         "model.force_max_N": RECORD_FORCE_MAX_N})
+    result = compare.harness()[2](recording, reference.make(), record_observations=True)
     if not result.observations:
         raise InputError("--scenario", scenario_arg, "a scenario whose run records observations")
     options = {s.name: {k: v for k, v in s.options.items() if k != "solver"} for s in specs}
@@ -188,12 +196,18 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
     for what, error in measured.errors.items():
         print(f"grfbench: warning: {what} failed: {' '.join(error.split())}", file=sys.stderr)
     print(markdown_table(measured.fits))
+    if not measured.mixed.empty:
+        print(markdown_table(measured.mixed))
+        print(mixed_headline(measured))
     for line in consistency_lines(measured.consistency):
         print(line)
     protocol = {"recorded_with": reference.label, "recorded_observations": len(result.observations),
                 "observations": min(len(result.observations), max_observations), "repetitions": repetitions,
                 "block_size": block_size, "horizons": list(horizons),
-                "pyramids": [list(p) for p in scaling.PYRAMIDS]}
+                "pyramids": [list(p) for p in scaling.PYRAMIDS], "mixed_faces": list(scaling.MIXED_FACES),
+                "mixed_force_max_N": measured.force_max_N,
+                "mixed_force_max_rule": "median over the observations of the target's largest TIP axial stance force",
+                "recorded_force_max_N": RECORD_FORCE_MAX_N}
     meta = collect_metadata(
         scenario_name=compare.scenario_name(scenario, scenario_arg), scenario_text=compare.scenario_text(scenario),
         extra={"kind": "scaling", "command": command, "overrides": overrides,

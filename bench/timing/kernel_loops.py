@@ -20,8 +20,15 @@ pass-through's time is the floor every other kernel's time contains (loop, two c
 the observation). Each kernel keeps its state as its enforcer does (the ERG's ``x_w``), is reset to
 what its enforcer's ``reset`` gives, and is held equal to its enforcer's ``command`` by the tests.
 
-The kernels time the paper's rows (``[model] constraints`` without ``"force_bound"``): the ERG through
-:func:`governors.erg_fast.erg_command` (not ``erg_command_bound``), the QP and MPC steps with the bound off.
+Observations without the force bound (``force_max_N = inf``, the paper's rows) are timed by the kernels above,
+unchanged. A sequence with the bound (a finite ``force_max_N`` on every observation, ``[model] constraints`` with
+``"force_bound"``: ``2 (F + 2)`` rows, faces + unilateral + bound per foot) is timed by the bound kernels instead:
+the ERG and ``erg_recover`` through :func:`governors.erg_fast.erg_command_bound` (inlined), the QP through
+:func:`gi_qp_assemble_bound` / :func:`gi_qp_solve_bound` (the pieces of :func:`governors.qp.gi_solve` with
+``hips`` and ``f_max``), the MPC through :func:`gi_mpc_assemble_bound` (the stage rows of
+:func:`governors.mpc.stages.stage_rows_bound_fast`, the hips moved with the predicted CoM) and
+:func:`governors.mpc.step_fast.gi_mpc_solve`; each held equal to its enforcer's ``command`` by the tests
+(tests/bench/timing/test_kernel_bound.py).
 
 The QP and MPC kernels also have a split loop (:meth:`Kernel.run_split`): a third clock read between
 the problem's assembly and the solver, for the build-versus-solve split.
@@ -29,6 +36,7 @@ the problem's assembly and the solver, for the build-versus-solve split.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Any, Sequence
@@ -41,14 +49,28 @@ from numba.core import cgutils
 from numba.core.extending import intrinsic
 
 from governors import erg_fast, tip
+from governors.active_set import GI_MAX_ITER_REACHED, GI_OK, dual_active_set_core
 from governors.base import Observation
 from governors.erg_constants import ERG_OUT, ERG_WORK
 from governors.mpc.problem import MpcModel, condensed_problem
-from governors.mpc.step_fast import gi_mpc_assemble, gi_mpc_solve, gi_mpc_step
+from governors.mpc.step_fast import _all_finite, _geometry, _gradient, gi_mpc_assemble, gi_mpc_solve, gi_mpc_step
 from governors.none_fast import pass_through_command
+from governors.qp.backends.gi_numba import GI_MAX_ITER, GI_TOL_N, OUT_A, gi_assemble_into, gi_outputs_into
 from governors.qp.backends.gi_numba import OUT_ITER as QP_OUT_ITER
 from governors.qp.step_fast import gi_qp_assemble, gi_qp_solve, gi_qp_step, new_scratch
-from governors.step_codes import STEP_OK
+from governors.step_codes import (
+    STEP_INFEASIBLE,
+    STEP_INVALID_INPUT,
+    STEP_MAX_ITER,
+    STEP_NON_FINITE_INPUT,
+    STEP_NON_FINITE_SOLUTION,
+    STEP_OK,
+    STEP_SINGULAR_SUPPORT,
+)
+from governors.tip_fast import acceleration_rows_bound_into, bound_ok, faces_ok
+from governors.validate import INVALID as _VALID_INVALID
+from governors.validate import OK as _VALID_OK
+from governors.validate import obs_code
 from plant.exceptions import InputError
 
 __all__ = ["ObservationArrays", "pack_observations", "clock_ns", "Kernel", "kernel_for", "KERNEL_LABELS"]
@@ -109,11 +131,23 @@ class ObservationArrays:
     schedule_feet: np.ndarray
     n_phases: np.ndarray
     friction_faces: np.ndarray = None  # (F, 3), the run's pyramid (one for the whole sequence)
+    stance_hips: np.ndarray = None  # (n, 2, 3), the stance legs' hips [m] (NaN where not given)
+    force_max_N: np.ndarray = None  # (n,), the force bound [N] (inf: off); finite on all or none
 
     @property
     def n(self) -> int:
         """Number of observations."""
         return int(self.time_s.shape[0])
+
+    @property
+    def bound(self) -> bool:
+        """True if the sequence has the force-bound rows (a finite ``force_max_N``): the bound kernels time it."""
+        return self.force_max_N is not None and bool(np.isfinite(self.force_max_N).all())
+
+    @property
+    def n_bound(self) -> int:
+        """Force-bound rows per foot (0 or 1)."""
+        return 1 if self.bound else 0
 
 
 def pack_observations(observations: Sequence[Observation]) -> ObservationArrays:
@@ -160,10 +194,17 @@ def pack_observations(observations: Sequence[Observation]) -> ObservationArrays:
             schedule_feet=feet,
             n_phases=phases.astype(np.int64),
             friction_faces=faces,
+            stance_hips=np.ascontiguousarray([np.asarray(o.stance_hips, dtype=np.float64).reshape(2, 3) for o in obs],
+                                             dtype=np.float64).reshape(n, 2, 3),
+            force_max_N=np.array([float(o.force_max_N) for o in obs], dtype=np.float64),
         )
     except ValueError as err:
         raise InputError("observations", str(err)[:80],
                          "observations of the shapes of governors.base.Observation") from None
+    finite = np.isfinite(arrays.force_max_N)
+    if finite.any() and not finite.all():
+        raise InputError("Observation.force_max_N", "finite on some observations only",
+                         "the force bound on every observation of the sequence or on none")
     return arrays
 
 
@@ -267,6 +308,163 @@ def _split_mpc(time_s, x_p, x_r, x_r_rate, feet, K, faces, mass, mu_s, u_min, dt
         ns_solve[k] = t2 - t1
 
 
+# ------------------------------------------------------------------------------------ with the force bound
+# The same steps with the force-bound rows (``hips`` (2, 3), ``f_max`` [N] finite): compiled only when a sequence
+# with the bound is timed, so that the loops above keep their one compiled version each.
+
+_erg_bound_inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")(
+    erg_fast.erg_command_bound.py_func)
+""":func:`governors.erg_fast.erg_command_bound` inlined into its loop (as ``erg_command_inline`` is)."""
+_inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")
+_LEVEL_FRAME = np.eye(3)
+
+
+@_inline
+def gi_qp_assemble_bound(x_p, x_r, feet, K, faces, mass, mu_s, u_min, u_max, eps, M, f, H, Hi, J, d, hips,
+                         f_max):  # pragma: no cover - compiled
+    """:func:`governors.qp.step_fast.gi_qp_assemble` with the force bound: ``2 F + 6`` rows (the ``u_max`` rows,
+    then one bound row per foot, as :func:`governors.qp.gi_solve` builds them); the bound's inputs checked as the
+    enforcer checks them (:func:`governors.tip_fast.bound_ok`)."""
+    valid = obs_code(x_p, x_r, feet, K, mass, mu_s, u_min, 1.0)
+    if valid == _VALID_OK and not (faces_ok(faces) and bound_ok(hips, f_max)):
+        valid = _VALID_INVALID
+    if valid != _VALID_OK:
+        return STEP_INVALID_INPUT if valid == _VALID_INVALID else STEP_NON_FINITE_INPUT
+    rows = 2 * faces.shape[0] + 6
+    if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, _LEVEL_FRAME, M, M, f, H, Hi,
+                            J[:, 0:rows], d[:, 0:rows], hips, f_max):
+        return STEP_SINGULAR_SUPPORT
+    return STEP_OK
+
+
+@_inline
+def gi_qp_solve_bound(faces, M, f, Hi, J, d, x, mass, out):  # pragma: no cover - compiled
+    """:func:`governors.qp.step_fast.gi_qp_solve` on the ``2 F + 6`` rows of :func:`gi_qp_assemble_bound`."""
+    rows = 2 * faces.shape[0] + 6
+    status, iters = dual_active_set_core(Hi, f, J[:, 0:rows], d[:, 0:rows], x, GI_TOL_N, GI_MAX_ITER)
+    gi_outputs_into(M, x, iters, mass, out)
+    if status != GI_OK:
+        return STEP_MAX_ITER if status == GI_MAX_ITER_REACHED else STEP_INFEASIBLE
+    if not math.isfinite(out[OUT_A] + out[OUT_A + 1] + out[OUT_A + 2] + out[0] + out[3]):
+        return STEP_NON_FINITE_SOLUTION
+    return STEP_OK
+
+
+@_inline
+def gi_mpc_assemble_bound(x_p, x_r, x_r_rate, time_s, stance_feet, schedule_times_s, schedule_feet, K, faces, mass,
+                          mu_s, u_min, dt, stage_dt_s, F0, F1, F2, p_pred, feet_pred, M, J, d, f, hips, f_max,
+                          stage_hips):  # pragma: no cover - compiled
+    """:func:`governors.mpc.step_fast.gi_mpc_assemble` with the force bound: ``R = 2 (F + 2)`` rows per stage
+    (``J`` (N, R, 3) exactly), stage ``k``'s hips ``hips + p_pred[k] - p_pred[0]`` (``stage_hips`` (2, 3) scratch),
+    as :func:`governors.mpc.stages.stage_rows_bound_fast` builds them."""
+    valid = obs_code(x_p, x_r, stance_feet, K, mass, mu_s, u_min, dt)
+    if valid == _VALID_OK and not (faces_ok(faces) and bound_ok(hips, f_max)
+                                   and J.shape[1] == 2 * (faces.shape[0] + 2)):
+        valid = _VALID_INVALID
+    if valid != _VALID_OK:
+        return STEP_INVALID_INPUT if valid == _VALID_INVALID else STEP_NON_FINITE_INPUT
+    if not (math.isfinite(time_s) and _all_finite(x_r_rate, schedule_times_s)
+            and _all_finite(schedule_feet.reshape(-1), schedule_times_s)):
+        return STEP_NON_FINITE_INPUT
+    _geometry(x_p, time_s, stage_dt_s, schedule_times_s, schedule_feet, stance_feet, p_pred, feet_pred)
+    for k in range(p_pred.shape[0]):
+        for a in range(2):
+            for i in range(3):
+                stage_hips[a, i] = hips[a, i] + (p_pred[k, i] - p_pred[0, i])
+        if not acceleration_rows_bound_into(p_pred[k], feet_pred[k], stage_hips, mass, mu_s, mu_s, u_min, f_max,
+                                            faces, M, J[k], d[k], _LEVEL_FRAME):
+            return STEP_SINGULAR_SUPPORT
+    _gradient(F0, F1, F2, x_p, x_r, x_r_rate, f)
+    if not _all_finite(f, d.reshape(-1)):
+        return STEP_NON_FINITE_INPUT
+    return STEP_OK
+
+
+@_jit
+def _loop_erg_bound(x_p, x_r, feet, K, faces, mass, mu_s, u_min, dt, hips, f_max, work, out, grf, start, stop, ns,
+                    code, count, k0):  # pragma: no cover - compiled
+    passes = _ERG_RECOVER_PASSES
+    for i in range(start, stop):
+        t0 = _clock_gettime_ns()
+        c = _erg_bound_inline(x_p[i], x_r[i], feet[i], K[i], faces, work, out, grf, mass[i], mu_s[i], u_min[i], dt[i],
+                              hips[i], f_max[i])
+        t1 = _clock_gettime_ns()
+        k = k0 + i - start
+        ns[k] = t1 - t0
+        code[k] = c
+        count[k] = int(out[passes])
+
+
+@_jit
+def _loop_qp_bound(x_p, x_r, feet, K, faces, mass, mu_s, u_min, hips, f_max, u_max, eps, M, f, H, Hi, J, d, x, out,
+                   start, stop, ns, code, count, k0):  # pragma: no cover - compiled
+    for i in range(start, stop):
+        t0 = _clock_gettime_ns()
+        c = gi_qp_assemble_bound(x_p[i], x_r[i], feet[i], K[i], faces, mass[i], mu_s[i], u_min[i], u_max, eps, M, f, H,
+                                 Hi, J, d, hips[i], f_max[i])
+        if c == STEP_OK:
+            c = gi_qp_solve_bound(faces, M, f, Hi, J, d, x, mass[i], out)
+        t1 = _clock_gettime_ns()
+        k = k0 + i - start
+        ns[k] = t1 - t0
+        code[k] = c
+        count[k] = int(out[QP_OUT_ITER])
+
+
+@_jit
+def _split_qp_bound(x_p, x_r, feet, K, faces, mass, mu_s, u_min, hips, f_max, u_max, eps, M, f, H, Hi, J, d, x, out,
+                    start, stop, ns_build, ns_solve, k0):  # pragma: no cover - compiled
+    for i in range(start, stop):
+        t0 = _clock_gettime_ns()
+        c = gi_qp_assemble_bound(x_p[i], x_r[i], feet[i], K[i], faces, mass[i], mu_s[i], u_min[i], u_max, eps, M, f, H,
+                                 Hi, J, d, hips[i], f_max[i])
+        t1 = _clock_gettime_ns()
+        if c == STEP_OK:
+            gi_qp_solve_bound(faces, M, f, Hi, J, d, x, mass[i], out)
+        t2 = _clock_gettime_ns()
+        k = k0 + i - start
+        ns_build[k] = t1 - t0
+        ns_solve[k] = t2 - t1
+
+
+@_jit
+def _loop_mpc_bound(time_s, x_p, x_r, x_r_rate, feet, K, faces, mass, mu_s, u_min, dt, sched_t, sched_f, n_ph, hips,
+                    f_max, stage_dt_s, Hi, F0, F1, F2, p_pred, feet_pred, M, J, d, f, w, iters, a, grf, stage_hips,
+                    start, stop, ns, code, count, k0):  # pragma: no cover - compiled
+    for i in range(start, stop):
+        m = n_ph[i]
+        t0 = _clock_gettime_ns()
+        c = gi_mpc_assemble_bound(x_p[i], x_r[i], x_r_rate[i], time_s[i], feet[i], sched_t[i, 0:m], sched_f[i, 0:m],
+                                  K[i], faces, mass[i], mu_s[i], u_min[i], dt[i], stage_dt_s, F0, F1, F2, p_pred,
+                                  feet_pred, M, J, d, f, hips[i], f_max[i], stage_hips)
+        if c == STEP_OK:
+            c = gi_mpc_solve(Hi, f, J, d, w, iters, x_p[i], feet[i], mass[i], a, grf)
+        t1 = _clock_gettime_ns()
+        k = k0 + i - start
+        ns[k] = t1 - t0
+        code[k] = c
+        count[k] = iters[0]
+
+
+@_jit
+def _split_mpc_bound(time_s, x_p, x_r, x_r_rate, feet, K, faces, mass, mu_s, u_min, dt, sched_t, sched_f, n_ph, hips,
+                     f_max, stage_dt_s, Hi, F0, F1, F2, p_pred, feet_pred, M, J, d, f, w, iters, a, grf, stage_hips,
+                     start, stop, ns_build, ns_solve, k0):  # pragma: no cover - compiled
+    for i in range(start, stop):
+        m = n_ph[i]
+        t0 = _clock_gettime_ns()
+        c = gi_mpc_assemble_bound(x_p[i], x_r[i], x_r_rate[i], time_s[i], feet[i], sched_t[i, 0:m], sched_f[i, 0:m],
+                                  K[i], faces, mass[i], mu_s[i], u_min[i], dt[i], stage_dt_s, F0, F1, F2, p_pred,
+                                  feet_pred, M, J, d, f, hips[i], f_max[i], stage_hips)
+        t1 = _clock_gettime_ns()
+        if c == STEP_OK:
+            gi_mpc_solve(Hi, f, J, d, w, iters, x_p[i], feet[i], mass[i], a, grf)
+        t2 = _clock_gettime_ns()
+        k = k0 + i - start
+        ns_build[k] = t1 - t0
+        ns_solve[k] = t2 - t1
+
+
 # ------------------------------------------------------------------------------------ kernels
 
 
@@ -337,6 +535,11 @@ class ErgKernel(Kernel):
 
     def run(self, start, stop, ns, code, count, k0) -> None:
         o = self.arrays
+        if o.bound:
+            _loop_erg_bound(o.x_p, o.x_r, o.stance_feet, o.K, o.friction_faces, o.mass, o.mu_s, o.u_min, o.dt,
+                            o.stance_hips, o.force_max_N, self.work, self.out, self.grf, start, stop, ns, code, count,
+                            k0)
+            return
         _loop_erg(o.x_p, o.x_r, o.stance_feet, o.K, o.friction_faces, o.mass, o.mu_s, o.u_min, o.dt, self.work,
                   self.out, self.grf, start, stop, ns, code, count, k0)
 
@@ -363,11 +566,22 @@ class QpGiKernel(Kernel):
         return (o.x_p, o.x_r, o.stance_feet, o.K, o.friction_faces, o.mass, o.mu_s, o.u_min, float(self.enforcer.u_max),
                 float(self.enforcer.regularization), *self.scratch)
 
+    def _bound_args(self):
+        o = self.arrays
+        return (o.x_p, o.x_r, o.stance_feet, o.K, o.friction_faces, o.mass, o.mu_s, o.u_min, o.stance_hips,
+                o.force_max_N, float(self.enforcer.u_max), float(self.enforcer.regularization), *self.scratch)
+
     def run(self, start, stop, ns, code, count, k0) -> None:
-        _loop_qp(*self._args(), start, stop, ns, code, count, k0)
+        if self.arrays.bound:
+            _loop_qp_bound(*self._bound_args(), start, stop, ns, code, count, k0)
+        else:
+            _loop_qp(*self._args(), start, stop, ns, code, count, k0)
 
     def run_split(self, start, stop, ns_build, ns_solve, k0) -> None:
-        _split_qp(*self._args(), start, stop, ns_build, ns_solve, k0)
+        if self.arrays.bound:
+            _split_qp_bound(*self._bound_args(), start, stop, ns_build, ns_solve, k0)
+        else:
+            _split_qp(*self._args(), start, stop, ns_build, ns_solve, k0)
 
     @property
     def outputs(self) -> np.ndarray:
@@ -390,7 +604,8 @@ class MpcGiKernel(Kernel):
             raise InputError("mpc.resolve_every", enforcer.resolve_every,
                              "1 for the kernel timing (a re-plan every step)")
         N = enforcer.horizon
-        rows = tip.n_rows(arrays.friction_faces)
+        rows = tip.n_rows(arrays.friction_faces, arrays.n_bound)
+        self.stage_hips = np.zeros((2, 3))
         self.buffers = (np.zeros((N, 3)), np.zeros((N, 2, 3)), np.zeros((6, 3)), np.zeros((N, rows, 3)),
                         np.zeros((N, rows)), np.zeros(3 * N), np.zeros(3 * N), np.zeros(1, dtype=np.int64), np.zeros(3),
                         np.zeros((2, 3)))
@@ -409,11 +624,25 @@ class MpcGiKernel(Kernel):
                 o.schedule_times_s, o.schedule_feet, o.n_phases, float(self.enforcer.stage_dt_s), *self.problem,
                 *self.buffers)
 
+    def _bound_args(self):
+        o = self.arrays
+        if self.problem is None:
+            self.reset()
+        return (o.time_s, o.x_p, o.x_r, o.x_r_rate, o.stance_feet, o.K, o.friction_faces, o.mass, o.mu_s, o.u_min, o.dt,
+                o.schedule_times_s, o.schedule_feet, o.n_phases, o.stance_hips, o.force_max_N,
+                float(self.enforcer.stage_dt_s), *self.problem, *self.buffers, self.stage_hips)
+
     def run(self, start, stop, ns, code, count, k0) -> None:
-        _loop_mpc(*self._args(), start, stop, ns, code, count, k0)
+        if self.arrays.bound:
+            _loop_mpc_bound(*self._bound_args(), start, stop, ns, code, count, k0)
+        else:
+            _loop_mpc(*self._args(), start, stop, ns, code, count, k0)
 
     def run_split(self, start, stop, ns_build, ns_solve, k0) -> None:
-        _split_mpc(*self._args(), start, stop, ns_build, ns_solve, k0)
+        if self.arrays.bound:
+            _split_mpc_bound(*self._bound_args(), start, stop, ns_build, ns_solve, k0)
+        else:
+            _split_mpc(*self._args(), start, stop, ns_build, ns_solve, k0)
 
     @property
     def a(self) -> np.ndarray:

@@ -7,7 +7,18 @@ loop; Python-call layer: ``command`` from Python), interleaved in blocks:
 * **pyramid**: 4, 8 and 16 faces per foot, outer and inner (:func:`governors.tip.pyramid_faces`): the same
   observations with the pyramid's face normals and coefficient (``friction_faces``, ``mu_s``); rows per
   stance pair ``2 (F + 1)`` = 10, 18, 34 (the MPC has that many per stage);
-* **horizon**: the MPC's ``N`` (:data:`HORIZONS`), ``10 N`` rows, ``3 N`` variables.
+* **horizon**: the MPC's ``N`` (:data:`HORIZONS`), ``10 N`` rows, ``3 N`` variables;
+* **mixed**: rows of three kinds (friction faces, unilateral, force bound, docs/tip.md): the outer pyramids of 4, 8
+  and 16 faces (:data:`MIXED_FACES`) with the force bound ``F_max - n_leg . u >= 0`` on, ``2 (F + 2)`` = 12, 20, 36
+  rows per stance pair. ``F_max`` is chosen from the data (:func:`bound_force`): the median over the observations
+  of the target's largest TIP axial stance force ``max_i n_leg,i . u_i`` (``a = K (x_r - x_p)``), so that the bound
+  binds the target on about half the steps. The ratio table (:func:`mixed_ratio_table`) gives each enforcer's cost
+  there against its own 10-row cost (the paper's pyramid, no bound) measured in the same run.
+
+The pyramid and horizon axes replay the observations with the bound off (``force_max_N = inf``, the hips not
+given): exactly the paper's rows and today's kernels, whatever the recorded run had. The mixed axis needs the
+stance hips in the observations (``grfbench scale`` records its run with the bound rows present but never binding,
+``force_max_N = 1e9``, so that the hips are observed and the motion is the paper's).
 
 Per enforcer and layer a least-squares line through ``log(median time)`` against ``log(rows)`` (or
 ``log(N)``) gives the exponent (:func:`fit_exponents`). The pyramids are checked for consistency on the
@@ -15,7 +26,8 @@ same forces (:func:`consistency_table`): the target's TIP forces violate the pyr
 nest (outer 4 <= outer 8 <= outer 16 <= cone <= inner 16 <= inner 8 <= inner 4 steps: more outer faces a
 tighter set, never a looser one; more inner faces a looser set inside the cone), and every enforcer that
 keeps its rows stays within its pyramid's bound on the Euclidean friction ratio ``|u_t| / u_z``
-(``mu_s / cos(pi / F)`` outer, ``mu_s`` inner).
+(``mu_s / cos(pi / F)`` outer, ``mu_s`` inner). On the mixed axis every strict enforcer (:data:`STRICT_ENFORCERS`)
+also keeps its faces and the force-bound rows, ``n_leg . u <= F_max + FORCE_TOL_N``, on every step it claims.
 """
 
 from __future__ import annotations
@@ -39,6 +51,10 @@ from plant.exceptions import InputError
 
 PYRAMIDS: tuple[tuple[int, str], ...] = tuple((n, kind) for kind in tip.PYRAMID_KINDS for n in tip.PYRAMID_FACE_COUNTS)
 """The pyramids of the rows axis: (faces per foot, outer | inner)."""
+MIXED_FACES: tuple[int, ...] = tuple(tip.PYRAMID_FACE_COUNTS)
+"""The outer pyramids of the mixed axis (faces per foot), each with the force bound: 12, 20, 36 rows."""
+REFERENCE_PYRAMID = (tip.FACES_PER_FOOT, "outer")
+"""The 10-row configuration (the paper's pyramid, no bound) the mixed axis' ratios are taken against."""
 HORIZONS: tuple[int, ...] = (5, 10, 20, 40)
 """The MPC horizons of the horizon axis."""
 DEFAULT_OBSERVATIONS = 1000
@@ -69,6 +85,48 @@ def with_pyramid(observations: Sequence[Observation], n_faces: int, kind: str, m
     return [dataclasses.replace(o, friction_faces=faces, mu_s=mu) for o in observations]
 
 
+def without_bound(observations: Sequence[Observation]) -> list[Observation]:
+    """The observations with the force bound off (``force_max_N = inf``, the hips not given): the paper's rows."""
+    from governors.base import NO_HIPS
+
+    return [o if not math.isfinite(o.force_max_N) else dataclasses.replace(o, force_max_N=math.inf,
+                                                                            stance_hips=NO_HIPS)
+            for o in observations]
+
+
+def has_hips(observations: Sequence[Observation]) -> bool:
+    """True if every observation gives finite stance hips (what the mixed axis needs)."""
+    return all(np.isfinite(np.asarray(o.stance_hips, dtype=float)).all() for o in observations)
+
+
+def axial_forces(observations: Sequence[Observation], u: np.ndarray) -> np.ndarray:
+    """The axial stance forces ``n_leg,i . u_i`` (n, 2) [N] of the forces ``u`` (n, 2, 3), the legs' axes from each
+    observation's stance feet to its hips (:func:`governors.tip.leg_axes`)."""
+    out = np.full(u.shape[:2], np.nan)
+    for i, o in enumerate(observations):
+        out[i] = (tip.leg_axes(o.stance_feet, o.stance_hips) * u[i]).sum(axis=1)
+    return out
+
+
+def bound_force(observations: Sequence[Observation]) -> float:
+    """The mixed axis' ``F_max`` [N]: the median over the observations of the target's largest TIP axial stance
+    force ``max_i n_leg,i . u_i`` (the unconstrained ``a = K (x_r - x_p)``), rounded to 1e-3 N; the target then
+    exceeds it on about half the steps, so the bound binds on part of them."""
+    axial = np.nanmax(axial_forces(observations, target_forces(observations)), axis=1)
+    axial = axial[np.isfinite(axial)]
+    if not axial.size:
+        raise InputError("observations", "no finite target force", "a recorded run with stance steps")
+    return round(float(np.median(axial)), 3)
+
+
+def with_mixed_rows(observations: Sequence[Observation], n_faces: int, mu_s: float,
+                    force_max_N: float) -> list[Observation]:
+    """The observations with the outer pyramid of ``n_faces`` and the force bound ``force_max_N`` [N] on (the
+    observations' own hips): ``2 (n_faces + 2)`` rows of three kinds."""
+    return [dataclasses.replace(o, force_max_N=float(force_max_N))
+            for o in with_pyramid(observations, n_faces, "outer", mu_s)]
+
+
 @dataclass(frozen=True)
 class ScaleResult:
     """Every measurement of ``grfbench scale``: ``timing`` one row per (axis, configuration, enforcer, layer),
@@ -78,6 +136,13 @@ class ScaleResult:
     fits: pd.DataFrame
     consistency: pd.DataFrame
     errors: dict[str, str]
+    force_max_N: float = math.nan
+    """The mixed axis' ``F_max`` [N] (:func:`bound_force`; NaN without the axis)."""
+
+    @property
+    def mixed(self) -> pd.DataFrame:
+        """The mixed axis' ratio table (:func:`mixed_ratio_table`)."""
+        return mixed_ratio_table(self.timing)
 
 
 def _timing_rows(axis: str, config: Mapping[str, Any], rows: int, kernel: Mapping[str, Any],
@@ -188,16 +253,76 @@ def consistency_table(observations: Sequence[Observation], labels: Sequence[str]
     return pd.DataFrame(rows)
 
 
+def mixed_consistency(observations: Sequence[Observation], labels: Sequence[str], mu_s: float, force_max_N: float,
+                      faces_axis: Sequence[int] = MIXED_FACES,
+                      factories: Callable[[str], Callable[[], Any]] = make_factory) -> pd.DataFrame:
+    """The mixed axis' checks: the target's steps beyond ``F_max`` (the bound binds on part of the steps: neither
+    none nor all), and per pyramid and strict enforcer the largest excess of a kept step over its rows: a friction
+    face ``c_k u_x + s_k u_y - mu u_z`` and the force bound ``n_leg . u - F_max``, each within :data:`FORCE_TOL_N`."""
+    target = np.nanmax(axial_forces(observations, target_forces(observations)), axis=1)
+    finite = target[np.isfinite(target)]
+    beyond = int(np.count_nonzero(finite > force_max_N))
+    rows = [{"check": "target steps beyond F_max", "faces": "", "pyramid": "mixed", "enforcer": "",
+             "value": float(beyond), "bound": float(finite.size), "ok": 0 < beyond < finite.size}]
+    for n in faces_axis:
+        obs = with_mixed_rows(observations, n, mu_s, force_max_N)
+        faces = tip.pyramid_faces(n, "outer")
+        for label in labels:
+            if label.partition(":")[0] not in STRICT_ENFORCERS:
+                continue
+            grf, kept = commanded_forces(obs, factories(label))
+            ok = kept & np.isfinite(grf).all(axis=(1, 2))
+            u = grf[ok]
+            face = (float((u[..., 0:1] * faces[:, 0] + u[..., 1:2] * faces[:, 1] - mu_s * u[..., 2:3]).max())
+                    if u.size else math.nan)
+            axial = axial_forces([o for o, k in zip(obs, ok) if k], u)
+            bound = float(axial.max() - force_max_N) if u.size else math.nan
+            rows.append({"check": "max face excess (mixed)", "faces": n, "pyramid": "mixed", "enforcer": label,
+                         "value": face, "bound": FORCE_TOL_N, "ok": bool(face <= FORCE_TOL_N)})
+            rows.append({"check": "max force-bound excess", "faces": n, "pyramid": "mixed", "enforcer": label,
+                         "value": bound, "bound": FORCE_TOL_N, "ok": bool(bound <= FORCE_TOL_N)})
+    return pd.DataFrame(rows)
+
+
+MIXED_RATIO_COLUMNS = ("enforcer", "layer", "median_us_10", "median_us_12", "ratio_12", "median_us_20", "ratio_20",
+                       "median_us_36", "ratio_36")
+
+
+def mixed_ratio_table(timing: pd.DataFrame) -> pd.DataFrame:
+    """Per enforcer and layer: the median cost [us] at each row count of the mixed axis (12, 20, 36) and its ratio to
+    the same enforcer's median in the same layer at 10 rows (the pyramid axis' paper pyramid, no bound), both from
+    the same ``timing`` (one run); empty without the mixed axis."""
+    if timing.empty or "axis" not in timing or not (timing["axis"] == "mixed").any():
+        return pd.DataFrame(columns=list(MIXED_RATIO_COLUMNS))
+    base = timing[(timing["axis"] == "pyramid") & (timing["faces"] == REFERENCE_PYRAMID[0])
+                  & (timing["pyramid"] == REFERENCE_PYRAMID[1])]
+    base = base.set_index(["enforcer", "layer"])["median_us"]
+    mixed = timing[timing["axis"] == "mixed"]
+    out = []
+    for (label, layer), g in mixed.groupby(["enforcer", "layer"], sort=False):
+        ref = float(base.get((label, layer), math.nan))
+        row = {"enforcer": label, "layer": layer, "median_us_10": ref}
+        for rows, median in zip(g["rows"].astype(int), g["median_us"].astype(float)):
+            row[f"median_us_{rows}"] = median
+            row[f"ratio_{rows}"] = median / ref if ref > 0 else math.nan
+        out.append(row)
+    frame = pd.DataFrame(out)
+    extra = [c for c in frame.columns if c not in MIXED_RATIO_COLUMNS]
+    return frame.reindex(columns=[*MIXED_RATIO_COLUMNS, *extra])
+
+
 def fit_exponents(timing: pd.DataFrame) -> pd.DataFrame:
     """Per (axis, enforcer, layer) the slope of ``log(median_us)`` against ``log(rows)`` (pyramid axis, every
-    pyramid) or ``log(horizon)`` (horizon axis), with the points it used; NaN with fewer than two sizes."""
+    pyramid; mixed axis, its three row counts) or ``log(horizon)`` (horizon axis), with the points it used; NaN with
+    fewer than two sizes."""
     rows = []
     for (axis, label, layer), g in timing.groupby(["axis", "enforcer", "layer"], sort=False):
-        x = g["rows"] if axis == "pyramid" else g["horizon"]
+        by_rows = axis != "horizon"
+        x = g["rows"] if by_rows else g["horizon"]
         x, y = np.log(x.to_numpy(float)), np.log(g["median_us"].to_numpy(float))
         ok = np.isfinite(x) & np.isfinite(y)
         slope = float(np.polyfit(x[ok], y[ok], 1)[0]) if np.unique(x[ok]).size >= 2 else math.nan
-        rows.append({"axis": axis, "enforcer": label, "layer": layer, "against": "rows" if axis == "pyramid" else "N",
+        rows.append({"axis": axis, "enforcer": label, "layer": layer, "against": "rows" if by_rows else "N",
                      "exponent": slope, "points": int(ok.sum())})
     return pd.DataFrame(rows)
 
@@ -212,23 +337,32 @@ def _check_distinct(field: str, values: list) -> None:
 def scale(observations: Sequence[Observation], labels: Sequence[str], mpc_labels: Sequence[str], mu_s: float, *,
           max_observations: int | None = DEFAULT_OBSERVATIONS, repetitions: int = DEFAULT_REPETITIONS,
           block_size: int = 50, horizons: Sequence[int] = HORIZONS, pyramids: Sequence[tuple[int, str]] = PYRAMIDS,
+          mixed: Sequence[int] = MIXED_FACES, force_max_N: float | None = None,
           options: Mapping[str, Mapping[str, Any]] | None = None, progress: bool = False) -> ScaleResult:
-    """Measure both axes (module docstring) on ``observations`` (a recorded run with the four-face pyramid).
+    """Measure the axes (module docstring) on ``observations`` (a recorded run with the four-face pyramid).
 
     Parameters
     ----------
     labels : the enforcers of the pyramid axis (``NAME`` or ``NAME:SOLVER``, plus ``none`` as the floor);
     mpc_labels : the MPC backends of the horizon axis (``mpc:gi_numba`` has a kernel);
     mu_s : the plant's friction coefficient (the pyramids' coefficients are derived from it);
+    mixed : the outer pyramids of the mixed axis (``()``: no mixed axis; it needs the observations' stance hips);
+    force_max_N : its ``F_max`` [N] (None: :func:`bound_force` of the observations);
     options : per label, extra enforcer options (``--option``).
     """
     from bench.timing.replay import subsample
 
     _check_distinct("horizons", list(horizons))
     _check_distinct("pyramids", [tuple(p) for p in pyramids])
-    obs = subsample(list(observations), max_observations)
-    if not obs:
+    _check_distinct("mixed", list(mixed))
+    recorded = subsample(list(observations), max_observations)
+    if not recorded:
         raise InputError("observations", "[]", "a recorded run with at least one observation")
+    obs = without_bound(recorded)  # the pyramid and horizon axes: exactly the paper's rows
+    if mixed and not has_hips(recorded):
+        raise InputError("observations", "no stance hips", "a recorded run whose observations give the stance hips "
+                         "(the mixed axis' force bound; record with the bound on, e.g. force_max_N = 1e9)")
+    f_max = (bound_force(recorded) if force_max_N is None else float(force_max_N)) if mixed else math.nan
     options = {k: dict(v) for k, v in (options or {}).items()}
     errors: dict[str, str] = {}
     timing_rows: list[dict] = []
@@ -238,10 +372,14 @@ def scale(observations: Sequence[Observation], labels: Sequence[str], mpc_labels
     configs += [("horizon", {"faces": tip.FACES_PER_FOOT, "pyramid": "outer", "horizon": N}, obs,
                  {label: make_factory(label, **{**options.get("mpc", {}), "horizon": N}) for label in mpc_labels})
                 for N in horizons]
+    configs += [("mixed", {"faces": n, "pyramid": "outer", "horizon": math.nan},
+                 with_mixed_rows(recorded, n, mu_s, f_max),
+                 {label: make_factory(label, **options.get(label.partition(":")[0], {})) for label in labels})
+                for n in mixed]
     bar = _progress(len(configs), progress)
     for axis, config, config_obs, factories in configs:
-        if axis == "pyramid":
-            rows = tip.n_rows(config_obs[0].friction_faces)
+        if axis in ("pyramid", "mixed"):
+            rows = tip.n_rows(config_obs[0].friction_faces, config_obs[0].n_bound_rows)
         else:
             rows = tip.N_ROWS * int(config["horizon"])
         kernel, calls, errs = time_configuration(config_obs, factories, repetitions=repetitions, block_size=block_size)
@@ -251,9 +389,13 @@ def scale(observations: Sequence[Observation], labels: Sequence[str], mpc_labels
     bar.close()
     timing = pd.DataFrame(timing_rows)
     strict = [label for label in labels if label != "none"]
-    consistency = consistency_table(obs, strict, mu_s,
-                                    lambda label: make_factory(label, **options.get(label.partition(":")[0], {})))
-    return ScaleResult(timing=timing, fits=fit_exponents(timing), consistency=consistency, errors=errors)
+    factory_of = lambda label: make_factory(label, **options.get(label.partition(":")[0], {}))  # noqa: E731
+    consistency = consistency_table(obs, strict, mu_s, factory_of)
+    if mixed:
+        consistency = pd.concat([consistency, mixed_consistency(recorded, strict, mu_s, f_max, mixed, factory_of)],
+                                ignore_index=True)
+    return ScaleResult(timing=timing, fits=fit_exponents(timing), consistency=consistency, errors=errors,
+                       force_max_N=f_max)
 
 
 def _progress(total: int, enabled: bool):
