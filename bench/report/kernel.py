@@ -124,6 +124,7 @@ def kernel_markdown(tables: Mapping[str, pd.DataFrame], metadata: Mapping[str, A
         f"interleaved (the replay protocol of docs/benchmark.md); the per-run counts, the Python-call split and the "
         f"solver-internal times over {protocol.get('run_observations', '?')} observations of the run.",
         "",
+        *([f"Rows: {protocol['rows']}.", ""] if protocol.get("rows") else []),
         "## Kernel layer: the compiled step, no Python",
         "",
         "Each enforcer's compiled step timed call by call inside one compiled loop over the replayed observations "

@@ -20,7 +20,7 @@ import pandas as pd
 
 from bench.runs import progress as _progress
 from bench.timing import kernel_tables as _tables
-from bench.timing.kernel_layers import EmbeddedTiming, embedded_timing
+from bench.timing.kernel_layers import EmbeddedTiming, embedded_timing, rows_description
 from plant.exceptions import InputError
 
 KERNEL_CSV = "kernel.csv"
@@ -101,8 +101,9 @@ def run_kernel_timing(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: 
     for label, error in et.errors.items():
         print(f"grfbench: warning: {label} failed: {' '.join(error.split())}", file=sys.stderr)
     tables = tables_of(et)
+    rows = rows_description(result.observations)
     print(f"kernel timing: {et.n_observations} observations of the {record_spec.label} run, {repetitions} repetitions, "
-          f"blocks of {block_size}, interleaved; per-run counts over {et.n_run_observations} observations")
+          f"blocks of {block_size}, interleaved; per-run counts over {et.n_run_observations} observations; {rows}")
     print(markdown_table(tables["kernel"][list(KERNEL_HEADERS)], KERNEL_HEADERS))
     print()
     print(markdown_table(tables["layers"][list(LAYERS_HEADERS)], LAYERS_HEADERS))
@@ -112,7 +113,7 @@ def run_kernel_timing(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: 
     if out_dir is not None:
         protocol = {"recorded_with": record_spec.label, "recorded_observations": len(result.observations),
                     "observations": et.n_observations, "repetitions": repetitions, "block_size": block_size,
-                    "run_observations": et.n_run_observations, "gc_disabled_in_blocks": True}
+                    "run_observations": et.n_run_observations, "gc_disabled_in_blocks": True, "rows": rows}
         meta = collect_metadata(
             scenario_name=compare.scenario_name(scenario, scenario_arg), scenario_text=compare.scenario_text(scenario),
             extra={"kind": "kernel_timing", "command": command, "overrides": overrides,

@@ -303,6 +303,21 @@ def embedded_timing(run_observations: Sequence[Observation], factories: Mapping[
     )
 
 
+def rows_description(observations: Sequence[Observation]) -> str:
+    """Which constraint rows the timed steps enforce (the first observation's; a sequence has one pyramid and the bound
+    on every observation or none, :func:`bench.timing.kernel_loops.pack_observations`)."""
+    from governors import tip
+
+    o = observations[0]
+    faces = int(np.shape(o.friction_faces)[0])
+    n_bound = o.n_bound_rows
+    rows = tip.n_rows(o.friction_faces, n_bound)
+    if n_bound:
+        return (f"{rows} mixed rows per stance pair: {faces} friction faces, unilateral and force bound per foot "
+                f"(F_max = {float(o.force_max_N):g} N; the bound kernels)")
+    return f"{rows} rows per stance pair: {faces} friction faces and unilateral per foot (no force bound)"
+
+
 def median_ns(values: np.ndarray) -> float:
     """Median of the finite entries [ns] (NaN if none)."""
     v = np.asarray(values, dtype=float)
@@ -312,4 +327,4 @@ def median_ns(values: np.ndarray) -> float:
 
 __all__ = ["EmbeddedTiming", "StepSamples", "PythonPass", "embedded_timing", "kernel_replay", "split_replay",
            "kernel_run", "python_pass", "interleave", "build_kernels", "solve_method", "FLOOR_LABEL",
-           "REFERENCE_LABEL", "SOLVE_METHODS", "DEADLINES_US", "median_ns"]
+           "REFERENCE_LABEL", "SOLVE_METHODS", "DEADLINES_US", "median_ns", "rows_description"]

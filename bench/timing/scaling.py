@@ -337,7 +337,7 @@ def _check_distinct(field: str, values: list) -> None:
 def scale(observations: Sequence[Observation], labels: Sequence[str], mpc_labels: Sequence[str], mu_s: float, *,
           max_observations: int | None = DEFAULT_OBSERVATIONS, repetitions: int = DEFAULT_REPETITIONS,
           block_size: int = 50, horizons: Sequence[int] = HORIZONS, pyramids: Sequence[tuple[int, str]] = PYRAMIDS,
-          mixed: Sequence[int] = MIXED_FACES, force_max_N: float | None = None,
+          mixed: Sequence[int] | None = None, force_max_N: float | None = None,
           options: Mapping[str, Mapping[str, Any]] | None = None, progress: bool = False) -> ScaleResult:
     """Measure the axes (module docstring) on ``observations`` (a recorded run with the four-face pyramid).
 
@@ -346,7 +346,8 @@ def scale(observations: Sequence[Observation], labels: Sequence[str], mpc_labels
     labels : the enforcers of the pyramid axis (``NAME`` or ``NAME:SOLVER``, plus ``none`` as the floor);
     mpc_labels : the MPC backends of the horizon axis (``mpc:gi_numba`` has a kernel);
     mu_s : the plant's friction coefficient (the pyramids' coefficients are derived from it);
-    mixed : the outer pyramids of the mixed axis (``()``: no mixed axis; it needs the observations' stance hips);
+    mixed : the outer pyramids of the mixed axis (``()``: no mixed axis; None: :data:`MIXED_FACES` if the
+        observations give the stance hips, which the axis needs, else none);
     force_max_N : its ``F_max`` [N] (None: :func:`bound_force` of the observations);
     options : per label, extra enforcer options (``--option``).
     """
@@ -354,10 +355,11 @@ def scale(observations: Sequence[Observation], labels: Sequence[str], mpc_labels
 
     _check_distinct("horizons", list(horizons))
     _check_distinct("pyramids", [tuple(p) for p in pyramids])
-    _check_distinct("mixed", list(mixed))
     recorded = subsample(list(observations), max_observations)
     if not recorded:
         raise InputError("observations", "[]", "a recorded run with at least one observation")
+    mixed = (MIXED_FACES if has_hips(recorded) else ()) if mixed is None else tuple(mixed)
+    _check_distinct("mixed", list(mixed))
     obs = without_bound(recorded)  # the pyramid and horizon axes: exactly the paper's rows
     if mixed and not has_hips(recorded):
         raise InputError("observations", "no stance hips", "a recorded run whose observations give the stance hips "
