@@ -119,7 +119,7 @@ def test_scale_times_the_mixed_axis_with_same_run_medians() -> None:
     target = result.consistency[result.consistency["check"] == "target steps beyond F_max"]
     assert len(target) == 1 and bool(target["ok"].iloc[0])
     text = scaling_markdown(result, {"command": "test", "timing_protocol": {}}, {})
-    assert "## Mixed rows" in text and "Headline" in text
+    assert "## Mixed rows" in text and "36 mixed [us]" in text
 
 
 def test_a_mixed_axis_without_hips_is_refused_and_skipped_by_default() -> None:
