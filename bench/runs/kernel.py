@@ -154,11 +154,9 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
     """The ``scale`` command (:mod:`bench.timing.scaling`): returns 0, or 1 if a consistency check failed."""
     from bench.loop.enforcers import parse_enforcers
     from bench.report import markdown_table
-    from bench.report.figures import save
-    from bench.report.scaling import consistency_lines, figure_scaling, mixed_headline, scaling_markdown
-    from bench.report.writer import write_metadata
+    from bench.report.scaling import consistency_lines, mixed_headline
     from bench.runs import compare
-    from bench.store.atomic import atomic_directory, atomic_write_text, check_writable_dir
+    from bench.store.atomic import check_writable_dir
     from bench.store.metadata import collect_metadata
     from bench.timing import scaling
     from governors.mpc import check_horizon
@@ -216,6 +214,20 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
                              **{f"{k} (horizon axis)": v for k, v in compare.enforcers_metadata(mpc_specs).items()}},
                "mu_s": compare.scenario_mu_s(scenario), "timing_protocol": protocol},
     )
+    _write_scale(out_dir, measured, meta, scenario.name, figures)
+    _progress.phase(f"report written to {out_dir}")
+    print(f"wrote {out_dir}/{SCALING_CSV} and report.md")
+    checked = measured.consistency["ok"].dropna()
+    return 0 if bool(checked.astype(bool).all()) else 1
+
+
+def _write_scale(out_dir: Any, measured: Any, meta: Any, scenario_name: str, figures: bool) -> None:
+    """The result directory of ``grfbench scale``: the tables, the figures and ``report.md``."""
+    from bench.report.figures import save
+    from bench.report.scaling import figure_scaling, scaling_markdown
+    from bench.report.writer import write_metadata
+    from bench.store.atomic import atomic_directory, atomic_write_text
+
     _progress.phase("report and figures ..." if figures else "report ...")
     with atomic_directory(out_dir) as stage:
         write_metadata(stage, meta)
@@ -227,11 +239,7 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
             for axis, file, title in (("pyramid", "scale_rows.png", "time against constraint rows"),
                                       ("horizon", "scale_horizon.png", "MPC time against horizon")):
                 if (measured.timing["axis"] == axis).any():
-                    save(figure_scaling(measured.timing, measured.fits, axis, f"{scenario.name}: {title}"),
+                    save(figure_scaling(measured.timing, measured.fits, axis, f"{scenario_name}: {title}"),
                          stage / "figures" / file)
                     drawn[axis] = f"figures/{file}"
         atomic_write_text(Path(stage) / "report.md", scaling_markdown(measured, meta, drawn))
-    _progress.phase(f"report written to {out_dir}")
-    print(f"wrote {out_dir}/{SCALING_CSV} and report.md")
-    checked = measured.consistency["ok"].dropna()
-    return 0 if bool(checked.astype(bool).all()) else 1
