@@ -25,7 +25,7 @@ def figure_scaling(timing: pd.DataFrame, fits: pd.DataFrame, axis: str, title: s
     plt = _pyplot()
     data = timing[timing["axis"] == axis]
     fig, axes = plt.subplots(1, len(LAYERS), figsize=(12, 4.5), squeeze=False)
-    x_col = "rows" if axis == "pyramid" else "horizon"
+    x_col = "horizon" if axis == "horizon" else "rows"
     for ax, layer in zip(axes[0], LAYERS):
         part = data[data["layer"] == layer]
         for label, g in part.groupby("enforcer", sort=False):
@@ -39,16 +39,19 @@ def figure_scaling(timing: pd.DataFrame, fits: pd.DataFrame, axis: str, title: s
                         (line,) = ax.plot(h["rows"], h["median_us"], style, ms=4, **kw,
                                           label=f"{label} (exponent {k:.2f})" if kind == "outer" else None)
             else:
-                h = g.sort_values("horizon")
-                ax.plot(h["horizon"], h["median_us"], "-o", ms=4, label=f"{label} (exponent {k:.2f})")
+                h = g.sort_values(x_col)
+                ax.plot(h[x_col], h["median_us"], "-o", ms=4, label=f"{label} (exponent {k:.2f})")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("constraint rows per stance pair (MPC: per stage)" if axis == "pyramid" else "MPC horizon N")
+        ax.set_xlabel({"horizon": "MPC horizon N", "mixed": "mixed rows per stance pair (faces, unilateral, bound)"}
+                      .get(axis, "constraint rows per stance pair (MPC: per stage)"))
         ax.set_ylabel("median time per step [us]")
         ax.set_title(f"{layer} layer" + (" (solid: outer, dashed: inner)" if axis == "pyramid" else ""))
         ticks = sorted(data[x_col].dropna().unique())
         ax.set_xticks(ticks)
         ax.set_xticklabels([f"{t:g}" for t in ticks])
+        if axis == "mixed":
+            ax.set_xticks([], minor=True)
         ax.grid(alpha=0.3, which="both")
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
@@ -121,7 +124,7 @@ def mixed_headline(result: Any, layer: str = "kernel", label: str = "erg") -> st
             f"{format_value(r['ratio_36'], 3)} x.")
 
 
-def _mixed_lines(result: Any) -> list[str]:
+def _mixed_lines(result: Any, figures: Mapping[str, str]) -> list[str]:
     from bench.timing.scaling import mixed_ratio_table
 
     table = mixed_ratio_table(result.timing)
@@ -145,6 +148,7 @@ def _mixed_lines(result: Any) -> list[str]:
         "",
         mixed_headline(result),
         "",
+        *([f"![Mixed rows]({figures['mixed']})", ""] if "mixed" in figures else []),
     ]
 
 
@@ -184,7 +188,7 @@ def scaling_markdown(result: Any, metadata: Mapping[str, Any], figures: Mapping[
             table = _pivot(timing, axis, layer)
             if not table.empty:
                 lines += [f"Median time per step [us], {layer} layer:", "", markdown_table(table), ""]
-    lines += _mixed_lines(result)
+    lines += _mixed_lines(result, figures)
     lines += [
         "## Consistency across pyramids",
         "",

@@ -237,7 +237,8 @@ def _write_scale(out_dir: Any, measured: Any, meta: Any, scenario_name: str, fig
         if figures:
             (stage / "figures").mkdir()
             for axis, file, title in (("pyramid", "scale_rows.png", "time against constraint rows"),
-                                      ("horizon", "scale_horizon.png", "MPC time against horizon")):
+                                      ("horizon", "scale_horizon.png", "MPC time against horizon"),
+                                      ("mixed", "scale_mixed.png", "time against mixed rows")):
                 if (measured.timing["axis"] == axis).any():
                     save(figure_scaling(measured.timing, measured.fits, axis, f"{scenario_name}: {title}"),
                          stage / "figures" / file)
