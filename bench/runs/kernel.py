@@ -20,7 +20,7 @@ import pandas as pd
 
 from bench.runs import progress as _progress
 from bench.timing import kernel_tables as _tables
-from bench.timing.kernel_layers import EmbeddedTiming, embedded_timing
+from bench.timing.kernel_layers import EmbeddedTiming, embedded_timing, rows_description
 from plant.exceptions import InputError
 
 KERNEL_CSV = "kernel.csv"
@@ -101,8 +101,9 @@ def run_kernel_timing(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: 
     for label, error in et.errors.items():
         print(f"grfbench: warning: {label} failed: {' '.join(error.split())}", file=sys.stderr)
     tables = tables_of(et)
+    rows = rows_description(result.observations)
     print(f"kernel timing: {et.n_observations} observations of the {record_spec.label} run, {repetitions} repetitions, "
-          f"blocks of {block_size}, interleaved; per-run counts over {et.n_run_observations} observations")
+          f"blocks of {block_size}, interleaved; per-run counts over {et.n_run_observations} observations; {rows}")
     print(markdown_table(tables["kernel"][list(KERNEL_HEADERS)], KERNEL_HEADERS))
     print()
     print(markdown_table(tables["layers"][list(LAYERS_HEADERS)], LAYERS_HEADERS))
@@ -112,7 +113,7 @@ def run_kernel_timing(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: 
     if out_dir is not None:
         protocol = {"recorded_with": record_spec.label, "recorded_observations": len(result.observations),
                     "observations": et.n_observations, "repetitions": repetitions, "block_size": block_size,
-                    "run_observations": et.n_run_observations, "gc_disabled_in_blocks": True}
+                    "run_observations": et.n_run_observations, "gc_disabled_in_blocks": True, "rows": rows}
         meta = collect_metadata(
             scenario_name=compare.scenario_name(scenario, scenario_arg), scenario_text=compare.scenario_text(scenario),
             extra={"kind": "kernel_timing", "command": command, "overrides": overrides,
@@ -140,7 +141,11 @@ def run_kernel_timing(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: 
 
 SCALING_CSV = "scaling.csv"
 """The timing table of ``grfbench scale`` (what ``grfbench reproduce`` checks)."""
-SCALING_FILES = {"timing": SCALING_CSV, "fits": "fits.csv", "consistency": "consistency.csv"}
+SCALING_FILES = {"timing": SCALING_CSV, "fits": "fits.csv", "consistency": "consistency.csv", "mixed": "mixed.csv"}
+RECORD_CONSTRAINTS = ("unilateral", "friction", "force_bound")
+RECORD_FORCE_MAX_N = 1e9
+"""The recorded run of ``grfbench scale`` has the force-bound rows at this ``F_max`` [N]: never binding (the motion is
+the paper's), but its observations give the stance hips the mixed axis' bound needs."""
 
 
 def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | None, mpc_enforcers_arg: str,
@@ -149,11 +154,9 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
     """The ``scale`` command (:mod:`bench.timing.scaling`): returns 0, or 1 if a consistency check failed."""
     from bench.loop.enforcers import parse_enforcers
     from bench.report import markdown_table
-    from bench.report.figures import save
-    from bench.report.scaling import consistency_lines, figure_scaling, scaling_markdown
-    from bench.report.writer import write_metadata
+    from bench.report.scaling import consistency_lines, mixed_headline
     from bench.runs import compare
-    from bench.store.atomic import atomic_directory, atomic_write_text, check_writable_dir
+    from bench.store.atomic import check_writable_dir
     from bench.store.metadata import collect_metadata
     from bench.timing import scaling
     from governors.mpc import check_horizon
@@ -176,7 +179,11 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
     reference = next((s for s in specs if s.label == "erg"), specs[0])
     what = f"scale {compare.scenario_name(scenario, scenario_arg)}"
     _progress.phase(f"{what}: recording the {reference.label} run ...")
-    result = compare.harness()[2](scenario, reference.make(), record_observations=True)
+    # recorded with the force-bound rows present but never binding, so that the observations give the stance hips
+    # (the mixed axis) and the motion is the paper's; the pyramid and horizon axes replay them with the bound off
+    recording = scenario.with_overrides({"model.constraints": list(RECORD_CONSTRAINTS),
+                                         "model.force_max_N": RECORD_FORCE_MAX_N})
+    result = compare.harness()[2](recording, reference.make(), record_observations=True)
     if not result.observations:
         raise InputError("--scenario", scenario_arg, "a scenario whose run records observations")
     options = {s.name: {k: v for k, v in s.options.items() if k != "solver"} for s in specs}
@@ -188,12 +195,18 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
     for what, error in measured.errors.items():
         print(f"grfbench: warning: {what} failed: {' '.join(error.split())}", file=sys.stderr)
     print(markdown_table(measured.fits))
+    if not measured.mixed.empty:
+        print(markdown_table(measured.mixed))
+        print(mixed_headline(measured))
     for line in consistency_lines(measured.consistency):
         print(line)
     protocol = {"recorded_with": reference.label, "recorded_observations": len(result.observations),
                 "observations": min(len(result.observations), max_observations), "repetitions": repetitions,
                 "block_size": block_size, "horizons": list(horizons),
-                "pyramids": [list(p) for p in scaling.PYRAMIDS]}
+                "pyramids": [list(p) for p in scaling.PYRAMIDS], "mixed_faces": list(scaling.MIXED_FACES),
+                "mixed_force_max_N": measured.force_max_N,
+                "mixed_force_max_rule": "median over the observations of the target's largest TIP axial stance force",
+                "recorded_force_max_N": RECORD_FORCE_MAX_N}
     meta = collect_metadata(
         scenario_name=compare.scenario_name(scenario, scenario_arg), scenario_text=compare.scenario_text(scenario),
         extra={"kind": "scaling", "command": command, "overrides": overrides,
@@ -201,6 +214,20 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
                              **{f"{k} (horizon axis)": v for k, v in compare.enforcers_metadata(mpc_specs).items()}},
                "mu_s": compare.scenario_mu_s(scenario), "timing_protocol": protocol},
     )
+    _write_scale(out_dir, measured, meta, scenario.name, figures)
+    _progress.phase(f"report written to {out_dir}")
+    print(f"wrote {out_dir}/{SCALING_CSV} and report.md")
+    checked = measured.consistency["ok"].dropna()
+    return 0 if bool(checked.astype(bool).all()) else 1
+
+
+def _write_scale(out_dir: Any, measured: Any, meta: Any, scenario_name: str, figures: bool) -> None:
+    """The result directory of ``grfbench scale``: the tables, the figures and ``report.md``."""
+    from bench.report.figures import save
+    from bench.report.scaling import figure_scaling, scaling_markdown
+    from bench.report.writer import write_metadata
+    from bench.store.atomic import atomic_directory, atomic_write_text
+
     _progress.phase("report and figures ..." if figures else "report ...")
     with atomic_directory(out_dir) as stage:
         write_metadata(stage, meta)
@@ -210,13 +237,10 @@ def run_scale(*, scenario_arg: str, sets: Sequence[str], enforcers_arg: str | No
         if figures:
             (stage / "figures").mkdir()
             for axis, file, title in (("pyramid", "scale_rows.png", "time against constraint rows"),
-                                      ("horizon", "scale_horizon.png", "MPC time against horizon")):
+                                      ("horizon", "scale_horizon.png", "MPC time against horizon"),
+                                      ("mixed", "scale_mixed.png", "time against mixed rows")):
                 if (measured.timing["axis"] == axis).any():
-                    save(figure_scaling(measured.timing, measured.fits, axis, f"{scenario.name}: {title}"),
+                    save(figure_scaling(measured.timing, measured.fits, axis, f"{scenario_name}: {title}"),
                          stage / "figures" / file)
                     drawn[axis] = f"figures/{file}"
         atomic_write_text(Path(stage) / "report.md", scaling_markdown(measured, meta, drawn))
-    _progress.phase(f"report written to {out_dir}")
-    print(f"wrote {out_dir}/{SCALING_CSV} and report.md")
-    checked = measured.consistency["ok"].dropna()
-    return 0 if bool(checked.astype(bool).all()) else 1
