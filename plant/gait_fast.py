@@ -234,20 +234,29 @@ def advance(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg):
     """``n_sub`` physics steps (controller + RK4) with ``a`` held, ``x`` and ``cs`` in place.
 
     ``work`` (WORK_ROWS, STATE_SIZE) and ``u_leg`` (12,) are scratch. Returns the number of steps taken
-    (fewer than ``n_sub`` if the state became non-finite). With the actuator limits packed in ``body``
-    (``B_ACT_ON``) each step is :func:`plant.actuators_fast.rk4_step_limited_into`, whose limit bits it ORs into
-    ``body[B_LIMITS:B_LIMITS + 4]`` (the caller clears them).
+    (fewer than ``n_sub`` if the state became non-finite). The plant without actuator limits; with them
+    :func:`advance_limited` (a kernel of its own, so that a run without limits never compiles their step).
     """
     level = params_fast.uniform_level(ground)
-    limited = body[params_fast.B_ACT_ON] > 0.0
     for k in range(n_sub):
         controller(x, cs, a, t + k * dt, dt, body, prm, u_leg)
-        if limited:  # the actuator limits (plant.actuators_fast); without them today's step, bit for bit
-            actuators_fast.rk4_step_limited_into(x, u_leg, dt, body, ground, work, x)
-        elif level:  # the level-only kernel, else the surface-frame one (plant.integrate_fast.rk4_step_into)
+        if level:  # the level-only kernel, else the surface-frame one (plant.integrate_fast.rk4_step_into)
             integrate_fast.rk4_step_level_into(x, u_leg, dt, body, ground, work, x)
         else:
             integrate_fast.rk4_step_surface_into(x, u_leg, dt, body, ground, work, x)
+        if not (math.isfinite(x[I_POS + 2]) and math.isfinite(x[I_VEL]) and math.isfinite(x[I_ROT])):
+            return k + 1
+    return n_sub
+
+
+@njit(cache=True)
+def advance_limited(x, cs, a, t, dt, n_sub, body, ground, prm, work, u_leg):
+    """:func:`advance` with the actuator limits packed in ``body`` (``B_ACT_ON``): each step is
+    :func:`plant.actuators_fast.rk4_step_limited_into`, whose limit bits it ORs into ``body[B_LIMITS:B_LIMITS + 4]``
+    (the caller clears them). Returns the number of steps taken."""
+    for k in range(n_sub):
+        controller(x, cs, a, t + k * dt, dt, body, prm, u_leg)
+        actuators_fast.rk4_step_limited_into(x, u_leg, dt, body, ground, work, x)
         if not (math.isfinite(x[I_POS + 2]) and math.isfinite(x[I_VEL]) and math.isfinite(x[I_ROT])):
             return k + 1
     return n_sub

@@ -51,29 +51,46 @@ def observe_hrom(x, cs, row, ctx, logf, obs):
 
 
 @njit(cache=True)
-def step_hrom(x, cs, a, row, ctx, logf, obs_next):
-    """The seam's ``step`` on the HROM: controller + RK4 with ``a`` held, the actuator limits met logged in row
-    ``row`` (``limits``, then cleared), fall test, phase switch, observation of row ``row + 1``. Returns
-    ``(physics steps taken, fell)``."""
-    work = ctx[X_WORK:X_WORK_END].reshape(integrate_fast.WORK_ROWS, STATE_SIZE)
-    body = ctx[X_BODY:X_BODY_END]
-    n = gf.advance(x, cs, a, row * ctx[X_DTC], ctx[X_DT], int(ctx[X_NSUB]), body,
-                   ctx[X_GROUND:X_GROUND_END], ctx[X_PRM:X_PRM_END], work, ctx[X_ULEG:X_ULEG_END])
-    for i in range(4):
-        logf[row, L_LIMITS + i] = body[params_fast.B_LIMITS + i]
-        body[params_fast.B_LIMITS + i] = 0.0
+def _after_step(x, cs, row, ctx, logf, obs_next):
+    """Fall test, phase switch and observation of row ``row + 1`` after a control step's physics. Returns whether
+    the body fell."""
     if fall_check(x, ctx)[0] != IN_BOUNDS:
-        return n, True
+        return True
     start_phase_if_due(x, cs, row + 1, ctx)
     if row + 1 < int(ctx[X_NROWS]):
         observe_hrom(x, cs, row + 1, ctx, logf, obs_next)
-    return n, False
+    return False
+
+
+@njit(cache=True)
+def step_hrom(x, cs, a, row, ctx, logf, obs_next):
+    """The seam's ``step`` on the HROM without actuator limits: controller + RK4 with ``a`` held, fall test, phase
+    switch, observation of row ``row + 1``. Returns ``(physics steps taken, fell)``."""
+    work = ctx[X_WORK:X_WORK_END].reshape(integrate_fast.WORK_ROWS, STATE_SIZE)
+    n = gf.advance(x, cs, a, row * ctx[X_DTC], ctx[X_DT], int(ctx[X_NSUB]), ctx[X_BODY:X_BODY_END],
+                   ctx[X_GROUND:X_GROUND_END], ctx[X_PRM:X_PRM_END], work, ctx[X_ULEG:X_ULEG_END])
+    return n, _after_step(x, cs, row, ctx, logf, obs_next)
+
+
+@njit(cache=True)
+def step_hrom_limited(x, cs, a, row, ctx, logf, obs_next):
+    """:func:`step_hrom` with the actuator limits (:func:`plant.gait_fast.advance_limited`): the limits met are
+    logged in row ``row`` (``limits``, then cleared)."""
+    work = ctx[X_WORK:X_WORK_END].reshape(integrate_fast.WORK_ROWS, STATE_SIZE)
+    body = ctx[X_BODY:X_BODY_END]
+    n = gf.advance_limited(x, cs, a, row * ctx[X_DTC], ctx[X_DT], int(ctx[X_NSUB]), body,
+                           ctx[X_GROUND:X_GROUND_END], ctx[X_PRM:X_PRM_END], work, ctx[X_ULEG:X_ULEG_END])
+    for i in range(4):
+        logf[row, L_LIMITS + i] = body[params_fast.B_LIMITS + i]
+        body[params_fast.B_LIMITS + i] = 0.0
+    return n, _after_step(x, cs, row, ctx, logf, obs_next)
 
 
 def make_hrom_loop(sc: Scenario) -> PlantLoop:
     """The stick-slip HROM of scenario ``sc`` at the run's initial state (:func:`bench.loop.seam.initial_state`)."""
     hrom = HROM(sc.husky, sc.ground, backend="fast", actuators=sc.actuators)
-    return PlantLoop("hrom", initial_state(hrom, sc), step_hrom, observe_hrom, hrom)
+    limited = sc.actuators is not None and sc.actuators.enabled
+    return PlantLoop("hrom", initial_state(hrom, sc), step_hrom_limited if limited else step_hrom, observe_hrom, hrom)
 
 
 register_plant("hrom", make_hrom_loop)

@@ -197,7 +197,7 @@ def test_without_ground_damping_the_rate_cannot_hold_the_force_and_the_leg_keeps
 
 def test_the_compiled_closed_loop_with_limits_equals_the_reference_loop():
     """60 ms of the gait (standing, a switch, 40 ms of trot) with limits acting: NumPy controller + reference HROM
-    with limits against ``plant.gait_fast.advance`` on the packed limits."""
+    with limits against ``plant.gait_fast.advance_limited`` on the packed limits."""
     from plant import gait, params_fast
     from plant import gait_fast as gf
     from plant.params import GroundParams, HuskyParams
@@ -229,7 +229,7 @@ def test_the_compiled_closed_loop_with_limits_equals_the_reference_loop():
         u_ref = gait.controller_step(x_ref, cs_ref, K @ (target - x_ref[33:39]), t, dt, husky.hip_offsets, params)
         x_ref = ref_plant.step(x_ref, u_ref, dt)
         seen_ref |= int(np.bitwise_or.reduce(ref_plant.limits_hit))
-        gf.advance(x_fast, cs_fast, K @ (target - x_fast[33:39]), t, dt, 1, body, gnd, prm, work, u)
+        gf.advance_limited(x_fast, cs_fast, K @ (target - x_fast[33:39]), t, dt, 1, body, gnd, prm, work, u)
     np.testing.assert_allclose(x_fast, x_ref, rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(cs_fast, cs_ref, rtol=1e-7, atol=1e-9)
     seen_fast = int(np.bitwise_or.reduce(body[params_fast.B_LIMITS:params_fast.B_LIMITS + 4].astype(np.int64)))
