@@ -73,8 +73,9 @@ def test_the_observed_hips_are_the_plants(bounded):
                                                                                   abs=1e-9)
 
 
-def _closed_loop_enforcers() -> list[str]:
-    names = ["erg_recover"]
+def _closed_loop_enforcers() -> list:
+    # the ERG's bound kernel takes about 30 s of CPU to compile (docs/compile.md): in the slow run only
+    names: list = [pytest.param("erg_recover", marks=pytest.mark.slow)]
     names += [f"qp:{s}" for s in ("gi_numba", "osqp") if s in qp_solvers()]
     names += [f"mpc:{s}" for s in ("gi_numba", "osqp") if s in mpc_solvers()]
     return names

@@ -10,7 +10,8 @@ import bench
 from bench.runs.compare import load_scenario_with_sets
 
 LIMIT_SCENARIOS = ("force_limited", "heavy", "limits_slippery", "workspace")
-STRICT = ("erg_recover", "qp:gi_numba", "qp", "mpc:gi_numba")
+STRICT = (pytest.param("erg_recover", marks=pytest.mark.slow),  # its bound kernel compiles for ~30 s of CPU
+          "qp:gi_numba", "qp", "mpc:gi_numba")
 MODEL_TOL_N = 1e-4
 """The model-violation tolerance of bench.analysis.metrics (solver tolerances)."""
 
@@ -39,6 +40,7 @@ def test_the_force_scenarios_give_the_model_the_bound(name):
 @pytest.mark.parametrize("label", STRICT)
 @pytest.mark.parametrize("name", LIMIT_SCENARIOS)
 def test_a_claimed_feasible_command_keeps_every_enabled_row(name, label):
+    """Every strict enforcer, every limit scenario (erg_recover with the bound in the slow run: ``-m slow``)."""
     log = _walking(bench.run(_short(name), label).log)
     claimed = ~log["fallback"].to_numpy(bool) & ~log["solver_status"].str.contains("infeasible").to_numpy(bool)
     h_w_min = log["h_w_min"].to_numpy(float)[claimed]
