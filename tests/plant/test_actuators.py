@@ -17,6 +17,7 @@ from plant import state as S
 from plant.exceptions import InputError
 from plant.hrom import HROM
 from plant.params import ActuatorParams
+from tests.support.gait_loops import switch_phases_if_due
 
 DT = 1e-4
 BACKENDS = ("reference", "fast")
@@ -218,13 +219,7 @@ def test_the_compiled_closed_loop_with_limits_equals_the_reference_loop():
     dt, phase, seen_ref = 1e-4, None, 0
     for i in range(600):
         t = i * dt
-        p = sched.phase_at(t + 1e-9)
-        if p != phase:
-            phase = p
-            cs_ref[gf.C_VREF] = cs_fast[gf.C_VREF] = 0.0 if p < 0 else 0.5
-            t1 = sched.phase_end_s(p)
-            gait.switch_phase(x_ref, cs_ref, sched.stance_mask(p), t, t1, husky.hip_offsets, params, husky)
-            gf.switch_phase(x_fast, cs_fast, sched.stance_mask(p), t, t1, body, prm)
+        p = phase = switch_phases_if_due(sched, phase, t, x_ref, cs_ref, x_fast, cs_fast, husky, params, body, prm)
         target = np.r_[0.0, 0.0, 0.5, (0.5 if p >= 0 else 0.0), 0.0, 0.0]
         u_ref = gait.controller_step(x_ref, cs_ref, K @ (target - x_ref[33:39]), t, dt, husky.hip_offsets, params)
         x_ref = ref_plant.step(x_ref, u_ref, dt)

@@ -13,6 +13,7 @@ from plant import kinematics as kin
 from plant.exceptions import InputError
 from plant.params import GroundParams, HuskyParams
 from plant.state import TROT_PAIRS
+from tests.support.gait_loops import switch_phases_if_due
 
 
 # ---------------------------------------------------------------- state machine
@@ -278,13 +279,7 @@ def test_fast_closed_loop_equals_the_reference_loop():
     phase = None
     for i in range(600):
         t = i * dt
-        p = sched.phase_at(t + 1e-9)
-        if p != phase:
-            phase = p
-            cs_ref[gf.C_VREF] = cs_fast[gf.C_VREF] = 0.0 if p < 0 else 0.5
-            t1 = sched.phase_end_s(p)
-            gait.switch_phase(x_ref, cs_ref, sched.stance_mask(p), t, t1, husky.hip_offsets, params, husky)
-            gf.switch_phase(x_fast, cs_fast, sched.stance_mask(p), t, t1, body, prm)
+        p = phase = switch_phases_if_due(sched, phase, t, x_ref, cs_ref, x_fast, cs_fast, husky, params, body, prm)
         target = np.r_[0.0, 0.0, 0.5, (0.5 if p >= 0 else 0.0), 0.0, 0.0]
         a_ref = K @ (target - x_ref[33:39])
         a_fast = K @ (target - x_fast[33:39])

@@ -18,6 +18,7 @@ from plant import state as S
 from plant.exceptions import InputError
 from plant.hrom import HROM
 from plant.params import GroundParams, HuskyParams
+from tests.support.gait_loops import switch_phases_if_due
 
 
 def _walking_state(rng) -> np.ndarray:
@@ -182,13 +183,7 @@ def test_fast_closed_loop_equals_the_reference_loop_on_a_slope_with_patches_and_
     phase = None
     for i in range(600):
         t = i * dt
-        p = sched.phase_at(t + 1e-9)
-        if p != phase:
-            phase = p
-            cs_ref[gf.C_VREF] = cs_fast[gf.C_VREF] = 0.0 if p < 0 else 0.5
-            t1 = sched.phase_end_s(p)
-            gait.switch_phase(x_ref, cs_ref, sched.stance_mask(p), t, t1, husky.hip_offsets, params, husky)
-            gf.switch_phase(x_fast, cs_fast, sched.stance_mask(p), t, t1, body, prm)
+        p = phase = switch_phases_if_due(sched, phase, t, x_ref, cs_ref, x_fast, cs_fast, husky, params, body, prm)
         gf.target_reference(t, p >= 0, np.zeros(3), 0.5, packed, gnd[params_fast.G_SIN], gnd[params_fast.G_COS], xr,
                             rate)
         ref_target, _ = gait.target_reference(t, p >= 0, np.zeros(3), 0.5, points, slope)
