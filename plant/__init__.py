@@ -15,7 +15,10 @@ Public names:
   :mod:`plant.gait_fast`.
 """
 
-from . import state
+from . import (
+    numba_cache,  # noqa: F401 (first: on import it points numba at a cache per state of the sources)
+    state,
+)
 from .exceptions import (
     GrfbenchError,
     InputError,
