@@ -6,8 +6,8 @@ constant it takes from another module does (a buffer offset of ``bench/loop/buff
 after a ``git pull`` that grew the plant state (NaN log rows, a closed loop that aborted) until the
 ``__pycache__`` caches were deleted by hand. So, unless ``NUMBA_CACHE_DIR`` is set already, importing this module
 (``plant/__init__.py`` does, before any kernel is defined; :func:`use_source_keyed_cache`) points numba at
-``<temp dir>/grfbench-numba-src-<digest>``, the digest a SHA-256 over the path and the bytes of every ``.py`` file
-of the three packages ``plant``, ``governors`` and ``bench`` (about 150 files, ~10 ms). Any change to them gives
+``<temp dir>/grfbench-numba-src-<digest>``, the digest a SHA-256 over the checkout's path and the path and bytes
+of every ``.py`` file of the three packages ``plant``, ``governors`` and ``bench`` (about 150 files, ~10 ms). Any change to them gives
 a new, empty directory: the next run compiles (and says so, :func:`bench.runs.progress.first_run`), it never runs
 machine code of other sources. Directories of older sources are left in the temp dir (another checkout may use
 them); deleting them only costs a compile. ``GRFBENCH_NUMBA_CACHE=beside`` keeps numba's default (the
@@ -31,9 +31,9 @@ PREFIX = "grfbench-numba-src-"
 
 
 def sources_digest(root: Path) -> str:
-    """SHA-256 (hex) over the relative path and the bytes of every ``.py`` file of :data:`PACKAGES` under
-    ``root`` (the directory holding the packages), in sorted order."""
-    digest = hashlib.sha256()
+    """SHA-256 (hex) over ``root`` (the directory holding the packages, resolved: each checkout its own directory),
+    then the relative path and the bytes of every ``.py`` file of :data:`PACKAGES` under it, in sorted order."""
+    digest = hashlib.sha256(str(root.resolve()).encode() + b"\0")  # numba files its cache by the source's path too
     for package in PACKAGES:
         for path in sorted((root / package).rglob("*.py")):
             digest.update(path.relative_to(root).as_posix().encode())
