@@ -5,13 +5,13 @@ it takes from another module does (a buffer offset of ``bench/loop/buffers.py``,
 ``governors/tip_fast.py``). A cache kept across such a change can run stale machine code: seen in this project after
 a ``git pull`` that grew the plant state (NaN log rows, a closed loop that aborted) until the ``__pycache__`` caches
 were deleted by hand. So, unless ``NUMBA_CACHE_DIR`` is set already, importing this module (``plant/__init__.py``
-does, before any kernel is defined; :func:`use_source_keyed_cache`) points numba at ``<temp dir>/grfbench-numba-
-src-<digest>``, the digest a SHA-256 over the checkout's path and the path and bytes of every ``.py`` file of the
-three packages ``plant``, ``governors`` and ``bench`` (about 150 files, ~10 ms). Any change to them gives a new,
-empty directory: the next run compiles (and says so, :func:`bench.runs.progress.first_run`), it never runs machine
-code of other sources. Directories of older sources are left in the temp dir (another checkout may use them);
-deleting them only costs a compile. ``GRFBENCH_NUMBA_CACHE=beside`` keeps numba's default (the ``__pycache__``
-beside each source).
+does, before any kernel is defined; :func:`use_source_keyed_cache`) points numba at ``<temp
+dir>/grfbench-numba-src-<digest>``, the digest a SHA-256 over the checkout's path and the path and bytes of every
+``.py`` file of the three packages ``plant``, ``governors`` and ``bench`` (about 150 files, ~10 ms). Any change to
+them gives a new, empty directory: the next run compiles (and says so, :func:`bench.runs.progress.first_run`), it
+never runs machine code of other sources. Directories of older sources are left in the temp dir (another checkout
+may use them); deleting them only costs a compile. ``GRFBENCH_NUMBA_CACHE=beside`` keeps numba's default (the
+``__pycache__`` beside each source).
 """
 
 from __future__ import annotations
