@@ -28,7 +28,7 @@ from bench.loop.falls import IN_BOUNDS, fall_check
 from bench.loop.kernels_fast import log_contacts, observe_feet, phase_of, stance_legs, start_phase_if_due
 from bench.loop.seam import PlantLoop, initial_state, register_plant
 from bench.scenario import Scenario
-from plant import kinematics_fast
+from plant import kinematics_fast, params_fast
 from plant.hrom import HROM
 from plant.mujoco import MujocoPlant
 from plant.mujoco import fast as mf
@@ -38,9 +38,13 @@ def make_mujoco_loop(sc: Scenario) -> PlantLoop:
     """The MuJoCo plant of scenario ``sc`` at the run's initial state (the HROM's,
     :func:`bench.loop.seam.initial_state`)."""
     x0 = initial_state(HROM(sc.husky, sc.ground, backend="fast"), sc)  # standing, displaced by initial.com_offset_m
-    plant = MujocoPlant(sc.husky, sc.ground, sc.gait, sc.physics_dt_s, params=sc.mujoco)
+    plant = MujocoPlant(sc.husky, sc.ground, sc.gait, sc.physics_dt_s, params=sc.mujoco, actuators=sc.actuators)
     plant.reset(x0)
     first = np.zeros((4, mf.N_CONTACT))
+    if plant.limited:  # [actuators]: docs/mujoco.md section 8
+        step = partial(step_mujoco_limited, plant.handles(), plant.qpos, plant.qvel, plant.ctrl, plant.sensordata,
+                       plant.contact_array, first, sc.mujoco.sliding_speed_mps, float(plant.servo_inertias[2]))
+        return PlantLoop("mujoco", plant.live_state, step, observe_mujoco, plant)
     step = partial(step_mujoco, plant.handles(), plant.qpos, plant.qvel, plant.ctrl, plant.sensordata,
                    plant.contact_array, first, sc.mujoco.sliding_speed_mps)
     return PlantLoop("mujoco", plant.live_state, step, observe_mujoco, plant)
@@ -87,6 +91,31 @@ def step_mujoco(mj, qpos, qvel, ctrl, sens, contact, first, sliding_speed_mps, x
     t_s = row * ctx[buffers.X_DTC]
     n = mf.advance(mj, qpos, qvel, ctrl, sens, x, cs, a, t_s, ctx[buffers.X_DT], int(ctx[buffers.X_NSUB]), body, gait,
                    u_leg, contact, first)
+    if n > 0:
+        _log_mujoco_contacts(first, row, ctx, logf, sliding_speed_mps)
+    if fall_check(x, ctx)[0] != IN_BOUNDS:
+        return n, True
+    start_phase_if_due(x, cs, row + 1, ctx)
+    if row + 1 < int(ctx[buffers.X_NROWS]):
+        observe_mujoco(x, cs, row + 1, ctx, logf, obs_next)
+    return n, False
+
+
+@njit(cache=True)
+def step_mujoco_limited(mj, qpos, qvel, ctrl, sens, contact, first, sliding_speed_mps, slide_inertia, x, cs, a, row,
+                        ctx, logf, obs_next):
+    """:func:`step_mujoco` with the actuator limits (:func:`plant.mujoco.fast.advance_limited`; the first nine
+    arguments bound by :func:`make_mujoco_loop`): the limits met are logged in row ``row`` (``limits``, then
+    cleared), as :func:`bench.loop.hrom.step_hrom_limited` does."""
+    body = ctx[buffers.X_BODY:buffers.X_BODY_END]
+    gait = ctx[buffers.X_PRM:buffers.X_PRM_END]
+    u_leg = ctx[buffers.X_ULEG:buffers.X_ULEG_END]
+    t_s = row * ctx[buffers.X_DTC]
+    n = mf.advance_limited(mj, qpos, qvel, ctrl, sens, x, cs, a, t_s, ctx[buffers.X_DT], int(ctx[buffers.X_NSUB]),
+                           body, gait, u_leg, contact, first, slide_inertia)
+    for i in range(4):
+        logf[row, buffers.L_LIMITS + i] = body[params_fast.B_LIMITS + i]
+        body[params_fast.B_LIMITS + i] = 0.0
     if n > 0:
         _log_mujoco_contacts(first, row, ctx, logf, sliding_speed_mps)
     if fall_check(x, ctx)[0] != IN_BOUNDS:

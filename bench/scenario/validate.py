@@ -88,7 +88,6 @@ def scenario_fields(data: Mapping[str, Any], source: str) -> dict[str, Any]:
                 for section, cls in OPTIONAL_SECTION_CLASSES.items()}
     if values["plant.backend"] == "mujoco":
         _check_mujoco(source, ground, data.get("events"), walk_start_s=gait.stand_time_s, end_s=end_s)
-        _check_mujoco_actuators(source, data.get("actuators"))
     events = parse_events(source, data.get("events"), walk_start_s=gait.stand_time_s, end_s=end_s,
                           body_mass_kg=husky.mass)
     beliefs = {key: _derived(f"model.{key}", value, values, built) for key, value in tables["model"].items()}
@@ -258,13 +257,6 @@ def _check_gait_timing(source: str, step_time_s: float, stand_time_s: float, con
     if stand_time_s <= 0.0:
         raise ScenarioError(source, "gait.stand_time_s", stand_time_s,
                             "a standing phase > 0 s (the run starts on four feet)")
-
-
-def _check_mujoco_actuators(source: str, table: Any) -> None:
-    """The MuJoCo plant has no actuator limits yet (docs/plant.md 2d): a scenario with ``[actuators]`` is refused."""
-    if table is not None:
-        raise ScenarioError(source, "actuators", table, "no [actuators] table with plant.backend = \"mujoco\" (the "
-                            "actuator limits are the HROM's for now: docs/plant.md 2d)")
 
 
 def _check_mujoco(source: str, ground: Any, event_tables: Any, *, walk_start_s: float, end_s: float) -> None:

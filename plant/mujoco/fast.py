@@ -18,8 +18,10 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
+from .. import actuators_fast as act
 from .. import gait_fast as gf
 from ..layout import Layout
+from ..params_fast import B_FORCE_MAX, B_LIMITS, B_Q_MAX, B_Q_MIN
 from ..state import I_ANCHOR, I_OMEGA, I_POS, I_QD, I_ROT, I_SLID, I_VEL
 from . import model as M
 from .convert import Q_LEGS0, Q_POS, Q_QUAT, V_LEGS0, V_OMEGA, V_VEL
@@ -182,3 +184,56 @@ def advance(mj, qpos, qvel, ctrl, sens, x, cs, a, t, dt, n_sub, body, prm, u_leg
 def handles_array(step_address: int, model_address: int, data_address: int) -> np.ndarray:
     """The ``mj`` array the kernels take (:data:`MJ_HANDLES`)."""
     return MJ_HANDLES.pack({"mj_step": step_address, "model": model_address, "data": data_address})
+
+
+@njit(cache=True)
+def mark_stops(x, body):
+    """Marks :data:`plant.actuators_fast.LIMIT_STOP` for every leg with a joint of ``x`` outside its range in
+    ``body`` (MuJoCo's soft limit constraint acts on it; ref. the stop test of
+    :func:`plant.actuators_fast.apply_stops_into`, which MuJoCo's ``range`` replaces: nothing is moved here)."""
+    for j in range(12):
+        kind = j // 4
+        q = x[j]
+        if q < body[B_Q_MIN + kind] or q > body[B_Q_MAX + kind]:
+            body[B_LIMITS + j % 4] = float(int(body[B_LIMITS + j % 4]) | act.LIMIT_STOP)
+
+
+@njit(cache=True)
+def physics_step_limited(mj, qpos, qvel, ctrl, sens, x, u_leg, kp, kd, dt, contact, body, slide_inertia, u):
+    """:func:`physics_step` with the actuator limits of ``body`` (docs/mujoco.md section 8); the limit bits OR-ed
+    into ``body[B_LIMITS:B_LIMITS + 4]`` as on the HROM.
+
+    ``u_leg`` is clipped to the acceleration and rate limits by the HROM's own kernel
+    (:func:`plant.actuators_fast.clip_input_into`, into the scratch ``u`` (12,); ``u_leg`` is not changed); the
+    servos get the clipped ``u``. A leg-length servo whose force ``S u`` (``slide_inertia`` = ``S``) is beyond
+    ``leg_force_max_N`` is held at the limit by MuJoCo (its ``forcerange``) and marked
+    :data:`plant.actuators_fast.LIMIT_YIELD`; a joint past its range after the step is marked
+    :data:`plant.actuators_fast.LIMIT_STOP` (MuJoCo's ``range`` holds it, softly).
+    """
+    act.clip_input_into(x, u_leg, body, dt, u)
+    f_max = body[B_FORCE_MAX]
+    for leg in range(4):
+        servo = slide_inertia * u[8 + leg]
+        if servo > f_max or servo < -f_max:
+            body[B_LIMITS + leg] = float(int(body[B_LIMITS + leg]) | act.LIMIT_YIELD)
+    physics_step(mj, qpos, qvel, ctrl, sens, x, u, kp, kd, dt, contact)
+    mark_stops(x, body)
+
+
+@njit(cache=True)
+def advance_limited(mj, qpos, qvel, ctrl, sens, x, cs, a, t, dt, n_sub, body, prm, u_leg, contact, first_contact,
+                    slide_inertia):
+    """:func:`advance` with the actuator limits (:func:`physics_step_limited`; ref.
+    :func:`plant.gait_fast.advance_limited`). The limit bits of the ``n_sub`` steps are OR-ed into ``body``."""
+    kp, kd = prm[gf.P_JOINT_KP], prm[gf.P_JOINT_KD]
+    u = np.empty(12)
+    for k in range(n_sub):
+        gf.controller(x, cs, a, t + k * dt, dt, body, prm, u_leg)
+        physics_step_limited(mj, qpos, qvel, ctrl, sens, x, u_leg, kp, kd, dt, contact, body, slide_inertia, u)
+        if k == 0:
+            for i in range(4):
+                for j in range(N_CONTACT):
+                    first_contact[i, j] = contact[i, j]
+        if not (math.isfinite(x[I_POS + 2]) and math.isfinite(x[I_VEL]) and math.isfinite(x[I_ROT])):
+            return k + 1
+    return n_sub

@@ -20,6 +20,12 @@ Each joint has a servo (a MuJoCo ``general`` actuator with an affine bias): forc
 ``kp``, ``kd`` the controller's joint gains [1/s^2, 1/s] and ``S`` the joint's inertia at the
 nominal pose (:func:`servo_inertias`), so the servo gives the joint the acceleration the controller
 asks of the HROM's massless leg.
+
+With actuator limits (:class:`plant.params.ActuatorParams`, docs/plant.md 2d; docs/mujoco.md section 8) the joints
+with a finite range get MuJoCo's ``range`` (``limited="true"``, a soft limit constraint with
+``solreflimit`` / ``solimplimit`` from :class:`MujocoParams`) and the leg-length servos a finite ``leg_force_max_N``
+as their ``forcerange`` (``forcelimited="true"``, symmetric); without limits the text is the one of before, byte for
+byte.
 """
 
 from __future__ import annotations
@@ -31,7 +37,7 @@ import numpy as np
 from ..exceptions import InputError
 from ..gait import GaitParams
 from ..layout import Layout
-from ..params import GRAVITY_MPS2, GroundParams, HuskyParams
+from ..params import GRAVITY_MPS2, ActuatorParams, GroundParams, HuskyParams
 from ..state import LEG_NAMES
 from .params import MujocoParams
 
@@ -130,8 +136,31 @@ def _fmt(values) -> str:
     return " ".join(repr(float(v)) for v in np.ravel(values))
 
 
+def _joint_limit(joint: int, actuators: ActuatorParams | None, params: MujocoParams) -> str:
+    """The attributes of joint kind ``joint`` (0 phi, 1 gamma, 2 r) for its range in ``actuators`` ('' without a
+    finite range: an unlimited joint, as without actuator limits)."""
+    if actuators is None or not actuators.enabled:
+        return ""
+    low, high = (actuators.hip_frontal_rad, actuators.hip_sagittal_rad, actuators.leg_length_m)[joint]
+    if not (np.isfinite(low) or np.isfinite(high)):
+        return ""
+    low = low if np.isfinite(low) else -1e10  # MuJoCo's range takes no inf: one side open
+    high = high if np.isfinite(high) else 1e10
+    return (f' limited="true" range="{float(low)!r} {float(high)!r}" '
+            f'solreflimit="{params.limit_timeconst_s!r} 1.0" '
+            f'solimplimit="{params.limit_impedance!r} {params.limit_impedance!r} 0.001 0.5 2"')
+
+
+def _servo_limit(joint: int, actuators: ActuatorParams | None) -> str:
+    """The leg-length servo's force range for a finite ``leg_force_max_N`` ('' otherwise, and for the hips)."""
+    if joint != 2 or actuators is None or not actuators.enabled or not np.isfinite(actuators.leg_force_max_N):
+        return ""
+    f = float(actuators.leg_force_max_N)
+    return f' forcelimited="true" forcerange="{-f!r} {f!r}"'
+
+
 def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s: float,
-               params: MujocoParams | None = None) -> str:
+               params: MujocoParams | None = None, actuators: ActuatorParams | None = None) -> str:
     """MJCF text of the robot on a flat floor.
 
     Parameters
@@ -145,6 +174,9 @@ def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s:
     dt_s : float
         Physics step [s].
     params : MujocoParams, optional
+    actuators : ActuatorParams, optional
+        The joint ranges (MuJoCo's soft joint limits) and the leg force limit (the leg servos' ``forcerange``);
+        None or without a finite limit: the model without limits.
 
     Returns
     -------
@@ -182,14 +214,16 @@ def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s:
     for leg, hip in zip(LEG_NAMES, np.asarray(husky.hip_offsets)):
         lines += [
             f'      <body name="{leg}_hip_frontal" pos="{_fmt(hip)}">',
-            f'        <joint name="{leg}_phi" type="hinge" axis="1 0 0" armature="{params.hinge_armature_kgm2!r}"/>',
+            f'        <joint name="{leg}_phi" type="hinge" axis="1 0 0" armature="{params.hinge_armature_kgm2!r}"'
+            f'{_joint_limit(0, actuators, params)}/>',
             f'        {link_inertial}',
             f'        <body name="{leg}_hip_sagittal">',
             f'          <joint name="{leg}_gamma" type="hinge" axis="0 1 0" '
-            f'armature="{params.hinge_armature_kgm2!r}"/>',
+            f'armature="{params.hinge_armature_kgm2!r}"{_joint_limit(1, actuators, params)}/>',
             f'          {link_inertial}',
             f'          <body name="{leg}_foot">',
-            f'            <joint name="{leg}_r" type="slide" axis="0 0 -1" armature="{params.slide_armature_kg!r}"/>',
+            f'            <joint name="{leg}_r" type="slide" axis="0 0 -1" armature="{params.slide_armature_kg!r}"'
+            f'{_joint_limit(2, actuators, params)}/>',
             f'            {link_inertial}',
             f'            <geom name="{leg}_foot" type="sphere" size="{rf!r}" contype="0" conaffinity="0"/>',
             '          </body>',
@@ -203,7 +237,8 @@ def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s:
         for j, joint in enumerate(JOINTS):
             gain = S[j] * kp
             lines.append(f'    <general name="{leg}_{joint}_servo" joint="{leg}_{joint}" gaintype="fixed" '
-                         f'biastype="affine" gainprm="{_fmt([gain])}" biasprm="0 {_fmt([-gain, -S[j] * kd])}"/>')
+                         f'biastype="affine" gainprm="{_fmt([gain])}" biasprm="0 {_fmt([-gain, -S[j] * kd])}"'
+                         f'{_servo_limit(j, actuators)}/>')
     lines += ['  </actuator>', '  <sensor>']
     data = " ".join(SENSOR_FIELDS)
     for leg in LEG_NAMES:

@@ -87,6 +87,16 @@ class MujocoParams:
         Main constraint solver (Newton) iterations per step.
     solver_tolerance : float
         Main solver tolerance [-].
+    limit_timeconst_s : float
+        ``solreflimit`` time constant of the joint limits [s] (damping ratio 1), used only with ``[actuators]``
+        joint ranges. MuJoCo's joint limits are soft constraints; MuJoCo's own default (0.02 s) lets a servo that
+        drives a joint at its stop push it far past the bound, so the stops are made as hard as MuJoCo allows:
+        0.0002 s, twice the 1e-4 s physics step (MuJoCo raises a shorter one to ``2 timestep``). The overshoot
+        past the bound is measured in docs/mujoco.md section 8.
+    limit_impedance : float
+        ``solimplimit`` impedance of the joint limits, ``dmin = dmax`` in (0, 1) [-]: the share of the limit's
+        reference acceleration that MuJoCo enforces (the rest of the unconstrained acceleration leaks through).
+        0.99 (MuJoCo's default 0.95; docs/mujoco.md section 8).
     sliding_speed_mps : float
         A loaded contact counts as sliding when its contact point moves over the ground faster than
         this [m/s] (the HROM's Stribeck velocity, 1 mm/s; a sticking foot of the standing robot
@@ -109,18 +119,24 @@ class MujocoParams:
     solver_iterations: int = 100
     solver_tolerance: float = 1e-8
     sliding_speed_mps: float = 1e-3
+    limit_timeconst_s: float = 0.0002
+    limit_impedance: float = 0.99
 
     def __post_init__(self) -> None:
         for name, unit in (("foot_radius_m", "m"), ("link_mass_kg", "kg"), ("link_inertia_kgm2", "kg m^2"),
                            ("hinge_armature_kgm2", "kg m^2"), ("slide_armature_kg", "kg"),
                            ("solref_timeconst_s", "s"), ("solref_dampratio", ""), ("friction_timeconst_s", "s"),
                            ("impratio", ""), ("solver_tolerance", ""), ("noslip_tolerance", ""),
-                           ("sliding_speed_mps", "m/s")):
+                           ("sliding_speed_mps", "m/s"), ("limit_timeconst_s", "s")):
             object.__setattr__(self, name, check.positive(f"MujocoParams.{name}", getattr(self, name), unit))
         for name, low in (("noslip_iterations", 0), ("solver_iterations", 1)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise InputError(f"MujocoParams.{name}", value, f"an integer >= {low}")
+        d = self.limit_impedance
+        if isinstance(d, bool) or not isinstance(d, (int, float)) or not 0.0 < d < 1.0:
+            raise InputError("MujocoParams.limit_impedance", d, "a number in (0, 1)")
+        object.__setattr__(self, "limit_impedance", float(d))
         if not isinstance(self.integrator, str) or self.integrator not in INTEGRATORS:
             raise InputError("MujocoParams.integrator", self.integrator, f"one of: {', '.join(INTEGRATORS)}")
         if not isinstance(self.cone, str) or self.cone not in CONES:

@@ -20,7 +20,7 @@ from .. import validation as check
 from ..exceptions import InputError, SolverError
 from ..gait import GaitParams
 from ..hrom import HROM
-from ..params import GroundParams, HuskyParams
+from ..params import ActuatorParams, GroundParams, HuskyParams
 from . import convert
 from . import fast as mf
 from . import model as M
@@ -65,6 +65,11 @@ class MujocoPlant:
     dt_s : float
         Physics step [s] (default 1e-4, the HROM's).
     params : MujocoParams, optional
+    actuators : ActuatorParams, optional
+        Actuator limits (docs/plant.md 2d, docs/mujoco.md section 8): the joint ranges as MuJoCo's soft joint
+        limits, the leg force limit as the leg servos' ``forcerange``, the rate and acceleration limits on ``u_L``
+        by the HROM's own clipping kernel. None, or limits all infinite: the plant without limits, bit for bit.
+        With limits, :attr:`limits_hit` holds the last step's limit bits.
 
     Notes
     -----
@@ -75,7 +80,8 @@ class MujocoPlant:
     """
 
     def __init__(self, husky: HuskyParams | None = None, ground: GroundParams | None = None,
-                 gait: GaitParams | None = None, dt_s: float = 1e-4, params: MujocoParams | None = None) -> None:
+                 gait: GaitParams | None = None, dt_s: float = 1e-4, params: MujocoParams | None = None,
+                 actuators: ActuatorParams | None = None) -> None:
         husky = HuskyParams() if husky is None else husky
         ground = GroundParams() if ground is None else ground
         gait = GaitParams() if gait is None else gait
@@ -84,10 +90,14 @@ class MujocoPlant:
                                  ("gait", gait, GaitParams), ("params", params, MujocoParams)):
             if not isinstance(value, cls):
                 raise InputError(name, value, f"a {cls.__name__} instance")
+        if actuators is not None and not isinstance(actuators, ActuatorParams):
+            raise InputError("actuators", actuators, "an ActuatorParams instance or None")
+        self.actuators = actuators
+        self.limited = actuators is not None and actuators.enabled
         self.husky, self.ground, self.gait, self.params = husky, ground, gait, params
         self.dt_s = check.positive("dt_s", dt_s, "s")
         mujoco = _mujoco()
-        self.mjcf = M.build_mjcf(husky, ground, gait, self.dt_s, params)
+        self.mjcf = M.build_mjcf(husky, ground, gait, self.dt_s, params, actuators if self.limited else None)
         self.model = mujoco.MjModel.from_xml_string(self.mjcf)
         self.data = mujoco.MjData(self.model)
         self._mujoco = mujoco
@@ -98,7 +108,9 @@ class MujocoPlant:
                 (convert.NQ,), (convert.NV,), (convert.NU,), (4 * M.SENSOR_SIZE,)):  # pragma: no cover
             raise InputError("MujocoPlant.model", self.model, "the model of plant.mujoco.model")
         self.servo_inertias = M.servo_inertias(husky, params)
-        self.body_array, _ = params_fast.pack_params(husky, ground)
+        self.body_array, _ = params_fast.pack_params(husky, ground, actuators)
+        self._limits_hit = np.zeros(S.N_LEGS, dtype=np.int64)
+        self._u = np.zeros(S.INPUT_SIZE)
         self._kp, self._kd = gait.joint_kp_1ps2, gait.joint_kd_1ps
         self._x = np.zeros(S.STATE_SIZE)
         self._contact = np.zeros((4, mf.N_CONTACT))
@@ -106,7 +118,8 @@ class MujocoPlant:
         self.reset(self.standing_state())
 
     def __repr__(self) -> str:
-        return f"MujocoPlant(husky={self.husky!r}, ground={self.ground!r}, dt_s={self.dt_s!r}, params={self.params!r})"
+        return (f"MujocoPlant(husky={self.husky!r}, ground={self.ground!r}, dt_s={self.dt_s!r}, "
+                f"params={self.params!r}, actuators={self.actuators!r})")
 
     # ------------------------------------------------------------------ state
     def standing_state(self, height: float | None = None, *, preload: bool = True) -> np.ndarray:
@@ -160,10 +173,29 @@ class MujocoPlant:
             the HROM's massless legs; zero if omitted (the servos then only damp the joints).
         """
         u = np.zeros(S.INPUT_SIZE) if u_L is None else check.array("u_L", u_L, (S.INPUT_SIZE,))
-        mf.physics_step(self.handles(), self.qpos, self.qvel, self.ctrl, self.sensordata, self._x, u,
-                        self._kp, self._kd, self.dt_s, self._contact)
+        if self.limited:
+            self.body_array[params_fast.B_LIMITS:params_fast.B_LIMITS + S.N_LEGS] = 0.0
+            mf.physics_step_limited(self.handles(), self.qpos, self.qvel, self.ctrl, self.sensordata, self._x, u,
+                                    self._kp, self._kd, self.dt_s, self._contact, self.body_array,
+                                    float(self.servo_inertias[2]), self._u)
+            self._limits_hit[:] = self.body_array[params_fast.B_LIMITS:params_fast.B_LIMITS + S.N_LEGS]
+        else:
+            mf.physics_step(self.handles(), self.qpos, self.qvel, self.ctrl, self.sensordata, self._x, u,
+                            self._kp, self._kd, self.dt_s, self._contact)
         if not np.all(np.isfinite(self._x)):
             raise SolverError(f"MuJoCo's state became non-finite at t = {self.time_s:.6g} s (the simulation diverged)")
+
+    @property
+    def limits_hit(self) -> np.ndarray:
+        """The limit bits per leg of the last :meth:`step` (4,) int (1 leg force, 2 joint stop, 4 rate, 8
+        acceleration; :data:`plant.actuators.LIMIT_YIELD` ...); zeros without limits."""
+        return self._limits_hit.copy()
+
+    def servo_forces(self) -> np.ndarray:
+        """The force of each joint's servo over the last step (12,) [N m, N], HROM order ``phi(4), gamma(4), r(4)``
+        (MuJoCo's ``actuator_force``: after its ``forcerange``)."""
+        f = np.asarray(self.data.actuator_force, dtype=float)
+        return np.array([f[convert.leg_joint_index(leg, j)] for j in range(3) for leg in range(S.N_LEGS)])
 
     def hold_joints(self, q_target=None) -> np.ndarray:
         """Joint accelerations ``u_L`` (12,) that servo the legs to ``q_target`` (12,) at rest (default: the current
