@@ -68,10 +68,9 @@ def test_an_unknown_key_is_refused():
     assert info.value.key == "actuators.torque_max_Nm"
 
 
-def test_the_mujoco_plant_refuses_the_table():
-    with pytest.raises(ScenarioError) as info:
-        _scenario({"leg_force_max_N": 30.0}, plant={"backend": "mujoco"})
-    assert info.value.key == "actuators" and "mujoco" in info.value.allowed
+def test_the_mujoco_plant_takes_the_table():  # docs/mujoco.md section 8 (it was refused before)
+    sc = _scenario({"leg_force_max_N": 30.0}, plant={"backend": "mujoco"})
+    assert sc.plant_backend == "mujoco" and sc.actuators.leg_force_max_N == 30.0 and sc.actuators.enabled
     assert _scenario_without(plant={"backend": "mujoco"}).actuators is None
 
 
