@@ -43,7 +43,8 @@ def make_mujoco_loop(sc: Scenario) -> PlantLoop:
     first = np.zeros((4, mf.N_CONTACT))
     if plant.limited:  # [actuators]: docs/mujoco.md section 8
         step = partial(step_mujoco_limited, plant.handles(), plant.qpos, plant.qvel, plant.ctrl, plant.sensordata,
-                       plant.contact_array, first, sc.mujoco.sliding_speed_mps, float(plant.servo_inertias[2]))
+                       plant.contact_array, first, sc.mujoco.sliding_speed_mps, plant.servo_inertias,
+                       *plant.force_buffers())
         return PlantLoop("mujoco", plant.live_state, step, observe_mujoco, plant)
     step = partial(step_mujoco, plant.handles(), plant.qpos, plant.qvel, plant.ctrl, plant.sensordata,
                    plant.contact_array, first, sc.mujoco.sliding_speed_mps)
@@ -102,9 +103,9 @@ def step_mujoco(mj, qpos, qvel, ctrl, sens, contact, first, sliding_speed_mps, x
 
 
 @njit(cache=True)
-def step_mujoco_limited(mj, qpos, qvel, ctrl, sens, contact, first, sliding_speed_mps, slide_inertia, x, cs, a, row,
-                        ctx, logf, obs_next):
-    """:func:`step_mujoco` with the actuator limits (:func:`plant.mujoco.fast.advance_limited`; the first nine
+def step_mujoco_limited(mj, qpos, qvel, ctrl, sens, contact, first, sliding_speed_mps, servo, frc_constraint,
+                        frc_passive, frc_bias, x, cs, a, row, ctx, logf, obs_next):
+    """:func:`step_mujoco` with the actuator limits (:func:`plant.mujoco.fast.advance_limited`; the first twelve
     arguments bound by :func:`make_mujoco_loop`): the limits met are logged in row ``row`` (``limits``, then
     cleared), as :func:`bench.loop.hrom.step_hrom_limited` does."""
     body = ctx[buffers.X_BODY:buffers.X_BODY_END]
@@ -112,7 +113,7 @@ def step_mujoco_limited(mj, qpos, qvel, ctrl, sens, contact, first, sliding_spee
     u_leg = ctx[buffers.X_ULEG:buffers.X_ULEG_END]
     t_s = row * ctx[buffers.X_DTC]
     n = mf.advance_limited(mj, qpos, qvel, ctrl, sens, x, cs, a, t_s, ctx[buffers.X_DT], int(ctx[buffers.X_NSUB]),
-                           body, gait, u_leg, contact, first, slide_inertia)
+                           body, gait, u_leg, contact, first, servo, frc_constraint, frc_passive, frc_bias)
     for i in range(4):
         logf[row, buffers.L_LIMITS + i] = body[params_fast.B_LIMITS + i]
         body[params_fast.B_LIMITS + i] = 0.0

@@ -199,22 +199,53 @@ def mark_stops(x, body):
 
 
 @njit(cache=True)
-def physics_step_limited(mj, qpos, qvel, ctrl, sens, x, u_leg, kp, kd, dt, contact, body, slide_inertia, u):
+def clip_loaded_into(x, u_leg, body, dt, loads, servo, u_motion, u):
+    """``u`` (12,): ``u_leg`` with the HROM's acceleration and rate limits applied to the motion the servo asks of
+    each joint beyond holding its load (docs/mujoco.md section 8).
+
+    On MuJoCo the servo force is ``S u`` (``servo`` (3,): ``S`` per joint kind), and it also carries the joint's
+    load ``L`` (``loads`` (12,), HROM order: the generalised constraint + passive - bias force on the joint, of the
+    last step): the joint accelerates at about ``(S u + L) / S``. So the limits of ``u_L`` (the HROM's massless-leg
+    joint acceleration) act on ``m = u_leg + L / S``, by the HROM's own kernel
+    (:func:`plant.actuators_fast.clip_input_into`, which marks the rate and acceleration bits in ``body``), and
+    ``u = u_leg + (clip(m) - m)``: exactly ``u_leg`` where nothing is clipped. ``u_motion`` (12,) is scratch."""
+    for k in range(12):
+        u[k] = u_leg[k] + loads[k] / servo[k // 4]
+    act.clip_input_into(x, u, body, dt, u_motion)
+    for k in range(12):
+        u[k] = u_leg[k] + (u_motion[k] - u[k])
+
+
+@njit(cache=True)
+def joint_loads_into(qfrc_constraint, qfrc_passive, qfrc_bias, loads):
+    """The load on each leg joint (12,), HROM order, from MuJoCo's generalised forces: constraint + passive - bias
+    (ref. :meth:`plant.mujoco.plant.MujocoPlant.joint_loads`)."""
+    for leg in range(4):
+        for j in range(3):
+            d = V_LEGS0 + 3 * leg + j
+            loads[4 * j + leg] = qfrc_constraint[d] + qfrc_passive[d] - qfrc_bias[d]
+
+
+@njit(cache=True)
+def physics_step_limited(mj, qpos, qvel, ctrl, sens, x, u_leg, kp, kd, dt, contact, body, servo, frc_constraint,
+                         frc_passive, frc_bias, scratch):
     """:func:`physics_step` with the actuator limits of ``body`` (docs/mujoco.md section 8); the limit bits OR-ed
     into ``body[B_LIMITS:B_LIMITS + 4]`` as on the HROM.
 
-    ``u_leg`` is clipped to the acceleration and rate limits by the HROM's own kernel
-    (:func:`plant.actuators_fast.clip_input_into`, into the scratch ``u`` (12,); ``u_leg`` is not changed); the
-    servos get the clipped ``u``. A leg-length servo whose force ``S u`` (``slide_inertia`` = ``S``) is beyond
-    ``leg_force_max_N`` is held at the limit by MuJoCo (its ``forcerange``) and marked
-    :data:`plant.actuators_fast.LIMIT_YIELD`; a joint past its range after the step is marked
-    :data:`plant.actuators_fast.LIMIT_STOP` (MuJoCo's ``range`` holds it, softly).
+    ``u_leg`` (not changed) is clipped to the acceleration and rate limits by :func:`clip_loaded_into` (the HROM's
+    kernel on the motion beyond the joint's load; ``frc_*`` (18,): MuJoCo's ``qfrc_constraint``, ``qfrc_passive``,
+    ``qfrc_bias`` of the last step, ``servo`` (3,): the servo inertias ``S``); the servos get the clipped ``u``. A
+    leg-length servo whose force ``S u`` is beyond ``leg_force_max_N`` is held at the limit by MuJoCo (its
+    ``forcerange``) and marked :data:`plant.actuators_fast.LIMIT_YIELD`; a joint past its range after the step is
+    marked :data:`plant.actuators_fast.LIMIT_STOP` (MuJoCo's ``range`` holds it, softly). ``scratch`` (3, 12).
     """
-    act.clip_input_into(x, u_leg, body, dt, u)
+    loads, u_motion, u = scratch[0], scratch[1], scratch[2]
+    joint_loads_into(frc_constraint, frc_passive, frc_bias, loads)
+    clip_loaded_into(x, u_leg, body, dt, loads, servo, u_motion, u)
     f_max = body[B_FORCE_MAX]
     for leg in range(4):
-        servo = slide_inertia * u[8 + leg]
-        if servo > f_max or servo < -f_max:
+        force = servo[2] * u[8 + leg]
+        if force > f_max or force < -f_max:
             body[B_LIMITS + leg] = float(int(body[B_LIMITS + leg]) | act.LIMIT_YIELD)
     physics_step(mj, qpos, qvel, ctrl, sens, x, u, kp, kd, dt, contact)
     mark_stops(x, body)
@@ -222,14 +253,15 @@ def physics_step_limited(mj, qpos, qvel, ctrl, sens, x, u_leg, kp, kd, dt, conta
 
 @njit(cache=True)
 def advance_limited(mj, qpos, qvel, ctrl, sens, x, cs, a, t, dt, n_sub, body, prm, u_leg, contact, first_contact,
-                    slide_inertia):
+                    servo, frc_constraint, frc_passive, frc_bias):
     """:func:`advance` with the actuator limits (:func:`physics_step_limited`; ref.
     :func:`plant.gait_fast.advance_limited`). The limit bits of the ``n_sub`` steps are OR-ed into ``body``."""
     kp, kd = prm[gf.P_JOINT_KP], prm[gf.P_JOINT_KD]
-    u = np.empty(12)
+    scratch = np.empty((3, 12))
     for k in range(n_sub):
         gf.controller(x, cs, a, t + k * dt, dt, body, prm, u_leg)
-        physics_step_limited(mj, qpos, qvel, ctrl, sens, x, u_leg, kp, kd, dt, contact, body, slide_inertia, u)
+        physics_step_limited(mj, qpos, qvel, ctrl, sens, x, u_leg, kp, kd, dt, contact, body, servo, frc_constraint,
+                             frc_passive, frc_bias, scratch)
         if k == 0:
             for i in range(4):
                 for j in range(N_CONTACT):

@@ -110,7 +110,7 @@ class MujocoPlant:
         self.servo_inertias = M.servo_inertias(husky, params)
         self.body_array, _ = params_fast.pack_params(husky, ground, actuators)
         self._limits_hit = np.zeros(S.N_LEGS, dtype=np.int64)
-        self._u = np.zeros(S.INPUT_SIZE)
+        self._scratch = np.zeros((3, S.INPUT_SIZE))
         self._kp, self._kd = gait.joint_kp_1ps2, gait.joint_kd_1ps
         self._x = np.zeros(S.STATE_SIZE)
         self._contact = np.zeros((4, mf.N_CONTACT))
@@ -177,7 +177,7 @@ class MujocoPlant:
             self.body_array[params_fast.B_LIMITS:params_fast.B_LIMITS + S.N_LEGS] = 0.0
             mf.physics_step_limited(self.handles(), self.qpos, self.qvel, self.ctrl, self.sensordata, self._x, u,
                                     self._kp, self._kd, self.dt_s, self._contact, self.body_array,
-                                    float(self.servo_inertias[2]), self._u)
+                                    self.servo_inertias, *self.force_buffers(), self._scratch)
             self._limits_hit[:] = self.body_array[params_fast.B_LIMITS:params_fast.B_LIMITS + S.N_LEGS]
         else:
             mf.physics_step(self.handles(), self.qpos, self.qvel, self.ctrl, self.sensordata, self._x, u,
@@ -190,6 +190,18 @@ class MujocoPlant:
         """The limit bits per leg of the last :meth:`step` (4,) int (1 leg force, 2 joint stop, 4 rate, 8
         acceleration; :data:`plant.actuators.LIMIT_YIELD` ...); zeros without limits."""
         return self._limits_hit.copy()
+
+    def force_buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """MuJoCo's ``qfrc_constraint``, ``qfrc_passive``, ``qfrc_bias`` (18,) each: views of ``mjData`` (the last
+        step's), which the limited kernels read (:func:`plant.mujoco.fast.physics_step_limited`)."""
+        return self.data.qfrc_constraint, self.data.qfrc_passive, self.data.qfrc_bias
+
+    def joint_loads(self) -> np.ndarray:
+        """The load on each leg joint (12,) [N m, N], HROM order: MuJoCo's generalised constraint + passive - bias
+        force of the last step (what the servo holds beyond the motion it drives; docs/mujoco.md section 8)."""
+        out = np.empty(S.INPUT_SIZE)
+        mf.joint_loads_into(*self.force_buffers(), out)
+        return out
 
     def servo_forces(self) -> np.ndarray:
         """The force of each joint's servo over the last step (12,) [N m, N], HROM order ``phi(4), gamma(4), r(4)``

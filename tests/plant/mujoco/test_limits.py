@@ -79,7 +79,7 @@ def test_a_leg_loaded_past_its_force_limit_carries_no_more_than_the_limit():
         servo.append(plant.servo_forces()[8:])
         bits.append(plant.limits_hit)
     axial, servo, bits = np.array(axial)[50:], np.array(servo)[50:], np.array(bits)[50:]  # after the first 5 ms
-    assert servo == pytest.approx(np.full_like(servo, f_max), rel=1e-12)  # MuJoCo's forcerange holds the servo at the limit
+    assert servo == pytest.approx(np.full_like(servo, f_max), rel=1e-12)  # forcerange holds the servo at F_max
     assert (bits & 1).all()
     assert axial.max() <= f_max * (1.0 + FORCE_TOLERANCE), axial.max() / f_max
     assert axial.min() >= f_max  # the floor pushes the foot link and armature past the servo by their weight
@@ -95,21 +95,37 @@ def test_a_leg_within_its_force_limit_is_not_marked():
         assert k < 500 or not plant.limits_hit.any(), k
 
 
-def test_rate_and_acceleration_limits_clip_u_L_with_the_hroms_kernel():
+def test_rate_and_acceleration_limits_clip_the_motion_beyond_the_load_with_the_hroms_kernel():
     act = ActuatorParams(leg_accel_max_mps2=50.0, hip_rate_max_radps=0.5)
     plant = MujocoPlant(actuators=act)
-    u = np.zeros(12)
-    u[8 + FR] = 400.0  # leg FR: above the acceleration limit
-    u[4 + FL] = 1e4  # gamma FL: qd + u dt = 1 rad/s above the rate limit
-    x = plant.state()
-    clipped, bits = A.clip_input(x, u, act, plant.dt_s)
+    x0 = plant.state()
+    for _ in range(300):  # settle: the stance legs carry the weight, S u = their load
+        plant.step(plant.hold_joints(x0[S.Q_LEGS]))
+    u = plant.hold_joints(x0[S.Q_LEGS])
+    x, loads, servo = plant.state(), plant.joint_loads(), np.repeat(plant.servo_inertias, 4)
+    assert (np.abs(u[8:] + loads[8:] / servo[8:]) < 0.05 * 50.0).all()  # holding: little motion beyond the load
+    assert (np.abs(servo[8:] * u[8:]) > servo[8:] * 50.0).all()  # a naive clip of u would drop the legs' load
+    u[8 + FR] += 400.0  # leg FR: 400 m/s^2 more than holding, above the acceleration limit
+    u[4 + FL] += 1e4  # gamma FL: qd + u dt = 1 rad/s above the rate limit
+    motion = u + loads / servo
+    expected = u + (A.clip_input(x, motion, act, plant.dt_s)[0] - motion)  # the HROM's clip of the motion
+    bits = A.clip_input(x, motion, act, plant.dt_s)[1]
     plant.step(u)
-    assert plant.limits_hit[FR] & 8 and plant.limits_hit[FL] & 4
-    S_leg = plant.servo_inertias
-    # the servo force is S u of the clipped u (as the unclipped: c = q + (kd qd + u) / kp), to rounding
-    assert plant.servo_forces()[8 + FR] == pytest.approx(S_leg[2] * clipped[8 + FR], rel=1e-9)
-    assert plant.servo_forces()[4 + FL] == pytest.approx(S_leg[1] * clipped[4 + FL], rel=1e-9)
+    assert plant.limits_hit[FR] == 8 and plant.limits_hit[FL] == 4 and not plant.limits_hit[[HR, 3]].any()
     assert list(bits) == list(plant.limits_hit)
+    assert plant.servo_forces() == pytest.approx(servo * expected, rel=1e-9, abs=1e-9)
+    assert plant.servo_forces()[8 + FR] == pytest.approx(servo[8] * 50.0 - loads[8 + FR], rel=1e-9)
+
+
+def test_the_shipped_profile_walks_on_mujoco_with_the_load_held():
+    """With the HROM's clip on ``u_L`` itself the profile's 200 m/s^2 would cap a stance leg's servo at 11 N and
+    the robot would fall (measured on ``short``: it did, at 0.30 m); on the motion beyond the load it walks."""
+    import bench
+    from plant.params import HUSKY_ACTUATOR_PROFILE
+    overrides = {f"actuators.{k}": list(v) if isinstance(v, tuple) else v for k, v in HUSKY_ACTUATOR_PROFILE.items()}
+    r = bench.run("short", "none", **{"plant.backend": "mujoco"}, **overrides)
+    assert not r.summary["fell"]
+    assert r.summary["actuator_saturated_fraction"] < 0.01 and r.summary["joint_stop_steps"] == 0
 
 
 def test_without_limits_the_model_is_the_one_before_them():
