@@ -3,6 +3,9 @@ enforcers rank the same on both (docs/mujoco.md)::
 
     python -m studies.two_plants                      # reports/<s> and reports/mujoco/<s> -> reports/two_plants.md
     python -m studies.two_plants --scenarios slippery --out /tmp/two.md
+    grfbench compare --scenario force_limited --set plant.backend=mujoco --out /tmp/mj/force_limited
+    python -m studies.two_plants --scenarios force_limited --hrom-dir reports/limits --mujoco-dir /tmp/mj \
+        --out /tmp/two_limits.md                   # with [actuators]: the saturation columns too
 
 It reads the result directories of ``grfbench compare --scenario S`` (the HROM) and ``grfbench compare
 --scenario S --set plant.backend=mujoco`` (MuJoCo) and runs nothing. Bad input (a missing directory, a
@@ -13,6 +16,9 @@ Ranking: per ranking metric (lower is better), the enforcers are ordered on each
 when no pair of enforcers is ordered one way on one plant and the other way on the other (a tie on one
 plant against an order on the other is listed, but is not a reversal). Kendall's tau-b measures the
 agreement.
+
+A scenario with an ``[actuators]`` table on either plant also gets the actuator columns (:data:`LIMIT_METRICS`:
+the saturated share of the walk, joint-stop steps, the leg force peak; docs/mujoco.md section 8), not ranked.
 """
 
 from __future__ import annotations
@@ -57,6 +63,21 @@ METRICS: tuple[Metric, ...] = (
     Metric("friction_limit_steps", "friction-limit steps", rank=True),
     Metric("friction_ratio_max", "max friction ratio"),
 )
+
+LIMIT_METRICS: tuple[Metric, ...] = (
+    Metric("actuator_saturated_fraction", "saturated share"),
+    Metric("joint_stop_steps", "joint-stop steps"),
+    Metric("leg_force_peak_N", "leg force peak [N]"),
+)
+"""The actuator columns, shown for a scenario with ``[actuators]`` (on either plant's result)."""
+
+
+def _has_actuators(meta: dict) -> bool:
+    """Whether the result's scenario file has an ``[actuators]`` table."""
+    try:
+        return "actuators" in tomllib.loads(str(meta.get("scenario_toml", "")))
+    except tomllib.TOMLDecodeError:
+        return False
 
 
 @dataclass(frozen=True)
@@ -165,11 +186,12 @@ def scenario_section(name: str, hrom_dir: Path, mujoco_dir: Path,
     lines = [f"## `{name}`", "",
              f"HROM: `{hrom_dir}` ({hmeta.get('git_revision', '?')}, {hmeta.get('date_utc', '?')}); "
              f"MuJoCo: `{mujoco_dir}` ({mmeta.get('git_revision', '?')}, {mmeta.get('date_utc', '?')}).", ""]
-    head = ["enforcer"] + [f"{m.label} ({plant})" for m in METRICS for plant in ("HROM", "MuJoCo")]
+    shown = METRICS + (LIMIT_METRICS if _has_actuators(hmeta) or _has_actuators(mmeta) else ())
+    head = ["enforcer"] + [f"{m.label} ({plant})" for m in shown for plant in ("HROM", "MuJoCo")]
     lines += ["| " + " | ".join(head) + " |", "|:--|" + "--:|" * (len(head) - 1)]
     for label in labels:
         cells = [f"`{label}`"]
-        for m in METRICS:
+        for m in shown:
             for frame in (hrom, mujoco):
                 v = _value(frame, label, m)
                 cells.append(("yes" if v else "no") if m.column == "fell" else _fmt(v))

@@ -76,3 +76,16 @@ def test_wrong_plant_or_missing_result_is_exit_2(tmp_path, capsys):
     assert "mujoco plant" in capsys.readouterr().err
     assert tp.main(argv[:3] + [str(tmp_path / "nowhere")] + argv[4:]) == 2
     assert not (tmp_path / "page.md").exists()
+
+
+def test_a_scenario_with_actuators_gets_the_actuator_columns(tmp_path):
+    for name, backend in (("hrom", "hrom"), ("mujoco", "mujoco")):
+        _result(tmp_path / name / "s", backend, {k: {**v, "actuator_saturated_fraction": 0.4} for k, v in HROM.items()})
+    plain, _ = tp.scenario_section("s", tmp_path / "hrom" / "s", tmp_path / "mujoco" / "s")
+    assert "saturated share" not in "\n".join(plain)
+    meta = tmp_path / "mujoco" / "s" / files.METADATA_FILE
+    toml = '[scenario]\nname = "x"\n[plant]\nbackend = "mujoco"\n[actuators]\nleg_force_max_N = 26.9\n'
+    meta.write_text(json.dumps({"scenario_toml": toml, "git_revision": "abc"}))
+    limited, _ = tp.scenario_section("s", tmp_path / "hrom" / "s", tmp_path / "mujoco" / "s")
+    text = "\n".join(limited)
+    assert "saturated share (HROM) | saturated share (MuJoCo)" in text and "leg force peak [N] (MuJoCo)" in text
