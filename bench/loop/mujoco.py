@@ -13,6 +13,10 @@ at the state of row ``n``, as the HROM's force is); a stance foot ``slides`` whe
 contact point moves over the floor faster than ``MujocoParams.sliding_speed_mps``, and its sliding speed
 is that contact-point speed; the odometers ``slid_<leg>_m`` add the contact point's tangential speed
 times the step while the foot is loaded.
+
+With ``[actuators]`` the loop's step is :func:`step_mujoco_limited` (docs/mujoco.md section 8): the model has the
+joint ranges and the leg servos' force range, the rate and acceleration limits clip the servos' input, and the limit
+bits are logged in ``limits_<leg>`` as on the HROM; without it :func:`step_mujoco`, unchanged.
 """
 
 from __future__ import annotations
