@@ -159,6 +159,30 @@ def _servo_limit(joint: int, actuators: ActuatorParams | None) -> str:
     return f' forcelimited="true" forcerange="{-f!r} {f!r}"'
 
 
+def _leg_lines(leg: str, hip: np.ndarray, params: MujocoParams, link_inertial: str,
+               actuators: ActuatorParams | None) -> list[str]:
+    """The MJCF lines of leg ``leg``'s three bodies (hinge phi, hinge gamma, slide r and the foot sphere)."""
+    return [
+        f'      <body name="{leg}_hip_frontal" pos="{_fmt(hip)}">',
+        f'        <joint name="{leg}_phi" type="hinge" axis="1 0 0" armature="{params.hinge_armature_kgm2!r}"'
+        f'{_joint_limit(0, actuators, params)}/>',
+        f'        {link_inertial}',
+        f'        <body name="{leg}_hip_sagittal">',
+        f'          <joint name="{leg}_gamma" type="hinge" axis="0 1 0" '
+        f'armature="{params.hinge_armature_kgm2!r}"{_joint_limit(1, actuators, params)}/>',
+        f'          {link_inertial}',
+        f'          <body name="{leg}_foot">',
+        f'            <joint name="{leg}_r" type="slide" axis="0 0 -1" armature="{params.slide_armature_kg!r}"'
+        f'{_joint_limit(2, actuators, params)}/>',
+        f'            {link_inertial}',
+        f'            <geom name="{leg}_foot" type="sphere" size="{params.foot_radius_m!r}" '
+        'contype="0" conaffinity="0"/>',
+        '          </body>',
+        '        </body>',
+        '      </body>',
+    ]
+
+
 def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s: float,
                params: MujocoParams | None = None, actuators: ActuatorParams | None = None) -> str:
     """MJCF text of the robot on a flat floor.
@@ -212,24 +236,7 @@ def build_mjcf(husky: HuskyParams, ground: GroundParams, gait: GaitParams, dt_s:
         f'fullinertia="{_fmt(full_inertia_kgm2)}"/>',
     ]
     for leg, hip in zip(LEG_NAMES, np.asarray(husky.hip_offsets)):
-        lines += [
-            f'      <body name="{leg}_hip_frontal" pos="{_fmt(hip)}">',
-            f'        <joint name="{leg}_phi" type="hinge" axis="1 0 0" armature="{params.hinge_armature_kgm2!r}"'
-            f'{_joint_limit(0, actuators, params)}/>',
-            f'        {link_inertial}',
-            f'        <body name="{leg}_hip_sagittal">',
-            f'          <joint name="{leg}_gamma" type="hinge" axis="0 1 0" '
-            f'armature="{params.hinge_armature_kgm2!r}"{_joint_limit(1, actuators, params)}/>',
-            f'          {link_inertial}',
-            f'          <body name="{leg}_foot">',
-            f'            <joint name="{leg}_r" type="slide" axis="0 0 -1" armature="{params.slide_armature_kg!r}"'
-            f'{_joint_limit(2, actuators, params)}/>',
-            f'            {link_inertial}',
-            f'            <geom name="{leg}_foot" type="sphere" size="{rf!r}" contype="0" conaffinity="0"/>',
-            '          </body>',
-            '        </body>',
-            '      </body>',
-        ]
+        lines += _leg_lines(leg, hip, params, link_inertial, actuators)
     lines += ['    </body>', '  </worldbody>', '  <contact>']
     lines += [f'    <pair name="{leg}_floor" geom1="floor" geom2="{leg}_foot" {pair}/>' for leg in LEG_NAMES]
     lines += ['  </contact>', '  <actuator>']
