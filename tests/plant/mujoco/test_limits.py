@@ -137,3 +137,11 @@ def test_without_limits_the_model_is_the_one_before_them():
     limited = build_mjcf(*args, actuators=RANGES)
     assert limited.count('limited="true"') == 12 and "forcerange" not in limited
     assert build_mjcf(*args, actuators=ActuatorParams(leg_force_max_N=20.0)).count('forcerange="-20.0 20.0"') == 4
+
+
+@pytest.mark.parametrize("field, value", [("limit_impedance", 1.0), ("limit_impedance", 0.0),
+                                          ("limit_impedance", True), ("limit_timeconst_s", -1e-4)])
+def test_bad_joint_limit_options_are_refused(field, value):
+    from plant.exceptions import InputError
+    with pytest.raises(InputError, match=f"MujocoParams.{field}"):
+        MujocoParams(**{field: value})
