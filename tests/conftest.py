@@ -6,18 +6,6 @@ import pytest
 
 from bench.runs import compare, progress
 from tests.support.cli_fakes import CALLS, FAILING, fake_load, fake_run
-from tests.support.warm_session import warm_before_workers
-
-
-def pytest_configure(config):
-    """With two or more xdist workers, on an empty numba cache: compile the shared kernels once before the workers
-    start (tests/support/warm_session.py), instead of each worker compiling them at the same time."""
-    workers = config.getoption("numprocesses", None) or 0
-    if hasattr(config, "workerinput") or (isinstance(workers, int) and workers < 2):
-        return
-    if config.getoption("collectonly", False):
-        return
-    warm_before_workers()
 
 
 @pytest.fixture
