@@ -41,11 +41,15 @@ GAIT_PARAMS = Layout([
     ("placement_velocity_feedback", 1),  # 1.0: placement uses the measured velocity, 0.0: the reference velocity
     ("attitude_control", 1), ("attitude_kp_1ps2", 1), ("attitude_kd_1ps", 1), ("height_damping_1ps", 1),
     ("touchdown_velocity_fix", 1),       # 1.0: stance reference starts at v_F - v_B; 0.0: at zero (authors' code)
+    ("heading_placement", 1),            # 1.0: touchdown targets rotated by the turning law (steering runs only)
+    ("heading_gain", 1),                 # k_psi of the turning law [-]
+    ("attitude_heading", 1),             # 1.0: the attitude reference's yaw follows the heading reference
     ("slope_tan", 1),                    # tan(slope) of the ground (0.0: level, the level-only branch)
     ("slope_sec", 1),                    # 1 / cos(slope)
+    ("steering", 1),                     # 1.0: the run's path steers (plant.path.PathParams.steering)
 ])
 """The packed gait parameters ``prm`` (:meth:`GaitParams.pack`): the :class:`GaitParams` fields the controller
-reads (flags as 1.0 / 0.0), then the ground's slope."""
+reads (flags as 1.0 / 0.0), then the ground's slope and whether the path steers."""
 
 GAIT_MEMORY = Layout([
     ("foot_offset_m", 12),           # desired foot position relative to the CoM, world frame, 3 per leg [m]
@@ -58,6 +62,8 @@ GAIT_MEMORY = Layout([
     ("phase_end_s", 1),              # end time of the current phase [s]
     ("velocity_ref_mps", 3),         # reference velocity (for placement) [m/s]
     ("swing_target_m", 12),          # current swing touchdown target, world, 3 per leg [m] (for the schedule)
+    ("heading_ref_rad", 1),          # the heading reference at the phase start [rad] (steering runs)
+    ("yaw_rate_ref_radps", 1),       # its rate, held through the phase [rad/s]
 ])
 """The controller memory ``cs`` (:func:`new_controller_memory`)."""
 
@@ -66,6 +72,7 @@ _SWING_START, _SWING_TARGET = GAIT_MEMORY.slice("swing_start_m"), GAIT_MEMORY.sl
 _ATTITUDE, _ATTITUDE_RATE = GAIT_MEMORY.slice("attitude_ref_rad"), GAIT_MEMORY.slice("attitude_ref_rate_radps")
 _STANCE, _VELOCITY_REF = GAIT_MEMORY.offset("stance"), GAIT_MEMORY.slice("velocity_ref_mps")
 _PHASE_START, _PHASE_END = GAIT_MEMORY.offset("phase_start_s"), GAIT_MEMORY.offset("phase_end_s")
+_HEADING, _YAW_RATE = GAIT_MEMORY.offset("heading_ref_rad"), GAIT_MEMORY.offset("yaw_rate_ref_radps")
 
 
 @dataclass(frozen=True)
@@ -105,6 +112,15 @@ class GaitParams:
         authors' code, which drags the body back).
     joint_kp_1ps2, joint_kd_1ps : float
         Stiff joint PD [1/s^2, 1/s]. Authors: K_d = 2500, K_p = (K_d / 2)^2.
+    heading_placement : bool
+        Turning (runs whose path steers only): the touchdown targets' hip offsets are rotated to the yaw the hip
+        will have at mid-stance, :func:`touchdown_yaw` (Raibert's neutral point for rotation).
+    heading_gain : float
+        ``k_psi`` of :func:`touchdown_yaw`: the share of the heading error at touchdown the placement anticipates
+        [-]. Default 1 (the feet go where the hips will be if the body follows the heading reference).
+    attitude_heading : bool
+        Turning (runs whose path steers only): the attitude reference's yaw tracks the heading reference
+        (``psi_r``, feed-forward ``omega_r``) instead of zero; the stance legs then turn the body (docs/gait.md).
     """
 
     step_time_s: float = 0.25
@@ -122,30 +138,38 @@ class GaitParams:
     touchdown_velocity_fix: bool = True
     joint_kp_1ps2: float = 1250.0**2
     joint_kd_1ps: float = 2500.0
+    heading_placement: bool = True
+    heading_gain: float = 1.0
+    attitude_heading: bool = True
 
     def __post_init__(self) -> None:
         for name in ("step_time_s", "joint_kp_1ps2", "joint_kd_1ps"):
             object.__setattr__(self, name, check.positive(f"GaitParams.{name}", getattr(self, name)))
         for name in ("stand_time_s", "swing_apex_m", "touchdown_depth_m", "capture_gain_s",
-                     "attitude_kp_1ps2", "attitude_kd_1ps", "height_damping_1ps"):
+                     "attitude_kp_1ps2", "attitude_kd_1ps", "height_damping_1ps", "heading_gain"):
             object.__setattr__(self, name, check.non_negative(f"GaitParams.{name}", getattr(self, name)))
         object.__setattr__(self, "swing_offset_x_m",
                            check.finite("GaitParams.swing_offset_x_m", self.swing_offset_x_m, "m"))
-        for name in ("neutral_point", "placement_velocity_feedback", "attitude_control", "touchdown_velocity_fix"):
+        for name in ("neutral_point", "placement_velocity_feedback", "attitude_control", "touchdown_velocity_fix",
+                     "heading_placement", "attitude_heading"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise InputError(f"GaitParams.{name}", getattr(self, name), "true or false")
             object.__setattr__(self, name, bool(getattr(self, name)))
 
-    def pack(self, slope_deg: float = 0.0) -> np.ndarray:
+    def pack(self, slope_deg: float = 0.0, steering: bool = False) -> np.ndarray:
         """The packed array ``prm`` (:data:`GAIT_PARAMS`) the kernels take.
 
         ``slope_deg``: the ground's slope (:attr:`plant.params.GroundParams.slope_deg`), for the touchdown
-        targets on the surface; 0 (level) packs ``tan = 0`` and the level-only branch.
+        targets on the surface; 0 (level) packs ``tan = 0`` and the level-only branch. ``steering``: the run's
+        path steers (:attr:`plant.path.PathParams.steering`); without it the turning terms are never evaluated
+        (a straight run is computed as before they existed).
         """
         slope = check.finite("slope_deg", slope_deg, "deg")
         if abs(slope) > MAX_SLOPE_DEG:
             raise InputError("slope_deg", slope, f"an angle in [-{MAX_SLOPE_DEG:g}, {MAX_SLOPE_DEG:g}] deg")
-        fields = {name: float(getattr(self, name)) for name in GAIT_PARAMS.names if not name.startswith("slope_")}
+        fields = {name: float(getattr(self, name)) for name in GAIT_PARAMS.names
+                  if not name.startswith("slope_") and name != "steering"}
+        fields["steering"] = 1.0 if steering else 0.0
         fields["slope_tan"] = math.tan(math.radians(slope)) if slope != 0.0 else 0.0
         fields["slope_sec"] = 1.0 / math.cos(math.radians(slope)) if slope != 0.0 else 1.0
         return GAIT_PARAMS.pack(fields)
@@ -262,8 +286,41 @@ def yaw_of(x: np.ndarray) -> float:
     return math.atan2(x[S.I_ROT + 3], x[S.I_ROT])
 
 
+def wrap_angle(angle_rad: float) -> float:
+    """``angle_rad`` wrapped into [-pi, pi) [rad]."""
+    return angle_rad - 2.0 * math.pi * math.floor((angle_rad + math.pi) / (2.0 * math.pi))
+
+
+def touchdown_yaw(x: np.ndarray, steer: tuple[float, float, float], params: GaitParams, t_s: float,
+                  t_end_s: float) -> float:
+    """The yaw [rad] the touchdown target's hip offset is rotated by on a run whose path steers (the turning law).
+
+    ``psi_p = psi + omega_p (t_end - t + T / 2)``, ``psi_td = psi_p + k_psi wrap(psi_r(t_end) + omega_r T / 2 - psi_p)``
+
+    with ``psi`` the body's yaw, ``omega_p`` its measured yaw rate (world z; ``placement_velocity_feedback``) or the
+    reference one ``omega_r``, ``psi_r(t_end) = psi_r0 + omega_r (t_end - t_0)`` the heading reference at touchdown
+    and ``k_psi`` = ``heading_gain``. The first term is Raibert's neutral point for rotation (the hip turns by
+    ``omega T`` during the stance, so the foot goes where the hip is at mid-stance; Raibert, *Legged Robots That
+    Balance*, 1986, ch. 5; the MIT Cheetah's placement heuristic rotates the hip the same way, Di Carlo et al.
+    2018); the second anticipates the heading correction the attitude reference makes (docs/gait.md).
+    ``steer = (psi_r0, omega_r, t_0)`` [rad, rad/s, s]: the heading reference at the phase start, its rate and the
+    phase start. ``heading_placement`` off: ``psi`` (today's rule).
+    """
+    yaw = yaw_of(x)
+    if not params.heading_placement:
+        return yaw
+    heading0, omega_r, t0 = steer
+    R = x[S.ROTATION].reshape(3, 3)
+    omega_p = float(R[2] @ x[S.OMEGA]) if params.placement_velocity_feedback else omega_r
+    T = params.step_time_s
+    predicted = yaw + omega_p * (max(0.0, t_end_s - t_s) + 0.5 * T)
+    wanted = heading0 + omega_r * (t_end_s - t0 + 0.5 * T)
+    return predicted + params.heading_gain * wrap_angle(wanted - predicted)
+
+
 def touchdown_target(x: np.ndarray, v_ref: np.ndarray, hip_body: np.ndarray, params: GaitParams,
-                     t_s: float, t_end_s: float, slope_deg: float = 0.0) -> np.ndarray:
+                     t_s: float, t_end_s: float, slope_deg: float = 0.0,
+                     steer: tuple[float, float, float] | None = None) -> np.ndarray:
     """Touchdown point of a swing foot (3,), world [m].
 
     ``target_xy = p_B + R_yaw hip_xy + v_p (t_end - t) + [v_p T / 2] + k_v (v - v_ref) + R_yaw [offset, 0]``
@@ -272,9 +329,10 @@ def touchdown_target(x: np.ndarray, v_ref: np.ndarray, hip_body: np.ndarray, par
     reference one, the bracket present when ``neutral_point``; on the surface:
     ``target_z = x tan(slope) - touchdown_depth_m / cos(slope)`` (the depth along the surface normal;
     ``-touchdown_depth_m`` on level ground).
-    The hip is rotated by the heading only, so body roll/pitch does not move the target.
+    The hip is rotated by the heading only, so body roll/pitch does not move the target; on a run whose path
+    steers (``steer`` given: ``(psi_r0, omega_r, t_0)``, :func:`touchdown_yaw`) by the turning law's yaw.
     """
-    yaw = yaw_of(x)
+    yaw = yaw_of(x) if steer is None else touchdown_yaw(x, steer, params, t_s, t_end_s)
     cy, sy = math.cos(yaw), math.sin(yaw)
     rot = np.array([[cy, -sy], [sy, cy]])
     v = x[S.VELOCITY][:2]
@@ -377,6 +435,26 @@ def matrix_to_rotvec(R: np.ndarray) -> np.ndarray:
     return 0.5 * v if angle < 1e-9 else v * angle / (2.0 * math.sin(angle))
 
 
+def attitude_reference_step(th: np.ndarray, thd: np.ndarray, params: GaitParams, dt_s: float,
+                            steer: tuple[float, float, float] | None, t_s: float) -> None:
+    """One explicit-Euler step ``dt_s`` of the attitude reference ``th``, ``thd`` (rotation vector and its rate,
+    world; in place): ``thd' = -K_p th - K_d thd`` (towards level, zero yaw).
+
+    With ``steer = (psi_r0, omega_r, t_0)`` (a run whose path steers, ``attitude_heading``) the yaw component tracks
+    the heading reference: ``thd_z' = -K_p wrap(th_z - psi_r(t)) - K_d (thd_z - omega_r)``,
+    ``psi_r(t) = psi_r0 + omega_r (t - t_0)``.
+    """
+    kp, kd = params.attitude_kp_1ps2, params.attitude_kd_1ps
+    if steer is None:
+        thd += dt_s * (-kp * th - kd * thd)
+    else:
+        heading0, omega_r, t0 = steer
+        error_z = wrap_angle(th[2] - (heading0 + omega_r * (t_s - t0)))
+        thd[:2] += dt_s * (-kp * th[:2] - kd * thd[:2])
+        thd[2] += dt_s * (-kp * error_z - kd * (thd[2] - omega_r))
+    th += dt_s * thd
+
+
 # ---------------------------------------------------------------- the controller
 def _joint_pd(x: np.ndarray, hip_body: np.ndarray, leg: int, rel_b: np.ndarray, rel_bd: np.ndarray,
               params: GaitParams, u_leg: np.ndarray) -> None:
@@ -389,7 +467,8 @@ def _joint_pd(x: np.ndarray, hip_body: np.ndarray, leg: int, rel_b: np.ndarray, 
 
 
 def controller_step(x: np.ndarray, cs: np.ndarray, a: np.ndarray, t_s: float, dt_s: float,
-                    hips_body: np.ndarray, params: GaitParams, slope_deg: float = 0.0) -> np.ndarray:
+                    hips_body: np.ndarray, params: GaitParams, slope_deg: float = 0.0,
+                    steering: bool = False) -> np.ndarray:
     """One controller evaluation (NumPy reference of :func:`plant.gait_fast.controller`).
 
     Parameters
@@ -407,6 +486,10 @@ def controller_step(x: np.ndarray, cs: np.ndarray, a: np.ndarray, t_s: float, dt
     params : GaitParams
     slope_deg : float
         The ground's slope (touchdown targets on the surface, :func:`touchdown_target`).
+    steering : bool
+        The run's path steers: the turning law places the feet (:func:`touchdown_yaw`) and, with
+        ``attitude_heading``, the attitude reference's yaw tracks the heading reference in ``cs``
+        (:func:`attitude_reference_step`).
 
     Returns
     -------
@@ -416,10 +499,10 @@ def controller_step(x: np.ndarray, cs: np.ndarray, a: np.ndarray, t_s: float, dt
     R = x[S.ROTATION].reshape(3, 3)
     w, v = x[S.OMEGA], x[S.VELOCITY]
     a_s = np.asarray(a, dtype=float) - np.array([0.0, 0.0, params.height_damping_1ps * v[2]])
+    steer = (cs[_HEADING], cs[_YAW_RATE], cs[_PHASE_START]) if steering else None
     if params.attitude_control:
         th, thd = cs[_ATTITUDE], cs[_ATTITUDE_RATE]
-        thd += dt_s * (-params.attitude_kp_1ps2 * th - params.attitude_kd_1ps * thd)
-        th += dt_s * thd
+        attitude_reference_step(th, thd, params, dt_s, steer if params.attitude_heading else None, t_s)
         Rd = rotvec_to_matrix(th)
         wd_b = Rd.T @ thd
     else:  # the paper: rotate the world-frame reference by the actual R_B^T
@@ -437,7 +520,7 @@ def controller_step(x: np.ndarray, cs: np.ndarray, a: np.ndarray, t_s: float, dt
             rel_bd = Rd.T @ dd - np.cross(wd_b, rel_b)
         else:
             s = (t_s - t0) / (t1 - t0)
-            target = touchdown_target(x, cs[_VELOCITY_REF], hips_body[leg], params, t_s, t1, slope_deg)
+            target = touchdown_target(x, cs[_VELOCITY_REF], hips_body[leg], params, t_s, t1, slope_deg, steer)
             cs[_SWING_TARGET][sl] = target
             pos, der = swing_curve(cs[_SWING_START][sl], target, params.swing_apex_m, s)
             if s >= 1.0:

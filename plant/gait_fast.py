@@ -42,6 +42,8 @@ P_ATT_ON, P_ATT_KP = GAIT_PARAMS.offset("attitude_control"), GAIT_PARAMS.offset(
 P_ATT_KD, P_HEIGHT_DAMP = GAIT_PARAMS.offset("attitude_kd_1ps"), GAIT_PARAMS.offset("height_damping_1ps")
 P_TD_VEL_FIX = GAIT_PARAMS.offset("touchdown_velocity_fix")
 P_SLOPE_TAN, P_SLOPE_SEC = GAIT_PARAMS.offset("slope_tan"), GAIT_PARAMS.offset("slope_sec")
+P_HEAD_PLACE, P_HEAD_GAIN = GAIT_PARAMS.offset("heading_placement"), GAIT_PARAMS.offset("heading_gain")
+P_ATT_HEAD, P_STEERING = GAIT_PARAMS.offset("attitude_heading"), GAIT_PARAMS.offset("steering")
 N_PRM = GAIT_PARAMS.size
 
 # ---------------------------------------------------------------- controller memory (plant.gait.GAIT_MEMORY)
@@ -50,6 +52,7 @@ C_SW0, C_SWT = GAIT_MEMORY.offset("swing_start_m"), GAIT_MEMORY.offset("swing_ta
 C_TH, C_THD = GAIT_MEMORY.offset("attitude_ref_rad"), GAIT_MEMORY.offset("attitude_ref_rate_radps")
 C_STANCE, C_VREF = GAIT_MEMORY.offset("stance"), GAIT_MEMORY.offset("velocity_ref_mps")
 C_T0, C_T1 = GAIT_MEMORY.offset("phase_start_s"), GAIT_MEMORY.offset("phase_end_s")
+C_HEADING, C_YAW_RATE = GAIT_MEMORY.offset("heading_ref_rad"), GAIT_MEMORY.offset("yaw_rate_ref_radps")
 N_CS = GAIT_MEMORY.size
 
 
@@ -99,11 +102,37 @@ def swing_curve(p0, p1, apex, s):
 
 
 @njit(cache=True)
+def wrap_angle(angle):
+    """``angle`` wrapped into [-pi, pi) [rad] (ref. :func:`plant.gait.wrap_angle`)."""
+    return angle - 2.0 * math.pi * math.floor((angle + math.pi) / (2.0 * math.pi))
+
+
+@njit(cache=True)
+def touchdown_yaw(x, cs, prm, t, t_end):
+    """The turning law's yaw of the touchdown target's hip offset [rad] (ref. :func:`plant.gait.touchdown_yaw`)."""
+    yaw = math.atan2(x[I_ROT + 3], x[I_ROT])
+    if prm[P_HEAD_PLACE] == 0.0:
+        return yaw
+    omega_r = cs[C_YAW_RATE]
+    if prm[P_PLACE_VEL_FB] > 0.0:  # world yaw rate: row 2 of R_B times the body angular velocity
+        omega_p = x[I_ROT + 6] * x[I_OMEGA] + x[I_ROT + 7] * x[I_OMEGA + 1] + x[I_ROT + 8] * x[I_OMEGA + 2]
+    else:
+        omega_p = omega_r
+    half = 0.5 * prm[P_STEP_TIME]
+    predicted = yaw + omega_p * (max(0.0, t_end - t) + half)
+    wanted = cs[C_HEADING] + omega_r * (t_end - cs[C_T0] + half)
+    return predicted + prm[P_HEAD_GAIN] * wrap_angle(wanted - predicted)
+
+
+@njit(cache=True)
 def touchdown_target(x, cs, body, prm, leg, t, t_end):
     """Planned touchdown point (3,) of ``leg`` for a phase ending at ``t_end``, world [m] (ref. ``plant.gait``)."""
     hx = body[params_fast.B_HIPS + 3 * leg]
     hy = body[params_fast.B_HIPS + 3 * leg + 1]
-    yaw = math.atan2(x[I_ROT + 3], x[I_ROT])  # R[1, 0], R[0, 0]
+    if prm[P_STEERING] > 0.0:
+        yaw = touchdown_yaw(x, cs, prm, t, t_end)
+    else:
+        yaw = math.atan2(x[I_ROT + 3], x[I_ROT])  # R[1, 0], R[0, 0]
     cy, sy = math.cos(yaw), math.sin(yaw)
     remaining = max(0.0, t_end - t)
     fb = prm[P_PLACE_VEL_FB]
@@ -166,6 +195,26 @@ def _rotvec_into(t0, t1, t2, out):
 
 
 @njit(cache=True)
+def _attitude_reference_step(cs, prm, t, dt):
+    """One explicit-Euler step of the attitude reference in ``cs`` (ref. :func:`plant.gait.attitude_reference_step`):
+    towards level and zero yaw, or, on a run whose path steers with ``attitude_heading``, the yaw towards the
+    heading reference ``psi_r0 + omega_r (t - t_0)`` with the feed-forward ``omega_r``."""
+    kp, kd = prm[P_ATT_KP], prm[P_ATT_KD]
+    if prm[P_STEERING] > 0.0 and prm[P_ATT_HEAD] > 0.0:
+        omega_r = cs[C_YAW_RATE]
+        for k in range(2):
+            cs[C_THD + k] += dt * (-kp * cs[C_TH + k] - kd * cs[C_THD + k])
+        error_z = wrap_angle(cs[C_TH + 2] - (cs[C_HEADING] + omega_r * (t - cs[C_T0])))
+        cs[C_THD + 2] += dt * (-kp * error_z - kd * (cs[C_THD + 2] - omega_r))
+        for k in range(3):
+            cs[C_TH + k] += dt * cs[C_THD + k]
+        return
+    for k in range(3):
+        cs[C_THD + k] += dt * (-kp * cs[C_TH + k] - kd * cs[C_THD + k])
+        cs[C_TH + k] += dt * cs[C_THD + k]
+
+
+@njit(cache=True)
 def controller(x, cs, a, t, dt, body, prm, u_leg):
     """Update ``cs`` by ``dt`` and write the joint accelerations ``u_leg`` (12,) (ref.
     :func:`plant.gait.controller_step`).
@@ -179,10 +228,7 @@ def controller(x, cs, a, t, dt, body, prm, u_leg):
     as2 = a[2] - prm[P_HEIGHT_DAMP] * x[I_VEL + 2]
     Rd = np.empty((3, 3))
     if prm[P_ATT_ON] > 0.0:
-        kp, kd = prm[P_ATT_KP], prm[P_ATT_KD]
-        for k in range(3):
-            cs[C_THD + k] += dt * (-kp * cs[C_TH + k] - kd * cs[C_THD + k])
-            cs[C_TH + k] += dt * cs[C_THD + k]
+        _attitude_reference_step(cs, prm, t, dt)
         _rotvec_into(cs[C_TH], cs[C_TH + 1], cs[C_TH + 2], Rd)
         # body-frame rate of the reference: Rd^T thd
         t0, t1, t2 = cs[C_THD], cs[C_THD + 1], cs[C_THD + 2]

@@ -24,6 +24,7 @@ from governors.base import Command
 from plant import gait_fast as gf
 from plant import integrate_fast, params_fast
 from plant.layout import Layout
+from plant.path import PATH_TABLE_SIZE
 from plant.state import INPUT_SIZE, STATE_SIZE
 
 N_SCHEDULE = 4
@@ -93,6 +94,8 @@ CONTEXT = Layout([
     ("under_feet", 1), ("noisy", 1),  # flags 1.0 / 0.0: [model] friction = "under_feet", [sensing] on
     ("body", params_fast.BODY_SIZE), ("ground", params_fast.GROUND_SIZE), ("gait", gf.N_PRM),
     ("speed_profile", gf.SPEED_PROFILE_SIZE),  # the target speed over time (plant.gait_fast.pack_speed_profile)
+    ("path", PATH_TABLE_SIZE),  # the path along which it is walked (plant.path.pack_path)
+    ("path_point", 6),  # a point of the path, scratch (plant.path_fast.path_point)
     ("rk4_work", integrate_fast.WORK_ROWS * STATE_SIZE),  # (integrate_fast.WORK_ROWS, STATE_SIZE) RK4 scratch
     ("u_leg", INPUT_SIZE),  # joint accelerations, scratch
     ("sensed", STATE_SIZE),  # the state as the noisy sensors read it, scratch
@@ -120,6 +123,8 @@ X_BODY, X_BODY_END = CONTEXT.offset("body"), CONTEXT.end("body")
 X_GROUND, X_GROUND_END = CONTEXT.offset("ground"), CONTEXT.end("ground")
 X_PRM, X_PRM_END = CONTEXT.offset("gait"), CONTEXT.end("gait")
 X_PROFILE, X_PROFILE_END = CONTEXT.offset("speed_profile"), CONTEXT.end("speed_profile")
+X_PATH, X_PATH_END = CONTEXT.offset("path"), CONTEXT.end("path")
+X_PATH_POINT = CONTEXT.offset("path_point")
 X_WORK, X_WORK_END = CONTEXT.offset("rk4_work"), CONTEXT.end("rk4_work")
 X_ULEG, X_ULEG_END = CONTEXT.offset("u_leg"), CONTEXT.end("u_leg")
 X_SENSED, X_SENSED_END = CONTEXT.offset("sensed"), CONTEXT.end("sensed")

@@ -64,6 +64,9 @@ from bench.loop.buffers import (
     X_NOISY,
     X_NROWS,
     X_P0,
+    X_PATH,
+    X_PATH_END,
+    X_PATH_POINT,
     X_PRM,
     X_PRM_END,
     X_PROFILE,
@@ -80,6 +83,8 @@ from bench.loop.buffers import (
 )
 from plant import gait_fast as gf
 from plant import params_fast
+from plant import path_fast as pf
+from plant.path import T_KIND
 from plant.state import I_OMEGA, I_POS, I_ROT, I_SLID, I_VEL
 
 
@@ -174,15 +179,28 @@ def _observe_body(x, noisy, noise, logf, row, obs):
 @njit(cache=True)
 def _observe_reference(t, walking, ctx, logf, row, obs):
     """The target reference ``x_r`` (logged and observed) and its rate (observed) at time ``t`` [s]."""
-    ground = ctx[X_GROUND:X_GROUND_END]
     xr = np.empty(6)
     rate = np.empty(6)
-    gf.target_reference(t, walking, ctx[X_P0:X_P0 + 3], ctx[X_ZREF], ctx[X_PROFILE:X_PROFILE_END],
-                        ground[params_fast.G_SIN], ground[params_fast.G_COS], xr, rate)
+    reference_into(t, walking, ctx, xr, rate)
     for k in range(6):
         logf[row, L_XR + k] = xr[k]
         obs[O_XR + k] = xr[k]
         obs[O_RATE + k] = rate[k]
+
+
+@njit(cache=True)
+def reference_into(t, walking, ctx, xr, rate):
+    """The target reference ``x_r`` and its rate at time ``t`` [s] into ``xr``, ``rate`` (6,); returns the heading
+    reference [rad] and its rate [rad/s]. Today's straight reference (:func:`plant.gait_fast.target_reference`,
+    heading 0) unless the run's path steers (:func:`plant.path_fast.path_reference`)."""
+    table = ctx[X_PATH:X_PATH_END]
+    if table[T_KIND] > 0.0:
+        return pf.path_reference(t, walking, ctx[X_P0:X_P0 + 3], ctx[X_ZREF], ctx[X_PROFILE:X_PROFILE_END], table,
+                                 xr, rate, ctx[X_PATH_POINT:X_PATH_POINT + 6])
+    ground = ctx[X_GROUND:X_GROUND_END]
+    gf.target_reference(t, walking, ctx[X_P0:X_P0 + 3], ctx[X_ZREF], ctx[X_PROFILE:X_PROFILE_END],
+                        ground[params_fast.G_SIN], ground[params_fast.G_COS], xr, rate)
+    return 0.0, 0.0
 
 
 @njit(cache=True)
@@ -290,11 +308,12 @@ def start_phase_if_due(x, cs, row, ctx):
     """If control row ``row`` (within the run) starts a walking phase, switch the gait to it
     (:func:`plant.gait_fast.switch_phase`, the phase's stance legs from the actual feet) with the placement's
     reference velocity at the switch the target's; with ``[sensing]`` on the attitude reference restarts where
-    the noisy attitude sensor says. Call it after the fall check of the step before ``row``."""
+    the noisy attitude sensor says; the heading reference and its rate at the switch go to the gait's memory (the
+    gait holds the heading reference ``heading + yaw_rate (t - t_0)`` through the phase). Call it after the fall
+    check of the step before ``row``."""
     stand = int(ctx[X_STAND])
     if row >= int(ctx[X_NROWS]) or row < stand or (row - stand) % int(ctx[X_SPP]) != 0:
         return
-    ground = ctx[X_GROUND:X_GROUND_END]
     f1, f2 = stance_legs(phase_of(row, ctx))
     mask = np.zeros(4)
     mask[f1] = 1.0
@@ -302,8 +321,9 @@ def start_phase_if_due(x, cs, row, ctx):
     t = row * ctx[X_DTC]
     xr = np.empty(6)
     rate = np.empty(6)
-    gf.target_reference(t, True, ctx[X_P0:X_P0 + 3], ctx[X_ZREF], ctx[X_PROFILE:X_PROFILE_END],
-                        ground[params_fast.G_SIN], ground[params_fast.G_COS], xr, rate)
+    heading, yaw_rate = reference_into(t, True, ctx, xr, rate)
+    cs[gf.C_HEADING] = heading
+    cs[gf.C_YAW_RATE] = yaw_rate
     cs[gf.C_VREF] = xr[3]
     cs[gf.C_VREF + 1] = xr[4]
     cs[gf.C_VREF + 2] = xr[5]

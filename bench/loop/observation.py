@@ -5,7 +5,7 @@ The observation's arrays are views of that step's buffer (the loop takes a fresh
 observation is never overwritten); the constants are read-only arrays shared by every step. What stays constant
 while walking is passed as a constant, not read from the buffer (a view and a ``float()`` cost about 0.2 us per
 step): the friction coefficient without ``[model] friction = "under_feet"``, the reference's rate without a speed
-change.
+change on a straight line.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ def observation_maker(sc: Scenario, K: np.ndarray, faces: np.ndarray) -> Observa
     normal = sc.ground.surface_normal
     normal.setflags(write=False)
     mu_fixed = None if sc.model.under_feet else float(sc.model_mu)
-    rate_fixed = None if any(e.kind == "speed" for e in sc.events) else _constant_rate(sc)
+    rate_fixed = None if any(e.kind == "speed" for e in sc.events) or sc.path.steering else _constant_rate(sc)
     if sc.model.force_bound:
         return _bounded(observation_maker_plain(sc, K, faces, normal, mu_fixed, rate_fixed), sc.model.force_max_N)
     return observation_maker_plain(sc, K, faces, normal, mu_fixed, rate_fixed)

@@ -20,6 +20,7 @@ from bench.scenario import Scenario
 from plant import gait_fast as gf
 from plant import params_fast
 from plant.gait import TrotSchedule, speed_breakpoints
+from plant.path import pack_path
 from plant.state import POSITION
 
 
@@ -119,7 +120,8 @@ def plan_run(sc: Scenario) -> RunPlan:
 def pack_context(sc: Scenario, p_ref0: np.ndarray, rows: RowPlan, noise: np.ndarray | None) -> np.ndarray:
     """The run context :data:`bench.loop.buffers.CONTEXT` of scenario ``sc`` (scratch fields zero): the reference
     starting at the standing CoM ``p_ref0`` (3,) [m], the target speed over time (``[run] speed_mps`` and the
-    speed events), the packed plant and gait parameters; followed by the sensor noise of every control step
+    speed events), the path (``[target] path``, :func:`plant.path.pack_path`), the packed plant and gait
+    parameters; followed by the sensor noise of every control step
     (``noise`` (n_rows, NOISE_SIZE), when ``[sensing]`` is on)."""
     body, ground = params_fast.pack_params(sc.husky, sc.ground, sc.actuators)  # [actuators]: docs/plant.md 2d
     changes = [(e.t_s, e.speed_mps, e.duration_s) for e in sc.events if e.kind == "speed"]
@@ -130,8 +132,9 @@ def pack_context(sc: Scenario, p_ref0: np.ndarray, rows: RowPlan, noise: np.ndar
         "min_height_m": sc.min_height_m, "max_height_m": sc.max_height_m, "max_tilt_rad": math.radians(sc.max_tilt_deg),
         "control_period_steps": sc.control_period_steps, "stand_rows": rows.stand_rows,
         "rows_per_phase": rows.rows_per_phase, "n_rows": rows.n_rows, "body": body, "ground": ground,
-        "gait": sc.gait.pack(sc.ground.slope_deg),
+        "gait": sc.gait.pack(sc.ground.slope_deg, sc.path.steering),
         "speed_profile": gf.pack_speed_profile(speed_breakpoints(sc.speed_mps, sc.gait.stand_time_s, changes)),
+        "path": pack_path(sc.path),
         "model_mu_s": sc.model_mu, "pyramid_divisor": sc.pyramid_divisor,
         "under_feet": 1.0 if sc.model.under_feet else 0.0, "noisy": 0.0 if noise is None else 1.0,
     })

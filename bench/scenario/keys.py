@@ -26,10 +26,16 @@ from governors.tip import PYRAMID_FACE_COUNTS
 from plant.gait import GaitParams
 from plant.mujoco.params import MujocoParams
 from plant.params import ActuatorParams, GroundParams, HuskyParams
+from plant.path import PathParams
+
+PATH_DEFAULTS: dict[str, Any] = {f.name: list(f.default) if isinstance(f.default, tuple) else f.default
+                                 for f in fields(PathParams)}
+"""The path keys of ``[target]`` (``path``, ``radius_m``, ``waypoints_m``, ``lateral_speed_mps``, ``yaw_rate_dps``,
+``heading``) and their defaults, those of :class:`plant.path.PathParams`, which checks them (docs/gait.md)."""
 
 DEFAULTS: dict[str, dict[str, Any]] = {
     "controller": {"kp": [0.0, 15.0, 20.0], "kd": [5.0, 5.0, 0.0], "u_min_N": 1.0},
-    "target": {"speed_mps": 0.2, "height_m": None},
+    "target": {"speed_mps": 0.2, "height_m": None, **PATH_DEFAULTS},
     "run": {"n_steps": 20, "physics_dt_s": 1e-4, "control_period_steps": 1, "min_height_m": 0.3,
             "max_height_m": 0.8, "max_tilt_deg": 30.0, "seed": 0},
     "initial": {"height_m": None, "preload": True, "com_offset_m": [0.0, 0.0, 0.0]},

@@ -31,6 +31,7 @@ from plant.exceptions import ScenarioError
 from plant.gait import GaitParams
 from plant.mujoco.params import MujocoParams
 from plant.params import ActuatorParams, GroundParams, HuskyParams
+from plant.path import PathParams
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,8 @@ class Scenario:
         ``[sensing]`` and ``[run] seed``: the observation noise (default: none).
     actuators : ActuatorParams or None
         ``[actuators]``: the legs' actuator limits (docs/plant.md 2d); None without the table (no limits).
+    path : PathParams
+        The path keys of ``[target]`` (:class:`plant.path.PathParams`; default: the straight line along +x).
 
     initial_com_offset_m : ndarray (3,)
         Initial displacement of the body from its standing pose, feet left where they stand [m].
@@ -135,6 +138,7 @@ class Scenario:
     model: ModelBelief | None = None
     sensing: SensingNoise = SensingNoise()
     actuators: ActuatorParams | None = field(default=None, repr=False)
+    path: PathParams = field(default=PathParams(), repr=False)
 
     # ------------------------------------------------------------------ derived
     @property

@@ -34,6 +34,7 @@ from bench.scenario.keys import (
     MAX_COM_OFFSET_M,
     OPTIONAL_SECTION_CLASSES,
     OWN_TABLE,
+    PATH_DEFAULTS,
     SECTION_CLASSES,
     SECTIONS,
     Key,
@@ -42,6 +43,7 @@ from bench.scenario.memory import check_log_fits
 from bench.scenario.randomize import Randomize, parse_randomize
 from bench.scenario.randomize import check_against as check_randomize
 from plant.exceptions import InputError, ScenarioError
+from plant.path import PathParams
 
 
 # ---------------------------------------------------------------- the table's shape
@@ -78,6 +80,8 @@ def scenario_fields(data: Mapping[str, Any], source: str) -> dict[str, Any]:
     built = {section: build_section(source, section, cls, tables[section]) for section, cls in SECTION_CLASSES.items()}
     values = checked_keys(tables, source, built)
     husky, ground, gait = built["robot"], built["ground"], built["gait"]
+    path = build_section(source, "target", PathParams, {key: tables["target"][key] for key in PATH_DEFAULTS})
+    _check_path(source, path, ground, values["plant.backend"])
     randomize = parse_randomize(source, tables["randomize"])
     _check_com_offset(source, values["initial.com_offset_m"], randomize)
     _check_heights(source, values["run.min_height_m"], values["run.max_height_m"])
@@ -100,7 +104,7 @@ def scenario_fields(data: Mapping[str, Any], source: str) -> dict[str, Any]:
     K.setflags(write=False)
     plain = {key.attribute: values[key.name] for key in KEYS if key.attribute}
     return dict(plain, husky=husky, ground=ground, gait=gait, K=K, mujoco=built["mujoco"], randomize=randomize,
-                events=events, model=model, sensing=sensing, actuators=optional["actuators"])
+                events=events, model=model, sensing=sensing, actuators=optional["actuators"], path=path)
 
 
 def _with_defaults(data: Mapping[str, Any], source: str) -> dict[str, dict]:
@@ -258,6 +262,22 @@ def _check_gait_timing(source: str, step_time_s: float, stand_time_s: float, con
     if stand_time_s <= 0.0:
         raise ScenarioError(source, "gait.stand_time_s", stand_time_s,
                             "a standing phase > 0 s (the run starts on four feet)")
+
+
+def _check_path(source: str, path: PathParams, ground: Any, backend: str) -> None:
+    """A path other than today's straight line (``[target] path``, a lateral speed or a yaw rate) is walked on level
+    ground by the HROM only (phase 1 of issue 21): refused on a slope and with ``plant.backend = "mujoco"``."""
+    if not path.steering:
+        return
+    key = "target.path" if path.path != "line" else ("target.yaw_rate_dps" if path.yaw_rate_dps else
+                                                     "target.lateral_speed_mps")
+    value = getattr(path, key.split(".")[1])
+    if backend == "mujoco":
+        raise ScenarioError(source, key, value, "\"line\" with no lateral speed or yaw rate with plant.backend = "
+                            "\"mujoco\" (turning is the HROM's for now: docs/gait.md)")
+    if ground.slope_deg != 0.0:
+        raise ScenarioError(source, key, value, "\"line\" with no lateral speed or yaw rate on a slope "
+                            "(ground.slope_deg != 0; the curved references are level: docs/gait.md)")
 
 
 def _check_mujoco_actuators(source: str, table: Any) -> None:
