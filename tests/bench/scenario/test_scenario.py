@@ -177,6 +177,10 @@ def _resolved_values(sc: Scenario) -> dict:
     values.pop("sensing")
     assert values.pop("actuators") is None  # [actuators] (docs/plant.md 2d): absent, no limits
     assert values["ground"].pop("slope_deg") == 0.0 and values["ground"].pop("patches") == []
+    # the turning additions (issue 21: plant.path, plant.gait): a straight line, the turning terms at their defaults
+    assert not sc.path.steering and values.pop("path")["path"] == "line"
+    assert [values["gait"].pop(k) for k in ("heading_placement", "heading_gain", "attitude_heading")] == [True, 1.0,
+                                                                                                         True]
     return values
 
 
