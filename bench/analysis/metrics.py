@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from bench.analysis.path_metrics import path_metrics
 from plant.state import LEG_NAMES
 
 MODEL_VIOLATION_TOL_N = 1e-4
@@ -80,6 +81,12 @@ METRICS: tuple[Metric, ...] = (
         Metric(f"model_violation_steps_{cls}", "Int64", "-", f"control steps with a {cls} row of h_w < 0 (0 if off)"),
         Metric(f"model_violation_max_{cls}_N", "float64", "N",
                f"largest violation of a {cls} row, max(0, -h_w) (NaN if the class is off)"))),
+    # following a path ([target] path, bench.analysis.path_metrics; issue 21)
+    Metric("cross_track_rms_m", "float64", "m", "RMS distance from the reference along its normal (cross-track)"),
+    Metric("cross_track_max_m", "float64", "m", "largest cross-track error"),
+    Metric("heading_error_rms_deg", "float64", "deg", "RMS of the yaw minus the heading reference"),
+    Metric("path_progress_m", "float64", "m", "body velocity along the reference's tangent, integrated"),
+    Metric("path_speed_mps", "float64", "m/s", "path_progress_m over the walking time"),
 )
 """Every key of :func:`summarize`'s result, in order: the one declaration of the summary metrics."""
 
@@ -129,6 +136,8 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
         ``compute_*_us``: median/p95/p99/max of ``compute_ns`` [us];
         ``solver_internal_median_us``: median of the solver-reported time (NaN if none reported);
         ``fallbacks``: rows with a fallback command;
+        ``cross_track_rms_m``, ``cross_track_max_m``, ``heading_error_rms_deg``, ``path_progress_m``,
+        ``path_speed_mps``: following the path (:mod:`bench.analysis.path_metrics`);
         ``loop_steps_per_s``: physics steps per wall-clock second of the whole loop (plant, controller,
         enforcer, logging); ``realtime_factor``: simulated time / wall-clock time.
     """
@@ -149,6 +158,7 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
     out["loop_steps_per_s"] = float(physics_steps / wall) if ok else float("nan")
     out["realtime_factor"] = float(physics_steps * float(scenario.physics_dt_s) / wall) if ok else float("nan")
     out.update(actuator_metrics(walk))
+    out.update(path_metrics(walk, scenario))
     return {key: out[key] for key in SUMMARY_KEYS}
 
 

@@ -15,6 +15,7 @@ import pandas as pd
 from bench.loop.enforcers import REFERENCE_ENFORCER
 from bench.report.limits import limits_section
 from bench.report.tables import SUMMARY_HEADERS, SWEEP_METRICS, TIMING_HEADERS, format_value, markdown_table
+from bench.report.tracking import path_section
 from bench.scenario import Scenario
 from bench.store.files import SWEEP_CSV
 from plant.exceptions import InputError
@@ -223,6 +224,7 @@ def _summary_section(summary: pd.DataFrame, scenario: Scenario | None) -> list[s
     shown = summary[[c for c in SUMMARY_HEADERS if c in summary.columns]]
     out += [markdown_table(shown, SUMMARY_HEADERS), ""]
     out += limits_section(summary, scenario is not None and scenario.actuators is not None)
+    out += path_section(summary, scenario is not None and scenario.path.steering)
     out += binding_note(summary, scenario.unbound_note if scenario is not None else "")
     for note in scenario.report_notes if scenario is not None else ():
         out += [note, ""]

@@ -50,7 +50,9 @@ ADDED_COLUMNS: tuple[str, ...] = ("model_unknown_steps",
                                   "actuator_saturated_steps", "actuator_saturated_fraction",  # issue 26
                                   "joint_stop_steps", "leg_force_peak_N",
                                   *(f"model_violation_{what}" for cls in ("friction", "unilateral", "force_bound")
-                                    for what in (f"steps_{cls}", f"max_{cls}_N")))  # issue 26: the row classes
+                                    for what in (f"steps_{cls}", f"max_{cls}_N")),  # issue 26: the row classes
+                                  "cross_track_rms_m", "cross_track_max_m", "heading_error_rms_deg",  # issue 21
+                                  "path_progress_m", "path_speed_mps")
 
 SUMMARY_COLUMNS: tuple[SummaryColumn, ...] = STATUS_COLUMNS + METRIC_COLUMNS
 METRIC_NAMES: tuple[str, ...] = tuple(c.name for c in METRIC_COLUMNS)

@@ -1,5 +1,5 @@
-"""The per-class model metrics (bench/analysis/metrics.py, the last block of METRICS) from the logged per-class
-minima (bench/analysis/schema.py, the ``h_class_min`` group after ``h_w_min``)."""
+"""The per-class model metrics (bench/analysis/metrics.py, the last block of METRICS before the path metrics) from
+the logged per-class minima (bench/analysis/schema.py, the ``h_class_min`` group after ``h_w_min``)."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ CLASSES = ("friction", "unilateral", "force_bound")
 
 class _Scenario:
     control_period_steps = 1
+    gait = type("Gait", (), {"stand_time_s": 0.0})
     control_dt_s = 1e-3
     physics_dt_s = 1e-3
     u_min_N = 1.0
@@ -29,8 +30,9 @@ def test_the_class_columns_are_one_block_after_h_w_min():
     assert names[start:start + 6] == expected and list(GROUPS["h_class_min"]) == expected
 
 
-def test_the_class_metrics_are_the_last_block_of_metrics():
+def test_the_class_metrics_are_the_last_block_of_metrics_before_the_path_metrics():
     names = [m.name for m in metrics.METRICS]
+    names = names[:names.index("cross_track_rms_m")]  # issue 21's path metrics, appended after them
     assert names[-6:] == [f"model_violation_{w}" for c in CLASSES for w in (f"steps_{c}", f"max_{c}_N")]
 
 

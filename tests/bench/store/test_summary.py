@@ -23,7 +23,9 @@ def test_summary_schema_is_declared_once_and_covers_the_issue_metrics():
     ).split()
     class_keys = [f"model_violation_{what}" for cls in ("friction", "unilateral", "force_bound")
                   for what in (f"steps_{cls}", f"max_{cls}_N")]  # issue 26: the row classes, appended
-    assert list(METRIC_NAMES) == issue_keys + class_keys
+    path_keys = ["cross_track_rms_m", "cross_track_max_m", "heading_error_rms_deg", "path_progress_m",
+                 "path_speed_mps"]  # issue 21: following a path, appended
+    assert list(METRIC_NAMES) == issue_keys + class_keys + path_keys
     table = ResultsTable()
     assert table.to_frame().columns.tolist() == list(SUMMARY_NAMES)
     assert dict(table.to_frame().dtypes.astype(str)) == table.dtypes
