@@ -211,6 +211,37 @@ def figure_compare(logs: Mapping[str, pd.DataFrame], mu_s: float, title: str):
     return _finish(fig, title)
 
 
+def leaves_the_line(log: pd.DataFrame) -> bool:
+    """Whether the run's reference leaves the straight line along x (a path that steers: the top view is drawn)."""
+    lateral = log["xr_py"].to_numpy()
+    return bool(len(lateral) and np.nanmax(lateral) - np.nanmin(lateral) > 1e-9)
+
+
+def figure_top_view(logs: Mapping[str, pd.DataFrame], title: str):
+    """The path from above, every enforcer (one panel each): the reference position (dashed), the body's CoM (a
+    cross where it fell, at the log's last row) and the stance feet at the start of every step (dots)."""
+    plt = _pyplot()
+    names = list(logs)
+    fig, axes = plt.subplots(1, len(names), figsize=(3.3 * len(names) + 1, 3.8), sharex=True, sharey=True,
+                             squeeze=False)
+    for ax, name in zip(axes[0], names):
+        log = logs[name]
+        walk = log[log["stance_pair"] >= 0]
+        ax.plot(log["xr_px"], log["xr_py"], "k--", lw=0.9, label="reference")
+        ax.plot(log["p_x"], log["p_y"], lw=1.0, color="C0", label="CoM")
+        starts = walk[np.diff(np.concatenate([[-1], walk["stance_pair"].to_numpy()])) != 0]
+        for leg in LEG_NAMES:
+            ax.plot(starts[f"foot_{leg}_x"], starts[f"foot_{leg}_y"], ".", ms=2, color="0.55")
+        ax.plot(log["p_x"].iloc[-1], log["p_y"].iloc[-1], "x", color="C3", ms=7)
+        ax.set_title(name)
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlabel("x [m]")
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel("y [m]")
+    axes[0, 0].legend(loc="best", fontsize=8)
+    return _finish(fig, title)
+
+
 def figure_compute_times(replay_samples: pd.DataFrame | None, logs: Mapping[str, pd.DataFrame], title: str):
     """Distributions of per-call compute time on a log axis: replayed (fair) and in-loop."""
     plt = _pyplot()

@@ -158,8 +158,9 @@ def _reference_figures(ok_logs: Mapping[str, pd.DataFrame], bound: float) -> lis
 
 def _comparison_figures(ok_logs: Mapping[str, pd.DataFrame], bound: float, metadata: Mapping[str, Any], figures: bool,
                         timing_samples: pd.DataFrame | None) -> list[_FigureSpec]:
-    """Every enforcer side by side: GRF and constraints, the stance GRF in the friction pyramid (only when the
-    figures are drawn: its caption counts the points), the compute-time distributions."""
+    """Every enforcer side by side: GRF and constraints, the path from above (a reference that leaves the line), the
+    stance GRF in the friction pyramid (only when the figures are drawn: its caption counts the points), the
+    compute-time distributions."""
     specs: list[_FigureSpec] = []
     if ok_logs:
         specs.append((
@@ -168,6 +169,14 @@ def _comparison_figures(ok_logs: Mapping[str, pd.DataFrame], bound: float, metad
             "Per enforcer (columns): the actual friction ratio max(|u_x|,|u_y|)/u_z of the stance feet (mu_s dashed), "
             "the model constraint min h_w (min h_r faint) and the actual violation.",
             lambda: _figures.figure_compare(ok_logs, bound, "GRF and constraints, every enforcer"),
+        ))
+    if ok_logs and any(_figures.leaves_the_line(log) for log in ok_logs.values()):
+        specs.append((
+            "Every enforcer: the path from above",
+            "top_view.png",
+            "Top view per enforcer: the reference along the path (dashed), the body's CoM and the stance feet at the "
+            "start of every step; a cross marks the last row (where a fall stopped the run).",
+            lambda: _figures.figure_top_view(ok_logs, "The path from above, every enforcer"),
         ))
     if ok_logs and figures:
         scene = scene_from_metadata(metadata)

@@ -36,3 +36,19 @@ def test_compute_time_axis_is_logarithmic():
     fig = report.figure_compute_times(None, {"erg": synthetic_log(100)}, "t")
     assert fig.axes[0].get_xscale() == "log"
     report.figures._pyplot().close(fig)
+
+
+def test_the_top_view_is_drawn_for_a_path_that_leaves_the_line():
+    from bench.report import figures
+
+    straight = synthetic_log(400, seed=1)
+    straight["xr_py"] = 0.0
+    assert not figures.leaves_the_line(straight)
+    curved = synthetic_log(400, seed=2)
+    th = 0.2 * curved["time_s"].to_numpy()
+    curved["xr_px"], curved["xr_py"] = np.sin(th), 1.0 - np.cos(th)
+    assert figures.leaves_the_line(curved)
+    fig = figures.figure_top_view({"none": curved, "erg": curved}, "top view")
+    assert len(fig.axes) == 2 and fig.axes[0].get_aspect() == 1.0
+    assert [line.get_label() for line in fig.axes[0].lines[:2]] == ["reference", "CoM"]
+    figures._pyplot().close(fig)
