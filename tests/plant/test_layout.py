@@ -113,9 +113,10 @@ def test_the_bound_offsets_keep_their_values():
     gf = gait_fast
     assert [gf.P_JOINT_KP, gf.P_JOINT_KD, gf.P_STEP_TIME, gf.P_SWING_APEX, gf.P_SWING_OFFSET_X, gf.P_TD_DEPTH,
             gf.P_CAPTURE_GAIN, gf.P_NEUTRAL_POINT, gf.P_PLACE_VEL_FB, gf.P_ATT_ON, gf.P_ATT_KP, gf.P_ATT_KD,
-            gf.P_HEIGHT_DAMP, gf.P_TD_VEL_FIX, gf.P_SLOPE_TAN, gf.P_SLOPE_SEC, gf.N_PRM] == list(range(17))
+            gf.P_HEIGHT_DAMP, gf.P_TD_VEL_FIX, gf.P_HEAD_PLACE, gf.P_HEAD_GAIN, gf.P_ATT_HEAD, gf.P_SLOPE_TAN,
+            gf.P_SLOPE_SEC, gf.P_STEERING, gf.N_PRM] == list(range(21))
     assert (gf.C_D, gf.C_DD, gf.C_SW0, gf.C_TH, gf.C_THD, gf.C_STANCE, gf.C_T0, gf.C_T1, gf.C_VREF, gf.C_SWT,
-            gf.N_CS) == (0, 12, 24, 36, 39, 42, 46, 47, 48, 51, 63)
+            gf.C_HEADING, gf.C_YAW_RATE, gf.N_CS) == (0, 12, 24, 36, 39, 42, 46, 47, 48, 51, 63, 64, 65)
     assert (gf.SP_COUNT, gf.SP_BREAKPOINTS, gf.SPEED_PROFILE_SIZE) == (0, 1, 67)
     assert (gf.N_POS, gf.N_VEL, gf.N_ATT, gf.N_OMEGA, gf.SENSOR_NOISE.size) == (0, 3, 6, 9, 12)
     assert (model.S_FOUND, model.S_FORCE, model.S_DIST, model.S_POS, model.S_NORMAL, model.S_TANGENT,
