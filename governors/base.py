@@ -15,11 +15,19 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .tip import DEFAULT_FACES, ROW_CLASSES
+from .tip import DEFAULT_FACES, ROW_CLASSES, WORKSPACE_ROWS
 
 NO_HIPS = np.full((2, 3), np.nan)
 """The default of :attr:`Observation.stance_hips` (NaN: not given; read only with a finite ``force_max_N``)."""
 NO_HIPS.setflags(write=False)
+
+NO_ROTATION = np.full((3, 3), np.nan)
+"""The default of :attr:`Observation.body_rotation` (NaN: not given; read only with the workspace rows on)."""
+NO_ROTATION.setflags(write=False)
+
+NO_JOINT_RANGES = np.full((3, 2), np.nan)
+"""The default of :attr:`Observation.joint_ranges` (NaN: not given; read only with the workspace rows on)."""
+NO_JOINT_RANGES.setflags(write=False)
 
 LEVEL_NORMAL = np.array([0.0, 0.0, 1.0])
 """The surface normal of level ground (the default of :attr:`Observation.surface_normal`; read-only)."""
@@ -78,9 +86,20 @@ class Observation:
         The force bound the model believes, per stance leg along its axis: ``F_max - n_leg . u >= 0`` [N]
         (``[model] constraints`` with ``"force_bound"`` and ``[model] force_max_N``; docs/tip.md). ``inf``
         (the default): the row class is off and the rows are today's.
+    body_rotation : ndarray (3, 3)
+        ``R_B``, body to world [-] (the plant's attitude; read only with the workspace rows on). Default NaN.
+    joint_ranges : ndarray (3, 2)
+        The ``(min, max)`` of the stance legs' leg length [m], frontal and sagittal hip angles [rad]
+        (:data:`governors.tip.WORKSPACE_JOINTS`; the plant's ``[actuators]`` ranges, which the model believes; read
+        only with the workspace rows on). Default NaN.
+    workspace_preview_s : float
+        The preview time ``T`` of the workspace rows [s] (``[model] constraints`` with ``"workspace"`` and
+        ``[model] workspace_preview_s``; :func:`governors.tip.workspace_rows`). NaN (the default): the row class is
+        off and the rows are today's.
 
-    Properties: :attr:`n_bound_rows` (force-bound rows per foot, 0 or 1) and :attr:`row_classes` (the enabled
-    classes of :data:`governors.tip.ROW_CLASSES`, in their order within a foot's rows).
+    Properties: :attr:`n_bound_rows` (force-bound rows per foot, 0 or 1), :attr:`n_workspace_rows` (the workspace
+    block, 0 or 12) and :attr:`row_classes` (the enabled classes of :data:`governors.tip.ROW_CLASSES`, in their
+    order).
     """
 
     time_s: float
@@ -101,6 +120,9 @@ class Observation:
     surface_normal: np.ndarray = field(default_factory=lambda: LEVEL_NORMAL)
     stance_hips: np.ndarray = field(default_factory=lambda: NO_HIPS)
     force_max_N: float = math.inf
+    body_rotation: np.ndarray = field(default_factory=lambda: NO_ROTATION)
+    joint_ranges: np.ndarray = field(default_factory=lambda: NO_JOINT_RANGES)
+    workspace_preview_s: float = math.nan
 
     @property
     def n_bound_rows(self) -> int:
@@ -108,9 +130,17 @@ class Observation:
         return 1 if math.isfinite(self.force_max_N) else 0
 
     @property
+    def n_workspace_rows(self) -> int:
+        """Workspace rows of the stance pair: :data:`governors.tip.WORKSPACE_ROWS` with a finite
+        :attr:`workspace_preview_s`, else 0."""
+        return WORKSPACE_ROWS if math.isfinite(self.workspace_preview_s) else 0
+
+    @property
     def row_classes(self) -> tuple[str, ...]:
-        """The enabled row classes, in their order within a foot's rows (:data:`governors.tip.ROW_CLASSES`)."""
-        return ROW_CLASSES if self.n_bound_rows else ROW_CLASSES[:2]
+        """The enabled row classes, in their order (:data:`governors.tip.ROW_CLASSES`)."""
+        on = {"friction": True, "unilateral": True, "force_bound": bool(self.n_bound_rows),
+              "workspace": bool(self.n_workspace_rows)}
+        return tuple(name for name in ROW_CLASSES if on[name])
 
 
 @dataclass(frozen=True, slots=True)

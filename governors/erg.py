@@ -343,6 +343,8 @@ class ErgEnforcer:
         gains = (self.alpha_r, self.alpha_t, self.alpha_n, 1.0 if self._recover else 0.0)
         self._kernel = None
         self._bound = False  # the compiled path's kernel: with the force-bound rows (set by reset)
+        self._rows = False  # ... with the workspace rows (governors.erg_rows_fast; set by reset)
+        self._J_x, self._d_x = np.zeros((tip.WORKSPACE_ROWS, 3)), np.zeros(tip.WORKSPACE_ROWS)
         if fast:
             from . import erg_fast
 
@@ -414,21 +416,22 @@ class ErgEnforcer:
                 f"(alpha_r={self.alpha_r}, alpha_t={self.alpha_t}, alpha_n={self.alpha_n} 1/s)",
             )
         validate.check_bound(obs)
+        workspace = validate.check_workspace(obs)
         hips, f_max = bound_of(obs)
         start = x_p
         try:
-            J_r, d_r = tip.constraint_rows(x_p, feet, K, mass, mu_s, u_min, faces, obs.surface_normal, hips, f_max)
+            J_r, d_r = stacked_rows(obs, x_p, K)
             if float(np.min(J_r @ x_r + d_r)) >= 0.0:
                 start = x_r
         except SingularSupportError:
             pass
         self._x_w[:] = start
-        self._n_rows = tip.n_rows(faces, tip.bound_count(f_max))
+        self._n_rows = tip.n_rows(faces, tip.bound_count(f_max), workspace)
         if self._kernel is not None:  # the compiled path reads the ground's normal once per run, here
             from . import erg_fast
 
             erg_fast.set_surface(self._work, obs.surface_normal)
-            self._use_bound_kernel(math.isfinite(f_max))
+            self._use_bound_kernel(math.isfinite(f_max), workspace)
         self._last = np.full(RESULT_SIZE, np.nan)
         self._last_a = np.zeros(3)
         if self._kernel is not None:
@@ -436,18 +439,28 @@ class ErgEnforcer:
             # one call for these argument types now, on a throw-away copy of the state, so that the first timed
             # command() does not include numba's first dispatch (its conversion rules for the arrays' types)
             extra = (np.ascontiguousarray(hips, dtype=np.float64), f_max) if self._bound else ()
+            if self._rows:
+                extra = (np.ascontiguousarray(obs.stance_hips, dtype=np.float64), f_max,
+                         *validate.workspace_acceleration_rows(obs))
             self._kernel(x_p, x_r, feet, K, np.ascontiguousarray(faces, dtype=np.float64), self._work.copy(),
                          np.empty(self._out_size), np.empty((2, 3)), mass, mu_s, u_min, dt, *extra)
 
-    def _use_bound_kernel(self, bound: bool) -> None:
-        """The compiled path for a run with (``bound``) or without the force-bound rows: the kernel of
-        :func:`governors.erg_fast.erg_command_bound` (compiled at the first such run) or the paper's."""
+    def _use_bound_kernel(self, bound: bool, workspace: bool = False) -> None:
+        """The compiled path for a run with (``bound``) or without the force-bound rows, with or without the
+        ``workspace`` rows: the kernel of :func:`governors.erg_rows_fast.erg_command_rows` with the workspace rows,
+        else :func:`governors.erg_fast.erg_command_bound` with the bound (each compiled at the first such run), or
+        the paper's."""
         from . import erg_fast
 
-        if bound == self._bound:
+        if bound == self._bound and workspace == self._rows:
             return
-        self._bound = bound
-        self._kernel = erg_fast.bound_command_kernel() if bound else erg_fast.command_kernel()
+        self._bound, self._rows = bound, workspace
+        if workspace:
+            from . import erg_rows_fast
+
+            self._kernel = erg_rows_fast.rows_command_kernel()
+        else:
+            self._kernel = erg_fast.bound_command_kernel() if bound else erg_fast.command_kernel()
         self.command = self._compiled_command()
 
     # -- one control step -------------------------------------------------------------------
@@ -501,24 +514,41 @@ class ErgEnforcer:
                 return enforcer._retry_converted(obs)
             return finish(obs, code, out, grf)
 
+        J_x, d_x = self._J_x, self._d_x
+        rows_into = validate.workspace_acceleration_rows
+
+        def command_rows(obs: Observation) -> Command:
+            out = empty(out_size)
+            grf = empty((2, 3))
+            try:
+                rows_into(obs, J_x, d_x)
+                code = kernel(obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.friction_faces, work, out, grf,
+                              obs.mass, obs.mu_s, obs.u_min, obs.dt, obs.stance_hips, obs.force_max_N, J_x, d_x)
+            except Exception:  # numba refused the argument types (wrong ndim or dtype, a list, None, ...)
+                return enforcer._retry_converted(obs)
+            return finish(obs, code, out, grf)
+
         def finish(obs: Observation, code: int, out: np.ndarray, grf: np.ndarray) -> Command:
             enforcer._last = out
             if code >= invalid_from:
                 return new_command(out[a_part], out[x_w_part], grf, enforcer._describe(obs, code), 0, no_time, True)
             return new_command(out[a_part], out[x_w_part], grf, names[code], 0, no_time, code >= fallback_from)
 
-        command.__doc__ = command_bound.__doc__ = ErgEnforcer.command.__doc__
+        command.__doc__ = command_bound.__doc__ = command_rows.__doc__ = ErgEnforcer.command.__doc__
+        if self._rows:
+            return command_rows
         return command_bound if self._bound else command
 
     def _describe(self, obs: Observation, code: int) -> str:
         """Status of a fallback for bad input: the code's name with the field :mod:`governors.validate` names."""
-        detail = validate.problem(obs) or validate.bound_problem(obs) if code != STATUS_NON_FINITE_RESULT else ""
+        detail = (validate.problem(obs) or validate.bound_problem(obs) or validate.workspace_problem(obs)
+                  if code != STATUS_NON_FINITE_RESULT else "")
         return STATUS_NAMES[code] if not detail else f"{detail}; fallback: last command"
 
     def _retry_converted(self, obs: Observation) -> Command:
         """The kernel refused the argument types: a fallback if the observation is bad, else the same
         call on float64 copies (e.g. integer arrays or scalars: valid, just not the compiled types)."""
-        if validate.problem(obs) or validate.bound_problem(obs):
+        if validate.problem(obs) or validate.bound_problem(obs) or validate.workspace_problem(obs):
             return self._invalid_command(obs)
         x_p, x_r, feet, K, faces, hips = (np.ascontiguousarray(v, dtype=np.float64)
                                           for v in (obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.friction_faces,
@@ -528,6 +558,11 @@ class ErgEnforcer:
         converted = dataclasses.replace(obs, x_p=x_p, x_r=x_r, stance_feet=feet, K=K, mass=float(obs.mass),
                                         mu_s=float(obs.mu_s), u_min=float(obs.u_min), dt=float(obs.dt),
                                         friction_faces=faces, stance_hips=hips, force_max_N=float(obs.force_max_N))
+        if self._rows:
+            converted = dataclasses.replace(
+                converted, body_rotation=np.ascontiguousarray(obs.body_rotation, dtype=np.float64),
+                joint_ranges=np.ascontiguousarray(obs.joint_ranges, dtype=np.float64),
+                workspace_preview_s=float(obs.workspace_preview_s))
         return self.command(converted)
 
     def _invalid_command(self, obs: Observation) -> Command:
@@ -537,13 +572,14 @@ class ErgEnforcer:
         out[_A] = last_a
         out[_X_W] = self._x_w
         self._last = out
-        detail = validate.problem(obs) or validate.bound_problem(obs) or "invalid_input: argument types"
+        detail = (validate.problem(obs) or validate.bound_problem(obs) or validate.workspace_problem(obs)
+                  or "invalid_input: argument types")
         return Command(out[_A], out[_X_W], out[_GRF].reshape(2, 3), f"{detail}; fallback: last command",
                        fallback=True)
 
     def _command_reference(self, obs: Observation) -> Command:
         """The NumPy reference path of :meth:`command` (same outputs as the kernel)."""
-        if validate.problem(obs) or validate.bound_problem(obs):
+        if validate.problem(obs) or validate.bound_problem(obs) or validate.workspace_problem(obs):
             return self._invalid_command(obs)
         x_p = np.asarray(obs.x_p, dtype=float)
         x_r = np.asarray(obs.x_r, dtype=float)
@@ -553,8 +589,7 @@ class ErgEnforcer:
         if self._rows_empty(obs):
             return self._infeasible_rows_command()
         try:
-            J_r, d_r = tip.constraint_rows(x_p, obs.stance_feet, K, obs.mass, obs.mu_s, obs.u_min, obs.friction_faces,
-                                           obs.surface_normal, hips, f_max)
+            J_r, d_r = stacked_rows(obs, x_p, K)
         except SingularSupportError:
             out[_A] = K @ (self._x_w - x_p)
             out[_X_W] = self._x_w
@@ -622,6 +657,26 @@ class ErgRecoverEnforcer(ErgEnforcer):
 
     name = "erg_recover"
     _recover = True
+
+
+def stacked_rows(obs: Observation, x_p: np.ndarray, K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rows ``J_r`` (R, 6), ``d_r`` (R,) of ``obs`` on the reference (reference path): the TIP force rows
+    (:func:`governors.tip.constraint_rows`, with the force bound when on), then with the workspace rows on their
+    block (:func:`governors.tip.workspace_reference_rows`; docs/tip.md "The workspace rows").
+
+    Raises
+    ------
+    SingularSupportError
+        If the stance feet are too close horizontally.
+    """
+    hips, f_max = bound_of(obs)
+    J_r, d_r = tip.constraint_rows(x_p, obs.stance_feet, K, obs.mass, obs.mu_s, obs.u_min, obs.friction_faces,
+                                   obs.surface_normal, hips, f_max)
+    if not math.isfinite(getattr(obs, "workspace_preview_s", math.nan)):
+        return J_r, d_r
+    J_w, d_w = tip.workspace_reference_rows(x_p, obs.stance_feet, obs.stance_hips, obs.body_rotation, K, obs.mass,
+                                            obs.joint_ranges, obs.workspace_preview_s)
+    return np.vstack((J_r, J_w)), np.concatenate((d_r, d_w))
 
 
 def bound_of(obs: Observation) -> tuple[np.ndarray | None, float]:

@@ -59,12 +59,18 @@ MAX_FACES_PER_FOOT = max(PYRAMID_FACE_COUNTS)
 """The most faces per foot (the compiled kernels size their buffers for it)."""
 MAX_BOUND_ROWS_PER_FOOT = 1
 """Force-bound rows per stance foot at most (``[model] constraints`` with ``"force_bound"``: one axial row)."""
-MAX_ROWS = 2 * (MAX_FACES_PER_FOOT + 1 + MAX_BOUND_ROWS_PER_FOOT)
-"""Constraint rows of one stance pair with the most faces and the force bound."""
+WORKSPACE_ROWS_PER_FOOT = 6
+"""Workspace rows per stance foot: ``r_max - r, r - r_min, phi_max - phi, phi - phi_min, gamma_max - gamma,
+gamma - gamma_min`` (linearised, scaled to newtons; :func:`workspace_rows`)."""
+WORKSPACE_ROWS = 2 * WORKSPACE_ROWS_PER_FOOT
+"""Workspace rows of one stance pair (their own block after both feet's force rows; :func:`row_class_slices`)."""
+MAX_ROWS = 2 * (MAX_FACES_PER_FOOT + 1 + MAX_BOUND_ROWS_PER_FOOT) + WORKSPACE_ROWS
+"""Constraint rows of one stance pair with the most faces, the force bound and the workspace rows."""
 
-ROW_CLASSES = ("friction", "unilateral", "force_bound")
-"""The classes of constraint rows, in their order within a foot's rows: the pyramid's faces (``friction``), the
-minimum normal force (``unilateral``), the leg's axial force bound (``force_bound``, optional; docs/tip.md)."""
+ROW_CLASSES = ("friction", "unilateral", "force_bound", "workspace")
+"""The classes of constraint rows: within a foot's force rows the pyramid's faces (``friction``), the minimum normal
+force (``unilateral``), the leg's axial force bound (``force_bound``, optional); then, after both feet's force rows,
+the block of the stance legs' joint ranges (``workspace``, optional: foot 1's six rows, then foot 2's; docs/tip.md)."""
 MIN_LEG_LENGTH_M = 1e-9
 """Foot-to-hip distance below which the leg's axis is taken as world z (a degenerate leg) [m]."""
 
@@ -254,9 +260,10 @@ def rows_per_foot(faces: np.ndarray = DEFAULT_FACES, n_bound: int = 0) -> int:
     return int(np.shape(faces)[0]) + 1 + int(n_bound)
 
 
-def n_rows(faces: np.ndarray = DEFAULT_FACES, n_bound: int = 0) -> int:
-    """Constraint rows of one stance pair for the pyramid ``faces`` (and ``n_bound`` force-bound rows per foot)."""
-    return 2 * rows_per_foot(faces, n_bound)
+def n_rows(faces: np.ndarray = DEFAULT_FACES, n_bound: int = 0, workspace: bool = False) -> int:
+    """Constraint rows of one stance pair for the pyramid ``faces`` (and ``n_bound`` force-bound rows per foot, and
+    with ``workspace`` the :data:`WORKSPACE_ROWS` block after them)."""
+    return 2 * rows_per_foot(faces, n_bound) + (WORKSPACE_ROWS if workspace else 0)
 
 
 def bound_count(force_max_N: float) -> int:
@@ -264,10 +271,18 @@ def bound_count(force_max_N: float) -> int:
     return 1 if math.isfinite(force_max_N) else 0
 
 
-def row_class_slices(faces: np.ndarray = DEFAULT_FACES, n_bound: int = 0) -> dict[str, np.ndarray]:
-    """The row indices (of the ``n_rows(faces, n_bound)`` rows of a stance pair) of each class of
-    :data:`ROW_CLASSES`, both feet: ``{"friction": ..., "unilateral": ..., "force_bound": ...}`` (the last empty
-    when ``n_bound`` is 0)."""
+def workspace_on(preview_s: float) -> bool:
+    """True with the workspace rows on: a finite preview time ``preview_s`` [s] (NaN, the observation's default,
+    or ``inf``: off)."""
+    return math.isfinite(preview_s)
+
+
+def row_class_slices(faces: np.ndarray = DEFAULT_FACES, n_bound: int = 0,
+                     workspace: bool = False) -> dict[str, np.ndarray]:
+    """The row indices (of the ``n_rows(faces, n_bound, workspace)`` rows of a stance pair) of each class of
+    :data:`ROW_CLASSES`, both feet: ``{"friction": ..., "unilateral": ..., "force_bound": ..., "workspace": ...}``
+    (``force_bound`` empty when ``n_bound`` is 0, ``workspace`` empty without ``workspace``; the workspace rows are
+    the block after both feet's force rows, foot 1's six first)."""
     n_faces = int(np.shape(faces)[0])
     per_foot = rows_per_foot(faces, n_bound)
     feet = per_foot * np.arange(2)
@@ -275,6 +290,7 @@ def row_class_slices(faces: np.ndarray = DEFAULT_FACES, n_bound: int = 0) -> dic
         "friction": (feet[:, None] + np.arange(n_faces)[None, :]).ravel(),
         "unilateral": feet + n_faces,
         "force_bound": (feet[:, None] + n_faces + 1 + np.arange(int(n_bound))[None, :]).ravel(),
+        "workspace": 2 * per_foot + np.arange(WORKSPACE_ROWS if workspace else 0),
     }
 
 
@@ -458,9 +474,6 @@ def bound_conflict(feet: np.ndarray, hips: np.ndarray, mu_s: float | tuple[float
 
 
 # --------------------------------------------------------------------------- the workspace rows (docs/tip.md)
-WORKSPACE_ROWS_PER_FOOT = 6
-"""Workspace rows per stance foot: ``r_max - r, r - r_min, phi_max - phi, phi - phi_min, gamma_max - gamma,
-gamma - gamma_min`` (linearised, scaled to newtons; :func:`workspace_rows`)."""
 DEFAULT_WORKSPACE_PREVIEW_S = 0.1
 """The preview time ``T`` of the workspace rows [s]: the CoM the command leads to is ``p + v T + a T^2 / 2``
 (docs/tip.md "The workspace rows": 0.1 s, under half the paper's 0.25 s stance, where the linearisation's error
@@ -538,3 +551,22 @@ def workspace_rows(v_com: np.ndarray, feet: np.ndarray, hips: np.ndarray, rotati
             J_a[row + 1] = mass * w * g
             d_a[row + 1] = s * w * (q[i, k] - ranges[k, 0] + gv)
     return J_a, d_a
+
+
+def workspace_reference_rows(x_p: np.ndarray, feet: np.ndarray, hips: np.ndarray, rotation: np.ndarray,
+                             K: np.ndarray, mass: float, joint_ranges: np.ndarray,
+                             preview_s: float = DEFAULT_WORKSPACE_PREVIEW_S) -> tuple[np.ndarray, np.ndarray]:
+    """The workspace rows on the reference: ``h = J_r x_r + d_r >= 0`` (12, 6), (12,) [N], the acceleration rows of
+    :func:`workspace_rows` (at the CoM velocity ``x_p[3:6]``) through the body PD ``a = K (x_r - x_p)``:
+    ``J_r = J_a K``, ``d_r = d_a - J_r x_p`` (as :func:`constraint_rows` does for the force rows)."""
+    J_a, d_a = workspace_rows(x_p[3:6], feet, hips, rotation, mass, joint_ranges, preview_s)
+    J_r = J_a @ K
+    return J_r, d_a - J_r @ x_p
+
+
+def force_workspace_rows(J_a: np.ndarray, d_a: np.ndarray, mass: float) -> tuple[np.ndarray, np.ndarray]:
+    """Acceleration rows ``J_a a + d_a >= 0`` (n, 3), (n,) as rows on the stacked foot forces ``u`` (6,) [N]:
+    ``W u + w >= 0`` with ``a = (u_1 + u_2) / m + g``, so ``W = [J_a, J_a] / m`` (n, 6), ``w = d_a + J_a g`` (the
+    QP's and the MPC's form of the workspace rows)."""
+    W = np.hstack((J_a, J_a)) / mass
+    return W, d_a + J_a @ GRAVITY_MPS2

@@ -603,3 +603,38 @@ def workspace_rows(v_com, feet, hips, R, mass, ranges, preview_s, J_a, d_a):
     (:func:`workspace_foot_rows_into`; twin of :func:`governors.tip.workspace_rows`)."""
     workspace_foot_rows_into(v_com, feet, hips, R, 0, mass, ranges, preview_s, J_a, d_a, 0)
     workspace_foot_rows_into(v_com, feet, hips, R, 1, mass, ranges, preview_s, J_a, d_a, 6)
+
+
+@_jit
+def workspace_values_batch(v_com, feet, hips, R, a, mass, ranges, preview_s, J, d, h, col):
+    """``h[n, col:col + 12]`` [N]: the workspace rows of row ``n`` at the acceleration ``a[n]`` (3,), for the CoM
+    velocity ``v_com[n]``, ``feet[n]``, ``hips[n]`` (2, 3) and ``R[n]`` (3, 3) (:func:`workspace_rows`); ``J``
+    (>= 12, 3), ``d`` (>= 12,) scratch. The harness logs these with ``[model] constraints`` holding
+    ``"workspace"``."""
+    for n in range(a.shape[0]):
+        workspace_foot_rows_into(v_com[n], feet[n], hips[n], R[n], 0, mass, ranges, preview_s, J, d, 0)
+        workspace_foot_rows_into(v_com[n], feet[n], hips[n], R[n], 1, mass, ranges, preview_s, J, d, 6)
+        for k in range(12):
+            h[n, col + k] = J[k, 0] * a[n, 0] + J[k, 1] * a[n, 1] + J[k, 2] * a[n, 2] + d[k]
+
+
+@_inline
+def workspace_ok(hips, R, ranges, preview_s):
+    """True if the workspace rows' inputs are usable: ``preview_s`` NaN (the rows off: nothing else read) or finite
+    and > 0, with ``hips`` (2, 3), ``R`` (3, 3) finite and ``ranges`` (3, 2) not NaN (an infinite bound gives an
+    infinite, never violated, row)."""
+    if preview_s != preview_s:
+        return True
+    if not (math.isfinite(preview_s) and preview_s > 0.0):
+        return False
+    for i in range(2):
+        for k in range(3):
+            if not math.isfinite(hips[i, k]):
+                return False
+    for i in range(3):
+        for k in range(3):
+            if not math.isfinite(R[i, k]):
+                return False
+        if ranges[i, 0] != ranges[i, 0] or ranges[i, 1] != ranges[i, 1]:
+            return False
+    return True

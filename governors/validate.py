@@ -264,3 +264,62 @@ def rows_empty(obs: Any) -> bool:
 
 _LEVEL = np.eye(3)
 """The contact frame of level ground (:func:`rows_empty` on level ground)."""
+
+
+def workspace_problem(obs: Any) -> str:
+    """What is wrong with the workspace rows' inputs of ``obs`` (``workspace_preview_s``, and with it on
+    ``stance_hips``, ``body_rotation``, ``joint_ranges``), or ``""`` (never raises; :func:`check_workspace` raises
+    at ``reset``)."""
+    try:
+        check_workspace(obs)
+    except InputError as err:
+        return f"{INVALID_STATUS}: {err}"
+    except Exception:  # noqa: BLE001 - any other failure of a hostile value: reported, never raised
+        return f"{INVALID_STATUS}: Observation.workspace_preview_s / body_rotation / joint_ranges"
+    return ""
+
+
+def check_workspace(obs: Any) -> bool:
+    """Whether ``obs`` has the workspace rows on (a finite ``workspace_preview_s``), checked: then the preview must
+    be > 0 s, ``stance_hips`` finite (2, 3), ``body_rotation`` finite (3, 3) and ``joint_ranges`` (3, 2) with no NaN
+    and ``min <= max``. NaN (the default) or absent: off.
+
+    Raises
+    ------
+    InputError
+        Naming ``Observation.workspace_preview_s``, ``stance_hips``, ``body_rotation`` or ``joint_ranges``.
+    """
+    preview = getattr(obs, "workspace_preview_s", math.nan)
+    if isinstance(preview, bool) or not isinstance(preview, (int, float, np.floating, np.integer)):
+        raise InputError("Observation.workspace_preview_s", preview, "a preview time > 0 s, or NaN (off)")
+    if math.isnan(preview):
+        return False
+    from plant import validation as check
+
+    if math.isinf(preview):
+        raise InputError("Observation.workspace_preview_s", preview, "a finite preview time > 0 s, or NaN (off)")
+    check.positive("Observation.workspace_preview_s", preview, "s")
+    check.array("Observation.stance_hips", obs.stance_hips, (2, 3))
+    check.array("Observation.body_rotation", obs.body_rotation, (3, 3))
+    ranges = np.asarray(obs.joint_ranges, dtype=float)
+    if ranges.shape != (3, 2) or np.isnan(ranges).any() or not (ranges[:, 0] <= ranges[:, 1]).all():
+        raise InputError("Observation.joint_ranges", _short(obs.joint_ranges),
+                         "(3, 2) (min, max) of leg length [m], frontal and sagittal hip angle [rad], min <= max")
+    return True
+
+
+def workspace_acceleration_rows(obs: Any, J_a: np.ndarray | None = None,
+                                d_a: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The workspace rows on the body acceleration of ``obs`` (on; checked by :func:`check_workspace`): ``J_a``
+    (12, 3), ``d_a`` (12,) [N] from the compiled :func:`governors.tip_fast.workspace_rows` at the observed CoM
+    velocity, written into the given arrays (allocated when ``None``)."""
+    from .tip_fast import workspace_rows
+
+    J_a = np.empty((12, 3)) if J_a is None else J_a
+    d_a = np.empty(12) if d_a is None else d_a
+    f8 = np.float64
+    workspace_rows(np.ascontiguousarray(obs.x_p[3:6], dtype=f8), np.ascontiguousarray(obs.stance_feet, dtype=f8),
+                   np.ascontiguousarray(obs.stance_hips, dtype=f8), np.ascontiguousarray(obs.body_rotation, dtype=f8),
+                   float(obs.mass), np.ascontiguousarray(obs.joint_ranges, dtype=f8), float(obs.workspace_preview_s),
+                   J_a, d_a)
+    return J_a, d_a

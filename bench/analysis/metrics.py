@@ -76,7 +76,7 @@ METRICS: tuple[Metric, ...] = (
     Metric("joint_stop_steps", "Int64", "-", "control steps with a joint put back on its stop ([actuators])"),
     Metric("leg_force_peak_N", "float64", "N", "largest axial compressive leg force"),
     # the row classes of [model] constraints (bench.analysis.schema h_class_min; 0 / NaN when the class is off)
-    *(metric for cls in ("friction", "unilateral", "force_bound") for metric in (
+    *(metric for cls in ("friction", "unilateral", "force_bound", "workspace") for metric in (
         Metric(f"model_violation_steps_{cls}", "Int64", "-", f"control steps with a {cls} row of h_w < 0 (0 if off)"),
         Metric(f"model_violation_max_{cls}_N", "float64", "N",
                f"largest violation of a {cls} row, max(0, -h_w) (NaN if the class is off)"))),
@@ -177,7 +177,7 @@ _WITHOUT_WALKING: dict[str, Any] = {
     "sliding_distance_m": 0.0, "scuff_distance_m": 0.0, "friction_limit_steps": 0, "friction_ratio_max": float("nan"),
     "fallbacks": 0,
     **{key: 0 if "steps" in key else float("nan") for key in
-       (f"model_violation_{what}" for cls in ("friction", "unilateral", "force_bound")
+       (f"model_violation_{what}" for cls in ("friction", "unilateral", "force_bound", "workspace")
         for what in (f"steps_{cls}", f"max_{cls}_N"))},
 }
 """The metrics of a run without a walking row (it fell while standing): no value, or nothing counted."""
@@ -217,7 +217,7 @@ def class_violations(walk: pd.DataFrame) -> dict[str, Any]:
     ``h_w_min_<class>`` columns: rows below ``-MODEL_VIOLATION_TOL_N`` and the largest ``-h_w`` (0 if none); a class
     that is off (its column all NaN) gives 0 and NaN."""
     out: dict[str, Any] = {}
-    for cls in ("friction", "unilateral", "force_bound"):
+    for cls in ("friction", "unilateral", "force_bound", "workspace"):
         h = walk[f"h_w_min_{cls}"].to_numpy() if f"h_w_min_{cls}" in walk else np.full(len(walk), np.nan)
         out[f"model_violation_steps_{cls}"] = int(np.count_nonzero(h < -MODEL_VIOLATION_TOL_N))
         out[f"model_violation_max_{cls}_N"] = (float(max(0.0, -np.nanmin(h))) if np.isfinite(h).any()

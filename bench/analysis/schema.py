@@ -56,7 +56,7 @@ def _per(group: str, name: str, parts, dtype: str, unit: str, what: str) -> list
 
 
 _REF = ("px", "py", "pz", "vx", "vy", "vz")
-ROW_CLASS_NAMES = ("friction", "unilateral", "force_bound")
+ROW_CLASS_NAMES = ("friction", "unilateral", "force_bound", "workspace")
 """The TIP row classes with a minimum column each (:data:`governors.tip.ROW_CLASSES`, the same names)."""
 _STANCE = (1, 2)
 

@@ -41,9 +41,11 @@ _ROW_GROUPS_BEFORE_FEET = ("time", "p", "v", "attitude", "w", "xr", "grf", "foot
 _ROW_GROUPS_AFTER_FEET = ("slip", "sliding", "sliding_speed", "slid", "push", "plant_mass", "mu_true", "patch",
                           "mu_model", "obs", "limits")
 LOG_ROW = Layout([*((g, group_size(g)) for g in _ROW_GROUPS_BEFORE_FEET), ("stance_feet", 6), ("stance_hips", 6),
+                  ("body_rotation", 9),
                   *((g, group_size(g)) for g in _ROW_GROUPS_AFTER_FEET)])
-"""One float log row (``LogBuffers.rows[row]``); every field but ``stance_feet`` and ``stance_hips`` (the stance legs'
-hips, world, for the force-bound rows' axes; not a log group) is the schema group of that name."""
+"""One float log row (``LogBuffers.rows[row]``); every field but ``stance_feet``, ``stance_hips`` (the stance legs'
+hips, world, for the force-bound rows' axes) and ``body_rotation`` (the plant's ``R_B``, row-major, for the workspace
+rows; neither a log group) is the schema group of that name."""
 L_T = LOG_ROW.offset("time")
 L_P = LOG_ROW.offset("p")
 L_V = LOG_ROW.offset("v")
@@ -54,6 +56,7 @@ L_GRF = LOG_ROW.offset("grf")
 L_FOOT = LOG_ROW.offset("foot")  # positions of all four feet, world (4 x 3)
 L_FEET = LOG_ROW.offset("stance_feet")
 L_HIPS = LOG_ROW.offset("stance_hips")
+L_ROT = LOG_ROW.offset("body_rotation")
 L_SLIP = LOG_ROW.offset("slip")
 L_SLIDING = LOG_ROW.offset("sliding")  # stance feet's sliding flags (2) and speeds (2); odometers (4)
 L_SLSPEED = LOG_ROW.offset("sliding_speed")
@@ -69,7 +72,8 @@ N_LOGF = LOG_ROW.size
 
 # ---------------------------------------------------------------- the observation buffer
 OBSERVATION = Layout([("x_p", 6), ("x_r", 6), ("stance_feet", 6), ("schedule_times_s", N_SCHEDULE),
-                      ("schedule_feet", 6 * N_SCHEDULE), ("x_r_rate", 6), ("mu_s", 1), ("stance_hips", 6)])
+                      ("schedule_feet", 6 * N_SCHEDULE), ("x_r_rate", 6), ("mu_s", 1), ("stance_hips", 6),
+                      ("body_rotation", 9)])
 """The observation buffer ``obs`` the kernels fill; the :class:`~governors.base.Observation` fields are views of it."""
 O_XP = OBSERVATION.offset("x_p")
 O_XR = OBSERVATION.offset("x_r")
@@ -79,6 +83,7 @@ O_SFEET = OBSERVATION.offset("schedule_feet")
 O_RATE = OBSERVATION.offset("x_r_rate")
 O_MU = OBSERVATION.offset("mu_s")
 O_HIPS = OBSERVATION.offset("stance_hips")
+O_ROT = OBSERVATION.offset("body_rotation")  # R_B (3, 3) row-major, for the workspace rows
 N_OBS = OBSERVATION.size
 
 # ---------------------------------------------------------------- the run context

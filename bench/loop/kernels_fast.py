@@ -28,6 +28,7 @@ from bench.loop.buffers import (
     L_FOOT,
     L_GRF,
     L_HIPS,
+    L_ROT,
     L_MASS,
     L_MU,
     L_MU_MODEL,
@@ -50,6 +51,7 @@ from bench.loop.buffers import (
     O_HIPS,
     O_MU,
     O_RATE,
+    O_ROT,
     O_SFEET,
     O_TIMES,
     O_XP,
@@ -212,8 +214,12 @@ def _observe_stance(phase, ctx, pos, vel, logf, row, obs):
 @njit(cache=True)
 def _observe_hips(x, phase, ctx, logf, row, obs):
     """Walking: the stance legs' hips, world, ``p_B + R_B l_h`` (logged and observed; the force-bound rows' leg axes
-    run from each stance foot to its hip). From the plant's state (the feet are the plant's too)."""
+    run from each stance foot to its hip), and ``R_B`` (row-major, logged and observed: the workspace rows' leg
+    vectors are body-frame). From the plant's state (the feet are the plant's too)."""
     body = ctx[X_BODY:X_BODY_END]
+    for k in range(9):
+        logf[row, L_ROT + k] = x[I_ROT + k]
+        obs[O_ROT + k] = x[I_ROT + k]
     f1, f2 = stance_legs(phase)
     for j in range(2):
         leg = f1 if j == 0 else f2
@@ -258,6 +264,8 @@ def _clear_stance(ctx, logf, row, obs):
     for k in range(6):
         logf[row, L_FEET + k] = np.nan
         logf[row, L_HIPS + k] = np.nan
+    for k in range(9):
+        logf[row, L_ROT + k] = np.nan
     for k in range(2):
         logf[row, L_SLIP + k] = np.nan
         logf[row, L_SLIDING + k] = 0.0

@@ -28,7 +28,8 @@ from bench.loop.buffers import L_MU, L_MU_MODEL, LOG_ROW
 from bench.loop.plan import RunPlan
 from bench.scenario import events as ev
 from governors import tip
-from governors.tip_fast import constraint_values_rows, constraint_values_rows_bound
+from bench.loop.observation import joint_ranges
+from governors.tip_fast import constraint_values_rows, constraint_values_rows_bound, workspace_values_batch
 from plant.state import TROT_PAIRS
 
 _PAIRS = np.array(TROT_PAIRS, dtype=np.int64)
@@ -48,7 +49,8 @@ def build_log(plan: RunPlan, n_rows: int) -> pd.DataFrame:
     pairs = buffers.stance_pair[:n_rows]
     walking = pairs >= 0
     n_bound = tip.bound_count(sc.model.force_max_N)
-    rows_h = tip.n_rows(plan.faces, n_bound)  # the model's rows: 10 for the paper's pyramid
+    workspace = sc.model.workspace
+    rows_h = tip.n_rows(plan.faces, n_bound, workspace)  # the model's rows: 10 for the paper's pyramid
     h_r, h_w = np.full((n_rows, rows_h), np.nan), np.full((n_rows, rows_h), np.nan)
     ratio, viol = np.full((n_rows, 2), np.nan), np.full((n_rows, 2), np.nan)
     if walking.any():
@@ -58,9 +60,9 @@ def build_log(plan: RunPlan, n_rows: int) -> pd.DataFrame:
     with np.errstate(all="ignore"):
         h_r_min = np.where(walking, np.min(h_r, axis=1), np.nan)
         h_w_min = np.where(walking, np.min(h_w, axis=1), np.nan)
-    class_min = _class_minima(h_w, h_r, walking, plan.faces, n_bound)
-    if n_bound:  # the per-row columns keep the paper's rows (faces and u_n - u_min of each foot), the bound's apart
-        classes = tip.row_class_slices(plan.faces, n_bound)
+    class_min = _class_minima(h_w, h_r, walking, plan.faces, n_bound, workspace)
+    if n_bound or workspace:  # the per-row columns keep the paper's rows (faces and u_n - u_min of each foot)
+        classes = tip.row_class_slices(plan.faces, n_bound, workspace)
         paper = np.sort(np.concatenate((classes["friction"], classes["unilateral"])))
         h_r, h_w = h_r[:, paper], h_w[:, paper]
     if h_r.shape[1] != tip.N_ROWS:  # the log keeps the paper pyramid's 10 per-row columns: another pyramid logs minima
@@ -101,10 +103,10 @@ def leg_forces_N(f: np.ndarray, hip_offsets_m: np.ndarray) -> np.ndarray:
 
 
 def _class_minima(h_w: np.ndarray, h_r: np.ndarray, walking: np.ndarray, faces: np.ndarray,
-                  n_bound: int) -> np.ndarray:
-    """The ``h_class_min`` group (n, 6): the minimum of ``h_w`` then of ``h_r`` over the rows of each class of
-    :data:`bench.analysis.schema.ROW_CLASS_NAMES` (NaN for a class that is off and in standing rows)."""
-    classes = tip.row_class_slices(faces, n_bound)
+                  n_bound: int, workspace: bool = False) -> np.ndarray:
+    """The ``h_class_min`` group (n, 2 x classes): the minimum of ``h_w`` then of ``h_r`` over the rows of each class
+    of :data:`bench.analysis.schema.ROW_CLASS_NAMES` (NaN for a class that is off and in standing rows)."""
+    classes = tip.row_class_slices(faces, n_bound, workspace)
     out = np.full((len(walking), 2 * len(ROW_CLASS_NAMES)), np.nan)
     with np.errstate(all="ignore"):
         for j, h in enumerate((h_w, h_r)):
@@ -128,17 +130,35 @@ def _model_constraints(plan: RunPlan, f: np.ndarray, a: np.ndarray, idx: np.ndar
     a_r = (f[idx, LOG_ROW.slice("xr")] - x_p) @ plan.K.T
     mu_model = np.ascontiguousarray(f[idx, L_MU_MODEL])
     mass, u_min, f_max = sc.model.mass_kg, sc.u_min_N, sc.model.force_max_N
-    h_r = np.empty((len(idx), tip.n_rows(plan.faces, tip.bound_count(f_max))))
+    n_force = tip.n_rows(plan.faces, tip.bound_count(f_max))
+    h_r = np.empty((len(idx), tip.n_rows(plan.faces, tip.bound_count(f_max), sc.model.workspace)))
     h_w = np.empty_like(h_r)
-    if tip.bound_count(f_max):  # the force-bound rows too, each leg's axis from its foot to its logged hip
-        hips = np.ascontiguousarray(f[idx, LOG_ROW.slice("stance_hips")].reshape(-1, 2, 3))
-        for h, acc in ((h_r, a_r), (h_w, a[idx])):
-            constraint_values_rows_bound(p, feet, hips, np.ascontiguousarray(acc), mass, mu_model, u_min, f_max,
-                                         plan.faces, frame, h)
-        return h_r, h_w
-    constraint_values_rows(p, feet, np.ascontiguousarray(a_r), mass, mu_model, u_min, plan.faces, frame, h_r)
-    constraint_values_rows(p, feet, np.ascontiguousarray(a[idx]), mass, mu_model, u_min, plan.faces, frame, h_w)
+    hips = np.ascontiguousarray(f[idx, LOG_ROW.slice("stance_hips")].reshape(-1, 2, 3))
+    for h, acc in ((h_r, np.ascontiguousarray(a_r)), (h_w, np.ascontiguousarray(a[idx]))):
+        force = np.empty((len(idx), n_force)) if sc.model.workspace else h
+        if tip.bound_count(f_max):  # the force-bound rows too, each leg's axis from its foot to its logged hip
+            constraint_values_rows_bound(p, feet, hips, acc, mass, mu_model, u_min, f_max, plan.faces, frame, force)
+        else:
+            constraint_values_rows(p, feet, acc, mass, mu_model, u_min, plan.faces, frame, force)
+        if sc.model.workspace:  # the workspace block after the force rows (docs/tip.md)
+            h[:, :n_force] = force
+            _workspace_values(plan, f, idx, acc, hips, h, n_force)
     return h_r, h_w
+
+
+def _workspace_values(plan: RunPlan, f: np.ndarray, idx: np.ndarray, acc: np.ndarray, hips: np.ndarray,
+                      h: np.ndarray, col: int) -> None:
+    """The workspace rows of the walking rows ``idx`` at the accelerations ``acc`` (len(idx), 3) into ``h[:, col:col +
+    12]`` [N]: from the observed CoM velocity, the logged stance feet, hips and ``R_B``, the plant's joint ranges
+    (the model believes them) and ``[model] workspace_preview_s``; NaN where the support is singular."""
+    sc = plan.scenario
+    v = np.ascontiguousarray(f[idx, LOG_ROW.slice("obs")][:, 3:6])
+    feet = np.ascontiguousarray(f[idx, LOG_ROW.slice("stance_feet")].reshape(-1, 2, 3))
+    rot = np.ascontiguousarray(f[idx, LOG_ROW.slice("body_rotation")].reshape(-1, 3, 3))
+    ranges = np.ascontiguousarray(joint_ranges(sc))
+    workspace_values_batch(v, feet, hips, rot, acc, sc.model.mass_kg, ranges, sc.model.workspace_preview_s,
+                           np.empty((12, 3)), np.empty(12), h, col)
+    h[np.isnan(h[:, 0]), col:] = np.nan  # the force rows' singular support: no row there
 
 
 def _actual_friction(plan: RunPlan, f: np.ndarray, pairs: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from bench.loop.buffers import N_SCHEDULE, O_FEET, O_HIPS, O_MU, O_RATE, O_SFEET, O_TIMES, O_XP, O_XR
+from bench.loop.buffers import N_SCHEDULE, O_FEET, O_HIPS, O_MU, O_RATE, O_ROT, O_SFEET, O_TIMES, O_XP, O_XR
 from bench.scenario import Scenario
 from governors.base import Observation
 from plant.state import TROT_PAIRS
@@ -34,14 +34,29 @@ def observation_maker(sc: Scenario, K: np.ndarray, faces: np.ndarray) -> Observa
     """The observation of a walking row of scenario ``sc``: the buffer's views and what the enforcers believe
     (``[model]``: the mass; the body PD gains ``K`` (3, 6) and the TIP rows' pyramid ``faces`` (F, 2), given
     read-only; the plant's own are ``sc.husky`` and ``sc.ground``). With ``[model] constraints`` holding
-    ``"force_bound"`` the observation also carries the stance hips and ``[model] force_max_N``."""
+    ``"force_bound"`` the observation also carries the stance hips and ``[model] force_max_N``; with
+    ``"workspace"`` the stance hips, ``R_B``, the plant's joint ranges (``[actuators]``) and ``[model]
+    workspace_preview_s``. Without either, today's observation (the defaults: both classes off)."""
     normal = sc.ground.surface_normal
     normal.setflags(write=False)
     mu_fixed = None if sc.model.under_feet else float(sc.model_mu)
     rate_fixed = None if any(e.kind == "speed" for e in sc.events) else _constant_rate(sc)
+    maker = observation_maker_plain(sc, K, faces, normal, mu_fixed, rate_fixed)
     if sc.model.force_bound:
-        return _bounded(observation_maker_plain(sc, K, faces, normal, mu_fixed, rate_fixed), sc.model.force_max_N)
-    return observation_maker_plain(sc, K, faces, normal, mu_fixed, rate_fixed)
+        maker = _bounded(maker, sc.model.force_max_N)
+    if sc.model.workspace:
+        maker = _with_workspace(maker, joint_ranges(sc), sc.model.workspace_preview_s)
+    return maker
+
+
+def joint_ranges(sc: Scenario) -> np.ndarray:
+    """The ``(min, max)`` (3, 2) of the leg length [m] and the frontal and sagittal hip angles [rad] of the plant's
+    ``[actuators]`` (:data:`governors.tip.WORKSPACE_JOINTS`), read-only; NaN without the table."""
+    act = sc.actuators
+    out = np.full((3, 2), np.nan) if act is None else np.array(
+        [act.leg_length_m, act.hip_frontal_rad, act.hip_sagittal_rad], dtype=float)
+    out.setflags(write=False)
+    return out
 
 
 def observation_maker_plain(sc: Scenario, K: np.ndarray, faces: np.ndarray, normal: np.ndarray,
@@ -74,6 +89,19 @@ def _bounded(plain: ObservationMaker, force_max_N: float) -> ObservationMaker:
     def observation(row: int, phase: int, buf: np.ndarray) -> Observation:
         return replace(plain(row, phase, buf), stance_hips=buf[O_HIPS:O_HIPS + 6].reshape(2, 3),
                        force_max_N=force_max_N)
+
+    return observation
+
+
+def _with_workspace(inner: ObservationMaker, ranges: np.ndarray, preview_s: float) -> ObservationMaker:
+    """``inner``'s observation with the workspace rows' inputs: the stance hips and ``R_B`` of the buffer, the joint
+    ``ranges`` (3, 2) and the preview time ``preview_s`` [s]."""
+    replace = dataclasses.replace
+
+    def observation(row: int, phase: int, buf: np.ndarray) -> Observation:
+        return replace(inner(row, phase, buf), stance_hips=buf[O_HIPS:O_HIPS + 6].reshape(2, 3),
+                       body_rotation=buf[O_ROT:O_ROT + 9].reshape(3, 3), joint_ranges=ranges,
+                       workspace_preview_s=preview_s)
 
     return observation
 

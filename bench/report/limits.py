@@ -23,6 +23,8 @@ LIMITS_HEADERS: dict[str, str] = {
     "model_violation_max_unilateral_N": "unilateral viol. max [N]",
     "model_violation_steps_force_bound": "force-bound viol. steps",
     "model_violation_max_force_bound_N": "force-bound viol. max [N]",
+    "model_violation_steps_workspace": "workspace viol. steps",
+    "model_violation_max_workspace_N": "workspace viol. max [N]",
     "actuator_saturated_steps": "actuator saturated steps",
     "actuator_saturated_fraction": "saturated share of the walk",
     "joint_stop_steps": "joint-stop steps",

@@ -32,6 +32,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from governors.tip import DEFAULT_WORKSPACE_PREVIEW_S
 from plant.exceptions import ScenarioError
 
 EVENT_TYPES = ("push", "speed", "payload")
@@ -40,13 +41,14 @@ EVENT_TYPES = ("push", "speed", "payload")
 FRICTION_BELIEFS = ("nominal", "under_feet")
 """The values of ``[model] friction``."""
 
-MODEL_KEYS = ("mass", "mu_s", "friction", "pyramid", "pyramid_faces", "constraints", "force_max_N")
+MODEL_KEYS = ("mass", "mu_s", "friction", "pyramid", "pyramid_faces", "constraints", "force_max_N",
+              "workspace_preview_s")
 """Keys of ``[model]`` (``pyramid``, the TIP rows' face coefficient, is validated by :mod:`bench.scenario`)."""
-CONSTRAINT_CLASSES = ("unilateral", "friction", "force_bound")
+CONSTRAINT_CLASSES = ("unilateral", "friction", "force_bound", "workspace")
 """The row classes ``[model] constraints`` may list (docs/tip.md); ``unilateral`` and ``friction`` must both be on."""
 REQUIRED_CONSTRAINTS = ("unilateral", "friction")
 """The row classes every run keeps (the paper's rows: the enforcers are built around them)."""
-PLANNED_CONSTRAINTS = ("workspace",)
+PLANNED_CONSTRAINTS: tuple[str, ...] = ()
 """Row classes planned but not built: refused with "not implemented yet"."""
 DEFAULT_CONSTRAINTS = ("unilateral", "friction")
 """``[model] constraints`` by default: the paper's rows, as before the key existed."""
@@ -120,6 +122,10 @@ class ModelBelief:
     force_max_N : float
         The force bound along each stance leg's axis the model believes (``[model] force_max_N``) [N]; ``inf``
         without ``"force_bound"``.
+    workspace_preview_s : float
+        The preview time ``T`` of the workspace rows (``[model] workspace_preview_s``, default
+        :data:`governors.tip.DEFAULT_WORKSPACE_PREVIEW_S`) [s]; read only with ``"workspace"`` (the rows then need
+        the plant's ``[actuators]`` joint ranges, which the model believes).
     """
 
     mass_kg: float
@@ -127,6 +133,7 @@ class ModelBelief:
     friction: str = "nominal"
     constraints: tuple[str, ...] = DEFAULT_CONSTRAINTS
     force_max_N: float = math.inf
+    workspace_preview_s: float = DEFAULT_WORKSPACE_PREVIEW_S
 
     @property
     def under_feet(self) -> bool:
@@ -137,6 +144,11 @@ class ModelBelief:
     def force_bound(self) -> bool:
         """True with the force-bound rows on (``[model] constraints`` holds ``"force_bound"``)."""
         return "force_bound" in self.constraints
+
+    @property
+    def workspace(self) -> bool:
+        """True with the workspace rows on (``[model] constraints`` holds ``"workspace"``)."""
+        return "workspace" in self.constraints
 
 
 @dataclass(frozen=True)
@@ -289,7 +301,10 @@ def parse_model(source: str, table: Mapping[str, Any]) -> ModelBelief:
         if not unset:  # checked, unused without the row class
             _number(source, "model.force_max_N", force_max, minimum=0.0, strict=True)
         force_max = math.inf
-    return ModelBelief(mass_kg=mass, mu_s=mu, friction=friction, constraints=constraints, force_max_N=force_max)
+    preview = _number(source, "model.workspace_preview_s", table.get("workspace_preview_s", DEFAULT_WORKSPACE_PREVIEW_S),
+                      minimum=0.0, strict=True)
+    return ModelBelief(mass_kg=mass, mu_s=mu, friction=friction, constraints=constraints, force_max_N=force_max,
+                       workspace_preview_s=preview)
 
 
 def parse_constraints(source: str, value: Any) -> tuple[str, ...]:

@@ -22,7 +22,7 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from bench.scenario.randomize import RANDOMIZE_DEFAULTS
-from governors.tip import PYRAMID_FACE_COUNTS
+from governors.tip import DEFAULT_WORKSPACE_PREVIEW_S, PYRAMID_FACE_COUNTS
 from plant.gait import GaitParams
 from plant.mujoco.params import MujocoParams
 from plant.params import ActuatorParams, GroundParams, HuskyParams
@@ -35,7 +35,8 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "initial": {"height_m": None, "preload": True, "com_offset_m": [0.0, 0.0, 0.0]},
     "randomize": RANDOMIZE_DEFAULTS,
     "model": {"pyramid": "outer", "pyramid_faces": 4, "mass": None, "mu_s": None, "friction": "nominal",
-              "constraints": ["unilateral", "friction"], "force_max_N": math.inf},
+              "constraints": ["unilateral", "friction"], "force_max_N": math.inf,
+              "workspace_preview_s": DEFAULT_WORKSPACE_PREVIEW_S},
     "plant": {"backend": "hrom"},
     "report": {"notes": [], "unbound_note": ""},
     "sensing": {"position_m": 0.0, "velocity_mps": 0.0, "attitude_rad": 0.0, "angular_velocity_rps": 0.0},

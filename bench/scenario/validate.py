@@ -93,6 +93,7 @@ def scenario_fields(data: Mapping[str, Any], source: str) -> dict[str, Any]:
                           body_mass_kg=husky.mass)
     beliefs = {key: _derived(f"model.{key}", value, values, built) for key, value in tables["model"].items()}
     model = parse_model(source, beliefs)
+    _check_workspace(source, model, optional["actuators"])
     sensing = parse_sensing(source, tables["sensing"], tables["run"]["seed"])
     check_randomize(source, randomize, events, data.get("events"), sensing, end_s=end_s)
     check_log_fits(source, values["run.n_steps"], gait.stand_time_s, gait.step_time_s, control_dt_s)
@@ -258,6 +259,22 @@ def _check_gait_timing(source: str, step_time_s: float, stand_time_s: float, con
     if stand_time_s <= 0.0:
         raise ScenarioError(source, "gait.stand_time_s", stand_time_s,
                             "a standing phase > 0 s (the run starts on four feet)")
+
+
+def _check_workspace(source: str, model: Any, actuators: Any) -> None:
+    """``"workspace"`` in ``[model] constraints`` needs the plant's joint ranges: an ``[actuators]`` table with finite
+    ``leg_length_m``, ``hip_frontal_rad`` and ``hip_sagittal_rad`` (the model believes the plant's ranges; the
+    MuJoCo plant, which refuses ``[actuators]``, so refuses the workspace rows too)."""
+    if not model.workspace:
+        return
+    allowed = ('an [actuators] table with finite leg_length_m, hip_frontal_rad and hip_sagittal_rad ranges (required '
+               'with "workspace" in model.constraints: the rows keep the plant\'s joint ranges)')
+    if actuators is None:
+        raise ScenarioError(source, "actuators", None, allowed)
+    for name in ("leg_length_m", "hip_frontal_rad", "hip_sagittal_rad"):
+        low, high = getattr(actuators, name)
+        if not (math.isfinite(low) and math.isfinite(high)):
+            raise ScenarioError(source, f"actuators.{name}", [low, high], allowed)
 
 
 def _check_mujoco_actuators(source: str, table: Any) -> None:

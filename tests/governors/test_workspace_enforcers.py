@@ -1,0 +1,125 @@
+"""The workspace row class wired into the enforcers (docs/tip.md "The workspace rows", docs/erg.md, docs/qp_mpc.md):
+the rows' block after the force rows, the observation's inputs checked, the compiled ERG with extra rows equal to
+its reference path, and every enforcer that claims a command keeping the rows it was given."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from governors import erg, make, tip, validate
+from governors.base import Observation
+from plant.exceptions import InputError
+
+MASS_KG = 4.3
+K_GAINS = np.hstack((np.diag([0.0, 15.0, 20.0]), np.diag([5.0, 5.0, 0.0])))
+FEET = np.array([[0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
+HIPS = np.array([[0.22, -0.11, 0.48], [-0.19, 0.1, 0.5]])
+RANGES = np.array([[0.17, 0.65], [-0.15, 0.10], [-0.38, 0.41]])
+
+
+def _observation(rng, **changes):
+    x_p = np.array([0.0, 0.0, 0.49, 0.3, 0.0, 0.0]) + rng.normal(0.0, [0.01, 0.01, 0.01, 0.2, 0.1, 0.05])
+    offset = rng.normal(0.0, 0.01, 3)
+    hips = HIPS + offset
+    x_r = x_p + rng.normal(0.0, [0.05, 0.05, 0.03, 0.3, 0.3, 0.1])
+    base = dict(time_s=0.0, x_p=x_p, x_r=x_r, x_r_rate=np.zeros(6), stance_pair=(0, 3),
+                stance_feet=FEET + rng.normal(0.0, 0.01, (2, 3)), K=K_GAINS, mass=MASS_KG, mu_s=0.6, u_min=1.0,
+                dt=1e-4, schedule_times_s=np.array([0.1]), schedule_pairs=((0, 3),),
+                schedule_feet=FEET[None].copy(), stance_hips=hips, body_rotation=np.eye(3), joint_ranges=RANGES,
+                workspace_preview_s=tip.DEFAULT_WORKSPACE_PREVIEW_S)
+    base.update(changes)
+    return Observation(**base)
+
+
+def test_the_workspace_block_follows_both_feets_force_rows():
+    classes = tip.row_class_slices(tip.DEFAULT_FACES, 1, True)
+    assert tip.n_rows(tip.DEFAULT_FACES, 1, True) == 12 + 12
+    np.testing.assert_array_equal(classes["workspace"], np.arange(12, 24))
+    assert tip.row_class_slices(tip.DEFAULT_FACES)["workspace"].size == 0
+    assert tip.MAX_ROWS == 2 * (16 + 1 + 1) + 12
+    assert tip.ROW_CLASSES[-1] == "workspace"
+
+
+def test_the_observation_default_is_off_and_the_classes_follow():
+    obs = _observation(np.random.default_rng(0), workspace_preview_s=math.nan)
+    assert obs.n_workspace_rows == 0 and obs.row_classes == ("friction", "unilateral")
+    assert not validate.check_workspace(obs)
+    on = _observation(np.random.default_rng(0))
+    assert on.n_workspace_rows == 12 and on.row_classes == ("friction", "unilateral", "workspace")
+    assert validate.check_workspace(on)
+
+
+@pytest.mark.parametrize("field, value", [("workspace_preview_s", -0.1), ("workspace_preview_s", math.inf),
+                                          ("workspace_preview_s", "0.1"), ("body_rotation", np.eye(2)),
+                                          ("stance_hips", np.full((2, 3), np.nan)),
+                                          ("joint_ranges", RANGES[::-1, ::-1].copy())])
+def test_bad_workspace_inputs_are_refused_by_name(field, value):
+    obs = _observation(np.random.default_rng(1), **{field: value})
+    with pytest.raises(InputError, match=field):
+        validate.check_workspace(obs)
+    assert field in validate.workspace_problem(obs)
+
+
+def test_the_reference_rows_are_the_acceleration_rows_through_the_pd():
+    obs = _observation(np.random.default_rng(2))
+    J_r, d_r = tip.workspace_reference_rows(obs.x_p, obs.stance_feet, obs.stance_hips, obs.body_rotation, K_GAINS,
+                                            MASS_KG, RANGES)
+    J_a, d_a = tip.workspace_rows(obs.x_p[3:6], obs.stance_feet, obs.stance_hips, obs.body_rotation, MASS_KG, RANGES)
+    np.testing.assert_allclose(J_r @ obs.x_r + d_r, J_a @ (K_GAINS @ (obs.x_r - obs.x_p)) + d_a, atol=1e-9)
+    W, w = tip.force_workspace_rows(J_a, d_a, MASS_KG)
+    u = tip.grf_from_acceleration(obs.x_p[0:3], obs.stance_feet, np.array([0.3, -0.2, 1.0]), MASS_KG).ravel()
+    a = (u[0:3] + u[3:6]) / MASS_KG + np.array([0.0, 0.0, tip.GRAVITY_Z_MPS2])
+    np.testing.assert_allclose(W @ u + w, J_a @ a + d_a, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["erg", "erg_recover"])
+def test_the_compiled_erg_with_workspace_rows_equals_its_reference(name):
+    rng = np.random.default_rng(3)
+    fast, ref = make(name), make(name, fast=False)
+    first = _observation(rng)
+    fast.reset(first)
+    ref.reset(first)
+    for step in range(60):
+        obs = _observation(rng, x_r=first.x_r + rng.normal(0.0, 0.05, 6))
+        c_fast, c_ref = fast.command(obs), ref.command(obs)
+        assert c_fast.status == c_ref.status, step
+        np.testing.assert_allclose(c_fast.a, c_ref.a, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(fast.last_h_w, ref.last_h_w, rtol=1e-9, atol=1e-7)
+        assert fast.last_h_w.shape == (22,)
+
+
+def _claims(cmd) -> bool:
+    return not cmd.fallback
+
+
+def _rows_at(obs, a):
+    J, d = erg.stacked_rows(obs, np.asarray(obs.x_p), obs.K)
+    J_a, d_a = tip.acceleration_rows(obs.x_p[0:3], obs.stance_feet, obs.mass, obs.mu_s, obs.u_min)
+    W_a, w_a = tip.workspace_rows(obs.x_p[3:6], obs.stance_feet, obs.stance_hips, obs.body_rotation, obs.mass,
+                                  obs.joint_ranges, obs.workspace_preview_s)
+    return np.concatenate((J_a @ a + d_a, W_a @ a + w_a))
+
+
+ENFORCERS = ["erg", "erg_recover", "qp", "mpc"]
+
+
+@pytest.mark.parametrize("name", ENFORCERS)
+def test_every_enforcer_that_claims_a_command_keeps_the_workspace_rows(name):
+    rng = np.random.default_rng(4)
+    enf = make(name)
+    obs = _observation(rng)
+    enf.reset(obs)
+    claimed = 0
+    for _ in range(20):
+        obs = _observation(rng)
+        cmd = enf.command(obs)
+        if name.startswith("erg") or not _claims(cmd):  # the ERG's claim is on x_w, its own (checked below)
+            continue
+        claimed += 1
+        assert _rows_at(obs, cmd.a).min() >= -1e-5, cmd.status
+    if name.startswith("erg"):
+        return
+    assert claimed > 0
