@@ -11,7 +11,7 @@ from plant.exceptions import InputError, UnknownNameError
 
 from .. import fallback, tip, validate
 from ..base import Command, Observation, command_factory
-from ..tip import DEFAULT_FACES
+from ..tip import DEFAULT_FACES, WORKSPACE_ROWS
 from .backends import BACKENDS, make_backend
 from .problem import N_DIST, N_VAR, QpSettings, distribution_rows, placeholder_distribution_rows
 
@@ -130,6 +130,7 @@ class QpEnforcer:
         if problem:
             raise InputError("Observation.friction_faces", problem, "a pyramid of governors.tip.pyramid_faces")
         f_max = validate.check_bound(obs)
+        self._backend.set_extra_rows(WORKSPACE_ROWS if validate.check_workspace(obs) else 0)
         D = np.zeros((N_DIST, N_VAR))
         if not distribution_rows(obs.x_p[0:3], obs.stance_feet, D):
             D = placeholder_distribution_rows()  # the pattern is what setup needs
@@ -168,7 +169,14 @@ class QpEnforcer:
             problem = validate.bound_problem(obs)
             if problem:
                 return self._fallback(obs, problem, 0, math.nan, valid=False)
-        if not self._ready or obs.mu_s != backend.mu_s or obs.u_min != backend.u_min or f_max != backend.f_max:
+        preview = getattr(obs, "workspace_preview_s", math.nan)
+        workspace = preview == preview  # anything but NaN (the default, off) asks for the workspace rows
+        if workspace or backend.n_extra:
+            problem = validate.workspace_problem(obs)
+            if problem:
+                return self._fallback(obs, problem, 0, math.nan, valid=False)
+        if (not self._ready or obs.mu_s != backend.mu_s or obs.u_min != backend.u_min or f_max != backend.f_max
+                or workspace != bool(backend.n_extra)):
             self.reset(obs)  # first call without reset, or the friction model changed
         if self._bounds_status:
             return self._fallback(obs, self._bounds_status, 0, math.nan)

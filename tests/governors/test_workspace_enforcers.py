@@ -20,15 +20,23 @@ HIPS = np.array([[0.22, -0.11, 0.48], [-0.19, 0.1, 0.5]])
 RANGES = np.array([[0.17, 0.65], [-0.15, 0.10], [-0.38, 0.41]])
 
 
-def _observation(rng, **changes):
+def tight_ranges(feet, hips, margin=(0.004, 0.01, 0.01)):
+    """Joint ranges just around the stance legs' current joints (so that the workspace rows bind)."""
+    q = tip.stance_joints(feet, hips, np.eye(3))
+    return np.array([[q[:, k].min() - margin[k], q[:, k].max() + margin[k]] for k in range(3)])
+
+
+def _observation(rng, tight=False, **changes):
     x_p = np.array([0.0, 0.0, 0.49, 0.3, 0.0, 0.0]) + rng.normal(0.0, [0.01, 0.01, 0.01, 0.2, 0.1, 0.05])
     offset = rng.normal(0.0, 0.01, 3)
     hips = HIPS + offset
+    feet = FEET + rng.normal(0.0, 0.01, (2, 3))
     x_r = x_p + rng.normal(0.0, [0.05, 0.05, 0.03, 0.3, 0.3, 0.1])
     base = dict(time_s=0.0, x_p=x_p, x_r=x_r, x_r_rate=np.zeros(6), stance_pair=(0, 3),
-                stance_feet=FEET + rng.normal(0.0, 0.01, (2, 3)), K=K_GAINS, mass=MASS_KG, mu_s=0.6, u_min=1.0,
+                stance_feet=feet, K=K_GAINS, mass=MASS_KG, mu_s=0.6, u_min=1.0,
                 dt=1e-4, schedule_times_s=np.array([0.1]), schedule_pairs=((0, 3),),
-                schedule_feet=FEET[None].copy(), stance_hips=hips, body_rotation=np.eye(3), joint_ranges=RANGES,
+                schedule_feet=FEET[None].copy(), stance_hips=hips, body_rotation=np.eye(3),
+                joint_ranges=tight_ranges(feet, hips) if tight else RANGES,
                 workspace_preview_s=tip.DEFAULT_WORKSPACE_PREVIEW_S)
     base.update(changes)
     return Observation(**base)

@@ -49,6 +49,14 @@ class QpBackend:
         self.f_max = math.inf
         self.n_bound = 0
         """Force-bound rows of the problem (both feet): 2 with a finite ``f_max`` [N], else 0 (today's problem)."""
+        self.n_extra = 0
+        """Extra rows of the problem, on the body acceleration (the workspace rows: 12 with ``"workspace"``, else 0;
+        :meth:`set_extra_rows`)."""
+
+    def set_extra_rows(self, n: int) -> None:
+        """The number of extra acceleration rows (the workspace block, :data:`governors.tip.WORKSPACE_ROWS`, or 0)
+        of the next run; call before :meth:`setup` (0, the default, is today's problem)."""
+        self.n_extra = int(n)
 
     def set_surface(self, frame: np.ndarray) -> None:
         """The ground plane's contact frame (3, 3), rows ``t_1, t_2, n`` (:func:`governors.tip.surface_frame`), for
@@ -84,6 +92,13 @@ class RowsBackend(QpBackend):
         self.bound_rows = np.zeros((2, N_VAR))
         """This step's force-bound rows ``B`` (2, 6): ``B u <= f_max``, row ``i`` the leg axis ``n_i`` on foot ``i``'s
         block (in the surface frame on a slope); written by :meth:`solve` when :attr:`n_bound` is 2."""
+        self.extra_rows = np.zeros((0, N_VAR))
+        """This step's extra rows ``W`` (n_extra, 6) on the forces: ``W u >= extra_lower`` (the workspace rows on
+        ``a = (u_1 + u_2) / m + g``, :func:`governors.tip.force_workspace_rows`; in the surface frame on a slope);
+        written by :meth:`solve` when :attr:`n_extra` > 0."""
+        self.extra_lower = np.zeros(0)
+        """This step's lower bounds of the extra rows [N] (floored at ``-BIG_BOUND``)."""
+        self._J_x, self._d_x = np.zeros((12, 3)), np.zeros(12)
 
     def setup_face_rows(self, mu_s: float, u_min: float, u_max: float, D: np.ndarray, faces: np.ndarray,
                         f_max: float = math.inf) -> np.ndarray:
@@ -117,6 +132,8 @@ class RowsBackend(QpBackend):
             return Solution(False, None, fallback.NON_FINITE_INPUT)
         if self.n_bound:
             self._fill_bound_rows(obs)
+        if self.n_extra:
+            self._fill_extra_rows(obs)
         if self.tilted:
             T = self.frame
             D_s = np.hstack((D[:, 0:3] @ T.T, D[:, 3:6] @ T.T))
@@ -144,6 +161,21 @@ class RowsBackend(QpBackend):
         B = self.bound_rows
         B[0, 0:3] = axes[0]
         B[1, 3:6] = axes[1]
+
+    def _fill_extra_rows(self, obs: Observation) -> None:
+        """:attr:`extra_rows` and :attr:`extra_lower` of this step: the workspace rows of ``obs``
+        (:func:`governors.validate.workspace_acceleration_rows`) on the forces, in the surface frame on a slope."""
+        from ... import validate
+        from ...tip import force_workspace_rows
+        from ..problem import BIG_BOUND
+
+        J_a, d_a = validate.workspace_acceleration_rows(obs, self._J_x, self._d_x)
+        W, w = force_workspace_rows(J_a, d_a, float(obs.mass))
+        if self.tilted:
+            T = self.frame
+            W = np.hstack((W[:, 0:3] @ T.T, W[:, 3:6] @ T.T))
+        self.extra_rows = W
+        self.extra_lower = np.maximum(-w, -BIG_BOUND)
 
     def solve_rows(self, D: np.ndarray, F: np.ndarray) -> Solution:
         """Solve for the rows ``D`` (3, 6) and the desired net force ``F`` (3,) [N]: ``u`` (6,) and

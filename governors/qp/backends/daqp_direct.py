@@ -31,8 +31,9 @@ class DaqpBackend(RowsBackend):
     def _resize(self, n_faces: int) -> None:
         """Rows and bounds for ``n_faces`` face rows (both feet), then the distribution rows."""
         self.n_faces = n_faces
-        self.n_fixed = n_faces + self.n_bound  # faces, force-bound rows: then the distribution rows
-        n_rows = self.n_fixed + (0 if self.settings.soft else 3)
+        self.n_fixed = n_faces + self.n_bound  # faces, force-bound rows, the extra rows: then the distribution rows
+        self.n_gen = self.n_fixed + self.n_extra
+        n_rows = self.n_gen + (0 if self.settings.soft else 3)
         self.A = np.zeros((n_rows, N_VAR))
         self.bu = np.full(N_VAR + n_rows, BIG_BOUND)
         self.bl = np.full(N_VAR + n_rows, -BIG_BOUND)
@@ -47,10 +48,12 @@ class DaqpBackend(RowsBackend):
         self.bu[[2, 5]] = u_max
         self.bl[N_VAR : N_VAR + nf] = 0.0
         self.bu[N_VAR + nf : N_VAR + m] = f_max  # the axis rows n_i . u_i <= f_max (none when off)
+        g = self.n_gen
+        self.bl[N_VAR + m : N_VAR + g] = -BIG_BOUND  # the extra rows W u >= lower (values per call)
         if not self.settings.soft:
-            self.bu[N_VAR + m :] = 0.0
-            self.bl[N_VAR + m :] = 0.0
-            self.sense[N_VAR + m :] = DAQP_EQUALITY
+            self.bu[N_VAR + g :] = 0.0
+            self.bl[N_VAR + g :] = 0.0
+            self.sense[N_VAR + g :] = DAQP_EQUALITY
 
     def solve_rows(self, D, F) -> Solution:
         f = self.f
@@ -61,9 +64,12 @@ class DaqpBackend(RowsBackend):
             H = self.H + self.settings.weight * (D.T @ D)
         else:
             H = self.H
-            self.A[self.n_fixed:] = D
+            self.A[self.n_gen:] = D
         if self.n_bound:
             self.A[self.n_faces:self.n_fixed] = self.bound_rows
+        if self.n_extra:
+            self.A[self.n_fixed:self.n_gen] = self.extra_rows
+            self.bl[N_VAR + self.n_fixed:N_VAR + self.n_gen] = self.extra_lower
         sense = self.sense.copy()  # daqp writes the final active set into sense
         x, _, exitflag, info = daqp.solve(H, f, self.A, self.bu, self.bl, sense)
         ok = exitflag >= 1

@@ -184,6 +184,44 @@ def gi_kernel(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T, out, h
     return status
 
 
+def gi_kernel_rows(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T, out, hips, f_max, J_x,
+                   d_x):  # pragma: no cover - compiled
+    """:func:`gi_kernel` with the extra acceleration rows ``J_x a + d_x >= 0`` (n_x, 3), (n_x,) [N] (the workspace
+    rows) after the force rows, on the net force through ``a = F / m + g``: ``(J_x / m) F + d_x + J_x g >= 0``. A
+    kernel of its own (:func:`rows_kernel`), compiled only for a run with extra rows."""
+    M = np.empty((6, 3))
+    MS = np.empty((6, 3))
+    f = np.empty(3)
+    H = np.empty((3, 3))
+    Hi = np.empty((3, 3))
+    base = 2 * faces.shape[0] + 4 + (2 if math.isfinite(f_max) else 0)
+    J = np.empty((1, base + J_x.shape[0], 3))
+    d = np.empty((1, base + J_x.shape[0]))
+    if not gi_assemble_into(x_p, x_r, K, feet, mass, mu_s, u_min, u_max, eps, faces, T, M, MS, f, H, Hi, J, d, hips,
+                            f_max):
+        return GI_SINGULAR
+    for k in range(J_x.shape[0]):
+        for j in range(3):
+            J[0, base + k, j] = J_x[k, j] / mass
+        d[0, base + k] = d_x[k] + J_x[k, 2] * _G_Z
+    x = np.empty(3)
+    status, iters = dual_active_set_core(Hi, f, J, d, x, GI_TOL_N, GI_MAX_ITER)
+    gi_outputs_into(M, x, iters, mass, out)
+    return status
+
+
+gi_solve_rows = nb.njit(cache=True, nogil=True)(gi_kernel_rows)
+"""The compiled :func:`gi_kernel_rows`."""
+
+
+def rows_kernel():
+    """:func:`gi_solve_rows` with its one signature (:func:`solve_signature`'s, then ``J_x`` (2-D) and ``d_x``
+    (1-D), read-only C float64) compiled (or loaded from the cache), at the first run with extra rows."""
+    f8 = nb.types.float64
+    extra = (nb.types.Array(f8, 2, "C", readonly=True), nb.types.Array(f8, 1, "C", readonly=True))
+    return compile_once(gi_solve_rows, (*solve_signature(), *extra))
+
+
 gi_solve = nb.njit(cache=True, nogil=True)(gi_kernel)
 """The compiled :func:`gi_kernel` (its Python function stays callable: the tests compare the two)."""
 
@@ -224,6 +262,8 @@ class GiNumbaBackend(QpBackend):
         super().__init__(settings)
         self._out = np.zeros(OUT_SIZE)
         self._kernel = solve_kernel()
+        self._rows_kernel = None  # with the workspace rows (rows_kernel), compiled at the first such solve
+        self._J_x, self._d_x = np.zeros((12, 3)), np.zeros(12)
 
     def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES, f_max=math.inf) -> None:
         super().setup(mu_s, u_min, u_max, D, faces, f_max)
@@ -233,6 +273,8 @@ class GiNumbaBackend(QpBackend):
                      self.settings.regularization, self.faces, self.frame, self._out, feet, math.inf)
 
     def solve(self, obs: Observation) -> Solution:
+        if self.n_extra:
+            return self._solve_rows(obs)
         out = self._out
         try:
             code = self._kernel(obs.x_p, obs.x_r, obs.K, obs.stance_feet, obs.mass, obs.mu_s, obs.u_min, self.u_max,
@@ -242,6 +284,25 @@ class GiNumbaBackend(QpBackend):
             code = self._kernel(*arrays, float(obs.mass), float(obs.mu_s), float(obs.u_min), float(self.u_max),
                                 float(self.settings.regularization), self.faces, self.frame, out,
                                 np.ascontiguousarray(self._hips(obs), dtype=np.float64), self.f_max)
+        return self._solution(code)
+
+    def _solve_rows(self, obs: Observation) -> Solution:
+        """:meth:`solve` with the workspace rows of ``obs`` (:func:`gi_kernel_rows`)."""
+        from ... import validate
+
+        if self._rows_kernel is None:
+            self._rows_kernel = rows_kernel()
+        J_x, d_x = validate.workspace_acceleration_rows(obs, self._J_x, self._d_x)
+        f8 = np.float64
+        arrays = [np.ascontiguousarray(v, dtype=f8) for v in (obs.x_p, obs.x_r, obs.K, obs.stance_feet)]
+        code = self._rows_kernel(*arrays, float(obs.mass), float(obs.mu_s), float(obs.u_min), float(self.u_max),
+                                 float(self.settings.regularization), self.faces, self.frame, self._out,
+                                 np.ascontiguousarray(self._hips(obs), dtype=f8), self.f_max, J_x, d_x)
+        return self._solution(code)
+
+    def _solution(self, code: int) -> Solution:
+        """The :class:`~governors.solution.Solution` of the kernel's status ``code`` and ``out``."""
+        out = self._out
         iters = int(out[OUT_ITER])
         if code != GI_OK:
             status = fallback.SINGULAR_SUPPORT if code == GI_SINGULAR else fallback.gi_status(code)

@@ -51,8 +51,9 @@ class OsqpBackend(RowsBackend):
     def _resize(self, n_faces: int) -> None:
         """The constraint matrix for ``n_faces`` face rows (both feet): faces, ``u_z`` bounds, distribution rows."""
         self.n_faces = n_faces
-        self.n_fixed = n_faces + 2 + self.n_bound  # faces, u_z bounds, force-bound rows: then the distribution rows
-        self.n_rows = self.n_fixed + (0 if self.settings.soft else N_DIST)
+        self.n_fixed = n_faces + 2 + self.n_bound  # faces, u_z bounds, force-bound rows, the extra rows: then the
+        self.n_gen = self.n_fixed + self.n_extra  # distribution rows
+        self.n_rows = self.n_gen + (0 if self.settings.soft else N_DIST)
         self.A = np.zeros((self.n_rows, N_VAR), order="F")  # column-major: ravel('F') is the CSC data
 
     def _p_data(self, P: np.ndarray) -> np.ndarray:
@@ -68,10 +69,11 @@ class OsqpBackend(RowsBackend):
         if self.n_bound:  # the pattern of the axis rows: each foot's block (values per call)
             self.A[nf + 2, 0:3] = 1.0
             self.A[nf + 3, 3:6] = 1.0
+        self.A[self.n_fixed : self.n_gen] = 1.0  # the extra rows: dense (values per call)
         if self.settings.soft:
             P = self.base_hessian() + self.settings.weight * D.T @ D
         else:
-            self.A[self.n_fixed :] = D
+            self.A[self.n_gen :] = D
             P = self.P
         n_a = self.n_rows * N_VAR
         A_csc = sp.csc_matrix(
@@ -99,29 +101,29 @@ class OsqpBackend(RowsBackend):
         q[3:6] = F
         np.negative(q, out=q)
         core = self.core
+        lower = self._extra_lower()
         if self.settings.soft:
             Px = self._p_data(self.P + self.settings.weight * (D.T @ D))
             Ax = None
-            if self.n_bound:
-                self.A[self.n_faces + 2 : self.n_fixed] = self.bound_rows
+            if self.n_bound or self.n_extra:
+                self._fill_rows()
                 Ax = self.A.ravel(order="F")
             if core is not None:
-                core.update_data_vec(q=q, l=None, u=None)
+                core.update_data_vec(q=q, l=lower, u=None)
                 core.update_data_mat(P_x=Px, P_i=None, A_x=Ax, A_i=None)
             elif Ax is None:
                 self.solver.update(q=q, Px=Px)
             else:
-                self.solver.update(q=q, Px=Px, Ax=Ax)
+                self.solver.update(q=q, Px=Px, Ax=Ax, **({} if lower is None else {"l": lower}))
         else:
-            self.A[self.n_fixed :] = D
-            if self.n_bound:
-                self.A[self.n_faces + 2 : self.n_fixed] = self.bound_rows
+            self.A[self.n_gen :] = D
+            self._fill_rows()
             Ax = self.A.ravel(order="F")
             if core is not None:
-                core.update_data_vec(q=q, l=None, u=None)
+                core.update_data_vec(q=q, l=lower, u=None)
                 core.update_data_mat(P_x=None, P_i=None, A_x=Ax, A_i=None)
             else:
-                self.solver.update(q=q, Ax=Ax)
+                self.solver.update(q=q, Ax=Ax, **({} if lower is None else {"l": lower}))
         if core is not None:
             core.solve()
             info = core.info
@@ -137,6 +139,17 @@ class OsqpBackend(RowsBackend):
         return Solution(ok, x, fallback.status_name(info.status), int(info.iter),
                           1e6 * (info.solve_time + info.polish_time))
 
+    def _fill_rows(self) -> None:
+        """This step's force-bound and extra rows into ``A`` (when on)."""
+        if self.n_bound:
+            self.A[self.n_faces + 2 : self.n_fixed] = self.bound_rows
+        if self.n_extra:
+            self.A[self.n_fixed : self.n_gen] = self.extra_rows
+
+    def _extra_lower(self) -> np.ndarray | None:
+        """Every row's lower bound with this step's extra rows' (``None`` without extra rows: unchanged)."""
+        return self._limits()[0] if self.n_extra else None
+
     def _limits(self) -> tuple[np.ndarray, np.ndarray]:
         """``(lower, upper)`` of every row: faces ``>= 0``, ``u_min <= u_z <= u_max``, the axis rows ``<= f_max``,
         the distribution rows ``= 0``."""
@@ -147,7 +160,9 @@ class OsqpBackend(RowsBackend):
         upper[nf : nf + 2] = self.u_max
         lower[nf + 2 : self.n_fixed] = -np.inf
         upper[nf + 2 : self.n_fixed] = self.f_max
-        upper[self.n_fixed :] = 0.0
+        if self.n_extra:
+            lower[self.n_fixed : self.n_gen] = self.extra_lower if self.extra_lower.size else -np.inf
+        upper[self.n_gen :] = 0.0
         return lower, upper
 
     def _feasible(self, x: np.ndarray, tol_N: float = INACCURATE_TOL_N) -> bool:

@@ -58,6 +58,10 @@ class QpsolversBackend(RowsBackend):
         if self.n_bound:  # the axis rows n_i . u_i <= f_max last (values per call)
             self.G = np.vstack((self.G, np.zeros((2, N_VAR))))
             self.h = np.concatenate((self.h, [f_max, f_max]))
+        self._k_bound = self.G.shape[0] - self.n_bound
+        if self.n_extra:  # the extra rows -W u <= -lower after them (values per call)
+            self.G = np.vstack((self.G, np.zeros((self.n_extra, N_VAR))))
+            self.h = np.concatenate((self.h, np.zeros(self.n_extra)))
         self.lb[[2, 5]] = u_min
         self.ub[[2, 5]] = u_max
 
@@ -69,8 +73,12 @@ class QpsolversBackend(RowsBackend):
         q = -np.concatenate((F, F))
         P = self.P0 + self.settings.weight * (D.T @ D) if soft else self.P0
         G, A = self.G, (None if soft else D.copy())
+        k = self._k_bound
         if self.n_bound:
-            G[-2:] = self.bound_rows
+            G[k : k + 2] = self.bound_rows
+        if self.n_extra:
+            G[k + self.n_bound :] = -self.extra_rows
+            self.h[k + self.n_bound :] = -self.extra_lower
         if self.sparse:  # hand sparse backends CSC matrices (else qpsolvers converts and warns)
             P, G = sp.csc_matrix(P), sp.csc_matrix(G)
             A = None if A is None else sp.csc_matrix(A)

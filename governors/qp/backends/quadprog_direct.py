@@ -29,7 +29,8 @@ class QuadprogBackend(RowsBackend):
 
     def _resize(self, n_faces: int) -> None:
         """Rows of ``C^T`` for ``n_faces`` face rows (both feet): equalities, faces, ``u_z`` bounds."""
-        n_rows = self.meq + n_faces + 4 + self.n_bound  # the axis rows last
+        n_rows = self.meq + n_faces + 4 + self.n_bound + self.n_extra  # the axis rows, then the extra rows last
+        self._k_bound = self.meq + n_faces + 4
         self.Ct = np.zeros((n_rows, N_VAR))  # rows of C^T: C^T u >= b
         self.b = np.zeros(n_rows)
 
@@ -45,7 +46,7 @@ class QuadprogBackend(RowsBackend):
         self.Ct[k + 3, 5] = -1.0
         self.b[k : k + 2] = u_min
         self.b[k + 2 : k + 4] = -u_max
-        self.b[k + 4 :] = -f_max  # -n_i . u_i >= -f_max (none when off)
+        self.b[k + 4 : k + 4 + self.n_bound] = -f_max  # -n_i . u_i >= -f_max (none when off)
 
     def solve_rows(self, D, F) -> Solution:
         a = self.a
@@ -56,8 +57,12 @@ class QuadprogBackend(RowsBackend):
         else:
             G = self.G
             self.Ct[0:N_DIST] = D
+        k = self._k_bound
         if self.n_bound:
-            self.Ct[-2:] = -self.bound_rows
+            self.Ct[k : k + 2] = -self.bound_rows
+        if self.n_extra:
+            self.Ct[k + self.n_bound :] = self.extra_rows
+            self.b[k + self.n_bound :] = self.extra_lower
         try:
             x, _, _, iters, _, _ = quadprog.solve_qp(G, a, self.Ct.T, self.b, self.meq)
         except ValueError as err:
