@@ -24,7 +24,14 @@ from ..base import Command, Observation, command_factory
 from ..tip import DEFAULT_FACES, N_ROWS, n_rows
 from .backends import BACKENDS, make_backend
 from .problem import MpcModel, double_integrator, riccati_cost_to_go, weights_from_gains
-from .stages import all_finite, grf_fast, stage_geometry_fast, stage_rows_bound_fast, stage_rows_fast
+from .stages import (
+    all_finite,
+    grf_fast,
+    stage_geometry_fast,
+    stage_rows_bound_fast,
+    stage_rows_fast,
+    stage_workspace_rows_fast,
+)
 
 CALL_MODES = ("buffer", "positional")
 """How a CasADi backend is evaluated (:mod:`governors.mpc.backends.casadi_plugins`)."""
@@ -152,6 +159,7 @@ class MpcEnforcer:
         self.Q = self.R = self.P = None
         self._frame = np.eye(3)  # the ground's contact frame: level until reset says otherwise
         self._f_max = math.inf  # the force bound the backend is built for (inf: off, the paper's rows)
+        self._workspace = False  # built with the workspace rows (12 per stage after the force rows)
         self._stage_hips = np.empty((2, 3))
         self._reset_run()
 
@@ -163,18 +171,20 @@ class MpcEnforcer:
 
     # ------------------------------------------------------------------ build
 
-    def _build(self, K: np.ndarray, faces: np.ndarray = DEFAULT_FACES, f_max: float = math.inf) -> None:
-        """Build the backend for the gains ``K``, the pyramid ``faces`` and the force bound ``f_max`` [N] (``inf``:
-        off; once per distinct triple) and compile the stage kernels."""
+    def _build(self, K: np.ndarray, faces: np.ndarray = DEFAULT_FACES, f_max: float = math.inf,
+               workspace: bool = False) -> None:
+        """Build the backend for the gains ``K``, the pyramid ``faces``, the force bound ``f_max`` [N] (``inf``:
+        off) and the ``workspace`` rows (once per distinct set) and compile the stage kernels."""
         dt = self.stage_dt_s
         Q, R = weights_from_gains(K, self.input_weight, dt)
         if self.state_weight is not None:
             Q = np.diag(self.state_weight) * dt
         P = riccati_cost_to_go(self.A_d, self.B_d, Q, R)
         self.Q, self.R, self.P = Q, R, P
-        rows = n_rows(faces, tip.bound_count(f_max))
+        rows = n_rows(faces, tip.bound_count(f_max), workspace)
         self._faces = faces
         self._f_max = f_max
+        self._workspace = workspace
         self._J = np.empty((self.horizon, rows, 3))
         self._d = np.empty((self.horizon, rows))
         self._backend.build(MpcModel(self.horizon, dt, self.A_d, self.B_d, Q, R, P, rows))
@@ -191,6 +201,10 @@ class MpcEnforcer:
             stage_rows_bound_fast(np.zeros((N, 3)), np.broadcast_to(feet, (N, 2, 3)).copy(), feet, 1.0, 0.5, 0.0,
                                   self._f_max, self._faces, np.empty_like(self._J), np.empty_like(self._d), np.eye(3),
                                   self._stage_hips)
+        if self._workspace:
+            stage_workspace_rows_fast(np.zeros((N, 3)), np.broadcast_to(feet, (N, 2, 3)).copy(), feet + (0, 0, 0.5),
+                                      np.zeros(3), np.eye(3), 1.0, np.ones((3, 2)), 0.1, self._J.shape[1] - 12,
+                                      np.empty_like(self._J), np.empty_like(self._d), self._stage_hips)
         grf_fast(np.zeros(6), feet, np.zeros(3), 1.0, np.empty((2, 3)))
         stage_geometry_fast(np.zeros(6), 0.0, self.stage_dt_s, np.array([0.25, 0.5]), np.stack([feet, feet]), feet,
                             np.empty((N, 3)), np.empty((N, 2, 3)))
@@ -216,9 +230,10 @@ class MpcEnforcer:
         if problem:
             raise InputError("Observation.friction_faces", problem, "a pyramid of governors.tip.pyramid_faces")
         f_max = validate.check_bound(obs)
+        workspace = validate.check_workspace(obs)
         if (self._built_for is None or not np.array_equal(K, self._built_for) or not self._same_faces(faces)
-                or f_max != self._f_max):
-            self._build(K, np.ascontiguousarray(faces, dtype=np.float64), f_max)
+                or f_max != self._f_max or workspace != self._workspace):
+            self._build(K, np.ascontiguousarray(faces, dtype=np.float64), f_max, workspace)
         self._frame = tip.surface_frame(obs.surface_normal)
         self._reset_run()
 
@@ -248,8 +263,14 @@ class MpcEnforcer:
             problem = validate.bound_problem(obs)
             if problem:
                 return self._fallback(obs, problem, 0, math.nan, valid=False)
+        preview = getattr(obs, "workspace_preview_s", math.nan)
+        workspace = preview == preview  # anything but NaN (the default, off) asks for the workspace rows
+        if workspace or self._workspace:
+            problem = validate.workspace_problem(obs)
+            if problem:
+                return self._fallback(obs, problem, 0, math.nan, valid=False)
         if (self._built_for is None or not np.array_equal(obs.K, self._built_for)
-                or not self._same_faces(obs.friction_faces) or f_max != self._f_max):
+                or not self._same_faces(obs.friction_faces) or f_max != self._f_max or workspace != self._workspace):
             problem = validate.faces_problem(obs.friction_faces)
             if problem:
                 return self._fallback(obs, problem, 0, math.nan, valid=False)
@@ -291,6 +312,13 @@ class MpcEnforcer:
                                  self._faces, self._J, self._d, self._frame)
         if not ok:
             return self._fallback(obs, fallback.SINGULAR_SUPPORT, 0, math.nan)
+        if self._workspace:  # each stage's workspace block after its force rows
+            f8 = np.float64
+            stage_workspace_rows_fast(self._p_pred, self._feet, np.ascontiguousarray(obs.stance_hips, dtype=f8),
+                                      np.ascontiguousarray(obs.x_p[3:6], dtype=f8),
+                                      np.ascontiguousarray(obs.body_rotation, dtype=f8), float(obs.mass),
+                                      np.ascontiguousarray(obs.joint_ranges, dtype=f8), float(obs.workspace_preview_s),
+                                      self._J.shape[1] - tip.WORKSPACE_ROWS, self._J, self._d, self._stage_hips)
         plan = self._plan
         shift = 0 if plan is None else min(max(self._stages_elapsed(obs.time_s), 0), self.horizon - 1)
         sol = self._backend.solve(obs, self._J, self._d, plan, self._lam_plan, shift)

@@ -15,9 +15,15 @@ import numba as nb
 import numpy as np
 
 from .. import tip
-from ..tip_fast import acceleration_rows_bound_into, acceleration_rows_into, grf_from_acceleration
+from ..tip_fast import (
+    acceleration_rows_bound_into,
+    acceleration_rows_into,
+    grf_from_acceleration,
+    workspace_foot_rows_into,
+)
 
 __all__ = ["stage_rows_reference", "stage_rows_fast", "stage_rows_bound_fast", "stage_hips_reference",
+           "stage_workspace_rows_reference", "stage_workspace_rows_fast",
            "stage_geometry_reference", "stage_geometry_fast", "grf_fast", "all_finite"]
 
 _jit = nb.njit(cache=True, nogil=True)
@@ -65,6 +71,38 @@ def stage_rows_bound_fast(p_com, feet, hips, mass, mu_s, u_min, f_max, faces, J,
                                             J[k], d[k], F):
             return False
     return True
+
+
+def stage_workspace_rows_reference(p_com: np.ndarray, feet: np.ndarray, hips: np.ndarray, v_com: np.ndarray,
+                                   rotation: np.ndarray, mass: float, joint_ranges: np.ndarray,
+                                   preview_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Readable reference of each stage's workspace rows: ``(J (N, 12, 3), d (N, 12))`` [N] on the stage's input
+    ``a_k`` (:func:`governors.tip.workspace_rows`): at stage ``k`` the CoM is the constant-velocity prediction
+    ``p_com[k]`` with velocity ``v_com`` (the observation's), the stance feet ``feet[k]``, the hips those of stage 0
+    moved with the CoM (:func:`stage_hips_reference`: the attitude ``rotation`` held), each stage linearised there
+    about its predicted state (docs/qp_mpc.md). As for the force bound, a later phase's stages keep stage 0's legs'
+    hips (the observation carries no other leg's)."""
+    stage_hips = stage_hips_reference(p_com, hips)
+    n = p_com.shape[0]
+    J = np.empty((n, tip.WORKSPACE_ROWS, 3))
+    d = np.empty((n, tip.WORKSPACE_ROWS))
+    for k in range(n):
+        J[k], d[k] = tip.workspace_rows(v_com, feet[k], stage_hips[k], rotation, mass, joint_ranges, preview_s)
+    return J, d
+
+
+@_jit
+def stage_workspace_rows_fast(p_com, feet, hips, v_com, R, mass, ranges, preview_s, r0, J, d,
+                              stage_hips):  # pragma: no cover - compiled
+    """Compiled :func:`stage_workspace_rows_reference`, writing stage ``k``'s twelve rows into ``J[k, r0:r0 + 12]``,
+    ``d[k, r0:r0 + 12]`` (after its force rows; ``stage_hips`` (2, 3) scratch)."""
+    for k in range(p_com.shape[0]):
+        for f in range(2):
+            for i in range(3):
+                stage_hips[f, i] = hips[f, i] + (p_com[k, i] - p_com[0, i])
+        for i in range(2):
+            workspace_foot_rows_into(v_com, feet[k], stage_hips, R, i, mass, ranges, preview_s, J[k], d[k],
+                                     r0 + 6 * i)
 
 
 @_jit
