@@ -4,6 +4,7 @@ its reference path, and every enforcer that claims a command keeping the rows it
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -11,6 +12,8 @@ import pytest
 
 from governors import erg, make, tip, validate
 from governors.base import Observation
+from governors.mpc import available_solvers as mpc_solvers
+from governors.qp import available_solvers as qp_solvers
 from plant.exceptions import InputError
 
 MASS_KG = 4.3
@@ -99,35 +102,61 @@ def test_the_compiled_erg_with_workspace_rows_equals_its_reference(name):
         assert fast.last_h_w.shape == (22,)
 
 
-def _claims(cmd) -> bool:
-    return not cmd.fallback
-
-
 def _rows_at(obs, a):
-    J, d = erg.stacked_rows(obs, np.asarray(obs.x_p), obs.K)
+    """Every enabled row of ``obs`` at the acceleration ``a``: the force rows, then the workspace block [N]."""
     J_a, d_a = tip.acceleration_rows(obs.x_p[0:3], obs.stance_feet, obs.mass, obs.mu_s, obs.u_min)
     W_a, w_a = tip.workspace_rows(obs.x_p[3:6], obs.stance_feet, obs.stance_hips, obs.body_rotation, obs.mass,
                                   obs.joint_ranges, obs.workspace_preview_s)
     return np.concatenate((J_a @ a + d_a, W_a @ a + w_a))
 
 
-ENFORCERS = ["erg", "erg_recover", "qp", "mpc"]
+def _solver_enforcers() -> list:
+    names: list = [("qp", s) for s in qp_solvers()]
+    fast_mpc = ("gi_numba", "osqp")
+    names += [("mpc", s) if s in fast_mpc else pytest.param("mpc", s, marks=pytest.mark.slow) for s in mpc_solvers()]
+    return names
 
 
-@pytest.mark.parametrize("name", ENFORCERS)
-def test_every_enforcer_that_claims_a_command_keeps_the_workspace_rows(name):
+@pytest.mark.parametrize("kind, solver", _solver_enforcers())
+def test_every_solver_that_claims_a_command_keeps_the_workspace_rows(kind, solver):
+    """Joint ranges just around the current joints (the rows bind): every command the QP or MPC claims keeps every
+    row; the same enforcer without the class violates them (the test can fail)."""
     rng = np.random.default_rng(4)
-    enf = make(name)
-    obs = _observation(rng)
-    enf.reset(obs)
-    claimed = 0
+    on, off = make(kind, solver=solver), make(kind, solver=solver)
+    obs = _observation(rng, tight=True)
+    on.reset(obs)
+    off.reset(dataclasses.replace(obs, workspace_preview_s=math.nan))
+    claimed, worst_off = 0, 0.0
     for _ in range(20):
-        obs = _observation(rng)
-        cmd = enf.command(obs)
-        if name.startswith("erg") or not _claims(cmd):  # the ERG's claim is on x_w, its own (checked below)
+        obs = _observation(rng, tight=True)
+        cmd = on.command(obs)
+        blind = off.command(dataclasses.replace(obs, workspace_preview_s=math.nan))
+        worst_off = min(worst_off, _rows_at(obs, blind.a).min())
+        if cmd.fallback:
+            assert cmd.status.split(";")[0] not in ("solved", "ok")
             continue
         claimed += 1
         assert _rows_at(obs, cmd.a).min() >= -1e-5, cmd.status
-    if name.startswith("erg"):
-        return
-    assert claimed > 0
+    assert claimed > 0 and worst_off < -1.0
+
+
+@pytest.mark.parametrize("name", ["erg", "erg_recover"])
+def test_erg_recover_claims_only_applied_references_that_keep_the_rows(name):
+    """``erg_recover`` reports ``ok``/``recovered`` only with every row (workspace too) kept at ``x_w``, else
+    ``model_infeasible`` (its interior point is the TIP's vertical load, which tight ranges may exclude); the plain
+    ERG claims nothing per step, so only its rows' values are checked against the reference rows."""
+    rng = np.random.default_rng(5)
+    enf = make(name)
+    enf.reset(_observation(rng, tight=True))
+    statuses = set()
+    for _ in range(40):
+        obs = _observation(rng, tight=True)
+        cmd = enf.command(obs)
+        statuses.add(cmd.status)
+        J, d = erg.stacked_rows(obs, np.asarray(obs.x_p), obs.K)
+        h = J @ cmd.x_w + d
+        np.testing.assert_allclose(enf.last_h_w, h, rtol=1e-9, atol=1e-6)
+        if name == "erg_recover" and cmd.status in ("ok", "recovered"):
+            assert h.min() >= -1e-6
+    if name == "erg_recover":
+        assert statuses & {"ok", "recovered"}
