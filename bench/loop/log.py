@@ -25,10 +25,10 @@ from bench.analysis.schema import (
     group_columns,
 )
 from bench.loop.buffers import L_MU, L_MU_MODEL, LOG_ROW
+from bench.loop.observation import joint_ranges
 from bench.loop.plan import RunPlan
 from bench.scenario import events as ev
 from governors import tip
-from bench.loop.observation import joint_ranges
 from governors.tip_fast import constraint_values_rows, constraint_values_rows_bound, workspace_values_batch
 from plant.state import TROT_PAIRS
 

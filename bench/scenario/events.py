@@ -301,8 +301,8 @@ def parse_model(source: str, table: Mapping[str, Any]) -> ModelBelief:
         if not unset:  # checked, unused without the row class
             _number(source, "model.force_max_N", force_max, minimum=0.0, strict=True)
         force_max = math.inf
-    preview = _number(source, "model.workspace_preview_s", table.get("workspace_preview_s", DEFAULT_WORKSPACE_PREVIEW_S),
-                      minimum=0.0, strict=True)
+    preview = table.get("workspace_preview_s", DEFAULT_WORKSPACE_PREVIEW_S)
+    preview = _number(source, "model.workspace_preview_s", preview, minimum=0.0, strict=True)
     return ModelBelief(mass_kg=mass, mu_s=mu, friction=friction, constraints=constraints, force_max_N=force_max,
                        workspace_preview_s=preview)
 

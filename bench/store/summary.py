@@ -49,7 +49,8 @@ STATUS_COLUMNS: tuple[SummaryColumn, ...] = (
 ADDED_COLUMNS: tuple[str, ...] = ("model_unknown_steps",
                                   "actuator_saturated_steps", "actuator_saturated_fraction",  # issue 26
                                   "joint_stop_steps", "leg_force_peak_N",
-                                  *(f"model_violation_{what}" for cls in ("friction", "unilateral", "force_bound", "workspace")
+                                  *(f"model_violation_{what}"
+                                    for cls in ("friction", "unilateral", "force_bound", "workspace")
                                     for what in (f"steps_{cls}", f"max_{cls}_N")))  # issue 26: the row classes
 
 SUMMARY_COLUMNS: tuple[SummaryColumn, ...] = STATUS_COLUMNS + METRIC_COLUMNS
