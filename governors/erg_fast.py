@@ -12,10 +12,10 @@ output array, and the kernel allocates nothing.
 Layouts (declared once, as :class:`plant.layout.Layout` s, in :mod:`governors.erg_constants`; every offset here
 is bound from that declaration)
 -------
-``work`` (float64, shape :data:`WORK_SHAPE` = (101, 6), kept by the enforcer): the rows of
+``work`` (float64, shape :data:`WORK_SHAPE` = (125, 6), kept by the enforcer): the rows of
 :data:`~governors.erg_constants.ERG_WORK`: ``gains`` (``alpha_r, alpha_t, alpha_n`` [1/s],
-recover flag 0/1), ``x_w`` (in/out), ``J_r`` (36 rows: room for the 16-face pyramid and the force bound; the first
-``R = 2 (F + 1 + n_bound)`` are used, 10 for the paper's four faces), ``J_a`` (36, columns 0-2), the force split
+recover flag 0/1), ``x_w`` (in/out), ``J_r`` (48 rows: room for the 16-face pyramid, the force bound and the workspace block; the first
+``R = 2 (F + 1 + n_bound)`` are used, 10 for the paper's four faces), ``J_a`` (48, columns 0-2), the force split
 ``M`` (6, columns 0-2), the Gram-Schmidt basis ``Q`` (6), ``v``, ``x_c``, ``x_next``, the
 triangular factor ``R`` (6) of the recovery's min-norm step, its ``targets`` and solution ``y``, and
 ``last_a`` (columns 0-2): the last good ``a`` [m/s^2], the fallback of a call whose inputs are
@@ -23,10 +23,10 @@ invalid (:func:`governors.validate.obs_code`, inlined: checked before any elemen
 result is not finite, and ``frame`` (3, columns 0-2): the ground plane's contact frame the pyramids are
 aligned with (:func:`set_surface`, the identity on level ground). Two-dimensional so that every block is a plain
 slice: a ``reshape`` inside the kernel costs about 30 ns each.
-``out`` (float64, :data:`OUT_SIZE` = 232, fresh every call): the entries of
+``out`` (float64, :data:`OUT_SIZE` = 304, fresh every call): the entries of
 :data:`~governors.erg_constants.ERG_OUT`: ``a`` (3) [m/s^2], ``x_w`` (6) [m, m/s], the TIP
-``grf`` (2, 3) [N], ``h_r`` (36) [N], ``h_w`` (36) [N] (the first ``R`` entries used), then scratch:
-``d_r``, ``d_a``, ``h`` and the recovery's active-row flags (36 each), and last the number of min-norm passes the
+``grf`` (2, 3) [N], ``h_r`` (48) [N], ``h_w`` (48) [N] (the first ``R`` entries used), then scratch:
+``d_r``, ``d_a``, ``h`` and the recovery's active-row flags (48 each), and last the number of min-norm passes the
 recovery used (0 when it was not needed, ``RECOVER_PASSES + 1`` when it took the ray step).
 
 The null-space projector ``sum_k n_k n_k^T`` over an orthonormal basis of ``null(C_r)`` equals

@@ -35,7 +35,7 @@ def test_the_four_faces_are_the_papers_rows_outer_and_inner() -> None:
     assert tip.face_coefficient(MU_S) == MU_S
     assert tip.face_coefficient(MU_S, 4, "inner") == MU_S / math.sqrt(2.0)  # as [model] pyramid = "inner" computes it
     assert tip.DEFAULT_FACES is not None and not tip.DEFAULT_FACES.flags.writeable
-    assert tip.n_rows() == tip.N_ROWS == 10 and tip.n_rows(tip.pyramid_faces(16), 1) == tip.MAX_ROWS == 36
+    assert tip.n_rows() == tip.N_ROWS == 10 and tip.n_rows(tip.pyramid_faces(16), 1, True) == tip.MAX_ROWS == 48
 
 
 @pytest.mark.parametrize("n", COUNTS)

@@ -126,11 +126,11 @@ def test_the_bound_offsets_keep_their_values():
     assert (mf.C_FORCE, mf.C_SLIP, mf.C_POINT, mf.C_DEPTH, mf.C_FOUND, mf.N_CONTACT) == (0, 3, 6, 9, 10, 11)
     assert (mf.MJ_STEP, mf.MJ_MODEL, mf.MJ_DATA, mf.MJ_HANDLES.dtype) == (0, 1, 2, np.dtype(np.int64))
     work = erg_constants.ERG_WORK
-    assert [work.offset(n) for n in work.names] == [0, 1, 2, 38, 74, 80, 86, 87, 88, 89, 95, 96, 97, 98]
-    assert erg_constants.WORK_SHAPE == erg_fast.WORK_SHAPE == (101, 6)
+    assert [work.offset(n) for n in work.names] == [0, 1, 2, 50, 98, 104, 110, 111, 112, 113, 119, 120, 121, 122]
+    assert erg_constants.WORK_SHAPE == erg_fast.WORK_SHAPE == (125, 6)
     out = erg_constants.ERG_OUT
-    assert [out.offset(n) for n in out.names] == [0, 3, 9, 15, 51, 87, 123, 159, 195, 231]
-    assert (erg_constants.OUT_SIZE, erg_constants.RESULT_SIZE) == (232, 87)
+    assert [out.offset(n) for n in out.names] == [0, 3, 9, 15, 63, 111, 159, 207, 255, 303]
+    assert (erg_constants.OUT_SIZE, erg_constants.RESULT_SIZE) == (304, 111)
     assert (gi_numba.OUT_U, gi_numba.OUT_F, gi_numba.OUT_ITER, gi_numba.OUT_A, gi_numba.OUT_SIZE) == (0, 6, 9, 10, 13)
     assert (active_set._ACT, active_set._ACT_K, active_set._ACT_R, active_set._IN) == (0, 1, 2, 3)
 

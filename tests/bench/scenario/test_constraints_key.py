@@ -36,11 +36,27 @@ def test_a_bound_without_the_class_is_checked_and_off():
         _with({"force_max_N": -3.0})
 
 
+def test_the_workspace_rows_on_with_the_plants_ranges():
+    ranges = {"leg_length_m": [0.17, 0.65], "hip_frontal_rad": [-0.15, 0.1], "hip_sagittal_rad": [-0.38, 0.41]}
+    sc = Scenario.from_dict({"scenario": {"base": "short", "name": "rows_test"}, "actuators": ranges,
+                             "model": {"constraints": ["workspace", "unilateral", "friction"],
+                                       "workspace_preview_s": 0.05}}, source="<test>")
+    assert sc.model.workspace and sc.model.workspace_preview_s == 0.05
+    assert sc.model.constraints == ("unilateral", "friction", "workspace")
+    with pytest.raises(ScenarioError, match="actuators.hip_frontal_rad"):
+        Scenario.from_dict({"scenario": {"base": "short", "name": "rows_test"},
+                            "actuators": {**ranges, "hip_frontal_rad": [-0.15, math.inf]},
+                            "model": {"constraints": ["unilateral", "friction", "workspace"]}}, source="<test>")
+
+
 @pytest.mark.parametrize("model, field, words", [
     ({"constraints": ["friction"]}, "model.constraints", "unilateral"),
     ({"constraints": ["unilateral"]}, "model.constraints", "friction"),
     ({"constraints": []}, "model.constraints", "unilateral and friction"),
-    ({"constraints": ["unilateral", "friction", "workspace"]}, "model.constraints", "not implemented yet"),
+    ({"constraints": ["unilateral", "friction", "workspace"]}, "actuators", "finite leg_length_m"),
+    ({"workspace_preview_s": 0.0}, "model.workspace_preview_s", "> 0"),
+    ({"workspace_preview_s": math.inf}, "model.workspace_preview_s", "finite"),
+    ({"workspace_preview_s": "long"}, "model.workspace_preview_s", "finite"),
     ({"constraints": ["unilateral", "friction", "torque"]}, "model.constraints", "force_bound"),
     ({"constraints": ["unilateral", "friction", "friction"]}, "model.constraints", "each once"),
     ({"constraints": "unilateral"}, "model.constraints", "a list"),
