@@ -65,7 +65,7 @@ def test_the_observed_hips_are_the_plants(bounded):
     run = bench.run(bounded, "none", record_observations=True)
     obs = run.observations[len(run.observations) // 2]
     assert obs.force_max_N == bounded.model.force_max_N and obs.n_bound_rows == 1
-    assert obs.row_classes == tip.ROW_CLASSES
+    assert obs.row_classes == ("friction", "unilateral", "force_bound")
     length = np.linalg.norm(obs.stance_hips - obs.stance_feet, axis=1)
     assert np.all((length > 0.35) & (length < 0.65))
     offsets = bounded.husky.hip_offsets[list(obs.stance_pair)]
@@ -89,5 +89,5 @@ def test_every_enforcer_that_claims_a_feasible_command_keeps_every_enabled_row(b
     claimed = walk[~walk["fallback"] & (walk["solver_status"] != "model_infeasible")]
     assert not run.summary["fell"] and len(claimed) > 0.9 * len(walk)
     assert (claimed["h_w_min"] >= -1e-4).all()
-    for cls in tip.ROW_CLASSES:
+    for cls in ("friction", "unilateral", "force_bound"):
         assert (claimed[f"h_w_min_{cls}"] >= -1e-4).all(), cls

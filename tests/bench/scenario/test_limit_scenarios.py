@@ -37,6 +37,11 @@ def test_the_force_scenarios_give_the_model_the_bound(name):
     assert "force_bound" in model.constraints and np.isfinite(model.force_max_N)
 
 
+def test_workspace_gives_the_model_the_joint_range_rows():
+    model = _short("workspace").model
+    assert model.workspace and model.constraints == ("unilateral", "friction", "workspace")
+
+
 @pytest.mark.parametrize("label", STRICT)
 @pytest.mark.parametrize("name", LIMIT_SCENARIOS)
 def test_a_claimed_feasible_command_keeps_every_enabled_row(name, label):

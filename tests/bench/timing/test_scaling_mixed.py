@@ -40,7 +40,7 @@ def test_the_mixed_axis_has_12_20_36_rows_of_three_kinds() -> None:
     for n, rows in zip(scaling.MIXED_FACES, (12, 20, 36)):
         obs = scaling.with_mixed_rows(OBS, n, MU_S, f_max)
         o = obs[0]
-        assert o.force_max_N == f_max and o.row_classes == tip.ROW_CLASSES
+        assert o.force_max_N == f_max and o.row_classes == ("friction", "unilateral", "force_bound")
         assert tip.n_rows(o.friction_faces, o.n_bound_rows) == rows
         np.testing.assert_array_equal(o.stance_hips, OBS[0].stance_hips)
         assert o.mu_s == MU_S
