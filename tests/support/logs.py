@@ -53,10 +53,11 @@ def synthetic_log(n: int = 400, *, seed: int = 0, mu_s: float = 0.2, dt_s: float
         data[f"h_w_{k}"] = rng.normal(4, 2, n)
     data["h_r_min"] = np.min([data[f"h_r_{k}"] for k in range(10)], axis=0)
     data["h_w_min"] = np.min([data[f"h_w_{k}"] for k in range(10)], axis=0)
-    for at in ("w", "r"):  # the per-class minima: the paper's rows (faces 0-3, 5-8; u_min 4, 9), no force bound
+    for at in ("w", "r"):  # the per-class minima: the paper's rows (faces 0-3, 5-8; u_min 4, 9), no bound, no workspace
         data[f"h_{at}_min_friction"] = np.min([data[f"h_{at}_{k}"] for k in (0, 1, 2, 3, 5, 6, 7, 8)], axis=0)
         data[f"h_{at}_min_unilateral"] = np.minimum(data[f"h_{at}_4"], data[f"h_{at}_9"])
         data[f"h_{at}_min_force_bound"] = np.full(n, np.nan)
+        data[f"h_{at}_min_workspace"] = np.full(n, np.nan)
     for i in (1, 2):
         data[f"friction_ratio_{i}"] = np.abs(rng.normal(0.1, 0.06, n))
         data[f"violation_{i}_N"] = np.maximum(0.0, rng.normal(-1, 1, n))

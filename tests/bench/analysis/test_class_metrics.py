@@ -12,7 +12,7 @@ from bench.analysis import metrics
 from bench.analysis.schema import COLUMN_NAMES, GROUPS
 from tests.support.logs import synthetic_log
 
-CLASSES = ("friction", "unilateral", "force_bound")
+CLASSES = ("friction", "unilateral", "force_bound", "workspace")
 
 
 class _Scenario:
@@ -26,12 +26,12 @@ def test_the_class_columns_are_one_block_after_h_w_min():
     names = list(COLUMN_NAMES)
     start = names.index("h_w_min") + 1
     expected = [f"h_{at}_min_{cls}" for at in "wr" for cls in CLASSES]
-    assert names[start:start + 6] == expected and list(GROUPS["h_class_min"]) == expected
+    assert names[start:start + 8] == expected and list(GROUPS["h_class_min"]) == expected
 
 
 def test_the_class_metrics_are_the_last_block_of_metrics():
     names = [m.name for m in metrics.METRICS]
-    assert names[-6:] == [f"model_violation_{w}" for c in CLASSES for w in (f"steps_{c}", f"max_{c}_N")]
+    assert names[-8:] == [f"model_violation_{w}" for c in CLASSES for w in (f"steps_{c}", f"max_{c}_N")]
 
 
 def test_class_violations_count_each_class_and_the_off_class_is_zero_and_nan():
@@ -42,7 +42,8 @@ def test_class_violations_count_each_class_and_the_off_class_is_zero_and_nan():
         h = walk[f"h_w_min_{cls}"].to_numpy()
         assert out[f"model_violation_steps_{cls}"] == int(np.count_nonzero(h < -metrics.MODEL_VIOLATION_TOL_N))
         assert out[f"model_violation_max_{cls}_N"] == pytest.approx(max(0.0, -h.min()))
-    assert out["model_violation_steps_force_bound"] == 0 and math.isnan(out["model_violation_max_force_bound_N"])
+    for cls in ("force_bound", "workspace"):
+        assert out[f"model_violation_steps_{cls}"] == 0 and math.isnan(out[f"model_violation_max_{cls}_N"])
 
 
 def test_a_bound_violation_counts_in_its_class_and_in_the_whole():

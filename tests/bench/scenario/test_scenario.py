@@ -12,6 +12,7 @@ import pytest
 
 from bench.scenario import DEFAULTS, Scenario, dumps_toml, list_scenarios, load_scenario
 from bench.store import fingerprint
+from governors.tip import DEFAULT_WORKSPACE_PREVIEW_S
 from plant.exceptions import InputError, ScenarioError, UnknownNameError
 from plant.gait import GaitParams
 from plant.params import GroundParams, HuskyParams, as_dict
@@ -173,7 +174,8 @@ def _resolved_values(sc: Scenario) -> dict:
     # defaults, which the files saved before them did not have
     assert values.pop("events") == () and not sc.sensing.active
     assert values.pop("model") == {"mass_kg": sc.husky.mass, "mu_s": sc.ground.mu_s, "friction": "nominal",
-                                   "constraints": ("unilateral", "friction"), "force_max_N": math.inf}
+                                   "constraints": ("unilateral", "friction"), "force_max_N": math.inf,
+                                   "workspace_preview_s": DEFAULT_WORKSPACE_PREVIEW_S}
     values.pop("sensing")
     assert values.pop("actuators") is None  # [actuators] (docs/plant.md 2d): absent, no limits
     assert values["ground"].pop("slope_deg") == 0.0 and values["ground"].pop("patches") == []

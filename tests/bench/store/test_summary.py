@@ -21,7 +21,7 @@ def test_summary_schema_is_declared_once_and_covers_the_issue_metrics():
         "compute_p99_us compute_max_us solver_internal_median_us fallbacks loop_steps_per_s realtime_factor "
         "actuator_saturated_steps actuator_saturated_fraction joint_stop_steps leg_force_peak_N"  # issue 26: limits
     ).split()
-    class_keys = [f"model_violation_{what}" for cls in ("friction", "unilateral", "force_bound")
+    class_keys = [f"model_violation_{what}" for cls in ("friction", "unilateral", "force_bound", "workspace")
                   for what in (f"steps_{cls}", f"max_{cls}_N")]  # issue 26: the row classes, appended
     assert list(METRIC_NAMES) == issue_keys + class_keys
     table = ResultsTable()
