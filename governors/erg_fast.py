@@ -15,7 +15,8 @@ is bound from that declaration)
 ``work`` (float64, shape :data:`WORK_SHAPE` = (125, 6), kept by the enforcer): the rows of
 :data:`~governors.erg_constants.ERG_WORK`: ``gains`` (``alpha_r, alpha_t, alpha_n`` [1/s],
 recover flag 0/1), ``x_w`` (in/out), ``J_r`` (48 rows: room for the 16-face pyramid, the force bound and the
-workspace block, :mod:`governors.erg_rows_fast`; the first ``R = 2 (F + 1 + n_bound)`` are used here, 10 for the paper's four faces), ``J_a`` (48, columns 0-2), the force split
+workspace block, :mod:`governors.erg_rows_fast`; the first ``R = 2 (F + 1 + n_bound)`` are used here, 10 for
+the paper's four faces), ``J_a`` (48, columns 0-2), the force split
 ``M`` (6, columns 0-2), the Gram-Schmidt basis ``Q`` (6), ``v``, ``x_c``, ``x_next``, the
 triangular factor ``R`` (6) of the recovery's min-norm step, its ``targets`` and solution ``y``, and
 ``last_a`` (columns 0-2): the last good ``a`` [m/s^2], the fallback of a call whose inputs are
