@@ -27,7 +27,8 @@ def scenario():
 
 
 def test_without_the_class_the_observation_is_the_default_and_the_columns_nan():
-    run = bench.run(load_scenario("workspace").with_overrides(SHORT), "none", record_observations=True)
+    paper_rows = {**SHORT, "model.constraints": ["unilateral", "friction"]}
+    run = bench.run(load_scenario("workspace").with_overrides(paper_rows), "none", record_observations=True)
     obs = run.observations[len(run.observations) // 2]
     assert obs.body_rotation is NO_ROTATION and obs.joint_ranges is NO_JOINT_RANGES
     assert math.isnan(obs.workspace_preview_s) and obs.n_workspace_rows == 0
