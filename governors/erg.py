@@ -515,13 +515,14 @@ class ErgEnforcer:
             return finish(obs, code, out, grf)
 
         J_x, d_x = self._J_x, self._d_x
-        rows_into = validate.workspace_acceleration_rows
+        from .tip_fast import workspace_rows as rows_into  # compiled; odd argument types raise: converted retry
 
         def command_rows(obs: Observation) -> Command:
             out = empty(out_size)
             grf = empty((2, 3))
             try:
-                rows_into(obs, J_x, d_x)
+                rows_into(obs.x_p[3:6], obs.stance_feet, obs.stance_hips, obs.body_rotation, obs.mass,
+                          obs.joint_ranges, obs.workspace_preview_s, J_x, d_x)
                 code = kernel(obs.x_p, obs.x_r, obs.stance_feet, obs.K, obs.friction_faces, work, out, grf,
                               obs.mass, obs.mu_s, obs.u_min, obs.dt, obs.stance_hips, obs.force_max_N, J_x, d_x)
             except Exception:  # numba refused the argument types (wrong ndim or dtype, a list, None, ...)

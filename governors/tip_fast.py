@@ -638,3 +638,9 @@ def workspace_ok(hips, R, ranges, preview_s):
         if ranges[i, 0] != ranges[i, 0] or ranges[i, 1] != ranges[i, 1]:
             return False
     return True
+
+
+@_jit
+def workspace_inputs_ok(hips, R, ranges, preview_s):
+    """Compiled :func:`workspace_ok` (callable from Python; shapes (2, 3), (3, 3), (3, 2) checked by the caller)."""
+    return workspace_ok(hips, R, ranges, preview_s)

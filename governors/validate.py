@@ -267,6 +267,26 @@ _LEVEL = np.eye(3)
 
 
 def workspace_problem(obs: Any) -> str:
+    """:func:`workspace_problem_full` after a compiled check of the common case (``""`` at once when the inputs are
+    arrays of the right shapes that :func:`governors.tip_fast.workspace_ok` accepts, ranges ``min <= max``): the
+    per-call check of the QP and the MPC with the workspace rows on."""
+    try:
+        hips, rot, ranges = obs.stance_hips, obs.body_rotation, obs.joint_ranges
+        preview = obs.workspace_preview_s
+        if (type(hips) is np.ndarray and hips.shape == (2, 3) and type(rot) is np.ndarray and rot.shape == (3, 3)
+                and type(ranges) is np.ndarray and ranges.shape == (3, 2) and type(preview) is float
+                and hips.dtype == ranges.dtype == rot.dtype == np.float64 and preview == preview):
+            from .tip_fast import workspace_inputs_ok
+
+            if workspace_inputs_ok(hips, rot, ranges, preview) and ranges[0, 0] <= ranges[0, 1] \
+                    and ranges[1, 0] <= ranges[1, 1] and ranges[2, 0] <= ranges[2, 1]:
+                return ""
+    except Exception:  # noqa: BLE001 - a hostile value: the full check below names it
+        pass
+    return workspace_problem_full(obs)
+
+
+def workspace_problem_full(obs: Any) -> str:
     """What is wrong with the workspace rows' inputs of ``obs`` (``workspace_preview_s``, and with it on
     ``stance_hips``, ``body_rotation``, ``joint_ranges``), or ``""`` (never raises; :func:`check_workspace` raises
     at ``reset``)."""

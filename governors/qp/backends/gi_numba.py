@@ -289,15 +289,24 @@ class GiNumbaBackend(QpBackend):
     def _solve_rows(self, obs: Observation) -> Solution:
         """:meth:`solve` with the workspace rows of ``obs`` (:func:`gi_kernel_rows`)."""
         from ... import validate
+        from ...tip_fast import workspace_rows
 
         if self._rows_kernel is None:
             self._rows_kernel = rows_kernel()
-        J_x, d_x = validate.workspace_acceleration_rows(obs, self._J_x, self._d_x)
-        f8 = np.float64
-        arrays = [np.ascontiguousarray(v, dtype=f8) for v in (obs.x_p, obs.x_r, obs.K, obs.stance_feet)]
-        code = self._rows_kernel(*arrays, float(obs.mass), float(obs.mu_s), float(obs.u_min), float(self.u_max),
-                                 float(self.settings.regularization), self.faces, self.frame, self._out,
-                                 np.ascontiguousarray(self._hips(obs), dtype=f8), self.f_max, J_x, d_x)
+        J_x, d_x = self._J_x, self._d_x
+        try:
+            workspace_rows(obs.x_p[3:6], obs.stance_feet, obs.stance_hips, obs.body_rotation, obs.mass,
+                           obs.joint_ranges, obs.workspace_preview_s, J_x, d_x)
+            code = self._rows_kernel(obs.x_p, obs.x_r, obs.K, obs.stance_feet, obs.mass, obs.mu_s, obs.u_min,
+                                     self.u_max, self.settings.regularization, self.faces, self.frame, self._out,
+                                     obs.stance_hips, self.f_max, J_x, d_x)
+        except TypeError:  # not the kernel's one signature (a strided view, an integer): convert, call again
+            validate.workspace_acceleration_rows(obs, J_x, d_x)
+            f8 = np.float64
+            arrays = [np.ascontiguousarray(v, dtype=f8) for v in (obs.x_p, obs.x_r, obs.K, obs.stance_feet)]
+            code = self._rows_kernel(*arrays, float(obs.mass), float(obs.mu_s), float(obs.u_min), float(self.u_max),
+                                     float(self.settings.regularization), self.faces, self.frame, self._out,
+                                     np.ascontiguousarray(obs.stance_hips, dtype=f8), self.f_max, J_x, d_x)
         return self._solution(code)
 
     def _solution(self, code: int) -> Solution:
