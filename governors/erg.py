@@ -518,6 +518,12 @@ class ErgEnforcer:
         from .tip_fast import workspace_rows as rows_into  # compiled; odd argument types raise: converted retry
 
         def command_rows(obs: Observation) -> Command:
+            try:  # what the compiled rows read unchecked: T > 0 finite (NaN fails too) and the arrays' shapes
+                if not (0.0 < obs.workspace_preview_s < math.inf and obs.stance_hips.shape == (2, 3)
+                        and obs.body_rotation.shape == (3, 3) and obs.joint_ranges.shape == (3, 2)):
+                    return enforcer._invalid_command(obs)
+            except Exception:  # not numbers or arrays
+                return enforcer._invalid_command(obs)
             out = empty(out_size)
             grf = empty((2, 3))
             try:

@@ -160,3 +160,15 @@ def test_erg_recover_claims_only_applied_references_that_keep_the_rows(name):
             assert h.min() >= -1e-6
     if name == "erg_recover":
         assert statuses & {"ok", "recovered"}
+
+
+@pytest.mark.parametrize("name", ["erg", "erg_recover", "qp:gi_numba", "qp:osqp", "mpc:gi_numba"])
+def test_a_bad_workspace_input_mid_run_is_a_named_fallback(name):
+    rng = np.random.default_rng(6)
+    enf = make(name)
+    enf.reset(_observation(rng))
+    for field, value in (("body_rotation", np.full((3, 3), np.nan)), ("joint_ranges", [[1, 0]] * 3),
+                         ("workspace_preview_s", -1.0), ("stance_hips", np.zeros((3, 3)))):
+        cmd = enf.command(_observation(rng, **{field: value}))
+        assert cmd.fallback and field in cmd.status, (field, cmd.status)
+        assert np.isfinite(cmd.a).all()
