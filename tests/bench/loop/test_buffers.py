@@ -22,8 +22,10 @@ def test_the_log_row_is_sized_from_the_schema():
 
 
 def test_the_observation_buffer_and_the_context():
-    # x_p, x_r, stance feet; per phase a time and two feet; x_r_rate and the friction coefficient; the stance hips
-    assert B.N_OBS == 18 + 7 * B.N_SCHEDULE + 6 + 1 + 6
+    # x_p, x_r, stance feet; per phase a time and two feet; x_r_rate and the friction coefficient; the stance hips;
+    # R_B (the workspace rows)
+    assert B.N_OBS == 18 + 7 * B.N_SCHEDULE + 6 + 1 + 6 + 9
+    assert B.O_ROT == B.O_HIPS + 6 and B.LOG_ROW.field_size("body_rotation") == 9
     ctx = B.CONTEXT
     assert ctx.field_size("rk4_work") == integrate_fast.WORK_ROWS * STATE_SIZE
     assert ctx.end("sensed") == ctx.size == B.X_NOISE  # the sensor noise table follows the context
