@@ -69,3 +69,13 @@ def test_bad_values_name_the_field(model, field, words):
     with pytest.raises(ScenarioError, match=field) as err:
         _with(model)
     assert words in str(err.value)
+
+
+def test_the_mujoco_plant_refuses_the_workspace_rows_either_way():
+    """The workspace rows need [actuators]; the MuJoCo plant refuses [actuators]: both refusals name the table."""
+    ranges = {"leg_length_m": [0.17, 0.65], "hip_frontal_rad": [-0.15, 0.1], "hip_sagittal_rad": [-0.38, 0.41]}
+    for extra in ({}, {"actuators": ranges}):
+        with pytest.raises(ScenarioError, match="actuators"):
+            Scenario.from_dict({"scenario": {"base": "short", "name": "rows_test"}, "plant": {"backend": "mujoco"},
+                                "model": {"constraints": ["unilateral", "friction", "workspace"]}, **extra},
+                               source="<test>")
