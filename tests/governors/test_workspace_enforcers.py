@@ -172,3 +172,41 @@ def test_a_bad_workspace_input_mid_run_is_a_named_fallback(name):
         cmd = enf.command(_observation(rng, **{field: value}))
         assert cmd.fallback and field in cmd.status, (field, cmd.status)
         assert np.isfinite(cmd.a).all()
+
+
+def test_the_compiled_logged_values_and_stage_rows_equal_the_reference():
+    from governors import tip_fast
+    from governors.mpc import stages
+
+    rng = np.random.default_rng(7)
+    obs = [_observation(rng) for _ in range(6)]
+    v = np.array([o.x_p[3:6] for o in obs])
+    feet = np.array([o.stance_feet for o in obs])
+    hips = np.array([o.stance_hips for o in obs])
+    rot = np.array([o.body_rotation for o in obs])
+    a = rng.normal(0.0, 2.0, (6, 3))
+    h = np.full((6, 20), np.nan)
+    tip_fast.workspace_values_batch(v, feet, hips, rot, a, MASS_KG, RANGES, 0.1, np.empty((12, 3)), np.empty(12), h, 8)
+    for n in range(6):
+        J, d = tip.workspace_rows(v[n], feet[n], hips[n], rot[n], MASS_KG, RANGES, 0.1)
+        np.testing.assert_allclose(h[n, 8:], J @ a[n] + d, rtol=0, atol=1e-9)
+    assert np.isnan(h[:, :8]).all()
+    p_com = obs[0].x_p[0:3] + np.outer(0.01 * np.arange(5), v[0])
+    stage_feet = np.repeat(feet[:1], 5, axis=0)
+    J_ref, d_ref = stages.stage_workspace_rows_reference(p_com, stage_feet, hips[0], v[0], rot[0], MASS_KG, RANGES, 0.1)
+    J, d = np.full((5, 22, 3), np.nan), np.full((5, 22), np.nan)
+    stages.stage_workspace_rows_fast(p_com, stage_feet, hips[0], v[0], rot[0], MASS_KG, RANGES, 0.1, 10, J, d,
+                                     np.empty((2, 3)))
+    np.testing.assert_allclose(J[:, 10:], J_ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(d[:, 10:], d_ref, rtol=0, atol=1e-9)
+    assert np.isnan(J[:, :10]).all()
+
+
+def test_the_compiled_input_check_agrees_with_the_named_one():
+    rng = np.random.default_rng(8)
+    good = _observation(rng)
+    assert validate.workspace_problem(good) == validate.workspace_problem_full(good) == ""
+    for field, value in (("body_rotation", np.full((3, 3), np.inf)), ("joint_ranges", np.full((3, 2), np.nan)),
+                         ("stance_hips", np.full((2, 3), np.nan)), ("workspace_preview_s", 0.0)):
+        bad = dataclasses.replace(good, **{field: value})
+        assert field in validate.workspace_problem(bad) and field in validate.workspace_problem_full(bad)
