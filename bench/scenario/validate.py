@@ -96,6 +96,7 @@ def scenario_fields(data: Mapping[str, Any], source: str) -> dict[str, Any]:
                           body_mass_kg=husky.mass)
     beliefs = {key: _derived(f"model.{key}", value, values, built) for key, value in tables["model"].items()}
     model = parse_model(source, beliefs)
+    _check_workspace(source, model, optional["actuators"], values["plant.backend"])
     sensing = parse_sensing(source, tables["sensing"], tables["run"]["seed"])
     check_randomize(source, randomize, events, data.get("events"), sensing, end_s=end_s)
     check_log_fits(source, values["run.n_steps"], gait.stand_time_s, gait.step_time_s, control_dt_s)
@@ -277,6 +278,26 @@ def _check_path(source: str, path: PathParams, ground: Any, backend: str) -> Non
     if ground.slope_deg != 0.0:
         raise ScenarioError(source, key, value, "\"line\" with no lateral speed or yaw rate on a slope "
                             "(ground.slope_deg != 0; the curved references are level: docs/gait.md)")
+
+
+def _check_workspace(source: str, model: Any, actuators: Any, backend: str) -> None:
+    """``"workspace"`` in ``[model] constraints`` needs the plant's joint ranges: an ``[actuators]`` table with finite
+    ``leg_length_m``, ``hip_frontal_rad`` and ``hip_sagittal_rad`` (the model believes the plant's ranges; the
+    rows are the HROM's: refused with ``plant.backend = "mujoco"``)."""
+    if not model.workspace:
+        return
+    if backend == "mujoco":
+        raise ScenarioError(source, "model.constraints", list(model.constraints),
+                            'no "workspace" with plant.backend = "mujoco" (the workspace rows are wired for the HROM '
+                            "only; MuJoCo takes the [actuators] limits themselves: docs/mujoco.md section 8)")
+    allowed = ('an [actuators] table with finite leg_length_m, hip_frontal_rad and hip_sagittal_rad ranges (required '
+               'with "workspace" in model.constraints: the rows keep the plant\'s joint ranges)')
+    if actuators is None:
+        raise ScenarioError(source, "actuators", None, allowed)
+    for name in ("leg_length_m", "hip_frontal_rad", "hip_sagittal_rad"):
+        low, high = getattr(actuators, name)
+        if not (math.isfinite(low) and math.isfinite(high)):
+            raise ScenarioError(source, f"actuators.{name}", [low, high], allowed)
 
 
 def _check_mujoco(source: str, ground: Any, event_tables: Any, *, walk_start_s: float, end_s: float) -> None:
