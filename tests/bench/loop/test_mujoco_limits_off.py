@@ -38,6 +38,7 @@ def test_the_short_mujoco_run_without_limits_is_bit_identical_to_before(table):
     result = bench.run(BEFORE["scenario"], BEFORE["enforcer"], **BEFORE["overrides"], **table)
     assert len(result.log) == BEFORE["rows"]
     got = _digests(result.log)
-    assert set(got) == set(BEFORE["sha256_16"])
-    changed = [c for c, d in got.items() if d != BEFORE["sha256_16"][c]]
+    missing = set(BEFORE["sha256_16"]) - set(got)  # columns added since (the workspace class's minima) may be extra
+    assert not missing, missing
+    changed = [c for c, d in BEFORE["sha256_16"].items() if got[c] != d]
     assert not changed, changed
