@@ -45,6 +45,14 @@ def test_files_outside_the_packages_do_not_key_the_cache(tmp_path):
     assert numba_cache.cache_dir(root) == before
 
 
+def _assert_prints_ok(code: str) -> None:
+    """Run ``code`` in a fresh interpreter on this checkout, without NUMBA_CACHE_DIR or the switch set; it prints ok."""
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", numba_cache.ENV_SWITCH)}
+    env["PYTHONPATH"] = str(ROOT)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+
+
 def test_import_plant_sets_the_directory_and_numba_uses_it():
     code = ("import os, plant, numba\n"
             "from numba.core import config\n"
@@ -54,10 +62,7 @@ def test_import_plant_sets_the_directory_and_numba_uses_it():
             "assert os.environ['NUMBA_CACHE_DIR'] == expected, (os.environ['NUMBA_CACHE_DIR'], expected)\n"
             "assert config.CACHE_DIR == expected, config.CACHE_DIR\n"
             "print('ok')\n")
-    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", numba_cache.ENV_SWITCH)}
-    env["PYTHONPATH"] = str(ROOT)
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=ROOT)
-    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+    _assert_prints_ok(code)
 
 
 def test_numba_imported_first_is_reloaded():
@@ -67,10 +72,7 @@ def test_numba_imported_first_is_reloaded():
             "import plant\n"
             "assert config.CACHE_DIR.startswith(__import__('tempfile').gettempdir()), config.CACHE_DIR\n"
             "print('ok')\n")
-    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", numba_cache.ENV_SWITCH)}
-    env["PYTHONPATH"] = str(ROOT)
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=ROOT)
-    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+    _assert_prints_ok(code)
 
 
 def test_a_set_directory_or_the_switch_wins(monkeypatch, tmp_path):

@@ -14,8 +14,7 @@ import bench
 from bench.loop.enforcers import parse_assignment
 from bench.scenario import load_scenario
 from governors import tip
-from governors.mpc import available_solvers as mpc_solvers
-from governors.qp import available_solvers as qp_solvers
+from tests.support.claiming_enforcers import closed_loop_enforcers
 
 BOUND = ["unilateral", "friction", "force_bound"]
 
@@ -73,15 +72,7 @@ def test_the_observed_hips_are_the_plants(bounded):
                                                                                   abs=1e-9)
 
 
-def _closed_loop_enforcers() -> list:
-    # the ERG's bound kernel takes about 30 s of CPU to compile (docs/compile.md): in the slow run only
-    names: list = [pytest.param("erg_recover", marks=pytest.mark.slow)]
-    names += [f"qp:{s}" for s in ("gi_numba", "osqp") if s in qp_solvers()]
-    names += [f"mpc:{s}" for s in ("gi_numba", "osqp") if s in mpc_solvers()]
-    return names
-
-
-@pytest.mark.parametrize("name", _closed_loop_enforcers())
+@pytest.mark.parametrize("name", closed_loop_enforcers())
 def test_every_enforcer_that_claims_a_feasible_command_keeps_every_enabled_row(bounded, name):
     run = bench.run(bounded, name)
     log = run.log

@@ -13,9 +13,8 @@ import bench
 from bench.scenario import load_scenario
 from governors import tip
 from governors.base import NO_JOINT_RANGES, NO_ROTATION
-from governors.mpc import available_solvers as mpc_solvers
-from governors.qp import available_solvers as qp_solvers
 from plant.exceptions import ScenarioError
+from tests.support.claiming_enforcers import closed_loop_enforcers
 
 WORKSPACE = ["unilateral", "friction", "workspace"]
 SHORT = {"run.n_steps": 3, "gait.stand_time_s": 0.25}
@@ -59,16 +58,7 @@ def test_the_class_needs_the_actuator_ranges():
         load_scenario("workspace").with_overrides({"model.constraints": WORKSPACE, "model.workspace_preview_s": 0.0})
 
 
-def _closed_loop_enforcers() -> list:
-    # the plain ERG makes no per-step claim (Algorithm 1 may step outside); its compiled path is held equal to the
-    # reference in tests/governors/test_workspace_enforcers.py
-    names: list = [pytest.param("erg_recover", marks=pytest.mark.slow)]
-    names += [f"qp:{s}" for s in ("gi_numba", "osqp") if s in qp_solvers()]
-    names += [f"mpc:{s}" for s in ("gi_numba", "osqp") if s in mpc_solvers()]
-    return names
-
-
-@pytest.mark.parametrize("name", _closed_loop_enforcers())
+@pytest.mark.parametrize("name", closed_loop_enforcers())
 def test_every_enforcer_that_claims_a_feasible_command_keeps_every_enabled_row(scenario, name):
     run = bench.run(scenario, name)
     walk = run.log[run.log["stance_pair"] >= 0]
