@@ -14,6 +14,7 @@ from plant.exceptions import InputError
 from plant.params import GroundParams, HuskyParams
 from plant.state import TROT_PAIRS
 from tests.support.gait_loops import switch_phases_if_due
+from tests.support.states import gait_state, rotation_z
 
 
 # ---------------------------------------------------------------- state machine
@@ -105,7 +106,7 @@ def test_swing_curve_clips_phase():
 # ---------------------------------------------------------------- placement
 def test_touchdown_target_neutral_point_and_prediction():
     husky = HuskyParams()
-    x = _state(velocity=(0.4, 0.05, 0.0))
+    x = gait_state(velocity=(0.4, 0.05, 0.0))
     v_ref = np.array([0.5, 0.0, 0.0])
     params = gait.GaitParams()
     t, t_end = 1.0, 1.1
@@ -128,9 +129,9 @@ def test_touchdown_target_neutral_point_and_prediction():
 def test_touchdown_target_turns_with_heading_only():
     husky = HuskyParams()
     yaw = 0.3
-    x = _state(rotation=_rz(yaw) @ _rx(0.2))  # roll must not move the target
+    x = gait_state(rotation=rotation_z(yaw) @ _rx(0.2))  # roll must not move the target
     target = gait.touchdown_target(x, np.zeros(3), husky.hip_offsets[1], gait.GaitParams(), 0.0, 0.0)
-    expect = _rz(yaw)[:2, :2] @ husky.hip_offsets[1][:2]
+    expect = rotation_z(yaw)[:2, :2] @ husky.hip_offsets[1][:2]
     np.testing.assert_allclose(target[:2], x[33:35] + expect, atol=1e-12)
 
 
@@ -152,25 +153,6 @@ def _rx(a):
     return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
 
 
-def _rz(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-
-
-def _state(velocity=(0.0, 0.0, 0.0), rotation=None, rng=None):
-    x = np.zeros(42)
-    x[8:12] = 0.5
-    x[24:33] = (np.eye(3) if rotation is None else rotation).ravel()
-    x[33:36] = [0.3, -0.02, 0.498]
-    x[36:39] = velocity
-    if rng is not None:
-        x[0:4] = rng.normal(scale=0.05, size=4)
-        x[4:8] = rng.normal(scale=0.1, size=4)
-        x[8:12] = 0.5 + rng.normal(scale=0.01, size=4)
-        x[12:24] = rng.normal(scale=0.3, size=12)
-        x[39:42] = rng.normal(scale=0.3, size=3)
-    return x
-
 
 @pytest.mark.parametrize("attitude", [True, False])
 @pytest.mark.parametrize("phase", [-1, 0, 1])
@@ -182,7 +164,7 @@ def test_fast_controller_equals_reference(attitude, phase):
     prm = params.pack()
     sched = gait.TrotSchedule(0.25, 0.5, 4)
     for trial in range(4):
-        x = _state(velocity=rng.normal(scale=0.3, size=3),
+        x = gait_state(velocity=rng.normal(scale=0.3, size=3),
                    rotation=gait.rotvec_to_matrix(rng.normal(scale=0.1, size=3)), rng=rng)
         cs_ref = gait.new_controller_memory()
         cs_ref[gf.C_VREF] = 0.5
@@ -206,7 +188,7 @@ def test_stance_targets_round_trip_through_ik():
     """The joint targets the stance PD tracks reproduce the desired feet (forward kinematics of IK)."""
     husky = HuskyParams()
     params = gait.GaitParams()
-    x = _state()
+    x = gait_state()
     cs = gait.new_controller_memory()
     gait.switch_phase(x, cs, np.ones(4), 0.0, 0.5, husky.hip_offsets, params, husky)
     # desired feet relative to the CoM (world), shifted by a body motion of 2 cm

@@ -11,30 +11,11 @@ import pytest
 from plant import gait, params_fast
 from plant import gait_fast as gf
 from plant.params import GroundParams, HuskyParams
+from tests.support.states import gait_state, rotation_z
 
 T0, T1 = 0.5, 0.75
 STEER = (0.3, 0.4, T0)  # the heading reference at the phase start [rad], its rate [rad/s], the phase start [s]
 
-
-def _rz(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-
-
-def _state(velocity=(0.0, 0.0, 0.0), rotation=None, rng=None):
-    """A plant state at 0.5 m height (legs 0.5 m long), optionally with random leg angles and rates."""
-    x = np.zeros(42)
-    x[8:12] = 0.5
-    x[24:33] = (np.eye(3) if rotation is None else rotation).ravel()
-    x[33:36] = [0.3, -0.02, 0.498]
-    x[36:39] = velocity
-    if rng is not None:
-        x[0:4] = rng.normal(scale=0.05, size=4)
-        x[4:8] = rng.normal(scale=0.1, size=4)
-        x[8:12] = 0.5 + rng.normal(scale=0.01, size=4)
-        x[12:24] = rng.normal(scale=0.3, size=12)
-        x[39:42] = rng.normal(scale=0.3, size=3)
-    return x
 
 
 def _cs(steer=STEER):
@@ -45,7 +26,7 @@ def _cs(steer=STEER):
 
 
 def test_placement_off_keeps_todays_yaw():
-    x = _state(rotation=_rz(0.2))
+    x = gait_state(rotation=rotation_z(0.2))
     params = gait.GaitParams(heading_placement=False)
     assert gait.touchdown_yaw(x, STEER, params, 0.6, T1) == pytest.approx(0.2)
 
@@ -53,7 +34,7 @@ def test_placement_off_keeps_todays_yaw():
 def test_placement_rotates_the_hip_by_the_turn_during_the_swing_and_half_the_stance():
     """Zero heading error: the hip offset turns by ``omega (t_end - t + T / 2)`` (Raibert's neutral point for
     rotation); with the reference yaw rate (open loop) and the gain 0 the heading error is ignored."""
-    x = _state(rotation=_rz(0.2))
+    x = gait_state(rotation=rotation_z(0.2))
     params = gait.GaitParams(placement_velocity_feedback=False, heading_gain=0.0)
     assert gait.touchdown_yaw(x, STEER, params, 0.6, T1) == pytest.approx(0.2 + 0.4 * (0.15 + 0.125))
     wanted = 0.3 + 0.4 * (T1 - T0 + 0.125)  # the heading reference at mid-stance of the next phase
@@ -65,7 +46,7 @@ def test_placement_rotates_the_hip_by_the_turn_during_the_swing_and_half_the_sta
 
 
 def test_placement_wraps_the_heading_error():
-    x = _state(rotation=_rz(math.pi - 0.05))
+    x = gait_state(rotation=rotation_z(math.pi - 0.05))
     params = gait.GaitParams(placement_velocity_feedback=False, heading_gain=1.0)
     steer = (-math.pi + 0.05, 0.0, T0)  # 0.1 rad ahead across the +-pi cut
     assert gait.wrap_angle(gait.touchdown_yaw(x, steer, params, 0.6, T1) - (math.pi + 0.05)) == pytest.approx(0.0)
@@ -80,7 +61,8 @@ def test_fast_touchdown_target_equals_reference(placement, feedback):
     params = gait.GaitParams(heading_placement=placement, placement_velocity_feedback=feedback, heading_gain=0.7)
     prm = params.pack(steering=True)
     for _ in range(5):
-        x = _state(velocity=rng.normal(scale=0.3, size=3), rotation=gait.rotvec_to_matrix(rng.normal(size=3)), rng=rng)
+        x = gait_state(velocity=rng.normal(scale=0.3, size=3), rotation=gait.rotvec_to_matrix(rng.normal(size=3)),
+                       rng=rng)
         cs = _cs((rng.normal(), rng.normal(), T0))
         for leg in range(4):
             want = gait.touchdown_target(x, cs[gf.C_VREF:gf.C_VREF + 3], husky.hip_offsets[leg], params, 0.6, T1,
@@ -91,7 +73,7 @@ def test_fast_touchdown_target_equals_reference(placement, feedback):
 def test_without_steering_the_turning_terms_are_not_read():
     husky = HuskyParams()
     body, _ = params_fast.pack_params(husky, GroundParams())
-    x = _state(rotation=_rz(0.2))
+    x = gait_state(rotation=rotation_z(0.2))
     cs = _cs()
     params = gait.GaitParams()
     plain = gf.touchdown_target(x, cs, body, params.pack(), 0, 0.6, T1)
@@ -124,7 +106,8 @@ def test_fast_controller_equals_reference_while_steering(attitude_heading, phase
     sched = gait.TrotSchedule(0.25, 0.5, 4)
     t0, t1, mask = sched.phase_start_s(phase), sched.phase_end_s(phase), sched.stance_mask(phase)
     for _ in range(3):
-        x = _state(velocity=rng.normal(scale=0.3, size=3), rotation=gait.rotvec_to_matrix(rng.normal(size=3)), rng=rng)
+        x = gait_state(velocity=rng.normal(scale=0.3, size=3), rotation=gait.rotvec_to_matrix(rng.normal(size=3)),
+                       rng=rng)
         cs_ref = _cs((rng.normal(), rng.normal(), t0))
         cs_fast = cs_ref.copy()
         gait.switch_phase(x, cs_ref, mask, t0, t1, husky.hip_offsets, params, husky)

@@ -40,3 +40,26 @@ def flying_state(rng, omega):
     x[S.VELOCITY] = [0.4, -0.3, 2.0]
     x[S.OMEGA] = omega
     return x
+
+
+def rotation_z(angle_rad: float) -> np.ndarray:
+    """The rotation (3, 3) about world z by ``angle_rad``."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def gait_state(velocity=(0.0, 0.0, 0.0), rotation=None, rng=None) -> np.ndarray:
+    """A plant state for the gait's tests: the body at (0.3, -0.02, 0.498) m, legs 0.5 m long, ``velocity`` [m/s],
+    ``rotation`` (default level); with ``rng`` random leg angles, lengths and rates and body rates too."""
+    x = np.zeros(42)
+    x[8:12] = 0.5
+    x[24:33] = (np.eye(3) if rotation is None else rotation).ravel()
+    x[33:36] = [0.3, -0.02, 0.498]
+    x[36:39] = velocity
+    if rng is not None:
+        x[0:4] = rng.normal(scale=0.05, size=4)
+        x[4:8] = rng.normal(scale=0.1, size=4)
+        x[8:12] = 0.5 + rng.normal(scale=0.01, size=4)
+        x[12:24] = rng.normal(scale=0.3, size=12)
+        x[39:42] = rng.normal(scale=0.3, size=3)
+    return x
