@@ -81,7 +81,7 @@ def scenario_fields(data: Mapping[str, Any], source: str) -> dict[str, Any]:
     values = checked_keys(tables, source, built)
     husky, ground, gait = built["robot"], built["ground"], built["gait"]
     path = build_section(source, "target", PathParams, {key: tables["target"][key] for key in PATH_DEFAULTS})
-    _check_path(source, path, ground, values["plant.backend"])
+    _check_path(source, path, ground)
     randomize = parse_randomize(source, tables["randomize"])
     _check_com_offset(source, values["initial.com_offset_m"], randomize)
     _check_heights(source, values["run.min_height_m"], values["run.max_height_m"])
@@ -264,17 +264,16 @@ def _check_gait_timing(source: str, step_time_s: float, stand_time_s: float, con
                             "a standing phase > 0 s (the run starts on four feet)")
 
 
-def _check_path(source: str, path: PathParams, ground: Any, backend: str) -> None:
+def _check_path(source: str, path: PathParams, ground: Any) -> None:
     """A path other than today's straight line (``[target] path``, a lateral speed or a yaw rate) is walked on level
-    ground by the HROM only (phase 1 of issue 21): refused on a slope and with ``plant.backend = "mujoco"``."""
+    ground only: refused on a slope. Both plants walk it (issue 21 phase 2): the reference, the heading placement
+    and the attitude stabiliser's yaw term live in the run context and the shared controller
+    (``plant.gait_fast.controller``), which the MuJoCo plant runs too (docs/mujoco.md)."""
     if not path.steering:
         return
     key = "target.path" if path.path != "line" else ("target.yaw_rate_dps" if path.yaw_rate_dps else
                                                      "target.lateral_speed_mps")
     value = getattr(path, key.split(".")[1])
-    if backend == "mujoco":
-        raise ScenarioError(source, key, value, "\"line\" with no lateral speed or yaw rate with plant.backend = "
-                            "\"mujoco\" (turning is the HROM's for now: docs/gait.md)")
     if ground.slope_deg != 0.0:
         raise ScenarioError(source, key, value, "\"line\" with no lateral speed or yaw rate on a slope "
                             "(ground.slope_deg != 0; the curved references are level: docs/gait.md)")

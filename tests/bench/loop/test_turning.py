@@ -131,7 +131,6 @@ def test_the_placement_law_keeps_the_feet_under_the_turning_hips():
 
 @pytest.mark.parametrize("table, key", [
     ({"target": {"path": "circle"}, "ground": {"slope_deg": 5.0}}, "target.path"),
-    ({"target": {"yaw_rate_dps": 10.0}, "plant": {"backend": "mujoco"}}, "target.yaw_rate_dps"),
     ({"target": {"path": "circle", "radius_m": -1.0}}, "target.radius_m"),
     ({"target": {"path": "waypoints", "waypoints_m": [[0.0, 0.0]]}}, "target.waypoints_m"),
     ({"target": {"heading": "north"}}, "target.heading"),

@@ -52,3 +52,21 @@ def test_a_push_on_the_mujoco_plant_names_its_entry():
                             "events": [{"type": "speed", "t_s": 2.0, "speed_mps": 0.1},
                                        {"type": "push", "t_s": 2.0, "force_N": [0, 5, 0], "duration_s": 0.1}]})
     assert info.value.key == "events[1].type" and info.value.value == "push", str(info.value)
+
+
+@pytest.mark.parametrize("target", [
+    {"path": "circle", "radius_m": 1.0},
+    {"speed_mps": 0.0, "yaw_rate_dps": 30.0},
+    {"path": "line", "lateral_speed_mps": 0.1},
+    {"path": "waypoints", "waypoints_m": [[0.0, 0.0], [1.0, 0.5], [2.0, 0.0]]},
+])
+def test_a_steering_path_builds_on_the_mujoco_plant(target):
+    """Issue 21 phase 2: the MuJoCo plant runs the same controller, so a path that steers is no longer refused."""
+    sc = Scenario.from_dict({"scenario": {"base": "turn"}, "plant": {"backend": "mujoco"}, "target": target})
+    assert sc.plant_backend == "mujoco" and sc.path.steering
+
+
+def test_a_steering_path_on_a_slope_is_still_refused_naming_the_path_key():
+    with pytest.raises(ScenarioError) as info:
+        Scenario.from_dict({"scenario": {"base": "turn"}, "ground": {"slope_deg": 5.0}})
+    assert info.value.key == "target.path" and info.value.value == "circle", str(info.value)
