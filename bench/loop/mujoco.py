@@ -7,6 +7,10 @@ force-bound rows included); only the physics step differs. ``x`` is the state in
 it mapped from MuJoCo's ``qpos``/``qvel`` after every physics step. Importing this module registers the backend
 (:func:`bench.loop.seam.register_plant`).
 
+A path that steers (``[target] path``, docs/gait.md "Paths and heading") needs nothing here: its reference is
+computed by ``observe_feet``, its heading reference stored by ``start_phase_if_due`` and the placement law and yaw
+term are the shared controller's, all reading the run context (tests/bench/loop/test_mujoco_turning.py).
+
 Contact columns of the log on MuJoCo (the same schema, defined from MuJoCo's contacts): the GRF of row
 ``n`` is the force MuJoCo's solver applied over the first physics step of control step ``n`` (computed
 at the state of row ``n``, as the HROM's force is); a stance foot ``slides`` when it is loaded and its
