@@ -19,6 +19,12 @@ agreement.
 
 A scenario with an ``[actuators]`` table on either plant also gets the actuator columns (:data:`LIMIT_METRICS`:
 the saturated share of the walk, joint-stop steps, the leg force peak; docs/mujoco.md section 8), not ranked.
+A scenario whose ``[target]`` steers (a circle, a figure eight, waypoints, a yaw rate: docs/gait.md "Paths and
+heading") also gets the path columns (:data:`PATH_METRICS`: cross-track RMS and max, heading error, progress along
+the path), not ranked::
+
+    python -m studies.two_plants --scenarios turn,turn_slippery --hrom-dir reports/turning \
+        --out reports/two_plants_turning.md
 """
 
 from __future__ import annotations
@@ -71,13 +77,36 @@ LIMIT_METRICS: tuple[Metric, ...] = (
 )
 """The actuator columns, shown for a scenario with ``[actuators]`` (on either plant's result)."""
 
+PATH_METRICS: tuple[Metric, ...] = (
+    Metric("cross_track_rms_m", "cross-track RMS [cm]", 1e2),
+    Metric("cross_track_max_m", "cross-track max [cm]", 1e2),
+    Metric("heading_error_rms_deg", "heading error RMS [deg]"),
+    Metric("path_progress_m", "progress [m]"),
+)
+"""The path-tracking columns (``bench.analysis.path_metrics``; issue 21), shown for a scenario whose ``[target]``
+steers (on either plant's result), not ranked: a run that falls stops early, so its errors cover a shorter walk
+(``fell`` and ``progress`` beside them say so)."""
+
+
+def _scenario_table(meta: dict) -> dict:
+    """The result's scenario file as a table (empty if it is missing or not TOML)."""
+    try:
+        return tomllib.loads(str(meta.get("scenario_toml", "")))
+    except tomllib.TOMLDecodeError:
+        return {}
+
 
 def _has_actuators(meta: dict) -> bool:
     """Whether the result's scenario file has an ``[actuators]`` table."""
-    try:
-        return "actuators" in tomllib.loads(str(meta.get("scenario_toml", "")))
-    except tomllib.TOMLDecodeError:
-        return False
+    return "actuators" in _scenario_table(meta)
+
+
+def _steers(meta: dict) -> bool:
+    """Whether the result's scenario walks a path that steers: ``[target] path`` other than ``"line"``, a yaw rate or
+    a lateral speed (``plant.path.PathParams.steering``)."""
+    target = _scenario_table(meta).get("target", {})
+    return (target.get("path", "line") != "line" or target.get("yaw_rate_dps", 0.0) != 0.0
+            or target.get("lateral_speed_mps", 0.0) != 0.0)
 
 
 @dataclass(frozen=True)
@@ -186,7 +215,8 @@ def scenario_section(name: str, hrom_dir: Path, mujoco_dir: Path,
     lines = [f"## `{name}`", "",
              f"HROM: `{hrom_dir}` ({hmeta.get('git_revision', '?')}, {hmeta.get('date_utc', '?')}); "
              f"MuJoCo: `{mujoco_dir}` ({mmeta.get('git_revision', '?')}, {mmeta.get('date_utc', '?')}).", ""]
-    shown = METRICS + (LIMIT_METRICS if _has_actuators(hmeta) or _has_actuators(mmeta) else ())
+    shown = (METRICS + (LIMIT_METRICS if _has_actuators(hmeta) or _has_actuators(mmeta) else ())
+             + (PATH_METRICS if _steers(hmeta) or _steers(mmeta) else ()))
     head = ["enforcer"] + [f"{m.label} ({plant})" for m in shown for plant in ("HROM", "MuJoCo")]
     lines += ["| " + " | ".join(head) + " |", "|:--|" + "--:|" * (len(head) - 1)]
     for label in labels:

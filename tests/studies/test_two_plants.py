@@ -89,3 +89,31 @@ def test_a_scenario_with_actuators_gets_the_actuator_columns(tmp_path):
     limited, _ = tp.scenario_section("s", tmp_path / "hrom" / "s", tmp_path / "mujoco" / "s")
     text = "\n".join(limited)
     assert "saturated share (HROM) | saturated share (MuJoCo)" in text and "leg force peak [N] (MuJoCo)" in text
+
+
+def test_a_steering_scenario_gets_the_path_columns_of_both_plants(tmp_path):
+    """Issue 21: on a path that steers (here a circle) the page shows the path metrics of both plants side by side
+    (cross-track RMS and max in cm, heading error, progress); a straight scenario does not."""
+    path = {"cross_track_rms_m": 0.0275, "cross_track_max_m": 0.061, "heading_error_rms_deg": 1.25,
+            "path_progress_m": 3.08}
+    for name, backend in (("hrom", "hrom"), ("mujoco", "mujoco")):
+        _result(tmp_path / name / "s", backend, {k: {**v, **path} for k, v in HROM.items()})
+    straight, _ = tp.scenario_section("s", tmp_path / "hrom" / "s", tmp_path / "mujoco" / "s")
+    assert "cross-track" not in "\n".join(straight)
+    meta = tmp_path / "hrom" / "s" / files.METADATA_FILE
+    toml = '[scenario]\nname = "x"\n[target]\nspeed_mps = 0.3\npath = "circle"\nradius_m = 1.0\n'
+    meta.write_text(json.dumps({"scenario_toml": toml, "git_revision": "abc"}))
+    turning, _ = tp.scenario_section("s", tmp_path / "hrom" / "s", tmp_path / "mujoco" / "s")
+    text = "\n".join(turning)
+    assert "cross-track RMS [cm] (HROM) | cross-track RMS [cm] (MuJoCo)" in text, text
+    assert "heading error RMS [deg] (MuJoCo)" in text and "progress [m] (HROM)" in text
+    assert "| 2.75 | 2.75 | 6.1 | 6.1 | 1.25 | 1.25 | 3.08 | 3.08 |" in text, text
+
+
+@pytest.mark.parametrize("target, steers", [
+    ({}, False), ({"path": "line"}, False), ({"path": "circle"}, True), ({"yaw_rate_dps": 30.0}, True),
+    ({"lateral_speed_mps": 0.1}, True),
+])
+def test_the_path_columns_follow_whether_the_target_steers(target, steers):
+    body = "".join(f"{k} = {v!r}\n".replace("'", '"') for k, v in target.items())
+    assert tp._steers({"scenario_toml": f'[scenario]\nname = "x"\n[target]\n{body}'}) is steers
