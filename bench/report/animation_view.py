@@ -11,7 +11,9 @@ simulation time (nothing is redrawn from scratch, so a frame costs one canvas dr
   the pyramid's edges ``+-mu`` beside it, a red ring around every loaded foot that slid since the previous
   frame (:data:`SLIDE_MARK_M`) with the distance its anchor was dragged meanwhile (plant odometer
   ``slid_<leg>_m``) named, a push as a red arrow on the body while it acts, the active events named;
-* **top view** (x right, y up): body, legs, feet and, per foot in contact, the pyramid's cross-section as a
+* **top view** (x right, y up): the target reference's path over the whole run (``xr_px``, ``xr_py``: a dashed
+  line, a circle or a figure eight on a path that steers, docs/gait.md "Paths and heading") with a marker at the
+  frame's reference point, body, legs, feet and, per foot in contact, the pyramid's cross-section as a
   square of half-side ``mu u_z`` (scaled) with the tangential GRF as an arrow inside it: an arrow reaching
   the square's edge is a foot at its friction limit;
 * **timeline** (all enforcers, bottom): where the target reference violates the model constraint
@@ -61,6 +63,7 @@ MARGIN_LEVELS = 10
 
 _NEAR, _FAR = "0.15", "0.62"  # leg colours in the side view: right legs (near the viewer), left legs
 _SLIDE, _BIND, _PUSH = "#d62728", "#ffbf80", "#d62728"
+_REFERENCE = "#6a3d9a"  # the path reference in the top view
 _MIN_ARROW_M = 1e-4  # shorter arrows are hidden (a zero-length FancyArrowPatch has no direction)
 
 
@@ -89,6 +92,8 @@ class Track:
         The target violates the model constraint (``h_r_min < 0``).
     sliding : ndarray (n,) of bool
         A loaded stance foot slides (friction-limit step).
+    reference_m : ndarray (n, 2)
+        The target reference's horizontal position ``(xr_px, xr_py)``, world [m].
     """
 
     name: str
@@ -101,6 +106,7 @@ class Track:
     leg_sliding_count: np.ndarray
     binds: np.ndarray
     sliding: np.ndarray
+    reference_m: np.ndarray
 
     @classmethod
     def from_log(cls, name: str, log: pd.DataFrame, u_min_N: float) -> "Track":
@@ -130,6 +136,7 @@ class Track:
             leg_sliding_count=np.vstack([np.zeros((1, 4), dtype=np.int64), np.cumsum(leg_sliding, axis=0)]),
             binds=np.nan_to_num(h_r, nan=1.0) < 0.0,
             sliding=sliding,
+            reference_m=cols(("xr_px", "xr_py")),
         )
 
     def row_at(self, t_s: float) -> int:
@@ -197,6 +204,7 @@ class _Panel:
         self.fixed_y = float(np.mean(track.p_m[r0:r1 + 1, 1])) if x.size else 0.0
         travel = (float(x.min()) - VIEW_WIDTH_M, float(x.max()) + VIEW_WIDTH_M) if x.size else (-2.0, 2.0)
         self._draw_ground(travel)
+        self.reference, self.reference_point = self._draw_reference()
         for ax in (side, top):
             ax.set_xticks([])
             ax.set_yticks([])
@@ -254,6 +262,14 @@ class _Panel:
                       ha="center", va="center", fontsize=6, color="#08519c", zorder=1, clip_on=True)
             top.axvspan(px[0], px[1], color="#9ecae1", alpha=0.6, lw=0, zorder=0)
 
+    def _draw_reference(self):
+        """The reference's path over the whole run in the top view (a dashed line) and the marker of the frame's
+        reference point (moved by :meth:`update`). Returns ``(line, marker)``."""
+        path = self.track.reference_m
+        (line,) = self.top.plot(path[:, 0], path[:, 1], color=_REFERENCE, lw=0.8, ls="--", zorder=1)
+        marker = self.top.scatter(path[:1, 0], path[:1, 1], s=12, marker="x", c=_REFERENCE, lw=0.9, zorder=6)
+        return line, marker
+
     def _scale_bar(self, fig) -> None:
         from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
@@ -268,6 +284,7 @@ class _Panel:
         prev = track.row_at(t_prev_s)
         p, R, feet, grf = track.p_m[row], track.R[row], track.feet_m[row], track.grf_N[row]
         self._follow(p)
+        self.reference_point.set_offsets(track.reference_m[row:row + 1])
         self._draw_body(p, R, feet)
         contact = grf[:, 2] > 1e-9
         slid, drag = self._draw_feet(row, prev, feet, grf, contact)
@@ -471,7 +488,8 @@ class AnimationFigure:
         from matplotlib.colors import to_rgb
 
         levels = [self.cmap((k + 0.5) / MARGIN_LEVELS) for k in range(MARGIN_LEVELS)]
-        named = ["white", "black", _SLIDE, _BIND, _NEAR, _FAR, "#8fa9c8", "#2b4a6f", "0.88", "0.95", "#9ecae1"]
+        named = ["white", "black", _SLIDE, _BIND, _NEAR, _FAR, "#8fa9c8", "#2b4a6f", "0.88", "0.95", "#9ecae1",
+                 _REFERENCE]
         return [tuple(int(round(255 * v)) for v in to_rgb(c)) for c in levels + named]
 
     @property

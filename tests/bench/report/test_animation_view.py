@@ -111,3 +111,21 @@ def test_a_stance_foot_flagged_at_its_friction_limit_is_ringed_however_little_it
         assert len(panel.rings[1].get_offsets()) == 0
     finally:
         figure.close()
+
+
+def test_the_top_view_draws_the_path_reference_and_where_on_it_the_target_is():
+    """Issue 21: the top view shows the reference's whole path (``xr_px``, ``xr_py``: here a circle of 1 m) as a
+    line, and a marker at the reference point of the frame's row."""
+    log = synthetic_log(400)
+    angle = 0.2 * log["time_s"].to_numpy()  # 0.2 m/s on R = 1 m
+    log["xr_px"], log["xr_py"] = np.sin(angle), 1.0 - np.cos(angle)
+    figure = _figure(log, scene_from_table({"ground": {"mu_s": 0.2}, "target": {"path": "circle"}}))
+    try:
+        panel = figure.panels[0]
+        assert np.allclose(panel.reference.get_xdata(), log["xr_px"]) and np.allclose(panel.reference.get_ydata(),
+                                                                                     log["xr_py"])
+        figure.update(0.3, 0.2)
+        row = panel.track.row_at(0.3)
+        assert np.allclose(panel.reference_point.get_offsets(), [[log["xr_px"][row], log["xr_py"][row]]])
+    finally:
+        figure.close()
