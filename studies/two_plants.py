@@ -88,6 +88,11 @@ steers (on either plant's result), not ranked: a run that falls stops early, so 
 (``fell`` and ``progress`` beside them say so)."""
 
 
+PATH_SPEED = Metric("path_speed_mps", "speed along the path [m/s]")
+"""On a path that steers, the speed column: along the path (``mean_speed_mps`` is along x, about 0 over half a lap of
+a circle)."""
+
+
 def _scenario_table(meta: dict) -> dict:
     """The result's scenario file as a table (empty if it is missing or not TOML)."""
     try:
@@ -215,8 +220,10 @@ def scenario_section(name: str, hrom_dir: Path, mujoco_dir: Path,
     lines = [f"## `{name}`", "",
              f"HROM: `{hrom_dir}` ({hmeta.get('git_revision', '?')}, {hmeta.get('date_utc', '?')}); "
              f"MuJoCo: `{mujoco_dir}` ({mmeta.get('git_revision', '?')}, {mmeta.get('date_utc', '?')}).", ""]
-    shown = (METRICS + (LIMIT_METRICS if _has_actuators(hmeta) or _has_actuators(mmeta) else ())
-             + (PATH_METRICS if _steers(hmeta) or _steers(mmeta) else ()))
+    steers = _steers(hmeta) or _steers(mmeta)
+    base = tuple(PATH_SPEED if steers and m.column == "mean_speed_mps" else m for m in METRICS)
+    shown = (base + (LIMIT_METRICS if _has_actuators(hmeta) or _has_actuators(mmeta) else ())
+             + (PATH_METRICS if steers else ()))
     head = ["enforcer"] + [f"{m.label} ({plant})" for m in shown for plant in ("HROM", "MuJoCo")]
     lines += ["| " + " | ".join(head) + " |", "|:--|" + "--:|" * (len(head) - 1)]
     for label in labels:

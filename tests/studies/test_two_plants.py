@@ -93,9 +93,10 @@ def test_a_scenario_with_actuators_gets_the_actuator_columns(tmp_path):
 
 def test_a_steering_scenario_gets_the_path_columns_of_both_plants(tmp_path):
     """Issue 21: on a path that steers (here a circle) the page shows the path metrics of both plants side by side
-    (cross-track RMS and max in cm, heading error, progress); a straight scenario does not."""
+    (cross-track RMS and max in cm, heading error, progress) and the speed along the path instead of along x; a
+    straight scenario does not."""
     path = {"cross_track_rms_m": 0.0275, "cross_track_max_m": 0.061, "heading_error_rms_deg": 1.25,
-            "path_progress_m": 3.08}
+            "path_progress_m": 3.08, "path_speed_mps": 0.29}
     for name, backend in (("hrom", "hrom"), ("mujoco", "mujoco")):
         _result(tmp_path / name / "s", backend, {k: {**v, **path} for k, v in HROM.items()})
     straight, _ = tp.scenario_section("s", tmp_path / "hrom" / "s", tmp_path / "mujoco" / "s")
@@ -107,6 +108,7 @@ def test_a_steering_scenario_gets_the_path_columns_of_both_plants(tmp_path):
     text = "\n".join(turning)
     assert "cross-track RMS [cm] (HROM) | cross-track RMS [cm] (MuJoCo)" in text, text
     assert "heading error RMS [deg] (MuJoCo)" in text and "progress [m] (HROM)" in text
+    assert "speed along the path [m/s] (HROM)" in text and "| speed [m/s] (HROM)" not in text
     assert "| 2.75 | 2.75 | 6.1 | 6.1 | 1.25 | 1.25 | 3.08 | 3.08 |" in text, text
 
 
