@@ -80,6 +80,7 @@ def test_the_mujoco_path_metrics_are_those_of_its_log(mujoco_circle):
     assert mujoco_circle.summary["cross_track_rms_m"] == pytest.approx(radial_rms, abs=METRIC_TOL_M)
 
 
+@pytest.mark.slow  # a second MuJoCo run, about 4 s warm
 def test_without_the_yaw_term_the_mujoco_body_does_not_turn(mujoco_circle):
     """``gait.attitude_heading`` off: the attitude stabiliser pulls the yaw back to zero, as on the HROM; the switch
     reaches the MuJoCo loop through the packed gait. A yaw held at zero against the tangent's ``v t / R`` is a
