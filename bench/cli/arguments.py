@@ -43,7 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("list", help="scenarios, enforcers available here, solvers for qp and mpc")
     _add_comparison(sub, "run", "one closed-loop run of one enforcer", one_enforcer=True)
     _add_comparison(sub, "compare", "every enforcer on one scenario, fair replay timing, report", one_enforcer=False)
-    for add_verb in (_add_time, _add_scale, _add_sweep, _add_robust, _add_report, _add_animate, _add_reproduce):
+    for add_verb in (_add_time, _add_scale, _add_sweep, _add_robust, _add_report, _add_animate, _add_reproduce,
+                     _add_export_qp):
         add_verb(sub)
     return parser
 
@@ -228,6 +229,19 @@ def _add_reproduce(sub) -> None:
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--force", action="store_true", help="rerun current results too")
     mode.add_argument("--check", action="store_true", help="run nothing: list stale results, exit 1 if any")
+
+
+def _add_export_qp(sub) -> None:
+    """``export-qp``: the QPs of a closed-loop run as a qpbenchmark Parquet test set (:mod:`bench.runs.export_qp`)."""
+    p = sub.add_parser("export-qp", help="write the QPs the qp (or mpc) enforcer solves in its closed loop as a "
+                       "qpbenchmark ParquetTestSet file")
+    _add_quiet(p)
+    _add_common(p, enforcers=False)
+    p.add_argument("--enforcer", default="qp", help="qp, qp:SOLVER, mpc or mpc:SOLVER: drives the loop and its QPs "
+                   "are exported (default %(default)s)")
+    p.add_argument("--every", type=int, default=1, help="export every Nth walking control step (default %(default)s)")
+    p.add_argument("--max-problems", type=int, default=None, help="at most this many problems (default: all due)")
+    p.add_argument("--out", required=True, help="the .parquet file to write (replaced atomically)")
 
 
 def check_counts(args) -> None:

@@ -284,6 +284,15 @@ def cmd_reproduce(args) -> int:
     )
 
 
+def cmd_export_qp(args) -> int:
+    from bench.runs import export_qp
+
+    print(export_qp.run_export(scenario_arg=args.scenario, sets=args.set, enforcer=args.enforcer,
+                               option_args=args.option, every=args.every, max_problems=args.max_problems,
+                               out=args.out))
+    return 0
+
+
 def _say_first_run(args) -> None:
     """The "compiling kernels" line of a command that compiles on a first run (:func:`bench.runs.progress.first_run`),
     said before the command builds its enforcers (an eager kernel compiles at its module's import)."""
@@ -293,7 +302,7 @@ def _say_first_run(args) -> None:
     _progress.say_compiling(f"{estimate} {args.scenario}", estimate)
 
 
-_COMPILING = ("run", "compare", "time", "scale", "sweep", "robust")
+_COMPILING = ("run", "compare", "time", "scale", "sweep", "robust", "export-qp")
 """The verbs whose own process runs the closed loop and the enforcers (``reproduce`` says it for its commands)."""
 
 _COMMANDS = {
@@ -307,6 +316,7 @@ _COMMANDS = {
     "report": cmd_report,
     "animate": cmd_animate,
     "reproduce": cmd_reproduce,
+    "export-qp": cmd_export_qp,
 }
 
 

@@ -21,9 +21,10 @@ from plant.exceptions import InputError, UnknownNameError
 
 from .. import fallback, tip, validate
 from ..base import Command, Observation, command_factory
+from ..dense_qp import DenseQp
 from ..tip import DEFAULT_FACES, N_ROWS, n_rows
 from .backends import BACKENDS, make_backend
-from .problem import MpcModel, double_integrator, riccati_cost_to_go, weights_from_gains
+from .problem import MpcModel, condensed_cost, double_integrator, riccati_cost_to_go, weights_from_gains
 from .stages import (
     all_finite,
     grf_fast,
@@ -156,6 +157,7 @@ class MpcEnforcer:
         self._d = np.empty((N, N_ROWS))
         self._new_command = command_factory()
         self._built_for: np.ndarray | None = None
+        self._condensed: tuple | None = None
         self.Q = self.R = self.P = None
         self._frame = np.eye(3)  # the ground's contact frame: level until reset says otherwise
         self._f_max = math.inf  # the force bound the backend is built for (inf: off, the paper's rows)
@@ -190,6 +192,7 @@ class MpcEnforcer:
         self._backend.build(MpcModel(self.horizon, dt, self.A_d, self.B_d, Q, R, P, rows))
         self._compile_kernels()
         self._built_for = np.array(K, dtype=float, copy=True)
+        self._condensed = None  # condensed_cost of this build, made by qp_problem on its first call
 
     def _compile_kernels(self) -> None:
         """Compile (or load) the numba kernels now, not inside the first timed call (~0.7 s)."""
@@ -299,11 +302,12 @@ class MpcEnforcer:
         stage_geometry_fast(obs.x_p, float(obs.time_s), self.stage_dt_s, obs.schedule_times_s, obs.schedule_feet,
                             obs.stance_feet, self._p_pred, self._feet)
 
-    def _solve(self, obs: Observation) -> Command:
+    def _fill_rows(self, obs: Observation) -> str:
+        """Every stage's geometry and rows ``J``, ``d`` for ``obs``; "" or the status why there are none."""
         self._fill_stage_geometry(obs)
         if math.isfinite(self._f_max):
             if validate.rows_empty(obs):
-                return self._fallback(obs, fallback.INFEASIBLE_ROWS, 0, math.nan)
+                return fallback.INFEASIBLE_ROWS
             ok = stage_rows_bound_fast(self._p_pred, self._feet, np.ascontiguousarray(obs.stance_hips, dtype=float),
                                        float(obs.mass), float(obs.mu_s), float(obs.u_min), self._f_max, self._faces,
                                        self._J, self._d, self._frame, self._stage_hips)
@@ -311,7 +315,7 @@ class MpcEnforcer:
             ok = stage_rows_fast(self._p_pred, self._feet, float(obs.mass), float(obs.mu_s), float(obs.u_min),
                                  self._faces, self._J, self._d, self._frame)
         if not ok:
-            return self._fallback(obs, fallback.SINGULAR_SUPPORT, 0, math.nan)
+            return fallback.SINGULAR_SUPPORT
         if self._workspace:  # each stage's workspace block after its force rows
             f8 = np.float64
             stage_workspace_rows_fast(self._p_pred, self._feet, np.ascontiguousarray(obs.stance_hips, dtype=f8),
@@ -319,6 +323,45 @@ class MpcEnforcer:
                                       np.ascontiguousarray(obs.body_rotation, dtype=f8), float(obs.mass),
                                       np.ascontiguousarray(obs.joint_ranges, dtype=f8), float(obs.workspace_preview_s),
                                       self._J.shape[1] - tip.WORKSPACE_ROWS, self._J, self._d, self._stage_hips)
+        return ""
+
+    @property
+    def plan(self) -> np.ndarray | None:
+        """The inputs ``a_0..a_{N-1}`` (N, 3) [m/s^2] of the last good solve (a copy), None before the first."""
+        return None if self._plan is None else self._plan.copy()
+
+    def qp_problem(self, obs: Observation) -> DenseQp | None:
+        """The condensed QP the backend solves for ``obs``, as dense qpsolvers matrices (``grfbench export-qp``).
+
+        Variables the inputs ``w = [a_0; ..; a_{N-1}]`` (3N,) [m/s^2]; cost ``1/2 w'Hw + f'w`` with ``H`` and
+        ``f = F0 x_p - F1 x_r - F2 x_r_rate`` of :func:`governors.mpc.problem.condensed_cost` (the constant dropped);
+        rows ``-J_k a_k <= d_k`` of every stage from the same kernels as :meth:`command` (``J a + d >= 0``). Call it
+        after :meth:`command` on the same observation (the backend is then built for its ``K`` and rows).
+
+        Returns
+        -------
+        DenseQp or None
+            None when this step has no QP (not built yet, an invalid observation, a singular support, empty rows).
+        """
+        if self._built_for is None or validate.fast_code(obs) != validate.OK or self._schedule_problem(obs):
+            return None
+        if self._fill_rows(obs):
+            return None
+        if self._condensed is None:
+            H, F0, F1, F2 = condensed_cost(self.A_d, self.B_d, self.Q, self.R, self.P, self.horizon, self.stage_dt_s)
+            self._condensed = (H, F0, F1, F2)
+        H, F0, F1, F2 = self._condensed
+        N, rows = self._J.shape[0], self._J.shape[1]
+        G = np.zeros((N * rows, 3 * N))
+        for k in range(N):
+            G[k * rows : (k + 1) * rows, 3 * k : 3 * k + 3] = -self._J[k]
+        q = F0 @ obs.x_p - F1 @ obs.x_r - F2 @ obs.x_r_rate
+        return DenseQp(P=H.copy(), q=q, G=G, h=self._d.reshape(-1).copy(), A=None, b=None, lb=None, ub=None)
+
+    def _solve(self, obs: Observation) -> Command:
+        status = self._fill_rows(obs)
+        if status:
+            return self._fallback(obs, status, 0, math.nan)
         plan = self._plan
         shift = 0 if plan is None else min(max(self._stages_elapsed(obs.time_s), 0), self.horizon - 1)
         sol = self._backend.solve(obs, self._J, self._d, plan, self._lam_plan, shift)

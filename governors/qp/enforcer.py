@@ -11,8 +11,9 @@ from plant.exceptions import InputError, UnknownNameError
 
 from .. import fallback, tip, validate
 from ..base import Command, Observation, command_factory
+from ..dense_qp import DenseQp
 from ..tip import DEFAULT_FACES, WORKSPACE_ROWS
-from .backends import BACKENDS, make_backend
+from .backends import BACKENDS, RowsBackend, make_backend
 from .problem import N_DIST, N_VAR, QpSettings, distribution_rows, placeholder_distribution_rows
 
 
@@ -188,6 +189,34 @@ class QpEnforcer:
         a = self._last_a = sol.a
         return self._new_command(a, None, sol.x.reshape(2, 3).copy(), sol.status, sol.iterations, sol.solver_time_us,
                                  False)
+
+    def qp_problem(self, obs: Observation) -> DenseQp | None:
+        """The QP this enforcer solves for ``obs``, as dense qpsolvers matrices (``grfbench export-qp``).
+
+        Built by the backend from the same rows its ``solve`` uses (:meth:`RowsBackend.step_rows`,
+        :meth:`RowsBackend.dense_problem`), for the friction model of the last :meth:`reset` or :meth:`command`:
+        call it after :meth:`command` on the same observation. The variables are the stacked GRF ``[u_1; u_2]``
+        (6,) [N], in the ground's surface frame on a slope (``backend.frame`` rows; the identity on level ground).
+
+        Returns
+        -------
+        DenseQp or None
+            None when this step has no QP (not set up yet, a singular support, non-finite rows, an empty ``u_z``
+            range).
+
+        Raises
+        ------
+        InputError
+            If the backend does not solve the 6-variable problem (``gi_numba`` solves it in 3 net-force variables).
+        """
+        backend = self._backend
+        if not isinstance(backend, RowsBackend):
+            raise InputError("QpEnforcer.solver", self.solver,
+                             "a backend of the 6-variable problem (any but gi_numba) to export its QP")
+        if not self._ready or self._bounds_status or validate.fast_code(obs, 1.0) != validate.OK:
+            return None
+        rows = backend.step_rows(obs)
+        return None if isinstance(rows, str) else backend.dense_problem(*rows)
 
     # ------------------------------------------------------------------ helpers
 

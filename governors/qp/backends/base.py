@@ -21,6 +21,7 @@ from plant.params import GRAVITY_MPS2
 
 from ... import fallback
 from ...base import Observation
+from ...dense_qp import DenseQp
 from ...solution import Solution
 from ...tip import DEFAULT_FACES, leg_axes
 from ..problem import N_DIST, N_VAR, QpSettings, base_hessian, desired_force, distribution_rows, face_rows
@@ -114,8 +115,30 @@ class RowsBackend(QpBackend):
         """``S'S + eps I`` (6, 6) [-] (:func:`governors.qp.problem.base_hessian`)."""
         return base_hessian(self.settings.regularization)
 
+    def step_rows(self, obs: Observation) -> tuple[np.ndarray, np.ndarray] | str:
+        """This step's rows in the frame the solver sees: ``(D (3, 6), F (3,) [N])``, or the status why there is no
+        problem to solve (:data:`governors.fallback.SINGULAR_SUPPORT`, :data:`governors.fallback.NON_FINITE_INPUT`).
+
+        Also fills :attr:`bound_rows` and :attr:`extra_rows` of the step. On a slope (:meth:`set_surface`) the rows
+        are those of the surface frame (:meth:`solve`).
+        """
+        F = desired_force(obs, self._F)
+        D = self._D
+        if not distribution_rows(obs.x_p, obs.stance_feet, D):
+            return fallback.SINGULAR_SUPPORT
+        if not math.isfinite(F[0] + F[1] + F[2] + D[1, 2] + D[0, 0] + D[0, 1]):
+            return fallback.NON_FINITE_INPUT
+        if self.n_bound:
+            self._fill_bound_rows(obs)
+        if self.n_extra:
+            self._fill_extra_rows(obs)
+        if self.tilted:
+            T = self.frame
+            return np.hstack((D[:, 0:3] @ T.T, D[:, 3:6] @ T.T)), T @ F
+        return D, F
+
     def solve(self, obs: Observation) -> Solution:
-        """Rows of this observation, :meth:`solve_rows`, then ``a = (u_1 + u_2) / m + g``.
+        """Rows of this observation (:meth:`step_rows`), :meth:`solve_rows`, then ``a = (u_1 + u_2) / m + g``.
 
         Never hands NaN or inf to a solver (OSQP's factorisation would be left broken): a
         non-finite ``F`` or ``D`` gives ``found=False`` with ``non_finite_input``.
@@ -124,24 +147,13 @@ class RowsBackend(QpBackend):
         the normal-force bounds are those of level ground: variables ``u'_i = T u_i`` (``T`` the frame's rows),
         rows ``D' = D diag(T', T')``, force ``T F_des`` (the rotation keeps the objective), and ``u_i = T' u'_i``.
         """
-        F = desired_force(obs, self._F)
-        D = self._D
-        if not distribution_rows(obs.x_p, obs.stance_feet, D):
-            return Solution(False, None, fallback.SINGULAR_SUPPORT)
-        if not math.isfinite(F[0] + F[1] + F[2] + D[1, 2] + D[0, 0] + D[0, 1]):
-            return Solution(False, None, fallback.NON_FINITE_INPUT)
-        if self.n_bound:
-            self._fill_bound_rows(obs)
-        if self.n_extra:
-            self._fill_extra_rows(obs)
-        if self.tilted:
+        rows = self.step_rows(obs)
+        if isinstance(rows, str):
+            return Solution(False, None, rows)
+        sol = self.solve_rows(*rows)
+        if self.tilted and sol.found and sol.x is not None:
             T = self.frame
-            D_s = np.hstack((D[:, 0:3] @ T.T, D[:, 3:6] @ T.T))
-            sol = self.solve_rows(D_s, T @ F)
-            if sol.found and sol.x is not None:
-                sol.x = np.concatenate((T.T @ sol.x[0:3], T.T @ sol.x[3:6]))
-        else:
-            sol = self.solve_rows(D, F)
+            sol.x = np.concatenate((T.T @ sol.x[0:3], T.T @ sol.x[3:6]))
         u = sol.x
         if not sol.found or not math.isfinite(u[0] + u[1] + u[2] + u[3] + u[4] + u[5]):
             status = sol.status if not sol.found else fallback.NON_FINITE_SOLUTION
@@ -151,6 +163,33 @@ class RowsBackend(QpBackend):
             return Solution(False, None, fallback.NON_FINITE_SOLUTION, sol.iterations, sol.solver_time_us)
         sol.a = a
         return sol
+
+    def dense_problem(self, D: np.ndarray, F: np.ndarray) -> DenseQp:
+        """The problem of the rows ``D`` (3, 6) and the desired force ``F`` (3,) [N] (of :meth:`step_rows`) as dense
+        qpsolvers matrices: ``P = S'S + eps I`` (+ ``w D'D`` if soft), ``q = -[F; F]``, ``G u <= h`` the pyramid
+        faces ``-G_f u <= 0``, then the force-bound rows ``B u <= f_max`` and the extra rows ``-W u <= -lower``
+        (when the run has them), ``A u = 0`` the distribution rows (hard only), ``u_min <= u_iz <= u_max``.
+
+        New arrays, nothing shared with the backend: the qpsolvers backends solve exactly this
+        (:mod:`governors.qp.backends.qpsolvers_any`) and ``grfbench export-qp`` writes it.
+        """
+        settings = self.settings
+        P = self.base_hessian()
+        if settings.soft:
+            P = P + settings.weight * (D.T @ D)
+        G_parts, h_parts = [-face_rows(self.mu_s, self.faces)], [np.zeros(2 * self.faces.shape[0])]
+        if self.n_bound:
+            G_parts.append(self.bound_rows.copy())
+            h_parts.append(np.full(2, self.f_max))
+        if self.n_extra:
+            G_parts.append(-self.extra_rows)
+            h_parts.append(-self.extra_lower)
+        lb, ub = np.full(N_VAR, -np.inf), np.full(N_VAR, np.inf)
+        lb[[2, 5]], ub[[2, 5]] = self.u_min, self.u_max
+        A = None if settings.soft else np.array(D, dtype=float)
+        b = None if settings.soft else np.zeros(N_DIST)
+        return DenseQp(P=P, q=-np.concatenate((F, F)), G=np.vstack(G_parts), h=np.concatenate(h_parts), A=A, b=b,
+                       lb=lb, ub=ub)
 
     def _fill_bound_rows(self, obs: Observation) -> None:
         """:attr:`bound_rows` of this step: each stance leg's axis from its foot to its hip

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import qpsolvers
 import scipy.sparse as sp
@@ -11,8 +9,7 @@ import scipy.sparse as sp
 from ... import fallback
 from ...base import raise_if_interrupted
 from ...solution import Solution
-from ...tip import DEFAULT_FACES
-from ..problem import N_DIST, N_FACES, N_VAR, QpSettings, face_rows
+from ..problem import QpSettings
 from .base import RowsBackend
 
 PREFIX = "qpsolvers:"
@@ -42,48 +39,21 @@ class QpsolversBackend(RowsBackend):
         super().__init__(settings)
         self.solver = solver
         self.name = PREFIX + solver
-        self.G = None
-        self.h = np.zeros(N_FACES)
-        self.lb = np.full(N_VAR, -np.inf)
-        self.ub = np.full(N_VAR, np.inf)
-        self.P0 = self.base_hessian()
         self.x_prev = None
         self.sparse = solver in qpsolvers.sparse_solvers and solver not in qpsolvers.dense_solvers
         self.kwargs = dict(OSQP_OPTIONS) if solver == "osqp" else {}
-
-    def setup(self, mu_s, u_min, u_max, D, faces=DEFAULT_FACES, f_max=math.inf) -> None:
-        super().setup(mu_s, u_min, u_max, D, faces, f_max)
-        self.G = -face_rows(mu_s, self.faces)
-        self.h = np.zeros(self.G.shape[0])
-        if self.n_bound:  # the axis rows n_i . u_i <= f_max last (values per call)
-            self.G = np.vstack((self.G, np.zeros((2, N_VAR))))
-            self.h = np.concatenate((self.h, [f_max, f_max]))
-        self._k_bound = self.G.shape[0] - self.n_bound
-        if self.n_extra:  # the extra rows -W u <= -lower after them (values per call)
-            self.G = np.vstack((self.G, np.zeros((self.n_extra, N_VAR))))
-            self.h = np.concatenate((self.h, np.zeros(self.n_extra)))
-        self.lb[[2, 5]] = u_min
-        self.ub[[2, 5]] = u_max
 
     def reset_warm_start(self) -> None:
         self.x_prev = None
 
     def solve_rows(self, D, F) -> Solution:
-        soft = self.settings.soft
-        q = -np.concatenate((F, F))
-        P = self.P0 + self.settings.weight * (D.T @ D) if soft else self.P0
-        G, A = self.G, (None if soft else D.copy())
-        k = self._k_bound
-        if self.n_bound:
-            G[k : k + 2] = self.bound_rows
-        if self.n_extra:
-            G[k + self.n_bound :] = -self.extra_rows
-            self.h[k + self.n_bound :] = -self.extra_lower
+        """:meth:`RowsBackend.dense_problem` of these rows through ``qpsolvers.solve_problem`` (the exported
+        problem of ``grfbench export-qp`` is this one)."""
+        P, q, G, h, A, b, lb, ub = self.dense_problem(D, F).arrays()
         if self.sparse:  # hand sparse backends CSC matrices (else qpsolvers converts and warns)
             P, G = sp.csc_matrix(P), sp.csc_matrix(G)
             A = None if A is None else sp.csc_matrix(A)
-        b = None if A is None else np.zeros(N_DIST)
-        problem = qpsolvers.Problem(P, q, G, self.h, A, b, self.lb, self.ub)
+        problem = qpsolvers.Problem(P, q, G, h, A, b, lb, ub)
         try:
             sol = qpsolvers.solve_problem(problem, solver=self.solver, initvals=self.x_prev, **self.kwargs)
         except Exception as err:  # noqa: BLE001 - a backend's own error type: reported, never raised in the loop
