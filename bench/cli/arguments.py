@@ -44,7 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_comparison(sub, "run", "one closed-loop run of one enforcer", one_enforcer=True)
     _add_comparison(sub, "compare", "every enforcer on one scenario, fair replay timing, report", one_enforcer=False)
     for add_verb in (_add_time, _add_scale, _add_sweep, _add_robust, _add_report, _add_animate, _add_reproduce,
-                     _add_export_qp):
+                     _add_export_qp, _add_qpbenchmark):
         add_verb(sub)
     return parser
 
@@ -242,6 +242,21 @@ def _add_export_qp(sub) -> None:
     p.add_argument("--every", type=int, default=1, help="export every Nth walking control step (default %(default)s)")
     p.add_argument("--max-problems", type=int, default=None, help="at most this many problems (default: all due)")
     p.add_argument("--out", required=True, help="the .parquet file to write (replaced atomically)")
+
+
+def _add_qpbenchmark(sub) -> None:
+    """``qpbenchmark``: the exported force QPs run through qpbenchmark, one result directory
+    (:mod:`bench.runs.qpbench`)."""
+    p = sub.add_parser("qpbenchmark", help="export the qp enforcer's closed-loop QPs and benchmark them with "
+                       "qpbenchmark (needs the qpbench extra); result directory")
+    _add_quiet(p)
+    _add_common(p, enforcers=False)
+    p.add_argument("--enforcer", default="qp", help="qp or qp:SOLVER: drives the loop, its QPs are benchmarked "
+                   "(default %(default)s)")
+    p.add_argument("--every", type=int, default=None, help="benchmark every Nth walking control step (default: "
+                   "bench.runs.qpbench.DEFAULT_EVERY = 50, from the time budget)")
+    p.add_argument("--max-problems", type=int, default=None, help="at most this many problems (default: all due)")
+    p.add_argument("--out", required=True, help="output directory (replaced atomically)")
 
 
 def check_counts(args) -> None:

@@ -293,6 +293,15 @@ def cmd_export_qp(args) -> int:
     return 0
 
 
+def cmd_qpbenchmark(args) -> int:
+    from bench.runs import qpbench
+
+    print(qpbench.benchmark(scenario_arg=args.scenario, sets=args.set, enforcer=args.enforcer,
+                            option_args=args.option, every=args.every, max_problems=args.max_problems, out=args.out,
+                            command=args.command_line))
+    return 0
+
+
 def _say_first_run(args) -> None:
     """The "compiling kernels" line of a command that compiles on a first run (:func:`bench.runs.progress.first_run`),
     said before the command builds its enforcers (an eager kernel compiles at its module's import)."""
@@ -302,7 +311,7 @@ def _say_first_run(args) -> None:
     _progress.say_compiling(f"{estimate} {args.scenario}", estimate)
 
 
-_COMPILING = ("run", "compare", "time", "scale", "sweep", "robust", "export-qp")
+_COMPILING = ("run", "compare", "time", "scale", "sweep", "robust", "export-qp", "qpbenchmark")
 """The verbs whose own process runs the closed loop and the enforcers (``reproduce`` says it for its commands)."""
 
 _COMMANDS = {
@@ -317,6 +326,7 @@ _COMMANDS = {
     "animate": cmd_animate,
     "reproduce": cmd_reproduce,
     "export-qp": cmd_export_qp,
+    "qpbenchmark": cmd_qpbenchmark,
 }
 
 

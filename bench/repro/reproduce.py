@@ -51,7 +51,8 @@ from plant.exceptions import GrfbenchError, InputError
 #: (``time`` only with ``--kernel --out``: the embedded-cost tables; ``scale``: its pyramid checks, the table
 #: that does not change with the machine's load; bench/runs/kernel.py).
 RESULT_VERBS: dict[str, str] = {"run": "summary.csv", "compare": "summary.csv", "sweep": "sweep.csv",
-                                "time": "kernel.csv", "scale": "consistency.csv", "robust": "cells.csv"}
+                                "time": "kernel.csv", "scale": "consistency.csv", "robust": "cells.csv",
+                                "qpbenchmark": "summary.csv"}
 
 #: The verbs a manifest entry's ``then`` commands may use: they write into the entry's result directory.
 FOLLOW_UP_VERBS: tuple[str, ...] = ("animate",)
@@ -158,7 +159,8 @@ def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
         check_counts(args)
         with contextlib.chdir(manifest.root):  # relative scenario paths are relative to the root
             scenario, set_overrides = load_scenario_with_sets(args.scenario, args.set)
-            specs = parse_enforcers(args.enforcer if args.command == "run" else args.enforcers, args.option)
+            one = args.command in ("run", "qpbenchmark")
+            specs = parse_enforcers(args.enforcer if one else args.enforcers, args.option)
             definition: dict[str, Any] = {
                 "scenario_toml": scenario_text(scenario),
                 "enforcers": enforcers_metadata(specs),
@@ -178,6 +180,12 @@ def resolve(entry: ManifestEntry, manifest: Manifest) -> Planned:
                                             [o for o in (args.option or []) if o.startswith("mpc.")])
                 definition["enforcers"] = {**definition["enforcers"], **{
                     f"{k} (horizon axis)": v for k, v in enforcers_metadata(mpc_specs).items()}}
+            if args.command == "qpbenchmark":  # the exported steps are part of what the result is
+                from bench.runs.qpbench import DEFAULT_EVERY, definition_enforcers
+
+                every = DEFAULT_EVERY if args.every is None else args.every
+                definition["enforcers"] = definition_enforcers(specs[0], every, args.max_problems)
+                keys = ("solver", "settings")
             if args.command == "robust":
                 from bench.runs import robust
 

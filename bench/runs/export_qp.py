@@ -76,6 +76,9 @@ class ExportedProblem:
     row: int
     problem: DenseQp
     solution: np.ndarray
+    observation: Any = None
+    """The step's observation (kept on request: ``grfbench qpbenchmark`` replays them through this project's own
+    backends)."""
 
 
 @dataclass
@@ -120,10 +123,12 @@ class ProblemRecorder:
         Export every this many walking steps, at most this many problems.
     expected_problems : int
         How many problems the run would give (for the memory projection, :data:`MAX_EXPORT_BYTES`).
+    keep_observations : bool
+        Keep each exported step's observation (:attr:`ExportedProblem.observation`).
     """
 
     def __init__(self, enforcer: Any, kind: str, prefix: str, first_row: int, every: int, max_problems: int,
-                 expected_problems: int) -> None:
+                 expected_problems: int, keep_observations: bool = False) -> None:
         self.enforcer = enforcer
         self.name = getattr(enforcer, "name", kind)
         self.kind = kind
@@ -132,6 +137,7 @@ class ProblemRecorder:
         self.every = every
         self.max_problems = max_problems
         self.expected_problems = expected_problems
+        self.keep_observations = keep_observations
         self.outcome = ExportOutcome()
         self._calls = 0
 
@@ -156,7 +162,8 @@ class ProblemRecorder:
         problems = self.outcome.problems
         if not problems:
             check_projected_size(problem, self.expected_problems)
-        problems.append(ExportedProblem(f"{self.prefix}-step{row:06d}", row, problem, solution))
+        problems.append(ExportedProblem(f"{self.prefix}-step{row:06d}", row, problem, solution,
+                                        obs if self.keep_observations else None))
         if len(problems) >= self.max_problems:
             raise _Enough()
 
@@ -235,7 +242,8 @@ def build_enforcer(label: str, option_args: Sequence[str]) -> tuple[Any, str]:
 
 def export_problems(scenario_arg: str, sets: Sequence[str] = (), enforcer: str = DEFAULT_ENFORCER,
                     option_args: Sequence[str] = (), every: int = 1,
-                    max_problems: int | None = None) -> tuple[ExportOutcome, str]:
+                    max_problems: int | None = None, keep_observations: bool = False
+                    ) -> tuple[ExportOutcome, str]:
     """Run the closed loop of ``scenario_arg`` with ``enforcer`` and record its QPs (the module docstring).
 
     Parameters
@@ -252,6 +260,8 @@ def export_problems(scenario_arg: str, sets: Sequence[str] = (), enforcer: str =
         Export every this many walking control steps (>= 1).
     max_problems : int or None
         At most this many problems (>= 1; None: every due step); the loop stops when they are recorded.
+    keep_observations : bool
+        Keep each exported step's observation.
 
     Returns
     -------
@@ -272,7 +282,7 @@ def export_problems(scenario_arg: str, sets: Sequence[str] = (), enforcer: str =
     expected = int(min(max_problems, -(-walking // every)))
     name = scenario_name(scenario, str(scenario_arg))
     recorder = ProblemRecorder(enf, label.partition(":")[0], f"{name}-{label.replace(':', '_')}",
-                               plan.rows.stand_rows, every, max_problems, expected)
+                               plan.rows.stand_rows, every, max_problems, expected, keep_observations)
     try:
         loop = drive(plan, recorder, False, command_check(enf, label))
         recorder.outcome.rows_run, recorder.outcome.fell = loop.n_rows, loop.fell
