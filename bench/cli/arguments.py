@@ -254,7 +254,7 @@ def _add_qpbenchmark(sub) -> None:
     p.add_argument("--enforcer", default="qp", help="qp or qp:SOLVER: drives the loop, its QPs are benchmarked "
                    "(default %(default)s)")
     p.add_argument("--every", type=int, default=None, help="benchmark every Nth walking control step (default: "
-                   "bench.runs.qpbench.DEFAULT_EVERY = 50, from the time budget)")
+                   "bench.runs.qpbench.DEFAULT_EVERY = 200, from the time budget)")
     p.add_argument("--max-problems", type=int, default=None, help="at most this many problems (default: all due)")
     p.add_argument("--out", required=True, help="output directory (replaced atomically)")
 

@@ -32,15 +32,15 @@ from bench.store.atomic import atomic_directory, atomic_write_bytes, atomic_writ
 from bench.store.metadata import collect_metadata
 from plant.exceptions import InputError
 
-DEFAULT_EVERY = 100
-"""Export every 100th walking step without ``--every``: the time budget of a few minutes.
+DEFAULT_EVERY = 200
+"""Export every 200th walking step without ``--every``: the time budget of a few minutes.
 
-``slippery`` walks 45,000 control steps. qpbenchmark makes 28 calls per problem (7 solvers x 4 settings); measured
-on this 2-core machine under load (load average 5.5), 2,800 calls (100 problems of ``short``) took 32 s, 11 ms a
-call (its qpsolvers call, the residual and duality-gap checks, the bookkeeping; clarabel and highs take 2-5 ms of
-it). Every 100th step gives 450 problems, 12,600 calls, about 2.5 min, and the whole command (the closed loop, the
-export, the replay of the project's backends) about 3 min; every step would be 1.3 M calls, over 4 hours. Every
-100th step is every 10 ms, 25 samples per 0.25 s trot phase: the set still covers every part of the gait, both
+``slippery`` walks 50,000 control steps. qpbenchmark makes 28 calls per problem (7 solvers x 4 settings): measured
+on this 2-core machine under load (load average about 5, another test run beside it), every 100th step (500
+problems, 14,000 calls) took 5 min 7 s in qpbenchmark, 22 ms a call (its qpsolvers call, the residual and
+duality-gap checks, the bookkeeping; clarabel, highs and osqp take 2-6 ms of it), 7 min 20 s for the whole command.
+Every 200th step halves that (250 problems, 7,000 calls); every step would be 1.4 M calls, over 8 hours. Every
+200th step is every 20 ms, 12-13 samples per 0.25 s trot phase: the set still covers every part of the gait, both
 friction-bound and free steps."""
 
 TEST_SET_SUFFIX = ".parquet"
