@@ -39,7 +39,10 @@ DEFAULT_EVERY = 200
 on this 2-core machine under load (load average about 5, another test run beside it), every 100th step (500
 problems, 14,000 calls) took 5 min 7 s in qpbenchmark, 22 ms a call (its qpsolvers call, the residual and
 duality-gap checks, the bookkeeping; clarabel, highs and osqp take 2-6 ms of it), 7 min 20 s for the whole command.
-Every 200th step halves that (250 problems, 7,000 calls); every step would be 1.4 M calls, over 8 hours. Every
+Every 200th step halves the calls (250 problems, 7,000): measured at load average 4.7 without the test run, 31 s in
+qpbenchmark (4.4 ms a call) and 2 min 14 s for the whole command (the compile check, the 55,000-row closed loop, the
+replay of eight backends: 17 s, clarabel and highs through qpsolvers at 1-1.3 ms a call). Every step would be 1.4 M
+calls, 2 to 8 hours by the two measurements. Every
 200th step is every 20 ms, 12-13 samples per 0.25 s trot phase: the set still covers every part of the gait, both
 friction-bound and free steps."""
 
