@@ -12,6 +12,13 @@ Names: a registered name, or ``kind:solver`` for an enforcer with a solver choic
 is ``make("qp", solver="gi_numba")``; ``qp:qpsolvers:osqp`` is ``make("qp", solver="qpsolvers:osqp")``),
 the names the CLI accepts; :func:`names` lists every one buildable here.
 
+Plugins (:mod:`governors.plugins`, docs/plugins.md): an installed package's entry point of the group
+``grfbench.enforcers`` registers one more name after the built-ins (:func:`discovered_plugins` lists them, with a plugin that
+does not load and the reason, or a refused one: a built-in's name is never taken over). And ``module:Class`` names
+an enforcer that is not packaged: a name whose part before the first ``:`` is not a registered name and that reads
+``dotted.module:Class`` is imported as such (:func:`governors.plugins.load_target`); :func:`provenance` says where a
+name's enforcer comes from, for the results' metadata.
+
 Modules are imported lazily and guardedly (:func:`governors.guarded.guarded_import`): a
 module whose import raises ``ImportError`` for a package this machine lacks, or whose
 ``available_solvers()`` is empty, is simply not available here (:func:`unavailable` says why).
@@ -29,10 +36,12 @@ True
 from __future__ import annotations
 
 import inspect
+import sys
 from typing import Any
 
 from plant.exceptions import InputError, UnknownNameError
 
+from . import plugins as _plugins
 from .guarded import guarded_import
 
 _REGISTRY: dict[str, tuple[str, str]] = {
@@ -45,23 +54,39 @@ _REGISTRY: dict[str, tuple[str, str]] = {
 """name -> (module, class). Order is the order of :func:`available`."""
 
 __all__ = ["available", "unavailable", "registered", "names", "parse_name", "make", "solvers", "options",
-           "enforcer_class"]
+           "enforcer_class", "discovered_plugins", "provenance"]
 
 SOLVER_SEPARATOR = ":"
 """Between the kind and the solver in a ``kind:solver`` name."""
 
 
+def discovered_plugins() -> dict[str, _plugins.Plugin]:
+    """The entry-point plugins found here (:func:`governors.plugins.discover`), loaded or with their error, and the
+    refused ones (under ``"name (distribution)"``)."""
+    return _plugins.discover(_REGISTRY)
+
+
+def _accepted_plugins() -> dict[str, _plugins.Plugin]:
+    return {name: plugin for name, plugin in discovered_plugins().items() if not plugin.refused}
+
+
 def registered() -> list[str]:
-    """Every registered enforcer name, whether or not it can be built here."""
-    return list(_REGISTRY)
+    """Every registered enforcer name, whether or not it can be built here: the built-ins, then the plugins."""
+    return list(_REGISTRY) + list(_accepted_plugins())
 
 
-def _load(name: str) -> tuple[type | None, Any, str]:
+def _load(name: str, found: dict[str, _plugins.Plugin] | None = None) -> tuple[type | None, Any, str]:
     """``(class, module, reason)``; ``class`` is ``None`` (with the reason) when it cannot be built here.
 
-    Raises whatever the module raises on import other than a missing package, and whatever its
-    ``available_solvers()`` raises (a bug, not an absence).
+    Raises whatever a built-in's module raises on import other than a missing package, and whatever its
+    ``available_solvers()`` raises (a bug, not an absence); a plugin's failures are its reason instead
+    (``found``: the plugins, when the caller has them already).
     """
+    if name not in _REGISTRY:
+        plugin = (_accepted_plugins() if found is None else found)[name]
+        if plugin.cls is None:
+            return None, None, plugin.error
+        return plugin.cls, sys.modules.get(plugin.cls.__module__), ""
     module_name, class_name = _REGISTRY[name]
     module, reason = guarded_import(module_name)
     if module is None:
@@ -76,39 +101,47 @@ def _load(name: str) -> tuple[type | None, Any, str]:
 
 
 def available() -> list[str]:
-    """Names of the enforcers that can be built on this machine (registry order)."""
-    return [name for name in _REGISTRY if _load(name)[0] is not None]
+    """Names of the enforcers that can be built on this machine (registry order, then the plugins)."""
+    found = _accepted_plugins()
+    return [name for name in list(_REGISTRY) + list(found) if _load(name, found)[0] is not None]
 
 
 def unavailable() -> dict[str, str]:
-    """Registered names that cannot be built here, each with the reason."""
+    """Registered names (plugins included) that cannot be built here, each with the reason."""
+    found = _accepted_plugins()
     out = {}
-    for name in _REGISTRY:
-        cls, _, reason = _load(name)
+    for name in list(_REGISTRY) + list(found):
+        cls, _, reason = _load(name, found)
         if cls is None:
             out[name] = reason
     return out
 
 
 def _check_name(name: Any) -> str:
-    if not isinstance(name, str) or name not in _REGISTRY:
+    if not isinstance(name, str) or name not in registered():
         raise UnknownNameError("enforcer", name, available())
     return name
 
 
 def parse_name(name: Any) -> tuple[str, str | None]:
     """``(kind, solver)`` of an enforcer name: ``"qp:gi_numba"`` -> ``("qp", "gi_numba")``, ``"erg"`` ->
-    ``("erg", None)``; the solver is everything after the first ``:`` (``"qp:qpsolvers:osqp"``).
+    ``("erg", None)``; the solver is everything after the first ``:`` (``"qp:qpsolvers:osqp"``). A ``module:Class``
+    name (the part before ``:`` is not registered; :mod:`governors.plugins`) is its own kind: ``(name, None)``.
 
     Raises
     ------
     UnknownNameError
-        If ``name`` is not a string, its kind is not registered, or its solver part is empty.
+        If ``name`` is not a string, its kind is not registered (and it is no ``module:Class``), or its solver part
+        is empty.
     """
     if not isinstance(name, str):
         raise UnknownNameError("enforcer", name, names())
     kind, colon, solver = name.partition(SOLVER_SEPARATOR)
-    if kind not in _REGISTRY or (colon and not solver):
+    if kind not in registered():
+        if _plugins.is_target(name):
+            return name, None
+        raise UnknownNameError("enforcer", name, names() + ["module:Class"])
+    if colon and not solver:
         raise UnknownNameError("enforcer", name, names())
     return kind, (solver if colon else None)
 
@@ -131,6 +164,8 @@ def enforcer_class(name: str) -> type:
         and, for a registered one, why it is unavailable).
     """
     kind, _ = parse_name(name)
+    if kind not in registered():  # module:Class
+        return _plugins.load_target(kind)
     cls, _, reason = _load(kind)
     if cls is None:
         raise UnknownNameError(f"enforcer (registered, but here {reason})", name, available())
@@ -195,9 +230,32 @@ def solvers(name: str) -> list[str]:
     Delegates to the module's ``available_solvers()`` (:mod:`governors.qp.backends`,
     :mod:`governors.mpc.backends`).
     """
+    if _plugins.is_target(name) and name.partition(SOLVER_SEPARATOR)[0] not in registered():
+        return []
     _check_name(name)
     cls, module, reason = _load(name)
     if module is None:
         raise UnknownNameError(f"enforcer (registered, but here {reason})", name, available())
     lister = getattr(module, "available_solvers", None)
     return [] if lister is None else list(lister())
+
+
+def provenance(name: str) -> dict[str, str]:
+    """Where enforcer ``name``'s class comes from, for a result's metadata: ``{"source": "built-in"}``, a plugin's
+    ``{"source": "plugin", "distribution", "version", "target"}``, or ``{"source": "unpackaged module",
+    "distribution": "unpackaged module", "target"}`` for ``module:Class``.
+
+    Raises
+    ------
+    UnknownNameError
+        If ``name`` is no enforcer name (:func:`parse_name`).
+    """
+    kind, _ = parse_name(name)
+    if kind in _REGISTRY:
+        return {"source": "built-in"}
+    found = _accepted_plugins()
+    if kind in found:
+        plugin = found[kind]
+        return {"source": "plugin", "distribution": plugin.distribution, "version": plugin.version,
+                "target": plugin.target}
+    return {"source": _plugins.UNPACKAGED, "distribution": _plugins.UNPACKAGED, "target": kind}

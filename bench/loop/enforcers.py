@@ -1,7 +1,9 @@
 """Which enforcers a command runs: the ``NAME`` / ``NAME:SOLVER`` labels, their options, the default list.
 
-An enforcer is named by its registry name (``governors.available()``), optionally with a solver:
-``qp:daqp`` is ``governors.make("qp", solver="daqp")`` and is labelled ``qp:daqp`` in every output.
+An enforcer is named by its registry name (``governors.available()``: the built-ins and the installed plugins'
+names), optionally with a solver: ``qp:daqp`` is ``governors.make("qp", solver="daqp")`` and is labelled ``qp:daqp``
+in every output; or by ``module:Class`` for an enforcer that is not packaged (:mod:`governors.plugins`; the part
+before ``:`` is then no registered name), labelled as given.
 :func:`parse_enforcers` turns the CLI's ``--enforcers`` and ``--option`` arguments into
 :class:`EnforcerSpec` objects; :func:`spec_for` does it for one label (``bench.run`` uses it too, through
 :func:`resolve_enforcer`, so ``bench.run("paper", "qp:gi_numba")`` and ``grfbench run --enforcer qp:gi_numba``
@@ -85,13 +87,13 @@ def spec_for(label: str, options: Mapping[str, Any] | None = None) -> EnforcerSp
 
     if not isinstance(label, str):
         raise InputError("enforcer", label, "NAME or NAME:SOLVER")
-    name, colon, solver = label.partition(":")
-    if name not in governors.registered() or name not in governors.available():
+    name, solver = governors.parse_name(label)  # UnknownNameError; a module:Class label is its own name
+    if name in governors.registered() and name not in governors.available():
         raise UnknownNameError("enforcer", label, governors.available())
+    if name not in governors.registered():
+        governors.enforcer_class(name)  # module:Class: imported now (InputError naming the enforcer)
     opts = dict(options or {})
-    if colon:
-        if not solver:
-            raise InputError("enforcer", label, "NAME or NAME:SOLVER")
+    if solver is not None:
         available_solvers = governors.solvers(name)
         if solver not in available_solvers:
             raise UnknownNameError(f"solver of {name}", solver, available_solvers)
@@ -124,10 +126,15 @@ def resolve_enforcer(enforcer: str | Enforcer, options: Mapping[str, Any] | None
 
 
 def default_enforcers() -> list[str]:
-    """:data:`DEFAULT_COMPARISON` filtered to what this machine can build, then any other available enforcer."""
+    """:data:`DEFAULT_COMPARISON` filtered to what this machine can build, then any other available built-in.
+
+    Installed plugins are not added: installing a package must not change what a plain ``grfbench compare`` (and so
+    a committed result) runs; a plugin runs when it is named (``--enforcers none,erg,clip``).
+    """
     import governors
 
-    available = governors.available()
+    builtin = set(governors.registered()) - set(governors.discovered_plugins())
+    available = [name for name in governors.available() if name in builtin]
     solvers = {name: governors.solvers(name) for name in available}
     items = []
     for item in DEFAULT_COMPARISON:
@@ -141,8 +148,10 @@ def parse_enforcers(text: str | None, option_args: Sequence[str] = (), field: st
                     ) -> list[EnforcerSpec]:
     """Parse ``"none,erg,qp:daqp"`` (None: :func:`default_enforcers`) and ``--option name.key=value``.
 
-    Every spec is built once here, so an unknown name, solver or option fails before anything runs; ``field`` is
-    the argument an empty or repeating list is refused as (``--enforcers``, ``--mpc-enforcers``).
+    Every name is checked before any spec is built (so ``erg,magic`` fails on ``magic`` without compiling the ERG),
+    then every spec is built once here, so an unknown name, solver or option fails before anything runs; ``field``
+    is the argument an empty or repeating list is refused as (``--enforcers``, ``--mpc-enforcers``). Options of a
+    ``module:Class`` enforcer cannot be given by ``--option`` (its name holds dots).
     """
     if text is None:
         items = default_enforcers()
@@ -159,21 +168,29 @@ def parse_enforcers(text: str | None, option_args: Sequence[str] = (), field: st
         extra.setdefault(name, {})[opt] = value
     specs = []
     seen = set()
-    for item in items:
-        name = item.partition(":")[0]
+    for item in items:  # every name first: a bad one fails before any enforcer is built (and compiled)
+        name = item if _is_module_target(item) else item.partition(":")[0]
         options = dict(extra.get(name, {}))
-        if ":" in item:  # the label's solver wins over --option NAME.solver
+        if ":" in item and name != item:  # the label's solver wins over --option NAME.solver
             options.pop("solver", None)
         spec = spec_for(item, options)
         if item in seen:
             raise InputError(field, text, f"each enforcer once ({item!r} repeats)")
         seen.add(item)
-        spec.make()  # validates options now (UnknownNameError / InputError)
         specs.append(spec)
     for name in extra:
         if name not in {s.name for s in specs}:
             raise InputError("--option", name, f"an enforcer being run ({', '.join(s.label for s in specs)})")
+    for spec in specs:
+        spec.make()  # validates options now (UnknownNameError / InputError)
     return specs
+
+
+def _is_module_target(label: str) -> bool:
+    """Whether ``label`` names a ``module:Class`` enforcer rather than ``kind:solver`` (:mod:`governors.plugins`)."""
+    import governors
+
+    return governors.parse_name(label)[0] == label and ":" in label
 
 
 def reference_label(specs: Sequence[EnforcerSpec]) -> str:
