@@ -161,10 +161,16 @@ def enforcer_class(name: str) -> type:
     ------
     UnknownNameError
         If ``name`` is not registered, or cannot be built here (the message lists the available names
-        and, for a registered one, why it is unavailable).
+        and, for a registered one, why it is unavailable), or is a ``module:Class`` whose module is nowhere.
+    InputError
+        If ``name`` is a ``module:Class`` whose module is there but does not import, or holds no such enforcer class
+        (:func:`governors.plugins.load_target`).
     """
     kind, _ = parse_name(name)
     if kind not in registered():  # module:Class
+        if _plugins.module_missing(kind):
+            raise UnknownNameError(f"enforcer (no registered name, and no module {kind.partition(':')[0]} to "
+                                   "import for module:Class)", name, names() + ["module:Class"])
         return _plugins.load_target(kind)
     cls, _, reason = _load(kind)
     if cls is None:

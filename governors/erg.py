@@ -664,6 +664,9 @@ class ErgRecoverEnforcer(ErgEnforcer):
 
     name = "erg_recover"
     _recover = True
+    enforces_model_constraint = True
+    """Every command it does not flag (fallback, ``*infeasible*``) keeps the TIP model rows (the enforcer contract,
+    :mod:`bench.contract`)."""
 
 
 def stacked_rows(obs: Observation, x_p: np.ndarray, K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

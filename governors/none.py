@@ -14,6 +14,8 @@ class NoEnforcer:
     """Pass-through: applies the target reference unchanged."""
 
     name = "none"
+    reads_support = False
+    """It never reads the stance feet, so a degenerate support is nothing it must flag (:mod:`bench.contract`)."""
 
     def reset(self, obs: Observation) -> None:
         """Nothing to reset."""

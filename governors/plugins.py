@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
+import importlib.util
 import re
 from dataclasses import dataclass
 from typing import Any, Iterable
@@ -147,6 +148,19 @@ def _load_class(target: str) -> tuple[type | None, str]:
 def is_target(name: object) -> bool:
     """Whether ``name`` has the form ``dotted.module:Class`` (:data:`TARGET_PATTERN`)."""
     return isinstance(name, str) and TARGET_PATTERN.match(name) is not None
+
+
+def module_missing(name: str) -> bool:
+    """Whether the module part of the ``module:Class`` name ``name`` is nowhere on ``sys.path`` (then the name is
+    more likely a mistyped ``kind:solver`` than an enforcer module; importing the parents of a dotted module is the
+    one side effect)."""
+    module_name = name.partition(":")[0]
+    try:
+        return importlib.util.find_spec(module_name) is None
+    except (ImportError, ValueError):  # a parent package is missing (ModuleNotFoundError), or no spec
+        return True
+    except Exception:  # noqa: BLE001 - a parent package that raises on import: the module is there, and broken
+        return False
 
 
 def load_target(name: str) -> type:

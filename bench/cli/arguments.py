@@ -43,7 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("list", help="scenarios, enforcers available here, solvers for qp and mpc")
     _add_comparison(sub, "run", "one closed-loop run of one enforcer", one_enforcer=True)
     _add_comparison(sub, "compare", "every enforcer on one scenario, fair replay timing, report", one_enforcer=False)
-    for add_verb in (_add_time, _add_scale, _add_sweep, _add_robust, _add_report, _add_animate, _add_reproduce):
+    for add_verb in (_add_time, _add_scale, _add_sweep, _add_robust, _add_report, _add_animate, _add_reproduce,
+                     _add_check_enforcer):
         add_verb(sub)
     return parser
 
@@ -228,6 +229,16 @@ def _add_reproduce(sub) -> None:
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--force", action="store_true", help="rerun current results too")
     mode.add_argument("--check", action="store_true", help="run nothing: list stale results, exit 1 if any")
+
+
+def _add_check_enforcer(sub) -> None:
+    """``check-enforcer``: the enforcer contract on one enforcer (:mod:`bench.contract`, docs/plugins.md)."""
+    p = sub.add_parser("check-enforcer", help="run the enforcer contract on one enforcer (a registered or plugin "
+                       "name, NAME:SOLVER, or module:Class); exit 0 all pass, 1 a check failed")
+    _add_quiet(p)
+    p.add_argument("name", metavar="NAME", help="the enforcer: a name of `grfbench list`, NAME:SOLVER, or module:Class")
+    p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                   help="an option of the enforcer (repeatable), e.g. --option alpha_r=50")
 
 
 def check_counts(args) -> None:

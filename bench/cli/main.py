@@ -1,8 +1,9 @@
-"""The ``grfbench`` command line: ``list | run | compare | time | sweep | robust | report | animate | reproduce``.
+"""The ``grfbench`` command line: ``list | run | compare | time | sweep | robust | report | animate | reproduce |
+check-enforcer``.
 
 ``main(argv)`` returns the exit status (0 success; 1 a timing budget failed, every run of the command
-failed, a worker process died (``sweep``, ``robust``: a rerun finishes), or ``reproduce`` found stale results
-or a command failed; 2 bad input; 130 interrupted) and
+failed, a worker process died (``sweep``, ``robust``: a rerun finishes), ``reproduce`` found stale results
+or a command failed, or ``check-enforcer`` found a check failing; 2 bad input; 130 interrupted) and
 never prints a traceback for bad input: an unknown scenario, enforcer, solver, option or ``--set`` key,
 a malformed ``--grid``, an unwritable ``--out``, a bad manifest entry or a corrupt result file given to
 ``report`` give one line on stderr, ``grfbench: error: ...``, and status 2. See "What happens when
@@ -63,15 +64,38 @@ def cmd_list(args) -> int:
         except GrfbenchError as exc:  # a broken file is listed, not fatal
             description = f"(does not load: {str(exc).splitlines()[0]})"
         print(f"  {name:<{width}}  {description}")
+    found = governors.discovered_plugins()
     print("enforcers (available here):")
     for name in governors.available():
-        print(f"  {name}")
+        plugin = found.get(name)
+        print(f"  {name}" + (f"  (plugin: {_distribution_text(plugin)})" if plugin is not None else ""))
     for name, reason in governors.unavailable().items():
         print(f"  ({name}: unavailable: {reason})")
     for name in ("qp", "mpc"):
         if name in governors.available():
             print(f"solvers for {name}: {', '.join(governors.solvers(name)) or '(none)'}")
+    _list_plugins(found)
     return 0
+
+
+def _distribution_text(plugin) -> str:
+    """``"dist 1.2"`` of a :class:`governors.plugins.Plugin`."""
+    return f"{plugin.distribution} {plugin.version}".strip()
+
+
+def _list_plugins(found) -> None:
+    """The ``plugins:`` section of ``grfbench list``: every entry point of the group, with its state."""
+    from governors.plugins import ENTRY_POINT_GROUP
+
+    print(f"plugins (entry points {ENTRY_POINT_GROUP}):" + ("" if found else " (none installed; docs/plugins.md)"))
+    for plugin in found.values():
+        where = f"{plugin.name} = {plugin.target}  ({_distribution_text(plugin)})"
+        if plugin.refused:
+            print(f"  {where}: refused: {plugin.refused}")
+        elif plugin.cls is None:
+            print(f"  {where}: unavailable: {plugin.error}")
+        else:
+            print(f"  {where}")
 
 
 def _comparison_from_args(args, *, enforcers_arg: str | None, timing: bool) -> int:
@@ -284,6 +308,31 @@ def cmd_reproduce(args) -> int:
     )
 
 
+def cmd_check_enforcer(args) -> int:
+    from bench.contract import checks
+    from bench.loop.enforcers import parse_assignment, spec_for
+
+    spec = spec_for(args.name, dict(parse_assignment(arg, "--option") for arg in args.option))
+    spec.make()  # an unknown option is bad input (exit 2), not a failed check
+    origin = _origin_text(spec.name)
+    _progress.phase(f"check-enforcer {spec.label}: building and driving fresh instances ...")
+    rows = checks.run_contract(spec.make)
+    print(f"enforcer contract of {spec.label} ({origin}): {checks.SLIPPERY_STEPS} slippery observations "
+          f"(mu_s {checks.SLIPPERY_MU_S}), {checks.HOSTILE_STEPS} for the hostile cases")
+    print(checks.format_table(rows))
+    return 0 if all(row.passed for row in rows) else 1
+
+
+def _origin_text(name: str) -> str:
+    """Where enforcer ``name`` comes from, as ``check-enforcer`` says it (:func:`governors.provenance`)."""
+    import governors
+
+    origin = governors.provenance(name)
+    if origin["source"] == "plugin":
+        return f"plugin {origin['target']} of {origin['distribution']} {origin['version']}".strip()
+    return origin["source"] if origin["source"] == "built-in" else f"{origin['target']}, {origin['source']}"
+
+
 def _say_first_run(args) -> None:
     """The "compiling kernels" line of a command that compiles on a first run (:func:`bench.runs.progress.first_run`),
     said before the command builds its enforcers (an eager kernel compiles at its module's import)."""
@@ -307,6 +356,7 @@ _COMMANDS = {
     "report": cmd_report,
     "animate": cmd_animate,
     "reproduce": cmd_reproduce,
+    "check-enforcer": cmd_check_enforcer,
 }
 
 

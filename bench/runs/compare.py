@@ -75,8 +75,20 @@ def scenario_name(scenario: Any, fallback: str) -> str:
 
 
 def enforcers_metadata(specs: Sequence[Any]) -> dict[str, dict[str, Any]]:
-    """label -> ``{"name", "options"}`` of every spec run, as stored in ``metadata.json`` and fingerprinted."""
-    return {s.label: {"name": s.name, "options": s.options} for s in specs}
+    """label -> ``{"name", "options"}`` of every spec run, as stored in ``metadata.json`` and fingerprinted; an
+    enforcer that is not built in adds ``"provenance"`` (:func:`governors.provenance`: a plugin's distribution and
+    version, or ``"unpackaged module"`` for ``module:Class``), so a results directory says what ran. (Built-ins add
+    nothing: their code is in the fingerprint's sources already, and their committed results stay current.)"""
+    import governors
+
+    out = {}
+    for s in specs:
+        entry: dict[str, Any] = {"name": s.name, "options": s.options}
+        origin = governors.provenance(s.name)
+        if origin["source"] != "built-in":
+            entry["provenance"] = origin
+        out[s.label] = entry
+    return out
 
 
 # ------------------------------------------------------------------ output

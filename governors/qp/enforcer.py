@@ -66,6 +66,9 @@ class QpEnforcer:
     """
 
     name = "qp"
+    enforces_model_constraint = True
+    """Every command it does not flag (fallback, ``*infeasible*``) keeps the TIP model rows (the enforcer contract,
+    :mod:`bench.contract`)."""
 
     def __init__(
         self,

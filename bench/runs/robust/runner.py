@@ -26,6 +26,7 @@ from typing import Any
 import pandas as pd
 
 from bench.runs import progress as _progress
+from bench.runs.compare import enforcers_metadata
 from bench.runs.executors import Executor, SerialExecutor
 from bench.runs.robust import journal
 from bench.runs.robust.cells import cells_frame, records_from_frame, trials_frame
@@ -204,7 +205,7 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, batch: int | None, pr
             "command": command,
             "overrides": dict(plan.overrides),
             "robust": plan.definition(),
-            "enforcers": {s.label: {"name": s.name, "options": s.options} for s in plan.enforcers},
+            "enforcers": enforcers_metadata(plan.enforcers),
             "mu_s": float(plan.scenario.ground.mu_s),
             "randomize": plan.scenario.randomize.describe(),
         },
