@@ -13,17 +13,11 @@ is ``make("qp", solver="gi_numba")``; ``qp:qpsolvers:osqp`` is ``make("qp", solv
 the names the CLI accepts; :func:`names` lists every one buildable here.
 
 Plugins (:mod:`governors.plugins`, docs/plugins.md): an installed package's entry point of the group
-``grfbench.enforcers`` registers one more name after the built-ins (:func:`discovered_plugins` lists them, with a plugin that
-does not load and the reason, or a refused one: a built-in's name is never taken over). And ``module:Class`` names
-an enforcer that is not packaged: a name whose part before the first ``:`` is not a registered name and that reads
-``dotted.module:Class`` is imported as such (:func:`governors.plugins.load_target`); :func:`provenance` says where a
-name's enforcer comes from, for the results' metadata.
-
-Modules are imported lazily and guardedly (:func:`governors.guarded.guarded_import`): a
-module whose import raises ``ImportError`` for a package this machine lacks, or whose
-``available_solvers()`` is empty, is simply not available here (:func:`unavailable` says why).
-Anything else, an ``ImportError`` about a module of this project included, is a bug and propagates,
-so a broken enforcer fails the tests instead of silently leaving the comparison.
+``grfbench.enforcers`` registers one more name after the built-ins (:func:`discovered_plugins` lists them, with a
+plugin that does not load and the reason, or a refused one: a built-in's name is never taken over). And
+``module:Class`` names an enforcer that is not packaged: a name whose part before the first ``:`` is not a
+registered name and that reads ``dotted.module:Class`` is imported as such (:func:`governors.plugins.load_target`);
+:func:`provenance` says where a name's enforcer comes from, for the results' metadata.
 
 >>> import governors
 >>> "erg" in governors.available()

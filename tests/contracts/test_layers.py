@@ -38,8 +38,8 @@ BENCH_LAYERS = ("bench.scenario", "bench.analysis", "bench.loop", "bench", "benc
 """The folders of ``bench`` in data-flow order, lowest first: a module of one may import modules of the same folder
 and of those before it. ``bench`` is the package's own ``__init__`` (``bench.run``, ``bench.load_scenario``): it sits
 on the loop. ``bench.contract``, the enforcer contract any enforcer can be checked against, drives enforcers over
-the observations ``bench.timing.replay`` makes. ``bench.cli.arguments``, the command grammar, sits below ``bench.repro`` (``reproduce`` parses the
-manifest's commands with it); the rest of ``bench.cli`` is the top."""
+the observations ``bench.timing.replay`` makes. ``bench.cli.arguments``, the command grammar, sits below
+``bench.repro`` (``reproduce`` parses the manifest's commands with it); the rest of ``bench.cli`` is the top."""
 
 COMMAND_LINE = "bench.cli.main"
 LAUNCHERS = ("bench.__main__",)
