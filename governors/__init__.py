@@ -19,6 +19,12 @@ plugin that does not load and the reason, or a refused one: a built-in's name is
 registered name and that reads ``dotted.module:Class`` is imported as such (:func:`governors.plugins.load_target`);
 :func:`provenance` says where a name's enforcer comes from, for the results' metadata.
 
+Modules are imported lazily and guardedly (:func:`governors.guarded.guarded_import`): a
+module whose import raises ``ImportError`` for a package this machine lacks, or whose
+``available_solvers()`` is empty, is simply not available here (:func:`unavailable` says why).
+Anything else, an ``ImportError`` about a module of this project included, is a bug and propagates,
+so a broken enforcer fails the tests instead of silently leaving the comparison.
+
 >>> import governors
 >>> "erg" in governors.available()
 True
