@@ -168,7 +168,7 @@ def check_coincident_feet(make: Factory, observations: Sequence[Observation], re
     except Exception as exc:  # noqa: BLE001
         return _raised(name, exc)
     flagged = bool(command.fallback) and _finite_a(command)
-    detail = f"fallback {command.fallback!r}, status {command.status!r}, a finite {_finite_a(command)}"
+    detail = f"fallback {command.fallback!r}, status {_short(command.status)}, a finite {_finite_a(command)}"
     if not _finite_a(after):
         return CheckResult(name, FAIL, detail + f"; the next valid observation: a = {_short(after.a)}")
     if not required:
