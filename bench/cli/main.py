@@ -313,7 +313,12 @@ def cmd_check_enforcer(args) -> int:
     from bench.loop.enforcers import parse_assignment, spec_for
 
     spec = spec_for(args.name, dict(parse_assignment(arg, "--option") for arg in args.option))
-    spec.make()  # an unknown option is bad input (exit 2), not a failed check
+    try:
+        spec.make()  # an unknown option or a bad option value is bad input (exit 2) ...
+    except GrfbenchError:
+        raise
+    except Exception:  # noqa: BLE001 - ... but the enforcer's own bug is the "builds" check's failure (exit 1)
+        pass
     origin = _origin_text(spec.name)
     _progress.phase(f"check-enforcer {spec.label}: building and driving fresh instances ...")
     rows = checks.run_contract(spec.make)

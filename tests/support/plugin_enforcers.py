@@ -171,3 +171,28 @@ BROKEN = {
     FailsToBuild: "builds",
 }
 """Each broken enforcer and the check that must fail on it."""
+
+
+@dataclass(frozen=True)
+class DrivenResult:
+    """What :func:`drive_briefly` returns: the two fields a robustness trial reads."""
+
+    summary: dict
+    wall_time_s: float
+
+
+def drive_briefly(scenario, enforcer) -> DrivenResult:
+    """A robustness-map runner that costs milliseconds and can run in a worker process (module level, picklable):
+    the enforcer commanded over 20 synthetic observations; ``fell`` when any command is a fallback."""
+    import math
+
+    from bench.analysis.metrics import SUMMARY_KEYS
+    from bench.timing.replay import synthetic_observations
+
+    observations = synthetic_observations(20, mu_s=float(scenario.ground.mu_s))
+    enforcer.reset(observations[0])
+    fallbacks = sum(bool(enforcer.command(obs).fallback) for obs in observations)
+    summary = {key: math.nan for key in SUMMARY_KEYS}
+    summary.update(fell=fallbacks > 0, fell_reason="", sliding_distance_m=0.0, friction_limit_steps=0,
+                   model_violation_steps=0, speed_rmse_mps=0.0, compute_median_us=1.0)
+    return DrivenResult(summary, 0.001)
