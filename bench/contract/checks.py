@@ -223,17 +223,39 @@ def check_hostile_observations(make: Factory, observations: Sequence[Observation
     return CheckResult(name, PASS, f"{cases} cases: finite, flagged, the status naming the field; then carries on")
 
 
-def first_difference(first: Sequence[Any], second: Sequence[Any]) -> str:
-    """``""`` if two command sequences are identical (``a``, ``x_w``, ``grf``, ``status``, ``iterations``,
-    ``fallback``; NaN equal to NaN; the solver clock is not compared), else where they first differ."""
+RESET_TOLERANCE = 1e-9
+"""Relative and absolute tolerance [-, in the fields' units] of the reset check's comparison of ``a``, ``x_w`` and
+``grf``: a reset OSQP-based enforcer (``qp``, ``mpc``) repeats a fresh one's commands to round-off only (measured on
+the slippery sequence: at most 3e-14 m/s^2 in ``a``, 8e-14 N in ``grf``), five orders of magnitude below this; any
+state a reset forgets to clear shows far above it. Its solver iterations may differ (``mpc:qpoases``: once in 400
+steps) and are not compared."""
+
+
+def _arrays_equal(u: Any, v: Any, tolerance: float) -> bool:
+    if (u is None) != (v is None):
+        return False
+    if u is None:
+        return True
+    u, v = np.asarray(u, dtype=float), np.asarray(v, dtype=float)
+    if tolerance == 0.0:
+        return bool(np.array_equal(u, v, equal_nan=True))
+    return u.shape == v.shape and bool(np.allclose(u, v, rtol=tolerance, atol=tolerance, equal_nan=True))
+
+
+def first_difference(first: Sequence[Any], second: Sequence[Any], tolerance: float = 0.0) -> str:
+    """``""`` if two command sequences are the same, else where they first differ.
+
+    With ``tolerance`` 0 the same is identical: ``a``, ``x_w``, ``grf`` (NaN equal to NaN), ``status``,
+    ``iterations``, ``fallback``; with a tolerance > 0 the arrays agree to it (relative and absolute) and
+    ``iterations`` are not compared. The solver clock is never compared.
+    """
+    scalars = ("status", "iterations", "fallback") if tolerance == 0.0 else ("status", "fallback")
     for step, (one, two) in enumerate(zip(first, second)):
         for field in ("a", "x_w", "grf"):
             u, v = getattr(one, field), getattr(two, field)
-            if (u is None) != (v is None) or (u is not None and not np.array_equal(np.asarray(u, dtype=float),
-                                                                                   np.asarray(v, dtype=float),
-                                                                                   equal_nan=True)):
+            if not _arrays_equal(u, v, tolerance):
                 return f"step {step}: {field} {_short(u)} != {_short(v)}"
-        for field in ("status", "iterations", "fallback"):
+        for field in scalars:
             if getattr(one, field) != getattr(two, field):
                 return f"step {step}: {field} {getattr(one, field)!r} != {getattr(two, field)!r}"
     return "" if len(first) == len(second) else f"{len(first)} != {len(second)} commands"
@@ -252,17 +274,20 @@ def check_determinism(make: Factory, observations: Sequence[Observation]) -> Che
 
 
 def check_reset(make: Factory, observations: Sequence[Observation]) -> CheckResult:
-    """``reset``: an instance run over the sequence, reset, and run again gives a fresh instance's commands."""
+    """``reset``: an instance run over the sequence, reset, and run again gives a fresh instance's commands (to
+    :data:`RESET_TOLERANCE`)."""
     name = "reset"
     try:
         used = make()
         _commands(make, observations, used)
-        difference = first_difference(_commands(make, observations, used), _commands(make, observations))
+        difference = first_difference(_commands(make, observations, used), _commands(make, observations),
+                                      RESET_TOLERANCE)
     except Exception as exc:  # noqa: BLE001
         return _raised(name, exc)
     if difference:
         return CheckResult(name, FAIL, f"after reset the commands differ from a fresh instance's at {difference}")
-    return CheckResult(name, PASS, f"reset then the same {len(observations)} steps: a fresh instance's commands")
+    return CheckResult(name, PASS, f"reset then the same {len(observations)} steps: a fresh instance's commands "
+                                   f"(to {RESET_TOLERANCE:g})")
 
 
 def run_contract(make: Factory, slippery: Sequence[Observation] | None = None,

@@ -74,14 +74,16 @@ class EnforcerSpec:
 
 
 def spec_for(label: str, options: Mapping[str, Any] | None = None) -> EnforcerSpec:
-    """The spec of one ``NAME`` or ``NAME:SOLVER`` label with keyword ``options`` (not yet built).
+    """The spec of one ``NAME``, ``NAME:SOLVER`` or ``module:Class`` label with keyword ``options`` (not yet built;
+    a ``module:Class`` is imported, to check it).
 
     Raises
     ------
     UnknownNameError
         If the name is not an enforcer available here, or the solver not one of its solvers here.
     InputError
-        If the label is malformed (``"qp:"``), or names a solver that ``options`` names differently.
+        If the label is malformed (``"qp:"``), names a solver that ``options`` names differently, or is a
+        ``module:Class`` that does not import or is not an enforcer class.
     """
     import governors
 

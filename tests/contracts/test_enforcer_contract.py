@@ -4,12 +4,15 @@ Properties that must hold for all of them (docs/design.md section 5): a finite b
 every step; where the target violates the TIP model constraint, a constraint enforcer applies a command that
 satisfies it (to the solver tolerance); a degenerate observation (coincident stance feet) falls back and is
 flagged, never raises; and every command is finite on the observations of every stress scenario (pushes, ice,
-slopes, a payload, wrong beliefs, a speed step, sensor noise; bench/scenario/shipped).
+slopes, a payload, wrong beliefs, a speed step, sensor noise; bench/scenario/shipped); two fresh instances give
+identical commands, and a reset one a fresh one's.
+
+The checks are the library's (bench/contract/checks.py), the ones ``grfbench check-enforcer`` runs on any enforcer;
+here they run on every built-in enforcer and backend, with the project's own lists of which claim what.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -17,10 +20,9 @@ import pytest
 
 import bench
 import governors
+from bench.contract import checks
 from bench.loop.enforcers import default_enforcers
 from bench.scenario import load_scenario
-from bench.timing.replay import synthetic_observations
-from governors import tip
 
 LABELS = default_enforcers()
 CONSTRAINT_ENFORCERS = [label for label in LABELS if label != "none"]
@@ -29,7 +31,10 @@ CONSTRAINT_ENFORCERS = [label for label in LABELS if label != "none"]
 # term of its update is proportional to x_r - x_w, so it stays infeasible (measured on this sequence: -1.69 N).
 # That blind spot has its own tests in tests/governors/test_erg.py; `erg_recover` is the variant that closes it.
 FEASIBLE_ENFORCERS = [label for label in CONSTRAINT_ENFORCERS if label != "erg"]
-TOLERANCE_N = 1e-4
+TOLERANCE_N = checks.TOLERANCE_N
+REPEAT_STEPS = 100
+"""Observations of the determinism and reset checks here (a trot phase and a half: every enforcer's warm start and
+carried state are exercised; the full 400 are ``check-enforcer``'s)."""
 
 
 def make(label: str):
@@ -37,19 +42,23 @@ def make(label: str):
     return governors.make(name, **({"solver": solver} if solver else {}))
 
 
-def applied_h(obs, command) -> np.ndarray:
-    J_a, d_a = tip.acceleration_rows(obs.x_p[0:3], obs.stance_feet, obs.mass, obs.mu_s, obs.u_min)
-    return J_a @ command.a + d_a
+def factory(label: str):
+    return lambda: make(label)
 
 
 def target_h(obs) -> np.ndarray:
-    return applied_h(obs, governors.make("none").command(obs))
+    return checks.applied_h(obs, governors.make("none").command(obs))
+
+
+def assert_passed(*rows: checks.CheckResult) -> None:
+    failed = [row for row in rows if row.outcome != checks.PASS]
+    assert not failed, "\n" + checks.format_table(list(rows))
 
 
 @pytest.fixture(scope="module")
 def slippery_sequence():
     """400 trot-like observations at mu_s = 0.05 on which the target violates the model often."""
-    return synthetic_observations(400, dt_s=1e-3, mu_s=0.05, seed=3)
+    return checks.slippery_sequence()
 
 
 def test_the_slippery_sequence_exercises_the_constraint(slippery_sequence):
@@ -59,36 +68,30 @@ def test_the_slippery_sequence_exercises_the_constraint(slippery_sequence):
 
 @pytest.mark.parametrize("label", LABELS)
 def test_every_command_is_a_finite_acceleration(label, slippery_sequence):
-    enforcer = make(label)
-    enforcer.reset(slippery_sequence[0])
-    for obs in slippery_sequence:
-        command = enforcer.command(obs)
-        assert command.a.shape == (3,)
-        assert np.all(np.isfinite(command.a))
-        assert isinstance(command.status, str) and isinstance(command.fallback, bool)
+    assert_passed(*checks.check_commands(factory(label), slippery_sequence))
 
 
 @pytest.mark.parametrize("label", FEASIBLE_ENFORCERS)
 def test_applied_command_satisfies_the_model_constraint(label, slippery_sequence):
-    enforcer = make(label)
-    enforcer.reset(slippery_sequence[0])
-    worst = min(applied_h(obs, enforcer.command(obs)).min() for obs in slippery_sequence)
-    assert worst >= -TOLERANCE_N, f"{label}: min h_w = {worst:.3g} N"
+    assert checks.claims_of(governors.enforcer_class(label))[0], f"{label} does not declare enforces_model_constraint"
+    assert_passed(checks.check_model_constraint(factory(label), slippery_sequence, required=True))
+
+
+def test_the_enforcers_that_do_not_keep_the_rows_do_not_claim_them():
+    for label in ("none", "erg"):
+        assert not checks.claims_of(governors.enforcer_class(label))[0], label
 
 
 @pytest.mark.parametrize("label", CONSTRAINT_ENFORCERS)
 def test_coincident_stance_feet_fall_back_and_are_flagged(label, slippery_sequence):
-    enforcer = make(label)
-    enforcer.reset(slippery_sequence[0])
-    good = slippery_sequence[1]
-    feet = np.repeat(good.stance_feet[:1], 2, axis=0)
-    bad = dataclasses.replace(good, stance_feet=feet,
-                              schedule_feet=np.concatenate([feet[None], good.schedule_feet[1:]]))
-    command = enforcer.command(bad)
-    assert command.fallback, f"{label}: status {command.status!r}"
-    assert np.all(np.isfinite(command.a))
-    # and it carries on normally afterwards
-    assert np.all(np.isfinite(enforcer.command(slippery_sequence[2]).a))
+    assert checks.claims_of(governors.enforcer_class(label))[1], f"{label} declares reads_support False"
+    assert_passed(checks.check_coincident_feet(factory(label), slippery_sequence, required=True))
+
+
+@pytest.mark.parametrize("label", LABELS)
+def test_fresh_instances_agree_and_a_reset_instance_is_a_fresh_one(label, slippery_sequence):
+    sequence = slippery_sequence[:REPEAT_STEPS]
+    assert_passed(checks.check_determinism(factory(label), sequence), checks.check_reset(factory(label), sequence))
 
 
 # ------------------------------------------------------------------ every enforcer, every stress scenario
@@ -125,9 +128,5 @@ def stress_observations():
 @pytest.mark.parametrize("label", default_enforcers())
 def test_every_enforcer_stays_finite_on_every_stress_scenario(label, stress_observations):
     for name, observations in stress_observations.items():
-        enforcer = make(label)
-        enforcer.reset(observations[0])
-        for obs in observations:
-            command = enforcer.command(obs)
-            assert command.a.shape == (3,) and np.all(np.isfinite(command.a)), (name, command.status)
-            assert isinstance(command.status, str) and isinstance(command.fallback, bool)
+        rows = checks.check_commands(factory(label), observations)
+        assert all(row.outcome == checks.PASS for row in rows), (name, checks.format_table(rows))

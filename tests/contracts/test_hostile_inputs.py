@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 import governors
-from bench.timing.replay import synthetic_observations
+from bench.contract import checks
+from bench.contract.hostile import hostile_observations
 from tests.support import REPO_ROOT as ROOT
 
 
@@ -41,68 +42,30 @@ def make(label: str, options: dict):
 
 @pytest.fixture(scope="module")
 def sequence():
-    return synthetic_observations(6, dt_s=1e-3, mu_s=0.5, seed=3)
+    return checks.hostile_sequence()
 
 
 def _with(obs, **changes):
     return dataclasses.replace(obs, **changes)
 
 
-def hostile(obs) -> list[tuple[str, object, str]]:
-    """(case, bad observation, field the status must name)."""
-    nan6 = obs.x_p.copy()
-    nan6[2] = np.nan
-    inf_r = obs.x_r.copy()
-    inf_r[4] = np.inf
-    nan_K = np.array(obs.K)
-    nan_K[1, 3] = np.nan
-    return [
-        ("x_p NaN", _with(obs, x_p=nan6), "x_p"),
-        ("x_r inf", _with(obs, x_r=inf_r), "x_r"),
-        ("K NaN", _with(obs, K=nan_K), "K"),
-        ("mass 0", _with(obs, mass=0.0), "mass"),
-        ("mass NaN", _with(obs, mass=float("nan")), "mass"),
-        ("mu_s -1", _with(obs, mu_s=-1.0), "mu_s"),
-        ("stance_feet (1, 3)", _with(obs, stance_feet=obs.stance_feet[:1].copy()), "stance_feet"),
-        ("stance_feet (2, 2)", _with(obs, stance_feet=obs.stance_feet[:, :2].copy()), "stance_feet"),
-        ("stance_feet (6,)", _with(obs, stance_feet=obs.stance_feet.ravel().copy()), "stance_feet"),
-        ("x_p (5,)", _with(obs, x_p=obs.x_p[:5].copy()), "x_p"),
-        ("x_p (6, 1)", _with(obs, x_p=obs.x_p.reshape(6, 1).copy()), "x_p"),
-        ("x_r list", _with(obs, x_r=list(obs.x_r)), "x_r"),
-        ("K (3, 5)", _with(obs, K=np.array(obs.K)[:, :5].copy()), "K"),
-        ("K (2, 6)", _with(obs, K=np.array(obs.K)[:2].copy()), "K"),
-        ("K None", _with(obs, K=None), "K"),
-    ]
+hostile = hostile_observations
+"""(case, bad observation, field the status must name): the library's cases (bench/contract/hostile.py)."""
+
+CASES = [case for case, _, _ in hostile(checks.hostile_sequence()[1])]
 
 
-CASES = [case for case, _, _ in hostile(synthetic_observations(2, dt_s=1e-3, mu_s=0.5, seed=3)[1])]
+def test_the_cases_are_the_fifteen_hostile_observations():
+    assert len(CASES) == 15 and len(set(CASES)) == 15
+    assert {field for _, _, field in hostile(checks.hostile_sequence()[1])} == {"x_p", "x_r", "K", "mass", "mu_s",
+                                                                                "stance_feet"}
 
 
 @pytest.mark.parametrize("label,options", LABELS, ids=[label for label, _ in LABELS])
 def test_hostile_observation_gives_a_finite_flagged_fallback(label, options, sequence):
-    enforcer = make(label, options)
-    enforcer.reset(sequence[0])
-    good = enforcer.command(sequence[1])
-    assert np.all(np.isfinite(good.a)) and not good.fallback
-    failures = []
-    for case, bad, field in hostile(sequence[2]):
-        try:
-            command = enforcer.command(bad)
-        except Exception as exc:  # noqa: BLE001 - the contract is "never raises"
-            failures.append(f"{case}: raised {type(exc).__name__}: {exc}")
-            continue
-        a = np.asarray(command.a, dtype=float)
-        if a.shape != (3,) or not np.all(np.isfinite(a)):
-            failures.append(f"{case}: a = {a!r}")
-        if not command.fallback:
-            failures.append(f"{case}: fallback False, status {command.status!r}")
-        if command.status in ("ok", "solved", "recovered") or field not in command.status:
-            failures.append(f"{case}: status {command.status!r} does not name {field}")
-        if command.grf is not None and np.asarray(command.grf).shape != (2, 3):
-            failures.append(f"{case}: grf shape {np.shape(command.grf)}")
-    after = enforcer.command(sequence[3])
-    if not (np.all(np.isfinite(after.a)) and not after.fallback):
-        failures.append(f"the next valid observation: {after.status!r}, a = {after.a}")
+    """Reset, a good command, every hostile case (finite, flagged, the status naming the field, grf None or (2, 3),
+    never raising), then a good command again: :func:`bench.contract.checks.hostile_failures`."""
+    failures = checks.hostile_failures(lambda: make(label, options), sequence)
     assert not failures, f"{label}:\n" + "\n".join(failures)
 
 

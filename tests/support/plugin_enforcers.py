@@ -108,7 +108,7 @@ class NotDeterministic(NoEnforcer):
 
 
 class IgnoresReset(NoEnforcer):
-    """Breaks "reset": counts every command of its life into ``iterations``, reset or not."""
+    """Breaks "reset": a filter state (here a drift of 1e-6 m/s^2 per command of its life) that reset keeps."""
 
     name = "ignores_reset"
 
@@ -117,7 +117,8 @@ class IgnoresReset(NoEnforcer):
 
     def command(self, obs):
         self.calls += 1
-        return replace(super().command(obs), iterations=self.calls)
+        command = super().command(obs)
+        return replace(command, a=command.a + 1e-6 * self.calls) if not command.fallback else command
 
 
 class ClaimsButViolates(NoEnforcer):
