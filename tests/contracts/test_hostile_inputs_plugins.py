@@ -106,3 +106,15 @@ def test_a_module_class_enforcer_runs_in_the_worker_processes_of_a_robustness_ma
     assert outcome.workers == 2 and outcome.failed == 0, trials["error"].tolist()
     assert set(trials["enforcer"]) == {"none", f"{SUPPORT}:PassThrough"} and set(trials["status"]) == {"ok"}
     assert len(set(trials["worker"])) >= 1
+
+
+@pytest.mark.parametrize("argv", [
+    ["run", "--scenario", "fake", "--enforcer", "clip", "--no-figures"],
+    ["time", "--scenario", "fake", "--enforcers", f"none,clip,{SUPPORT}:PassThrough", "--repetitions", "1"],
+    ["sweep", "--scenario", "fake", "--grid", "mu_s=0.2,0.4", "--enforcers", f"clip,{SUPPORT}:PassThrough",
+     "--no-figures"],
+], ids=["run", "time", "sweep"])
+def test_every_verb_accepts_a_plugin_and_a_module_class(argv, fake, clip_installed, tmp_path, capsys):
+    assert cli.main(["-q", *argv, "--out", str(tmp_path / "o")]) == 0, capsys.readouterr().err
+    meta = json.loads((tmp_path / "o" / "metadata.json").read_text())
+    assert meta["enforcers"]["clip"]["provenance"]["distribution"] == "grfbench-clip"
