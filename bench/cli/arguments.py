@@ -44,7 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_comparison(sub, "run", "one closed-loop run of one enforcer", one_enforcer=True)
     _add_comparison(sub, "compare", "every enforcer on one scenario, fair replay timing, report", one_enforcer=False)
     for add_verb in (_add_time, _add_scale, _add_sweep, _add_robust, _add_report, _add_animate, _add_reproduce,
-                     _add_export_qp, _add_qpbenchmark):
+                     _add_export_qp, _add_qpbenchmark,
+                     _add_check_enforcer):
         add_verb(sub)
     return parser
 
@@ -257,6 +258,16 @@ def _add_qpbenchmark(sub) -> None:
                    "bench.runs.qpbench.DEFAULT_EVERY = 200, from the time budget)")
     p.add_argument("--max-problems", type=int, default=None, help="at most this many problems (default: all due)")
     p.add_argument("--out", required=True, help="output directory (replaced atomically)")
+
+
+def _add_check_enforcer(sub) -> None:
+    """``check-enforcer``: the enforcer contract on one enforcer (:mod:`bench.contract`, docs/plugins.md)."""
+    p = sub.add_parser("check-enforcer", help="run the enforcer contract on one enforcer (a registered or plugin "
+                       "name, NAME:SOLVER, or module:Class); exit 0 all pass, 1 a check failed")
+    _add_quiet(p)
+    p.add_argument("name", metavar="NAME", help="the enforcer: a name of `grfbench list`, NAME:SOLVER, or module:Class")
+    p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                   help="an option of the enforcer (repeatable), e.g. --option alpha_r=50")
 
 
 def check_counts(args) -> None:
