@@ -86,6 +86,19 @@ def entry_points() -> Iterable[importlib.metadata.EntryPoint]:
     return importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)
 
 
+_FOUND: dict[tuple[Any, tuple[str, ...]], dict[str, Plugin]] = {}
+"""What :func:`discover` found, by (the :func:`entry_points` function in use, the built-in names): the registry asks
+on every name it parses (thousands of times in a ``reproduce --check``), and reading the installed distributions'
+metadata costs about 12 ms a time, so the scan happens once per process (a test that replaces
+:func:`entry_points` gets a scan of its own; :func:`refresh` forgets them all)."""
+
+
+def refresh() -> None:
+    """Forget what :func:`discover` found, so that its next call scans the entry points again (after a ``pip install``
+    in a running process)."""
+    _FOUND.clear()
+
+
 def discover(builtins: Iterable[str]) -> dict[str, Plugin]:
     """Every plugin entry point, by name, in the order found, each loaded (or with its error or refusal).
 
@@ -95,7 +108,16 @@ def discover(builtins: Iterable[str]) -> dict[str, Plugin]:
         The built-in enforcer names: a plugin of the same name is refused (the built-in wins).
 
     Never raises for a plugin's fault; of two entry points with one name the first is kept, the second refused.
+    Scanned once per process and :func:`entry_points` function (:data:`_FOUND`); a copy is returned.
     """
+    key = (entry_points, tuple(builtins))
+    if key not in _FOUND:
+        _FOUND[key] = _scan(key[1])
+    return dict(_FOUND[key])
+
+
+def _scan(builtins: tuple[str, ...]) -> dict[str, Plugin]:
+    """:func:`discover`'s scan: the entry points read and loaded now."""
     builtin_names = set(builtins)
     out: dict[str, Plugin] = {}
     for point in entry_points():

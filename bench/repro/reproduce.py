@@ -52,7 +52,7 @@ from plant.exceptions import GrfbenchError, InputError
 #: that does not change with the machine's load; bench/runs/kernel.py).
 RESULT_VERBS: dict[str, str] = {"run": "summary.csv", "compare": "summary.csv", "sweep": "sweep.csv",
                                 "time": "kernel.csv", "scale": "consistency.csv", "robust": "cells.csv",
-                                "qpbenchmark": "summary.csv"}
+                                "qpbenchmark": "solvers.csv"}
 
 #: The verbs a manifest entry's ``then`` commands may use: they write into the entry's result directory.
 FOLLOW_UP_VERBS: tuple[str, ...] = ("animate",)

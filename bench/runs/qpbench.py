@@ -4,7 +4,7 @@ The command exports the QP enforcer's own closed-loop problems (:mod:`bench.runs
 ``--every``-th walking step), runs qpbenchmark on them unmodified and in-process (``qpbenchmark.run`` over a
 ``ParquetTestSet`` of the file, every installed solver qpbenchmark knows, its four settings ``default``,
 ``high_accuracy``, ``low_accuracy``, ``mid_accuracy``), writes qpbenchmark's own ``results.csv`` and report
-(``<scenario>.md``, ``qpbenchmark.Report``) and this project's ``summary.csv`` / ``report.md``: per solver and
+(``<scenario>.md``, ``qpbenchmark.Report``) and this project's ``solvers.csv`` / ``report.md``: per solver and
 settings the success rate (qpbenchmark's rule: found, primal and dual residuals and duality gap below the settings'
 tolerances), qpbenchmark's shifted-geometric-mean runtime factor (shift 10, relative to the best solver), the
 absolute shifted geometric mean and median of its runtimes [us], and next to them this project's own figures for
@@ -49,7 +49,7 @@ friction-bound and free steps."""
 TEST_SET_SUFFIX = ".parquet"
 RESULTS_FILE = "results.csv"
 """qpbenchmark's results (``qpbenchmark.Results.write``): one row per problem, solver and settings."""
-SUMMARY_FILE = "summary.csv"
+SUMMARY_FILE = "solvers.csv"
 REPORT_FILE = "report.md"
 AUTHOR = "grfbench"
 """The author field of qpbenchmark's report."""
@@ -176,7 +176,7 @@ def project_rows(observations: Sequence[Any], solvers: Sequence[str]) -> dict[st
 
 
 def summary_frame(test_set, results, observations: Sequence[Any]) -> pd.DataFrame:
-    """The ``summary.csv`` table: qpbenchmark's figures per solver and settings, this project's next to them."""
+    """The ``solvers.csv`` table: qpbenchmark's figures per solver and settings, this project's next to them."""
     rows = solver_rows(test_set, results)
     project = project_rows(observations, sorted({r["solver"] for r in rows}))
     for row in rows:

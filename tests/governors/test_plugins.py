@@ -78,3 +78,21 @@ def test_a_module_class_whose_module_is_nowhere_lists_the_names():
     with pytest.raises(UnknownNameError) as info:
         governors.make("_grfbench_nowhere:Cls")
     assert "enforcer" in info.value.field and "erg_recover" in str(info.value) and "module:Class" in str(info.value)
+
+
+def test_the_entry_points_are_scanned_once_per_process_until_refreshed(monkeypatch):
+    """The registry asks on every name it parses (a ``reproduce --check`` parses thousands): one scan, not one each."""
+    scans = []
+
+    def counting():
+        scans.append(1)
+        return []
+
+    monkeypatch.setattr(governors.plugins, "entry_points", counting)
+    for _ in range(50):
+        governors.parse_name("qp:gi_numba")
+        governors.registered()
+    assert len(scans) == 1
+    governors.plugins.refresh()
+    governors.registered()
+    assert len(scans) == 2

@@ -44,11 +44,11 @@ def result(tmp_path_factory):
 def test_the_directory_holds_qpbenchmarks_results_and_report_and_the_summary(result):
     _, out = result
     assert sorted(p.name for p in out.iterdir()) == ["metadata.json", "report.md", "results.csv", "short.md",
-                                                     "short.parquet", "summary.csv"]
+                                                     "short.parquet", "solvers.csv"]
     results = pd.read_csv(out / "results.csv")
     assert len(results) == 2 * results["solver"].nunique() * results["settings"].nunique()
     assert set(results["settings"]) == {"default", "high_accuracy", "low_accuracy", "mid_accuracy"}
-    summary = pd.read_csv(out / "summary.csv")
+    summary = pd.read_csv(out / "solvers.csv")
     default = summary[summary["settings"] == "default"].set_index("solver")
     assert {"daqp", "quadprog", "clarabel"} <= set(default.index)
     assert default["success_rate_pct"].between(0, 100).all() and (default["problems"] == 2).all()
