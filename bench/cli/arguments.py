@@ -236,13 +236,9 @@ def _add_export_qp(sub) -> None:
     """``export-qp``: the QPs of a closed-loop run as a qpbenchmark Parquet test set (:mod:`bench.runs.export_qp`)."""
     p = sub.add_parser("export-qp", help="write the QPs the qp (or mpc) enforcer solves in its closed loop as a "
                        "qpbenchmark ParquetTestSet file")
-    _add_quiet(p)
-    _add_common(p, enforcers=False)
-    p.add_argument("--enforcer", default="qp", help="qp, qp:SOLVER, mpc or mpc:SOLVER: drives the loop and its QPs "
-                   "are exported (default %(default)s)")
-    p.add_argument("--every", type=int, default=1, help="export every Nth walking control step (default %(default)s)")
-    p.add_argument("--max-problems", type=int, default=None, help="at most this many problems (default: all due)")
-    p.add_argument("--out", required=True, help="the .parquet file to write (replaced atomically)")
+    _add_qp_source(p, "qp, qp:SOLVER, mpc or mpc:SOLVER: drives the loop and its QPs are exported",
+                   1, "export every Nth walking control step (default %(default)s)",
+                   "the .parquet file to write (replaced atomically)")
 
 
 def _add_qpbenchmark(sub) -> None:
@@ -250,14 +246,20 @@ def _add_qpbenchmark(sub) -> None:
     (:mod:`bench.runs.qpbench`)."""
     p = sub.add_parser("qpbenchmark", help="export the qp enforcer's closed-loop QPs and benchmark them with "
                        "qpbenchmark (needs the qpbench extra); result directory")
+    _add_qp_source(p, "qp or qp:SOLVER: drives the loop, its QPs are benchmarked", None,
+                   "benchmark every Nth walking control step (default: bench.runs.qpbench.DEFAULT_EVERY = 200, from "
+                   "the time budget)", "output directory (replaced atomically)")
+
+
+def _add_qp_source(p, enforcer_help: str, every_default: int | None, every_help: str, out_help: str) -> None:
+    """The options ``export-qp`` and ``qpbenchmark`` share: the scenario, the enforcer whose closed loop's QPs are
+    taken, which steps (``--every``, ``--max-problems``) and ``--out``."""
     _add_quiet(p)
     _add_common(p, enforcers=False)
-    p.add_argument("--enforcer", default="qp", help="qp or qp:SOLVER: drives the loop, its QPs are benchmarked "
-                   "(default %(default)s)")
-    p.add_argument("--every", type=int, default=None, help="benchmark every Nth walking control step (default: "
-                   "bench.runs.qpbench.DEFAULT_EVERY = 200, from the time budget)")
+    p.add_argument("--enforcer", default="qp", help=f"{enforcer_help} (default %(default)s)")
+    p.add_argument("--every", type=int, default=every_default, help=every_help)
     p.add_argument("--max-problems", type=int, default=None, help="at most this many problems (default: all due)")
-    p.add_argument("--out", required=True, help="output directory (replaced atomically)")
+    p.add_argument("--out", required=True, help=out_help)
 
 
 def _add_check_enforcer(sub) -> None:
