@@ -78,16 +78,22 @@ def test_wrong_plant_or_missing_result_is_exit_2(tmp_path, capsys):
     assert not (tmp_path / "page.md").exists()
 
 
-def test_a_scenario_with_actuators_gets_the_actuator_columns(tmp_path):
-    for name, backend in (("hrom", "hrom"), ("mujoco", "mujoco")):
-        _result(tmp_path / name / "s", backend, {k: {**v, "actuator_saturated_fraction": 0.4} for k, v in HROM.items()})
-    plain, _ = tp.scenario_section("s", tmp_path / "hrom" / "s", tmp_path / "mujoco" / "s")
-    assert "saturated share" not in "\n".join(plain)
-    meta = tmp_path / "mujoco" / "s" / files.METADATA_FILE
-    toml = '[scenario]\nname = "x"\n[plant]\nbackend = "mujoco"\n[actuators]\nleg_force_max_N = 26.9\n'
+def _sections_before_and_after(tmp_path, extra: dict, plant: str, toml: str) -> tuple[str, str]:
+    """The page section of scenario ``s`` (both plants' results with ``extra`` summary values), first with no scenario
+    text, then with ``plant``'s metadata holding the scenario text ``toml``."""
+    for name in ("hrom", "mujoco"):
+        _result(tmp_path / name / "s", name, {k: {**v, **extra} for k, v in HROM.items()})
+    before, _ = tp.scenario_section("s", tmp_path / "hrom" / "s", tmp_path / "mujoco" / "s")
+    meta = tmp_path / plant / "s" / files.METADATA_FILE
     meta.write_text(json.dumps({"scenario_toml": toml, "git_revision": "abc"}))
-    limited, _ = tp.scenario_section("s", tmp_path / "hrom" / "s", tmp_path / "mujoco" / "s")
-    text = "\n".join(limited)
+    after, _ = tp.scenario_section("s", tmp_path / "hrom" / "s", tmp_path / "mujoco" / "s")
+    return "\n".join(before), "\n".join(after)
+
+
+def test_a_scenario_with_actuators_gets_the_actuator_columns(tmp_path):
+    toml = '[scenario]\nname = "x"\n[plant]\nbackend = "mujoco"\n[actuators]\nleg_force_max_N = 26.9\n'
+    plain, text = _sections_before_and_after(tmp_path, {"actuator_saturated_fraction": 0.4}, "mujoco", toml)
+    assert "saturated share" not in plain
     assert "saturated share (HROM) | saturated share (MuJoCo)" in text and "leg force peak [N] (MuJoCo)" in text
 
 
@@ -97,15 +103,9 @@ def test_a_steering_scenario_gets_the_path_columns_of_both_plants(tmp_path):
     straight scenario does not."""
     path = {"cross_track_rms_m": 0.0275, "cross_track_max_m": 0.061, "heading_error_rms_deg": 1.25,
             "path_progress_m": 3.08, "path_speed_mps": 0.29}
-    for name, backend in (("hrom", "hrom"), ("mujoco", "mujoco")):
-        _result(tmp_path / name / "s", backend, {k: {**v, **path} for k, v in HROM.items()})
-    straight, _ = tp.scenario_section("s", tmp_path / "hrom" / "s", tmp_path / "mujoco" / "s")
-    assert "cross-track" not in "\n".join(straight)
-    meta = tmp_path / "hrom" / "s" / files.METADATA_FILE
     toml = '[scenario]\nname = "x"\n[target]\nspeed_mps = 0.3\npath = "circle"\nradius_m = 1.0\n'
-    meta.write_text(json.dumps({"scenario_toml": toml, "git_revision": "abc"}))
-    turning, _ = tp.scenario_section("s", tmp_path / "hrom" / "s", tmp_path / "mujoco" / "s")
-    text = "\n".join(turning)
+    straight, text = _sections_before_and_after(tmp_path, path, "hrom", toml)
+    assert "cross-track" not in straight
     assert "cross-track RMS [cm] (HROM) | cross-track RMS [cm] (MuJoCo)" in text, text
     assert "heading error RMS [deg] (MuJoCo)" in text and "progress [m] (HROM)" in text
     assert "speed along the path [m/s] (HROM)" in text and "| speed [m/s] (HROM)" not in text
