@@ -11,6 +11,7 @@ import pytest
 
 import bench
 from bench.scenario import Scenario
+from tests.support.circles import circle_scenario
 
 RADIUS_M = 1.0
 """The circle's radius [m] (that of the HROM's test, tests/bench/loop/test_turning.py)."""
@@ -32,15 +33,8 @@ e_along * e_cross / R, well under a millimetre)."""
 
 
 def _mujoco_circle(**extra) -> Scenario:
-    """`grippy` on MuJoCo, walking the circle; the horizontal gains isotropic (as the HROM's test); ``extra``:
-    dotted keys replaced."""
-    table = {"scenario": {"base": "grippy", "name": "mujoco_circle_test"}, "plant": {"backend": "mujoco"},
-             "controller": {"kp": [15.0, 15.0, 20.0]}, "run": {"n_steps": N_STEPS},
-             "target": {"speed_mps": SPEED_MPS, "path": "circle", "radius_m": RADIUS_M}}
-    for dotted, value in extra.items():
-        section, key = dotted.split(".")
-        table.setdefault(section, {})[key] = value
-    return Scenario.from_dict(table, source="<test>")
+    """`grippy` on MuJoCo, walking the circle (the HROM's test's scenario); ``extra``: dotted keys replaced."""
+    return circle_scenario("mujoco_circle_test", N_STEPS, SPEED_MPS, RADIUS_M, **{"plant.backend": "mujoco", **extra})
 
 
 @pytest.fixture(scope="module")

@@ -15,6 +15,7 @@ import bench
 from bench.scenario import Scenario
 from governors import tip
 from plant.exceptions import ScenarioError
+from tests.support.circles import circle_scenario
 
 DIGESTS = Path(__file__).resolve().parent / "data" / "short_log_digests_main.json"
 """Per-column digests of main's `short` log, before the paths existed."""
@@ -43,16 +44,8 @@ def test_a_straight_erg_run_is_bit_identical_to_main():
 
 
 def _circle(n_steps: int = 24, speed: float = 0.2, **extra) -> Scenario:
-    """`grippy` on a circle of 1 m at ``speed`` (0.2 m/s: the issue's), the horizontal gains isotropic; ``extra``:
-    dotted keys replaced."""
-    table = {"scenario": {"base": "grippy", "name": "circle_test"}, "controller": {"kp": [15.0, 15.0, 20.0]},
-             "target": {"speed_mps": speed, "path": "circle", "radius_m": 1.0}, "run": {"n_steps": n_steps}}
-    for dotted, value in extra.items():
-        section, key = dotted.split(".")
-        table.setdefault(section, {})[key] = value
-    if table["target"]["path"] == "line":
-        del table["target"]["radius_m"]
-    return Scenario.from_dict(table, source="<test>")
+    """`grippy` on a circle of 1 m at ``speed`` (0.2 m/s: the issue's); ``extra``: dotted keys replaced."""
+    return circle_scenario("circle_test", n_steps, speed, **extra)
 
 
 @pytest.fixture(scope="module")
