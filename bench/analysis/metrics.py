@@ -69,6 +69,8 @@ METRICS: tuple[Metric, ...] = (
     Metric("fallbacks", "Int64", "-", "control steps that used a fallback command"),
     Metric("loop_steps_per_s", "float64", "1/s", "whole closed-loop steps per wall-clock second"),
     Metric("realtime_factor", "float64", "-", "simulated time / wall-clock time"),
+    Metric("loop", "string", "-", "the closed loop that ran: 'compiled' (compute time: the compiled step, timed "
+           "from compiled code) or 'python' (compute time: the enforcer.command call)"),
     # the actuator limits ([actuators], docs/plant.md 2d)
     Metric("actuator_saturated_steps", "Int64", "-",
            "control steps with a leg at its force, rate or acceleration limit ([actuators])"),
@@ -95,7 +97,7 @@ SUMMARY_KEYS: tuple[str, ...] = tuple(m.name for m in METRICS)
 
 def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: float = float("nan"),
               physics_steps: int | None = None, fell_time_s: float = float("nan"),
-              fell_reason: str = "") -> dict:
+              fell_reason: str = "", loop: str = "python") -> dict:
     """Summary metrics of one run, over the walking phase (``stance_pair >= 0``).
 
     Parameters
@@ -110,6 +112,8 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
         Wall-clock time of the loop [s] (for ``loop_steps_per_s`` and ``realtime_factor``).
     physics_steps : int, optional
         Physics steps taken (default: log rows x ``control_period_steps``).
+    loop : str
+        The closed loop that ran (``"compiled"`` or ``"python"``, :mod:`bench.loop.run`).
 
     Returns
     -------
@@ -157,6 +161,7 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
     ok = math.isfinite(wall) and wall > 0
     out["loop_steps_per_s"] = float(physics_steps / wall) if ok else float("nan")
     out["realtime_factor"] = float(physics_steps * float(scenario.physics_dt_s) / wall) if ok else float("nan")
+    out["loop"] = str(loop)
     out.update(actuator_metrics(walk))
     out.update(path_metrics(walk, scenario))
     return {key: out[key] for key in SUMMARY_KEYS}

@@ -22,7 +22,12 @@ from plant import params_fast
 from plant.params import HuskyParams
 
 Action = Callable[[np.ndarray, np.ndarray, int], None]
-"""``action(ctx, logf, row)``: changes the plant's truth in the run context ``ctx`` and log row ``row``."""
+"""``action(ctx, logf, row)``: changes the plant's truth in the run context ``ctx`` and log row ``row``. Each
+shipped action also says what it writes (``writes()``: ``(target, index, value)``, target :data:`TO_CONTEXT` or
+:data:`TO_LOG`), which is how the compiled episode applies it (:meth:`EventActions.write_table`)."""
+
+TO_CONTEXT, TO_LOG = 0, 1
+"""Where a write goes: the run context (an index of ``ctx``) or the row's log (a column of ``logf[row]``)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,6 +40,12 @@ class SetPush:
         params_fast.set_external_force(ctx[X_BODY:X_BODY_END], self.force_N)
         logf[row, L_PUSH:L_PUSH + 3] = self.force_N
 
+    def writes(self) -> list[tuple[int, int, float]]:
+        """The force into the packed body and into the row's ``push`` columns."""
+        force = [float(f) for f in np.asarray(self.force_N, dtype=float)]
+        return ([(TO_CONTEXT, X_BODY + params_fast.B_FORCE + k, f) for k, f in enumerate(force)]
+                + [(TO_LOG, L_PUSH + k, f) for k, f in enumerate(force)])
+
 
 @dataclass(frozen=True)
 class SetMass:
@@ -46,6 +57,15 @@ class SetMass:
     def __call__(self, ctx: np.ndarray, logf: np.ndarray, row: int) -> None:
         params_fast.set_body_mass(ctx[X_BODY:X_BODY_END], self.husky, self.mass_kg)
         logf[row, L_MASS] = self.mass_kg
+
+    def writes(self) -> list[tuple[int, int, float]]:
+        """The mass and the scaled inertia into the packed body (what :func:`plant.params_fast.set_body_mass`
+        writes, from the same scaled parameters) and the mass into the row's ``plant_mass`` column."""
+        scaled = self.husky.with_mass(self.mass_kg)
+        inertia = np.ravel(np.asarray(scaled.inertia, dtype=float))
+        return ([(TO_CONTEXT, X_BODY + params_fast.B_MASS, float(scaled.mass))]
+                + [(TO_CONTEXT, X_BODY + params_fast.B_INERTIA + k, float(v)) for k, v in enumerate(inertia)]
+                + [(TO_LOG, L_MASS, float(self.mass_kg))])
 
 
 @dataclass(frozen=True)
@@ -72,6 +92,21 @@ class EventActions:
         rows = sorted(self.by_row)
         later = bisect_right(rows, row)
         return rows[later] if later < len(rows) else -1
+
+    def write_table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """Every action's writes as four arrays, sorted by row and within a row in the order the actions run:
+        ``(row int64, target int64, index int64, value float64)`` (the compiled episode's event table); None if
+        an action does not say what it writes (the Python loop then runs it)."""
+        table = []
+        for row in sorted(self.by_row):
+            for action in self.by_row[row]:
+                writes = getattr(action, "writes", None)
+                if writes is None:
+                    return None
+                table.extend((row, *w) for w in writes())
+        rows = np.array([t[0] for t in table], dtype=np.int64)
+        return (rows, np.array([t[1] for t in table], dtype=np.int64), np.array([t[2] for t in table], dtype=np.int64),
+                np.array([t[3] for t in table], dtype=np.float64))
 
 
 def event_actions(sc: Scenario, n_rows: int) -> EventActions:

@@ -90,7 +90,8 @@ def make_hrom_loop(sc: Scenario) -> PlantLoop:
     """The stick-slip HROM of scenario ``sc`` at the run's initial state (:func:`bench.loop.seam.initial_state`)."""
     hrom = HROM(sc.husky, sc.ground, backend="fast", actuators=sc.actuators)
     limited = sc.actuators is not None and sc.actuators.enabled
-    return PlantLoop("hrom", initial_state(hrom, sc), step_hrom_limited if limited else step_hrom, observe_hrom, hrom)
+    return PlantLoop("hrom", initial_state(hrom, sc), step_hrom_limited if limited else step_hrom, observe_hrom, hrom,
+                     kernel="hrom_limited" if limited else "hrom")
 
 
 register_plant("hrom", make_hrom_loop)

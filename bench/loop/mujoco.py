@@ -50,13 +50,14 @@ def make_mujoco_loop(sc: Scenario) -> PlantLoop:
     plant.reset(x0)
     first = np.zeros((4, mf.N_CONTACT))
     if plant.limited:  # [actuators]: docs/mujoco.md section 8
-        step = partial(step_mujoco_limited, plant.handles(), plant.qpos, plant.qvel, plant.ctrl, plant.sensordata,
-                       plant.contact_array, first, sc.mujoco.sliding_speed_mps, plant.servo_inertias,
-                       *plant.force_buffers())
-        return PlantLoop("mujoco", plant.live_state, step, observe_mujoco, plant)
-    step = partial(step_mujoco, plant.handles(), plant.qpos, plant.qvel, plant.ctrl, plant.sensordata,
-                   plant.contact_array, first, sc.mujoco.sliding_speed_mps)
-    return PlantLoop("mujoco", plant.live_state, step, observe_mujoco, plant)
+        bound = (plant.handles(), plant.qpos, plant.qvel, plant.ctrl, plant.sensordata, plant.contact_array, first,
+                 float(sc.mujoco.sliding_speed_mps), plant.servo_inertias, *plant.force_buffers())
+        return PlantLoop("mujoco", plant.live_state, partial(step_mujoco_limited, *bound), observe_mujoco, plant,
+                         kernel="mujoco_limited", kernel_args=bound)
+    bound = (plant.handles(), plant.qpos, plant.qvel, plant.ctrl, plant.sensordata, plant.contact_array, first,
+             float(sc.mujoco.sliding_speed_mps))
+    return PlantLoop("mujoco", plant.live_state, partial(step_mujoco, *bound), observe_mujoco, plant,
+                     kernel="mujoco", kernel_args=bound)
 
 
 @njit(cache=True)

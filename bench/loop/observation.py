@@ -40,13 +40,18 @@ def observation_maker(sc: Scenario, K: np.ndarray, faces: np.ndarray) -> Observa
     normal = sc.ground.surface_normal
     normal.setflags(write=False)
     mu_fixed = None if sc.model.under_feet else float(sc.model_mu)
-    rate_fixed = None if any(e.kind == "speed" for e in sc.events) or sc.path.steering else _constant_rate(sc)
-    maker = observation_maker_plain(sc, K, faces, normal, mu_fixed, rate_fixed)
+    maker = observation_maker_plain(sc, K, faces, normal, mu_fixed, fixed_rate(sc))
     if sc.model.force_bound:
         maker = _bounded(maker, sc.model.force_max_N)
     if sc.model.workspace:
         maker = _with_workspace(maker, joint_ranges(sc), sc.model.workspace_preview_s)
     return maker
+
+
+def fixed_rate(sc: Scenario) -> np.ndarray | None:
+    """The reference's rate every walking observation of ``sc`` is given as a constant (read-only), or None where
+    it is read from the buffer (a speed change, a path that steers)."""
+    return None if any(e.kind == "speed" for e in sc.events) or sc.path.steering else _constant_rate(sc)
 
 
 def joint_ranges(sc: Scenario) -> np.ndarray:

@@ -5,9 +5,12 @@
     result = bench.run("grippy", "none")
     result = bench.run("paper", "erg", enforcer_options={...}, **{"ground.mu_s": 0.3})
 
-It is four steps: set the run up (:func:`bench.loop.plan.plan_run`), drive the loop (:func:`drive`), build the
-log (:func:`bench.loop.log.build_log`) and summarize it (:func:`bench.analysis.metrics.summarize`). Per control
-step (docs/harness.md, "One control step"):
+It is four steps: set the run up (:func:`bench.loop.plan.plan_run`), drive the loop, build the log
+(:func:`bench.loop.log.build_log`) and summarize it (:func:`bench.analysis.metrics.summarize`). The loop is
+:func:`drive` (below: Python per control step) or, for an enforcer with a compiled step, the compiled episode
+(:func:`bench.loop.episode.drive_compiled`: the same steps with no Python between them, the same log but its timing
+columns); ``[run] loop`` chooses (:func:`choose_loop`; default ``auto``). Per control step (docs/harness.md, "One
+control step"):
 
 1. the events due at this row act on the plant (:mod:`bench.loop.actions`);
 2. walking: ``enforcer.command(obs)``, timed with ``perf_counter_ns`` around that call only (``enforcer.reset(obs)``
@@ -33,12 +36,14 @@ from bench.loop import hrom, mujoco  # noqa: F401 - the shipped plants register 
 from bench.loop.buffers import N_OBS, O_XP
 from bench.loop.commands import CommandCheck, command_check
 from bench.loop.enforcers import resolve_enforcer
+from bench.loop.episode import compiled_family, drive_compiled
 from bench.loop.falls import fall_reason
 from bench.loop.log import build_log
 from bench.loop.plan import RunPlan, plan_run
 from bench.loop.result import Result
 from bench.scenario import Scenario, load_scenario
 from governors.base import Enforcer
+from plant.exceptions import InputError
 
 
 @dataclass(frozen=True)
@@ -92,14 +97,42 @@ def run(scenario: str | Scenario, enforcer: str | Enforcer = "none", *,
     sc = load_scenario(scenario).with_overrides(overrides)
     enf, label = resolve_enforcer(enforcer, enforcer_options)
     plan = plan_run(sc)
-    outcome = drive(plan, enf, record_observations, command_check(enf, label))
+    check = command_check(enf, label)
+    family = choose_loop(sc, plan, enf, label, record_observations, check)
+    if family is None:
+        outcome = drive(plan, enf, record_observations, check)
+    else:
+        outcome = drive_compiled(plan, enf, family)
     log = build_log(plan, outcome.n_rows)
     fell_time = outcome.n_rows * sc.control_dt_s if outcome.fell else float("nan")
     reason = fall_reason(plan.plant.x, plan.ctx, sc) if outcome.fell else ""
     summary = metrics.summarize(log, sc, outcome.fell, wall_time_s=outcome.wall_time_s,
-                                physics_steps=outcome.physics_steps, fell_time_s=fell_time, fell_reason=reason)
+                                physics_steps=outcome.physics_steps, fell_time_s=fell_time, fell_reason=reason,
+                                loop="python" if family is None else "compiled")
     return Result(log=log, summary=summary, scenario=sc, enforcer_name=label, observations=outcome.observations,
                   wall_time_s=outcome.wall_time_s)
+
+
+def choose_loop(sc: Scenario, plan: RunPlan, enf: Enforcer, label: str, record_observations: bool,
+                check: CommandCheck | None) -> str | None:
+    """The compiled episode's family for this run (:mod:`bench.loop.episode`), or None for the Python loop.
+
+    ``[run] loop = "auto"`` takes the episode where it can run; ``"python"`` never does; ``"compiled"`` must.
+    The episode records no observations and checks no command (only the loop's own enforcers run in it).
+
+    Raises
+    ------
+    InputError
+        With ``[run] loop = "compiled"`` for a run the episode cannot take, naming why.
+    """
+    if sc.loop == "python":
+        return None
+    family, why = compiled_family(sc, plan, enf, label)
+    if family is not None and (record_observations or check is not None):
+        family, why = None, "observations recorded or an enforcer the loop did not build (its commands checked)"
+    if family is None and sc.loop == "compiled":
+        raise InputError("run.loop", "compiled", f"'auto' or 'python' for this run: {why}")
+    return family
 
 
 def drive(plan: RunPlan, enf: Enforcer, record_observations: bool = False,

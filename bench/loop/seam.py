@@ -52,6 +52,12 @@ class PlantLoop:
         ``observe(x, cs, row, ctx, logf, obs)``: log row ``row``'s plant part and the observation.
     plant : object
         The plant object (:class:`plant.hrom.HROM`, :class:`plant.mujoco.MujocoPlant`).
+    kernel : str
+        Which shipped step kernel ``step`` is, for the compiled episode (:data:`bench.loop.episode_fast.PLANT_KERNELS`:
+        ``"hrom"``, ``"hrom_limited"``, ``"mujoco"``, ``"mujoco_limited"``); ``""`` for a plant the episode does not
+        know (the Python loop runs it).
+    kernel_args : tuple
+        The leading arguments ``step`` binds (MuJoCo's handles and buffers), which the episode passes itself.
     """
 
     backend: str
@@ -59,6 +65,8 @@ class PlantLoop:
     step: Callable
     observe: Callable
     plant: object
+    kernel: str = ""
+    kernel_args: tuple = ()
 
 
 PlantFactory = Callable[[Scenario], PlantLoop]

@@ -37,7 +37,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "controller": {"kp": [0.0, 15.0, 20.0], "kd": [5.0, 5.0, 0.0], "u_min_N": 1.0},
     "target": {"speed_mps": 0.2, "height_m": None, **PATH_DEFAULTS},
     "run": {"n_steps": 20, "physics_dt_s": 1e-4, "control_period_steps": 1, "min_height_m": 0.3,
-            "max_height_m": 0.8, "max_tilt_deg": 30.0, "seed": 0},
+            "max_height_m": 0.8, "max_tilt_deg": 30.0, "seed": 0, "loop": "auto"},
     "initial": {"height_m": None, "preload": True, "com_offset_m": [0.0, 0.0, 0.0]},
     "randomize": RANDOMIZE_DEFAULTS,
     "model": {"pyramid": "outer", "pyramid_faces": 4, "mass": None, "mu_s": None, "friction": "nominal",
@@ -78,6 +78,12 @@ without it."""
 
 PYRAMIDS = ("outer", "inner")
 """Values of ``[model] pyramid``: the TIP rows' friction pyramid around the cone of radius mu_s, or inside it."""
+
+LOOPS = ("auto", "python", "compiled")
+"""Values of ``[run] loop``: which closed loop runs the scenario (docs/harness.md, "The two loops"): ``auto`` the
+compiled episode where the enforcer, plant and rows allow it, else the Python loop; ``compiled`` the compiled
+episode or an error saying why it cannot; ``python`` the Python loop. Both give the same log but its timing columns.
+"""
 
 PLANT_BACKENDS = ("hrom", "mujoco")
 """Values of ``[plant] backend``: the stick-slip HROM (default) or MuJoCo (``plant.mujoco``, docs/mujoco.md)."""
@@ -168,6 +174,7 @@ KEYS: tuple[Key, ...] = (
     Key("model.pyramid", "choice", allowed=PYRAMIDS, attribute="pyramid"),
     Key("model.pyramid_faces", "count", allowed=PYRAMID_FACE_COUNTS, attribute="pyramid_faces"),
     Key("plant.backend", "choice", allowed=PLANT_BACKENDS, attribute="plant_backend"),
+    Key("run.loop", "choice", allowed=LOOPS, attribute="loop"),
     Key("report.notes", "paragraphs", attribute="report_notes"),
     Key("report.unbound_note", "text", attribute="unbound_note"),
 )

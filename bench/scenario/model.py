@@ -96,6 +96,8 @@ class Scenario:
         ``[actuators]``: the legs' actuator limits (docs/plant.md 2d); None without the table (no limits).
     path : PathParams
         The path keys of ``[target]`` (:class:`plant.path.PathParams`; default: the straight line along +x).
+    loop : str
+        ``[run] loop``: ``"auto"``, ``"python"`` or ``"compiled"`` (:data:`bench.scenario.keys.LOOPS`).
 
     initial_com_offset_m : ndarray (3,)
         Initial displacement of the body from its standing pose, feet left where they stand [m].
@@ -138,6 +140,7 @@ class Scenario:
     model: ModelBelief | None = None
     sensing: SensingNoise = SensingNoise()
     actuators: ActuatorParams | None = field(default=None, repr=False)
+    loop: str = "auto"
     path: PathParams = field(default=PathParams(), repr=False)
 
     # ------------------------------------------------------------------ derived

@@ -53,7 +53,8 @@ ADDED_COLUMNS: tuple[str, ...] = ("model_unknown_steps",
                                     for cls in ("friction", "unilateral", "force_bound", "workspace")
                                     for what in (f"steps_{cls}", f"max_{cls}_N")),  # issue 26: the row classes
                                   "cross_track_rms_m", "cross_track_max_m", "heading_error_rms_deg",  # issue 21
-                                  "path_progress_m", "path_speed_mps")
+                                  "path_progress_m", "path_speed_mps",
+                                  "loop")  # issue 23
 
 SUMMARY_COLUMNS: tuple[SummaryColumn, ...] = STATUS_COLUMNS + METRIC_COLUMNS
 METRIC_NAMES: tuple[str, ...] = tuple(c.name for c in METRIC_COLUMNS)
