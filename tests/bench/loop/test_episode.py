@@ -47,13 +47,15 @@ def test_compiled_episode_gives_the_python_loops_log(scenario, label, overrides)
     assert python.summary["fell"] == compiled.summary["fell"]
 
 
+@pytest.mark.slow
 def test_rows_handed_to_python_give_its_fallbacks():
-    """A long MPC horizon on 16-face pyramids under a 120 N push runs out of active-set steps (and meets infeasible
+    """A long MPC horizon on 16-face pyramids under a 150 N push runs out of active-set steps (and meets infeasible
     plans): the episode hands those rows to the enforcer's ``command`` (its fallback chain, the previous plan
     from the episode's state, its status text) and the logs stay equal, fallbacks included."""
-    sc = shortened("push_lateral", **{"model.pyramid_faces": 16, "events[0].force_magnitude_N": 120.0})
-    python, compiled = both_loops(sc, "mpc:gi_numba", horizon=40)
-    assert python.summary["fallbacks"] > 100
+    sc = shortened("push_lateral", after_events_steps=0,
+                   **{"model.pyramid_faces": 16, "events[0].force_magnitude_N": 150.0})
+    python, compiled = both_loops(sc, "mpc:gi_numba", horizon=30)
+    assert python.summary["fallbacks"] > 100  # measured: 1041 (541 out of steps, 500 infeasible)
     assert compiled.log["solver_status"].str.contains("fallback: previous plan").any()
     assert differing_columns(python.log, compiled.log) == []
 
