@@ -69,8 +69,6 @@ METRICS: tuple[Metric, ...] = (
     Metric("fallbacks", "Int64", "-", "control steps that used a fallback command"),
     Metric("loop_steps_per_s", "float64", "1/s", "whole closed-loop steps per wall-clock second"),
     Metric("realtime_factor", "float64", "-", "simulated time / wall-clock time"),
-    Metric("loop", "string", "-", "the closed loop that ran: 'compiled' (compute time: the compiled step, timed "
-           "from compiled code) or 'python' (compute time: the enforcer.command call)"),
     # the actuator limits ([actuators], docs/plant.md 2d)
     Metric("actuator_saturated_steps", "Int64", "-",
            "control steps with a leg at its force, rate or acceleration limit ([actuators])"),
@@ -89,6 +87,9 @@ METRICS: tuple[Metric, ...] = (
     Metric("heading_error_rms_deg", "float64", "deg", "RMS of the yaw minus the heading reference"),
     Metric("path_progress_m", "float64", "m", "body velocity along the reference's tangent, integrated"),
     Metric("path_speed_mps", "float64", "m/s", "path_progress_m over the walking time"),
+    # which loop ran (issue 23: bench.loop.episode)
+    Metric("loop", "string", "-", "the closed loop that ran: 'compiled' (compute time: the compiled step, timed "
+           "from compiled code) or 'python' (compute time: the enforcer.command call)"),
 )
 """Every key of :func:`summarize`'s result, in order: the one declaration of the summary metrics."""
 

@@ -155,3 +155,46 @@ def crossing(x: Sequence[float], rate: Sequence[float], level: float = 0.5) -> f
             if before * after < 0.0:
                 return float(xs[i])
     return float("nan")
+
+
+BOOTSTRAP_RESAMPLES = 2000
+"""Resamples of :func:`bootstrap_crossing` (its 2.5 and 97.5 percentiles move by well under a cell's tenth between
+seeds at 100 trials a cell)."""
+BOOTSTRAP_SEED = 20261225
+"""The resampling's seed: a report's interval is the same every time it is written from the same trials."""
+
+
+def bootstrap_crossing(x: Sequence[float], successes: Sequence[Sequence[bool]], level: float = 0.5,
+                       resamples: int = BOOTSTRAP_RESAMPLES, seed: int = BOOTSTRAP_SEED) -> tuple[float, float, float]:
+    """A 95 % percentile-bootstrap interval of :func:`crossing`, resampling the trials within each cell.
+
+    Parameters
+    ----------
+    x : sequence of float
+        The cells' axis values, ascending.
+    successes : sequence of sequences of bool
+        Each cell's trial outcomes (a cell without trials has a NaN rate in every resample).
+    level : float
+        The rate whose crossing is sought.
+
+    Returns
+    -------
+    lo, hi : float
+        The 2.5 and 97.5 percentiles of the resampled crossings that exist [the axis' unit] (NaN if none does).
+    none_fraction : float
+        The fraction of resamples whose curve does not cross ``level`` (those are left out of ``lo``, ``hi``).
+    """
+    rng = np.random.default_rng(seed)
+    cells = [np.asarray(c, dtype=float) for c in successes]
+    xs = np.asarray(x, dtype=float)
+    found = []
+    for _ in range(int(resamples)):
+        rates = [float(c[rng.integers(0, c.size, c.size)].mean()) if c.size else float("nan") for c in cells]
+        value = crossing(xs, rates, level)
+        if math.isfinite(value):
+            found.append(value)
+    none_fraction = 1.0 - len(found) / int(resamples)
+    if not found:
+        return float("nan"), float("nan"), none_fraction
+    lo, hi = np.percentile(found, [2.5, 97.5])
+    return float(lo), float(hi), none_fraction

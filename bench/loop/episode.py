@@ -23,6 +23,7 @@ from bench.loop import episode_fast as ef
 from bench.loop.buffers import N_OBS, N_SCHEDULE
 from bench.loop.observation import fixed_rate
 from bench.loop.plan import RunPlan
+from bench.loop.result import LoopOutcome
 from bench.scenario import Scenario
 from governors import erg_constants as ec
 from governors.base import NO_SOLVER_TIME
@@ -189,8 +190,7 @@ class _Episode:
 
 def drive_compiled(plan: RunPlan, enf: object, family: str):
     """Run the loop of ``plan`` with ``enf`` in the compiled episode of ``family`` (the module's steps); returns
-    the :class:`bench.loop.run.LoopOutcome` the Python loop would (no observations recorded)."""
-    from bench.loop.run import LoopOutcome
+    the :class:`bench.loop.result.LoopOutcome` the Python loop would (no observations recorded)."""
 
     b = plan.buffers
     n_rows, stand = plan.rows.n_rows, plan.rows.stand_rows
@@ -199,26 +199,38 @@ def drive_compiled(plan: RunPlan, enf: object, family: str):
     episode = _Episode(plan, ef.EPISODES[(plan.plant.kernel, family)], (), np.empty(N_OBS),
                        (b.a, b.x_w, b.grf_pred, b.compute_ns, codes, b.solver_iterations), codes, table,
                        np.zeros(3, dtype=np.int64))
-    wall_start = time.perf_counter()
-    plan.plant.observe(plan.plant.x, plan.cs, 0, plan.ctx, b.rows, episode.buf)
     K_ro = plan.observation(0, 0, episode.buf).K
     standing = dataclasses.replace(episode, function=ef.EPISODES[(plan.plant.kernel, "none")],
                                    cargs=_bind_none(plan, enf, K_ro).cargs)  # the standing rows call no enforcer
+    standing.run(n_rows, n_rows)  # compiled (or loaded) before the clock starts: a call that runs no row
+    wall_start = time.perf_counter()
+    plan.plant.observe(plan.plant.x, plan.cs, 0, plan.ctx, b.rows, episode.buf)
     outcome, row = standing.run(0, min(stand, n_rows))
-    binding = None
+    binding, compile_s = None, 0.0
     if outcome == ef.DONE and row < n_rows:  # the first walking row: the enforcer's reset (Python), its state bound
         enf.reset(plan.observation(row, plan.rows.phases[row], episode.buf.copy()))
         binding = _BINDERS[family](plan, enf, K_ro)
         episode.cargs = binding.cargs
+        compile_s = _compile(episode, n_rows)
         outcome, row = episode.run(row, n_rows)
         while outcome == ef.ESCAPED:
             outcome, row = _python_row(plan, enf, binding, episode, row)
             if outcome == ef.DONE and row < n_rows:
                 outcome, row = episode.run(row, n_rows)
-    wall = time.perf_counter() - wall_start
+    wall = time.perf_counter() - wall_start - compile_s
     _fill_statuses(b, codes[:row], binding)
     return LoopOutcome(n_rows=row, physics_steps=int(episode.counters[ef.C_PHYSICS]), fell=outcome == ef.FELL,
                        wall_time_s=wall, observations=None)
+
+
+def _compile(episode: _Episode, n_rows: int) -> float:
+    """Compile (or load) the family's episode with a call that runs no row; returns its wall time [s], which the
+    loop's clock leaves out (the Python loop's kernels compile before its clock starts too)."""
+    start = time.perf_counter()
+    outcome = int(episode.counters[ef.C_PHYSICS])
+    episode.run(n_rows, n_rows)
+    episode.counters[ef.C_PHYSICS] = outcome
+    return time.perf_counter() - start
 
 
 def _python_row(plan: RunPlan, enf: object, binding: Binding, episode: _Episode, row: int) -> tuple[int, int]:
@@ -244,8 +256,13 @@ def _fill_statuses(b, codes: np.ndarray, binding: Binding | None) -> None:
     were recorded from their commands, the standing rows keep their fill values."""
     if binding is None:
         return
-    for row in np.flatnonzero(codes >= 0):
-        status, fallback = binding.statuses(int(codes[row]))
-        b.solver_status[row] = status
-        b.fallback[row] = fallback
-        b.solver_time_us[row] = NO_SOLVER_TIME
+    rows = np.flatnonzero(codes >= 0)
+    if not len(rows):
+        return
+    kinds = np.unique(codes[rows])
+    names = {int(code): binding.statuses(int(code)) for code in kinds}
+    status = [names[int(code)][0] for code in codes[rows]]
+    for row, text in zip(rows.tolist(), status):
+        b.solver_status[row] = text
+    b.fallback[rows] = [names[int(code)][1] for code in codes[rows]]
+    b.solver_time_us[rows] = NO_SOLVER_TIME

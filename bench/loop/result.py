@@ -34,3 +34,28 @@ class Result:
     enforcer_name: str
     observations: list | None
     wall_time_s: float
+
+
+@dataclass(frozen=True)
+class LoopOutcome:
+    """What the loop did.
+
+    Attributes
+    ----------
+    n_rows : int
+        Control rows run (all of them, or up to and including the one that fell).
+    physics_steps : int
+        Physics steps taken.
+    fell : bool
+        The state left the scenario's bounds.
+    wall_time_s : float
+        Wall-clock time of the loop [s].
+    observations : list of Observation or None
+        Every observation given to the enforcer, if recorded.
+    """
+
+    n_rows: int
+    physics_steps: int
+    fell: bool
+    wall_time_s: float
+    observations: list | None

@@ -26,7 +26,6 @@ control step"):
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
@@ -40,35 +39,10 @@ from bench.loop.episode import compiled_family, drive_compiled
 from bench.loop.falls import fall_reason
 from bench.loop.log import build_log
 from bench.loop.plan import RunPlan, plan_run
-from bench.loop.result import Result
+from bench.loop.result import LoopOutcome, Result
 from bench.scenario import Scenario, load_scenario
 from governors.base import Enforcer
 from plant.exceptions import InputError
-
-
-@dataclass(frozen=True)
-class LoopOutcome:
-    """What the loop did.
-
-    Attributes
-    ----------
-    n_rows : int
-        Control rows run (all of them, or up to and including the one that fell).
-    physics_steps : int
-        Physics steps taken.
-    fell : bool
-        The state left the scenario's bounds.
-    wall_time_s : float
-        Wall-clock time of the loop [s].
-    observations : list of Observation or None
-        Every observation given to the enforcer, if recorded.
-    """
-
-    n_rows: int
-    physics_steps: int
-    fell: bool
-    wall_time_s: float
-    observations: list | None
 
 
 def run(scenario: str | Scenario, enforcer: str | Enforcer = "none", *,

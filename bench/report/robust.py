@@ -296,14 +296,17 @@ def _quartile_text(metric: str):
     return text
 
 
-def _boundary_section(cells: pd.DataFrame, axes: Sequence[tuple[str, list[Any]]], labels: Sequence[str]) -> list[str]:
+def _boundary_section(cells: pd.DataFrame, trials: pd.DataFrame, axes: Sequence[tuple[str, list[Any]]],
+                      labels: Sequence[str]) -> list[str]:
     key, values = axes[0]
     lines = [f"Where the success rate crosses 50 % along `{key}` (linear interpolation between cells; "
-             "– where it stays on one side), and the cells whose 95 % interval contains 50 % "
+             "– where it stays on one side), its 95 % bootstrap interval (the trials resampled within each cell, "
+             f"{stats.BOOTSTRAP_RESAMPLES} resamples, percentiles of the resamples that cross; in parentheses the "
+             "share that do not), and the cells whose 95 % interval contains 50 % "
              "(the boundary cannot be placed more finely than them at this number of trials):", ""]
     groups = [(None, cells)] if len(axes) == 1 else [(v, cells[cells[axes[1][0]] == v]) for v in axes[1][1]]
     head = (([axes[1][0]] if len(axes) > 1 else [])
-            + ["enforcer", f"50 % crossing ({key})", "cells with 0.5 inside the interval"])
+            + ["enforcer", f"50 % crossing ({key})", "95 % bootstrap interval", "cells with 0.5 inside the interval"])
     lines += ["| " + " | ".join(head) + " |", "|" + "|".join(":--" for _ in head) + "|"]
     for value, part in groups:
         for label in labels:
@@ -313,9 +316,26 @@ def _boundary_section(cells: pd.DataFrame, axes: Sequence[tuple[str, list[Any]]]
             cross = stats.crossing(rows[key].to_numpy(dtype=float), rows["success_rate"].to_numpy(dtype=float))
             unsure = rows[(rows["success_lo95"] <= 0.5) & (rows["success_hi95"] >= 0.5)][key]
             unsure_text = ", ".join(f"{v:g}" for v in unsure) or "none"
-            cols = ([f"{value:g}"] if value is not None else []) + [label, _fmt(cross), unsure_text]
+            cols = ([f"{value:g}"] if value is not None else []) + [label, _fmt(cross),
+                                                                    _bootstrap_text(trials, rows, key, label, axes,
+                                                                                    value), unsure_text]
             lines.append("| " + " | ".join(cols) + " |")
     return lines
+
+
+def _bootstrap_text(trials: pd.DataFrame, rows: pd.DataFrame, key: str, label: str,
+                    axes: Sequence[tuple[str, list[Any]]], value: Any) -> str:
+    """The crossing's bootstrap interval of one enforcer along ``key`` (at the second axis' ``value``), as text."""
+    if trials is None or trials.empty or "success" not in trials or key not in trials:
+        return "–"
+    mine = trials[trials["enforcer"] == label]
+    if value is not None:
+        mine = mine[mine[axes[1][0]] == value]
+    xs = rows[key].to_numpy(dtype=float)
+    outcomes = [mine.loc[mine[key] == x, "success"].dropna().to_numpy(dtype=bool) for x in xs]
+    lo, hi, none = stats.bootstrap_crossing(xs, outcomes)
+    share = f" ({none:.0%} none)" if none > 0 else ""
+    return ("–" if not math.isfinite(lo) else f"[{_fmt(lo)}, {_fmt(hi)}]") + share
 
 
 def build_markdown(cells: pd.DataFrame, trials: pd.DataFrame, metadata: Mapping[str, Any],
@@ -329,7 +349,7 @@ def build_markdown(cells: pd.DataFrame, trials: pd.DataFrame, metadata: Mapping[
     lines += [_header(metadata), ""]
     lines += _method_section(cells, trials, metadata, axes, labels)
     lines += ["## Success rate [95 % Wilson interval]", "", _pivot_table(cells, keys, labels, _success_text), ""]
-    lines += ["## Failure boundary", ""] + _boundary_section(cells, axes, labels) + [""]
+    lines += ["## Failure boundary", ""] + _boundary_section(cells, trials, axes, labels) + [""]
     lines += _paired_section(cells, keys, labels)
     for metric in CELL_METRICS:
         lines += [f"## {_METRIC_TITLES[metric]}: median [q25, q75]", "",

@@ -90,6 +90,7 @@ SUMMARY_HEADERS: dict[str, str] = {
     "slip_distance_m": "foot motion [m]",
     "compute_median_us": "in-loop median [us]",
     "compute_p99_us": "in-loop p99 [us]",
+    "loop": "loop",
     "fallbacks": "fallbacks",
     "realtime_factor": "real-time factor",
 }

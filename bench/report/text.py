@@ -217,7 +217,10 @@ def _summary_section(summary: pd.DataFrame, scenario: Scenario | None) -> list[s
         "where a stance foot's plant GRF leaves the friction pyramid or carries less than `u_min`; sliding: "
         "distance loaded stance feet slid over the ground; friction-limit steps: steps where a loaded stance "
         "foot slides (what each friction column measures: Known limitations). In-loop times are per enforcer call "
-        "inside each enforcer's own closed loop (see the fair timing below for the like-for-like figures). "
+        "inside each enforcer's own closed loop (see the fair timing below for the like-for-like figures); the "
+        "`loop` column says which loop ran it: `compiled` (the compiled episode: the time of the compiled step "
+        "alone, read from compiled code, no Python call) or `python` (the `enforcer.command` call, Python and "
+        "`Command` included), so the two kinds of row are not comparable (docs/harness.md, \"The two loops\"). "
         "All columns are in `summary.csv`.",
         "",
     ]

@@ -49,8 +49,19 @@ def wanted(*, cpu_count: int | None = None, environ: Any = None) -> bool:
 
 
 def labels_to_warm(labels: Sequence[str]) -> list[str]:
-    """``none`` (the plant and the loop), then every label of ``labels`` of a :data:`RUN_TIME_COMPILED` kind."""
-    return ["none"] + [label for label in labels if label.partition(":")[0] in RUN_TIME_COMPILED]
+    """``none`` (the plant, the loop, the standing rows' compiled episode), then every label of ``labels`` of a
+    :data:`RUN_TIME_COMPILED` kind, then the first label of each other family of the compiled episode
+    (:data:`bench.loop.episode.FAMILY_OF_LABEL`: its episode compiles at its first run, about 4 s each)."""
+    from bench.loop.episode import FAMILY_OF_LABEL
+
+    out = ["none"] + [label for label in labels if label.partition(":")[0] in RUN_TIME_COMPILED]
+    families = {FAMILY_OF_LABEL.get(label) for label in out}
+    for label in labels:
+        family = FAMILY_OF_LABEL.get(label)
+        if family is not None and family not in families:
+            out.append(label)
+            families.add(family)
+    return out
 
 
 @contextmanager

@@ -15,8 +15,9 @@ from bench.scenario import load_scenario
 
 
 def test_the_plant_then_the_labels_that_compile_at_their_first_step():
-    assert wb.labels_to_warm(["none", "erg", "qp:gi_numba", "mpc", "mpc:gi_numba"]) == ["none", "mpc", "mpc:gi_numba"]
-    assert wb.labels_to_warm(["erg"]) == ["none"]
+    labels = ["none", "erg", "qp:gi_numba", "mpc", "mpc:gi_numba"]
+    assert wb.labels_to_warm(labels) == ["none", "mpc", "mpc:gi_numba", "erg", "qp:gi_numba"]  # + one per family
+    assert wb.labels_to_warm(["erg"]) == ["none", "erg"]
 
 
 @pytest.mark.parametrize("first, cores, switch, expected", [
@@ -99,6 +100,6 @@ def test_a_real_first_compare_starts_it_and_ends_clean(first_run, tmp_path, caps
             "--no-figures", "--out", str(tmp_path / "cmp")]
     assert cli.main(argv) == 0
     assert len(started) == 1 and started[0][1:3] == ["-m", "bench.runs.warm_background"]
-    assert started[0][4:] == ["none", "mpc:gi_numba"]
+    assert started[0][4:] == ["none", "mpc:gi_numba", "erg"]  # erg: its family's compiled episode
     assert tied == [str(os.getpid())]  # dies with the command (bench/runs/lifeline.py), even on its kill -9
     assert "warning" not in capsys.readouterr().err

@@ -168,7 +168,7 @@ def _resolved_values(sc: Scenario) -> dict:
 
     skip = {"data", "source", "bases", "report_notes", "unbound_note", "pyramid", "pyramid_faces", "plant_backend",
             # added after the snapshot: at their defaults (checked below)
-            "mujoco", "initial_com_offset_m", "randomize"}
+            "mujoco", "initial_com_offset_m", "randomize", "loop"}
     values = {f.name: plain(getattr(sc, f.name)) for f in dataclasses.fields(sc) if f.name not in skip}
     # the stress additions (bench.scenario.events, plant.params): a scenario that does not use them holds their
     # defaults, which the files saved before them did not have
@@ -192,6 +192,7 @@ def test_the_shipped_scenarios_resolve_to_the_full_files_they_replaced(name):
     sc = load_scenario(name)
     assert _resolved_values(sc) == before["resolved"]
     assert sc.plant_backend == "hrom" and sc.pyramid == "outer" and sc.pyramid_faces == 4  # keys added since: defaults
+    assert sc.loop == "auto"
     assert not np.any(sc.initial_com_offset_m) and not sc.randomize.active
     table = {section: keys for section, keys in sc.data.items() if section != "report"}
     if name == "short":  # it listed only what differed from the defaults; the defaults are the paper's values

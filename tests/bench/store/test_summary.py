@@ -25,7 +25,7 @@ def test_summary_schema_is_declared_once_and_covers_the_issue_metrics():
                   for what in (f"steps_{cls}", f"max_{cls}_N")]  # issue 26: the row classes, appended
     path_keys = ["cross_track_rms_m", "cross_track_max_m", "heading_error_rms_deg", "path_progress_m",
                  "path_speed_mps"]  # issue 21: following a path, appended
-    assert list(METRIC_NAMES) == issue_keys + class_keys + path_keys
+    assert list(METRIC_NAMES) == issue_keys + class_keys + path_keys + ["loop"]  # issue 23: the loop that ran
     table = ResultsTable()
     assert table.to_frame().columns.tolist() == list(SUMMARY_NAMES)
     assert dict(table.to_frame().dtypes.astype(str)) == table.dtypes

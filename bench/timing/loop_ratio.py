@@ -1,0 +1,138 @@
+"""What the whole closed loop costs per physics step, as ratios to a bare plant step: ``python -m
+bench.timing.loop_ratio``.
+
+In one process, interleaved (each repetition runs every case once, in turn), medians over the repetitions:
+
+* the bare steps: ``HROM.step`` (the checked Python call, a new array back: the figure issue 23 compares against),
+  ``HROM.step_into`` (unchecked, in place) and MuJoCo's ``mujoco.mj_step`` (the Python call), each timed call by
+  call in blocks of ``--calls``;
+* the closed loop of ``paper`` per physics step (the loop's wall time over its physics steps, the enforcer's step
+  included) for ``none`` and ``erg`` in both loops (``[run] loop = compiled`` and ``python``), and ``none`` on
+  MuJoCo in both.
+
+It prints the table, the ratios against the targets of issue 23 (``paper``/``none`` compiled at most 1.5 times
+``HROM.step``, ``paper``/``erg`` at most 1.8 times, the MuJoCo loop at most 1.3 times ``mj_step``) and the CPU.
+Nothing here decides a result; the README quotes a run of it with its machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+TARGETS = {"paper/none compiled / HROM.step": 1.5, "paper/erg compiled / HROM.step": 1.8,
+           "mujoco paper/none compiled / mj_step": 1.3}
+"""Issue 23's targets for the ratios [-]."""
+
+
+@dataclass(frozen=True)
+class LoopCase:
+    """One closed loop timed: a label, the enforcer and the scenario's overrides."""
+
+    name: str
+    enforcer: str
+    overrides: dict
+
+
+CASES = (
+    LoopCase("paper/none compiled", "none", {"run.loop": "compiled"}),
+    LoopCase("paper/erg compiled", "erg", {"run.loop": "compiled"}),
+    LoopCase("paper/none python", "none", {"run.loop": "python"}),
+    LoopCase("paper/erg python", "erg", {"run.loop": "python"}),
+    LoopCase("mujoco paper/none compiled", "none", {"run.loop": "compiled", "plant.backend": "mujoco"}),
+    LoopCase("mujoco paper/none python", "none", {"run.loop": "python", "plant.backend": "mujoco"}),
+)
+
+
+def _median_call_ns(fn, n: int) -> float:
+    """Median wall time of ``n`` separate calls of ``fn()`` [ns]."""
+    out = np.empty(n)
+    clock = time.perf_counter_ns
+    for k in range(n):
+        t0 = clock()
+        fn()
+        out[k] = clock() - t0
+    return float(np.median(out))
+
+
+def bare_steps():
+    """``{name: fn}``: the bare plant steps, each on a standing, loaded state of the paper's robot."""
+    import mujoco
+
+    from bench.scenario import load_scenario
+    from bench.timing.plant_step import bench_state
+    from plant import state as S
+    from plant.hrom import HROM
+    from plant.mujoco import MujocoPlant
+
+    sc = load_scenario("paper")
+    model = HROM(sc.husky, sc.ground, backend="fast")
+    x = bench_state(model)
+    u = np.zeros(S.INPUT_SIZE)
+    out = np.empty(S.STATE_SIZE)
+    dt = sc.physics_dt_s
+    plant = MujocoPlant(sc.husky, sc.ground, sc.gait, dt, params=sc.mujoco)
+    plant.reset(model.standing_state(sc.initial_height_m, preload=sc.preload))
+    return {"HROM.step": lambda: model.step(x, u, dt), "HROM.step_into": lambda: model.step_into(x, u, dt, out),
+            "mj_step": lambda: mujoco.mj_step(plant.model, plant.data)}
+
+
+def measure(repeats: int, calls: int) -> dict[str, float]:
+    """Median cost per physics step [us] of every bare step and every loop case (the module's method)."""
+    import bench
+
+    steps = bare_steps()
+    for fn in steps.values():
+        fn()
+    for case in CASES:  # compile (or load) every kernel and episode before timing
+        bench.run("paper", case.enforcer, **{**case.overrides, "run.n_steps": 1})
+    samples: dict[str, list[float]] = {name: [] for name in [*steps, *(c.name for c in CASES)]}
+    for _ in range(repeats):
+        for name, fn in steps.items():
+            samples[name].append(_median_call_ns(fn, calls) / 1e3)
+        for case in CASES:
+            result = bench.run("paper", case.enforcer, **case.overrides)
+            samples[case.name].append(1e6 / result.summary["loop_steps_per_s"])  # the loop's wall / physics steps
+    return {name: float(np.median(values)) for name, values in samples.items()}
+
+
+def ratios(us: dict[str, float]) -> dict[str, float]:
+    """The ratios of :data:`TARGETS` and the Python loop's, from :func:`measure`'s medians."""
+    return {
+        "paper/none compiled / HROM.step": us["paper/none compiled"] / us["HROM.step"],
+        "paper/erg compiled / HROM.step": us["paper/erg compiled"] / us["HROM.step"],
+        "mujoco paper/none compiled / mj_step": us["mujoco paper/none compiled"] / us["mj_step"],
+        "paper/none python / HROM.step": us["paper/none python"] / us["HROM.step"],
+        "paper/erg python / HROM.step": us["paper/erg python"] / us["HROM.step"],
+        "mujoco paper/none python / mj_step": us["mujoco paper/none python"] / us["mj_step"],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.timing.loop_ratio", description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5, help="interleaved repetitions (default 5)")
+    parser.add_argument("--calls", type=int, default=20_000, help="timed calls per bare-step block (default 20000)")
+    args = parser.parse_args(argv)
+    if args.repeats < 1 or args.calls < 1:
+        parser.error("--repeats and --calls must be >= 1")
+    from bench.store.metadata import cpu_name
+
+    us = measure(args.repeats, args.calls)
+    print(f"bench.timing.loop_ratio: per physics step, medians of {args.repeats} interleaved repetitions; "
+          f"CPU: {cpu_name()}")
+    print(f"{'case':<40} {'us per physics step':>20}")
+    for name, value in us.items():
+        print(f"{name:<40} {value:>20.3f}")
+    print(f"{'ratio':<40} {'measured':>10} {'target':>10}")
+    for name, value in ratios(us).items():
+        target = TARGETS.get(name)
+        verdict = "" if target is None else ("  met" if value <= target else "  NOT met")
+        print(f"{name:<40} {value:>10.2f} {'' if target is None else f'{target:.2f}':>10}{verdict}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
