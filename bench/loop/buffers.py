@@ -97,6 +97,7 @@ CONTEXT = Layout([
     ("control_period_steps", 1), ("stand_rows", 1), ("rows_per_phase", 1), ("n_rows", 1),  # integers
     ("model_mu_s", 1), ("pyramid_divisor", 1),  # the TIP rows' face coefficient: [model] mu_s / divisor
     ("under_feet", 1), ("noisy", 1),  # flags 1.0 / 0.0: [model] friction = "under_feet", [sensing] on
+    ("observe_schedule", 1),  # flag: fill the observation's schedule (0.0: the enforcer does not read it)
     ("body", params_fast.BODY_SIZE), ("ground", params_fast.GROUND_SIZE), ("gait", gf.N_PRM),
     ("speed_profile", gf.SPEED_PROFILE_SIZE),  # the target speed over time (plant.gait_fast.pack_speed_profile)
     ("path", PATH_TABLE_SIZE),  # the path along which it is walked (plant.path.pack_path)
@@ -124,6 +125,7 @@ X_MODEL_MU = CONTEXT.offset("model_mu_s")
 X_PYRAMID = CONTEXT.offset("pyramid_divisor")
 X_UNDER_FEET = CONTEXT.offset("under_feet")
 X_NOISY = CONTEXT.offset("noisy")
+X_SCHEDULE = CONTEXT.offset("observe_schedule")
 X_BODY, X_BODY_END = CONTEXT.offset("body"), CONTEXT.end("body")
 X_GROUND, X_GROUND_END = CONTEXT.offset("ground"), CONTEXT.end("ground")
 X_PRM, X_PRM_END = CONTEXT.offset("gait"), CONTEXT.end("gait")

@@ -20,7 +20,7 @@ from typing import Callable
 import numpy as np
 
 from bench.loop import episode_fast as ef
-from bench.loop.buffers import N_OBS, N_SCHEDULE
+from bench.loop.buffers import N_OBS, N_SCHEDULE, X_SCHEDULE
 from bench.loop.observation import fixed_rate
 from bench.loop.plan import RunPlan
 from bench.loop.result import LoopOutcome
@@ -61,6 +61,12 @@ def compiled_family(sc: Scenario, plan: RunPlan, enforcer: object, label: str) -
     if family == "mpc" and getattr(enforcer, "resolve_every", 1) != 1:
         return None, "the MPC with resolve_every > 1"
     return family, ""
+
+
+def reads_schedule(family: str, enforcer: object) -> bool:
+    """Whether the enforcer reads the observation's schedule: the MPC, and the DSM governor with its trajectory
+    margin (``uses_schedule``); the others never do, at ``reset`` or ``command``."""
+    return family == "mpc" or (family == "dsm" and bool(getattr(enforcer, "uses_schedule", True)))
 
 
 @dataclass(frozen=True)
@@ -196,7 +202,9 @@ def drive_compiled(plan: RunPlan, enf: object, family: str):
     n_rows, stand = plan.rows.n_rows, plan.rows.stand_rows
     codes = np.full(n_rows, -1, dtype=np.int64)
     table = plan.events.write_table()
-    episode = _Episode(plan, ef.EPISODES[(plan.plant.kernel, family)], (), np.empty(N_OBS),
+    if not reads_schedule(family, enf):
+        plan.ctx[X_SCHEDULE] = 0.0  # the observation's schedule is not filled (the log does not hold it)
+    episode = _Episode(plan, ef.EPISODES[(plan.plant.kernel, family)], (), np.zeros(N_OBS),
                        (b.a, b.x_w, b.grf_pred, b.compute_ns, codes, b.solver_iterations), codes, table,
                        np.zeros(3, dtype=np.int64))
     K_ro = plan.observation(0, 0, episode.buf).K

@@ -74,6 +74,7 @@ from bench.loop.buffers import (
     X_PROFILE,
     X_PROFILE_END,
     X_PYRAMID,
+    X_SCHEDULE,
     X_SENSED,
     X_SENSED_END,
     X_SPP,
@@ -128,7 +129,9 @@ def observe_feet(x, cs, row, ctx, pos, vel, logf, obs):
     The observed ``x_p`` carries the row's sensor noise with ``[sensing]`` on. The friction coefficient observed:
     the TIP rows' face coefficient (``[model] mu_s``), or with ``[model] friction = "under_feet"`` the smaller true
     one under the stance feet divided by the pyramid's divisor. The target reference follows the speed profile and
-    the surface (:func:`plant.gait_fast.target_reference`).
+    the surface (:func:`plant.gait_fast.target_reference`). The schedule (six touchdown targets, about 1 us) is
+    filled while the context's ``observe_schedule`` flag is on (always, but in the compiled episode of an enforcer
+    that does not read it, :mod:`bench.loop.episode`).
     """
     t = row * ctx[X_DTC]
     phase = phase_of(row, ctx)
@@ -141,7 +144,8 @@ def observe_feet(x, cs, row, ctx, pos, vel, logf, obs):
     if phase >= 0:
         _observe_stance(phase, ctx, pos, vel, logf, row, obs)
         _observe_hips(x, phase, ctx, logf, row, obs)
-        _observe_schedule(x, cs, t, phase, ctx, pos, obs)
+        if ctx[X_SCHEDULE] > 0.0:  # off only in the compiled episode of an enforcer that does not read it
+            _observe_schedule(x, cs, t, phase, ctx, pos, obs)
     else:
         _clear_stance(ctx, logf, row, obs)
 

@@ -137,6 +137,7 @@ def pack_context(sc: Scenario, p_ref0: np.ndarray, rows: RowPlan, noise: np.ndar
         "path": pack_path(sc.path),
         "model_mu_s": sc.model_mu, "pyramid_divisor": sc.pyramid_divisor,
         "under_feet": 1.0 if sc.model.under_feet else 0.0, "noisy": 0.0 if noise is None else 1.0,
+        "observe_schedule": 1.0,  # the compiled episode turns it off for an enforcer that does not read it
     })
     return ctx if noise is None else np.concatenate([ctx, np.ravel(noise)])
 

@@ -113,8 +113,8 @@ def ratios(us: dict[str, float]) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.timing.loop_ratio", description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5, help="interleaved repetitions (default 5)")
-    parser.add_argument("--calls", type=int, default=20_000, help="timed calls per bare-step block (default 20000)")
+    parser.add_argument("--repeats", type=int, default=11, help="interleaved repetitions (default 11)")
+    parser.add_argument("--calls", type=int, default=5_000, help="timed calls per bare-step block (default 5000)")
     args = parser.parse_args(argv)
     if args.repeats < 1 or args.calls < 1:
         parser.error("--repeats and --calls must be >= 1")
