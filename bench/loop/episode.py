@@ -36,15 +36,24 @@ _CLASS_OF_FAMILY = {"none": ("NoEnforcer",), "erg": ("ErgEnforcer", "ErgRecoverE
                     "dsm": ("ErgDsmEnforcer", "ErgCbfEnforcer"), "qp": ("QpEnforcer",), "mpc": ("MpcEnforcer",)}
 
 
-def compiled_family(sc: Scenario, plan: RunPlan, enforcer: object, label: str) -> tuple[str | None, str]:
+def label_of(enforcer: object) -> str:
+    """The ``NAME`` / ``NAME:SOLVER`` label of an enforcer object (its ``name``, and its ``solver`` if it has one):
+    what :data:`FAMILY_OF_LABEL` is keyed by, whatever label the caller gave the run."""
+    name = str(getattr(enforcer, "name", type(enforcer).__name__))
+    solver = getattr(enforcer, "solver", None)
+    return f"{name}:{solver}" if isinstance(solver, str) and solver else name
+
+
+def compiled_family(sc: Scenario, plan: RunPlan, enforcer: object) -> tuple[str | None, str]:
     """The family of the compiled episode that can run this run, or ``(None, why not)``.
 
-    It can when the enforcer is a shipped one with a compiled step (:data:`FAMILY_OF_LABEL`, its own class, the
-    compiled path on), the plant's step is a shipped kernel, every event says what it writes, and the run has no
-    row class the compiled steps leave to Python (the force bound, the workspace rows); the QP also needs the
+    It can when the enforcer is a shipped one with a compiled step (:data:`FAMILY_OF_LABEL` by :func:`label_of`, its
+    own class, the compiled path on), the plant's step is a shipped kernel, every event says what it writes, and the
+    run has no row class the compiled steps leave to Python (the force bound, the workspace rows); the QP also needs the
     friction coefficient fixed for the run (``[model] friction = "under_feet"`` re-sets it up whenever it changes)
     and a feasible ``u_z`` range, the MPC a re-plan every step.
     """
+    label = label_of(enforcer)
     family = FAMILY_OF_LABEL.get(label)
     if family is None or type(enforcer).__name__ not in _CLASS_OF_FAMILY[family]:
         return None, f"enforcer {label!r} has no compiled episode (the ones that do: {', '.join(FAMILY_OF_LABEL)})"
@@ -194,18 +203,20 @@ class _Episode:
         return int(self.counters[ef.C_OUTCOME]), int(self.counters[ef.C_ROW])
 
 
-def drive_compiled(plan: RunPlan, enf: object, family: str):
+def drive_compiled(plan: RunPlan, enf: object, family: str, record_observations: bool = False) -> LoopOutcome:
     """Run the loop of ``plan`` with ``enf`` in the compiled episode of ``family`` (the module's steps); returns
-    the :class:`bench.loop.result.LoopOutcome` the Python loop would (no observations recorded)."""
+    the :class:`bench.loop.result.LoopOutcome` the Python loop would: with ``record_observations`` every walking
+    row's observation, made after the run from the observation buffers the episode kept (one row each)."""
 
     b = plan.buffers
     n_rows, stand = plan.rows.n_rows, plan.rows.stand_rows
     codes = np.full(n_rows, -1, dtype=np.int64)
     table = plan.events.write_table()
-    if not reads_schedule(family, enf):
+    if not (reads_schedule(family, enf) or record_observations):  # (recorded ones are replayed to every enforcer)
         plan.ctx[X_SCHEDULE] = 0.0  # the observation's schedule is not filled (the log does not hold it)
+    kept = np.zeros((n_rows if record_observations else 0, N_OBS))
     episode = _Episode(plan, ef.EPISODES[(plan.plant.kernel, family)], (), np.zeros(N_OBS),
-                       (b.a, b.x_w, b.grf_pred, b.compute_ns, codes, b.solver_iterations), codes, table,
+                       (b.a, b.x_w, b.grf_pred, b.compute_ns, codes, b.solver_iterations, kept), codes, table,
                        np.zeros(3, dtype=np.int64))
     K_ro = plan.observation(0, 0, episode.buf).K
     standing = dataclasses.replace(episode, function=ef.EPISODES[(plan.plant.kernel, "none")],
@@ -227,8 +238,11 @@ def drive_compiled(plan: RunPlan, enf: object, family: str):
                 outcome, row = episode.run(row, n_rows)
     wall = time.perf_counter() - wall_start - compile_s
     _fill_statuses(b, codes[:row], binding)
+    observations = None
+    if record_observations:  # the observations of the walking rows run, each of its own kept buffer
+        observations = [plan.observation(r, plan.rows.phases[r], kept[r]) for r in range(stand, row)]
     return LoopOutcome(n_rows=row, physics_steps=int(episode.counters[ef.C_PHYSICS]), fell=outcome == ef.FELL,
-                       wall_time_s=wall, observations=None)
+                       wall_time_s=wall, observations=observations)
 
 
 def _compile(episode: _Episode, n_rows: int) -> float:

@@ -240,11 +240,13 @@ def _episode(step, pargs, command, cargs, x, cs, ctx, logf, obs, K, x_stand, row
     """Rows ``row0 .. n_rows - 1`` of a run, as :func:`bench.loop.run.drive` runs them (see the module).
 
     ``writes = (row, target, index, value)`` the event table (:meth:`bench.loop.actions.EventActions.write_table`);
-    ``logs = (a, x_w, grf_pred, compute_ns, code, iterations)`` the per-row logs; ``counters`` (3,) int64:
+    ``logs = (a, x_w, grf_pred, compute_ns, code, iterations, kept)`` the per-row logs, ``kept`` (n_rows, N_OBS)
+    each walking row's observation buffer as given to the enforcer (or (0, N_OBS): none kept); ``counters`` (3,) int64:
     outcome, row reached, physics steps (added to). The standing law ``a = K (x_stand - x_p)`` (no enforcer call,
     ``compute_ns = 0``) before ``stand_rows``, the enforcer's step from there on (its ``reset`` was Python's)."""
     w_row, w_target, w_index, w_value = writes
-    a_log, xw_log, grf_log, ns_log, code_log, iter_log = logs
+    a_log, xw_log, grf_log, ns_log, code_log, iter_log, kept = logs
+    keep = kept.shape[0] > 0
     a = np.empty(3)
     xw = np.empty(6)
     grf = np.empty((2, 3))
@@ -260,6 +262,8 @@ def _episode(step, pargs, command, cargs, x, cs, ctx, logf, obs, K, x_stand, row
                 xs[k] = x_stand[k] - obs[O_XP + k]
             a[:] = np.dot(K, xs)
         else:
+            if keep:
+                kept[row, :] = obs
             t0 = _clock_gettime_ns()
             code, iterations = command(row, obs, ctx, cargs, a, xw, grf)
             t1 = _clock_gettime_ns()

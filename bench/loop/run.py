@@ -72,11 +72,11 @@ def run(scenario: str | Scenario, enforcer: str | Enforcer = "none", *,
     enf, label = resolve_enforcer(enforcer, enforcer_options)
     plan = plan_run(sc)
     check = command_check(enf, label)
-    family = choose_loop(sc, plan, enf, label, record_observations, check)
+    family = choose_loop(sc, plan, enf, label, check)
     if family is None:
         outcome = drive(plan, enf, record_observations, check)
     else:
-        outcome = drive_compiled(plan, enf, family)
+        outcome = drive_compiled(plan, enf, family, record_observations)
     log = build_log(plan, outcome.n_rows)
     fell_time = outcome.n_rows * sc.control_dt_s if outcome.fell else float("nan")
     reason = fall_reason(plan.plant.x, plan.ctx, sc) if outcome.fell else ""
@@ -87,12 +87,12 @@ def run(scenario: str | Scenario, enforcer: str | Enforcer = "none", *,
                   wall_time_s=outcome.wall_time_s)
 
 
-def choose_loop(sc: Scenario, plan: RunPlan, enf: Enforcer, label: str, record_observations: bool,
-                check: CommandCheck | None) -> str | None:
+def choose_loop(sc: Scenario, plan: RunPlan, enf: Enforcer, label: str, check: CommandCheck | None) -> str | None:
     """The compiled episode's family for this run (:mod:`bench.loop.episode`), or None for the Python loop.
 
     ``[run] loop = "auto"`` takes the episode where it can run; ``"python"`` never does; ``"compiled"`` must.
-    The episode records no observations and checks no command (only the loop's own enforcers run in it).
+    The episode checks no command (only the loop's own enforcers run in it); it records observations as
+    :func:`drive` does.
 
     Raises
     ------
@@ -101,9 +101,9 @@ def choose_loop(sc: Scenario, plan: RunPlan, enf: Enforcer, label: str, record_o
     """
     if sc.loop == "python":
         return None
-    family, why = compiled_family(sc, plan, enf, label)
-    if family is not None and (record_observations or check is not None):
-        family, why = None, "observations recorded or an enforcer the loop did not build (its commands checked)"
+    family, why = compiled_family(sc, plan, enf)
+    if family is not None and check is not None:
+        family, why = None, f"an enforcer the loop did not build ({label!r}: its commands are checked)"
     if family is None and sc.loop == "compiled":
         raise InputError("run.loop", "compiled", f"'auto' or 'python' for this run: {why}")
     return family

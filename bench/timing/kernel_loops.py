@@ -42,17 +42,13 @@ the problem's assembly and the solver, for the build-versus-solve split.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numba as nb
 import numpy as np
-from llvmlite import ir
-from numba import types
-from numba.core import cgutils
-from numba.core.extending import intrinsic
 
+from bench.loop.episode_fast import _clock_gettime_ns  # the one clock intrinsic (compiled code)
 from governors import erg_fast, tip
 from governors.active_set import GI_MAX_ITER_REACHED, GI_OK, dual_active_set_core
 from governors.base import Observation
@@ -81,30 +77,11 @@ from plant.exceptions import InputError
 
 __all__ = ["ObservationArrays", "pack_observations", "clock_ns", "Kernel", "kernel_for", "KERNEL_LABELS"]
 
-_CLOCK_ID = time.CLOCK_MONOTONIC
 _ERG_RECOVER_PASSES = ERG_OUT.offset("recover_passes")
 """Where the ERG kernel's ``out`` holds the recovery's pass count (an int the compiled loop freezes)."""
 _DSM_ITERATIONS = dsm_fast.DSM_OUT.offset("iterations")
 """Where the DSM kernel's ``out`` holds the step's margin refinements (rejected step sizes plus bisections)."""
 _jit = nb.njit(cache=True, nogil=True, boundscheck=False)
-
-
-@intrinsic
-def _clock_gettime_ns(typingctx):
-    """``clock_gettime(CLOCK_MONOTONIC)`` [ns] as compiled code (a libc call, resolved at link time)."""
-    sig = types.int64()
-
-    def codegen(context, builder, signature, args):
-        i64 = ir.IntType(64)
-        timespec = cgutils.alloca_once(builder, ir.ArrayType(i64, 2))
-        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(32), timespec.type])
-        fn = cgutils.get_or_insert_function(builder.module, fnty, "clock_gettime")
-        builder.call(fn, [ir.Constant(ir.IntType(32), _CLOCK_ID), timespec])
-        seconds = builder.load(cgutils.gep(builder, timespec, 0, 0))
-        nanoseconds = builder.load(cgutils.gep(builder, timespec, 0, 1))
-        return builder.add(builder.mul(seconds, ir.Constant(i64, 1_000_000_000)), nanoseconds)
-
-    return sig, codegen
 
 
 @_jit

@@ -18,7 +18,6 @@ Nothing here decides a result; the README quotes a run of it with its machine.
 from __future__ import annotations
 
 import argparse
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,14 +47,10 @@ CASES = (
 
 
 def _median_call_ns(fn, n: int) -> float:
-    """Median wall time of ``n`` separate calls of ``fn()`` [ns]."""
-    out = np.empty(n)
-    clock = time.perf_counter_ns
-    for k in range(n):
-        t0 = clock()
-        fn()
-        out[k] = clock() - t0
-    return float(np.median(out))
+    """Median wall time of ``n`` separate calls of ``fn()`` [ns] (:func:`bench.timing.plant_step.time_calls`)."""
+    from bench.timing.plant_step import time_calls
+
+    return float(np.median(time_calls(fn, n)))
 
 
 def bare_steps():

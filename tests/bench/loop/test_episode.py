@@ -75,10 +75,28 @@ def test_compiled_refuses_what_it_cannot_run_naming_why():
     assert info.value.field == "run.loop" and "no compiled episode" in str(info.value)
 
 
-def test_recorded_observations_take_the_python_loop():
+def test_recorded_observations_are_the_python_loops():
+    """The episode keeps each walking row's observation buffer: the observations a comparison replays are the
+    same in both loops, field by field."""
     sc = shortened("paper", min_steps=1)
-    result = bench.run(sc, "erg", record_observations=True)
-    assert result.summary["loop"] == "python" and len(result.observations) > 0
+    python = bench.run(sc.with_overrides({"run.loop": "python"}), "erg", record_observations=True)
+    compiled = bench.run(sc, "erg", record_observations=True)
+    assert compiled.summary["loop"] == "compiled" and len(compiled.observations) == len(python.observations) > 0
+    for p, c in zip(python.observations, compiled.observations):
+        assert p.time_s == c.time_s and p.stance_pair == c.stance_pair and p.mu_s == c.mu_s
+        for field in ("x_p", "x_r", "x_r_rate", "stance_feet", "schedule_times_s", "schedule_feet", "K"):
+            assert np.array_equal(getattr(p, field), getattr(c, field)), field
+
+
+def test_an_instance_is_known_by_its_name_and_solver():
+    """``grfbench compare`` gives the loop enforcer instances (labelled by their ``name``, ``qp``): the episode
+    knows ``qp:gi_numba`` by its solver."""
+    import governors
+
+    sc = shortened("paper", min_steps=1)
+    assert bench.run(sc, governors.make("qp", solver="gi_numba")).summary["loop"] == "compiled"
+    assert bench.run(sc, governors.make("mpc", solver="gi_numba")).summary["loop"] == "compiled"
+    assert bench.run(sc, governors.make("qp", solver="osqp")).summary["loop"] == "python"
 
 
 def test_loop_key_is_checked():
