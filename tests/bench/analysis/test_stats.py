@@ -86,3 +86,29 @@ def test_crossing_interpolates_the_first_pass_through_the_level():
     assert math.isnan(stats.crossing(x, [1.0, 0.5, 1.0, 1.0]))  # touches 50 % and goes back: no crossing
     assert math.isnan(stats.crossing(x, [1.0, 0.9, 0.8, 0.7]))
     assert stats.crossing(x, [1.0, np.nan, 0.0, 0.0]) == pytest.approx(1.0)  # a NaN cell skipped
+
+
+def test_bootstrap_crossing_brackets_the_crossing_and_is_repeatable():
+    """Cells whose rates fall 1.0, 0.8, 0.3, 0.0 over 10 N steps cross 50 % at 26 N: the interval of 100-trial cells
+    brackets it, is the same on a second call (fixed seed), and narrows with more trials per cell."""
+    from bench.analysis.stats import bootstrap_crossing
+
+    x = [10.0, 20.0, 30.0, 40.0]
+
+    def cells(n):
+        return [np.arange(n) < round(rate * n) for rate in (1.0, 0.8, 0.3, 0.0)]
+
+    cross = stats.crossing(x, [1.0, 0.8, 0.3, 0.0])
+    assert cross == pytest.approx(26.0)
+    lo, hi, none = bootstrap_crossing(x, cells(100))
+    assert lo < cross < hi and none == 0.0
+    assert (lo, hi, none) == bootstrap_crossing(x, cells(100))
+    lo_few, hi_few, _ = bootstrap_crossing(x, cells(10))
+    assert hi_few - lo_few > hi - lo
+
+
+def test_bootstrap_crossing_of_a_curve_that_never_crosses():
+    from bench.analysis.stats import bootstrap_crossing
+
+    lo, hi, none = bootstrap_crossing([1.0, 2.0], [np.ones(20, bool), np.ones(20, bool)])
+    assert np.isnan(lo) and np.isnan(hi) and none == 1.0
