@@ -112,9 +112,13 @@ def test_loop_key_is_checked():
                                       "paper_placement"])
 def test_every_shipped_scenario_full_length(scenario):
     """The whole matrix the issue names: every shipped scenario the episode takes, full length, every compiled
-    enforcer (the limits scenarios' force-bound and workspace rows are Python's: test_auto_... above)."""
+    enforcer (the limits scenarios' force-bound and workspace rows are Python's: test_auto_... above; so is the QP on
+    a scenario with ``[model] friction = "under_feet"``, ``ice_patch``)."""
+    sc = bench.scenario.load_scenario(scenario)
     for label in COMPILED:
-        sc = bench.scenario.load_scenario(scenario)
+        if label == "qp:gi_numba" and sc.model.under_feet:  # the QP re-sets its solver up as the friction changes:
+            assert bench.run(sc, label).summary["loop"] == "python"  # Python's (compiled_family says so)
+            continue
         python, compiled = both_loops(sc, label)
         assert differing_columns(python.log, compiled.log) == [], (scenario, label)
         assert np.isfinite(compiled.log["a_x"]).all() or compiled.summary["fell"]
