@@ -75,6 +75,58 @@ def bare_steps():
             "mj_step": lambda: mujoco.mj_step(plant.model, plant.data)}
 
 
+def run_mujoco_states(every_rows: int = 97) -> tuple[object, list[np.ndarray]]:
+    """``(plant, states)``: the :class:`plant.mujoco.MujocoPlant` of a ``paper``/``none`` run on MuJoCo (the Python
+    loop, the same physics as the compiled one) and MuJoCo's full integration state (``mjSTATE_INTEGRATION``) before
+    the physics step of every ``every_rows``-th row: the states the loop's ``mj_step`` calls start from (standing
+    on four feet, then two stance pairs with the swing feet in flight and touching down), in the run's proportions,
+    for the bare ``mj_step (run's states)``."""
+    import dataclasses
+
+    import mujoco
+
+    from bench.loop.enforcers import resolve_enforcer
+    from bench.loop.plan import plan_run
+    from bench.loop.run import drive
+    from bench.scenario import load_scenario
+
+    sc = load_scenario("paper").with_overrides({"plant.backend": "mujoco", "run.loop": "python"})
+    plan = plan_run(sc)
+    plant, step = plan.plant.plant, plan.plant.step
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    size = mujoco.mj_stateSize(plant.model, spec)
+    states: list[np.ndarray] = []
+
+    def recording_step(x, cs, a, row, ctx, logf, obs_next):
+        if row % every_rows == 0:
+            state = np.empty(size)
+            mujoco.mj_getState(plant.model, plant.data, state, spec)
+            states.append(state)
+        return step(x, cs, a, row, ctx, logf, obs_next)
+
+    drive(dataclasses.replace(plan, plant=dataclasses.replace(plan.plant, step=recording_step)),
+          resolve_enforcer("none", None)[0])
+    return plant, states
+
+
+def _time_from_states(plant, states: list[np.ndarray], calls: int) -> np.ndarray:
+    """Wall time [ns] of ``calls`` ``mujoco.mj_step`` calls, each from the next of ``states`` (set before the clock
+    starts: the step alone is timed, as a Python call like the other bare steps)."""
+    import time
+
+    import mujoco
+
+    model, data, spec = plant.model, plant.data, mujoco.mjtState.mjSTATE_INTEGRATION
+    clock, step, set_state = time.perf_counter_ns, mujoco.mj_step, mujoco.mj_setState
+    out = np.empty(calls)
+    for k in range(calls):
+        set_state(model, data, states[k % len(states)], spec)
+        t0 = clock()
+        step(model, data)
+        out[k] = clock() - t0
+    return out
+
+
 def measure(repeats: int, calls: int) -> dict[str, float]:
     """Median cost per physics step [us] of every bare step and every loop case (the module's method)."""
     import bench
@@ -82,12 +134,16 @@ def measure(repeats: int, calls: int) -> dict[str, float]:
     steps = bare_steps()
     for fn in steps.values():
         fn()
+    run_plant, run_states = run_mujoco_states()
     for case in CASES:  # compile (or load) every kernel and episode before timing
         bench.run("paper", case.enforcer, **{**case.overrides, "run.n_steps": 1})
-    samples: dict[str, list[float]] = {name: [] for name in [*steps, *(c.name for c in CASES)]}
+    names = [*steps, "mj_step (run's states)", *(c.name for c in CASES)]
+    samples: dict[str, list[float]] = {name: [] for name in names}
     for _ in range(repeats):
         for name, fn in steps.items():
             samples[name].append(_median_call_ns(fn, calls) / 1e3)
+        samples["mj_step (run's states)"].append(float(np.median(_time_from_states(run_plant, run_states, calls)))
+                                                 / 1e3)
         for case in CASES:
             result = bench.run("paper", case.enforcer, **case.overrides)
             samples[case.name].append(1e6 / result.summary["loop_steps_per_s"])  # the loop's wall / physics steps
