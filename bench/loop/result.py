@@ -15,9 +15,8 @@ class Result:
 
     Attributes
     ----------
-    log : pandas.DataFrame or None
-        One row per control step, columns and dtypes of :mod:`bench.analysis.schema`; None for a run made with
-        ``keep_log=False`` (:func:`bench.loop.run.run`: the summary alone).
+    log : pandas.DataFrame
+        One row per control step, columns and dtypes of :mod:`bench.analysis.schema`.
     summary : dict
         :func:`bench.analysis.metrics.summarize` of the log (walking phase).
     scenario : Scenario
@@ -29,7 +28,7 @@ class Result:
         Wall-clock time of the loop [s].
     """
 
-    log: pd.DataFrame | None
+    log: pd.DataFrame
     summary: dict
     scenario: Scenario
     enforcer_name: str
