@@ -95,8 +95,11 @@ _PASSES = RECOVER_PASSES
 
 _jit = nb.njit(cache=True, nogil=True, boundscheck=False)
 _jit_inline = nb.njit(cache=True, nogil=True, boundscheck=False, inline="always")
-"""For the helpers ``erg_command`` calls: a numba-level call passes every array as a struct with a
-reference-count increment/decrement, about 0.2 us for a dozen arrays; inlining removes it."""
+"""For the helpers of ``erg_command``'s common path (Algorithm 1 and its rows): a numba-level call passes every
+array as a struct with a reference-count increment/decrement, about 0.2 us for a dozen arrays; inlining removes it.
+The fallbacks (holding the last command, the recovery's least-norm steps, NaN predictions) are calls (``_jit``):
+they run only on a bad or infeasible step, and inlining them (each at every place it is taken) doubled the kernel's
+compile time (39 s instead of 23 s on an AMD EPYC core, paid by every fresh machine)."""
 
 
 def new_work(alpha_r: float, alpha_t: float, alpha_n: float, recover: bool) -> np.ndarray:
@@ -283,7 +286,7 @@ def _eval_rows(J_r, d_r, x, h):
     return best, arg
 
 
-@_jit_inline
+@_jit
 def min_norm_step_into(J_r, select, target, Q, R, t, y, delta):
     """Compiled :func:`governors.erg.min_norm_step` on the rows ``k`` with ``select[k] != 0``.
 
@@ -319,14 +322,14 @@ def min_norm_step_into(J_r, select, target, Q, R, t, y, delta):
         delta[j] = acc
 
 
-@_jit_inline
+@_jit
 def recover_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t, y, delta):
     """:func:`recover_bound_into` without the force bound (the rows of the paper)."""
     return recover_bound_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t, y, delta, feet,
                               math.inf)
 
 
-@_jit_inline
+@_jit
 def _interior_force_z(force_z, u_min, length, d1, d2, feet, hips, f_max):
     """The net vertical force of the recovery's interior point with the force bound ``f_max`` [N] (twin of the
     bound branch of :func:`governors.erg.interior_acceleration`): ``force_z`` if it keeps every leg's axial force
@@ -343,7 +346,7 @@ def _interior_force_z(force_z, u_min, length, d1, d2, feet, hips, f_max):
     return 0.5 * (low + cap) if low < cap else math.nan
 
 
-@_jit_inline
+@_jit
 def recover_bound_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q, R, t, y, delta, hips, f_max):
     """Compiled :func:`governors.erg.recover_feasibility` (in place on ``x``); returns ``(status code, passes)``.
     ``hips`` (2, 3), ``f_max`` [N]: the force bound (off with ``f_max = inf``), which caps the interior point's
@@ -417,7 +420,7 @@ def recover_bound_into(x, J_r, d_r, x_p, K, feet, mass, u_min, h, x_c, active, Q
     return STATUS_RECOVERED, ray
 
 
-@_jit_inline
+@_jit
 def _nan_predictions(out, grf):
     """The predicted outputs (``grf``, ``h_r``, ``h_w`` of ``out``, and ``grf``) set to NaN."""
     for i in range(_O_GRF, _O_GRF_END):
@@ -431,7 +434,7 @@ def _nan_predictions(out, grf):
             grf[i, j] = np.nan
 
 
-@_jit_inline
+@_jit
 def _hold_last(work, out, grf):
     """Fallback outputs: ``a`` = the last good ``a``, ``x_w`` held, the predictions NaN."""
     for i in range(3):
@@ -464,7 +467,7 @@ def command_kernel():
     return compile_once(erg_command, signature())
 
 
-@_jit_inline
+@_jit
 def _hold_reference(K, x_w, x_p, out, grf):
     """Singular-support outputs: ``x_w`` held, ``a = K (x_w - x_p)``, the predictions NaN."""
     for i in range(3):

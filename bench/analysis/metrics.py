@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
+from bench.analysis.columns import LogTable, column, columns, n_rows, take_rows
 from bench.analysis.path_metrics import path_metrics
 from plant.state import LEG_NAMES
 
@@ -96,7 +96,7 @@ METRICS: tuple[Metric, ...] = (
 SUMMARY_KEYS: tuple[str, ...] = tuple(m.name for m in METRICS)
 
 
-def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: float = float("nan"),
+def summarize(log: LogTable, scenario: Any, fell: bool, *, wall_time_s: float = float("nan"),
               physics_steps: int | None = None, fell_time_s: float = float("nan"),
               fell_reason: str = "", loop: str = "python") -> dict:
     """Summary metrics of one run, over the walking phase (``stance_pair >= 0``).
@@ -146,13 +146,13 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
         ``loop_steps_per_s``: physics steps per wall-clock second of the whole loop (plant, controller,
         enforcer, logging); ``realtime_factor``: simulated time / wall-clock time.
     """
-    walk = log[log["stance_pair"] >= 0]
+    walk = walking_rows(log)
     if physics_steps is None:
-        physics_steps = len(log) * int(scenario.control_period_steps)
+        physics_steps = n_rows(log) * int(scenario.control_period_steps)
     out: dict[str, Any] = {"fell": bool(fell), "fell_time_s": float(fell_time_s) if fell else float("nan"),
                            "fell_reason": str(fell_reason) if fell else ""}
     out.update(_progress(walk))
-    if len(walk):
+    if n_rows(walk):
         out.update(_tracking_and_violations(walk))
         out.update(_feet(walk, float(scenario.control_dt_s), float(scenario.u_min_N)))
         out.update(_compute_times(walk))
@@ -168,20 +168,26 @@ def summarize(log: pd.DataFrame, scenario: Any, fell: bool, *, wall_time_s: floa
     return {key: out[key] for key in SUMMARY_KEYS}
 
 
+def walking_rows(log: LogTable) -> LogTable:
+    """The walking rows of ``log`` (``stance_pair >= 0``): a slice of it when they are all the rows from the first
+    walking one on (a run stands, then walks: no copy of the log), else the rows picked."""
+    return take_rows(log, column(log, "stance_pair") >= 0)
+
+
 SATURATION_BITS = 1 | 4 | 8
 """The ``limits_<leg>`` bits ``actuator_saturated_steps`` counts: the leg force yield, the rate and the acceleration
 limits (bit 2, a joint stop, is ``joint_stop_steps``; docs/plant.md 2d)."""
 
 
-def actuator_metrics(walk: pd.DataFrame) -> dict[str, Any]:
+def actuator_metrics(walk: LogTable) -> dict[str, Any]:
     """``actuator_saturated_steps`` (and its ``actuator_saturated_fraction`` of the walk), ``joint_stop_steps``
     (walking rows with a leg's limit bits) and
     ``leg_force_peak_N`` (NaN without a walking row) of the walking rows ``walk``."""
-    bits = walk[[f"limits_{leg}" for leg in LEG_NAMES]].to_numpy().astype(np.int64)
-    force = walk[[f"leg_force_{leg}_N" for leg in LEG_NAMES]].to_numpy()
+    bits = columns(walk, [f"limits_{leg}" for leg in LEG_NAMES]).astype(np.int64)
+    force = columns(walk, [f"leg_force_{leg}_N" for leg in LEG_NAMES])
     saturated = int(np.count_nonzero((bits & SATURATION_BITS).any(axis=1)))
     return {"actuator_saturated_steps": saturated,
-            "actuator_saturated_fraction": saturated / len(walk) if len(walk) else float("nan"),
+            "actuator_saturated_fraction": saturated / n_rows(walk) if n_rows(walk) else float("nan"),
             "joint_stop_steps": int(np.count_nonzero((bits & 2).any(axis=1))),
             "leg_force_peak_N": float(np.nanmax(force)) if np.isfinite(force).any() else float("nan")}
 
@@ -199,115 +205,115 @@ _WITHOUT_WALKING: dict[str, Any] = {
 """The metrics of a run without a walking row (it fell while standing): no value, or nothing counted."""
 
 
-def _progress(walk: pd.DataFrame) -> dict[str, float]:
+def _progress(walk: LogTable) -> dict[str, float]:
     """``distance_m`` and ``mean_speed_mps`` over the walking rows (0 and NaN with fewer than two)."""
-    if len(walk) < 2:
+    if n_rows(walk) < 2:
         return {"distance_m": 0.0, "mean_speed_mps": float("nan")}
-    t = walk["time_s"].to_numpy()
-    px = walk["p_x"].to_numpy()
+    t = column(walk, "time_s")
+    px = column(walk, "p_x")
     duration = t[-1] - t[0]
     return {"distance_m": float(px[-1] - px[0]),
             "mean_speed_mps": float((px[-1] - px[0]) / duration) if duration > 0 else float("nan")}
 
 
-def _tracking_and_violations(walk: pd.DataFrame) -> dict[str, Any]:
+def _tracking_and_violations(walk: LogTable) -> dict[str, Any]:
     """``speed_rmse_mps``, the model constraint's ``model_*`` and the plant's ``actual_violation_*`` metrics."""
     out: dict[str, Any] = {}
-    err = walk["v_x"].to_numpy() - walk["xr_vx"].to_numpy()
+    err = column(walk, "v_x") - column(walk, "xr_vx")
     out["speed_rmse_mps"] = float(np.sqrt(np.mean(err * err)))
-    h_w = walk["h_w_min"].to_numpy()
+    h_w = column(walk, "h_w_min")
     bad = h_w < -MODEL_VIOLATION_TOL_N
     out["model_violation_steps"] = int(np.count_nonzero(bad))
-    h_w_all = walk[[f"h_w_{k}" for k in range(10)]].to_numpy() if "h_w_0" in walk else h_w[:, None]
+    h_w_all = columns(walk, [f"h_w_{k}" for k in range(10)]) if "h_w_0" in walk else h_w[:, None]
     out["model_unknown_steps"] = int(np.count_nonzero(np.isnan(h_w_all).any(axis=1)))
     out["model_violation_max_N"] = float(max(0.0, -np.nanmin(h_w))) if np.isfinite(h_w).any() else float("nan")
-    viol = np.fmax(walk["violation_1_N"].to_numpy(), walk["violation_2_N"].to_numpy())
+    viol = np.fmax(column(walk, "violation_1_N"), column(walk, "violation_2_N"))
     out["actual_violation_steps"] = int(np.count_nonzero(viol > ACTUAL_VIOLATION_TOL_N))
     out["actual_violation_max_N"] = float(np.nanmax(viol)) if np.isfinite(viol).any() else float("nan")
     out.update(class_violations(walk))
     return out
 
 
-def class_violations(walk: pd.DataFrame) -> dict[str, Any]:
+def class_violations(walk: LogTable) -> dict[str, Any]:
     """``model_violation_steps_<class>`` and ``model_violation_max_<class>_N`` of each row class, from the
     ``h_w_min_<class>`` columns: rows below ``-MODEL_VIOLATION_TOL_N`` and the largest ``-h_w`` (0 if none); a class
     that is off (its column all NaN) gives 0 and NaN."""
     out: dict[str, Any] = {}
     for cls in ("friction", "unilateral", "force_bound", "workspace"):
-        h = walk[f"h_w_min_{cls}"].to_numpy() if f"h_w_min_{cls}" in walk else np.full(len(walk), np.nan)
+        h = column(walk, f"h_w_min_{cls}") if f"h_w_min_{cls}" in walk else np.full(n_rows(walk), np.nan)
         out[f"model_violation_steps_{cls}"] = int(np.count_nonzero(h < -MODEL_VIOLATION_TOL_N))
         out[f"model_violation_max_{cls}_N"] = (float(max(0.0, -np.nanmin(h))) if np.isfinite(h).any()
                                                else float("nan"))
     return out
 
 
-def _feet(walk: pd.DataFrame, dt_c: float, u_min_N: float) -> dict[str, Any]:
+def _feet(walk: LogTable, dt_c: float, u_min_N: float) -> dict[str, Any]:
     """``slip_distance_m``, ``sliding_distance_m``, ``scuff_distance_m``, ``friction_limit_steps`` and
     ``friction_ratio_max`` (control period ``dt_c`` [s], loaded feet carry ``u_z >= u_min_N`` [N])."""
     out: dict[str, Any] = {}
-    slip = np.nan_to_num(walk["slip_1_mps"].to_numpy()) + np.nan_to_num(walk["slip_2_mps"].to_numpy())
+    slip = np.nan_to_num(column(walk, "slip_1_mps")) + np.nan_to_num(column(walk, "slip_2_mps"))
     out["slip_distance_m"] = float(np.sum(slip) * dt_c)
     loaded = loaded_stance_feet(walk, u_min_N)
     drag = anchor_drag_m(walk)
     out["sliding_distance_m"] = float(np.sum(drag[loaded]))
     out["scuff_distance_m"] = float(np.sum(drag[~loaded]))
     stance_loaded = _stance_columns(loaded, walk)  # (n, 2): stance feet 1 and 2 carry u_z >= u_min
-    sliding = walk[["sliding_1", "sliding_2"]].to_numpy()
+    sliding = columns(walk, ["sliding_1", "sliding_2"])
     out["friction_limit_steps"] = int(np.count_nonzero((sliding & stance_loaded).any(axis=1)))
-    ratio = walk[["friction_ratio_1", "friction_ratio_2"]].to_numpy()
+    ratio = columns(walk, ["friction_ratio_1", "friction_ratio_2"])
     out["friction_ratio_max"] = float(np.max(ratio[stance_loaded])) if stance_loaded.any() else float("nan")
     return out
 
 
-def _compute_times(walk: pd.DataFrame) -> dict[str, Any]:
+def _compute_times(walk: LogTable) -> dict[str, Any]:
     """``compute_*_us`` (the in-loop enforcer call), ``solver_internal_median_us`` and ``fallbacks``."""
     out: dict[str, Any] = {}
-    us = walk["compute_ns"].to_numpy() / 1e3
+    us = column(walk, "compute_ns") / 1e3
     out["compute_median_us"] = float(np.median(us))
     out["compute_p95_us"] = float(np.percentile(us, 95))
     out["compute_p99_us"] = float(np.percentile(us, 99))
     out["compute_max_us"] = float(np.max(us))
-    st = walk["solver_time_us"].to_numpy()
+    st = column(walk, "solver_time_us")
     out["solver_internal_median_us"] = float(np.nanmedian(st)) if np.isfinite(st).any() else float("nan")
-    out["fallbacks"] = int(walk["fallback"].sum())
+    out["fallbacks"] = int(np.count_nonzero(column(walk, "fallback")))
     return out
 
 
 LEGS = LEG_NAMES
 
 
-def stance_legs(log: pd.DataFrame) -> np.ndarray:
+def stance_legs(log: LogTable) -> np.ndarray:
     """Leg indices of stance feet 1 and 2 per row (n, 2); -1 in standing rows (all four feet stand)."""
-    pair = log["stance_pair"].to_numpy()
+    pair = column(log, "stance_pair")
     first = np.where(pair == 0, 0, np.where(pair == 1, 1, -1))
     second = np.where(pair == 0, 3, np.where(pair == 1, 2, -1))
     return np.stack([first, second], axis=1)
 
 
-def loaded_stance_feet(log: pd.DataFrame, u_min_N: float) -> np.ndarray:
+def loaded_stance_feet(log: LogTable, u_min_N: float) -> np.ndarray:
     """(n, 4) bool: leg ``j`` is a stance foot of row ``n`` and carries ``u_z >= u_min_N``."""
     legs = stance_legs(log)
-    u_z = log[[f"grf_{leg}_z" for leg in LEGS]].to_numpy()
+    u_z = columns(log, [f"grf_{leg}_z" for leg in LEGS])
     loaded = np.zeros(u_z.shape, dtype=bool)
-    rows = np.arange(len(log))
+    rows = np.arange(n_rows(log))
     for j in range(2):
         ok = legs[:, j] >= 0
         loaded[rows[ok], legs[ok, j]] = u_z[rows[ok], legs[ok, j]] >= u_min_N
     return loaded
 
 
-def _stance_columns(per_leg: np.ndarray, log: pd.DataFrame) -> np.ndarray:
+def _stance_columns(per_leg: np.ndarray, log: LogTable) -> np.ndarray:
     """(n, 4) per-leg values picked for stance feet 1 and 2 -> (n, 2) (False in standing rows)."""
     legs = stance_legs(log)
-    rows = np.arange(len(log))
-    out = np.zeros((len(log), 2), dtype=per_leg.dtype)
+    rows = np.arange(n_rows(log))
+    out = np.zeros((n_rows(log), 2), dtype=per_leg.dtype)
     for j in range(2):
         ok = legs[:, j] >= 0
         out[rows[ok], j] = per_leg[rows[ok], legs[ok, j]]
     return out
 
 
-def anchor_drag_m(log: pd.DataFrame) -> np.ndarray:
+def anchor_drag_m(log: LogTable) -> np.ndarray:
     """Distance each foot's anchor was dragged during each row's control step (n, 4) [m].
 
     The difference of the plant's odometers (``slid_<leg>_m``) between consecutive rows; the last
@@ -315,7 +321,7 @@ def anchor_drag_m(log: pd.DataFrame) -> np.ndarray:
     each physics step for the step just ended, so row ``n``'s value covers the physics steps
     from one step before row ``n`` to one step before row ``n + 1``.
     """
-    slid = log[[f"slid_{leg}_m" for leg in LEGS]].to_numpy()
+    slid = columns(log, [f"slid_{leg}_m" for leg in LEGS])
     drag = np.zeros_like(slid)
     if len(slid) > 1:
         drag[:-1] = np.diff(slid, axis=0)

@@ -249,9 +249,9 @@ def _compile(episode: _Episode, n_rows: int) -> float:
     """Compile (or load) the family's episode with a call that runs no row; returns its wall time [s], which the
     loop's clock leaves out (the Python loop's kernels compile before its clock starts too)."""
     start = time.perf_counter()
-    outcome = int(episode.counters[ef.C_PHYSICS])
+    physics = int(episode.counters[ef.C_PHYSICS])
     episode.run(n_rows, n_rows)
-    episode.counters[ef.C_PHYSICS] = outcome
+    episode.counters[ef.C_PHYSICS] = physics
     return time.perf_counter() - start
 
 
@@ -281,10 +281,15 @@ def _fill_statuses(b, codes: np.ndarray, binding: Binding | None) -> None:
     rows = np.flatnonzero(codes >= 0)
     if not len(rows):
         return
-    kinds = np.unique(codes[rows])
+    run = codes[rows]
+    kinds = np.unique(run)
     names = {int(code): binding.statuses(int(code)) for code in kinds}
-    status = [names[int(code)][0] for code in codes[rows]]
-    for row, text in zip(rows.tolist(), status):
-        b.solver_status[row] = text
-    b.fallback[rows] = [names[int(code)][1] for code in codes[rows]]
+    status = [names[code][0] for code in run.tolist()]
+    if rows[-1] - rows[0] + 1 == len(rows):  # one block of rows (no row handed to Python): one slice assignment
+        b.solver_status[rows[0]:rows[-1] + 1] = status
+    else:
+        for row, text in zip(rows.tolist(), status):
+            b.solver_status[row] = text
+    fallback = np.array([names[int(code)][1] for code in kinds], dtype=bool)
+    b.fallback[rows] = fallback[np.searchsorted(kinds, run)]
     b.solver_time_us[rows] = NO_SOLVER_TIME

@@ -36,7 +36,26 @@ _PAIRS = np.array(TROT_PAIRS, dtype=np.int64)
 
 
 def build_log(plan: RunPlan, n_rows: int) -> pd.DataFrame:
-    """The log of the first ``n_rows`` control rows of the run ``plan`` (all of them, or up to the fall).
+    """The log DataFrame of the first ``n_rows`` control rows of the run ``plan`` (all of them, or up to the fall):
+    :func:`log_columns` in a frame, checked against the schema.
+
+    Raises
+    ------
+    LogSchemaError
+        If the columns are not exactly the schema's, in its order and with its dtypes.
+    """
+    cols = log_columns(plan, n_rows)
+    cols["solver_status"] = pd.array(cols["solver_status"], dtype="string")
+    df = pd.DataFrame(cols, columns=list(COLUMN_NAMES))
+    check_log(df)
+    return df
+
+
+def log_columns(plan: RunPlan, n_rows: int) -> dict[str, Any]:
+    """The log of the first ``n_rows`` control rows of the run ``plan`` as ``column name -> array`` (the schema's
+    names and dtypes; ``solver_status`` a list of str), before any DataFrame is built: what
+    :func:`bench.analysis.metrics.summarize` reads (a frame costs a copy of every column, about a quarter of a short
+    run's time).
 
     ``h_r``, ``h_w`` are the TIP rows of the run's pyramid (``plan.faces``); the log's per-row ``h`` columns are the
     paper pyramid's 10, so another pyramid's rows fill only ``h_r_min``, ``h_w_min`` (the per-row columns are NaN).
@@ -75,14 +94,14 @@ def build_log(plan: RunPlan, n_rows: int) -> pd.DataFrame:
         "h_r": h_r, "h_w": h_w, "h_r_min": h_r_min, "h_w_min": h_w_min, "h_class_min": class_min,
         "friction_ratio": ratio, "violation": viol,
         "compute_ns": buffers.compute_ns[:n_rows],
-        "solver_status": pd.array(buffers.solver_status[:n_rows], dtype="string"),
+        "solver_status": buffers.solver_status[:n_rows],
         "solver_iterations": buffers.solver_iterations[:n_rows], "solver_time_us": buffers.solver_time_us[:n_rows],
         "fallback": buffers.fallback[:n_rows],
         "event": ev.event_column(sc.events, buffers.n_rows, float(sc.control_dt_s))[:n_rows],
         "leg_force": leg_forces_N(f, sc.husky.hip_offsets),
         "limits": np.nan_to_num(f[:, LOG_ROW.slice("limits")], nan=0.0),  # a plant without limits leaves NaN
     })
-    return _frame(groups)
+    return _columns(groups)
 
 
 def leg_forces_N(f: np.ndarray, hip_offsets_m: np.ndarray) -> np.ndarray:
@@ -91,15 +110,19 @@ def leg_forces_N(f: np.ndarray, hip_offsets_m: np.ndarray) -> np.ndarray:
     foot carries no force). The same for every plant (docs/plant.md 2d)."""
     roll, pitch, yaw = (f[:, LOG_ROW.offset("attitude") + k] for k in range(3))
     cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
-    R = np.stack([np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], axis=-1),
-                  np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], axis=-1),
-                  np.stack([-sp, cp * sr, cp * cr], axis=-1)], axis=1)  # (n, 3, 3)
-    hips = f[:, LOG_ROW.slice("p")][:, None, :] + np.einsum("nij,lj->nli", R, hip_offsets_m)
-    feet = f[:, LOG_ROW.slice("foot")].reshape(-1, 4, 3)
-    grf = f[:, LOG_ROW.slice("grf")].reshape(-1, 4, 3)
-    leg = hips - feet
+    R = ((cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+         (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+         (-sp, cp * sr, cp * cr))  # R[i][j], each (n,)
+    p, foot, grf = (LOG_ROW.offset(g) for g in ("p", "foot", "grf"))
+    out = np.empty((len(f), 4))
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.sum(grf * leg, axis=2) / np.linalg.norm(leg, axis=2)
+        for leg in range(4):
+            l_h = hip_offsets_m[leg]
+            axis = [f[:, p + i] + (R[i][0] * l_h[0] + R[i][1] * l_h[1] + R[i][2] * l_h[2]) - f[:, foot + 3 * leg + i]
+                    for i in range(3)]  # foot to hip
+            along = sum(f[:, grf + 3 * leg + i] * axis[i] for i in range(3))
+            out[:, leg] = along / np.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
+    return out
 
 
 def _class_minima(h_w: np.ndarray, h_r: np.ndarray, walking: np.ndarray, faces: np.ndarray,
@@ -182,8 +205,9 @@ def _actual_friction(plan: RunPlan, f: np.ndarray, pairs: np.ndarray, idx: np.nd
     return ratio, viol
 
 
-def _frame(groups: dict[str, Any]) -> pd.DataFrame:
-    """The DataFrame of the schema's groups (``group -> values``, (n,) or (n, columns)), checked against the schema.
+def _columns(groups: dict[str, Any]) -> dict[str, Any]:
+    """Every column of the schema's groups (``group -> values``, (n,) or (n, columns)), in the schema's order, each
+    cast to its schema dtype (``solver_status`` kept as given).
 
     Raises
     ------
@@ -197,10 +221,10 @@ def _frame(groups: dict[str, Any]) -> pd.DataFrame:
         names = group_columns(group)
         for k, name in enumerate(names):
             column = values if len(names) == 1 and np.ndim(values) == 1 else values[:, k]
-            if DTYPES[name] == "bool" and column.dtype.kind == "f":  # flags of the float row: 1.0 / 0.0
+            dtype = DTYPES[name]
+            if dtype == "bool" and column.dtype.kind == "f":  # flags of the float row: 1.0 / 0.0
                 column = column > 0.0
+            elif dtype != "string" and column.dtype != dtype:
+                column = column.astype(dtype)
             cols[name] = column
-    df = pd.DataFrame(cols, columns=list(COLUMN_NAMES))
-    df = df.astype(DTYPES)
-    check_log(df)
-    return df
+    return {name: cols[name] for name in COLUMN_NAMES}

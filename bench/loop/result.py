@@ -15,8 +15,9 @@ class Result:
 
     Attributes
     ----------
-    log : pandas.DataFrame
-        One row per control step, columns and dtypes of :mod:`bench.analysis.schema`.
+    log : pandas.DataFrame or None
+        One row per control step, columns and dtypes of :mod:`bench.analysis.schema`; None for a run made with
+        ``keep_log=False`` (:func:`bench.loop.run.run`: the summary alone).
     summary : dict
         :func:`bench.analysis.metrics.summarize` of the log (walking phase).
     scenario : Scenario
@@ -28,7 +29,7 @@ class Result:
         Wall-clock time of the loop [s].
     """
 
-    log: pd.DataFrame
+    log: pd.DataFrame | None
     summary: dict
     scenario: Scenario
     enforcer_name: str

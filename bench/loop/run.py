@@ -6,7 +6,8 @@
     result = bench.run("paper", "erg", enforcer_options={...}, **{"ground.mu_s": 0.3})
 
 It is four steps: set the run up (:func:`bench.loop.plan.plan_run`), drive the loop, build the log
-(:func:`bench.loop.log.build_log`) and summarize it (:func:`bench.analysis.metrics.summarize`). The loop is
+(:func:`bench.loop.log.build_log`; with ``keep_log=False`` only its columns, :func:`bench.loop.log.log_columns`) and
+summarize it (:func:`bench.analysis.metrics.summarize`). The loop is
 :func:`drive` (below: Python per control step) or, for an enforcer with a compiled step, the compiled episode
 (:func:`bench.loop.episode.drive_compiled`: the same steps with no Python between them, the same log but its timing
 columns); ``[run] loop`` chooses (:func:`choose_loop`; default ``auto``). Per control step (docs/harness.md, "One
@@ -37,7 +38,7 @@ from bench.loop.commands import CommandCheck, command_check
 from bench.loop.enforcers import resolve_enforcer
 from bench.loop.episode import compiled_family, drive_compiled
 from bench.loop.falls import fall_reason
-from bench.loop.log import build_log
+from bench.loop.log import build_log, log_columns
 from bench.loop.plan import RunPlan, plan_run
 from bench.loop.result import LoopOutcome, Result
 from bench.scenario import Scenario, load_scenario
@@ -47,7 +48,7 @@ from plant.exceptions import InputError
 
 def run(scenario: str | Scenario, enforcer: str | Enforcer = "none", *,
         enforcer_options: Mapping[str, Any] | None = None, record_observations: bool = False,
-        **overrides: Any) -> Result:
+        keep_log: bool = True, **overrides: Any) -> Result:
     """Run one closed loop.
 
     Parameters
@@ -61,6 +62,10 @@ def run(scenario: str | Scenario, enforcer: str | Enforcer = "none", *,
         Keyword options for ``governors.make`` (only with a name).
     record_observations : bool
         Keep every observation given to the enforcer in :attr:`Result.observations`.
+    keep_log : bool
+        Build the log DataFrame (:attr:`Result.log`). False: the summary alone, from the log's columns
+        (:func:`bench.loop.log.log_columns`, the same numbers), and ``Result.log`` is None: what a robustness trial
+        keeps, a quarter of a short run's time saved.
     **overrides
         Dotted scenario keys, e.g. ``**{"ground.mu_s": 0.3}``.
 
@@ -77,14 +82,14 @@ def run(scenario: str | Scenario, enforcer: str | Enforcer = "none", *,
         outcome = drive(plan, enf, record_observations, check)
     else:
         outcome = drive_compiled(plan, enf, family, record_observations)
-    log = build_log(plan, outcome.n_rows)
+    log = build_log(plan, outcome.n_rows) if keep_log else log_columns(plan, outcome.n_rows)
     fell_time = outcome.n_rows * sc.control_dt_s if outcome.fell else float("nan")
     reason = fall_reason(plan.plant.x, plan.ctx, sc) if outcome.fell else ""
     summary = metrics.summarize(log, sc, outcome.fell, wall_time_s=outcome.wall_time_s,
                                 physics_steps=outcome.physics_steps, fell_time_s=fell_time, fell_reason=reason,
                                 loop="python" if family is None else "compiled")
-    return Result(log=log, summary=summary, scenario=sc, enforcer_name=label, observations=outcome.observations,
-                  wall_time_s=outcome.wall_time_s)
+    return Result(log=log if keep_log else None, summary=summary, scenario=sc, enforcer_name=label,
+                  observations=outcome.observations, wall_time_s=outcome.wall_time_s)
 
 
 def choose_loop(sc: Scenario, plan: RunPlan, enf: Enforcer, label: str, check: CommandCheck | None) -> str | None:

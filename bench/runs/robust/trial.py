@@ -51,8 +51,11 @@ def run_trial(trial: Trial) -> dict[str, Any]:
     record: dict[str, Any] = {"trial_id": trial.trial_id, "fingerprint": trial.fingerprint}
     try:
         scenario = trial.scenario.with_overrides(trial.overrides) if trial.overrides else trial.scenario
-        runner = trial.runner or harness_run
-        result = runner(scenario, governors.make(trial.name, **trial.options))
+        enforcer = governors.make(trial.name, **trial.options)
+        if trial.runner is None:  # the summary alone: the log's frame is never built (bench.run's keep_log)
+            result = harness_run(scenario, enforcer, keep_log=False)
+        else:
+            result = trial.runner(scenario, enforcer)
         record.update(status="ok", error="", summary=dict(result.summary),
                       loop_time_s=float(getattr(result, "wall_time_s", float("nan"))))
     except Exception as exc:  # recorded; the other trials go on
