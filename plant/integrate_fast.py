@@ -24,12 +24,16 @@ from plant.layout import Layout
 from plant.params_fast import uniform_level
 from plant.state import CONTACT_STATE_SIZE, I_ANCHOR, I_ROT, RIGID_STATE_SIZE
 
-RK4_WORK = Layout([("k1", 1), ("k2", 1), ("k3", 1), ("k4", 1), ("stage_state", 1)])
-"""Rows of the RK4 scratch ``work`` (each STATE_SIZE wide): the four stage rates and the stage state."""
+RK4_WORK = Layout([("k1", 1), ("k2", 1), ("k3", 1), ("k4", 1), ("stage_state", 1), ("feet", 2)])
+"""Rows of the RK4 scratch ``work`` (each STATE_SIZE wide): the four stage rates, the stage state, and two rows
+holding the stages' per-foot scratch (levers, their rates, feet, velocities, forces, sliding flags, the step's
+contact state: :func:`_feet_scratch`), so that a step allocates nothing (seven small arrays a step cost about
+0.2 us of a 3 us step, AMD EPYC)."""
 WORK_ROWS = RK4_WORK.size
 """Rows of the RK4 scratch ``work`` (WORK_ROWS, STATE_SIZE) that the step kernels take."""
 W_K1, W_K2, W_K3, W_K4 = (RK4_WORK.offset(name) for name in ("k1", "k2", "k3", "k4"))
 W_STAGE_STATE = RK4_WORK.offset("stage_state")
+W_FEET = RK4_WORK.offset("feet")
 
 STATUS_OK, STATUS_BAD_STATE, STATUS_BAD_INPUT = 0, 1, 2
 """Return codes of :func:`checked_rk4_step_into`: stepped, a non-finite ``x``, a non-finite ``u_L``."""
@@ -53,6 +57,16 @@ def orthonormalise_rows(out: np.ndarray) -> None:
     for k in range(3):
         for m in range(3):
             out[I_ROT + 3 * k + m] = R[k, 0] * C[0, m] + R[k, 1] * C[1, m] + R[k, 2] * C[2, m]
+
+
+@njit(cache=True, inline="always")
+def _feet_scratch(work: np.ndarray):
+    """Views of ``work``'s ``feet`` rows: ``lever``, ``lever_rate``, ``pos``, ``vel``, ``forces`` (4, 3) each, ``sliding``
+    (4,) and ``contact`` (CONTACT_STATE_SIZE,), the stages' scratch (no allocation)."""
+    flat = work[W_FEET:W_FEET + 2].reshape(-1)
+    return (flat[0:12].reshape((4, 3)), flat[12:24].reshape((4, 3)), flat[24:36].reshape((4, 3)),
+            flat[36:48].reshape((4, 3)), flat[48:60].reshape((4, 3)), flat[60:64],
+            flat[64:64 + CONTACT_STATE_SIZE])
 
 
 @njit(cache=True)
@@ -81,13 +95,7 @@ def rk4_step_into(x: np.ndarray, u_L: np.ndarray, dt: float, body: np.ndarray, g
 def rk4_step_level_into(x: np.ndarray, u_L: np.ndarray, dt: float, body: np.ndarray, ground: np.ndarray,
                         work: np.ndarray, out: np.ndarray) -> None:
     """:func:`rk4_step_into` on level ground without patches (the level-only plant's arithmetic)."""
-    lever = np.empty((4, 3))
-    lever_rate = np.empty((4, 3))
-    pos = np.empty((4, 3))
-    vel = np.empty((4, 3))
-    forces = np.empty((4, 3))
-    sliding = np.empty(4)
-    contact = np.empty(CONTACT_STATE_SIZE)
+    lever, lever_rate, pos, vel, forces, sliding, contact = _feet_scratch(work)
     k1, k2, k3, k4, xt = work[W_K1], work[W_K2], work[W_K3], work[W_K4], work[W_STAGE_STATE]
     n = RIGID_STATE_SIZE
     half = 0.5 * dt
@@ -113,13 +121,7 @@ def rk4_step_surface_into(x: np.ndarray, u_L: np.ndarray, dt: float, body: np.nd
                           work: np.ndarray, out: np.ndarray) -> None:
     """:func:`rk4_step_into` on a slope and/or with friction patches (the surface-frame kernels; correct on
     any ground, level included, to rounding)."""
-    lever = np.empty((4, 3))
-    lever_rate = np.empty((4, 3))
-    pos = np.empty((4, 3))
-    vel = np.empty((4, 3))
-    forces = np.empty((4, 3))
-    sliding = np.empty(4)
-    contact = np.empty(CONTACT_STATE_SIZE)
+    lever, lever_rate, pos, vel, forces, sliding, contact = _feet_scratch(work)
     k1, k2, k3, k4, xt = work[W_K1], work[W_K2], work[W_K3], work[W_K4], work[W_STAGE_STATE]
     n = RIGID_STATE_SIZE
     half = 0.5 * dt

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from plant import actuators as act_model
+from plant import integrate_fast
 from plant import state as S
 from plant.exceptions import InputError
 from plant.hrom import HROM
@@ -215,7 +216,7 @@ def test_the_compiled_closed_loop_with_limits_equals_the_reference_loop():
     cs_ref, cs_fast = gait.new_controller_memory(), gait.new_controller_memory()
     sched = gait.TrotSchedule(0.25, 0.02, 2)
     K = np.hstack([np.diag([0.0, 15.0, 20.0]), np.diag([5.0, 5.0, 0.0])])
-    work, u = np.empty((5, S.STATE_SIZE)), np.empty(12)
+    work, u = np.empty((integrate_fast.WORK_ROWS, S.STATE_SIZE)), np.empty(12)
     dt, phase, seen_ref = 1e-4, None, 0
     for i in range(600):
         t = i * dt

@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from plant import gait, kinematics_fast, params_fast
+from plant import gait, integrate_fast, kinematics_fast, params_fast
 from plant import gait_fast as gf
 from plant import kinematics as kin
 from plant.exceptions import InputError
 from plant.params import GroundParams, HuskyParams
-from plant.state import TROT_PAIRS
+from plant.state import STATE_SIZE, TROT_PAIRS
 from tests.support.gait_loops import switch_phases_if_due
 from tests.support.states import gait_state, rotation_z
 
@@ -210,7 +210,7 @@ def test_stance_feet_track_their_reference_in_the_loop():
 
     x = HROM(husky, ground).standing_state(0.5, preload=True)
     cs = gait.new_controller_memory()
-    work, u = np.empty((5, 42)), np.empty(12)
+    work, u = np.empty((integrate_fast.WORK_ROWS, STATE_SIZE)), np.empty(12)
     sched = gait.TrotSchedule(0.25, 0.2, 4)
     dt = 1e-4
     K = np.hstack([np.diag([0.0, 15.0, 20.0]), np.diag([5.0, 5.0, 0.0])])
@@ -256,7 +256,7 @@ def test_fast_closed_loop_equals_the_reference_loop():
     cs_ref, cs_fast = gait.new_controller_memory(), gait.new_controller_memory()
     sched = gait.TrotSchedule(0.25, 0.02, 2)
     K = np.hstack([np.diag([0.0, 15.0, 20.0]), np.diag([5.0, 5.0, 0.0])])
-    work, u = np.empty((5, 42)), np.empty(12)
+    work, u = np.empty((integrate_fast.WORK_ROWS, STATE_SIZE)), np.empty(12)
     dt = 1e-4
     phase = None
     for i in range(600):

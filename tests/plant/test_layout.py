@@ -108,7 +108,7 @@ def test_the_bound_offsets_keep_their_values():
     assert (pp.PATCH_X_MIN, pp.PATCH_X_MAX, pp.PATCH_MU_S, pp.PATCH_MU_C, pp.PATCH_SIZE, pp.GROUND_SIZE) == (
         0, 1, 2, 3, 4, 45)
     assert (integrate_fast.W_K1, integrate_fast.W_K2, integrate_fast.W_K3, integrate_fast.W_K4,
-            integrate_fast.W_STAGE_STATE, integrate_fast.WORK_ROWS) == (0, 1, 2, 3, 4, 5)
+            integrate_fast.W_STAGE_STATE, integrate_fast.W_FEET, integrate_fast.WORK_ROWS) == (0, 1, 2, 3, 4, 5, 7)
     assert ground_fast.CONTACT_SLID == 8
     gf = gait_fast
     assert [gf.P_JOINT_KP, gf.P_JOINT_KD, gf.P_STEP_TIME, gf.P_SWING_APEX, gf.P_SWING_OFFSET_X, gf.P_TD_DEPTH,
