@@ -6,6 +6,13 @@ import pytest
 
 from bench.runs import compare, progress
 from tests.support.cli_fakes import CALLS, FAILING, fake_load, fake_run
+from tests.support.warm_suite import warm_before_workers
+
+
+def pytest_sessionstart(session):
+    """On a first run with two or more workers, warm the numba cache on two cores before they start
+    (tests/support/warm_suite.py); xdist starts its workers after this hook."""
+    warm_before_workers(session.config)
 
 
 @pytest.fixture
