@@ -61,8 +61,8 @@ def orthonormalise_rows(out: np.ndarray) -> None:
 
 @njit(cache=True, inline="always")
 def _feet_scratch(work: np.ndarray):
-    """Views of ``work``'s ``feet`` rows: ``lever``, ``lever_rate``, ``pos``, ``vel``, ``forces`` (4, 3) each, ``sliding``
-    (4,) and ``contact`` (CONTACT_STATE_SIZE,), the stages' scratch (no allocation)."""
+    """Views of ``work``'s ``feet`` rows: ``lever``, ``lever_rate``, ``pos``, ``vel``, ``forces`` (4, 3) each,
+    ``sliding`` (4,) and ``contact`` (CONTACT_STATE_SIZE,), the stages' scratch (no allocation)."""
     flat = work[W_FEET:W_FEET + 2].reshape(-1)
     return (flat[0:12].reshape((4, 3)), flat[12:24].reshape((4, 3)), flat[24:36].reshape((4, 3)),
             flat[36:48].reshape((4, 3)), flat[48:60].reshape((4, 3)), flat[60:64],

@@ -28,11 +28,12 @@ walking run is called in it); more when an event needs them (:func:`warm_scenari
 
 def warm_scenario(scenario: Any) -> Any:
     """``scenario`` shortened to a warm-up: :data:`WARM_OVERRIDES`' one walking step, or as many as it takes for
-    its last event to end inside the run (an event after the run's end is refused by the scenario: a push map's
-    push at 2.6 s made every warm-up fail before, and its workers compiled everything themselves); never longer
-    than the scenario itself."""
+    its last event to end inside the run, at the latest start ``[randomize] push_t_s`` allows (an event after the
+    run's end is refused by the scenario: a push map's push at 2.6 s, and then its randomised window, made every
+    warm-up fail before, and its workers compiled everything themselves); never longer than the scenario itself."""
     gait = scenario.gait
-    last_end_s = max((event.end_s for event in scenario.events), default=0.0)
+    late_s = float(getattr(getattr(scenario, "randomize", None), "push_t_s", 0.0) or 0.0)  # a drawn push may start late
+    last_end_s = max((event.end_s + late_s for event in scenario.events), default=0.0)
     steps_for_events = math.floor(max(0.0, last_end_s - gait.stand_time_s) / gait.step_time_s) + 1
     n_steps = min(scenario.n_steps, max(int(WARM_OVERRIDES["run.n_steps"]), steps_for_events))
     return scenario.with_overrides({**WARM_OVERRIDES, "run.n_steps": n_steps})

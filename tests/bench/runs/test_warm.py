@@ -70,3 +70,14 @@ def test_a_warm_up_is_one_step_without_events_and_never_longer_than_the_scenario
     short = load_scenario("push_lateral").with_overrides({"run.n_steps": 8, "events[0].t_s": 2.45})
     assert short.events[0].end_s > short.duration_s  # a push may outlast the run; the warm-up stays within it
     assert warm.warm_scenario(short).n_steps == 8
+
+
+def test_a_warm_up_keeps_a_randomised_push_window_inside_the_run(harness_calls, capsys):
+    """A push map's scenario (``[randomize] push_t_s`` 0.125 s): the shortened run must hold the push at its latest
+    drawn start too, or the scenario refuses the window and the warm-up is skipped (the workers compile)."""
+    windowed = load_scenario("push_lateral").with_overrides({"randomize.push_t_s": 0.125})
+    warm.warm_cache([warm.WarmRun("none", {}, windowed)])
+    assert capsys.readouterr().err == ""
+    (scenario, _), = harness_calls
+    assert scenario.events[0].end_s + 0.125 <= scenario.duration_s
+    assert scenario.n_steps == 10  # 2.6 + 0.1 + 0.125 s: ten steps after the standing phase, not the scenario's 20
