@@ -3,7 +3,7 @@
 :func:`bench.loop.log.log_columns` gives the log as a mapping ``column name -> array`` (the schema's dtypes), which
 :func:`bench.loop.log.build_log` wraps in a DataFrame; a robustness trial keeps only the summary and never builds
 the frame (``bench.run(..., keep_log=False)``). The metrics read either through :func:`column` and :func:`columns`,
-so that one implementation summarises both and gives the same numbers (tests/bench/analysis/test_metrics.py).
+so that one implementation summarises both and gives the same numbers (tests/bench/analysis/test_columns.py).
 """
 
 from __future__ import annotations
