@@ -5,7 +5,9 @@ In one process, interleaved (each repetition runs every case once, in turn), med
 
 * the bare steps: ``HROM.step`` (the checked Python call, a new array back: the figure issue 23 compares against),
   ``HROM.step_into`` (unchecked, in place) and MuJoCo's ``mujoco.mj_step`` (the Python call), each timed call by
-  call in blocks of ``--calls``;
+  call in blocks of ``--calls``; and ``mj_step`` again from the states the MuJoCo loop itself visits (recorded from a
+  ``paper``/``none`` run, each set before its timed call: :func:`run_mujoco_states`), so that the MuJoCo ratio is
+  also given against the physics of the loop's own trajectory, not only that of a robot left standing;
 * the closed loop of ``paper`` per physics step (the loop's wall time over its physics steps, the enforcer's step
   included) for ``none`` and ``erg`` in both loops (``[run] loop = compiled`` and ``python``), and ``none`` on
   MuJoCo in both.
@@ -156,6 +158,8 @@ def ratios(us: dict[str, float]) -> dict[str, float]:
         "paper/none compiled / HROM.step": us["paper/none compiled"] / us["HROM.step"],
         "paper/erg compiled / HROM.step": us["paper/erg compiled"] / us["HROM.step"],
         "mujoco paper/none compiled / mj_step": us["mujoco paper/none compiled"] / us["mj_step"],
+        "mujoco paper/none compiled / mj_step (run's states)": (us["mujoco paper/none compiled"]
+                                                                / us.get("mj_step (run's states)", float("nan"))),
         "paper/none python / HROM.step": us["paper/none python"] / us["HROM.step"],
         "paper/erg python / HROM.step": us["paper/erg python"] / us["HROM.step"],
         "mujoco paper/none python / mj_step": us["mujoco paper/none python"] / us["mj_step"],
@@ -174,14 +178,14 @@ def main(argv: list[str] | None = None) -> int:
     us = measure(args.repeats, args.calls)
     print(f"bench.timing.loop_ratio: per physics step, medians of {args.repeats} interleaved repetitions; "
           f"CPU: {cpu_name()}")
-    print(f"{'case':<40} {'us per physics step':>20}")
+    print(f"{'case':<56} {'us per physics step':>20}")
     for name, value in us.items():
-        print(f"{name:<40} {value:>20.3f}")
-    print(f"{'ratio':<40} {'measured':>10} {'target':>10}")
+        print(f"{name:<56} {value:>20.3f}")
+    print(f"{'ratio':<56} {'measured':>10} {'target':>10}")
     for name, value in ratios(us).items():
         target = TARGETS.get(name)
         verdict = "" if target is None else ("  met" if value <= target else "  NOT met")
-        print(f"{name:<40} {value:>10.2f} {'' if target is None else f'{target:.2f}':>10}{verdict}")
+        print(f"{name:<56} {value:>10.2f} {'' if target is None else f'{target:.2f}':>10}{verdict}")
     return 0
 
 
